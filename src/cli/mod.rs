@@ -1,0 +1,65 @@
+//! The `heli` command line: argument parsing and dispatch, one file per
+//! subcommand.
+//!
+//! Every subcommand returns a [`CliResult`]; [`main`] maps it to the exit
+//! code documented in `src/main.rs`: input problems (bad flags, bad files, a
+//! gain of the wrong shape) exit 2, runtime failures (a host that died, a
+//! numerical failure) exit 3, and a check that ran but failed exits 1.
+
+mod setup;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Why a subcommand failed, which decides the exit code.
+#[derive(Debug)]
+pub enum Failure {
+    /// Bad flags, files or values given by the user: exit 2.
+    Input(anyhow::Error),
+    /// Something failed while running: exit 3.
+    Runtime(anyhow::Error),
+}
+
+impl Failure {
+    pub fn input(e: impl Into<anyhow::Error>) -> Self {
+        Failure::Input(e.into())
+    }
+    pub fn runtime(e: impl Into<anyhow::Error>) -> Self {
+        Failure::Runtime(e.into())
+    }
+}
+
+/// What every subcommand returns.
+pub type CliResult = Result<ExitCode, Failure>;
+
+#[derive(Debug, Parser)]
+#[command(name = "heli", version, about = "Robust helicopter cruise-control design by differential evolution, proven on JSBSim")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Create or check the project's Python environment (.venv/, JSBSim).
+    Setup(setup::Args),
+}
+
+/// Parses the command line, runs the subcommand and returns its exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Setup(args) => setup::run(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(Failure::Input(e)) => {
+            eprintln!("heli: error: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Runtime(e)) => {
+            eprintln!("heli: error: {e:#}");
+            ExitCode::from(3)
+        }
+    }
+}

@@ -1,0 +1,30 @@
+//! heli-cosim: robust helicopter cruise-controller design by differential
+//! evolution, proven on a JSBSim plant.
+//!
+//! Module map (each module's own doc says what it owns):
+//!
+//! - [`units`]   — quantities whose unit is part of the value (speeds).
+//! - [`model`]   — the linear-model file format (`x' = A x + B u`, with the
+//!                 perturbation structure `E`, `H` of the stability radius).
+//! - [`control`] — control numerics: Riccati/LQR, H∞ norm and complex stability
+//!                 radius, pole regions, capped eigenvalue solvers.
+//! - [`optim`]   — differential evolution over a generic constrained problem,
+//!                 with observers for progress and history.
+//! - [`design`]  — the paper's design problem and study (LQR1, LQR2, DEFC, DE),
+//!                 gains files.
+//! - [`pyenv`]   — the project-managed Python virtual environment.
+//! - [`link`]    — the lockstep socket link to the JSBSim host process.
+//! - [`sim`]     — linear simulation, scenarios, gain schedules, control law.
+//! - [`log`]     — the MCAP run-log schema, writer and reader.
+//! - [`cli`]     — the `heli` command line, one file per subcommand.
+
+pub mod cli;
+pub mod control;
+pub mod design;
+pub mod link;
+pub mod log;
+pub mod model;
+pub mod optim;
+pub mod pyenv;
+pub mod sim;
+pub mod units;
