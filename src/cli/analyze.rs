@@ -1,0 +1,54 @@
+//! `heli analyze`: any gain on any model (with the model's `E` and `H`).
+
+use super::args::{load_model, WedgeArgs};
+use super::report::{model_json, print_reports};
+use super::{CliResult, Failure};
+use crate::design::gains::{parse_gain_text, GainsFile};
+use crate::design::analyze;
+use anyhow::Context;
+use serde_json::json;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("gain").required(true).args(["gains", "k"])))]
+pub struct Args {
+    /// Linear model file.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// A gains file (as written by `heli design --out`).
+    #[arg(long)]
+    pub gains: Option<PathBuf>,
+    /// A gain written inline: rows separated by ';', e.g. "k11 ... k15; k21 ... k25".
+    #[arg(long, allow_hyphen_values = true)]
+    pub k: Option<String>,
+    #[command(flatten)]
+    pub wedge: WedgeArgs,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> CliResult {
+    let model = load_model(&args.model)?;
+    let wedge = args.wedge.wedge()?;
+    let (name, k) = if let Some(path) = &args.gains {
+        let file = GainsFile::load(path).map_err(Failure::input)?;
+        let k = file.gain().map_err(Failure::input)?;
+        (file.name, k)
+    } else {
+        let text = args.k.as_deref().unwrap_or_default();
+        let k = parse_gain_text(text).context("--k").map_err(Failure::Input)?;
+        ("K".to_string(), k)
+    };
+    let report = analyze(&model, &name, &k, wedge).map_err(|e| match e {
+        crate::design::DesignError::GainShape { .. } => Failure::input(e),
+        other => Failure::runtime(other),
+    })?;
+    if args.json {
+        println!("{}", json!({ "model": model_json(&model, &args.model), "controllers": [report] }));
+    } else {
+        print_reports(&model, &args.model, &[report]);
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,68 @@
+//! Flags shared by several subcommands.
+
+use super::Failure;
+use crate::control::Wedge;
+use crate::design::paper;
+use crate::model::LinearModel;
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+
+/// The pole region (paper Table II defaults).
+#[derive(Debug, Clone, clap::Args)]
+pub struct WedgeArgs {
+    /// Minimum damping ratio of every closed-loop pole.
+    #[arg(long, default_value_t = paper::WEDGE_ZETA)]
+    pub zeta: f64,
+    /// Largest allowed real part of a closed-loop pole (1/s).
+    #[arg(long, default_value_t = paper::WEDGE_RHO, allow_hyphen_values = true)]
+    pub rho: f64,
+}
+
+impl WedgeArgs {
+    pub fn wedge(&self) -> Result<Wedge, Failure> {
+        if !(0.0..=1.0).contains(&self.zeta) {
+            return Err(Failure::input(anyhow::anyhow!(
+                "--zeta {} is not a damping ratio in [0, 1]",
+                self.zeta
+            )));
+        }
+        if !self.rho.is_finite() || self.rho > 0.0 {
+            return Err(Failure::input(anyhow::anyhow!(
+                "--rho {} must be finite and <= 0 (a stable region)",
+                self.rho
+            )));
+        }
+        Ok(Wedge {
+            zeta: self.zeta,
+            rho: self.rho,
+        })
+    }
+}
+
+/// The paper's nominal model, shipped with the project.
+pub fn default_model_path() -> PathBuf {
+    crate::pyenv::project_root().join("aircraft/xcell60/linear/paper-10mph.json")
+}
+
+/// Loads a model file, as an input error when it is bad.
+pub fn load_model(path: &Path) -> Result<LinearModel, Failure> {
+    LinearModel::load(path)
+        .with_context(|| format!("model {}", path.display()))
+        .map_err(Failure::Input)
+}
+
+/// Runs `f` on a rayon pool of `threads` threads (all cores when `None`).
+pub fn with_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> Result<T, Failure> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        if n == 0 {
+            return Err(Failure::input(anyhow::anyhow!("--threads must be at least 1")));
+        }
+        builder = builder.num_threads(n);
+    }
+    let pool = builder.build().map_err(Failure::runtime)?;
+    Ok(pool.install(f))
+}

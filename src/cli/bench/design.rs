@@ -1,0 +1,144 @@
+//! `heli bench design`: the paper's full DE run (20,100 evaluations) on one
+//! thread and on all threads, one r_c evaluation, and scipy's
+//! `differential_evolution` on the same problem, measured in the same run.
+
+use crate::cli::args::default_model_path;
+use crate::cli::{CliResult, Failure};
+use crate::control;
+use crate::design::{de_design, paper, DeDesign};
+use crate::model::LinearModel;
+use crate::pyenv;
+use anyhow::Context;
+use serde_json::json;
+use std::process::{Command, ExitCode};
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Repetitions of each Rust DE run (the minimum and median are reported).
+    #[arg(long, default_value_t = 5)]
+    pub repeat: usize,
+    /// Skip the scipy run (no Python needed).
+    #[arg(long)]
+    pub no_scipy: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Minimum and median of a set of timings.
+fn min_median(mut t: Vec<f64>) -> (f64, f64) {
+    t.sort_by(f64::total_cmp);
+    (t[0], t[t.len() / 2])
+}
+
+fn time_de(model: &LinearModel, threads: usize, repeat: usize) -> Result<(f64, f64, f64, usize), Failure> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(Failure::runtime)?;
+    let settings = DeDesign::default();
+    let mut times = Vec::with_capacity(repeat);
+    let mut rc = 0.0;
+    let mut evaluations = 0;
+    for _ in 0..repeat.max(1) {
+        let start = Instant::now();
+        let out = pool
+            .install(|| de_design(model, &settings, &mut []))
+            .map_err(Failure::runtime)?;
+        times.push(start.elapsed().as_secs_f64());
+        rc = out.report.rc;
+        evaluations = out.report.evaluations.unwrap_or(0);
+    }
+    let (min, median) = min_median(times);
+    Ok((min, median, rc, evaluations))
+}
+
+/// Mean time of one r_c evaluation of the paper's DEFC closed loop (5×5, E = H = I).
+fn time_rc(model: &LinearModel) -> Result<(f64, f64), Failure> {
+    let acl = &model.a - &model.b * paper::table_iii(&paper::DEFC_K);
+    let n = acl.nrows();
+    let eye = nalgebra::DMatrix::identity(n, n);
+    let mut rc = 0.0;
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let reps = 20_000;
+        let start = Instant::now();
+        for _ in 0..reps {
+            rc = control::stability_radius(std::hint::black_box(&acl), &eye, &eye)
+                .map_err(Failure::runtime)?;
+        }
+        best = best.min(start.elapsed().as_secs_f64() / reps as f64);
+    }
+    Ok((best, rc))
+}
+
+fn run_scipy(model_path: &std::path::Path) -> Result<serde_json::Value, Failure> {
+    let env = pyenv::ensure().map_err(Failure::runtime)?;
+    let script = env.script("bench/scipy_de.py");
+    let out = Command::new(env.python())
+        .arg(&script)
+        .arg("--model")
+        .arg(model_path)
+        .output()
+        .with_context(|| format!("running {}", script.display()))
+        .map_err(Failure::Runtime)?;
+    if !out.status.success() {
+        return Err(Failure::runtime(anyhow::anyhow!(
+            "{} failed ({}): {}",
+            script.display(),
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        )));
+    }
+    serde_json::from_slice(&out.stdout)
+        .context("reading the scipy benchmark's JSON")
+        .map_err(Failure::Runtime)
+}
+
+pub fn run(args: Args) -> CliResult {
+    let path = default_model_path();
+    let model = LinearModel::load(&path).map_err(Failure::input)?;
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (one_min, one_med, rc, evals) = time_de(&model, 1, args.repeat)?;
+    let (all_min, all_med, _, _) = time_de(&model, threads, args.repeat)?;
+    let (rc_s, _) = time_rc(&model)?;
+    let scipy = if args.no_scipy { None } else { Some(run_scipy(&path)?) };
+    let scipy_s = scipy.as_ref().and_then(|v| v["seconds"].as_f64());
+    let ratio_one = scipy_s.map(|s| s / one_min);
+    let ratio_all = scipy_s.map(|s| s / all_min);
+    if args.json {
+        println!(
+            "{}",
+            json!({
+                "evaluations": evals,
+                "rc": rc,
+                "de_1_thread_s": {"min": one_min, "median": one_med},
+                "de_all_threads_s": {"min": all_min, "median": all_med, "threads": threads},
+                "rc_eval_us": rc_s * 1e6,
+                "scipy": scipy,
+                "speedup_vs_scipy_1_thread": ratio_one,
+                "speedup_vs_scipy_all_threads": ratio_all,
+            })
+        );
+    } else {
+        println!("paper DE run ({evals} evaluations, seed 1, best r_c {rc:.6}), {} repetitions:", args.repeat);
+        println!("  1 thread        min {:>8.4} s   median {:>8.4} s", one_min, one_med);
+        println!("  {threads} threads       min {:>8.4} s   median {:>8.4} s", all_min, all_med);
+        println!("one r_c evaluation (5x5, E = H = I): {:.2} us", rc_s * 1e6);
+        if let Some(s) = &scipy {
+            println!(
+                "scipy differential_evolution (same Np/F/CR/generations, deferred, no polish): {:.3} s, {} evaluations, best r_c {:.6}",
+                s["seconds"].as_f64().unwrap_or(f64::NAN),
+                s["evaluations"],
+                s["rc"].as_f64().unwrap_or(f64::NAN)
+            );
+            println!(
+                "speed-up: {:.0}x on 1 thread, {:.0}x on {threads} threads",
+                ratio_one.unwrap_or(f64::NAN),
+                ratio_all.unwrap_or(f64::NAN)
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,241 @@
+//! The gains file: one state-feedback gain with where it came from.
+//!
+//! # Format `heli-gains`, version 1
+//!
+//! ```json
+//! {
+//!   "format": "heli-gains/1",
+//!   "name": "DE",
+//!   "k": [[k11, ..., k1n], [k21, ..., k2n]],
+//!   "states": ["u", "w", "q", "theta", "a1"],
+//!   "inputs": ["delta_coll", "delta_lon"],
+//!   "model": {"name": "paper-10mph", "file": "aircraft/...json", "source": "...",
+//!             "operating_point": {"speed": 10, "unit": "mph"}},
+//!   "rc": 1.00094,
+//!   "de": {"strategy": "rand1bin", "np": 100, "f": 0.5, "cr": 0.9, "generations": 200,
+//!          "bound": 10, "zeta": 0.7, "rho": -1},
+//!   "seed": 1, "evaluations": 20100, "seconds": 0.05
+//! }
+//! ```
+//!
+//! `k` has one row per input and one column per state of the model it was
+//! designed on (`u = −K x`). `de`, `seed`, `evaluations` and `seconds` are
+//! present for DE designs only. Reading checks the format tag, that `k` is a
+//! non-empty rectangle of finite numbers, and (against a model) its shape.
+
+use crate::model::{LinearModel, OperatingPoint};
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// The `format` string this version reads and writes.
+pub const GAINS_FORMAT: &str = "heli-gains/1";
+
+#[derive(Debug, Error)]
+pub enum GainsError {
+    #[error("cannot read gains file {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("gains file {path} is not valid JSON for a gains file: {source}")]
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
+    #[error("gains format {found:?} is not supported (this build reads {GAINS_FORMAT:?})")]
+    Format { found: String },
+    #[error("gain `k`: {0}")]
+    Shape(String),
+    #[error("cannot write gains file {path}: {source}")]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// Where a gain was designed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelRef {
+    pub name: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    pub source: String,
+    pub operating_point: OperatingPoint,
+}
+
+impl ModelRef {
+    pub fn of(model: &LinearModel, file: Option<&Path>) -> Self {
+        ModelRef {
+            name: model.name.clone(),
+            file: file.map(|p| p.display().to_string()),
+            source: model.source.clone(),
+            operating_point: model.operating_point.clone(),
+        }
+    }
+}
+
+/// The DE settings a gain was found with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DeRecord {
+    pub strategy: String,
+    pub np: usize,
+    pub f: f64,
+    pub cr: f64,
+    pub generations: usize,
+    pub bound: f64,
+    pub zeta: f64,
+    pub rho: f64,
+}
+
+/// A gains file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainsFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub format: Option<String>,
+    pub name: String,
+    pub k: Vec<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub states: Vec<String>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelRef>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rc: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub de: Option<DeRecord>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evaluations: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seconds: Option<f64>,
+}
+
+impl GainsFile {
+    /// Reads a gains file and checks its format and `k`.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, GainsError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| GainsError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let file: GainsFile = serde_json::from_str(&text).map_err(|source| GainsError::Json {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        if let Some(found) = &file.format {
+            if found != GAINS_FORMAT {
+                return Err(GainsError::Format {
+                    found: found.clone(),
+                });
+            }
+        }
+        file.gain()?;
+        Ok(file)
+    }
+
+    /// Writes the file as pretty JSON.
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), GainsError> {
+        let path = path.as_ref();
+        let text = serde_json::to_string_pretty(self).expect("a gains file always serializes");
+        std::fs::write(path, text + "\n").map_err(|source| GainsError::Write {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// `k` as a matrix, checked to be a non-empty rectangle of finite numbers.
+    pub fn gain(&self) -> Result<DMatrix<f64>, GainsError> {
+        gain_from_rows(&self.k)
+    }
+}
+
+/// A gain from nested rows, checked to be a non-empty rectangle of finite numbers.
+pub fn gain_from_rows(rows: &[Vec<f64>]) -> Result<DMatrix<f64>, GainsError> {
+    let cols = rows.first().map_or(0, Vec::len);
+    if cols == 0 {
+        return Err(GainsError::Shape("is empty".into()));
+    }
+    for (i, row) in rows.iter().enumerate() {
+        if row.len() != cols {
+            return Err(GainsError::Shape(format!(
+                "row {i} has {} entries but row 0 has {cols}",
+                row.len()
+            )));
+        }
+        if let Some((j, v)) = row.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(GainsError::Shape(format!("k[{i}][{j}] = {v} is not finite")));
+        }
+    }
+    Ok(DMatrix::from_fn(rows.len(), cols, |i, j| rows[i][j]))
+}
+
+/// Parses a gain written as rows separated by `;`, entries by spaces or
+/// commas: `"k11 k12 ...; k21 k22 ..."`.
+pub fn parse_gain_text(text: &str) -> Result<DMatrix<f64>, GainsError> {
+    let rows = text
+        .split(';')
+        .map(|row| {
+            row.split(|c: char| c == ',' || c.is_whitespace())
+                .filter(|s| !s.is_empty())
+                .map(|s| {
+                    s.parse::<f64>()
+                        .map_err(|_| GainsError::Shape(format!("{s:?} is not a number")))
+                })
+                .collect::<Result<Vec<f64>, _>>()
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    gain_from_rows(&rows)
+}
+
+/// Nested rows of a matrix, for JSON.
+pub fn rows_of(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_gain_text() {
+        let k = parse_gain_text("1 2 3; 4,5,6").unwrap();
+        assert_eq!(k.shape(), (2, 3));
+        assert_eq!(k[(1, 2)], 6.0);
+        assert!(parse_gain_text("1 2; 3").unwrap_err().to_string().contains("row 1"));
+        assert!(parse_gain_text("1 x").is_err());
+        assert!(parse_gain_text("").is_err());
+        assert!(parse_gain_text("1 inf").is_err());
+    }
+
+    #[test]
+    fn gains_files_round_trip_and_reject_bad_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("g.json");
+        let file = GainsFile {
+            format: Some(GAINS_FORMAT.into()),
+            name: "t".into(),
+            k: vec![vec![1.0, 2.0], vec![3.0, 4.0]],
+            states: vec![],
+            inputs: vec![],
+            model: None,
+            rc: Some(0.5),
+            de: None,
+            seed: None,
+            evaluations: None,
+            seconds: None,
+        };
+        file.save(&path).unwrap();
+        assert_eq!(GainsFile::load(&path).unwrap(), file);
+        std::fs::write(&path, r#"{"name": "t", "k": [[1, 2], [3]]}"#).unwrap();
+        assert!(GainsFile::load(&path).unwrap_err().to_string().contains("row 1"));
+        std::fs::write(&path, r#"{"name": "t", "k": [[1]], "format": "heli-gains/9"}"#).unwrap();
+        assert!(matches!(GainsFile::load(&path), Err(GainsError::Format { .. })));
+    }
+}
