@@ -116,7 +116,11 @@ impl DifferentialEvolution {
     /// `ThreadPool::install` to choose the thread count. The result (all but
     /// `elapsed_s`) depends on the settings and the problem only, never on
     /// the thread count.
-    pub fn minimize_observed<P, O>(&self, problem: &P, observer: &mut O) -> Result<Solution, OptimError>
+    pub fn minimize_observed<P, O>(
+        &self,
+        problem: &P,
+        observer: &mut O,
+    ) -> Result<Solution, OptimError>
     where
         P: Problem + ?Sized,
         O: Observer + ?Sized,
@@ -136,7 +140,9 @@ impl DifferentialEvolution {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let mut pop = Population::uniform(np, bounds, &mut rng);
         let x = &pop.x;
-        par_fill(&mut pop.eval, |i| exact_evaluation(problem, &x[i * dim..(i + 1) * dim]));
+        par_fill(&mut pop.eval, |i| {
+            exact_evaluation(problem, &x[i * dim..(i + 1) * dim])
+        });
         pop.update_best();
 
         let mut trials = vec![0.0; np * dim];
@@ -166,7 +172,11 @@ impl DifferentialEvolution {
                 }
             }
             pop.update_best();
-            stalled_for = if pop.best_eval().is_better_than(&previous_best) { 0 } else { stalled_for + 1 };
+            stalled_for = if pop.best_eval().is_better_than(&previous_best) {
+                0
+            } else {
+                stalled_for + 1
+            };
             generation += 1;
             observer.observe(&report(&pop, generation, start));
         };
@@ -185,7 +195,9 @@ impl DifferentialEvolution {
     /// Checks the settings and the problem's dimension and bounds.
     pub fn validate<P: Problem + ?Sized>(&self, problem: &P) -> Result<(), OptimError> {
         if self.population_size < 4 {
-            return Err(OptimError::PopulationTooSmall { population_size: self.population_size });
+            return Err(OptimError::PopulationTooSmall {
+                population_size: self.population_size,
+            });
         }
         let f = self.mutation_factor;
         if !(f > 0.0 && f <= 2.0) {
@@ -207,19 +219,34 @@ impl DifferentialEvolution {
         }
         let bounds = problem.bounds();
         if bounds.len() != dim {
-            return Err(OptimError::BoundsLength { dim, bounds: bounds.len() });
+            return Err(OptimError::BoundsLength {
+                dim,
+                bounds: bounds.len(),
+            });
         }
         for (index, &(lower, upper)) in bounds.iter().enumerate() {
             // A finite width keeps `lower + (upper − lower)·u` finite.
             if !(lower < upper && (upper - lower).is_finite()) {
-                return Err(OptimError::Bound { index, lower, upper });
+                return Err(OptimError::Bound {
+                    index,
+                    lower,
+                    upper,
+                });
             }
         }
         Ok(())
     }
 
-    fn stop_reason(&self, best: &Evaluation, generation: usize, stalled_for: usize) -> Option<StopReason> {
-        if self.target_cost.is_some_and(|t| best.is_feasible() && best.cost <= t) {
+    fn stop_reason(
+        &self,
+        best: &Evaluation,
+        generation: usize,
+        stalled_for: usize,
+    ) -> Option<StopReason> {
+        if self
+            .target_cost
+            .is_some_and(|t| best.is_feasible() && best.cost <= t)
+        {
             Some(StopReason::TargetReached)
         } else if self.stall_generations.is_some_and(|n| stalled_for >= n) {
             Some(StopReason::Stalled)
@@ -247,14 +274,21 @@ fn report(pop: &Population, generation: usize, start: Instant) -> GenerationRepo
 /// `evaluate`'s result, sanitized and marked exact (the population holds
 /// exact evaluations only).
 fn exact_evaluation<P: Problem + ?Sized>(problem: &P, x: &[f64]) -> Evaluation {
-    Evaluation { exact: true, ..problem.evaluate(x).sanitized() }
+    Evaluation {
+        exact: true,
+        ..problem.evaluate(x).sanitized()
+    }
 }
 
 /// A trial's evaluation under the early-rejection contract of
 /// [`Problem::evaluate_against`]: an inexact result is kept only when its
 /// finite lower bounds already lose to the incumbent; otherwise the trial is
 /// evaluated exactly. So a kept inexact result always loses selection.
-fn evaluate_trial<P: Problem + ?Sized>(problem: &P, x: &[f64], incumbent: &Evaluation) -> Evaluation {
+fn evaluate_trial<P: Problem + ?Sized>(
+    problem: &P,
+    x: &[f64],
+    incumbent: &Evaluation,
+) -> Evaluation {
     let e = problem.evaluate_against(x, incumbent);
     if e.exact {
         return e.sanitized();
@@ -274,7 +308,12 @@ where
     F: Fn(usize) -> Evaluation + Sync,
 {
     let threads = rayon::current_num_threads();
-    let rows = if threads <= 1 { out.len() } else { out.len().div_ceil(threads * CHUNKS_PER_THREAD) }.max(1);
+    let rows = if threads <= 1 {
+        out.len()
+    } else {
+        out.len().div_ceil(threads * CHUNKS_PER_THREAD)
+    }
+    .max(1);
     out.par_chunks_mut(rows).enumerate().for_each(|(c, chunk)| {
         for (k, slot) in chunk.iter_mut().enumerate() {
             *slot = f(c * rows + k);

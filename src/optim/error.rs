@@ -13,12 +13,20 @@ pub enum OptimError {
     CrossoverRate { crossover_rate: f64 },
     #[error("target cost {target_cost} is not a number")]
     TargetCost { target_cost: f64 },
-    #[error("stall generations must be at least 1 (got 0); leave it unset to disable the stall rule")]
+    #[error(
+        "stall generations must be at least 1 (got 0); leave it unset to disable the stall rule"
+    )]
     ZeroStallGenerations,
     #[error("the problem has no variables (dim = 0)")]
     ZeroDimension,
     #[error("the problem has dim = {dim} but {bounds} bounds")]
     BoundsLength { dim: usize, bounds: usize },
-    #[error("bound {index} = [{lower}, {upper}] must be finite with a finite width and lower < upper")]
-    Bound { index: usize, lower: f64, upper: f64 },
+    #[error(
+        "bound {index} = [{lower}, {upper}] must be finite with a finite width and lower < upper"
+    )]
+    Bound {
+        index: usize,
+        lower: f64,
+        upper: f64,
+    },
 }

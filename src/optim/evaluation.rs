@@ -43,18 +43,30 @@ impl Evaluation {
 
     /// An exact evaluation of a feasible vector.
     pub fn feasible(cost: f64) -> Self {
-        Evaluation { cost, violation: 0.0, exact: true }
+        Evaluation {
+            cost,
+            violation: 0.0,
+            exact: true,
+        }
     }
 
     /// An exact evaluation with the given total constraint violation.
     pub fn constrained(cost: f64, violation: f64) -> Self {
-        Evaluation { cost, violation, exact: true }
+        Evaluation {
+            cost,
+            violation,
+            exact: true,
+        }
     }
 
     /// An early-stopped evaluation: `cost` and `violation` are proven lower
     /// bounds of the exact values.
     pub fn lower_bound(cost: f64, violation: f64) -> Self {
-        Evaluation { cost, violation, exact: false }
+        Evaluation {
+            cost,
+            violation,
+            exact: false,
+        }
     }
 
     /// Whether the vector satisfies every constraint.
@@ -78,9 +90,15 @@ impl Evaluation {
     /// [`Evaluation::WORST`] and a negative violation read as 0.
     pub fn sanitized(self) -> Self {
         if !self.cost.is_finite() || !self.violation.is_finite() {
-            Evaluation { exact: self.exact, ..Evaluation::WORST }
+            Evaluation {
+                exact: self.exact,
+                ..Evaluation::WORST
+            }
         } else {
-            Evaluation { violation: self.violation.max(0.0), ..self }
+            Evaluation {
+                violation: self.violation.max(0.0),
+                ..self
+            }
         }
     }
 

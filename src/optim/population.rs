@@ -28,7 +28,12 @@ impl Population {
                 x.push(uniform_in(lo, hi, rng));
             }
         }
-        Population { dim, x, eval: vec![Evaluation::WORST; np], best: 0 }
+        Population {
+            dim,
+            x,
+            eval: vec![Evaluation::WORST; np],
+            best: 0,
+        }
     }
 
     pub(crate) fn len(&self) -> usize {

@@ -13,7 +13,10 @@ struct Sphere {
 
 impl Sphere {
     fn new(dim: usize, early: bool) -> Self {
-        Sphere { bounds: vec![(-5.0, 5.0); dim], early }
+        Sphere {
+            bounds: vec![(-5.0, 5.0); dim],
+            early,
+        }
     }
 }
 
@@ -55,7 +58,10 @@ impl Problem for Rosenbrock {
         &self.bounds
     }
     fn evaluate(&self, x: &[f64]) -> Evaluation {
-        let cost = x.windows(2).map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2)).sum();
+        let cost = x
+            .windows(2)
+            .map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2))
+            .sum();
         Evaluation::feasible(cost)
     }
 }
@@ -154,7 +160,11 @@ impl Problem for UnprovenSphere {
 }
 
 fn paper(strategy: Strategy, seed: u64) -> DifferentialEvolution {
-    DifferentialEvolution { strategy, seed, ..DifferentialEvolution::default() }
+    DifferentialEvolution {
+        strategy,
+        seed,
+        ..DifferentialEvolution::default()
+    }
 }
 
 const STRATEGIES: [Strategy; 2] = [Strategy::Rand1Bin, Strategy::Best1Bin];
@@ -165,11 +175,27 @@ fn timeless(mut s: Solution) -> Solution {
     s
 }
 
-fn run_on_threads<P: Problem>(de: &DifferentialEvolution, problem: &P, threads: usize) -> (Solution, Vec<HistoryEntry>) {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
+fn run_on_threads<P: Problem>(
+    de: &DifferentialEvolution,
+    problem: &P,
+    threads: usize,
+) -> (Solution, Vec<HistoryEntry>) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool");
     let mut history = History::new();
-    let solution = pool.install(|| de.minimize_observed(problem, &mut history)).expect("valid settings");
-    let entries = history.entries().iter().map(|e| HistoryEntry { elapsed_s: 0.0, ..e.clone() }).collect();
+    let solution = pool
+        .install(|| de.minimize_observed(problem, &mut history))
+        .expect("valid settings");
+    let entries = history
+        .entries()
+        .iter()
+        .map(|e| HistoryEntry {
+            elapsed_s: 0.0,
+            ..e.clone()
+        })
+        .collect();
     (timeless(solution), entries)
 }
 
@@ -181,9 +207,19 @@ fn sphere_10d_reaches_the_origin_with_the_paper_settings() {
     const COST_TOL: f64 = 1e-5;
     const X_TOL: f64 = 1e-2;
     for strategy in STRATEGIES {
-        let s = paper(strategy, 1).minimize(&Sphere::new(10, false)).unwrap();
-        assert!(s.evaluation.cost <= COST_TOL, "{strategy:?}: {:?}", s.evaluation);
-        assert!(s.x.iter().all(|v| v.abs() <= X_TOL), "{strategy:?}: {:?}", s.x);
+        let s = paper(strategy, 1)
+            .minimize(&Sphere::new(10, false))
+            .unwrap();
+        assert!(
+            s.evaluation.cost <= COST_TOL,
+            "{strategy:?}: {:?}",
+            s.evaluation
+        );
+        assert!(
+            s.x.iter().all(|v| v.abs() <= X_TOL),
+            "{strategy:?}: {:?}",
+            s.x
+        );
         assert!(s.evaluation.exact && s.evaluation.is_feasible());
     }
 }
@@ -198,10 +234,25 @@ fn rosenbrock_2_to_5d_reaches_all_ones() {
     const X_TOL: f64 = 1e-3;
     for strategy in STRATEGIES {
         for dim in 2..=5 {
-            let de = DifferentialEvolution { max_generations: 500, ..paper(strategy, 1) };
-            let s = de.minimize(&Rosenbrock { bounds: vec![(-5.0, 5.0); dim] }).unwrap();
-            assert!(s.evaluation.cost <= COST_TOL, "{strategy:?} D={dim}: {:?}", s.evaluation);
-            assert!(s.x.iter().all(|v| (v - 1.0).abs() <= X_TOL), "{strategy:?} D={dim}: {:?}", s.x);
+            let de = DifferentialEvolution {
+                max_generations: 500,
+                ..paper(strategy, 1)
+            };
+            let s = de
+                .minimize(&Rosenbrock {
+                    bounds: vec![(-5.0, 5.0); dim],
+                })
+                .unwrap();
+            assert!(
+                s.evaluation.cost <= COST_TOL,
+                "{strategy:?} D={dim}: {:?}",
+                s.evaluation
+            );
+            assert!(
+                s.x.iter().all(|v| (v - 1.0).abs() <= X_TOL),
+                "{strategy:?} D={dim}: {:?}",
+                s.x
+            );
         }
     }
 }
@@ -215,10 +266,24 @@ fn constrained_circle_reaches_the_active_constraint_optimum() {
     const COST_TOL: f64 = 1e-6;
     const X_TOL: f64 = 1e-3;
     for strategy in STRATEGIES {
-        let s = paper(strategy, 1).minimize(&Circle { early: false }).unwrap();
-        assert!(s.evaluation.is_feasible(), "{strategy:?}: {:?}", s.evaluation);
-        assert!((s.evaluation.cost - 0.5).abs() <= COST_TOL, "{strategy:?}: {:?}", s.evaluation);
-        assert!(s.x.iter().all(|v| (v - 0.5).abs() <= X_TOL), "{strategy:?}: {:?}", s.x);
+        let s = paper(strategy, 1)
+            .minimize(&Circle { early: false })
+            .unwrap();
+        assert!(
+            s.evaluation.is_feasible(),
+            "{strategy:?}: {:?}",
+            s.evaluation
+        );
+        assert!(
+            (s.evaluation.cost - 0.5).abs() <= COST_TOL,
+            "{strategy:?}: {:?}",
+            s.evaluation
+        );
+        assert!(
+            s.x.iter().all(|v| (v - 0.5).abs() <= X_TOL),
+            "{strategy:?}: {:?}",
+            s.x
+        );
         assert!(s.x[0] + s.x[1] >= 1.0);
     }
 }
@@ -226,7 +291,9 @@ fn constrained_circle_reaches_the_active_constraint_optimum() {
 #[test]
 fn the_paper_run_makes_20100_evaluations_over_200_generations() {
     let mut history = History::new();
-    let s = DifferentialEvolution::default().minimize_observed(&Sphere::new(10, false), &mut history).unwrap();
+    let s = DifferentialEvolution::default()
+        .minimize_observed(&Sphere::new(10, false), &mut history)
+        .unwrap();
     assert_eq!(s.evaluations, 20_100);
     assert_eq!(s.generations, 200);
     assert_eq!(s.stop, StopReason::MaxGenerations);
@@ -249,9 +316,15 @@ fn same_seed_is_bit_identical_on_1_2_and_4_threads() {
         let de = paper(strategy, 42);
         let sphere = Sphere::new(10, false);
         let circle = Circle { early: false };
-        let one = (run_on_threads(&de, &sphere, 1), run_on_threads(&de, &circle, 1));
+        let one = (
+            run_on_threads(&de, &sphere, 1),
+            run_on_threads(&de, &circle, 1),
+        );
         for threads in [2, 4] {
-            let many = (run_on_threads(&de, &sphere, threads), run_on_threads(&de, &circle, threads));
+            let many = (
+                run_on_threads(&de, &sphere, threads),
+                run_on_threads(&de, &circle, threads),
+            );
             assert_eq!(one, many, "{strategy:?} on {threads} threads");
         }
     }
@@ -259,8 +332,12 @@ fn same_seed_is_bit_identical_on_1_2_and_4_threads() {
 
 #[test]
 fn different_seeds_give_different_runs() {
-    let a = paper(Strategy::Rand1Bin, 1).minimize(&Sphere::new(10, false)).unwrap();
-    let b = paper(Strategy::Rand1Bin, 2).minimize(&Sphere::new(10, false)).unwrap();
+    let a = paper(Strategy::Rand1Bin, 1)
+        .minimize(&Sphere::new(10, false))
+        .unwrap();
+    let b = paper(Strategy::Rand1Bin, 2)
+        .minimize(&Sphere::new(10, false))
+        .unwrap();
     assert_ne!(a.x, b.x);
     assert_ne!(a.evaluation.cost, b.evaluation.cost);
 }
@@ -271,14 +348,34 @@ fn early_rejection_gives_the_same_run_as_exact_evaluation() {
         let de = paper(strategy, 5);
         let exact = timeless(de.minimize(&Sphere::new(10, false)).unwrap());
         let early = timeless(de.minimize(&Sphere::new(10, true)).unwrap());
-        assert!(early.early_rejections > 0, "{strategy:?}: the test problem never stopped early");
+        assert!(
+            early.early_rejections > 0,
+            "{strategy:?}: the test problem never stopped early"
+        );
         assert_eq!(exact.early_rejections, 0);
-        assert_eq!(Solution { early_rejections: 0, ..early }, exact, "{strategy:?} sphere");
+        assert_eq!(
+            Solution {
+                early_rejections: 0,
+                ..early
+            },
+            exact,
+            "{strategy:?} sphere"
+        );
 
         let exact = timeless(de.minimize(&Circle { early: false }).unwrap());
         let early = timeless(de.minimize(&Circle { early: true }).unwrap());
-        assert!(early.early_rejections > 0, "{strategy:?}: the test problem never stopped early");
-        assert_eq!(Solution { early_rejections: 0, ..early }, exact, "{strategy:?} circle");
+        assert!(
+            early.early_rejections > 0,
+            "{strategy:?}: the test problem never stopped early"
+        );
+        assert_eq!(
+            Solution {
+                early_rejections: 0,
+                ..early
+            },
+            exact,
+            "{strategy:?} circle"
+        );
     }
 }
 
@@ -290,18 +387,29 @@ fn an_unproven_early_stop_is_re_evaluated_exactly() {
     // Some bounds did lose (trials worse by more than 1), the rest were
     // evaluated exactly; either way the run is the exact one.
     assert!(unproven.early_rejections > 0);
-    assert_eq!(Solution { early_rejections: 0, ..unproven }, exact);
+    assert_eq!(
+        Solution {
+            early_rejections: 0,
+            ..unproven
+        },
+        exact
+    );
 }
 
 #[test]
 fn nan_evaluations_lose_and_never_reach_the_result() {
     let mut history = History::new();
-    let s = paper(Strategy::Rand1Bin, 3).minimize_observed(&HalfNan, &mut history).unwrap();
+    let s = paper(Strategy::Rand1Bin, 3)
+        .minimize_observed(&HalfNan, &mut history)
+        .unwrap();
     assert!(s.evaluation.is_feasible() && s.evaluation.cost.is_finite());
     assert!(s.x[0] <= 0.0);
     // Same tolerance reasoning as the sphere test, in 3 dimensions.
     assert!(s.evaluation.cost <= 1e-5, "{:?}", s.evaluation);
-    assert!(history.entries().iter().all(|e| !e.best_cost.is_nan() && !e.best_violation.is_nan()));
+    assert!(history
+        .entries()
+        .iter()
+        .all(|e| !e.best_cost.is_nan() && !e.best_violation.is_nan()));
 }
 
 #[test]
@@ -318,7 +426,12 @@ fn an_everywhere_nan_problem_ends_with_the_worst_evaluation() {
             Evaluation::feasible(f64::NAN)
         }
     }
-    let s = DifferentialEvolution { max_generations: 5, ..DifferentialEvolution::default() }.minimize(&AllNan).unwrap();
+    let s = DifferentialEvolution {
+        max_generations: 5,
+        ..DifferentialEvolution::default()
+    }
+    .minimize(&AllNan)
+    .unwrap();
     assert_eq!(s.evaluation, Evaluation::WORST);
     assert_eq!(s.generations, 5);
 }
@@ -327,8 +440,13 @@ fn an_everywhere_nan_problem_ends_with_the_worst_evaluation() {
 fn target_cost_stops_at_the_first_generation_that_reaches_it() {
     const TARGET: f64 = 1e-3;
     let mut history = History::new();
-    let de = DifferentialEvolution { target_cost: Some(TARGET), ..paper(Strategy::Rand1Bin, 1) };
-    let s = de.minimize_observed(&Sphere::new(10, false), &mut history).unwrap();
+    let de = DifferentialEvolution {
+        target_cost: Some(TARGET),
+        ..paper(Strategy::Rand1Bin, 1)
+    };
+    let s = de
+        .minimize_observed(&Sphere::new(10, false), &mut history)
+        .unwrap();
     assert_eq!(s.stop, StopReason::TargetReached);
     assert!(s.evaluation.cost <= TARGET);
     assert!(s.generations > 0 && s.generations < 200);
@@ -342,13 +460,23 @@ fn target_cost_ignores_infeasible_vectors() {
     // Infeasible vectors of the circle problem cost as little as 0, below the
     // target, but only a feasible best may stop the run; feasible costs are
     // ≥ 0.5.
-    let de = DifferentialEvolution { target_cost: Some(0.1), max_generations: 20, ..paper(Strategy::Rand1Bin, 1) };
-    assert_eq!(de.minimize(&Circle { early: false }).unwrap().stop, StopReason::MaxGenerations);
+    let de = DifferentialEvolution {
+        target_cost: Some(0.1),
+        max_generations: 20,
+        ..paper(Strategy::Rand1Bin, 1)
+    };
+    assert_eq!(
+        de.minimize(&Circle { early: false }).unwrap().stop,
+        StopReason::MaxGenerations
+    );
 }
 
 #[test]
 fn stall_rule_stops_after_n_generations_without_strict_improvement() {
-    let de = DifferentialEvolution { stall_generations: Some(7), ..DifferentialEvolution::default() };
+    let de = DifferentialEvolution {
+        stall_generations: Some(7),
+        ..DifferentialEvolution::default()
+    };
     let s = de.minimize(&Flat).unwrap();
     assert_eq!(s.stop, StopReason::Stalled);
     assert_eq!(s.generations, 7);
@@ -357,15 +485,24 @@ fn stall_rule_stops_after_n_generations_without_strict_improvement() {
 
 #[test]
 fn zero_generations_evaluates_the_initial_population_only() {
-    let de = DifferentialEvolution { max_generations: 0, ..DifferentialEvolution::default() };
+    let de = DifferentialEvolution {
+        max_generations: 0,
+        ..DifferentialEvolution::default()
+    };
     let s = de.minimize(&Sphere::new(3, false)).unwrap();
-    assert_eq!((s.generations, s.evaluations, s.stop), (0, 100, StopReason::MaxGenerations));
+    assert_eq!(
+        (s.generations, s.evaluations, s.stop),
+        (0, 100, StopReason::MaxGenerations)
+    );
 }
 
 #[test]
 fn combined_observers_both_see_every_generation() {
     let (mut a, mut b) = (History::new(), History::new());
-    let de = DifferentialEvolution { max_generations: 3, ..DifferentialEvolution::default() };
+    let de = DifferentialEvolution {
+        max_generations: 3,
+        ..DifferentialEvolution::default()
+    };
     de.minimize_observed(&Flat, &mut (&mut a, &mut b)).unwrap();
     assert_eq!(a.entries().len(), 4);
     assert_eq!(a.entries(), b.entries());
@@ -376,27 +513,99 @@ fn invalid_settings_are_typed_errors() {
     let sphere = Sphere::new(2, false);
     let base = DifferentialEvolution::default();
     let cases = [
-        (DifferentialEvolution { population_size: 3, ..base.clone() }, OptimError::PopulationTooSmall { population_size: 3 }),
-        (DifferentialEvolution { mutation_factor: 0.0, ..base.clone() }, OptimError::MutationFactor { mutation_factor: 0.0 }),
-        (DifferentialEvolution { mutation_factor: 2.5, ..base.clone() }, OptimError::MutationFactor { mutation_factor: 2.5 }),
-        (DifferentialEvolution { crossover_rate: -0.1, ..base.clone() }, OptimError::CrossoverRate { crossover_rate: -0.1 }),
-        (DifferentialEvolution { crossover_rate: 1.5, ..base.clone() }, OptimError::CrossoverRate { crossover_rate: 1.5 }),
-        (DifferentialEvolution { stall_generations: Some(0), ..base.clone() }, OptimError::ZeroStallGenerations),
+        (
+            DifferentialEvolution {
+                population_size: 3,
+                ..base.clone()
+            },
+            OptimError::PopulationTooSmall { population_size: 3 },
+        ),
+        (
+            DifferentialEvolution {
+                mutation_factor: 0.0,
+                ..base.clone()
+            },
+            OptimError::MutationFactor {
+                mutation_factor: 0.0,
+            },
+        ),
+        (
+            DifferentialEvolution {
+                mutation_factor: 2.5,
+                ..base.clone()
+            },
+            OptimError::MutationFactor {
+                mutation_factor: 2.5,
+            },
+        ),
+        (
+            DifferentialEvolution {
+                crossover_rate: -0.1,
+                ..base.clone()
+            },
+            OptimError::CrossoverRate {
+                crossover_rate: -0.1,
+            },
+        ),
+        (
+            DifferentialEvolution {
+                crossover_rate: 1.5,
+                ..base.clone()
+            },
+            OptimError::CrossoverRate {
+                crossover_rate: 1.5,
+            },
+        ),
+        (
+            DifferentialEvolution {
+                stall_generations: Some(0),
+                ..base.clone()
+            },
+            OptimError::ZeroStallGenerations,
+        ),
     ];
     for (de, expected) in cases {
         assert_eq!(de.minimize(&sphere).unwrap_err(), expected);
     }
     // NaN settings: compare the variant (NaN != NaN).
-    let nan_f = DifferentialEvolution { mutation_factor: f64::NAN, ..base.clone() };
-    assert!(matches!(nan_f.minimize(&sphere), Err(OptimError::MutationFactor { .. })));
-    let nan_cr = DifferentialEvolution { crossover_rate: f64::NAN, ..base.clone() };
-    assert!(matches!(nan_cr.minimize(&sphere), Err(OptimError::CrossoverRate { .. })));
-    let nan_target = DifferentialEvolution { target_cost: Some(f64::NAN), ..base.clone() };
-    assert!(matches!(nan_target.minimize(&sphere), Err(OptimError::TargetCost { .. })));
+    let nan_f = DifferentialEvolution {
+        mutation_factor: f64::NAN,
+        ..base.clone()
+    };
+    assert!(matches!(
+        nan_f.minimize(&sphere),
+        Err(OptimError::MutationFactor { .. })
+    ));
+    let nan_cr = DifferentialEvolution {
+        crossover_rate: f64::NAN,
+        ..base.clone()
+    };
+    assert!(matches!(
+        nan_cr.minimize(&sphere),
+        Err(OptimError::CrossoverRate { .. })
+    ));
+    let nan_target = DifferentialEvolution {
+        target_cost: Some(f64::NAN),
+        ..base.clone()
+    };
+    assert!(matches!(
+        nan_target.minimize(&sphere),
+        Err(OptimError::TargetCost { .. })
+    ));
     // The edges of the valid ranges are accepted.
     for de in [
-        DifferentialEvolution { population_size: 4, mutation_factor: 2.0, crossover_rate: 0.0, max_generations: 2, ..base.clone() },
-        DifferentialEvolution { crossover_rate: 1.0, max_generations: 2, ..base.clone() },
+        DifferentialEvolution {
+            population_size: 4,
+            mutation_factor: 2.0,
+            crossover_rate: 0.0,
+            max_generations: 2,
+            ..base.clone()
+        },
+        DifferentialEvolution {
+            crossover_rate: 1.0,
+            max_generations: 2,
+            ..base.clone()
+        },
     ] {
         assert!(de.minimize(&sphere).is_ok(), "{de:?}");
     }
@@ -417,20 +626,48 @@ fn invalid_problems_are_typed_errors() {
         }
     }
     let de = DifferentialEvolution::default();
-    assert_eq!(de.minimize(&Boxed(vec![], 0)).unwrap_err(), OptimError::ZeroDimension);
-    assert_eq!(de.minimize(&Boxed(vec![(0.0, 1.0)], 2)).unwrap_err(), OptimError::BoundsLength { dim: 2, bounds: 1 });
-    let bad_boxes = [(1.0, 1.0), (2.0, 1.0), (0.0, f64::INFINITY), (-f64::MAX, f64::MAX)];
+    assert_eq!(
+        de.minimize(&Boxed(vec![], 0)).unwrap_err(),
+        OptimError::ZeroDimension
+    );
+    assert_eq!(
+        de.minimize(&Boxed(vec![(0.0, 1.0)], 2)).unwrap_err(),
+        OptimError::BoundsLength { dim: 2, bounds: 1 }
+    );
+    let bad_boxes = [
+        (1.0, 1.0),
+        (2.0, 1.0),
+        (0.0, f64::INFINITY),
+        (-f64::MAX, f64::MAX),
+    ];
     for (lower, upper) in bad_boxes {
         let p = Boxed(vec![(0.0, 1.0), (lower, upper)], 2);
-        assert_eq!(de.minimize(&p).unwrap_err(), OptimError::Bound { index: 1, lower, upper });
+        assert_eq!(
+            de.minimize(&p).unwrap_err(),
+            OptimError::Bound {
+                index: 1,
+                lower,
+                upper
+            }
+        );
     }
     let nan_box = Boxed(vec![(f64::NAN, 1.0)], 1);
-    assert!(matches!(de.minimize(&nan_box), Err(OptimError::Bound { index: 0, .. })));
+    assert!(matches!(
+        de.minimize(&nan_box),
+        Err(OptimError::Bound { index: 0, .. })
+    ));
 }
 
 #[test]
 fn settings_read_from_toml_with_paper_defaults() {
     let de: DifferentialEvolution = toml::from_str("strategy = \"best1bin\"\nseed = 7\n").unwrap();
-    assert_eq!(de, DifferentialEvolution { strategy: Strategy::Best1Bin, seed: 7, ..DifferentialEvolution::default() });
+    assert_eq!(
+        de,
+        DifferentialEvolution {
+            strategy: Strategy::Best1Bin,
+            seed: 7,
+            ..DifferentialEvolution::default()
+        }
+    );
     assert!(toml::from_str::<DifferentialEvolution>("popsize = 10\n").is_err());
 }

@@ -121,11 +121,20 @@ mod tests {
         let bounds = vec![(-10.0, 10.0); 10];
         for strategy in [Strategy::Rand1Bin, Strategy::Best1Bin] {
             let pop = random_population(100, &bounds, 7);
-            let variation = Variation { strategy, mutation_factor: 0.5, crossover_rate: 0.0, bounds: &bounds };
+            let variation = Variation {
+                strategy,
+                mutation_factor: 0.5,
+                crossover_rate: 0.0,
+                bounds: &bounds,
+            };
             let mut trials = vec![0.0; pop.x.len()];
             variation.build_trials(&pop, &mut ChaCha8Rng::seed_from_u64(8), &mut trials);
             for (i, trial) in trials.chunks_exact(10).enumerate() {
-                assert_eq!(differing_components(trial, pop.row(i)), 1, "{strategy:?} trial {i}");
+                assert_eq!(
+                    differing_components(trial, pop.row(i)),
+                    1,
+                    "{strategy:?} trial {i}"
+                );
             }
         }
     }
@@ -136,14 +145,23 @@ mod tests {
         // so for best1bin `trial − best` is F times a difference of two rows.
         let bounds = vec![(-1e6, 1e6); 3];
         let pop = random_population(10, &[(-1.0, 1.0); 3], 3);
-        let variation = Variation { strategy: Strategy::Best1Bin, mutation_factor: 0.5, crossover_rate: 1.0, bounds: &bounds };
+        let variation = Variation {
+            strategy: Strategy::Best1Bin,
+            mutation_factor: 0.5,
+            crossover_rate: 1.0,
+            bounds: &bounds,
+        };
         let mut trials = vec![0.0; pop.x.len()];
         variation.build_trials(&pop, &mut ChaCha8Rng::seed_from_u64(4), &mut trials);
         for (i, trial) in trials.chunks_exact(3).enumerate() {
             let found = (0..10).any(|r1| {
                 (0..10).any(|r2| {
-                    r1 != r2 && r1 != i && r2 != i
-                        && (0..3).all(|j| trial[j] == pop.best_row()[j] + 0.5 * (pop.row(r1)[j] - pop.row(r2)[j]))
+                    r1 != r2
+                        && r1 != i
+                        && r2 != i
+                        && (0..3).all(|j| {
+                            trial[j] == pop.best_row()[j] + 0.5 * (pop.row(r1)[j] - pop.row(r2)[j])
+                        })
                 })
             });
             assert!(found, "trial {i} is not best + F (x_r1 - x_r2)");
@@ -202,7 +220,10 @@ mod tests {
         assert_eq!(counts[2], 0);
         for k in [0, 1, 3, 4] {
             let freq = counts[k] as f64 / n as f64;
-            assert!((freq - 0.75).abs() < FREQUENCY_TOL, "index {k}: frequency {freq}");
+            assert!(
+                (freq - 0.75).abs() < FREQUENCY_TOL,
+                "index {k}: frequency {freq}"
+            );
         }
     }
 }
