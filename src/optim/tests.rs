@@ -123,11 +123,11 @@ impl Problem for HalfNan {
     }
 }
 
-/// A flat problem: every vector costs the same, so the best never strictly
-/// improves.
-struct Flat;
+/// The same evaluation everywhere: a flat problem (the best never strictly
+/// improves) or, with a NaN, a problem that is nowhere defined.
+struct Constant(Evaluation);
 
-impl Problem for Flat {
+impl Problem for Constant {
     fn dim(&self) -> usize {
         2
     }
@@ -135,9 +135,15 @@ impl Problem for Flat {
         &CIRCLE_BOUNDS
     }
     fn evaluate(&self, _x: &[f64]) -> Evaluation {
-        Evaluation::feasible(1.0)
+        self.0
     }
 }
+
+const FLAT: Constant = Constant(Evaluation {
+    cost: 1.0,
+    violation: 0.0,
+    exact: true,
+});
 
 /// A problem that claims early stops it has not proved: its "lower bound" is
 /// a true lower bound (`cost − 1`) but usually does not lose to the
@@ -199,28 +205,44 @@ fn run_on_threads<P: Problem>(
     (timeless(solution), entries)
 }
 
+/// Asserts that `s` is feasible, within `cost_tol` of `cost`, and within
+/// `x_tol` of `x_opt` in every component.
+fn assert_reaches(
+    s: &Solution,
+    cost: f64,
+    x_opt: f64,
+    (cost_tol, x_tol): (f64, f64),
+    context: &str,
+) {
+    assert!(
+        s.evaluation.exact && s.evaluation.is_feasible(),
+        "{context}: {:?}",
+        s.evaluation
+    );
+    assert!(
+        (s.evaluation.cost - cost).abs() <= cost_tol,
+        "{context}: {:?}",
+        s.evaluation
+    );
+    assert!(
+        s.x.iter().all(|v| (v - x_opt).abs() <= x_tol),
+        "{context}: {:?}",
+        s.x
+    );
+}
+
 #[test]
 fn sphere_10d_reaches_the_origin_with_the_paper_settings() {
     // Paper settings (20,100 evaluations). Measured with seed 1: rand1bin
-    // 4.4e-7, best1bin 1.6e-35. Tolerances: cost 1e-5 (20x the rand1bin
-    // result), each component 1e-2 (sqrt of the cost tolerance, rounded up).
+    // 4.4e-7, best1bin 1.6e-35. Tolerances: cost 1e-5 (about 20x the
+    // rand1bin result), each component 1e-2 (sqrt of the cost tolerance, rounded up).
     const COST_TOL: f64 = 1e-5;
     const X_TOL: f64 = 1e-2;
     for strategy in STRATEGIES {
         let s = paper(strategy, 1)
             .minimize(&Sphere::new(10, false))
             .unwrap();
-        assert!(
-            s.evaluation.cost <= COST_TOL,
-            "{strategy:?}: {:?}",
-            s.evaluation
-        );
-        assert!(
-            s.x.iter().all(|v| v.abs() <= X_TOL),
-            "{strategy:?}: {:?}",
-            s.x
-        );
-        assert!(s.evaluation.exact && s.evaluation.is_feasible());
+        assert_reaches(&s, 0.0, 0.0, (COST_TOL, X_TOL), &format!("{strategy:?}"));
     }
 }
 
@@ -243,15 +265,12 @@ fn rosenbrock_2_to_5d_reaches_all_ones() {
                     bounds: vec![(-5.0, 5.0); dim],
                 })
                 .unwrap();
-            assert!(
-                s.evaluation.cost <= COST_TOL,
-                "{strategy:?} D={dim}: {:?}",
-                s.evaluation
-            );
-            assert!(
-                s.x.iter().all(|v| (v - 1.0).abs() <= X_TOL),
-                "{strategy:?} D={dim}: {:?}",
-                s.x
+            assert_reaches(
+                &s,
+                0.0,
+                1.0,
+                (COST_TOL, X_TOL),
+                &format!("{strategy:?} D={dim}"),
             );
         }
     }
@@ -269,21 +288,7 @@ fn constrained_circle_reaches_the_active_constraint_optimum() {
         let s = paper(strategy, 1)
             .minimize(&Circle { early: false })
             .unwrap();
-        assert!(
-            s.evaluation.is_feasible(),
-            "{strategy:?}: {:?}",
-            s.evaluation
-        );
-        assert!(
-            (s.evaluation.cost - 0.5).abs() <= COST_TOL,
-            "{strategy:?}: {:?}",
-            s.evaluation
-        );
-        assert!(
-            s.x.iter().all(|v| (v - 0.5).abs() <= X_TOL),
-            "{strategy:?}: {:?}",
-            s.x
-        );
+        assert_reaches(&s, 0.5, 0.5, (COST_TOL, X_TOL), &format!("{strategy:?}"));
         assert!(s.x[0] + s.x[1] >= 1.0);
     }
 }
@@ -414,23 +419,11 @@ fn nan_evaluations_lose_and_never_reach_the_result() {
 
 #[test]
 fn an_everywhere_nan_problem_ends_with_the_worst_evaluation() {
-    struct AllNan;
-    impl Problem for AllNan {
-        fn dim(&self) -> usize {
-            2
-        }
-        fn bounds(&self) -> &[(f64, f64)] {
-            &CIRCLE_BOUNDS
-        }
-        fn evaluate(&self, _x: &[f64]) -> Evaluation {
-            Evaluation::feasible(f64::NAN)
-        }
-    }
     let s = DifferentialEvolution {
         max_generations: 5,
         ..DifferentialEvolution::default()
     }
-    .minimize(&AllNan)
+    .minimize(&Constant(Evaluation::feasible(f64::NAN)))
     .unwrap();
     assert_eq!(s.evaluation, Evaluation::WORST);
     assert_eq!(s.generations, 5);
@@ -477,7 +470,7 @@ fn stall_rule_stops_after_n_generations_without_strict_improvement() {
         stall_generations: Some(7),
         ..DifferentialEvolution::default()
     };
-    let s = de.minimize(&Flat).unwrap();
+    let s = de.minimize(&FLAT).unwrap();
     assert_eq!(s.stop, StopReason::Stalled);
     assert_eq!(s.generations, 7);
     assert_eq!(s.evaluations, 800);
@@ -503,7 +496,7 @@ fn combined_observers_both_see_every_generation() {
         max_generations: 3,
         ..DifferentialEvolution::default()
     };
-    de.minimize_observed(&Flat, &mut (&mut a, &mut b)).unwrap();
+    de.minimize_observed(&FLAT, &mut (&mut a, &mut b)).unwrap();
     assert_eq!(a.entries().len(), 4);
     assert_eq!(a.entries(), b.entries());
 }

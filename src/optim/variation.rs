@@ -112,6 +112,24 @@ mod tests {
         pop
     }
 
+    fn trials_of(
+        pop: &Population,
+        strategy: Strategy,
+        (mutation_factor, crossover_rate): (f64, f64),
+        bounds: &[(f64, f64)],
+        seed: u64,
+    ) -> Vec<f64> {
+        let variation = Variation {
+            strategy,
+            mutation_factor,
+            crossover_rate,
+            bounds,
+        };
+        let mut trials = vec![0.0; pop.x.len()];
+        variation.build_trials(pop, &mut ChaCha8Rng::seed_from_u64(seed), &mut trials);
+        trials
+    }
+
     fn differing_components(a: &[f64], b: &[f64]) -> usize {
         a.iter().zip(b).filter(|(x, y)| x != y).count()
     }
@@ -121,14 +139,7 @@ mod tests {
         let bounds = vec![(-10.0, 10.0); 10];
         for strategy in [Strategy::Rand1Bin, Strategy::Best1Bin] {
             let pop = random_population(100, &bounds, 7);
-            let variation = Variation {
-                strategy,
-                mutation_factor: 0.5,
-                crossover_rate: 0.0,
-                bounds: &bounds,
-            };
-            let mut trials = vec![0.0; pop.x.len()];
-            variation.build_trials(&pop, &mut ChaCha8Rng::seed_from_u64(8), &mut trials);
+            let trials = trials_of(&pop, strategy, (0.5, 0.0), &bounds, 8);
             for (i, trial) in trials.chunks_exact(10).enumerate() {
                 assert_eq!(
                     differing_components(trial, pop.row(i)),
@@ -145,14 +156,7 @@ mod tests {
         // so for best1bin `trial − best` is F times a difference of two rows.
         let bounds = vec![(-1e6, 1e6); 3];
         let pop = random_population(10, &[(-1.0, 1.0); 3], 3);
-        let variation = Variation {
-            strategy: Strategy::Best1Bin,
-            mutation_factor: 0.5,
-            crossover_rate: 1.0,
-            bounds: &bounds,
-        };
-        let mut trials = vec![0.0; pop.x.len()];
-        variation.build_trials(&pop, &mut ChaCha8Rng::seed_from_u64(4), &mut trials);
+        let trials = trials_of(&pop, Strategy::Best1Bin, (0.5, 1.0), &bounds, 4);
         for (i, trial) in trials.chunks_exact(3).enumerate() {
             let found = (0..10).any(|r1| {
                 (0..10).any(|r2| {
@@ -191,9 +195,7 @@ mod tests {
             let bounds: Vec<(f64, f64)> = (0..dim).map(|j| (-(j as f64) - 0.5, 2.0 * j as f64 + 0.1)).collect();
             let pop = random_population(np, &bounds, seed);
             let strategy = if best1 { Strategy::Best1Bin } else { Strategy::Rand1Bin };
-            let variation = Variation { strategy, mutation_factor: f, crossover_rate: cr, bounds: &bounds };
-            let mut trials = vec![0.0; pop.x.len()];
-            variation.build_trials(&pop, &mut ChaCha8Rng::seed_from_u64(seed ^ 1), &mut trials);
+            let trials = trials_of(&pop, strategy, (f, cr), &bounds, seed ^ 1);
             for (i, trial) in trials.chunks_exact(dim).enumerate() {
                 prop_assert!(differing_components(trial, pop.row(i)) >= 1);
                 for (j, &t) in trial.iter().enumerate() {
