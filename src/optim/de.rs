@@ -164,6 +164,8 @@ impl DifferentialEvolution {
 
             let previous_best = pop.best_eval();
             for (i, trial) in trial_eval.iter().enumerate() {
+                // `evaluate_trial` keeps an inexact result only when its bounds
+                // lose to this very incumbent, so it is never selected.
                 if !trial.exact {
                     early_rejections += 1;
                 } else if trial.wins_against(&pop.eval[i]) {
@@ -282,8 +284,8 @@ fn exact_evaluation<P: Problem + ?Sized>(problem: &P, x: &[f64]) -> Evaluation {
 
 /// A trial's evaluation under the early-rejection contract of
 /// [`Problem::evaluate_against`]: an inexact result is kept only when its
-/// finite lower bounds already lose to the incumbent; otherwise the trial is
-/// evaluated exactly. So a kept inexact result always loses selection.
+/// lower bounds prove the trial loses to the incumbent; otherwise the trial
+/// is evaluated exactly. So a kept inexact result always loses selection.
 fn evaluate_trial<P: Problem + ?Sized>(
     problem: &P,
     x: &[f64],
@@ -291,11 +293,9 @@ fn evaluate_trial<P: Problem + ?Sized>(
 ) -> Evaluation {
     let e = problem.evaluate_against(x, incumbent);
     if e.exact {
-        return e.sanitized();
-    }
-    let proves_loss = e.cost.is_finite() && e.violation.is_finite() && !e.wins_against(incumbent);
-    if proves_loss {
         e.sanitized()
+    } else if e.proves_loss_to(incumbent) {
+        e
     } else {
         exact_evaluation(problem, x)
     }

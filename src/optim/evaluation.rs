@@ -86,6 +86,27 @@ impl Evaluation {
         !other.wins_against(self)
     }
 
+    /// Whether `self`, read as lower bounds of a trial's cost and violation,
+    /// proves that the trial loses to `incumbent`.
+    ///
+    /// The feasibility rules are monotone (raising a trial's cost or
+    /// violation never turns a loss into a win), so bounds that lose strictly
+    /// prove that the exact evaluation loses. Infinite bounds are valid: a
+    /// cost bound of `-∞` says nothing about the cost (the violation alone
+    /// must decide), a violation bound of `+∞` means the violation is
+    /// infinite. A NaN bound proves nothing.
+    pub fn proves_loss_to(&self, incumbent: &Evaluation) -> bool {
+        if self.cost.is_nan() || self.violation.is_nan() {
+            return false;
+        }
+        let bound = if self.violation > 0.0 {
+            (true, self.violation)
+        } else {
+            (false, self.cost)
+        };
+        bound > incumbent.rank()
+    }
+
     /// The same evaluation with non-finite numbers replaced by
     /// [`Evaluation::WORST`] and a negative violation read as 0.
     pub fn sanitized(self) -> Self {
@@ -165,6 +186,28 @@ mod tests {
             // Worst ties with worst, so a trial may replace a worst incumbent.
             assert!(bad.wins_against(&Evaluation::WORST), "{bad:?}");
         }
+    }
+
+    #[test]
+    fn lower_bounds_prove_a_loss_only_when_they_lose_strictly() {
+        let feasible = Evaluation::feasible(1.0);
+        let infeasible = Evaluation::constrained(0.0, 0.5);
+        // Any violation loses to a feasible incumbent, whatever the cost bound.
+        assert!(Evaluation::lower_bound(f64::NEG_INFINITY, 1e-9).proves_loss_to(&feasible));
+        // A feasible-looking bound proves a loss only by exceeding the cost.
+        assert!(Evaluation::lower_bound(1.5, 0.0).proves_loss_to(&feasible));
+        assert!(!Evaluation::lower_bound(1.0, 0.0).proves_loss_to(&feasible));
+        assert!(!Evaluation::lower_bound(f64::NEG_INFINITY, 0.0).proves_loss_to(&feasible));
+        // Against an infeasible incumbent only a larger violation proves it:
+        // with violation bound 0 the trial might be feasible and win.
+        assert!(Evaluation::lower_bound(f64::NEG_INFINITY, 0.6).proves_loss_to(&infeasible));
+        assert!(Evaluation::lower_bound(f64::INFINITY, f64::INFINITY).proves_loss_to(&infeasible));
+        assert!(!Evaluation::lower_bound(1e9, 0.5).proves_loss_to(&infeasible));
+        assert!(!Evaluation::lower_bound(1e9, 0.0).proves_loss_to(&infeasible));
+        // NaN proves nothing, and nothing finite beats the worst incumbent.
+        assert!(!Evaluation::lower_bound(f64::NAN, 1.0).proves_loss_to(&feasible));
+        assert!(!Evaluation::lower_bound(2.0, f64::NAN).proves_loss_to(&feasible));
+        assert!(!Evaluation::lower_bound(1e300, 1e300).proves_loss_to(&Evaluation::WORST));
     }
 
     #[test]

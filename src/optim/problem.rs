@@ -28,18 +28,20 @@ pub trait Problem: Sync {
     ///
     /// Either return the exact evaluation (`exact: true`, the same numbers
     /// [`evaluate`](Problem::evaluate) gives), or stop early and return
-    /// `exact: false` with `cost` and `violation` *proven lower bounds* of the
-    /// exact values (for instance a partial sum of non-negative terms, or a
-    /// violation found before the expensive part of the cost was computed).
+    /// `exact: false` ([`Evaluation::lower_bound`]) with `cost` and
+    /// `violation` *proven lower bounds* of the exact values: for instance a
+    /// partial sum of non-negative terms, or a violation found before the
+    /// expensive part of the cost was computed (with `cost = -∞` when
+    /// nothing is known about the cost).
     ///
     /// The feasibility rules are monotone: raising a trial's cost or
-    /// violation never turns a loss into a win. So when the lower bounds
-    /// already lose to `incumbent` (`!bound.wins_against(incumbent)`), the
-    /// exact evaluation loses too, and the solver discards the trial without
-    /// needing it. When they do not lose (the problem stopped without proof),
-    /// or contain a non-finite number, the solver calls
-    /// [`evaluate`](Problem::evaluate) for the exact result. Either way the
-    /// run is identical to one with exact evaluations only: an early-stopped
+    /// violation never turns a loss into a win. So when the bounds already
+    /// lose to `incumbent` ([`Evaluation::proves_loss_to`]), the exact
+    /// evaluation loses too, and the solver discards the trial without
+    /// needing it. When they do not (the problem stopped without proof, or a
+    /// bound is NaN), the solver calls [`evaluate`](Problem::evaluate) for the
+    /// exact result. Either way the run is identical to one with exact
+    /// evaluations only, provided the bounds are true bounds: an early-stopped
     /// trial never survives selection and never becomes the best.
     ///
     /// The default evaluates exactly.

@@ -69,7 +69,7 @@ impl Problem for Rosenbrock {
 /// Minimize `x² + y²` subject to `x + y ≥ 1` on `[-2, 2]²`; optimum 0.5 at
 /// `(0.5, 0.5)` (the constraint is active: Lagrange, `2x = 2y = λ`).
 /// With `early`, an infeasible trial against a feasible incumbent stops
-/// before the cost, with the proven bound `cost ≥ 0`.
+/// before the cost, with the trivial cost bound `-∞` (the violation decides).
 struct Circle {
     early: bool,
 }
@@ -95,7 +95,7 @@ impl Problem for Circle {
     fn evaluate_against(&self, x: &[f64], incumbent: &Evaluation) -> Evaluation {
         let violation = Self::violation(x);
         if self.early && violation > 0.0 && incumbent.is_feasible() {
-            return Evaluation::lower_bound(0.0, violation);
+            return Evaluation::lower_bound(f64::NEG_INFINITY, violation);
         }
         self.evaluate(x)
     }
