@@ -226,6 +226,17 @@ impl DifferentialEvolution {
                 bounds: bounds.len(),
             });
         }
+        // Two flat `Np × D` buffers of f64 must be addressable.
+        let too_large = self
+            .population_size
+            .checked_mul(dim)
+            .is_none_or(|n| n > isize::MAX as usize / 16);
+        if too_large {
+            return Err(OptimError::PopulationTooLarge {
+                population_size: self.population_size,
+                dim,
+            });
+        }
         for (index, &(lower, upper)) in bounds.iter().enumerate() {
             // A finite width keeps `lower + (upper − lower)·u` finite.
             if !(lower < upper && (upper - lower).is_finite()) {

@@ -7,6 +7,8 @@ use thiserror::Error;
 pub enum OptimError {
     #[error("population size {population_size} is too small: DE/rand/1 needs at least 4 vectors")]
     PopulationTooSmall { population_size: usize },
+    #[error("population of {population_size} vectors of dimension {dim} does not fit in memory")]
+    PopulationTooLarge { population_size: usize, dim: usize },
     #[error("mutation factor F = {mutation_factor} must lie in (0, 2]")]
     MutationFactor { mutation_factor: f64 },
     #[error("crossover rate CR = {crossover_rate} must lie in [0, 1]")]

@@ -644,6 +644,17 @@ fn invalid_problems_are_typed_errors() {
             }
         );
     }
+    let huge = DifferentialEvolution {
+        population_size: usize::MAX / 2,
+        ..DifferentialEvolution::default()
+    };
+    assert_eq!(
+        huge.minimize(&Boxed(vec![(0.0, 1.0); 3], 3)).unwrap_err(),
+        OptimError::PopulationTooLarge {
+            population_size: usize::MAX / 2,
+            dim: 3
+        }
+    );
     let nan_box = Boxed(vec![(f64::NAN, 1.0)], 1);
     assert!(matches!(
         de.minimize(&nan_box),
