@@ -388,8 +388,9 @@ mod tests {
         assert!(err_of(&with("h", "[[1, 0, 0]]")).contains("`h`"));
         assert!(err_of(&with("states", "[]")).contains("states"));
         assert!(err_of(&with("trim", r#"{"x": [0], "u": [0]}"#)).contains("trim.x"));
-        // JSON has no NaN literal; a huge literal overflows to inf and must be caught.
-        assert!(err_of(&with("a", "[[1e999, 0], [1, -2]]")).contains("a[0][0]"));
+        // JSON has no NaN literal, and serde_json refuses a literal that
+        // overflows to infinity; the non-finite check is for other producers.
+        assert!(err_of(&GOOD.replace("[[-1, 0]", "[[1e999, 0]")).contains("out of range"));
     }
 
     #[test]

@@ -84,7 +84,7 @@ fn de_with_the_papers_settings_reaches_the_best_known_radius() {
             seed,
             ..DeDesign::default()
         };
-        let out = de_design(&model, &settings, &mut []).unwrap();
+        let out = de_design(&model, &settings, &mut ()).unwrap();
         assert_eq!(out.report.evaluations, Some(20_100), "Np + Np x 200");
         assert!(out.report.in_region, "seed {seed}: DE gain outside the wedge");
         assert!(
@@ -113,7 +113,7 @@ fn de_is_independent_of_the_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| de_design(&model, &settings, &mut []).unwrap())
+            .install(|| de_design(&model, &settings, &mut ()).unwrap())
     };
     let (one, two) = (run(1), run(2));
     assert_eq!(one.k, two.k);

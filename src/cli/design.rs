@@ -93,7 +93,7 @@ pub fn run(args: Args) -> CliResult {
     };
     let mut reports = baseline_controllers(&model, wedge).map_err(Failure::runtime)?;
     let mut progress = DeProgress::new("DE", settings.generations);
-    let outcome = with_threads(args.threads, || de_design(&model, &settings, &mut [&mut progress]))?;
+    let outcome = with_threads(args.threads, || de_design(&model, &settings, &mut progress))?;
     progress.finish();
     let outcome = outcome.map_err(|e| match e {
         crate::design::DesignError::Optim(_) => Failure::input(e),

@@ -33,7 +33,7 @@ impl DeProgress {
 }
 
 impl Observer for DeProgress {
-    fn observe(&mut self, g: &GenerationReport) {
+    fn observe(&mut self, g: &GenerationReport<'_>) {
         if let Some(bar) = &self.bar {
             bar.set_position(g.generation as u64);
             if g.best_violation == 0.0 {

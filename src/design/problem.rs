@@ -101,11 +101,14 @@ impl GainProblem {
 
 /// An evaluation that failed numerically: worst possible, never NaN.
 fn failed() -> Evaluation {
-    Evaluation {
-        cost: f64::INFINITY,
-        violation: f64::INFINITY,
-        exact: true,
-    }
+    Evaluation::WORST
+}
+
+/// An infeasible gain: under the feasibility rules only its violation is
+/// ever compared, so its cost is a placeholder (finite, so that it is not
+/// mistaken for a numerical failure).
+fn infeasible(violation: f64) -> Evaluation {
+    Evaluation::constrained(0.0, violation)
 }
 
 impl Problem for GainProblem {
@@ -123,18 +126,10 @@ impl Problem for GainProblem {
             return failed();
         };
         if violation > 0.0 {
-            return Evaluation {
-                cost: f64::INFINITY,
-                violation,
-                exact: true,
-            };
+            return infeasible(violation);
         }
         match control::stability_radius(&acl, &self.e, &self.h) {
-            Ok(rc) => Evaluation {
-                cost: -rc,
-                violation: 0.0,
-                exact: true,
-            },
+            Ok(rc) => Evaluation::feasible(-rc),
             Err(_) => failed(),
         }
     }
@@ -145,13 +140,9 @@ impl Problem for GainProblem {
             return failed();
         };
         if violation > 0.0 {
-            return Evaluation {
-                cost: f64::INFINITY,
-                violation,
-                exact: true,
-            };
+            return infeasible(violation);
         }
-        if incumbent.violation == 0.0 && incumbent.cost.is_finite() {
+        if incumbent.is_feasible() {
             // Any frequency gives a lower bound on the norm; ω = 0 and the
             // poles' frequencies are where a wedge-damped loop peaks.
             let mut lower = 0.0f64;
@@ -163,20 +154,12 @@ impl Problem for GainProblem {
                     Err(_) => return failed(),
                 }
                 if lower > 0.0 && -1.0 / lower > incumbent.cost {
-                    return Evaluation {
-                        cost: -1.0 / lower,
-                        violation: 0.0,
-                        exact: false,
-                    };
+                    return Evaluation::lower_bound(-1.0 / lower, 0.0);
                 }
             }
         }
         match control::stability_radius(&acl, &self.e, &self.h) {
-            Ok(rc) => Evaluation {
-                cost: -rc,
-                violation: 0.0,
-                exact: true,
-            },
+            Ok(rc) => Evaluation::feasible(-rc),
             Err(_) => failed(),
         }
     }

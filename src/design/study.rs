@@ -6,7 +6,7 @@ use super::paper;
 use super::problem::GainProblem;
 use crate::control::{self, ControlError, Wedge};
 use crate::model::LinearModel;
-use crate::optim::{DifferentialEvolution, OptimError, Observer, Strategy};
+use crate::optim::{DifferentialEvolution, Observer, OptimError, Strategy};
 use nalgebra::DMatrix;
 use serde::Serialize;
 use thiserror::Error;
@@ -183,28 +183,28 @@ pub struct DeOutcome {
 pub fn de_design(
     model: &LinearModel,
     settings: &DeDesign,
-    observers: &mut [&mut dyn Observer],
+    observer: &mut dyn Observer,
 ) -> Result<DeOutcome, DesignError> {
     let problem = problem_for(model, settings.wedge, settings.bound);
     let de = DifferentialEvolution {
-        np: settings.np,
-        f: settings.f,
-        cr: settings.cr,
+        population_size: settings.np,
+        mutation_factor: settings.f,
+        crossover_rate: settings.cr,
         max_generations: settings.generations,
         strategy: settings.strategy,
         seed: settings.seed,
         ..DifferentialEvolution::default()
     };
-    let result = de.run(&problem, observers)?;
-    if result.best.violation > 0.0 {
+    let result = de.minimize_observed(&problem, observer)?;
+    if !result.evaluation.is_feasible() {
         return Err(DesignError::NoFeasibleGain {
-            violation: result.best.violation,
+            violation: result.evaluation.violation,
         });
     }
-    let k = problem.gain(&result.best_x);
+    let k = problem.gain(&result.x);
     let mut report = analyze(model, "DE", &k, settings.wedge)?;
     report.evaluations = Some(result.evaluations);
-    report.seconds = Some(result.seconds);
+    report.seconds = Some(result.elapsed_s);
     report.seed = Some(settings.seed);
     Ok(DeOutcome { k, report })
 }

@@ -44,7 +44,7 @@ fn time_de(model: &LinearModel, threads: usize, repeat: usize) -> Result<(f64, f
     for _ in 0..repeat.max(1) {
         let start = Instant::now();
         let out = pool
-            .install(|| de_design(model, &settings, &mut []))
+            .install(|| de_design(model, &settings, &mut ()))
             .map_err(Failure::runtime)?;
         times.push(start.elapsed().as_secs_f64());
         rc = out.report.rc;
