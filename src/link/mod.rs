@@ -1,1 +1,25 @@
-//! (module under construction)
+//! The lockstep socket link to the JSBSim host process
+//! (`scripts/jsbsim_host.py`, Python, where JSBSim lives).
+//!
+//! - [`protocol`] — the wire protocol (its normative text), message types and
+//!   the allocation-free step-packet codec;
+//! - [`host`] — spawning the host from the venv in a private socket
+//!   directory, its stderr, killing it on drop;
+//! - [`session`] — the async [`Session`]: handshake, trim, linearize, reset,
+//!   step, bench, bye, each under a timeout;
+//! - [`blocking`] — the same session behind a synchronous facade;
+//! - [`linear`] — turning a linearization into `heli::model` files;
+//! - [`error`] — [`LinkError`].
+
+pub mod blocking;
+pub mod error;
+pub mod host;
+pub mod linear;
+pub mod protocol;
+pub mod session;
+
+pub use blocking::BlockingSession;
+pub use error::{LinkError, StderrTail};
+pub use host::{Fault, FaultMode, HostConfig};
+pub use protocol::{Commands, State, TrimRequest};
+pub use session::{Session, Timeouts, TrimPoint};

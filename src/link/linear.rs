@@ -1,0 +1,151 @@
+//! From the host's linearization to `heli::model` files: the full model as
+//! the host sent it, and sub-models (the paper's longitudinal
+//! `[u w q theta a1] x [delta_coll delta_lon]`) picked out by signal name,
+//! never by position.
+
+use super::protocol::LinearizeReply;
+use crate::model::{LinearModel, ModelError, OperatingPoint};
+use serde_json::json;
+
+/// The paper's longitudinal state, in its order.
+pub const LONGITUDINAL_STATES: [&str; 5] = ["u", "w", "q", "theta", "a1"];
+/// The paper's longitudinal inputs, in its order.
+pub const LONGITUDINAL_INPUTS: [&str; 2] = ["delta_coll", "delta_lon"];
+
+/// What the model files say about where a linearization came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Provenance {
+    pub name: String,
+    /// Free text; keep it date-free so that files are reproducible.
+    pub source: String,
+    pub operating_point: OperatingPoint,
+    pub notes: Option<String>,
+}
+
+/// The full linear model of a `linearize` reply, checked by
+/// [`LinearModel`]'s own validation (shapes, units, finite numbers).
+pub fn full_model(reply: &LinearizeReply, provenance: &Provenance) -> Result<LinearModel, ModelError> {
+    let signals = |s: &[super::protocol::SignalName]| -> Vec<serde_json::Value> {
+        s.iter().map(|s| json!({"name": s.name, "unit": s.unit})).collect()
+    };
+    let mut file = json!({
+        "name": provenance.name,
+        "source": provenance.source,
+        "operating_point": provenance.operating_point,
+        "states": signals(&reply.states),
+        "inputs": signals(&reply.inputs),
+        "a": reply.a,
+        "b": reply.b,
+        "trim": {"x": reply.x_trim, "u": reply.u_trim},
+    });
+    if let Some(notes) = &provenance.notes {
+        file["notes"] = json!(notes);
+    }
+    LinearModel::from_json_str(&file.to_string())
+}
+
+/// The sub-model on the named states and inputs, in the order given (rows
+/// and columns of `a`, `b` and the trim picked out; `e`, `h` identity).
+pub fn select(model: &LinearModel, name: &str, states: &[&str], inputs: &[&str]) -> Result<LinearModel, ModelError> {
+    let find = |field: &str, have: &[crate::model::Signal], wanted: &[&str]| -> Result<Vec<usize>, ModelError> {
+        wanted
+            .iter()
+            .map(|w| {
+                have.iter().position(|s| s.name == *w).ok_or_else(|| ModelError::Field {
+                    field: field.to_string(),
+                    problem: format!(
+                        "no signal named {w:?} (have: {})",
+                        have.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", ")
+                    ),
+                })
+            })
+            .collect()
+    };
+    let si = find("states", &model.states, states)?;
+    let ui = find("inputs", &model.inputs, inputs)?;
+    let mut sub = model.clone();
+    sub.name = name.to_string();
+    sub.states = si.iter().map(|&i| model.states[i].clone()).collect();
+    sub.state_units = si.iter().map(|&i| model.state_units[i]).collect();
+    sub.inputs = ui.iter().map(|&j| model.inputs[j].clone()).collect();
+    sub.input_units = ui.iter().map(|&j| model.input_units[j]).collect();
+    sub.a = model.a.select_rows(&si).select_columns(&si);
+    sub.b = model.b.select_rows(&si).select_columns(&ui);
+    sub.e = nalgebra::DMatrix::identity(si.len(), si.len());
+    sub.h = sub.e.clone();
+    sub.e_given = false;
+    sub.h_given = false;
+    sub.trim = model.trim.as_ref().map(|t| crate::model::Trim {
+        x: si.iter().map(|&i| t.x[i]).collect(),
+        u: ui.iter().map(|&j| t.u[j]).collect(),
+    });
+    Ok(sub)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::protocol::SignalName;
+    use crate::units::SpeedUnit;
+
+    fn sig(name: &str, unit: &str) -> SignalName {
+        SignalName { name: name.into(), unit: unit.into() }
+    }
+
+    fn reply() -> LinearizeReply {
+        // a[i][j] = 10 i + j and b[i][j] = 100 + 10 i + j make every picked
+        // entry identify its source row and column.
+        let n = 3;
+        LinearizeReply {
+            states: vec![sig("u", "m/s"), sig("q", "rad/s"), sig("theta", "rad")],
+            inputs: vec![sig("delta_coll", "rad"), sig("delta_lon", "rad")],
+            a: (0..n).map(|i| (0..n).map(|j| (10 * i + j) as f64).collect()).collect(),
+            b: (0..n).map(|i| (0..2).map(|j| (100 + 10 * i + j) as f64).collect()).collect(),
+            x_trim: vec![4.0, 0.0, 0.1],
+            u_trim: vec![0.05, -0.01],
+            seconds: 0.0,
+        }
+    }
+
+    fn provenance() -> Provenance {
+        Provenance {
+            name: "t".into(),
+            source: "test".into(),
+            operating_point: OperatingPoint { speed: 10.0, unit: SpeedUnit::MilesPerHour, altitude_m: None },
+            notes: None,
+        }
+    }
+
+    #[test]
+    fn selects_rows_and_columns_by_name_in_the_order_asked() {
+        let full = full_model(&reply(), &provenance()).unwrap();
+        let sub = select(&full, "sub", &["theta", "u"], &["delta_lon"]).unwrap();
+        assert_eq!(sub.a[(0, 0)], 22.0);
+        assert_eq!(sub.a[(0, 1)], 20.0);
+        assert_eq!(sub.a[(1, 0)], 2.0);
+        assert_eq!(sub.b[(0, 0)], 121.0);
+        assert_eq!(sub.b[(1, 0)], 101.0);
+        assert_eq!(sub.trim.as_ref().unwrap().x, vec![0.1, 4.0]);
+        assert_eq!(sub.trim.as_ref().unwrap().u, vec![-0.01]);
+        // The result is a valid model file.
+        let again = LinearModel::from_json_str(&sub.to_json_string()).unwrap();
+        assert_eq!(again, sub);
+    }
+
+    #[test]
+    fn names_the_missing_signal() {
+        let full = full_model(&reply(), &provenance()).unwrap();
+        let err = select(&full, "sub", &LONGITUDINAL_STATES, &LONGITUDINAL_INPUTS).unwrap_err();
+        assert!(err.to_string().contains("\"w\""), "{err}");
+    }
+
+    #[test]
+    fn rejects_a_reply_with_bad_units_or_shapes() {
+        let mut r = reply();
+        r.states[0].unit = "knots".into();
+        assert!(full_model(&r, &provenance()).is_err());
+        let mut r = reply();
+        r.b.pop();
+        assert!(full_model(&r, &provenance()).is_err());
+    }
+}

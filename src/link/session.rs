@@ -1,0 +1,412 @@
+//! One lockstep session with the JSBSim host: the handshake, the control
+//! plane (trim, linearize, reset, bench, bye) and the per-frame step.
+//!
+//! Every exchange is one request line and one reply line, each under a
+//! timeout. After a failure that may leave the byte stream out of step (a
+//! timeout, a dead host, an I/O error) the session refuses further use
+//! rather than misread a late reply as the answer to a new request.
+//!
+//! The step is the hot path: the request is encoded into a reused buffer
+//! and sent with one write, the reply is read into a reused line buffer and
+//! parsed into a reused [`State`], so a frame allocates nothing.
+
+use super::error::{shown_line, LinkError};
+use super::host::{Host, HostConfig};
+use super::protocol::{
+    encode_step, parse_step_reply, BenchReply, ByeReply, Commands, ErrorReply, HelloReply,
+    LinearizeReply, Request, ResetReply, State, TrimReply, TrimRequest, COMMAND_FIELDS,
+    MAX_LINE_BYTES, PROTOCOL_VERSION, REQUIRED_STATE_FIELDS,
+};
+use serde::de::DeserializeOwned;
+use std::collections::BTreeMap;
+use std::process::ExitStatus;
+use std::time::Duration;
+use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
+use tokio::net::unix::{OwnedReadHalf, OwnedWriteHalf};
+use tokio::net::UnixStream;
+
+/// The client name sent in `hello`.
+pub const CLIENT_NAME: &str = concat!("heli/", env!("CARGO_PKG_VERSION"));
+
+/// How long each kind of exchange may take.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timeouts {
+    /// One step. A JSBSim frame costs tens of microseconds; seconds mean
+    /// the host is stuck.
+    pub frame: Duration,
+    /// Hello, reset, bye.
+    pub control: Duration,
+    /// Trim, linearize and bench, which do real work in the host.
+    pub work: Duration,
+}
+
+impl Default for Timeouts {
+    fn default() -> Self {
+        Timeouts {
+            frame: Duration::from_secs(2),
+            control: Duration::from_secs(10),
+            work: Duration::from_secs(120),
+        }
+    }
+}
+
+/// A trim point as the host reported it, with the commands also in packet
+/// order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrimPoint {
+    pub reply: TrimReply,
+    /// `reply.controls` in [`COMMAND_FIELDS`] order.
+    pub commands: Commands,
+}
+
+/// A connected session (the handshake is done).
+#[derive(Debug)]
+pub struct Session {
+    host: Host,
+    reader: BufReader<OwnedReadHalf>,
+    writer: OwnedWriteHalf,
+    info: HelloReply,
+    timeouts: Timeouts,
+    out: Vec<u8>,
+    line: Vec<u8>,
+    state: State,
+    /// Why the session is unusable, once it is.
+    broken: Option<String>,
+}
+
+impl Session {
+    /// Starts the host, connects and says hello. The host is checked to
+    /// speak [`PROTOCOL_VERSION`], to step at `config.dt_s` and to send the
+    /// required state fields and exactly the [`COMMAND_FIELDS`].
+    pub async fn connect(config: &HostConfig, timeouts: Timeouts) -> Result<Session, LinkError> {
+        let mut host = Host::spawn(config).await?;
+        let stream = match UnixStream::connect(host.socket()).await {
+            Ok(s) => s,
+            Err(source) => {
+                // Refused often means the host died right after LISTENING.
+                return Err(match host.wait_exit(Duration::from_millis(200)).await {
+                    Some(_) => host.exit_error("connect").await,
+                    None => LinkError::Io { op: "connect", source },
+                });
+            }
+        };
+        let (read, writer) = stream.into_split();
+        let mut session = Session {
+            host,
+            reader: BufReader::with_capacity(64 * 1024, read),
+            writer,
+            info: HelloReply {
+                protocol: 0,
+                jsbsim: String::new(),
+                aircraft: String::new(),
+                dt_s: 0.0,
+                state_fields: Vec::new(),
+                command_fields: Vec::new(),
+                command_limits: Vec::new(),
+            },
+            timeouts,
+            out: Vec::with_capacity(256),
+            line: Vec::with_capacity(4096),
+            state: State::with_fields(0),
+            broken: None,
+        };
+        let hello: HelloReply = session
+            .call(
+                &Request::Hello {
+                    protocol: PROTOCOL_VERSION,
+                    client: CLIENT_NAME,
+                },
+                timeouts.control,
+            )
+            .await?;
+        check_hello(&hello, config.dt_s)?;
+        session.state = State::with_fields(hello.state_fields.len());
+        session.info = hello;
+        Ok(session)
+    }
+
+    /// What the host announced in `hello`.
+    pub fn info(&self) -> &HelloReply {
+        &self.info
+    }
+
+    /// Index of a state field (e.g. `"theta_rad"`) in [`State::x`].
+    pub fn state_index(&self, name: &str) -> Option<usize> {
+        self.info.state_fields.iter().position(|f| f == name)
+    }
+
+    /// The host's last stderr lines (diagnostics, e.g. trim progress).
+    pub fn stderr_tail(&self) -> super::error::StderrTail {
+        self.host.stderr_tail()
+    }
+
+    /// Trims the aircraft; the trim becomes the host's operating point.
+    pub async fn trim(&mut self, request: &TrimRequest) -> Result<TrimPoint, LinkError> {
+        let reply: TrimReply = self.call(&Request::Trim(request), self.timeouts.work).await?;
+        let mut commands = [0.0; 4];
+        for (slot, name) in commands.iter_mut().zip(COMMAND_FIELDS) {
+            *slot = *reply.controls.get(name).ok_or_else(|| LinkError::Garbage {
+                op: "trim",
+                problem: format!("`controls` has no {name}"),
+                line: shown_line(&self.line),
+            })?;
+        }
+        self.check_state_len("trim", reply.state.len())?;
+        Ok(TrimPoint { reply, commands })
+    }
+
+    /// Linearizes about the current trim.
+    pub async fn linearize(&mut self) -> Result<LinearizeReply, LinkError> {
+        self.call(&Request::Linearize, self.timeouts.work).await
+    }
+
+    /// Resets to the trim plus `offsets` (state field name, value), with
+    /// the trim controls or `controls`; the frame counter restarts at 0.
+    pub async fn reset(
+        &mut self,
+        offsets: &[(&str, f64)],
+        controls: Option<&Commands>,
+    ) -> Result<&State, LinkError> {
+        let request = Request::Reset {
+            offsets: offsets.iter().copied().collect(),
+            controls: controls.map(|c| COMMAND_FIELDS.iter().copied().zip(c.iter().copied()).collect::<BTreeMap<_, _>>()),
+        };
+        let reply: ResetReply = self.call(&request, self.timeouts.control).await?;
+        self.check_state_len("reset", reply.state.len())?;
+        if reply.k != 0 {
+            return Err(LinkError::Garbage {
+                op: "reset",
+                problem: format!("frame counter is {}, expected 0", reply.k),
+                line: shown_line(&self.line),
+            });
+        }
+        self.state.k = 0;
+        self.state.t_s = reply.t_s;
+        self.state.x.copy_from_slice(&reply.state);
+        Ok(&self.state)
+    }
+
+    /// Advances one frame: sends the commands for frame `k` (the frame
+    /// whose state the caller has) and returns the state of frame `k + 1`.
+    /// Commands are saturated to the host's `command_limits` (the protocol
+    /// puts saturation on the client); a non-finite command is an error.
+    pub async fn step(&mut self, k: u64, commands: &Commands) -> Result<&State, LinkError> {
+        const OP: &str = "step";
+        self.usable()?;
+        let mut sent = *commands;
+        for (c, [lo, hi]) in sent.iter_mut().zip(&self.info.command_limits) {
+            // NaN passes through `clamp` and is rejected by the encoder.
+            *c = c.clamp(*lo, *hi);
+        }
+        encode_step(&mut self.out, k, &sent).map_err(|source| LinkError::Command { op: OP, source })?;
+        self.exchange(OP, self.timeouts.frame).await?;
+        if first_byte(&self.line) == Some(b'{') {
+            return Err(self.error_reply(OP));
+        }
+        let expected = k.checked_add(1).ok_or_else(|| LinkError::Unusable("frame counter overflow".into()))?;
+        match parse_step_reply(&self.line, expected, &mut self.state) {
+            Ok(()) => Ok(&self.state),
+            Err(e) => Err(LinkError::Garbage {
+                op: OP,
+                problem: e.to_string(),
+                line: shown_line(&self.line),
+            }),
+        }
+    }
+
+    /// The bare JSBSim step rate over `steps` frames, measured in the host.
+    /// Leaves the simulation state unspecified: reset before stepping.
+    pub async fn bench(&mut self, steps: u64) -> Result<BenchReply, LinkError> {
+        self.call(&Request::Bench { steps }, self.timeouts.work).await
+    }
+
+    /// Says goodbye and waits for the host to exit; returns its status.
+    pub async fn bye(mut self) -> Result<ExitStatus, LinkError> {
+        let _: ByeReply = self.call(&Request::Bye, self.timeouts.control).await?;
+        match self.host.wait_exit(self.timeouts.control).await {
+            Some(status) => Ok(status),
+            None => Err(LinkError::Timeout {
+                op: "exit after bye",
+                after: self.timeouts.control,
+                stderr: self.host.stderr_tail(),
+            }),
+        }
+    }
+
+    /// One control-plane exchange: the reply must be `{"op": <op>, "ok": true, ...}`
+    /// or an error reply.
+    async fn call<T: DeserializeOwned>(&mut self, request: &Request<'_>, limit: Duration) -> Result<T, LinkError> {
+        let op = request.op();
+        self.usable()?;
+        self.out.clear();
+        serde_json::to_writer(&mut self.out, request).expect("requests always serialize");
+        self.out.push(b'\n');
+        self.exchange(op, limit).await?;
+        let garbage = |line: &[u8], problem: String| LinkError::Garbage {
+            op,
+            problem,
+            line: shown_line(line),
+        };
+        let value: serde_json::Value =
+            serde_json::from_slice(&self.line).map_err(|e| garbage(&self.line, e.to_string()))?;
+        match (value.get("op").and_then(|v| v.as_str()), value.get("ok").and_then(|v| v.as_bool())) {
+            (Some(o), Some(true)) if o == op => {
+                serde_json::from_value(value).map_err(|e| garbage(&self.line, e.to_string()))
+            }
+            (Some("error"), Some(false)) => Err(self.error_reply(op)),
+            _ => Err(garbage(&self.line, format!("expected {{\"op\":\"{op}\",\"ok\":true,...}}"))),
+        }
+    }
+
+    /// Sends `self.out` and reads one reply line into `self.line`, under
+    /// `limit`. Failures that desynchronize the stream break the session.
+    async fn exchange(&mut self, op: &'static str, limit: Duration) -> Result<(), LinkError> {
+        let result = match tokio::time::timeout(limit, self.send_and_read(op)).await {
+            Ok(r) => r,
+            Err(_) => Err(LinkError::Timeout {
+                op,
+                after: limit,
+                stderr: self.host.stderr_tail(),
+            }),
+        };
+        let result = match result {
+            Err(LinkError::Io { .. }) | Err(LinkError::Disconnected { .. }) => Err(self.host.exit_error(op).await),
+            other => other,
+        };
+        if let Err(e) = &result {
+            if e.breaks_link() || matches!(e, LinkError::Garbage { .. }) {
+                self.broken = Some(e.to_string());
+            }
+        }
+        result
+    }
+
+    async fn send_and_read(&mut self, op: &'static str) -> Result<(), LinkError> {
+        let io = |source| LinkError::Io { op, source };
+        self.writer.write_all(&self.out).await.map_err(io)?;
+        self.line.clear();
+        let limit = (MAX_LINE_BYTES + 1) as u64;
+        let n = (&mut self.reader).take(limit).read_until(b'\n', &mut self.line).await.map_err(io)?;
+        if n == 0 {
+            return Err(LinkError::Disconnected {
+                op,
+                stderr: self.host.stderr_tail(),
+            });
+        }
+        if self.line.last() != Some(&b'\n') {
+            // Either the 1 MiB framing limit or a line cut by EOF.
+            return Err(LinkError::Garbage {
+                op,
+                problem: format!("no line end within {} bytes", self.line.len()),
+                line: shown_line(&self.line),
+            });
+        }
+        Ok(())
+    }
+
+    fn error_reply(&self, op: &'static str) -> LinkError {
+        match serde_json::from_slice::<ErrorReply>(&self.line) {
+            Ok(e) => LinkError::Remote {
+                op,
+                code: e.code,
+                message: e.message,
+            },
+            Err(e) => LinkError::Garbage {
+                op,
+                problem: format!("not a valid error reply: {e}"),
+                line: shown_line(&self.line),
+            },
+        }
+    }
+
+    fn usable(&self) -> Result<(), LinkError> {
+        match &self.broken {
+            Some(why) => Err(LinkError::Unusable(why.clone())),
+            None => Ok(()),
+        }
+    }
+
+    fn check_state_len(&self, op: &'static str, got: usize) -> Result<(), LinkError> {
+        if got == self.info.state_fields.len() {
+            Ok(())
+        } else {
+            Err(LinkError::Garbage {
+                op,
+                problem: format!(
+                    "`state` has {got} values but hello announced {}",
+                    self.info.state_fields.len()
+                ),
+                line: shown_line(&self.line),
+            })
+        }
+    }
+}
+
+fn first_byte(line: &[u8]) -> Option<u8> {
+    line.iter().copied().find(|b| !b.is_ascii_whitespace())
+}
+
+/// Checks the handshake against what this client needs.
+fn check_hello(hello: &HelloReply, dt_s: f64) -> Result<(), LinkError> {
+    let fail = |s: String| Err(LinkError::Handshake(s));
+    if hello.protocol != PROTOCOL_VERSION {
+        return fail(format!("host protocol {}, client {PROTOCOL_VERSION}", hello.protocol));
+    }
+    if hello.dt_s != dt_s {
+        return fail(format!("host steps at dt_s = {}, requested {dt_s}", hello.dt_s));
+    }
+    let head: Vec<&str> = hello.state_fields.iter().take(REQUIRED_STATE_FIELDS.len()).map(String::as_str).collect();
+    if head != REQUIRED_STATE_FIELDS {
+        return fail(format!(
+            "state fields start {head:?}, expected {REQUIRED_STATE_FIELDS:?}"
+        ));
+    }
+    if hello.command_fields != COMMAND_FIELDS {
+        return fail(format!(
+            "command fields {:?}, expected {COMMAND_FIELDS:?}",
+            hello.command_fields
+        ));
+    }
+    if hello.command_limits.len() != COMMAND_FIELDS.len()
+        || hello.command_limits.iter().any(|[lo, hi]| !(lo.is_finite() && hi.is_finite() && lo < hi))
+    {
+        return fail(format!("command limits {:?} are not 4 finite [lo, hi] pairs", hello.command_limits));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hello() -> HelloReply {
+        HelloReply {
+            protocol: 1,
+            jsbsim: "1.3.3".into(),
+            aircraft: "xcell60".into(),
+            dt_s: 0.001,
+            state_fields: REQUIRED_STATE_FIELDS.iter().map(|s| s.to_string()).chain(["alt_m".to_string()]).collect(),
+            command_fields: COMMAND_FIELDS.iter().map(|s| s.to_string()).collect(),
+            command_limits: vec![[-0.2, 0.3]; 4],
+        }
+    }
+
+    #[test]
+    fn accepts_a_good_hello_and_names_what_is_wrong_in_a_bad_one() {
+        assert!(check_hello(&hello(), 0.001).is_ok());
+        let msg = |h: HelloReply, dt: f64| check_hello(&h, dt).unwrap_err().to_string();
+        assert!(msg(hello(), 0.002).contains("0.002"));
+        let mut h = hello();
+        h.protocol = 2;
+        assert!(msg(h, 0.001).contains("protocol 2"));
+        let mut h = hello();
+        h.state_fields.swap(0, 1);
+        assert!(msg(h, 0.001).contains("v_mps"));
+        let mut h = hello();
+        h.command_fields.pop();
+        assert!(msg(h, 0.001).contains("command fields"));
+        let mut h = hello();
+        h.command_limits[2] = [0.1, -0.1];
+        assert!(msg(h, 0.001).contains("limits"));
+    }
+}
