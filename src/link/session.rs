@@ -274,7 +274,9 @@ impl Session {
             other => other,
         };
         if let Err(e) = &result {
-            if e.breaks_link() || matches!(e, LinkError::Garbage { .. }) {
+            // A complete bad line leaves the stream in step (one reply per
+            // request); a cut one does not.
+            if e.breaks_link() || self.line.last() != Some(&b'\n') {
                 self.broken = Some(e.to_string());
             }
         }

@@ -1,0 +1,149 @@
+//! The link against the real JSBSim host (`scripts/jsbsim_host.py` in the
+//! project venv, provisioned by `heli::pyenv::ensure()`; the first run
+//! builds the venv, about a minute): handshake, reset/step, trim,
+//! linearize, and the injected faults.
+
+use heli::link::protocol::{REQUIRED_STATE_FIELDS, COMMAND_FIELDS};
+use heli::link::{BlockingSession, Fault, FaultMode, HostConfig, LinkError, Timeouts, TrimRequest};
+use heli::units::MPS_PER_MPH;
+use std::time::{Duration, Instant};
+
+/// The trim residual the task asks for (max abs body acceleration,
+/// m/s^2 and rad/s^2).
+const TRIM_RESIDUAL_TOL: f64 = 1e-6;
+
+fn config(fault: Option<Fault>) -> HostConfig {
+    let mut c = HostConfig::from_project().expect("the venv and the host script are available");
+    c.fault = fault;
+    // A hung host must still go away by itself soon after the test.
+    c.idle_timeout_s = Some(20.0);
+    c
+}
+
+fn connect(fault: Option<Fault>, timeouts: Timeouts) -> BlockingSession {
+    BlockingSession::connect(&config(fault), timeouts).unwrap_or_else(|e| panic!("connect: {e}"))
+}
+
+/// Trims at 10 mph and resets there, returning the trim commands.
+fn trimmed(s: &mut BlockingSession) -> [f64; 4] {
+    let trim = s.trim(&TrimRequest::at(10.0 * MPS_PER_MPH)).unwrap_or_else(|e| panic!("trim: {e}"));
+    s.reset(&[], None).unwrap_or_else(|e| panic!("reset: {e}"));
+    trim.commands
+}
+
+/// Steps from frame 0 up to (not including) `until`, panicking on error.
+fn step_until(s: &mut BlockingSession, c: &[f64; 4], until: u64) {
+    for k in 0..until {
+        s.step(k, c).unwrap_or_else(|e| panic!("step {k}: {e}"));
+    }
+}
+
+#[test]
+fn handshake_announces_the_protocol_fields() {
+    let s = connect(None, Timeouts::default());
+    let info = s.info();
+    assert_eq!(info.protocol, 1);
+    assert_eq!(info.dt_s, 0.001);
+    assert_eq!(info.aircraft, "xcell60");
+    assert_eq!(&info.state_fields[..10], &REQUIRED_STATE_FIELDS);
+    assert_eq!(info.command_fields, COMMAND_FIELDS);
+    let status = s.bye().unwrap();
+    assert!(status.success(), "{status}");
+}
+
+#[test]
+fn steps_advance_time_by_dt_and_trim_holds_the_state() {
+    let mut s = connect(None, Timeouts::default());
+    let trim = s.trim(&TrimRequest::at(10.0 * MPS_PER_MPH)).unwrap();
+    assert!(trim.reply.residual <= TRIM_RESIDUAL_TOL, "residual {}", trim.reply.residual);
+    let u = s.state_index("u_mps").unwrap();
+    let start = s.reset(&[("w_mps", 0.5)], None).unwrap().clone();
+    assert_eq!((start.k, start.t_s), (0, 0.0));
+    let dt = s.info().dt_s;
+    for k in 0..50 {
+        let st = s.step(k, &trim.commands).unwrap();
+        assert_eq!(st.k, k + 1);
+        // t_s = (k+1) dt as the host computes it, to rounding.
+        assert!((st.t_s - (k + 1) as f64 * dt).abs() < 1e-12, "t = {} at frame {}", st.t_s, st.k);
+        assert!(st.x.iter().all(|v| v.is_finite()));
+    }
+    // A wrong frame number is the host's bad_state, and the link survives.
+    let err = s.step(7, &trim.commands).unwrap_err();
+    assert!(matches!(err, LinkError::Remote { code: heli::link::protocol::ErrorCode::BadState, .. }), "{err}");
+    // Back at the trim with no offset, 50 ms do not move u by more than
+    // the trim residual could (|du| <= 50 ms * 1e-6 m/s^2, with margin for
+    // the rounding of the reset).
+    let x0 = s.reset(&[], None).unwrap().x[u];
+    step_until(&mut s, &trim.commands, 50);
+    let x50 = s.step(50, &trim.commands).unwrap().x[u];
+    assert!((x50 - x0).abs() < 1e-5, "u drifted from {x0} to {x50} at trim");
+}
+
+#[test]
+fn trim_at_10_mph_converges_and_linearize_has_the_announced_shape() {
+    let mut s = connect(None, Timeouts::default());
+    let trim = s.trim(&TrimRequest::at(10.0 * MPS_PER_MPH)).unwrap();
+    assert!(trim.reply.residual <= TRIM_RESIDUAL_TOL, "residual {}", trim.reply.residual);
+    assert_eq!(trim.reply.residuals.len(), 6);
+    let lin = s.linearize().unwrap();
+    let (n, m) = (lin.states.len(), lin.inputs.len());
+    assert!(n >= 9 && m == 4, "{n} states, {m} inputs");
+    assert_eq!(lin.a.len(), n);
+    assert!(lin.a.iter().all(|r| r.len() == n && r.iter().all(|v| v.is_finite())));
+    assert_eq!(lin.b.len(), n);
+    assert!(lin.b.iter().all(|r| r.len() == m && r.iter().all(|v| v.is_finite())));
+    assert_eq!((lin.x_trim.len(), lin.u_trim.len()), (n, m));
+    for name in heli::link::linear::LONGITUDINAL_STATES {
+        assert!(lin.states.iter().any(|s| s.name == name), "no state {name}");
+    }
+}
+
+#[test]
+fn an_exiting_host_is_reported_with_its_status_and_stderr() {
+    let mut s = connect(Some(Fault { mode: FaultMode::Exit, frame: 5 }), Timeouts::default());
+    let c = trimmed(&mut s);
+    step_until(&mut s, &c, 5);
+    match s.step(5, &c) {
+        Err(LinkError::HostExited { status, stderr, .. }) => {
+            assert_eq!(status.code(), Some(17));
+            assert!(stderr.0.iter().any(|l| l.contains("exit")), "{stderr}");
+        }
+        other => panic!("expected HostExited, got {other:?}"),
+    }
+    assert!(matches!(s.step(6, &c), Err(LinkError::Unusable(_))));
+}
+
+#[test]
+fn a_hanging_host_times_out_within_the_frame_timeout() {
+    let frame = Duration::from_millis(500);
+    let timeouts = Timeouts { frame, ..Timeouts::default() };
+    let mut s = connect(Some(Fault { mode: FaultMode::Hang, frame: 3 }), timeouts);
+    let c = trimmed(&mut s);
+    step_until(&mut s, &c, 3);
+    let t0 = Instant::now();
+    let err = s.step(3, &c).unwrap_err();
+    let took = t0.elapsed();
+    assert!(matches!(err, LinkError::Timeout { op: "step", after, .. } if after == frame), "{err}");
+    // The timeout fires at `frame`; the slack covers a loaded machine.
+    assert!(took < frame + Duration::from_secs(1), "took {took:?}");
+}
+
+#[test]
+fn a_garbage_reply_is_reported_with_the_line() {
+    let mut s = connect(Some(Fault { mode: FaultMode::Garbage, frame: 2 }), Timeouts::default());
+    let c = trimmed(&mut s);
+    step_until(&mut s, &c, 2);
+    match s.step(2, &c) {
+        Err(LinkError::Garbage { op: "step", line, .. }) => assert!(line.contains("not JSON"), "{line}"),
+        other => panic!("expected Garbage, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_nan_state_comes_through_as_nan() {
+    let mut s = connect(Some(Fault { mode: FaultMode::Nan, frame: 4 }), Timeouts::default());
+    let c = trimmed(&mut s);
+    step_until(&mut s, &c, 4);
+    assert!(s.step(4, &c).unwrap().x.iter().all(|v| v.is_nan()));
+    assert!(s.step(5, &c).unwrap().x.iter().all(|v| v.is_nan()));
+}
