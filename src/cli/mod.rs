@@ -6,7 +6,9 @@
 //! gain of the wrong shape) exit 2, runtime failures (a host that died, a
 //! numerical failure) exit 3, and a check that ran but failed exits 1.
 
+mod bench;
 mod setup;
+mod trim;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -27,6 +29,14 @@ impl Failure {
     pub fn runtime(e: impl Into<anyhow::Error>) -> Self {
         Failure::Runtime(e.into())
     }
+    /// A link failure: input when the host refused a value we were given.
+    pub fn link(e: crate::link::LinkError) -> Self {
+        if e.is_bad_input() {
+            Failure::input(e)
+        } else {
+            Failure::runtime(e)
+        }
+    }
 }
 
 /// What every subcommand returns.
@@ -43,6 +53,10 @@ struct Cli {
 enum Command {
     /// Create or check the project's Python environment (.venv/, JSBSim).
     Setup(setup::Args),
+    /// Trim and linearize the JSBSim plant at a list of speeds; write the linear models.
+    Trim(trim::Args),
+    /// Timing benchmarks (`bench link`).
+    Bench(bench::Args),
 }
 
 /// Parses the command line, runs the subcommand and returns its exit code.
@@ -50,6 +64,8 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Setup(args) => setup::run(args),
+        Command::Trim(args) => trim::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     match result {
         Ok(code) => code,

@@ -108,6 +108,18 @@ pub(crate) fn shown_line(line: &[u8]) -> String {
 }
 
 impl LinkError {
+    /// Whether the host refused a value that came from the user (a speed
+    /// outside its range, a bad offset name), as opposed to a failure.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            LinkError::Remote {
+                code: ErrorCode::OutOfRange | ErrorCode::BadRequest,
+                ..
+            }
+        )
+    }
+
     /// Whether the byte stream may be out of step after this error, so the
     /// session must not be used again (a late reply would be read as the
     /// answer to the next request).

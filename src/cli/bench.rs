@@ -1,0 +1,123 @@
+//! `heli bench`: timing benchmarks, one subcommand each. `bench link`
+//! measures the lockstep frame rate through the real JSBSim host against
+//! the bare JSBSim step rate the host measures itself.
+
+use super::{CliResult, Failure};
+use crate::link::protocol::{encode_step, parse_step_reply, State};
+use crate::link::{BlockingSession, HostConfig, Timeouts, TrimRequest};
+use crate::units::MPS_PER_MPH;
+use serde::Serialize;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    what: What,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum What {
+    /// Lockstep frames/s through the JSBSim host vs. the bare JSBSim step rate.
+    Link(LinkArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct LinkArgs {
+    /// Timed lockstep frames (and bare steps in the host).
+    #[arg(long, default_value_t = 20_000)]
+    frames: u64,
+    /// Print the figures as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: Args) -> CliResult {
+    match args.what {
+        What::Link(a) => link(a),
+    }
+}
+
+/// The trim speed of the benchmark: the paper's nominal 10 mph.
+const BENCH_SPEED_MPS: f64 = 10.0 * MPS_PER_MPH;
+/// Untimed frames first, so that start-up effects (caches, the host's first
+/// replies) stay out of the figure.
+const WARMUP_FRAMES: u64 = 500;
+
+#[derive(Debug, Serialize)]
+struct LinkFigures {
+    frames: u64,
+    lockstep_frames_per_s: f64,
+    lockstep_us_per_frame: f64,
+    bare_steps_per_s: f64,
+    /// Lockstep rate over bare rate.
+    ratio: f64,
+    /// Encoding a step request and parsing a reply of the host's size, in
+    /// this process alone: the Rust side's share of a frame.
+    codec_us_per_frame: f64,
+    trim_seconds: f64,
+}
+
+fn link(args: LinkArgs) -> CliResult {
+    if args.frames == 0 {
+        return Err(Failure::input(anyhow::anyhow!("--frames must be at least 1")));
+    }
+    let config = HostConfig::from_project().map_err(Failure::runtime)?;
+    let mut s = BlockingSession::connect(&config, Timeouts::default()).map_err(Failure::link)?;
+    let trim = s.trim(&TrimRequest::at(BENCH_SPEED_MPS)).map_err(Failure::link)?;
+    let c = trim.commands;
+
+    s.reset(&[], None).map_err(Failure::link)?;
+    for k in 0..WARMUP_FRAMES {
+        s.step(k, &c).map_err(Failure::link)?;
+    }
+    let t0 = Instant::now();
+    for k in WARMUP_FRAMES..WARMUP_FRAMES + args.frames {
+        s.step(k, &c).map_err(Failure::link)?;
+    }
+    let lockstep_s = t0.elapsed().as_secs_f64();
+    let state = s.step(WARMUP_FRAMES + args.frames, &c).map_err(Failure::link)?.clone();
+
+    let bare = s.bench(args.frames).map_err(Failure::link)?;
+    s.bye().map_err(Failure::link)?;
+
+    let lockstep_frames_per_s = args.frames as f64 / lockstep_s;
+    let figures = LinkFigures {
+        frames: args.frames,
+        lockstep_frames_per_s,
+        lockstep_us_per_frame: 1e6 * lockstep_s / args.frames as f64,
+        bare_steps_per_s: bare.steps_per_s,
+        ratio: lockstep_frames_per_s / bare.steps_per_s,
+        codec_us_per_frame: codec_us_per_frame(&state, &c, args.frames)?,
+        trim_seconds: trim.reply.seconds,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&figures).expect("figures serialize"));
+    } else {
+        println!("lockstep through the host: {:.0} frames/s ({:.1} us/frame, {} frames at the 10 mph trim)",
+            figures.lockstep_frames_per_s, figures.lockstep_us_per_frame, figures.frames);
+        println!("bare JSBSim in the host:   {:.0} steps/s", figures.bare_steps_per_s);
+        println!("ratio lockstep/bare:       {:.3}", figures.ratio);
+        println!("Rust codec per frame:      {:.2} us (encode request + parse reply)", figures.codec_us_per_frame);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Times the Rust side of a frame without the socket: encode a request and
+/// parse a reply written the way the host writes it (17 significant digits).
+fn codec_us_per_frame(state: &State, c: &[f64; 4], frames: u64) -> Result<f64, Failure> {
+    let mut reply = format!("[\"S\",{},{:.16e}", state.k, state.t_s);
+    for v in &state.x {
+        reply.push_str(&format!(",{v:.16e}"));
+    }
+    reply.push_str("]\n");
+    let mut out = Vec::with_capacity(256);
+    let mut parsed = State::with_fields(state.x.len());
+    let t0 = Instant::now();
+    for _ in 0..frames {
+        // Checked every time: a silently failing parse would time as fast.
+        encode_step(&mut out, state.k, std::hint::black_box(c)).map_err(Failure::runtime)?;
+        parse_step_reply(std::hint::black_box(reply.as_bytes()), state.k, &mut parsed).map_err(Failure::runtime)?;
+    }
+    Ok(1e6 * t0.elapsed().as_secs_f64() / frames as f64)
+}
