@@ -24,18 +24,21 @@ fn connect(fault: Option<Fault>, timeouts: Timeouts) -> BlockingSession {
     BlockingSession::connect(&config(fault), timeouts).unwrap_or_else(|e| panic!("connect: {e}"))
 }
 
-/// Trims at 10 mph and resets there, returning the trim commands.
-fn trimmed(s: &mut BlockingSession) -> [f64; 4] {
-    let trim = s.trim(&TrimRequest::at(10.0 * MPS_PER_MPH)).unwrap_or_else(|e| panic!("trim: {e}"));
-    s.reset(&[], None).unwrap_or_else(|e| panic!("reset: {e}"));
-    trim.commands
-}
-
 /// Steps from frame 0 up to (not including) `until`, panicking on error.
 fn step_until(s: &mut BlockingSession, c: &[f64; 4], until: u64) {
     for k in 0..until {
         s.step(k, c).unwrap_or_else(|e| panic!("step {k}: {e}"));
     }
+}
+
+/// A host with `mode` armed at `frame`, trimmed at 10 mph, reset, and
+/// stepped up to that frame; returns it with the trim commands.
+fn armed(mode: FaultMode, frame: u64, timeouts: Timeouts) -> (BlockingSession, [f64; 4]) {
+    let mut s = connect(Some(Fault { mode, frame }), timeouts);
+    let trim = s.trim(&TrimRequest::at(10.0 * MPS_PER_MPH)).unwrap_or_else(|e| panic!("trim: {e}"));
+    s.reset(&[], None).unwrap_or_else(|e| panic!("reset: {e}"));
+    step_until(&mut s, &trim.commands, frame);
+    (s, trim.commands)
 }
 
 #[test]
@@ -100,9 +103,7 @@ fn trim_at_10_mph_converges_and_linearize_has_the_announced_shape() {
 
 #[test]
 fn an_exiting_host_is_reported_with_its_status_and_stderr() {
-    let mut s = connect(Some(Fault { mode: FaultMode::Exit, frame: 5 }), Timeouts::default());
-    let c = trimmed(&mut s);
-    step_until(&mut s, &c, 5);
+    let (mut s, c) = armed(FaultMode::Exit, 5, Timeouts::default());
     match s.step(5, &c) {
         Err(LinkError::HostExited { status, stderr, .. }) => {
             assert_eq!(status.code(), Some(17));
@@ -117,9 +118,7 @@ fn an_exiting_host_is_reported_with_its_status_and_stderr() {
 fn a_hanging_host_times_out_within_the_frame_timeout() {
     let frame = Duration::from_millis(500);
     let timeouts = Timeouts { frame, ..Timeouts::default() };
-    let mut s = connect(Some(Fault { mode: FaultMode::Hang, frame: 3 }), timeouts);
-    let c = trimmed(&mut s);
-    step_until(&mut s, &c, 3);
+    let (mut s, c) = armed(FaultMode::Hang, 3, timeouts);
     let t0 = Instant::now();
     let err = s.step(3, &c).unwrap_err();
     let took = t0.elapsed();
@@ -130,20 +129,36 @@ fn a_hanging_host_times_out_within_the_frame_timeout() {
 
 #[test]
 fn a_garbage_reply_is_reported_with_the_line() {
-    let mut s = connect(Some(Fault { mode: FaultMode::Garbage, frame: 2 }), Timeouts::default());
-    let c = trimmed(&mut s);
-    step_until(&mut s, &c, 2);
+    let (mut s, c) = armed(FaultMode::Garbage, 2, Timeouts::default());
     match s.step(2, &c) {
         Err(LinkError::Garbage { op: "step", line, .. }) => assert!(line.contains("not JSON"), "{line}"),
         other => panic!("expected Garbage, got {other:?}"),
     }
+    // One complete bad line leaves the stream in step: after a reset the
+    // session carries on (the fault fires at frame 2 only once it is reached).
+    s.reset(&[], None).unwrap();
+    assert_eq!(s.step(0, &c).unwrap().k, 1);
 }
 
 #[test]
 fn a_nan_state_comes_through_as_nan() {
-    let mut s = connect(Some(Fault { mode: FaultMode::Nan, frame: 4 }), Timeouts::default());
-    let c = trimmed(&mut s);
-    step_until(&mut s, &c, 4);
+    let (mut s, c) = armed(FaultMode::Nan, 4, Timeouts::default());
     assert!(s.step(4, &c).unwrap().x.iter().all(|v| v.is_nan()));
     assert!(s.step(5, &c).unwrap().x.iter().all(|v| v.is_nan()));
+}
+
+#[test]
+fn a_host_that_dies_at_start_up_is_reported_with_its_stderr() {
+    let mut c = config(None);
+    c.aircraft = "no_such_aircraft".into();
+    match BlockingSession::connect(&c, Timeouts::default()) {
+        Err(LinkError::HostExited { op: "start-up", status, stderr }) => {
+            assert!(!status.success());
+            assert!(!stderr.0.is_empty(), "the host said nothing on stderr");
+        }
+        other => panic!("expected HostExited at start-up, got {other:?}"),
+    }
+    let mut c = config(None);
+    c.script = c.script.with_file_name("no_such_host.py");
+    assert!(matches!(BlockingSession::connect(&c, Timeouts::default()), Err(LinkError::NoScript(_))));
 }

@@ -355,9 +355,9 @@ pub fn encode_step(buf: &mut Vec<u8>, k: u64, commands: &Commands) -> Result<(),
     }
     buf.clear();
     // Writing into a Vec cannot fail.
-    let _ = write!(
+    let _ = writeln!(
         buf,
-        "[\"s\",{k},{:?},{:?},{:?},{:?}]\n",
+        "[\"s\",{k},{:?},{:?},{:?},{:?}]",
         commands[0], commands[1], commands[2], commands[3]
     );
     Ok(())
