@@ -21,9 +21,19 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn trim_json_lists_each_speed_and_writes_loadable_models() {
     let dir = tempfile::tempdir().unwrap();
-    let out = heli(&["trim", "--speeds", "4,10", "--unit", "mph", "--json", "--out-dir", dir.path().to_str().unwrap()]);
+    let out = heli(&[
+        "trim",
+        "--speeds",
+        "4,10",
+        "--unit",
+        "mph",
+        "--json",
+        "--out-dir",
+        dir.path().to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is exactly one JSON document");
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("stdout is exactly one JSON document");
     let trims = v["trims"].as_array().unwrap();
     assert_eq!(trims.len(), 2);
     for (t, speed) in trims.iter().zip([4.0, 10.0]) {
@@ -31,7 +41,12 @@ fn trim_json_lists_each_speed_and_writes_loadable_models() {
         assert_eq!(t["unit"], "mph");
         assert!((t["speed_mps"].as_f64().unwrap() - speed * 0.44704).abs() < 1e-12);
         assert!(t["residual"].as_f64().unwrap() <= TRIM_RESIDUAL_TOL, "{t}");
-        for key in ["delta_coll_rad", "delta_lon_rad", "delta_lat_rad", "delta_ped_rad"] {
+        for key in [
+            "delta_coll_rad",
+            "delta_lon_rad",
+            "delta_lat_rad",
+            "delta_ped_rad",
+        ] {
             assert!(t["controls"][key].is_f64(), "{key} in {t}");
         }
         assert!(t["theta_rad"].is_f64() && t["phi_rad"].is_f64());
@@ -41,11 +56,18 @@ fn trim_json_lists_each_speed_and_writes_loadable_models() {
         assert_eq!(names, ["u", "w", "q", "theta", "a1"]);
         assert_eq!(model.m(), 2);
         assert_eq!(model.operating_point.speed, speed);
-        assert!(model.source.contains("JSBSim") && model.source.contains("xcell60"), "{}", model.source);
+        assert!(
+            model.source.contains("JSBSim") && model.source.contains("xcell60"),
+            "{}",
+            model.source
+        );
         let full = LinearModel::load(t["full_model_file"].as_str().unwrap()).unwrap();
         assert!(full.n() > 5 && full.m() == 4);
         // The longitudinal model is the full one's sub-matrix, by name.
-        let (i, j) = (full.state_index("theta").unwrap(), full.state_index("q").unwrap());
+        let (i, j) = (
+            full.state_index("theta").unwrap(),
+            full.state_index("q").unwrap(),
+        );
         assert_eq!(model.a[(3, 2)], full.a[(i, j)]);
     }
     assert!(dir.path().join("jsbsim-10mph.json").is_file());
@@ -68,7 +90,9 @@ fn trim_rejects_bad_input_with_exit_2() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
         let msg = stderr(&out);
         // One message: ours, or clap's for a flag value it parses itself.
-        let errors = msg.lines().filter(|l| l.starts_with("heli: error") || l.starts_with("error:"));
+        let errors = msg
+            .lines()
+            .filter(|l| l.starts_with("heli: error") || l.starts_with("error:"));
         assert_eq!(errors.count(), 1, "{msg}");
     }
 }
@@ -79,7 +103,12 @@ fn bench_link_reports_positive_rates() {
     assert!(out.status.success(), "{}", stderr(&out));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["frames"], 300);
-    for key in ["lockstep_frames_per_s", "bare_steps_per_s", "ratio", "codec_us_per_frame"] {
+    for key in [
+        "lockstep_frames_per_s",
+        "bare_steps_per_s",
+        "ratio",
+        "codec_us_per_frame",
+    ] {
         let x = v[key].as_f64().unwrap_or_else(|| panic!("{key} in {v}"));
         assert!(x.is_finite() && x > 0.0, "{key} = {x}");
     }

@@ -3,7 +3,7 @@
 //! builds the venv, about a minute): handshake, reset/step, trim,
 //! linearize, and the injected faults.
 
-use heli::link::protocol::{REQUIRED_STATE_FIELDS, COMMAND_FIELDS};
+use heli::link::protocol::{COMMAND_FIELDS, REQUIRED_STATE_FIELDS};
 use heli::link::{BlockingSession, Fault, FaultMode, HostConfig, LinkError, Timeouts, TrimRequest};
 use heli::units::MPS_PER_MPH;
 use std::time::{Duration, Instant};
@@ -35,7 +35,9 @@ fn step_until(s: &mut BlockingSession, c: &[f64; 4], until: u64) {
 /// stepped up to that frame; returns it with the trim commands.
 fn armed(mode: FaultMode, frame: u64, timeouts: Timeouts) -> (BlockingSession, [f64; 4]) {
     let mut s = connect(Some(Fault { mode, frame }), timeouts);
-    let trim = s.trim(&TrimRequest::at(10.0 * MPS_PER_MPH)).unwrap_or_else(|e| panic!("trim: {e}"));
+    let trim = s
+        .trim(&TrimRequest::at(10.0 * MPS_PER_MPH))
+        .unwrap_or_else(|e| panic!("trim: {e}"));
     s.reset(&[], None).unwrap_or_else(|e| panic!("reset: {e}"));
     step_until(&mut s, &trim.commands, frame);
     (s, trim.commands)
@@ -58,7 +60,11 @@ fn handshake_announces_the_protocol_fields() {
 fn steps_advance_time_by_dt_and_trim_holds_the_state() {
     let mut s = connect(None, Timeouts::default());
     let trim = s.trim(&TrimRequest::at(10.0 * MPS_PER_MPH)).unwrap();
-    assert!(trim.reply.residual <= TRIM_RESIDUAL_TOL, "residual {}", trim.reply.residual);
+    assert!(
+        trim.reply.residual <= TRIM_RESIDUAL_TOL,
+        "residual {}",
+        trim.reply.residual
+    );
     let u = s.state_index("u_mps").unwrap();
     let start = s.reset(&[("w_mps", 0.5)], None).unwrap().clone();
     assert_eq!((start.k, start.t_s), (0, 0.0));
@@ -67,34 +73,61 @@ fn steps_advance_time_by_dt_and_trim_holds_the_state() {
         let st = s.step(k, &trim.commands).unwrap();
         assert_eq!(st.k, k + 1);
         // t_s = (k+1) dt as the host computes it, to rounding.
-        assert!((st.t_s - (k + 1) as f64 * dt).abs() < 1e-12, "t = {} at frame {}", st.t_s, st.k);
+        assert!(
+            (st.t_s - (k + 1) as f64 * dt).abs() < 1e-12,
+            "t = {} at frame {}",
+            st.t_s,
+            st.k
+        );
         assert!(st.x.iter().all(|v| v.is_finite()));
     }
     // A wrong frame number is the host's bad_state, and the link survives.
     let err = s.step(7, &trim.commands).unwrap_err();
-    assert!(matches!(err, LinkError::Remote { code: heli::link::protocol::ErrorCode::BadState, .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            LinkError::Remote {
+                code: heli::link::protocol::ErrorCode::BadState,
+                ..
+            }
+        ),
+        "{err}"
+    );
     // Back at the trim with no offset, 50 ms do not move u by more than
     // the trim residual could (|du| <= 50 ms * 1e-6 m/s^2, with margin for
     // the rounding of the reset).
     let x0 = s.reset(&[], None).unwrap().x[u];
     step_until(&mut s, &trim.commands, 50);
     let x50 = s.step(50, &trim.commands).unwrap().x[u];
-    assert!((x50 - x0).abs() < 1e-5, "u drifted from {x0} to {x50} at trim");
+    assert!(
+        (x50 - x0).abs() < 1e-5,
+        "u drifted from {x0} to {x50} at trim"
+    );
 }
 
 #[test]
 fn trim_at_10_mph_converges_and_linearize_has_the_announced_shape() {
     let mut s = connect(None, Timeouts::default());
     let trim = s.trim(&TrimRequest::at(10.0 * MPS_PER_MPH)).unwrap();
-    assert!(trim.reply.residual <= TRIM_RESIDUAL_TOL, "residual {}", trim.reply.residual);
+    assert!(
+        trim.reply.residual <= TRIM_RESIDUAL_TOL,
+        "residual {}",
+        trim.reply.residual
+    );
     assert_eq!(trim.reply.residuals.len(), 6);
     let lin = s.linearize().unwrap();
     let (n, m) = (lin.states.len(), lin.inputs.len());
     assert!(n >= 9 && m == 4, "{n} states, {m} inputs");
     assert_eq!(lin.a.len(), n);
-    assert!(lin.a.iter().all(|r| r.len() == n && r.iter().all(|v| v.is_finite())));
+    assert!(lin
+        .a
+        .iter()
+        .all(|r| r.len() == n && r.iter().all(|v| v.is_finite())));
     assert_eq!(lin.b.len(), n);
-    assert!(lin.b.iter().all(|r| r.len() == m && r.iter().all(|v| v.is_finite())));
+    assert!(lin
+        .b
+        .iter()
+        .all(|r| r.len() == m && r.iter().all(|v| v.is_finite())));
     assert_eq!((lin.x_trim.len(), lin.u_trim.len()), (n, m));
     for name in heli::link::linear::LONGITUDINAL_STATES {
         assert!(lin.states.iter().any(|s| s.name == name), "no state {name}");
@@ -117,12 +150,18 @@ fn an_exiting_host_is_reported_with_its_status_and_stderr() {
 #[test]
 fn a_hanging_host_times_out_within_the_frame_timeout() {
     let frame = Duration::from_millis(500);
-    let timeouts = Timeouts { frame, ..Timeouts::default() };
+    let timeouts = Timeouts {
+        frame,
+        ..Timeouts::default()
+    };
     let (mut s, c) = armed(FaultMode::Hang, 3, timeouts);
     let t0 = Instant::now();
     let err = s.step(3, &c).unwrap_err();
     let took = t0.elapsed();
-    assert!(matches!(err, LinkError::Timeout { op: "step", after, .. } if after == frame), "{err}");
+    assert!(
+        matches!(err, LinkError::Timeout { op: "step", after, .. } if after == frame),
+        "{err}"
+    );
     // The timeout fires at `frame`; the slack covers a loaded machine.
     assert!(took < frame + Duration::from_secs(1), "took {took:?}");
 }
@@ -131,7 +170,9 @@ fn a_hanging_host_times_out_within_the_frame_timeout() {
 fn a_garbage_reply_is_reported_with_the_line() {
     let (mut s, c) = armed(FaultMode::Garbage, 2, Timeouts::default());
     match s.step(2, &c) {
-        Err(LinkError::Garbage { op: "step", line, .. }) => assert!(line.contains("not JSON"), "{line}"),
+        Err(LinkError::Garbage {
+            op: "step", line, ..
+        }) => assert!(line.contains("not JSON"), "{line}"),
         other => panic!("expected Garbage, got {other:?}"),
     }
     // One complete bad line leaves the stream in step: after a reset the
@@ -152,7 +193,11 @@ fn a_host_that_dies_at_start_up_is_reported_with_its_stderr() {
     let mut c = config(None);
     c.aircraft = "no_such_aircraft".into();
     match BlockingSession::connect(&c, Timeouts::default()) {
-        Err(LinkError::HostExited { op: "start-up", status, stderr }) => {
+        Err(LinkError::HostExited {
+            op: "start-up",
+            status,
+            stderr,
+        }) => {
             assert!(!status.success());
             assert!(!stderr.0.is_empty(), "the host said nothing on stderr");
         }
@@ -160,5 +205,8 @@ fn a_host_that_dies_at_start_up_is_reported_with_its_stderr() {
     }
     let mut c = config(None);
     c.script = c.script.with_file_name("no_such_host.py");
-    assert!(matches!(BlockingSession::connect(&c, Timeouts::default()), Err(LinkError::NoScript(_))));
+    assert!(matches!(
+        BlockingSession::connect(&c, Timeouts::default()),
+        Err(LinkError::NoScript(_))
+    ));
 }

@@ -60,11 +60,15 @@ struct LinkFigures {
 
 fn link(args: LinkArgs) -> CliResult {
     if args.frames == 0 {
-        return Err(Failure::input(anyhow::anyhow!("--frames must be at least 1")));
+        return Err(Failure::input(anyhow::anyhow!(
+            "--frames must be at least 1"
+        )));
     }
     let config = HostConfig::from_project().map_err(Failure::runtime)?;
     let mut s = BlockingSession::connect(&config, Timeouts::default()).map_err(Failure::link)?;
-    let trim = s.trim(&TrimRequest::at(BENCH_SPEED_MPS)).map_err(Failure::link)?;
+    let trim = s
+        .trim(&TrimRequest::at(BENCH_SPEED_MPS))
+        .map_err(Failure::link)?;
     let c = trim.commands;
 
     s.reset(&[], None).map_err(Failure::link)?;
@@ -76,7 +80,10 @@ fn link(args: LinkArgs) -> CliResult {
         s.step(k, &c).map_err(Failure::link)?;
     }
     let lockstep_s = t0.elapsed().as_secs_f64();
-    let state = s.step(WARMUP_FRAMES + args.frames, &c).map_err(Failure::link)?.clone();
+    let state = s
+        .step(WARMUP_FRAMES + args.frames, &c)
+        .map_err(Failure::link)?
+        .clone();
 
     let bare = s.bench(args.frames).map_err(Failure::link)?;
     s.bye().map_err(Failure::link)?;
@@ -92,13 +99,22 @@ fn link(args: LinkArgs) -> CliResult {
         trim_seconds: trim.reply.seconds,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&figures).expect("figures serialize"));
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&figures).expect("figures serialize")
+        );
     } else {
         println!("lockstep through the host: {:.0} frames/s ({:.1} us/frame, {} frames at the 10 mph trim)",
             figures.lockstep_frames_per_s, figures.lockstep_us_per_frame, figures.frames);
-        println!("bare JSBSim in the host:   {:.0} steps/s", figures.bare_steps_per_s);
+        println!(
+            "bare JSBSim in the host:   {:.0} steps/s",
+            figures.bare_steps_per_s
+        );
         println!("ratio lockstep/bare:       {:.3}", figures.ratio);
-        println!("Rust codec per frame:      {:.2} us (encode request + parse reply)", figures.codec_us_per_frame);
+        println!(
+            "Rust codec per frame:      {:.2} us (encode request + parse reply)",
+            figures.codec_us_per_frame
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -117,7 +133,8 @@ fn codec_us_per_frame(state: &State, c: &[f64; 4], frames: u64) -> Result<f64, F
     for _ in 0..frames {
         // Checked every time: a silently failing parse would time as fast.
         encode_step(&mut out, state.k, std::hint::black_box(c)).map_err(Failure::runtime)?;
-        parse_step_reply(std::hint::black_box(reply.as_bytes()), state.k, &mut parsed).map_err(Failure::runtime)?;
+        parse_step_reply(std::hint::black_box(reply.as_bytes()), state.k, &mut parsed)
+            .map_err(Failure::runtime)?;
     }
     Ok(1e6 * t0.elapsed().as_secs_f64() / frames as f64)
 }

@@ -77,10 +77,16 @@ pub fn run(args: Args) -> CliResult {
         return Err(Failure::input(anyhow::anyhow!("speed {bad} is negative")));
     }
     if !(args.dt.is_finite() && args.dt > 0.0) {
-        return Err(Failure::input(anyhow::anyhow!("--dt {} must be a positive number of seconds", args.dt)));
+        return Err(Failure::input(anyhow::anyhow!(
+            "--dt {} must be a positive number of seconds",
+            args.dt
+        )));
     }
     if !args.altitude_m.is_finite() {
-        return Err(Failure::input(anyhow::anyhow!("--altitude-m {} is not finite", args.altitude_m)));
+        return Err(Failure::input(anyhow::anyhow!(
+            "--altitude-m {} is not finite",
+            args.altitude_m
+        )));
     }
     let out_dir = args
         .out_dir
@@ -92,7 +98,8 @@ pub fn run(args: Args) -> CliResult {
 
     let mut config = HostConfig::from_project().map_err(Failure::runtime)?;
     config.dt_s = args.dt;
-    let mut session = BlockingSession::connect(&config, Timeouts::default()).map_err(Failure::link)?;
+    let mut session =
+        BlockingSession::connect(&config, Timeouts::default()).map_err(Failure::link)?;
     let mut rows = Vec::with_capacity(speeds.len());
     for speed in &speeds {
         let row = trim_one(&mut session, *speed, &args, &out_dir)?;
@@ -103,14 +110,20 @@ pub fn run(args: Args) -> CliResult {
     }
     session.bye().map_err(Failure::link)?;
     if args.json {
-        let text = serde_json::to_string_pretty(&Summary { trims: rows }).expect("the summary serializes");
+        let text =
+            serde_json::to_string_pretty(&Summary { trims: rows }).expect("the summary serializes");
         println!("{text}");
     }
     Ok(ExitCode::SUCCESS)
 }
 
 /// Trims and linearizes at one speed and writes its two model files.
-fn trim_one(session: &mut BlockingSession, speed: Speed, args: &Args, out_dir: &Path) -> Result<TrimRow, Failure> {
+fn trim_one(
+    session: &mut BlockingSession,
+    speed: Speed,
+    args: &Args,
+    out_dir: &Path,
+) -> Result<TrimRow, Failure> {
     let t0 = Instant::now();
     let request = TrimRequest {
         altitude_m: Some(args.altitude_m),
@@ -140,9 +153,12 @@ fn trim_one(session: &mut BlockingSession, speed: Speed, args: &Args, out_dir: &
                 .to_string(),
         ),
     };
-    let bad_model = |e: crate::model::ModelError| Failure::runtime(anyhow::anyhow!("the host's linearization at {speed}: {e}"));
+    let bad_model = |e: crate::model::ModelError| {
+        Failure::runtime(anyhow::anyhow!("the host's linearization at {speed}: {e}"))
+    };
     let full = linear::full_model(&lin, &provenance).map_err(bad_model)?;
-    let mut lon = linear::select(&full, &stem, &LONGITUDINAL_STATES, &LONGITUDINAL_INPUTS).map_err(bad_model)?;
+    let mut lon = linear::select(&full, &stem, &LONGITUDINAL_STATES, &LONGITUDINAL_INPUTS)
+        .map_err(bad_model)?;
     lon.notes = Some(format!(
         "The longitudinal states and inputs of {stem}-full.json, picked out by name. {}",
         provenance.notes.as_deref().unwrap_or_default()
@@ -152,7 +168,8 @@ fn trim_one(session: &mut BlockingSession, speed: Speed, args: &Args, out_dir: &
     write_model(&full_model_file, &full)?;
     write_model(&model_file, &lon)?;
 
-    let mut eig = eigenvalues(&lon.a).map_err(|e| Failure::runtime(anyhow::anyhow!("the longitudinal model at {speed}: {e}")))?;
+    let mut eig = eigenvalues(&lon.a)
+        .map_err(|e| Failure::runtime(anyhow::anyhow!("the longitudinal model at {speed}: {e}")))?;
     eig.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
     let r = trim.reply;
     Ok(TrimRow {
@@ -200,14 +217,27 @@ fn print_row(row: &TrimRow) {
         .filter_map(|name| row.controls.get(*name).map(|v| format!("{name} {v:+.5}")))
         .collect();
     println!("  controls  {}", controls.join("  "));
-    println!("  attitude  theta_rad {:+.5}  phi_rad {:+.5}", row.theta_rad, row.phi_rad);
+    println!(
+        "  attitude  theta_rad {:+.5}  phi_rad {:+.5}",
+        row.theta_rad, row.phi_rad
+    );
     let eig: Vec<String> = row
         .eigenvalues
         .iter()
-        .map(|[re, im]| if *im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}j") })
+        .map(|[re, im]| {
+            if *im == 0.0 {
+                format!("{re:.4}")
+            } else {
+                format!("{re:.4}{im:+.4}j")
+            }
+        })
         .collect();
     println!("  eig(A_lon) {}", eig.join(", "));
-    println!("  wrote     {} and {}", row.model_file.display(), row.full_model_file.display());
+    println!(
+        "  wrote     {} and {}",
+        row.model_file.display(),
+        row.full_model_file.display()
+    );
 }
 
 /// Convergence threshold of the Schur iteration (relative to machine
@@ -226,7 +256,9 @@ fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>, String> {
     }
     nalgebra::Schur::try_new(a.clone(), SCHUR_EPS, SCHUR_MAX_ITER)
         .map(|s| s.complex_eigenvalues().iter().copied().collect())
-        .ok_or_else(|| format!("the Schur iteration did not converge in {SCHUR_MAX_ITER} iterations"))
+        .ok_or_else(|| {
+            format!("the Schur iteration did not converge in {SCHUR_MAX_ITER} iterations")
+        })
 }
 
 #[cfg(test)]
@@ -243,7 +275,11 @@ mod tests {
         let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, -2.0, -2.0, 0.0, 0.0, 0.0, -3.0]);
         let mut e = eigenvalues(&a).unwrap();
         e.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
-        let want = [Complex::new(-3.0, 0.0), Complex::new(-1.0, -1.0), Complex::new(-1.0, 1.0)];
+        let want = [
+            Complex::new(-3.0, 0.0),
+            Complex::new(-1.0, -1.0),
+            Complex::new(-1.0, 1.0),
+        ];
         for (got, want) in e.iter().zip(want) {
             assert!((got - want).norm() < EIG_TOL, "{got} vs {want}");
         }

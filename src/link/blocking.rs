@@ -52,7 +52,11 @@ impl BlockingSession {
         self.runtime.block_on(self.session.linearize())
     }
 
-    pub fn reset(&mut self, offsets: &[(&str, f64)], controls: Option<&Commands>) -> Result<&State, LinkError> {
+    pub fn reset(
+        &mut self,
+        offsets: &[(&str, f64)],
+        controls: Option<&Commands>,
+    ) -> Result<&State, LinkError> {
         self.runtime.block_on(self.session.reset(offsets, controls))
     }
 

@@ -56,7 +56,10 @@ pub enum LinkError {
         stderr: StderrTail,
     },
     #[error("the host closed the connection during {op} but has not exited{stderr}")]
-    Disconnected { op: &'static str, stderr: StderrTail },
+    Disconnected {
+        op: &'static str,
+        stderr: StderrTail,
+    },
     #[error("no reply to {op} within {after:?}; the host is stuck or overloaded{stderr}")]
     Timeout {
         op: &'static str,

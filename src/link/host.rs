@@ -70,7 +70,11 @@ impl FromStr for Fault {
             "hang" => FaultMode::Hang,
             "garbage" => FaultMode::Garbage,
             "nan" => FaultMode::Nan,
-            other => return Err(format!("unknown fault mode {other:?} (exit, hang, garbage, nan)")),
+            other => {
+                return Err(format!(
+                    "unknown fault mode {other:?} (exit, hang, garbage, nan)"
+                ))
+            }
         };
         let frame = frame
             .parse()
@@ -139,7 +143,9 @@ impl PrivateDir {
             let path = base.join(format!("heli-link-{}-{n}-{nanos:x}", std::process::id()));
             match std::fs::DirBuilder::new().mode(0o700).create(&path) {
                 Ok(()) => return Ok(PrivateDir(path)),
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => last_err = Some((path, e)),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    last_err = Some((path, e))
+                }
                 Err(source) => return Err(LinkError::TempDir { path, source }),
             }
         }
@@ -208,7 +214,11 @@ impl Host {
         let stdout = child.stdout.take().expect("stdout is piped");
         let stderr_pipe = child.stderr.take().expect("stderr is piped");
         let stderr = Arc::new(Mutex::new(VecDeque::new()));
-        let stderr_task = tokio::spawn(keep_tail(stderr_pipe, Arc::clone(&stderr), config.stderr_lines));
+        let stderr_task = tokio::spawn(keep_tail(
+            stderr_pipe,
+            Arc::clone(&stderr),
+            config.stderr_lines,
+        ));
         let mut host = Host {
             child,
             socket,
@@ -254,13 +264,20 @@ impl Host {
 
     /// The host's last stderr lines so far.
     pub fn stderr_tail(&self) -> StderrTail {
-        let lines = self.stderr.lock().map(|q| q.iter().cloned().collect()).unwrap_or_default();
+        let lines = self
+            .stderr
+            .lock()
+            .map(|q| q.iter().cloned().collect())
+            .unwrap_or_default();
         StderrTail(lines)
     }
 
     /// Waits up to `limit` for the host to exit by itself.
     pub async fn wait_exit(&mut self, limit: Duration) -> Option<ExitStatus> {
-        let status = tokio::time::timeout(limit, self.child.wait()).await.ok()?.ok()?;
+        let status = tokio::time::timeout(limit, self.child.wait())
+            .await
+            .ok()?
+            .ok()?;
         // The exit closes stderr; let the reader take in the last lines
         // (the host's dying words are the useful ones).
         if let Some(task) = self.stderr_task.take() {
@@ -307,18 +324,26 @@ impl Drop for Host {
 }
 
 /// Reads the host's stderr line by line, keeping the last `keep` lines.
+/// Bytes, not text: a non-UTF-8 line must not stop the draining, or a
+/// chatty host would block on a full pipe.
 async fn keep_tail(
     pipe: tokio::process::ChildStderr,
     tail: Arc<Mutex<VecDeque<String>>>,
     keep: usize,
 ) {
-    let mut lines = BufReader::new(pipe).lines();
-    while let Ok(Some(line)) = lines.next_line().await {
+    let mut reader = BufReader::new(pipe);
+    let mut line = Vec::new();
+    loop {
+        line.clear();
+        match reader.read_until(b'\n', &mut line).await {
+            Ok(0) | Err(_) => return,
+            Ok(_) => {}
+        }
         if let Ok(mut q) = tail.lock() {
-            if q.len() == keep.max(1) {
+            if q.len() >= keep.max(1) {
                 q.pop_front();
             }
-            q.push_back(line);
+            q.push_back(String::from_utf8_lossy(&line).trim_end().to_string());
         }
     }
 }
@@ -330,7 +355,13 @@ mod tests {
     #[test]
     fn faults_parse_and_print() {
         let f: Fault = "hang@12".parse().unwrap();
-        assert_eq!(f, Fault { mode: FaultMode::Hang, frame: 12 });
+        assert_eq!(
+            f,
+            Fault {
+                mode: FaultMode::Hang,
+                frame: 12
+            }
+        );
         assert_eq!(f.to_string(), "hang@12");
         assert!("hang".parse::<Fault>().is_err());
         assert!("sleep@1".parse::<Fault>().is_err());

@@ -24,9 +24,14 @@ pub struct Provenance {
 
 /// The full linear model of a `linearize` reply, checked by
 /// [`LinearModel`]'s own validation (shapes, units, finite numbers).
-pub fn full_model(reply: &LinearizeReply, provenance: &Provenance) -> Result<LinearModel, ModelError> {
+pub fn full_model(
+    reply: &LinearizeReply,
+    provenance: &Provenance,
+) -> Result<LinearModel, ModelError> {
     let signals = |s: &[super::protocol::SignalName]| -> Vec<serde_json::Value> {
-        s.iter().map(|s| json!({"name": s.name, "unit": s.unit})).collect()
+        s.iter()
+            .map(|s| json!({"name": s.name, "unit": s.unit}))
+            .collect()
     };
     let mut file = json!({
         "name": provenance.name,
@@ -46,18 +51,31 @@ pub fn full_model(reply: &LinearizeReply, provenance: &Provenance) -> Result<Lin
 
 /// The sub-model on the named states and inputs, in the order given (rows
 /// and columns of `a`, `b` and the trim picked out; `e`, `h` identity).
-pub fn select(model: &LinearModel, name: &str, states: &[&str], inputs: &[&str]) -> Result<LinearModel, ModelError> {
-    let find = |field: &str, have: &[crate::model::Signal], wanted: &[&str]| -> Result<Vec<usize>, ModelError> {
+pub fn select(
+    model: &LinearModel,
+    name: &str,
+    states: &[&str],
+    inputs: &[&str],
+) -> Result<LinearModel, ModelError> {
+    let find = |field: &str,
+                have: &[crate::model::Signal],
+                wanted: &[&str]|
+     -> Result<Vec<usize>, ModelError> {
         wanted
             .iter()
             .map(|w| {
-                have.iter().position(|s| s.name == *w).ok_or_else(|| ModelError::Field {
-                    field: field.to_string(),
-                    problem: format!(
-                        "no signal named {w:?} (have: {})",
-                        have.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", ")
-                    ),
-                })
+                have.iter()
+                    .position(|s| s.name == *w)
+                    .ok_or_else(|| ModelError::Field {
+                        field: field.to_string(),
+                        problem: format!(
+                            "no signal named {w:?} (have: {})",
+                            have.iter()
+                                .map(|s| s.name.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    })
             })
             .collect()
     };
@@ -89,7 +107,10 @@ mod tests {
     use crate::units::SpeedUnit;
 
     fn sig(name: &str, unit: &str) -> SignalName {
-        SignalName { name: name.into(), unit: unit.into() }
+        SignalName {
+            name: name.into(),
+            unit: unit.into(),
+        }
     }
 
     fn reply() -> LinearizeReply {
@@ -99,8 +120,12 @@ mod tests {
         LinearizeReply {
             states: vec![sig("u", "m/s"), sig("q", "rad/s"), sig("theta", "rad")],
             inputs: vec![sig("delta_coll", "rad"), sig("delta_lon", "rad")],
-            a: (0..n).map(|i| (0..n).map(|j| (10 * i + j) as f64).collect()).collect(),
-            b: (0..n).map(|i| (0..2).map(|j| (100 + 10 * i + j) as f64).collect()).collect(),
+            a: (0..n)
+                .map(|i| (0..n).map(|j| (10 * i + j) as f64).collect())
+                .collect(),
+            b: (0..n)
+                .map(|i| (0..2).map(|j| (100 + 10 * i + j) as f64).collect())
+                .collect(),
             x_trim: vec![4.0, 0.0, 0.1],
             u_trim: vec![0.05, -0.01],
             seconds: 0.0,
@@ -111,7 +136,11 @@ mod tests {
         Provenance {
             name: "t".into(),
             source: "test".into(),
-            operating_point: OperatingPoint { speed: 10.0, unit: SpeedUnit::MilesPerHour, altitude_m: None },
+            operating_point: OperatingPoint {
+                speed: 10.0,
+                unit: SpeedUnit::MilesPerHour,
+                altitude_m: None,
+            },
             notes: None,
         }
     }

@@ -127,7 +127,15 @@ pub const MAX_LINE_BYTES: usize = 1 << 20;
 
 /// The first state fields every host sends, in this order.
 pub const REQUIRED_STATE_FIELDS: [&str; 10] = [
-    "u_mps", "v_mps", "w_mps", "p_radps", "q_radps", "r_radps", "phi_rad", "theta_rad", "psi_rad",
+    "u_mps",
+    "v_mps",
+    "w_mps",
+    "p_radps",
+    "q_radps",
+    "r_radps",
+    "phi_rad",
+    "theta_rad",
+    "psi_rad",
     "a1_rad",
 ];
 
@@ -376,12 +384,20 @@ pub fn parse_step_reply(line: &[u8], expected_k: u64, out: &mut State) -> Result
     p.expect(b',', "','")?;
     let k = p.frame_number()?;
     if k != expected_k {
-        return Err(PacketError::WrongFrame { expected: expected_k, got: k });
+        return Err(PacketError::WrongFrame {
+            expected: expected_k,
+            got: k,
+        });
     }
     p.expect(b',', "','")?;
     out.t_s = match p.value()? {
         Value::Number(t) => t,
-        Value::Null => return Err(PacketError::Syntax { at: p.i, expected: "a time in seconds" }),
+        Value::Null => {
+            return Err(PacketError::Syntax {
+                at: p.i,
+                expected: "a time in seconds",
+            })
+        }
     };
     out.k = k;
     let expected = out.x.len();
@@ -394,7 +410,12 @@ pub fn parse_step_reply(line: &[u8], expected_k: u64, out: &mut State) -> Result
                 break;
             }
             Some(b',') => p.i += 1,
-            _ => return Err(PacketError::Syntax { at: p.i, expected: "',' or ']'" }),
+            _ => {
+                return Err(PacketError::Syntax {
+                    at: p.i,
+                    expected: "',' or ']'",
+                })
+            }
         }
         let v = match p.value() {
             Ok(Value::Number(v)) => v,
@@ -411,7 +432,10 @@ pub fn parse_step_reply(line: &[u8], expected_k: u64, out: &mut State) -> Result
     }
     p.skip_ws();
     if p.i != line.len() {
-        return Err(PacketError::Syntax { at: p.i, expected: "the end of the line" });
+        return Err(PacketError::Syntax {
+            at: p.i,
+            expected: "the end of the line",
+        });
     }
     Ok(())
 }
@@ -449,7 +473,10 @@ impl Scanner<'_> {
             self.i += 1;
             Ok(())
         } else {
-            Err(PacketError::Syntax { at: self.i, expected })
+            Err(PacketError::Syntax {
+                at: self.i,
+                expected,
+            })
         }
     }
 
@@ -462,12 +489,18 @@ impl Scanner<'_> {
             k = k
                 .checked_mul(10)
                 .and_then(|k| k.checked_add(u64::from(d - b'0')))
-                .ok_or(PacketError::Syntax { at: start, expected: "a frame number below 2^64" })?;
+                .ok_or(PacketError::Syntax {
+                    at: start,
+                    expected: "a frame number below 2^64",
+                })?;
             self.i += 1;
         }
         let digits = self.i - start;
         if digits == 0 || (digits > 1 && self.s.get(start) == Some(&b'0')) {
-            return Err(PacketError::Syntax { at: start, expected: "a frame number" });
+            return Err(PacketError::Syntax {
+                at: start,
+                expected: "a frame number",
+            });
         }
         Ok(k)
     }
@@ -481,7 +514,10 @@ impl Scanner<'_> {
             self.i += 4;
             return Ok(Value::Null);
         }
-        let bad = PacketError::Syntax { at: start, expected: "a number" };
+        let bad = PacketError::Syntax {
+            at: start,
+            expected: "a number",
+        };
         if self.peek() == Some(b'-') {
             self.i += 1;
         }
@@ -509,8 +545,13 @@ impl Scanner<'_> {
         }
         // The bytes just scanned are ASCII, so both conversions succeed;
         // they are still checked rather than assumed.
-        let text = self.s.get(start..self.i).and_then(|b| std::str::from_utf8(b).ok());
-        text.and_then(|t| t.parse().ok()).map(Value::Number).ok_or(bad)
+        let text = self
+            .s
+            .get(start..self.i)
+            .and_then(|b| std::str::from_utf8(b).ok());
+        text.and_then(|t| t.parse().ok())
+            .map(Value::Number)
+            .ok_or(bad)
     }
 
     fn digits(&mut self) {
@@ -548,7 +589,10 @@ mod tests {
         let err = encode_step(&mut buf, 0, &[0.0, f64::NAN, 0.0, 0.0]).unwrap_err();
         assert!(matches!(err, PacketError::NonFiniteCommand { index: 1, value } if value.is_nan()));
         let err = encode_step(&mut buf, 0, &[0.0, 0.0, 0.0, f64::INFINITY]).unwrap_err();
-        assert!(matches!(err, PacketError::NonFiniteCommand { index: 3, .. }));
+        assert!(matches!(
+            err,
+            PacketError::NonFiniteCommand { index: 3, .. }
+        ));
         assert!(err.to_string().contains("delta_ped_rad"), "{err}");
     }
 
@@ -565,15 +609,24 @@ mod tests {
     fn rejects_wrong_frames_counts_and_non_numbers() {
         assert_eq!(
             parse("[\"S\",8,0.1,1,2]\n", 7, 2),
-            Err(PacketError::WrongFrame { expected: 7, got: 8 })
+            Err(PacketError::WrongFrame {
+                expected: 7,
+                got: 8
+            })
         );
         assert_eq!(
             parse("[\"S\",7,0.1,1]\n", 7, 2),
-            Err(PacketError::FieldCount { expected: 2, got: 1 })
+            Err(PacketError::FieldCount {
+                expected: 2,
+                got: 1
+            })
         );
         assert_eq!(
             parse("[\"S\",7,0.1,1,2,3]\n", 7, 2),
-            Err(PacketError::FieldCount { expected: 2, got: 3 })
+            Err(PacketError::FieldCount {
+                expected: 2,
+                got: 3
+            })
         );
         assert_eq!(
             parse("[\"S\",7,0.1,1,\"x\"]\n", 7, 2),
@@ -588,7 +641,10 @@ mod tests {
             "[\"S\",7,0.1,1e,1]",
             "[\"S\",7,0.1,nul,1]",
         ] {
-            assert!(matches!(parse(bad, 7, 2), Err(PacketError::NotANumber { .. })), "{bad}");
+            assert!(
+                matches!(parse(bad, 7, 2), Err(PacketError::NotANumber { .. })),
+                "{bad}"
+            );
         }
         for bad in [
             "",
@@ -603,7 +659,10 @@ mod tests {
             "[\"S\",99999999999999999999,0.1,1,2]",
             "{\"op\":\"error\"}",
         ] {
-            assert!(matches!(parse(bad, 7, 2), Err(PacketError::Syntax { .. })), "{bad:?}");
+            assert!(
+                matches!(parse(bad, 7, 2), Err(PacketError::Syntax { .. })),
+                "{bad:?}"
+            );
         }
     }
 
@@ -675,18 +734,27 @@ mod tests {
 
     #[test]
     fn requests_serialize_as_the_protocol_says() {
-        let hello = Request::Hello { protocol: 1, client: "heli/0.1.0" };
+        let hello = Request::Hello {
+            protocol: 1,
+            client: "heli/0.1.0",
+        };
         assert_eq!(
             serde_json::to_string(&hello).unwrap(),
             r#"{"op":"hello","protocol":1,"client":"heli/0.1.0"}"#
         );
-        assert_eq!(serde_json::to_string(&Request::Linearize).unwrap(), r#"{"op":"linearize"}"#);
+        assert_eq!(
+            serde_json::to_string(&Request::Linearize).unwrap(),
+            r#"{"op":"linearize"}"#
+        );
         let trim = TrimRequest::at(4.4704);
         assert_eq!(
             serde_json::to_string(&Request::Trim(&trim)).unwrap(),
             r#"{"op":"trim","speed_mps":4.4704}"#
         );
-        let reset = Request::Reset { offsets: [("u_mps", 2.0)].into(), controls: None };
+        let reset = Request::Reset {
+            offsets: [("u_mps", 2.0)].into(),
+            controls: None,
+        };
         assert_eq!(
             serde_json::to_string(&reset).unwrap(),
             r#"{"op":"reset","offsets":{"u_mps":2.0}}"#

@@ -86,7 +86,10 @@ impl Session {
                 // Refused often means the host died right after LISTENING.
                 return Err(match host.wait_exit(Duration::from_millis(200)).await {
                     Some(_) => host.exit_error("connect").await,
-                    None => LinkError::Io { op: "connect", source },
+                    None => LinkError::Io {
+                        op: "connect",
+                        source,
+                    },
                 });
             }
         };
@@ -142,7 +145,9 @@ impl Session {
 
     /// Trims the aircraft; the trim becomes the host's operating point.
     pub async fn trim(&mut self, request: &TrimRequest) -> Result<TrimPoint, LinkError> {
-        let reply: TrimReply = self.call(&Request::Trim(request), self.timeouts.work).await?;
+        let reply: TrimReply = self
+            .call(&Request::Trim(request), self.timeouts.work)
+            .await?;
         let mut commands = [0.0; 4];
         for (slot, name) in commands.iter_mut().zip(COMMAND_FIELDS) {
             *slot = *reply.controls.get(name).ok_or_else(|| LinkError::Garbage {
@@ -169,7 +174,13 @@ impl Session {
     ) -> Result<&State, LinkError> {
         let request = Request::Reset {
             offsets: offsets.iter().copied().collect(),
-            controls: controls.map(|c| COMMAND_FIELDS.iter().copied().zip(c.iter().copied()).collect::<BTreeMap<_, _>>()),
+            controls: controls.map(|c| {
+                COMMAND_FIELDS
+                    .iter()
+                    .copied()
+                    .zip(c.iter().copied())
+                    .collect::<BTreeMap<_, _>>()
+            }),
         };
         let reply: ResetReply = self.call(&request, self.timeouts.control).await?;
         self.check_state_len("reset", reply.state.len())?;
@@ -198,12 +209,15 @@ impl Session {
             // NaN passes through `clamp` and is rejected by the encoder.
             *c = c.clamp(*lo, *hi);
         }
-        encode_step(&mut self.out, k, &sent).map_err(|source| LinkError::Command { op: OP, source })?;
+        encode_step(&mut self.out, k, &sent)
+            .map_err(|source| LinkError::Command { op: OP, source })?;
         self.exchange(OP, self.timeouts.frame).await?;
         if first_byte(&self.line) == Some(b'{') {
             return Err(self.error_reply(OP));
         }
-        let expected = k.checked_add(1).ok_or_else(|| LinkError::Unusable("frame counter overflow".into()))?;
+        let expected = k
+            .checked_add(1)
+            .ok_or_else(|| LinkError::Unusable("frame counter overflow".into()))?;
         match parse_step_reply(&self.line, expected, &mut self.state) {
             Ok(()) => Ok(&self.state),
             Err(e) => Err(LinkError::Garbage {
@@ -217,7 +231,8 @@ impl Session {
     /// The bare JSBSim step rate over `steps` frames, measured in the host.
     /// Leaves the simulation state unspecified: reset before stepping.
     pub async fn bench(&mut self, steps: u64) -> Result<BenchReply, LinkError> {
-        self.call(&Request::Bench { steps }, self.timeouts.work).await
+        self.call(&Request::Bench { steps }, self.timeouts.work)
+            .await
     }
 
     /// Says goodbye and waits for the host to exit; returns its status.
@@ -235,7 +250,11 @@ impl Session {
 
     /// One control-plane exchange: the reply must be `{"op": <op>, "ok": true, ...}`
     /// or an error reply.
-    async fn call<T: DeserializeOwned>(&mut self, request: &Request<'_>, limit: Duration) -> Result<T, LinkError> {
+    async fn call<T: DeserializeOwned>(
+        &mut self,
+        request: &Request<'_>,
+        limit: Duration,
+    ) -> Result<T, LinkError> {
         let op = request.op();
         self.usable()?;
         self.out.clear();
@@ -249,12 +268,18 @@ impl Session {
         };
         let value: serde_json::Value =
             serde_json::from_slice(&self.line).map_err(|e| garbage(&self.line, e.to_string()))?;
-        match (value.get("op").and_then(|v| v.as_str()), value.get("ok").and_then(|v| v.as_bool())) {
+        match (
+            value.get("op").and_then(|v| v.as_str()),
+            value.get("ok").and_then(|v| v.as_bool()),
+        ) {
             (Some(o), Some(true)) if o == op => {
                 serde_json::from_value(value).map_err(|e| garbage(&self.line, e.to_string()))
             }
             (Some("error"), Some(false)) => Err(self.error_reply(op)),
-            _ => Err(garbage(&self.line, format!("expected {{\"op\":\"{op}\",\"ok\":true,...}}"))),
+            _ => Err(garbage(
+                &self.line,
+                format!("expected {{\"op\":\"{op}\",\"ok\":true,...}}"),
+            )),
         }
     }
 
@@ -270,7 +295,9 @@ impl Session {
             }),
         };
         let result = match result {
-            Err(LinkError::Io { .. }) | Err(LinkError::Disconnected { .. }) => Err(self.host.exit_error(op).await),
+            Err(LinkError::Io { .. }) | Err(LinkError::Disconnected { .. }) => {
+                Err(self.host.exit_error(op).await)
+            }
             other => other,
         };
         if let Err(e) = &result {
@@ -288,7 +315,11 @@ impl Session {
         self.writer.write_all(&self.out).await.map_err(io)?;
         self.line.clear();
         let limit = (MAX_LINE_BYTES + 1) as u64;
-        let n = (&mut self.reader).take(limit).read_until(b'\n', &mut self.line).await.map_err(io)?;
+        let n = (&mut self.reader)
+            .take(limit)
+            .read_until(b'\n', &mut self.line)
+            .await
+            .map_err(io)?;
         if n == 0 {
             return Err(LinkError::Disconnected {
                 op,
@@ -352,12 +383,23 @@ fn first_byte(line: &[u8]) -> Option<u8> {
 fn check_hello(hello: &HelloReply, dt_s: f64) -> Result<(), LinkError> {
     let fail = |s: String| Err(LinkError::Handshake(s));
     if hello.protocol != PROTOCOL_VERSION {
-        return fail(format!("host protocol {}, client {PROTOCOL_VERSION}", hello.protocol));
+        return fail(format!(
+            "host protocol {}, client {PROTOCOL_VERSION}",
+            hello.protocol
+        ));
     }
     if hello.dt_s != dt_s {
-        return fail(format!("host steps at dt_s = {}, requested {dt_s}", hello.dt_s));
+        return fail(format!(
+            "host steps at dt_s = {}, requested {dt_s}",
+            hello.dt_s
+        ));
     }
-    let head: Vec<&str> = hello.state_fields.iter().take(REQUIRED_STATE_FIELDS.len()).map(String::as_str).collect();
+    let head: Vec<&str> = hello
+        .state_fields
+        .iter()
+        .take(REQUIRED_STATE_FIELDS.len())
+        .map(String::as_str)
+        .collect();
     if head != REQUIRED_STATE_FIELDS {
         return fail(format!(
             "state fields start {head:?}, expected {REQUIRED_STATE_FIELDS:?}"
@@ -370,9 +412,15 @@ fn check_hello(hello: &HelloReply, dt_s: f64) -> Result<(), LinkError> {
         ));
     }
     if hello.command_limits.len() != COMMAND_FIELDS.len()
-        || hello.command_limits.iter().any(|[lo, hi]| !(lo.is_finite() && hi.is_finite() && lo < hi))
+        || hello
+            .command_limits
+            .iter()
+            .any(|[lo, hi]| !(lo.is_finite() && hi.is_finite() && lo < hi))
     {
-        return fail(format!("command limits {:?} are not 4 finite [lo, hi] pairs", hello.command_limits));
+        return fail(format!(
+            "command limits {:?} are not 4 finite [lo, hi] pairs",
+            hello.command_limits
+        ));
     }
     Ok(())
 }
@@ -387,7 +435,11 @@ mod tests {
             jsbsim: "1.3.3".into(),
             aircraft: "xcell60".into(),
             dt_s: 0.001,
-            state_fields: REQUIRED_STATE_FIELDS.iter().map(|s| s.to_string()).chain(["alt_m".to_string()]).collect(),
+            state_fields: REQUIRED_STATE_FIELDS
+                .iter()
+                .map(|s| s.to_string())
+                .chain(["alt_m".to_string()])
+                .collect(),
             command_fields: COMMAND_FIELDS.iter().map(|s| s.to_string()).collect(),
             command_limits: vec![[-0.2, 0.3]; 4],
         }
