@@ -376,7 +376,17 @@ pub fn encode_step(buf: &mut Vec<u8>, k: u64, commands: &Commands) -> Result<(),
 /// is `expected_k` and that there are exactly `out.x.len()` state values.
 /// `null` reads as NaN. On error `out` may be partly overwritten.
 pub fn parse_step_reply(line: &[u8], expected_k: u64, out: &mut State) -> Result<(), PacketError> {
-    let mut p = Scanner { s: line, i: 0 };
+    // One UTF-8 check for the whole line, so that numbers can be sliced out
+    // as text without a check each.
+    let text = std::str::from_utf8(line).map_err(|e| PacketError::Syntax {
+        at: e.valid_up_to(),
+        expected: "UTF-8 text",
+    })?;
+    let mut p = Scanner {
+        s: line,
+        text,
+        i: 0,
+    };
     p.expect(b'[', "'['")?;
     p.expect(b'"', "'\"S\"'")?;
     p.expect_raw(b'S', "'\"S\"'")?;
@@ -448,6 +458,8 @@ enum Value {
 /// A cursor over one packet. Every access is bounds-checked through `get`.
 struct Scanner<'a> {
     s: &'a [u8],
+    /// `s` as text.
+    text: &'a str,
     i: usize,
 }
 
@@ -543,13 +555,11 @@ impl Scanner<'_> {
             }
             self.digits();
         }
-        // The bytes just scanned are ASCII, so both conversions succeed;
-        // they are still checked rather than assumed.
-        let text = self
-            .s
+        // The bytes just scanned are ASCII, so the slice is on character
+        // boundaries and the parse succeeds; both are still checked.
+        self.text
             .get(start..self.i)
-            .and_then(|b| std::str::from_utf8(b).ok());
-        text.and_then(|t| t.parse().ok())
+            .and_then(|t| t.parse().ok())
             .map(Value::Number)
             .ok_or(bad)
     }
@@ -652,6 +662,7 @@ mod tests {
             "[\"s\",7,0.1,1,2]",
             "[\"S\",07,0.1,1,2]",
             "[\"S\",7,0.1,01,1]",
+            "[\"S\",7,0.1,1é,1]",
             "[\"S\",-7,0.1,1,2]",
             "[\"S\",7,null,1,2]",
             "[\"S\",7,0.1,1,2]x",
@@ -664,6 +675,11 @@ mod tests {
                 "{bad:?}"
             );
         }
+        let mut s = State::with_fields(2);
+        assert_eq!(
+            parse_step_reply(b"[\"S\",7,0.1,1,\xff]", 7, &mut s),
+            Err(PacketError::Syntax { at: 13, expected: "UTF-8 text" })
+        );
     }
 
     #[test]
@@ -691,6 +707,12 @@ mod tests {
         fn never_panics_on_arbitrary_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
             let mut s = State::with_fields(3);
             let _ = parse_step_reply(&bytes, 1, &mut s);
+        }
+
+        #[test]
+        fn never_panics_on_arbitrary_text(text in "\\PC{0,120}") {
+            let mut s = State::with_fields(3);
+            let _ = parse_step_reply(text.as_bytes(), 1, &mut s);
         }
 
         #[test]
