@@ -4,7 +4,9 @@
 //! linearize, and the injected faults.
 
 use heli::link::protocol::{COMMAND_FIELDS, REQUIRED_STATE_FIELDS};
-use heli::link::{BlockingSession, Fault, FaultMode, HostConfig, LinkError, Timeouts, TrimRequest};
+use heli::link::{
+    BlockingSession, Fault, FaultMode, HostConfig, LinkError, Timeouts, TrimPoint, TrimRequest,
+};
 use heli::units::MPS_PER_MPH;
 use std::time::{Duration, Instant};
 
@@ -24,6 +26,19 @@ fn connect(fault: Option<Fault>, timeouts: Timeouts) -> BlockingSession {
     BlockingSession::connect(&config(fault), timeouts).unwrap_or_else(|e| panic!("connect: {e}"))
 }
 
+/// Trims at 10 mph, checking the residual.
+fn trim_10_mph(s: &mut BlockingSession) -> TrimPoint {
+    let trim = s
+        .trim(&TrimRequest::at(10.0 * MPS_PER_MPH))
+        .unwrap_or_else(|e| panic!("trim: {e}"));
+    assert!(
+        trim.reply.residual <= TRIM_RESIDUAL_TOL,
+        "residual {}",
+        trim.reply.residual
+    );
+    trim
+}
+
 /// Steps from frame 0 up to (not including) `until`, panicking on error.
 fn step_until(s: &mut BlockingSession, c: &[f64; 4], until: u64) {
     for k in 0..until {
@@ -35,9 +50,7 @@ fn step_until(s: &mut BlockingSession, c: &[f64; 4], until: u64) {
 /// stepped up to that frame; returns it with the trim commands.
 fn armed(mode: FaultMode, frame: u64, timeouts: Timeouts) -> (BlockingSession, [f64; 4]) {
     let mut s = connect(Some(Fault { mode, frame }), timeouts);
-    let trim = s
-        .trim(&TrimRequest::at(10.0 * MPS_PER_MPH))
-        .unwrap_or_else(|e| panic!("trim: {e}"));
+    let trim = trim_10_mph(&mut s);
     s.reset(&[], None).unwrap_or_else(|e| panic!("reset: {e}"));
     step_until(&mut s, &trim.commands, frame);
     (s, trim.commands)
@@ -59,12 +72,7 @@ fn handshake_announces_the_protocol_fields() {
 #[test]
 fn steps_advance_time_by_dt_and_trim_holds_the_state() {
     let mut s = connect(None, Timeouts::default());
-    let trim = s.trim(&TrimRequest::at(10.0 * MPS_PER_MPH)).unwrap();
-    assert!(
-        trim.reply.residual <= TRIM_RESIDUAL_TOL,
-        "residual {}",
-        trim.reply.residual
-    );
+    let trim = trim_10_mph(&mut s);
     let u = s.state_index("u_mps").unwrap();
     let start = s.reset(&[("w_mps", 0.5)], None).unwrap().clone();
     assert_eq!((start.k, start.t_s), (0, 0.0));
@@ -108,12 +116,7 @@ fn steps_advance_time_by_dt_and_trim_holds_the_state() {
 #[test]
 fn trim_at_10_mph_converges_and_linearize_has_the_announced_shape() {
     let mut s = connect(None, Timeouts::default());
-    let trim = s.trim(&TrimRequest::at(10.0 * MPS_PER_MPH)).unwrap();
-    assert!(
-        trim.reply.residual <= TRIM_RESIDUAL_TOL,
-        "residual {}",
-        trim.reply.residual
-    );
+    let trim = trim_10_mph(&mut s);
     assert_eq!(trim.reply.residuals.len(), 6);
     let lin = s.linearize().unwrap();
     let (n, m) = (lin.states.len(), lin.inputs.len());

@@ -210,7 +210,7 @@ impl TrimRequest {
 }
 
 /// The host's answer to `hello`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
 pub struct HelloReply {
     pub protocol: u32,
     pub jsbsim: String,
@@ -678,7 +678,10 @@ mod tests {
         let mut s = State::with_fields(2);
         assert_eq!(
             parse_step_reply(b"[\"S\",7,0.1,1,\xff]", 7, &mut s),
-            Err(PacketError::Syntax { at: 13, expected: "UTF-8 text" })
+            Err(PacketError::Syntax {
+                at: 13,
+                expected: "UTF-8 text"
+            })
         );
     }
 

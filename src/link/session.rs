@@ -98,15 +98,8 @@ impl Session {
             host,
             reader: BufReader::with_capacity(64 * 1024, read),
             writer,
-            info: HelloReply {
-                protocol: 0,
-                jsbsim: String::new(),
-                aircraft: String::new(),
-                dt_s: 0.0,
-                state_fields: Vec::new(),
-                command_fields: Vec::new(),
-                command_limits: Vec::new(),
-            },
+            // Filled in by the hello below.
+            info: HelloReply::default(),
             timeouts,
             out: Vec::with_capacity(256),
             line: Vec::with_capacity(4096),
