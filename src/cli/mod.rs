@@ -6,7 +6,12 @@
 //! gain of the wrong shape) exit 2, runtime failures (a host that died, a
 //! numerical failure) exit 3, and a check that ran but failed exits 1.
 
+mod analyze;
+mod args;
 mod bench;
+mod design;
+mod progress;
+mod report;
 mod setup;
 mod trim;
 
@@ -51,18 +56,25 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The paper's design study on a linear model: LQR1, LQR2, DEFC (printed), DE.
+    Design(design::Args),
+    /// Evaluate any gain on any model: r_c, poles, pole region.
+    Analyze(analyze::Args),
     /// Create or check the project's Python environment (.venv/, JSBSim).
     Setup(setup::Args),
     /// Trim and linearize the JSBSim plant at a list of speeds; write the linear models.
     Trim(trim::Args),
-    /// Timing benchmarks (`bench link`).
+    /// Timing benchmarks (`bench design`, `bench link`).
     Bench(bench::Args),
 }
 
 /// Parses the command line, runs the subcommand and returns its exit code.
 pub fn main() -> ExitCode {
+    restore_sigpipe();
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Design(args) => design::run(args),
+        Command::Analyze(args) => analyze::run(args),
         Command::Setup(args) => setup::run(args),
         Command::Trim(args) => trim::run(args),
         Command::Bench(args) => bench::run(args),
@@ -77,5 +89,16 @@ pub fn main() -> ExitCode {
             eprintln!("heli: error: {e:#}");
             ExitCode::from(3)
         }
+    }
+}
+
+/// Dies quietly on a closed pipe (`heli design | head`) like other Unix
+/// tools, instead of Rust's default of ignoring SIGPIPE and panicking in
+/// `println!`.
+fn restore_sigpipe() {
+    // SAFETY: resetting a signal disposition to its default at start-up,
+    // before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

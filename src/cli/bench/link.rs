@@ -1,8 +1,8 @@
-//! `heli bench`: timing benchmarks, one subcommand each. `bench link`
-//! measures the lockstep frame rate through the real JSBSim host against
-//! the bare JSBSim step rate the host measures itself.
+//! `heli bench link`: lockstep frames per second through the real JSBSim
+//! host with the Rust client, beside the bare JSBSim step rate the host
+//! measures itself.
 
-use super::{CliResult, Failure};
+use crate::cli::{CliResult, Failure};
 use crate::link::protocol::{encode_step, parse_step_reply, State};
 use crate::link::{BlockingSession, HostConfig, Timeouts, TrimRequest};
 use crate::units::MPS_PER_MPH;
@@ -12,31 +12,14 @@ use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    #[command(subcommand)]
-    what: What,
-}
-
-#[derive(Debug, clap::Subcommand)]
-enum What {
-    /// Lockstep frames/s through the JSBSim host vs. the bare JSBSim step rate.
-    Link(LinkArgs),
-}
-
-#[derive(Debug, clap::Args)]
-struct LinkArgs {
     /// Timed lockstep frames (and bare steps in the host).
     #[arg(long, default_value_t = 20_000)]
-    frames: u64,
+    pub frames: u64,
     /// Print the figures as JSON.
     #[arg(long)]
-    json: bool,
+    pub json: bool,
 }
 
-pub fn run(args: Args) -> CliResult {
-    match args.what {
-        What::Link(a) => link(a),
-    }
-}
 
 /// The trim speed of the benchmark: the paper's nominal 10 mph.
 const BENCH_SPEED_MPS: f64 = 10.0 * MPS_PER_MPH;
@@ -58,7 +41,7 @@ struct LinkFigures {
     trim_seconds: f64,
 }
 
-fn link(args: LinkArgs) -> CliResult {
+pub fn run(args: Args) -> CliResult {
     if args.frames == 0 {
         return Err(Failure::input(anyhow::anyhow!(
             "--frames must be at least 1"
