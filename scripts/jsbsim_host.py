@@ -1,0 +1,568 @@
+#!/usr/bin/env python3
+"""heli-link host: serves the JSBSim X-Cell 60SE plant to one client.
+
+This module owns the transport and the protocol; the plant itself (property
+paths, units, stepping, inflow settling) is scripts/plant/jsbsim_plant.py,
+the trim scripts/plant/trim.py, the linearization scripts/plant/linearize.py.
+
+heli-link protocol, version 1 (the normative copy is the module doc of
+src/link/protocol.rs; this is a repetition that must match it)
+==========================================================================
+
+Process and transport
+---------------------
+- The client creates a private directory (mode 0700) and starts the host:
+  `python scripts/jsbsim_host.py --socket DIR/host.sock --aircraft-dir aircraft
+  --aircraft xcell60 --dt 0.001 [--idle-timeout 60] [--fault MODE@FRAME]`
+  or with `--tcp 0` instead of `--socket` (TCP on 127.0.0.1 only; 0 = the host
+  picks a port).
+- When it is listening, the host prints exactly one line on stdout,
+  `LISTENING unix:/path/to/host.sock` or `LISTENING tcp:127.0.0.1:PORT`, then
+  flushes; nothing else ever goes to stdout (JSBSim's own console output is
+  redirected to stderr). Diagnostics go to stderr.
+- One client, one connection. The host exits 0 after `bye` or client EOF;
+  exits non-zero with a message on stderr on any fatal problem (1: startup or
+  internal failure, 2: bad `hello`, 3: idle timeout, 17: injected `exit`
+  fault); exits when no request arrives for `--idle-timeout` seconds (default
+  60), also while waiting for the connection. It never blocks forever.
+
+Framing
+-------
+UTF-8, one JSON value per line terminated by `\\n`; one reply per request, in
+order. Lines longer than 1 MiB are an error (`bad_request`; the rest of the
+line is discarded). Non-finite numbers are never written as NaN/Infinity: a
+non-finite state value is sent as `null`.
+
+Errors
+------
+`{"op":"error","ok":false,"code":CODE,"message":TEXT,"request_op":OP_OR_NULL}`
+with CODE one of `bad_json`, `bad_request` (unknown op, missing/extra field,
+wrong type, protocol mismatch), `out_of_range` (message names the field, the
+value and the limits), `bad_state` (request before `hello`, step before
+reset, wrong frame counter, linearize before trim), `trim_failed` (message
+gives the best residual), `sim_failure` (JSBSim failed), `internal` (a bug
+in the host, with the exception text). After an error the connection stays
+usable, except after `bad_request` on `hello` (the host then exits 2).
+
+Requests (control plane, JSON objects)
+--------------------------------------
+1. `{"op":"hello","protocol":1,"client":"heli/0.1.0"}` (must be first) ->
+   `{"op":"hello","ok":true,"protocol":1,"jsbsim":"1.3.3","aircraft":"xcell60",
+   "dt_s":0.001,"state_fields":[...],"command_fields":[...],"command_limits":[[lo,hi],...]}`.
+   state_fields: u_mps v_mps w_mps p_radps q_radps r_radps phi_rad theta_rad
+   psi_rad a1_rad, then b1_rad vt_mps alt_m x_north_m y_east_m rotor_rpm.
+   command_fields: delta_coll_rad delta_lon_rad delta_lat_rad delta_ped_rad.
+2. `{"op":"trim","speed_mps":4.4704,"altitude_m":100.0,"tol":1e-9,"max_iter":100}`
+   (altitude_m, tol, max_iter optional; speed 0..25 m/s, altitude 0..3000 m,
+   tol in (0, 1e-3], max_iter 1..1000) ->
+   `{"op":"trim","ok":true,"speed_mps":..,"controls":{"delta_coll_rad":..,...},
+   "theta_rad":..,"phi_rad":..,"residual":..,"residuals":[udot,vdot,wdot,pdot,qdot,rdot],
+   "iterations":N,"seconds":S,"state":[...]}`. Level flight, zero sideslip,
+   velocity due north. The trim becomes the operating point of `linearize`
+   and `reset`.
+3. `{"op":"linearize"}` -> `{"op":"linearize","ok":true,"states":[{"name":"u","unit":"m/s"},...],
+   "inputs":[{"name":"delta_coll","unit":"rad"},...],"a":[[..]],"b":[[..]],
+   "x_trim":[..],"u_trim":[..],"seconds":S}`; states u v w p q r phi theta a1 b1,
+   inputs delta_coll delta_lon delta_lat delta_ped (SI, body axes).
+4. `{"op":"reset","offsets":{"u_mps":2.2352},"controls":{...}}` (both optional)
+   -> `{"op":"reset","ok":true,"k":0,"t_s":0.0,"state":[...]}`. The state is
+   the trim plus the offsets; offset keys are the settable state fields
+   (the first eleven and alt_m; another key is `bad_request`). `controls`
+   (a subset of command_fields) default to the trim controls. Before any
+   `trim`, the operating point is a hover trim at 100 m (done on demand).
+   A reset settles the rotor inflow for the new state (suspended frames).
+5. `{"op":"bench","steps":20000}` (1..10^7) -> `{"op":"bench","ok":true,
+   "steps":N,"seconds":S,"steps_per_s":R}`: bare fdm.run() rate from the
+   current state with the controls held; afterwards `reset` before stepping.
+6. `{"op":"bye"}` -> `{"op":"bye","ok":true}`, then the host exits 0.
+
+Step (hot path: compact JSON arrays, fixed field order)
+-------------------------------------------------------
+Request `["s",k,c0,c1,c2,c3]`: k is the frame whose state the client has (0
+after reset), c* the commands in command_fields order. The host applies the
+commands, advances one dt_s and replies `["S",k+1,t_s,x0,x1,...]` (state in
+state_fields order; t_s = (k+1) dt_s). `k` not the current frame ->
+`bad_state`; a non-finite command or one outside command_limits ->
+`out_of_range` (the host never clamps).
+
+Timing: the commands of request k are written to JSBSim before its run().
+JSBSim integrates the rigid body first (with the accelerations of the
+previous frame), then evaluates rotors and forces with the new commands. So
+the reply to request k (frame k+1) shows c_k only in a1_rad and b1_rad (the
+flapping update runs in the FCS of that same run()); the rigid-body states
+u..psi first reflect c_k in frame k+2. Against a zero-order-hold linear
+model x' = Ax + Bu this is an input delay of exactly one frame for the rigid
+body: x[k+1] = x[k] + dt f(x[k], c[k-1]) (explicit Euler, forced by the host).
+
+Fault injection (tests only)
+----------------------------
+`--fault MODE@FRAME`, triggered each time the step request with k == FRAME
+arrives: `exit` exits at once with code 17 without replying; `hang` stops
+replying (sleeps until the idle timeout, then exits 3); `garbage` replies one
+line that is not JSON instead of executing the step (the frame counter does
+not advance), then carries on; `nan` executes the step and from then on
+sends every state value as null.
+"""
+
+import argparse
+import json
+import math
+import os
+import socket
+import sys
+import time
+import traceback
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+PROTOCOL = 1
+MAX_LINE = 1 << 20
+FAULT_MODES = ("exit", "hang", "garbage", "nan")
+SPEED_LIMITS_MPS = (0.0, 25.0)
+ALTITUDE_LIMITS_M = (0.0, 3000.0)
+TOL_LIMITS = (0.0, 1e-3)
+MAX_ITER_LIMITS = (1, 1000)
+BENCH_LIMITS = (1, 10_000_000)
+HOVER_ALTITUDE_M = 100.0
+EXIT_BAD_HELLO = 2
+EXIT_IDLE = 3
+EXIT_FAULT = 17
+
+
+class RequestError(Exception):
+    """A request the host refuses; becomes an error reply."""
+
+    def __init__(self, code, message):
+        super().__init__(message)
+        self.code = code
+
+
+def is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def check_fields(req, required, optional=()):
+    for name in required:
+        if name not in req:
+            raise RequestError("bad_request", f"missing field `{name}`")
+    extra = sorted(set(req) - set(required) - set(optional) - {"op"})
+    if extra:
+        raise RequestError("bad_request", f"unexpected field(s) {', '.join('`%s`' % e for e in extra)}")
+
+
+def number_in(req, name, limits, default=None, integer=False, open_low=False):
+    """Field `name` of `req` as a number within `limits` (inclusive)."""
+    if name not in req:
+        return default
+    v = req[name]
+    if not is_number(v) or (integer and not isinstance(v, int)):
+        kind = "an integer" if integer else "a number"
+        raise RequestError("bad_request", f"field `{name}` must be {kind}, got {json.dumps(v)}")
+    lo, hi = limits
+    if not math.isfinite(v) or v > hi or v < lo or (open_low and v == lo):
+        bracket = "(" if open_low else "["
+        raise RequestError("out_of_range", f"field `{name}` = {v!r} is outside {bracket}{lo!r}, {hi!r}]")
+    return v
+
+
+def finite_or_null(values):
+    return [v if math.isfinite(v) else None for v in values]
+
+
+class Session:
+    """The state of the one connection: handshake, operating point, frame."""
+
+    def __init__(self, plant, aircraft, fault, idle_timeout_s):
+        from plant import jsbsim_plant
+
+        self.mod = jsbsim_plant
+        self.plant = plant
+        self.aircraft = aircraft
+        self.idle_timeout_s = idle_timeout_s
+        self.bye = False
+        self.fault_mode, self.fault_frame = fault if fault else (None, -1)
+        self.greeted = False
+        self.trim = None          # result of plant.trim.trim()
+        self.trim_speed = None
+        self.k = -1               # frame counter; -1 until the first reset
+        self.nan_out = False
+        self.dt_s = plant.dt_s
+        limits = jsbsim_plant.COMMAND_LIMITS
+        self.lo = tuple(l for l, _ in limits)
+        self.hi = tuple(h for _, h in limits)
+
+    # --- hot path -------------------------------------------------------------
+    def step_fast(self, line):
+        """Serve `["s",k,c0,c1,c2,c3]` without the json module; None if the
+        line is not in the plain form (then the generic path decides)."""
+        body = line[5:].rstrip()
+        # float() and int() accept forms JSON does not ("1_0", "+1"):
+        # leave those, and anything unusual, to the strict parser.
+        if not body.endswith(b"]") or b"_" in body or b"+" in body:
+            return None
+        parts = body[:-1].split(b",")
+        if len(parts) != 5:
+            return None
+        try:
+            k = int(parts[0])
+            c0, c1, c2, c3 = float(parts[1]), float(parts[2]), float(parts[3]), float(parts[4])
+        except ValueError:
+            return None
+        s = c0 + c1 + c2 + c3
+        if s - s != 0.0:
+            return None  # a non-finite token: let the strict parser classify it
+        return self.step(k, (c0, c1, c2, c3))
+
+    def step(self, k, c):
+        if k != self.k:
+            if self.k < 0:
+                raise RequestError("bad_state", "step before reset")
+            raise RequestError("bad_state", f"step with k = {k} but the host is at frame {self.k}")
+        lo, hi = self.lo, self.hi
+        for i in range(4):
+            if not lo[i] <= c[i] <= hi[i]:
+                name = self.mod.COMMAND_FIELDS[i]
+                raise RequestError("out_of_range", f"command `{name}` = {c[i]!r} is outside [{lo[i]!r}, {hi[i]!r}]")
+        if k == self.fault_frame:
+            fault = self.fault(k)
+            if fault is not None:
+                return fault
+        if not self.plant.step(c[0], c[1], c[2], c[3]):
+            raise RequestError("sim_failure", f"JSBSim run() returned false at frame {k}")
+        self.k = k = k + 1
+        x = self.plant.state()
+        s = sum(x)
+        if self.nan_out:
+            body = ",".join(["null"] * len(x))
+        elif s - s == 0.0:
+            body = ",".join(map(repr, x))
+        else:
+            body = ",".join("null" if v is None else repr(v) for v in finite_or_null(x))
+        return b'["S",%d,%s,%s]\n' % (k, repr(k * self.dt_s).encode(), body.encode())
+
+    def fault(self, k):
+        mode = self.fault_mode
+        print(f"jsbsim_host: injecting fault {mode} at frame {k}", file=sys.stderr, flush=True)
+        if mode == "exit":
+            os._exit(EXIT_FAULT)
+        if mode == "hang":
+            time.sleep(self.idle_timeout_s)
+            print("jsbsim_host: idle timeout after injected hang", file=sys.stderr, flush=True)
+            os._exit(EXIT_IDLE)
+        if mode == "garbage":
+            return b"this line is not JSON {\n"
+        self.nan_out = True
+        return None
+
+    # --- control plane --------------------------------------------------------
+    def handle(self, req):
+        """Serve one parsed request; returns the reply bytes."""
+        if isinstance(req, list):
+            if len(req) != 6 or req[0] != "s":
+                raise RequestError("bad_request", "a step packet is [\"s\", k, c0, c1, c2, c3]")
+            if not self.greeted:
+                raise RequestError("bad_state", "the first request must be hello")
+            k = req[1]
+            if not isinstance(k, int) or isinstance(k, bool):
+                raise RequestError("bad_request", f"step field `k` must be an integer, got {json.dumps(k)}")
+            c = req[2:]
+            for i, v in enumerate(c):
+                name = self.mod.COMMAND_FIELDS[i]
+                if v is None:
+                    raise RequestError("out_of_range", f"command `{name}` is not finite")
+                if not is_number(v):
+                    raise RequestError("bad_request", f"command `{name}` must be a number, got {json.dumps(v)}")
+                if not math.isfinite(v):
+                    raise RequestError("out_of_range", f"command `{name}` = {v!r} is not finite")
+            return self.step(k, tuple(float(v) for v in c))
+        if not isinstance(req, dict):
+            raise RequestError("bad_request", "a request is a JSON object or a step array")
+        op = req.get("op")
+        if not isinstance(op, str):
+            raise RequestError("bad_request", "field `op` (a string) is missing")
+        handler = getattr(self, "op_" + op, None) if op.isidentifier() else None
+        if handler is None:
+            raise RequestError("bad_request", f"unknown op {op!r}")
+        if op != "hello" and not self.greeted:
+            raise RequestError("bad_state", "the first request must be hello")
+        reply = handler(req)
+        reply_obj = {"op": op, "ok": True}
+        reply_obj.update(reply)
+        return (json.dumps(reply_obj, allow_nan=False) + "\n").encode()
+
+    def op_hello(self, req):
+        if self.greeted:
+            raise RequestError("bad_state", "hello was already received")
+        check_fields(req, ("protocol", "client"))
+        if req["protocol"] != PROTOCOL or not is_number(req["protocol"]):
+            raise RequestError("bad_request", f"protocol {json.dumps(req['protocol'])} is not supported (this host speaks {PROTOCOL})")
+        if not isinstance(req["client"], str):
+            raise RequestError("bad_request", "field `client` must be a string")
+        self.greeted = True
+        print(f"jsbsim_host: client {req['client']}", file=sys.stderr, flush=True)
+        m = self.mod
+        return {
+            "protocol": PROTOCOL,
+            "jsbsim": self.plant.jsbsim_version,
+            "aircraft": self.aircraft,
+            "dt_s": self.dt_s,
+            "state_fields": list(m.STATE_NAMES),
+            "command_fields": list(m.COMMAND_FIELDS),
+            "command_limits": [list(l) for l in m.COMMAND_LIMITS],
+        }
+
+    def op_trim(self, req):
+        from plant import trim as trim_mod
+
+        check_fields(req, ("speed_mps",), ("altitude_m", "tol", "max_iter"))
+        speed = number_in(req, "speed_mps", SPEED_LIMITS_MPS)
+        alt = number_in(req, "altitude_m", ALTITUDE_LIMITS_M, HOVER_ALTITUDE_M)
+        tol = number_in(req, "tol", TOL_LIMITS, 1e-9, open_low=True)
+        max_iter = number_in(req, "max_iter", MAX_ITER_LIMITS, 100, integer=True)
+        self.k = -1  # the trim moves the plant: a step needs a reset first
+        try:
+            result = trim_mod.trim(self.plant, float(speed), float(alt), float(tol), max_iter)
+        except trim_mod.TrimFailed as e:
+            raise RequestError("trim_failed", str(e))
+        except self.mod.PlantError as e:
+            raise RequestError("sim_failure", str(e))
+        self.trim, self.trim_speed = result, float(speed)
+        return {
+            "speed_mps": speed,
+            "controls": dict(zip(self.mod.COMMAND_FIELDS, result["controls"])),
+            "theta_rad": result["theta_rad"],
+            "phi_rad": result["phi_rad"],
+            "residual": result["residual"],
+            "residuals": result["residuals"],
+            "iterations": result["iterations"],
+            "seconds": result["seconds"],
+            "state": finite_or_null(self.plant.state()),
+        }
+
+    def op_linearize(self, req):
+        from plant import linearize as lin_mod
+
+        check_fields(req, ())
+        if self.trim is None:
+            raise RequestError("bad_state", "linearize before trim")
+        self.k = -1
+        try:
+            result = lin_mod.linearize(self.plant, self.trim)
+        except self.mod.PlantError as e:
+            raise RequestError("sim_failure", str(e))
+        except lin_mod.LinearizeError as e:
+            raise RequestError("sim_failure", str(e))
+        return result
+
+    def op_reset(self, req):
+        check_fields(req, (), ("offsets", "controls"))
+        offsets = req.get("offsets", {})
+        controls = req.get("controls", {})
+        for name, obj in (("offsets", offsets), ("controls", controls)):
+            if not isinstance(obj, dict):
+                raise RequestError("bad_request", f"field `{name}` must be an object")
+        m = self.mod
+        for key, v in offsets.items():
+            if key not in m.SETTABLE_STATES:
+                raise RequestError("bad_request", f"offset key `{key}` is not a settable state field (one of {', '.join(m.SETTABLE_STATES)})")
+            if not is_number(v) or not math.isfinite(v):
+                raise RequestError("bad_request", f"offset `{key}` must be a finite number, got {json.dumps(v)}")
+        for key, v in controls.items():
+            if key not in m.COMMAND_FIELDS:
+                raise RequestError("bad_request", f"controls key `{key}` is not a command field (one of {', '.join(m.COMMAND_FIELDS)})")
+            if not is_number(v):
+                raise RequestError("bad_request", f"control `{key}` must be a number, got {json.dumps(v)}")
+            i = m.COMMAND_FIELDS.index(key)
+            if not math.isfinite(v) or not self.lo[i] <= v <= self.hi[i]:
+                raise RequestError("out_of_range", f"control `{key}` = {v!r} is outside [{self.lo[i]!r}, {self.hi[i]!r}]")
+        if self.trim is None:
+            self.op_trim({"op": "trim", "speed_mps": 0.0})
+        state = dict(self.trim["state"])
+        for key, v in offsets.items():
+            state[key] = state.get(key, 0.0) + float(v)
+        if "alt_m" in offsets and not ALTITUDE_LIMITS_M[0] <= state["alt_m"] <= ALTITUDE_LIMITS_M[1] * 10:
+            raise RequestError("out_of_range", f"offset `alt_m` gives altitude {state['alt_m']!r} m, below ground or above 30000 m")
+        commands = list(self.trim["controls"])
+        for key, v in controls.items():
+            commands[m.COMMAND_FIELDS.index(key)] = float(v)
+        try:
+            self.plant.set_commands(commands)
+            self.plant.set_state(state)
+        except m.PlantError as e:
+            self.k = -1
+            raise RequestError("sim_failure", str(e))
+        self.k = 0
+        return {"k": 0, "t_s": 0.0, "state": finite_or_null(self.plant.state())}
+
+    def op_bench(self, req):
+        check_fields(req, ("steps",))
+        steps = number_in(req, "steps", BENCH_LIMITS, integer=True)
+        if self.trim is None:
+            self.op_trim({"op": "trim", "speed_mps": 0.0})
+        self.k = -1
+        run = self.plant.fdm.run
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            if not run():
+                raise RequestError("sim_failure", "JSBSim run() returned false during bench")
+        seconds = time.perf_counter() - t0
+        return {"steps": steps, "seconds": seconds, "steps_per_s": steps / seconds if seconds > 0 else None}
+
+    def op_bye(self, req):
+        check_fields(req, ())
+        self.bye = True
+        return {}
+
+
+def error_reply(code, message, request_op):
+    return (json.dumps({"op": "error", "ok": False, "code": code, "message": message,
+                        "request_op": request_op}) + "\n").encode()
+
+
+def strict_json(line):
+    def no_constant(name):
+        raise ValueError(f"{name} is not JSON")
+    return json.loads(line, parse_constant=no_constant)
+
+
+def serve(conn, session, idle_timeout_s):
+    """Request/reply loop on one connection; returns the process exit code."""
+    conn.settimeout(idle_timeout_s)
+    rfile = conn.makefile("rb", buffering=1 << 16)
+    send = conn.sendall
+    step_fast = session.step_fast
+    while True:
+        try:
+            line = rfile.readline(MAX_LINE + 1)
+        except (socket.timeout, TimeoutError):
+            print(f"jsbsim_host: no request for {idle_timeout_s} s, exiting", file=sys.stderr, flush=True)
+            return EXIT_IDLE
+        if not line:
+            print("jsbsim_host: client closed the connection", file=sys.stderr, flush=True)
+            return 0
+        if len(line) > MAX_LINE and not line.endswith(b"\n"):
+            # Drop the rest of the over-long line before answering.
+            while True:
+                rest = rfile.readline(MAX_LINE)
+                if not rest or rest.endswith(b"\n"):
+                    break
+            send(error_reply("bad_request", f"line longer than {MAX_LINE} bytes", None))
+            continue
+        request_op = None
+        try:
+            if line.startswith(b'["s",') and session.greeted:
+                request_op = "s"
+                reply = step_fast(line)
+                if reply is not None:
+                    send(reply)
+                    continue
+            try:
+                req = strict_json(line)
+            except (ValueError, UnicodeDecodeError) as e:
+                raise RequestError("bad_json", f"request is not JSON: {e}")
+            if isinstance(req, dict) and isinstance(req.get("op"), str):
+                request_op = req["op"]
+            elif isinstance(req, list) and req and isinstance(req[0], str):
+                request_op = req[0]
+            reply = session.handle(req)
+            send(reply)
+            if session.bye:
+                return 0
+        except RequestError as e:
+            send(error_reply(e.code, str(e), request_op))
+            if request_op == "hello" and e.code == "bad_request":
+                print(f"jsbsim_host: bad hello: {e}", file=sys.stderr, flush=True)
+                return EXIT_BAD_HELLO
+        except (BrokenPipeError, ConnectionResetError):
+            print("jsbsim_host: client connection lost", file=sys.stderr, flush=True)
+            return 0
+        except Exception as e:  # a bug in the host: report it, keep serving
+            traceback.print_exc(file=sys.stderr)
+            send(error_reply("internal", f"{type(e).__name__}: {e}", request_op))
+
+
+def parse_fault(text):
+    mode, sep, frame = text.partition("@")
+    if not sep or mode not in FAULT_MODES:
+        raise argparse.ArgumentTypeError(f"--fault must be MODE@FRAME with MODE in {', '.join(FAULT_MODES)}, got {text!r}")
+    try:
+        k = int(frame)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--fault frame must be an integer, got {frame!r}")
+    if k < 0:
+        raise argparse.ArgumentTypeError(f"--fault frame must be >= 0, got {k}")
+    return mode, k
+
+
+def positive_float(text):
+    v = float(text)
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return v
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    where = ap.add_mutually_exclusive_group(required=True)
+    where.add_argument("--socket", help="Unix socket path (its directory must exist and be private)")
+    where.add_argument("--tcp", type=int, metavar="PORT", help="TCP port on 127.0.0.1 (0: any free port)")
+    ap.add_argument("--aircraft-dir", required=True)
+    ap.add_argument("--aircraft", required=True)
+    ap.add_argument("--dt", type=positive_float, required=True, help="frame length, s")
+    ap.add_argument("--idle-timeout", type=positive_float, default=60.0, help="s without a request before exiting")
+    ap.add_argument("--fault", type=parse_fault, help="MODE@FRAME (tests only)")
+    args = ap.parse_args(argv)
+
+    # The protocol owns stdout; anything JSBSim's C++ code prints goes to stderr.
+    proto_out = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+
+    from plant.jsbsim_plant import Plant
+
+    plant = Plant(args.aircraft_dir, args.aircraft, args.dt)
+    session = Session(plant, args.aircraft, args.fault, args.idle_timeout)
+
+    if args.socket is not None:
+        server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        server.bind(args.socket)
+        address = "unix:" + args.socket
+    else:
+        if not 0 <= args.tcp <= 65535:
+            raise SystemExit(f"jsbsim_host: --tcp port {args.tcp} is outside 0..65535")
+        server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        server.bind(("127.0.0.1", args.tcp))
+        address = "tcp:127.0.0.1:%d" % server.getsockname()[1]
+    server.listen(1)
+    server.settimeout(args.idle_timeout)
+    proto_out.write(f"LISTENING {address}\n")
+    proto_out.flush()
+    try:
+        conn, _ = server.accept()
+    except (socket.timeout, TimeoutError):
+        print(f"jsbsim_host: no client within {args.idle_timeout} s, exiting", file=sys.stderr, flush=True)
+        return EXIT_IDLE
+    finally:
+        server.close()
+        if args.socket is not None:
+            try:
+                os.unlink(args.socket)
+            except OSError:
+                pass
+    if args.tcp is not None:
+        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    with conn:
+        return serve(conn, session, args.idle_timeout)
+
+
+if __name__ == "__main__":
+    try:
+        code = main()
+    except SystemExit:
+        raise
+    except BaseException as e:  # never die silently
+        traceback.print_exc(file=sys.stderr)
+        print(f"jsbsim_host: fatal: {type(e).__name__}: {e}", file=sys.stderr, flush=True)
+        code = 1
+    sys.stderr.flush()
+    os._exit(code)

@@ -1,0 +1,263 @@
+"""The X-Cell 60SE JSBSim plant: loading, state access, inflow settling, stepping.
+
+This module owns every JSBSim property path the project uses (the constants
+below) and the SI <-> JSBSim unit conversions. Everything above it (the host,
+the trim, the linearization, the validation) speaks SI and the field names of
+the heli-link protocol.
+
+Stepping and timing. JSBSim's `run()` first integrates the rigid body with the
+accelerations computed at the end of the previous `run()`, then evaluates the
+FCS, the rotors and the forces at the new state with the controls set before
+this `run()`. The rigid-body integrators are forced to explicit (rectangular)
+Euler, so one frame is exactly
+
+    x[k+1] = x[k] + dt * f(x[k], c[k-1])        (u v w p q r, attitude)
+    a1[k+1] = flapping update with c[k] and q[k+1]  (FCS, exact ZOH over dt)
+
+i.e. a command sent with frame k first shows in the rigid-body states of
+frame k+2 (one frame late against a zero-order-hold linear model), and in the
+flapping states a1, b1 already in frame k+1.
+
+Inflow settling. FGRotor's induced inflow is a first-order lag (main rotor
+23 ms, tail rotor 34 ms) that FGRotor advances on every `run()`, even while
+JSBSim's integration is suspended (it keeps the dt it was built with).
+`settle()` runs suspended frames until both rotor thrusts stop changing, so
+that accelerations read afterwards belong to the state that was set, with
+quasi-steady inflow. The flapping states hold during settling because their
+update uses `simulation/dt`, which is 0 while suspended.
+"""
+
+import math
+import os
+
+import jsbsim
+
+# --- JSBSim property paths (the only place they are spelled) ---------------
+P_DELTA_COLL = "fcs/delta-coll-rad"
+P_DELTA_LON = "fcs/delta-lon-rad"
+P_DELTA_LAT = "fcs/delta-lat-rad"
+P_DELTA_PED = "fcs/delta-ped-rad"
+P_A1 = "fcs/a1-rad"
+P_B1 = "fcs/b1-rad"
+P_A1DOT = "fcs/a1dot-rad_sec"
+P_B1DOT = "fcs/b1dot-rad_sec"
+P_FLAP_TAU = "fcs/flap-tau-s"
+P_FLAP_A_LON = "fcs/flap-a-lon"
+P_FLAP_B_LAT = "fcs/flap-b-lat"
+P_U, P_V, P_W = "velocities/u-fps", "velocities/v-fps", "velocities/w-fps"
+P_P, P_Q, P_R = "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec"
+P_PHI, P_THETA, P_PSI = "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad"
+P_VT = "velocities/vt-fps"
+P_ALT = "position/h-sl-ft"
+P_NORTH = "position/distance-from-start-lat-mt"
+P_EAST = "position/distance-from-start-lon-mt"
+P_ROTOR_RPM = "propulsion/engine[0]/rotor-rpm"
+P_MAIN_THRUST = "propulsion/engine[0]/thrust-lbs"
+P_TAIL_THRUST = "propulsion/engine[1]/thrust-lbs"
+P_ACCEL = (
+    "accelerations/udot-ft_sec2",
+    "accelerations/vdot-ft_sec2",
+    "accelerations/wdot-ft_sec2",
+    "accelerations/pdot-rad_sec2",
+    "accelerations/qdot-rad_sec2",
+    "accelerations/rdot-rad_sec2",
+)
+IC_UVW = ("ic/u-fps", "ic/v-fps", "ic/w-fps")
+IC_PQR = ("ic/p-rad_sec", "ic/q-rad_sec", "ic/r-rad_sec")
+IC_EULER = ("ic/phi-rad", "ic/theta-rad", "ic/psi-true-rad")
+IC_ALT = "ic/h-sl-ft"
+IC_LAT = "ic/lat-geod-deg"
+IC_LON = "ic/long-gc-deg"
+# Rigid-body integrators: 1 = rectangular (explicit) Euler.
+P_INTEGRATORS = (
+    "simulation/integrator/rate/rotational",
+    "simulation/integrator/rate/translational",
+    "simulation/integrator/position/rotational",
+    "simulation/integrator/position/translational",
+)
+EULER_INTEGRATOR = 1.0
+
+FT = 0.3048  # m per ft
+
+# --- Protocol field lists, in packet order ------------------------------------
+# (name, property, SI scale from the JSBSim value)
+STATE_FIELDS = (
+    ("u_mps", P_U, FT),
+    ("v_mps", P_V, FT),
+    ("w_mps", P_W, FT),
+    ("p_radps", P_P, 1.0),
+    ("q_radps", P_Q, 1.0),
+    ("r_radps", P_R, 1.0),
+    ("phi_rad", P_PHI, 1.0),
+    ("theta_rad", P_THETA, 1.0),
+    ("psi_rad", P_PSI, 1.0),
+    ("a1_rad", P_A1, 1.0),
+    ("b1_rad", P_B1, 1.0),
+    ("vt_mps", P_VT, FT),
+    ("alt_m", P_ALT, FT),
+    ("x_north_m", P_NORTH, 1.0),
+    ("y_east_m", P_EAST, 1.0),
+    ("rotor_rpm", P_ROTOR_RPM, 1.0),
+)
+STATE_NAMES = tuple(f[0] for f in STATE_FIELDS)
+PSI_INDEX = STATE_NAMES.index("psi_rad")
+TWO_PI = 2.0 * math.pi
+# The fields `set_state` accepts (the others are derived).
+SETTABLE_STATES = STATE_NAMES[:11] + ("alt_m",)
+
+COMMAND_FIELDS = ("delta_coll_rad", "delta_lon_rad", "delta_lat_rad", "delta_ped_rad")
+COMMAND_PROPS = (P_DELTA_COLL, P_DELTA_LON, P_DELTA_LAT, P_DELTA_PED)
+DEG = math.pi / 180.0
+# Collective -12.5..+18 deg and cyclic +-8 deg (published X-Cell limits);
+# tail-rotor pitch +-20 deg (our assumption, see README).
+COMMAND_LIMITS = (
+    (-12.5 * DEG, 18.0 * DEG),
+    (-8.0 * DEG, 8.0 * DEG),
+    (-8.0 * DEG, 8.0 * DEG),
+    (-20.0 * DEG, 20.0 * DEG),
+)
+
+# Settling: stop when both thrusts change by less than this per frame (lbf,
+# about 1e-12 of the hover thrust), never run more than SETTLE_MAX frames.
+SETTLE_TOL_LBF = 2e-11
+SETTLE_MIN = 5
+SETTLE_MAX = 3000
+
+# Flight starts over the equator heading north: the velocity is parallel to
+# the Earth's spin axis, so level flight has no Coriolis acceleration.
+START_LAT_DEG = 0.0
+START_LON_DEG = 0.0
+
+
+class PlantError(Exception):
+    """JSBSim failed: the model did not load or a run() returned false."""
+
+
+class Plant:
+    """One JSBSim instance of the X-Cell 60SE with cached property nodes."""
+
+    def __init__(self, aircraft_dir, aircraft, dt_s):
+        aircraft_dir = os.path.abspath(aircraft_dir)
+        model_dir = os.path.join(aircraft_dir, aircraft)
+        if not os.path.isfile(os.path.join(model_dir, aircraft + ".xml")):
+            raise PlantError(f"no aircraft file {model_dir}/{aircraft}.xml")
+        fdm = jsbsim.FGFDMExec(None)
+        fdm.set_debug_level(0)
+        # FGRotor keeps the dt it was built with: set it before loading.
+        fdm.set_dt(dt_s)
+        fdm.set_aircraft_path(aircraft_dir)
+        fdm.set_engine_path(os.path.join(model_dir, "Engines"))
+        fdm.set_systems_path(model_dir)
+        if not fdm.load_model(aircraft):
+            raise PlantError(f"JSBSim could not load aircraft {aircraft!r} from {aircraft_dir}")
+        self.fdm = fdm
+        self.dt_s = dt_s
+        self.jsbsim_version = jsbsim.__version__
+        pm = fdm.get_property_manager()
+
+        def node(path):
+            n = pm.get_node(path, False)
+            if n is None:
+                raise PlantError(f"property {path} does not exist in the model")
+            return n
+
+        for path in P_INTEGRATORS:
+            node(path).set_double_value(EULER_INTEGRATOR)
+        self._cmd_set = tuple(node(p).set_double_value for p in COMMAND_PROPS)
+        self._cmd_get = tuple(node(p).get_double_value for p in COMMAND_PROPS)
+        self._state_get = tuple((node(p).get_double_value, s) for _, p, s in STATE_FIELDS)
+        self._accel_get = tuple(node(p).get_double_value for p in P_ACCEL)
+        self._flap_set = (node(P_A1).set_double_value, node(P_B1).set_double_value)
+        self._flapdot_get = (node(P_A1DOT).get_double_value, node(P_B1DOT).get_double_value)
+        self._thrust_get = (node(P_MAIN_THRUST).get_double_value, node(P_TAIL_THRUST).get_double_value)
+        self._ic_set = {p: node(p).set_double_value for p in IC_UVW + IC_PQR + IC_EULER + (IC_ALT, IC_LAT, IC_LON)}
+        # Flapping model constants, read from the aircraft file.
+        self.flap_tau_s = node(P_FLAP_TAU).get_double_value()
+        self.flap_gain_lon = node(P_FLAP_A_LON).get_double_value()
+        self.flap_gain_lat = node(P_FLAP_B_LAT).get_double_value()
+        self._run = fdm.run
+
+    # --- hot path -------------------------------------------------------------
+    def step(self, c0, c1, c2, c3):
+        """Set the commands (rad), advance one frame; False if JSBSim failed."""
+        s = self._cmd_set
+        s[0](c0)
+        s[1](c1)
+        s[2](c2)
+        s[3](c3)
+        return self._run()
+
+    def state(self):
+        """The state in STATE_FIELDS order, SI; psi in (-pi, pi] (JSBSim
+        reports 0..2pi, which would put a trim heading of -0.001 rad at 6.28)."""
+        x = [g() * k for g, k in self._state_get]
+        if x[PSI_INDEX] > math.pi:
+            x[PSI_INDEX] -= TWO_PI
+        return x
+
+    # --- setting a state ------------------------------------------------------
+    def set_commands(self, commands):
+        for setter, value in zip(self._cmd_set, commands):
+            setter(value)
+
+    def commands(self):
+        return [g() for g in self._cmd_get]
+
+    def set_state(self, values):
+        """Re-initialize JSBSim at `values` (dict over SETTABLE_STATES, SI;
+        missing ones are 0, altitude 100 m) and settle the inflow. The
+        commands in force are kept. Raises PlantError on a JSBSim failure."""
+        ic = self._ic_set
+        get = values.get
+        ic[IC_UVW[0]](get("u_mps", 0.0) / FT)
+        ic[IC_UVW[1]](get("v_mps", 0.0) / FT)
+        ic[IC_UVW[2]](get("w_mps", 0.0) / FT)
+        ic[IC_PQR[0]](get("p_radps", 0.0))
+        ic[IC_PQR[1]](get("q_radps", 0.0))
+        ic[IC_PQR[2]](get("r_radps", 0.0))
+        ic[IC_EULER[0]](get("phi_rad", 0.0))
+        ic[IC_EULER[1]](get("theta_rad", 0.0))
+        ic[IC_EULER[2]](get("psi_rad", 0.0))
+        ic[IC_ALT](get("alt_m", 100.0) / FT)
+        ic[IC_LAT](START_LAT_DEG)
+        ic[IC_LON](START_LON_DEG)
+        self._flap_set[0](get("a1_rad", 0.0))
+        self._flap_set[1](get("b1_rad", 0.0))
+        self._run_ic()
+        self.settle()
+        # run_ic once more so that JSBSim's derivative history is the one of
+        # the settled inflow (run_ic keeps the rotor inflow).
+        self._run_ic()
+
+    def _run_ic(self):
+        if not self.fdm.run_ic():
+            raise PlantError("JSBSim run_ic() returned false")
+
+    def settle(self):
+        """Suspended frames until the rotor inflow is steady; returns the count."""
+        fdm = self.fdm
+        main, tail = self._thrust_get
+        run = self._run
+        fdm.suspend_integration()
+        try:
+            last_main, last_tail = main(), tail()
+            for n in range(1, SETTLE_MAX + 1):
+                if not run():
+                    raise PlantError("JSBSim run() returned false while settling the inflow")
+                m, t = main(), tail()
+                if n >= SETTLE_MIN and abs(m - last_main) < SETTLE_TOL_LBF and abs(t - last_tail) < SETTLE_TOL_LBF:
+                    return n
+                last_main, last_tail = m, t
+            return SETTLE_MAX
+        finally:
+            fdm.resume_integration()
+
+    # --- derivatives at the current (settled) state ----------------------------
+    def accelerations(self):
+        """[udot vdot wdot] m/s^2 and [pdot qdot rdot] rad/s^2 at the current state."""
+        a = [g() for g in self._accel_get]
+        return [a[0] * FT, a[1] * FT, a[2] * FT, a[3], a[4], a[5]]
+
+    def flapping_rates(self):
+        """[a1dot b1dot] rad/s at the current state (the FCS evaluates them)."""
+        return [g() for g in self._flapdot_get]

@@ -1,0 +1,96 @@
+"""Central-difference linearization of the X-Cell plant about a trim.
+
+States x = [u v w p q r phi theta a1 b1] (m/s, rad/s, rad; body axes),
+inputs [delta_coll delta_lon delta_lat delta_ped] (rad). psi is left out:
+nothing in the dynamics depends on it. Each derivative evaluation sets the
+perturbed state and commands exactly as a reset does (JSBSim run_ic, then
+suspended frames until the rotor inflow is steady), so the model treats the
+inflow as quasi-steady (FGRotor's 23 ms lag is not a state) and is evaluated
+the same way the host starts every run. The derivatives are
+
+- udot..rdot: JSBSim's body accelerations;
+- phidot, thetadot: the Euler kinematics from p, q, r, phi, theta;
+- a1dot, b1dot: the FCS flapping model's own rate properties.
+
+Step sizes (central, so the truncation error is O(h^2)): 0.01 m/s for
+velocities, 1e-3 rad/s for rates, 1e-3 rad for attitude, 1e-4 rad for
+flapping and commands. They are large against the settling noise (~1e-10
+in the accelerations, giving ~1e-8 in a derivative) and small against the
+nonlinearity (a halving of all steps changes no entry by more than ~1e-6
+relative at 10 mph).
+"""
+
+import math
+import time
+
+import numpy as np
+
+STATES = (
+    ("u", "m/s", "u_mps", 0.01),
+    ("v", "m/s", "v_mps", 0.01),
+    ("w", "m/s", "w_mps", 0.01),
+    ("p", "rad/s", "p_radps", 1e-3),
+    ("q", "rad/s", "q_radps", 1e-3),
+    ("r", "rad/s", "r_radps", 1e-3),
+    ("phi", "rad", "phi_rad", 1e-3),
+    ("theta", "rad", "theta_rad", 1e-3),
+    ("a1", "rad", "a1_rad", 1e-4),
+    ("b1", "rad", "b1_rad", 1e-4),
+)
+INPUTS = (
+    ("delta_coll", "rad", 1e-4),
+    ("delta_lon", "rad", 1e-4),
+    ("delta_lat", "rad", 1e-4),
+    ("delta_ped", "rad", 1e-4),
+)
+
+
+class LinearizeError(Exception):
+    """A derivative came out non-finite."""
+
+
+def derivatives(plant, state, commands):
+    """f(x, u) in STATES order at the state dict `state` and `commands`."""
+    plant.set_commands(commands)
+    plant.set_state(state)
+    acc = plant.accelerations()
+    a1dot, b1dot = plant.flapping_rates()
+    p, q, r = state["p_radps"], state["q_radps"], state["r_radps"]
+    phi, theta = state["phi_rad"], state["theta_rad"]
+    phidot = p + (q * math.sin(phi) + r * math.cos(phi)) * math.tan(theta)
+    thetadot = q * math.cos(phi) - r * math.sin(phi)
+    return np.array(acc + [phidot, thetadot, a1dot, b1dot])
+
+
+def linearize(plant, trim):
+    """A, B about `trim` (a result of plant.trim.trim); leaves the plant at the trim."""
+    t0 = time.perf_counter()
+    x0 = {key: 0.0 for _, _, key, _ in STATES}
+    x0.update(trim["state"])
+    u0 = list(trim["controls"])
+    n, m = len(STATES), len(INPUTS)
+    a = np.empty((n, n))
+    b = np.empty((n, m))
+    for j, (_, _, key, h) in enumerate(STATES):
+        xp, xm = dict(x0), dict(x0)
+        xp[key] += h
+        xm[key] -= h
+        a[:, j] = (derivatives(plant, xp, u0) - derivatives(plant, xm, u0)) / (2 * h)
+    for j, (_, _, h) in enumerate(INPUTS):
+        up, um = list(u0), list(u0)
+        up[j] += h
+        um[j] -= h
+        b[:, j] = (derivatives(plant, x0, up) - derivatives(plant, x0, um)) / (2 * h)
+    plant.set_commands(u0)
+    plant.set_state(x0)
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise LinearizeError("the linearization has non-finite entries")
+    return {
+        "states": [{"name": name, "unit": unit} for name, unit, _, _ in STATES],
+        "inputs": [{"name": name, "unit": unit} for name, unit, _ in INPUTS],
+        "a": a.tolist(),
+        "b": b.tolist(),
+        "x_trim": [x0[key] for _, _, key, _ in STATES],
+        "u_trim": u0,
+        "seconds": time.perf_counter() - t0,
+    }
