@@ -50,7 +50,7 @@ Requests (control plane, JSON objects)
    `{"op":"hello","ok":true,"protocol":1,"jsbsim":"1.3.3","aircraft":"xcell60",
    "dt_s":0.001,"state_fields":[...],"command_fields":[...],"command_limits":[[lo,hi],...]}`.
    state_fields: u_mps v_mps w_mps p_radps q_radps r_radps phi_rad theta_rad
-   psi_rad a1_rad, then b1_rad vt_mps alt_m x_north_m y_east_m rotor_rpm.
+   psi_rad a1_rad, then b1_rad vt_mps alt_m x_north_m y_east_m.
    command_fields: delta_coll_rad delta_lon_rad delta_lat_rad delta_ped_rad.
 2. `{"op":"trim","speed_mps":4.4704,"altitude_m":100.0,"tol":1e-9,"max_iter":100}`
    (altitude_m, tol, max_iter optional; speed 0..25 m/s, altitude 0..3000 m,
@@ -190,6 +190,7 @@ class Session:
         limits = jsbsim_plant.COMMAND_LIMITS
         self.lo = tuple(l for l, _ in limits)
         self.hi = tuple(h for _, h in limits)
+        self.reply_format = b'["S",%d,%.17g,' + b",".join([b"%.17g"] * len(jsbsim_plant.STATE_NAMES)) + b"]\n"
 
     # --- hot path -------------------------------------------------------------
     def step_fast(self, line):
@@ -218,27 +219,27 @@ class Session:
             if self.k < 0:
                 raise RequestError("bad_state", "step before reset")
             raise RequestError("bad_state", f"step with k = {k} but the host is at frame {self.k}")
+        c0, c1, c2, c3 = c
         lo, hi = self.lo, self.hi
-        for i in range(4):
-            if not lo[i] <= c[i] <= hi[i]:
-                name = self.mod.COMMAND_FIELDS[i]
-                raise RequestError("out_of_range", f"command `{name}` = {c[i]!r} is outside [{lo[i]!r}, {hi[i]!r}]")
+        if not (lo[0] <= c0 <= hi[0] and lo[1] <= c1 <= hi[1] and lo[2] <= c2 <= hi[2] and lo[3] <= c3 <= hi[3]):
+            i = next(i for i in range(4) if not lo[i] <= c[i] <= hi[i])
+            name = self.mod.COMMAND_FIELDS[i]
+            raise RequestError("out_of_range", f"command `{name}` = {c[i]!r} is outside [{lo[i]!r}, {hi[i]!r}]")
         if k == self.fault_frame:
             fault = self.fault(k)
             if fault is not None:
                 return fault
-        if not self.plant.step(c[0], c[1], c[2], c[3]):
+        if not self.plant.step(c0, c1, c2, c3):
             raise RequestError("sim_failure", f"JSBSim run() returned false at frame {k}")
         self.k = k = k + 1
         x = self.plant.state()
         s = sum(x)
-        if self.nan_out:
-            body = ",".join(["null"] * len(x))
-        elif s - s == 0.0:
-            body = ",".join(map(repr, x))
-        else:
-            body = ",".join("null" if v is None else repr(v) for v in finite_or_null(x))
-        return b'["S",%d,%s,%s]\n' % (k, repr(k * self.dt_s).encode(), body.encode())
+        if s - s == 0.0 and not self.nan_out:
+            # %.17g round-trips every double exactly and formats faster than repr.
+            return self.reply_format % (k, k * self.dt_s, *x)
+        values = [b"null"] * len(x) if self.nan_out else [
+            b"%.17g" % v if v is not None else b"null" for v in finite_or_null(x)]
+        return b'["S",%d,%.17g,%s]\n' % (k, k * self.dt_s, b",".join(values))
 
     def fault(self, k):
         mode = self.fault_mode

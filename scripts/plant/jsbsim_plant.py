@@ -51,7 +51,6 @@ P_VT = "velocities/vt-fps"
 P_ALT = "position/h-sl-ft"
 P_NORTH = "position/distance-from-start-lat-mt"
 P_EAST = "position/distance-from-start-lon-mt"
-P_ROTOR_RPM = "propulsion/engine[0]/rotor-rpm"
 P_MAIN_THRUST = "propulsion/engine[0]/thrust-lbs"
 P_TAIL_THRUST = "propulsion/engine[1]/thrust-lbs"
 P_ACCEL = (
@@ -97,7 +96,6 @@ STATE_FIELDS = (
     ("alt_m", P_ALT, FT),
     ("x_north_m", P_NORTH, 1.0),
     ("y_east_m", P_EAST, 1.0),
-    ("rotor_rpm", P_ROTOR_RPM, 1.0),
 )
 STATE_NAMES = tuple(f[0] for f in STATE_FIELDS)
 PSI_INDEX = STATE_NAMES.index("psi_rad")
