@@ -514,12 +514,10 @@ def main(argv=None):
     ap.add_argument("--fault", type=parse_fault, help="MODE@FRAME (tests only)")
     args = ap.parse_args(argv)
 
-    # The protocol owns stdout; anything JSBSim's C++ code prints goes to stderr.
-    proto_out = os.fdopen(os.dup(1), "w")
-    os.dup2(2, 1)
-    sys.stdout = sys.stderr
+    from plant.jsbsim_plant import Plant, reserve_stdout
 
-    from plant.jsbsim_plant import Plant
+    # The protocol owns stdout; anything JSBSim's C++ code prints goes to stderr.
+    proto_out = reserve_stdout()
 
     plant = Plant(args.aircraft_dir, args.aircraft, args.dt)
     session = Session(plant, args.aircraft, args.fault, args.idle_timeout)

@@ -29,6 +29,7 @@ update uses `simulation/dt`, which is 0 while suspended.
 
 import math
 import os
+import sys
 
 import jsbsim
 
@@ -125,6 +126,16 @@ SETTLE_MAX = 3000
 # the Earth's spin axis, so level flight has no Coriolis acceleration.
 START_LAT_DEG = 0.0
 START_LON_DEG = 0.0
+
+
+def reserve_stdout():
+    """Keep stdout for the caller's own output and send everything else that
+    writes to file descriptor 1 (JSBSim's C++ console messages, stray
+    prints) to stderr. Returns a text file on the original stdout."""
+    own = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    return own
 
 
 class PlantError(Exception):
