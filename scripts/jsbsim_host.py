@@ -96,8 +96,8 @@ body: x[k+1] = x[k] + dt f(x[k], c[k-1]) (explicit Euler, forced by the host).
 
 Fault injection (tests only)
 ----------------------------
-`--fault MODE@FRAME`, triggered each time the step request with k == FRAME
-arrives: `exit` exits at once with code 17 without replying; `hang` stops
+`--fault MODE@FRAME`, triggered once, by the first step request with
+k == FRAME: `exit` exits at once with code 17 without replying; `hang` stops
 replying (sleeps until the idle timeout, then exits 3); `garbage` replies one
 line that is not JSON instead of executing the step (the frame counter does
 not advance), then carries on; `nan` executes the step and from then on
@@ -243,6 +243,7 @@ class Session:
 
     def fault(self, k):
         mode = self.fault_mode
+        self.fault_frame = -1  # one shot
         print(f"jsbsim_host: injecting fault {mode} at frame {k}", file=sys.stderr, flush=True)
         if mode == "exit":
             os._exit(EXIT_FAULT)
