@@ -16,8 +16,10 @@ Step sizes (central, so the truncation error is O(h^2)): 0.01 m/s for
 velocities, 1e-3 rad/s for rates, 1e-3 rad for attitude, 1e-4 rad for
 flapping and commands. They are large against the settling noise (~1e-10
 in the accelerations, giving ~1e-8 in a derivative) and small against the
-nonlinearity (a halving of all steps changes no entry by more than ~1e-6
-relative at 10 mph).
+nonlinearity: at 10 mph, halving every step changes no entry of A by more
+than 8e-5 and none of B by more than 3e-5 (measured). The largest change is
+in Y_v (dv'/dv = -0.0687 1/s): the fuselage side drag v|v| has no second
+derivative at v = 0, so its central difference is proportional to the step.
 """
 
 import math
