@@ -382,8 +382,9 @@ class Session:
         state = dict(self.trim["state"])
         for key, v in offsets.items():
             state[key] = state.get(key, 0.0) + float(v)
-        if "alt_m" in offsets and not ALTITUDE_LIMITS_M[0] <= state["alt_m"] <= ALTITUDE_LIMITS_M[1] * 10:
-            raise RequestError("out_of_range", f"offset `alt_m` gives altitude {state['alt_m']!r} m, below ground or above 30000 m")
+        lo, hi = ALTITUDE_LIMITS_M
+        if not lo <= state["alt_m"] <= hi:
+            raise RequestError("out_of_range", f"offset `alt_m` gives altitude {state['alt_m']!r} m, outside [{lo!r}, {hi!r}]")
         commands = list(self.trim["controls"])
         for key, v in controls.items():
             commands[m.COMMAND_FIELDS.index(key)] = float(v)

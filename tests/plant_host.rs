@@ -5,25 +5,13 @@
 //! fault modes, stdout discipline). This test fails on any failed check and
 //! names it.
 
+mod plant_support;
+
 use serde_json::Value;
-use std::process::Command;
 
 #[test]
 fn jsbsim_host_follows_the_protocol() {
-    let env = heli::pyenv::ensure().expect("project venv");
-    let out = Command::new(env.python())
-        .arg(env.script("plant/host_check.py"))
-        .current_dir(env.root())
-        .output()
-        .expect("run host_check.py");
-    assert!(
-        out.status.success(),
-        "host_check.py failed ({}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: Value =
-        serde_json::from_slice(&out.stdout).expect("host_check.py prints one JSON object");
+    let report = plant_support::run_json_script("plant/host_check.py");
     let checks = report["checks"].as_array().expect("checks");
     assert!(checks.len() > 40, "too few checks ran: {}", checks.len());
     let failed: Vec<String> = checks

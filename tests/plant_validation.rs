@@ -7,8 +7,9 @@
 //! are reported by the script, not asserted: timing goals are checked by
 //! measurement, never by timed tests.
 
+mod plant_support;
+
 use serde_json::Value;
-use std::process::Command;
 
 /// Trim residual bound, m/s^2 and rad/s^2 (issue 3, item 3).
 const TRIM_RESIDUAL_MAX: f64 = 1e-6;
@@ -21,22 +22,6 @@ const A1_TAU_PAPER_S: f64 = 1.0 / 8.35;
 /// Allowed relative deviation of the a1 time constant (item 1: within 5 %).
 const A1_TAU_REL_TOL: f64 = 0.05;
 
-fn run_validation() -> Value {
-    let env = heli::pyenv::ensure().expect("project venv");
-    let out = Command::new(env.python())
-        .arg(env.script("plant/validate.py"))
-        .current_dir(env.root())
-        .output()
-        .expect("run validate.py");
-    assert!(
-        out.status.success(),
-        "validate.py failed ({}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("validate.py prints one JSON object")
-}
-
 fn num(v: &Value, path: &[&str]) -> f64 {
     let mut cur = v;
     for key in path {
@@ -48,7 +33,7 @@ fn num(v: &Value, path: &[&str]) -> f64 {
 
 #[test]
 fn xcell_plant_meets_the_validation_thresholds() {
-    let report = run_validation();
+    let report = plant_support::run_json_script("plant/validate.py");
     let nominal = report["nominal_amplitude_deg"].to_string();
     let speeds = report["speeds"].as_object().expect("speeds");
     for key in ["4mph", "10mph", "16mph", "4m/s", "10m/s", "16m/s"] {
