@@ -42,7 +42,6 @@ P_A1 = "fcs/a1-rad"
 P_B1 = "fcs/b1-rad"
 P_A1DOT = "fcs/a1dot-rad_sec"
 P_B1DOT = "fcs/b1dot-rad_sec"
-P_FLAP_TAU = "fcs/flap-tau-s"
 P_FLAP_A_LON = "fcs/flap-a-lon"
 P_FLAP_B_LAT = "fcs/flap-b-lat"
 P_U, P_V, P_W = "velocities/u-fps", "velocities/v-fps", "velocities/w-fps"
@@ -173,7 +172,6 @@ class Plant:
         for path in P_INTEGRATORS:
             node(path).set_double_value(EULER_INTEGRATOR)
         self._cmd_set = tuple(node(p).set_double_value for p in COMMAND_PROPS)
-        self._cmd_get = tuple(node(p).get_double_value for p in COMMAND_PROPS)
         self._state_get = tuple((node(p).get_double_value, s) for _, p, s in STATE_FIELDS)
         self._accel_get = tuple(node(p).get_double_value for p in P_ACCEL)
         self._flap_set = (node(P_A1).set_double_value, node(P_B1).set_double_value)
@@ -181,7 +179,6 @@ class Plant:
         self._thrust_get = (node(P_MAIN_THRUST).get_double_value, node(P_TAIL_THRUST).get_double_value)
         self._ic_set = {p: node(p).set_double_value for p in IC_UVW + IC_PQR + IC_EULER + (IC_ALT, IC_LAT, IC_LON)}
         # Flapping model constants, read from the aircraft file.
-        self.flap_tau_s = node(P_FLAP_TAU).get_double_value()
         self.flap_gain_lon = node(P_FLAP_A_LON).get_double_value()
         self.flap_gain_lat = node(P_FLAP_B_LAT).get_double_value()
         self._run = fdm.run
@@ -208,9 +205,6 @@ class Plant:
     def set_commands(self, commands):
         for setter, value in zip(self._cmd_set, commands):
             setter(value)
-
-    def commands(self):
-        return [g() for g in self._cmd_get]
 
     def set_state(self, values):
         """Re-initialize JSBSim at `values` (dict over SETTABLE_STATES, SI;
