@@ -16,6 +16,7 @@
 //! - [`link`]    — the lockstep socket link to the JSBSim host process.
 //! - [`sim`]     — linear simulation, scenarios, gain schedules, control law.
 //! - [`log`]     — the MCAP run-log schema, writer and reader.
+//! - [`plot`]    — time-history figures of a run, rendered to PNG/SVG.
 //! - [`cli`]     — the `heli` command line, one file per subcommand.
 
 pub mod cli;
@@ -25,6 +26,7 @@ pub mod link;
 pub mod log;
 pub mod model;
 pub mod optim;
+pub mod plot;
 pub mod pyenv;
 pub mod sim;
 pub mod units;

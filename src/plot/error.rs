@@ -1,0 +1,57 @@
+//! The errors of building and rendering a figure.
+
+use std::path::PathBuf;
+
+/// Why a figure could not be rendered. Every variant names the offending
+/// input so the message alone is enough to fix the call.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The output path's extension picks no image format we write.
+    #[error("cannot render to {path:?}: unknown image extension {extension:?} (use .png or .svg)")]
+    UnsupportedExtension { path: PathBuf, extension: String },
+
+    /// A figure without panels would be an empty picture: almost certainly a
+    /// caller bug (e.g. a log with none of the expected channels).
+    #[error("figure {title:?} has no panels to draw")]
+    NoPanels { title: String },
+
+    /// The picture grows with the panel count; past the cap it is no longer
+    /// readable and the bitmap would take hundreds of megabytes.
+    #[error("figure {title:?} has {count} panels; at most {max} fit in one readable picture")]
+    TooManyPanels {
+        title: String,
+        count: usize,
+        max: usize,
+    },
+
+    /// A series' time and value vectors must pair sample by sample.
+    #[error("series {series:?} in panel {panel:?} has {t_len} time samples but {y_len} values")]
+    LengthMismatch {
+        panel: String,
+        series: String,
+        t_len: usize,
+        y_len: usize,
+    },
+
+    /// The embedded font failed to parse: a broken build, not a user error.
+    #[error("the embedded font {name} could not be loaded")]
+    Font { name: &'static str },
+
+    /// plotters reported a failure while drawing into the in-memory canvas.
+    #[error("drawing {path:?} failed: {reason}")]
+    Draw { path: PathBuf, reason: String },
+
+    /// The PNG encoder rejected the canvas.
+    #[error("encoding {path:?} as PNG failed: {source}")]
+    Encode {
+        path: PathBuf,
+        source: image::ImageError,
+    },
+
+    /// The finished image could not be written to disk.
+    #[error("writing {path:?} failed: {source}")]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}

@@ -1,0 +1,22 @@
+//! Time-history figures of a run: the data model and its PNG/SVG rendering.
+//!
+//! This module owns how a run *looks* on paper, not where its numbers come
+//! from: callers (the `heli plot` subcommand) convert a run log into a
+//! [`Figure`] of [`Panel`]s of [`Series`], and [`render`] draws it. Nothing
+//! here reads MCAP or knows about the simulation.
+//!
+//! The default picture is the paper's Figures 3–5 folded into one grid
+//! ([`PAPER_PANELS`]): the five states and the two rotor commands, JSBSim
+//! solid and the linear prediction dashed, one colour per run.
+
+mod axis;
+mod error;
+mod figure;
+mod font;
+mod palette;
+mod render;
+mod segments;
+
+pub use error::PlotError;
+pub use figure::{Figure, LineStyle, Panel, PanelSpec, Series, MAX_PANELS, PAPER_PANELS};
+pub use render::{render, ImageFormat};

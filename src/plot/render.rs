@@ -1,0 +1,236 @@
+//! Drawing a [`Figure`] to a PNG or SVG file.
+//!
+//! The picture is drawn into memory first and written in one go, so a
+//! failure never leaves a half-written image behind and every I/O error
+//! carries the path.
+
+use std::path::{Path, PathBuf};
+
+use image::ImageEncoder;
+use plotters::chart::SeriesAnno;
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+
+use super::axis::{axis_range, extent, TickFormat, MAX_TICKS, Y_MARGIN_FRACTION};
+use super::figure::{Figure, LineStyle, Panel, Series};
+use super::font::{self, FAMILY};
+use super::palette::run_colour;
+use super::segments::plottable_segments;
+use super::PlotError;
+
+/// Output formats, chosen by the file extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageFormat {
+    Png,
+    Svg,
+}
+
+impl ImageFormat {
+    /// The format named by `path`'s extension (`.png` / `.svg`, any case).
+    pub fn from_path(path: &Path) -> Result<Self, PlotError> {
+        let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        match extension.to_ascii_lowercase().as_str() {
+            "png" => Ok(Self::Png),
+            "svg" => Ok(Self::Svg),
+            _ => Err(PlotError::UnsupportedExtension {
+                path: path.to_owned(),
+                extension: extension.to_owned(),
+            }),
+        }
+    }
+}
+
+/// Panels per row: two columns keep each time axis wide enough to read.
+const COLUMNS: usize = 2;
+const WIDTH_PX: u32 = 1600;
+/// Height of one row of panels; 4 rows + title give the ~1600×1800 picture
+/// of the paper's seven panels.
+const ROW_HEIGHT_PX: u32 = 430;
+const TITLE_HEIGHT_PX: u32 = 80;
+
+const FIGURE_TITLE_PT: u32 = 36;
+const PANEL_TITLE_PT: u32 = 24;
+const AXIS_LABEL_PT: u32 = 19;
+const TICK_LABEL_PT: u32 = 16;
+const LEGEND_PT: u32 = 16;
+const LINE_WIDTH_PX: u32 = 2;
+const DASH_PX: u32 = 10;
+const DASH_GAP_PX: u32 = 6;
+const LEGEND_LINE_PX: i32 = 28;
+const LONE_SAMPLE_RADIUS_PX: u32 = 3;
+
+/// Renders `figure` to `path`, as PNG or SVG according to its extension.
+pub fn render(figure: &Figure, path: &Path) -> Result<(), PlotError> {
+    let format = ImageFormat::from_path(path)?;
+    figure.validate()?;
+    font::ensure_registered()?;
+    let size = picture_size(figure.panels.len());
+    let draw_error = |reason: String| PlotError::Draw {
+        path: path.to_owned(),
+        reason,
+    };
+    let bytes = match format {
+        ImageFormat::Svg => {
+            let mut svg = String::new();
+            {
+                let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+                draw_figure(&root, figure).map_err(|e| draw_error(e.to_string()))?;
+                root.present().map_err(|e| draw_error(e.to_string()))?;
+            }
+            svg.into_bytes()
+        }
+        ImageFormat::Png => {
+            let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+            {
+                let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+                draw_figure(&root, figure).map_err(|e| draw_error(e.to_string()))?;
+                root.present().map_err(|e| draw_error(e.to_string()))?;
+            }
+            encode_png(&rgb, size, path)?
+        }
+    };
+    std::fs::write(path, bytes).map_err(|source| PlotError::Write {
+        path: path.to_owned(),
+        source,
+    })
+}
+
+/// Pixel size of a picture of `panel_count` panels.
+fn picture_size(panel_count: usize) -> (u32, u32) {
+    let rows = panel_count.div_ceil(COLUMNS) as u32;
+    (WIDTH_PX, TITLE_HEIGHT_PX + rows * ROW_HEIGHT_PX)
+}
+
+fn encode_png(rgb: &[u8], (width, height): (u32, u32), path: &Path) -> Result<Vec<u8>, PlotError> {
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(rgb, width, height, image::ColorType::Rgb8)
+        .map_err(|source| PlotError::Encode {
+            path: PathBuf::from(path),
+            source,
+        })?;
+    Ok(png)
+}
+
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+fn draw_figure<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    figure: &Figure,
+) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let body = root.titled(&figure.title, (FAMILY, FIGURE_TITLE_PT).into_font())?;
+    let rows = figure.panels.len().div_ceil(COLUMNS);
+    for (area, panel) in body
+        .split_evenly((rows, COLUMNS))
+        .iter()
+        .zip(&figure.panels)
+    {
+        draw_panel(area, panel)?;
+    }
+    Ok(())
+}
+
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) -> DrawResult<DB> {
+    let x_range = axis_range(
+        extent(panel.series.iter().flat_map(|s| s.t_s.iter().copied())),
+        0.0,
+    );
+    let y_range = axis_range(
+        extent(panel.series.iter().flat_map(|s| s.y.iter().copied())),
+        Y_MARGIN_FRACTION,
+    );
+    let (x_ticks, y_ticks) = (
+        TickFormat::for_range(&x_range),
+        TickFormat::for_range(&y_range),
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, (FAMILY, PANEL_TITLE_PT))
+        .margin(14)
+        .x_label_area_size(48)
+        .y_label_area_size(96)
+        .build_cartesian_2d(x_range, y_range)?;
+    chart
+        .configure_mesh()
+        .x_labels(MAX_TICKS)
+        .y_labels(MAX_TICKS)
+        .x_label_formatter(&|v| x_ticks.label(*v))
+        .y_label_formatter(&|v| y_ticks.label(*v))
+        // One light line between labelled ones: a finer grid is noise.
+        .max_light_lines(1)
+        .x_desc("time [s]")
+        .y_desc(panel.y_label.as_str())
+        .label_style((FAMILY, TICK_LABEL_PT))
+        .axis_desc_style((FAMILY, AXIS_LABEL_PT))
+        .bold_line_style(BLACK.mix(0.15))
+        .light_line_style(BLACK.mix(0.05))
+        .draw()?;
+    for series in &panel.series {
+        draw_series(&mut chart, series)?;
+    }
+    if !panel.series.is_empty() {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .label_font((FAMILY, LEGEND_PT))
+            .draw()?;
+    }
+    Ok(())
+}
+
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws one series as its plottable segments; the first (possibly empty)
+/// segment carries the legend entry, so a run that diverged at once is
+/// still listed.
+fn draw_series<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, series: &Series) -> DrawResult<DB> {
+    let colour = run_colour(series.run);
+    let style = colour.stroke_width(LINE_WIDTH_PX);
+    let mut segments = plottable_segments(&series.t_s, &series.y).into_iter();
+    let first = segments.next().unwrap_or_default();
+    let annotation = draw_segment(chart, first, series.style, style)?;
+    annotation.label(series.label.as_str());
+    match series.style {
+        LineStyle::Solid => annotation
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + LEGEND_LINE_PX, y)], style)),
+        LineStyle::Dashed => annotation.legend(move |(x, y)| {
+            DashedPathElement::new(
+                [(x, y), (x + LEGEND_LINE_PX, y)],
+                DASH_PX / 2 + 2,
+                DASH_GAP_PX / 2,
+                style,
+            )
+        }),
+    };
+    for segment in segments {
+        draw_segment(chart, segment, series.style, style)?;
+    }
+    Ok(())
+}
+
+/// Draws one unbroken run of samples. A lone sample (e.g. between two NaNs)
+/// has no line to draw, so it gets a dot.
+fn draw_segment<'c, 'a, DB: DrawingBackend>(
+    chart: &'c mut Chart<'a, DB>,
+    points: Vec<(f64, f64)>,
+    line: LineStyle,
+    style: ShapeStyle,
+) -> Result<&'c mut SeriesAnno<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    if let [point] = points[..] {
+        return chart.draw_series(std::iter::once(Circle::new(
+            point,
+            LONE_SAMPLE_RADIUS_PX,
+            style.filled(),
+        )));
+    }
+    match line {
+        LineStyle::Solid => chart.draw_series(LineSeries::new(points, style)),
+        LineStyle::Dashed => {
+            chart.draw_series(DashedLineSeries::new(points, DASH_PX, DASH_GAP_PX, style))
+        }
+    }
+}

@@ -1,0 +1,251 @@
+//! `heli::plot::render` end to end: real PNG and SVG files from synthetic
+//! figures shaped like the paper's Figures 3–5, degenerate data, bad paths.
+
+use std::path::Path;
+
+use heli::plot::{render, Figure, LineStyle, Panel, PlotError, Series, PAPER_PANELS};
+
+/// Sample period of the synthetic runs, s (the plant's 100 Hz control rate).
+const DT_S: f64 = 0.01;
+const DURATION_S: f64 = 5.0;
+
+const RUNS: [&str; 2] = ["DE @10 mph", "LQR1 @10 mph"];
+
+/// A damped oscillation per run and panel; the "linear prediction" differs a
+/// little from the "JSBSim" line so the two are distinguishable.
+fn response(run: usize, panel: usize, linear: bool) -> Series {
+    let n = (DURATION_S / DT_S) as usize + 1;
+    let t_s: Vec<f64> = (0..n).map(|i| i as f64 * DT_S).collect();
+    let amplitude = 5.0 / (panel + 1) as f64;
+    let decay = 1.0 + run as f64;
+    let omega = 3.0 + panel as f64 + if linear { 0.4 } else { 0.0 };
+    let y = t_s
+        .iter()
+        .map(|t| amplitude * (-decay * t).exp() * (omega * t).cos())
+        .collect();
+    let label = if linear {
+        format!("{} (linear)", RUNS[run])
+    } else {
+        RUNS[run].to_owned()
+    };
+    let style = if linear {
+        LineStyle::Dashed
+    } else {
+        LineStyle::Solid
+    };
+    Series {
+        label,
+        run,
+        style,
+        t_s,
+        y,
+    }
+}
+
+fn paper_figure() -> Figure {
+    let panels = PAPER_PANELS
+        .iter()
+        .enumerate()
+        .map(|(p, spec)| {
+            let mut panel = spec.empty_panel();
+            for run in 0..RUNS.len() {
+                panel.series.push(response(run, p, false));
+                panel.series.push(response(run, p, true));
+            }
+            panel
+        })
+        .collect();
+    Figure {
+        title: "Step from u = w = 5 at 10 mph".into(),
+        panels,
+    }
+}
+
+fn empty_paper_figure() -> Figure {
+    Figure {
+        title: "Step from u = w = 5 at 10 mph".into(),
+        panels: PAPER_PANELS.iter().map(|s| s.empty_panel()).collect(),
+    }
+}
+
+fn file_len(path: &Path) -> u64 {
+    std::fs::metadata(path).unwrap().len()
+}
+
+#[test]
+fn png_decodes_at_the_picture_size_and_carries_the_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("runs.png");
+    let empty = dir.path().join("empty.png");
+    render(&paper_figure(), &full).unwrap();
+    render(&empty_paper_figure(), &empty).unwrap();
+
+    let decoded = image::open(&full).unwrap();
+    // 7 panels in 2 columns = 4 rows of 430 px under an 80 px title band.
+    assert_eq!((decoded.width(), decoded.height()), (1600, 1800));
+    // The same grid without data (same titles, axes, grids) is the baseline.
+    assert!(
+        file_len(&full) > file_len(&empty),
+        "{} vs {}",
+        file_len(&full),
+        file_len(&empty)
+    );
+    // Each run's lines are in its colour (Okabe–Ito blue for run 0,
+    // vermillion for run 1): in every one of the 7 panels a solid 2 px line
+    // crosses a plot area ~650 px wide, so well over 7 × 500 pixels each;
+    // the empty grid has none.
+    for colour in [[0x00, 0x72, 0xB2], [0xD5, 0x5E, 0x00]] {
+        let count = |path: &Path| {
+            image::open(path)
+                .unwrap()
+                .to_rgb8()
+                .pixels()
+                .filter(|p| p.0 == colour)
+                .count()
+        };
+        let (with_data, without) = (count(&full), count(&empty));
+        assert!(
+            with_data > 7 * 500 && without == 0,
+            "{colour:?}: {with_data} with data, {without} without"
+        );
+    }
+}
+
+#[test]
+fn svg_names_every_title_axis_and_legend_entry() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("runs.svg");
+    let figure = paper_figure();
+    render(&figure, &path).unwrap();
+    let svg = std::fs::read_to_string(&path).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(svg.contains(&figure.title));
+    for spec in PAPER_PANELS {
+        assert!(
+            svg.contains(spec.title),
+            "panel title {:?} missing",
+            spec.title
+        );
+        assert!(
+            svg.contains(spec.y_label),
+            "axis label {:?} missing",
+            spec.y_label
+        );
+    }
+    assert!(svg.contains("time [s]"));
+    for run in RUNS {
+        assert!(svg.contains(run));
+        assert!(svg.contains(&format!("{run} (linear)")));
+    }
+    assert!(
+        svg.contains("stroke-dasharray") || svg.matches("<polyline").count() > 28,
+        "dashed lines missing"
+    );
+}
+
+#[test]
+fn empty_nan_flat_and_huge_series_render() {
+    let series = |label: &str, run: usize, t_s: Vec<f64>, y: Vec<f64>| Series {
+        label: label.into(),
+        run,
+        style: LineStyle::Solid,
+        t_s,
+        y,
+    };
+    let ragged = Panel {
+        title: "ragged".into(),
+        y_label: "x [1]".into(),
+        series: vec![
+            series("empty", 0, vec![], vec![]),
+            series("never valid", 1, vec![0.0, 1.0, 2.0], vec![f64::NAN; 3]),
+            series(
+                "diverged",
+                2,
+                vec![0.0, 1.0, 2.0, 3.0, 4.0],
+                vec![0.0, 1.0, f64::NAN, f64::INFINITY, 1e300],
+            ),
+            series("one sample", 3, vec![2.5], vec![-0.5]),
+        ],
+    };
+    let flat = Panel {
+        title: "flat".into(),
+        y_label: "theta [rad]".into(),
+        series: vec![series("trim", 0, vec![0.0, 1.0, 2.0], vec![0.1; 3])],
+    };
+    let nothing = Panel {
+        title: "no series".into(),
+        y_label: "y [1]".into(),
+        series: vec![],
+    };
+    let all_nan_only = Panel {
+        title: "nothing valid".into(),
+        y_label: "y [1]".into(),
+        series: vec![series("lost", 0, vec![f64::NAN; 4], vec![f64::NAN; 4])],
+    };
+    let figure = Figure {
+        title: "degenerate".into(),
+        panels: vec![ragged, flat, nothing, all_nan_only],
+    };
+
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("degenerate.png");
+    render(&figure, &png).unwrap();
+    // 4 panels = 2 rows.
+    let decoded = image::open(&png).unwrap();
+    assert_eq!((decoded.width(), decoded.height()), (1600, 80 + 2 * 430));
+
+    let svg_path = dir.path().join("degenerate.svg");
+    render(&figure, &svg_path).unwrap();
+    let svg = std::fs::read_to_string(&svg_path).unwrap();
+    assert!(
+        !svg.contains("NaN") && !svg.contains("inf"),
+        "non-finite coordinate leaked into the SVG"
+    );
+    // A run with no plottable sample still gets its legend entry.
+    for label in ["empty", "never valid", "diverged", "one sample", "lost"] {
+        assert!(svg.contains(label), "legend entry {label:?} missing");
+    }
+}
+
+#[test]
+fn unknown_extensions_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["runs.jpg", "runs", "runs.png.txt"] {
+        let path = dir.path().join(name);
+        let error = render(&paper_figure(), &path).unwrap_err();
+        assert!(
+            matches!(error, PlotError::UnsupportedExtension { .. }),
+            "{name}: {error}"
+        );
+        assert!(error.to_string().contains(".png or .svg"));
+        assert!(!path.exists());
+    }
+    // The extension is matched case-insensitively.
+    render(&paper_figure(), &dir.path().join("RUNS.SVG")).unwrap();
+}
+
+#[test]
+fn invalid_figures_and_unwritable_paths_are_errors_naming_the_culprit() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut figure = paper_figure();
+    figure.panels[2].series[1].y.pop();
+    let path = dir.path().join("bad.png");
+    let error = render(&figure, &path).unwrap_err();
+    assert!(
+        matches!(
+            error,
+            PlotError::LengthMismatch {
+                t_len: 501,
+                y_len: 500,
+                ..
+            }
+        ),
+        "{error}"
+    );
+    assert!(!path.exists());
+
+    let missing = dir.path().join("no-such-dir").join("runs.png");
+    let error = render(&paper_figure(), &missing).unwrap_err();
+    assert!(matches!(error, PlotError::Write { .. }), "{error}");
+    assert!(error.to_string().contains("no-such-dir"));
+}
