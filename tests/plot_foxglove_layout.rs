@@ -1,0 +1,171 @@
+//! `scripts/foxglove/heli-run-layout.json` is a well-formed Foxglove layout
+//! that only refers to channels and fields a heli run log has.
+
+use std::collections::BTreeSet;
+
+use serde_json::Value;
+
+/// The run log's channels (log schema v1, `/work/spec/task-log.md`; the
+/// constants live in `heli::log::schema` on the log branch).
+const CHANNELS: [&str; 5] = [
+    "/plant/state",
+    "/actuators",
+    "/controller",
+    "/linear/prediction",
+    "/events",
+];
+
+/// The design model's states, as named in `x_err` and the prediction's `x`.
+const STATES: [&str; 5] = ["u", "w", "q", "theta", "a1"];
+
+/// The two rotor commands of the paper's longitudinal model.
+const COMMANDS: [&str; 2] = ["delta_coll_rad", "delta_lon_rad"];
+
+fn layout() -> Value {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scripts/foxglove/heli-run-layout.json"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// Splits a Foxglove message path `/topic.field.sub` into its topic (one of
+/// [`CHANNELS`]) and field path.
+fn split_message_path(path: &str) -> (&'static str, &str) {
+    let topic = CHANNELS
+        .iter()
+        .copied()
+        .filter(|c| path == *c || path.starts_with(&format!("{c}.")))
+        .max_by_key(|c| c.len())
+        .unwrap_or_else(|| panic!("{path:?} names no heli log channel"));
+    (topic, path[topic.len()..].trim_start_matches('.'))
+}
+
+fn plot_paths(layout: &Value) -> Vec<(String, Value)> {
+    let configs = layout["configById"].as_object().unwrap();
+    configs
+        .iter()
+        .filter(|(id, _)| id.starts_with("Plot!"))
+        .flat_map(|(id, config)| {
+            config["paths"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(move |p| (id.clone(), p.clone()))
+        })
+        .collect()
+}
+
+/// Collects the panel ids at the leaves of the react-mosaic layout tree.
+fn leaves(node: &Value, out: &mut BTreeSet<String>) {
+    match node {
+        Value::String(id) => {
+            assert!(
+                out.insert(id.clone()),
+                "panel {id} appears twice in the layout tree"
+            );
+        }
+        Value::Object(split) => {
+            let direction = split["direction"].as_str().unwrap();
+            assert!(
+                direction == "row" || direction == "column",
+                "bad direction {direction}"
+            );
+            let percent = split["splitPercentage"].as_f64().unwrap();
+            assert!(
+                percent > 0.0 && percent < 100.0,
+                "bad splitPercentage {percent}"
+            );
+            leaves(&split["first"], out);
+            leaves(&split["second"], out);
+        }
+        other => panic!("unexpected layout node {other}"),
+    }
+}
+
+#[test]
+fn layout_tree_and_panel_configs_match_one_to_one() {
+    let layout = layout();
+    let mut in_tree = BTreeSet::new();
+    leaves(&layout["layout"], &mut in_tree);
+    let configured: BTreeSet<String> = layout["configById"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .cloned()
+        .collect();
+    assert_eq!(in_tree, configured);
+    for id in &configured {
+        let (kind, name) = id
+            .split_once('!')
+            .unwrap_or_else(|| panic!("panel id {id} lacks the Type!name form"));
+        assert!(
+            kind == "Plot" || kind == "RawMessages",
+            "{id}: unexpected panel type"
+        );
+        assert!(!name.is_empty());
+    }
+}
+
+#[test]
+fn every_plotted_path_is_a_field_of_a_log_channel_on_sim_time() {
+    let layout = layout();
+    let paths = plot_paths(&layout);
+    assert!(!paths.is_empty());
+    for (panel, path) in &paths {
+        let value = path["value"].as_str().unwrap();
+        let (topic, field) = split_message_path(value);
+        let known = match topic {
+            "/controller" => field
+                .strip_prefix("x_err.")
+                .is_some_and(|s| STATES.contains(&s)),
+            "/linear/prediction" => field
+                .strip_prefix("x.")
+                .is_some_and(|s| STATES.contains(&s)),
+            "/actuators" => COMMANDS.contains(&field),
+            _ => false,
+        };
+        assert!(
+            known,
+            "{panel}: {value:?} is not a plotted field of {topic}"
+        );
+        // receiveTime is the MCAP log_time, which the log sets to sim time.
+        assert_eq!(path["timestampMethod"], "receiveTime", "{panel}: {value}");
+        assert_eq!(path["enabled"], true, "{panel}: {value}");
+    }
+}
+
+#[test]
+fn each_state_pairs_jsbsim_with_the_linear_prediction_and_commands_and_events_are_shown() {
+    let layout = layout();
+    let paths = plot_paths(&layout);
+    let panel_of = |value: &str| {
+        paths
+            .iter()
+            .find(|(_, p)| p["value"] == value)
+            .map(|(id, _)| id.clone())
+    };
+    for state in STATES {
+        let jsbsim = panel_of(&format!("/controller.x_err.{state}"));
+        let linear = panel_of(&format!("/linear/prediction.x.{state}"));
+        assert!(
+            jsbsim.is_some() && jsbsim == linear,
+            "{state}: JSBSim in {jsbsim:?}, prediction in {linear:?}"
+        );
+    }
+    for command in COMMANDS {
+        assert!(
+            panel_of(&format!("/actuators.{command}")).is_some(),
+            "{command} not plotted"
+        );
+    }
+    let events = layout["configById"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(id, _)| id.starts_with("RawMessages!"))
+        .map(|(_, config)| config["topicPath"].as_str().unwrap())
+        .collect::<Vec<_>>();
+    assert_eq!(events, ["/events"]);
+}
