@@ -249,3 +249,52 @@ fn invalid_figures_and_unwritable_paths_are_errors_naming_the_culprit() {
     assert!(matches!(error, PlotError::Write { .. }), "{error}");
     assert!(error.to_string().contains("no-such-dir"));
 }
+
+#[test]
+fn a_long_run_is_thinned_to_what_the_pixels_show() {
+    // 100 s at 1000 samples/s: far more samples than the ~650 px of a panel.
+    let t_s: Vec<f64> = (0..100_000).map(|i| i as f64 * 1e-3).collect();
+    let y = t_s.iter().map(|t| (7.0 * t).sin()).collect();
+    let series = Series {
+        label: "long".into(),
+        run: 0,
+        style: LineStyle::Solid,
+        t_s,
+        y,
+    };
+    let panel = Panel {
+        title: "long run".into(),
+        y_label: "y [1]".into(),
+        series: vec![series],
+    };
+    let figure = Figure {
+        title: "thinning".into(),
+        panels: vec![panel],
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.svg");
+    render(&figure, &path).unwrap();
+    let svg = std::fs::read_to_string(&path).unwrap();
+    // The data line is the polyline in run 0's colour; the legend swatch is a
+    // two-point path of the same colour.
+    let data_points = svg
+        .split("<polyline")
+        .filter(|element| element.contains(r##"stroke="#0072B2""##))
+        .map(|element| {
+            element
+                .split("points=\"")
+                .nth(1)
+                .unwrap()
+                .split('"')
+                .next()
+                .unwrap()
+                .split_whitespace()
+                .count()
+        })
+        .max()
+        .unwrap();
+    // At most 4 samples per pixel column, and the picture is 1600 px wide.
+    assert!(data_points <= 4 * 1600, "{data_points} points drawn");
+    // A 7 rad/s sine over 100 s has ~110 periods: its extremes need many points.
+    assert!(data_points > 2 * 110, "{data_points} points drawn");
+}

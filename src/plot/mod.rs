@@ -10,6 +10,7 @@
 //! solid and the linear prediction dashed, one colour per run.
 
 mod axis;
+mod decimate;
 mod error;
 mod figure;
 mod font;

@@ -4,7 +4,7 @@
 //! failure never leaves a half-written image behind and every I/O error
 //! carries the path.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use image::ImageEncoder;
 use plotters::chart::SeriesAnno;
@@ -14,6 +14,7 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 use super::axis::{axis_range, extent, TickFormat, MAX_TICKS, Y_MARGIN_FRACTION};
+use super::decimate::decimate;
 use super::figure::{Figure, LineStyle, Panel, Series};
 use super::font::{self, FAMILY};
 use super::palette::run_colour;
@@ -50,6 +51,11 @@ const WIDTH_PX: u32 = 1600;
 const ROW_HEIGHT_PX: u32 = 430;
 const TITLE_HEIGHT_PX: u32 = 80;
 
+const PANEL_MARGIN_PX: u32 = 14;
+const X_LABEL_AREA_PX: u32 = 48;
+/// Room for tick labels like `-0.125` plus the rotated axis label.
+const Y_LABEL_AREA_PX: u32 = 96;
+
 const FIGURE_TITLE_PT: u32 = 36;
 const PANEL_TITLE_PT: u32 = 24;
 const AXIS_LABEL_PT: u32 = 19;
@@ -67,27 +73,15 @@ pub fn render(figure: &Figure, path: &Path) -> Result<(), PlotError> {
     figure.validate()?;
     font::ensure_registered()?;
     let size = picture_size(figure.panels.len());
-    let draw_error = |reason: String| PlotError::Draw {
-        path: path.to_owned(),
-        reason,
-    };
     let bytes = match format {
         ImageFormat::Svg => {
             let mut svg = String::new();
-            {
-                let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-                draw_figure(&root, figure).map_err(|e| draw_error(e.to_string()))?;
-                root.present().map_err(|e| draw_error(e.to_string()))?;
-            }
+            draw_into(SVGBackend::with_string(&mut svg, size), figure, path)?;
             svg.into_bytes()
         }
         ImageFormat::Png => {
             let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
-            {
-                let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
-                draw_figure(&root, figure).map_err(|e| draw_error(e.to_string()))?;
-                root.present().map_err(|e| draw_error(e.to_string()))?;
-            }
+            draw_into(BitMapBackend::with_buffer(&mut rgb, size), figure, path)?;
             encode_png(&rgb, size, path)?
         }
     };
@@ -108,10 +102,25 @@ fn encode_png(rgb: &[u8], (width, height): (u32, u32), path: &Path) -> Result<Ve
     image::codecs::png::PngEncoder::new(&mut png)
         .write_image(rgb, width, height, image::ColorType::Rgb8)
         .map_err(|source| PlotError::Encode {
-            path: PathBuf::from(path),
+            path: path.to_owned(),
             source,
         })?;
     Ok(png)
+}
+
+/// Draws the figure on `backend` and flushes it into the backend's buffer.
+fn draw_into<DB: DrawingBackend>(
+    backend: DB,
+    figure: &Figure,
+    path: &Path,
+) -> Result<(), PlotError> {
+    let draw_error = |reason: String| PlotError::Draw {
+        path: path.to_owned(),
+        reason,
+    };
+    let root = backend.into_drawing_area();
+    draw_figure(&root, figure).map_err(|e| draw_error(e.to_string()))?;
+    root.present().map_err(|e| draw_error(e.to_string()))
 }
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
@@ -121,7 +130,8 @@ fn draw_figure<DB: DrawingBackend>(
     figure: &Figure,
 ) -> DrawResult<DB> {
     root.fill(&WHITE)?;
-    let body = root.titled(&figure.title, (FAMILY, FIGURE_TITLE_PT).into_font())?;
+    let (title_band, body) = root.split_vertically(TITLE_HEIGHT_PX);
+    title_band.titled(&figure.title, (FAMILY, FIGURE_TITLE_PT).into_font())?;
     let rows = figure.panels.len().div_ceil(COLUMNS);
     for (area, panel) in body
         .split_evenly((rows, COLUMNS))
@@ -148,9 +158,9 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) 
     );
     let mut chart = ChartBuilder::on(area)
         .caption(&panel.title, (FAMILY, PANEL_TITLE_PT))
-        .margin(14)
-        .x_label_area_size(48)
-        .y_label_area_size(96)
+        .margin(PANEL_MARGIN_PX)
+        .x_label_area_size(X_LABEL_AREA_PX)
+        .y_label_area_size(Y_LABEL_AREA_PX)
         .build_cartesian_2d(x_range, y_range)?;
     chart
         .configure_mesh()
@@ -190,7 +200,11 @@ type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoor
 fn draw_series<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, series: &Series) -> DrawResult<DB> {
     let colour = run_colour(series.run);
     let style = colour.stroke_width(LINE_WIDTH_PX);
-    let mut segments = plottable_segments(&series.t_s, &series.y).into_iter();
+    let x_range = chart.x_range();
+    let columns = chart.plotting_area().dim_in_pixel().0 as usize;
+    let mut segments = plottable_segments(&series.t_s, &series.y)
+        .into_iter()
+        .map(|segment| decimate(segment, (x_range.start, x_range.end), columns));
     let first = segments.next().unwrap_or_default();
     let annotation = draw_segment(chart, first, series.style, style)?;
     annotation.label(series.label.as_str());
