@@ -1,1 +1,26 @@
-//! (module under construction)
+//! The MCAP run log: one file per closed-loop run, holding the plant state,
+//! the commands, the controller's view, the linear model's prediction and
+//! the run's events, plus metadata that makes the run reproducible.
+//!
+//! - [`schema`] — the format (version [`LOG_SCHEMA_VERSION`]), specified in
+//!   its module doc, and the header and event types.
+//! - [`writer`] — [`RunLogWriter`]: cheap per-frame logging from the run's
+//!   thread, formatting and compression on a background thread.
+//! - [`reader`] — [`read_run`]: a log back as columns, tolerant of files cut
+//!   short.
+//! - `json` — the hand-written JSON of the writer's hot path.
+//! - `error` — [`LogError`].
+
+mod error;
+mod json;
+pub mod reader;
+pub mod schema;
+pub mod writer;
+
+pub use error::LogError;
+pub use reader::{read_run, read_run_bytes, RunData, Series};
+pub use schema::{
+    Event, Level, PlantKind, RunHeader, RunSetup, ScenarioText, StopReason, TrimPoint, Versions,
+    LOG_SCHEMA_VERSION,
+};
+pub use writer::{FrameRecord, LogCompression, LogOptions, LogSummary, RunLogWriter};

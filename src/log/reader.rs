@@ -1,0 +1,466 @@
+//! Reading a run log back: metadata, per-channel time series as columns,
+//! and events, for replay and plotting.
+//!
+//! The file is read front to back with the `mcap` crate's linear record
+//! reader, which needs no summary or footer, so a log whose writer was
+//! killed reads as far as it goes. Each chunk is decoded completely (and
+//! its CRC checked) before any of its messages is used: a run is recovered
+//! up to its last intact chunk, and [`RunData::truncated`] says it ended
+//! early, with [`RunData::truncation`] saying where and why.
+//!
+//! Nothing from the file is trusted: every failure is a [`LogError`] or a
+//! truncation, never a panic (see the damaged-file tests).
+
+use super::error::LogError;
+use super::schema::{
+    gain_names, Event, RunSetup, ScenarioText, Versions, LOG_SCHEMA_VERSION, META_CONTROLLER,
+    META_MODELS, META_RUN, META_SCENARIO, META_VERSIONS, STOP_KIND, TOPIC_ACTUATORS,
+    TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_PLANT, TOPIC_PREDICTION,
+};
+use mcap::read::{ChunkReader, LinearReader, Options};
+use mcap::records::Record;
+use serde_json::{Map, Value};
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+/// One channel's frames as columns. `columns[i]` is the time series of
+/// `names[i]`; every column has one value per frame (NaN where the log has
+/// `null`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Series {
+    pub k: Vec<u64>,
+    pub t_s: Vec<f64>,
+    pub names: Vec<String>,
+    pub columns: Vec<Vec<f64>>,
+}
+
+impl Series {
+    fn with_names(names: Vec<String>) -> Self {
+        Series {
+            columns: vec![Vec::new(); names.len()],
+            names,
+            ..Series::default()
+        }
+    }
+
+    /// The column of `name`, if the channel has it.
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        let i = self.names.iter().position(|n| n == name)?;
+        Some(&self.columns[i])
+    }
+
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.k.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.k.is_empty()
+    }
+}
+
+/// Everything a run log holds.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    pub path: PathBuf,
+    pub versions: Versions,
+    pub setup: RunSetup,
+    pub scenario: Option<ScenarioText>,
+    pub controller_json: Option<String>,
+    /// Model name → model JSON text.
+    pub models: BTreeMap<String, String>,
+    /// `/plant/state`, columns named by `setup.state_fields`.
+    pub plant: Series,
+    /// `/actuators`, columns named by `setup.command_fields`.
+    pub actuators: Series,
+    /// Per command (in `setup.command_fields` order), per frame of
+    /// `actuators`: whether it was saturated.
+    pub saturated: Vec<Vec<bool>>,
+    /// `/controller`, columns named by their message path: `airspeed_mps`,
+    /// `x_err.<state>`, `u_cmd.<input>`, `u_trim.<input>`,
+    /// `gains.k_<input>_<state>`.
+    pub controller: Series,
+    /// `/linear/prediction`, columns named by `setup.model_states`.
+    pub prediction: Series,
+    pub events: Vec<Event>,
+    /// The log ended before its footer: the writer was killed or the file
+    /// was cut. The data above is the intact prefix.
+    pub truncated: bool,
+    /// Where and why reading stopped early, when `truncated`.
+    pub truncation: Option<String>,
+}
+
+impl RunData {
+    /// The final `stop` event, present when the run was finished properly.
+    pub fn stop_event(&self) -> Option<&Event> {
+        self.events.iter().rev().find(|e| e.kind == STOP_KIND)
+    }
+}
+
+/// Reads a run log. See the module doc for what a damaged file gives.
+pub fn read_run(path: impl AsRef<Path>) -> Result<RunData, LogError> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|source| LogError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    read_run_bytes(path, &bytes)
+}
+
+/// [`read_run`] on bytes already in memory; `path` names them in errors.
+pub fn read_run_bytes(path: &Path, bytes: &[u8]) -> Result<RunData, LogError> {
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(LogError::NotMcap {
+            path: path.to_path_buf(),
+            detail: "it does not start with the MCAP magic bytes".into(),
+        });
+    }
+    let reader = LinearReader::new_with_options(bytes, Options::IgnoreEndMagic.into())
+        .map_err(|e| LogError::NotMcap {
+            path: path.to_path_buf(),
+            detail: e.to_string(),
+        })?;
+    let mut acc = Accumulator::new(path);
+    let mut chunks = 0usize;
+    let mut stopped: Option<String> = None;
+    let mut saw_data_end = false;
+    let mut saw_footer = false;
+    for record in reader {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => {
+                stopped = Some(e.to_string());
+                break;
+            }
+        };
+        match record {
+            Record::Chunk { header, data } => {
+                let staged: Result<Vec<Record>, _> = ChunkReader::new(header, &data)
+                    .and_then(|records| records.collect());
+                match staged {
+                    Ok(records) => {
+                        for r in records {
+                            acc.record(r)?;
+                        }
+                        chunks += 1;
+                    }
+                    Err(e) => {
+                        stopped = Some(format!("chunk {} is damaged: {e}", chunks + 1));
+                        break;
+                    }
+                }
+            }
+            Record::DataEnd(_) => saw_data_end = true,
+            Record::Footer(_) => saw_footer = true,
+            other => acc.record(other)?,
+        }
+    }
+    let truncation = match (stopped, saw_data_end, saw_footer) {
+        (None, _, true) => None,
+        (stopped, data_end, _) => Some(format!(
+            "the log ends early, after {chunks} complete chunks{}, at frame k = {}, t_s = {}{}",
+            if data_end {
+                " and the data section (its summary or footer is missing)"
+            } else {
+                ""
+            },
+            acc.plant.k.last().map_or("-".to_string(), |k| k.to_string()),
+            acc.plant.t_s.last().map_or("-".to_string(), |t| t.to_string()),
+            stopped.map_or(String::new(), |e| format!(": {e}")),
+        )),
+    };
+    acc.finish(truncation)
+}
+
+/// Builds [`RunData`] record by record.
+struct Accumulator {
+    path: PathBuf,
+    topics: HashMap<u16, String>,
+    versions: Option<Versions>,
+    setup: Option<RunSetup>,
+    scenario: Option<ScenarioText>,
+    controller_json: Option<String>,
+    models: BTreeMap<String, String>,
+    columns: Option<FrameColumns>,
+    plant: Series,
+    events: Vec<Event>,
+    counts: HashMap<u16, usize>,
+}
+
+/// The frame channels' columns and how to find each value in a message.
+struct FrameColumns {
+    plant: Vec<Key>,
+    actuators: (Series, Vec<Key>),
+    saturated: Vec<Vec<bool>>,
+    controller: (Series, Vec<Key>),
+    prediction: (Series, Vec<Key>),
+}
+
+/// A value's place in a message: an optional enclosing object, then a key.
+struct Key {
+    group: Option<&'static str>,
+    key: String,
+}
+
+fn keys(group: Option<&'static str>, names: &[String]) -> Vec<Key> {
+    names
+        .iter()
+        .map(|n| Key {
+            group,
+            key: n.clone(),
+        })
+        .collect()
+}
+
+fn column_names(keys: &[Key]) -> Vec<String> {
+    keys.iter()
+        .map(|k| match k.group {
+            Some(g) => format!("{g}.{}", k.key),
+            None => k.key.clone(),
+        })
+        .collect()
+}
+
+impl FrameColumns {
+    fn new(s: &RunSetup) -> Self {
+        let mut ctl = keys(None, &["airspeed_mps".to_string()]);
+        ctl.extend(keys(Some("x_err"), &s.model_states));
+        ctl.extend(keys(Some("u_cmd"), &s.model_inputs));
+        ctl.extend(keys(Some("u_trim"), &s.model_inputs));
+        ctl.extend(keys(Some("gains"), &gain_names(&s.model_inputs, &s.model_states)));
+        let act = keys(None, &s.command_fields);
+        let pred = keys(Some("x"), &s.model_states);
+        FrameColumns {
+            plant: keys(None, &s.state_fields),
+            actuators: (Series::with_names(s.command_fields.clone()), act),
+            saturated: vec![Vec::new(); s.command_fields.len()],
+            controller: (Series::with_names(column_names(&ctl)), ctl),
+            prediction: (Series::with_names(s.model_states.clone()), pred),
+        }
+    }
+}
+
+fn lookup<'a>(obj: &'a Map<String, Value>, key: &Key) -> Result<&'a Value, String> {
+    let scope = match key.group {
+        None => obj,
+        Some(g) => obj
+            .get(g)
+            .and_then(Value::as_object)
+            .ok_or_else(|| format!("no object `{g}`"))?,
+    };
+    scope.get(&key.key).ok_or_else(|| match key.group {
+        Some(g) => format!("no field `{g}.{}`", key.key),
+        None => format!("no field `{}`", key.key),
+    })
+}
+
+fn number(v: &Value, what: &dyn std::fmt::Display) -> Result<f64, String> {
+    match v {
+        Value::Null => Ok(f64::NAN),
+        Value::Number(n) => n.as_f64().ok_or_else(|| format!("`{what}` = {n} is not an f64")),
+        other => Err(format!("`{what}` = {other} is not a number or null")),
+    }
+}
+
+/// Appends one frame message's values to `series`; returns the message
+/// object for channel-specific extras.
+fn push_frame<'a>(
+    series: &mut Series,
+    keys: &[Key],
+    msg: &'a Value,
+) -> Result<&'a Map<String, Value>, String> {
+    let obj = msg.as_object().ok_or("the message is not a JSON object")?;
+    let k = obj
+        .get("k")
+        .and_then(Value::as_u64)
+        .ok_or("no integer field `k`")?;
+    let t_s = number(obj.get("t_s").ok_or("no field `t_s`")?, &"t_s")?;
+    // Parse the whole frame before touching the columns, so a bad message
+    // leaves them aligned.
+    let values = keys
+        .iter()
+        .map(|key| number(lookup(obj, key)?, &key.key))
+        .collect::<Result<Vec<f64>, String>>()?;
+    series.k.push(k);
+    series.t_s.push(t_s);
+    for (col, v) in series.columns.iter_mut().zip(values) {
+        col.push(v);
+    }
+    Ok(obj)
+}
+
+impl Accumulator {
+    fn new(path: &Path) -> Self {
+        Accumulator {
+            path: path.to_path_buf(),
+            topics: HashMap::new(),
+            versions: None,
+            setup: None,
+            scenario: None,
+            controller_json: None,
+            models: BTreeMap::new(),
+            columns: None,
+            plant: Series::default(),
+            events: Vec::new(),
+            counts: HashMap::new(),
+        }
+    }
+
+    fn bad_meta(&self, name: &'static str, detail: impl Into<String>) -> LogError {
+        LogError::BadMetadata {
+            path: self.path.clone(),
+            name,
+            detail: detail.into(),
+        }
+    }
+
+    fn record(&mut self, record: Record) -> Result<(), LogError> {
+        match record {
+            Record::Channel(c) => {
+                self.topics.insert(c.id, c.topic);
+            }
+            Record::Metadata(m) => self.metadata(&m.name, m.metadata)?,
+            Record::Message { header, data } => self.message(header.channel_id, &data)?,
+            // Schemas are regenerated from the setup; indexes and summary
+            // records are not needed by a front-to-back read.
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn metadata(&mut self, name: &str, mut m: BTreeMap<String, String>) -> Result<(), LogError> {
+        match name {
+            META_VERSIONS => {
+                let v = Versions::from_metadata(&m).map_err(|e| self.bad_meta(META_VERSIONS, e))?;
+                if v.log_schema > LOG_SCHEMA_VERSION {
+                    return Err(LogError::NewerSchema {
+                        path: self.path.clone(),
+                        found: v.log_schema,
+                        supported: LOG_SCHEMA_VERSION,
+                    });
+                }
+                self.versions = Some(v);
+            }
+            META_RUN => {
+                let json = m.remove("json").ok_or_else(|| self.bad_meta(META_RUN, "no `json` key"))?;
+                let setup: RunSetup = serde_json::from_str(&json)
+                    .map_err(|e| self.bad_meta(META_RUN, e.to_string()))?;
+                let columns = FrameColumns::new(&setup);
+                self.plant = Series::with_names(setup.state_fields.clone());
+                self.columns = Some(columns);
+                self.setup = Some(setup);
+            }
+            META_SCENARIO => {
+                self.scenario = Some(ScenarioText {
+                    name: m.remove("name").unwrap_or_default(),
+                    text: m.remove("text").unwrap_or_default(),
+                })
+            }
+            META_CONTROLLER => self.controller_json = m.remove("json"),
+            META_MODELS => self.models = m,
+            // Metadata added by other tools is not ours to interpret.
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn message(&mut self, channel_id: u16, data: &[u8]) -> Result<(), LogError> {
+        let Some(topic) = self.topics.get(&channel_id).cloned() else {
+            return Err(LogError::BadMessage {
+                path: self.path.clone(),
+                topic: format!("channel {channel_id}"),
+                index: 0,
+                detail: "the channel was never announced".into(),
+            });
+        };
+        let index = {
+            let n = self.counts.entry(channel_id).or_insert(0);
+            *n += 1;
+            *n - 1
+        };
+        let bad = |detail: String| LogError::BadMessage {
+            path: self.path.clone(),
+            topic: topic.clone(),
+            index,
+            detail,
+        };
+        let msg: Value = serde_json::from_slice(data).map_err(|e| bad(e.to_string()))?;
+        if topic == TOPIC_EVENTS {
+            let event: Event = serde_json::from_value(msg).map_err(|e| bad(e.to_string()))?;
+            self.events.push(event);
+            return Ok(());
+        }
+        let Some(cols) = self.columns.as_mut() else {
+            return Err(bad(format!("it precedes the `{META_RUN}` metadata that names its fields")));
+        };
+        match topic.as_str() {
+            TOPIC_PLANT => push_frame(&mut self.plant, &cols.plant, &msg).map(drop),
+            TOPIC_ACTUATORS => {
+                let (series, keys) = &mut cols.actuators;
+                // Saturation flags first, so a bad one leaves no half frame.
+                let obj = msg.as_object().ok_or("the message is not a JSON object");
+                let flags = obj
+                    .map_err(String::from)
+                    .and_then(|o| {
+                        keys.iter()
+                            .map(|k| {
+                                let key = Key {
+                                    group: Some("saturated"),
+                                    key: k.key.clone(),
+                                };
+                                lookup(o, &key)?
+                                    .as_bool()
+                                    .ok_or_else(|| format!("`saturated.{}` is not a bool", k.key))
+                            })
+                            .collect::<Result<Vec<bool>, String>>()
+                    })
+                    .map_err(&bad)?;
+                push_frame(series, keys, &msg).map_err(&bad)?;
+                for (col, f) in cols.saturated.iter_mut().zip(flags) {
+                    col.push(f);
+                }
+                Ok(())
+            }
+            TOPIC_CONTROLLER => {
+                let (series, keys) = &mut cols.controller;
+                push_frame(series, keys, &msg).map(drop)
+            }
+            TOPIC_PREDICTION => {
+                let (series, keys) = &mut cols.prediction;
+                push_frame(series, keys, &msg).map(drop)
+            }
+            // Channels added by other tools are skipped.
+            _ => Ok(()),
+        }
+        .map_err(bad)
+    }
+
+    fn finish(self, truncation: Option<String>) -> Result<RunData, LogError> {
+        let versions = self.versions.ok_or(LogError::MissingMetadata {
+            path: self.path.clone(),
+            name: META_VERSIONS,
+        })?;
+        let (Some(setup), Some(cols)) = (self.setup, self.columns) else {
+            return Err(LogError::MissingMetadata {
+                path: self.path,
+                name: META_RUN,
+            });
+        };
+        Ok(RunData {
+            path: self.path,
+            versions,
+            setup,
+            scenario: self.scenario,
+            controller_json: self.controller_json,
+            models: self.models,
+            plant: self.plant,
+            actuators: cols.actuators.0,
+            saturated: cols.saturated,
+            controller: cols.controller.0,
+            prediction: cols.prediction.0,
+            events: self.events,
+            truncated: truncation.is_some(),
+            truncation,
+        })
+    }
+}

@@ -1,0 +1,629 @@
+//! The run-log writer: one MCAP file per run in the format of
+//! [`super::schema`] (log schema version
+//! [`LOG_SCHEMA_VERSION`](super::schema::LOG_SCHEMA_VERSION)).
+//!
+//! # Threading and cost
+//!
+//! A run steps at up to 25,000 frames/s, so the calling thread only copies
+//! each frame's numbers into a preallocated batch ([`BATCH_FRAMES`] frames);
+//! a full batch goes over a bounded channel ([`QUEUE_BATCHES`] deep) to a
+//! background thread that formats the JSON, compresses and writes. Batches
+//! are recycled, so a frame allocates nothing. When the writer thread falls
+//! behind, the bounded queue makes the run wait rather than grow memory.
+//! The writer thread's first error stops it; the next call on the calling
+//! thread returns that error, and every call after it [`LogError::Closed`].
+//!
+//! # Durability
+//!
+//! Chunks ([`CHUNK_SIZE`] bytes uncompressed, zstd) are assembled in memory
+//! and written whole, straight to the file (no user-space buffer), so a
+//! process killed mid-run leaves every completed chunk in the file and the
+//! reader recovers the run up to there. An `error`-level event closes the
+//! current chunk at once, so it reaches the file even if the process dies
+//! next. [`RunLogWriter::finish`] writes the final `stop` event, the MCAP
+//! summary and footer, and syncs the file to disk; dropping an unfinished
+//! writer does the same best-effort with reason `interrupted`.
+
+use super::error::LogError;
+use super::json::{push_bool, push_f64, push_u64, Template, TemplateBuilder};
+use super::schema::{
+    channel_specs, gain_names, time_ns, validate_setup, Event, Level, RunHeader, RunSetup,
+    StopReason, MESSAGE_ENCODING, META_CONTROLLER, META_MODELS, META_RUN,
+    META_SCENARIO, META_VERSIONS, SCHEMA_ENCODING, STOP_KIND,
+};
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Compression, WriteOptions};
+use serde_json::{json, Map};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
+use std::thread::JoinHandle;
+
+/// Uncompressed chunk size. Large enough for zstd to reach most of its
+/// ratio on JSON frames (measured: see `tests/log_bench.rs`), small enough
+/// that a killed run loses well under a second at 1000 frames/s.
+pub const CHUNK_SIZE: u64 = 256 * 1024;
+/// Frames per batch handed to the writer thread.
+pub const BATCH_FRAMES: usize = 64;
+/// Batches in flight before the run waits for the writer thread.
+pub const QUEUE_BATCHES: usize = 16;
+
+/// How chunks are compressed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogCompression {
+    Zstd,
+    Lz4,
+    None,
+}
+
+/// Writer tuning; [`Default`] is what runs use (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LogOptions {
+    pub compression: LogCompression,
+    /// Uncompressed bytes per chunk.
+    pub chunk_size_bytes: u64,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        LogOptions {
+            compression: LogCompression::Zstd,
+            chunk_size_bytes: CHUNK_SIZE,
+        }
+    }
+}
+
+/// One frame of a run, borrowed from the caller. Slice lengths must match
+/// the field lists of the run header.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameRecord<'a> {
+    pub k: u64,
+    pub t_s: f64,
+    /// Plant state, one value per `state_fields`.
+    pub plant_state: &'a [f64],
+    /// Commands sent, one per `command_fields`.
+    pub commands: &'a [f64],
+    /// Whether each command was saturated, one per `command_fields`.
+    pub saturated: &'a [bool],
+    pub airspeed_mps: f64,
+    /// `x − x_trim(V)`, one per `model_states`.
+    pub x_err: &'a [f64],
+    /// Commanded deviation from trim, one per `model_inputs`.
+    pub u_cmd: &'a [f64],
+    /// Trim inputs, one per `model_inputs`.
+    pub u_trim: &'a [f64],
+    /// Active gains `K`, row-major: `model_inputs × model_states`.
+    pub gains: &'a [f64],
+    /// Linear-model prediction, one per `model_states`.
+    pub prediction: &'a [f64],
+}
+
+/// What a finished log holds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LogSummary {
+    pub path: PathBuf,
+    pub frames: u64,
+    /// Events including the final `stop`.
+    pub events: u64,
+    pub messages: u64,
+    pub chunks: u32,
+    pub bytes: u64,
+}
+
+/// Where each part of a frame lives in a batch's flat `values`:
+/// `[t_s, airspeed, x_err.., u_cmd.., u_trim.., gains.., plant.., commands.., prediction..]`.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    n_state: usize,
+    n_cmd: usize,
+    n_ms: usize,
+    n_mi: usize,
+}
+
+impl Layout {
+    fn of(setup: &RunSetup) -> Self {
+        Layout {
+            n_state: setup.state_fields.len(),
+            n_cmd: setup.command_fields.len(),
+            n_ms: setup.model_states.len(),
+            n_mi: setup.model_inputs.len(),
+        }
+    }
+    /// Controller numbers after `t_s`: airspeed, x_err, u_cmd, u_trim, gains.
+    fn n_ctl(&self) -> usize {
+        1 + self.n_ms + 2 * self.n_mi + self.n_mi * self.n_ms
+    }
+    fn plant_start(&self) -> usize {
+        1 + self.n_ctl()
+    }
+    fn cmd_start(&self) -> usize {
+        self.plant_start() + self.n_state
+    }
+    fn pred_start(&self) -> usize {
+        self.cmd_start() + self.n_cmd
+    }
+    fn stride(&self) -> usize {
+        self.pred_start() + self.n_ms
+    }
+
+    fn check(&self, f: &FrameRecord) -> Result<(), LogError> {
+        let want = [
+            ("plant_state", self.n_state, f.plant_state.len()),
+            ("commands", self.n_cmd, f.commands.len()),
+            ("saturated", self.n_cmd, f.saturated.len()),
+            ("x_err", self.n_ms, f.x_err.len()),
+            ("u_cmd", self.n_mi, f.u_cmd.len()),
+            ("u_trim", self.n_mi, f.u_trim.len()),
+            ("gains", self.n_mi * self.n_ms, f.gains.len()),
+            ("prediction", self.n_ms, f.prediction.len()),
+        ];
+        for (what, expected, found) in want {
+            if expected != found {
+                return Err(LogError::FieldCount {
+                    what,
+                    expected,
+                    found,
+                });
+            }
+        }
+        time_ns(f.k, f.t_s).map(|_| ())
+    }
+}
+
+/// Frames on their way to the writer thread.
+#[derive(Debug)]
+struct Batch {
+    k: Vec<u64>,
+    values: Vec<f64>,
+    saturated: Vec<bool>,
+}
+
+impl Batch {
+    fn new(layout: &Layout) -> Self {
+        Batch {
+            k: Vec::with_capacity(BATCH_FRAMES),
+            values: Vec::with_capacity(BATCH_FRAMES * layout.stride()),
+            saturated: Vec::with_capacity(BATCH_FRAMES * layout.n_cmd),
+        }
+    }
+
+    fn push(&mut self, f: &FrameRecord) {
+        self.k.push(f.k);
+        let v = &mut self.values;
+        v.push(f.t_s);
+        v.push(f.airspeed_mps);
+        v.extend_from_slice(f.x_err);
+        v.extend_from_slice(f.u_cmd);
+        v.extend_from_slice(f.u_trim);
+        v.extend_from_slice(f.gains);
+        v.extend_from_slice(f.plant_state);
+        v.extend_from_slice(f.commands);
+        v.extend_from_slice(f.prediction);
+        self.saturated.extend_from_slice(f.saturated);
+    }
+
+    fn clear(&mut self) {
+        self.k.clear();
+        self.values.clear();
+        self.saturated.clear();
+    }
+}
+
+enum Job {
+    Frames(Batch),
+    Event(Event),
+}
+
+/// Writes one run's log. See the module doc for threading and durability.
+pub struct RunLogWriter {
+    path: PathBuf,
+    layout: Layout,
+    batch: Batch,
+    jobs: Option<SyncSender<Job>>,
+    spare: Receiver<Batch>,
+    worker: Option<JoinHandle<Result<WorkerDone, LogError>>>,
+    frames: u64,
+    events: u64,
+    last_k: u64,
+    last_t_s: f64,
+}
+
+impl RunLogWriter {
+    /// Creates the log file, writes the metadata records, registers the
+    /// channels and starts the writer thread.
+    pub fn create(path: impl AsRef<Path>, header: &RunHeader) -> Result<Self, LogError> {
+        Self::create_with(path, header, LogOptions::default())
+    }
+
+    /// [`RunLogWriter::create`] with explicit compression and chunk size.
+    pub fn create_with(
+        path: impl AsRef<Path>,
+        header: &RunHeader,
+        options: LogOptions,
+    ) -> Result<Self, LogError> {
+        let path = path.as_ref().to_path_buf();
+        validate_setup(&header.setup)?;
+        let file = File::create(&path).map_err(|source| LogError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let mcap_err = |source| LogError::Mcap {
+            path: path.clone(),
+            source,
+        };
+        let compression = match options.compression {
+            LogCompression::Zstd => Some(Compression::Zstd),
+            LogCompression::Lz4 => Some(Compression::Lz4),
+            LogCompression::None => None,
+        };
+        let options = WriteOptions::new()
+            .compression(compression)
+            .chunk_size(Some(options.chunk_size_bytes.max(1)))
+            // Whole chunks are built in memory and written at once, so a
+            // killed process never leaves a chunk header without its data.
+            .disable_seeking(true)
+            // Already on our own thread; zstd's pool would compete with the run.
+            .compression_threads(0)
+            .library(format!("heli {}", env!("CARGO_PKG_VERSION")));
+        let mut mcap = options.create(file).map_err(mcap_err)?;
+        for (name, metadata) in metadata_records(header) {
+            mcap.write_metadata(&Metadata {
+                name: name.to_string(),
+                metadata,
+            })
+            .map_err(mcap_err)?;
+        }
+        let mut ids = [0u16; 5];
+        for (id, spec) in ids.iter_mut().zip(channel_specs(&header.setup)) {
+            let schema = serde_json::to_vec(&spec.schema).expect("a JSON value always serializes");
+            let schema_id = mcap
+                .add_schema(spec.schema_name, SCHEMA_ENCODING, &schema)
+                .map_err(mcap_err)?;
+            *id = mcap
+                .add_channel(schema_id, spec.topic, MESSAGE_ENCODING, &BTreeMap::new())
+                .map_err(mcap_err)?;
+        }
+        let layout = Layout::of(&header.setup);
+        let (jobs_tx, jobs_rx) = mpsc::sync_channel(QUEUE_BATCHES);
+        let (spare_tx, spare_rx) = mpsc::channel();
+        let worker = Worker {
+            path: path.clone(),
+            mcap,
+            layout,
+            channels: Channels::new(ids, &header.setup),
+            buf: Vec::with_capacity(4096),
+            event_seq: 0,
+            spare: spare_tx,
+        };
+        let handle = std::thread::Builder::new()
+            .name("heli-runlog".into())
+            .spawn(move || worker.run(jobs_rx))
+            .map_err(|source| LogError::Io {
+                path: path.clone(),
+                source,
+            })?;
+        Ok(RunLogWriter {
+            path,
+            layout,
+            batch: Batch::new(&layout),
+            jobs: Some(jobs_tx),
+            spare: spare_rx,
+            worker: Some(handle),
+            frames: 0,
+            events: 0,
+            last_k: 0,
+            last_t_s: 0.0,
+        })
+    }
+
+    /// The log file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Logs one frame on all four frame channels.
+    pub fn frame(&mut self, frame: &FrameRecord) -> Result<(), LogError> {
+        self.layout.check(frame)?;
+        if self.jobs.is_none() {
+            return Err(LogError::Closed {
+                path: self.path.clone(),
+            });
+        }
+        self.batch.push(frame);
+        self.frames += 1;
+        self.last_k = frame.k;
+        self.last_t_s = frame.t_s;
+        if self.batch.k.len() >= BATCH_FRAMES {
+            self.send_batch()?;
+        }
+        Ok(())
+    }
+
+    /// Logs an event, after every frame logged so far.
+    pub fn event(&mut self, event: Event) -> Result<(), LogError> {
+        time_ns(event.k, event.t_s)?;
+        self.send_batch()?;
+        self.send(Job::Event(event))?;
+        self.events += 1;
+        Ok(())
+    }
+
+    /// Writes the final `stop` event (at the last frame's `k` and `t_s`),
+    /// closes the file durably and reports what it holds.
+    pub fn finish(mut self, reason: StopReason, message: &str) -> Result<LogSummary, LogError> {
+        self.close(reason, message)
+    }
+
+    fn close(&mut self, reason: StopReason, message: &str) -> Result<LogSummary, LogError> {
+        let mut data = Map::new();
+        data.insert("reason".into(), json!(reason));
+        data.insert("frames".into(), json!(self.frames));
+        self.event(Event {
+            k: self.last_k,
+            t_s: self.last_t_s,
+            level: reason.level(),
+            kind: STOP_KIND.into(),
+            message: message.into(),
+            data,
+        })?;
+        self.jobs = None;
+        let done = self.join()?;
+        Ok(LogSummary {
+            path: self.path.clone(),
+            frames: self.frames,
+            events: self.events,
+            messages: done.messages,
+            chunks: done.chunks,
+            bytes: done.bytes,
+        })
+    }
+
+    fn send_batch(&mut self) -> Result<(), LogError> {
+        if self.batch.k.is_empty() {
+            return Ok(());
+        }
+        let next = self.spare.try_recv().unwrap_or_else(|_| Batch::new(&self.layout));
+        let full = std::mem::replace(&mut self.batch, next);
+        self.send(Job::Frames(full))
+    }
+
+    fn send(&mut self, job: Job) -> Result<(), LogError> {
+        let Some(jobs) = &self.jobs else {
+            return Err(LogError::Closed {
+                path: self.path.clone(),
+            });
+        };
+        if jobs.send(job).is_ok() {
+            return Ok(());
+        }
+        // The writer thread has stopped: its result says why.
+        self.jobs = None;
+        match self.join() {
+            Err(e) => Err(e),
+            Ok(_) => Err(LogError::WriterThread {
+                path: self.path.clone(),
+                detail: "it finished early without an error".into(),
+            }),
+        }
+    }
+
+    fn join(&mut self) -> Result<WorkerDone, LogError> {
+        let Some(handle) = self.worker.take() else {
+            return Err(LogError::Closed {
+                path: self.path.clone(),
+            });
+        };
+        handle.join().unwrap_or_else(|_| {
+            Err(LogError::WriterThread {
+                path: self.path.clone(),
+                detail: "it panicked".into(),
+            })
+        })
+    }
+}
+
+impl Drop for RunLogWriter {
+    fn drop(&mut self) {
+        if self.worker.is_some() {
+            let _ = self.close(
+                StopReason::Interrupted,
+                "the run log was closed without finish: the run was interrupted",
+            );
+        }
+    }
+}
+
+/// The metadata records of [`super::schema`], from the header.
+fn metadata_records(header: &RunHeader) -> Vec<(&'static str, BTreeMap<String, String>)> {
+    let one = |key: &str, value: String| BTreeMap::from([(key.to_string(), value)]);
+    let run_json = serde_json::to_string(&header.setup).expect("a validated setup serializes");
+    vec![
+        (META_VERSIONS, header.versions.to_metadata()),
+        (
+            META_SCENARIO,
+            BTreeMap::from([
+                ("name".to_string(), header.scenario.name.clone()),
+                ("text".to_string(), header.scenario.text.clone()),
+            ]),
+        ),
+        (META_CONTROLLER, one("json", header.controller_json.clone())),
+        (META_MODELS, header.models.clone()),
+        (META_RUN, one("json", run_json)),
+    ]
+}
+
+/// Channel ids and message templates of the frame channels.
+struct Channels {
+    plant: (u16, Template),
+    actuators: (u16, Template),
+    controller: (u16, Template),
+    prediction: (u16, Template),
+    events: u16,
+}
+
+impl Channels {
+    fn new(ids: [u16; 5], s: &RunSetup) -> Self {
+        let frame = || TemplateBuilder::new().slot("k").slot("t_s");
+        let plant = frame().slots(&s.state_fields).build();
+        let actuators = frame()
+            .slots(&s.command_fields)
+            .open("saturated")
+            .slots(&s.command_fields)
+            .close()
+            .build();
+        let controller = frame()
+            .slot("airspeed_mps")
+            .open("x_err")
+            .slots(&s.model_states)
+            .close()
+            .open("u_cmd")
+            .slots(&s.model_inputs)
+            .close()
+            .open("u_trim")
+            .slots(&s.model_inputs)
+            .close()
+            .open("gains")
+            .slots(&gain_names(&s.model_inputs, &s.model_states))
+            .close()
+            .build();
+        let prediction = frame().open("x").slots(&s.model_states).close().build();
+        Channels {
+            plant: (ids[0], plant),
+            actuators: (ids[1], actuators),
+            controller: (ids[2], controller),
+            prediction: (ids[3], prediction),
+            events: ids[4],
+        }
+    }
+}
+
+struct WorkerDone {
+    messages: u64,
+    chunks: u32,
+    bytes: u64,
+}
+
+/// The writer thread: formats, compresses and writes.
+struct Worker {
+    path: PathBuf,
+    mcap: mcap::Writer<File>,
+    layout: Layout,
+    channels: Channels,
+    buf: Vec<u8>,
+    event_seq: u32,
+    spare: Sender<Batch>,
+}
+
+impl Worker {
+    fn run(mut self, jobs: Receiver<Job>) -> Result<WorkerDone, LogError> {
+        for job in jobs {
+            match job {
+                Job::Frames(mut batch) => {
+                    self.write_frames(&batch)?;
+                    batch.clear();
+                    // The run may already have finished; then the batch is
+                    // simply freed.
+                    let _ = self.spare.send(batch);
+                }
+                Job::Event(event) => self.write_event(&event)?,
+            }
+        }
+        let summary = self.mcap.finish().map_err(|e| self.mcap_err(e))?;
+        let stats = summary.stats.unwrap_or_default();
+        let file = self.mcap.into_inner();
+        let io = |source| LogError::Io {
+            path: self.path.clone(),
+            source,
+        };
+        file.sync_all().map_err(io)?;
+        let bytes = file.metadata().map_err(io)?.len();
+        Ok(WorkerDone {
+            messages: stats.message_count,
+            chunks: stats.chunk_count,
+            bytes,
+        })
+    }
+
+    fn mcap_err(&self, source: mcap::McapError) -> LogError {
+        LogError::Mcap {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    fn write_frames(&mut self, batch: &Batch) -> Result<(), LogError> {
+        let l = self.layout;
+        let stride = l.stride();
+        for (i, &k) in batch.k.iter().enumerate() {
+            let v = &batch.values[i * stride..(i + 1) * stride];
+            let sat = &batch.saturated[i * l.n_cmd..(i + 1) * l.n_cmd];
+            let t_s = v[0];
+            // Checked by `Layout::check` on the calling thread.
+            let t_ns = (t_s * 1e9).round() as u64;
+            // MCAP sequences are 32-bit; the low bits of k keep them unique
+            // for 2³² frames, i.e. 48 h at 25 kHz.
+            let seq = k as u32;
+            let messages = [
+                (&self.channels.plant, &v[l.plant_start()..l.cmd_start()], &[][..]),
+                (&self.channels.actuators, &v[l.cmd_start()..l.pred_start()], sat),
+                (&self.channels.controller, &v[1..l.plant_start()], &[][..]),
+                (&self.channels.prediction, &v[l.pred_start()..], &[][..]),
+            ];
+            for ((id, template), nums, bools) in messages {
+                fill_frame(template, &mut self.buf, k, t_s, nums, bools);
+                put(&mut self.mcap, &self.path, *id, seq, t_ns, &self.buf)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn write_event(&mut self, event: &Event) -> Result<(), LogError> {
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, event).expect("an event serializes to memory");
+        let t_ns = time_ns(event.k, event.t_s)?;
+        let seq = self.event_seq;
+        self.event_seq = self.event_seq.wrapping_add(1);
+        put(&mut self.mcap, &self.path, self.channels.events, seq, t_ns, &self.buf)?;
+        if event.level == Level::Error {
+            // An error is often the last thing a run logs before it dies.
+            self.mcap.flush().map_err(|e| self.mcap_err(e))?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes one message with `log_time = publish_time = t_ns`.
+fn put(
+    mcap: &mut mcap::Writer<File>,
+    path: &Path,
+    channel_id: u16,
+    sequence: u32,
+    t_ns: u64,
+    data: &[u8],
+) -> Result<(), LogError> {
+    let header = MessageHeader {
+        channel_id,
+        sequence,
+        log_time: t_ns,
+        publish_time: t_ns,
+    };
+    mcap.write_to_known_channel(&header, data)
+        .map_err(|source| LogError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
+/// Fills a frame message: slot 0 is `k`, slot 1 `t_s`, then `nums`, then
+/// `bools`.
+fn fill_frame(t: &Template, out: &mut Vec<u8>, k: u64, t_s: f64, nums: &[f64], bools: &[bool]) {
+    debug_assert_eq!(t.slot_count(), 2 + nums.len() + bools.len());
+    t.fill(out, |o, i| match i {
+        0 => push_u64(o, k),
+        1 => push_f64(o, t_s),
+        i if i - 2 < nums.len() => push_f64(o, nums[i - 2]),
+        i => push_bool(o, bools[i - 2 - nums.len()]),
+    });
+}
+

@@ -1,0 +1,189 @@
+//! Run logs written by `RunLogWriter` read back identically with `read_run`:
+//! every number bit for bit (non-finite ↔ NaN), every event, every
+//! metadata record; and the writer and reader refuse what they must.
+
+mod log_support;
+
+use heli::log::{
+    read_run, read_run_bytes, Level, LogError, RunData, RunLogWriter, StopReason, Versions,
+    LOG_SCHEMA_VERSION,
+};
+use log_support::{event, header, same, Frame, MODEL_INPUTS, MODEL_STATES};
+use std::path::Path;
+
+const FRAMES: u64 = 3000;
+
+/// Writes the synthetic run: frames 0..n, events at a few frames.
+fn write_run(path: &Path, n: u64) -> (Vec<Frame>, Vec<heli::log::Event>) {
+    let mut w = RunLogWriter::create(path, &header()).unwrap();
+    let mut frames = Vec::new();
+    let mut events = vec![event(0, Level::Info, "trim")];
+    w.event(events[0].clone()).unwrap();
+    for k in 0..n {
+        let f = Frame::new(k);
+        w.frame(&f.record()).unwrap();
+        frames.push(f);
+        if k == n / 3 {
+            events.push(event(k, Level::Warning, "saturation_begin"));
+            w.event(events.last().unwrap().clone()).unwrap();
+        }
+    }
+    let summary = w.finish(StopReason::Completed, "completed: reached duration_s").unwrap();
+    assert_eq!(summary.frames, n);
+    // 4 frame channels, the events above and the stop event.
+    assert_eq!(summary.messages, 4 * n + events.len() as u64 + 1);
+    assert_eq!(summary.events, events.len() as u64 + 1);
+    (frames, events)
+}
+
+fn assert_column(run: &RunData, series: &heli::log::Series, name: &str, want: impl Fn(&Frame) -> f64, frames: &[Frame]) {
+    let col = series
+        .column(name)
+        .unwrap_or_else(|| panic!("no column {name} in {:?}", series.names));
+    assert_eq!(col.len(), frames.len(), "{name}");
+    for (f, &got) in frames.iter().zip(col) {
+        let exp = want(f);
+        assert!(same(exp, got), "{name} at k = {}: wrote {exp:e} ({:#x}), read {got:e} ({:#x}) from {}", f.k, exp.to_bits(), got.to_bits(), run.path.display());
+    }
+}
+
+#[test]
+fn round_trip_is_exact() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let (frames, events) = write_run(&path, FRAMES);
+    let run = read_run(&path).unwrap();
+
+    assert!(!run.truncated, "{:?}", run.truncation);
+    let h = header();
+    assert_eq!(run.setup, h.setup);
+    assert_eq!(run.versions, h.versions);
+    assert_eq!(run.scenario.as_ref(), Some(&h.scenario));
+    assert_eq!(run.controller_json.as_deref(), Some(h.controller_json.as_str()));
+    assert_eq!(run.models, h.models);
+
+    for series in [&run.plant, &run.actuators, &run.controller, &run.prediction] {
+        assert_eq!(series.k, frames.iter().map(|f| f.k).collect::<Vec<_>>());
+        assert!(series.t_s.iter().zip(&frames).all(|(&t, f)| same(f.t_s, t)));
+    }
+    for (i, name) in h.setup.state_fields.iter().enumerate() {
+        assert_column(&run, &run.plant, name, |f| f.plant[i], &frames);
+    }
+    for (i, name) in h.setup.command_fields.iter().enumerate() {
+        assert_column(&run, &run.actuators, name, |f| f.commands[i], &frames);
+        let flags: Vec<bool> = frames.iter().map(|f| f.saturated[i]).collect();
+        assert_eq!(run.saturated[i], flags, "saturated.{name}");
+    }
+    assert_column(&run, &run.controller, "airspeed_mps", |f| f.airspeed_mps, &frames);
+    for (j, s) in MODEL_STATES.iter().enumerate() {
+        assert_column(&run, &run.controller, &format!("x_err.{s}"), |f| f.x_err[j], &frames);
+        assert_column(&run, &run.prediction, s, |f| f.prediction[j], &frames);
+        for (i, u) in MODEL_INPUTS.iter().enumerate() {
+            let name = format!("gains.k_{u}_{s}");
+            assert_column(&run, &run.controller, &name, |f| f.gains[i * MODEL_STATES.len() + j], &frames);
+        }
+    }
+    for (i, u) in MODEL_INPUTS.iter().enumerate() {
+        assert_column(&run, &run.controller, &format!("u_cmd.{u}"), |f| f.u_cmd[i], &frames);
+        assert_column(&run, &run.controller, &format!("u_trim.{u}"), |f| f.u_trim[i], &frames);
+    }
+
+    assert_eq!(&run.events[..events.len()], &events[..]);
+    let stop = run.stop_event().expect("a finished log has a stop event");
+    assert_eq!(run.events.len(), events.len() + 1);
+    assert_eq!(stop.level, Level::Info);
+    assert_eq!(stop.k, FRAMES - 1);
+    assert_eq!(stop.data["reason"], "completed");
+    assert_eq!(stop.message, "completed: reached duration_s");
+}
+
+#[test]
+fn dropped_writer_still_leaves_a_complete_log_with_an_interrupted_stop() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("dropped.mcap");
+    {
+        let mut w = RunLogWriter::create(&path, &header()).unwrap();
+        for k in 0..100 {
+            w.frame(&Frame::new(k).record()).unwrap();
+        }
+    }
+    let run = read_run(&path).unwrap();
+    assert!(!run.truncated, "{:?}", run.truncation);
+    assert_eq!(run.plant.len(), 100);
+    let stop = run.stop_event().unwrap();
+    assert_eq!(stop.data["reason"], "interrupted");
+    assert_eq!(stop.level, Level::Warning);
+}
+
+#[test]
+fn newer_log_schema_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("future.mcap");
+    let mut h = header();
+    h.versions = Versions {
+        log_schema: LOG_SCHEMA_VERSION + 1,
+        ..Versions::current(None, None)
+    };
+    let w = RunLogWriter::create(&path, &h).unwrap();
+    w.finish(StopReason::Completed, "done").unwrap();
+    match read_run(&path) {
+        Err(LogError::NewerSchema { found, supported, .. }) => {
+            assert_eq!((found, supported), (LOG_SCHEMA_VERSION + 1, LOG_SCHEMA_VERSION));
+        }
+        other => panic!("expected NewerSchema, got {other:?}"),
+    }
+    let message = read_run(&path).unwrap_err().to_string();
+    assert!(message.contains("version 2") && message.contains("up to version 1"), "{message}");
+}
+
+#[test]
+fn not_an_mcap_is_a_clear_error() {
+    for bytes in [&b""[..], b"{\"json\": true}", b"\x89MCAP"] {
+        match read_run_bytes(Path::new("x.mcap"), bytes) {
+            Err(LogError::NotMcap { .. }) => {}
+            other => panic!("{bytes:?}: expected NotMcap, got {other:?}"),
+        }
+    }
+    let missing = read_run("/nonexistent/run.mcap").unwrap_err();
+    assert!(matches!(missing, LogError::Io { .. }), "{missing:?}");
+}
+
+#[test]
+fn writer_refuses_frames_that_do_not_match_the_header() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut w = RunLogWriter::create(dir.path().join("bad.mcap"), &header()).unwrap();
+    let f = Frame::new(0);
+    let mut r = f.record();
+    r.commands = &f.commands[..3];
+    match w.frame(&r) {
+        Err(LogError::FieldCount { what: "commands", expected: 4, found: 3 }) => {}
+        other => panic!("expected FieldCount, got {other:?}"),
+    }
+    let mut r = f.record();
+    r.t_s = f64::NAN;
+    assert!(matches!(w.frame(&r), Err(LogError::BadTime { .. })));
+    // The refused frames left the log usable.
+    w.frame(&f.record()).unwrap();
+    w.finish(StopReason::Completed, "done").unwrap();
+}
+
+#[test]
+fn writer_refuses_bad_field_names_and_setups() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, fn(&mut heli::log::RunHeader)); 5] = [
+        ("empty", |h| h.setup.state_fields[0].clear()),
+        ("quote", |h| h.setup.state_fields[0] = "u\"mps".into()),
+        ("reserved", |h| h.setup.model_states[0] = "t_s".into()),
+        ("duplicate", |h| h.setup.command_fields[1] = h.setup.command_fields[0].clone()),
+        ("nan dt", |h| h.setup.dt_s = f64::NAN),
+    ];
+    for (what, spoil) in cases {
+        let mut h = header();
+        spoil(&mut h);
+        let err = RunLogWriter::create(dir.path().join("x.mcap"), &h).err();
+        assert!(
+            matches!(err, Some(LogError::BadFieldName { .. } | LogError::BadSetup { .. })),
+            "{what}: {err:?}"
+        );
+    }
+}
