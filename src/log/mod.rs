@@ -8,9 +8,11 @@
 //!   thread, formatting and compression on a background thread.
 //! - [`reader`] — [`read_run`]: a log back as columns, tolerant of files cut
 //!   short.
+//! - `chunk` — decoding one untrusted MCAP chunk.
 //! - `json` — the hand-written JSON of the writer's hot path.
 //! - `error` — [`LogError`].
 
+mod chunk;
 mod error;
 mod json;
 pub mod reader;

@@ -4,7 +4,7 @@
 //! The file is read front to back with the `mcap` crate's linear record
 //! reader, which needs no summary or footer, so a log whose writer was
 //! killed reads as far as it goes. Each chunk is decoded completely (and
-//! its CRC checked) before any of its messages is used: a run is recovered
+//! its CRC checked, see [`super::chunk`]) before any of its messages is used: a run is recovered
 //! up to its last intact chunk, and [`RunData::truncated`] says it ended
 //! early, with [`RunData::truncation`] saying where and why.
 //!
@@ -17,7 +17,8 @@ use super::schema::{
     META_MODELS, META_RUN, META_SCENARIO, META_VERSIONS, STOP_KIND, TOPIC_ACTUATORS,
     TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_PLANT, TOPIC_PREDICTION,
 };
-use mcap::read::{ChunkReader, LinearReader, Options};
+use super::chunk::chunk_records;
+use mcap::read::{LinearReader, Options};
 use mcap::records::Record;
 use serde_json::{Map, Value};
 use std::collections::{BTreeMap, HashMap};
@@ -135,9 +136,7 @@ pub fn read_run_bytes(path: &Path, bytes: &[u8]) -> Result<RunData, LogError> {
         };
         match record {
             Record::Chunk { header, data } => {
-                let staged: Result<Vec<Record>, _> = ChunkReader::new(header, &data)
-                    .and_then(|records| records.collect());
-                match staged {
+                match chunk_records(&header, &data) {
                     Ok(records) => {
                         for r in records {
                             acc.record(r)?;
@@ -155,7 +154,9 @@ pub fn read_run_bytes(path: &Path, bytes: &[u8]) -> Result<RunData, LogError> {
             other => acc.record(other)?,
         }
     }
-    let truncation = match (stopped, saw_data_end, saw_footer) {
+    // A footer without the closing magic is still a cut file.
+    let complete = saw_footer && bytes.len() >= 2 * mcap::MAGIC.len() && bytes.ends_with(mcap::MAGIC);
+    let truncation = match (stopped, saw_data_end, complete) {
         (None, _, true) => None,
         (stopped, data_end, _) => Some(format!(
             "the log ends early, after {chunks} complete chunks{}, at frame k = {}, t_s = {}{}",

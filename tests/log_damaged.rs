@@ -1,0 +1,163 @@
+//! Damaged run logs: a log cut short (a killed writer) reads as its intact
+//! prefix with `truncated = true`; any corruption gives a result or an
+//! error, never a panic or a hang.
+
+mod log_support;
+
+use heli::log::{
+    read_run_bytes, Level, LogCompression, LogOptions, RunData, RunLogWriter, StopReason,
+};
+use log_support::{event, header, Frame};
+use proptest::prelude::*;
+use std::path::Path;
+
+/// Writes the synthetic run with the given chunk size and returns the file.
+fn log_bytes(frames: u64, chunk_size_bytes: u64) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let options = LogOptions {
+        compression: LogCompression::Zstd,
+        chunk_size_bytes,
+    };
+    let mut w = RunLogWriter::create_with(&path, &header(), options).unwrap();
+    w.event(event(0, Level::Info, "trim")).unwrap();
+    for k in 0..frames {
+        w.frame(&Frame::new(k).record()).unwrap();
+    }
+    w.finish(StopReason::Completed, "completed").unwrap();
+    std::fs::read(&path).unwrap()
+}
+
+fn read(bytes: &[u8]) -> Result<RunData, heli::log::LogError> {
+    read_run_bytes(Path::new("damaged.mcap"), bytes)
+}
+
+/// Where each chunk record ends, and how many `/plant/state` messages it
+/// holds — found with the `mcap` crate's indexed reader, independently of
+/// our linear reader.
+fn chunk_ends_and_plant_counts(full: &[u8]) -> Vec<(usize, usize)> {
+    let summary = mcap::Summary::read(full).unwrap().expect("a finished log has a summary");
+    summary
+        .chunk_indexes
+        .iter()
+        .map(|idx| {
+            let plant = summary
+                .stream_chunk(full, idx)
+                .unwrap()
+                .filter(|m| m.as_ref().unwrap().channel.topic == "/plant/state")
+                .count();
+            ((idx.chunk_start_offset + idx.chunk_length) as usize, plant)
+        })
+        .collect()
+}
+
+fn assert_prefix(full: &RunData, part: &RunData, cut: usize) {
+    let pairs = [
+        (&full.plant, &part.plant),
+        (&full.actuators, &part.actuators),
+        (&full.controller, &part.controller),
+        (&full.prediction, &part.prediction),
+    ];
+    for (f, p) in pairs {
+        let n = p.len();
+        assert!(n <= f.len(), "cut {cut}");
+        assert_eq!(p.k[..], f.k[..n], "cut {cut}");
+        for (fc, pc) in f.columns.iter().zip(&p.columns) {
+            assert!(
+                fc[..n].iter().zip(pc).all(|(a, b)| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())),
+                "cut {cut}"
+            );
+        }
+    }
+    assert_eq!(part.events[..], full.events[..part.events.len()], "cut {cut}");
+}
+
+#[test]
+fn cut_logs_read_their_complete_chunks() {
+    let full_bytes = log_bytes(3000, 256 * 1024);
+    let full = read(&full_bytes).unwrap();
+    let chunks = chunk_ends_and_plant_counts(&full_bytes);
+    assert!(chunks.len() >= 4, "the test needs several chunks, got {}", chunks.len());
+
+    // Cut points: inside a chunk, right after a chunk record, inside the
+    // message indexes after it, and inside the summary section.
+    let mut cuts = Vec::new();
+    for i in [1, 2, chunks.len() - 1] {
+        let (end, _) = chunks[i];
+        let start = chunks[i - 1].0;
+        cuts.extend([start + (end - start) / 2, end, end + 5]);
+    }
+    cuts.push(full_bytes.len() - 20);
+
+    for cut in cuts {
+        let part = read(&full_bytes[..cut]).unwrap_or_else(|e| panic!("cut at {cut}: {e}"));
+        assert!(part.truncated, "cut at {cut} of {}", full_bytes.len());
+        let note = part.truncation.as_deref().unwrap();
+        assert!(note.contains("ends early"), "{note}");
+        let expected_plant: usize = chunks.iter().filter(|(end, _)| *end <= cut).map(|(_, n)| n).sum();
+        assert_eq!(part.plant.len(), expected_plant, "cut at {cut}: {note}");
+        assert_prefix(&full, &part, cut);
+        // The stop event is the last message: only a cut in the summary keeps it.
+        assert_eq!(part.stop_event().is_some(), cut >= chunks.last().unwrap().0, "cut at {cut}");
+    }
+}
+
+/// Input counts of the fuzz tests below (reported in the task report).
+const FLIP_CASES: u32 = 1500;
+const TRUNCATIONS: usize = 1000;
+
+#[test]
+fn every_truncation_of_a_small_log_reads_or_errs_cleanly() {
+    // 16 KiB chunks: a 300-frame log has several, so cuts land everywhere.
+    let bytes = log_bytes(300, 16 * 1024);
+    let full = read(&bytes).unwrap();
+    let mut inputs = 0;
+    let mut prev_frames = 0;
+    // About TRUNCATIONS cut points spread over the file, plus every byte of
+    // its end (footer and magic).
+    let step = (bytes.len() / TRUNCATIONS).max(1);
+    let tail = bytes.len().saturating_sub(64);
+    for cut in (0..bytes.len()).step_by(step).chain(tail..bytes.len()) {
+        inputs += 1;
+        if let Ok(part) = read(&bytes[..cut]) {
+            assert!(part.truncated);
+            assert_prefix(&full, &part, cut);
+            // A longer prefix never yields fewer frames.
+            assert!(part.plant.len() >= prev_frames, "cut {cut}");
+            prev_frames = part.plant.len();
+        }
+    }
+    println!("{inputs} truncations of a {} byte log read without panic", bytes.len());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: FLIP_CASES,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    /// Random byte changes anywhere (headers, lengths, compressed data,
+    /// JSON in metadata), optionally with a truncation: no panic, no hang.
+    #[test]
+    fn corrupted_logs_never_panic(
+        flips in prop::collection::vec((any::<prop::sample::Index>(), 1u8..=255), 1..8),
+        cut in prop::option::of(any::<prop::sample::Index>()),
+    ) {
+        thread_local! {
+            static LOG: Vec<u8> = log_bytes(200, 16 * 1024);
+        }
+        LOG.with(|log| {
+            let mut bytes = log.clone();
+            for (at, x) in &flips {
+                let i = at.index(bytes.len());
+                bytes[i] ^= x;
+            }
+            if let Some(c) = cut {
+                bytes.truncate(c.index(bytes.len()));
+            }
+            // Either outcome is fine; reaching here without a panic is the test.
+            let _ = read(&bytes);
+        });
+    }
+}
