@@ -1,0 +1,94 @@
+#!/usr/bin/env python3
+"""Cross-check a heli run log with the official Python MCAP reader.
+
+Usage: check_mcap.py LOG.mcap
+
+Reads LOG with `mcap` (the reference implementation, not our Rust reader),
+validates every message against its channel's JSON Schema with `jsonschema`
+(draft 2020-12), checks the channel/schema encodings and the metadata records
+of log schema version 1 (see src/log/schema.rs), and prints one JSON summary:
+
+  {"messages": {topic: count}, "metadata": [names], "failures": [..],
+   "failure_count": n, "stop": {stop event} | null}
+
+Exit status: 0 when there are no failures, 1 otherwise, 2 when the file
+cannot be read at all. Failures are capped at 50 listed (the count is exact).
+"""
+
+import json
+import sys
+
+import jsonschema
+from mcap.reader import make_reader
+
+MAX_LISTED = 50
+EXPECTED_METADATA = {"heli.versions", "heli.scenario", "heli.controller", "heli.models", "heli.run"}
+
+
+def main(argv):
+    if len(argv) != 2:
+        print(__doc__, file=sys.stderr)
+        return 2
+    failures = []
+    failure_count = 0
+
+    def fail(what):
+        nonlocal failure_count
+        failure_count += 1
+        if len(failures) < MAX_LISTED:
+            failures.append(what)
+
+    counts = {}
+    validators = {}
+    metadata_names = []
+    stop = None
+    try:
+        with open(argv[1], "rb") as f:
+            reader = make_reader(f)
+            for record in reader.iter_metadata():
+                metadata_names.append(record.name)
+            for schema, channel, message in reader.iter_messages():
+                topic = channel.topic
+                counts[topic] = counts.get(topic, 0) + 1
+                if channel.id not in validators:
+                    if channel.message_encoding != "json" or schema is None or schema.encoding != "jsonschema":
+                        fail({"topic": topic, "error": "channel is not json with a jsonschema schema"})
+                        validators[channel.id] = None
+                    else:
+                        spec = json.loads(schema.data)
+                        jsonschema.Draft202012Validator.check_schema(spec)
+                        validators[channel.id] = jsonschema.Draft202012Validator(spec)
+                validator = validators[channel.id]
+                if validator is None:
+                    continue
+                try:
+                    doc = json.loads(message.data)
+                except ValueError as e:
+                    fail({"topic": topic, "log_time": message.log_time, "error": f"not JSON: {e}"})
+                    continue
+                for err in validator.iter_errors(doc):
+                    fail({"topic": topic, "log_time": message.log_time, "path": list(err.path), "error": err.message})
+                if topic == "/events" and doc.get("kind") == "stop":
+                    stop = doc
+    except Exception as e:  # the official reader refused the file
+        print(json.dumps({"error": f"{type(e).__name__}: {e}"}))
+        return 2
+
+    missing = EXPECTED_METADATA - set(metadata_names)
+    if missing:
+        fail({"error": f"missing metadata records {sorted(missing)}"})
+    if stop is None:
+        fail({"error": "no final stop event on /events"})
+
+    print(json.dumps({
+        "messages": counts,
+        "metadata": metadata_names,
+        "failures": failures,
+        "failure_count": failure_count,
+        "stop": stop,
+    }))
+    return 0 if failure_count == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

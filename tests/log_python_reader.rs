@@ -1,0 +1,48 @@
+//! The official Python `mcap` reader reads our logs, and every message
+//! validates against its channel's JSON Schema (`scripts/check_mcap.py`,
+//! run in the project venv from `heli::pyenv::ensure()`).
+
+mod log_support;
+
+use heli::log::{Level, RunLogWriter, StopReason};
+use log_support::{event, header, Frame};
+use serde_json::Value;
+use std::process::Command;
+
+const FRAMES: u64 = 2000;
+
+#[test]
+fn python_mcap_reader_validates_every_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let mut w = RunLogWriter::create(&path, &header()).unwrap();
+    w.event(event(0, Level::Info, "trim")).unwrap();
+    for k in 0..FRAMES {
+        w.frame(&Frame::new(k).record()).unwrap();
+    }
+    w.event(event(FRAMES - 1, Level::Error, "error")).unwrap();
+    w.finish(StopReason::Diverged, "diverged: |theta| > 1 rad").unwrap();
+
+    let env = heli::pyenv::ensure().expect("the project venv (heli setup)");
+    let out = Command::new(env.python())
+        .arg(env.script("check_mcap.py"))
+        .arg(&path)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "check_mcap.py failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    println!("check_mcap.py: {stdout}");
+    let summary: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(summary["failure_count"], 0, "{stdout}");
+    for topic in ["/plant/state", "/actuators", "/controller", "/linear/prediction"] {
+        assert_eq!(summary["messages"][topic], FRAMES, "{topic}: {stdout}");
+    }
+    assert_eq!(summary["messages"]["/events"], 3, "{stdout}");
+    assert_eq!(summary["stop"]["data"]["reason"], "diverged", "{stdout}");
+    assert_eq!(summary["stop"]["level"], "error", "{stdout}");
+}
