@@ -36,7 +36,9 @@ fn read(bytes: &[u8]) -> Result<RunData, heli::log::LogError> {
 /// holds — found with the `mcap` crate's indexed reader, independently of
 /// our linear reader.
 fn chunk_ends_and_plant_counts(full: &[u8]) -> Vec<(usize, usize)> {
-    let summary = mcap::Summary::read(full).unwrap().expect("a finished log has a summary");
+    let summary = mcap::Summary::read(full)
+        .unwrap()
+        .expect("a finished log has a summary");
     summary
         .chunk_indexes
         .iter()
@@ -64,12 +66,19 @@ fn assert_prefix(full: &RunData, part: &RunData, cut: usize) {
         assert_eq!(p.k[..], f.k[..n], "cut {cut}");
         for (fc, pc) in f.columns.iter().zip(&p.columns) {
             assert!(
-                fc[..n].iter().zip(pc).all(|(a, b)| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())),
+                fc[..n]
+                    .iter()
+                    .zip(pc)
+                    .all(|(a, b)| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())),
                 "cut {cut}"
             );
         }
     }
-    assert_eq!(part.events[..], full.events[..part.events.len()], "cut {cut}");
+    assert_eq!(
+        part.events[..],
+        full.events[..part.events.len()],
+        "cut {cut}"
+    );
 }
 
 #[test]
@@ -77,7 +86,11 @@ fn cut_logs_read_their_complete_chunks() {
     let full_bytes = log_bytes(3000, 256 * 1024);
     let full = read(&full_bytes).unwrap();
     let chunks = chunk_ends_and_plant_counts(&full_bytes);
-    assert!(chunks.len() >= 4, "the test needs several chunks, got {}", chunks.len());
+    assert!(
+        chunks.len() >= 4,
+        "the test needs several chunks, got {}",
+        chunks.len()
+    );
 
     // Cut points: inside a chunk, right after a chunk record, inside the
     // message indexes after it, and inside the summary section.
@@ -94,11 +107,19 @@ fn cut_logs_read_their_complete_chunks() {
         assert!(part.truncated, "cut at {cut} of {}", full_bytes.len());
         let note = part.truncation.as_deref().unwrap();
         assert!(note.contains("ends early"), "{note}");
-        let expected_plant: usize = chunks.iter().filter(|(end, _)| *end <= cut).map(|(_, n)| n).sum();
+        let expected_plant: usize = chunks
+            .iter()
+            .filter(|(end, _)| *end <= cut)
+            .map(|(_, n)| n)
+            .sum();
         assert_eq!(part.plant.len(), expected_plant, "cut at {cut}: {note}");
         assert_prefix(&full, &part, cut);
         // The stop event is the last message: only a cut in the summary keeps it.
-        assert_eq!(part.stop_event().is_some(), cut >= chunks.last().unwrap().0, "cut at {cut}");
+        assert_eq!(
+            part.stop_event().is_some(),
+            cut >= chunks.last().unwrap().0,
+            "cut at {cut}"
+        );
     }
 }
 
@@ -127,7 +148,10 @@ fn every_truncation_of_a_small_log_reads_or_errs_cleanly() {
             prev_frames = part.plant.len();
         }
     }
-    println!("{inputs} truncations of a {} byte log read without panic", bytes.len());
+    println!(
+        "{inputs} truncations of a {} byte log read without panic",
+        bytes.len()
+    );
 }
 
 proptest! {

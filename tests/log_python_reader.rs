@@ -21,7 +21,8 @@ fn python_mcap_reader_validates_every_message() {
         w.frame(&Frame::new(k).record()).unwrap();
     }
     w.event(event(FRAMES - 1, Level::Error, "error")).unwrap();
-    w.finish(StopReason::Diverged, "diverged: |theta| > 1 rad").unwrap();
+    w.finish(StopReason::Diverged, "diverged: |theta| > 1 rad")
+        .unwrap();
 
     let env = heli::pyenv::ensure().expect("the project venv (heli setup)");
     let out = Command::new(env.python())
@@ -39,7 +40,12 @@ fn python_mcap_reader_validates_every_message() {
     println!("check_mcap.py: {stdout}");
     let summary: Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(summary["failure_count"], 0, "{stdout}");
-    for topic in ["/plant/state", "/actuators", "/controller", "/linear/prediction"] {
+    for topic in [
+        "/plant/state",
+        "/actuators",
+        "/controller",
+        "/linear/prediction",
+    ] {
         assert_eq!(summary["messages"][topic], FRAMES, "{topic}: {stdout}");
     }
     assert_eq!(summary["messages"]["/events"], 3, "{stdout}");

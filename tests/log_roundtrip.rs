@@ -28,7 +28,9 @@ fn write_run(path: &Path, n: u64) -> (Vec<Frame>, Vec<heli::log::Event>) {
             w.event(events.last().unwrap().clone()).unwrap();
         }
     }
-    let summary = w.finish(StopReason::Completed, "completed: reached duration_s").unwrap();
+    let summary = w
+        .finish(StopReason::Completed, "completed: reached duration_s")
+        .unwrap();
     assert_eq!(summary.frames, n);
     // 4 frame channels, the events above and the stop event.
     assert_eq!(summary.messages, 4 * n + events.len() as u64 + 1);
@@ -36,14 +38,27 @@ fn write_run(path: &Path, n: u64) -> (Vec<Frame>, Vec<heli::log::Event>) {
     (frames, events)
 }
 
-fn assert_column(run: &RunData, series: &heli::log::Series, name: &str, want: impl Fn(&Frame) -> f64, frames: &[Frame]) {
+fn assert_column(
+    run: &RunData,
+    series: &heli::log::Series,
+    name: &str,
+    want: impl Fn(&Frame) -> f64,
+    frames: &[Frame],
+) {
     let col = series
         .column(name)
         .unwrap_or_else(|| panic!("no column {name} in {:?}", series.names));
     assert_eq!(col.len(), frames.len(), "{name}");
     for (f, &got) in frames.iter().zip(col) {
         let exp = want(f);
-        assert!(same(exp, got), "{name} at k = {}: wrote {exp:e} ({:#x}), read {got:e} ({:#x}) from {}", f.k, exp.to_bits(), got.to_bits(), run.path.display());
+        assert!(
+            same(exp, got),
+            "{name} at k = {}: wrote {exp:e} ({:#x}), read {got:e} ({:#x}) from {}",
+            f.k,
+            exp.to_bits(),
+            got.to_bits(),
+            run.path.display()
+        );
     }
 }
 
@@ -59,7 +74,10 @@ fn round_trip_is_exact() {
     assert_eq!(run.setup, h.setup);
     assert_eq!(run.versions, h.versions);
     assert_eq!(run.scenario.as_ref(), Some(&h.scenario));
-    assert_eq!(run.controller_json.as_deref(), Some(h.controller_json.as_str()));
+    assert_eq!(
+        run.controller_json.as_deref(),
+        Some(h.controller_json.as_str())
+    );
     assert_eq!(run.models, h.models);
 
     for series in [&run.plant, &run.actuators, &run.controller, &run.prediction] {
@@ -74,18 +92,48 @@ fn round_trip_is_exact() {
         let flags: Vec<bool> = frames.iter().map(|f| f.saturated[i]).collect();
         assert_eq!(run.saturated[i], flags, "saturated.{name}");
     }
-    assert_column(&run, &run.controller, "airspeed_mps", |f| f.airspeed_mps, &frames);
+    assert_column(
+        &run,
+        &run.controller,
+        "airspeed_mps",
+        |f| f.airspeed_mps,
+        &frames,
+    );
     for (j, s) in MODEL_STATES.iter().enumerate() {
-        assert_column(&run, &run.controller, &format!("x_err.{s}"), |f| f.x_err[j], &frames);
+        assert_column(
+            &run,
+            &run.controller,
+            &format!("x_err.{s}"),
+            |f| f.x_err[j],
+            &frames,
+        );
         assert_column(&run, &run.prediction, s, |f| f.prediction[j], &frames);
         for (i, u) in MODEL_INPUTS.iter().enumerate() {
             let name = format!("gains.k_{u}_{s}");
-            assert_column(&run, &run.controller, &name, |f| f.gains[i * MODEL_STATES.len() + j], &frames);
+            assert_column(
+                &run,
+                &run.controller,
+                &name,
+                |f| f.gains[i * MODEL_STATES.len() + j],
+                &frames,
+            );
         }
     }
     for (i, u) in MODEL_INPUTS.iter().enumerate() {
-        assert_column(&run, &run.controller, &format!("u_cmd.{u}"), |f| f.u_cmd[i], &frames);
-        assert_column(&run, &run.controller, &format!("u_trim.{u}"), |f| f.u_trim[i], &frames);
+        assert_column(
+            &run,
+            &run.controller,
+            &format!("u_cmd.{u}"),
+            |f| f.u_cmd[i],
+            &frames,
+        );
+        assert_column(
+            &run,
+            &run.controller,
+            &format!("u_trim.{u}"),
+            |f| f.u_trim[i],
+            &frames,
+        );
     }
 
     assert_eq!(&run.events[..events.len()], &events[..]);
@@ -127,13 +175,21 @@ fn newer_log_schema_is_a_clear_error() {
     let w = RunLogWriter::create(&path, &h).unwrap();
     w.finish(StopReason::Completed, "done").unwrap();
     match read_run(&path) {
-        Err(LogError::NewerSchema { found, supported, .. }) => {
-            assert_eq!((found, supported), (LOG_SCHEMA_VERSION + 1, LOG_SCHEMA_VERSION));
+        Err(LogError::NewerSchema {
+            found, supported, ..
+        }) => {
+            assert_eq!(
+                (found, supported),
+                (LOG_SCHEMA_VERSION + 1, LOG_SCHEMA_VERSION)
+            );
         }
         other => panic!("expected NewerSchema, got {other:?}"),
     }
     let message = read_run(&path).unwrap_err().to_string();
-    assert!(message.contains("version 2") && message.contains("up to version 1"), "{message}");
+    assert!(
+        message.contains("version 2") && message.contains("up to version 1"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -156,7 +212,11 @@ fn writer_refuses_frames_that_do_not_match_the_header() {
     let mut r = f.record();
     r.commands = &f.commands[..3];
     match w.frame(&r) {
-        Err(LogError::FieldCount { what: "commands", expected: 4, found: 3 }) => {}
+        Err(LogError::FieldCount {
+            what: "commands",
+            expected: 4,
+            found: 3,
+        }) => {}
         other => panic!("expected FieldCount, got {other:?}"),
     }
     let mut r = f.record();
@@ -170,11 +230,14 @@ fn writer_refuses_frames_that_do_not_match_the_header() {
 #[test]
 fn writer_refuses_bad_field_names_and_setups() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: [(&str, fn(&mut heli::log::RunHeader)); 5] = [
+    type Spoil = fn(&mut heli::log::RunHeader);
+    let cases: [(&str, Spoil); 5] = [
         ("empty", |h| h.setup.state_fields[0].clear()),
         ("quote", |h| h.setup.state_fields[0] = "u\"mps".into()),
         ("reserved", |h| h.setup.model_states[0] = "t_s".into()),
-        ("duplicate", |h| h.setup.command_fields[1] = h.setup.command_fields[0].clone()),
+        ("duplicate", |h| {
+            h.setup.command_fields[1] = h.setup.command_fields[0].clone()
+        }),
         ("nan dt", |h| h.setup.dt_s = f64::NAN),
     ];
     for (what, spoil) in cases {
@@ -182,7 +245,10 @@ fn writer_refuses_bad_field_names_and_setups() {
         spoil(&mut h);
         let err = RunLogWriter::create(dir.path().join("x.mcap"), &h).err();
         assert!(
-            matches!(err, Some(LogError::BadFieldName { .. } | LogError::BadSetup { .. })),
+            matches!(
+                err,
+                Some(LogError::BadFieldName { .. } | LogError::BadSetup { .. })
+            ),
             "{what}: {err:?}"
         );
     }

@@ -15,7 +15,10 @@ use std::io::Read;
 pub(crate) const MAX_CHUNK_BYTES: u64 = 256 * 1024 * 1024;
 
 /// The chunk's records, or a description of the damage.
-pub(crate) fn chunk_records(header: &ChunkHeader, data: &[u8]) -> Result<Vec<Record<'static>>, String> {
+pub(crate) fn chunk_records(
+    header: &ChunkHeader,
+    data: &[u8],
+) -> Result<Vec<Record<'static>>, String> {
     if header.uncompressed_size > MAX_CHUNK_BYTES {
         return Err(format!(
             "it declares {} bytes uncompressed, more than the {MAX_CHUNK_BYTES} this reader accepts",
@@ -42,7 +45,9 @@ fn decompress(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
     let size = header.uncompressed_size;
     let decoder: Box<dyn Read + '_> = match header.compression.as_str() {
         "" => Box::new(data),
-        "zstd" => Box::new(zstd::stream::read::Decoder::with_buffer(data).map_err(|e| e.to_string())?),
+        "zstd" => {
+            Box::new(zstd::stream::read::Decoder::with_buffer(data).map_err(|e| e.to_string())?)
+        }
         "lz4" => Box::new(lz4::Decoder::new(data).map_err(|e| e.to_string())?),
         other => return Err(format!("its compression {other:?} is not zstd or lz4")),
     };
@@ -57,7 +62,11 @@ fn decompress(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
         return Err(format!(
             "it decompresses to {}{} bytes, but declares {size}",
             out.len(),
-            if out.len() as u64 > size { " or more" } else { "" }
+            if out.len() as u64 > size {
+                " or more"
+            } else {
+                ""
+            }
         ));
     }
     Ok(out)

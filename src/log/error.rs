@@ -48,7 +48,9 @@ pub enum LogError {
         name: String,
         problem: &'static str,
     },
-    #[error("run setup field `{field}` = {value} is not allowed (numbers must be finite, dt_s > 0)")]
+    #[error(
+        "run setup field `{field}` = {value} is not allowed (numbers must be finite, dt_s > 0)"
+    )]
     BadSetup { field: String, value: f64 },
     #[error("{what} has {found} values, but the run header declares {expected}")]
     FieldCount {

@@ -43,7 +43,10 @@ impl Template {
     /// appends the value of slot `i`.
     pub fn fill(&self, out: &mut Vec<u8>, mut value: impl FnMut(&mut Vec<u8>, usize)) {
         out.clear();
-        let (last, slots) = self.pieces.split_last().expect("a template has a closing piece");
+        let (last, slots) = self
+            .pieces
+            .split_last()
+            .expect("a template has a closing piece");
         for (i, piece) in slots.iter().enumerate() {
             out.extend_from_slice(piece);
             value(out, i);
@@ -142,14 +145,29 @@ mod tests {
 
     #[test]
     fn numbers_round_trip_and_non_finite_is_null() {
-        for x in [0.0, -0.0, 1.0, -1.5e-300, 1e300, 0.1, f64::MIN_POSITIVE, 5e-324, 123456789.125] {
+        for x in [
+            0.0,
+            -0.0,
+            1.0,
+            -1.5e-300,
+            1e300,
+            0.1,
+            f64::MIN_POSITIVE,
+            5e-324,
+            123456789.125,
+        ] {
             let mut out = Vec::new();
             push_f64(&mut out, x);
             let s = std::str::from_utf8(&out).unwrap();
             let back: f64 = s.parse().unwrap();
             assert_eq!(back.to_bits(), x.to_bits(), "{x} -> {s}");
             // Every output must also be a JSON number.
-            assert!(serde_json::from_str::<serde_json::Value>(s).unwrap().is_number(), "{s}");
+            assert!(
+                serde_json::from_str::<serde_json::Value>(s)
+                    .unwrap()
+                    .is_number(),
+                "{s}"
+            );
         }
         for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let mut out = Vec::new();

@@ -11,13 +11,13 @@
 //! Nothing from the file is trusted: every failure is a [`LogError`] or a
 //! truncation, never a panic (see the damaged-file tests).
 
+use super::chunk::chunk_records;
 use super::error::LogError;
 use super::schema::{
     gain_names, Event, RunSetup, ScenarioText, Versions, LOG_SCHEMA_VERSION, META_CONTROLLER,
     META_MODELS, META_RUN, META_SCENARIO, META_VERSIONS, STOP_KIND, TOPIC_ACTUATORS,
     TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_PLANT, TOPIC_PREDICTION,
 };
-use super::chunk::chunk_records;
 use mcap::read::{LinearReader, Options};
 use mcap::records::Record;
 use serde_json::{Map, Value};
@@ -116,10 +116,12 @@ pub fn read_run_bytes(path: &Path, bytes: &[u8]) -> Result<RunData, LogError> {
             detail: "it does not start with the MCAP magic bytes".into(),
         });
     }
-    let reader = LinearReader::new_with_options(bytes, Options::IgnoreEndMagic.into())
-        .map_err(|e| LogError::NotMcap {
-            path: path.to_path_buf(),
-            detail: e.to_string(),
+    let reader =
+        LinearReader::new_with_options(bytes, Options::IgnoreEndMagic.into()).map_err(|e| {
+            LogError::NotMcap {
+                path: path.to_path_buf(),
+                detail: e.to_string(),
+            }
         })?;
     let mut acc = Accumulator::new(path);
     let mut chunks = 0usize;
@@ -135,30 +137,31 @@ pub fn read_run_bytes(path: &Path, bytes: &[u8]) -> Result<RunData, LogError> {
             }
         };
         match record {
-            Record::Chunk { header, data } => {
-                match chunk_records(&header, &data) {
-                    Ok(records) => {
-                        for r in records {
-                            acc.record(r)?;
-                        }
-                        chunks += 1;
+            Record::Chunk { header, data } => match chunk_records(&header, &data) {
+                Ok(records) => {
+                    for r in records {
+                        acc.record(r)?;
                     }
-                    Err(e) => {
-                        stopped = Some(format!("chunk {} is damaged: {e}", chunks + 1));
-                        break;
-                    }
+                    chunks += 1;
                 }
-            }
+                Err(e) => {
+                    stopped = Some(format!("chunk {} is damaged: {e}", chunks + 1));
+                    break;
+                }
+            },
             Record::DataEnd(_) => saw_data_end = true,
             Record::Footer(_) => saw_footer = true,
             other => acc.record(other)?,
         }
     }
     // A footer without the closing magic is still a cut file.
-    let complete = saw_footer && bytes.len() >= 2 * mcap::MAGIC.len() && bytes.ends_with(mcap::MAGIC);
-    let truncation = match (stopped, saw_data_end, complete) {
-        (None, _, true) => None,
-        (stopped, data_end, _) => Some(format!(
+    let complete =
+        saw_footer && bytes.len() >= 2 * mcap::MAGIC.len() && bytes.ends_with(mcap::MAGIC);
+    let truncation =
+        match (stopped, saw_data_end, complete) {
+            (None, _, true) => None,
+            (stopped, data_end, _) => {
+                Some(format!(
             "the log ends early, after {chunks} complete chunks{}, at frame k = {}, t_s = {}{}",
             if data_end {
                 " and the data section (its summary or footer is missing)"
@@ -168,8 +171,9 @@ pub fn read_run_bytes(path: &Path, bytes: &[u8]) -> Result<RunData, LogError> {
             acc.plant.k.last().map_or("-".to_string(), |k| k.to_string()),
             acc.plant.t_s.last().map_or("-".to_string(), |t| t.to_string()),
             stopped.map_or(String::new(), |e| format!(": {e}")),
-        )),
-    };
+        ))
+            }
+        };
     acc.finish(truncation)
 }
 
@@ -228,7 +232,10 @@ impl FrameColumns {
         ctl.extend(keys(Some("x_err"), &s.model_states));
         ctl.extend(keys(Some("u_cmd"), &s.model_inputs));
         ctl.extend(keys(Some("u_trim"), &s.model_inputs));
-        ctl.extend(keys(Some("gains"), &gain_names(&s.model_inputs, &s.model_states)));
+        ctl.extend(keys(
+            Some("gains"),
+            &gain_names(&s.model_inputs, &s.model_states),
+        ));
         let act = keys(None, &s.command_fields);
         let pred = keys(Some("x"), &s.model_states);
         FrameColumns {
@@ -258,7 +265,9 @@ fn lookup<'a>(obj: &'a Map<String, Value>, key: &Key) -> Result<&'a Value, Strin
 fn number(v: &Value, what: &dyn std::fmt::Display) -> Result<f64, String> {
     match v {
         Value::Null => Ok(f64::NAN),
-        Value::Number(n) => n.as_f64().ok_or_else(|| format!("`{what}` = {n} is not an f64")),
+        Value::Number(n) => n
+            .as_f64()
+            .ok_or_else(|| format!("`{what}` = {n} is not an f64")),
         other => Err(format!("`{what}` = {other} is not a number or null")),
     }
 }
@@ -343,7 +352,9 @@ impl Accumulator {
                 self.versions = Some(v);
             }
             META_RUN => {
-                let json = m.remove("json").ok_or_else(|| self.bad_meta(META_RUN, "no `json` key"))?;
+                let json = m
+                    .remove("json")
+                    .ok_or_else(|| self.bad_meta(META_RUN, "no `json` key"))?;
                 let setup: RunSetup = serde_json::from_str(&json)
                     .map_err(|e| self.bad_meta(META_RUN, e.to_string()))?;
                 let columns = FrameColumns::new(&setup);
@@ -392,7 +403,9 @@ impl Accumulator {
             return Ok(());
         }
         let Some(cols) = self.columns.as_mut() else {
-            return Err(bad(format!("it precedes the `{META_RUN}` metadata that names its fields")));
+            return Err(bad(format!(
+                "it precedes the `{META_RUN}` metadata that names its fields"
+            )));
         };
         match topic.as_str() {
             TOPIC_PLANT => push_frame(&mut self.plant, &cols.plant, &msg).map(drop),

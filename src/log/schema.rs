@@ -282,18 +282,33 @@ pub(crate) fn time_ns(k: u64, t_s: f64) -> Result<u64, LogError> {
 /// Checks a setup: the field lists against the naming rules above, and
 /// every number finite (JSON has no NaN, and `heli.run` must read back).
 pub(crate) fn validate_setup(setup: &RunSetup) -> Result<(), LogError> {
-    let numbers = [("dt_s", setup.dt_s), ("duration_s", setup.duration_s), ("trim.airspeed_mps", setup.trim.airspeed_mps)];
-    let maps = [("trim.x", &setup.trim.x), ("trim.u", &setup.trim.u), ("initial_offsets", &setup.initial_offsets)];
+    let numbers = [
+        ("dt_s", setup.dt_s),
+        ("duration_s", setup.duration_s),
+        ("trim.airspeed_mps", setup.trim.airspeed_mps),
+    ];
+    let maps = [
+        ("trim.x", &setup.trim.x),
+        ("trim.u", &setup.trim.u),
+        ("initial_offsets", &setup.initial_offsets),
+    ];
     let bad_number = numbers
         .iter()
         .map(|&(f, v)| (f.to_string(), v))
-        .chain(maps.iter().flat_map(|(m, vals)| vals.iter().map(move |(n, &v)| (format!("{m}.{n}"), v))))
+        .chain(
+            maps.iter()
+                .flat_map(|(m, vals)| vals.iter().map(move |(n, &v)| (format!("{m}.{n}"), v))),
+        )
         .find(|(_, v)| !v.is_finite());
     if let Some((field, value)) = bad_number {
         return Err(LogError::BadSetup { field, value });
     }
-    if !(setup.dt_s > 0.0) {
-        return Err(LogError::BadSetup { field: "dt_s".into(), value: setup.dt_s });
+    // NaN was refused above.
+    if setup.dt_s <= 0.0 {
+        return Err(LogError::BadSetup {
+            field: "dt_s".into(),
+            value: setup.dt_s,
+        });
     }
     let lists: [(&'static str, &[String]); 4] = [
         ("state_fields", &setup.state_fields),
@@ -522,4 +537,3 @@ pub(crate) fn channel_specs(setup: &RunSetup) -> Vec<ChannelSpec> {
     );
     vec![plant, actuators, controller, prediction, events]
 }
-

@@ -13,6 +13,16 @@
 //! The writer thread's first error stops it; the next call on the calling
 //! thread returns that error, and every call after it [`LogError::Closed`].
 //!
+//! Measured with `tests/log_bench.rs` (13 plant states, 4 commands, a
+//! 5-state / 2-input model; about 1.9 kB of JSON per frame): a `frame` call
+//! costs 0.07–0.09 µs (median) on the calling thread; the writer thread
+//! spends about 11 µs of CPU per frame with zstd level 1 (5 µs of it JSON
+//! and MCAP framing, the rest compression), giving 585 B per frame. lz4
+//! costs about the same CPU for 1042 B per frame, the default zstd level
+//! about 17 µs for 632 B, no compression 5 µs for 1911 B. At 25,000
+//! frames/s the writer thread therefore needs about a quarter of a core;
+//! when it does not get it, the run waits on the bounded queue.
+//!
 //! # Durability
 //!
 //! Chunks ([`CHUNK_SIZE`] bytes uncompressed, zstd) are assembled in memory
@@ -28,8 +38,8 @@ use super::error::LogError;
 use super::json::{push_bool, push_f64, push_u64, Template, TemplateBuilder};
 use super::schema::{
     channel_specs, gain_names, time_ns, validate_setup, Event, Level, RunHeader, RunSetup,
-    StopReason, MESSAGE_ENCODING, META_CONTROLLER, META_MODELS, META_RUN,
-    META_SCENARIO, META_VERSIONS, SCHEMA_ENCODING, STOP_KIND,
+    StopReason, MESSAGE_ENCODING, META_CONTROLLER, META_MODELS, META_RUN, META_SCENARIO,
+    META_VERSIONS, SCHEMA_ENCODING, STOP_KIND,
 };
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions};
@@ -40,14 +50,16 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
 use std::thread::JoinHandle;
 
-/// Uncompressed chunk size. Large enough for zstd to reach most of its
-/// ratio on JSON frames (measured: see `tests/log_bench.rs`), small enough
-/// that a killed run loses well under a second at 1000 frames/s.
+/// Uncompressed chunk size: about 137 frames of 1.9 kB, so a killed run at
+/// 1000 frames/s loses about 0.14 s of chunk; 1 MiB chunks were measured to
+/// compress under 1 % better (581 vs 585 B/frame, `tests/log_bench.rs`).
 pub const CHUNK_SIZE: u64 = 256 * 1024;
 /// Frames per batch handed to the writer thread.
 pub const BATCH_FRAMES: usize = 64;
-/// Batches in flight before the run waits for the writer thread.
-pub const QUEUE_BATCHES: usize = 16;
+/// Batches in flight before the run waits for the writer thread: 4096
+/// frames (0.16 s at 25 kHz, about 1.5 MB), to ride out the writer thread
+/// being descheduled on a busy machine.
+pub const QUEUE_BATCHES: usize = 64;
 
 /// How chunks are compressed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -252,12 +264,15 @@ impl RunLogWriter {
             path: path.clone(),
             source,
         };
-        let compression = match options.compression {
-            LogCompression::Zstd => Some(Compression::Zstd),
-            LogCompression::Lz4 => Some(Compression::Lz4),
-            LogCompression::None => None,
+        // zstd level 1: measured at about lz4's CPU cost per frame with
+        // 40 % smaller files; the default level 3 costs about 1.6 times more
+        // (tests/log_bench.rs). Level 0 is each codec's default.
+        let (compression, level) = match options.compression {
+            LogCompression::Zstd => (Some(Compression::Zstd), 1),
+            LogCompression::Lz4 => (Some(Compression::Lz4), 0),
+            LogCompression::None => (None, 0),
         };
-        let options = WriteOptions::new()
+        let mcap_options = WriteOptions::new()
             .compression(compression)
             .chunk_size(Some(options.chunk_size_bytes.max(1)))
             // Whole chunks are built in memory and written at once, so a
@@ -265,8 +280,9 @@ impl RunLogWriter {
             .disable_seeking(true)
             // Already on our own thread; zstd's pool would compete with the run.
             .compression_threads(0)
+            .compression_level(level)
             .library(format!("heli {}", env!("CARGO_PKG_VERSION")));
-        let mut mcap = options.create(file).map_err(mcap_err)?;
+        let mut mcap = mcap_options.create(file).map_err(mcap_err)?;
         for (name, metadata) in metadata_records(header) {
             mcap.write_metadata(&Metadata {
                 name: name.to_string(),
@@ -383,7 +399,10 @@ impl RunLogWriter {
         if self.batch.k.is_empty() {
             return Ok(());
         }
-        let next = self.spare.try_recv().unwrap_or_else(|_| Batch::new(&self.layout));
+        let next = self
+            .spare
+            .try_recv()
+            .unwrap_or_else(|_| Batch::new(&self.layout));
         let full = std::mem::replace(&mut self.batch, next);
         self.send(Job::Frames(full))
     }
@@ -565,8 +584,16 @@ impl Worker {
             // for 2³² frames, i.e. 48 h at 25 kHz.
             let seq = k as u32;
             let messages = [
-                (&self.channels.plant, &v[l.plant_start()..l.cmd_start()], &[][..]),
-                (&self.channels.actuators, &v[l.cmd_start()..l.pred_start()], sat),
+                (
+                    &self.channels.plant,
+                    &v[l.plant_start()..l.cmd_start()],
+                    &[][..],
+                ),
+                (
+                    &self.channels.actuators,
+                    &v[l.cmd_start()..l.pred_start()],
+                    sat,
+                ),
                 (&self.channels.controller, &v[1..l.plant_start()], &[][..]),
                 (&self.channels.prediction, &v[l.pred_start()..], &[][..]),
             ];
@@ -584,7 +611,14 @@ impl Worker {
         let t_ns = time_ns(event.k, event.t_s)?;
         let seq = self.event_seq;
         self.event_seq = self.event_seq.wrapping_add(1);
-        put(&mut self.mcap, &self.path, self.channels.events, seq, t_ns, &self.buf)?;
+        put(
+            &mut self.mcap,
+            &self.path,
+            self.channels.events,
+            seq,
+            t_ns,
+            &self.buf,
+        )?;
         if event.level == Level::Error {
             // An error is often the last thing a run logs before it dies.
             self.mcap.flush().map_err(|e| self.mcap_err(e))?;
@@ -626,4 +660,3 @@ fn fill_frame(t: &Template, out: &mut Vec<u8>, k: u64, t_s: f64, nums: &[f64], b
         i => push_bool(o, bools[i - 2 - nums.len()]),
     });
 }
-

@@ -12,10 +12,26 @@ use serde_json::json;
 use std::collections::BTreeMap;
 
 pub const STATE_FIELDS: [&str; 13] = [
-    "u_mps", "v_mps", "w_mps", "p_radps", "q_radps", "r_radps", "phi_rad", "theta_rad", "psi_rad",
-    "a1_rad", "b1_rad", "altitude_m", "rotor_radps",
+    "u_mps",
+    "v_mps",
+    "w_mps",
+    "p_radps",
+    "q_radps",
+    "r_radps",
+    "phi_rad",
+    "theta_rad",
+    "psi_rad",
+    "a1_rad",
+    "b1_rad",
+    "altitude_m",
+    "rotor_radps",
 ];
-pub const COMMAND_FIELDS: [&str; 4] = ["delta_coll_rad", "delta_lon_rad", "delta_lat_rad", "delta_ped_rad"];
+pub const COMMAND_FIELDS: [&str; 4] = [
+    "delta_coll_rad",
+    "delta_lon_rad",
+    "delta_lat_rad",
+    "delta_ped_rad",
+];
 pub const MODEL_STATES: [&str; 5] = ["u_mps", "w_mps", "q_radps", "theta_rad", "a1_rad"];
 pub const MODEL_INPUTS: [&str; 2] = ["delta_coll_rad", "delta_lon_rad"];
 
@@ -47,7 +63,10 @@ pub fn header() -> RunHeader {
             text: "[run]\nduration_s = 10\n# \"quoted\" and ünïcode\n".into(),
         },
         controller_json: r#"{"k":[[1,2,3,4,5],[6,7,8,9,10]]}"#.into(),
-        models: BTreeMap::from([("paper-10mph".to_string(), r#"{"name":"paper-10mph"}"#.to_string())]),
+        models: BTreeMap::from([(
+            "paper-10mph".to_string(),
+            r#"{"name":"paper-10mph"}"#.to_string(),
+        )]),
     }
 }
 
@@ -103,7 +122,9 @@ impl Frame {
             t_s: k as f64 * 0.001,
             plant: take(STATE_FIELDS.len()),
             commands: take(COMMAND_FIELDS.len()),
-            saturated: (0..COMMAND_FIELDS.len()).map(|c| mix(k + c as u64) % 5 == 0).collect(),
+            saturated: (0..COMMAND_FIELDS.len())
+                .map(|c| mix(k + c as u64) % 5 == 0)
+                .collect(),
             airspeed_mps: take(1)[0],
             x_err: take(ns),
             u_cmd: take(ni),
