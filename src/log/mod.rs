@@ -9,12 +9,14 @@
 //! - [`reader`] — [`read_run`]: a log back as columns, tolerant of files cut
 //!   short.
 //! - `chunk` — decoding one untrusted MCAP chunk.
+//! - `records` — streaming an MCAP file's top-level records.
 //! - `json` — the hand-written JSON of the writer's hot path.
 //! - `error` — [`LogError`].
 
 mod chunk;
 mod error;
 mod json;
+mod records;
 pub mod reader;
 pub mod schema;
 pub mod writer;

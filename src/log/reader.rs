@@ -13,15 +13,17 @@
 
 use super::chunk::chunk_records;
 use super::error::LogError;
+use super::records::Records;
 use super::schema::{
     gain_names, Event, RunSetup, ScenarioText, Versions, LOG_SCHEMA_VERSION, META_CONTROLLER,
     META_MODELS, META_RUN, META_SCENARIO, META_VERSIONS, STOP_KIND, TOPIC_ACTUATORS,
     TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_PLANT, TOPIC_PREDICTION,
 };
-use mcap::read::{LinearReader, Options};
 use mcap::records::Record;
 use serde_json::{Map, Value};
 use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{BufReader, Cursor, ErrorKind, Read};
 use std::path::{Path, PathBuf};
 
 /// One channel's frames as columns. `columns[i]` is the time series of
@@ -101,28 +103,41 @@ impl RunData {
 /// Reads a run log. See the module doc for what a damaged file gives.
 pub fn read_run(path: impl AsRef<Path>) -> Result<RunData, LogError> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|source| LogError::Io {
+    let io = |source| LogError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
-    read_run_bytes(path, &bytes)
+    };
+    let file = File::open(path).map_err(io)?;
+    let len = file.metadata().map_err(io)?.len();
+    read_from(path, BufReader::new(file), len)
 }
 
 /// [`read_run`] on bytes already in memory; `path` names them in errors.
 pub fn read_run_bytes(path: &Path, bytes: &[u8]) -> Result<RunData, LogError> {
-    if !bytes.starts_with(mcap::MAGIC) {
-        return Err(LogError::NotMcap {
-            path: path.to_path_buf(),
-            detail: "it does not start with the MCAP magic bytes".into(),
-        });
-    }
-    let reader =
-        LinearReader::new_with_options(bytes, Options::IgnoreEndMagic.into()).map_err(|e| {
-            LogError::NotMcap {
+    read_from(path, bytes, bytes.len() as u64)
+}
+
+/// Reads a log of `len` bytes from `source`.
+fn read_from(path: &Path, mut source: impl Read, len: u64) -> Result<RunData, LogError> {
+    let mut magic = [0u8; 8];
+    let not_mcap = |detail: &str| LogError::NotMcap {
+        path: path.to_path_buf(),
+        detail: detail.into(),
+    };
+    match source.read_exact(&mut magic) {
+        Ok(()) if magic[..] == mcap::MAGIC[..] => {}
+        Ok(()) => return Err(not_mcap("it does not start with the MCAP magic bytes")),
+        Err(e) if e.kind() == ErrorKind::UnexpectedEof => {
+            return Err(not_mcap("it is shorter than the MCAP magic bytes"))
+        }
+        Err(source) => {
+            return Err(LogError::Io {
                 path: path.to_path_buf(),
-                detail: e.to_string(),
-            }
-        })?;
+                source,
+            })
+        }
+    }
+    let reader = Records::new(Cursor::new(magic).chain(source), len);
     let mut acc = Accumulator::new(path);
     let mut chunks = 0usize;
     let mut stopped: Option<String> = None;
@@ -154,26 +169,24 @@ pub fn read_run_bytes(path: &Path, bytes: &[u8]) -> Result<RunData, LogError> {
             other => acc.record(other)?,
         }
     }
-    // A footer without the closing magic is still a cut file.
-    let complete =
-        saw_footer && bytes.len() >= 2 * mcap::MAGIC.len() && bytes.ends_with(mcap::MAGIC);
-    let truncation =
-        match (stopped, saw_data_end, complete) {
-            (None, _, true) => None,
-            (stopped, data_end, _) => {
-                Some(format!(
-            "the log ends early, after {chunks} complete chunks{}, at frame k = {}, t_s = {}{}",
-            if data_end {
-                " and the data section (its summary or footer is missing)"
-            } else {
-                ""
-            },
-            acc.plant.k.last().map_or("-".to_string(), |k| k.to_string()),
-            acc.plant.t_s.last().map_or("-".to_string(), |t| t.to_string()),
-            stopped.map_or(String::new(), |e| format!(": {e}")),
-        ))
-            }
+    // The record stream checks the end magic after the footer.
+    let truncation = if saw_footer && stopped.is_none() {
+        None
+    } else {
+        let part = if saw_data_end {
+            "the whole data section (the summary, footer or end magic is missing)"
+        } else {
+            "its data section"
         };
+        let last_frame = match (acc.plant.k.last(), acc.plant.t_s.last()) {
+            (Some(k), Some(t_s)) => format!("frame k = {k}, t_s = {t_s}"),
+            _ => "no frame".to_string(),
+        };
+        let why = stopped.map_or(String::new(), |e| format!(": {e}"));
+        Some(format!(
+            "the log ends early: read {chunks} complete chunks of {part}, up to {last_frame}{why}"
+        ))
+    };
     acc.finish(truncation)
 }
 
