@@ -185,3 +185,95 @@ proptest! {
         });
     }
 }
+
+/// Set for the child process of the killed-writer tests: the log path.
+const CHILD_ENV: &str = "HELI_LOG_TEST_CHILD_PATH";
+/// `frames`: log frames until killed; `error`: log a few frames and an
+/// error event, then wait to be killed.
+const CHILD_MODE_ENV: &str = "HELI_LOG_TEST_CHILD_MODE";
+
+/// The child process. Does nothing unless started by the tests below.
+#[test]
+#[ignore = "child process of the killed-writer tests"]
+fn child_writes_until_killed() {
+    let Some(path) = std::env::var_os(CHILD_ENV) else {
+        return;
+    };
+    let mut w = RunLogWriter::create(path, &header()).unwrap();
+    w.event(event(0, Level::Info, "trim")).unwrap();
+    let frames: Vec<Frame> = (0..1000).map(Frame::new).collect();
+    if std::env::var(CHILD_MODE_ENV).as_deref() == Ok("error") {
+        for f in &frames[..10] {
+            w.frame(&f.record()).unwrap();
+        }
+        w.event(event(9, Level::Error, "error")).unwrap();
+        loop {
+            std::thread::sleep(std::time::Duration::from_secs(1));
+        }
+    }
+    for k in 0.. {
+        let mut r = frames[(k % 1000) as usize].record();
+        r.k = k;
+        r.t_s = k as f64 * 1e-3;
+        w.frame(&r).unwrap();
+    }
+}
+
+/// Starts the child in `mode`, waits (at most 60 s) until `ready` holds
+/// for the file, SIGKILLs it (no destructor, no finish) and reads the log.
+fn kill_child_when(mode: &str, ready: impl Fn(&Path) -> bool) -> RunData {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("killed.mcap");
+    let mut child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "child_writes_until_killed",
+            "--exact",
+            "--ignored",
+            "--quiet",
+        ])
+        .env(CHILD_ENV, &path)
+        .env(CHILD_MODE_ENV, mode)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut waited = 0;
+    while !ready(&path) {
+        if waited == 1200 {
+            child.kill().unwrap();
+            panic!("the {mode} child did not get ready in 60 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        waited += 1;
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    heli::log::read_run(&path).unwrap()
+}
+
+#[test]
+fn killed_writer_leaves_its_complete_chunks() {
+    let run = kill_child_when("frames", |p| {
+        std::fs::metadata(p).map_or(0, |m| m.len()) > 2_000_000
+    });
+    assert!(run.truncated);
+    assert!(run.plant.len() > 1000, "{} frames", run.plant.len());
+    assert!(run.stop_event().is_none());
+    println!(
+        "killed writer: {} frames read; {}",
+        run.plant.len(),
+        run.truncation.unwrap()
+    );
+}
+
+#[test]
+fn error_event_reaches_the_file_before_the_writer_is_killed() {
+    // Without the flush on error events the event would sit in the open
+    // chunk in memory, and this would time out.
+    let has_error =
+        |p: &Path| heli::log::read_run(p).is_ok_and(|r| r.events.iter().any(|e| e.kind == "error"));
+    let run = kill_child_when("error", has_error);
+    assert!(run.truncated);
+    assert_eq!(run.plant.len(), 10);
+    let kinds: Vec<&str> = run.events.iter().map(|e| e.kind.as_str()).collect();
+    assert_eq!(kinds, ["trim", "error"]);
+}

@@ -253,3 +253,16 @@ fn writer_refuses_bad_field_names_and_setups() {
         );
     }
 }
+
+#[test]
+fn unwritable_paths_are_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    // A directory cannot be created as a file; /dev/full refuses every write.
+    for path in [dir.path().to_path_buf(), "/dev/full".into()] {
+        match RunLogWriter::create(&path, &header()) {
+            Err(LogError::Io { .. } | LogError::Mcap { .. }) => {}
+            Err(other) => panic!("{}: unexpected error {other}", path.display()),
+            Ok(_) => panic!("{}: writing a log there should fail", path.display()),
+        }
+    }
+}
