@@ -1,15 +1,17 @@
 //! Reading a run log back: metadata, per-channel time series as columns,
 //! and events, for replay and plotting.
 //!
-//! The file is read front to back with the `mcap` crate's linear record
-//! reader, which needs no summary or footer, so a log whose writer was
-//! killed reads as far as it goes. Each chunk is decoded completely (and
-//! its CRC checked, see [`super::chunk`]) before any of its messages is used: a run is recovered
-//! up to its last intact chunk, and [`RunData::truncated`] says it ended
-//! early, with [`RunData::truncation`] saying where and why.
+//! The file is streamed front to back with the `mcap` crate's linear
+//! record reader (module `records`), which needs no summary or footer, so a
+//! log whose writer was killed reads as far as it goes. Each chunk is
+//! decoded completely and its CRC checked (module `chunk`) before any of its
+//! messages is used: a run is recovered up to its last intact chunk, and
+//! [`RunData::truncated`] says it ended early, with
+//! [`RunData::truncation`] saying where and why.
 //!
 //! Nothing from the file is trusted: every failure is a [`LogError`] or a
-//! truncation, never a panic (see the damaged-file tests).
+//! truncation, never a panic (`tests/log_damaged.rs`: cuts, random byte
+//! changes, a writer killed with SIGKILL).
 
 use super::chunk::chunk_records;
 use super::error::LogError;

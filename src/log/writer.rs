@@ -13,19 +13,21 @@
 //! The writer thread's first error stops it; the next call on the calling
 //! thread returns that error, and every call after it [`LogError::Closed`].
 //!
-//! Measured with `tests/log_bench.rs` (13 plant states, 4 commands, a
-//! 5-state / 2-input model; about 1.9 kB of JSON per frame): a `frame` call
-//! costs 0.07–0.09 µs (median) on the calling thread; the writer thread
-//! spends about 11 µs of CPU per frame with zstd level 1 (5 µs of it JSON
-//! and MCAP framing, the rest compression), giving 585 B per frame. lz4
-//! costs about the same CPU for 1042 B per frame, the default zstd level
-//! about 17 µs for 632 B, no compression 5 µs for 1911 B. At 25,000
-//! frames/s the writer thread therefore needs about a quarter of a core;
-//! when it does not get it, the run waits on the bounded queue.
+//! Measured with `tests/log_bench.rs` on the 2-core build machine (13 plant
+//! states, 4 commands, a 5-state / 2-input model; about 1.9 kB of JSON per
+//! frame), paced at 25,000 frames/s: a `frame` call costs 0.10 µs median,
+//! 0.45 µs mean, 1.3 µs p99 on the calling thread at load average 2.6. The
+//! writer thread spends 9.5–11.6 µs of CPU per frame with zstd level 1
+//! (about 5 µs of it JSON and MCAP framing, the rest compression) for
+//! 585 B per frame; lz4 costs 10–13 µs for 1042 B, the default zstd level
+//! 17–22 µs for 632 B, no compression 5–6 µs for 1911 B. At 25,000
+//! frames/s the writer thread thus needs about a quarter of a core; when it
+//! does not get it (measured at load average 9, with a 16-batch queue:
+//! mean `frame` cost 27–45 µs) the run waits on the bounded queue.
 //!
 //! # Durability
 //!
-//! Chunks ([`CHUNK_SIZE`] bytes uncompressed, zstd) are assembled in memory
+//! Chunks ([`CHUNK_SIZE`] bytes uncompressed, zstd level 1) are assembled in memory
 //! and written whole, straight to the file (no user-space buffer), so a
 //! process killed mid-run leaves every completed chunk in the file and the
 //! reader recovers the run up to there. An `error`-level event closes the
