@@ -10,6 +10,7 @@ mod analyze;
 mod args;
 mod bench;
 mod design;
+mod plot;
 mod progress;
 mod report;
 mod setup;
@@ -60,6 +61,8 @@ enum Command {
     Design(design::Args),
     /// Evaluate any gain on any model: r_c, poles, pole region.
     Analyze(analyze::Args),
+    /// Plot run logs: u, w, q, theta, a1 and the commands; plant solid, linear prediction dashed.
+    Plot(plot::Args),
     /// Create or check the project's Python environment (.venv/, JSBSim).
     Setup(setup::Args),
     /// Trim and linearize the JSBSim plant at a list of speeds; write the linear models.
@@ -75,6 +78,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Design(args) => design::run(args),
         Command::Analyze(args) => analyze::run(args),
+        Command::Plot(args) => plot::run(args),
         Command::Setup(args) => setup::run(args),
         Command::Trim(args) => trim::run(args),
         Command::Bench(args) => bench::run(args),
