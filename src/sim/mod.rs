@@ -3,6 +3,10 @@
 //!
 //! - [`quantity`] — numbers with units as scenario files write them.
 //! - [`linear`]   — exact ZOH discretization and the discrete linear plant.
+//! - [`fields`]   — plant field names and the model-signal → field map.
+//! - [`schedule`] — the gain-schedule file and interpolation on airspeed.
 
+pub mod fields;
 pub mod linear;
 pub mod quantity;
+pub mod schedule;
