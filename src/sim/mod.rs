@@ -5,8 +5,10 @@
 //! - [`linear`]   — exact ZOH discretization and the discrete linear plant.
 //! - [`fields`]   — plant field names and the model-signal → field map.
 //! - [`schedule`] — the gain-schedule file and interpolation on airspeed.
+//! - [`law`]      — the control law, actuator limits, held lateral commands.
 
 pub mod fields;
+pub mod law;
 pub mod linear;
 pub mod quantity;
 pub mod schedule;

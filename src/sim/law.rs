@@ -1,0 +1,430 @@
+//! The state-feedback control law `u = u_trim(V) − K(V) (x − x_trim(V))`
+//! with actuator limits, written onto the plant's command fields.
+//!
+//! - The controller is either fixed gains with their trim, or a gain
+//!   schedule. With a schedule, the gain follows the *measured* airspeed
+//!   (the schedule variable, read as [`AirspeedSource`] says) and the trim
+//!   point follows the *reference* speed the caller passes (the commanded
+//!   cruise speed during a transition): the reference says where the
+//!   aircraft should be, the measurement says which linearization it is at.
+//! - Model inputs are written to plant command fields through the
+//!   [`FieldMap`] (by name, with unit conversion, no sign change); plant
+//!   commands the model does not drive (the lateral/directional ones on
+//!   JSBSim) must be *held*: at their trim value, or by an optional
+//!   stabilizer `u_lat = u_lat_trim − K_lat (x_lat − x_lat_trim)` on named
+//!   plant state fields (e.g. `v_mps p_radps r_radps phi_rad psi_rad`).
+//! - Limits are per plant command field, in that field's unit; a command
+//!   outside is clipped and flagged as saturated for that frame.
+
+use crate::model::Signal;
+use crate::sim::fields::{parse_field, AirspeedSource, FieldError, FieldMap};
+use crate::sim::quantity::{Quantity, QuantityError};
+use crate::sim::schedule::{GainPoint, GainSchedule};
+use nalgebra::{DMatrix, DVector};
+use thiserror::Error;
+
+/// Errors from assembling a control law against a plant.
+#[derive(Debug, Error)]
+pub enum LawError {
+    #[error(transparent)]
+    Field(#[from] FieldError),
+    #[error("controller has {found} {what}, the signal list has {expected}")]
+    Shape { what: &'static str, found: usize, expected: usize },
+    #[error("plant command field `{0}` is neither driven by the model nor held")]
+    Undriven(String),
+    #[error("plant command field `{0}` is both driven by the model and held")]
+    DrivenTwice(String),
+    #[error("no plant {kind} field `{name}` (plant has: {available})")]
+    UnknownField { kind: &'static str, name: String, available: String },
+    #[error("a gain schedule needs the measured airspeed, but the plant has no airspeed or body-velocity field (plant has: {0})")]
+    NoAirspeed(String),
+    #[error("lateral stabilizer gain is {rows}×{cols}, expected {held}×{states} (held commands × lateral states)")]
+    StabilizerShape { rows: usize, cols: usize, held: usize, states: usize },
+    #[error("limit for `{name}`: {source}")]
+    LimitValue { name: String, source: QuantityError },
+    #[error("limit for `{name}`: lower {lo} is not below upper {hi}")]
+    LimitOrder { name: String, lo: f64, hi: f64 },
+    #[error("limit for `{name}`: no plant command field is called `{name}_<unit>` (plant has: {available})")]
+    LimitField { name: String, available: String },
+}
+
+/// Where the gains come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Controller {
+    /// One gain and its trim (a design at one speed, the paper's gains).
+    Fixed(GainPoint),
+    /// Gains and trim interpolated on airspeed.
+    Schedule(GainSchedule),
+}
+
+impl Controller {
+    /// The gain at `gain_speed_mps` with the trim at `trim_speed_mps`.
+    pub fn at(&self, gain_speed_mps: f64, trim_speed_mps: f64) -> GainPoint {
+        match self {
+            Controller::Fixed(g) => g.clone(),
+            Controller::Schedule(s) => {
+                let trim = s.at(trim_speed_mps);
+                GainPoint { k: s.at(gain_speed_mps).k, ..trim }
+            }
+        }
+    }
+
+    fn shape(&self) -> (usize, usize) {
+        match self {
+            Controller::Fixed(g) => g.k.shape(),
+            Controller::Schedule(s) => (s.inputs.len(), s.states.len()),
+        }
+    }
+}
+
+/// A plant command the model does not drive, held at `trim` (field units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldCommand {
+    pub field: String,
+    pub trim: f64,
+}
+
+/// Optional feedback on the held commands from lateral plant states.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LateralStabilizer {
+    /// Plant state field names, e.g. `["v_mps", "p_radps", "r_radps", "phi_rad"]`.
+    pub states: Vec<String>,
+    /// Their trim values, in field units.
+    pub x_trim: Vec<f64>,
+    /// held.len() × states.len(), field units.
+    pub k: DMatrix<f64>,
+}
+
+/// Lower and upper limit of one plant command field, in its unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActuatorLimit {
+    pub field: String,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl ActuatorLimit {
+    /// Reads `lo`/`hi` texts with units (`"-12.5 deg"`) for the command
+    /// whose field is `<name>_<unit>` among `command_fields`, converted to
+    /// that field's unit.
+    pub fn parse(name: &str, lo: &str, hi: &str, command_fields: &[String]) -> Result<Self, LawError> {
+        let (field, unit) = command_fields
+            .iter()
+            .find_map(|f| parse_field(f).filter(|(base, _)| *base == name).map(|(_, u)| (f.clone(), u)))
+            .ok_or_else(|| LawError::LimitField { name: name.to_string(), available: command_fields.join(", ") })?;
+        let value = |t: &str| {
+            Quantity::parse_in(t, unit).map_err(|source| LawError::LimitValue { name: name.to_string(), source })
+        };
+        let (lo, hi) = (value(lo)?, value(hi)?);
+        if lo >= hi {
+            return Err(LawError::LimitOrder { name: name.to_string(), lo, hi });
+        }
+        Ok(ActuatorLimit { field, lo, hi })
+    }
+}
+
+/// Everything that defines the law, in names; [`ControlLaw::new`] binds it
+/// to a plant's fields.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LawSpec {
+    /// The controller's state and input signals (columns and rows of `K`).
+    pub states: Vec<Signal>,
+    pub inputs: Vec<Signal>,
+    pub controller: Controller,
+    pub held: Vec<HeldCommand>,
+    pub stabilizer: Option<LateralStabilizer>,
+    pub limits: Vec<ActuatorLimit>,
+}
+
+/// What the law commands in one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LawOutput {
+    /// One per plant command field, after limits.
+    pub commands: Vec<f64>,
+    /// One per plant command field: clipped this frame.
+    pub saturated: Vec<bool>,
+    /// The model inputs actually applied (after limits), model units.
+    pub u_applied: DVector<f64>,
+    /// `x − x_trim` as the gain saw it, model units.
+    pub x_dev: DVector<f64>,
+    /// The schedule variable used for the gain (m/s; NaN when the plant has
+    /// no airspeed and the gains are fixed).
+    pub gain_speed_mps: f64,
+}
+
+/// A control law bound to a plant's state and command fields.
+#[derive(Debug, Clone)]
+pub struct ControlLaw {
+    spec: LawSpec,
+    state_map: FieldMap,
+    input_map: FieldMap,
+    airspeed: Option<AirspeedSource>,
+    held_fields: Vec<usize>,
+    stabilizer_fields: Vec<usize>,
+    /// Per command field: (lo, hi), infinite when unlimited.
+    bounds: Vec<(f64, f64)>,
+    n_commands: usize,
+}
+
+fn index_of(kind: &'static str, name: &str, fields: &[String]) -> Result<usize, LawError> {
+    fields.iter().position(|f| f == name).ok_or_else(|| LawError::UnknownField {
+        kind,
+        name: name.to_string(),
+        available: fields.join(", "),
+    })
+}
+
+impl ControlLaw {
+    /// Binds `spec` to the plant's fields, checking that every model signal
+    /// has a field, every command field is driven exactly once, and the
+    /// shapes agree.
+    pub fn new(spec: LawSpec, state_fields: &[String], command_fields: &[String]) -> Result<Self, LawError> {
+        let (m, n) = spec.controller.shape();
+        if n != spec.states.len() {
+            return Err(LawError::Shape { what: "gain columns (states)", found: n, expected: spec.states.len() });
+        }
+        if m != spec.inputs.len() {
+            return Err(LawError::Shape { what: "gain rows (inputs)", found: m, expected: spec.inputs.len() });
+        }
+        if let Controller::Fixed(g) = &spec.controller {
+            if g.x_trim.len() != n || g.u_trim.len() != m {
+                return Err(LawError::Shape { what: "trim entries", found: g.x_trim.len() + g.u_trim.len(), expected: n + m });
+            }
+        }
+        let state_map = FieldMap::new("state", &spec.states, state_fields)?;
+        let input_map = FieldMap::new("input", &spec.inputs, command_fields)?;
+        let airspeed = AirspeedSource::find(state_fields);
+        if matches!(spec.controller, Controller::Schedule(_)) && airspeed.is_none() {
+            return Err(LawError::NoAirspeed(state_fields.join(", ")));
+        }
+        let held_fields = spec
+            .held
+            .iter()
+            .map(|h| index_of("command", &h.field, command_fields))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut driven = vec![0usize; command_fields.len()];
+        for i in input_map.links.iter().map(|l| l.field).chain(held_fields.iter().copied()) {
+            driven[i] += 1;
+        }
+        if let Some(i) = driven.iter().position(|&c| c == 0) {
+            return Err(LawError::Undriven(command_fields[i].clone()));
+        }
+        if let Some(i) = driven.iter().position(|&c| c > 1) {
+            return Err(LawError::DrivenTwice(command_fields[i].clone()));
+        }
+        let stabilizer_fields = match &spec.stabilizer {
+            None => vec![],
+            Some(s) => {
+                if s.k.shape() != (held_fields.len(), s.states.len()) || s.x_trim.len() != s.states.len() {
+                    return Err(LawError::StabilizerShape {
+                        rows: s.k.nrows(),
+                        cols: s.k.ncols(),
+                        held: held_fields.len(),
+                        states: s.states.len(),
+                    });
+                }
+                s.states
+                    .iter()
+                    .map(|f| index_of("state", f, state_fields))
+                    .collect::<Result<Vec<_>, _>>()?
+            }
+        };
+        let mut bounds = vec![(f64::NEG_INFINITY, f64::INFINITY); command_fields.len()];
+        for l in &spec.limits {
+            bounds[index_of("command", &l.field, command_fields)?] = (l.lo, l.hi);
+        }
+        Ok(ControlLaw {
+            spec,
+            state_map,
+            input_map,
+            airspeed,
+            held_fields,
+            stabilizer_fields,
+            bounds,
+            n_commands: command_fields.len(),
+        })
+    }
+
+    pub fn spec(&self) -> &LawSpec {
+        &self.spec
+    }
+
+    pub fn state_map(&self) -> &FieldMap {
+        &self.state_map
+    }
+
+    pub fn input_map(&self) -> &FieldMap {
+        &self.input_map
+    }
+
+    /// The measured airspeed (m/s) from plant state fields, when the plant
+    /// has one.
+    pub fn airspeed_mps(&self, measured: &[f64]) -> Option<f64> {
+        self.airspeed.as_ref().map(|a| a.airspeed_mps(measured))
+    }
+
+    /// The commands for one frame. `measured` are plant state field values,
+    /// `trim_speed_mps` the reference speed, `input_offsets` per model input
+    /// (model units; doublets) added before the limits.
+    pub fn compute(&self, measured: &[f64], trim_speed_mps: f64, input_offsets: &[f64]) -> LawOutput {
+        let gain_speed_mps = self.airspeed_mps(measured).unwrap_or(f64::NAN);
+        let g = self.spec.controller.at(gain_speed_mps, trim_speed_mps);
+        let x = DVector::from_vec(self.state_map.to_model(measured));
+        let x_dev = x - &g.x_trim;
+        let mut u = &g.u_trim - &g.k * &x_dev;
+        for (ui, off) in u.iter_mut().zip(input_offsets) {
+            *ui += off;
+        }
+        let mut commands = vec![0.0; self.n_commands];
+        self.input_map.write_fields(u.as_slice(), &mut commands);
+        for (j, (&field, h)) in self.held_fields.iter().zip(&self.spec.held).enumerate() {
+            let feedback = match &self.spec.stabilizer {
+                None => 0.0,
+                Some(s) => self
+                    .stabilizer_fields
+                    .iter()
+                    .zip(&s.x_trim)
+                    .enumerate()
+                    .map(|(c, (&f, trim))| s.k[(j, c)] * (measured[f] - trim))
+                    .sum(),
+            };
+            commands[field] = h.trim - feedback;
+        }
+        let mut saturated = vec![false; self.n_commands];
+        for ((c, sat), (lo, hi)) in commands.iter_mut().zip(saturated.iter_mut()).zip(&self.bounds) {
+            let clipped = c.clamp(*lo, *hi);
+            // A NaN command (from a NaN measurement) is left as NaN so the
+            // runner's divergence check stops the run with that reason.
+            *sat = clipped != *c && !c.is_nan();
+            *c = clipped;
+        }
+        let u_applied = DVector::from_vec(self.input_map.to_model(&commands));
+        LawOutput { commands, saturated, u_applied, x_dev, gain_speed_mps }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::OperatingPoint;
+    use crate::sim::schedule::SchedulePoint;
+    use crate::units::SpeedUnit;
+
+    fn sig(name: &str, unit: &str) -> Signal {
+        Signal { name: name.into(), unit: unit.into() }
+    }
+
+    fn names(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
+    }
+
+    /// A 2-state, 1-input law with K = [2, 1], x_trim = [5, 0], u_trim = [0.1].
+    fn spec() -> LawSpec {
+        LawSpec {
+            states: vec![sig("u", "m/s"), sig("theta", "rad")],
+            inputs: vec![sig("delta_lon", "rad")],
+            controller: Controller::Fixed(GainPoint {
+                k: DMatrix::from_row_slice(1, 2, &[2.0, 1.0]),
+                x_trim: DVector::from_column_slice(&[5.0, 0.0]),
+                u_trim: DVector::from_column_slice(&[0.1]),
+            }),
+            held: vec![HeldCommand { field: "delta_lat_rad".into(), trim: 0.02 }],
+            stabilizer: None,
+            limits: vec![],
+        }
+    }
+
+    const TOL: f64 = 1e-12;
+
+    #[test]
+    fn computes_the_law_through_the_field_map() {
+        let states = names(&["u_mps", "theta_deg", "phi_rad"]);
+        let cmds = names(&["delta_lat_rad", "delta_lon_deg"]);
+        let law = ControlLaw::new(spec(), &states, &cmds).unwrap();
+        // u = 5.1 m/s, theta = 0.5 deg: u = 0.1 - (2·0.1 + 1·0.5π/180) rad.
+        let theta_rad = 0.5f64.to_radians();
+        let out = law.compute(&[5.1, 0.5, 0.0], 0.0, &[0.0]);
+        let expect_rad = 0.1 - (2.0 * 0.1 + theta_rad);
+        assert!((out.commands[1] - expect_rad.to_degrees()).abs() < 1e-9);
+        assert!((out.u_applied[0] - expect_rad).abs() < TOL);
+        assert_eq!(out.commands[0], 0.02);
+        assert_eq!(out.saturated, vec![false, false]);
+    }
+
+    #[test]
+    fn limits_clip_and_flag() {
+        let states = names(&["u_mps", "theta_rad"]);
+        let cmds = names(&["delta_lat_rad", "delta_lon_rad"]);
+        let mut s = spec();
+        s.limits.push(ActuatorLimit::parse("delta_lon", "-8 deg", "8 deg", &cmds).unwrap());
+        let law = ControlLaw::new(s, &states, &cmds).unwrap();
+        // x_dev = [1, 0] → u = 0.1 − 2 = −1.9 rad, clipped to −8°.
+        let out = law.compute(&[6.0, 0.0], 0.0, &[0.0]);
+        assert!((out.commands[1] + 8f64.to_radians()).abs() < TOL);
+        assert_eq!(out.saturated, vec![false, true]);
+        assert!((out.u_applied[0] + 8f64.to_radians()).abs() < TOL);
+        assert!(ActuatorLimit::parse("delta_lon", "1 deg", "-1 deg", &cmds).is_err());
+        assert!(ActuatorLimit::parse("delta_lon", "1 m/s", "2 m/s", &cmds).is_err());
+        assert!(ActuatorLimit::parse("delta_ped", "-1 deg", "1 deg", &cmds).is_err());
+    }
+
+    #[test]
+    fn stabilizer_feeds_back_lateral_states() {
+        let states = names(&["u_mps", "theta_rad", "phi_rad"]);
+        let cmds = names(&["delta_lat_rad", "delta_lon_rad"]);
+        let mut s = spec();
+        s.stabilizer = Some(LateralStabilizer {
+            states: vec!["phi_rad".into()],
+            x_trim: vec![0.01],
+            k: DMatrix::from_element(1, 1, 0.5),
+        });
+        let law = ControlLaw::new(s, &states, &cmds).unwrap();
+        let out = law.compute(&[5.0, 0.0, 0.11], 0.0, &[0.0]);
+        // 0.02 − 0.5 · (0.11 − 0.01) = −0.03.
+        assert!((out.commands[0] + 0.03).abs() < TOL);
+    }
+
+    #[test]
+    fn every_command_is_driven_exactly_once() {
+        let states = names(&["u_mps", "theta_rad"]);
+        let e = ControlLaw::new(spec(), &states, &names(&["delta_lat_rad", "delta_lon_rad", "delta_ped_rad"])).unwrap_err();
+        assert!(matches!(e, LawError::Undriven(ref f) if f == "delta_ped_rad"), "{e}");
+        let mut s = spec();
+        s.held.push(HeldCommand { field: "delta_lon_rad".into(), trim: 0.0 });
+        let e = ControlLaw::new(s, &states, &names(&["delta_lat_rad", "delta_lon_rad"])).unwrap_err();
+        assert!(matches!(e, LawError::DrivenTwice(_)), "{e}");
+    }
+
+    #[test]
+    fn schedule_gains_follow_airspeed_and_trim_follows_the_reference() {
+        let point = |mph: f64, k: f64| SchedulePoint {
+            operating_point: OperatingPoint { speed: mph, unit: SpeedUnit::MilesPerHour, altitude_m: None },
+            gains: GainPoint {
+                k: DMatrix::from_row_slice(1, 2, &[k, 0.0]),
+                x_trim: DVector::from_column_slice(&[mph * 0.44704, 0.0]),
+                u_trim: DVector::from_column_slice(&[0.0]),
+            },
+            r_c: 1.0,
+            poles: vec![],
+            model: "m.json".into(),
+        };
+        let sched = GainSchedule::new(
+            "s".into(),
+            vec![sig("u", "m/s"), sig("theta", "rad")],
+            vec![sig("delta_lon", "rad")],
+            vec![point(4.0, 1.0), point(16.0, 3.0)],
+            None,
+        )
+        .unwrap();
+        let mut s = spec();
+        s.controller = Controller::Schedule(sched);
+        s.held.clear();
+        let law = ControlLaw::new(s, &names(&["u_mps", "theta_rad"]), &names(&["delta_lon_rad"])).unwrap();
+        // Flying at 10 mph (gain 2, midway) with the reference at 16 mph
+        // (trim u = 7.15264 m/s): u = −2 (4.4704 − 7.15264).
+        let out = law.compute(&[4.4704, 0.0], 16.0 * 0.44704, &[0.0]);
+        assert!((out.gain_speed_mps - 4.4704).abs() < TOL);
+        assert!((out.commands[0] - (-2.0 * (4.4704 - 7.15264))).abs() < 1e-9);
+        assert!(ControlLaw::new(law.spec().clone(), &names(&["theta_rad", "u_deg"]), &names(&["delta_lon_rad"])).is_err());
+    }
+}
