@@ -6,9 +6,11 @@
 //! - [`fields`]   — plant field names and the model-signal → field map.
 //! - [`schedule`] — the gain-schedule file and interpolation on airspeed.
 //! - [`law`]      — the control law, actuator limits, held lateral commands.
+//! - [`scenario`] — the scenario TOML format and its checks.
 
 pub mod fields;
 pub mod law;
 pub mod linear;
 pub mod quantity;
+pub mod scenario;
 pub mod schedule;
