@@ -7,10 +7,12 @@
 //! - [`schedule`] — the gain-schedule file and interpolation on airspeed.
 //! - [`law`]      — the control law, actuator limits, held lateral commands.
 //! - [`scenario`] — the scenario TOML format and its checks.
+//! - [`metrics`]  — settling time, overshoot, peaks, saturation time.
 
 pub mod fields;
 pub mod law;
 pub mod linear;
+pub mod metrics;
 pub mod quantity;
 pub mod scenario;
 pub mod schedule;
