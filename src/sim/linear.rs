@@ -161,10 +161,13 @@ fn shape(what: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Line
 /// `delay_frames` frames: the input given at step `k` acts on the step
 /// from `k + delay_frames` to `k + delay_frames + 1`; before that, the
 /// delay line holds zeros (the trim input, in deviation coordinates).
+/// Optional disturbance inputs `d` (`x' = A x + B u + E d`, e.g. wind) act
+/// without delay: the atmosphere does not wait for the flight computer.
 #[derive(Debug, Clone)]
 pub struct LinearPlant {
     ad: DMatrix<f64>,
     bd: DMatrix<f64>,
+    ed: DMatrix<f64>,
     x: DVector<f64>,
     pending: VecDeque<DVector<f64>>,
     delay_frames: usize,
@@ -179,11 +182,34 @@ impl LinearPlant {
         dt_s: f64,
         delay_frames: usize,
     ) -> Result<Self, LinearError> {
-        let (ad, bd) = zoh(a, b, dt_s)?;
+        Self::with_disturbance(a, b, &DMatrix::zeros(a.nrows(), 0), dt_s, delay_frames)
+    }
+
+    /// As [`LinearPlant::new`], with undelayed disturbance inputs entering
+    /// through `e` (n×p), discretized with the same zero-order hold.
+    pub fn with_disturbance(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        e: &DMatrix<f64>,
+        dt_s: f64,
+        delay_frames: usize,
+    ) -> Result<Self, LinearError> {
+        if e.nrows() != a.nrows() {
+            return Err(shape("E", e, a.nrows(), e.ncols()));
+        }
+        if b.nrows() != a.nrows() {
+            return Err(shape("B", b, a.nrows(), b.ncols()));
+        }
+        let m = b.ncols();
+        let mut be = DMatrix::zeros(a.nrows(), m + e.ncols());
+        be.columns_mut(0, m).copy_from(b);
+        be.columns_mut(m, e.ncols()).copy_from(e);
+        let (ad, bed) = zoh(a, &be, dt_s)?;
         let mut plant = LinearPlant {
             x: DVector::zeros(ad.nrows()),
+            bd: bed.columns(0, m).into_owned(),
+            ed: bed.columns(m, e.ncols()).into_owned(),
             ad,
-            bd,
             pending: VecDeque::with_capacity(delay_frames),
             delay_frames,
             steps: 0,
@@ -234,6 +260,21 @@ impl LinearPlant {
     /// Advances one frame with input `u` (subject to the delay) and returns
     /// the new state; a non-finite state is an error.
     pub fn step(&mut self, u: &DVector<f64>) -> Result<&DVector<f64>, LinearError> {
+        self.step_disturbed(u, &DVector::zeros(self.ed.ncols()))
+    }
+
+    /// As [`LinearPlant::step`], with disturbance inputs `d` held over the
+    /// frame.
+    pub fn step_disturbed(&mut self, u: &DVector<f64>, d: &DVector<f64>) -> Result<&DVector<f64>, LinearError> {
+        if d.len() != self.ed.ncols() {
+            return Err(LinearError::Shape {
+                what: "disturbance",
+                found_rows: d.len(),
+                found_cols: 1,
+                rows: self.ed.ncols(),
+                cols: 1,
+            });
+        }
         if u.len() != self.m() {
             return Err(LinearError::Shape {
                 what: "input",
@@ -248,7 +289,7 @@ impl LinearPlant {
             .pending
             .pop_front()
             .expect("the delay line holds delay_frames + 1 entries after the push");
-        self.x = &self.ad * &self.x + &self.bd * applied;
+        self.x = &self.ad * &self.x + &self.bd * applied + &self.ed * d;
         self.steps += 1;
         if self.x.iter().any(|v| !v.is_finite()) {
             return Err(LinearError::NonFiniteState { step: self.steps });
@@ -371,6 +412,24 @@ mod tests {
         for k in 0..8 {
             assert!((xs_late[k + 2] - xs_now[k]).abs() < TOL);
         }
+    }
+
+    #[test]
+    fn disturbance_inputs_are_not_delayed() {
+        // x' = −x + u + d: with a 3-frame input delay, d acts at once and
+        // exactly like an undelayed u would.
+        let a = DMatrix::from_element(1, 1, -1.0);
+        let b = DMatrix::from_element(1, 1, 1.0);
+        let one = DVector::from_element(1, 1.0);
+        let zero = DVector::from_element(1, 0.0);
+        let mut via_d = LinearPlant::with_disturbance(&a, &b, &b, 0.1, 3).unwrap();
+        let mut via_u = LinearPlant::new(&a, &b, 0.1, 0).unwrap();
+        for _ in 0..5 {
+            let xd = via_d.step_disturbed(&zero, &one).unwrap()[0];
+            let xu = via_u.step(&one).unwrap()[0];
+            assert!((xd - xu).abs() < TOL);
+        }
+        assert!(via_d.step_disturbed(&zero, &DVector::zeros(2)).is_err());
     }
 
     #[test]
