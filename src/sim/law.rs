@@ -263,6 +263,13 @@ impl ControlLaw {
         self.airspeed.as_ref().map(|a| a.airspeed_mps(measured))
     }
 
+    /// `x − x_trim(reference)` of a plant state, model units: the error the
+    /// run's metrics judge (the true state, not the measurement).
+    pub fn deviation(&self, state: &[f64], trim_speed_mps: f64) -> DVector<f64> {
+        let x_trim = self.spec.controller.at(trim_speed_mps, trim_speed_mps).x_trim;
+        DVector::from_vec(self.state_map.to_model(state)) - x_trim
+    }
+
     /// The commands for one frame. `measured` are plant state field values,
     /// `trim_speed_mps` the reference speed, `input_offsets` per model input
     /// (model units; doublets) added before the limits.

@@ -8,11 +8,13 @@
 //! - [`law`]      — the control law, actuator limits, held lateral commands.
 //! - [`scenario`] — the scenario TOML format and its checks.
 //! - [`metrics`]  — settling time, overshoot, peaks, saturation time.
+//! - [`runner`]   — the Plant and Recorder traits, the linear plant, the closed-loop run.
 
 pub mod fields;
 pub mod law;
 pub mod linear;
 pub mod metrics;
 pub mod quantity;
+pub mod runner;
 pub mod scenario;
 pub mod schedule;

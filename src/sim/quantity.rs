@@ -130,20 +130,22 @@ impl Quantity {
         }
     }
 
+    /// The value in `unit`, when `unit` measures this quantity's dimension.
+    pub fn in_unit(&self, unit: PhysUnit) -> Option<f64> {
+        let (dimension, f) = si_factor(unit);
+        (dimension == self.dimension).then(|| self.value_si / f)
+    }
+
     /// Reads `text` and expresses it in `target`, which must measure the same
     /// dimension.
     pub fn parse_in(text: &str, target: PhysUnit) -> Result<f64, QuantityError> {
         let q = Self::parse(text)?;
-        let (expected, f) = si_factor(target);
-        if q.dimension != expected {
-            return Err(QuantityError::WrongDimension {
-                text: text.to_string(),
-                found: q.dimension,
-                expected,
-                target,
-            });
-        }
-        Ok(q.value_si / f)
+        q.in_unit(target).ok_or_else(|| QuantityError::WrongDimension {
+            text: text.to_string(),
+            found: q.dimension,
+            expected: si_factor(target).0,
+            target,
+        })
     }
 }
 

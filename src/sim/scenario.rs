@@ -34,9 +34,9 @@
 //!                                        # control one frame late), the plant's delay on linear
 //!
 //! [[disturbance]]
-//! kind = "gust"                          # body-axis wind step
-//! at_s = 2.0
-//! u = "2 m/s"                            # at least one of u, w
+//! kind = "gust"                          # body-axis wind step: the air's velocity in
+//! at_s = 2.0                             # body axes (a head wind is a negative u,
+//! u = "-2 m/s"                           # an updraft a negative w); at least one of u, w
 //! w = "-1 m/s"
 //! duration_s = 1.0                       # optional: wind removed after it (default: stays)
 //!

@@ -1,0 +1,729 @@
+//! The closed-loop runner: a [`Plant`] flown by a [`ControlLaw`] in lockstep,
+//! frame by frame, with the scenario's disturbances, noise and transition, a
+//! linear prediction stepped alongside, divergence checks, and a
+//! [`Recorder`] told about every frame and event.
+//!
+//! One frame `k` (time `t = k dt`): check the true state for divergence,
+//! feed the metrics, apply wind changes due at `t`, measure (true state +
+//! noise), compute the law at the reference speed of `t` (the transition's
+//! commanded speed, else the trim speed), record, then step the plant and
+//! the prediction with the same commands. After the last frame the final
+//! state is checked and recorded as well.
+//!
+//! The prediction is the linear model's response, in deviation from that
+//! model's trim (zero when it has none), to the commands the plant actually
+//! received (read back through the model's own input map), from the same
+//! initial offsets, with its own input delay (JSBSim applies a new control
+//! one frame late), and with the same wind when the model has `u` and `w`.
+//! Its error is reported per model state as the largest |true − predicted|.
+//!
+//! [`LinearPlantSim`] is the linear model as a [`Plant`]: absolute states
+//! are trim + deviation; its fields are the model's names with unit suffixes
+//! ([`crate::sim::fields`]). Wind enters as air-relative velocity: with the
+//! body wind `(u_g, w_g)`, `x' = A (x − W) + B u` where `W` puts the wind
+//! into the `u` and `w` slots, i.e. the disturbance matrix is `−A[:, {u,w}]`.
+//! On the paper's printed model this applies to column 2 what is labelled
+//! `w` but behaves as `q` (see NOTES.md); a gust there is a test of the
+//! plumbing, not of physics.
+
+use crate::model::LinearModel;
+use crate::sim::fields::{field_name, link, parse_field, FieldMap};
+use crate::sim::law::ControlLaw;
+use crate::sim::linear::{LinearError, LinearPlant};
+use crate::sim::metrics::{floor_si, Metrics, MetricsTracker};
+use crate::sim::quantity::{conversion_factor, si_factor, Dimension, Quantity};
+use crate::sim::scenario::{DivergenceLimits, Disturbance, NoiseSpec, PlantSpec, Scenario, Transition};
+use crate::units::PhysUnit;
+use nalgebra::{DMatrix, DVector};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::time::Instant;
+use thiserror::Error;
+
+/// Errors a plant reports.
+#[derive(Debug, Error)]
+pub enum PlantError {
+    #[error("plant got {found} {what}, expected {expected}")]
+    Shape { what: &'static str, found: usize, expected: usize },
+    #[error(transparent)]
+    Linear(#[from] LinearError),
+    /// A plant hosted elsewhere (the JSBSim link) failed.
+    #[error("plant host: {0}")]
+    Host(Box<dyn std::error::Error + Send + Sync>),
+}
+
+/// A plant flown in lockstep. Values are per field, in the unit the field
+/// name ends in.
+pub trait Plant {
+    fn state_fields(&self) -> &[String];
+    fn command_fields(&self) -> &[String];
+    /// Puts the plant at its trim plus `offsets` (one per state field) and
+    /// returns the state.
+    fn reset(&mut self, offsets: &[f64]) -> Result<Vec<f64>, PlantError>;
+    /// Applies `commands` (one per command field) for frame `k` and returns
+    /// the state at the end of the frame.
+    fn step(&mut self, k: u64, commands: &[f64]) -> Result<Vec<f64>, PlantError>;
+    /// Sets the body-axis wind (air velocity, m/s) from the next frame on.
+    fn set_wind_body(&mut self, u_mps: f64, w_mps: f64) -> Result<(), PlantError>;
+}
+
+/// The wind disturbance matrix `−A[:, {u, w}]` of a model with velocity
+/// states `u` and `w` (scaled from m/s to the states' units), or `None`.
+fn wind_matrix(model: &LinearModel) -> Option<DMatrix<f64>> {
+    let column = |name: &str| {
+        let i = model.state_index(name)?;
+        let to_state = conversion_factor(PhysUnit::MetresPerSecond, model.state_units[i])?;
+        Some(-model.a.column(i) * to_state)
+    };
+    Some(DMatrix::from_columns(&[column("u")?, column("w")?]))
+}
+
+/// Model trim, or zeros when the model has none.
+fn trim_of(model: &LinearModel) -> (DVector<f64>, DVector<f64>) {
+    match &model.trim {
+        Some(t) => (DVector::from_column_slice(&t.x), DVector::from_column_slice(&t.u)),
+        None => (DVector::zeros(model.n()), DVector::zeros(model.m())),
+    }
+}
+
+/// A linear model stepped as a [`Plant`].
+#[derive(Debug, Clone)]
+pub struct LinearPlantSim {
+    plant: LinearPlant,
+    x_trim: DVector<f64>,
+    u_trim: DVector<f64>,
+    state_fields: Vec<String>,
+    command_fields: Vec<String>,
+    wind: DVector<f64>,
+}
+
+impl LinearPlantSim {
+    pub fn new(model: &LinearModel, dt_s: f64, input_delay_frames: usize) -> Result<Self, PlantError> {
+        let e = wind_matrix(model).unwrap_or_else(|| DMatrix::zeros(model.n(), 0));
+        let plant = LinearPlant::with_disturbance(&model.a, &model.b, &e, dt_s, input_delay_frames)?;
+        let (x_trim, u_trim) = trim_of(model);
+        let names = |signals: &[crate::model::Signal], units: &[PhysUnit]| {
+            signals.iter().zip(units).map(|(s, u)| field_name(&s.name, *u)).collect()
+        };
+        Ok(LinearPlantSim {
+            wind: DVector::zeros(e.ncols()),
+            plant,
+            x_trim,
+            u_trim,
+            state_fields: names(&model.states, &model.state_units),
+            command_fields: names(&model.inputs, &model.input_units),
+        })
+    }
+
+    fn absolute(&self) -> Vec<f64> {
+        (self.plant.x() + &self.x_trim).iter().copied().collect()
+    }
+}
+
+impl Plant for LinearPlantSim {
+    fn state_fields(&self) -> &[String] {
+        &self.state_fields
+    }
+
+    fn command_fields(&self) -> &[String] {
+        &self.command_fields
+    }
+
+    fn reset(&mut self, offsets: &[f64]) -> Result<Vec<f64>, PlantError> {
+        if offsets.len() != self.state_fields.len() {
+            return Err(PlantError::Shape { what: "offsets", found: offsets.len(), expected: self.state_fields.len() });
+        }
+        self.plant.reset(DVector::from_column_slice(offsets))?;
+        self.wind.fill(0.0);
+        Ok(self.absolute())
+    }
+
+    fn step(&mut self, _k: u64, commands: &[f64]) -> Result<Vec<f64>, PlantError> {
+        if commands.len() != self.command_fields.len() {
+            return Err(PlantError::Shape { what: "commands", found: commands.len(), expected: self.command_fields.len() });
+        }
+        let u = DVector::from_column_slice(commands) - &self.u_trim;
+        self.plant.step_disturbed(&u, &self.wind)?;
+        Ok(self.absolute())
+    }
+
+    fn set_wind_body(&mut self, u_mps: f64, w_mps: f64) -> Result<(), PlantError> {
+        // A model without u/w velocity states cannot feel wind; the scenario
+        // loader refuses gusts on such a linear plant.
+        if self.wind.len() == 2 {
+            self.wind = DVector::from_column_slice(&[u_mps, w_mps]);
+        }
+        Ok(())
+    }
+}
+
+/// Receives the run as it happens (the MCAP writer implements it).
+pub trait Recorder {
+    /// Once, before the first frame.
+    fn start(&mut self, layout: &RunLayout) -> Result<(), RecorderError>;
+    /// Every frame, and once more for the final state.
+    fn frame(&mut self, frame: &FrameRecord<'_>) -> Result<(), RecorderError>;
+    /// Disturbances switching, saturation starting and ending, the stop.
+    fn event(&mut self, event: &RunEvent) -> Result<(), RecorderError>;
+}
+
+/// A recorder's own failure, carried through unchanged.
+pub type RecorderError = Box<dyn std::error::Error + Send + Sync>;
+
+/// A recorder that keeps nothing.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NullRecorder;
+
+impl Recorder for NullRecorder {
+    fn start(&mut self, _: &RunLayout) -> Result<(), RecorderError> {
+        Ok(())
+    }
+    fn frame(&mut self, _: &FrameRecord<'_>) -> Result<(), RecorderError> {
+        Ok(())
+    }
+    fn event(&mut self, _: &RunEvent) -> Result<(), RecorderError> {
+        Ok(())
+    }
+}
+
+/// Names of what each frame carries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunLayout {
+    pub dt_s: f64,
+    pub frames: u64,
+    pub state_fields: Vec<String>,
+    pub command_fields: Vec<String>,
+    /// The prediction model's state fields (names with unit suffixes), empty
+    /// without a prediction.
+    pub prediction_fields: Vec<String>,
+}
+
+/// One frame as the recorder sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameRecord<'a> {
+    pub k: u64,
+    pub t_s: f64,
+    /// True plant state, per state field.
+    pub state: &'a [f64],
+    /// What the law saw (state + noise).
+    pub measured: &'a [f64],
+    /// Commands sent this frame (empty on the final record).
+    pub commands: &'a [f64],
+    pub saturated: &'a [bool],
+    pub reference_speed_mps: f64,
+    pub gain_speed_mps: f64,
+    pub wind_body_mps: [f64; 2],
+    /// Predicted absolute state per prediction field.
+    pub predicted: &'a [f64],
+}
+
+/// Something that happened at a time.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunEvent {
+    WindChanged { t_s: f64, u_mps: f64, w_mps: f64 },
+    DoubletStarted { t_s: f64, input: String },
+    DoubletEnded { t_s: f64, input: String },
+    TransitionStarted { t_s: f64, to_mps: f64 },
+    TransitionEnded { t_s: f64 },
+    SaturationStarted { t_s: f64, field: String },
+    SaturationEnded { t_s: f64, field: String },
+    Stopped { t_s: f64, reason: StopReason },
+}
+
+/// Why a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StopReason {
+    Completed,
+    NonFinite { field: String },
+    Attitude { field: String, value_rad: f64, limit_rad: f64 },
+    Speed { airspeed_mps: f64, limit_mps: f64 },
+}
+
+impl StopReason {
+    pub fn diverged(&self) -> bool {
+        !matches!(self, StopReason::Completed)
+    }
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::Completed => write!(f, "completed"),
+            StopReason::NonFinite { field } => write!(f, "diverged: {field} is not finite"),
+            StopReason::Attitude { field, value_rad, limit_rad } => write!(
+                f,
+                "diverged: |{field}| = {:.1} deg beyond {:.1} deg",
+                value_rad.to_degrees(),
+                limit_rad.to_degrees()
+            ),
+            StopReason::Speed { airspeed_mps, limit_mps } => {
+                write!(f, "diverged: airspeed {airspeed_mps:.2} m/s beyond {limit_mps:.2} m/s")
+            }
+        }
+    }
+}
+
+/// Errors that end a run early (divergence is not one: it is a
+/// [`StopReason`]).
+#[derive(Debug, Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    #[error("prediction: {0}")]
+    Prediction(LinearError),
+    #[error("recorder: {0}")]
+    Recorder(RecorderError),
+    #[error("{what} `{name}`: no plant field `{name}_<unit>` measures a {dimension} (plant has: {available})")]
+    UnknownField { what: &'static str, name: String, dimension: Dimension, available: String },
+    #[error("doublet input `{name}`: not a controller input, or its unit does not fit the amplitude")]
+    DoubletInput { name: String },
+    #[error("prediction model: {0}")]
+    PredictionMap(#[from] crate::sim::fields::FieldError),
+    #[error("time step {dt_s} s and {frames} frames do not make a run")]
+    BadRun { dt_s: f64, frames: u64 },
+}
+
+/// A linear prediction to step alongside the plant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    pub model: LinearModel,
+    pub delay_frames: usize,
+}
+
+/// Everything about a run except the plant and the law.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSetup {
+    pub dt_s: f64,
+    pub frames: u64,
+    pub trim_speed_mps: f64,
+    /// Offsets from trim per state name (bound to plant fields by name and
+    /// dimension).
+    pub offsets: Vec<(String, Quantity)>,
+    pub disturbances: Vec<Disturbance>,
+    pub noise: Option<NoiseSpec>,
+    pub transition: Option<Transition>,
+    pub limits: DivergenceLimits,
+    pub prediction: Option<Prediction>,
+}
+
+impl RunSetup {
+    /// The setup a scenario describes; the prediction model is the linear
+    /// plant's own model or the design model, when there is one (the caller
+    /// may replace it, e.g. by a schedule point's model).
+    pub fn from_scenario(s: &Scenario) -> Self {
+        let model = match (&s.plant, &s.controller) {
+            (PlantSpec::Linear { model, .. }, _) => Some(model),
+            (_, crate::sim::scenario::ControllerSpec::Design { model, .. }) => Some(model),
+            _ => None,
+        };
+        RunSetup {
+            dt_s: s.dt_s(),
+            frames: s.frames(),
+            trim_speed_mps: s.trim_speed.mps(),
+            offsets: s.initial.clone(),
+            disturbances: s.disturbances.clone(),
+            noise: s.noise.clone(),
+            transition: s.transition.clone(),
+            limits: s.limits,
+            prediction: model.map(|m| Prediction { model: m.clone(), delay_frames: s.prediction_delay_frames }),
+        }
+    }
+}
+
+/// Largest |true − predicted| of one prediction state over the run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PredictionError {
+    pub state: String,
+    pub unit: PhysUnit,
+    pub max_abs: f64,
+}
+
+/// What a run returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    pub stop: StopReason,
+    /// Frames stepped.
+    pub frames: u64,
+    /// Simulated time reached, s.
+    pub sim_s: f64,
+    /// Wall-clock time of the loop, s.
+    pub wall_s: f64,
+    pub metrics: Metrics,
+    pub prediction_error: Vec<PredictionError>,
+}
+
+/// The value of `q` in the unit of the plant field `<name>_<unit>` of the
+/// same dimension, and that field's index.
+fn bind(what: &'static str, name: &str, q: &Quantity, fields: &[String]) -> Result<(usize, f64), RunError> {
+    fields
+        .iter()
+        .enumerate()
+        .find_map(|(i, f)| {
+            let (base, unit) = parse_field(f)?;
+            q.in_unit(unit).filter(|_| base == name).map(|v| (i, v))
+        })
+        .ok_or_else(|| RunError::UnknownField {
+            what,
+            name: name.to_string(),
+            dimension: q.dimension,
+            available: fields.join(", "),
+        })
+}
+
+/// Gaussian measurement noise per state field (Box–Muller on ChaCha8).
+struct Noise {
+    rng: ChaCha8Rng,
+    std: Vec<(usize, f64)>,
+}
+
+impl Noise {
+    fn new(spec: &NoiseSpec, fields: &[String]) -> Result<Self, RunError> {
+        let std = spec
+            .std
+            .iter()
+            .map(|(name, q)| bind("noise state", name, q, fields))
+            .collect::<Result<_, _>>()?;
+        Ok(Noise { rng: ChaCha8Rng::seed_from_u64(spec.seed), std })
+    }
+
+    fn apply(&mut self, state: &mut [f64]) {
+        for &(i, s) in &self.std {
+            // 1 − U ∈ (0, 1], so the log is finite.
+            let u1: f64 = 1.0 - self.rng.random::<f64>();
+            let u2: f64 = self.rng.random::<f64>();
+            let z = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+            state[i] += s * z;
+        }
+    }
+}
+
+/// The prediction bound to the plant's fields.
+struct Predictor {
+    plant: LinearPlant,
+    x_trim: DVector<f64>,
+    u_trim: DVector<f64>,
+    states: FieldMap,
+    inputs: FieldMap,
+    has_wind: bool,
+    max_err: Vec<f64>,
+    names: Vec<String>,
+    units: Vec<PhysUnit>,
+}
+
+impl Predictor {
+    fn new(p: &Prediction, dt_s: f64, state_fields: &[String], command_fields: &[String], offsets: &[(String, Quantity)]) -> Result<Self, RunError> {
+        let m = &p.model;
+        let e = wind_matrix(m);
+        let has_wind = e.is_some();
+        let e = e.unwrap_or_else(|| DMatrix::zeros(m.n(), 0));
+        let mut plant = LinearPlant::with_disturbance(&m.a, &m.b, &e, dt_s, p.delay_frames).map_err(RunError::Prediction)?;
+        let model_fields: Vec<String> = m.states.iter().zip(&m.state_units).map(|(s, u)| field_name(&s.name, *u)).collect();
+        let mut x0 = vec![0.0; m.n()];
+        for (name, q) in offsets {
+            // Offsets on states the model lacks (lateral ones) do not apply.
+            if let Ok((i, v)) = bind("offset state", name, q, &model_fields) {
+                x0[i] = v;
+            }
+        }
+        plant.reset(DVector::from_vec(x0)).map_err(RunError::Prediction)?;
+        let (x_trim, u_trim) = trim_of(m);
+        Ok(Predictor {
+            plant,
+            x_trim,
+            u_trim,
+            states: FieldMap::new("state", &m.states, state_fields)?,
+            inputs: FieldMap::new("input", &m.inputs, command_fields)?,
+            has_wind,
+            max_err: vec![0.0; m.n()],
+            names: m.states.iter().map(|s| s.name.clone()).collect(),
+            units: m.state_units.clone(),
+        })
+    }
+
+    fn predicted(&self) -> Vec<f64> {
+        (self.plant.x() + &self.x_trim).iter().copied().collect()
+    }
+
+    fn compare(&mut self, state: &[f64]) {
+        let truth = self.states.to_model(state);
+        let predicted = self.predicted();
+        for ((e, t), p) in self.max_err.iter_mut().zip(truth).zip(predicted) {
+            *e = e.max((t - p).abs());
+        }
+    }
+
+    fn step(&mut self, commands: &[f64], wind: [f64; 2]) -> Result<(), RunError> {
+        let u = DVector::from_vec(self.inputs.to_model(commands)) - &self.u_trim;
+        let d = if self.has_wind { DVector::from_column_slice(&wind) } else { DVector::zeros(0) };
+        self.plant.step_disturbed(&u, &d).map_err(RunError::Prediction)?;
+        Ok(())
+    }
+
+    fn errors(&self) -> Vec<PredictionError> {
+        self.names
+            .iter()
+            .zip(&self.units)
+            .zip(&self.max_err)
+            .map(|((n, u), e)| PredictionError { state: n.clone(), unit: *u, max_abs: *e })
+            .collect()
+    }
+}
+
+/// Doublets bound to model input indices and units.
+struct Doublet {
+    input: usize,
+    name: String,
+    amplitude: f64,
+    start_s: f64,
+    half_period_s: f64,
+}
+
+impl Doublet {
+    fn value(&self, t_s: f64) -> f64 {
+        let tau = t_s - self.start_s;
+        if tau < 0.0 || tau >= 2.0 * self.half_period_s {
+            0.0
+        } else if tau < self.half_period_s {
+            self.amplitude
+        } else {
+            -self.amplitude
+        }
+    }
+}
+
+/// The divergence check on the true state.
+struct Divergence {
+    attitude: Vec<(usize, f64)>,
+    limits: DivergenceLimits,
+}
+
+impl Divergence {
+    fn new(limits: DivergenceLimits, fields: &[String]) -> Self {
+        let attitude = ["theta", "phi"]
+            .iter()
+            .filter_map(|n| link("state", n, PhysUnit::Radians, fields).ok())
+            .map(|l| (l.field, l.to_model))
+            .collect();
+        Divergence { attitude, limits }
+    }
+
+    fn check(&self, state: &[f64], fields: &[String], airspeed_mps: Option<f64>) -> Option<StopReason> {
+        if let Some(i) = state.iter().position(|v| !v.is_finite()) {
+            return Some(StopReason::NonFinite { field: fields[i].clone() });
+        }
+        for &(i, to_rad) in &self.attitude {
+            let value_rad = state[i] * to_rad;
+            if value_rad.abs() > self.limits.max_attitude_rad {
+                return Some(StopReason::Attitude { field: fields[i].clone(), value_rad, limit_rad: self.limits.max_attitude_rad });
+            }
+        }
+        match airspeed_mps {
+            Some(v) if v > self.limits.max_speed_mps => {
+                Some(StopReason::Speed { airspeed_mps: v, limit_mps: self.limits.max_speed_mps })
+            }
+            _ => None,
+        }
+    }
+}
+
+/// Wind in effect at `t_s`: the sum of the gusts active then.
+fn wind_at(disturbances: &[Disturbance], t_s: f64) -> [f64; 2] {
+    disturbances.iter().fold([0.0, 0.0], |[u, w], d| match d {
+        Disturbance::Gust { at_s, duration_s, u_mps, w_mps }
+            if t_s >= *at_s && duration_s.is_none_or(|dur| t_s < at_s + dur) =>
+        {
+            [u + u_mps, w + w_mps]
+        }
+        _ => [u, w],
+    })
+}
+
+fn rec(r: Result<(), RecorderError>) -> Result<(), RunError> {
+    r.map_err(RunError::Recorder)
+}
+
+/// Flies `plant` with `law` as `setup` says.
+pub fn run(plant: &mut dyn Plant, law: &ControlLaw, setup: &RunSetup, recorder: &mut dyn Recorder) -> Result<RunSummary, RunError> {
+    if !(setup.dt_s.is_finite() && setup.dt_s > 0.0) || setup.frames == 0 {
+        return Err(RunError::BadRun { dt_s: setup.dt_s, frames: setup.frames });
+    }
+    let state_fields = plant.state_fields().to_vec();
+    let command_fields = plant.command_fields().to_vec();
+    let mut offsets = vec![0.0; state_fields.len()];
+    for (name, q) in &setup.offsets {
+        let (i, v) = bind("offset state", name, q, &state_fields)?;
+        offsets[i] = v;
+    }
+    let mut noise = setup.noise.as_ref().map(|n| Noise::new(n, &state_fields)).transpose()?;
+    let mut predictor = setup
+        .prediction
+        .as_ref()
+        .map(|p| Predictor::new(p, setup.dt_s, &state_fields, &command_fields, &setup.offsets))
+        .transpose()?;
+    let inputs = &law.spec().inputs;
+    let doublets = setup
+        .disturbances
+        .iter()
+        .filter_map(|d| match d {
+            Disturbance::Doublet { input, amplitude, start_s, half_period_s } => Some((input, amplitude, *start_s, *half_period_s)),
+            Disturbance::Gust { .. } => None,
+        })
+        .map(|(name, amp, start_s, half_period_s)| {
+            let err = || RunError::DoubletInput { name: name.clone() };
+            let input = inputs.iter().position(|s| &s.name == name).ok_or_else(err)?;
+            let unit: PhysUnit = inputs[input].unit.parse().map_err(|_| err())?;
+            let amplitude = amp.in_unit(unit).ok_or_else(err)?;
+            Ok(Doublet { input, name: name.clone(), amplitude, start_s, half_period_s })
+        })
+        .collect::<Result<Vec<_>, RunError>>()?;
+    let state_names: Vec<(String, f64)> = law
+        .spec()
+        .states
+        .iter()
+        .map(|s| {
+            let floor = s.unit.parse::<PhysUnit>().map(|u| {
+                let (d, f) = si_factor(u);
+                floor_si(d) / f
+            });
+            (s.name.clone(), floor.unwrap_or(floor_si(Dimension::Dimensionless)))
+        })
+        .collect();
+    let mut metrics = MetricsTracker::new(&state_names, &command_fields, setup.dt_s);
+    let divergence = Divergence::new(setup.limits, &state_fields);
+    let reference_speed = |t: f64| setup.transition.as_ref().map_or(setup.trim_speed_mps, |tr| tr.speed_mps(t));
+
+    rec(recorder.start(&RunLayout {
+        dt_s: setup.dt_s,
+        frames: setup.frames,
+        state_fields: state_fields.clone(),
+        command_fields: command_fields.clone(),
+        prediction_fields: setup
+            .prediction
+            .as_ref()
+            .map(|p| p.model.states.iter().zip(&p.model.state_units).map(|(s, u)| field_name(&s.name, *u)).collect())
+            .unwrap_or_default(),
+    }))?;
+
+    let started = Instant::now();
+    let mut state = plant.reset(&offsets)?;
+    let mut wind = [0.0, 0.0];
+    let mut saturated_before = vec![false; command_fields.len()];
+    let mut doublet_on = vec![false; doublets.len()];
+    let mut transition_phase = 0u8;
+    let mut input_offsets = vec![0.0; inputs.len()];
+    let mut stop = StopReason::Completed;
+    let mut k = 0u64;
+    loop {
+        let t_s = k as f64 * setup.dt_s;
+        let airspeed = law.airspeed_mps(&state);
+        if let Some(reason) = divergence.check(&state, &state_fields, airspeed) {
+            stop = reason;
+        }
+        let reference_speed_mps = reference_speed(t_s);
+        if stop.diverged() || k == setup.frames {
+            if !stop.diverged() {
+                metrics.push_errors(t_s, law.deviation(&state, reference_speed_mps).as_slice());
+            }
+            let predicted = predictor.as_mut().map(|p| {
+                p.compare(&state);
+                p.predicted()
+            });
+            rec(recorder.frame(&FrameRecord {
+                k,
+                t_s,
+                state: &state,
+                measured: &state,
+                commands: &[],
+                saturated: &[],
+                reference_speed_mps,
+                gain_speed_mps: airspeed.unwrap_or(f64::NAN),
+                wind_body_mps: wind,
+                predicted: predicted.as_deref().unwrap_or(&[]),
+            }))?;
+            rec(recorder.event(&RunEvent::Stopped { t_s, reason: stop.clone() }))?;
+            break;
+        }
+        metrics.push_errors(t_s, law.deviation(&state, reference_speed_mps).as_slice());
+
+        let new_wind = wind_at(&setup.disturbances, t_s);
+        if new_wind != wind {
+            wind = new_wind;
+            plant.set_wind_body(wind[0], wind[1])?;
+            rec(recorder.event(&RunEvent::WindChanged { t_s, u_mps: wind[0], w_mps: wind[1] }))?;
+        }
+        if let Some(tr) = &setup.transition {
+            let phase = u8::from(t_s >= tr.start_s) + u8::from(t_s >= tr.start_s + tr.duration_s);
+            while transition_phase < phase {
+                transition_phase += 1;
+                let e = if transition_phase == 1 {
+                    RunEvent::TransitionStarted { t_s, to_mps: tr.to.mps() }
+                } else {
+                    RunEvent::TransitionEnded { t_s }
+                };
+                rec(recorder.event(&e))?;
+            }
+        }
+        input_offsets.fill(0.0);
+        for (d, on) in doublets.iter().zip(doublet_on.iter_mut()) {
+            let v = d.value(t_s);
+            input_offsets[d.input] += v;
+            if (v != 0.0) != *on {
+                *on = v != 0.0;
+                let input = d.name.clone();
+                rec(recorder.event(&if *on { RunEvent::DoubletStarted { t_s, input } } else { RunEvent::DoubletEnded { t_s, input } }))?;
+            }
+        }
+
+        let mut measured = state.clone();
+        if let Some(n) = noise.as_mut() {
+            n.apply(&mut measured);
+        }
+        let out = law.compute(&measured, reference_speed_mps, &input_offsets);
+        metrics.push_saturation(&out.saturated);
+        for ((field, now), before) in command_fields.iter().zip(&out.saturated).zip(saturated_before.iter_mut()) {
+            if now != before {
+                *before = *now;
+                let field = field.clone();
+                rec(recorder.event(&if *now { RunEvent::SaturationStarted { t_s, field } } else { RunEvent::SaturationEnded { t_s, field } }))?;
+            }
+        }
+        let predicted = predictor.as_mut().map(|p| {
+            p.compare(&state);
+            p.predicted()
+        });
+        rec(recorder.frame(&FrameRecord {
+            k,
+            t_s,
+            state: &state,
+            measured: &measured,
+            commands: &out.commands,
+            saturated: &out.saturated,
+            reference_speed_mps,
+            gain_speed_mps: out.gain_speed_mps,
+            wind_body_mps: wind,
+            predicted: predicted.as_deref().unwrap_or(&[]),
+        }))?;
+
+        state = match plant.step(k, &out.commands) {
+            Ok(s) => s,
+            // A linear plant refuses to return a non-finite state; that is
+            // divergence, not a failure of the run.
+            Err(PlantError::Linear(LinearError::NonFiniteState { .. })) => {
+                vec![f64::NAN; state_fields.len()]
+            }
+            Err(e) => return Err(e.into()),
+        };
+        if let Some(p) = predictor.as_mut() {
+            p.step(&out.commands, wind)?;
+        }
+        k += 1;
+    }
+    Ok(RunSummary {
+        stop,
+        frames: k,
+        sim_s: k as f64 * setup.dt_s,
+        wall_s: started.elapsed().as_secs_f64(),
+        metrics: metrics.finish(),
+        prediction_error: predictor.map(|p| p.errors()).unwrap_or_default(),
+    })
+}
