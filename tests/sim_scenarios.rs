@@ -47,7 +47,11 @@ fn stand_in_tree() -> tempfile::TempDir {
         "states": model.states, "inputs": model.inputs,
         "points": [point(4.0), point(10.0), point(16.0)]
     });
-    std::fs::write(dir.path().join("aircraft/xcell60/schedule.json"), schedule.to_string()).unwrap();
+    std::fs::write(
+        dir.path().join("aircraft/xcell60/schedule.json"),
+        schedule.to_string(),
+    )
+    .unwrap();
     dir
 }
 
@@ -56,9 +60,16 @@ fn every_shipped_scenario_loads_with_its_inputs_present() {
     let tree = stand_in_tree();
     let mut names = vec![];
     for p in shipped() {
-        let copy = tree.path().join("scripts/scenarios").join(p.file_name().unwrap());
+        let copy = tree
+            .path()
+            .join("scripts/scenarios")
+            .join(p.file_name().unwrap());
         let s = Scenario::load(&copy).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-        assert_eq!(s.name, p.file_stem().unwrap().to_str().unwrap(), "name = file stem");
+        assert_eq!(
+            s.name,
+            p.file_stem().unwrap().to_str().unwrap(),
+            "name = file stem"
+        );
         assert!(!s.description.is_empty(), "{}", s.name);
         assert!(s.warnings.is_empty(), "{}: {:?}", s.name, s.warnings);
         names.push(s.name);
@@ -75,7 +86,14 @@ fn the_jsbsim_study_covers_every_method_and_speed() {
             let s = Scenario::load(dir.join(format!("jsbsim-{method}-{mph}mph.toml"))).unwrap();
             assert!(matches!(s.plant, PlantSpec::Jsbsim { ref aircraft } if aircraft == "xcell60"));
             assert_eq!(s.trim_speed.value, mph);
-            let ControllerSpec::Design { method: m, ref model_path, .. } = s.controller else { panic!("{}", s.name) };
+            let ControllerSpec::Design {
+                method: m,
+                ref model_path,
+                ..
+            } = s.controller
+            else {
+                panic!("{}", s.name)
+            };
             let expect = match method {
                 "de" => DesignMethod::De,
                 "lqr1" => DesignMethod::Lqr1,
@@ -99,7 +117,11 @@ fn missing_inputs_are_reported_with_their_resolved_path() {
         (true, r) => assert!(r.is_ok(), "{:?}", r.err()),
         (false, Err(ScenarioError::MissingFile { field, file, .. })) => {
             assert_eq!(field, "controller.model");
-            assert!(file.ends_with(Path::new("aircraft/xcell60/linear/jsbsim-10mph.json")), "{}", file.display());
+            assert!(
+                file.ends_with(Path::new("aircraft/xcell60/linear/jsbsim-10mph.json")),
+                "{}",
+                file.display()
+            );
         }
         (false, other) => panic!("expected a missing-file error, got {other:?}"),
     }

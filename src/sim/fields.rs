@@ -95,7 +95,11 @@ pub struct FieldMap {
 impl FieldMap {
     /// Finds every model signal among `fields`. `kind` ("state" or "input")
     /// only words the error.
-    pub fn new(kind: &'static str, signals: &[Signal], fields: &[String]) -> Result<Self, FieldError> {
+    pub fn new(
+        kind: &'static str,
+        signals: &[Signal],
+        fields: &[String],
+    ) -> Result<Self, FieldError> {
         let links = signals
             .iter()
             .map(|s| {
@@ -126,7 +130,12 @@ impl FieldMap {
 }
 
 /// Finds the single field for `name` in `unit` and its conversion factor.
-pub fn link(kind: &'static str, name: &str, unit: PhysUnit, fields: &[String]) -> Result<FieldLink, FieldError> {
+pub fn link(
+    kind: &'static str,
+    name: &str,
+    unit: PhysUnit,
+    fields: &[String],
+) -> Result<FieldLink, FieldError> {
     let matches: Vec<FieldLink> = fields
         .iter()
         .enumerate()
@@ -150,7 +159,11 @@ pub fn link(kind: &'static str, name: &str, unit: PhysUnit, fields: &[String]) -
             kind,
             name: name.to_string(),
             unit,
-            matches: many.iter().map(|l| fields[l.field].as_str()).collect::<Vec<_>>().join(", "),
+            matches: many
+                .iter()
+                .map(|l| fields[l.field].as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
         }),
     }
 }
@@ -209,7 +222,10 @@ mod tests {
     }
 
     fn sig(name: &str, unit: &str) -> Signal {
-        Signal { name: name.into(), unit: unit.into() }
+        Signal {
+            name: name.into(),
+            unit: unit.into(),
+        }
     }
 
     #[test]
@@ -235,7 +251,10 @@ mod tests {
     fn missing_or_wrong_dimension_fields_are_named() {
         let fields = names(&["u_mps", "theta_rad"]);
         let e = FieldMap::new("input", &[sig("delta_lon", "rad")], &fields).unwrap_err();
-        assert!(e.to_string().contains("delta_lon_<unit>") && e.to_string().contains("u_mps"), "{e}");
+        assert!(
+            e.to_string().contains("delta_lon_<unit>") && e.to_string().contains("u_mps"),
+            "{e}"
+        );
         // theta in m/s is not an angle: no match.
         assert!(FieldMap::new("state", &[sig("theta", "m/s")], &fields).is_err());
         let twice = names(&["u_mps", "u_fps"]);
@@ -257,6 +276,9 @@ mod tests {
         assert!((v - 5.0).abs() < 1e-12);
         assert_eq!(AirspeedSource::find(&names(&["q_radps"])), None);
         assert_eq!(field_name("q", PhysUnit::RadiansPerSecond), "q_radps");
-        assert_eq!(parse_field("delta_coll_rad"), Some(("delta_coll", PhysUnit::Radians)));
+        assert_eq!(
+            parse_field("delta_coll_rad"),
+            Some(("delta_coll", PhysUnit::Radians))
+        );
     }
 }

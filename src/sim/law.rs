@@ -29,17 +29,30 @@ pub enum LawError {
     #[error(transparent)]
     Field(#[from] FieldError),
     #[error("controller has {found} {what}, the signal list has {expected}")]
-    Shape { what: &'static str, found: usize, expected: usize },
+    Shape {
+        what: &'static str,
+        found: usize,
+        expected: usize,
+    },
     #[error("plant command field `{0}` is neither driven by the model nor held")]
     Undriven(String),
     #[error("plant command field `{0}` is both driven by the model and held")]
     DrivenTwice(String),
     #[error("no plant {kind} field `{name}` (plant has: {available})")]
-    UnknownField { kind: &'static str, name: String, available: String },
+    UnknownField {
+        kind: &'static str,
+        name: String,
+        available: String,
+    },
     #[error("a gain schedule needs the measured airspeed, but the plant has no airspeed or body-velocity field (plant has: {0})")]
     NoAirspeed(String),
     #[error("lateral stabilizer gain is {rows}×{cols}, expected {held}×{states} (held commands × lateral states)")]
-    StabilizerShape { rows: usize, cols: usize, held: usize, states: usize },
+    StabilizerShape {
+        rows: usize,
+        cols: usize,
+        held: usize,
+        states: usize,
+    },
     #[error("limit for `{name}`: {source}")]
     LimitValue { name: String, source: QuantityError },
     #[error("limit for `{name}`: lower {lo} is not below upper {hi}")]
@@ -64,7 +77,10 @@ impl Controller {
             Controller::Fixed(g) => g.clone(),
             Controller::Schedule(s) => {
                 let trim = s.at(trim_speed_mps);
-                GainPoint { k: s.at(gain_speed_mps).k, ..trim }
+                GainPoint {
+                    k: s.at(gain_speed_mps).k,
+                    ..trim
+                }
             }
         }
     }
@@ -107,17 +123,36 @@ impl ActuatorLimit {
     /// Reads `lo`/`hi` texts with units (`"-12.5 deg"`) for the command
     /// whose field is `<name>_<unit>` among `command_fields`, converted to
     /// that field's unit.
-    pub fn parse(name: &str, lo: &str, hi: &str, command_fields: &[String]) -> Result<Self, LawError> {
+    pub fn parse(
+        name: &str,
+        lo: &str,
+        hi: &str,
+        command_fields: &[String],
+    ) -> Result<Self, LawError> {
         let (field, unit) = command_fields
             .iter()
-            .find_map(|f| parse_field(f).filter(|(base, _)| *base == name).map(|(_, u)| (f.clone(), u)))
-            .ok_or_else(|| LawError::LimitField { name: name.to_string(), available: command_fields.join(", ") })?;
+            .find_map(|f| {
+                parse_field(f)
+                    .filter(|(base, _)| *base == name)
+                    .map(|(_, u)| (f.clone(), u))
+            })
+            .ok_or_else(|| LawError::LimitField {
+                name: name.to_string(),
+                available: command_fields.join(", "),
+            })?;
         let value = |t: &str| {
-            Quantity::parse_in(t, unit).map_err(|source| LawError::LimitValue { name: name.to_string(), source })
+            Quantity::parse_in(t, unit).map_err(|source| LawError::LimitValue {
+                name: name.to_string(),
+                source,
+            })
         };
         let (lo, hi) = (value(lo)?, value(hi)?);
         if lo >= hi {
-            return Err(LawError::LimitOrder { name: name.to_string(), lo, hi });
+            return Err(LawError::LimitOrder {
+                name: name.to_string(),
+                lo,
+                hi,
+            });
         }
         Ok(ActuatorLimit { field, lo, hi })
     }
@@ -167,28 +202,47 @@ pub struct ControlLaw {
 }
 
 fn index_of(kind: &'static str, name: &str, fields: &[String]) -> Result<usize, LawError> {
-    fields.iter().position(|f| f == name).ok_or_else(|| LawError::UnknownField {
-        kind,
-        name: name.to_string(),
-        available: fields.join(", "),
-    })
+    fields
+        .iter()
+        .position(|f| f == name)
+        .ok_or_else(|| LawError::UnknownField {
+            kind,
+            name: name.to_string(),
+            available: fields.join(", "),
+        })
 }
 
 impl ControlLaw {
     /// Binds `spec` to the plant's fields, checking that every model signal
     /// has a field, every command field is driven exactly once, and the
     /// shapes agree.
-    pub fn new(spec: LawSpec, state_fields: &[String], command_fields: &[String]) -> Result<Self, LawError> {
+    pub fn new(
+        spec: LawSpec,
+        state_fields: &[String],
+        command_fields: &[String],
+    ) -> Result<Self, LawError> {
         let (m, n) = spec.controller.shape();
         if n != spec.states.len() {
-            return Err(LawError::Shape { what: "gain columns (states)", found: n, expected: spec.states.len() });
+            return Err(LawError::Shape {
+                what: "gain columns (states)",
+                found: n,
+                expected: spec.states.len(),
+            });
         }
         if m != spec.inputs.len() {
-            return Err(LawError::Shape { what: "gain rows (inputs)", found: m, expected: spec.inputs.len() });
+            return Err(LawError::Shape {
+                what: "gain rows (inputs)",
+                found: m,
+                expected: spec.inputs.len(),
+            });
         }
         if let Controller::Fixed(g) = &spec.controller {
             if g.x_trim.len() != n || g.u_trim.len() != m {
-                return Err(LawError::Shape { what: "trim entries", found: g.x_trim.len() + g.u_trim.len(), expected: n + m });
+                return Err(LawError::Shape {
+                    what: "trim entries",
+                    found: g.x_trim.len() + g.u_trim.len(),
+                    expected: n + m,
+                });
             }
         }
         let state_map = FieldMap::new("state", &spec.states, state_fields)?;
@@ -203,7 +257,12 @@ impl ControlLaw {
             .map(|h| index_of("command", &h.field, command_fields))
             .collect::<Result<Vec<_>, _>>()?;
         let mut driven = vec![0usize; command_fields.len()];
-        for i in input_map.links.iter().map(|l| l.field).chain(held_fields.iter().copied()) {
+        for i in input_map
+            .links
+            .iter()
+            .map(|l| l.field)
+            .chain(held_fields.iter().copied())
+        {
             driven[i] += 1;
         }
         if let Some(i) = driven.iter().position(|&c| c == 0) {
@@ -215,7 +274,9 @@ impl ControlLaw {
         let stabilizer_fields = match &spec.stabilizer {
             None => vec![],
             Some(s) => {
-                if s.k.shape() != (held_fields.len(), s.states.len()) || s.x_trim.len() != s.states.len() {
+                if s.k.shape() != (held_fields.len(), s.states.len())
+                    || s.x_trim.len() != s.states.len()
+                {
                     return Err(LawError::StabilizerShape {
                         rows: s.k.nrows(),
                         cols: s.k.ncols(),
@@ -266,14 +327,23 @@ impl ControlLaw {
     /// `x − x_trim(reference)` of a plant state, model units: the error the
     /// run's metrics judge (the true state, not the measurement).
     pub fn deviation(&self, state: &[f64], trim_speed_mps: f64) -> DVector<f64> {
-        let x_trim = self.spec.controller.at(trim_speed_mps, trim_speed_mps).x_trim;
+        let x_trim = self
+            .spec
+            .controller
+            .at(trim_speed_mps, trim_speed_mps)
+            .x_trim;
         DVector::from_vec(self.state_map.to_model(state)) - x_trim
     }
 
     /// The commands for one frame. `measured` are plant state field values,
     /// `trim_speed_mps` the reference speed, `input_offsets` per model input
     /// (model units; doublets) added before the limits.
-    pub fn compute(&self, measured: &[f64], trim_speed_mps: f64, input_offsets: &[f64]) -> LawOutput {
+    pub fn compute(
+        &self,
+        measured: &[f64],
+        trim_speed_mps: f64,
+        input_offsets: &[f64],
+    ) -> LawOutput {
         let gain_speed_mps = self.airspeed_mps(measured).unwrap_or(f64::NAN);
         let g = self.spec.controller.at(gain_speed_mps, trim_speed_mps);
         let x = DVector::from_vec(self.state_map.to_model(measured));
@@ -298,7 +368,11 @@ impl ControlLaw {
             commands[field] = h.trim - feedback;
         }
         let mut saturated = vec![false; self.n_commands];
-        for ((c, sat), (lo, hi)) in commands.iter_mut().zip(saturated.iter_mut()).zip(&self.bounds) {
+        for ((c, sat), (lo, hi)) in commands
+            .iter_mut()
+            .zip(saturated.iter_mut())
+            .zip(&self.bounds)
+        {
             let clipped = c.clamp(*lo, *hi);
             // A NaN command (from a NaN measurement) is left as NaN so the
             // runner's divergence check stops the run with that reason.
@@ -306,7 +380,13 @@ impl ControlLaw {
             *c = clipped;
         }
         let u_applied = DVector::from_vec(self.input_map.to_model(&commands));
-        LawOutput { commands, saturated, u_applied, x_dev, gain_speed_mps }
+        LawOutput {
+            commands,
+            saturated,
+            u_applied,
+            x_dev,
+            gain_speed_mps,
+        }
     }
 }
 
@@ -318,7 +398,10 @@ mod tests {
     use crate::units::SpeedUnit;
 
     fn sig(name: &str, unit: &str) -> Signal {
-        Signal { name: name.into(), unit: unit.into() }
+        Signal {
+            name: name.into(),
+            unit: unit.into(),
+        }
     }
 
     fn names(v: &[&str]) -> Vec<String> {
@@ -335,7 +418,10 @@ mod tests {
                 x_trim: DVector::from_column_slice(&[5.0, 0.0]),
                 u_trim: DVector::from_column_slice(&[0.1]),
             }),
-            held: vec![HeldCommand { field: "delta_lat_rad".into(), trim: 0.02 }],
+            held: vec![HeldCommand {
+                field: "delta_lat_rad".into(),
+                trim: 0.02,
+            }],
             stabilizer: None,
             limits: vec![],
         }
@@ -363,7 +449,8 @@ mod tests {
         let states = names(&["u_mps", "theta_rad"]);
         let cmds = names(&["delta_lat_rad", "delta_lon_rad"]);
         let mut s = spec();
-        s.limits.push(ActuatorLimit::parse("delta_lon", "-8 deg", "8 deg", &cmds).unwrap());
+        s.limits
+            .push(ActuatorLimit::parse("delta_lon", "-8 deg", "8 deg", &cmds).unwrap());
         let law = ControlLaw::new(s, &states, &cmds).unwrap();
         // x_dev = [1, 0] → u = 0.1 − 2 = −1.9 rad, clipped to −8°.
         let out = law.compute(&[6.0, 0.0], 0.0, &[0.0]);
@@ -394,18 +481,34 @@ mod tests {
     #[test]
     fn every_command_is_driven_exactly_once() {
         let states = names(&["u_mps", "theta_rad"]);
-        let e = ControlLaw::new(spec(), &states, &names(&["delta_lat_rad", "delta_lon_rad", "delta_ped_rad"])).unwrap_err();
-        assert!(matches!(e, LawError::Undriven(ref f) if f == "delta_ped_rad"), "{e}");
+        let e = ControlLaw::new(
+            spec(),
+            &states,
+            &names(&["delta_lat_rad", "delta_lon_rad", "delta_ped_rad"]),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(e, LawError::Undriven(ref f) if f == "delta_ped_rad"),
+            "{e}"
+        );
         let mut s = spec();
-        s.held.push(HeldCommand { field: "delta_lon_rad".into(), trim: 0.0 });
-        let e = ControlLaw::new(s, &states, &names(&["delta_lat_rad", "delta_lon_rad"])).unwrap_err();
+        s.held.push(HeldCommand {
+            field: "delta_lon_rad".into(),
+            trim: 0.0,
+        });
+        let e =
+            ControlLaw::new(s, &states, &names(&["delta_lat_rad", "delta_lon_rad"])).unwrap_err();
         assert!(matches!(e, LawError::DrivenTwice(_)), "{e}");
     }
 
     #[test]
     fn schedule_gains_follow_airspeed_and_trim_follows_the_reference() {
         let point = |mph: f64, k: f64| SchedulePoint {
-            operating_point: OperatingPoint { speed: mph, unit: SpeedUnit::MilesPerHour, altitude_m: None },
+            operating_point: OperatingPoint {
+                speed: mph,
+                unit: SpeedUnit::MilesPerHour,
+                altitude_m: None,
+            },
             gains: GainPoint {
                 k: DMatrix::from_row_slice(1, 2, &[k, 0.0]),
                 x_trim: DVector::from_column_slice(&[mph * 0.44704, 0.0]),
@@ -426,12 +529,22 @@ mod tests {
         let mut s = spec();
         s.controller = Controller::Schedule(sched);
         s.held.clear();
-        let law = ControlLaw::new(s, &names(&["u_mps", "theta_rad"]), &names(&["delta_lon_rad"])).unwrap();
+        let law = ControlLaw::new(
+            s,
+            &names(&["u_mps", "theta_rad"]),
+            &names(&["delta_lon_rad"]),
+        )
+        .unwrap();
         // Flying at 10 mph (gain 2, midway) with the reference at 16 mph
         // (trim u = 7.15264 m/s): u = −2 (4.4704 − 7.15264).
         let out = law.compute(&[4.4704, 0.0], 16.0 * 0.44704, &[0.0]);
         assert!((out.gain_speed_mps - 4.4704).abs() < TOL);
         assert!((out.commands[0] - (-2.0 * (4.4704 - 7.15264))).abs() < 1e-9);
-        assert!(ControlLaw::new(law.spec().clone(), &names(&["theta_rad", "u_deg"]), &names(&["delta_lon_rad"])).is_err());
+        assert!(ControlLaw::new(
+            law.spec().clone(),
+            &names(&["theta_rad", "u_deg"]),
+            &names(&["delta_lon_rad"])
+        )
+        .is_err());
     }
 }

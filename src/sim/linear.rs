@@ -76,7 +76,10 @@ pub fn expm(x: &DMatrix<f64>) -> Result<DMatrix<f64>, LinearError> {
     }
     if let Some(idx) = x.iter().position(|v| !v.is_finite()) {
         // Column-major storage.
-        return Err(LinearError::NonFiniteInput { row: idx % n, col: idx / n });
+        return Err(LinearError::NonFiniteInput {
+            row: idx % n,
+            col: idx / n,
+        });
     }
     let norm = norm1(x);
     let squarings = if norm > PADE_RADIUS {
@@ -251,8 +254,10 @@ impl LinearPlant {
         }
         self.x = x0;
         self.pending.clear();
-        self.pending
-            .extend(std::iter::repeat_n(DVector::zeros(self.m()), self.delay_frames));
+        self.pending.extend(std::iter::repeat_n(
+            DVector::zeros(self.m()),
+            self.delay_frames,
+        ));
         self.steps = 0;
         Ok(())
     }
@@ -265,7 +270,11 @@ impl LinearPlant {
 
     /// As [`LinearPlant::step`], with disturbance inputs `d` held over the
     /// frame.
-    pub fn step_disturbed(&mut self, u: &DVector<f64>, d: &DVector<f64>) -> Result<&DVector<f64>, LinearError> {
+    pub fn step_disturbed(
+        &mut self,
+        u: &DVector<f64>,
+        d: &DVector<f64>,
+    ) -> Result<&DVector<f64>, LinearError> {
         if d.len() != self.ed.ncols() {
             return Err(LinearError::Shape {
                 what: "disturbance",
@@ -368,6 +377,7 @@ mod tests {
     }
 
     #[test]
+    #[rustfmt::skip]
     fn paper_model_matches_scipy_cont2discrete() {
         // scipy 1.17.1: cont2discrete((A, B, eye(5), zeros((5, 2))), 0.01,
         // method='zoh') on aircraft/xcell60/linear/paper-10mph.json.
@@ -436,7 +446,10 @@ mod tests {
     fn bad_input_is_an_error_not_a_nan() {
         let a = DMatrix::from_row_slice(1, 1, &[f64::NAN]);
         let b = DMatrix::from_element(1, 1, 1.0);
-        assert!(matches!(zoh(&a, &b, 0.1), Err(LinearError::NonFiniteInput { .. })));
+        assert!(matches!(
+            zoh(&a, &b, 0.1),
+            Err(LinearError::NonFiniteInput { .. })
+        ));
         assert!(matches!(zoh(&b, &b, 0.0), Err(LinearError::BadStep { .. })));
         assert!(matches!(
             expm(&DMatrix::from_element(1, 1, 1e300)),

@@ -160,7 +160,10 @@ impl MetricsTracker {
     /// `states` are (name, floor in the state's unit).
     pub fn new(states: &[(String, f64)], command_fields: &[String], dt_s: f64) -> Self {
         MetricsTracker {
-            states: states.iter().map(|(n, f)| StateTracker::new(n.clone(), *f, dt_s)).collect(),
+            states: states
+                .iter()
+                .map(|(n, f)| StateTracker::new(n.clone(), *f, dt_s))
+                .collect(),
             saturation_frames: vec![0; command_fields.len()],
             command_fields: command_fields.to_vec(),
             dt_s,
@@ -183,12 +186,19 @@ impl MetricsTracker {
 
     pub fn finish(&self) -> Metrics {
         Metrics {
-            states: self.states.iter().filter_map(StateTracker::finish).collect(),
+            states: self
+                .states
+                .iter()
+                .filter_map(StateTracker::finish)
+                .collect(),
             saturation: self
                 .command_fields
                 .iter()
                 .zip(&self.saturation_frames)
-                .map(|(f, n)| SaturationMetrics { field: f.clone(), saturated_s: *n as f64 * self.dt_s })
+                .map(|(f, n)| SaturationMetrics {
+                    field: f.clone(),
+                    saturated_s: *n as f64 * self.dt_s,
+                })
                 .collect(),
         }
     }

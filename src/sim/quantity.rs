@@ -110,7 +110,10 @@ impl Quantity {
         }
         if let Ok(u) = unit.parse::<PhysUnit>() {
             let (dimension, f) = si_factor(u);
-            return Ok(Quantity { value_si: value * f, dimension });
+            return Ok(Quantity {
+                value_si: value * f,
+                dimension,
+            });
         }
         match unit.parse::<SpeedUnit>() {
             Ok(s) => Ok(Quantity {
@@ -140,12 +143,13 @@ impl Quantity {
     /// dimension.
     pub fn parse_in(text: &str, target: PhysUnit) -> Result<f64, QuantityError> {
         let q = Self::parse(text)?;
-        q.in_unit(target).ok_or_else(|| QuantityError::WrongDimension {
-            text: text.to_string(),
-            found: q.dimension,
-            expected: si_factor(target).0,
-            target,
-        })
+        q.in_unit(target)
+            .ok_or_else(|| QuantityError::WrongDimension {
+                text: text.to_string(),
+                found: q.dimension,
+                expected: si_factor(target).0,
+                target,
+            })
     }
 }
 
@@ -165,7 +169,10 @@ mod tests {
         assert!((v - std::f64::consts::PI).abs() < TOL);
         let v = Quantity::parse_in("1 m/s", PhysUnit::FeetPerSecond).unwrap();
         assert!((v - 1.0 / 0.3048).abs() < TOL);
-        assert_eq!(Quantity::parse_in("0 rad/s", PhysUnit::RadiansPerSecond), Ok(0.0));
+        assert_eq!(
+            Quantity::parse_in("0 rad/s", PhysUnit::RadiansPerSecond),
+            Ok(0.0)
+        );
         assert_eq!(conversion_factor(PhysUnit::Degrees, PhysUnit::Metres), None);
     }
 
@@ -176,10 +183,25 @@ mod tests {
             Err(QuantityError::MissingUnit(_))
         ));
         let e = Quantity::parse_in("5 deg", PhysUnit::MetresPerSecond).unwrap_err();
-        assert!(e.to_string().contains("angle") && e.to_string().contains("speed"), "{e}");
-        assert!(Quantity::parse("5 furlong").unwrap_err().to_string().contains("furlong"));
-        assert!(Quantity::parse("5 mps").unwrap_err().to_string().contains("ambiguous"));
-        assert!(matches!(Quantity::parse("mph"), Err(QuantityError::Malformed(_))));
-        assert!(matches!(Quantity::parse("1e999 m"), Err(QuantityError::NotFinite(_))));
+        assert!(
+            e.to_string().contains("angle") && e.to_string().contains("speed"),
+            "{e}"
+        );
+        assert!(Quantity::parse("5 furlong")
+            .unwrap_err()
+            .to_string()
+            .contains("furlong"));
+        assert!(Quantity::parse("5 mps")
+            .unwrap_err()
+            .to_string()
+            .contains("ambiguous"));
+        assert!(matches!(
+            Quantity::parse("mph"),
+            Err(QuantityError::Malformed(_))
+        ));
+        assert!(matches!(
+            Quantity::parse("1e999 m"),
+            Err(QuantityError::NotFinite(_))
+        ));
     }
 }

@@ -32,7 +32,9 @@ use crate::sim::law::ControlLaw;
 use crate::sim::linear::{LinearError, LinearPlant};
 use crate::sim::metrics::{floor_si, Metrics, MetricsTracker};
 use crate::sim::quantity::{conversion_factor, si_factor, Dimension, Quantity};
-use crate::sim::scenario::{DivergenceLimits, Disturbance, NoiseSpec, PlantSpec, Scenario, Transition};
+use crate::sim::scenario::{
+    Disturbance, DivergenceLimits, NoiseSpec, PlantSpec, Scenario, Transition,
+};
 use crate::units::PhysUnit;
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
@@ -44,7 +46,11 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum PlantError {
     #[error("plant got {found} {what}, expected {expected}")]
-    Shape { what: &'static str, found: usize, expected: usize },
+    Shape {
+        what: &'static str,
+        found: usize,
+        expected: usize,
+    },
     #[error(transparent)]
     Linear(#[from] LinearError),
     /// A plant hosted elsewhere (the JSBSim link) failed.
@@ -81,7 +87,10 @@ fn wind_matrix(model: &LinearModel) -> Option<DMatrix<f64>> {
 /// Model trim, or zeros when the model has none.
 fn trim_of(model: &LinearModel) -> (DVector<f64>, DVector<f64>) {
     match &model.trim {
-        Some(t) => (DVector::from_column_slice(&t.x), DVector::from_column_slice(&t.u)),
+        Some(t) => (
+            DVector::from_column_slice(&t.x),
+            DVector::from_column_slice(&t.u),
+        ),
         None => (DVector::zeros(model.n()), DVector::zeros(model.m())),
     }
 }
@@ -98,12 +107,21 @@ pub struct LinearPlantSim {
 }
 
 impl LinearPlantSim {
-    pub fn new(model: &LinearModel, dt_s: f64, input_delay_frames: usize) -> Result<Self, PlantError> {
+    pub fn new(
+        model: &LinearModel,
+        dt_s: f64,
+        input_delay_frames: usize,
+    ) -> Result<Self, PlantError> {
         let e = wind_matrix(model).unwrap_or_else(|| DMatrix::zeros(model.n(), 0));
-        let plant = LinearPlant::with_disturbance(&model.a, &model.b, &e, dt_s, input_delay_frames)?;
+        let plant =
+            LinearPlant::with_disturbance(&model.a, &model.b, &e, dt_s, input_delay_frames)?;
         let (x_trim, u_trim) = trim_of(model);
         let names = |signals: &[crate::model::Signal], units: &[PhysUnit]| {
-            signals.iter().zip(units).map(|(s, u)| field_name(&s.name, *u)).collect()
+            signals
+                .iter()
+                .zip(units)
+                .map(|(s, u)| field_name(&s.name, *u))
+                .collect()
         };
         Ok(LinearPlantSim {
             wind: DVector::zeros(e.ncols()),
@@ -131,7 +149,11 @@ impl Plant for LinearPlantSim {
 
     fn reset(&mut self, offsets: &[f64]) -> Result<Vec<f64>, PlantError> {
         if offsets.len() != self.state_fields.len() {
-            return Err(PlantError::Shape { what: "offsets", found: offsets.len(), expected: self.state_fields.len() });
+            return Err(PlantError::Shape {
+                what: "offsets",
+                found: offsets.len(),
+                expected: self.state_fields.len(),
+            });
         }
         self.plant.reset(DVector::from_column_slice(offsets))?;
         self.wind.fill(0.0);
@@ -140,7 +162,11 @@ impl Plant for LinearPlantSim {
 
     fn step(&mut self, _k: u64, commands: &[f64]) -> Result<Vec<f64>, PlantError> {
         if commands.len() != self.command_fields.len() {
-            return Err(PlantError::Shape { what: "commands", found: commands.len(), expected: self.command_fields.len() });
+            return Err(PlantError::Shape {
+                what: "commands",
+                found: commands.len(),
+                expected: self.command_fields.len(),
+            });
         }
         let u = DVector::from_column_slice(commands) - &self.u_trim;
         self.plant.step_disturbed(&u, &self.wind)?;
@@ -234,9 +260,18 @@ pub enum RunEvent {
 #[derive(Debug, Clone, PartialEq)]
 pub enum StopReason {
     Completed,
-    NonFinite { field: String },
-    Attitude { field: String, value_rad: f64, limit_rad: f64 },
-    Speed { airspeed_mps: f64, limit_mps: f64 },
+    NonFinite {
+        field: String,
+    },
+    Attitude {
+        field: String,
+        value_rad: f64,
+        limit_rad: f64,
+    },
+    Speed {
+        airspeed_mps: f64,
+        limit_mps: f64,
+    },
 }
 
 impl StopReason {
@@ -250,14 +285,24 @@ impl std::fmt::Display for StopReason {
         match self {
             StopReason::Completed => write!(f, "completed"),
             StopReason::NonFinite { field } => write!(f, "diverged: {field} is not finite"),
-            StopReason::Attitude { field, value_rad, limit_rad } => write!(
+            StopReason::Attitude {
+                field,
+                value_rad,
+                limit_rad,
+            } => write!(
                 f,
                 "diverged: |{field}| = {:.1} deg beyond {:.1} deg",
                 value_rad.to_degrees(),
                 limit_rad.to_degrees()
             ),
-            StopReason::Speed { airspeed_mps, limit_mps } => {
-                write!(f, "diverged: airspeed {airspeed_mps:.2} m/s beyond {limit_mps:.2} m/s")
+            StopReason::Speed {
+                airspeed_mps,
+                limit_mps,
+            } => {
+                write!(
+                    f,
+                    "diverged: airspeed {airspeed_mps:.2} m/s beyond {limit_mps:.2} m/s"
+                )
             }
         }
     }
@@ -274,8 +319,15 @@ pub enum RunError {
     #[error("recorder: {0}")]
     Recorder(RecorderError),
     #[error("{what} `{name}`: no plant field `{name}_<unit>` measures a {dimension} (plant has: {available})")]
-    UnknownField { what: &'static str, name: String, dimension: Dimension, available: String },
-    #[error("doublet input `{name}`: not a controller input, or its unit does not fit the amplitude")]
+    UnknownField {
+        what: &'static str,
+        name: String,
+        dimension: Dimension,
+        available: String,
+    },
+    #[error(
+        "doublet input `{name}`: not a controller input, or its unit does not fit the amplitude"
+    )]
     DoubletInput { name: String },
     #[error("prediction model: {0}")]
     PredictionMap(#[from] crate::sim::fields::FieldError),
@@ -325,7 +377,10 @@ impl RunSetup {
             noise: s.noise.clone(),
             transition: s.transition.clone(),
             limits: s.limits,
-            prediction: model.map(|m| Prediction { model: m.clone(), delay_frames: s.prediction_delay_frames }),
+            prediction: model.map(|m| Prediction {
+                model: m.clone(),
+                delay_frames: s.prediction_delay_frames,
+            }),
         }
     }
 }
@@ -354,7 +409,12 @@ pub struct RunSummary {
 
 /// The value of `q` in the unit of the plant field `<name>_<unit>` of the
 /// same dimension, and that field's index.
-fn bind(what: &'static str, name: &str, q: &Quantity, fields: &[String]) -> Result<(usize, f64), RunError> {
+fn bind(
+    what: &'static str,
+    name: &str,
+    q: &Quantity,
+    fields: &[String],
+) -> Result<(usize, f64), RunError> {
     fields
         .iter()
         .enumerate()
@@ -383,7 +443,10 @@ impl Noise {
             .iter()
             .map(|(name, q)| bind("noise state", name, q, fields))
             .collect::<Result<_, _>>()?;
-        Ok(Noise { rng: ChaCha8Rng::seed_from_u64(spec.seed), std })
+        Ok(Noise {
+            rng: ChaCha8Rng::seed_from_u64(spec.seed),
+            std,
+        })
     }
 
     fn apply(&mut self, state: &mut [f64]) {
@@ -411,13 +474,25 @@ struct Predictor {
 }
 
 impl Predictor {
-    fn new(p: &Prediction, dt_s: f64, state_fields: &[String], command_fields: &[String], offsets: &[(String, Quantity)]) -> Result<Self, RunError> {
+    fn new(
+        p: &Prediction,
+        dt_s: f64,
+        state_fields: &[String],
+        command_fields: &[String],
+        offsets: &[(String, Quantity)],
+    ) -> Result<Self, RunError> {
         let m = &p.model;
         let e = wind_matrix(m);
         let has_wind = e.is_some();
         let e = e.unwrap_or_else(|| DMatrix::zeros(m.n(), 0));
-        let mut plant = LinearPlant::with_disturbance(&m.a, &m.b, &e, dt_s, p.delay_frames).map_err(RunError::Prediction)?;
-        let model_fields: Vec<String> = m.states.iter().zip(&m.state_units).map(|(s, u)| field_name(&s.name, *u)).collect();
+        let mut plant = LinearPlant::with_disturbance(&m.a, &m.b, &e, dt_s, p.delay_frames)
+            .map_err(RunError::Prediction)?;
+        let model_fields: Vec<String> = m
+            .states
+            .iter()
+            .zip(&m.state_units)
+            .map(|(s, u)| field_name(&s.name, *u))
+            .collect();
         let mut x0 = vec![0.0; m.n()];
         for (name, q) in offsets {
             // Offsets on states the model lacks (lateral ones) do not apply.
@@ -425,7 +500,9 @@ impl Predictor {
                 x0[i] = v;
             }
         }
-        plant.reset(DVector::from_vec(x0)).map_err(RunError::Prediction)?;
+        plant
+            .reset(DVector::from_vec(x0))
+            .map_err(RunError::Prediction)?;
         let (x_trim, u_trim) = trim_of(m);
         Ok(Predictor {
             plant,
@@ -454,8 +531,14 @@ impl Predictor {
 
     fn step(&mut self, commands: &[f64], wind: [f64; 2]) -> Result<(), RunError> {
         let u = DVector::from_vec(self.inputs.to_model(commands)) - &self.u_trim;
-        let d = if self.has_wind { DVector::from_column_slice(&wind) } else { DVector::zeros(0) };
-        self.plant.step_disturbed(&u, &d).map_err(RunError::Prediction)?;
+        let d = if self.has_wind {
+            DVector::from_column_slice(&wind)
+        } else {
+            DVector::zeros(0)
+        };
+        self.plant
+            .step_disturbed(&u, &d)
+            .map_err(RunError::Prediction)?;
         Ok(())
     }
 
@@ -464,7 +547,11 @@ impl Predictor {
             .iter()
             .zip(&self.units)
             .zip(&self.max_err)
-            .map(|((n, u), e)| PredictionError { state: n.clone(), unit: *u, max_abs: *e })
+            .map(|((n, u), e)| PredictionError {
+                state: n.clone(),
+                unit: *u,
+                max_abs: *e,
+            })
             .collect()
     }
 }
@@ -507,20 +594,32 @@ impl Divergence {
         Divergence { attitude, limits }
     }
 
-    fn check(&self, state: &[f64], fields: &[String], airspeed_mps: Option<f64>) -> Option<StopReason> {
+    fn check(
+        &self,
+        state: &[f64],
+        fields: &[String],
+        airspeed_mps: Option<f64>,
+    ) -> Option<StopReason> {
         if let Some(i) = state.iter().position(|v| !v.is_finite()) {
-            return Some(StopReason::NonFinite { field: fields[i].clone() });
+            return Some(StopReason::NonFinite {
+                field: fields[i].clone(),
+            });
         }
         for &(i, to_rad) in &self.attitude {
             let value_rad = state[i] * to_rad;
             if value_rad.abs() > self.limits.max_attitude_rad {
-                return Some(StopReason::Attitude { field: fields[i].clone(), value_rad, limit_rad: self.limits.max_attitude_rad });
+                return Some(StopReason::Attitude {
+                    field: fields[i].clone(),
+                    value_rad,
+                    limit_rad: self.limits.max_attitude_rad,
+                });
             }
         }
         match airspeed_mps {
-            Some(v) if v > self.limits.max_speed_mps => {
-                Some(StopReason::Speed { airspeed_mps: v, limit_mps: self.limits.max_speed_mps })
-            }
+            Some(v) if v > self.limits.max_speed_mps => Some(StopReason::Speed {
+                airspeed_mps: v,
+                limit_mps: self.limits.max_speed_mps,
+            }),
             _ => None,
         }
     }
@@ -529,9 +628,12 @@ impl Divergence {
 /// Wind in effect at `t_s`: the sum of the gusts active then.
 fn wind_at(disturbances: &[Disturbance], t_s: f64) -> [f64; 2] {
     disturbances.iter().fold([0.0, 0.0], |[u, w], d| match d {
-        Disturbance::Gust { at_s, duration_s, u_mps, w_mps }
-            if t_s >= *at_s && duration_s.is_none_or(|dur| t_s < at_s + dur) =>
-        {
+        Disturbance::Gust {
+            at_s,
+            duration_s,
+            u_mps,
+            w_mps,
+        } if t_s >= *at_s && duration_s.is_none_or(|dur| t_s < at_s + dur) => {
             [u + u_mps, w + w_mps]
         }
         _ => [u, w],
@@ -543,9 +645,17 @@ fn rec(r: Result<(), RecorderError>) -> Result<(), RunError> {
 }
 
 /// Flies `plant` with `law` as `setup` says.
-pub fn run(plant: &mut dyn Plant, law: &ControlLaw, setup: &RunSetup, recorder: &mut dyn Recorder) -> Result<RunSummary, RunError> {
+pub fn run(
+    plant: &mut dyn Plant,
+    law: &ControlLaw,
+    setup: &RunSetup,
+    recorder: &mut dyn Recorder,
+) -> Result<RunSummary, RunError> {
     if !(setup.dt_s.is_finite() && setup.dt_s > 0.0) || setup.frames == 0 {
-        return Err(RunError::BadRun { dt_s: setup.dt_s, frames: setup.frames });
+        return Err(RunError::BadRun {
+            dt_s: setup.dt_s,
+            frames: setup.frames,
+        });
     }
     let state_fields = plant.state_fields().to_vec();
     let command_fields = plant.command_fields().to_vec();
@@ -554,26 +664,52 @@ pub fn run(plant: &mut dyn Plant, law: &ControlLaw, setup: &RunSetup, recorder: 
         let (i, v) = bind("offset state", name, q, &state_fields)?;
         offsets[i] = v;
     }
-    let mut noise = setup.noise.as_ref().map(|n| Noise::new(n, &state_fields)).transpose()?;
+    let mut noise = setup
+        .noise
+        .as_ref()
+        .map(|n| Noise::new(n, &state_fields))
+        .transpose()?;
     let mut predictor = setup
         .prediction
         .as_ref()
-        .map(|p| Predictor::new(p, setup.dt_s, &state_fields, &command_fields, &setup.offsets))
+        .map(|p| {
+            Predictor::new(
+                p,
+                setup.dt_s,
+                &state_fields,
+                &command_fields,
+                &setup.offsets,
+            )
+        })
         .transpose()?;
     let inputs = &law.spec().inputs;
     let doublets = setup
         .disturbances
         .iter()
         .filter_map(|d| match d {
-            Disturbance::Doublet { input, amplitude, start_s, half_period_s } => Some((input, amplitude, *start_s, *half_period_s)),
+            Disturbance::Doublet {
+                input,
+                amplitude,
+                start_s,
+                half_period_s,
+            } => Some((input, amplitude, *start_s, *half_period_s)),
             Disturbance::Gust { .. } => None,
         })
         .map(|(name, amp, start_s, half_period_s)| {
             let err = || RunError::DoubletInput { name: name.clone() };
-            let input = inputs.iter().position(|s| &s.name == name).ok_or_else(err)?;
+            let input = inputs
+                .iter()
+                .position(|s| &s.name == name)
+                .ok_or_else(err)?;
             let unit: PhysUnit = inputs[input].unit.parse().map_err(|_| err())?;
             let amplitude = amp.in_unit(unit).ok_or_else(err)?;
-            Ok(Doublet { input, name: name.clone(), amplitude, start_s, half_period_s })
+            Ok(Doublet {
+                input,
+                name: name.clone(),
+                amplitude,
+                start_s,
+                half_period_s,
+            })
         })
         .collect::<Result<Vec<_>, RunError>>()?;
     let state_names: Vec<(String, f64)> = law
@@ -585,12 +721,20 @@ pub fn run(plant: &mut dyn Plant, law: &ControlLaw, setup: &RunSetup, recorder: 
                 let (d, f) = si_factor(u);
                 floor_si(d) / f
             });
-            (s.name.clone(), floor.unwrap_or(floor_si(Dimension::Dimensionless)))
+            (
+                s.name.clone(),
+                floor.unwrap_or(floor_si(Dimension::Dimensionless)),
+            )
         })
         .collect();
     let mut metrics = MetricsTracker::new(&state_names, &command_fields, setup.dt_s);
     let divergence = Divergence::new(setup.limits, &state_fields);
-    let reference_speed = |t: f64| setup.transition.as_ref().map_or(setup.trim_speed_mps, |tr| tr.speed_mps(t));
+    let reference_speed = |t: f64| {
+        setup
+            .transition
+            .as_ref()
+            .map_or(setup.trim_speed_mps, |tr| tr.speed_mps(t))
+    };
 
     rec(recorder.start(&RunLayout {
         dt_s: setup.dt_s,
@@ -600,7 +744,14 @@ pub fn run(plant: &mut dyn Plant, law: &ControlLaw, setup: &RunSetup, recorder: 
         prediction_fields: setup
             .prediction
             .as_ref()
-            .map(|p| p.model.states.iter().zip(&p.model.state_units).map(|(s, u)| field_name(&s.name, *u)).collect())
+            .map(|p| {
+                p.model
+                    .states
+                    .iter()
+                    .zip(&p.model.state_units)
+                    .map(|(s, u)| field_name(&s.name, *u))
+                    .collect()
+            })
             .unwrap_or_default(),
     }))?;
 
@@ -640,7 +791,10 @@ pub fn run(plant: &mut dyn Plant, law: &ControlLaw, setup: &RunSetup, recorder: 
                 wind_body_mps: wind,
                 predicted: predicted.as_deref().unwrap_or(&[]),
             }))?;
-            rec(recorder.event(&RunEvent::Stopped { t_s, reason: stop.clone() }))?;
+            rec(recorder.event(&RunEvent::Stopped {
+                t_s,
+                reason: stop.clone(),
+            }))?;
             break;
         }
         metrics.push_errors(t_s, law.deviation(&state, reference_speed_mps).as_slice());
@@ -649,14 +803,21 @@ pub fn run(plant: &mut dyn Plant, law: &ControlLaw, setup: &RunSetup, recorder: 
         if new_wind != wind {
             wind = new_wind;
             plant.set_wind_body(wind[0], wind[1])?;
-            rec(recorder.event(&RunEvent::WindChanged { t_s, u_mps: wind[0], w_mps: wind[1] }))?;
+            rec(recorder.event(&RunEvent::WindChanged {
+                t_s,
+                u_mps: wind[0],
+                w_mps: wind[1],
+            }))?;
         }
         if let Some(tr) = &setup.transition {
             let phase = u8::from(t_s >= tr.start_s) + u8::from(t_s >= tr.start_s + tr.duration_s);
             while transition_phase < phase {
                 transition_phase += 1;
                 let e = if transition_phase == 1 {
-                    RunEvent::TransitionStarted { t_s, to_mps: tr.to.mps() }
+                    RunEvent::TransitionStarted {
+                        t_s,
+                        to_mps: tr.to.mps(),
+                    }
                 } else {
                     RunEvent::TransitionEnded { t_s }
                 };
@@ -670,7 +831,11 @@ pub fn run(plant: &mut dyn Plant, law: &ControlLaw, setup: &RunSetup, recorder: 
             if (v != 0.0) != *on {
                 *on = v != 0.0;
                 let input = d.name.clone();
-                rec(recorder.event(&if *on { RunEvent::DoubletStarted { t_s, input } } else { RunEvent::DoubletEnded { t_s, input } }))?;
+                rec(recorder.event(&if *on {
+                    RunEvent::DoubletStarted { t_s, input }
+                } else {
+                    RunEvent::DoubletEnded { t_s, input }
+                }))?;
             }
         }
 
@@ -680,11 +845,19 @@ pub fn run(plant: &mut dyn Plant, law: &ControlLaw, setup: &RunSetup, recorder: 
         }
         let out = law.compute(&measured, reference_speed_mps, &input_offsets);
         metrics.push_saturation(&out.saturated);
-        for ((field, now), before) in command_fields.iter().zip(&out.saturated).zip(saturated_before.iter_mut()) {
+        for ((field, now), before) in command_fields
+            .iter()
+            .zip(&out.saturated)
+            .zip(saturated_before.iter_mut())
+        {
             if now != before {
                 *before = *now;
                 let field = field.clone();
-                rec(recorder.event(&if *now { RunEvent::SaturationStarted { t_s, field } } else { RunEvent::SaturationEnded { t_s, field } }))?;
+                rec(recorder.event(&if *now {
+                    RunEvent::SaturationStarted { t_s, field }
+                } else {
+                    RunEvent::SaturationEnded { t_s, field }
+                }))?;
             }
         }
         let predicted = predictor.as_mut().map(|p| {

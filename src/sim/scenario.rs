@@ -88,9 +88,9 @@
 //! - A gust on a `linear` plant needs velocity states `u` and `w`.
 
 use crate::model::{LinearModel, ModelError, Signal};
+use crate::sim::law::Controller;
 use crate::sim::quantity::{Dimension, Quantity, QuantityError};
 use crate::sim::schedule::{GainPoint, GainSchedule, ScheduleError};
-use crate::sim::law::Controller;
 use crate::units::{PhysUnit, Speed, UnitError};
 use nalgebra::{DMatrix, DVector};
 use serde::Deserialize;
@@ -116,21 +116,51 @@ const SPEED_MATCH_TOL_MPS: f64 = 1e-9;
 #[derive(Debug, Error)]
 pub enum ScenarioError {
     #[error("cannot read scenario {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("scenario {path}: {source}")]
-    Toml { path: PathBuf, source: toml::de::Error },
+    Toml {
+        path: PathBuf,
+        source: toml::de::Error,
+    },
     #[error("scenario {path}: `{field}`: {problem}")]
-    Field { path: PathBuf, field: String, problem: String },
+    Field {
+        path: PathBuf,
+        field: String,
+        problem: String,
+    },
     #[error("scenario {path}: `{field}`: {source}")]
-    Quantity { path: PathBuf, field: String, source: QuantityError },
+    Quantity {
+        path: PathBuf,
+        field: String,
+        source: QuantityError,
+    },
     #[error("scenario {path}: `{field}`: {source}")]
-    Speed { path: PathBuf, field: String, source: UnitError },
+    Speed {
+        path: PathBuf,
+        field: String,
+        source: UnitError,
+    },
     #[error("scenario {path}: `{field}`: file {file} does not exist (paths are relative to the scenario's directory)")]
-    MissingFile { path: PathBuf, field: String, file: PathBuf },
+    MissingFile {
+        path: PathBuf,
+        field: String,
+        file: PathBuf,
+    },
     #[error("scenario {path}: `{field}`: {source}")]
-    Model { path: PathBuf, field: String, source: ModelError },
+    Model {
+        path: PathBuf,
+        field: String,
+        source: ModelError,
+    },
     #[error("scenario {path}: `{field}`: {source}")]
-    Schedule { path: PathBuf, field: String, source: ScheduleError },
+    Schedule {
+        path: PathBuf,
+        field: String,
+        source: ScheduleError,
+    },
     #[error("scenario {path}: inconsistent: {problem}")]
     Inconsistent { path: PathBuf, problem: String },
 }
@@ -164,30 +194,56 @@ pub const PAPER_INPUTS: [&str; 2] = ["delta_coll", "delta_lon"];
 
 impl PaperGains {
     /// Table III, rows = (delta_coll, delta_lon), columns = (u w q theta a1).
+    // LQR1's printed 3.14 is a gain, not an approximation of π.
+    #[allow(clippy::approx_constant)]
     pub fn k(self) -> DMatrix<f64> {
         let rows: [f64; 10] = match self {
-            PaperGains::Defc => [-7.25, -0.04, 5.24, -6.22, -0.40, -5.45, 0.59, 3.76, 8.16, 5.45],
-            PaperGains::Lqr1 => [-3.09, -0.28, 3.12, -3.06, -0.21, -0.04, 3.14, 0.36, 3.87, 9.00],
-            PaperGains::Lqr2 => [-9.64, -2.45, 2.97, -3.82, -1.09, -2.38, 9.67, 0.91, 2.86, 15.23],
+            PaperGains::Defc => [
+                -7.25, -0.04, 5.24, -6.22, -0.40, -5.45, 0.59, 3.76, 8.16, 5.45,
+            ],
+            PaperGains::Lqr1 => [
+                -3.09, -0.28, 3.12, -3.06, -0.21, -0.04, 3.14, 0.36, 3.87, 9.00,
+            ],
+            PaperGains::Lqr2 => [
+                -9.64, -2.45, 2.97, -3.82, -1.09, -2.38, 9.67, 0.91, 2.86, 15.23,
+            ],
         };
         DMatrix::from_row_slice(2, 5, &rows)
     }
 }
 
-/// The plant, checked.
+/// The plant, checked. (One per scenario: variant sizes do not matter.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum PlantSpec {
-    Jsbsim { aircraft: String },
-    Linear { model_path: PathBuf, model: LinearModel, input_delay_frames: usize },
+    Jsbsim {
+        aircraft: String,
+    },
+    Linear {
+        model_path: PathBuf,
+        model: LinearModel,
+        input_delay_frames: usize,
+    },
 }
 
 /// The controller, checked (files found, models and schedules read).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum ControllerSpec {
     /// A gains file in `heli::design`'s format (read by the lead's resolver).
-    Gains { file: PathBuf },
-    Design { method: DesignMethod, model_path: PathBuf, model: LinearModel, seed: Option<u64> },
-    Schedule { file: PathBuf, schedule: GainSchedule },
+    Gains {
+        file: PathBuf,
+    },
+    Design {
+        method: DesignMethod,
+        model_path: PathBuf,
+        model: LinearModel,
+        seed: Option<u64>,
+    },
+    Schedule {
+        file: PathBuf,
+        schedule: GainSchedule,
+    },
     Paper(PaperGains),
 }
 
@@ -196,10 +252,20 @@ pub enum ControllerSpec {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Disturbance {
     /// Body-axis wind step (m/s) from `at_s`, for `duration_s` or to the end.
-    Gust { at_s: f64, duration_s: Option<f64>, u_mps: f64, w_mps: f64 },
+    Gust {
+        at_s: f64,
+        duration_s: Option<f64>,
+        u_mps: f64,
+        w_mps: f64,
+    },
     /// `+amplitude` on `input` during `[start, start + h)`, `−amplitude`
     /// during `[start + h, start + 2h)`.
-    Doublet { input: String, amplitude: Quantity, start_s: f64, half_period_s: f64 },
+    Doublet {
+        input: String,
+        amplitude: Quantity,
+        start_s: f64,
+        half_period_s: f64,
+    },
 }
 
 /// Measurement noise: white Gaussian, standard deviation per state.
@@ -299,8 +365,13 @@ struct RawScenario {
 #[derive(Debug, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 enum RawPlant {
-    Jsbsim { aircraft: String },
-    Linear { model: String, input_delay_frames: Option<usize> },
+    Jsbsim {
+        aircraft: String,
+    },
+    Linear {
+        model: String,
+        input_delay_frames: Option<usize>,
+    },
 }
 
 #[derive(Debug, Deserialize)]
@@ -312,10 +383,20 @@ struct RawTrim {
 #[derive(Debug, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 enum RawController {
-    Gains { file: String },
-    Design { method: DesignMethod, model: String, seed: Option<u64> },
-    Schedule { file: String },
-    Paper { name: PaperGains },
+    Gains {
+        file: String,
+    },
+    Design {
+        method: DesignMethod,
+        model: String,
+        seed: Option<u64>,
+    },
+    Schedule {
+        file: String,
+    },
+    Paper {
+        name: PaperGains,
+    },
 }
 
 #[derive(Debug, Deserialize)]
@@ -329,8 +410,18 @@ struct RawRun {
 #[derive(Debug, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 enum RawDisturbance {
-    Gust { at_s: f64, u: Option<String>, w: Option<String>, duration_s: Option<f64> },
-    Doublet { input: String, amplitude: String, start_s: f64, half_period_s: f64 },
+    Gust {
+        at_s: f64,
+        u: Option<String>,
+        w: Option<String>,
+        duration_s: Option<f64>,
+    },
+    Doublet {
+        input: String,
+        amplitude: String,
+        start_s: f64,
+        half_period_s: f64,
+    },
 }
 
 #[derive(Debug, Deserialize)]
@@ -369,26 +460,42 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn field(&self, field: impl Into<String>, problem: impl Into<String>) -> ScenarioError {
-        ScenarioError::Field { path: self.path.to_path_buf(), field: field.into(), problem: problem.into() }
+        ScenarioError::Field {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            problem: problem.into(),
+        }
     }
 
     fn inconsistent(&self, problem: impl Into<String>) -> ScenarioError {
-        ScenarioError::Inconsistent { path: self.path.to_path_buf(), problem: problem.into() }
+        ScenarioError::Inconsistent {
+            path: self.path.to_path_buf(),
+            problem: problem.into(),
+        }
     }
 
     fn quantity(&self, field: &str, text: &str) -> Result<Quantity, ScenarioError> {
-        Quantity::parse(text)
-            .map_err(|source| ScenarioError::Quantity { path: self.path.to_path_buf(), field: field.into(), source })
+        Quantity::parse(text).map_err(|source| ScenarioError::Quantity {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            source,
+        })
     }
 
     fn quantity_in(&self, field: &str, text: &str, unit: PhysUnit) -> Result<f64, ScenarioError> {
-        Quantity::parse_in(text, unit)
-            .map_err(|source| ScenarioError::Quantity { path: self.path.to_path_buf(), field: field.into(), source })
+        Quantity::parse_in(text, unit).map_err(|source| ScenarioError::Quantity {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            source,
+        })
     }
 
     fn speed(&self, field: &str, text: &str) -> Result<Speed, ScenarioError> {
-        text.parse()
-            .map_err(|source| ScenarioError::Speed { path: self.path.to_path_buf(), field: field.into(), source })
+        text.parse().map_err(|source| ScenarioError::Speed {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            source,
+        })
     }
 
     fn file(&self, field: &str, rel: &str) -> Result<PathBuf, ScenarioError> {
@@ -397,15 +504,22 @@ impl Ctx<'_> {
         }
         let file = self.dir.join(rel);
         if !file.is_file() {
-            return Err(ScenarioError::MissingFile { path: self.path.to_path_buf(), field: field.into(), file });
+            return Err(ScenarioError::MissingFile {
+                path: self.path.to_path_buf(),
+                field: field.into(),
+                file,
+            });
         }
         Ok(file)
     }
 
     fn model(&self, field: &str, rel: &str) -> Result<(PathBuf, LinearModel), ScenarioError> {
         let file = self.file(field, rel)?;
-        let model = LinearModel::load(&file)
-            .map_err(|source| ScenarioError::Model { path: self.path.to_path_buf(), field: field.into(), source })?;
+        let model = LinearModel::load(&file).map_err(|source| ScenarioError::Model {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            source,
+        })?;
         Ok((file, model))
     }
 
@@ -425,8 +539,10 @@ impl Scenario {
     /// Reads and checks a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let dir = path.parent().unwrap_or(Path::new("."));
         Self::parse(&text, path, dir)
     }
@@ -434,8 +550,10 @@ impl Scenario {
     /// Parses and checks scenario text; `path` only names it in errors,
     /// relative file paths are resolved against `dir`.
     pub fn parse(text: &str, path: &Path, dir: &Path) -> Result<Self, ScenarioError> {
-        let raw: RawScenario = toml::from_str(text)
-            .map_err(|source| ScenarioError::Toml { path: path.to_path_buf(), source })?;
+        let raw: RawScenario = toml::from_str(text).map_err(|source| ScenarioError::Toml {
+            path: path.to_path_buf(),
+            source,
+        })?;
         check(raw, &Ctx { path, dir })
     }
 
@@ -454,9 +572,13 @@ impl Scenario {
     pub fn controller_signals(&self) -> Option<(&[Signal], &[Signal])> {
         match (&self.controller, &self.plant) {
             (ControllerSpec::Design { model, .. }, _) => Some((&model.states, &model.inputs)),
-            (ControllerSpec::Schedule { schedule, .. }, _) => Some((&schedule.states, &schedule.inputs)),
+            (ControllerSpec::Schedule { schedule, .. }, _) => {
+                Some((&schedule.states, &schedule.inputs))
+            }
             (_, PlantSpec::Linear { model, .. }) => Some((&model.states, &model.inputs)),
-            (ControllerSpec::Gains { .. } | ControllerSpec::Paper(_), PlantSpec::Jsbsim { .. }) => None,
+            (ControllerSpec::Gains { .. } | ControllerSpec::Paper(_), PlantSpec::Jsbsim { .. }) => {
+                None
+            }
         }
     }
 
@@ -467,13 +589,20 @@ impl Scenario {
         match (&self.controller, &self.plant) {
             (ControllerSpec::Paper(p), PlantSpec::Linear { model, .. }) => {
                 let (x_trim, u_trim) = match &model.trim {
-                    Some(t) => (DVector::from_column_slice(&t.x), DVector::from_column_slice(&t.u)),
+                    Some(t) => (
+                        DVector::from_column_slice(&t.x),
+                        DVector::from_column_slice(&t.u),
+                    ),
                     None => (DVector::zeros(model.n()), DVector::zeros(model.m())),
                 };
                 Some(BuiltinController {
                     states: model.states.clone(),
                     inputs: model.inputs.clone(),
-                    controller: Controller::Fixed(GainPoint { k: p.k(), x_trim, u_trim }),
+                    controller: Controller::Fixed(GainPoint {
+                        k: p.k(),
+                        x_trim,
+                        u_trim,
+                    }),
                 })
             }
             (ControllerSpec::Schedule { schedule, .. }, _) => Some(BuiltinController {
@@ -494,15 +623,27 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
     let plant = match raw.plant {
         RawPlant::Jsbsim { aircraft } => {
             let valid = !aircraft.is_empty()
-                && aircraft.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-'));
+                && aircraft
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-'));
             if !valid {
-                return Err(cx.field("plant.aircraft", format!("{aircraft:?} is not an aircraft name (letters, digits, '_', '-')")));
+                return Err(cx.field(
+                    "plant.aircraft",
+                    format!("{aircraft:?} is not an aircraft name (letters, digits, '_', '-')"),
+                ));
             }
             PlantSpec::Jsbsim { aircraft }
         }
-        RawPlant::Linear { model, input_delay_frames } => {
+        RawPlant::Linear {
+            model,
+            input_delay_frames,
+        } => {
             let (model_path, model) = cx.model("plant.model", &model)?;
-            PlantSpec::Linear { model_path, model, input_delay_frames: input_delay_frames.unwrap_or(0) }
+            PlantSpec::Linear {
+                model_path,
+                model,
+                input_delay_frames: input_delay_frames.unwrap_or(0),
+            }
         }
     };
     let trim_speed = cx.speed("trim.speed", &raw.trim.speed)?;
@@ -510,19 +651,36 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         return Err(cx.field("trim.speed", format!("{trim_speed} is negative")));
     }
     let controller = match raw.controller {
-        RawController::Gains { file } => ControllerSpec::Gains { file: cx.file("controller.file", &file)? },
-        RawController::Design { method, model, seed } => {
+        RawController::Gains { file } => ControllerSpec::Gains {
+            file: cx.file("controller.file", &file)?,
+        },
+        RawController::Design {
+            method,
+            model,
+            seed,
+        } => {
             let (model_path, model) = cx.model("controller.model", &model)?;
             match (method, seed) {
                 (DesignMethod::De, None) => {
-                    return Err(cx.field("controller.seed", "DE needs a seed (runs must be reproducible)"))
+                    return Err(cx.field(
+                        "controller.seed",
+                        "DE needs a seed (runs must be reproducible)",
+                    ))
                 }
                 (DesignMethod::Lqr1 | DesignMethod::Lqr2, Some(_)) => {
-                    return Err(cx.field("controller.seed", "only DE takes a seed; LQR is deterministic"))
+                    return Err(cx.field(
+                        "controller.seed",
+                        "only DE takes a seed; LQR is deterministic",
+                    ))
                 }
                 _ => {}
             }
-            ControllerSpec::Design { method, model_path, model, seed }
+            ControllerSpec::Design {
+                method,
+                model_path,
+                model,
+                seed,
+            }
         }
         RawController::Schedule { file } => {
             let file = cx.file("controller.file", &file)?;
@@ -543,14 +701,22 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
     }
     let duration_s = cx.time("run.duration_s", raw.run.duration_s, true)?;
     if duration_s * rate_hz > MAX_FRAMES {
-        return Err(cx.field("run.duration_s", format!("{duration_s} s at {rate_hz} Hz is more than {MAX_FRAMES} frames")));
+        return Err(cx.field(
+            "run.duration_s",
+            format!("{duration_s} s at {rate_hz} Hz is more than {MAX_FRAMES} frames"),
+        ));
     }
     if (duration_s * rate_hz).round() < 1.0 {
-        return Err(cx.field("run.duration_s", format!("{duration_s} s at {rate_hz} Hz is less than one frame")));
+        return Err(cx.field(
+            "run.duration_s",
+            format!("{duration_s} s at {rate_hz} Hz is less than one frame"),
+        ));
     }
     let prediction_delay_frames = raw.run.prediction_delay_frames.unwrap_or(match &plant {
         PlantSpec::Jsbsim { .. } => 1,
-        PlantSpec::Linear { input_delay_frames, .. } => *input_delay_frames,
+        PlantSpec::Linear {
+            input_delay_frames, ..
+        } => *input_delay_frames,
     });
 
     let initial = raw
@@ -595,26 +761,59 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
                 (Some(d), None) => cx.time("transition.duration_s", d, true)?,
                 (None, Some(rate)) => {
                     let r = cx.speed("transition.rate_per_s", &rate)?.mps();
-                    if !(r > 0.0) {
-                        return Err(cx.field("transition.rate_per_s", format!("{rate} must be > 0")));
+                    if r <= 0.0 {
+                        return Err(
+                            cx.field("transition.rate_per_s", format!("{rate} must be > 0"))
+                        );
                     }
                     let d = (to.mps() - from.mps()).abs() / r;
                     // A zero-length change still needs a positive ramp time.
-                    if d > 0.0 { d } else { f64::MIN_POSITIVE }
+                    if d > 0.0 {
+                        d
+                    } else {
+                        f64::MIN_POSITIVE
+                    }
                 }
-                _ => return Err(cx.field("transition", "give exactly one of duration_s and rate_per_s")),
+                _ => {
+                    return Err(cx.field(
+                        "transition",
+                        "give exactly one of duration_s and rate_per_s",
+                    ))
+                }
             };
             if (from.mps() - trim_speed.mps()).abs() > SPEED_MATCH_TOL_MPS {
                 return Err(cx.inconsistent(format!("transition.from ({from}) is not trim.speed ({trim_speed}): the run starts trimmed at trim.speed")));
             }
-            Some(Transition { from, to, start_s, duration_s })
+            Some(Transition {
+                from,
+                to,
+                start_s,
+                duration_s,
+            })
         }
     };
 
-    let raw_limits = raw.limits.unwrap_or(RawLimits { max_attitude: None, max_speed: None, actuators: BTreeMap::new() });
+    let raw_limits = raw.limits.unwrap_or(RawLimits {
+        max_attitude: None,
+        max_speed: None,
+        actuators: BTreeMap::new(),
+    });
     let limits = DivergenceLimits {
-        max_attitude_rad: positive_limit(cx, "limits.max_attitude", raw_limits.max_attitude.as_deref().unwrap_or(DEFAULT_MAX_ATTITUDE), PhysUnit::Radians)?,
-        max_speed_mps: positive_limit(cx, "limits.max_speed", raw_limits.max_speed.as_deref().unwrap_or(DEFAULT_MAX_SPEED), PhysUnit::MetresPerSecond)?,
+        max_attitude_rad: positive_limit(
+            cx,
+            "limits.max_attitude",
+            raw_limits
+                .max_attitude
+                .as_deref()
+                .unwrap_or(DEFAULT_MAX_ATTITUDE),
+            PhysUnit::Radians,
+        )?,
+        max_speed_mps: positive_limit(
+            cx,
+            "limits.max_speed",
+            raw_limits.max_speed.as_deref().unwrap_or(DEFAULT_MAX_SPEED),
+            PhysUnit::MetresPerSecond,
+        )?,
     };
     let mut actuator_limits = vec![];
     for (name, [lo, hi]) in raw_limits.actuators {
@@ -648,7 +847,10 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         warnings: vec![],
     };
     check_consistency(&scenario, cx, &mut warnings)?;
-    Ok(Scenario { warnings, ..scenario })
+    Ok(Scenario {
+        warnings,
+        ..scenario
+    })
 }
 
 fn positive_limit(cx: &Ctx, field: &str, text: &str, unit: PhysUnit) -> Result<f64, ScenarioError> {
@@ -663,7 +865,12 @@ fn positive_limit(cx: &Ctx, field: &str, text: &str, unit: PhysUnit) -> Result<f
 fn check_disturbance(i: usize, d: RawDisturbance, cx: &Ctx) -> Result<Disturbance, ScenarioError> {
     let at = |name: &str| format!("disturbance[{i}].{name}");
     Ok(match d {
-        RawDisturbance::Gust { at_s, u, w, duration_s } => {
+        RawDisturbance::Gust {
+            at_s,
+            u,
+            w,
+            duration_s,
+        } => {
             if u.is_none() && w.is_none() {
                 return Err(cx.field(format!("disturbance[{i}]"), "a gust needs u or w (or both)"));
             }
@@ -673,12 +880,19 @@ fn check_disturbance(i: usize, d: RawDisturbance, cx: &Ctx) -> Result<Disturbanc
             };
             Disturbance::Gust {
                 at_s: cx.time(&at("at_s"), at_s, false)?,
-                duration_s: duration_s.map(|d| cx.time(&at("duration_s"), d, true)).transpose()?,
+                duration_s: duration_s
+                    .map(|d| cx.time(&at("duration_s"), d, true))
+                    .transpose()?,
                 u_mps: wind("u", &u)?,
                 w_mps: wind("w", &w)?,
             }
         }
-        RawDisturbance::Doublet { input, amplitude, start_s, half_period_s } => Disturbance::Doublet {
+        RawDisturbance::Doublet {
+            input,
+            amplitude,
+            start_s,
+            half_period_s,
+        } => Disturbance::Doublet {
             amplitude: cx.quantity(&at("amplitude"), &amplitude)?,
             input,
             start_s: cx.time(&at("start_s"), start_s, false)?,
@@ -690,21 +904,49 @@ fn check_disturbance(i: usize, d: RawDisturbance, cx: &Ctx) -> Result<Disturbanc
 /// Checks one named quantity against the signal of that name.
 /// `name_field` is blamed for an unknown name, `value_field` for a value of
 /// the wrong dimension.
-fn check_signal(cx: &Ctx, name_field: &str, value_field: &str, name: &str, q: &Quantity, signals: &[Signal]) -> Result<(), ScenarioError> {
-    let names = || signals.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", ");
-    let s = signals
-        .iter()
-        .find(|s| s.name == name)
-        .ok_or_else(|| cx.field(name_field, format!("no signal `{name}` (known: {})", names())))?;
-    let unit: PhysUnit = s.unit.parse().map_err(|_| cx.field(name_field, format!("signal unit {:?} is unknown", s.unit)))?;
+fn check_signal(
+    cx: &Ctx,
+    name_field: &str,
+    value_field: &str,
+    name: &str,
+    q: &Quantity,
+    signals: &[Signal],
+) -> Result<(), ScenarioError> {
+    let names = || {
+        signals
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let s = signals.iter().find(|s| s.name == name).ok_or_else(|| {
+        cx.field(
+            name_field,
+            format!("no signal `{name}` (known: {})", names()),
+        )
+    })?;
+    let unit: PhysUnit = s
+        .unit
+        .parse()
+        .map_err(|_| cx.field(name_field, format!("signal unit {:?} is unknown", s.unit)))?;
     let (dim, _) = crate::sim::quantity::si_factor(unit);
     if dim != q.dimension {
-        return Err(cx.field(value_field, format!("`{name}` is in {unit} ({dim}), the value is a {}", q.dimension)));
+        return Err(cx.field(
+            value_field,
+            format!(
+                "`{name}` is in {unit} ({dim}), the value is a {}",
+                q.dimension
+            ),
+        ));
     }
     Ok(())
 }
 
-fn check_consistency(s: &Scenario, cx: &Ctx, warnings: &mut Vec<String>) -> Result<(), ScenarioError> {
+fn check_consistency(
+    s: &Scenario,
+    cx: &Ctx,
+    warnings: &mut Vec<String>,
+) -> Result<(), ScenarioError> {
     if let PlantSpec::Linear { model, .. } = &s.plant {
         let model_mps = model.operating_point.speed().mps();
         if (model_mps - s.trim_speed.mps()).abs() > SPEED_MATCH_TOL_MPS {
@@ -718,11 +960,22 @@ fn check_consistency(s: &Scenario, cx: &Ctx, warnings: &mut Vec<String>) -> Resu
         let has_velocity = |n: &str| {
             model.states.iter().any(|st| {
                 st.name == n
-                    && st.unit.parse::<PhysUnit>().map(|u| crate::sim::quantity::si_factor(u).0 == Dimension::Speed).unwrap_or(false)
+                    && st
+                        .unit
+                        .parse::<PhysUnit>()
+                        .map(|u| crate::sim::quantity::si_factor(u).0 == Dimension::Speed)
+                        .unwrap_or(false)
             })
         };
-        if s.disturbances.iter().any(|d| matches!(d, Disturbance::Gust { .. })) && !(has_velocity("u") && has_velocity("w")) {
-            return Err(cx.inconsistent(format!("a gust on a linear plant needs velocity states `u` and `w`; model `{}` lacks them", model.name)));
+        if s.disturbances
+            .iter()
+            .any(|d| matches!(d, Disturbance::Gust { .. }))
+            && !(has_velocity("u") && has_velocity("w"))
+        {
+            return Err(cx.inconsistent(format!(
+                "a gust on a linear plant needs velocity states `u` and `w`; model `{}` lacks them",
+                model.name
+            )));
         }
     }
     if let ControllerSpec::Paper(p) = &s.controller {
@@ -751,7 +1004,9 @@ fn check_consistency(s: &Scenario, cx: &Ctx, warnings: &mut Vec<String>) -> Resu
         }
     }
     if s.transition.is_some() && !matches!(s.controller, ControllerSpec::Schedule { .. }) {
-        return Err(cx.inconsistent("a transition needs a `schedule` controller (fixed gains have one trim point)"));
+        return Err(cx.inconsistent(
+            "a transition needs a `schedule` controller (fixed gains have one trim point)",
+        ));
     }
     if let Some((states, inputs)) = s.controller_signals() {
         for (name, q) in &s.initial {
@@ -765,8 +1020,14 @@ fn check_consistency(s: &Scenario, cx: &Ctx, warnings: &mut Vec<String>) -> Resu
             }
         }
         for (i, d) in s.disturbances.iter().enumerate() {
-            if let Disturbance::Doublet { input, amplitude, .. } = d {
-                let (name_field, value_field) = (format!("disturbance[{i}].input"), format!("disturbance[{i}].amplitude"));
+            if let Disturbance::Doublet {
+                input, amplitude, ..
+            } = d
+            {
+                let (name_field, value_field) = (
+                    format!("disturbance[{i}].input"),
+                    format!("disturbance[{i}].amplitude"),
+                );
                 check_signal(cx, &name_field, &value_field, input, amplitude, inputs)?;
             }
         }
@@ -828,7 +1089,10 @@ actuators = { delta_lon = ["-8 deg", "8 deg"] }
     fn make_model_dir() -> tempfile::TempDir {
         let dir = tempfile::tempdir().unwrap();
         std::fs::copy(
-            concat!(env!("CARGO_MANIFEST_DIR"), "/aircraft/xcell60/linear/paper-10mph.json"),
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/aircraft/xcell60/linear/paper-10mph.json"
+            ),
             dir.path().join("paper-10mph.json"),
         )
         .unwrap();
@@ -855,11 +1119,14 @@ actuators = { delta_lon = ["-8 deg", "8 deg"] }
         assert_eq!(s.prediction_delay_frames, 0);
         assert!(s.warnings.is_empty());
         let b = s.builtin_controller().unwrap();
-        assert_eq!(b.controller, Controller::Fixed(GainPoint {
-            k: PaperGains::Defc.k(),
-            x_trim: DVector::zeros(5),
-            u_trim: DVector::zeros(2),
-        }));
+        assert_eq!(
+            b.controller,
+            Controller::Fixed(GainPoint {
+                k: PaperGains::Defc.k(),
+                x_trim: DVector::zeros(5),
+                u_trim: DVector::zeros(2),
+            })
+        );
     }
 
     #[test]
@@ -882,14 +1149,38 @@ actuators = { delta_lon = ["-8 deg", "8 deg"] }
             ("kind = \"linear\"", "kind = \"xplane\"", "xplane"),
             ("kind = \"paper\"", "kind = \"magic\"", "magic"),
             ("name = \"DEFC\"", "name = \"LQR3\"", "LQR3"),
-            ("model = \"paper-10mph.json\"", "model = \"nope.json\"", "nope.json"),
+            (
+                "model = \"paper-10mph.json\"",
+                "model = \"nope.json\"",
+                "nope.json",
+            ),
             ("half_period_s = 0.1", "half_period_s = 0", "half_period_s"),
-            ("input = \"delta_lon\"", "input = \"delta_ped\"", "delta_ped"),
-            ("amplitude = \"1 deg\"", "amplitude = \"1 m/s\"", "amplitude"),
+            (
+                "input = \"delta_lon\"",
+                "input = \"delta_ped\"",
+                "delta_ped",
+            ),
+            (
+                "amplitude = \"1 deg\"",
+                "amplitude = \"1 m/s\"",
+                "amplitude",
+            ),
             ("at_s = 1.0", "at_s = -1.0", "at_s"),
-            ("u = \"1 m/s\"\n[[dist", "v = \"1 m/s\"\n[[dist", "unknown field `v`"),
-            ("[\"-8 deg\", \"8 deg\"]", "[\"8 deg\", \"-8 deg\"]", "not below"),
-            ("max_attitude = \"45 deg\"", "max_attitude = \"45 m/s\"", "max_attitude"),
+            (
+                "u = \"1 m/s\"\n[[dist",
+                "v = \"1 m/s\"\n[[dist",
+                "unknown field `v`",
+            ),
+            (
+                "[\"-8 deg\", \"8 deg\"]",
+                "[\"8 deg\", \"-8 deg\"]",
+                "not below",
+            ),
+            (
+                "max_attitude = \"45 deg\"",
+                "max_attitude = \"45 m/s\"",
+                "max_attitude",
+            ),
             ("speed = \"10 mph\"", "speed = \"4 mph\"", "inconsistent"),
         ];
         for (from, to, expect) in cases {
@@ -903,17 +1194,36 @@ actuators = { delta_lon = ["-8 deg", "8 deg"] }
     fn inconsistent_combinations_are_refused_or_warned() {
         let dir = model_dir();
         let d = dir.path();
-        let jsbsim = VALID.replace("kind = \"linear\"\nmodel = \"paper-10mph.json\"", "kind = \"jsbsim\"\naircraft = \"xcell60\"");
-        assert!(err(&jsbsim, d).contains("paper's printed"), "{}", err(&jsbsim, d));
+        let jsbsim = VALID.replace(
+            "kind = \"linear\"\nmodel = \"paper-10mph.json\"",
+            "kind = \"jsbsim\"\naircraft = \"xcell60\"",
+        );
+        assert!(
+            err(&jsbsim, d).contains("paper's printed"),
+            "{}",
+            err(&jsbsim, d)
+        );
         let transition = format!("{VALID}\n[transition]\nfrom = \"10 mph\"\nto = \"16 mph\"\nstart_s = 1\nduration_s = 5\n");
         assert!(err(&transition, d).contains("schedule"));
-        let design_lqr_seed = VALID.replace("kind = \"paper\"\nname = \"DEFC\"", "kind = \"design\"\nmethod = \"LQR1\"\nmodel = \"paper-10mph.json\"\nseed = 1");
+        let design_lqr_seed = VALID.replace(
+            "kind = \"paper\"\nname = \"DEFC\"",
+            "kind = \"design\"\nmethod = \"LQR1\"\nmodel = \"paper-10mph.json\"\nseed = 1",
+        );
         assert!(err(&design_lqr_seed, d).contains("only DE"));
         let design_de = design_lqr_seed.replace("LQR1", "DE");
         let s = load(&design_de, d).unwrap();
-        assert!(matches!(s.controller, ControllerSpec::Design { method: DesignMethod::De, seed: Some(1), .. }));
+        assert!(matches!(
+            s.controller,
+            ControllerSpec::Design {
+                method: DesignMethod::De,
+                seed: Some(1),
+                ..
+            }
+        ));
         // A renamed copy of the paper model is accepted with a warning.
-        let text = std::fs::read_to_string(d.join("paper-10mph.json")).unwrap().replace("\"paper-10mph\"", "\"other\"");
+        let text = std::fs::read_to_string(d.join("paper-10mph.json"))
+            .unwrap()
+            .replace("\"paper-10mph\"", "\"other\"");
         std::fs::write(d.join("other.json"), text).unwrap();
         let s = load(&VALID.replace("paper-10mph.json", "other.json"), d).unwrap();
         assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);

@@ -47,9 +47,15 @@ pub const SCHEDULE_FORMAT: &str = "heli-gain-schedule/1";
 #[derive(Debug, Error)]
 pub enum ScheduleError {
     #[error("cannot read schedule file {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("schedule file {path} is not valid JSON for a gain schedule: {source}")]
-    Json { path: PathBuf, source: serde_json::Error },
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
     #[error("schedule format {found:?} is not supported (this build reads {SCHEDULE_FORMAT:?})")]
     Format { found: String },
     #[error("field `{field}`: {problem}")]
@@ -59,7 +65,10 @@ pub enum ScheduleError {
 }
 
 fn field_err(field: impl Into<String>, problem: impl Into<String>) -> ScheduleError {
-    ScheduleError::Field { field: field.into(), problem: problem.into() }
+    ScheduleError::Field {
+        field: field.into(),
+        problem: problem.into(),
+    }
 }
 
 /// Gains and trim at one airspeed: the data the control law needs.
@@ -132,7 +141,13 @@ impl GainSchedule {
         points: Vec<SchedulePoint>,
         notes: Option<String>,
     ) -> Result<Self, ScheduleError> {
-        let s = GainSchedule { name, states, inputs, points, notes };
+        let s = GainSchedule {
+            name,
+            states,
+            inputs,
+            points,
+            notes,
+        };
         s.check()?;
         Ok(s)
     }
@@ -141,10 +156,15 @@ impl GainSchedule {
     /// model file exists relative to the file's directory.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ScheduleError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ScheduleError::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ScheduleError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let s = Self::parse(&text).map_err(|e| match e {
-            ScheduleError::Json { source, .. } => ScheduleError::Json { path: path.to_path_buf(), source },
+            ScheduleError::Json { source, .. } => ScheduleError::Json {
+                path: path.to_path_buf(),
+                source,
+            },
             other => other,
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
@@ -159,8 +179,10 @@ impl GainSchedule {
 
     /// Parses and checks schedule JSON (model files are not looked up).
     pub fn parse(text: &str) -> Result<Self, ScheduleError> {
-        let f: ScheduleFile = serde_json::from_str(text)
-            .map_err(|source| ScheduleError::Json { path: PathBuf::from("<string>"), source })?;
+        let f: ScheduleFile = serde_json::from_str(text).map_err(|source| ScheduleError::Json {
+            path: PathBuf::from("<string>"),
+            source,
+        })?;
         if f.format != SCHEDULE_FORMAT {
             return Err(ScheduleError::Format { found: f.format });
         }
@@ -179,7 +201,11 @@ impl GainSchedule {
                         u_trim: vector(&format!("points[{i}].trim.u"), &p.trim.u, m)?,
                     },
                     r_c: p.r_c,
-                    poles: p.poles.iter().map(|[re, im]| Complex64::new(*re, *im)).collect(),
+                    poles: p
+                        .poles
+                        .iter()
+                        .map(|[re, im]| Complex64::new(*re, *im))
+                        .collect(),
                     model: p.model,
                 })
             })
@@ -198,7 +224,10 @@ impl GainSchedule {
         for (field, signals) in [("states", &self.states), ("inputs", &self.inputs)] {
             for (i, s) in signals.iter().enumerate() {
                 if s.unit.parse::<crate::units::PhysUnit>().is_err() {
-                    return Err(field_err(format!("{field}[{i}].unit"), format!("unknown unit {:?}", s.unit)));
+                    return Err(field_err(
+                        format!("{field}[{i}].unit"),
+                        format!("unknown unit {:?}", s.unit),
+                    ));
                 }
             }
         }
@@ -209,7 +238,10 @@ impl GainSchedule {
         for (i, p) in self.points.iter().enumerate() {
             let v = p.speed_mps();
             if !v.is_finite() {
-                return Err(field_err(format!("points[{i}].operating_point.speed"), format!("{v} is not finite")));
+                return Err(field_err(
+                    format!("points[{i}].operating_point.speed"),
+                    format!("{v} is not finite"),
+                ));
             }
             if let Some(prev) = last {
                 if v <= prev {
@@ -222,16 +254,42 @@ impl GainSchedule {
             last = Some(v);
             let g = &p.gains;
             if g.k.shape() != (m, n) || g.x_trim.len() != n || g.u_trim.len() != m {
-                return Err(field_err(format!("points[{i}]"), format!("gain {}×{} / trim {} + {} does not match {m} inputs and {n} states", g.k.nrows(), g.k.ncols(), g.x_trim.len(), g.u_trim.len())));
+                return Err(field_err(
+                    format!("points[{i}]"),
+                    format!(
+                        "gain {}×{} / trim {} + {} does not match {m} inputs and {n} states",
+                        g.k.nrows(),
+                        g.k.ncols(),
+                        g.x_trim.len(),
+                        g.u_trim.len()
+                    ),
+                ));
             }
-            if g.k.iter().chain(g.x_trim.iter()).chain(g.u_trim.iter()).any(|v| !v.is_finite()) {
-                return Err(field_err(format!("points[{i}]"), "gain or trim has a non-finite entry"));
+            if g.k
+                .iter()
+                .chain(g.x_trim.iter())
+                .chain(g.u_trim.iter())
+                .any(|v| !v.is_finite())
+            {
+                return Err(field_err(
+                    format!("points[{i}]"),
+                    "gain or trim has a non-finite entry",
+                ));
             }
             if !(p.r_c.is_finite() && p.r_c >= 0.0) {
-                return Err(field_err(format!("points[{i}].r_c"), format!("{} must be finite and ≥ 0", p.r_c)));
+                return Err(field_err(
+                    format!("points[{i}].r_c"),
+                    format!("{} must be finite and ≥ 0", p.r_c),
+                ));
             }
-            if p.poles.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
-                return Err(field_err(format!("points[{i}].poles"), "has a non-finite pole"));
+            if p.poles
+                .iter()
+                .any(|z| !(z.re.is_finite() && z.im.is_finite()))
+            {
+                return Err(field_err(
+                    format!("points[{i}].poles"),
+                    "has a non-finite pole",
+                ));
             }
             if p.model.trim().is_empty() {
                 return Err(field_err(format!("points[{i}].model"), "is empty"));
@@ -243,7 +301,9 @@ impl GainSchedule {
     /// The schedule as JSON text in this module's format.
     pub fn to_json_string(&self) -> String {
         let rows = |k: &DMatrix<f64>| -> Vec<Vec<f64>> {
-            (0..k.nrows()).map(|i| k.row(i).iter().copied().collect()).collect()
+            (0..k.nrows())
+                .map(|i| k.row(i).iter().copied().collect())
+                .collect()
         };
         let file = ScheduleFile {
             format: SCHEDULE_FORMAT.to_string(),
@@ -301,17 +361,28 @@ impl GainSchedule {
     }
 }
 
-fn matrix(field: &str, rows: &[Vec<f64>], m: usize, n: usize) -> Result<DMatrix<f64>, ScheduleError> {
+fn matrix(
+    field: &str,
+    rows: &[Vec<f64>],
+    m: usize,
+    n: usize,
+) -> Result<DMatrix<f64>, ScheduleError> {
     if rows.len() != m || rows.iter().any(|r| r.len() != n) {
         let shape: Vec<usize> = rows.iter().map(Vec::len).collect();
-        return Err(field_err(field, format!("has row lengths {shape:?}, expected {m} rows of {n} (inputs × states)")));
+        return Err(field_err(
+            field,
+            format!("has row lengths {shape:?}, expected {m} rows of {n} (inputs × states)"),
+        ));
     }
     Ok(DMatrix::from_fn(m, n, |i, j| rows[i][j]))
 }
 
 fn vector(field: &str, v: &[f64], len: usize) -> Result<DVector<f64>, ScheduleError> {
     if v.len() != len {
-        return Err(field_err(field, format!("has {} entries, expected {len}", v.len())));
+        return Err(field_err(
+            field,
+            format!("has {} entries, expected {len}", v.len()),
+        ));
     }
     Ok(DVector::from_column_slice(v))
 }
@@ -323,12 +394,19 @@ mod tests {
     use proptest::prelude::*;
 
     fn sig(name: &str, unit: &str) -> Signal {
-        Signal { name: name.into(), unit: unit.into() }
+        Signal {
+            name: name.into(),
+            unit: unit.into(),
+        }
     }
 
     fn point(speed_mph: f64, scale: f64) -> SchedulePoint {
         SchedulePoint {
-            operating_point: OperatingPoint { speed: speed_mph, unit: SpeedUnit::MilesPerHour, altitude_m: None },
+            operating_point: OperatingPoint {
+                speed: speed_mph,
+                unit: SpeedUnit::MilesPerHour,
+                altitude_m: None,
+            },
             gains: GainPoint {
                 k: DMatrix::from_row_slice(1, 2, &[scale, -2.0 * scale]),
                 x_trim: DVector::from_column_slice(&[speed_mph * 0.44704, scale]),
@@ -341,7 +419,13 @@ mod tests {
     }
 
     fn schedule(points: Vec<SchedulePoint>) -> Result<GainSchedule, ScheduleError> {
-        GainSchedule::new("t".into(), vec![sig("u", "m/s"), sig("q", "rad/s")], vec![sig("d", "rad")], points, None)
+        GainSchedule::new(
+            "t".into(),
+            vec![sig("u", "m/s"), sig("q", "rad/s")],
+            vec![sig("d", "rad")],
+            points,
+            None,
+        )
     }
 
     /// Interpolation of small numbers: a few ulps.
@@ -367,14 +451,22 @@ mod tests {
         assert_eq!(again, s);
         let e = schedule(vec![point(10.0, 1.0), point(4.0, 4.0)]).unwrap_err();
         assert!(e.to_string().contains("increase strictly"), "{e}");
-        let text = s.to_json_string().replace("heli-gain-schedule/1", "heli-gain-schedule/9");
-        assert!(matches!(GainSchedule::parse(&text), Err(ScheduleError::Format { .. })));
+        let text = s
+            .to_json_string()
+            .replace("heli-gain-schedule/1", "heli-gain-schedule/9");
+        assert!(matches!(
+            GainSchedule::parse(&text),
+            Err(ScheduleError::Format { .. })
+        ));
         let mut v: serde_json::Value = serde_json::from_str(&s.to_json_string()).unwrap();
         v["points"][1]["k"] = serde_json::json!([[1.0]]);
         let e = GainSchedule::parse(&v.to_string()).unwrap_err();
         assert!(e.to_string().contains("points[1].k"), "{e}");
         v["points"][1]["bogus"] = serde_json::json!(1);
-        assert!(GainSchedule::parse(&v.to_string()).unwrap_err().to_string().contains("bogus"));
+        assert!(GainSchedule::parse(&v.to_string())
+            .unwrap_err()
+            .to_string()
+            .contains("bogus"));
     }
 
     #[test]
@@ -383,7 +475,10 @@ mod tests {
         let s = schedule(vec![point(4.0, 1.0)]).unwrap();
         let path = dir.path().join("schedule.json");
         std::fs::write(&path, s.to_json_string()).unwrap();
-        assert!(matches!(GainSchedule::load(&path), Err(ScheduleError::MissingModel { index: 0, .. })));
+        assert!(matches!(
+            GainSchedule::load(&path),
+            Err(ScheduleError::MissingModel { index: 0, .. })
+        ));
         std::fs::write(dir.path().join("m.json"), "{}").unwrap();
         assert!(GainSchedule::load(&path).is_ok());
     }
