@@ -640,6 +640,104 @@ fn wind_at(disturbances: &[Disturbance], t_s: f64) -> [f64; 2] {
     })
 }
 
+/// What switches on and off during a run, and the events it raises.
+struct Events {
+    wind: [f64; 2],
+    doublet_on: Vec<bool>,
+    transition_phase: u8,
+    saturated: Vec<bool>,
+    input_offsets: Vec<f64>,
+}
+
+impl Events {
+    fn new(doublets: &[Doublet], inputs: usize, commands: usize) -> Self {
+        Events {
+            wind: [0.0, 0.0],
+            doublet_on: vec![false; doublets.len()],
+            transition_phase: 0,
+            saturated: vec![false; commands],
+            input_offsets: vec![0.0; inputs],
+        }
+    }
+
+    /// Applies the wind due at `t_s`, reports transition phases, and returns
+    /// the doublet offsets per model input.
+    fn before_law(
+        &mut self,
+        t_s: f64,
+        setup: &RunSetup,
+        doublets: &[Doublet],
+        plant: &mut dyn Plant,
+        recorder: &mut dyn Recorder,
+    ) -> Result<&[f64], RunError> {
+        let wind = wind_at(&setup.disturbances, t_s);
+        if wind != self.wind {
+            self.wind = wind;
+            plant.set_wind_body(wind[0], wind[1])?;
+            rec(recorder.event(&RunEvent::WindChanged {
+                t_s,
+                u_mps: wind[0],
+                w_mps: wind[1],
+            }))?;
+        }
+        if let Some(tr) = &setup.transition {
+            let phase = u8::from(t_s >= tr.start_s) + u8::from(t_s >= tr.start_s + tr.duration_s);
+            while self.transition_phase < phase {
+                self.transition_phase += 1;
+                rec(recorder.event(&if self.transition_phase == 1 {
+                    RunEvent::TransitionStarted {
+                        t_s,
+                        to_mps: tr.to.mps(),
+                    }
+                } else {
+                    RunEvent::TransitionEnded { t_s }
+                }))?;
+            }
+        }
+        self.input_offsets.fill(0.0);
+        for (d, on) in doublets.iter().zip(self.doublet_on.iter_mut()) {
+            let v = d.value(t_s);
+            self.input_offsets[d.input] += v;
+            if (v != 0.0) != *on {
+                *on = v != 0.0;
+                let input = d.name.clone();
+                rec(recorder.event(&if *on {
+                    RunEvent::DoubletStarted { t_s, input }
+                } else {
+                    RunEvent::DoubletEnded { t_s, input }
+                }))?;
+            }
+        }
+        Ok(&self.input_offsets)
+    }
+
+    /// Reports saturation starting and ending per command field.
+    fn after_law(
+        &mut self,
+        t_s: f64,
+        saturated: &[bool],
+        command_fields: &[String],
+        recorder: &mut dyn Recorder,
+    ) -> Result<(), RunError> {
+        for ((field, now), before) in command_fields
+            .iter()
+            .zip(saturated)
+            .zip(self.saturated.iter_mut())
+        {
+            if now != before {
+                *before = *now;
+                let field = field.clone();
+                rec(recorder.event(&if *now {
+                    RunEvent::SaturationStarted { t_s, field }
+                } else {
+                    RunEvent::SaturationEnded { t_s, field }
+                }))?;
+            }
+        }
+        Ok(())
+    }
+}
+
 fn rec(r: Result<(), RecorderError>) -> Result<(), RunError> {
     r.map_err(RunError::Recorder)
 }
@@ -757,11 +855,7 @@ pub fn run(
 
     let started = Instant::now();
     let mut state = plant.reset(&offsets)?;
-    let mut wind = [0.0, 0.0];
-    let mut saturated_before = vec![false; command_fields.len()];
-    let mut doublet_on = vec![false; doublets.len()];
-    let mut transition_phase = 0u8;
-    let mut input_offsets = vec![0.0; inputs.len()];
+    let mut events = Events::new(&doublets, inputs.len(), command_fields.len());
     let mut stop = StopReason::Completed;
     let mut k = 0u64;
     loop {
@@ -771,112 +865,50 @@ pub fn run(
             stop = reason;
         }
         let reference_speed_mps = reference_speed(t_s);
-        if stop.diverged() || k == setup.frames {
-            if !stop.diverged() {
-                metrics.push_errors(t_s, law.deviation(&state, reference_speed_mps).as_slice());
-            }
-            let predicted = predictor.as_mut().map(|p| {
-                p.compare(&state);
-                p.predicted()
-            });
-            rec(recorder.frame(&FrameRecord {
-                k,
-                t_s,
-                state: &state,
-                measured: &state,
-                commands: &[],
-                saturated: &[],
-                reference_speed_mps,
-                gain_speed_mps: airspeed.unwrap_or(f64::NAN),
-                wind_body_mps: wind,
-                predicted: predicted.as_deref().unwrap_or(&[]),
-            }))?;
-            rec(recorder.event(&RunEvent::Stopped {
-                t_s,
-                reason: stop.clone(),
-            }))?;
-            break;
-        }
-        metrics.push_errors(t_s, law.deviation(&state, reference_speed_mps).as_slice());
-
-        let new_wind = wind_at(&setup.disturbances, t_s);
-        if new_wind != wind {
-            wind = new_wind;
-            plant.set_wind_body(wind[0], wind[1])?;
-            rec(recorder.event(&RunEvent::WindChanged {
-                t_s,
-                u_mps: wind[0],
-                w_mps: wind[1],
-            }))?;
-        }
-        if let Some(tr) = &setup.transition {
-            let phase = u8::from(t_s >= tr.start_s) + u8::from(t_s >= tr.start_s + tr.duration_s);
-            while transition_phase < phase {
-                transition_phase += 1;
-                let e = if transition_phase == 1 {
-                    RunEvent::TransitionStarted {
-                        t_s,
-                        to_mps: tr.to.mps(),
-                    }
-                } else {
-                    RunEvent::TransitionEnded { t_s }
-                };
-                rec(recorder.event(&e))?;
-            }
-        }
-        input_offsets.fill(0.0);
-        for (d, on) in doublets.iter().zip(doublet_on.iter_mut()) {
-            let v = d.value(t_s);
-            input_offsets[d.input] += v;
-            if (v != 0.0) != *on {
-                *on = v != 0.0;
-                let input = d.name.clone();
-                rec(recorder.event(&if *on {
-                    RunEvent::DoubletStarted { t_s, input }
-                } else {
-                    RunEvent::DoubletEnded { t_s, input }
-                }))?;
-            }
-        }
-
-        let mut measured = state.clone();
-        if let Some(n) = noise.as_mut() {
-            n.apply(&mut measured);
-        }
-        let out = law.compute(&measured, reference_speed_mps, &input_offsets);
-        metrics.push_saturation(&out.saturated);
-        for ((field, now), before) in command_fields
-            .iter()
-            .zip(&out.saturated)
-            .zip(saturated_before.iter_mut())
-        {
-            if now != before {
-                *before = *now;
-                let field = field.clone();
-                rec(recorder.event(&if *now {
-                    RunEvent::SaturationStarted { t_s, field }
-                } else {
-                    RunEvent::SaturationEnded { t_s, field }
-                }))?;
-            }
+        if !stop.diverged() {
+            metrics.push_errors(t_s, law.deviation(&state, reference_speed_mps).as_slice());
         }
         let predicted = predictor.as_mut().map(|p| {
             p.compare(&state);
             p.predicted()
         });
+        // The last record (completed or diverged) carries the final state
+        // and no commands.
+        let last = stop.diverged() || k == setup.frames;
+        let (measured, out) = if last {
+            (state.clone(), None)
+        } else {
+            let input_offsets = events.before_law(t_s, setup, &doublets, plant, recorder)?;
+            let mut measured = state.clone();
+            if let Some(n) = noise.as_mut() {
+                n.apply(&mut measured);
+            }
+            let out = law.compute(&measured, reference_speed_mps, input_offsets);
+            metrics.push_saturation(&out.saturated);
+            events.after_law(t_s, &out.saturated, &command_fields, recorder)?;
+            (measured, Some(out))
+        };
         rec(recorder.frame(&FrameRecord {
             k,
             t_s,
             state: &state,
             measured: &measured,
-            commands: &out.commands,
-            saturated: &out.saturated,
+            commands: out.as_ref().map_or(&[][..], |o| &o.commands),
+            saturated: out.as_ref().map_or(&[][..], |o| &o.saturated),
             reference_speed_mps,
-            gain_speed_mps: out.gain_speed_mps,
-            wind_body_mps: wind,
+            gain_speed_mps: out
+                .as_ref()
+                .map_or(airspeed.unwrap_or(f64::NAN), |o| o.gain_speed_mps),
+            wind_body_mps: events.wind,
             predicted: predicted.as_deref().unwrap_or(&[]),
         }))?;
-
+        let Some(out) = out else {
+            rec(recorder.event(&RunEvent::Stopped {
+                t_s,
+                reason: stop.clone(),
+            }))?;
+            break;
+        };
         state = match plant.step(k, &out.commands) {
             Ok(s) => s,
             // A linear plant refuses to return a non-finite state; that is
@@ -887,7 +919,7 @@ pub fn run(
             Err(e) => return Err(e.into()),
         };
         if let Some(p) = predictor.as_mut() {
-            p.step(&out.commands, wind)?;
+            p.step(&out.commands, events.wind)?;
         }
         k += 1;
     }
