@@ -932,3 +932,206 @@ pub fn run(
         prediction_error: predictor.map(|p| p.errors()).unwrap_or_default(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::law::LawSpec;
+    use crate::sim::scenario::PaperGains;
+    use crate::sim::schedule::GainPoint;
+
+    fn paper_model() -> LinearModel {
+        LinearModel::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/aircraft/xcell60/linear/paper-10mph.json"
+        ))
+        .unwrap()
+    }
+
+    /// Records the true state of every frame.
+    #[derive(Default)]
+    struct States(Vec<Vec<f64>>);
+
+    impl Recorder for States {
+        fn start(&mut self, _: &RunLayout) -> Result<(), RecorderError> {
+            Ok(())
+        }
+        fn frame(&mut self, f: &FrameRecord<'_>) -> Result<(), RecorderError> {
+            self.0.push(f.state.to_vec());
+            Ok(())
+        }
+        fn event(&mut self, _: &RunEvent) -> Result<(), RecorderError> {
+            Ok(())
+        }
+    }
+
+    fn setup(frames: u64, offsets: &[(&str, &str)]) -> RunSetup {
+        RunSetup {
+            dt_s: 0.001,
+            frames,
+            trim_speed_mps: 4.4704,
+            offsets: offsets
+                .iter()
+                .map(|(n, q)| (n.to_string(), Quantity::parse(q).unwrap()))
+                .collect(),
+            disturbances: vec![],
+            noise: None,
+            transition: None,
+            limits: DivergenceLimits {
+                max_attitude_rad: 1.0,
+                max_speed_mps: 40.0,
+            },
+            prediction: None,
+        }
+    }
+
+    fn law_for(model: &LinearModel, plant: &LinearPlantSim, k: DMatrix<f64>) -> ControlLaw {
+        let spec = LawSpec {
+            states: model.states.clone(),
+            inputs: model.inputs.clone(),
+            controller: crate::sim::law::Controller::Fixed(GainPoint {
+                k,
+                x_trim: DVector::zeros(model.n()),
+                u_trim: DVector::zeros(model.m()),
+            }),
+            held: vec![],
+            stabilizer: None,
+            limits: vec![],
+        };
+        ControlLaw::new(spec, plant.state_fields(), plant.command_fields()).unwrap()
+    }
+
+    #[test]
+    fn closed_loop_matches_scipy_discrete_closed_loop() {
+        // scipy 1.17.1: Ad, Bd = cont2discrete((A, B, eye(5), zeros((5, 2))),
+        // 0.001, method='zoh')[:2]; matrix_power(Ad - Bd @ K_DEFC, 100) @ x0
+        // with x0 = [5, 5] mph in m/s and zeros (Table IV).
+        let x100 = [
+            0.5222313421285387,
+            -0.47772448453191374,
+            0.7631297726612302,
+            0.02125480264974617,
+            0.016236061833756626,
+        ];
+        let model = paper_model();
+        let mut plant = LinearPlantSim::new(&model, 0.001, 0).unwrap();
+        let law = law_for(&model, &plant, PaperGains::Defc.k());
+        let mut rec = States::default();
+        let r = run(
+            &mut plant,
+            &law,
+            &setup(100, &[("u", "5 mph"), ("w", "5 mph")]),
+            &mut rec,
+        )
+        .unwrap();
+        assert_eq!(r.stop, StopReason::Completed);
+        assert_eq!(rec.0.len(), 101);
+        // 100 products of a matrix with entries ≤ ~1: rounding only.
+        for (got, want) in rec.0[100].iter().zip(x100) {
+            assert!((got - want).abs() < 1e-10, "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn linear_plant_names_fields_and_adds_the_trim() {
+        let mut model = paper_model();
+        model.trim = Some(crate::model::Trim {
+            x: vec![4.0, 0.5, 0.0, 0.1, 0.0],
+            u: vec![0.2, -0.1],
+        });
+        let mut plant = LinearPlantSim::new(&model, 0.01, 0).unwrap();
+        assert_eq!(
+            plant.state_fields(),
+            ["u_mps", "w_mps", "q_radps", "theta_rad", "a1_rad"]
+        );
+        assert_eq!(plant.command_fields(), ["delta_coll_rad", "delta_lon_rad"]);
+        let x = plant.reset(&[1.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
+        assert_eq!(x, vec![5.0, 0.5, 0.0, 0.1, 0.0]);
+        // At trim with trim commands the plant stays put.
+        plant.reset(&[0.0; 5]).unwrap();
+        let x = plant.step(0, &[0.2, -0.1]).unwrap();
+        assert!(x
+            .iter()
+            .zip([4.0, 0.5, 0.0, 0.1, 0.0])
+            .all(|(a, b)| (a - b).abs() < 1e-15));
+        assert!(matches!(
+            plant.reset(&[0.0; 4]),
+            Err(PlantError::Shape { .. })
+        ));
+        assert!(matches!(
+            plant.step(0, &[0.0]),
+            Err(PlantError::Shape { .. })
+        ));
+    }
+
+    #[test]
+    fn wind_acts_on_the_air_relative_velocity() {
+        // x' = A (x − W) with W = (u_g, 0, …) constant: z = x − W obeys
+        // z' = A z, so from x0 = 0 one frame gives x = (I − e^{A dt}) W.
+        let model = paper_model();
+        let dt = 0.01;
+        let mut plant = LinearPlantSim::new(&model, dt, 0).unwrap();
+        plant.reset(&[0.0; 5]).unwrap();
+        plant.set_wind_body(-2.0, 0.0).unwrap();
+        let x = plant.step(0, &[0.0, 0.0]).unwrap();
+        let (ad, _) = crate::sim::linear::zoh(&model.a, &model.b, dt).unwrap();
+        let w = DVector::from_column_slice(&[-2.0, 0.0, 0.0, 0.0, 0.0]);
+        let expect = (DMatrix::identity(5, 5) - ad) * w;
+        for (got, want) in x.iter().zip(expect.iter()) {
+            // Two exponentials of the same matrix: rounding only.
+            assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn gusts_add_up_and_end_after_their_duration() {
+        let d = vec![
+            Disturbance::Gust {
+                at_s: 1.0,
+                duration_s: Some(1.0),
+                u_mps: 1.0,
+                w_mps: 0.0,
+            },
+            Disturbance::Gust {
+                at_s: 1.5,
+                duration_s: None,
+                u_mps: 0.5,
+                w_mps: -1.0,
+            },
+        ];
+        assert_eq!(wind_at(&d, 0.5), [0.0, 0.0]);
+        assert_eq!(wind_at(&d, 1.0), [1.0, 0.0]);
+        assert_eq!(wind_at(&d, 1.7), [1.5, -1.0]);
+        assert_eq!(wind_at(&d, 2.0), [0.5, -1.0]);
+    }
+
+    #[test]
+    fn non_finite_states_stop_the_run_instead_of_failing_it() {
+        // A huge positive-feedback gain overflows the linear plant within a
+        // few frames; with generous limits the stop is by non-finite state.
+        let model = paper_model();
+        let mut plant = LinearPlantSim::new(&model, 0.001, 0).unwrap();
+        let law = law_for(&model, &plant, DMatrix::from_element(2, 5, -1e150));
+        let mut s = setup(1000, &[("u", "1 m/s")]);
+        s.limits = DivergenceLimits {
+            max_attitude_rad: f64::INFINITY,
+            max_speed_mps: f64::INFINITY,
+        };
+        let r = run(&mut plant, &law, &s, &mut NullRecorder).unwrap();
+        assert!(
+            matches!(r.stop, StopReason::NonFinite { .. }),
+            "{:?}",
+            r.stop
+        );
+        assert!(r.frames < 10, "{}", r.frames);
+        // Offsets on unknown states are an input error, not a silent zero.
+        let e = run(
+            &mut plant,
+            &law,
+            &setup(10, &[("v", "1 m/s")]),
+            &mut NullRecorder,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("`v`"), "{e}");
+    }
+}
