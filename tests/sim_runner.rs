@@ -3,7 +3,7 @@
 //! a schedule transition.
 
 use heli::model::LinearModel;
-use heli::sim::law::{ActuatorLimit, ControlLaw, Controller, LawSpec};
+use heli::sim::law::{ControlLaw, Controller, LawSpec};
 use heli::sim::runner::{
     run, FrameRecord, LinearPlantSim, NullRecorder, Plant, Recorder, RecorderError, RunEvent,
     RunLayout, RunSetup, RunSummary, StopReason,
@@ -251,7 +251,7 @@ fn doublets_and_saturation_are_events() {
     let limits = s
         .actuator_limits
         .iter()
-        .map(|l| ActuatorLimit::parse(&l.name, &l.lo, &l.hi, plant.command_fields()).unwrap())
+        .map(|l| l.bind(plant.command_fields()).unwrap())
         .collect();
     let law = ControlLaw::new(
         LawSpec {

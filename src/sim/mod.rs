@@ -9,6 +9,21 @@
 //! - [`scenario`] — the scenario TOML format and its checks.
 //! - [`metrics`]  — settling time, overshoot, peaks, saturation time.
 //! - [`runner`]   — the Plant and Recorder traits, the linear plant, the closed-loop run.
+//!
+//! # Flying a scenario
+//!
+//! 1. [`scenario::Scenario::load`] checks everything that can be checked
+//!    without the design module (files, units, kinds, combinations).
+//! 2. The controller: [`scenario::Scenario::builtin_controller`] for the
+//!    `paper` and `schedule` kinds; `heli::design` resolves `design` and
+//!    `gains` into the same signals + [`law::Controller`].
+//! 3. The plant: [`runner::LinearPlantSim`] for `linear`, the JSBSim link
+//!    adapted to [`runner::Plant`] for `jsbsim`.
+//! 4. [`law::ControlLaw::new`] binds a [`law::LawSpec`] (controller, held
+//!    lateral commands, optional stabilizer, limits from
+//!    [`scenario::ActuatorLimitText::bind`]) to the plant's fields.
+//! 5. [`runner::run`] with [`runner::RunSetup::from_scenario`] and a
+//!    [`runner::Recorder`] (the MCAP writer, or [`runner::NullRecorder`]).
 
 pub mod fields;
 pub mod law;

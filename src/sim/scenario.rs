@@ -88,7 +88,7 @@
 //! - A gust on a `linear` plant needs velocity states `u` and `w`.
 
 use crate::model::{LinearModel, ModelError, Signal};
-use crate::sim::law::Controller;
+use crate::sim::law::{ActuatorLimit, Controller, LawError};
 use crate::sim::quantity::{Dimension, Quantity, QuantityError};
 use crate::sim::schedule::{GainPoint, GainSchedule, ScheduleError};
 use crate::units::{PhysUnit, Speed, UnitError};
@@ -306,6 +306,13 @@ pub struct ActuatorLimitText {
     pub name: String,
     pub lo: String,
     pub hi: String,
+}
+
+impl ActuatorLimitText {
+    /// The limit bound to the plant's command field for this actuator.
+    pub fn bind(&self, command_fields: &[String]) -> Result<ActuatorLimit, LawError> {
+        ActuatorLimit::parse(&self.name, &self.lo, &self.hi, command_fields)
+    }
 }
 
 /// A checked scenario.
