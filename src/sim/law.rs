@@ -88,7 +88,7 @@ impl Controller {
     fn shape(&self) -> (usize, usize) {
         match self {
             Controller::Fixed(g) => g.k.shape(),
-            Controller::Schedule(s) => (s.inputs.len(), s.states.len()),
+            Controller::Schedule(s) => (s.inputs().len(), s.states().len()),
         }
     }
 }

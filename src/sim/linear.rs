@@ -468,9 +468,27 @@ mod tests {
         assert!(failed, "e^500 per step must overflow within 10 steps");
     }
 
+    #[test]
+    fn lsim_of_a_double_integrator_under_unit_input_is_t_squared_over_two() {
+        // x'' = 1 from rest: x(t) = t²/2, x'(t) = t, exactly, under a ZOH.
+        let dt = 0.125;
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+        let u = vec![DVector::from_element(1, 1.0); 8];
+        let xs = lsim(&a, &b, dt, DVector::zeros(2), &u).unwrap();
+        assert_eq!(xs.len(), 9);
+        for (k, x) in xs.iter().enumerate() {
+            let t = k as f64 * dt;
+            assert!(
+                (x[0] - t * t / 2.0).abs() < TOL && (x[1] - t).abs() < TOL,
+                "{k}: {x}"
+            );
+        }
+    }
+
     proptest! {
         /// Semigroup identity: two ZOH steps of dt equal one of 2 dt, for
-        /// random 3×3 systems; and lsim with zero input equals Ad^k x0.
+        /// random 3×3 systems.
         #[test]
         fn two_half_steps_equal_one_full_step(
             entries in proptest::collection::vec(-3.0f64..3.0, 9),

@@ -854,7 +854,20 @@ pub fn run(
     }))?;
 
     let started = Instant::now();
-    let mut state = plant.reset(&offsets)?;
+    let n_fields = state_fields.len();
+    // The plant is outside input (a host process): check what it returns.
+    let checked = |state: Vec<f64>| {
+        if state.len() == n_fields {
+            Ok(state)
+        } else {
+            Err(PlantError::Shape {
+                what: "state values",
+                found: state.len(),
+                expected: n_fields,
+            })
+        }
+    };
+    let mut state = checked(plant.reset(&offsets)?)?;
     let mut events = Events::new(&doublets, inputs.len(), command_fields.len());
     let mut stop = StopReason::Completed;
     let mut k = 0u64;
@@ -910,7 +923,7 @@ pub fn run(
             break;
         };
         state = match plant.step(k, &out.commands) {
-            Ok(s) => s,
+            Ok(s) => checked(s)?,
             // A linear plant refuses to return a non-finite state; that is
             // divergence, not a failure of the run.
             Err(PlantError::Linear(LinearError::NonFiniteState { .. })) => {

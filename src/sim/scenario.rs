@@ -580,7 +580,7 @@ impl Scenario {
         match (&self.controller, &self.plant) {
             (ControllerSpec::Design { model, .. }, _) => Some((&model.states, &model.inputs)),
             (ControllerSpec::Schedule { schedule, .. }, _) => {
-                Some((&schedule.states, &schedule.inputs))
+                Some((schedule.states(), schedule.inputs()))
             }
             (_, PlantSpec::Linear { model, .. }) => Some((&model.states, &model.inputs)),
             (ControllerSpec::Gains { .. } | ControllerSpec::Paper(_), PlantSpec::Jsbsim { .. }) => {
@@ -613,8 +613,8 @@ impl Scenario {
                 })
             }
             (ControllerSpec::Schedule { schedule, .. }, _) => Some(BuiltinController {
-                states: schedule.states.clone(),
-                inputs: schedule.inputs.clone(),
+                states: schedule.states().to_vec(),
+                inputs: schedule.inputs().to_vec(),
                 controller: Controller::Schedule(schedule.clone()),
             }),
             _ => None,

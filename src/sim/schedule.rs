@@ -98,14 +98,15 @@ impl SchedulePoint {
 }
 
 /// A checked gain schedule: points strictly increasing in speed, every
-/// matrix of the shape `states`/`inputs` say.
+/// matrix of the shape `states`/`inputs` say. Built only through
+/// [`GainSchedule::new`] or a loader, so the checks always hold.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GainSchedule {
-    pub name: String,
-    pub states: Vec<Signal>,
-    pub inputs: Vec<Signal>,
-    pub points: Vec<SchedulePoint>,
-    pub notes: Option<String>,
+    name: String,
+    states: Vec<Signal>,
+    inputs: Vec<Signal>,
+    points: Vec<SchedulePoint>,
+    notes: Option<String>,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -150,6 +151,29 @@ impl GainSchedule {
         };
         s.check()?;
         Ok(s)
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The columns of every gain.
+    pub fn states(&self) -> &[Signal] {
+        &self.states
+    }
+
+    /// The rows of every gain.
+    pub fn inputs(&self) -> &[Signal] {
+        &self.inputs
+    }
+
+    /// The design points, strictly increasing in speed (never empty).
+    pub fn points(&self) -> &[SchedulePoint] {
+        &self.points
+    }
+
+    pub fn notes(&self) -> Option<&str> {
+        self.notes.as_deref()
     }
 
     /// Reads a schedule file and checks it, including that every point's
@@ -438,10 +462,10 @@ mod tests {
         let mid = s.at(7.0 * 0.44704);
         assert!((mid.k[(0, 0)] - 2.0).abs() < TOL && (mid.k[(0, 1)] + 4.0).abs() < TOL);
         assert!((mid.u_trim[0] - 0.2).abs() < TOL);
-        assert_eq!(s.at(0.0), s.points[0].gains);
-        assert_eq!(s.at(100.0), s.points[2].gains);
-        assert_eq!(s.at(f64::NAN), s.points[0].gains);
-        assert_eq!(s.at(10.0 * 0.44704), s.points[1].gains);
+        assert_eq!(s.at(0.0), s.points()[0].gains);
+        assert_eq!(s.at(100.0), s.points()[2].gains);
+        assert_eq!(s.at(f64::NAN), s.points()[0].gains);
+        assert_eq!(s.at(10.0 * 0.44704), s.points()[1].gains);
     }
 
     #[test]
@@ -502,7 +526,7 @@ mod tests {
             }
             let s = schedule(pts).unwrap();
             // Largest entry change per m/s over all segments.
-            let slope = s.points.windows(2).map(|w| {
+            let slope = s.points().windows(2).map(|w| {
                 let dv = w[1].speed_mps() - w[0].speed_mps();
                 let dk = (&w[1].gains.k - &w[0].gains.k).abs().max();
                 let dx = (&w[1].gains.x_trim - &w[0].gains.x_trim).abs().max();
@@ -516,7 +540,7 @@ mod tests {
                 .max((&a.u_trim - &b.u_trim).abs().max());
             prop_assert!(jump <= slope * h + 1e-12, "jump {jump} > {slope} * {h}");
             // At every point, both one-sided limits equal the point's values.
-            for p in &s.points {
+            for p in s.points() {
                 let left = s.at(p.speed_mps() - 1e-10);
                 let right = s.at(p.speed_mps() + 1e-10);
                 prop_assert!((&left.k - &p.gains.k).abs().max() <= slope * 1e-10 + 1e-12);
