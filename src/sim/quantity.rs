@@ -21,7 +21,7 @@ pub enum QuantityError {
     MissingUnit(String),
     #[error("{text:?}: {source}")]
     Unit { text: String, source: UnitError },
-    #[error("{text:?} is a {found}, expected a {expected} (unit {target})")]
+    #[error("{text:?} measures {found}, expected {expected} (unit {target})")]
     WrongDimension {
         text: String,
         found: Dimension,

@@ -102,6 +102,10 @@ use thiserror::Error;
 /// Anything beyond is a typo, and would look like a hang.
 pub const MAX_FRAMES: f64 = 3.6e7;
 
+/// Longest input delay a scenario may ask for, in frames: a second at
+/// 1 kHz. JSBSim's lag is one frame; the delay line is allocated up front.
+pub const MAX_DELAY_FRAMES: usize = 1000;
+
 /// Default attitude limit for divergence: far beyond cruise attitudes,
 /// well short of the linear models' validity ending in a flip.
 pub const DEFAULT_MAX_ATTITUDE: &str = "60 deg";
@@ -369,16 +373,24 @@ struct RawScenario {
     limits: Option<RawLimits>,
 }
 
+// Tables with a `kind` are flat structs rather than tagged enums: serde
+// buffers a tagged enum's content and then loses the line and the field of
+// a bad value; here the kind's own fields are checked by `KindFields`.
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum PlantKind {
+    Jsbsim,
+    Linear,
+}
+
 #[derive(Debug, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
-enum RawPlant {
-    Jsbsim {
-        aircraft: String,
-    },
-    Linear {
-        model: String,
-        input_delay_frames: Option<usize>,
-    },
+#[serde(deny_unknown_fields)]
+struct RawPlant {
+    kind: PlantKind,
+    aircraft: Option<String>,
+    model: Option<String>,
+    input_delay_frames: Option<usize>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -387,23 +399,24 @@ struct RawTrim {
     speed: String,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum ControllerKind {
+    Gains,
+    Design,
+    Schedule,
+    Paper,
+}
+
 #[derive(Debug, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
-enum RawController {
-    Gains {
-        file: String,
-    },
-    Design {
-        method: DesignMethod,
-        model: String,
-        seed: Option<u64>,
-    },
-    Schedule {
-        file: String,
-    },
-    Paper {
-        name: PaperGains,
-    },
+#[serde(deny_unknown_fields)]
+struct RawController {
+    kind: ControllerKind,
+    file: Option<String>,
+    method: Option<DesignMethod>,
+    model: Option<String>,
+    seed: Option<u64>,
+    name: Option<PaperGains>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -414,21 +427,25 @@ struct RawRun {
     prediction_delay_frames: Option<usize>,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum DisturbanceKind {
+    Gust,
+    Doublet,
+}
+
 #[derive(Debug, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
-enum RawDisturbance {
-    Gust {
-        at_s: f64,
-        u: Option<String>,
-        w: Option<String>,
-        duration_s: Option<f64>,
-    },
-    Doublet {
-        input: String,
-        amplitude: String,
-        start_s: f64,
-        half_period_s: f64,
-    },
+#[serde(deny_unknown_fields)]
+struct RawDisturbance {
+    kind: DisturbanceKind,
+    at_s: Option<f64>,
+    u: Option<String>,
+    w: Option<String>,
+    duration_s: Option<f64>,
+    input: Option<String>,
+    amplitude: Option<String>,
+    start_s: Option<f64>,
+    half_period_s: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -542,6 +559,58 @@ impl Ctx<'_> {
     }
 }
 
+/// The optional fields of a table with a `kind`: each kind takes some of
+/// them; one given for another kind is an error, as is a missing one the
+/// kind needs.
+struct KindFields<'a> {
+    cx: &'a Ctx<'a>,
+    table: String,
+    kind: String,
+    /// Every optional field of the table and whether the file gives it.
+    given: Vec<(&'static str, bool)>,
+}
+
+impl<'a> KindFields<'a> {
+    fn new(
+        cx: &'a Ctx<'a>,
+        table: impl Into<String>,
+        kind: impl std::fmt::Debug,
+        given: Vec<(&'static str, bool)>,
+    ) -> Self {
+        let kind = format!("{kind:?}").to_lowercase();
+        KindFields {
+            cx,
+            table: table.into(),
+            kind,
+            given,
+        }
+    }
+
+    /// Refuses any given field outside `allowed`.
+    fn allow(&self, allowed: &[&str]) -> Result<(), ScenarioError> {
+        match self
+            .given
+            .iter()
+            .find(|(name, is_given)| *is_given && !allowed.contains(name))
+        {
+            Some((name, _)) => Err(self.cx.field(
+                format!("{}.{name}", self.table),
+                format!("does not apply to kind = {:?}", self.kind),
+            )),
+            None => Ok(()),
+        }
+    }
+
+    fn need<T>(&self, name: &str, v: Option<T>) -> Result<T, ScenarioError> {
+        v.ok_or_else(|| {
+            self.cx.field(
+                format!("{}.{name}", self.table),
+                format!("is required for kind = {:?}", self.kind),
+            )
+        })
+    }
+}
+
 impl Scenario {
     /// Reads and checks a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
@@ -627,8 +696,17 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         return Err(cx.field("name", "is empty"));
     }
     let mut warnings = vec![];
-    let plant = match raw.plant {
-        RawPlant::Jsbsim { aircraft } => {
+    let p = raw.plant;
+    let given = vec![
+        ("aircraft", p.aircraft.is_some()),
+        ("model", p.model.is_some()),
+        ("input_delay_frames", p.input_delay_frames.is_some()),
+    ];
+    let f = KindFields::new(cx, "plant", p.kind, given);
+    let plant = match p.kind {
+        PlantKind::Jsbsim => {
+            f.allow(&["aircraft"])?;
+            let aircraft = f.need("aircraft", p.aircraft)?;
             let valid = !aircraft.is_empty()
                 && aircraft
                     .chars()
@@ -641,15 +719,14 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
             }
             PlantSpec::Jsbsim { aircraft }
         }
-        RawPlant::Linear {
-            model,
-            input_delay_frames,
-        } => {
-            let (model_path, model) = cx.model("plant.model", &model)?;
+        PlantKind::Linear => {
+            f.allow(&["model", "input_delay_frames"])?;
+            let (model_path, model) = cx.model("plant.model", &f.need("model", p.model)?)?;
+            let delay = delay_frames(cx, "plant.input_delay_frames", p.input_delay_frames)?;
             PlantSpec::Linear {
                 model_path,
                 model,
-                input_delay_frames: input_delay_frames.unwrap_or(0),
+                input_delay_frames: delay.unwrap_or(0),
             }
         }
     };
@@ -657,17 +734,27 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
     if trim_speed.value < 0.0 {
         return Err(cx.field("trim.speed", format!("{trim_speed} is negative")));
     }
-    let controller = match raw.controller {
-        RawController::Gains { file } => ControllerSpec::Gains {
-            file: cx.file("controller.file", &file)?,
-        },
-        RawController::Design {
-            method,
-            model,
-            seed,
-        } => {
-            let (model_path, model) = cx.model("controller.model", &model)?;
-            match (method, seed) {
+    let c = raw.controller;
+    let given = vec![
+        ("file", c.file.is_some()),
+        ("method", c.method.is_some()),
+        ("model", c.model.is_some()),
+        ("seed", c.seed.is_some()),
+        ("name", c.name.is_some()),
+    ];
+    let f = KindFields::new(cx, "controller", c.kind, given);
+    let controller = match c.kind {
+        ControllerKind::Gains => {
+            f.allow(&["file"])?;
+            ControllerSpec::Gains {
+                file: cx.file("controller.file", &f.need("file", c.file)?)?,
+            }
+        }
+        ControllerKind::Design => {
+            f.allow(&["method", "model", "seed"])?;
+            let method = f.need("method", c.method)?;
+            let (model_path, model) = cx.model("controller.model", &f.need("model", c.model)?)?;
+            match (method, c.seed) {
                 (DesignMethod::De, None) => {
                     return Err(cx.field(
                         "controller.seed",
@@ -686,11 +773,12 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
                 method,
                 model_path,
                 model,
-                seed,
+                seed: c.seed,
             }
         }
-        RawController::Schedule { file } => {
-            let file = cx.file("controller.file", &file)?;
+        ControllerKind::Schedule => {
+            f.allow(&["file"])?;
+            let file = cx.file("controller.file", &f.need("file", c.file)?)?;
             let schedule = GainSchedule::load(&file).map_err(|source| ScenarioError::Schedule {
                 path: cx.path.to_path_buf(),
                 field: "controller.file".into(),
@@ -698,7 +786,10 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
             })?;
             ControllerSpec::Schedule { file, schedule }
         }
-        RawController::Paper { name } => ControllerSpec::Paper(name),
+        ControllerKind::Paper => {
+            f.allow(&["name"])?;
+            ControllerSpec::Paper(f.need("name", c.name)?)
+        }
     };
 
     // Run length.
@@ -719,12 +810,19 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
             format!("{duration_s} s at {rate_hz} Hz is less than one frame"),
         ));
     }
-    let prediction_delay_frames = raw.run.prediction_delay_frames.unwrap_or(match &plant {
-        PlantSpec::Jsbsim { .. } => 1,
-        PlantSpec::Linear {
-            input_delay_frames, ..
-        } => *input_delay_frames,
-    });
+    let prediction_delay_frames = match delay_frames(
+        cx,
+        "run.prediction_delay_frames",
+        raw.run.prediction_delay_frames,
+    )? {
+        Some(d) => d,
+        None => match &plant {
+            PlantSpec::Jsbsim { .. } => 1,
+            PlantSpec::Linear {
+                input_delay_frames, ..
+            } => *input_delay_frames,
+        },
+    };
 
     let initial = raw
         .initial
@@ -860,6 +958,15 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
     })
 }
 
+fn delay_frames(cx: &Ctx, field: &str, d: Option<usize>) -> Result<Option<usize>, ScenarioError> {
+    match d {
+        Some(d) if d > MAX_DELAY_FRAMES => {
+            Err(cx.field(field, format!("{d} frames is more than {MAX_DELAY_FRAMES}")))
+        }
+        other => Ok(other),
+    }
+}
+
 fn positive_limit(cx: &Ctx, field: &str, text: &str, unit: PhysUnit) -> Result<f64, ScenarioError> {
     let v = cx.quantity_in(field, text, unit)?;
     if v > 0.0 {
@@ -871,14 +978,21 @@ fn positive_limit(cx: &Ctx, field: &str, text: &str, unit: PhysUnit) -> Result<f
 
 fn check_disturbance(i: usize, d: RawDisturbance, cx: &Ctx) -> Result<Disturbance, ScenarioError> {
     let at = |name: &str| format!("disturbance[{i}].{name}");
-    Ok(match d {
-        RawDisturbance::Gust {
-            at_s,
-            u,
-            w,
-            duration_s,
-        } => {
-            if u.is_none() && w.is_none() {
+    let given = vec![
+        ("at_s", d.at_s.is_some()),
+        ("u", d.u.is_some()),
+        ("w", d.w.is_some()),
+        ("duration_s", d.duration_s.is_some()),
+        ("input", d.input.is_some()),
+        ("amplitude", d.amplitude.is_some()),
+        ("start_s", d.start_s.is_some()),
+        ("half_period_s", d.half_period_s.is_some()),
+    ];
+    let f = KindFields::new(cx, format!("disturbance[{i}]"), d.kind, given);
+    Ok(match d.kind {
+        DisturbanceKind::Gust => {
+            f.allow(&["at_s", "u", "w", "duration_s"])?;
+            if d.u.is_none() && d.w.is_none() {
                 return Err(cx.field(format!("disturbance[{i}]"), "a gust needs u or w (or both)"));
             }
             let wind = |name: &str, v: &Option<String>| match v {
@@ -886,25 +1000,28 @@ fn check_disturbance(i: usize, d: RawDisturbance, cx: &Ctx) -> Result<Disturbanc
                 None => Ok(0.0),
             };
             Disturbance::Gust {
-                at_s: cx.time(&at("at_s"), at_s, false)?,
-                duration_s: duration_s
-                    .map(|d| cx.time(&at("duration_s"), d, true))
+                at_s: cx.time(&at("at_s"), f.need("at_s", d.at_s)?, false)?,
+                duration_s: d
+                    .duration_s
+                    .map(|t| cx.time(&at("duration_s"), t, true))
                     .transpose()?,
-                u_mps: wind("u", &u)?,
-                w_mps: wind("w", &w)?,
+                u_mps: wind("u", &d.u)?,
+                w_mps: wind("w", &d.w)?,
             }
         }
-        RawDisturbance::Doublet {
-            input,
-            amplitude,
-            start_s,
-            half_period_s,
-        } => Disturbance::Doublet {
-            amplitude: cx.quantity(&at("amplitude"), &amplitude)?,
-            input,
-            start_s: cx.time(&at("start_s"), start_s, false)?,
-            half_period_s: cx.time(&at("half_period_s"), half_period_s, true)?,
-        },
+        DisturbanceKind::Doublet => {
+            f.allow(&["input", "amplitude", "start_s", "half_period_s"])?;
+            Disturbance::Doublet {
+                amplitude: cx.quantity(&at("amplitude"), &f.need("amplitude", d.amplitude)?)?,
+                input: f.need("input", d.input)?,
+                start_s: cx.time(&at("start_s"), f.need("start_s", d.start_s)?, false)?,
+                half_period_s: cx.time(
+                    &at("half_period_s"),
+                    f.need("half_period_s", d.half_period_s)?,
+                    true,
+                )?,
+            }
+        }
     })
 }
 
@@ -941,7 +1058,7 @@ fn check_signal(
         return Err(cx.field(
             value_field,
             format!(
-                "`{name}` is in {unit} ({dim}), the value is a {}",
+                "`{name}` is in {unit} ({dim}), the value measures {}",
                 q.dimension
             ),
         ));
@@ -1137,6 +1254,7 @@ actuators = { delta_lon = ["-8 deg", "8 deg"] }
     }
 
     #[test]
+    #[rustfmt::skip]
     fn every_bad_field_is_named() {
         let dir = model_dir();
         let d = dir.path();
@@ -1153,41 +1271,24 @@ actuators = { delta_lon = ["-8 deg", "8 deg"] }
             ("duration_s = 2", "duration_s = 0", "run.duration_s"),
             ("duration_s = 2", "duration_s = 1e12", "frames"),
             ("rate_hz = 1000", "rate_hz = 0", "run.rate_hz"),
+            ("name = \"DEFC\"", "name = \"DEFC\"\nseed = 3", "controller.seed"),
+            ("name = \"DEFC\"", "", "controller.name"),
+            ("at_s = 1.0", "at_s = 1.0\ninput = \"delta_lon\"", "disturbance[0].input"),
+            ("start_s = 0.5", "", "disturbance[1].start_s"),
+            ("model = \"paper-10mph.json\"", "aircraft = \"xcell60\"", "plant.aircraft"),
+            ("duration_s = 2", "duration_s = 2\nprediction_delay_frames = 99999999999", "prediction_delay_frames"),
+            ("model = \"paper-10mph.json\"", "model = \"paper-10mph.json\"\ninput_delay_frames = -1", "input_delay_frames"),
             ("kind = \"linear\"", "kind = \"xplane\"", "xplane"),
             ("kind = \"paper\"", "kind = \"magic\"", "magic"),
             ("name = \"DEFC\"", "name = \"LQR3\"", "LQR3"),
-            (
-                "model = \"paper-10mph.json\"",
-                "model = \"nope.json\"",
-                "nope.json",
-            ),
+            ("model = \"paper-10mph.json\"", "model = \"nope.json\"", "nope.json"),
             ("half_period_s = 0.1", "half_period_s = 0", "half_period_s"),
-            (
-                "input = \"delta_lon\"",
-                "input = \"delta_ped\"",
-                "delta_ped",
-            ),
-            (
-                "amplitude = \"1 deg\"",
-                "amplitude = \"1 m/s\"",
-                "amplitude",
-            ),
+            ("input = \"delta_lon\"", "input = \"delta_ped\"", "delta_ped"),
+            ("amplitude = \"1 deg\"", "amplitude = \"1 m/s\"", "amplitude"),
             ("at_s = 1.0", "at_s = -1.0", "at_s"),
-            (
-                "u = \"1 m/s\"\n[[dist",
-                "v = \"1 m/s\"\n[[dist",
-                "unknown field `v`",
-            ),
-            (
-                "[\"-8 deg\", \"8 deg\"]",
-                "[\"8 deg\", \"-8 deg\"]",
-                "not below",
-            ),
-            (
-                "max_attitude = \"45 deg\"",
-                "max_attitude = \"45 m/s\"",
-                "max_attitude",
-            ),
+            ("u = \"1 m/s\"\n[[dist", "v = \"1 m/s\"\n[[dist", "unknown field `v`"),
+            ("[\"-8 deg\", \"8 deg\"]", "[\"8 deg\", \"-8 deg\"]", "not below"),
+            ("max_attitude = \"45 deg\"", "max_attitude = \"45 m/s\"", "max_attitude"),
             ("speed = \"10 mph\"", "speed = \"4 mph\"", "inconsistent"),
         ];
         for (from, to, expect) in cases {
