@@ -209,6 +209,26 @@ fn a_delayed_plant_departs_from_an_undelayed_prediction() {
     );
 }
 
+#[test]
+fn the_prediction_works_about_the_flown_trim_not_its_models() {
+    // The perturbed-plant study predicts a run at one speed with a model
+    // linearized at another: only A and B of the prediction model count.
+    let s = scenario("paper-defc-linear.toml");
+    let (mut plant, law) = bind(&s);
+    let mut setup = RunSetup::from_scenario(&s);
+    let model = &mut setup.prediction.as_mut().unwrap().model;
+    model.trim = Some(heli::model::Trim {
+        x: vec![7.0, 0.3, 0.0, 0.05, 0.01],
+        u: vec![0.1, -0.02],
+    });
+    let r = run(&mut plant, &law, &setup, &mut NullRecorder).unwrap();
+    assert!(
+        r.prediction_error.iter().all(|e| e.max_abs < 1e-9),
+        "{:?}",
+        r.prediction_error
+    );
+}
+
 fn with_extra(base: &str, extra: &str, dir: &Path) -> Scenario {
     let text =
         std::fs::read_to_string(root().join("scripts/scenarios").join(base)).unwrap() + extra;

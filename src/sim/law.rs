@@ -335,6 +335,19 @@ impl ControlLaw {
         DVector::from_vec(self.state_map.to_model(state)) - x_trim
     }
 
+    /// The commands at zero error: trim inputs at `trim_speed_mps` and held
+    /// commands at their trim (before limits).
+    pub fn trim_commands(&self, trim_speed_mps: f64) -> Vec<f64> {
+        let g = self.spec.controller.at(trim_speed_mps, trim_speed_mps);
+        let mut commands = vec![0.0; self.n_commands];
+        self.input_map
+            .write_fields(g.u_trim.as_slice(), &mut commands);
+        for (&field, h) in self.held_fields.iter().zip(&self.spec.held) {
+            commands[field] = h.trim;
+        }
+        commands
+    }
+
     /// The commands for one frame. `measured` are plant state field values,
     /// `trim_speed_mps` the reference speed, `input_offsets` per model input
     /// (model units; doublets) added before the limits.
@@ -442,6 +455,12 @@ mod tests {
         assert!((out.u_applied[0] - expect_rad).abs() < TOL);
         assert_eq!(out.commands[0], 0.02);
         assert_eq!(out.saturated, vec![false, false]);
+        // At trim the law commands its trim: 0.1 rad on delta_lon, in deg.
+        let trim = law.trim_commands(0.0);
+        assert_eq!(trim[0], 0.02);
+        assert!((trim[1] - 0.1f64.to_degrees()).abs() < 1e-12);
+        let at_trim = law.compute(&[5.0, 0.0, 0.0], 0.0, &[0.0]);
+        assert_eq!(at_trim.commands, trim);
     }
 
     #[test]

@@ -10,11 +10,15 @@
 //! the prediction with the same commands. After the last frame the final
 //! state is checked and recorded as well.
 //!
-//! The prediction is the linear model's response, in deviation from that
-//! model's trim (zero when it has none), to the commands the plant actually
-//! received (read back through the model's own input map), from the same
-//! initial offsets, with its own input delay (JSBSim applies a new control
-//! one frame late), and with the same wind when the model has `u` and `w`.
+//! The prediction is the linear model's response to the commands the plant
+//! actually received (read back through the model's own input map), in
+//! deviation coordinates about the run's operating point: the plant's own
+//! trim (its reset state minus the offsets) and the commands the law gives
+//! at zero error; the model's own trim is not used, so a 10 mph model
+//! predicts a 4 mph run about the 4 mph trim, as the paper's perturbed-plant
+//! test does. It starts from the same offsets, has its own input delay
+//! (JSBSim applies a new control one frame late), and feels the same wind
+//! when the model has `u` and `w`.
 //! Its error is reported per model state as the largest |true − predicted|.
 //!
 //! [`LinearPlantSim`] is the linear model as a [`Plant`]: absolute states
@@ -474,42 +478,35 @@ struct Predictor {
 }
 
 impl Predictor {
+    /// The prediction about the run's operating point: `trim_state` is the
+    /// plant's own trim (its reset state minus the offsets), `trim_commands`
+    /// what the law commands at zero error; `offsets` are per state field.
     fn new(
         p: &Prediction,
         dt_s: f64,
-        state_fields: &[String],
-        command_fields: &[String],
-        offsets: &[(String, Quantity)],
+        fields: (&[String], &[String]),
+        offsets: &[f64],
+        trim_state: &[f64],
+        trim_commands: &[f64],
     ) -> Result<Self, RunError> {
+        let (state_fields, command_fields) = fields;
         let m = &p.model;
         let e = wind_matrix(m);
         let has_wind = e.is_some();
         let e = e.unwrap_or_else(|| DMatrix::zeros(m.n(), 0));
         let mut plant = LinearPlant::with_disturbance(&m.a, &m.b, &e, dt_s, p.delay_frames)
             .map_err(RunError::Prediction)?;
-        let model_fields: Vec<String> = m
-            .states
-            .iter()
-            .zip(&m.state_units)
-            .map(|(s, u)| field_name(&s.name, *u))
-            .collect();
-        let mut x0 = vec![0.0; m.n()];
-        for (name, q) in offsets {
-            // Offsets on states the model lacks (lateral ones) do not apply.
-            if let Ok((i, v)) = bind("offset state", name, q, &model_fields) {
-                x0[i] = v;
-            }
-        }
+        let states = FieldMap::new("state", &m.states, state_fields)?;
+        let inputs = FieldMap::new("input", &m.inputs, command_fields)?;
         plant
-            .reset(DVector::from_vec(x0))
+            .reset(DVector::from_vec(states.to_model(offsets)))
             .map_err(RunError::Prediction)?;
-        let (x_trim, u_trim) = trim_of(m);
         Ok(Predictor {
             plant,
-            x_trim,
-            u_trim,
-            states: FieldMap::new("state", &m.states, state_fields)?,
-            inputs: FieldMap::new("input", &m.inputs, command_fields)?,
+            x_trim: DVector::from_vec(states.to_model(trim_state)),
+            u_trim: DVector::from_vec(inputs.to_model(trim_commands)),
+            states,
+            inputs,
             has_wind,
             max_err: vec![0.0; m.n()],
             names: m.states.iter().map(|s| s.name.clone()).collect(),
@@ -767,19 +764,6 @@ pub fn run(
         .as_ref()
         .map(|n| Noise::new(n, &state_fields))
         .transpose()?;
-    let mut predictor = setup
-        .prediction
-        .as_ref()
-        .map(|p| {
-            Predictor::new(
-                p,
-                setup.dt_s,
-                &state_fields,
-                &command_fields,
-                &setup.offsets,
-            )
-        })
-        .transpose()?;
     let inputs = &law.spec().inputs;
     let doublets = setup
         .disturbances
@@ -868,6 +852,16 @@ pub fn run(
         }
     };
     let mut state = checked(plant.reset(&offsets)?)?;
+    let plant_trim: Vec<f64> = state.iter().zip(&offsets).map(|(x, o)| x - o).collect();
+    let mut predictor = setup
+        .prediction
+        .as_ref()
+        .map(|p| {
+            let fields = (&state_fields[..], &command_fields[..]);
+            let trim_commands = law.trim_commands(setup.trim_speed_mps);
+            Predictor::new(p, setup.dt_s, fields, &offsets, &plant_trim, &trim_commands)
+        })
+        .transpose()?;
     let mut events = Events::new(&doublets, inputs.len(), command_fields.len());
     let mut stop = StopReason::Completed;
     let mut k = 0u64;

@@ -77,6 +77,14 @@
 //! [`crate::sim::law`]), so the aircraft is asked to accelerate by the
 //! moving trim and stabilized by the gain of the speed it actually flies.
 //!
+//! # Operating point
+//!
+//! The run starts trimmed at `trim.speed`, and fixed gains regulate about
+//! that trim (the plant's), whatever speed they were designed at: a design
+//! at 10 mph flown at 4 mph contributes its gain only, as in the paper's
+//! perturbed-plant test. Whoever resolves a `design` or `gains` controller
+//! puts the flown trim into it.
+//!
 //! # Consistency rules
 //!
 //! - `paper` gains (Table III) belong to the paper's model: they are allowed
