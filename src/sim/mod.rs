@@ -1,1 +1,35 @@
-//! (module under construction)
+//! Linear simulation, scenarios, gain schedules, the control law and the
+//! closed-loop runner.
+//!
+//! - [`quantity`] — numbers with units as scenario files write them.
+//! - [`linear`]   — exact ZOH discretization and the discrete linear plant.
+//! - [`fields`]   — plant field names and the model-signal → field map.
+//! - [`schedule`] — the gain-schedule file and interpolation on airspeed.
+//! - [`law`]      — the control law, actuator limits, held lateral commands.
+//! - [`scenario`] — the scenario TOML format and its checks.
+//! - [`metrics`]  — settling time, overshoot, peaks, saturation time.
+//! - [`runner`]   — the Plant and Recorder traits, the linear plant, the closed-loop run.
+//!
+//! # Flying a scenario
+//!
+//! 1. [`scenario::Scenario::load`] checks everything that can be checked
+//!    without the design module (files, units, kinds, combinations).
+//! 2. The controller: [`scenario::Scenario::builtin_controller`] for the
+//!    `paper` and `schedule` kinds; `heli::design` resolves `design` and
+//!    `gains` into the same signals + [`law::Controller`].
+//! 3. The plant: [`runner::LinearPlantSim`] for `linear`, the JSBSim link
+//!    adapted to [`runner::Plant`] for `jsbsim`.
+//! 4. [`law::ControlLaw::new`] binds a [`law::LawSpec`] (controller, held
+//!    lateral commands, optional stabilizer, limits from
+//!    [`scenario::ActuatorLimitText::bind`]) to the plant's fields.
+//! 5. [`runner::run`] with [`runner::RunSetup::from_scenario`] and a
+//!    [`runner::Recorder`] (the MCAP writer, or [`runner::NullRecorder`]).
+
+pub mod fields;
+pub mod law;
+pub mod linear;
+pub mod metrics;
+pub mod quantity;
+pub mod runner;
+pub mod scenario;
+pub mod schedule;
