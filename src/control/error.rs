@@ -43,6 +43,10 @@ pub enum ControlError {
     /// stabilizable, or a Hamiltonian eigenvalue on the imaginary axis).
     #[error("no stabilizing Riccati solution: {reason}")]
     NoStabilizingSolution { reason: String },
+    /// A quantity defined only for stable systems (the H∞ norm) was asked of
+    /// a matrix with an eigenvalue in the closed right half-plane.
+    #[error("A is not Hurwitz: an eigenvalue has real part {max_real:e} ≥ 0")]
+    NotHurwitz { max_real: f64 },
     /// A solution was computed but fails its own check.
     #[error("{what} check failed: {quantity} = {value:e} exceeds {tolerance:e}")]
     CheckFailed {

@@ -7,7 +7,11 @@
 //! [`ControlError`] instead of panicking, producing a NaN or looping forever.
 
 pub mod eig;
+pub mod hermitian;
+pub mod hinf;
+pub mod hqr;
 pub mod error;
+pub mod gain;
 
 pub use eig::{eigenvalues, eigenvalues_fixed, spectral_abscissa};
 pub use error::ControlError;
@@ -19,3 +23,5 @@ pub mod region;
 pub use care::care;
 pub use lqr::{lqr, Lqr};
 pub use region::{damping_ratio, RegionCheck, Wedge};
+pub use gain::{gain_at, FrequencyGain};
+pub use hinf::{hinf_norm, stability_radius, HinfNorm, HinfWorkspace};
