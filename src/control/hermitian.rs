@@ -1,17 +1,22 @@
 //! The largest eigenvalue of a small Hermitian matrix, in place and without
 //! allocation: Householder reduction to a real symmetric tridiagonal matrix,
-//! then bisection on its Sturm sequence.
+//! then Newton's method on its characteristic polynomial from above.
 //!
 //! Used for `σ_max(G)² = λ_max(GᴴG)` at every frequency the H∞ iteration
-//! visits. Bisection is chosen over QL because it is branch-simple, has a
-//! fixed iteration count and returns a *lower* end of its bracket, so the
-//! gain it reports never overstates the true value by more than rounding.
+//! visits. The characteristic polynomial of a symmetric matrix has only
+//! real roots, so Newton started above the largest root decreases
+//! monotonically onto it: no bracketing, no overshoot, and from the trace
+//! bound (`λ_max ≤ tr W` for positive semidefinite `W`) a dominant top
+//! eigenvalue — the usual case near a resonance peak — takes 3–5 steps,
+//! against ~54 for bisection.
 
 use num_complex::Complex64;
 
-/// Bisection steps: halving a Gershgorin bracket of width ≤ 4‖T‖ down to
-/// ε‖T‖ takes 54; the cap only matters for pathological brackets.
-const BISECTION_MAX_STEPS: usize = 128;
+/// Newton steps allowed. Near-equal top eigenvalues make the first phase
+/// behave like a double root (the distance halves per step), so the worst
+/// case is about as long as bisection's 54 steps; 128 is never reached on a
+/// finite matrix.
+const NEWTON_MAX_STEPS: usize = 128;
 
 /// Largest eigenvalue of the Hermitian `k x k` row-major matrix `w`
 /// (only its lower triangle is read; `w` is overwritten). `scratch` holds at
@@ -88,52 +93,61 @@ fn tridiagonalize(w: &mut [Complex64], k: usize, scratch: &mut [Complex64], diag
 }
 
 /// Largest eigenvalue of the symmetric tridiagonal matrix with diagonal `d`
-/// and off-diagonal `e` (`e.len() == d.len() − 1`), by bisection; returns
-/// the lower end of the final bracket.
+/// and off-diagonal `e` (`e.len() == d.len() − 1`), by Newton's method on
+/// `det(T − xI)` from an upper bound.
+///
+/// The determinant is evaluated through the pivots of `T − xI = LDLᵀ`,
+/// `q₁ = d₁ − x`, `qᵢ = dᵢ − x − eᵢ₋₁²/qᵢ₋₁`, and its logarithmic derivative
+/// through `rᵢ = dqᵢ/dx`: the Newton step is `1 / Σ rᵢ/qᵢ`. Above `λ_max`
+/// every pivot is negative; a non-negative pivot means rounding has reached
+/// `λ_max` and ends the iteration.
 fn largest_tridiagonal_eigenvalue(d: &[f64], e: &[f64]) -> f64 {
     let k = d.len();
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut gershgorin = f64::NEG_INFINITY;
+    let mut trace = 0.0;
+    let mut norm = 0.0f64;
     for i in 0..k {
         let radius = if i > 0 { e[i - 1].abs() } else { 0.0 } + if i + 1 < k { e[i].abs() } else { 0.0 };
-        lo = lo.min(d[i] - radius);
-        hi = hi.max(d[i] + radius);
+        gershgorin = gershgorin.max(d[i] + radius);
+        norm = norm.max(d[i].abs() + radius);
+        trace += d[i];
     }
-    let norm = lo.abs().max(hi.abs());
     if norm == 0.0 {
         return 0.0;
     }
-    // A zero pivot in the Sturm recurrence is replaced by this tiny negative
-    // number (the usual LAPACK `pivmin` safeguard).
-    let pivmin = f64::MIN_POSITIVE / f64::EPSILON * norm.max(1.0);
-    let below = |x: f64| -> usize {
-        let mut count = 0;
-        let mut q = d[0] - x;
-        for i in 0..k {
-            if i > 0 {
-                q = d[i] - x - e[i - 1] * e[i - 1] / q;
-            }
-            if q.abs() < pivmin {
-                q = -pivmin;
-            }
-            if q < 0.0 {
-                count += 1;
-            }
-        }
-        count
+    // The trace bounds λ_max only for positive semidefinite matrices; use it
+    // only when every diagonal entry is non-negative (necessary for PSD) and
+    // nudge it up by rounding so it is safely above.
+    let mut x = if d.iter().all(|&v| v >= 0.0) {
+        gershgorin.min(trace * (1.0 + 4.0 * f64::EPSILON * k as f64))
+    } else {
+        gershgorin
     };
-    let width_goal = 2.0 * f64::EPSILON * norm;
-    for _ in 0..BISECTION_MAX_STEPS {
-        if hi - lo <= width_goal {
-            break;
+    for _ in 0..NEWTON_MAX_STEPS {
+        let mut q = d[0] - x;
+        let mut r = -1.0;
+        if q >= 0.0 {
+            return x;
         }
-        let mid = 0.5 * (lo + hi);
-        if below(mid) == k {
-            hi = mid;
-        } else {
-            lo = mid;
+        let mut sum = r / q;
+        for i in 1..k {
+            let inv = 1.0 / q;
+            let e2 = e[i - 1] * e[i - 1];
+            r = -1.0 + e2 * r * inv * inv;
+            q = d[i] - x - e2 * inv;
+            if q >= 0.0 {
+                return x;
+            }
+            sum += r / q;
         }
+        // Σ rᵢ/qᵢ > 0 above λ_max (each rᵢ ≤ −1 < 0, qᵢ < 0).
+        let step = 1.0 / sum;
+        if !(step > 2.0 * f64::EPSILON * norm) {
+            return x - step.max(0.0);
+        }
+        x -= step;
     }
-    lo
+    x
 }
 
 #[cfg(test)]
