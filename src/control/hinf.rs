@@ -79,6 +79,37 @@ impl HinfWorkspace {
         self.ham.clear();
         self.ham.extend_from_slice(&self.gain.a);
         eigenvalues_in_place(&mut self.ham, n, &mut self.poles)?;
+        self.level_set(e, h)
+    }
+
+    /// [`HinfWorkspace::hinf_norm`] when the eigenvalues of `A` are already
+    /// known (the design search computes them for the pole-region
+    /// constraint): saves one eigenvalue problem. `poles` must be the
+    /// eigenvalues of `A`; they decide the Hurwitz test and seed the search.
+    pub fn hinf_norm_with_poles(
+        &mut self,
+        a: &DMatrix<f64>,
+        e: &DMatrix<f64>,
+        h: &DMatrix<f64>,
+        poles: &[Complex64],
+    ) -> Result<HinfNorm, ControlError> {
+        self.gain.load(a, e, h)?;
+        if poles.len() != self.gain.n() {
+            return Err(ControlError::Shape {
+                what: "poles",
+                rows: poles.len(),
+                cols: 1,
+                expected: format!("{}x1 (one per state)", self.gain.n()),
+            });
+        }
+        self.poles.clear();
+        self.poles.extend_from_slice(poles);
+        self.level_set(e, h)
+    }
+
+    /// The level-set iteration on the loaded system, given its poles.
+    fn level_set(&mut self, e: &DMatrix<f64>, h: &DMatrix<f64>) -> Result<HinfNorm, ControlError> {
+        let n = self.gain.n();
         let max_real = super::eig::spectral_abscissa(&self.poles);
         if max_real >= 0.0 {
             return Err(ControlError::NotHurwitz { max_real });
@@ -124,12 +155,19 @@ impl HinfWorkspace {
     /// Complex stability radius `1 / ‖H (sI − A)⁻¹ E‖∞`: 0 when `A` is not
     /// Hurwitz, `+inf` when the transfer function is identically zero.
     pub fn stability_radius(&mut self, a: &DMatrix<f64>, e: &DMatrix<f64>, h: &DMatrix<f64>) -> Result<f64, ControlError> {
-        match self.hinf_norm(a, e, h) {
-            Ok(HinfNorm { norm, .. }) if norm == 0.0 => Ok(f64::INFINITY),
-            Ok(HinfNorm { norm, .. }) => Ok(1.0 / norm),
-            Err(ControlError::NotHurwitz { .. }) => Ok(0.0),
-            Err(other) => Err(other),
-        }
+        radius_of(self.hinf_norm(a, e, h))
+    }
+
+    /// [`HinfWorkspace::stability_radius`] with the eigenvalues of `A`
+    /// given (see [`HinfWorkspace::hinf_norm_with_poles`]).
+    pub fn stability_radius_with_poles(
+        &mut self,
+        a: &DMatrix<f64>,
+        e: &DMatrix<f64>,
+        h: &DMatrix<f64>,
+        poles: &[Complex64],
+    ) -> Result<f64, ControlError> {
+        radius_of(self.hinf_norm_with_poles(a, e, h, poles))
     }
 
     /// Sorted frequencies `ω ≥ 0` where the Hamiltonian at `level` has an
@@ -179,6 +217,16 @@ impl HinfWorkspace {
             }
         }
         best
+    }
+}
+
+/// The radius conventions of the module doc applied to a norm result.
+fn radius_of(norm: Result<HinfNorm, ControlError>) -> Result<f64, ControlError> {
+    match norm {
+        Ok(HinfNorm { norm, .. }) if norm == 0.0 => Ok(f64::INFINITY),
+        Ok(HinfNorm { norm, .. }) => Ok(1.0 / norm),
+        Err(ControlError::NotHurwitz { .. }) => Ok(0.0),
+        Err(other) => Err(other),
     }
 }
 
@@ -270,10 +318,18 @@ mod tests {
         let defc = closed_loop(&m, &[[-7.25, -0.04, 5.24, -6.22, -0.40], [-5.45, 0.59, 3.76, 8.16, 5.45]]);
         let lqr1 = closed_loop(&m, &[[-3.09, -0.28, 3.12, -3.06, -0.21], [-0.04, 3.14, 0.36, 3.87, 9.00]]);
         let lqr2 = closed_loop(&m, &[[-9.64, -2.45, 2.97, -3.82, -1.09], [-2.38, 9.67, 0.91, 2.86, 15.23]]);
+        let mut ws = HinfWorkspace::new();
         for (name, acl, want) in [("DEFC", &defc, 1.0005), ("LQR1", &lqr1, 0.7195), ("LQR2", &lqr2, 0.3078)] {
             let rc = stability_radius(acl, &eye, &eye).unwrap();
             assert!((rc - want).abs() < RC_TOL, "{name}: r_c = {rc}, paper {want}");
+            // Known poles change the work, not the answer.
+            let poles = eigenvalues(acl).unwrap();
+            assert_eq!(ws.stability_radius_with_poles(acl, &eye, &eye, &poles).unwrap(), rc);
         }
+        assert!(matches!(
+            ws.stability_radius_with_poles(&defc, &eye, &eye, &[Complex64::new(-1.0, 0.0)]),
+            Err(ControlError::Shape { what: "poles", .. })
+        ));
         // DEFC's poles (NOTES.md): −627, −155, −13.6, −26.8 ± 22.5j, inside the wedge.
         let poles = eigenvalues(&defc).unwrap();
         for want in [Complex64::new(-627.0, 0.0), Complex64::new(-155.0, 0.0), Complex64::new(-13.6, 0.0), Complex64::new(-26.8, 22.5)] {

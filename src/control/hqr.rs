@@ -54,10 +54,11 @@ fn balance(a: &mut [f64], n: usize) {
     for _ in 0..BALANCE_MAX_PASSES {
         let mut done = true;
         for i in 0..n {
-            let (mut c, mut r) = (0.0, 0.0);
-            for j in (0..n).filter(|&j| j != i) {
+            let diag = a[i * n + i].abs();
+            let r: f64 = a[i * n..(i + 1) * n].iter().map(|x| x.abs()).sum::<f64>() - diag;
+            let mut c = -diag;
+            for j in 0..n {
                 c += a[j * n + i].abs();
-                r += a[i * n + j].abs();
             }
             if c == 0.0 || r == 0.0 {
                 continue;
@@ -264,24 +265,41 @@ fn hessenberg_qr(a: &mut [f64], n: usize, out: &mut [Complex64]) -> Result<(), C
                 let z = r / s;
                 q /= p;
                 r /= p;
-                for j in k..=nn {
-                    let mut pp = a[at(k, j)] + q * a[at(k + 1, j)];
-                    if k != nn - 1 {
-                        pp += r * a[at(k + 2, j)];
-                        a[at(k + 2, j)] -= pp * z;
+                // Rows k, k+1, k+2 (1-based) from column k on, as disjoint
+                // slices so the update runs without per-element index checks.
+                let cols = (k - 1)..nn;
+                let (head, tail) = a.split_at_mut(k * n);
+                let row0 = &mut head[(k - 1) * n..][cols.clone()];
+                if k != nn - 1 {
+                    let (row1, rest) = tail.split_at_mut(n);
+                    let (row1, row2) = (&mut row1[cols.clone()], &mut rest[cols]);
+                    for ((a0, a1), a2) in row0.iter_mut().zip(row1).zip(row2) {
+                        let pp = *a0 + q * *a1 + r * *a2;
+                        *a2 -= pp * z;
+                        *a1 -= pp * y;
+                        *a0 -= pp * x;
                     }
-                    a[at(k + 1, j)] -= pp * y;
-                    a[at(k, j)] -= pp * x;
+                } else {
+                    for (a0, a1) in row0.iter_mut().zip(&mut tail[cols]) {
+                        let pp = *a0 + q * *a1;
+                        *a1 -= pp * y;
+                        *a0 -= pp * x;
+                    }
                 }
                 let mmin = nn.min(k + 3);
-                for i in l..=mmin {
-                    let mut pp = x * a[at(i, k)] + y * a[at(i, k + 1)];
+                for row in a[(l - 1) * n..mmin * n].chunks_exact_mut(n) {
                     if k != nn - 1 {
-                        pp += z * a[at(i, k + 2)];
-                        a[at(i, k + 2)] -= pp * r;
+                        if let [a0, a1, a2] = &mut row[k - 1..k + 2] {
+                            let pp = x * *a0 + y * *a1 + z * *a2;
+                            *a2 -= pp * r;
+                            *a1 -= pp * q;
+                            *a0 -= pp;
+                        }
+                    } else if let [a0, a1] = &mut row[k - 1..k + 1] {
+                        let pp = x * *a0 + y * *a1;
+                        *a1 -= pp * q;
+                        *a0 -= pp;
                     }
-                    a[at(i, k + 1)] -= pp * q;
-                    a[at(i, k)] -= pp;
                 }
             }
             if l >= nn - 1 {
