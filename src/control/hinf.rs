@@ -137,17 +137,20 @@ impl HinfWorkspace {
             let level = best * (1.0 + 2.0 * HINF_REL_TOL);
             self.crossings(level)?;
             let mut improved = false;
+            let mut bracket = (0.0, 0.0);
             for i in 1..self.freqs.len() {
-                let w = 0.5 * (self.freqs[i - 1] + self.freqs[i]);
+                let (lo, hi) = (self.freqs[i - 1], self.freqs[i]);
+                let w = 0.5 * (lo + hi);
                 let g = self.gain.gain(w);
                 if g > best {
-                    (best, peak) = (g, w);
+                    (best, peak, bracket) = (g, w, (lo, hi));
                     improved |= g > level;
                 }
             }
             if !improved {
                 return Ok(HinfNorm { norm: best, peak_radps: peak, hamiltonian_solves: step + 1 });
             }
+            (best, peak) = self.parabolic_step(best, peak, bracket);
         }
         Err(ControlError::NoConvergence { what: "H∞ level-set iteration", iterations: HINF_MAX_STEPS, size: n })
     }
@@ -168,6 +171,30 @@ impl HinfWorkspace {
         poles: &[Complex64],
     ) -> Result<f64, ControlError> {
         radius_of(self.hinf_norm_with_poles(a, e, h, poles))
+    }
+
+    /// The midpoint of two crossings is the peak only if the peak is
+    /// symmetric; three more gains in the bracket and the vertex of their
+    /// parabola correct for the skew, which saves Hamiltonian solves (each
+    /// costs several gain evaluations). Returns the best (gain, frequency).
+    fn parabolic_step(&mut self, best: f64, peak: f64, (lo, hi): (f64, f64)) -> (f64, f64) {
+        let h = 0.25 * (hi - lo);
+        let (gl, gr) = (self.gain.gain(peak - h), self.gain.gain(peak + h));
+        let mut result = (best, peak);
+        for (g, w) in [(gl, peak - h), (gr, peak + h)] {
+            if g > result.0 {
+                result = (g, w);
+            }
+        }
+        let curvature = gl - 2.0 * best + gr;
+        if curvature < 0.0 {
+            let w = (peak + 0.5 * h * (gl - gr) / curvature).clamp(lo, hi);
+            let g = self.gain.gain(w);
+            if g > result.0 {
+                result = (g, w);
+            }
+        }
+        result
     }
 
     /// Sorted frequencies `ω ≥ 0` where the Hamiltonian at `level` has an
