@@ -92,7 +92,7 @@ pub fn analyze(
         k: super::gains::rows_of(k),
         rc: assessment.rc,
         poles,
-        in_region: assessment.region.in_region,
+        in_region: assessment.region.inside,
         min_damping: assessment.region.min_damping,
         max_real: assessment.region.max_real,
         evaluations: None,
