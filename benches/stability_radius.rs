@@ -11,7 +11,9 @@
 //! search rather than one lucky matrix. Unstable trials (radius 0) are
 //! counted separately: they cost only the pole computation.
 
-use heli::control::{eigenvalues, HinfWorkspace, Wedge};
+use heli::control::hqr::{eigenvalues_in_place, Balancing};
+use heli::control::{HinfWorkspace, Wedge};
+use num_complex::Complex64;
 use heli::model::LinearModel;
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
@@ -47,16 +49,19 @@ fn main() {
         }
     });
     let wedge = Wedge::PAPER;
+    let mut buf = vec![0.0; 25];
+    let mut poles = vec![Complex64::new(0.0, 0.0); 5];
     let design_trial = best_cpu_us(|| {
         for acl in &closed_loops {
-            let poles = eigenvalues(black_box(acl)).expect("poles");
+            buf.copy_from_slice(acl.transpose().as_slice());
+            eigenvalues_in_place(black_box(&mut buf), 5, &mut poles, Balancing::On).expect("poles");
             black_box(wedge.check(&poles));
             black_box(ws.stability_radius_with_poles(acl, &eye, &eye, &poles).expect("radius"));
         }
     });
     println!(
         "stability_radius 5x5, E = H = I: {radius_only:.2} µs CPU per evaluation; \
-         poles (nalgebra Schur) + wedge + radius: {design_trial:.2} µs \
+         poles (hqr) + wedge + radius: {design_trial:.2} µs \
          (best of {REPEATS} x {TRIALS}; {stable} stable trials, {:.2} Hamiltonian solves each)",
         solves as f64 / stable.max(1) as f64
     );

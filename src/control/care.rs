@@ -7,7 +7,9 @@
 //! triangular and moving an eigenvalue up is one Givens rotation; the first
 //! `n` Schur vectors then span the stable invariant subspace `[U₁; U₂]` and
 //! `P = U₂U₁⁻¹`. The result is checked (symmetric, positive semidefinite,
-//! stabilizing, small residual) before it is returned.
+//! stabilizing, small residual) before it is returned, after one
+//! Newton–Kleinman step that restores a rounding-level residual when `U₁` is
+//! ill-conditioned.
 
 use super::eig::{eigenvalues, schur_cap};
 use super::error::{check_finite, check_shape, ControlError};
@@ -81,6 +83,7 @@ pub fn care(
     let g = (&g + g.transpose()) * 0.5;
 
     let p = stable_subspace_solution(a, &g, q)?;
+    let p = newton_kleinman_step(a, &g, q, p);
     check_solution(a, &g, q, &p)?;
     Ok(p)
 }
@@ -101,14 +104,7 @@ fn stable_subspace_solution(
         }
     }
     let scale = ham.iter().map(|z| z.norm()).fold(0.0, f64::max);
-    let schur = Schur::try_new(ham, f64::EPSILON, schur_cap(2 * n)).ok_or(
-        ControlError::NoConvergence {
-            what: "complex Schur of the Hamiltonian",
-            iterations: schur_cap(2 * n),
-            size: 2 * n,
-        },
-    )?;
-    let (mut u, mut t) = schur.unpack();
+    let (mut u, mut t) = complex_schur(ham, scale)?;
     for i in 0..2 * n {
         if t[(i, i)].re.abs() <= AXIS_TOL * scale {
             return Err(ControlError::NoStabilizingSolution {
@@ -156,6 +152,73 @@ fn stable_subspace_solution(
         reason: "the stable invariant subspace has a singular U₁ block".into(),
     })?;
     Ok(p)
+}
+
+/// Largest order for the Newton–Kleinman refinement, whose Lyapunov
+/// equation is solved as an n²×n² linear system (400×400 at n = 20, a few
+/// milliseconds); larger problems keep the Schur solution as it is.
+const REFINE_MAX_ORDER: usize = 20;
+
+/// One Newton–Kleinman step `P ← P + Δ`, with `Δ` solving the Lyapunov
+/// equation `(A − GP)ᵀΔ + Δ(A − GP) = −Res(P)`: the Schur solution is
+/// backward stable but its residual grows with the conditioning of `U₁`;
+/// one Newton step from it brings the residual back to rounding level.
+/// The step is kept only if it lowers the residual.
+fn newton_kleinman_step(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>, p: DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows();
+    if n > REFINE_MAX_ORDER {
+        return p;
+    }
+    let residual = a.transpose() * &p + &p * a - &p * g * &p + q;
+    let closed_t = (a - g * &p).transpose();
+    // Column-major vec: vec(MᵀΔ + ΔM) = (I ⊗ Mᵀ + Mᵀ ⊗ I) vec(Δ).
+    let eye = DMatrix::<f64>::identity(n, n);
+    let kron = eye.kronecker(&closed_t) + closed_t.kronecker(&eye);
+    let rhs = nalgebra::DVector::from_iterator(n * n, residual.iter().map(|x| -x));
+    let Some(delta) = kron.lu().solve(&rhs) else {
+        return p;
+    };
+    let delta = DMatrix::from_column_slice(n, n, delta.as_slice());
+    let refined = &p + (&delta + delta.transpose()) * 0.5;
+    if check_finite("P", &refined).is_ok() && care_residual(a, g, q, &refined) < residual.norm() {
+        refined
+    } else {
+        p
+    }
+}
+
+/// Imaginary shifts (relative to the largest entry) tried in turn when
+/// nalgebra's complex QR iteration, which has no exceptional shifts, stalls.
+const SCHUR_RETRY_SHIFTS: [f64; 3] = [0.0, 0.1, 0.37];
+
+/// Complex Schur form `(U, T)` of the Hamiltonian. `H + jσI` has the same
+/// Schur vectors as `H` and eigenvalues with the same real parts (all that
+/// the ordering uses), but takes a different iteration path, so a stalled
+/// decomposition is retried with a shift that is then removed from `T`.
+fn complex_schur(
+    ham: DMatrix<Complex64>,
+    scale: f64,
+) -> Result<(DMatrix<Complex64>, DMatrix<Complex64>), ControlError> {
+    let dim = ham.nrows();
+    for shift in SCHUR_RETRY_SHIFTS {
+        let jshift = Complex::new(0.0, shift * scale);
+        let mut m = ham.clone();
+        for i in 0..dim {
+            m[(i, i)] += jshift;
+        }
+        if let Some(schur) = Schur::try_new(m, f64::EPSILON, schur_cap(dim)) {
+            let (u, mut t) = schur.unpack();
+            for i in 0..dim {
+                t[(i, i)] -= jshift;
+            }
+            return Ok((u, t));
+        }
+    }
+    Err(ControlError::NoConvergence {
+        what: "complex Schur of the Hamiltonian",
+        iterations: schur_cap(dim) * SCHUR_RETRY_SHIFTS.len(),
+        size: dim,
+    })
 }
 
 /// Reorders a complex upper-triangular Schur form `T = UᴴMU` so that the

@@ -22,7 +22,7 @@
 
 use super::error::ControlError;
 use super::gain::FrequencyGain;
-use super::hqr::eigenvalues_in_place;
+use super::hqr::{eigenvalues_in_place, Balancing};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
@@ -78,7 +78,7 @@ impl HinfWorkspace {
         self.poles.resize(n, Complex64::new(0.0, 0.0));
         self.ham.clear();
         self.ham.extend_from_slice(&self.gain.a);
-        eigenvalues_in_place(&mut self.ham, n, &mut self.poles)?;
+        eigenvalues_in_place(&mut self.ham, n, &mut self.poles, Balancing::On)?;
         self.level_set(e, h)
     }
 
@@ -216,7 +216,9 @@ impl HinfWorkspace {
                 self.ham[(n + i) * m + n + j] = -a[j * n + i];
             }
         }
-        eigenvalues_in_place(&mut self.ham, m, &mut self.eigs)?;
+        // Unbalanced: only the eigenvalues near the axis matter and each
+        // is only a candidate frequency, checked by a direct gain evaluation.
+        eigenvalues_in_place(&mut self.ham, m, &mut self.eigs, Balancing::Off)?;
         let radius = self.eigs.iter().map(|z| z.norm()).fold(0.0, f64::max);
         self.freqs.clear();
         for z in &self.eigs {

@@ -21,6 +21,18 @@ pub const HQR_SWEEPS_PER_EIGENVALUE: usize = 60;
 /// of two; real matrices settle in a handful).
 const BALANCE_MAX_PASSES: usize = 100;
 
+/// Whether to balance the matrix before the QR iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Balancing {
+    /// Diagonal similarity scaling first: better accuracy on badly scaled
+    /// matrices (the default choice).
+    On,
+    /// Skip it, for callers that need only eigenvalues of modulus near the
+    /// matrix norm or near the axis and cannot afford the passes (the H∞
+    /// Hamiltonians: balancing them costs ~10% of a stability radius).
+    Off,
+}
+
 /// Overwrites the row-major `n x n` matrix `a` and writes its eigenvalues to
 /// `out[..n]` (a complex pair is written as `re ± j·im`, adjacent).
 ///
@@ -30,6 +42,7 @@ pub fn eigenvalues_in_place(
     a: &mut [f64],
     n: usize,
     out: &mut [Complex64],
+    balancing: Balancing,
 ) -> Result<(), ControlError> {
     debug_assert!(a.len() >= n * n && out.len() >= n);
     if let Some(k) = a[..n * n].iter().position(|x| !x.is_finite()) {
@@ -40,7 +53,9 @@ pub fn eigenvalues_in_place(
             value: a[k],
         });
     }
-    balance(a, n);
+    if balancing == Balancing::On {
+        balance(a, n);
+    }
     to_hessenberg(a, n);
     hessenberg_qr(a, n, out)
 }
@@ -325,7 +340,7 @@ mod tests {
         let n = m.nrows();
         let mut buf: Vec<f64> = (0..n * n).map(|k| m[(k / n, k % n)]).collect();
         let mut out = vec![Complex64::new(0.0, 0.0); n];
-        eigenvalues_in_place(&mut buf, n, &mut out).unwrap();
+        eigenvalues_in_place(&mut buf, n, &mut out, Balancing::On).unwrap();
         out
     }
 
@@ -359,7 +374,7 @@ mod tests {
         let mut buf = [1.0, f64::INFINITY, 0.0, 1.0];
         let mut out = [Complex64::new(0.0, 0.0); 2];
         assert!(matches!(
-            eigenvalues_in_place(&mut buf, 2, &mut out),
+            eigenvalues_in_place(&mut buf, 2, &mut out, Balancing::On),
             Err(ControlError::NonFinite { row: 0, col: 1, .. })
         ));
     }
