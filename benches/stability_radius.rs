@@ -11,11 +11,11 @@
 //! search rather than one lucky matrix. Unstable trials (radius 0) are
 //! counted separately: they cost only the pole computation.
 
-use heli::control::hqr::{eigenvalues_in_place, Balancing};
+use heli::control::{eigenvalues_in_place, Balancing};
 use heli::control::{HinfWorkspace, Wedge};
-use num_complex::Complex64;
 use heli::model::LinearModel;
 use nalgebra::DMatrix;
+use num_complex::Complex64;
 use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
 use std::time::Instant;
@@ -24,13 +24,24 @@ const TRIALS: usize = 2_000;
 const REPEATS: usize = 10;
 
 fn main() {
-    let model = LinearModel::load(concat!(env!("CARGO_MANIFEST_DIR"), "/aircraft/xcell60/linear/paper-10mph.json"))
-        .expect("paper model");
-    let defc = DMatrix::from_row_slice(2, 5, &[-7.25, -0.04, 5.24, -6.22, -0.40, -5.45, 0.59, 3.76, 8.16, 5.45]);
+    let model = LinearModel::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/aircraft/xcell60/linear/paper-10mph.json"
+    ))
+    .expect("paper model");
+    let defc = DMatrix::from_row_slice(
+        2,
+        5,
+        &[
+            -7.25, -0.04, 5.24, -6.22, -0.40, -5.45, 0.59, 3.76, 8.16, 5.45,
+        ],
+    );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let closed_loops: Vec<DMatrix<f64>> = (0..TRIALS)
         .map(|_| {
-            let k = defc.map(|x| x * (1.0 + 0.05 * (rng.random::<f64>() - 0.5)) + 0.1 * (rng.random::<f64>() - 0.5));
+            let k = defc.map(|x| {
+                x * (1.0 + 0.05 * (rng.random::<f64>() - 0.5)) + 0.1 * (rng.random::<f64>() - 0.5)
+            });
             &model.a - &model.b * k
         })
         .collect();
@@ -45,7 +56,10 @@ fn main() {
     }
     let radius_only = best_cpu_us(|| {
         for acl in &closed_loops {
-            black_box(ws.stability_radius(black_box(acl), &eye, &eye).expect("radius"));
+            black_box(
+                ws.stability_radius(black_box(acl), &eye, &eye)
+                    .expect("radius"),
+            );
         }
     });
     let wedge = Wedge::PAPER;
@@ -56,7 +70,10 @@ fn main() {
             buf.copy_from_slice(acl.transpose().as_slice());
             eigenvalues_in_place(black_box(&mut buf), 5, &mut poles, Balancing::On).expect("poles");
             black_box(wedge.check(&poles));
-            black_box(ws.stability_radius_with_poles(acl, &eye, &eye, &poles).expect("radius"));
+            black_box(
+                ws.stability_radius_with_poles(acl, &eye, &eye, &poles)
+                    .expect("radius"),
+            );
         }
     });
     println!(

@@ -73,10 +73,13 @@ pub fn care(
             min_eigenvalue: q_min,
         });
     }
-    let r_chol = r.clone().cholesky().ok_or_else(|| ControlError::NotPositiveDefinite {
-        what: "R",
-        min_eigenvalue: min_eigenvalue("eigenvalues of R", r).unwrap_or(f64::NAN),
-    })?;
+    let r_chol = r
+        .clone()
+        .cholesky()
+        .ok_or_else(|| ControlError::NotPositiveDefinite {
+            what: "R",
+            min_eigenvalue: min_eigenvalue("eigenvalues of R", r).unwrap_or(f64::NAN),
+        })?;
     // G = B R⁻¹ Bᵀ, through the Cholesky factor so it is symmetric by construction.
     let rinv_bt = r_chol.solve(&b.transpose());
     let g = b * &rinv_bt;
@@ -144,9 +147,11 @@ fn stable_subspace_solution(
     }
     // P = U₂ U₁⁻¹  ⇔  U₁ᵀ Pᵀ = U₂ᵀ.
     let lu = u1.transpose().lu();
-    let pt = lu.solve(&u2.transpose()).ok_or_else(|| ControlError::NoStabilizingSolution {
-        reason: "the stable invariant subspace has a singular U₁ block".into(),
-    })?;
+    let pt = lu
+        .solve(&u2.transpose())
+        .ok_or_else(|| ControlError::NoStabilizingSolution {
+            reason: "the stable invariant subspace has a singular U₁ block".into(),
+        })?;
     let p = DMatrix::from_fn(n, n, |i, j| 0.5 * (pt[(j, i)].re + pt[(i, j)].re));
     check_finite("P", &p).map_err(|_| ControlError::NoStabilizingSolution {
         reason: "the stable invariant subspace has a singular U₁ block".into(),
@@ -164,7 +169,12 @@ const REFINE_MAX_ORDER: usize = 20;
 /// backward stable but its residual grows with the conditioning of `U₁`;
 /// one Newton step from it brings the residual back to rounding level.
 /// The step is kept only if it lowers the residual.
-fn newton_kleinman_step(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>, p: DMatrix<f64>) -> DMatrix<f64> {
+fn newton_kleinman_step(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    p: DMatrix<f64>,
+) -> DMatrix<f64> {
     let n = a.nrows();
     if n > REFINE_MAX_ORDER {
         return p;
@@ -339,7 +349,13 @@ mod tests {
     /// well-scaled random systems below (measured ~1e-14; margin 100x).
     const RESIDUAL_TOL: f64 = 1e-12;
 
-    fn relative_residual(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, p: &DMatrix<f64>) -> f64 {
+    fn relative_residual(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        p: &DMatrix<f64>,
+    ) -> f64 {
         let g = b * r.clone().try_inverse().unwrap() * b.transpose();
         care_residual(a, &g, q, p)
             / (q.norm() + 2.0 * a.norm() * p.norm() + g.norm() * p.norm_squared())
@@ -360,7 +376,10 @@ mod tests {
         let q = DMatrix::identity(2, 2);
         let r = DMatrix::identity(1, 1);
         // The unstable mode at +1 is not controllable.
-        assert!(matches!(care(&a, &b, &q, &r), Err(ControlError::NoStabilizingSolution { .. })));
+        assert!(matches!(
+            care(&a, &b, &q, &r),
+            Err(ControlError::NoStabilizingSolution { .. })
+        ));
         let b_ok = DMatrix::from_row_slice(2, 1, &[1.0, 1.0]);
         assert!(care(&a, &b_ok, &q, &r).is_ok());
         assert!(matches!(
@@ -373,9 +392,15 @@ mod tests {
         ));
         let mut a_nan = a.clone();
         a_nan[(0, 1)] = f64::NAN;
-        assert!(matches!(care(&a_nan, &b_ok, &q, &r), Err(ControlError::NonFinite { what: "A", .. })));
+        assert!(matches!(
+            care(&a_nan, &b_ok, &q, &r),
+            Err(ControlError::NonFinite { what: "A", .. })
+        ));
         let q_asym = DMatrix::from_row_slice(2, 2, &[1.0, 0.5, 0.0, 1.0]);
-        assert!(matches!(care(&a, &b_ok, &q_asym, &r), Err(ControlError::NotSymmetric { .. })));
+        assert!(matches!(
+            care(&a, &b_ok, &q_asym, &r),
+            Err(ControlError::NotSymmetric { .. })
+        ));
     }
 
     fn system() -> impl Strategy<Value = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {

@@ -50,26 +50,39 @@ pub fn eigenvalues_fixed<D>(
 ) -> Result<nalgebra::OVector<Complex64, D>, ControlError>
 where
     D: Dim + DimSub<U1>,
-    DefaultAllocator: Allocator<D, DimDiff<D, U1>>
-        + Allocator<DimDiff<D, U1>>
-        + Allocator<D, D>
-        + Allocator<D>,
+    DefaultAllocator:
+        Allocator<D, DimDiff<D, U1>> + Allocator<DimDiff<D, U1>> + Allocator<D, D> + Allocator<D>,
 {
     check_finite("matrix", &m)?;
     let n = m.nrows();
-    let schur = Schur::try_new(m, f64::EPSILON, schur_cap(n)).ok_or(
-        ControlError::NoConvergence {
+    let schur =
+        Schur::try_new(m, f64::EPSILON, schur_cap(n)).ok_or(ControlError::NoConvergence {
             what: "real Schur (QR) iteration",
             iterations: schur_cap(n),
             size: n,
-        },
-    )?;
+        })?;
     Ok(schur.complex_eigenvalues())
 }
 
 /// Largest real part of a set of eigenvalues (`-inf` for none).
 pub fn spectral_abscissa(poles: &[Complex64]) -> f64 {
     poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Largest distance from an eigenvalue in `a` to its nearest one in `b` and
+/// back (test helper shared by the eigenvalue solvers' tests).
+#[cfg(test)]
+pub(crate) fn spectrum_distance(a: &[Complex64], b: &[Complex64]) -> f64 {
+    let one_way = |x: &[Complex64], y: &[Complex64]| {
+        x.iter()
+            .map(|p| {
+                y.iter()
+                    .map(|q| (p - q).norm())
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(0.0, f64::max)
+    };
+    one_way(a, b).max(one_way(b, a))
 }
 
 #[cfg(test)]
@@ -81,17 +94,6 @@ mod tests {
     /// Eigenvalues of a well-conditioned matrix of order ≤ 8 with entries of
     /// order 1 are accurate to a few hundred ulps of its norm.
     const EIG_TOL: f64 = 1e-9;
-
-    /// Largest distance from an eigenvalue in `a` to its nearest one in `b`
-    /// (both ways), so that ordering and rounding do not matter.
-    fn spectrum_distance(a: &[Complex64], b: &[Complex64]) -> f64 {
-        let one_way = |x: &[Complex64], y: &[Complex64]| {
-            x.iter()
-                .map(|p| y.iter().map(|q| (p - q).norm()).fold(f64::INFINITY, f64::min))
-                .fold(0.0, f64::max)
-        };
-        one_way(a, b).max(one_way(b, a))
-    }
 
     #[test]
     fn known_spectrum_of_a_companion_matrix() {

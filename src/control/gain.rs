@@ -41,18 +41,38 @@ impl FrequencyGain {
 
     /// Checks `A` (n×n), `E` (n×p), `H` (q×n) — non-empty, finite — and
     /// copies them in, reusing the buffers.
-    pub fn load(&mut self, a: &DMatrix<f64>, e: &DMatrix<f64>, h: &DMatrix<f64>) -> Result<(), ControlError> {
+    pub fn load(
+        &mut self,
+        a: &DMatrix<f64>,
+        e: &DMatrix<f64>,
+        h: &DMatrix<f64>,
+    ) -> Result<(), ControlError> {
         let n = a.nrows();
         if n == 0 {
-            return Err(ControlError::Shape { what: "A", rows: 0, cols: a.ncols(), expected: "non-empty square".into() });
+            return Err(ControlError::Shape {
+                what: "A",
+                rows: 0,
+                cols: a.ncols(),
+                expected: "non-empty square".into(),
+            });
         }
         check_shape("A", a, n, n)?;
         if e.ncols() == 0 {
-            return Err(ControlError::Shape { what: "E", rows: e.nrows(), cols: 0, expected: format!("{n}xp with p ≥ 1") });
+            return Err(ControlError::Shape {
+                what: "E",
+                rows: e.nrows(),
+                cols: 0,
+                expected: format!("{n}xp with p ≥ 1"),
+            });
         }
         check_shape("E", e, n, e.ncols())?;
         if h.nrows() == 0 {
-            return Err(ControlError::Shape { what: "H", rows: 0, cols: h.ncols(), expected: format!("qx{n} with q ≥ 1") });
+            return Err(ControlError::Shape {
+                what: "H",
+                rows: 0,
+                cols: h.ncols(),
+                expected: format!("qx{n} with q ≥ 1"),
+            });
         }
         check_shape("H", h, h.nrows(), n)?;
         check_finite("A", a)?;
@@ -89,7 +109,8 @@ impl FrequencyGain {
         // M = jωI − A, factored in place with partial pivoting; X = M⁻¹E.
         for i in 0..n {
             for j in 0..n {
-                self.lu[i * n + j] = Complex64::new(-self.a[i * n + j], if i == j { w_radps } else { 0.0 });
+                self.lu[i * n + j] =
+                    Complex64::new(-self.a[i * n + j], if i == j { w_radps } else { 0.0 });
             }
         }
         for i in 0..n {
@@ -143,9 +164,19 @@ impl FrequencyGain {
 
 /// `σ_max(H (jωI − A)⁻¹ E)` at one frequency, checked inputs (see
 /// [`FrequencyGain`] for repeated evaluations without allocation).
-pub fn gain_at(a: &DMatrix<f64>, e: &DMatrix<f64>, h: &DMatrix<f64>, w_radps: f64) -> Result<f64, ControlError> {
+pub fn gain_at(
+    a: &DMatrix<f64>,
+    e: &DMatrix<f64>,
+    h: &DMatrix<f64>,
+    w_radps: f64,
+) -> Result<f64, ControlError> {
     if !w_radps.is_finite() {
-        return Err(ControlError::NonFinite { what: "w_radps", row: 0, col: 0, value: w_radps });
+        return Err(ControlError::NonFinite {
+            what: "w_radps",
+            row: 0,
+            col: 0,
+            value: w_radps,
+        });
     }
     let mut fg = FrequencyGain::new();
     fg.load(a, e, h)?;
@@ -211,7 +242,9 @@ fn resize<T: Clone>(buf: &mut Vec<T>, len: usize, value: T) {
 }
 
 fn is_identity(m: &DMatrix<f64>) -> bool {
-    m.is_square() && (0..m.nrows()).all(|i| (0..m.ncols()).all(|j| m[(i, j)] == if i == j { 1.0 } else { 0.0 }))
+    m.is_square()
+        && (0..m.nrows())
+            .all(|i| (0..m.ncols()).all(|j| m[(i, j)] == if i == j { 1.0 } else { 0.0 }))
 }
 
 #[cfg(test)]
@@ -226,8 +259,12 @@ mod tests {
     /// The reference: dense complex inverse and nalgebra's SVD.
     fn reference(a: &DMatrix<f64>, e: &DMatrix<f64>, h: &DMatrix<f64>, w: f64) -> f64 {
         let n = a.nrows();
-        let m = DMatrix::from_fn(n, n, |i, j| Complex64::new(-a[(i, j)], if i == j { w } else { 0.0 }));
-        let g = h.map(|x| Complex64::new(x, 0.0)) * m.try_inverse().unwrap() * e.map(|x| Complex64::new(x, 0.0));
+        let m = DMatrix::from_fn(n, n, |i, j| {
+            Complex64::new(-a[(i, j)], if i == j { w } else { 0.0 })
+        });
+        let g = h.map(|x| Complex64::new(x, 0.0))
+            * m.try_inverse().unwrap()
+            * e.map(|x| Complex64::new(x, 0.0));
         g.singular_values().max()
     }
 
@@ -246,11 +283,20 @@ mod tests {
     #[test]
     fn failures_are_values() {
         let a = DMatrix::<f64>::identity(2, 2);
-        assert!(matches!(gain_at(&a, &DMatrix::zeros(3, 1), &DMatrix::zeros(1, 2), 1.0), Err(ControlError::Shape { what: "E", .. })));
-        assert!(matches!(gain_at(&a, &DMatrix::zeros(2, 1), &DMatrix::zeros(1, 3), 1.0), Err(ControlError::Shape { what: "H", .. })));
+        assert!(matches!(
+            gain_at(&a, &DMatrix::zeros(3, 1), &DMatrix::zeros(1, 2), 1.0),
+            Err(ControlError::Shape { what: "E", .. })
+        ));
+        assert!(matches!(
+            gain_at(&a, &DMatrix::zeros(2, 1), &DMatrix::zeros(1, 3), 1.0),
+            Err(ControlError::Shape { what: "H", .. })
+        ));
         let mut bad = a.clone();
         bad[(1, 1)] = f64::NAN;
-        assert!(matches!(gain_at(&bad, &a, &a, 1.0), Err(ControlError::NonFinite { what: "A", .. })));
+        assert!(matches!(
+            gain_at(&bad, &a, &a, 1.0),
+            Err(ControlError::NonFinite { what: "A", .. })
+        ));
         assert!(gain_at(&a, &a, &a, f64::NAN).is_err());
     }
 

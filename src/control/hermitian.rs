@@ -39,7 +39,13 @@ pub fn largest_eigenvalue_in_place(
 /// similarities; writes the (real) diagonal and the moduli of the
 /// subdiagonal, which give a real symmetric tridiagonal with the same
 /// eigenvalues.
-fn tridiagonalize(w: &mut [Complex64], k: usize, scratch: &mut [Complex64], diag: &mut [f64], off: &mut [f64]) {
+fn tridiagonalize(
+    w: &mut [Complex64],
+    k: usize,
+    scratch: &mut [Complex64],
+    diag: &mut [f64],
+    off: &mut [f64],
+) {
     let at = |i: usize, j: usize| i * k + j;
     // Mirror the lower triangle so the updates below can use full rows.
     for i in 0..k {
@@ -57,7 +63,11 @@ fn tridiagonalize(w: &mut [Complex64], k: usize, scratch: &mut [Complex64], diag
             continue;
         }
         let xnorm = (x0.norm_sqr() + tail).sqrt();
-        let phase = if x0.norm() == 0.0 { Complex64::new(1.0, 0.0) } else { x0 / x0.norm() };
+        let phase = if x0.norm() == 0.0 {
+            Complex64::new(1.0, 0.0)
+        } else {
+            x0 / x0.norm()
+        };
         let alpha = -phase * xnorm;
         for i in 0..r {
             v[i] = w[at(j + 1 + i, j)];
@@ -73,7 +83,12 @@ fn tridiagonalize(w: &mut [Complex64], k: usize, scratch: &mut [Complex64], diag
             }
             p[i] = acc * beta;
         }
-        let kk: Complex64 = v[..r].iter().zip(&p[..r]).map(|(vi, pi)| vi.conj() * pi).sum::<Complex64>() * (0.5 * beta);
+        let kk: Complex64 = v[..r]
+            .iter()
+            .zip(&p[..r])
+            .map(|(vi, pi)| vi.conj() * pi)
+            .sum::<Complex64>()
+            * (0.5 * beta);
         for i in 0..r {
             p[i] -= kk.re * v[i];
         }
@@ -107,7 +122,8 @@ fn largest_tridiagonal_eigenvalue(d: &[f64], e: &[f64]) -> f64 {
     let mut trace = 0.0;
     let mut norm = 0.0f64;
     for i in 0..k {
-        let radius = if i > 0 { e[i - 1].abs() } else { 0.0 } + if i + 1 < k { e[i].abs() } else { 0.0 };
+        let radius =
+            if i > 0 { e[i - 1].abs() } else { 0.0 } + if i + 1 < k { e[i].abs() } else { 0.0 };
         gershgorin = gershgorin.max(d[i] + radius);
         norm = norm.max(d[i].abs() + radius);
         trace += d[i];
@@ -142,7 +158,7 @@ fn largest_tridiagonal_eigenvalue(d: &[f64], e: &[f64]) -> f64 {
         }
         // Σ rᵢ/qᵢ > 0 above λ_max (each rᵢ ≤ −1 < 0, qᵢ < 0).
         let step = 1.0 / sum;
-        if !(step > 2.0 * f64::EPSILON * norm) {
+        if step.is_nan() || step <= 2.0 * f64::EPSILON * norm {
             return x - step.max(0.0);
         }
         x -= step;
@@ -177,10 +193,16 @@ mod tests {
         ]));
         assert!((lambda_max(&d) - 7.0).abs() < 7.0 * LAMBDA_TOL);
         // [[2, j], [−j, 2]] has eigenvalues 1 and 3.
-        let m = DMatrix::from_row_slice(2, 2, &[
-            Complex64::new(2.0, 0.0), Complex64::new(0.0, 1.0),
-            Complex64::new(0.0, -1.0), Complex64::new(2.0, 0.0),
-        ]);
+        let m = DMatrix::from_row_slice(
+            2,
+            2,
+            &[
+                Complex64::new(2.0, 0.0),
+                Complex64::new(0.0, 1.0),
+                Complex64::new(0.0, -1.0),
+                Complex64::new(2.0, 0.0),
+            ],
+        );
         assert!((lambda_max(&m) - 3.0).abs() < 3.0 * LAMBDA_TOL);
         assert_eq!(lambda_max(&DMatrix::zeros(3, 3)), 0.0);
     }

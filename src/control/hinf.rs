@@ -71,7 +71,12 @@ impl HinfWorkspace {
     }
 
     /// `‖H (sI − A)⁻¹ E‖∞`; `A` n×n Hurwitz, `E` n×p, `H` q×n.
-    pub fn hinf_norm(&mut self, a: &DMatrix<f64>, e: &DMatrix<f64>, h: &DMatrix<f64>) -> Result<HinfNorm, ControlError> {
+    pub fn hinf_norm(
+        &mut self,
+        a: &DMatrix<f64>,
+        e: &DMatrix<f64>,
+        h: &DMatrix<f64>,
+    ) -> Result<HinfNorm, ControlError> {
         self.gain.load(a, e, h)?;
         let n = self.gain.n();
         self.poles.clear();
@@ -130,7 +135,11 @@ impl HinfWorkspace {
         if best == 0.0 {
             (best, peak) = self.zero_gain_fallback();
             if best == 0.0 {
-                return Ok(HinfNorm { norm: 0.0, peak_radps: 0.0, hamiltonian_solves: 0 });
+                return Ok(HinfNorm {
+                    norm: 0.0,
+                    peak_radps: 0.0,
+                    hamiltonian_solves: 0,
+                });
             }
         }
         for step in 0..HINF_MAX_STEPS {
@@ -148,16 +157,29 @@ impl HinfWorkspace {
                 }
             }
             if !improved {
-                return Ok(HinfNorm { norm: best, peak_radps: peak, hamiltonian_solves: step + 1 });
+                return Ok(HinfNorm {
+                    norm: best,
+                    peak_radps: peak,
+                    hamiltonian_solves: step + 1,
+                });
             }
             (best, peak) = self.parabolic_step(best, peak, bracket);
         }
-        Err(ControlError::NoConvergence { what: "H∞ level-set iteration", iterations: HINF_MAX_STEPS, size: n })
+        Err(ControlError::NoConvergence {
+            what: "H∞ level-set iteration",
+            iterations: HINF_MAX_STEPS,
+            size: n,
+        })
     }
 
     /// Complex stability radius `1 / ‖H (sI − A)⁻¹ E‖∞`: 0 when `A` is not
     /// Hurwitz, `+inf` when the transfer function is identically zero.
-    pub fn stability_radius(&mut self, a: &DMatrix<f64>, e: &DMatrix<f64>, h: &DMatrix<f64>) -> Result<f64, ControlError> {
+    pub fn stability_radius(
+        &mut self,
+        a: &DMatrix<f64>,
+        e: &DMatrix<f64>,
+        h: &DMatrix<f64>,
+    ) -> Result<f64, ControlError> {
         radius_of(self.hinf_norm(a, e, h))
     }
 
@@ -252,7 +274,7 @@ impl HinfWorkspace {
 /// The radius conventions of the module doc applied to a norm result.
 fn radius_of(norm: Result<HinfNorm, ControlError>) -> Result<f64, ControlError> {
     match norm {
-        Ok(HinfNorm { norm, .. }) if norm == 0.0 => Ok(f64::INFINITY),
+        Ok(HinfNorm { norm: 0.0, .. }) => Ok(f64::INFINITY),
         Ok(HinfNorm { norm, .. }) => Ok(1.0 / norm),
         Err(ControlError::NotHurwitz { .. }) => Ok(0.0),
         Err(other) => Err(other),
@@ -261,31 +283,50 @@ fn radius_of(norm: Result<HinfNorm, ControlError>) -> Result<f64, ControlError> 
 
 /// `M Mᵀ` (or `MᵀM` with `transpose_first`) as a row-major n×n buffer.
 fn gram(out: &mut Vec<f64>, m: &DMatrix<f64>, transpose_first: bool) {
-    let (n, k) = if transpose_first { (m.ncols(), m.nrows()) } else { (m.nrows(), m.ncols()) };
+    let (n, k) = if transpose_first {
+        (m.ncols(), m.nrows())
+    } else {
+        (m.nrows(), m.ncols())
+    };
     out.clear();
     out.resize(n * n, 0.0);
     for i in 0..n {
         for j in 0..n {
             out[i * n + j] = (0..k)
-                .map(|l| if transpose_first { m[(l, i)] * m[(l, j)] } else { m[(i, l)] * m[(j, l)] })
+                .map(|l| {
+                    if transpose_first {
+                        m[(l, i)] * m[(l, j)]
+                    } else {
+                        m[(i, l)] * m[(j, l)]
+                    }
+                })
                 .sum();
         }
     }
 }
 
 /// [`HinfWorkspace::hinf_norm`] with a fresh workspace.
-pub fn hinf_norm(a: &DMatrix<f64>, e: &DMatrix<f64>, h: &DMatrix<f64>) -> Result<HinfNorm, ControlError> {
+pub fn hinf_norm(
+    a: &DMatrix<f64>,
+    e: &DMatrix<f64>,
+    h: &DMatrix<f64>,
+) -> Result<HinfNorm, ControlError> {
     HinfWorkspace::new().hinf_norm(a, e, h)
 }
 
 /// [`HinfWorkspace::stability_radius`] with a fresh workspace.
-pub fn stability_radius(a: &DMatrix<f64>, e: &DMatrix<f64>, h: &DMatrix<f64>) -> Result<f64, ControlError> {
+pub fn stability_radius(
+    a: &DMatrix<f64>,
+    e: &DMatrix<f64>,
+    h: &DMatrix<f64>,
+) -> Result<f64, ControlError> {
     HinfWorkspace::new().stability_radius(a, e, h)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::paper_data::{paper_model, DEFC_PRINTED, LQR1_PRINTED, LQR2_PRINTED};
     use crate::control::{eigenvalues, gain_at, lqr, Wedge};
     use crate::model::LinearModel;
     use proptest::prelude::*;
@@ -330,10 +371,6 @@ mod tests {
         best
     }
 
-    fn paper() -> LinearModel {
-        LinearModel::load(concat!(env!("CARGO_MANIFEST_DIR"), "/aircraft/xcell60/linear/paper-10mph.json")).unwrap()
-    }
-
     fn closed_loop(m: &LinearModel, k: &[[f64; 5]; 2]) -> DMatrix<f64> {
         let k = DMatrix::from_fn(2, 5, |i, j| k[i][j]);
         &m.a - &m.b * k
@@ -341,19 +378,30 @@ mod tests {
 
     #[test]
     fn paper_stability_radii() {
-        let m = paper();
+        let m = paper_model();
         let eye = DMatrix::identity(5, 5);
         // Table III gains; r_c values from NOTES.md (checked there with E = H = I).
-        let defc = closed_loop(&m, &[[-7.25, -0.04, 5.24, -6.22, -0.40], [-5.45, 0.59, 3.76, 8.16, 5.45]]);
-        let lqr1 = closed_loop(&m, &[[-3.09, -0.28, 3.12, -3.06, -0.21], [-0.04, 3.14, 0.36, 3.87, 9.00]]);
-        let lqr2 = closed_loop(&m, &[[-9.64, -2.45, 2.97, -3.82, -1.09], [-2.38, 9.67, 0.91, 2.86, 15.23]]);
+        let defc = closed_loop(&m, &DEFC_PRINTED);
+        let lqr1 = closed_loop(&m, &LQR1_PRINTED);
+        let lqr2 = closed_loop(&m, &LQR2_PRINTED);
         let mut ws = HinfWorkspace::new();
-        for (name, acl, want) in [("DEFC", &defc, 1.0005), ("LQR1", &lqr1, 0.7195), ("LQR2", &lqr2, 0.3078)] {
+        for (name, acl, want) in [
+            ("DEFC", &defc, 1.0005),
+            ("LQR1", &lqr1, 0.7195),
+            ("LQR2", &lqr2, 0.3078),
+        ] {
             let rc = stability_radius(acl, &eye, &eye).unwrap();
-            assert!((rc - want).abs() < RC_TOL, "{name}: r_c = {rc}, paper {want}");
+            assert!(
+                (rc - want).abs() < RC_TOL,
+                "{name}: r_c = {rc}, paper {want}"
+            );
             // Known poles change the work, not the answer.
             let poles = eigenvalues(acl).unwrap();
-            assert_eq!(ws.stability_radius_with_poles(acl, &eye, &eye, &poles).unwrap(), rc);
+            assert_eq!(
+                ws.stability_radius_with_poles(acl, &eye, &eye, &poles)
+                    .unwrap(),
+                rc
+            );
         }
         assert!(matches!(
             ws.stability_radius_with_poles(&defc, &eye, &eye, &[Complex64::new(-1.0, 0.0)]),
@@ -361,20 +409,38 @@ mod tests {
         ));
         // DEFC's poles (NOTES.md): −627, −155, −13.6, −26.8 ± 22.5j, inside the wedge.
         let poles = eigenvalues(&defc).unwrap();
-        for want in [Complex64::new(-627.0, 0.0), Complex64::new(-155.0, 0.0), Complex64::new(-13.6, 0.0), Complex64::new(-26.8, 22.5)] {
-            let nearest = poles.iter().map(|p| (p - want).norm() / want.norm()).fold(f64::INFINITY, f64::min);
+        for want in [
+            Complex64::new(-627.0, 0.0),
+            Complex64::new(-155.0, 0.0),
+            Complex64::new(-13.6, 0.0),
+            Complex64::new(-26.8, 22.5),
+        ] {
+            let nearest = poles
+                .iter()
+                .map(|p| (p - want).norm() / want.norm())
+                .fold(f64::INFINITY, f64::min);
             assert!(nearest < 0.01, "{want} not among {poles:?}");
         }
         assert!(Wedge::PAPER.check(&poles).inside);
         // The LQR gains solved from Q/R (not the printed ones).
-        let q2 = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1000.0, 1000.0, 100.0, 100.0, 100.0]));
+        let q2 = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![
+            1000.0, 1000.0, 100.0, 100.0, 100.0,
+        ]));
         for (name, q, r, want) in [
-            ("LQR1", DMatrix::identity(5, 5) * 10.0, DMatrix::identity(2, 2), 0.7201),
+            (
+                "LQR1",
+                DMatrix::identity(5, 5) * 10.0,
+                DMatrix::identity(2, 2),
+                0.7201,
+            ),
             ("LQR2", q2, DMatrix::identity(2, 2) * 10.0, 0.3074),
         ] {
             let d = lqr(&m.a, &m.b, &q, &r).unwrap();
             let rc = stability_radius(&(&m.a - &m.b * &d.k), &eye, &eye).unwrap();
-            assert!((rc - want).abs() < RC_TOL, "{name} (solved): r_c = {rc}, expected {want}");
+            assert!(
+                (rc - want).abs() < RC_TOL,
+                "{name} (solved): r_c = {rc}, expected {want}"
+            );
             let inside = Wedge::PAPER.check(&d.poles).inside;
             assert_eq!(inside, name == "LQR1", "{name} wedge membership");
         }
@@ -386,7 +452,10 @@ mod tests {
         for a in [0.01, 1.0, 250.0] {
             let one = DMatrix::from_element(1, 1, 1.0);
             let r = hinf_norm(&DMatrix::from_element(1, 1, -a), &one, &one).unwrap();
-            assert!((r.norm - 1.0 / a).abs() <= 1e-12 / a && r.peak_radps == 0.0, "{r:?}");
+            assert!(
+                (r.norm - 1.0 / a).abs() <= 1e-12 / a && r.peak_radps == 0.0,
+                "{r:?}"
+            );
         }
         // ωn²/(s² + 2ζωn s + ωn²): peak 1/(2ζ√(1−ζ²)) at ωn√(1−2ζ²).
         for (zeta, wn) in [(0.05, 3.0), (0.3, 0.2), (0.001, 40.0)] {
@@ -395,9 +464,15 @@ mod tests {
             let h = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
             let r = hinf_norm(&a, &e, &h).unwrap();
             let want = 1.0 / (2.0 * zeta * (1.0 - zeta * zeta).sqrt());
-            assert!((r.norm - want).abs() <= 1e-11 * want, "ζ = {zeta}: {r:?} vs {want}");
+            assert!(
+                (r.norm - want).abs() <= 1e-11 * want,
+                "ζ = {zeta}: {r:?} vs {want}"
+            );
             let w_peak = wn * (1.0 - 2.0 * zeta * zeta).sqrt();
-            assert!((r.peak_radps - w_peak).abs() <= 1e-4 * w_peak, "{r:?} vs ω = {w_peak}");
+            assert!(
+                (r.peak_radps - w_peak).abs() <= 1e-4 * w_peak,
+                "{r:?} vs ω = {w_peak}"
+            );
         }
     }
 
@@ -406,17 +481,31 @@ mod tests {
         let eye = DMatrix::<f64>::identity(2, 2);
         let unstable = DMatrix::from_row_slice(2, 2, &[0.5, 1.0, 0.0, -1.0]);
         assert_eq!(stability_radius(&unstable, &eye, &eye).unwrap(), 0.0);
-        assert!(matches!(hinf_norm(&unstable, &eye, &eye), Err(ControlError::NotHurwitz { max_real }) if max_real == 0.5));
+        assert!(
+            matches!(hinf_norm(&unstable, &eye, &eye), Err(ControlError::NotHurwitz { max_real }) if max_real == 0.5)
+        );
         // A pole on the axis is not Hurwitz either.
         let oscillator = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
         assert_eq!(stability_radius(&oscillator, &eye, &eye).unwrap(), 0.0);
         let stable = DMatrix::from_row_slice(2, 2, &[-1.0, 3.0, 0.0, -2.0]);
-        assert_eq!(stability_radius(&stable, &DMatrix::zeros(2, 1), &eye).unwrap(), f64::INFINITY);
+        assert_eq!(
+            stability_radius(&stable, &DMatrix::zeros(2, 1), &eye).unwrap(),
+            f64::INFINITY
+        );
         let mut nan = stable.clone();
         nan[(0, 1)] = f64::NAN;
-        assert!(matches!(stability_radius(&nan, &eye, &eye), Err(ControlError::NonFinite { what: "A", .. })));
-        assert!(matches!(stability_radius(&stable, &DMatrix::identity(3, 3), &eye), Err(ControlError::Shape { what: "E", .. })));
-        assert!(matches!(stability_radius(&DMatrix::zeros(2, 3), &eye, &eye), Err(ControlError::Shape { what: "A", .. })));
+        assert!(matches!(
+            stability_radius(&nan, &eye, &eye),
+            Err(ControlError::NonFinite { what: "A", .. })
+        ));
+        assert!(matches!(
+            stability_radius(&stable, &DMatrix::identity(3, 3), &eye),
+            Err(ControlError::Shape { what: "E", .. })
+        ));
+        assert!(matches!(
+            stability_radius(&DMatrix::zeros(2, 3), &eye, &eye),
+            Err(ControlError::Shape { what: "A", .. })
+        ));
     }
 
     fn stable_system() -> impl Strategy<Value = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
@@ -429,7 +518,8 @@ mod tests {
                 .prop_map(move |(a, e, h)| {
                     let mut a = DMatrix::from_vec(n, n, a);
                     // Shift the spectrum so that the rightmost pole sits at −margin.
-                    let shift = crate::control::spectral_abscissa(&eigenvalues(&a).unwrap()) + margin;
+                    let shift =
+                        crate::control::spectral_abscissa(&eigenvalues(&a).unwrap()) + margin;
                     for i in 0..n {
                         a[(i, i)] -= shift;
                     }

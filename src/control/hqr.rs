@@ -5,9 +5,9 @@
 //! This is the fast path of [`super::eig`]: the H∞ level-set iteration needs
 //! the eigenvalues of a 2n×2n Hamiltonian several times per evaluation and
 //! thousands of evaluations per design, and nalgebra's Schur always builds
-//! the Schur vectors too (about 9 µs for a 10x10 here, against the 10 µs
-//! budget for a whole stability radius). Matrices are row-major `n*n` slices
-//! owned by the caller.
+//! the Schur vectors too (about 9 µs wall time for a 10x10 on this shared
+//! machine, against the 10 µs budget for a whole stability radius).
+//! Matrices are row-major `n*n` slices owned by the caller.
 
 use super::error::ControlError;
 use num_complex::Complex64;
@@ -29,7 +29,8 @@ pub enum Balancing {
     On,
     /// Skip it, for callers that need only eigenvalues of modulus near the
     /// matrix norm or near the axis and cannot afford the passes (the H∞
-    /// Hamiltonians: balancing them costs ~10% of a stability radius).
+    /// Hamiltonians: balancing them was ~7% of the instructions of a stability
+    /// radius under callgrind).
     Off,
 }
 
@@ -255,7 +256,11 @@ fn hessenberg_qr(a: &mut [f64], n: usize, out: &mut [Complex64]) -> Result<(), C
                 if k != m {
                     p = a[at(k, k - 1)];
                     q = a[at(k + 1, k - 1)];
-                    r = if k != nn - 1 { a[at(k + 2, k - 1)] } else { 0.0 };
+                    r = if k != nn - 1 {
+                        a[at(k + 2, k - 1)]
+                    } else {
+                        0.0
+                    };
                     x = p.abs() + q.abs() + r.abs();
                     if x != 0.0 {
                         p /= x;
@@ -328,7 +333,7 @@ fn hessenberg_qr(a: &mut [f64], n: usize, out: &mut [Complex64]) -> Result<(), C
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::eig::eigenvalues;
+    use crate::control::eig::{eigenvalues, spectrum_distance as distance};
     use nalgebra::DMatrix;
     use proptest::prelude::*;
 
@@ -342,15 +347,6 @@ mod tests {
         let mut out = vec![Complex64::new(0.0, 0.0); n];
         eigenvalues_in_place(&mut buf, n, &mut out, Balancing::On).unwrap();
         out
-    }
-
-    fn distance(a: &[Complex64], b: &[Complex64]) -> f64 {
-        let one_way = |x: &[Complex64], y: &[Complex64]| {
-            x.iter()
-                .map(|p| y.iter().map(|q| (p - q).norm()).fold(f64::INFINITY, f64::min))
-                .fold(0.0, f64::max)
-        };
-        one_way(a, b).max(one_way(b, a))
     }
 
     #[test]
@@ -368,9 +364,17 @@ mod tests {
 
     #[test]
     fn tiny_sizes_and_non_finite_input() {
-        assert_eq!(fast(&DMatrix::from_element(1, 1, -3.0)), vec![Complex64::new(-3.0, 0.0)]);
+        assert_eq!(
+            fast(&DMatrix::from_element(1, 1, -3.0)),
+            vec![Complex64::new(-3.0, 0.0)]
+        );
         let rot = DMatrix::from_row_slice(2, 2, &[0.0, -2.0, 2.0, 0.0]);
-        assert!(distance(&fast(&rot), &[Complex64::new(0.0, 2.0), Complex64::new(0.0, -2.0)]) < 1e-15);
+        assert!(
+            distance(
+                &fast(&rot),
+                &[Complex64::new(0.0, 2.0), Complex64::new(0.0, -2.0)]
+            ) < 1e-15
+        );
         let mut buf = [1.0, f64::INFINITY, 0.0, 1.0];
         let mut out = [Complex64::new(0.0, 0.0); 2];
         assert!(matches!(

@@ -28,10 +28,13 @@ pub fn lqr(
     let p = care(a, b, q, r)?;
     // care() has checked that R is positive definite, so Cholesky succeeds;
     // the fallback error keeps this path panic-free all the same.
-    let chol = r.clone().cholesky().ok_or(ControlError::NotPositiveDefinite {
-        what: "R",
-        min_eigenvalue: f64::NAN,
-    })?;
+    let chol = r
+        .clone()
+        .cholesky()
+        .ok_or(ControlError::NotPositiveDefinite {
+            what: "R",
+            min_eigenvalue: f64::NAN,
+        })?;
     let k = chol.solve(&(b.transpose() * &p));
     let poles = eigenvalues(&(a - b * &k))?;
     Ok(Lqr { k, p, poles })
@@ -40,7 +43,7 @@ pub fn lqr(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::LinearModel;
+    use crate::control::paper_data::{paper_model, LQR1_PRINTED, LQR2_PRINTED};
     use proptest::prelude::*;
 
     /// Table III prints gains to two decimals, but not consistently rounded:
@@ -54,18 +57,25 @@ mod tests {
     /// `scipy.linalg.solve_continuous_are(A, B, Q, R)` then
     /// `K = np.linalg.solve(R, B.T @ P)`, scipy 1.x in /tmp/probe-venv, rounded to 8 decimals.
     const SCIPY_LQR1: [[f64; 5]; 2] = [
-        [-3.0966631, -0.28399956, 3.11602981, -3.05831463, -0.21437661],
+        [
+            -3.0966631,
+            -0.28399956,
+            3.11602981,
+            -3.05831463,
+            -0.21437661,
+        ],
         [-0.04550234, 3.14219103, 0.36326533, 3.87797967, 9.00376598],
     ];
     const SCIPY_LQR2: [[f64; 5]; 2] = [
-        [-9.64599256, -2.4584969, 2.97740152, -3.82047482, -1.08715413],
+        [
+            -9.64599256,
+            -2.4584969,
+            2.97740152,
+            -3.82047482,
+            -1.08715413,
+        ],
         [-2.37856172, 9.67480382, 0.90694855, 2.86084872, 15.2397978],
     ];
-
-    pub(crate) fn paper_model() -> LinearModel {
-        LinearModel::load(concat!(env!("CARGO_MANIFEST_DIR"), "/aircraft/xcell60/linear/paper-10mph.json"))
-            .unwrap()
-    }
 
     fn assert_gain(k: &DMatrix<f64>, printed: [[f64; 5]; 2], tol: f64) {
         for i in 0..2 {
@@ -83,17 +93,34 @@ mod tests {
     #[test]
     fn paper_lqr_gains_table_iii() {
         let m = paper_model();
-        let lqr1 = lqr(&m.a, &m.b, &(DMatrix::identity(5, 5) * 10.0), &DMatrix::identity(2, 2)).unwrap();
-        assert_gain(&lqr1.k, [[-3.09, -0.28, 3.12, -3.06, -0.21], [-0.04, 3.14, 0.36, 3.87, 9.00]], PRINTED_TOL);
+        let lqr1 = lqr(
+            &m.a,
+            &m.b,
+            &(DMatrix::identity(5, 5) * 10.0),
+            &DMatrix::identity(2, 2),
+        )
+        .unwrap();
+        assert_gain(&lqr1.k, LQR1_PRINTED, PRINTED_TOL);
         assert_gain(&lqr1.k, SCIPY_LQR1, SCIPY_TOL);
-        let q2 = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1000.0, 1000.0, 100.0, 100.0, 100.0]));
+        let q2 = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![
+            1000.0, 1000.0, 100.0, 100.0, 100.0,
+        ]));
         let lqr2 = lqr(&m.a, &m.b, &q2, &(DMatrix::identity(2, 2) * 10.0)).unwrap();
-        assert_gain(&lqr2.k, [[-9.64, -2.45, 2.97, -3.82, -1.09], [-2.38, 9.67, 0.91, 2.86, 15.23]], PRINTED_TOL);
+        assert_gain(&lqr2.k, LQR2_PRINTED, PRINTED_TOL);
         assert_gain(&lqr2.k, SCIPY_LQR2, SCIPY_TOL);
         // NOTES.md: the slowest closed-loop poles are −1.41 (LQR1) and −0.45 (LQR2).
-        let slowest = |poles: &[Complex64]| poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
-        assert!((slowest(&lqr1.poles) + 1.41).abs() < 0.005, "{:?}", lqr1.poles);
-        assert!((slowest(&lqr2.poles) + 0.45).abs() < 0.005, "{:?}", lqr2.poles);
+        let slowest =
+            |poles: &[Complex64]| poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            (slowest(&lqr1.poles) + 1.41).abs() < 0.005,
+            "{:?}",
+            lqr1.poles
+        );
+        assert!(
+            (slowest(&lqr2.poles) + 0.45).abs() < 0.005,
+            "{:?}",
+            lqr2.poles
+        );
     }
 
     proptest! {

@@ -5,23 +5,30 @@
 //! Names follow python-control where it has one (`care`, `lqr`). Every
 //! routine validates its inputs (shape, finiteness) and returns a
 //! [`ControlError`] instead of panicking, producing a NaN or looping forever.
+//!
+//! Files: `eig` (eigenvalues via nalgebra's capped Schur), `hqr` (the
+//! allocation-free eigenvalue-only fast path), `care`, `lqr`, `gain`
+//! (σ_max of the perturbation channel at one frequency), `hermitian` (its
+//! λ_max kernel), `hinf` (H∞ norm, stability radius), `region` (the pole
+//! wedge), `error`.
 
+pub mod care;
 pub mod eig;
+pub mod error;
+pub mod gain;
 pub mod hermitian;
 pub mod hinf;
 pub mod hqr;
-pub mod error;
-pub mod gain;
-
-pub use eig::{eigenvalues, eigenvalues_fixed, spectral_abscissa};
-pub use error::ControlError;
-
-pub mod care;
 pub mod lqr;
+#[cfg(test)]
+mod paper_data;
 pub mod region;
 
 pub use care::care;
-pub use lqr::{lqr, Lqr};
-pub use region::{damping_ratio, RegionCheck, Wedge};
+pub use eig::{eigenvalues, eigenvalues_fixed, spectral_abscissa};
+pub use error::ControlError;
 pub use gain::{gain_at, FrequencyGain};
 pub use hinf::{hinf_norm, stability_radius, HinfNorm, HinfWorkspace};
+pub use hqr::{eigenvalues_in_place, Balancing};
+pub use lqr::{lqr, Lqr};
+pub use region::{damping_ratio, RegionCheck, Wedge};

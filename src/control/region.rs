@@ -85,7 +85,13 @@ mod tests {
     #[test]
     fn paper_pole_sets() {
         // DEFC's closed-loop poles (paper, Section V / NOTES.md): all inside.
-        let defc = [c(-627.0, 0.0), c(-155.0, 0.0), c(-13.6, 0.0), c(-26.8, 22.5), c(-26.8, -22.5)];
+        let defc = [
+            c(-627.0, 0.0),
+            c(-155.0, 0.0),
+            c(-13.6, 0.0),
+            c(-26.8, 22.5),
+            c(-26.8, -22.5),
+        ];
         let r = Wedge::PAPER.check(&defc);
         assert!(r.inside && r.violation == 0.0, "{r:?}");
         assert!((r.min_damping - 26.8 / (26.8f64.powi(2) + 22.5f64.powi(2)).sqrt()).abs() < 1e-12);
