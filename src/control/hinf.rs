@@ -8,7 +8,9 @@
 //! and at the imaginary parts of A's poles, each step tests the level
 //! `γ_lb·(1 + 2·HINF_REL_TOL)`: no crossing proves `‖G‖∞` is below it and
 //! ends the iteration; otherwise the gain is evaluated directly at the
-//! midpoints of consecutive crossings and the best becomes the new `γ_lb`.
+//! midpoints of consecutive crossings and the best becomes the new `γ_lb`,
+//! improved by one parabolic step inside its interval (a skewed peak is not
+//! at the midpoint; the step saves Hamiltonian solves).
 //! The Hamiltonian only *locates* frequencies: the returned norm is always
 //! a gain evaluated at a frequency, so it is a true lower bound, within
 //! `2·HINF_REL_TOL` relative of the norm.
