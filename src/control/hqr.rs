@@ -5,9 +5,9 @@
 //! This is the fast path of [`super::eig`]: the H∞ level-set iteration needs
 //! the eigenvalues of a 2n×2n Hamiltonian several times per evaluation and
 //! thousands of evaluations per design, and nalgebra's Schur always builds
-//! the Schur vectors too (about 9 µs for a 10x10 here, against the 10 µs
-//! budget for a whole stability radius). Matrices are row-major `n*n` slices
-//! owned by the caller.
+//! the Schur vectors too (about 9 µs wall time for a 10x10 on this shared
+//! machine, against the 10 µs budget for a whole stability radius).
+//! Matrices are row-major `n*n` slices owned by the caller.
 
 use super::error::ControlError;
 use num_complex::Complex64;
@@ -21,6 +21,19 @@ pub const HQR_SWEEPS_PER_EIGENVALUE: usize = 60;
 /// of two; real matrices settle in a handful).
 const BALANCE_MAX_PASSES: usize = 100;
 
+/// Whether to balance the matrix before the QR iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Balancing {
+    /// Diagonal similarity scaling first: better accuracy on badly scaled
+    /// matrices (the default choice).
+    On,
+    /// Skip it, for callers that need only eigenvalues of modulus near the
+    /// matrix norm or near the axis and cannot afford the passes (the H∞
+    /// Hamiltonians: balancing them was ~7% of the instructions of a stability
+    /// radius under callgrind).
+    Off,
+}
+
 /// Overwrites the row-major `n x n` matrix `a` and writes its eigenvalues to
 /// `out[..n]` (a complex pair is written as `re ± j·im`, adjacent).
 ///
@@ -30,6 +43,7 @@ pub fn eigenvalues_in_place(
     a: &mut [f64],
     n: usize,
     out: &mut [Complex64],
+    balancing: Balancing,
 ) -> Result<(), ControlError> {
     debug_assert!(a.len() >= n * n && out.len() >= n);
     if let Some(k) = a[..n * n].iter().position(|x| !x.is_finite()) {
@@ -40,7 +54,9 @@ pub fn eigenvalues_in_place(
             value: a[k],
         });
     }
-    balance(a, n);
+    if balancing == Balancing::On {
+        balance(a, n);
+    }
     to_hessenberg(a, n);
     hessenberg_qr(a, n, out)
 }
@@ -240,7 +256,11 @@ fn hessenberg_qr(a: &mut [f64], n: usize, out: &mut [Complex64]) -> Result<(), C
                 if k != m {
                     p = a[at(k, k - 1)];
                     q = a[at(k + 1, k - 1)];
-                    r = if k != nn - 1 { a[at(k + 2, k - 1)] } else { 0.0 };
+                    r = if k != nn - 1 {
+                        a[at(k + 2, k - 1)]
+                    } else {
+                        0.0
+                    };
                     x = p.abs() + q.abs() + r.abs();
                     if x != 0.0 {
                         p /= x;
@@ -313,7 +333,7 @@ fn hessenberg_qr(a: &mut [f64], n: usize, out: &mut [Complex64]) -> Result<(), C
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::eig::eigenvalues;
+    use crate::control::eig::{eigenvalues, spectrum_distance as distance};
     use nalgebra::DMatrix;
     use proptest::prelude::*;
 
@@ -325,17 +345,8 @@ mod tests {
         let n = m.nrows();
         let mut buf: Vec<f64> = (0..n * n).map(|k| m[(k / n, k % n)]).collect();
         let mut out = vec![Complex64::new(0.0, 0.0); n];
-        eigenvalues_in_place(&mut buf, n, &mut out).unwrap();
+        eigenvalues_in_place(&mut buf, n, &mut out, Balancing::On).unwrap();
         out
-    }
-
-    fn distance(a: &[Complex64], b: &[Complex64]) -> f64 {
-        let one_way = |x: &[Complex64], y: &[Complex64]| {
-            x.iter()
-                .map(|p| y.iter().map(|q| (p - q).norm()).fold(f64::INFINITY, f64::min))
-                .fold(0.0, f64::max)
-        };
-        one_way(a, b).max(one_way(b, a))
     }
 
     #[test]
@@ -353,13 +364,21 @@ mod tests {
 
     #[test]
     fn tiny_sizes_and_non_finite_input() {
-        assert_eq!(fast(&DMatrix::from_element(1, 1, -3.0)), vec![Complex64::new(-3.0, 0.0)]);
+        assert_eq!(
+            fast(&DMatrix::from_element(1, 1, -3.0)),
+            vec![Complex64::new(-3.0, 0.0)]
+        );
         let rot = DMatrix::from_row_slice(2, 2, &[0.0, -2.0, 2.0, 0.0]);
-        assert!(distance(&fast(&rot), &[Complex64::new(0.0, 2.0), Complex64::new(0.0, -2.0)]) < 1e-15);
+        assert!(
+            distance(
+                &fast(&rot),
+                &[Complex64::new(0.0, 2.0), Complex64::new(0.0, -2.0)]
+            ) < 1e-15
+        );
         let mut buf = [1.0, f64::INFINITY, 0.0, 1.0];
         let mut out = [Complex64::new(0.0, 0.0); 2];
         assert!(matches!(
-            eigenvalues_in_place(&mut buf, 2, &mut out),
+            eigenvalues_in_place(&mut buf, 2, &mut out, Balancing::On),
             Err(ControlError::NonFinite { row: 0, col: 1, .. })
         ));
     }
