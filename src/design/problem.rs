@@ -17,9 +17,11 @@
 //! computation is skipped. The selection outcome is identical to exact
 //! evaluation (see the contract in [`optim::Problem`]).
 
-use crate::control::{self, ControlError, Wedge};
+use crate::control::{self, ControlError, FrequencyGain, HinfWorkspace, Wedge};
 use crate::optim::{Evaluation, Problem};
 use nalgebra::DMatrix;
+use num_complex::Complex64;
+use std::cell::RefCell;
 
 /// The robust state-feedback design problem on one linear model.
 #[derive(Debug, Clone)]
@@ -92,16 +94,104 @@ impl GainProblem {
         Ok(GainAssessment { poles, region, rc })
     }
 
-    fn violation_of(&self, acl: &DMatrix<f64>) -> Result<(Vec<num_complex::Complex64>, f64), ControlError> {
-        let poles = control::eigenvalues(acl)?;
-        let violation = self.wedge.check(&poles).violation;
-        Ok((poles, violation))
+    /// Fills `s.acl` with `A − B K(x)` and `s.poles` with its eigenvalues.
+    fn load_closed_loop(&self, x: &[f64], s: &mut Scratch) -> Result<(), ControlError> {
+        let (n, m) = (self.n(), self.m());
+        if s.acl.shape() != (n, n) {
+            s.acl = DMatrix::zeros(n, n);
+            s.rows = vec![0.0; n * n];
+            s.poles = vec![Complex64::new(0.0, 0.0); n];
+        }
+        for i in 0..n {
+            for j in 0..n {
+                let mut v = self.a[(i, j)];
+                for l in 0..m {
+                    v -= self.b[(i, l)] * x[l * n + j];
+                }
+                s.acl[(i, j)] = v;
+                s.rows[i * n + j] = v;
+            }
+        }
+        control::hqr::eigenvalues_in_place(&mut s.rows, n, &mut s.poles, control::hqr::Balancing::On)
+    }
+
+    /// The evaluation behind both [`Problem`] methods; `incumbent` enables
+    /// the early rejection.
+    fn evaluate_with(&self, x: &[f64], incumbent: Option<&Evaluation>) -> Evaluation {
+        SCRATCH.with(|cell| {
+            let s = &mut *cell.borrow_mut();
+            if self.load_closed_loop(x, s).is_err() {
+                return Evaluation::WORST;
+            }
+            let violation = self.wedge.check(&s.poles).violation;
+            if violation > 0.0 {
+                return infeasible(violation);
+            }
+            if let Some(incumbent) = incumbent.filter(|e| e.is_feasible()) {
+                if s.gain.load(&s.acl, &self.e, &self.h).is_err() {
+                    return Evaluation::WORST;
+                }
+                // Any frequency gives a lower bound on the norm. The peaks of
+                // this thread's recent exact evaluations come first (the
+                // population shares its peak frequency once it has
+                // converged), then ω = 0 and the poles' frequencies (upper
+                // half-plane: conjugates share one), where a wedge-damped
+                // loop peaks. Which frequencies are tried changes only how
+                // often the bound suffices, never the result.
+                let mut lower = 0.0f64;
+                let freqs = s
+                    .recent_peaks_radps
+                    .into_iter()
+                    .flatten()
+                    .chain(std::iter::once(0.0))
+                    .chain(s.poles.iter().filter(|p| p.im > 0.0).map(|p| p.im));
+                for w in freqs {
+                    lower = lower.max(s.gain.gain(w));
+                    if lower > 0.0 && -1.0 / lower > incumbent.cost {
+                        return Evaluation::lower_bound(-1.0 / lower, 0.0);
+                    }
+                }
+            }
+            match s.hinf.hinf_norm_with_poles(&s.acl, &self.e, &self.h, &s.poles) {
+                Ok(norm) if norm.norm > 0.0 && norm.norm.is_finite() => {
+                    s.remember_peak(norm.peak_radps);
+                    Evaluation::feasible(-1.0 / norm.norm)
+                }
+                _ => Evaluation::WORST,
+            }
+        })
     }
 }
 
-/// An evaluation that failed numerically: worst possible, never NaN.
-fn failed() -> Evaluation {
-    Evaluation::WORST
+/// Per-thread buffers of the evaluation, kept across calls.
+#[derive(Default)]
+struct Scratch {
+    acl: DMatrix<f64>,
+    rows: Vec<f64>,
+    poles: Vec<Complex64>,
+    gain: FrequencyGain,
+    hinf: HinfWorkspace,
+    /// Peak frequencies of the last exact evaluations, newest first.
+    recent_peaks_radps: [Option<f64>; RECENT_PEAKS],
+}
+
+/// How many recent peak frequencies a thread tries as lower bounds: enough
+/// to cover a population with a few distinct peaks, few enough that a
+/// failing bound stays cheap.
+const RECENT_PEAKS: usize = 2;
+
+impl Scratch {
+    fn remember_peak(&mut self, w_radps: f64) {
+        // ω = 0 is always tried; keep the list for the others.
+        if w_radps > 0.0 && self.recent_peaks_radps[0] != Some(w_radps) {
+            self.recent_peaks_radps.rotate_right(1);
+            self.recent_peaks_radps[0] = Some(w_radps);
+        }
+    }
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
 }
 
 /// An infeasible gain: under the feasibility rules only its violation is
@@ -121,46 +211,10 @@ impl Problem for GainProblem {
     }
 
     fn evaluate(&self, x: &[f64]) -> Evaluation {
-        let acl = self.closed_loop(&self.gain(x));
-        let Ok((_, violation)) = self.violation_of(&acl) else {
-            return failed();
-        };
-        if violation > 0.0 {
-            return infeasible(violation);
-        }
-        match control::stability_radius(&acl, &self.e, &self.h) {
-            Ok(rc) => Evaluation::feasible(-rc),
-            Err(_) => failed(),
-        }
+        self.evaluate_with(x, None)
     }
 
     fn evaluate_against(&self, x: &[f64], incumbent: &Evaluation) -> Evaluation {
-        let acl = self.closed_loop(&self.gain(x));
-        let Ok((poles, violation)) = self.violation_of(&acl) else {
-            return failed();
-        };
-        if violation > 0.0 {
-            return infeasible(violation);
-        }
-        if incumbent.is_feasible() {
-            // Any frequency gives a lower bound on the norm; ω = 0 and the
-            // poles' frequencies are where a wedge-damped loop peaks.
-            let mut lower = 0.0f64;
-            // Conjugate pairs share a frequency: take the upper half-plane only.
-            let freqs = std::iter::once(0.0).chain(poles.iter().filter(|p| p.im > 0.0).map(|p| p.im));
-            for w in freqs {
-                match control::gain_at(&acl, &self.e, &self.h, w) {
-                    Ok(g) => lower = lower.max(g),
-                    Err(_) => return failed(),
-                }
-                if lower > 0.0 && -1.0 / lower > incumbent.cost {
-                    return Evaluation::lower_bound(-1.0 / lower, 0.0);
-                }
-            }
-        }
-        match control::stability_radius(&acl, &self.e, &self.h) {
-            Ok(rc) => Evaluation::feasible(-rc),
-            Err(_) => failed(),
-        }
+        self.evaluate_with(x, Some(incumbent))
     }
 }
