@@ -63,7 +63,7 @@ fn bad_input_exits_2_with_one_clear_message() {
         (vec!["design", "--np", "x"], "invalid value"),
         (vec!["design", "--model", "/nonexistent/model.json"], "/nonexistent/model.json"),
         (vec!["design", "--model", bad_model.to_str().unwrap()], "`a`"),
-        (vec!["design", "--np", "2"], "np"),
+        (vec!["design", "--np", "2"], "population size 2"),
         (vec!["design", "--zeta", "1.5"], "--zeta"),
         (vec!["analyze", "--model", PAPER, "--k", "1 2 3; 4 5 6"], "2×5"),
         (vec!["analyze", "--model", PAPER, "--k", "1 2; x"], "not a number"),

@@ -4,19 +4,16 @@
 //! state the host linearizes), with a table or JSON summary.
 
 use super::{CliResult, Failure};
-use crate::link::linear::{self, Provenance, LONGITUDINAL_INPUTS, LONGITUDINAL_STATES};
+use crate::control;
 use crate::link::protocol::COMMAND_FIELDS;
-use crate::link::{BlockingSession, HostConfig, Timeouts, TrimRequest};
-use crate::model::{LinearModel, OperatingPoint};
+use crate::link::{trim_and_linearize, BlockingSession, HostConfig, OperatingPointError, Timeouts};
+use crate::model::LinearModel;
 use crate::units::{parse_speed_list, Speed, SpeedUnit};
 use anyhow::Context;
-use nalgebra::DMatrix;
-use num_complex::Complex;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
 /// Where the models go unless `--out-dir` says otherwise (under the
 /// project root).
@@ -124,54 +121,20 @@ fn trim_one(
     args: &Args,
     out_dir: &Path,
 ) -> Result<TrimRow, Failure> {
-    let t0 = Instant::now();
-    let request = TrimRequest {
-        altitude_m: Some(args.altitude_m),
-        ..TrimRequest::at(speed.mps())
-    };
-    let trim = session.trim(&request).map_err(Failure::link)?;
-    let lin = session.linearize().map_err(Failure::link)?;
-    let seconds = t0.elapsed().as_secs_f64();
+    let op = trim_and_linearize(session, speed, args.altitude_m).map_err(|e| match e {
+        OperatingPointError::Link(e) => Failure::link(e),
+        other => Failure::runtime(other),
+    })?;
+    let full_model_file = out_dir.join(format!("{}-full.json", op.stem));
+    let model_file = out_dir.join(format!("{}.json", op.stem));
+    write_model(&full_model_file, &op.full)?;
+    write_model(&model_file, &op.lon)?;
 
-    let stem = format!("jsbsim-{}{}", speed.value, file_tag(speed.unit));
-    let info = session.info();
-    let provenance = Provenance {
-        name: format!("{stem}-full"),
-        source: format!(
-            "JSBSim {} via the heli-link host: aircraft {}, dt {} s, level trim at {} ({} m/s) and {} m altitude, \
-             central-difference linearization about the trim",
-            info.jsbsim, info.aircraft, info.dt_s, speed, speed.mps(), args.altitude_m
-        ),
-        operating_point: OperatingPoint {
-            speed: speed.value,
-            unit: speed.unit,
-            altitude_m: Some(args.altitude_m),
-        },
-        notes: Some(
-            "Continuous-time A, B about the trim. JSBSim applies a command one frame late \
-             against a zero-order-hold model (the host's protocol doc gives the frame)."
-                .to_string(),
-        ),
-    };
-    let bad_model = |e: crate::model::ModelError| {
-        Failure::runtime(anyhow::anyhow!("the host's linearization at {speed}: {e}"))
-    };
-    let full = linear::full_model(&lin, &provenance).map_err(bad_model)?;
-    let mut lon = linear::select(&full, &stem, &LONGITUDINAL_STATES, &LONGITUDINAL_INPUTS)
-        .map_err(bad_model)?;
-    lon.notes = Some(format!(
-        "The longitudinal states and inputs of {stem}-full.json, picked out by name. {}",
-        provenance.notes.as_deref().unwrap_or_default()
-    ));
-    let full_model_file = out_dir.join(format!("{stem}-full.json"));
-    let model_file = out_dir.join(format!("{stem}.json"));
-    write_model(&full_model_file, &full)?;
-    write_model(&model_file, &lon)?;
-
-    let mut eig = eigenvalues(&lon.a)
-        .map_err(|e| Failure::runtime(anyhow::anyhow!("the longitudinal model at {speed}: {e}")))?;
+    let mut eig = control::eigenvalues(&op.lon.a).map_err(|e| {
+        Failure::runtime(anyhow::anyhow!("the longitudinal model at {speed}: {e}"))
+    })?;
     eig.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
-    let r = trim.reply;
+    let r = op.trim.reply;
     Ok(TrimRow {
         speed: speed.value,
         unit: speed.unit,
@@ -184,21 +147,10 @@ fn trim_one(
         model_file,
         full_model_file,
         eigenvalues: eig.iter().map(|z| [z.re, z.im]).collect(),
-        seconds,
+        seconds: op.seconds,
         trim_seconds: r.seconds,
-        linearize_seconds: lin.seconds,
+        linearize_seconds: op.linearize_seconds,
     })
-}
-
-/// The unit as it appears in a file name (no `/`).
-fn file_tag(unit: SpeedUnit) -> &'static str {
-    match unit {
-        SpeedUnit::MetresPerSecond => "m_per_s",
-        SpeedUnit::MilesPerHour => "mph",
-        SpeedUnit::Knots => "kt",
-        SpeedUnit::KilometresPerHour => "km_per_h",
-        SpeedUnit::FeetPerSecond => "ft_per_s",
-    }
 }
 
 fn write_model(path: &Path, model: &LinearModel) -> Result<(), Failure> {
@@ -238,64 +190,4 @@ fn print_row(row: &TrimRow) {
         row.model_file.display(),
         row.full_model_file.display()
     );
-}
-
-/// Convergence threshold of the Schur iteration (relative to machine
-/// precision, nalgebra's usual choice).
-const SCHUR_EPS: f64 = f64::EPSILON;
-/// Iteration cap: Francis QR needs a few sweeps per eigenvalue; 1000 for a
-/// 5x5 matrix only trips on a matrix that will not converge at all.
-const SCHUR_MAX_ITER: usize = 1000;
-
-/// Eigenvalues by a capped real Schur decomposition; `Err` instead of a
-/// hang when the iteration does not converge. (A private stand-in until
-/// `heli::control::eig` is merged.)
-fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>, String> {
-    if a.iter().any(|v| !v.is_finite()) {
-        return Err("the matrix has non-finite entries".into());
-    }
-    nalgebra::Schur::try_new(a.clone(), SCHUR_EPS, SCHUR_MAX_ITER)
-        .map(|s| s.complex_eigenvalues().iter().copied().collect())
-        .ok_or_else(|| {
-            format!("the Schur iteration did not converge in {SCHUR_MAX_ITER} iterations")
-        })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Eigenvalue accuracy for these well-conditioned small matrices.
-    const EIG_TOL: f64 = 1e-10;
-
-    #[test]
-    fn eigenvalues_of_a_known_matrix() {
-        // Block diag([[0, 1], [-2, -2]], -3): eigenvalues -1 +- 1j and -3
-        // (characteristic polynomial s^2 + 2 s + 2).
-        let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, -2.0, -2.0, 0.0, 0.0, 0.0, -3.0]);
-        let mut e = eigenvalues(&a).unwrap();
-        e.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
-        let want = [
-            Complex::new(-3.0, 0.0),
-            Complex::new(-1.0, -1.0),
-            Complex::new(-1.0, 1.0),
-        ];
-        for (got, want) in e.iter().zip(want) {
-            assert!((got - want).norm() < EIG_TOL, "{got} vs {want}");
-        }
-        assert!(eigenvalues(&DMatrix::from_element(2, 2, f64::NAN)).is_err());
-    }
-
-    #[test]
-    fn file_tags_have_no_path_separators() {
-        for u in [
-            SpeedUnit::MetresPerSecond,
-            SpeedUnit::MilesPerHour,
-            SpeedUnit::Knots,
-            SpeedUnit::KilometresPerHour,
-            SpeedUnit::FeetPerSecond,
-        ] {
-            assert!(!file_tag(u).contains('/'));
-        }
-    }
 }

@@ -15,11 +15,13 @@ pub mod blocking;
 pub mod error;
 pub mod host;
 pub mod linear;
+pub mod operating_point;
 pub mod protocol;
 pub mod session;
 
 pub use blocking::BlockingSession;
 pub use error::{LinkError, StderrTail};
 pub use host::{Fault, FaultMode, HostConfig};
+pub use operating_point::{trim_and_linearize, OperatingModels, OperatingPointError};
 pub use protocol::{Commands, State, TrimRequest};
 pub use session::{Session, Timeouts, TrimPoint};

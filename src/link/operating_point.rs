@@ -1,0 +1,126 @@
+//! One operating point of the JSBSim plant: trim at a speed, linearize about
+//! the trim, and turn the reply into the full and the longitudinal linear
+//! models — what `heli trim` writes and `heli study` designs on.
+
+use super::linear::{self, Provenance, LONGITUDINAL_INPUTS, LONGITUDINAL_STATES};
+use super::{BlockingSession, LinkError, TrimPoint, TrimRequest};
+use crate::model::{LinearModel, ModelError, OperatingPoint};
+use crate::units::{Speed, SpeedUnit};
+use std::time::Instant;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum OperatingPointError {
+    #[error(transparent)]
+    Link(#[from] LinkError),
+    #[error("the host's linearization at {speed} is not a valid model: {source}")]
+    Model { speed: Speed, source: ModelError },
+}
+
+/// The models of one operating point.
+#[derive(Debug, Clone)]
+pub struct OperatingModels {
+    /// File stem, e.g. `jsbsim-10mph` (the longitudinal model; the full one
+    /// is `<stem>-full`).
+    pub stem: String,
+    pub speed: Speed,
+    pub trim: TrimPoint,
+    /// Every state and input the host linearizes.
+    pub full: LinearModel,
+    /// The paper's `[u w q theta a1] x [delta_coll delta_lon]`.
+    pub lon: LinearModel,
+    /// Wall time of trim plus linearization seen from the client.
+    pub seconds: f64,
+    /// The host's own timing of the linearization.
+    pub linearize_seconds: f64,
+}
+
+/// The unit as it appears in a file name (no `/`).
+pub fn file_tag(unit: SpeedUnit) -> &'static str {
+    match unit {
+        SpeedUnit::MetresPerSecond => "m_per_s",
+        SpeedUnit::MilesPerHour => "mph",
+        SpeedUnit::Knots => "kt",
+        SpeedUnit::KilometresPerHour => "km_per_h",
+        SpeedUnit::FeetPerSecond => "ft_per_s",
+    }
+}
+
+/// The file stem of the models at `speed`: `jsbsim-10mph`.
+pub fn model_stem(speed: Speed) -> String {
+    format!("jsbsim-{}{}", speed.value, file_tag(speed.unit))
+}
+
+/// Trims level flight at `speed` and `altitude_m`, linearizes, and builds
+/// both models with their provenance.
+pub fn trim_and_linearize(
+    session: &mut BlockingSession,
+    speed: Speed,
+    altitude_m: f64,
+) -> Result<OperatingModels, OperatingPointError> {
+    let t0 = Instant::now();
+    let request = TrimRequest {
+        altitude_m: Some(altitude_m),
+        ..TrimRequest::at(speed.mps())
+    };
+    let trim = session.trim(&request)?;
+    let lin = session.linearize()?;
+    let seconds = t0.elapsed().as_secs_f64();
+
+    let stem = model_stem(speed);
+    let info = session.info();
+    let provenance = Provenance {
+        name: format!("{stem}-full"),
+        source: format!(
+            "JSBSim {} via the heli-link host: aircraft {}, dt {} s, level trim at {} ({} m/s) and {} m altitude, \
+             central-difference linearization about the trim",
+            info.jsbsim, info.aircraft, info.dt_s, speed, speed.mps(), altitude_m
+        ),
+        operating_point: OperatingPoint {
+            speed: speed.value,
+            unit: speed.unit,
+            altitude_m: Some(altitude_m),
+        },
+        notes: Some(
+            "Continuous-time A, B about the trim. JSBSim applies a command one frame late \
+             against a zero-order-hold model (the host's protocol doc gives the frame)."
+                .to_string(),
+        ),
+    };
+    let bad_model = |source| OperatingPointError::Model { speed, source };
+    let full = linear::full_model(&lin, &provenance).map_err(bad_model)?;
+    let mut lon = linear::select(&full, &stem, &LONGITUDINAL_STATES, &LONGITUDINAL_INPUTS)
+        .map_err(bad_model)?;
+    lon.notes = Some(format!(
+        "The longitudinal states and inputs of {stem}-full.json, picked out by name. {}",
+        provenance.notes.as_deref().unwrap_or_default()
+    ));
+    Ok(OperatingModels {
+        stem,
+        speed,
+        trim,
+        full,
+        lon,
+        seconds,
+        linearize_seconds: lin.seconds,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn file_tags_have_no_path_separators() {
+        for u in [
+            SpeedUnit::MetresPerSecond,
+            SpeedUnit::MilesPerHour,
+            SpeedUnit::Knots,
+            SpeedUnit::KilometresPerHour,
+            SpeedUnit::FeetPerSecond,
+        ] {
+            assert!(!file_tag(u).contains('/'));
+        }
+        assert_eq!(model_stem("10 mph".parse().unwrap()), "jsbsim-10mph");
+    }
+}
