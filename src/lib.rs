@@ -17,6 +17,7 @@
 //! - [`sim`]     — linear simulation, scenarios, gain schedules, control law.
 //! - [`log`]     — the MCAP run-log schema, writer and reader.
 //! - [`plot`]    — time-history figures of a run, rendered to PNG/SVG.
+//! - [`study`]   — `heli study paper`: the whole study and its report.
 //! - [`cli`]     — the `heli` command line, one file per subcommand.
 
 pub mod cli;
@@ -29,4 +30,5 @@ pub mod optim;
 pub mod plot;
 pub mod pyenv;
 pub mod sim;
+pub mod study;
 pub mod units;

@@ -14,6 +14,7 @@ mod plot;
 mod progress;
 mod report;
 mod setup;
+mod study;
 mod trim;
 
 use clap::{Parser, Subcommand};
@@ -63,6 +64,8 @@ enum Command {
     Analyze(analyze::Args),
     /// Plot run logs: u, w, q, theta, a1 and the commands; plant solid, linear prediction dashed.
     Plot(plot::Args),
+    /// The main job: the paper's study on the JSBSim plant, with a report (`study paper`).
+    Study(study::Args),
     /// Create or check the project's Python environment (.venv/, JSBSim).
     Setup(setup::Args),
     /// Trim and linearize the JSBSim plant at a list of speeds; write the linear models.
@@ -79,6 +82,7 @@ pub fn main() -> ExitCode {
         Command::Design(args) => design::run(args),
         Command::Analyze(args) => analyze::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Study(args) => study::run(args),
         Command::Setup(args) => setup::run(args),
         Command::Trim(args) => trim::run(args),
         Command::Bench(args) => bench::run(args),

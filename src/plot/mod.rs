@@ -1,9 +1,9 @@
 //! Time-history figures of a run: the data model and its PNG/SVG rendering.
 //!
-//! This module owns how a run *looks* on paper, not where its numbers come
-//! from: callers (the `heli plot` subcommand) convert a run log into a
-//! [`Figure`] of [`Panel`]s of [`Series`], and [`render`] draws it. Nothing
-//! here reads MCAP or knows about the simulation.
+//! This module owns how a run *looks* on paper: a [`Figure`] of [`Panel`]s
+//! of [`Series`], and [`render`] draws it. Only [`runs`] knows where the
+//! numbers come from (a run log read by [`crate::log`]); the rest knows
+//! nothing of MCAP or the simulation.
 //!
 //! The default picture is the paper's Figures 3–5 folded into one grid
 //! ([`PAPER_PANELS`]): the five states and the two rotor commands, JSBSim
@@ -17,6 +17,8 @@ mod font;
 mod palette;
 mod render;
 mod segments;
+
+pub mod runs;
 
 pub use error::PlotError;
 pub use figure::{Figure, LineStyle, Panel, PanelSpec, Series, MAX_PANELS, PAPER_PANELS};

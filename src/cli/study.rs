@@ -1,0 +1,89 @@
+//! `heli study paper`: the main job — the paper's design study on the JSBSim
+//! plant, end to end, into one directory with a report (see [`crate::study`]).
+
+use super::{CliResult, Failure};
+use crate::study::{self, claims::Verdict, StudyOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    which: Which,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum Which {
+    /// The paper's study: design, trim at 4/10/16 mph, fly, report.
+    Paper(PaperArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct PaperArgs {
+    /// Output directory (report.md, figures, models, scenarios, logs).
+    #[arg(long, default_value = "logs/study")]
+    out: PathBuf,
+    /// DE seed of every DE design.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Runs flown at once (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Simulated seconds per run.
+    #[arg(long, default_value_t = 6.0)]
+    duration_s: f64,
+}
+
+struct Stages {
+    start: Instant,
+}
+
+impl study::Progress for Stages {
+    fn stage(&mut self, message: &str) {
+        eprintln!("heli study [{:>6.2} s] {message}", self.start.elapsed().as_secs_f64());
+    }
+}
+
+pub fn run(args: Args) -> CliResult {
+    let Which::Paper(args) = args.which;
+    if !(args.duration_s.is_finite() && args.duration_s > 0.0) {
+        return Err(Failure::input(anyhow::anyhow!("--duration-s {} must be positive", args.duration_s)));
+    }
+    let mut options = StudyOptions::paper(args.out.clone());
+    options.seed = args.seed;
+    options.duration_s = args.duration_s;
+    if let Some(jobs) = args.jobs {
+        if jobs == 0 {
+            return Err(Failure::input(anyhow::anyhow!("--jobs must be at least 1")));
+        }
+        options.jobs = jobs;
+    }
+    crate::run::interrupt::install();
+    let start = Instant::now();
+    let mut stages = Stages { start };
+    let mut result = study::paper_study(&options, &mut stages).map_err(Failure::runtime)?;
+    stages.stage("write the report and figures");
+    let t = Instant::now();
+    let written = study::report::write(&result).map_err(Failure::runtime)?;
+    result.timings.report_s = t.elapsed().as_secs_f64();
+    let count = |v: Verdict| written.claims.iter().filter(|c| c.verdict == v).count();
+    let failed_runs = result.runs.iter().filter(|r| r.outcome.is_err()).count();
+    let t = &result.timings;
+    println!(
+        "study done in {:.2} s (design {:.2} s, trim {:.2} s, runs {:.2} s, report {:.2} s): \
+         {} runs ({} failed), claims: {} hold, {} do not hold, {} not tested",
+        start.elapsed().as_secs_f64(),
+        t.design_s,
+        t.trim_s,
+        t.runs_s,
+        t.report_s,
+        result.runs.len(),
+        failed_runs,
+        count(Verdict::Holds),
+        count(Verdict::DoesNotHold),
+        count(Verdict::NotTested),
+    );
+    println!("report: {}", written.report.display());
+    Ok(ExitCode::SUCCESS)
+}

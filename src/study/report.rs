@@ -1,0 +1,275 @@
+//! `report.md` and its figures, written from a finished [`Study`].
+
+use super::claims::{judge, Claim, Verdict};
+use super::{io_err, FlownRun, Robustness, Study, StudyError};
+use crate::log::read_run;
+use crate::plot::{render, runs::paper_figure};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Where the report went.
+#[derive(Debug, Clone)]
+pub struct Written {
+    pub report: PathBuf,
+    pub figures: Vec<PathBuf>,
+    pub claims: Vec<Claim>,
+}
+
+fn gain_cell(k: &[Vec<f64>]) -> String {
+    k.iter()
+        .map(|row| row.iter().map(|v| format!("{v:.2}")).collect::<Vec<_>>().join(" "))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+fn poles_cell(poles: &[[f64; 2]]) -> String {
+    poles
+        .iter()
+        .filter(|p| p[1] >= 0.0)
+        .map(|p| {
+            if p[1] == 0.0 {
+                format!("{:.2}", p[0])
+            } else {
+                format!("{:.2}±{:.2}j", p[0], p[1])
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn design_table(out: &mut String, designs: &[Robustness]) {
+    out.push_str("| controller | K (rows: coll; lon) | r_c (E = H = I) | r_c (E = B, H = I) | in wedge | min damping | max Re | poles |\n");
+    out.push_str("|---|---|---|---|---|---|---|---|\n");
+    for d in designs {
+        let r = &d.report;
+        let _ = writeln!(
+            out,
+            "| {} | `{}` | {:.4} | {:.4} | {} | {:.3} | {:.3} | {} |",
+            r.name,
+            gain_cell(&r.k),
+            r.rc,
+            d.rc_input,
+            if r.in_region { "yes" } else { "**no**" },
+            r.min_damping,
+            r.max_real,
+            poles_cell(&r.poles)
+        );
+    }
+}
+
+fn runs_table(out: &mut String, runs: &[FlownRun]) {
+    out.push_str("| run | plant | speed | controller | stop | settling u / w / q / θ / a1 (s) | w overshoot | peak |q| (rad/s) | saturated (s) | frames/s | log |\n");
+    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in runs {
+        let plant = if r.run.jsbsim { "JSBSim" } else { "paper linear" };
+        match &r.outcome {
+            Ok(f) => {
+                let (settle, over, peak_q) = f.metrics.as_ref().map_or(
+                    ("—".to_string(), "—".to_string(), "—".to_string()),
+                    |m| {
+                        let settle = ["u", "w", "q", "theta", "a1"]
+                            .iter()
+                            .map(|n| {
+                                m.state(n).and_then(|s| s.settling_time_s).map_or("never".into(), |t| format!("{t:.2}"))
+                            })
+                            .collect::<Vec<_>>()
+                            .join(" / ");
+                        let over = m.state("w").and_then(|s| s.overshoot).map_or("—".into(), |o| format!("{o:.3}"));
+                        let q = m.state("q").map_or("—".into(), |s| format!("{:.3}", s.peak_abs));
+                        (settle, over, q)
+                    },
+                );
+                let saturated: f64 = f
+                    .metrics
+                    .as_ref()
+                    .map_or(0.0, |m| m.saturation.iter().map(|s| s.saturated_s).sum());
+                let log = f.log.as_ref().map_or("—".into(), |p| {
+                    format!("`logs/{}`", p.file_name().unwrap_or_default().to_string_lossy())
+                });
+                let _ = writeln!(
+                    out,
+                    "| {} | {plant} | {} | {} | {} | {settle} | {over} | {peak_q} | {saturated:.2} | {:.0} | {log} |",
+                    r.run.name,
+                    r.run.speed,
+                    r.run.controller,
+                    f.stop.as_str(),
+                    f.frames_per_s()
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(
+                    out,
+                    "| {} | {plant} | {} | {} | **failed**: {} | | | | | | |",
+                    r.run.name,
+                    r.run.speed,
+                    r.run.controller,
+                    e.replace('|', "/").replace('\n', " ")
+                );
+            }
+        }
+    }
+}
+
+fn prediction_table(out: &mut String, runs: &[FlownRun]) {
+    out.push_str("| run | NRMSE u | w | q | θ | a1 | max |error| of u (m/s) at t (s) |\n|---|---|---|---|---|---|---|\n");
+    for r in runs {
+        let Some(c) = &r.prediction else { continue };
+        let cell = |name: &str| {
+            c.states
+                .iter()
+                .find(|s| s.name == name)
+                .and_then(|s| s.nrmse)
+                .map_or("—".into(), |v| format!("{:.1}%", 100.0 * v))
+        };
+        let umax = c
+            .states
+            .iter()
+            .find(|s| s.name == "u")
+            .and_then(|s| s.max_abs.zip(s.t_max_s))
+            .map_or("—".into(), |(m, t)| format!("{m:.3} at {t:.3}"));
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {} | {umax} |",
+            r.run.name,
+            cell("u"),
+            cell("w"),
+            cell("q"),
+            cell("theta"),
+            cell("a1")
+        );
+    }
+}
+
+/// Renders one figure of the runs `pick` selects; `None` when none has a log.
+fn figure(
+    dir: &Path,
+    file: &str,
+    title: &str,
+    runs: &[FlownRun],
+    pick: impl Fn(&FlownRun) -> bool,
+) -> Result<Option<PathBuf>, StudyError> {
+    let data: Vec<_> = runs
+        .iter()
+        .filter(|r| pick(r))
+        .filter_map(|r| r.outcome.as_ref().ok()?.log.as_ref())
+        .filter_map(|log| read_run(log).ok())
+        .collect();
+    if data.is_empty() {
+        return Ok(None);
+    }
+    let path = dir.join(file);
+    render(&paper_figure(title, &data), &path).map_err(|source| StudyError::Plot {
+        path: path.clone(),
+        source,
+    })?;
+    Ok(Some(path))
+}
+
+/// Writes `report.md` and the figures into the study's output directory.
+pub fn write(study: &Study) -> Result<Written, StudyError> {
+    let dir = &study.options.out_dir;
+    let mut figures = Vec::new();
+    let mut fig_lines = String::new();
+    let paper_fig = figure(
+        dir,
+        "fig-paper-linear.png",
+        "Paper's printed gains on the paper's linear model (10 mph) — Figure 3",
+        &study.runs,
+        |r| !r.run.jsbsim,
+    )?;
+    if let Some(p) = paper_fig {
+        let _ = writeln!(fig_lines, "![paper gains on the paper's model]({})\n", p.file_name().unwrap_or_default().to_string_lossy());
+        figures.push(p);
+    }
+    for speed in &study.options.speeds {
+        let which = if *speed == study.options.nominal {
+            "nominal, Figure 3"
+        } else if speed.mps() < study.options.nominal.mps() {
+            "perturbed, Figure 4"
+        } else {
+            "perturbed, Figure 5"
+        };
+        let file = format!("fig-{}.png", crate::link::operating_point::model_stem(*speed));
+        let title = format!("DE, LQR1, LQR2 (designed at {}) on JSBSim at {speed} ({which})", study.options.nominal);
+        if let Some(p) = figure(dir, &file, &title, &study.runs, |r| r.run.jsbsim && r.run.speed == *speed)? {
+            let _ = writeln!(fig_lines, "![JSBSim at {speed}]({file})\n");
+            figures.push(p);
+        }
+    }
+
+    let claims = judge(study);
+    let t = &study.timings;
+    let mut out = String::new();
+    let _ = writeln!(out, "# The paper's study on the JSBSim plant\n");
+    let _ = writeln!(
+        out,
+        "Made by `heli study paper` ({} {}). DE seed {}, runs at {} Hz for {} s from Table IV's offsets (u = w = 5 mph). \
+         Wall time: design {:.2} s, trim {:.2} s, runs {:.2} s.\n",
+        env!("CARGO_PKG_NAME"),
+        env!("CARGO_PKG_VERSION"),
+        study.options.seed,
+        study.options.rate_hz,
+        study.options.duration_s,
+        t.design_s,
+        t.trim_s,
+        t.runs_s,
+    );
+
+    out.push_str("## Which of the paper's claims hold here\n\n| claim | plant | criterion | verdict | evidence |\n|---|---|---|---|---|\n");
+    for c in &claims {
+        let verdict = match c.verdict {
+            Verdict::Holds => "holds".to_string(),
+            other => format!("**{}**", other.label()),
+        };
+        let _ = writeln!(out, "| {} | {} | {} | {verdict} | {} |", c.claim, c.plant, c.criterion, c.evidence);
+    }
+
+    out.push_str("\n## Table III on the paper's model\n\n");
+    out.push_str("LQR1 and LQR2 are solved from the paper's Q/R; DEFC-paper is the printed gain; DE is a fresh search with the paper's settings (Table II). \
+                  Table III prints LQR1 `-3.09 -0.28 3.12 -3.06 -0.21; -0.04 3.14 0.36 3.87 9.00` and LQR2 `-9.64 -2.45 2.97 -3.82 -1.09; -2.38 9.67 0.91 2.86 15.23`. \
+                  The model is used exactly as printed (its state order is inconsistent with its labels: see the model file's notes).\n\n");
+    design_table(&mut out, &study.paper_designs);
+
+    out.push_str("\n## The JSBSim plant\n\nTrim residuals (max |body acceleration|, m/s² and rad/s²): ");
+    let trims: Vec<String> = study.trim_residuals.iter().map(|(s, r)| format!("{s}: {r:.1e}")).collect();
+    out.push_str(&trims.join(", "));
+    let _ = writeln!(
+        out,
+        ". Models: {}.\n\nDesigned by the paper's method on the {} linearization (the runs make the same designs at start-up):\n",
+        study.models.iter().map(|(_, p, _)| format!("`models/{}`", p.file_name().unwrap_or_default().to_string_lossy())).collect::<Vec<_>>().join(", "),
+        study.options.nominal
+    );
+    design_table(&mut out, &study.jsbsim_designs);
+    out.push_str("\nThe same gains on the other operating points' linearizations:\n\n| controller | speed | max Re | in wedge | r_c |\n|---|---|---|---|---|\n");
+    for c in &study.off_design {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {:.3} | {} | {:.4} |",
+            c.controller,
+            c.speed,
+            c.max_real,
+            if c.in_region { "yes" } else { "no" },
+            c.rc
+        );
+    }
+
+    out.push_str("\n## Runs\n\nSettling time: the last time the error leaves its band (see `src/sim/metrics.rs`); \"never\" means it was still outside at the end.\n\n");
+    runs_table(&mut out, &study.runs);
+    out.push_str("\n## Linear prediction against the plant\n\nEach run logs the design model stepped alongside from the same offset with the same commands. \
+                  NRMSE = RMS(prediction − plant) / (max − min of the plant's error state), per state.\n\n");
+    prediction_table(&mut out, &study.runs);
+    out.push_str("\n## Figures\n\nJSBSim (or the paper's linear plant) solid, the linear prediction dashed; error states x − x_trim.\n\n");
+    out.push_str(&fig_lines);
+    out.push_str("\n## Notes\n\n\
+        - The paper's gain bounds (±10) are kept on the JSBSim model, whose states and inputs are in SI units and radians like the paper model's assumed units; \
+          LQR gains are not bounded, so an LQR entry above 10 is possible.\n\
+        - The paper prints no 4 and 16 mph models; its perturbed-plant tests are repeated on the JSBSim plant at those speeds.\n\
+        - Every scenario is in `scenarios/`; re-fly one with `heli run scenarios/<name>.toml`, replay its log with `heli replay logs/<file>.mcap`.\n");
+    let report = dir.join("report.md");
+    std::fs::write(&report, out).map_err(io_err(&report))?;
+    Ok(Written {
+        report,
+        figures,
+        claims,
+    })
+}
