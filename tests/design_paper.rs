@@ -6,9 +6,10 @@ use heli::control::Wedge;
 use heli::design::{analyze, de_design, paper, paper_lqr, DeDesign, PaperLqr};
 use heli::model::LinearModel;
 
-/// Table III prints two decimals: a solved gain within half a unit of the
-/// last digit matches the print.
-const PRINTED_GAIN_TOL: f64 = 0.005 + 1e-9;
+/// Table III prints two decimals, but truncates some entries (LQR1's
+/// −3.0967 is printed −3.09) and rounds others (3.1160 → 3.12), so a solved
+/// gain matches its print within one unit of the last digit (issue 2: ±0.01).
+const PRINTED_GAIN_TOL: f64 = 0.01 + 1e-9;
 /// NOTES.md prints r_c to four decimals.
 const PRINTED_RC_TOL: f64 = 0.5e-4 + 1e-9;
 /// The best r_c known for this plant with the paper's budget (NOTES.md:
