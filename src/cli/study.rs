@@ -30,9 +30,9 @@ struct PaperArgs {
     /// Runs flown at once (default: all cores).
     #[arg(long)]
     jobs: Option<usize>,
-    /// Simulated seconds per run.
-    #[arg(long, default_value_t = 6.0)]
-    duration_s: f64,
+    /// The scenario files to fly (default: the project's scripts/scenarios).
+    #[arg(long)]
+    scenarios_dir: Option<PathBuf>,
 }
 
 struct Stages {
@@ -47,12 +47,11 @@ impl study::Progress for Stages {
 
 pub fn run(args: Args) -> CliResult {
     let Which::Paper(args) = args.which;
-    if !(args.duration_s.is_finite() && args.duration_s > 0.0) {
-        return Err(Failure::input(anyhow::anyhow!("--duration-s {} must be positive", args.duration_s)));
-    }
     let mut options = StudyOptions::paper(args.out.clone());
     options.seed = args.seed;
-    options.duration_s = args.duration_s;
+    if let Some(dir) = args.scenarios_dir {
+        options.scenarios_dir = dir;
+    }
     if let Some(jobs) = args.jobs {
         if jobs == 0 {
             return Err(Failure::input(anyhow::anyhow!("--jobs must be at least 1")));

@@ -9,17 +9,18 @@
 //! 3. **Design** LQR1, LQR2 and DE by the paper's method on the JSBSim
 //!    10 mph linearization, and check each closed loop on the 4 and 16 mph
 //!    linearizations.
-//! 4. **Fly**: each of the three on the JSBSim plant at 4, 10 and 16 mph from
-//!    Table IV's offsets, and the paper's printed gains on the paper's linear
-//!    model; every run logged to MCAP (`DIR/logs/`), every scenario file
-//!    written to `DIR/scenarios/`.
+//! 4. **Fly** the shipped scenarios ([`scenarios`]): each of the three on the
+//!    JSBSim plant at 4, 10 and 16 mph from Table IV's offsets, and the
+//!    paper's printed gains on the paper's linear model; every run logged to
+//!    MCAP (`DIR/logs/`).
 //! 5. **Report**: `DIR/report.md` and the paper's Figures 3–5 as PNGs, with
 //!    the linear-vs-JSBSim errors of every run and a plain verdict on each
 //!    of the paper's claims ([`claims`]).
 //!
-//! The designs in step 3 are the ones the runs make at start-up (the
-//! scenarios name the same model, method and seed, and DE is deterministic),
-//! so the report's gains are the flown gains.
+//! The designs in step 3 are the ones the runs make at start-up: the
+//! scenarios design on the shipped 10 mph linearization with the same
+//! method, seed and bound, DE is deterministic, and the study checks that
+//! its fresh linearization equals the shipped one ([`Study::design_model_diff`]).
 
 pub mod claims;
 pub mod report;
@@ -58,8 +59,10 @@ pub enum StudyError {
     Link(#[from] link::LinkError),
     #[error("trim and linearization: {0}")]
     OperatingPoint(#[from] link::OperatingPointError),
-    #[error("the generated scenario {name} does not load: {message}")]
-    Scenario { name: String, message: String },
+    #[error("the study's scenario {file} does not load: {message}")]
+    Scenario { file: PathBuf, message: String },
+    #[error("the study needs the {speed} JSBSim scenarios, and {file} names another controller or plant")]
+    MissingRun { speed: Speed, file: String },
     #[error("plot {path}: {source}")]
     Plot {
         path: PathBuf,
@@ -85,27 +88,27 @@ pub struct StudyOptions {
     /// Operating points; the nominal one is designed on.
     pub speeds: Vec<Speed>,
     pub nominal: Speed,
-    pub rate_hz: f64,
-    pub duration_s: f64,
+    /// Where the shipped scenario files are.
+    pub scenarios_dir: PathBuf,
     /// Runs flown at once (one JSBSim host each).
     pub jobs: usize,
 }
 
 impl StudyOptions {
-    /// The paper's study: 4, 10, 16 mph, nominal 10 mph, 1 kHz, 6 s runs.
+    /// The paper's study: 4, 10, 16 mph, nominal 10 mph, the shipped scenarios.
     pub fn paper(out_dir: PathBuf) -> Self {
+        let root = crate::pyenv::project_root();
         let mph = |v| Speed {
             value: v,
             unit: SpeedUnit::MilesPerHour,
         };
         StudyOptions {
             out_dir,
-            paper_model: crate::pyenv::project_root().join("aircraft/xcell60/linear/paper-10mph.json"),
+            paper_model: root.join("aircraft/xcell60/linear/paper-10mph.json"),
             seed: 1,
             speeds: vec![mph(4.0), mph(10.0), mph(16.0)],
             nominal: mph(10.0),
-            rate_hz: 1000.0,
-            duration_s: 6.0,
+            scenarios_dir: root.join("scripts/scenarios"),
             jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
         }
     }
@@ -159,6 +162,11 @@ pub struct Study {
     pub trim_residuals: Vec<(Speed, f64)>,
     /// LQR1, LQR2, DE on the nominal JSBSim model.
     pub jsbsim_designs: Vec<Robustness>,
+    /// The DE gain bound of the JSBSim designs (from the nominal DE scenario).
+    pub jsbsim_de_bound: f64,
+    /// Largest |difference| between the fresh nominal linearization's A, B
+    /// and those of the model file the scenarios design on.
+    pub design_model_diff: Option<f64>,
     pub off_design: Vec<OffDesignCheck>,
     pub runs: Vec<FlownRun>,
     pub timings: Timings,
@@ -192,13 +200,14 @@ fn with_input_structure(
 
 /// LQR1, LQR2 (and DEFC-paper on the paper's model), then DE, each with
 /// its input-structured radius.
-fn design_all(model: &LinearModel, seed: u64) -> Result<Vec<Robustness>, DesignError> {
+fn design_all(model: &LinearModel, seed: u64, bound: f64) -> Result<Vec<Robustness>, DesignError> {
     let wedge = Wedge::PAPER;
     let mut reports = design::baseline_controllers(model, wedge)?;
     let de = design::de_design(
         model,
         &DeDesign {
             seed,
+            bound,
             ..DeDesign::default()
         },
         &mut (),
@@ -213,11 +222,27 @@ fn design_all(model: &LinearModel, seed: u64) -> Result<Vec<Robustness>, DesignE
 /// Runs the whole study; see the module doc.
 pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Result<Study, StudyError> {
     let out = &options.out_dir;
-    for sub in ["models", "scenarios", "logs"] {
+    for sub in ["models", "logs"] {
         let dir = out.join(sub);
         std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
     }
     let mut timings = Timings::default();
+
+    let planned = scenarios::study_files(&options.speeds)
+        .into_iter()
+        .map(|file| {
+            let path = options.scenarios_dir.join(&file);
+            scenarios::load(&path).map_err(|message| StudyError::Scenario { file: path, message })
+        })
+        .collect::<Result<Vec<StudyRun>, _>>()?;
+    let jsbsim_de_bound = scenarios::de_bound(&planned, options.nominal).ok_or_else(|| StudyError::MissingRun {
+        speed: options.nominal,
+        file: "the nominal DE scenario".into(),
+    })?;
+    let design_model_path = planned.iter().find_map(|r| match &r.scenario.controller {
+        crate::sim::scenario::ControllerSpec::Design { model_path, .. } => Some(model_path.clone()),
+        _ => None,
+    });
 
     progress.stage("design on the paper's model (LQR1, LQR2, DEFC, DE)");
     let t = Instant::now();
@@ -225,7 +250,7 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
         path: options.paper_model.clone(),
         source,
     })?;
-    let paper_designs = design_all(&paper_model, options.seed)?;
+    let paper_designs = design_all(&paper_model, options.seed, design::paper::DE_BOUND)?;
     timings.design_s += t.elapsed().as_secs_f64();
 
     progress.stage("trim and linearize the JSBSim plant");
@@ -253,7 +278,11 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
         .find(|(s, _, _)| *s == options.nominal)
         .map(|(_, p, m)| (p.clone(), m.clone()))
         .unwrap_or_else(|| (models[0].1.clone(), models[0].2.clone()));
-    let jsbsim_designs = design_all(&nominal, options.seed)?;
+    let jsbsim_designs = design_all(&nominal, options.seed, jsbsim_de_bound)?;
+    let design_model_diff = design_model_path
+        .and_then(|p| LinearModel::load(p).ok())
+        .filter(|m| m.a.shape() == nominal.a.shape() && m.b.shape() == nominal.b.shape())
+        .map(|m| (&m.a - &nominal.a).amax().max((&m.b - &nominal.b).amax()));
     let mut off_design = Vec::new();
     for r in &jsbsim_designs {
         let k = design::gains::gain_from_rows(&r.report.k).map_err(|_| DesignError::GainShape {
@@ -278,29 +307,7 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
 
     progress.stage("fly every run (JSBSim at each speed, the paper's gains on its linear model)");
     let t = Instant::now();
-    let mut planned = scenarios::jsbsim_runs(
-        &nominal_path,
-        &options.speeds,
-        options.seed,
-        options.rate_hz,
-        options.duration_s,
-    );
-    planned.extend(scenarios::paper_runs(
-        &options.paper_model,
-        options.nominal,
-        options.rate_hz,
-        options.duration_s,
-    ));
-    let mut loaded = Vec::with_capacity(planned.len());
-    for run in &planned {
-        let path = out.join("scenarios").join(format!("{}.toml", run.name));
-        std::fs::write(&path, &run.text).map_err(io_err(&path))?;
-        let scenario = Scenario::load(&path).map_err(|e| StudyError::Scenario {
-            name: run.name.clone(),
-            message: e.to_string(),
-        })?;
-        loaded.push((scenario, run.text.clone()));
-    }
+    let loaded: Vec<(Scenario, String)> = planned.iter().map(|r| (r.scenario.clone(), r.text.clone())).collect();
     let flight = FlightOptions {
         log_dir: Some(out.join("logs")),
         ..FlightOptions::default()
@@ -333,6 +340,8 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
         models,
         trim_residuals,
         jsbsim_designs,
+        jsbsim_de_bound,
+        design_model_diff,
         off_design,
         runs,
         timings,

@@ -203,13 +203,12 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
     let _ = writeln!(out, "# The paper's study on the JSBSim plant\n");
     let _ = writeln!(
         out,
-        "Made by `heli study paper` ({} {}). DE seed {}, runs at {} Hz for {} s from Table IV's offsets (u = w = 5 mph). \
+        "Made by `heli study paper` ({} {}). DE seed {}; the runs are the shipped scenarios in `{}` (Table IV's offsets, u = w = 5 mph). \
          Wall time: design {:.2} s, trim {:.2} s, runs {:.2} s.\n",
         env!("CARGO_PKG_NAME"),
         env!("CARGO_PKG_VERSION"),
         study.options.seed,
-        study.options.rate_hz,
-        study.options.duration_s,
+        study.options.scenarios_dir.display(),
         t.design_s,
         t.trim_s,
         t.runs_s,
@@ -235,9 +234,14 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
     out.push_str(&trims.join(", "));
     let _ = writeln!(
         out,
-        ". Models: {}.\n\nDesigned by the paper's method on the {} linearization (the runs make the same designs at start-up):\n",
+        ". Models: {}. The fresh {} linearization differs from the model file the scenarios design on by at most {} (largest |ΔA|, |ΔB|).\n\n\
+         Designed by the paper's method on the {} linearization, DE with gains in ±{} (the runs make the same designs at start-up; \
+         the nominal DE scenario file says why the bound differs from Table II's ±10):\n",
         study.models.iter().map(|(_, p, _)| format!("`models/{}`", p.file_name().unwrap_or_default().to_string_lossy())).collect::<Vec<_>>().join(", "),
-        study.options.nominal
+        study.options.nominal,
+        study.design_model_diff.map_or("— (not comparable)".into(), |d| format!("{d:.1e}")),
+        study.options.nominal,
+        study.jsbsim_de_bound,
     );
     design_table(&mut out, &study.jsbsim_designs);
     out.push_str("\nThe same gains on the other operating points' linearizations:\n\n| controller | speed | max Re | in wedge | r_c |\n|---|---|---|---|---|\n");
@@ -261,10 +265,10 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
     out.push_str("\n## Figures\n\nJSBSim (or the paper's linear plant) solid, the linear prediction dashed; error states x − x_trim.\n\n");
     out.push_str(&fig_lines);
     out.push_str("\n## Notes\n\n\
-        - The paper's gain bounds (±10) are kept on the JSBSim model, whose states and inputs are in SI units and radians like the paper model's assumed units; \
+        - The paper's gain bounds (±10) apply to the paper's model; on the JSBSim model the DE search uses the nominal DE scenario's bound (above). \
           LQR gains are not bounded, so an LQR entry above 10 is possible.\n\
         - The paper prints no 4 and 16 mph models; its perturbed-plant tests are repeated on the JSBSim plant at those speeds.\n\
-        - Every scenario is in `scenarios/`; re-fly one with `heli run scenarios/<name>.toml`, replay its log with `heli replay logs/<file>.mcap`.\n");
+        - Re-fly any run with `heli run scripts/scenarios/<name>.toml`; replay its log with `heli replay logs/<file>.mcap`.\n");
     let report = dir.join("report.md");
     std::fs::write(&report, out).map_err(io_err(&report))?;
     Ok(Written {

@@ -1,127 +1,91 @@
-//! The study's scenario files: generated, written beside the report, and
-//! flown by [`crate::run`] like any user's scenario — so every run of the
-//! study can be re-flown on its own with `heli run DIR/scenarios/X.toml`.
+//! The study's runs are the shipped scenario files (`scripts/scenarios/`),
+//! flown as they are: one source of truth for the frame rates, gain bounds
+//! and limits each controller needs on the JSBSim plant (the files say why),
+//! and every run of the study can be re-flown alone with `heli run`.
 
+use crate::sim::scenario::{ControllerSpec, DesignMethod, PaperGains, PlantSpec, Scenario};
 use crate::units::Speed;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// One run of the study.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct StudyRun {
-    /// File stem and scenario name, e.g. `jsbsim-de-4mph`.
+    /// The scenario's name, e.g. `jsbsim-de-4mph`.
     pub name: String,
     /// The controller as the report names it (`DE`, `LQR1`, `DEFC-paper`, ...).
     pub controller: String,
     /// The flown speed.
     pub speed: Speed,
-    /// `true` on the JSBSim plant, `false` on the paper's linear model.
+    /// `true` on the JSBSim plant, `false` on a linear plant.
     pub jsbsim: bool,
-    /// The TOML text.
+    pub file: PathBuf,
+    /// The loaded scenario and its text, as `run::fly_all` takes them.
+    pub scenario: Scenario,
     pub text: String,
 }
 
-/// The paper's Table IV offsets, its actuator limits, the run rate.
-fn common_tail(rate_hz: f64, duration_s: f64) -> String {
-    format!(
-        r#"
-[initial]
-u = "5 mph"
-w = "5 mph"
-
-[run]
-rate_hz = {rate_hz}
-duration_s = {duration_s}
-"#
-    )
-}
-
-/// X-Cell 60 class actuator limits (NOTES.md: cyclic ±8°, collective −12.5..+18°).
-const JSBSIM_LIMITS: &str = r#"
-[limits]
-actuators = { delta_coll = ["-12.5 deg", "18 deg"], delta_lon = ["-8 deg", "8 deg"] }
-"#;
-
-/// The JSBSim runs: each method designed on `design_model` at start-up (the
-/// paper's method: LQR1/LQR2 from its Q/R, DE with its settings and `seed`),
-/// flown at each of `speeds`.
-pub fn jsbsim_runs(
-    design_model: &Path,
-    speeds: &[Speed],
-    seed: u64,
-    rate_hz: f64,
-    duration_s: f64,
-) -> Vec<StudyRun> {
-    let mut runs = Vec::new();
-    for method in ["DE", "LQR1", "LQR2"] {
+/// The scenario file names of the paper's study, in report order.
+pub fn study_files(speeds: &[Speed]) -> Vec<String> {
+    let mut files = Vec::new();
+    for method in ["de", "lqr1", "lqr2"] {
         for speed in speeds {
-            let name = format!(
-                "jsbsim-{}-{}",
-                method.to_lowercase(),
-                crate::link::operating_point::model_stem(*speed).trim_start_matches("jsbsim-")
-            );
-            let text = format!(
-                r#"name = "{name}"
-description = "{method} designed by the paper's method on {model}, flown on the JSBSim plant trimmed at {speed} from Table IV's offsets (heli study paper)."
-
-[plant]
-kind = "jsbsim"
-aircraft = "xcell60"
-
-[trim]
-speed = "{speed}"
-
-[controller]
-kind = "design"
-method = "{method}"
-model = "{model}"
-seed = {seed}
-{tail}{JSBSIM_LIMITS}"#,
-                model = design_model.display(),
-                tail = common_tail(rate_hz, duration_s),
-            );
-            runs.push(StudyRun {
-                name,
-                controller: method.to_string(),
-                speed: *speed,
-                jsbsim: true,
-                text,
-            });
+            let tag = crate::link::operating_point::model_stem(*speed);
+            files.push(format!("{}.toml", tag.replacen("jsbsim-", &format!("jsbsim-{method}-"), 1)));
         }
     }
-    runs
+    for gains in ["defc", "lqr1", "lqr2"] {
+        files.push(format!("paper-{gains}-linear.toml"));
+    }
+    files
 }
 
-/// The paper's printed Table III gains on the paper's own linear model.
-pub fn paper_runs(paper_model: &Path, speed: Speed, rate_hz: f64, duration_s: f64) -> Vec<StudyRun> {
-    ["DEFC", "LQR1", "LQR2"]
-        .iter()
-        .map(|gains| {
-            let name = format!("paper-{}-linear", gains.to_lowercase());
-            let text = format!(
-                r#"name = "{name}"
-description = "The paper's printed {gains} gain (Table III) on the paper's linear model (equation 1), from Table IV's offsets (heli study paper)."
+/// The report's name of a scenario's controller.
+fn controller_name(spec: &ControllerSpec) -> String {
+    match spec {
+        ControllerSpec::Design { method, .. } => match method {
+            DesignMethod::De => "DE",
+            DesignMethod::Lqr1 => "LQR1",
+            DesignMethod::Lqr2 => "LQR2",
+        }
+        .to_string(),
+        ControllerSpec::Paper(g) => match g {
+            PaperGains::Defc => "DEFC-paper",
+            PaperGains::Lqr1 => "LQR1-paper",
+            PaperGains::Lqr2 => "LQR2-paper",
+        }
+        .to_string(),
+        ControllerSpec::Gains { file } | ControllerSpec::Schedule { file, .. } => file
+            .file_stem()
+            .map_or_else(|| "gains".into(), |s| s.to_string_lossy().into_owned()),
+    }
+}
 
-[plant]
-kind = "linear"
-model = "{model}"
+/// Loads one scenario file as a study run.
+pub fn load(path: &Path) -> Result<StudyRun, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let scenario = Scenario::load(path).map_err(|e| e.to_string())?;
+    Ok(StudyRun {
+        name: scenario.name.clone(),
+        controller: controller_name(&scenario.controller),
+        speed: scenario.trim_speed,
+        jsbsim: matches!(scenario.plant, PlantSpec::Jsbsim { .. }),
+        file: path.to_path_buf(),
+        scenario,
+        text,
+    })
+}
 
-[trim]
-speed = "{speed}"
-
-[controller]
-kind = "paper"
-name = "{gains}"
-{tail}"#,
-                model = paper_model.display(),
-                tail = common_tail(rate_hz, duration_s),
-            );
-            StudyRun {
-                name,
-                controller: format!("{gains}-paper"),
-                speed,
-                jsbsim: false,
-                text,
-            }
+/// The DE gain bound the study's nominal DE scenario designs with (Table
+/// II's ±10 when it names none).
+pub fn de_bound(runs: &[StudyRun], nominal: Speed) -> Option<f64> {
+    runs.iter()
+        .filter(|r| r.jsbsim && r.speed == nominal)
+        .find_map(|r| match &r.scenario.controller {
+            ControllerSpec::Design {
+                method: DesignMethod::De,
+                bound,
+                ..
+            } => Some(bound.unwrap_or(crate::design::paper::DE_BOUND)),
+            _ => None,
         })
-        .collect()
 }
