@@ -17,6 +17,7 @@
 //! - [`sim`]     — linear simulation, scenarios, gain schedules, control law.
 //! - [`log`]     — the MCAP run-log schema, writer and reader.
 //! - [`plot`]    — time-history figures of a run, rendered to PNG/SVG.
+//! - [`replay`]  — a run log against its linear prediction and re-simulated models.
 //! - [`cli`]     — the `heli` command line, one file per subcommand.
 
 pub mod cli;
@@ -28,5 +29,6 @@ pub mod model;
 pub mod optim;
 pub mod plot;
 pub mod pyenv;
+pub mod replay;
 pub mod sim;
 pub mod units;

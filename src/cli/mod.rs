@@ -12,6 +12,7 @@ mod bench;
 mod design;
 mod plot;
 mod progress;
+mod replay;
 mod report;
 mod setup;
 mod trim;
@@ -49,7 +50,11 @@ impl Failure {
 pub type CliResult = Result<ExitCode, Failure>;
 
 #[derive(Debug, Parser)]
-#[command(name = "heli", version, about = "Robust helicopter cruise-control design by differential evolution, proven on JSBSim")]
+#[command(
+    name = "heli",
+    version,
+    about = "Robust helicopter cruise-control design by differential evolution, proven on JSBSim"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -63,6 +68,8 @@ enum Command {
     Analyze(analyze::Args),
     /// Plot run logs: u, w, q, theta, a1 and the commands; plant solid, linear prediction dashed.
     Plot(plot::Args),
+    /// Replay a run log: versions, stop, plant against the linear prediction or a model.
+    Replay(replay::Args),
     /// Create or check the project's Python environment (.venv/, JSBSim).
     Setup(setup::Args),
     /// Trim and linearize the JSBSim plant at a list of speeds; write the linear models.
@@ -79,6 +86,7 @@ pub fn main() -> ExitCode {
         Command::Design(args) => design::run(args),
         Command::Analyze(args) => analyze::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Replay(args) => replay::run(args),
         Command::Setup(args) => setup::run(args),
         Command::Trim(args) => trim::run(args),
         Command::Bench(args) => bench::run(args),

@@ -1,0 +1,254 @@
+//! `heli replay LOG.mcap [--model PATH] [--delay-frames N] [--json] [--tol X]`:
+//! what a run was made with, and how far its plant error states were from
+//! the linear prediction logged beside them and, with `--model`, from that
+//! model re-simulated from the logged offset and commands.
+//!
+//! The normalized error is `RMS(other − plant) / (max − min of the logged
+//! plant signal)` per state, as the plant validation defines it
+//! (`aircraft/xcell60/README.md`); `--tol` checks it.
+//!
+//! Exit codes: 0 compared (and within `--tol`), 1 a normalized error above
+//! `--tol` (stderr names each), 2 bad input (not a run log, a newer log
+//! schema, a model that does not match the log, bad flags), 3 the
+//! re-simulation failed.
+//!
+//! `--json` prints one object:
+//!
+//! - `log` (path), `truncated` (bool), `truncation` (where and why reading
+//!   stopped early, or null);
+//! - `scenario` (file name or null); `versions`: `software`, `log_schema`,
+//!   `link_protocol`, `jsbsim` (null when unknown);
+//! - `plant` (`"jsbsim"` | `"linear"`), `dt_s`, `duration_s` (planned),
+//!   `frames` (plant frames read);
+//! - `stop`: `{"reason", "message", "t_s"}` of the final stop event, or null
+//!   (a truncated log has none);
+//! - `comparisons`: `[{"against": "prediction" | "model", "model" (name or
+//!   null), "delay_frames" (re-simulation only, else null), "frames"
+//!   (frames compared), "states": [{"name", "unit", "rms", "max_abs",
+//!   "t_max_s", "nrmse", "frames", "skipped"}]}]`; metrics are null when no
+//!   frame had finite values, `nrmse` also when the logged signal is
+//!   constant but the error is not;
+//! - `tol` (or null), `within_tol` (bool, or null without `--tol`).
+
+use super::{args::load_model, CliResult, Failure};
+use crate::log::{read_run, RunData};
+use crate::replay::{
+    compare_model, compare_prediction, default_delay_frames, exceeding, Comparison, Exceedance,
+};
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The run log (MCAP) to replay.
+    pub log: PathBuf,
+    /// Also compare with this linear model re-simulated from the log.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Input delay of the re-simulation in frames (default: the run's
+    /// prediction delay from its scenario).
+    #[arg(long, requires = "model")]
+    pub delay_frames: Option<usize>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Exit 1 when any normalized error exceeds this.
+    #[arg(long, value_parser = parse_tol)]
+    pub tol: Option<f64>,
+}
+
+fn parse_tol(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err(format!("{text:?} is not a finite, non-negative number")),
+    }
+}
+
+pub fn run(args: Args) -> CliResult {
+    let run = read_run(&args.log).map_err(Failure::input)?;
+    let mut comparisons = vec![compare_prediction(&run)];
+    if let Some(path) = &args.model {
+        let model = load_model(path)?;
+        let delay = args
+            .delay_frames
+            .unwrap_or_else(|| default_delay_frames(&run));
+        let c = compare_model(&run, &model, delay).map_err(|e| {
+            if e.is_bad_input() {
+                Failure::input(e)
+            } else {
+                Failure::runtime(e)
+            }
+        })?;
+        comparisons.push(c);
+    }
+    let over = args.tol.map(|tol| exceeding(&comparisons, tol));
+    if args.json {
+        println!("{}", to_json(&run, &comparisons, args.tol, over.as_deref()));
+    } else {
+        print_text(&run, &comparisons);
+    }
+    match (args.tol, over) {
+        (Some(tol), Some(over)) if !over.is_empty() => {
+            for e in &over {
+                eprintln!("heli: {}", describe(e, tol));
+            }
+            Ok(ExitCode::from(1))
+        }
+        (Some(tol), _) => {
+            if !args.json {
+                println!("every normalized error is within --tol {tol}");
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        _ => Ok(ExitCode::SUCCESS),
+    }
+}
+
+fn describe(e: &Exceedance, tol: f64) -> String {
+    let against = match &e.model {
+        Some(m) => format!("model `{m}`"),
+        None => "the logged prediction".to_string(),
+    };
+    match e.nrmse {
+        Some(n) => format!(
+            "state `{}` against {against}: normalized error {n:.4} exceeds --tol {tol}",
+            e.state
+        ),
+        None => format!(
+            "state `{}` against {against}: the logged signal is constant, so its non-zero error \
+             cannot be normalized (counts as exceeding --tol {tol})",
+            e.state
+        ),
+    }
+}
+
+fn stop_json(run: &RunData) -> Value {
+    run.stop_event().map_or(
+        Value::Null,
+        |e| json!({"reason": e.data.get("reason"), "message": e.message, "t_s": e.t_s}),
+    )
+}
+
+fn to_json(
+    run: &RunData,
+    comparisons: &[Comparison],
+    tol: Option<f64>,
+    over: Option<&[Exceedance]>,
+) -> Value {
+    let v = &run.versions;
+    json!({
+        "log": run.path,
+        "truncated": run.truncated,
+        "truncation": run.truncation,
+        "scenario": run.scenario.as_ref().map(|s| &s.name),
+        "versions": {
+            "software": v.software,
+            "log_schema": v.log_schema,
+            "link_protocol": v.link_protocol,
+            "jsbsim": v.jsbsim,
+        },
+        "plant": plant_name(run.setup.plant_kind),
+        "dt_s": run.setup.dt_s,
+        "duration_s": run.setup.duration_s,
+        "frames": run.plant.len(),
+        "stop": stop_json(run),
+        "comparisons": comparisons.iter().map(|c| json!({
+            "against": c.against.name(),
+            "model": c.model,
+            "delay_frames": c.delay_frames,
+            "frames": c.frames,
+            "states": c.states.iter().map(|s| json!({
+                "name": s.name,
+                "unit": s.unit.map(|u| u.symbol()),
+                "rms": s.rms,
+                "max_abs": s.max_abs,
+                "t_max_s": s.t_max_s,
+                "nrmse": s.nrmse,
+                "frames": s.frames,
+                "skipped": s.skipped,
+            })).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+        "tol": tol,
+        "within_tol": over.map(<[Exceedance]>::is_empty),
+    })
+}
+
+/// A metric for the table, `-` when absent.
+fn cell(x: Option<f64>) -> String {
+    x.map_or_else(|| "-".to_string(), |v| format!("{v:.4e}"))
+}
+
+fn print_text(run: &RunData, comparisons: &[Comparison]) {
+    let v = &run.versions;
+    let s = &run.setup;
+    println!("run log   {}", run.path.display());
+    if let Some(t) = &run.truncation {
+        println!("TRUNCATED {t}");
+    }
+    println!(
+        "scenario  {}",
+        run.scenario.as_ref().map_or("(none)", |s| s.name.as_str())
+    );
+    println!(
+        "versions  heli {}, log schema {}, link protocol {}, jsbsim {}",
+        v.software,
+        v.log_schema,
+        v.link_protocol.as_deref().unwrap_or("(none)"),
+        v.jsbsim.as_deref().unwrap_or("(none)")
+    );
+    let kind = plant_name(s.plant_kind);
+    println!(
+        "plant     {kind}, dt {} s, duration {} s, {} frames read",
+        s.dt_s,
+        s.duration_s,
+        run.plant.len()
+    );
+    match run.stop_event() {
+        Some(e) => println!(
+            "stop      {} at t = {} s: {}",
+            e.data
+                .get("reason")
+                .and_then(Value::as_str)
+                .unwrap_or("(no reason)"),
+            e.t_s,
+            e.message
+        ),
+        None => println!("stop      (no stop event: the log ends early)"),
+    }
+    for c in comparisons {
+        let what = match (&c.model, c.delay_frames) {
+            (Some(m), Some(d)) => format!("model `{m}` re-simulated, input delay {d} frames"),
+            _ => "the logged linear prediction".to_string(),
+        };
+        println!();
+        println!("plant x_err against {what}: {} frames", c.frames);
+        println!(
+            "  {:<14} {:<6} {:>11} {:>11} {:>10} {:>11}",
+            "state", "unit", "rms", "max |e|", "at t [s]", "nrmse"
+        );
+        for st in &c.states {
+            println!(
+                "  {:<14} {:<6} {:>11} {:>11} {:>10} {:>11}{}",
+                st.name,
+                st.unit.map_or("", |u| u.symbol()),
+                cell(st.rms),
+                cell(st.max_abs),
+                st.t_max_s.map_or_else(|| "-".into(), |t| format!("{t:.3}")),
+                cell(st.nrmse),
+                if st.skipped > 0 {
+                    format!("  ({} non-finite frames skipped)", st.skipped)
+                } else {
+                    String::new()
+                }
+            );
+        }
+    }
+}
+
+fn plant_name(kind: crate::log::PlantKind) -> &'static str {
+    match kind {
+        crate::log::PlantKind::Jsbsim => "jsbsim",
+        crate::log::PlantKind::Linear => "linear",
+    }
+}

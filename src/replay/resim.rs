@@ -1,0 +1,122 @@
+//! Re-simulating a linear model from a run log: the model started from the
+//! logged initial offset and driven by the logged commands, exactly as the
+//! runner drives its own prediction (`src/sim/runner.rs`, `Predictor`):
+//!
+//! - the input is the command the plant actually received (`/actuators`,
+//!   absolute and after saturation), read through the model's own input map
+//!   (by name and unit, [`FieldMap`]), minus the run's trim inputs
+//!   (`heli.run` `trim.u`, the law's commands at zero error);
+//! - the state starts at `initial_offsets` (a state without one starts at
+//!   0) and is a deviation from the run's operating point, in the units of
+//!   the logged `x_err`;
+//! - the input acts `delay_frames` frames late (JSBSim applies a control
+//!   one frame after it is sent).
+//!
+//! Model states and inputs are matched to the log's by name and unit
+//! dimension, converting units, so a model in degrees replays a log in
+//! radians. Not replayed: wind. The logged prediction feels the scenario's
+//! gusts; the log does not carry the wind per frame, so a re-simulation of
+//! a gust run differs from the logged prediction by the gust's response.
+
+use super::error::ReplayError;
+use crate::log::{RunData, Series};
+use crate::model::LinearModel;
+use crate::sim::fields::FieldMap;
+use crate::sim::linear::{LinearError, LinearPlant};
+use nalgebra::DVector;
+
+/// The model's state at every frame it can be stepped to: from frame 0
+/// (the initial offset) through the frame after the last logged frame with
+/// finite commands. Columns are named by the log's model states, in the
+/// log's units.
+pub fn resimulate(
+    run: &RunData,
+    model: &LinearModel,
+    delay_frames: usize,
+) -> Result<Series, ReplayError> {
+    let setup = &run.setup;
+    let mismatch = |source| ReplayError::Mismatch {
+        model: model.name.clone(),
+        source,
+    };
+    let states = FieldMap::new("state", &model.states, &setup.model_states).map_err(mismatch)?;
+    let commands =
+        FieldMap::new("input", &model.inputs, &setup.command_fields).map_err(mismatch)?;
+    let trim_inputs =
+        FieldMap::new("input", &model.inputs, &setup.model_inputs).map_err(mismatch)?;
+    let trim_u = setup
+        .model_inputs
+        .iter()
+        .map(|name| {
+            setup
+                .trim
+                .u
+                .get(name)
+                .copied()
+                .ok_or_else(|| ReplayError::MissingTrim {
+                    input: name.clone(),
+                })
+        })
+        .collect::<Result<Vec<f64>, _>>()?;
+    let u_trim = DVector::from_vec(trim_inputs.to_model(&trim_u));
+    let offsets: Vec<f64> = setup
+        .model_states
+        .iter()
+        .map(|name| setup.initial_offsets.get(name).copied().unwrap_or(0.0))
+        .collect();
+
+    let linear = |source| ReplayError::Linear {
+        model: model.name.clone(),
+        source,
+    };
+    let mut plant =
+        LinearPlant::new(&model.a, &model.b, setup.dt_s, delay_frames).map_err(linear)?;
+    plant
+        .reset(DVector::from_vec(states.to_model(&offsets)))
+        .map_err(linear)?;
+
+    let names: Vec<String> = states
+        .links
+        .iter()
+        .map(|l| setup.model_states[l.field].clone())
+        .collect();
+    let n_frames = run.actuators.len() + 1;
+    let mut out = Series {
+        k: Vec::with_capacity(n_frames),
+        t_s: Vec::with_capacity(n_frames),
+        columns: vec![Vec::with_capacity(n_frames); names.len()],
+        names,
+    };
+    let push = |out: &mut Series, k: u64, x: &DVector<f64>| {
+        out.k.push(k);
+        out.t_s.push(k as f64 * setup.dt_s);
+        for ((col, link), v) in out.columns.iter_mut().zip(&states.links).zip(x.iter()) {
+            col.push(v / link.to_model);
+        }
+    };
+    push(&mut out, 0, plant.x());
+    let mut row = vec![0.0; setup.command_fields.len()];
+    for (i, &k) in run.actuators.k.iter().enumerate() {
+        // Frames must follow on from the state we have; a gap (a damaged
+        // log) or a frame without commands (the final record) ends it.
+        if out.k.last() != Some(&k) {
+            break;
+        }
+        for (r, col) in row.iter_mut().zip(&run.actuators.columns) {
+            *r = col[i];
+        }
+        let u = DVector::from_vec(commands.to_model(&row)) - &u_trim;
+        if u.iter().any(|v| !v.is_finite()) {
+            break;
+        }
+        let x = plant.step(&u).map_err(|e| match e {
+            LinearError::NonFiniteState { .. } => ReplayError::Diverged {
+                model: model.name.clone(),
+                k: k + 1,
+            },
+            other => linear(other),
+        })?;
+        push(&mut out, k + 1, x);
+    }
+    Ok(out)
+}
