@@ -11,10 +11,12 @@
 //! - `chunk` — decoding one untrusted MCAP chunk.
 //! - `records` — streaming an MCAP file's top-level records.
 //! - `json` — the hand-written JSON of the writer's hot path.
+//! - `frame_decode` — the reader's hot path: frame JSON straight into columns.
 //! - `error` — [`LogError`].
 
 mod chunk;
 mod error;
+mod frame_decode;
 mod json;
 mod records;
 pub mod reader;

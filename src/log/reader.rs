@@ -15,6 +15,7 @@
 
 use super::chunk::chunk_records;
 use super::error::LogError;
+use super::frame_decode::{Decoded, FrameShape, Key};
 use super::records::Records;
 use super::schema::{
     gain_names, Event, RunSetup, ScenarioText, Versions, LOG_SCHEMA_VERSION, META_CONTROLLER,
@@ -22,7 +23,6 @@ use super::schema::{
     TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_PLANT, TOPIC_PREDICTION,
 };
 use mcap::records::Record;
-use serde_json::{Map, Value};
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufReader, Cursor, ErrorKind, Read};
@@ -207,19 +207,15 @@ struct Accumulator {
     counts: HashMap<u16, usize>,
 }
 
-/// The frame channels' columns and how to find each value in a message.
+/// The frame channels' columns and how to decode each channel's messages.
 struct FrameColumns {
-    plant: Vec<Key>,
-    actuators: (Series, Vec<Key>),
+    plant: FrameShape,
+    actuators: (Series, FrameShape),
     saturated: Vec<Vec<bool>>,
-    controller: (Series, Vec<Key>),
-    prediction: (Series, Vec<Key>),
-}
-
-/// A value's place in a message: an optional enclosing object, then a key.
-struct Key {
-    group: Option<&'static str>,
-    key: String,
+    controller: (Series, FrameShape),
+    prediction: (Series, FrameShape),
+    /// The message being decoded, reused.
+    scratch: Decoded,
 }
 
 fn keys(group: Option<&'static str>, names: &[String]) -> Vec<Key> {
@@ -228,15 +224,6 @@ fn keys(group: Option<&'static str>, names: &[String]) -> Vec<Key> {
         .map(|n| Key {
             group,
             key: n.clone(),
-        })
-        .collect()
-}
-
-fn column_names(keys: &[Key]) -> Vec<String> {
-    keys.iter()
-        .map(|k| match k.group {
-            Some(g) => format!("{g}.{}", k.key),
-            None => k.key.clone(),
         })
         .collect()
 }
@@ -251,67 +238,38 @@ impl FrameColumns {
             Some("gains"),
             &gain_names(&s.model_inputs, &s.model_states),
         ));
-        let act = keys(None, &s.command_fields);
-        let pred = keys(Some("x"), &s.model_states);
+        let ctl = FrameShape::new(ctl, None);
+        let act = FrameShape::new(
+            keys(None, &s.command_fields),
+            Some(("saturated", s.command_fields.clone())),
+        );
+        let pred = FrameShape::new(keys(Some("x"), &s.model_states), None);
         FrameColumns {
-            plant: keys(None, &s.state_fields),
+            plant: FrameShape::new(keys(None, &s.state_fields), None),
             actuators: (Series::with_names(s.command_fields.clone()), act),
             saturated: vec![Vec::new(); s.command_fields.len()],
-            controller: (Series::with_names(column_names(&ctl)), ctl),
+            controller: (Series::with_names(ctl.column_names()), ctl),
             prediction: (Series::with_names(s.model_states.clone()), pred),
+            scratch: Decoded::default(),
         }
     }
 }
 
-fn lookup<'a>(obj: &'a Map<String, Value>, key: &Key) -> Result<&'a Value, String> {
-    let scope = match key.group {
-        None => obj,
-        Some(g) => obj
-            .get(g)
-            .and_then(Value::as_object)
-            .ok_or_else(|| format!("no object `{g}`"))?,
-    };
-    scope.get(&key.key).ok_or_else(|| match key.group {
-        Some(g) => format!("no field `{g}.{}`", key.key),
-        None => format!("no field `{}`", key.key),
-    })
-}
-
-fn number(v: &Value, what: &dyn std::fmt::Display) -> Result<f64, String> {
-    match v {
-        Value::Null => Ok(f64::NAN),
-        Value::Number(n) => n
-            .as_f64()
-            .ok_or_else(|| format!("`{what}` = {n} is not an f64")),
-        other => Err(format!("`{what}` = {other} is not a number or null")),
-    }
-}
-
-/// Appends one frame message's values to `series`; returns the message
-/// object for channel-specific extras.
-fn push_frame<'a>(
+/// Decodes one frame message and appends its values to `series`; a bad
+/// message leaves the columns as they were. The flags are in `scratch`.
+fn push_frame(
     series: &mut Series,
-    keys: &[Key],
-    msg: &'a Value,
-) -> Result<&'a Map<String, Value>, String> {
-    let obj = msg.as_object().ok_or("the message is not a JSON object")?;
-    let k = obj
-        .get("k")
-        .and_then(Value::as_u64)
-        .ok_or("no integer field `k`")?;
-    let t_s = number(obj.get("t_s").ok_or("no field `t_s`")?, &"t_s")?;
-    // Parse the whole frame before touching the columns, so a bad message
-    // leaves them aligned.
-    let values = keys
-        .iter()
-        .map(|key| number(lookup(obj, key)?, &key.key))
-        .collect::<Result<Vec<f64>, String>>()?;
+    shape: &FrameShape,
+    data: &[u8],
+    scratch: &mut Decoded,
+) -> Result<(), String> {
+    let (k, t_s) = shape.decode(data, scratch)?;
     series.k.push(k);
     series.t_s.push(t_s);
-    for (col, v) in series.columns.iter_mut().zip(values) {
-        col.push(v);
+    for (col, v) in series.columns.iter_mut().zip(&scratch.values) {
+        col.push(*v);
     }
-    Ok(obj)
+    Ok(())
 }
 
 impl Accumulator {
@@ -411,9 +369,8 @@ impl Accumulator {
             index,
             detail,
         };
-        let msg: Value = serde_json::from_slice(data).map_err(|e| bad(e.to_string()))?;
         if topic == TOPIC_EVENTS {
-            let event: Event = serde_json::from_value(msg).map_err(|e| bad(e.to_string()))?;
+            let event: Event = serde_json::from_slice(data).map_err(|e| bad(e.to_string()))?;
             self.events.push(event);
             return Ok(());
         }
@@ -422,42 +379,25 @@ impl Accumulator {
                 "it precedes the `{META_RUN}` metadata that names its fields"
             )));
         };
+        let FrameColumns {
+            plant,
+            actuators,
+            saturated,
+            controller,
+            prediction,
+            scratch,
+        } = cols;
         match topic.as_str() {
-            TOPIC_PLANT => push_frame(&mut self.plant, &cols.plant, &msg).map(drop),
+            TOPIC_PLANT => push_frame(&mut self.plant, plant, data, scratch),
             TOPIC_ACTUATORS => {
-                let (series, keys) = &mut cols.actuators;
-                // Saturation flags first, so a bad one leaves no half frame.
-                let obj = msg.as_object().ok_or("the message is not a JSON object");
-                let flags = obj
-                    .map_err(String::from)
-                    .and_then(|o| {
-                        keys.iter()
-                            .map(|k| {
-                                let key = Key {
-                                    group: Some("saturated"),
-                                    key: k.key.clone(),
-                                };
-                                lookup(o, &key)?
-                                    .as_bool()
-                                    .ok_or_else(|| format!("`saturated.{}` is not a bool", k.key))
-                            })
-                            .collect::<Result<Vec<bool>, String>>()
-                    })
-                    .map_err(&bad)?;
-                push_frame(series, keys, &msg).map_err(&bad)?;
-                for (col, f) in cols.saturated.iter_mut().zip(flags) {
-                    col.push(f);
-                }
-                Ok(())
+                push_frame(&mut actuators.0, &actuators.1, data, scratch).map(|()| {
+                    for (col, f) in saturated.iter_mut().zip(&scratch.flags) {
+                        col.push(*f);
+                    }
+                })
             }
-            TOPIC_CONTROLLER => {
-                let (series, keys) = &mut cols.controller;
-                push_frame(series, keys, &msg).map(drop)
-            }
-            TOPIC_PREDICTION => {
-                let (series, keys) = &mut cols.prediction;
-                push_frame(series, keys, &msg).map(drop)
-            }
+            TOPIC_CONTROLLER => push_frame(&mut controller.0, &controller.1, data, scratch),
+            TOPIC_PREDICTION => push_frame(&mut prediction.0, &prediction.1, data, scratch),
             // Channels added by other tools are skipped.
             _ => Ok(()),
         }
