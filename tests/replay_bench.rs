@@ -70,7 +70,11 @@ fn time_replay(log: &Path) -> Vec<f64> {
                 .output()
                 .unwrap();
             let s = start.elapsed().as_secs_f64();
-            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
             s
         })
         .collect();

@@ -11,21 +11,26 @@ use replay_support::{heli, json_of, paper_model_path, write_linear_run};
 /// so they differ by rounding only (states of order 1).
 const SAME_SYSTEM: f64 = 1e-9;
 
-#[test]
-fn resimulating_the_plants_own_model_gives_zero_error() {
+/// `heli replay --model <paper model> --json` on a fresh 2 s linear run.
+fn replay_paper_run(extra: &[&str]) -> std::process::Output {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("run.mcap");
     write_linear_run(&log, 2000);
     let model = paper_model_path();
-    let out = heli(&[
+    let mut args = vec![
         "replay",
         log.to_str().unwrap(),
         "--model",
         model.to_str().unwrap(),
         "--json",
-        "--tol",
-        "1e-9",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    heli(&args)
+}
+
+#[test]
+fn resimulating_the_plants_own_model_gives_zero_error() {
+    let out = replay_paper_run(&["--tol", "1e-9"]);
     assert_eq!(
         out.status.code(),
         Some(0),
@@ -55,21 +60,7 @@ fn resimulating_the_plants_own_model_gives_zero_error() {
 
 #[test]
 fn a_wrong_delay_shows_up_as_error() {
-    let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("run.mcap");
-    write_linear_run(&log, 2000);
-    let model = paper_model_path();
-    let out = heli(&[
-        "replay",
-        log.to_str().unwrap(),
-        "--model",
-        model.to_str().unwrap(),
-        "--delay-frames",
-        "5",
-        "--json",
-        "--tol",
-        "1e-6",
-    ]);
+    let out = replay_paper_run(&["--delay-frames", "5", "--tol", "1e-6"]);
     assert_eq!(out.status.code(), Some(1));
     let c = &json_of(&out)["comparisons"][1];
     assert_eq!(c["delay_frames"], 5);
