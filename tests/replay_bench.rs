@@ -9,6 +9,11 @@
 //!   smooth values (about 1.9 kB of JSON per frame, as a real run).
 //!
 //! Set `HELI_REPLAY_BENCH_DIR` to keep the logs for timing by hand.
+//!
+//! Measured on the 2-core build machine at load average 2.4–3.3 (median of
+//! 5 wall times; `perf stat -r 10` task-clock in brackets): linear run
+//! 11.0 MB, 0.30–0.37 s (0.31–0.37 s CPU); JSBSim-sized run 21.5 MB,
+//! 0.42–0.47 s (0.36–0.38 s CPU).
 
 mod log_support;
 mod replay_support;

@@ -1,7 +1,9 @@
 //! Decoding a frame message's JSON straight into its channel's next column
 //! values, without building a JSON tree: the reader's hot path, since a
-//! 60 s run at 1 kHz is 240,000 frame messages (parsing each into a
-//! `serde_json::Value` cost about 2.5 µs of the 3 µs per message).
+//! 60 s run at 1 kHz is 240,000 frame messages. Measured on a JSBSim-sized
+//! 60 s log (`tests/replay_bench.rs`, release build, load average 3 on the
+//! 2-core machine): reading through `serde_json::Value` took 0.65 s of CPU,
+//! this decoder 0.36–0.38 s.
 //!
 //! A [`FrameShape`] knows where every number of a channel's messages goes
 //! (a top-level field or one inside a named object) and, for
@@ -10,7 +12,7 @@
 //! reader would; a missing field or a value of the wrong type is an error
 //! naming it. Keys are looked up by [`Lookup`], which first tries the key
 //! that followed the previous one last time: the writer always writes the
-//! same order, so hashing (a sixth of the decoding time) is rarely needed.
+//! same order, so hashing (12 % of the reader's time in a profile) is rarely needed.
 
 use serde::de::{self, DeserializeSeed, Deserializer, IgnoredAny, MapAccess, Visitor};
 use std::cell::Cell;
@@ -153,7 +155,10 @@ impl FrameShape {
         out.flags.resize(n_flags, false);
         out.flag_seen.clear();
         out.flag_seen.resize(n_flags, false);
-        let mut de = serde_json::Deserializer::from_slice(bytes);
+        // One UTF-8 check of the whole message is cheaper than serde_json's
+        // check of every key.
+        let text = std::str::from_utf8(bytes).map_err(|e| format!("not UTF-8: {e}"))?;
+        let mut de = serde_json::Deserializer::from_str(text);
         MessageSeed { shape: self, out }
             .deserialize(&mut de)
             .and_then(|()| de.end())
