@@ -17,6 +17,7 @@
 //! - [`sim`]     — linear simulation, scenarios, gain schedules, control law.
 //! - [`log`]     — the MCAP run-log schema, writer and reader.
 //! - [`plot`]    — time-history figures of a run, rendered to PNG/SVG.
+//! - [`replay`]  — a run log against its linear prediction and re-simulated models.
 //! - [`study`]   — `heli study paper`: the whole study and its report.
 //! - [`cli`]     — the `heli` command line, one file per subcommand.
 
@@ -29,6 +30,7 @@ pub mod model;
 pub mod optim;
 pub mod plot;
 pub mod pyenv;
+pub mod replay;
 pub mod sim;
 pub mod study;
 pub mod units;

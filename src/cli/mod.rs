@@ -12,6 +12,7 @@ mod bench;
 mod design;
 mod plot;
 mod progress;
+mod replay;
 mod report;
 mod setup;
 mod study;
@@ -64,6 +65,8 @@ enum Command {
     Analyze(analyze::Args),
     /// Plot run logs: u, w, q, theta, a1 and the commands; plant solid, linear prediction dashed.
     Plot(plot::Args),
+    /// Replay a run log: versions, stop, plant against the linear prediction or a model.
+    Replay(replay::Args),
     /// The main job: the paper's study on the JSBSim plant, with a report (`study paper`).
     Study(study::Args),
     /// Create or check the project's Python environment (.venv/, JSBSim).
@@ -82,6 +85,7 @@ pub fn main() -> ExitCode {
         Command::Design(args) => design::run(args),
         Command::Analyze(args) => analyze::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Replay(args) => replay::run(args),
         Command::Study(args) => study::run(args),
         Command::Setup(args) => setup::run(args),
         Command::Trim(args) => trim::run(args),
