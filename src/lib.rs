@@ -16,6 +16,7 @@
 //! - [`link`]    — the lockstep socket link to the JSBSim host process.
 //! - [`sim`]     — linear simulation, scenarios, gain schedules, control law.
 //! - [`log`]     — the MCAP run-log schema, writer and reader.
+//! - [`run`]     — flying scenarios: controller resolution, the JSBSim plant, logging, batches.
 //! - [`plot`]    — time-history figures of a run, rendered to PNG/SVG.
 //! - [`cli`]     — the `heli` command line, one file per subcommand.
 
@@ -28,5 +29,6 @@ pub mod model;
 pub mod optim;
 pub mod plot;
 pub mod pyenv;
+pub mod run;
 pub mod sim;
 pub mod units;

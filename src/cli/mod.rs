@@ -13,6 +13,8 @@ mod design;
 mod plot;
 mod progress;
 mod report;
+mod run;
+mod schedule;
 mod setup;
 mod trim;
 
@@ -67,7 +69,11 @@ enum Command {
     Setup(setup::Args),
     /// Trim and linearize the JSBSim plant at a list of speeds; write the linear models.
     Trim(trim::Args),
-    /// Timing benchmarks (`bench design`, `bench link`).
+    /// Fly scenario files in lockstep (JSBSim or linear plant), one MCAP log per run.
+    Run(run::Args),
+    /// DE gain schedule over the JSBSim linearizations at a list of speeds.
+    Schedule(schedule::Args),
+    /// Timing benchmarks (`bench design`, `bench link`, `bench run`).
     Bench(bench::Args),
 }
 
@@ -81,6 +87,8 @@ pub fn main() -> ExitCode {
         Command::Plot(args) => plot::run(args),
         Command::Setup(args) => setup::run(args),
         Command::Trim(args) => trim::run(args),
+        Command::Run(args) => run::run(args),
+        Command::Schedule(args) => schedule::run(args),
         Command::Bench(args) => bench::run(args),
     };
     match result {

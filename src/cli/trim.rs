@@ -191,7 +191,7 @@ fn trim_one(
 }
 
 /// The unit as it appears in a file name (no `/`).
-fn file_tag(unit: SpeedUnit) -> &'static str {
+pub(crate) fn file_tag(unit: SpeedUnit) -> &'static str {
     match unit {
         SpeedUnit::MetresPerSecond => "m_per_s",
         SpeedUnit::MilesPerHour => "mph",

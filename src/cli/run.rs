@@ -1,0 +1,102 @@
+//! `heli run SCENARIO... [--log-dir DIR] [--json] [--jobs N]`: fly scenario
+//! files in lockstep (JSBSim host or linear model), one MCAP log each, a
+//! summary per run. Exit codes and `--json` keys: [`crate::run`] and
+//! [`crate::run::report`].
+
+use super::{CliResult, Failure};
+use crate::link::Fault;
+use crate::run::report::{exit_code, to_json, to_text, worst};
+use crate::run::{fly_all, interrupt, FlightOptions, HOST_FAULT_ENV};
+use crate::sim::scenario::Scenario;
+use anyhow::{anyhow, Context};
+use serde_json::json;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scenario files (TOML, see `scripts/scenarios/`).
+    #[arg(required = true)]
+    scenarios: Vec<PathBuf>,
+    /// Directory for the MCAP logs (created if missing).
+    #[arg(long, default_value = "logs")]
+    log_dir: PathBuf,
+    /// Print one JSON object for all runs instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Runs in parallel, one plant each [default: number of cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+/// The test-only host fault from the environment, if set.
+pub fn host_fault_from_env() -> Result<Option<Fault>, Failure> {
+    match std::env::var(HOST_FAULT_ENV) {
+        Ok(text) => text
+            .parse()
+            .map(Some)
+            .map_err(|e: String| Failure::input(anyhow!("{HOST_FAULT_ENV}: {e}"))),
+        Err(_) => Ok(None),
+    }
+}
+
+/// Reads and checks every scenario before anything flies.
+pub fn load_scenarios(paths: &[PathBuf]) -> Result<Vec<(Scenario, String)>, Failure> {
+    paths
+        .iter()
+        .map(|p| {
+            let scenario = Scenario::load(p).map_err(Failure::input)?;
+            // Load read the same file a moment ago; the text goes in the log.
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read {}", p.display()))
+                .map_err(Failure::input)?;
+            Ok((scenario, text))
+        })
+        .collect()
+}
+
+pub fn run(args: Args) -> CliResult {
+    interrupt::install();
+    let scenarios = load_scenarios(&args.scenarios)?;
+    if args.jobs == Some(0) {
+        return Err(Failure::input(anyhow!("--jobs must be at least 1")));
+    }
+    let jobs = args.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    });
+    std::fs::create_dir_all(&args.log_dir)
+        .with_context(|| format!("cannot create the log directory {}", args.log_dir.display()))
+        .map_err(Failure::input)?;
+    let options = FlightOptions {
+        log_dir: Some(args.log_dir.clone()),
+        fault: host_fault_from_env()?,
+        ..FlightOptions::default()
+    };
+    let flown = fly_all(&scenarios, &options, jobs);
+    let code = worst(flown.iter().map(exit_code));
+    if args.json {
+        let runs: Vec<_> = scenarios
+            .iter()
+            .zip(&flown)
+            .map(|((s, _), f)| to_json(s, f))
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({"runs": runs, "exit_code": code}))
+                .expect("a JSON value serializes")
+        );
+    } else {
+        for ((s, _), f) in scenarios.iter().zip(&flown) {
+            let text = to_text(s, f);
+            if f.is_ok() {
+                print!("{text}");
+            } else {
+                eprint!("heli: error: {text}");
+            }
+        }
+    }
+    if code == 130 {
+        eprintln!("heli: interrupted; the logs are closed and readable");
+    }
+    Ok(ExitCode::from(code))
+}

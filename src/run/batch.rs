@@ -1,0 +1,60 @@
+//! Several scenarios in parallel, one plant (one JSBSim host) each, on a
+//! fixed number of worker threads, with an indicatif bar on a terminal
+//! (stderr) counting finished runs.
+
+use super::flight::{fly, FlightError, FlightOptions, FlightReport};
+use crate::sim::scenario::Scenario;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// One scenario's outcome, in the order given.
+pub type Flown = Result<FlightReport, FlightError>;
+
+/// Flies every `(scenario, file text)` on `jobs` threads (at least one).
+pub fn fly_all(scenarios: &[(Scenario, String)], options: &FlightOptions, jobs: usize) -> Vec<Flown> {
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let bar = ProgressBar::new(scenarios.len() as u64);
+        bar.set_style(
+            ProgressStyle::with_template("runs [{bar:30}] {pos}/{len} {elapsed} {msg}")
+                .expect("static template")
+                .progress_chars("=> "),
+        );
+        bar.enable_steady_tick(std::time::Duration::from_millis(200));
+        bar
+    });
+    let next = AtomicUsize::new(0);
+    let workers = jobs.clamp(1, scenarios.len().max(1));
+    let mut flown: Vec<(usize, Flown)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some((scenario, text)) = scenarios.get(i) else {
+                            break;
+                        };
+                        let r = fly(scenario, text, options);
+                        if let Some(bar) = &bar {
+                            bar.inc(1);
+                            bar.set_message(scenario.name.clone());
+                        }
+                        mine.push((i, r));
+                    }
+                    mine
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            // A worker's panic is a bug; pass it on.
+            .flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    });
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    flown.sort_by_key(|(i, _)| *i);
+    flown.into_iter().map(|(_, r)| r).collect()
+}

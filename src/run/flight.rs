@@ -1,0 +1,511 @@
+//! One scenario flown end to end: start the plant (the JSBSim host trimmed
+//! at the scenario's speed, or the linear model), resolve the controller
+//! against the flown trim, add the lateral stabilizer and the actuator
+//! limits, open the MCAP log with its metadata and set-up events, step in
+//! lockstep, and close the log with the reason the run ended.
+//!
+//! A failure *before* the first frame is a [`FlightError`] (no log, or a
+//! log closed with reason `error`). Once frames fly, every ending is a
+//! [`FlightReport`] whose `stop` says why: `completed`, `diverged` (the
+//! runner's NaN/attitude/speed check), `host_exited`, `timeout`, `error`
+//! (a malformed packet, a log failure) or `interrupted` (Ctrl-C). The log
+//! always ends with that `stop` event.
+//!
+//! Actuator limits: the scenario's, intersected with the JSBSim host's own
+//! `command_limits` (the host refuses a command outside them rather than
+//! clamp, so the law must clip first and log the saturation).
+
+use super::interrupt::Interrupted;
+use super::jsbsim::{JsbsimError, JsbsimPlant};
+use super::log_name::log_path;
+use super::plant::FlownPlant;
+use super::recorder::LogRecorder;
+use super::resolve::{resolve_controller, FlownTrim, ResolveError, ResolvedController};
+use super::stabilizer::{lateral_lqr, StabilizerError};
+use crate::link::{Fault, HostConfig, LinkError, Timeouts};
+use crate::log::schema::{
+    Level, PlantKind, RunHeader, RunSetup as LogSetup, ScenarioText, StopReason as LogStop,
+    TrimPoint as LogTrim, Versions,
+};
+use crate::log::{LogError, RunLogWriter};
+use crate::model::{LinearModel, OperatingPoint};
+use crate::sim::fields::FieldMap;
+use crate::sim::law::{ActuatorLimit, ControlLaw, HeldCommand, LateralStabilizer, LawError, LawSpec};
+use crate::sim::metrics::Metrics;
+use crate::sim::runner::{run, PlantError, PredictionError, RunError, RunSetup};
+use crate::sim::scenario::{Disturbance, PlantSpec, Scenario};
+use crate::units::PhysUnit;
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+use thiserror::Error;
+
+/// A failure before the run's first frame, or a bad setup the runner found.
+#[derive(Debug, Error)]
+pub enum FlightError {
+    #[error("scenario {name}: a gust needs wind on the plant, and {0}", name = .1)]
+    NoWind(JsbsimError, String),
+    #[error(transparent)]
+    Resolve(#[from] ResolveError),
+    #[error("control law: {0}")]
+    Law(#[from] LawError),
+    #[error(transparent)]
+    Stabilizer(#[from] StabilizerError),
+    #[error("JSBSim host: {0}")]
+    Link(#[from] LinkError),
+    #[error("plant: {0}")]
+    Plant(#[from] PlantError),
+    #[error("log: {0}")]
+    Log(#[from] LogError),
+    #[error("log directory {0}: no free file name")]
+    NoLogName(PathBuf),
+    #[error("run set-up: {source}{}", log.as_ref().map(|p| format!(" (log {})", p.display())).unwrap_or_default())]
+    Run {
+        source: RunError,
+        log: Option<PathBuf>,
+    },
+    #[error("{0}")]
+    Interrupted(#[from] Interrupted),
+}
+
+impl FlightError {
+    /// Whether the user's input is at fault (exit 2), not the run (exit 3).
+    pub fn is_input(&self) -> bool {
+        match self {
+            FlightError::NoWind(..) | FlightError::Law(_) | FlightError::Plant(_) => true,
+            FlightError::Resolve(e) => !matches!(e, ResolveError::Design { .. }),
+            FlightError::Link(e) => e.is_bad_input(),
+            FlightError::Run { source, .. } => matches!(
+                source,
+                RunError::UnknownField { .. }
+                    | RunError::DoubletInput { .. }
+                    | RunError::PredictionMap(_)
+                    | RunError::BadRun { .. }
+            ),
+            _ => false,
+        }
+    }
+}
+
+/// How to fly: where logs go, how the host is started.
+#[derive(Debug, Clone)]
+pub struct FlightOptions {
+    /// None: no log (benchmarks).
+    pub log_dir: Option<PathBuf>,
+    pub timeouts: Timeouts,
+    /// Test-only fault injection in the host (see [`crate::run`]).
+    pub fault: Option<Fault>,
+}
+
+impl Default for FlightOptions {
+    fn default() -> Self {
+        FlightOptions {
+            log_dir: Some(PathBuf::from("logs")),
+            timeouts: Timeouts::default(),
+            fault: None,
+        }
+    }
+}
+
+/// How a flown run ended, and what it measured.
+#[derive(Debug, Clone)]
+pub struct FlightReport {
+    pub scenario: String,
+    pub file: PathBuf,
+    pub controller: String,
+    /// The controller's states with their units (metrics are in these).
+    pub state_units: Vec<(String, String)>,
+    pub log: Option<PathBuf>,
+    pub stop: LogStop,
+    pub message: String,
+    /// Frames recorded (stepped frames plus the final state).
+    pub frames: u64,
+    pub sim_s: f64,
+    /// Wall time of the lockstep loop (reset to the last frame).
+    pub loop_s: f64,
+    /// Wall time of closing the log (flushing the writer thread).
+    pub log_close_s: f64,
+    /// None when the run did not finish its loop (host failure, Ctrl-C).
+    pub metrics: Option<Metrics>,
+    pub prediction_error: Vec<PredictionError>,
+    pub trim_speed_mps: f64,
+    /// The JSBSim trim's residual (max |body acceleration|), when trimmed there.
+    pub trim_residual: Option<f64>,
+    pub warnings: Vec<String>,
+}
+
+impl FlightReport {
+    pub fn frames_per_s(&self) -> f64 {
+        if self.loop_s > 0.0 {
+            self.frames as f64 / self.loop_s
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+/// Flies `scenario` (whose file text is `text`) as `options` say.
+pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<FlightReport, FlightError> {
+    if super::interrupt::requested() {
+        return Err(Interrupted.into());
+    }
+    let jsbsim = matches!(scenario.plant, PlantSpec::Jsbsim { .. });
+    if jsbsim
+        && scenario
+            .disturbances
+            .iter()
+            .any(|d| matches!(d, Disturbance::Gust { .. }))
+    {
+        return Err(FlightError::NoWind(JsbsimError::NoWind, scenario.name.clone()));
+    }
+    let mut plant = start_plant(scenario, options)?;
+    let (state_fields, command_fields) = {
+        use crate::sim::runner::Plant;
+        (plant.state_fields().to_vec(), plant.command_fields().to_vec())
+    };
+    let flown = FlownTrim {
+        state_fields: &state_fields,
+        command_fields: &command_fields,
+        state: plant.trim_state(),
+        commands: plant.trim_commands(),
+    };
+    let resolved = resolve_controller(scenario, &flown)?;
+    let mut events: Vec<(Level, &str, String, serde_json::Value)> = Vec::new();
+    let Hold {
+        held,
+        stabilizer,
+        full_model,
+    } = hold_the_rest(scenario, &mut plant, &resolved, &command_fields, &mut events)?;
+    let limits = actuator_limits(scenario, &plant, &command_fields)?;
+    let law = ControlLaw::new(
+        LawSpec {
+            states: resolved.states.clone(),
+            inputs: resolved.inputs.clone(),
+            controller: resolved.controller.clone(),
+            held,
+            stabilizer,
+            limits,
+        },
+        &state_fields,
+        &command_fields,
+    )?;
+    let setup = RunSetup::from_scenario(scenario);
+
+    let mut models = BTreeMap::new();
+    if let Some(p) = &setup.prediction {
+        models.insert(p.model.name.clone(), p.model.to_json_string());
+    }
+    if let Some(m) = &full_model {
+        models.insert(m.name.clone(), m.to_json_string());
+    }
+    let header = header(scenario, text, &plant, &resolved, &state_fields, &command_fields, models);
+    let log = match &options.log_dir {
+        Some(dir) => {
+            let path = log_path(dir, &scenario.name).ok_or_else(|| FlightError::NoLogName(dir.clone()))?;
+            Some(RunLogWriter::create(&path, &header)?)
+        }
+        None => None,
+    };
+    let log_file = log.as_ref().map(|w| w.path().to_path_buf());
+    let mut recorder = LogRecorder::new(log, &law, setup.dt_s);
+    if let FlownPlant::Jsbsim(j) = &plant {
+        let t = &j.trim().reply;
+        events.insert(
+            0,
+            (
+                Level::Info,
+                "trim",
+                format!(
+                    "JSBSim trimmed at {:.4} m/s: residual {:.2e}, {} iterations, theta {:.3} deg",
+                    t.speed_mps,
+                    t.residual,
+                    t.iterations,
+                    t.theta_rad.to_degrees()
+                ),
+                json!({"speed_mps": t.speed_mps, "controls": t.controls, "theta_rad": t.theta_rad,
+                       "phi_rad": t.phi_rad, "residual": t.residual, "iterations": t.iterations,
+                       "state_fields": state_fields, "state": t.state}),
+            ),
+        );
+    }
+    events.push((
+        Level::Info,
+        "controller",
+        resolved.label.clone(),
+        json!({"report": resolved.report}),
+    ));
+    for w in &scenario.warnings {
+        events.push((Level::Warning, "warning", w.clone(), json!({})));
+    }
+    for (level, kind, message, data) in &events {
+        recorder.note(*level, kind, message, data.clone())?;
+    }
+
+    let started = Instant::now();
+    let result = run(&mut plant, &law, &setup, &mut recorder);
+    let loop_s = started.elapsed().as_secs_f64();
+    let frames = recorder.frames();
+    let (stop, message, metrics, prediction_error) = match result {
+        Ok(summary) => {
+            let stop = if summary.stop.diverged() {
+                LogStop::Diverged
+            } else {
+                LogStop::Completed
+            };
+            let message = summary.stop.to_string();
+            (stop, message, Some(summary.metrics), summary.prediction_error)
+        }
+        Err(RunError::Plant(PlantError::Host(e))) => {
+            let stop = classify(e.as_ref());
+            (stop, format!("stopped at frame {}: {e}", frames.saturating_sub(1)), None, vec![])
+        }
+        Err(RunError::Recorder(e)) => (LogStop::Error, format!("log failed: {e}"), None, vec![]),
+        Err(source) if frames == 0 => {
+            let message = source.to_string();
+            if let Some(Err(e)) = recorder.finish(LogStop::Error, &message) {
+                return Err(e.into());
+            }
+            return Err(FlightError::Run { source, log: log_file });
+        }
+        Err(e) => (LogStop::Error, e.to_string(), None, vec![]),
+    };
+    let trim_residual = match &plant {
+        FlownPlant::Jsbsim(j) => Some(j.trim().reply.residual),
+        FlownPlant::Linear { .. } => None,
+    };
+    let closing = Instant::now();
+    let closed = recorder.finish(stop, &message);
+    let log_close_s = closing.elapsed().as_secs_f64();
+    // A log that failed to close is reported, the run's own stop kept.
+    let (stop, message) = match closed {
+        Some(Err(e)) if stop == LogStop::Completed => (LogStop::Error, format!("log failed: {e}")),
+        _ => (stop, message),
+    };
+    if let FlownPlant::Jsbsim(j) = plant {
+        // A host that already failed is killed by the drop instead.
+        if matches!(stop, LogStop::Completed | LogStop::Diverged) {
+            j.close()?;
+        }
+    }
+    Ok(FlightReport {
+        scenario: scenario.name.clone(),
+        file: scenario.path.clone(),
+        controller: resolved.label,
+        state_units: resolved
+            .states
+            .iter()
+            .map(|s| (s.name.clone(), s.unit.clone()))
+            .collect(),
+        log: log_file,
+        stop,
+        message,
+        frames,
+        sim_s: frames.saturating_sub(1) as f64 * setup.dt_s,
+        loop_s,
+        log_close_s,
+        metrics,
+        prediction_error,
+        trim_speed_mps: scenario.trim_speed.mps(),
+        trim_residual,
+        warnings: scenario.warnings.clone(),
+    })
+}
+
+/// The log's stop reason for a plant failure.
+fn classify(e: &(dyn std::error::Error + Send + Sync + 'static)) -> LogStop {
+    if e.downcast_ref::<Interrupted>().is_some() {
+        return LogStop::Interrupted;
+    }
+    match e.downcast_ref::<LinkError>() {
+        Some(LinkError::HostExited { .. } | LinkError::Disconnected { .. }) => LogStop::HostExited,
+        Some(LinkError::Timeout { .. }) => LogStop::Timeout,
+        _ => LogStop::Error,
+    }
+}
+
+fn start_plant(s: &Scenario, options: &FlightOptions) -> Result<FlownPlant, FlightError> {
+    match &s.plant {
+        PlantSpec::Linear {
+            model,
+            input_delay_frames,
+            ..
+        } => Ok(FlownPlant::linear(model, s.dt_s(), *input_delay_frames)?),
+        PlantSpec::Jsbsim { aircraft } => {
+            let mut config = HostConfig::from_project()?;
+            config.aircraft = aircraft.clone();
+            config.dt_s = s.dt_s();
+            config.fault = options.fault;
+            let plant = JsbsimPlant::start(&config, options.timeouts, s.trim_speed.mps())?;
+            Ok(FlownPlant::Jsbsim(plant))
+        }
+    }
+}
+
+type Events<'a> = Vec<(Level, &'a str, String, serde_json::Value)>;
+
+/// How the commands the controller does not drive are held.
+struct Hold {
+    held: Vec<HeldCommand>,
+    stabilizer: Option<LateralStabilizer>,
+    /// The linearization the stabilizer was designed on.
+    full_model: Option<LinearModel>,
+}
+
+/// Held commands for the plant commands the controller does not drive: on
+/// JSBSim with exactly the lateral inputs left, the lateral LQR on the
+/// host's linearization at the flown trim; otherwise held at trim.
+fn hold_the_rest(
+    s: &Scenario,
+    plant: &mut FlownPlant,
+    resolved: &ResolvedController,
+    command_fields: &[String],
+    events: &mut Events<'_>,
+) -> Result<Hold, FlightError> {
+    let driven = FieldMap::new("input", &resolved.inputs, command_fields).map_err(LawError::from)?;
+    let undriven: Vec<usize> = (0..command_fields.len())
+        .filter(|i| !driven.links.iter().any(|l| l.field == *i))
+        .collect();
+    let trim_commands = plant.trim_commands().to_vec();
+    let trim_state = plant.trim_state().to_vec();
+    let at_trim = |fields: &[usize]| {
+        fields
+            .iter()
+            .map(|&i| HeldCommand {
+                field: command_fields[i].clone(),
+                trim: trim_commands[i],
+            })
+            .collect::<Vec<_>>()
+    };
+    let lateral: Vec<&str> = undriven
+        .iter()
+        .filter_map(|&i| crate::sim::fields::parse_field(&command_fields[i]).map(|(b, _)| b))
+        .collect();
+    let FlownPlant::Jsbsim(j) = plant else {
+        return Ok(Hold {
+            held: at_trim(&undriven),
+            stabilizer: None,
+            full_model: None,
+        });
+    };
+    if lateral != super::stabilizer::LATERAL_INPUTS {
+        return Ok(Hold {
+            held: at_trim(&undriven),
+            stabilizer: None,
+            full_model: None,
+        });
+    }
+    let full = j.linearize_full(OperatingPoint {
+        speed: s.trim_speed.value,
+        unit: s.trim_speed.unit,
+        altitude_m: None,
+    })?;
+    let design = lateral_lqr(&full)?;
+    let state_fields = {
+        use crate::sim::runner::Plant;
+        j.state_fields().to_vec()
+    };
+    let (held, stabilizer) = design.bind(&state_fields, command_fields, &trim_state, &trim_commands)?;
+    events.push((
+        Level::Info,
+        "stabilizer",
+        format!(
+            "lateral/directional LQR on [v p r phi b1] -> [delta_lat delta_ped] of the host's linearization at {}",
+            s.trim_speed
+        ),
+        design.to_json(),
+    ));
+    Ok(Hold {
+        held,
+        stabilizer: Some(stabilizer),
+        full_model: Some(full),
+    })
+}
+
+/// The scenario's limits, intersected with the host's command limits.
+fn actuator_limits(s: &Scenario, plant: &FlownPlant, command_fields: &[String]) -> Result<Vec<ActuatorLimit>, FlightError> {
+    let mut bounds: Vec<Option<(f64, f64)>> = vec![None; command_fields.len()];
+    if let FlownPlant::Jsbsim(j) = plant {
+        for (b, [lo, hi]) in bounds.iter_mut().zip(&j.info().command_limits) {
+            *b = Some((*lo, *hi));
+        }
+    }
+    for text in &s.actuator_limits {
+        let l = text.bind(command_fields)?;
+        if let Some(i) = command_fields.iter().position(|f| *f == l.field) {
+            bounds[i] = Some(match bounds[i] {
+                Some((lo, hi)) => (l.lo.max(lo), l.hi.min(hi)),
+                None => (l.lo, l.hi),
+            });
+        }
+    }
+    Ok(command_fields
+        .iter()
+        .zip(bounds)
+        .filter_map(|(f, b)| b.map(|(lo, hi)| ActuatorLimit { field: f.clone(), lo, hi }))
+        .collect())
+}
+
+/// The log header: set-up and metadata records.
+fn header(
+    s: &Scenario,
+    text: &str,
+    plant: &FlownPlant,
+    resolved: &ResolvedController,
+    state_fields: &[String],
+    command_fields: &[String],
+    models: BTreeMap<String, String>,
+) -> RunHeader {
+    let speed_mps = s.trim_speed.mps();
+    let g = resolved.controller.at(speed_mps, speed_mps);
+    let names = |v: &[crate::model::Signal]| v.iter().map(|s| s.name.clone()).collect::<Vec<_>>();
+    let by_name = |v: &[crate::model::Signal], x: &[f64]| {
+        v.iter().map(|s| s.name.clone()).zip(x.iter().copied()).collect::<BTreeMap<_, _>>()
+    };
+    let initial_offsets = s
+        .initial
+        .iter()
+        .filter_map(|(name, q)| {
+            let signal = resolved.states.iter().find(|s| &s.name == name)?;
+            let unit: PhysUnit = signal.unit.parse().ok()?;
+            Some((name.clone(), q.in_unit(unit)?))
+        })
+        .collect();
+    let (plant_kind, versions) = match plant {
+        FlownPlant::Jsbsim(j) => (
+            PlantKind::Jsbsim,
+            Versions::current(
+                Some(j.info().protocol.to_string()),
+                Some(j.info().jsbsim.clone()),
+            ),
+        ),
+        FlownPlant::Linear { .. } => (PlantKind::Linear, Versions::current(None, None)),
+    };
+    RunHeader {
+        setup: LogSetup {
+            plant_kind,
+            dt_s: s.dt_s(),
+            duration_s: s.duration_s,
+            trim: LogTrim {
+                airspeed_mps: speed_mps,
+                x: by_name(&resolved.states, g.x_trim.as_slice()),
+                u: by_name(&resolved.inputs, g.u_trim.as_slice()),
+            },
+            initial_offsets,
+            state_fields: state_fields.to_vec(),
+            command_fields: command_fields.to_vec(),
+            model_states: names(&resolved.states),
+            model_inputs: names(&resolved.inputs),
+        },
+        versions,
+        scenario: ScenarioText {
+            name: s
+                .path
+                .file_name()
+                .map_or_else(|| s.name.clone(), |f| f.to_string_lossy().into_owned()),
+            text: text.to_string(),
+        },
+        controller_json: resolved.json.clone(),
+        models,
+    }
+}

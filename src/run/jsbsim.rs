@@ -1,0 +1,141 @@
+//! The JSBSim host as a [`Plant`]: a [`BlockingSession`] started at the
+//! scenario's frame rate, trimmed at its speed, stepped in lockstep.
+//!
+//! Fields are the host's own (`u_mps`, ..., `delta_coll_rad`, ...), so the
+//! control law's field map is the one place model signals meet JSBSim
+//! properties (the host maps fields to properties, `scripts/jsbsim_host.py`).
+//!
+//! Wind: protocol 1 has no wind request, so [`Plant::set_wind_body`] with
+//! any non-zero wind fails with [`JsbsimError::NoWind`]; `heli run` refuses
+//! a gust on a JSBSim plant before starting it (see [`super::flight`]).
+
+use crate::link::linear::{full_model, Provenance};
+use crate::link::protocol::{Commands, HelloReply, COMMAND_FIELDS};
+use crate::link::{BlockingSession, HostConfig, LinkError, Timeouts, TrimPoint, TrimRequest};
+use crate::model::{LinearModel, ModelError, OperatingPoint};
+use crate::sim::runner::{Plant, PlantError};
+use std::process::ExitStatus;
+use thiserror::Error;
+
+/// Why the JSBSim plant refused or stopped.
+#[derive(Debug, Error)]
+pub enum JsbsimError {
+    #[error("the JSBSim host (link protocol 1) has no wind input: gusts run on linear plants only")]
+    NoWind,
+    #[error("the full linearization at the trim: {0}")]
+    Model(#[from] ModelError),
+}
+
+/// A trimmed JSBSim host.
+#[derive(Debug)]
+pub struct JsbsimPlant {
+    session: BlockingSession,
+    trim: TrimPoint,
+    state_fields: Vec<String>,
+    command_fields: Vec<String>,
+    commands: Commands,
+}
+
+impl JsbsimPlant {
+    /// Starts the host and trims it at `speed_mps` (level flight).
+    pub fn start(
+        config: &HostConfig,
+        timeouts: Timeouts,
+        speed_mps: f64,
+    ) -> Result<Self, LinkError> {
+        let mut session = BlockingSession::connect(config, timeouts)?;
+        let trim = session.trim(&TrimRequest::at(speed_mps))?;
+        let info = session.info();
+        Ok(JsbsimPlant {
+            state_fields: info.state_fields.clone(),
+            command_fields: info.command_fields.clone(),
+            commands: trim.commands,
+            session,
+            trim,
+        })
+    }
+
+    pub fn info(&self) -> &HelloReply {
+        self.session.info()
+    }
+
+    /// The host's trim: the run's operating point.
+    pub fn trim(&self) -> &TrimPoint {
+        &self.trim
+    }
+
+    /// The trim state in state-field order.
+    pub fn trim_state(&self) -> &[f64] {
+        &self.trim.reply.state
+    }
+
+    /// The full linearization about the trim, as a model.
+    pub fn linearize_full(
+        &mut self,
+        operating_point: OperatingPoint,
+    ) -> Result<LinearModel, PlantError> {
+        let reply = self.session.linearize().map_err(host)?;
+        let provenance = Provenance {
+            name: "jsbsim-flown-trim-full".into(),
+            source: format!(
+                "heli run: JSBSim {} host's linearization about the run's trim",
+                self.info().jsbsim
+            ),
+            operating_point,
+            notes: None,
+        };
+        full_model(&reply, &provenance).map_err(|e| host(JsbsimError::Model(e)))
+    }
+
+    /// Says goodbye and reaps the host.
+    pub fn close(self) -> Result<ExitStatus, LinkError> {
+        self.session.bye()
+    }
+}
+
+fn host(e: impl std::error::Error + Send + Sync + 'static) -> PlantError {
+    PlantError::Host(Box::new(e))
+}
+
+impl Plant for JsbsimPlant {
+    fn state_fields(&self) -> &[String] {
+        &self.state_fields
+    }
+
+    fn command_fields(&self) -> &[String] {
+        &self.command_fields
+    }
+
+    fn reset(&mut self, offsets: &[f64]) -> Result<Vec<f64>, PlantError> {
+        let pairs: Vec<(&str, f64)> = self
+            .state_fields
+            .iter()
+            .zip(offsets)
+            .filter(|(_, v)| **v != 0.0)
+            .map(|(f, v)| (f.as_str(), *v))
+            .collect();
+        let state = self.session.reset(&pairs, None).map_err(host)?;
+        Ok(state.x.clone())
+    }
+
+    fn step(&mut self, k: u64, commands: &[f64]) -> Result<Vec<f64>, PlantError> {
+        if commands.len() != COMMAND_FIELDS.len() {
+            return Err(PlantError::Shape {
+                what: "commands",
+                found: commands.len(),
+                expected: COMMAND_FIELDS.len(),
+            });
+        }
+        self.commands.copy_from_slice(commands);
+        let state = self.session.step(k, &self.commands).map_err(host)?;
+        Ok(state.x.clone())
+    }
+
+    fn set_wind_body(&mut self, u_mps: f64, w_mps: f64) -> Result<(), PlantError> {
+        if u_mps == 0.0 && w_mps == 0.0 {
+            Ok(())
+        } else {
+            Err(host(JsbsimError::NoWind))
+        }
+    }
+}

@@ -1,0 +1,43 @@
+//! Flying scenarios: the closed-loop runs behind `heli run`, `heli bench run`.
+//!
+//! - [`resolve`]    — scenario → controller (designs made at start-up), flown trim put in;
+//! - [`stabilizer`] — the lateral/directional LQR that holds the JSBSim lateral motion;
+//! - [`jsbsim`]     — the JSBSim host as a [`crate::sim::runner::Plant`];
+//! - [`plant`]      — JSBSim or linear, with the Ctrl-C check;
+//! - [`recorder`]   — the runner's frames and events into the MCAP log;
+//! - [`log_name`]   — `<log dir>/<scenario>-<UTC stamp>.mcap`;
+//! - [`flight`]     — one scenario end to end;
+//! - [`report`]     — the per-run summary (text and the `--json` object);
+//! - [`batch`]      — several scenarios in parallel, one host each;
+//! - [`interrupt`]  — Ctrl-C.
+//!
+//! # Exit codes of `heli run`
+//!
+//! The worst run decides: 130 a run was interrupted (Ctrl-C), 3 a runtime
+//! failure (host exited, hung past the frame timeout, sent a malformed
+//! packet, a log or design failure), 2 bad input (scenario file, gains file,
+//! a gust on JSBSim), 1 a run diverged (NaN, attitude or speed beyond the
+//! scenario's limits), 0 every run completed.
+//!
+//! # Test-only fault injection
+//!
+//! `HELI_HOST_FAULT=MODE@FRAME` (`exit`, `hang`, `garbage`, `nan`; see the
+//! link protocol) is passed to every JSBSim host `heli run` starts. It
+//! exists for `tests/run_faults.rs`; nothing else should set it.
+
+pub mod batch;
+pub mod flight;
+pub mod interrupt;
+pub mod jsbsim;
+pub mod log_name;
+pub mod plant;
+pub mod recorder;
+pub mod report;
+pub mod resolve;
+pub mod stabilizer;
+
+pub use batch::{fly_all, Flown};
+pub use flight::{fly, FlightError, FlightOptions, FlightReport};
+
+/// The environment variable that injects a host fault (tests only).
+pub const HOST_FAULT_ENV: &str = "HELI_HOST_FAULT";

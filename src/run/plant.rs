@@ -1,0 +1,97 @@
+//! The plant a run flies: the JSBSim host or a linear model, behind one
+//! [`Plant`] that also stops on Ctrl-C ([`super::interrupt`]) at a frame
+//! boundary, and that knows the plant's trim in field values (what fixed
+//! gains regulate to).
+
+use super::interrupt::{self, Interrupted};
+use super::jsbsim::JsbsimPlant;
+use crate::model::LinearModel;
+use crate::sim::runner::{LinearPlantSim, Plant, PlantError};
+
+/// One run's plant. (One per run: variant sizes do not matter.)
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
+pub enum FlownPlant {
+    Jsbsim(JsbsimPlant),
+    Linear {
+        sim: LinearPlantSim,
+        trim_state: Vec<f64>,
+        trim_commands: Vec<f64>,
+    },
+}
+
+impl FlownPlant {
+    /// A linear plant about its model's trim (zeros when it has none).
+    pub fn linear(model: &LinearModel, dt_s: f64, delay_frames: usize) -> Result<Self, PlantError> {
+        let (trim_state, trim_commands) = match &model.trim {
+            Some(t) => (t.x.clone(), t.u.clone()),
+            None => (vec![0.0; model.n()], vec![0.0; model.m()]),
+        };
+        Ok(FlownPlant::Linear {
+            sim: LinearPlantSim::new(model, dt_s, delay_frames)?,
+            trim_state,
+            trim_commands,
+        })
+    }
+
+    /// The trim state, per state field.
+    pub fn trim_state(&self) -> &[f64] {
+        match self {
+            FlownPlant::Jsbsim(j) => j.trim_state(),
+            FlownPlant::Linear { trim_state, .. } => trim_state,
+        }
+    }
+
+    /// The trim commands, per command field.
+    pub fn trim_commands(&self) -> &[f64] {
+        match self {
+            FlownPlant::Jsbsim(j) => &j.trim().commands,
+            FlownPlant::Linear { trim_commands, .. } => trim_commands,
+        }
+    }
+
+    fn inner(&mut self) -> &mut dyn Plant {
+        match self {
+            FlownPlant::Jsbsim(j) => j,
+            FlownPlant::Linear { sim, .. } => sim,
+        }
+    }
+}
+
+impl Plant for FlownPlant {
+    fn state_fields(&self) -> &[String] {
+        match self {
+            FlownPlant::Jsbsim(j) => j.state_fields(),
+            FlownPlant::Linear { sim, .. } => sim.state_fields(),
+        }
+    }
+
+    fn command_fields(&self) -> &[String] {
+        match self {
+            FlownPlant::Jsbsim(j) => j.command_fields(),
+            FlownPlant::Linear { sim, .. } => sim.command_fields(),
+        }
+    }
+
+    fn reset(&mut self, offsets: &[f64]) -> Result<Vec<f64>, PlantError> {
+        self.inner().reset(offsets)
+    }
+
+    fn step(&mut self, k: u64, commands: &[f64]) -> Result<Vec<f64>, PlantError> {
+        if interrupt::requested() {
+            return Err(PlantError::Host(Box::new(Interrupted)));
+        }
+        match self.inner().step(k, commands) {
+            // The JSBSim host shares our process group and dies of the same
+            // Ctrl-C: report the cause, not the symptom.
+            Err(PlantError::Host(_)) if interrupt::requested() => {
+                Err(PlantError::Host(Box::new(Interrupted)))
+            }
+            other => other,
+        }
+    }
+
+    fn set_wind_body(&mut self, u_mps: f64, w_mps: f64) -> Result<(), PlantError> {
+        self.inner().set_wind_body(u_mps, w_mps)
+    }
+}

@@ -1,0 +1,267 @@
+//! The run's [`Recorder`] over the MCAP [`RunLogWriter`]: each runner frame
+//! becomes one frame of the log (plant state, actuators, the controller's
+//! view, the prediction), each runner event an `/events` message.
+//!
+//! The runner reports the plant's fields; the log's `/controller` and
+//! `/linear/prediction` channels are in the design model's states, so the
+//! recorder re-derives the controller's view from the law: the active gain
+//! and trim at the frame's speeds, `x_err = x_measured − x_trim` and the
+//! feedback `u_cmd = −K x_err` (a doublet's offset is in `/actuators` only).
+//! The prediction is logged as a deviation from the same trim, so it reads
+//! against `x_err`; when the prediction model's states are not the
+//! controller's, it is logged as `null`.
+//!
+//! Without a writer (logging off) the recorder only counts frames.
+//! Buffers are allocated once; a frame costs a few multiply-adds here plus
+//! the writer's copy into its batch.
+
+use crate::log::schema::{Event, Level, StopReason as LogStop};
+use crate::log::writer::FrameRecord as LogFrame;
+use crate::log::{LogError, LogSummary, RunLogWriter};
+use crate::sim::fields::{field_name, FieldLink};
+use crate::sim::law::{Controller, ControlLaw};
+use crate::sim::runner::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout, StopReason};
+use crate::sim::schedule::GainPoint;
+use crate::units::PhysUnit;
+use serde_json::{json, Map, Value};
+
+/// Records a run into an MCAP log (or just counts its frames).
+pub struct LogRecorder {
+    writer: Option<RunLogWriter>,
+    law: ControlLaw,
+    fixed: Option<GainPoint>,
+    state_links: Vec<FieldLink>,
+    dt_s: f64,
+    prediction_matches: bool,
+    x_err: Vec<f64>,
+    u_cmd: Vec<f64>,
+    gains: Vec<f64>,
+    prediction: Vec<f64>,
+    no_commands: Vec<f64>,
+    no_saturation: Vec<bool>,
+    frames: u64,
+    last_k: u64,
+    stop: Option<StopReason>,
+}
+
+impl LogRecorder {
+    /// Records into `writer` (None: count only) for a run of `law` at `dt_s`.
+    pub fn new(writer: Option<RunLogWriter>, law: &ControlLaw, dt_s: f64) -> Self {
+        let spec = law.spec();
+        let (n, m) = (spec.states.len(), spec.inputs.len());
+        let fixed = match &spec.controller {
+            Controller::Fixed(g) => Some(g.clone()),
+            Controller::Schedule(_) => None,
+        };
+        LogRecorder {
+            writer,
+            law: law.clone(),
+            fixed,
+            state_links: law.state_map().links.clone(),
+            dt_s,
+            prediction_matches: false,
+            x_err: vec![0.0; n],
+            u_cmd: vec![0.0; m],
+            gains: vec![0.0; n * m],
+            prediction: vec![f64::NAN; n],
+            no_commands: vec![],
+            no_saturation: vec![],
+            frames: 0,
+            last_k: 0,
+            stop: None,
+        }
+    }
+
+    /// Frames recorded (counted even without a writer).
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+
+    /// The runner's own stop reason, once it stopped normally.
+    pub fn stop(&self) -> Option<&StopReason> {
+        self.stop.as_ref()
+    }
+
+    /// Logs an event of the run's set-up or end, at the last frame so far.
+    pub fn note(&mut self, level: Level, kind: &str, message: &str, data: Value) -> Result<(), LogError> {
+        let Some(w) = self.writer.as_mut() else {
+            return Ok(());
+        };
+        w.event(Event {
+            k: self.last_k,
+            t_s: self.last_k as f64 * self.dt_s,
+            level,
+            kind: kind.into(),
+            message: message.into(),
+            data: into_map(data),
+        })
+    }
+
+    /// Writes the `stop` event and closes the log (None without a writer).
+    pub fn finish(self, reason: LogStop, message: &str) -> Option<Result<LogSummary, LogError>> {
+        self.writer.map(|w| w.finish(reason, message))
+    }
+
+    fn event_of(&self, e: &RunEvent) -> Option<(f64, Level, &'static str, String, Value)> {
+        Some(match e {
+            RunEvent::WindChanged { t_s, u_mps, w_mps } => (
+                *t_s,
+                Level::Info,
+                "gust",
+                format!("body-axis wind now u {u_mps} m/s, w {w_mps} m/s"),
+                json!({"u_mps": u_mps, "w_mps": w_mps}),
+            ),
+            RunEvent::DoubletStarted { t_s, input } => (
+                *t_s,
+                Level::Info,
+                "doublet_begin",
+                format!("doublet on {input} begins"),
+                json!({"input": input}),
+            ),
+            RunEvent::DoubletEnded { t_s, input } => (
+                *t_s,
+                Level::Info,
+                "doublet_end",
+                format!("doublet on {input} ends"),
+                json!({"input": input}),
+            ),
+            RunEvent::TransitionStarted { t_s, to_mps } => (
+                *t_s,
+                Level::Info,
+                "transition_begin",
+                format!("cruise transition to {to_mps:.4} m/s begins"),
+                json!({"to_mps": to_mps}),
+            ),
+            RunEvent::TransitionEnded { t_s } => (
+                *t_s,
+                Level::Info,
+                "transition_end",
+                "cruise transition ends".to_string(),
+                json!({}),
+            ),
+            RunEvent::SaturationStarted { t_s, field } => (
+                *t_s,
+                Level::Warning,
+                "saturation_begin",
+                format!("{field} saturated"),
+                json!({"field": field}),
+            ),
+            RunEvent::SaturationEnded { t_s, field } => (
+                *t_s,
+                Level::Info,
+                "saturation_end",
+                format!("{field} back inside its limits"),
+                json!({"field": field}),
+            ),
+            // The writer's `finish` writes the stop event.
+            RunEvent::Stopped { .. } => return None,
+        })
+    }
+}
+
+/// Event data as a JSON object (a bare value goes under `value`).
+fn into_map(data: Value) -> Map<String, Value> {
+    match data {
+        Value::Object(m) => m,
+        other => {
+            let mut m = Map::new();
+            m.insert("value".into(), other);
+            m
+        }
+    }
+}
+
+fn boxed(e: LogError) -> RecorderError {
+    Box::new(e)
+}
+
+impl Recorder for LogRecorder {
+    fn start(&mut self, layout: &RunLayout) -> Result<(), RecorderError> {
+        let spec = self.law.spec();
+        let expected: Vec<String> = spec
+            .states
+            .iter()
+            .map(|s| match s.unit.parse::<PhysUnit>() {
+                Ok(u) => field_name(&s.name, u),
+                Err(_) => String::new(),
+            })
+            .collect();
+        self.prediction_matches = layout.prediction_fields == expected;
+        self.no_commands = vec![f64::NAN; layout.command_fields.len()];
+        self.no_saturation = vec![false; layout.command_fields.len()];
+        Ok(())
+    }
+
+    fn frame(&mut self, f: &FrameRecord<'_>) -> Result<(), RecorderError> {
+        self.frames += 1;
+        self.last_k = f.k;
+        let Some(writer) = self.writer.as_mut() else {
+            return Ok(());
+        };
+        let scheduled;
+        let g = match &self.fixed {
+            Some(g) => g,
+            None => {
+                scheduled = self
+                    .law
+                    .spec()
+                    .controller
+                    .at(f.gain_speed_mps, f.reference_speed_mps);
+                &scheduled
+            }
+        };
+        for ((e, l), trim) in self.x_err.iter_mut().zip(&self.state_links).zip(&g.x_trim) {
+            *e = f.measured[l.field] * l.to_model - trim;
+        }
+        let n = self.x_err.len();
+        for (i, u) in self.u_cmd.iter_mut().enumerate() {
+            *u = -(0..n).map(|j| g.k[(i, j)] * self.x_err[j]).sum::<f64>();
+            for j in 0..n {
+                self.gains[i * n + j] = g.k[(i, j)];
+            }
+        }
+        if self.prediction_matches && f.predicted.len() == n {
+            for ((p, x), trim) in self.prediction.iter_mut().zip(f.predicted).zip(&g.x_trim) {
+                *p = x - trim;
+            }
+        }
+        let last = f.commands.is_empty();
+        writer
+            .frame(&LogFrame {
+                k: f.k,
+                t_s: f.t_s,
+                plant_state: f.state,
+                commands: if last { &self.no_commands } else { f.commands },
+                saturated: if last { &self.no_saturation } else { f.saturated },
+                airspeed_mps: f.gain_speed_mps,
+                x_err: &self.x_err,
+                u_cmd: &self.u_cmd,
+                u_trim: g.u_trim.as_slice(),
+                gains: &self.gains,
+                prediction: &self.prediction,
+            })
+            .map_err(boxed)
+    }
+
+    fn event(&mut self, event: &RunEvent) -> Result<(), RecorderError> {
+        if let RunEvent::Stopped { reason, .. } = event {
+            self.stop = Some(reason.clone());
+            return Ok(());
+        }
+        let Some((t_s, level, kind, message, data)) = self.event_of(event) else {
+            return Ok(());
+        };
+        let Some(w) = self.writer.as_mut() else {
+            return Ok(());
+        };
+        w.event(Event {
+            k: (t_s / self.dt_s).round() as u64,
+            t_s,
+            level,
+            kind: kind.into(),
+            message,
+            data: into_map(data),
+        })
+        .map_err(boxed)
+    }
+}

@@ -1,0 +1,186 @@
+//! The per-run summary `heli run` prints: a text block per run, or with
+//! `--json` one object for all runs, and the exit code of the batch.
+//!
+//! # `--json` keys
+//!
+//! `{"runs": [RUN, ...], "exit_code": N}`, one RUN per scenario in the
+//! order given. A run that flew:
+//!
+//! - `scenario` (name), `file` (scenario path), `controller` (what the gains are);
+//! - `log`: the MCAP file, or null without logging;
+//! - `stop`: `completed`, `diverged`, `host_exited`, `timeout`,
+//!   `interrupted` or `error` (the log's stop reason); `message`: why;
+//! - `frames` (frames recorded, including the final state), `seconds`
+//!   (simulated), `wall_s` (lockstep loop), `frames_per_s`, `log_close_s`;
+//! - `trim`: `{"speed_mps", "residual"}` (residual null on a linear plant);
+//! - `metrics` (null when the loop did not finish): `{"states": [{"state",
+//!   "unit", "settling_time_s" (null: not settled), "overshoot" (fraction of
+//!   the initial error, null for a state starting at trim), "peak_abs",
+//!   "final_error", "band"}], "peak_q" (peak |q| in the state's unit, null
+//!   without q), "saturation": [{"field", "saturated_s"}]}`;
+//! - `prediction_error`: `[{"state", "unit", "max_abs"}]`, largest
+//!   |plant − linear prediction|;
+//! - `warnings`: the scenario's.
+//!
+//! A scenario that could not fly: `{"scenario", "file", "stop": "not_run",
+//! "error": message, "input_error": bool}`.
+
+use super::flight::{FlightError, FlightReport};
+use super::batch::Flown;
+use crate::log::schema::StopReason as LogStop;
+use crate::sim::scenario::Scenario;
+use serde_json::{json, Value};
+use std::fmt::Write;
+
+/// Exit code of one run (see [`crate::run`]).
+pub fn exit_code(flown: &Flown) -> u8 {
+    match flown {
+        Ok(r) => match r.stop {
+            LogStop::Completed => 0,
+            LogStop::Diverged => 1,
+            LogStop::Interrupted => 130,
+            LogStop::HostExited | LogStop::Timeout | LogStop::Error => 3,
+        },
+        Err(FlightError::Interrupted(_)) => 130,
+        Err(e) if e.is_input() => 2,
+        Err(_) => 3,
+    }
+}
+
+/// The worst of several exit codes: 130, then 3, 2, 1, 0.
+pub fn worst(codes: impl IntoIterator<Item = u8>) -> u8 {
+    let rank = |c: u8| match c {
+        130 => 4,
+        3 => 3,
+        2 => 2,
+        1 => 1,
+        _ => 0,
+    };
+    codes.into_iter().max_by_key(|&c| rank(c)).unwrap_or(0)
+}
+
+fn stop_name(s: LogStop) -> Value {
+    serde_json::to_value(s).unwrap_or(Value::Null)
+}
+
+/// Non-finite numbers as null (JSON has no NaN).
+fn num(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+fn unit_of<'a>(r: &'a FlightReport, state: &str) -> &'a str {
+    r.state_units
+        .iter()
+        .find(|(n, _)| n == state)
+        .map_or("", |(_, u)| u.as_str())
+}
+
+/// One run as its `--json` object.
+pub fn to_json(scenario: &Scenario, flown: &Flown) -> Value {
+    let r = match flown {
+        Ok(r) => r,
+        Err(e) => {
+            return json!({
+                "scenario": scenario.name, "file": scenario.path, "stop": "not_run",
+                "error": format!("{e}"), "input_error": e.is_input(),
+            })
+        }
+    };
+    let metrics = r.metrics.as_ref().map(|m| {
+        json!({
+            "states": m.states.iter().map(|s| json!({
+                "state": s.name, "unit": unit_of(r, &s.name),
+                "settling_time_s": s.settling_time_s.map(num), "overshoot": s.overshoot.map(num),
+                "peak_abs": num(s.peak_abs), "final_error": num(s.final_error), "band": num(s.band),
+            })).collect::<Vec<_>>(),
+            "peak_q": m.state("q").map(|q| num(q.peak_abs)),
+            "saturation": m.saturation.iter().map(|s| json!({
+                "field": s.field, "saturated_s": num(s.saturated_s),
+            })).collect::<Vec<_>>(),
+        })
+    });
+    json!({
+        "scenario": r.scenario, "file": r.file, "controller": r.controller, "log": r.log,
+        "stop": stop_name(r.stop), "message": r.message,
+        "frames": r.frames, "seconds": num(r.sim_s), "wall_s": num(r.loop_s),
+        "frames_per_s": num(r.frames_per_s()), "log_close_s": num(r.log_close_s),
+        "trim": {"speed_mps": num(r.trim_speed_mps), "residual": r.trim_residual.map(num)},
+        "metrics": metrics,
+        "prediction_error": r.prediction_error.iter().map(|p| json!({
+            "state": p.state, "unit": p.unit.to_string(), "max_abs": num(p.max_abs),
+        })).collect::<Vec<_>>(),
+        "warnings": r.warnings,
+    })
+}
+
+fn opt(v: Option<f64>, precision: usize) -> String {
+    v.map_or_else(|| "-".to_string(), |x| format!("{x:.precision$}"))
+}
+
+/// One run as text for a terminal.
+pub fn to_text(scenario: &Scenario, flown: &Flown) -> String {
+    let mut out = String::new();
+    let r = match flown {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = writeln!(out, "{}: not run: {e}", scenario.name);
+            return out;
+        }
+    };
+    let _ = writeln!(
+        out,
+        "{}: {} ({}); {} frames, {:.3} s simulated in {:.3} s ({:.0} frames/s)",
+        r.scenario,
+        stop_name(r.stop).as_str().unwrap_or("?"),
+        r.message,
+        r.frames,
+        r.sim_s,
+        r.loop_s,
+        r.frames_per_s()
+    );
+    let _ = writeln!(out, "  controller: {}", r.controller);
+    if let Some(m) = &r.metrics {
+        let _ = writeln!(
+            out,
+            "  {:<8} {:>8} {:>11} {:>10} {:>12} {:>12}",
+            "state", "unit", "settle (s)", "overshoot", "peak |e|", "final e"
+        );
+        for s in &m.states {
+            let _ = writeln!(
+                out,
+                "  {:<8} {:>8} {:>11} {:>10} {:>12.4e} {:>12.4e}",
+                s.name,
+                unit_of(r, &s.name),
+                opt(s.settling_time_s, 3),
+                opt(s.overshoot.map(|o| 100.0 * o), 1).to_string() + if s.overshoot.is_some() { "%" } else { "" },
+                s.peak_abs,
+                s.final_error
+            );
+        }
+        if let Some(q) = m.state("q") {
+            let _ = writeln!(out, "  peak |q|: {:.4} {}", q.peak_abs, unit_of(r, "q"));
+        }
+        let saturated: Vec<String> = m
+            .saturation
+            .iter()
+            .filter(|s| s.saturated_s > 0.0)
+            .map(|s| format!("{} {:.3} s", s.field, s.saturated_s))
+            .collect();
+        let _ = writeln!(
+            out,
+            "  saturation: {}",
+            if saturated.is_empty() { "none".to_string() } else { saturated.join(", ") }
+        );
+    }
+    for w in &r.warnings {
+        let _ = writeln!(out, "  warning: {w}");
+    }
+    if let Some(log) = &r.log {
+        let _ = writeln!(out, "  log: {}", log.display());
+    }
+    out
+}

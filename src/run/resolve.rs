@@ -1,0 +1,305 @@
+//! Scenario → controller: the gains the scenario names, made at start-up
+//! when it asks for a design, with the flown trim put in.
+//!
+//! - `design`: LQR1/LQR2 by [`design::paper_lqr`] (the paper's Q and R), DE
+//!   by [`design::de_design`] with Table II's settings and the scenario's
+//!   seed, on the scenario's model;
+//! - `gains`: a `heli-gains/1` file (its `states`/`inputs`, default the
+//!   paper's five states and two inputs, are in SI units as every model
+//!   the project writes: m/s, rad/s, rad);
+//! - `paper`: Table III, on the paper's model;
+//! - `schedule`: the schedule file's gains and trims as they are.
+//!
+//! Fixed gains regulate about the *flown* trim (the plant's own trim at the
+//! scenario's speed: the host's trim on JSBSim, the model's on a linear
+//! plant), not about the design model's, so a 10 mph design flown at 4 mph
+//! contributes its gain only, as in the paper's perturbed-plant test.
+
+use crate::design::gains::{rows_of, DeRecord, GainsError, GainsFile, ModelRef, GAINS_FORMAT};
+use crate::design::{de_design, paper_lqr, ControllerReport, DeDesign, DesignError, PaperLqr};
+use crate::model::{LinearModel, Signal};
+use crate::sim::fields::{FieldError, FieldMap};
+use crate::sim::law::Controller;
+use crate::sim::scenario::{ControllerSpec, DesignMethod, Scenario, PAPER_INPUTS, PAPER_STATES};
+use crate::sim::schedule::GainPoint;
+use nalgebra::{DMatrix, DVector};
+use std::path::PathBuf;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum ResolveError {
+    #[error("gains file {path}: {source}")]
+    Gains { path: PathBuf, source: GainsError },
+    #[error("gains file {path}: signal `{name}` has no known SI unit (known: u v w p q r phi theta psi a1 b1 delta_*)")]
+    UnknownSignal { path: PathBuf, name: String },
+    #[error("gains file {path}: k is {rows}×{cols} but names {inputs} inputs and {states} states")]
+    GainShape {
+        path: PathBuf,
+        rows: usize,
+        cols: usize,
+        inputs: usize,
+        states: usize,
+    },
+    #[error("{method} design on {model}: {source}")]
+    Design {
+        method: &'static str,
+        model: String,
+        source: DesignError,
+    },
+    #[error("controller signals against the plant: {0}")]
+    Field(#[from] FieldError),
+}
+
+/// The plant's trim as field values: where fixed gains regulate to.
+#[derive(Debug, Clone, Copy)]
+pub struct FlownTrim<'a> {
+    pub state_fields: &'a [String],
+    pub command_fields: &'a [String],
+    pub state: &'a [f64],
+    pub commands: &'a [f64],
+}
+
+/// A controller ready for [`crate::sim::law::LawSpec`].
+#[derive(Debug, Clone)]
+pub struct ResolvedController {
+    pub states: Vec<Signal>,
+    pub inputs: Vec<Signal>,
+    pub controller: Controller,
+    /// The gains file / gain schedule JSON (`heli.controller`).
+    pub json: String,
+    /// One line for people: what the gains are and where they came from.
+    pub label: String,
+    /// The design's assessment on its model (design kinds only).
+    pub report: Option<ControllerReport>,
+}
+
+/// Unit of a signal in a gains file (SI, see the module doc).
+fn si_unit(name: &str) -> Option<&'static str> {
+    match name {
+        "u" | "v" | "w" => Some("m/s"),
+        "p" | "q" | "r" => Some("rad/s"),
+        "phi" | "theta" | "psi" | "a1" | "b1" => Some("rad"),
+        n if n.starts_with("delta_") => Some("rad"),
+        _ => None,
+    }
+}
+
+fn method_name(m: DesignMethod) -> &'static str {
+    match m {
+        DesignMethod::Lqr1 => "LQR1",
+        DesignMethod::Lqr2 => "LQR2",
+        DesignMethod::De => "DE",
+    }
+}
+
+/// Resolves the scenario's controller against the flown trim.
+pub fn resolve_controller(
+    s: &Scenario,
+    flown: &FlownTrim<'_>,
+) -> Result<ResolvedController, ResolveError> {
+    let fixed = |states: Vec<Signal>, inputs: Vec<Signal>, k: DMatrix<f64>| {
+        let x = FieldMap::new("state", &states, flown.state_fields)?;
+        let u = FieldMap::new("input", &inputs, flown.command_fields)?;
+        let point = GainPoint {
+            k,
+            x_trim: DVector::from_vec(x.to_model(flown.state)),
+            u_trim: DVector::from_vec(u.to_model(flown.commands)),
+        };
+        Ok::<_, ResolveError>((states, inputs, Controller::Fixed(point)))
+    };
+    match &s.controller {
+        ControllerSpec::Schedule { file, schedule } => Ok(ResolvedController {
+            states: schedule.states().to_vec(),
+            inputs: schedule.inputs().to_vec(),
+            controller: Controller::Schedule(schedule.clone()),
+            json: schedule.to_json_string(),
+            label: format!(
+                "gain schedule {} ({} points) from {}",
+                schedule.name(),
+                schedule.points().len(),
+                file.display()
+            ),
+            report: None,
+        }),
+        ControllerSpec::Paper(p) => {
+            // The loader allows paper gains only on a linear plant with the
+            // paper's signals; the model's signals carry the units.
+            let (states, inputs) = match s.controller_signals() {
+                Some((st, inp)) => (st.to_vec(), inp.to_vec()),
+                None => (signals(&PAPER_STATES), signals(&PAPER_INPUTS)),
+            };
+            let k = p.k();
+            let name = format!("{p:?}").to_uppercase();
+            let json = to_json(&gains_file(&name, &k, &states, &inputs, None));
+            let (states, inputs, controller) = fixed(states, inputs, k)?;
+            Ok(ResolvedController {
+                states,
+                inputs,
+                controller,
+                json,
+                label: format!("the paper's printed {name} gains (Table III)"),
+                report: None,
+            })
+        }
+        ControllerSpec::Gains { file } => {
+            let gains_err = |source| ResolveError::Gains {
+                path: file.clone(),
+                source,
+            };
+            let g = GainsFile::load(file).map_err(gains_err)?;
+            let k = g.gain().map_err(gains_err)?;
+            let names = |given: &[String], default: &[&str]| -> Vec<String> {
+                if given.is_empty() {
+                    default.iter().map(|s| s.to_string()).collect()
+                } else {
+                    given.to_vec()
+                }
+            };
+            let to_signals = |names: Vec<String>| {
+                names
+                    .into_iter()
+                    .map(|name| match si_unit(&name) {
+                        Some(unit) => Ok(Signal {
+                            name,
+                            unit: unit.into(),
+                        }),
+                        None => Err(ResolveError::UnknownSignal {
+                            path: file.clone(),
+                            name,
+                        }),
+                    })
+                    .collect::<Result<Vec<_>, _>>()
+            };
+            let states = to_signals(names(&g.states, &PAPER_STATES))?;
+            let inputs = to_signals(names(&g.inputs, &PAPER_INPUTS))?;
+            if k.shape() != (inputs.len(), states.len()) {
+                return Err(ResolveError::GainShape {
+                    path: file.clone(),
+                    rows: k.nrows(),
+                    cols: k.ncols(),
+                    inputs: inputs.len(),
+                    states: states.len(),
+                });
+            }
+            let json = to_json(&g);
+            let (states, inputs, controller) = fixed(states, inputs, k)?;
+            Ok(ResolvedController {
+                states,
+                inputs,
+                controller,
+                json,
+                label: format!("gains {} from {}", g.name, file.display()),
+                report: None,
+            })
+        }
+        ControllerSpec::Design {
+            method,
+            model_path,
+            model,
+            seed,
+        } => {
+            let name = method_name(*method);
+            let err = |source| ResolveError::Design {
+                method: name,
+                model: model_path.display().to_string(),
+                source,
+            };
+            let (k, report, de) = match method {
+                DesignMethod::Lqr1 | DesignMethod::Lqr2 => {
+                    let which = if *method == DesignMethod::Lqr1 {
+                        PaperLqr::Lqr1
+                    } else {
+                        PaperLqr::Lqr2
+                    };
+                    let k = paper_lqr(model, which).map_err(err)?;
+                    let settings = DeDesign::default();
+                    let report =
+                        crate::design::analyze(model, name, &k, settings.wedge).map_err(err)?;
+                    (k, report, None)
+                }
+                DesignMethod::De => {
+                    let settings = DeDesign {
+                        // The loader requires a seed for DE.
+                        seed: seed.unwrap_or(DeDesign::default().seed),
+                        ..DeDesign::default()
+                    };
+                    let out = de_design(model, &settings, &mut ()).map_err(err)?;
+                    (out.k, out.report, Some(settings))
+                }
+            };
+            let mut file = gains_file(name, &k, &model.states, &model.inputs, Some((model, model_path)));
+            file.rc = Some(report.rc);
+            if let Some(settings) = &de {
+                file.de = Some(DeRecord {
+                    strategy: serde_json::to_value(settings.strategy)
+                        .ok()
+                        .and_then(|v| v.as_str().map(String::from))
+                        .unwrap_or_default(),
+                    np: settings.np,
+                    f: settings.f,
+                    cr: settings.cr,
+                    generations: settings.generations,
+                    bound: settings.bound,
+                    zeta: settings.wedge.zeta,
+                    rho: settings.wedge.rho,
+                });
+                file.seed = Some(settings.seed);
+                file.evaluations = report.evaluations;
+                file.seconds = report.seconds;
+            }
+            let json = to_json(&file);
+            let label = format!(
+                "{name} designed on {} at start-up (r_c {:.4}{})",
+                model.name,
+                report.rc,
+                de.map_or(String::new(), |d| format!(", seed {}", d.seed))
+            );
+            let (states, inputs, controller) =
+                fixed(model.states.clone(), model.inputs.clone(), k)?;
+            Ok(ResolvedController {
+                states,
+                inputs,
+                controller,
+                json,
+                label,
+                report: Some(report),
+            })
+        }
+    }
+}
+
+fn signals(names: &[&str]) -> Vec<Signal> {
+    names
+        .iter()
+        .map(|n| Signal {
+            name: n.to_string(),
+            unit: si_unit(n).unwrap_or("1").to_string(),
+        })
+        .collect()
+}
+
+fn gains_file(
+    name: &str,
+    k: &DMatrix<f64>,
+    states: &[Signal],
+    inputs: &[Signal],
+    model: Option<(&LinearModel, &PathBuf)>,
+) -> GainsFile {
+    GainsFile {
+        format: Some(GAINS_FORMAT.to_string()),
+        name: name.to_string(),
+        k: rows_of(k),
+        states: states.iter().map(|s| s.name.clone()).collect(),
+        inputs: inputs.iter().map(|s| s.name.clone()).collect(),
+        model: model.map(|(m, p)| ModelRef::of(m, Some(p))),
+        rc: None,
+        de: None,
+        seed: None,
+        evaluations: None,
+        seconds: None,
+    }
+}
+
+fn to_json(file: &GainsFile) -> String {
+    serde_json::to_string_pretty(file).expect("a gains file always serializes")
+}
