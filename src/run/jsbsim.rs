@@ -17,6 +17,12 @@ use crate::sim::runner::{Plant, PlantError};
 use std::process::ExitStatus;
 use thiserror::Error;
 
+/// Trim tolerance on the largest body acceleration (m/s², rad/s²): a
+/// residual of 1e-7 drifts the speed by 1 µm/s per second, nothing against
+/// a 5 mph offset; the host's default 1e-9 is not reached at every frame
+/// rate (at 4 kHz the trim stalls near 4e-9).
+pub const TRIM_TOL: f64 = 1e-7;
+
 /// Why the JSBSim plant refused or stopped.
 #[derive(Debug, Error)]
 pub enum JsbsimError {
@@ -44,7 +50,10 @@ impl JsbsimPlant {
         speed_mps: f64,
     ) -> Result<Self, LinkError> {
         let mut session = BlockingSession::connect(config, timeouts)?;
-        let trim = session.trim(&TrimRequest::at(speed_mps))?;
+        let trim = session.trim(&TrimRequest {
+            tol: Some(TRIM_TOL),
+            ..TrimRequest::at(speed_mps)
+        })?;
         let info = session.info();
         Ok(JsbsimPlant {
             state_fields: info.state_fields.clone(),
