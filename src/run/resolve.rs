@@ -197,6 +197,7 @@ pub fn resolve_controller(
             model_path,
             model,
             seed,
+            bound,
         } => {
             let name = method_name(*method);
             let err = |source| ResolveError::Design {
@@ -221,6 +222,7 @@ pub fn resolve_controller(
                     let settings = DeDesign {
                         // The loader requires a seed for DE.
                         seed: seed.unwrap_or(DeDesign::default().seed),
+                        bound: bound.unwrap_or(DeDesign::default().bound),
                         ..DeDesign::default()
                     };
                     let out = de_design(model, &settings, &mut ()).map_err(err)?;
@@ -252,7 +254,7 @@ pub fn resolve_controller(
                 "{name} designed on {} at start-up (r_c {:.4}{})",
                 model.name,
                 report.rc,
-                de.map_or(String::new(), |d| format!(", seed {}", d.seed))
+                de.map_or(String::new(), |d| format!(", seed {}, gains in ±{}", d.seed, d.bound))
             );
             let (states, inputs, controller) =
                 fixed(model.states.clone(), model.inputs.clone(), k)?;

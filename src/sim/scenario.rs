@@ -21,6 +21,7 @@
 //! name = "DEFC"                          # paper: "DEFC" | "LQR1" | "LQR2" (Table III)
 //! # kind = "gains";    file = "gains.json"
 //! # kind = "design";   method = "DE" | "LQR1" | "LQR2"; model = "model.json"; seed = 1 (DE only, required)
+//! #                    bound = 5.0 (DE only, optional: gains searched in [-bound, bound], default Table II's 10)
 //! # kind = "schedule"; file = "../../aircraft/xcell60/schedule.json"
 //!
 //! [initial]                              # offsets from trim, per state (Table IV)
@@ -251,6 +252,8 @@ pub enum ControllerSpec {
         model_path: PathBuf,
         model: LinearModel,
         seed: Option<u64>,
+        /// DE's gain bound (Table II's ±10 when absent).
+        bound: Option<f64>,
     },
     Schedule {
         file: PathBuf,
@@ -424,6 +427,7 @@ struct RawController {
     method: Option<DesignMethod>,
     model: Option<String>,
     seed: Option<u64>,
+    bound: Option<f64>,
     name: Option<PaperGains>,
 }
 
@@ -748,6 +752,7 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         ("method", c.method.is_some()),
         ("model", c.model.is_some()),
         ("seed", c.seed.is_some()),
+        ("bound", c.bound.is_some()),
         ("name", c.name.is_some()),
     ];
     let f = KindFields::new(cx, "controller", c.kind, given);
@@ -759,7 +764,7 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
             }
         }
         ControllerKind::Design => {
-            f.allow(&["method", "model", "seed"])?;
+            f.allow(&["method", "model", "seed", "bound"])?;
             let method = f.need("method", c.method)?;
             let (model_path, model) = cx.model("controller.model", &f.need("model", c.model)?)?;
             match (method, c.seed) {
@@ -777,11 +782,21 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
                 }
                 _ => {}
             }
+            match c.bound {
+                Some(_) if method != DesignMethod::De => {
+                    return Err(cx.field("controller.bound", "only DE searches within a bound"))
+                }
+                Some(b) if !(b.is_finite() && b > 0.0) => {
+                    return Err(cx.field("controller.bound", format!("{b} must be finite and > 0")))
+                }
+                _ => {}
+            }
             ControllerSpec::Design {
                 method,
                 model_path,
                 model,
                 seed: c.seed,
+                bound: c.bound,
             }
         }
         ControllerKind::Schedule => {
