@@ -2,18 +2,17 @@
 //! the paper's DE design (objective `max r_c`, the pole wedge, Table II's
 //! settings) on each JSBSim linearization `DIR/jsbsim-<speed><unit>.json`
 //! written by `heli trim`, collected into a `heli-gain-schedule/1` file
-//! (speed points, gains, trims, r_c, poles; [`crate::sim::schedule`]).
+//! (speed points, gains, trims, r_c, poles; [`crate::sim::schedule`]);
+//! neighbouring points are kept on one branch ([`crate::run::schedule`]).
 
 use super::trim::file_tag;
 use super::{CliResult, Failure};
-use crate::design::{de_design, DeDesign};
+use crate::design::DeDesign;
 use crate::model::LinearModel;
 use crate::pyenv::project_root;
-use crate::sim::schedule::{GainPoint, GainSchedule, SchedulePoint};
+use crate::run::schedule::{design_schedule, ScheduleDesignError};
 use crate::units::{parse_speed_list, SpeedUnit};
 use anyhow::{anyhow, Context};
-use nalgebra::DVector;
-use num_complex::Complex64;
 use serde_json::json;
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -39,6 +38,10 @@ pub struct Args {
     /// DE random seed (the same for every point).
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Every gain is searched in [-bound, bound] (Table II: 10; the shipped
+    /// JSBSim schedule uses 2, see the DE scenarios for why).
+    #[arg(long, default_value_t = crate::design::paper::DE_BOUND)]
+    bound: f64,
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
@@ -91,66 +94,44 @@ pub fn run(args: Args) -> CliResult {
             )));
         }
         let model = LinearModel::load(&path).map_err(Failure::input)?;
-        if model.trim.is_none() {
-            return Err(Failure::input(anyhow!(
-                "{} has no trim; a schedule point needs the trim state and inputs (re-run `heli trim`)",
-                path.display()
-            )));
-        }
         models.push((path, model));
+    }
+    if !(args.bound.is_finite() && args.bound > 0.0) {
+        return Err(Failure::input(anyhow!("--bound {} must be finite and > 0", args.bound)));
     }
     let settings = DeDesign {
         seed: args.seed,
+        bound: args.bound,
         ..DeDesign::default()
     };
-    let mut points = Vec::new();
-    let mut rows = Vec::new();
-    for (path, model) in &models {
-        let outcome = de_design(model, &settings, &mut ())
-            .with_context(|| format!("DE design on {}", path.display()))
-            .map_err(Failure::runtime)?;
-        let trim = model.trim.as_ref().expect("checked above");
-        let poles: Vec<Complex64> = outcome
-            .report
-            .poles
-            .iter()
-            .map(|[re, im]| Complex64::new(*re, *im))
-            .collect();
-        rows.push(json!({
-            "speed": model.operating_point.speed, "unit": model.operating_point.unit,
-            "model": path, "r_c": outcome.report.rc, "in_region": outcome.report.in_region,
-            "max_real": outcome.report.max_real, "min_damping": outcome.report.min_damping,
-            "poles": outcome.report.poles, "k": outcome.report.k,
-        }));
-        points.push(SchedulePoint {
-            operating_point: model.operating_point.clone(),
-            gains: GainPoint {
-                k: outcome.k,
-                x_trim: DVector::from_column_slice(&trim.x),
-                u_trim: DVector::from_column_slice(&trim.u),
-            },
-            r_c: outcome.report.rc,
-            poles,
-            model: relative_to(path, out_dir)?.to_string_lossy().into_owned(),
-        });
+    // Model paths relative to the schedule file, as the format wants.
+    let mut refs = Vec::new();
+    for (path, _) in &models {
+        refs.push((path.clone(), relative_to(path, out_dir)?));
     }
-    let (states, inputs) = match models.first() {
-        Some((_, m)) => (m.states.clone(), m.inputs.clone()),
-        None => return Err(Failure::input(anyhow!("--speeds is empty"))),
+    let model_ref = |p: &PathBuf| {
+        refs.iter()
+            .find(|(q, _)| q == p)
+            .map_or_else(|| p.display().to_string(), |(_, r)| r.to_string_lossy().into_owned())
     };
-    let schedule = GainSchedule::new(
-        "de-jsbsim".into(),
-        states,
-        inputs,
-        points,
-        Some(format!(
-            "heli schedule: DE/rand/1/bin (Np {}, F {}, CR {}, {} generations, gains in ±{}, seed {}) maximizing r_c \
-             with every pole in Re <= {} and damping >= {}, on each JSBSim linearization; trims from the same files.",
-            settings.np, settings.f, settings.cr, settings.generations, settings.bound, settings.seed,
-            settings.wedge.rho, settings.wedge.zeta
-        )),
-    )
-    .map_err(Failure::input)?;
+    let design = design_schedule(&models, &settings, &model_ref).map_err(|e| match e {
+        ScheduleDesignError::NoTrim { .. } => Failure::input(e),
+        other => Failure::runtime(other),
+    })?;
+    let schedule = design.schedule;
+    let rows: Vec<_> = design
+        .points
+        .iter()
+        .zip(schedule.points())
+        .map(|(d, p)| {
+            json!({
+                "speed": p.operating_point.speed, "unit": p.operating_point.unit,
+                "model": d.model, "seed": d.seed, "r_c": d.report.rc, "in_region": d.report.in_region,
+                "max_real": d.report.max_real, "min_damping": d.report.min_damping,
+                "poles": d.report.poles, "k": d.report.k, "segment_abscissa": d.segment_abscissa,
+            })
+        })
+        .collect();
     std::fs::write(&out, schedule.to_json_string() + "\n")
         .with_context(|| format!("cannot write {}", out.display()))
         .map_err(Failure::runtime)?;
@@ -160,14 +141,20 @@ pub fn run(args: Args) -> CliResult {
             serde_json::to_string_pretty(&json!({"out": out, "points": rows})).expect("JSON serializes")
         );
     } else {
-        println!("{:>10} {:>10} {:>9} {:>10}  model", "speed", "r_c", "in region", "max real");
-        for r in &rows {
+        println!(
+            "{:>10} {:>5} {:>10} {:>9} {:>10} {:>16}  model",
+            "speed", "seed", "r_c", "in region", "max real", "segment abscissa"
+        );
+        for (d, p) in design.points.iter().zip(schedule.points()) {
             println!(
-                "{:>6} {:<3} {:>10.6} {:>9} {:>10.4}  {}",
-                r["speed"], r["unit"].as_str().unwrap_or(""), r["r_c"].as_f64().unwrap_or(f64::NAN),
-                if r["in_region"].as_bool() == Some(true) { "yes" } else { "NO" },
-                r["max_real"].as_f64().unwrap_or(f64::NAN),
-                r["model"].as_str().unwrap_or("")
+                "{:>10} {:>5} {:>10.6} {:>9} {:>10.4} {:>16}  {}",
+                p.operating_point.speed().to_string(),
+                d.seed,
+                d.report.rc,
+                if d.report.in_region { "yes" } else { "NO" },
+                d.report.max_real,
+                d.segment_abscissa.map_or("-".to_string(), |s| format!("{s:.4}")),
+                d.model.display()
             );
         }
         println!("wrote {}", out.display());

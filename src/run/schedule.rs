@@ -1,0 +1,243 @@
+//! The gain-schedule design behind `heli schedule`: the paper's DE design
+//! on each linearization, with neighbouring points kept on one branch.
+//!
+//! DE's optimum is not unique: on the JSBSim models seed 1 finds gains at
+//! 10 and 16 mph with opposite signs in several columns, and the schedule's
+//! linear interpolation between them is *unstable* over most of the
+//! segment (spectral abscissa up to +24 1/s at 13 mph, measured on both end
+//! models), which flew the 4 → 16 mph transition into a divergence at
+//! 11.4 mph. So each point after the first is designed with seeds `seed`,
+//! `seed + 1`, ... (at most [`MAX_SEED_TRIES`]) until the segment to the
+//! previous point is stable: the interpolated gain, on the interpolated
+//! model, at [`SEGMENT_STEPS`] interior fractions, has every pole in the
+//! left half plane. The interpolated model stands in for the plant between
+//! the points; the transition scenario is the test on the real one.
+
+use crate::control::{eigenvalues, spectral_abscissa, ControlError};
+use crate::design::{de_design, ControllerReport, DeDesign, DesignError};
+use crate::model::LinearModel;
+use crate::sim::schedule::{GainPoint, GainSchedule, ScheduleError, SchedulePoint};
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// Interior fractions checked per segment: 0.1, 0.2, ..., 0.9.
+pub const SEGMENT_STEPS: usize = 9;
+/// Seeds tried per point before giving up on a stable segment.
+pub const MAX_SEED_TRIES: u64 = 16;
+
+#[derive(Debug, Error)]
+pub enum ScheduleDesignError {
+    #[error("{model}: has no trim; a schedule point needs the trim state and inputs (re-run `heli trim`)")]
+    NoTrim { model: PathBuf },
+    #[error("DE design on {model} (seed {seed}): {source}")]
+    Design {
+        model: PathBuf,
+        seed: u64,
+        source: DesignError,
+    },
+    #[error("segment check: {0}")]
+    Control(#[from] ControlError),
+    #[error(
+        "no seed in {first}..{last} gives a stable interpolation between {from} and {to} (best spectral abscissa {best:.3} 1/s)"
+    )]
+    NoStableSegment {
+        from: PathBuf,
+        to: PathBuf,
+        first: u64,
+        last: u64,
+        best: f64,
+    },
+    #[error(transparent)]
+    Schedule(#[from] ScheduleError),
+    #[error("no speeds to design at")]
+    Empty,
+}
+
+/// One designed point and how it was found.
+#[derive(Debug, Clone)]
+pub struct PointDesign {
+    pub model: PathBuf,
+    pub seed: u64,
+    pub report: ControllerReport,
+    /// Worst spectral abscissa over the segment to the previous point (1/s).
+    pub segment_abscissa: Option<f64>,
+}
+
+/// The schedule and its points' stories.
+#[derive(Debug, Clone)]
+pub struct ScheduleDesign {
+    pub schedule: GainSchedule,
+    pub points: Vec<PointDesign>,
+}
+
+fn lerp(a: &DMatrix<f64>, b: &DMatrix<f64>, f: f64) -> DMatrix<f64> {
+    a * (1.0 - f) + b * f
+}
+
+/// The worst spectral abscissa of the interpolated closed loop between two
+/// (model, gain) points, over the interior fractions.
+pub fn segment_abscissa(
+    from: (&LinearModel, &DMatrix<f64>),
+    to: (&LinearModel, &DMatrix<f64>),
+) -> Result<f64, ControlError> {
+    let mut worst = f64::NEG_INFINITY;
+    for i in 1..=SEGMENT_STEPS {
+        let f = i as f64 / (SEGMENT_STEPS + 1) as f64;
+        let a = lerp(&from.0.a, &to.0.a, f);
+        let b = lerp(&from.0.b, &to.0.b, f);
+        let k = lerp(from.1, to.1, f);
+        worst = worst.max(spectral_abscissa(&eigenvalues(&(a - b * k))?));
+    }
+    Ok(worst)
+}
+
+/// Designs every point (models sorted by speed); `model_ref` writes a
+/// model's path as the schedule file should name it.
+pub fn design_schedule(
+    models: &[(PathBuf, LinearModel)],
+    settings: &DeDesign,
+    model_ref: &dyn Fn(&PathBuf) -> String,
+) -> Result<ScheduleDesign, ScheduleDesignError> {
+    let mut points: Vec<SchedulePoint> = Vec::new();
+    let mut designs: Vec<PointDesign> = Vec::new();
+    let mut previous: Option<(&PathBuf, &LinearModel, DMatrix<f64>)> = None;
+    for (path, model) in models {
+        let trim = model.trim.as_ref().ok_or_else(|| ScheduleDesignError::NoTrim {
+            model: path.clone(),
+        })?;
+        let design = |seed: u64| {
+            de_design(model, &DeDesign { seed, ..settings.clone() }, &mut ()).map_err(|source| {
+                ScheduleDesignError::Design {
+                    model: path.clone(),
+                    seed,
+                    source,
+                }
+            })
+        };
+        let (seed, outcome, segment) = match &previous {
+            None => (settings.seed, design(settings.seed)?, None),
+            Some((prev_path, prev_model, prev_k)) => {
+                let mut best = f64::INFINITY;
+                let mut found = None;
+                for seed in settings.seed..settings.seed + MAX_SEED_TRIES {
+                    let outcome = design(seed)?;
+                    let s = segment_abscissa((prev_model, prev_k), (model, &outcome.k))?;
+                    if s < 0.0 {
+                        found = Some((seed, outcome, Some(s)));
+                        break;
+                    }
+                    best = best.min(s);
+                }
+                found.ok_or_else(|| ScheduleDesignError::NoStableSegment {
+                    from: (*prev_path).clone(),
+                    to: path.clone(),
+                    first: settings.seed,
+                    last: settings.seed + MAX_SEED_TRIES - 1,
+                    best,
+                })?
+            }
+        };
+        points.push(SchedulePoint {
+            operating_point: model.operating_point.clone(),
+            gains: GainPoint {
+                k: outcome.k.clone(),
+                x_trim: DVector::from_column_slice(&trim.x),
+                u_trim: DVector::from_column_slice(&trim.u),
+            },
+            r_c: outcome.report.rc,
+            poles: outcome
+                .report
+                .poles
+                .iter()
+                .map(|[re, im]| Complex64::new(*re, *im))
+                .collect(),
+            model: model_ref(path),
+        });
+        designs.push(PointDesign {
+            model: path.clone(),
+            seed,
+            report: outcome.report,
+            segment_abscissa: segment,
+        });
+        previous = Some((path, model, outcome.k));
+    }
+    let first = models.first().ok_or(ScheduleDesignError::Empty)?;
+    let schedule = GainSchedule::new(
+        "de-jsbsim".into(),
+        first.1.states.clone(),
+        first.1.inputs.clone(),
+        points,
+        Some(format!(
+            "heli schedule: DE/rand/1/bin (Np {}, F {}, CR {}, {} generations, gains in ±{}) maximizing r_c \
+             with every pole in Re <= {} and damping >= {}, on each linearization; trims from the same files. \
+             Seeds from {} on, per point the first whose segment to the previous point interpolates stably \
+             (seeds: {}).",
+            settings.np,
+            settings.f,
+            settings.cr,
+            settings.generations,
+            settings.bound,
+            settings.wedge.rho,
+            settings.wedge.zeta,
+            settings.seed,
+            designs.iter().map(|d| d.seed.to_string()).collect::<Vec<_>>().join(", ")
+        )),
+    )?;
+    Ok(ScheduleDesign {
+        schedule,
+        points: designs,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(mph: u32) -> (PathBuf, LinearModel) {
+        let path = PathBuf::from(format!(
+            "{}/aircraft/xcell60/linear/jsbsim-{mph}mph.json",
+            env!("CARGO_MANIFEST_DIR")
+        ));
+        let m = LinearModel::load(&path).unwrap();
+        (path, m)
+    }
+
+    #[test]
+    fn a_segment_between_one_gain_is_as_stable_as_its_ends() {
+        // The same stabilizing gain on both ends of one model: every
+        // interior point is that closed loop.
+        let (_, m) = model(10);
+        let k = crate::design::paper_lqr(&m, crate::design::PaperLqr::Lqr1).unwrap();
+        let s = segment_abscissa((&m, &k), (&m, &k)).unwrap();
+        let own = spectral_abscissa(&eigenvalues(&(&m.a - &m.b * &k)).unwrap());
+        assert!((s - own).abs() < 1e-9 && s < 0.0, "{s} vs {own}");
+    }
+
+    #[test]
+    fn opposite_gains_interpolate_through_zero_feedback() {
+        // K and −K: the midpoint (fraction 0.5, one of those checked) is
+        // no feedback at all, so the worst abscissa is at least the open
+        // loop's.
+        let (_, m) = model(10);
+        let k = crate::design::paper_lqr(&m, crate::design::PaperLqr::Lqr1).unwrap();
+        let s = segment_abscissa((&m, &k), (&m, &(-&k))).unwrap();
+        let open = spectral_abscissa(&eigenvalues(&m.a).unwrap());
+        assert!(s >= open - 1e-9, "{s} vs open loop {open}");
+    }
+
+    #[test]
+    fn the_jsbsim_schedule_interpolates_stably() {
+        let models = vec![model(4), model(10), model(16)];
+        let settings = DeDesign {
+            bound: 2.0,
+            ..DeDesign::default()
+        };
+        let d = design_schedule(&models, &settings, &|p| p.display().to_string()).unwrap();
+        assert_eq!(d.schedule.points().len(), 3);
+        for p in &d.points[1..] {
+            assert!(p.segment_abscissa.unwrap() < 0.0);
+        }
+    }
+}
