@@ -13,7 +13,7 @@ mod design;
 mod plot;
 mod progress;
 mod report;
-mod run;
+pub(crate) mod run;
 mod schedule;
 mod setup;
 mod trim;

@@ -4,9 +4,12 @@
 //! - `bench design`: the paper's DE run, one r_c evaluation, scipy's DE.
 //! - `bench link`: lockstep frames/s through the JSBSim host vs. the bare
 //!   JSBSim step rate the host measures itself.
+//! - `bench run`: closed-loop frames/s of a scenario with the MCAP log on
+//!   and off, and the logging overhead.
 
 mod design;
 mod link;
+mod run;
 
 use super::CliResult;
 
@@ -22,11 +25,14 @@ enum What {
     Design(design::Args),
     /// Lockstep frames/s through the JSBSim host vs. the bare JSBSim step rate.
     Link(link::Args),
+    /// Closed-loop frames/s through the JSBSim host with logging on vs. off.
+    Run(run::Args),
 }
 
 pub fn run(args: Args) -> CliResult {
     match args.what {
         What::Design(a) => design::run(a),
         What::Link(a) => link::run(a),
+        What::Run(a) => run::run(a),
     }
 }
