@@ -74,6 +74,12 @@ pub fn run(args: Args) -> CliResult {
     };
     let flown = fly_all(&scenarios, &options, jobs);
     let code = worst(flown.iter().map(exit_code));
+    // A scenario that could not fly is an error on stderr in either mode.
+    for ((s, _), f) in scenarios.iter().zip(&flown) {
+        if f.is_err() {
+            eprint!("heli: error: {}", to_text(s, f));
+        }
+    }
     if args.json {
         let runs: Vec<_> = scenarios
             .iter()
@@ -87,11 +93,8 @@ pub fn run(args: Args) -> CliResult {
         );
     } else {
         for ((s, _), f) in scenarios.iter().zip(&flown) {
-            let text = to_text(s, f);
             if f.is_ok() {
-                print!("{text}");
-            } else {
-                eprint!("heli: error: {text}");
+                print!("{}", to_text(s, f));
             }
         }
     }
