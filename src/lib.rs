@@ -16,6 +16,7 @@
 //! - [`link`]    — the lockstep socket link to the JSBSim host process.
 //! - [`sim`]     — linear simulation, scenarios, gain schedules, control law.
 //! - [`log`]     — the MCAP run-log schema, writer and reader.
+//! - [`run`]     — flying scenarios: controller resolution, the JSBSim plant, logging, batches.
 //! - [`plot`]    — time-history figures of a run, rendered to PNG/SVG.
 //! - [`replay`]  — a run log against its linear prediction and re-simulated models.
 //! - [`study`]   — `heli study paper`: the whole study and its report.
@@ -31,6 +32,7 @@ pub mod optim;
 pub mod plot;
 pub mod pyenv;
 pub mod replay;
+pub mod run;
 pub mod sim;
 pub mod study;
 pub mod units;

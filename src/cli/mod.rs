@@ -14,6 +14,8 @@ mod plot;
 mod progress;
 mod replay;
 mod report;
+pub(crate) mod run;
+mod schedule;
 mod setup;
 mod study;
 mod trim;
@@ -73,7 +75,11 @@ enum Command {
     Setup(setup::Args),
     /// Trim and linearize the JSBSim plant at a list of speeds; write the linear models.
     Trim(trim::Args),
-    /// Timing benchmarks (`bench design`, `bench link`).
+    /// Fly scenario files in lockstep (JSBSim or linear plant), one MCAP log per run.
+    Run(run::Args),
+    /// DE gain schedule over the JSBSim linearizations at a list of speeds.
+    Schedule(schedule::Args),
+    /// Timing benchmarks (`bench design`, `bench link`, `bench run`).
     Bench(bench::Args),
 }
 
@@ -89,6 +95,8 @@ pub fn main() -> ExitCode {
         Command::Study(args) => study::run(args),
         Command::Setup(args) => setup::run(args),
         Command::Trim(args) => trim::run(args),
+        Command::Run(args) => run::run(args),
+        Command::Schedule(args) => schedule::run(args),
         Command::Bench(args) => bench::run(args),
     };
     match result {

@@ -2,7 +2,7 @@
 //! plant, end to end, into one directory with a report (see [`crate::study`]).
 
 use super::{CliResult, Failure};
-use crate::study::{self, claims::Verdict, StudyOptions};
+use crate::study::{self, claims::Verdict, Progress, StudyOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;

@@ -53,7 +53,7 @@ fn run_states<'a>(study: &'a Study, controller: &str, jsbsim: bool, speed: Speed
         .iter()
         .find(|r: &&FlownRun| r.run.controller == controller && r.run.jsbsim == jsbsim && r.run.speed == speed)
         .and_then(|r| r.outcome.as_ref().ok())
-        .filter(|r| r.stop.as_str() == "completed")
+        .filter(|r| r.stop == crate::log::schema::StopReason::Completed)
         .and_then(|r| r.metrics.as_ref())
         .map(|m| m.states.as_slice())
 }

@@ -61,8 +61,8 @@ pub enum StudyError {
     OperatingPoint(#[from] link::OperatingPointError),
     #[error("the study's scenario {file} does not load: {message}")]
     Scenario { file: PathBuf, message: String },
-    #[error("the study needs the {speed} JSBSim scenarios, and {file} names another controller or plant")]
-    MissingRun { speed: Speed, file: String },
+    #[error("the study needs {what} at {speed}; it is not among its speeds or scenarios")]
+    Missing { what: String, speed: Speed },
     #[error("plot {path}: {source}")]
     Plot {
         path: PathBuf,
@@ -235,9 +235,9 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
             scenarios::load(&path).map_err(|message| StudyError::Scenario { file: path, message })
         })
         .collect::<Result<Vec<StudyRun>, _>>()?;
-    let jsbsim_de_bound = scenarios::de_bound(&planned, options.nominal).ok_or_else(|| StudyError::MissingRun {
+    let jsbsim_de_bound = scenarios::de_bound(&planned, options.nominal).ok_or_else(|| StudyError::Missing {
+        what: "a DE design scenario".into(),
         speed: options.nominal,
-        file: "the nominal DE scenario".into(),
     })?;
     let design_model_path = planned.iter().find_map(|r| match &r.scenario.controller {
         crate::sim::scenario::ControllerSpec::Design { model_path, .. } => Some(model_path.clone()),
@@ -273,11 +273,14 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
 
     progress.stage("design on the JSBSim nominal linearization (LQR1, LQR2, DE)");
     let t = Instant::now();
-    let (nominal_path, nominal) = models
+    let nominal = models
         .iter()
         .find(|(s, _, _)| *s == options.nominal)
-        .map(|(_, p, m)| (p.clone(), m.clone()))
-        .unwrap_or_else(|| (models[0].1.clone(), models[0].2.clone()));
+        .map(|(_, _, m)| m.clone())
+        .ok_or(StudyError::Missing {
+            what: "a linearization".into(),
+            speed: options.nominal,
+        })?;
     let jsbsim_designs = design_all(&nominal, options.seed, jsbsim_de_bound)?;
     let design_model_diff = design_model_path
         .and_then(|p| LinearModel::load(p).ok())

@@ -1,0 +1,163 @@
+//! `heli schedule --speeds 4,10,16 --unit mph [--out FILE] [--models-dir DIR] [--seed N] [--json]`:
+//! the paper's DE design (objective `max r_c`, the pole wedge, Table II's
+//! settings) on each JSBSim linearization `DIR/jsbsim-<speed><unit>.json`
+//! written by `heli trim`, collected into a `heli-gain-schedule/1` file
+//! (speed points, gains, trims, r_c, poles; [`crate::sim::schedule`]);
+//! neighbouring points are kept on one branch ([`crate::run::schedule`]).
+
+use crate::link::operating_point::model_stem;
+use super::{CliResult, Failure};
+use crate::design::DeDesign;
+use crate::model::LinearModel;
+use crate::pyenv::project_root;
+use crate::run::schedule::{design_schedule, ScheduleDesignError};
+use crate::units::{parse_speed_list, SpeedUnit};
+use anyhow::{anyhow, Context};
+use serde_json::json;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Where the schedule goes unless `--out` says otherwise (project root).
+pub const DEFAULT_OUT: &str = "aircraft/xcell60/schedule.json";
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Comma-separated design speeds, in `--unit`.
+    #[arg(long, default_value = "4,10,16")]
+    speeds: String,
+    /// The unit of `--speeds`: m/s, mph, kt, km/h, ft/s.
+    #[arg(long, default_value = "mph")]
+    unit: SpeedUnit,
+    /// The schedule file to write [default: <project>/aircraft/xcell60/schedule.json].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Where `heli trim` wrote the models [default: <project>/aircraft/xcell60/linear].
+    #[arg(long)]
+    models_dir: Option<PathBuf>,
+    /// DE random seed (the same for every point).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Every gain is searched in [-bound, bound] (Table II: 10; the shipped
+    /// JSBSim schedule uses 2, see the DE scenarios for why).
+    #[arg(long, default_value_t = crate::design::paper::DE_BOUND)]
+    bound: f64,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `path` relative to the directory `base` (both must exist).
+fn relative_to(path: &Path, base: &Path) -> Result<PathBuf, Failure> {
+    let parts = |p: &Path| -> Result<Vec<OsString>, Failure> {
+        let canonical = p
+            .canonicalize()
+            .with_context(|| format!("cannot resolve {}", p.display()))
+            .map_err(Failure::input)?;
+        Ok(canonical.components().map(|c| c.as_os_str().to_os_string()).collect())
+    };
+    let (p, b) = (parts(path)?, parts(base)?);
+    let common = p.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    let mut out = PathBuf::new();
+    for _ in common..b.len() {
+        out.push("..");
+    }
+    for c in &p[common..] {
+        out.push(c);
+    }
+    Ok(out)
+}
+
+pub fn run(args: Args) -> CliResult {
+    let mut speeds = parse_speed_list(&args.speeds, args.unit).map_err(Failure::input)?;
+    speeds.sort_by(|a, b| a.mps().total_cmp(&b.mps()));
+    let root = project_root();
+    let models_dir = args
+        .models_dir
+        .clone()
+        .unwrap_or_else(|| root.join(crate::cli::trim::DEFAULT_OUT_DIR));
+    let out = args.out.clone().unwrap_or_else(|| root.join(DEFAULT_OUT));
+    let out_dir = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(out_dir)
+        .with_context(|| format!("cannot create {}", out_dir.display()))
+        .map_err(Failure::input)?;
+
+    let mut models: Vec<(PathBuf, LinearModel)> = Vec::new();
+    for speed in &speeds {
+        let path = models_dir.join(format!("{}.json", model_stem(*speed)));
+        if !path.is_file() {
+            return Err(Failure::input(anyhow!(
+                "no JSBSim linearization at {speed}: {} does not exist; run `heli trim --speeds {} --unit {}` first",
+                path.display(),
+                args.speeds,
+                args.unit
+            )));
+        }
+        let model = LinearModel::load(&path).map_err(Failure::input)?;
+        models.push((path, model));
+    }
+    if !(args.bound.is_finite() && args.bound > 0.0) {
+        return Err(Failure::input(anyhow!("--bound {} must be finite and > 0", args.bound)));
+    }
+    let settings = DeDesign {
+        seed: args.seed,
+        bound: args.bound,
+        ..DeDesign::default()
+    };
+    // Model paths relative to the schedule file, as the format wants.
+    let mut refs = Vec::new();
+    for (path, _) in &models {
+        refs.push((path.clone(), relative_to(path, out_dir)?));
+    }
+    let model_ref = |p: &PathBuf| {
+        refs.iter()
+            .find(|(q, _)| q == p)
+            .map_or_else(|| p.display().to_string(), |(_, r)| r.to_string_lossy().into_owned())
+    };
+    let design = design_schedule(&models, &settings, &model_ref).map_err(|e| match e {
+        ScheduleDesignError::NoTrim { .. } => Failure::input(e),
+        other => Failure::runtime(other),
+    })?;
+    let schedule = design.schedule;
+    let rows: Vec<_> = design
+        .points
+        .iter()
+        .zip(schedule.points())
+        .map(|(d, p)| {
+            json!({
+                "speed": p.operating_point.speed, "unit": p.operating_point.unit,
+                "model": d.model, "seed": d.seed, "r_c": d.report.rc, "in_region": d.report.in_region,
+                "max_real": d.report.max_real, "min_damping": d.report.min_damping,
+                "poles": d.report.poles, "k": d.report.k, "segment_abscissa": d.segment_abscissa,
+            })
+        })
+        .collect();
+    std::fs::write(&out, schedule.to_json_string() + "\n")
+        .with_context(|| format!("cannot write {}", out.display()))
+        .map_err(Failure::runtime)?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({"out": out, "points": rows})).expect("JSON serializes")
+        );
+    } else {
+        println!(
+            "{:>10} {:>5} {:>10} {:>9} {:>10} {:>16}  model",
+            "speed", "seed", "r_c", "in region", "max real", "segment abscissa"
+        );
+        for (d, p) in design.points.iter().zip(schedule.points()) {
+            println!(
+                "{:>10} {:>5} {:>10.6} {:>9} {:>10.4} {:>16}  {}",
+                p.operating_point.speed().to_string(),
+                d.seed,
+                d.report.rc,
+                if d.report.in_region { "yes" } else { "NO" },
+                d.report.max_real,
+                d.segment_abscissa.map_or("-".to_string(), |s| format!("{s:.4}")),
+                d.model.display()
+            );
+        }
+        println!("wrote {}", out.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
