@@ -4,17 +4,21 @@
 //! Each run gets one colour; the plant (JSBSim or the linear plant) is the
 //! solid line, the linear prediction logged beside it the dashed one. The
 //! states are the error states `x − x_trim` in the design model's units (the
-//! paper plots deviations from the operating point); the commands are the
-//! feedback part `−K x_err`.
+//! paper plots deviations from the operating point); the commands are those
+//! sent to the plant (after saturation) less their trim values.
 
 use super::{Figure, LineStyle, Series, PAPER_PANELS};
 use crate::log::RunData;
 
-/// The legend label of a run: its scenario's name, else the file stem.
+/// The legend label of a run: the `name` inside its scenario text, else the
+/// scenario file's name, else the log's file stem.
 pub fn run_label(run: &RunData) -> String {
-    run.scenario
-        .as_ref()
-        .map(|s| s.name.clone())
+    let named = run.scenario.as_ref().and_then(|s| {
+        let table: toml::Table = toml::from_str(&s.text).ok()?;
+        table.get("name")?.as_str().map(String::from)
+    });
+    named
+        .or_else(|| run.scenario.as_ref().map(|s| s.name.clone()))
         .filter(|s| !s.is_empty())
         .unwrap_or_else(|| {
             run.path
@@ -29,17 +33,17 @@ pub fn paper_figure(title: &str, runs: &[RunData]) -> Figure {
     for (i, run) in runs.iter().enumerate() {
         let label = run_label(run);
         for (spec, panel) in PAPER_PANELS.iter().zip(panels.iter_mut()) {
-            let plant = run
-                .controller
-                .column(&format!("x_err.{}", spec.key))
-                .or_else(|| run.controller.column(&format!("u_cmd.{}", spec.key)));
-            if let Some(y) = plant {
+            let plant = match run.controller.column(&format!("x_err.{}", spec.key)) {
+                Some(y) => Some((run.controller.t_s.clone(), y.to_vec())),
+                None => sent_command(run, spec.key),
+            };
+            if let Some((t_s, y)) = plant {
                 panel.series.push(Series {
                     label: label.clone(),
                     run: i,
                     style: LineStyle::Solid,
-                    t_s: run.controller.t_s.clone(),
-                    y: y.to_vec(),
+                    t_s,
+                    y,
                 });
             }
             if let Some(y) = run.prediction.column(spec.key) {
@@ -59,3 +63,22 @@ pub fn paper_figure(title: &str, runs: &[RunData]) -> Figure {
     }
 }
 
+
+/// The command sent for model input `input` (the plant field `<input>_<unit>`),
+/// less its trim value (per frame from `/controller`, else the run's trim).
+fn sent_command(run: &RunData, input: &str) -> Option<(Vec<f64>, Vec<f64>)> {
+    let prefix = format!("{input}_");
+    let field = run.setup.command_fields.iter().find(|f| f.starts_with(&prefix))?;
+    let sent = run.actuators.column(field)?;
+    let trim_series = run
+        .controller
+        .column(&format!("u_trim.{input}"))
+        .filter(|t| t.len() == sent.len() && run.controller.k == run.actuators.k);
+    let trim_const = run.setup.trim.u.get(input).copied().unwrap_or(0.0);
+    let y = sent
+        .iter()
+        .enumerate()
+        .map(|(j, v)| v - trim_series.map_or(trim_const, |t| t[j]))
+        .collect();
+    Some((run.actuators.t_s.clone(), y))
+}
