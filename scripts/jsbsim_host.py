@@ -75,6 +75,11 @@ Requests (control plane, JSON objects)
    "steps":N,"seconds":S,"steps_per_s":R}`: bare fdm.run() rate from the
    current state with the controls held; afterwards `reset` before stepping.
 6. `{"op":"bye"}` -> `{"op":"bye","ok":true}`, then the host exits 0.
+7. `{"op":"wind","u_mps":-2.0,"w_mps":-1.0}` (each within +-30 m/s) ->
+   `{"op":"wind","ok":true,"ned_mps":[n,e,d]}`: the air mass moves at
+   (u, 0, w) in the body axes of the current state (a head wind is a
+   negative u, an updraft a negative w), held as that constant NED wind
+   from the next step on. `trim` and `reset` put the air at rest.
 
 Step (hot path: compact JSON arrays, fixed field order)
 -------------------------------------------------------
@@ -119,6 +124,7 @@ PROTOCOL = 1
 MAX_LINE = 1 << 20
 FAULT_MODES = ("exit", "hang", "garbage", "nan")
 SPEED_LIMITS_MPS = (0.0, 25.0)
+WIND_LIMITS_MPS = (-30.0, 30.0)
 ALTITUDE_LIMITS_M = (0.0, 3000.0)
 TOL_LIMITS = (0.0, 1e-3)
 MAX_ITER_LIMITS = (1, 1000)
@@ -322,6 +328,7 @@ class Session:
         tol = number_in(req, "tol", TOL_LIMITS, 1e-9, open_low=True)
         max_iter = number_in(req, "max_iter", MAX_ITER_LIMITS, 100, integer=True)
         self.k = -1  # the trim moves the plant: a step needs a reset first
+        self.plant.clear_wind()
         try:
             result = trim_mod.trim(self.plant, float(speed), float(alt), float(tol), max_iter)
         except trim_mod.TrimFailed as e:
@@ -389,6 +396,7 @@ class Session:
         for key, v in controls.items():
             commands[m.COMMAND_FIELDS.index(key)] = float(v)
         try:
+            self.plant.clear_wind()
             self.plant.set_commands(commands)
             self.plant.set_state(state)
         except m.PlantError as e:
@@ -410,6 +418,12 @@ class Session:
                 raise RequestError("sim_failure", "JSBSim run() returned false during bench")
         seconds = time.perf_counter() - t0
         return {"steps": steps, "seconds": seconds, "steps_per_s": steps / seconds if seconds > 0 else None}
+
+    def op_wind(self, req):
+        check_fields(req, ("u_mps", "w_mps"))
+        u = number_in(req, "u_mps", WIND_LIMITS_MPS)
+        w = number_in(req, "w_mps", WIND_LIMITS_MPS)
+        return {"ned_mps": self.plant.set_wind_body(float(u), float(w))}
 
     def op_bye(self, req):
         check_fields(req, ())

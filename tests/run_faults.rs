@@ -192,7 +192,7 @@ duration_s = 3000
     )
     .unwrap();
     let logs = dir.path().join("logs");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_heli"))
+    let child = Command::new(env!("CARGO_BIN_EXE_heli"))
         .arg("run")
         .arg(&scenario)
         .arg("--log-dir")
@@ -249,8 +249,22 @@ fn bad_scenario_files_exit_2_naming_the_problem() {
         &good.replace("method = \"LQR1\"", "method = \"LQR1\"\nbound = 2.0"),
         "controller.bound",
     );
-    check_bad(
-        &jsbsim_scenario("[[disturbance]]\nkind = \"gust\"\nat_s = 0.1\nu = \"-1 m/s\"\n"),
-        "no wind input",
+}
+
+#[test]
+fn a_head_wind_gust_on_jsbsim_raises_the_airspeed_by_its_speed() {
+    let r = heli_run(
+        &jsbsim_scenario("[[disturbance]]\nkind = \"gust\"\nat_s = 0.2\nu = \"-1 m/s\"\n"),
+        None,
     );
+    assert_eq!(r.code(), 0, "{}", r.stderr());
+    let data = read_run(r.log()).unwrap();
+    assert!(data.events.iter().any(|e| e.kind == "gust" && e.k == 200), "{:?}", data.events);
+    let vt = data.plant.column("vt_mps").unwrap();
+    // The wind acts from the step after frame 200. With |w| ≪ |u| the
+    // airspeed grows by the head wind's 1 m/s to within cos of the angle of
+    // attack and one frame of acceleration: 2 cm/s.
+    const GUST_TOL_MPS: f64 = 0.02;
+    let jump = vt[201] - vt[200];
+    assert!((jump - 1.0).abs() < GUST_TOL_MPS, "airspeed jump {jump} m/s");
 }

@@ -47,6 +47,8 @@ P_FLAP_B_LAT = "fcs/flap-b-lat"
 P_U, P_V, P_W = "velocities/u-fps", "velocities/v-fps", "velocities/w-fps"
 P_P, P_Q, P_R = "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec"
 P_PHI, P_THETA, P_PSI = "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad"
+# The air mass's velocity in NED (JSBSim's FGWinds), ft/s.
+P_WIND_NED = ("atmosphere/wind-north-fps", "atmosphere/wind-east-fps", "atmosphere/wind-down-fps")
 P_VT = "velocities/vt-fps"
 P_ALT = "position/h-sl-ft"
 P_NORTH = "position/distance-from-start-lat-mt"
@@ -231,6 +233,30 @@ class Plant:
         # run_ic once more so that JSBSim's derivative history is the one of
         # the settled inflow (run_ic keeps the rotor inflow).
         self._run_ic()
+
+    # --- wind -----------------------------------------------------------------
+    def set_wind_body(self, u_mps, w_mps):
+        """Sets the air mass's velocity to (u, 0, w) m/s in the *current* body
+        axes (a head wind is a negative u, an updraft a negative w), as a
+        constant NED wind from now on; returns it in NED, m/s. The body-axis
+        components then follow the attitude, which at cruise moves by
+        fractions of a degree."""
+        g = self.fdm.get_property_value
+        phi, theta, psi = g(P_PHI), g(P_THETA), g(P_PSI)
+        cph, sph = math.cos(phi), math.sin(phi)
+        cth, sth = math.cos(theta), math.sin(theta)
+        cps, sps = math.cos(psi), math.sin(psi)
+        # Rows of the body-to-NED rotation applied to (u, 0, w).
+        n = u_mps * cth * cps + w_mps * (cph * sth * cps + sph * sps)
+        e = u_mps * cth * sps + w_mps * (cph * sth * sps - sph * cps)
+        d = -u_mps * sth + w_mps * cph * cth
+        for prop, v in zip(P_WIND_NED, (n, e, d)):
+            self.fdm.set_property_value(prop, v / FT)
+        return [n, e, d]
+
+    def clear_wind(self):
+        for prop in P_WIND_NED:
+            self.fdm.set_property_value(prop, 0.0)
 
     def _run_ic(self):
         if not self.fdm.run_ic():

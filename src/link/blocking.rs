@@ -7,7 +7,9 @@
 
 use super::error::{LinkError, StderrTail};
 use super::host::HostConfig;
-use super::protocol::{BenchReply, Commands, HelloReply, LinearizeReply, State, TrimRequest};
+use super::protocol::{
+    BenchReply, Commands, HelloReply, LinearizeReply, State, TrimRequest, WindReply,
+};
 use super::session::{Session, Timeouts, TrimPoint};
 use std::process::ExitStatus;
 use tokio::runtime::{Builder, Runtime};
@@ -66,6 +68,10 @@ impl BlockingSession {
 
     pub fn bench(&mut self, steps: u64) -> Result<BenchReply, LinkError> {
         self.runtime.block_on(self.session.bench(steps))
+    }
+
+    pub fn wind(&mut self, u_mps: f64, w_mps: f64) -> Result<WindReply, LinkError> {
+        self.runtime.block_on(self.session.wind(u_mps, w_mps))
     }
 
     pub fn bye(self) -> Result<ExitStatus, LinkError> {

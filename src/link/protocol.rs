@@ -83,6 +83,13 @@
 //!
 //! 6. `bye`: `{"op":"bye"}` → `{"op":"bye","ok":true}`, then the host exits 0.
 //!
+//! 7. `wind`: `{"op":"wind","u_mps":-2.0,"w_mps":-1.0}` (each within ±30 m/s) →
+//!    `{"op":"wind","ok":true,"ned_mps":[n,e,d]}`: the air mass moves at `(u, 0, w)`
+//!    in the body axes of the current state (a head wind is a negative `u`, an
+//!    updraft a negative `w`), held as that constant NED wind from the next step
+//!    on. `trim` and `reset` put the air at rest. (Added within version 1: a host
+//!    without it answers `bad_request`, unknown op.)
+//!
 //! ## Step (hot path: compact JSON arrays, fixed field order)
 //!
 //! Request: `["s",k,c0,c1,c2,c3]` — `k` is the index of the frame whose state the
@@ -168,6 +175,10 @@ pub enum Request<'a> {
     Bench {
         steps: u64,
     },
+    Wind {
+        u_mps: f64,
+        w_mps: f64,
+    },
     Bye,
 }
 
@@ -180,6 +191,7 @@ impl Request<'_> {
             Request::Linearize => "linearize",
             Request::Reset { .. } => "reset",
             Request::Bench { .. } => "bench",
+            Request::Wind { .. } => "wind",
             Request::Bye => "bye",
         }
     }
@@ -275,6 +287,12 @@ pub struct BenchReply {
 /// The host's answer to `bye` (no payload).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct ByeReply {}
+
+/// Reply to `wind`: the wind set, in NED (m/s).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct WindReply {
+    pub ned_mps: [f64; 3],
+}
 
 /// The protocol's error codes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]

@@ -14,7 +14,7 @@ use super::error::{shown_line, LinkError};
 use super::host::{Host, HostConfig};
 use super::protocol::{
     encode_step, parse_step_reply, BenchReply, ByeReply, Commands, ErrorReply, HelloReply,
-    LinearizeReply, Request, ResetReply, State, TrimReply, TrimRequest, COMMAND_FIELDS,
+    LinearizeReply, Request, ResetReply, State, TrimReply, TrimRequest, WindReply, COMMAND_FIELDS,
     MAX_LINE_BYTES, PROTOCOL_VERSION, REQUIRED_STATE_FIELDS,
 };
 use serde::de::DeserializeOwned;
@@ -225,6 +225,13 @@ impl Session {
     /// Leaves the simulation state unspecified: reset before stepping.
     pub async fn bench(&mut self, steps: u64) -> Result<BenchReply, LinkError> {
         self.call(&Request::Bench { steps }, self.timeouts.work)
+            .await
+    }
+
+    /// Sets the body-axis wind (air velocity, m/s) from the next step on;
+    /// returns it in NED as the host set it.
+    pub async fn wind(&mut self, u_mps: f64, w_mps: f64) -> Result<WindReply, LinkError> {
+        self.call(&Request::Wind { u_mps, w_mps }, self.timeouts.control)
             .await
     }
 

@@ -16,7 +16,7 @@
 //! clamp, so the law must clip first and log the saturation).
 
 use super::interrupt::Interrupted;
-use super::jsbsim::{JsbsimError, JsbsimPlant};
+use super::jsbsim::JsbsimPlant;
 use super::log_name::log_path;
 use super::plant::FlownPlant;
 use super::recorder::LogRecorder;
@@ -33,7 +33,7 @@ use crate::sim::fields::FieldMap;
 use crate::sim::law::{ActuatorLimit, ControlLaw, HeldCommand, LateralStabilizer, LawError, LawSpec};
 use crate::sim::metrics::Metrics;
 use crate::sim::runner::{run, PlantError, PredictionError, RunError, RunSetup};
-use crate::sim::scenario::{Disturbance, PlantSpec, Scenario};
+use crate::sim::scenario::{PlantSpec, Scenario};
 use crate::units::PhysUnit;
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -44,8 +44,6 @@ use thiserror::Error;
 /// A failure before the run's first frame, or a bad setup the runner found.
 #[derive(Debug, Error)]
 pub enum FlightError {
-    #[error("scenario {name}: a gust needs wind on the plant, and {0}", name = .1)]
-    NoWind(JsbsimError, String),
     #[error(transparent)]
     Resolve(#[from] ResolveError),
     #[error("control law: {0}")]
@@ -73,7 +71,7 @@ impl FlightError {
     /// Whether the user's input is at fault (exit 2), not the run (exit 3).
     pub fn is_input(&self) -> bool {
         match self {
-            FlightError::NoWind(..) | FlightError::Law(_) | FlightError::Plant(_) => true,
+            FlightError::Law(_) | FlightError::Plant(_) => true,
             FlightError::Resolve(e) => !matches!(e, ResolveError::Design { .. }),
             FlightError::Link(e) => e.is_bad_input(),
             FlightError::Run { source, .. } => matches!(
@@ -149,15 +147,6 @@ impl FlightReport {
 pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<FlightReport, FlightError> {
     if super::interrupt::requested() {
         return Err(Interrupted.into());
-    }
-    let jsbsim = matches!(scenario.plant, PlantSpec::Jsbsim { .. });
-    if jsbsim
-        && scenario
-            .disturbances
-            .iter()
-            .any(|d| matches!(d, Disturbance::Gust { .. }))
-    {
-        return Err(FlightError::NoWind(JsbsimError::NoWind, scenario.name.clone()));
     }
     let mut plant = start_plant(scenario, options)?;
     let (state_fields, command_fields) = {

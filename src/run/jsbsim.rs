@@ -5,9 +5,9 @@
 //! control law's field map is the one place model signals meet JSBSim
 //! properties (the host maps fields to properties, `scripts/jsbsim_host.py`).
 //!
-//! Wind: protocol 1 has no wind request, so [`Plant::set_wind_body`] with
-//! any non-zero wind fails with [`JsbsimError::NoWind`]; `heli run` refuses
-//! a gust on a JSBSim plant before starting it (see [`super::flight`]).
+//! Wind: [`Plant::set_wind_body`] is the protocol's `wind` request: the
+//! body-axis gust becomes a constant NED wind in JSBSim's atmosphere, set
+//! in the body axes of the moment it starts.
 
 use crate::link::linear::{full_model, Provenance};
 use crate::link::protocol::{Commands, HelloReply, COMMAND_FIELDS};
@@ -26,8 +26,6 @@ pub const TRIM_TOL: f64 = 1e-7;
 /// Why the JSBSim plant refused or stopped.
 #[derive(Debug, Error)]
 pub enum JsbsimError {
-    #[error("the JSBSim host (link protocol 1) has no wind input: gusts run on linear plants only")]
-    NoWind,
     #[error("the full linearization at the trim: {0}")]
     Model(#[from] ModelError),
 }
@@ -141,10 +139,7 @@ impl Plant for JsbsimPlant {
     }
 
     fn set_wind_body(&mut self, u_mps: f64, w_mps: f64) -> Result<(), PlantError> {
-        if u_mps == 0.0 && w_mps == 0.0 {
-            Ok(())
-        } else {
-            Err(host(JsbsimError::NoWind))
-        }
+        self.session.wind(u_mps, w_mps).map_err(host)?;
+        Ok(())
     }
 }

@@ -16,8 +16,8 @@
 //!
 //! The worst run decides: 130 a run was interrupted (Ctrl-C), 3 a runtime
 //! failure (host exited, hung past the frame timeout, sent a malformed
-//! packet, a log or design failure), 2 bad input (scenario file, gains file,
-//! a gust on JSBSim), 1 a run diverged (NaN, attitude or speed beyond the
+//! packet, a log or design failure), 2 bad input (scenario file, gains file),
+//! 1 a run diverged (NaN, attitude or speed beyond the
 //! scenario's limits), 0 every run completed.
 //!
 //! # Test-only fault injection
