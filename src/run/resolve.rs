@@ -305,3 +305,76 @@ fn gains_file(
 fn to_json(file: &GainsFile) -> String {
     serde_json::to_string_pretty(file).expect("a gains file always serializes")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn scenario(controller: &str) -> Scenario {
+        let text = format!(
+            "name = \"t\"\n[plant]\nkind = \"jsbsim\"\naircraft = \"xcell60\"\n[trim]\nspeed = \"4 mph\"\n\
+             [controller]\n{controller}\n[run]\nrate_hz = 1000\nduration_s = 1\n"
+        );
+        let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/aircraft/xcell60/linear"));
+        Scenario::parse(&text, Path::new("t.toml"), dir).unwrap()
+    }
+
+    fn fields(names: &[&str]) -> Vec<String> {
+        names.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn a_design_regulates_about_the_flown_trim_with_the_paper_weights() {
+        let s = scenario("kind = \"design\"\nmethod = \"LQR1\"\nmodel = \"jsbsim-10mph.json\"");
+        let state_fields = fields(&["u_mps", "v_mps", "w_mps", "q_radps", "theta_rad", "a1_rad"]);
+        let command_fields = fields(&["delta_coll_rad", "delta_lon_rad", "delta_ped_rad"]);
+        let state = [1.5, 0.1, -0.2, 0.0, 0.03, -0.004];
+        let commands = [0.07, -0.01, -0.1];
+        let r = resolve_controller(
+            &s,
+            &FlownTrim {
+                state_fields: &state_fields,
+                command_fields: &command_fields,
+                state: &state,
+                commands: &commands,
+            },
+        )
+        .unwrap();
+        let Controller::Fixed(g) = &r.controller else {
+            panic!("fixed gains expected")
+        };
+        assert_eq!(g.x_trim.as_slice(), &[1.5, -0.2, 0.0, 0.03, -0.004]);
+        assert_eq!(g.u_trim.as_slice(), &[0.07, -0.01]);
+        let ControllerSpec::Design { model, .. } = &s.controller else {
+            unreachable!()
+        };
+        assert_eq!(g.k, paper_lqr(model, PaperLqr::Lqr1).unwrap());
+        let file: GainsFile = serde_json::from_str(&r.json).unwrap();
+        assert_eq!(file.name, "LQR1");
+        assert!(r.report.unwrap().in_region);
+    }
+
+    #[test]
+    fn a_de_design_takes_the_scenario_seed_and_bound() {
+        let s = scenario(
+            "kind = \"design\"\nmethod = \"DE\"\nmodel = \"jsbsim-10mph.json\"\nseed = 3\nbound = 2.0",
+        );
+        let state_fields = fields(&["u_mps", "w_mps", "q_radps", "theta_rad", "a1_rad"]);
+        let command_fields = fields(&["delta_coll_rad", "delta_lon_rad"]);
+        let r = resolve_controller(
+            &s,
+            &FlownTrim {
+                state_fields: &state_fields,
+                command_fields: &command_fields,
+                state: &[0.0; 5],
+                commands: &[0.0; 2],
+            },
+        )
+        .unwrap();
+        let file: GainsFile = serde_json::from_str(&r.json).unwrap();
+        assert_eq!(file.seed, Some(3));
+        assert_eq!(file.de.unwrap().bound, 2.0);
+        assert!(file.k.iter().flatten().all(|k| k.abs() <= 2.0));
+    }
+}

@@ -1,0 +1,89 @@
+//! `heli run` on the linear plant (no Python): the summary, the log's
+//! controller view and prediction against identities, and batches.
+
+use heli::log::read_run;
+use serde_json::Value;
+use std::process::Command;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn heli_run(scenarios: &[&str], logs: &std::path::Path, extra: &[&str]) -> (i32, Value) {
+    let out = Command::new(env!("CARGO_BIN_EXE_heli"))
+        .arg("run")
+        .args(scenarios.iter().map(|s| format!("{ROOT}/scripts/scenarios/{s}.toml")))
+        .arg("--log-dir")
+        .arg(logs)
+        .arg("--json")
+        .args(extra)
+        .output()
+        .unwrap();
+    let json = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+    (out.status.code().unwrap_or(-1), json)
+}
+
+/// Products and sums of a few O(10) numbers: rounding only.
+const IDENTITY_TOL: f64 = 1e-9;
+
+#[test]
+fn the_paper_defc_run_logs_its_controller_view_and_an_exact_prediction() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, json) = heli_run(&["paper-defc-linear"], dir.path(), &[]);
+    assert_eq!(code, 0, "{json}");
+    let run = &json["runs"][0];
+    assert_eq!(run["stop"], "completed");
+    assert_eq!(run["frames"], 15001);
+    let states = run["metrics"]["states"].as_array().unwrap();
+    let u = states.iter().find(|s| s["state"] == "u").unwrap();
+    assert_eq!(u["unit"], "m/s");
+    assert!(u["settling_time_s"].as_f64().unwrap() < 1.0, "{u}");
+    assert!(run["metrics"]["peak_q"].as_f64().unwrap() > 0.0);
+
+    let data = read_run(run["log"].as_str().unwrap()).unwrap();
+    let names = ["u", "w", "q", "theta", "a1"];
+    let x_err = |s: &str| data.controller.column(&format!("x_err.{s}")).unwrap();
+    // Table IV's offsets at frame 0 (5 mph = 2.2352 m/s), about a zero trim.
+    assert!((x_err("u")[0] - 2.2352).abs() < IDENTITY_TOL);
+    assert!((x_err("w")[0] - 2.2352).abs() < IDENTITY_TOL);
+    // The plant is the prediction's own model with the same delay: the
+    // prediction is the plant, frame by frame.
+    for s in names {
+        let p = data.prediction.column(s).unwrap();
+        let e = x_err(s);
+        let worst = p.iter().zip(e).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(worst < IDENTITY_TOL, "{s}: {worst}");
+    }
+    // u_cmd = −K x_err with the logged gains (Table III DEFC).
+    assert_eq!(data.controller.column("gains.k_delta_coll_u").unwrap()[0], -7.25);
+    for k in [0usize, 10, 1000] {
+        for input in ["delta_coll", "delta_lon"] {
+            let want: f64 = -names
+                .iter()
+                .map(|s| {
+                    data.controller.column(&format!("gains.k_{input}_{s}")).unwrap()[k]
+                        * x_err(s)[k]
+                })
+                .sum::<f64>();
+            let got = data.controller.column(&format!("u_cmd.{input}")).unwrap()[k];
+            assert!((got - want).abs() < IDENTITY_TOL, "{input}@{k}: {got} vs {want}");
+        }
+    }
+    let stop = data.stop_event().unwrap();
+    assert_eq!(stop.data["reason"], "completed");
+}
+
+#[test]
+fn a_batch_runs_in_parallel_and_reports_in_argument_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let order = ["paper-lqr2-linear", "paper-lqr1-linear", "paper-defc-gust-linear"];
+    let (code, json) = heli_run(&order, dir.path(), &["--jobs", "2"]);
+    assert_eq!(code, 0, "{json}");
+    let runs = json["runs"].as_array().unwrap();
+    let names: Vec<&str> = runs.iter().map(|r| r["scenario"].as_str().unwrap()).collect();
+    assert_eq!(names, order);
+    for r in runs {
+        assert!(std::path::Path::new(r["log"].as_str().unwrap()).is_file(), "{r}");
+    }
+    let gust = read_run(runs[2]["log"].as_str().unwrap()).unwrap();
+    assert!(gust.events.iter().any(|e| e.kind == "gust"));
+}
