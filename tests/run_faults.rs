@@ -51,7 +51,10 @@ impl Run {
     }
     fn json(&self) -> Value {
         serde_json::from_slice(&self.out.stdout).unwrap_or_else(|e| {
-            panic!("stdout is not JSON ({e}): {}", String::from_utf8_lossy(&self.out.stdout))
+            panic!(
+                "stdout is not JSON ({e}): {}",
+                String::from_utf8_lossy(&self.out.stdout)
+            )
         })
     }
     /// The single log the run wrote.
@@ -72,7 +75,11 @@ fn heli_run(text: &str, fault: Option<&str>) -> Run {
     std::fs::write(&scenario, text).unwrap();
     let logs = dir.path().join("logs");
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_heli"));
-    cmd.arg("run").arg(&scenario).arg("--log-dir").arg(&logs).arg("--json");
+    cmd.arg("run")
+        .arg(&scenario)
+        .arg("--log-dir")
+        .arg(&logs)
+        .arg("--json");
     cmd.env_remove("HELI_HOST_FAULT");
     if let Some(f) = fault {
         cmd.env("HELI_HOST_FAULT", f);
@@ -158,7 +165,11 @@ fn a_jsbsim_run_completes_and_its_log_passes_the_python_mcap_check() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary: Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(summary["failure_count"], 0, "{stdout}");
     assert_eq!(summary["messages"]["/plant/state"], 501, "{stdout}");
@@ -203,7 +214,10 @@ duration_s = 3000
         .unwrap();
     // Wait until the log exists (the run is flying), at most 30 s.
     for _ in 0..300 {
-        if std::fs::read_dir(&logs).map(|mut d| d.next().is_some()).unwrap_or(false) {
+        if std::fs::read_dir(&logs)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(false)
+        {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(100));
@@ -217,7 +231,12 @@ duration_s = 3000
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
-    let log = std::fs::read_dir(&logs).unwrap().next().unwrap().unwrap().path();
+    let log = std::fs::read_dir(&logs)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
     let (reason, message, frames) = stop_of(&log);
     assert_eq!(reason, "interrupted");
     assert!(message.contains("Ctrl-C"), "{message}");
@@ -228,16 +247,29 @@ duration_s = 3000
 fn check_bad(text: &str, says: &str) {
     let r = heli_run(text, None);
     assert_eq!(r.code(), 2, "{}", r.stderr());
-    assert!(r.stderr().contains(says), "expected {says:?} in: {}", r.stderr());
+    assert!(
+        r.stderr().contains(says),
+        "expected {says:?} in: {}",
+        r.stderr()
+    );
     assert!(!r.logs.exists() || std::fs::read_dir(&r.logs).unwrap().next().is_none());
 }
 
 #[test]
 fn bad_scenario_files_exit_2_naming_the_problem() {
     let good = jsbsim_scenario("");
-    check_bad(&good.replace("duration_s = 0.5", "duration_s = 0.5\nspeed = 3"), "speed");
-    check_bad(&good.replace("speed = \"10 mph\"", "speed = \"10 deg\""), "trim.speed");
-    check_bad(&good.replace("duration_s = 0.5", "duration_s = -1"), "run.duration_s");
+    check_bad(
+        &good.replace("duration_s = 0.5", "duration_s = 0.5\nspeed = 3"),
+        "speed",
+    );
+    check_bad(
+        &good.replace("speed = \"10 mph\"", "speed = \"10 deg\""),
+        "trim.speed",
+    );
+    check_bad(
+        &good.replace("duration_s = 0.5", "duration_s = -1"),
+        "run.duration_s",
+    );
     let missing = good
         .replace("kind = \"design\"\nmethod = \"LQR1\"", "kind = \"gains\"")
         .replace(
@@ -259,12 +291,19 @@ fn a_head_wind_gust_on_jsbsim_raises_the_airspeed_by_its_speed() {
     );
     assert_eq!(r.code(), 0, "{}", r.stderr());
     let data = read_run(r.log()).unwrap();
-    assert!(data.events.iter().any(|e| e.kind == "gust" && e.k == 200), "{:?}", data.events);
+    assert!(
+        data.events.iter().any(|e| e.kind == "gust" && e.k == 200),
+        "{:?}",
+        data.events
+    );
     let vt = data.plant.column("vt_mps").unwrap();
     // The wind acts from the step after frame 200. With |w| ≪ |u| the
     // airspeed grows by the head wind's 1 m/s to within cos of the angle of
     // attack and one frame of acceleration: 2 cm/s.
     const GUST_TOL_MPS: f64 = 0.02;
     let jump = vt[201] - vt[200];
-    assert!((jump - 1.0).abs() < GUST_TOL_MPS, "airspeed jump {jump} m/s");
+    assert!(
+        (jump - 1.0).abs() < GUST_TOL_MPS,
+        "airspeed jump {jump} m/s"
+    );
 }

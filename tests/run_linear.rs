@@ -10,7 +10,11 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 fn heli_run(scenarios: &[&str], logs: &std::path::Path, extra: &[&str]) -> (i32, Value) {
     let out = Command::new(env!("CARGO_BIN_EXE_heli"))
         .arg("run")
-        .args(scenarios.iter().map(|s| format!("{ROOT}/scripts/scenarios/{s}.toml")))
+        .args(
+            scenarios
+                .iter()
+                .map(|s| format!("{ROOT}/scripts/scenarios/{s}.toml")),
+        )
         .arg("--log-dir")
         .arg(logs)
         .arg("--json")
@@ -50,22 +54,34 @@ fn the_paper_defc_run_logs_its_controller_view_and_an_exact_prediction() {
     for s in names {
         let p = data.prediction.column(s).unwrap();
         let e = x_err(s);
-        let worst = p.iter().zip(e).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let worst = p
+            .iter()
+            .zip(e)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(worst < IDENTITY_TOL, "{s}: {worst}");
     }
     // u_cmd = −K x_err with the logged gains (Table III DEFC).
-    assert_eq!(data.controller.column("gains.k_delta_coll_u").unwrap()[0], -7.25);
+    assert_eq!(
+        data.controller.column("gains.k_delta_coll_u").unwrap()[0],
+        -7.25
+    );
     for k in [0usize, 10, 1000] {
         for input in ["delta_coll", "delta_lon"] {
             let want: f64 = -names
                 .iter()
                 .map(|s| {
-                    data.controller.column(&format!("gains.k_{input}_{s}")).unwrap()[k]
+                    data.controller
+                        .column(&format!("gains.k_{input}_{s}"))
+                        .unwrap()[k]
                         * x_err(s)[k]
                 })
                 .sum::<f64>();
             let got = data.controller.column(&format!("u_cmd.{input}")).unwrap()[k];
-            assert!((got - want).abs() < IDENTITY_TOL, "{input}@{k}: {got} vs {want}");
+            assert!(
+                (got - want).abs() < IDENTITY_TOL,
+                "{input}@{k}: {got} vs {want}"
+            );
         }
     }
     let stop = data.stop_event().unwrap();
@@ -75,14 +91,24 @@ fn the_paper_defc_run_logs_its_controller_view_and_an_exact_prediction() {
 #[test]
 fn a_batch_runs_in_parallel_and_reports_in_argument_order() {
     let dir = tempfile::tempdir().unwrap();
-    let order = ["paper-lqr2-linear", "paper-lqr1-linear", "paper-defc-gust-linear"];
+    let order = [
+        "paper-lqr2-linear",
+        "paper-lqr1-linear",
+        "paper-defc-gust-linear",
+    ];
     let (code, json) = heli_run(&order, dir.path(), &["--jobs", "2"]);
     assert_eq!(code, 0, "{json}");
     let runs = json["runs"].as_array().unwrap();
-    let names: Vec<&str> = runs.iter().map(|r| r["scenario"].as_str().unwrap()).collect();
+    let names: Vec<&str> = runs
+        .iter()
+        .map(|r| r["scenario"].as_str().unwrap())
+        .collect();
     assert_eq!(names, order);
     for r in runs {
-        assert!(std::path::Path::new(r["log"].as_str().unwrap()).is_file(), "{r}");
+        assert!(
+            std::path::Path::new(r["log"].as_str().unwrap()).is_file(),
+            "{r}"
+        );
     }
     let gust = read_run(runs[2]["log"].as_str().unwrap()).unwrap();
     assert!(gust.events.iter().any(|e| e.kind == "gust"));

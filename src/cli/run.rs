@@ -61,9 +61,9 @@ pub fn run(args: Args) -> CliResult {
     if args.jobs == Some(0) {
         return Err(Failure::input(anyhow!("--jobs must be at least 1")));
     }
-    let jobs = args.jobs.unwrap_or_else(|| {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    });
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     std::fs::create_dir_all(&args.log_dir)
         .with_context(|| format!("cannot create the log directory {}", args.log_dir.display()))
         .map_err(Failure::input)?;

@@ -54,7 +54,10 @@ fn relative_to(path: &Path, base: &Path) -> Result<PathBuf, Failure> {
             .canonicalize()
             .with_context(|| format!("cannot resolve {}", p.display()))
             .map_err(Failure::input)?;
-        Ok(canonical.components().map(|c| c.as_os_str().to_os_string()).collect())
+        Ok(canonical
+            .components()
+            .map(|c| c.as_os_str().to_os_string())
+            .collect())
     };
     let (p, b) = (parts(path)?, parts(base)?);
     let common = p.iter().zip(&b).take_while(|(x, y)| x == y).count();
@@ -77,14 +80,21 @@ pub fn run(args: Args) -> CliResult {
         .clone()
         .unwrap_or_else(|| root.join(crate::cli::trim::DEFAULT_OUT_DIR));
     let out = args.out.clone().unwrap_or_else(|| root.join(DEFAULT_OUT));
-    let out_dir = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let out_dir = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(out_dir)
         .with_context(|| format!("cannot create {}", out_dir.display()))
         .map_err(Failure::input)?;
 
     let mut models: Vec<(PathBuf, LinearModel)> = Vec::new();
     for speed in &speeds {
-        let path = models_dir.join(format!("jsbsim-{}{}.json", speed.value, file_tag(speed.unit)));
+        let path = models_dir.join(format!(
+            "jsbsim-{}{}.json",
+            speed.value,
+            file_tag(speed.unit)
+        ));
         if !path.is_file() {
             return Err(Failure::input(anyhow!(
                 "no JSBSim linearization at {speed}: {} does not exist; run `heli trim --speeds {} --unit {}` first",
@@ -97,7 +107,10 @@ pub fn run(args: Args) -> CliResult {
         models.push((path, model));
     }
     if !(args.bound.is_finite() && args.bound > 0.0) {
-        return Err(Failure::input(anyhow!("--bound {} must be finite and > 0", args.bound)));
+        return Err(Failure::input(anyhow!(
+            "--bound {} must be finite and > 0",
+            args.bound
+        )));
     }
     let settings = DeDesign {
         seed: args.seed,
@@ -110,9 +123,10 @@ pub fn run(args: Args) -> CliResult {
         refs.push((path.clone(), relative_to(path, out_dir)?));
     }
     let model_ref = |p: &PathBuf| {
-        refs.iter()
-            .find(|(q, _)| q == p)
-            .map_or_else(|| p.display().to_string(), |(_, r)| r.to_string_lossy().into_owned())
+        refs.iter().find(|(q, _)| q == p).map_or_else(
+            || p.display().to_string(),
+            |(_, r)| r.to_string_lossy().into_owned(),
+        )
     };
     let design = design_schedule(&models, &settings, &model_ref).map_err(|e| match e {
         ScheduleDesignError::NoTrim { .. } => Failure::input(e),
@@ -138,7 +152,8 @@ pub fn run(args: Args) -> CliResult {
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&json!({"out": out, "points": rows})).expect("JSON serializes")
+            serde_json::to_string_pretty(&json!({"out": out, "points": rows}))
+                .expect("JSON serializes")
         );
     } else {
         println!(
@@ -153,7 +168,8 @@ pub fn run(args: Args) -> CliResult {
                 d.report.rc,
                 if d.report.in_region { "yes" } else { "NO" },
                 d.report.max_real,
-                d.segment_abscissa.map_or("-".to_string(), |s| format!("{s:.4}")),
+                d.segment_abscissa
+                    .map_or("-".to_string(), |s| format!("{s:.4}")),
                 d.model.display()
             );
         }

@@ -12,7 +12,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 pub type Flown = Result<FlightReport, FlightError>;
 
 /// Flies every `(scenario, file text)` on `jobs` threads (at least one).
-pub fn fly_all(scenarios: &[(Scenario, String)], options: &FlightOptions, jobs: usize) -> Vec<Flown> {
+pub fn fly_all(
+    scenarios: &[(Scenario, String)],
+    options: &FlightOptions,
+    jobs: usize,
+) -> Vec<Flown> {
     let bar = std::io::stderr().is_terminal().then(|| {
         let bar = ProgressBar::new(scenarios.len() as u64);
         bar.set_style(

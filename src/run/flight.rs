@@ -30,7 +30,9 @@ use crate::log::schema::{
 use crate::log::{LogError, RunLogWriter};
 use crate::model::{LinearModel, OperatingPoint};
 use crate::sim::fields::FieldMap;
-use crate::sim::law::{ActuatorLimit, ControlLaw, HeldCommand, LateralStabilizer, LawError, LawSpec};
+use crate::sim::law::{
+    ActuatorLimit, ControlLaw, HeldCommand, LateralStabilizer, LawError, LawSpec,
+};
 use crate::sim::metrics::Metrics;
 use crate::sim::runner::{run, PlantError, PredictionError, RunError, RunSetup};
 use crate::sim::scenario::{PlantSpec, Scenario};
@@ -144,14 +146,21 @@ impl FlightReport {
 }
 
 /// Flies `scenario` (whose file text is `text`) as `options` say.
-pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<FlightReport, FlightError> {
+pub fn fly(
+    scenario: &Scenario,
+    text: &str,
+    options: &FlightOptions,
+) -> Result<FlightReport, FlightError> {
     if super::interrupt::requested() {
         return Err(Interrupted.into());
     }
     let mut plant = start_plant(scenario, options)?;
     let (state_fields, command_fields) = {
         use crate::sim::runner::Plant;
-        (plant.state_fields().to_vec(), plant.command_fields().to_vec())
+        (
+            plant.state_fields().to_vec(),
+            plant.command_fields().to_vec(),
+        )
     };
     let flown = FlownTrim {
         state_fields: &state_fields,
@@ -165,7 +174,13 @@ pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<F
         held,
         stabilizer,
         full_model,
-    } = hold_the_rest(scenario, &mut plant, &resolved, &command_fields, &mut events)?;
+    } = hold_the_rest(
+        scenario,
+        &mut plant,
+        &resolved,
+        &command_fields,
+        &mut events,
+    )?;
     let limits = actuator_limits(scenario, &plant, &command_fields)?;
     let law = ControlLaw::new(
         LawSpec {
@@ -188,10 +203,19 @@ pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<F
     if let Some(m) = &full_model {
         models.insert(m.name.clone(), m.to_json_string());
     }
-    let header = header(scenario, text, &plant, &resolved, &state_fields, &command_fields, models);
+    let header = header(
+        scenario,
+        text,
+        &plant,
+        &resolved,
+        &state_fields,
+        &command_fields,
+        models,
+    );
     let log = match &options.log_dir {
         Some(dir) => {
-            let path = log_path(dir, &scenario.name).ok_or_else(|| FlightError::NoLogName(dir.clone()))?;
+            let path =
+                log_path(dir, &scenario.name).ok_or_else(|| FlightError::NoLogName(dir.clone()))?;
             Some(RunLogWriter::create(&path, &header)?)
         }
         None => None,
@@ -243,11 +267,21 @@ pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<F
                 LogStop::Completed
             };
             let message = summary.stop.to_string();
-            (stop, message, Some(summary.metrics), summary.prediction_error)
+            (
+                stop,
+                message,
+                Some(summary.metrics),
+                summary.prediction_error,
+            )
         }
         Err(RunError::Plant(PlantError::Host(e))) => {
             let stop = classify(e.as_ref());
-            (stop, format!("stopped at frame {}: {e}", frames.saturating_sub(1)), None, vec![])
+            (
+                stop,
+                format!("stopped at frame {}: {e}", frames.saturating_sub(1)),
+                None,
+                vec![],
+            )
         }
         Err(RunError::Recorder(e)) => (LogStop::Error, format!("log failed: {e}"), None, vec![]),
         Err(source) if frames == 0 => {
@@ -255,7 +289,10 @@ pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<F
             if let Some(Err(e)) = recorder.finish(LogStop::Error, &message) {
                 return Err(e.into());
             }
-            return Err(FlightError::Run { source, log: log_file });
+            return Err(FlightError::Run {
+                source,
+                log: log_file,
+            });
         }
         Err(e) => (LogStop::Error, e.to_string(), None, vec![]),
     };
@@ -351,7 +388,8 @@ fn hold_the_rest(
     command_fields: &[String],
     events: &mut Events<'_>,
 ) -> Result<Hold, FlightError> {
-    let driven = FieldMap::new("input", &resolved.inputs, command_fields).map_err(LawError::from)?;
+    let driven =
+        FieldMap::new("input", &resolved.inputs, command_fields).map_err(LawError::from)?;
     let undriven: Vec<usize> = (0..command_fields.len())
         .filter(|i| !driven.links.iter().any(|l| l.field == *i))
         .collect();
@@ -394,7 +432,8 @@ fn hold_the_rest(
         use crate::sim::runner::Plant;
         j.state_fields().to_vec()
     };
-    let (held, stabilizer) = design.bind(&state_fields, command_fields, &trim_state, &trim_commands)?;
+    let (held, stabilizer) =
+        design.bind(&state_fields, command_fields, &trim_state, &trim_commands)?;
     events.push((
         Level::Info,
         "stabilizer",
@@ -412,7 +451,11 @@ fn hold_the_rest(
 }
 
 /// The scenario's limits, intersected with the host's command limits.
-fn actuator_limits(s: &Scenario, plant: &FlownPlant, command_fields: &[String]) -> Result<Vec<ActuatorLimit>, FlightError> {
+fn actuator_limits(
+    s: &Scenario,
+    plant: &FlownPlant,
+    command_fields: &[String],
+) -> Result<Vec<ActuatorLimit>, FlightError> {
     let mut bounds: Vec<Option<(f64, f64)>> = vec![None; command_fields.len()];
     if let FlownPlant::Jsbsim(j) = plant {
         for (b, [lo, hi]) in bounds.iter_mut().zip(&j.info().command_limits) {
@@ -431,7 +474,13 @@ fn actuator_limits(s: &Scenario, plant: &FlownPlant, command_fields: &[String]) 
     Ok(command_fields
         .iter()
         .zip(bounds)
-        .filter_map(|(f, b)| b.map(|(lo, hi)| ActuatorLimit { field: f.clone(), lo, hi }))
+        .filter_map(|(f, b)| {
+            b.map(|(lo, hi)| ActuatorLimit {
+                field: f.clone(),
+                lo,
+                hi,
+            })
+        })
         .collect())
 }
 
@@ -449,7 +498,10 @@ fn header(
     let g = resolved.controller.at(speed_mps, speed_mps);
     let names = |v: &[crate::model::Signal]| v.iter().map(|s| s.name.clone()).collect::<Vec<_>>();
     let by_name = |v: &[crate::model::Signal], x: &[f64]| {
-        v.iter().map(|s| s.name.clone()).zip(x.iter().copied()).collect::<BTreeMap<_, _>>()
+        v.iter()
+            .map(|s| s.name.clone())
+            .zip(x.iter().copied())
+            .collect::<BTreeMap<_, _>>()
     };
     let initial_offsets = s
         .initial

@@ -71,6 +71,8 @@ mod tests {
         std::fs::write(&a, b"").unwrap();
         let b = log_path(dir.path(), "s").unwrap();
         assert_ne!(a, b);
-        assert!(b.to_string_lossy().starts_with(&*dir.path().join("s-").to_string_lossy()));
+        assert!(b
+            .to_string_lossy()
+            .starts_with(&*dir.path().join("s-").to_string_lossy()));
     }
 }

@@ -19,7 +19,7 @@ use crate::log::schema::{Event, Level, StopReason as LogStop};
 use crate::log::writer::FrameRecord as LogFrame;
 use crate::log::{LogError, LogSummary, RunLogWriter};
 use crate::sim::fields::{field_name, FieldLink};
-use crate::sim::law::{Controller, ControlLaw};
+use crate::sim::law::{ControlLaw, Controller};
 use crate::sim::runner::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout, StopReason};
 use crate::sim::schedule::GainPoint;
 use crate::units::PhysUnit;
@@ -83,7 +83,13 @@ impl LogRecorder {
     }
 
     /// Logs an event of the run's set-up or end, at the last frame so far.
-    pub fn note(&mut self, level: Level, kind: &str, message: &str, data: Value) -> Result<(), LogError> {
+    pub fn note(
+        &mut self,
+        level: Level,
+        kind: &str,
+        message: &str,
+        data: Value,
+    ) -> Result<(), LogError> {
         let Some(w) = self.writer.as_mut() else {
             return Ok(());
         };
@@ -232,7 +238,11 @@ impl Recorder for LogRecorder {
                 t_s: f.t_s,
                 plant_state: f.state,
                 commands: if last { &self.no_commands } else { f.commands },
-                saturated: if last { &self.no_saturation } else { f.saturated },
+                saturated: if last {
+                    &self.no_saturation
+                } else {
+                    f.saturated
+                },
                 airspeed_mps: f.gain_speed_mps,
                 x_err: &self.x_err,
                 u_cmd: &self.u_cmd,

@@ -25,8 +25,8 @@
 //! A scenario that could not fly: `{"scenario", "file", "stop": "not_run",
 //! "error": message, "input_error": bool}`.
 
-use super::flight::{FlightError, FlightReport};
 use super::batch::Flown;
+use super::flight::{FlightError, FlightReport};
 use crate::log::schema::StopReason as LogStop;
 use crate::sim::scenario::Scenario;
 use serde_json::{json, Value};
@@ -156,7 +156,8 @@ pub fn to_text(scenario: &Scenario, flown: &Flown) -> String {
                 s.name,
                 unit_of(r, &s.name),
                 opt(s.settling_time_s, 3),
-                opt(s.overshoot.map(|o| 100.0 * o), 1).to_string() + if s.overshoot.is_some() { "%" } else { "" },
+                opt(s.overshoot.map(|o| 100.0 * o), 1).to_string()
+                    + if s.overshoot.is_some() { "%" } else { "" },
                 s.peak_abs,
                 s.final_error
             );
@@ -173,7 +174,11 @@ pub fn to_text(scenario: &Scenario, flown: &Flown) -> String {
         let _ = writeln!(
             out,
             "  saturation: {}",
-            if saturated.is_empty() { "none".to_string() } else { saturated.join(", ") }
+            if saturated.is_empty() {
+                "none".to_string()
+            } else {
+                saturated.join(", ")
+            }
         );
     }
     for w in &r.warnings {

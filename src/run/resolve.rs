@@ -97,7 +97,13 @@ pub fn resolve_controller(
     s: &Scenario,
     flown: &FlownTrim<'_>,
 ) -> Result<ResolvedController, ResolveError> {
-    let fixed = |states: Vec<Signal>, inputs: Vec<Signal>, k: DMatrix<f64>| {
+    // Fixed gains `k` on `states`/`inputs`, about the flown trim.
+    let fixed = |states: Vec<Signal>,
+                 inputs: Vec<Signal>,
+                 k: DMatrix<f64>,
+                 json: String,
+                 label: String,
+                 report: Option<ControllerReport>| {
         let x = FieldMap::new("state", &states, flown.state_fields)?;
         let u = FieldMap::new("input", &inputs, flown.command_fields)?;
         let point = GainPoint {
@@ -105,7 +111,14 @@ pub fn resolve_controller(
             x_trim: DVector::from_vec(x.to_model(flown.state)),
             u_trim: DVector::from_vec(u.to_model(flown.commands)),
         };
-        Ok::<_, ResolveError>((states, inputs, Controller::Fixed(point)))
+        Ok(ResolvedController {
+            states,
+            inputs,
+            controller: Controller::Fixed(point),
+            json,
+            label,
+            report,
+        })
     };
     match &s.controller {
         ControllerSpec::Schedule { file, schedule } => Ok(ResolvedController {
@@ -131,15 +144,8 @@ pub fn resolve_controller(
             let k = p.k();
             let name = format!("{p:?}").to_uppercase();
             let json = to_json(&gains_file(&name, &k, &states, &inputs, None));
-            let (states, inputs, controller) = fixed(states, inputs, k)?;
-            Ok(ResolvedController {
-                states,
-                inputs,
-                controller,
-                json,
-                label: format!("the paper's printed {name} gains (Table III)"),
-                report: None,
-            })
+            let label = format!("the paper's printed {name} gains (Table III)");
+            fixed(states, inputs, k, json, label, None)
         }
         ControllerSpec::Gains { file } => {
             let gains_err = |source| ResolveError::Gains {
@@ -182,15 +188,8 @@ pub fn resolve_controller(
                 });
             }
             let json = to_json(&g);
-            let (states, inputs, controller) = fixed(states, inputs, k)?;
-            Ok(ResolvedController {
-                states,
-                inputs,
-                controller,
-                json,
-                label: format!("gains {} from {}", g.name, file.display()),
-                report: None,
-            })
+            let label = format!("gains {} from {}", g.name, file.display());
+            fixed(states, inputs, k, json, label, None)
         }
         ControllerSpec::Design {
             method,
@@ -229,7 +228,13 @@ pub fn resolve_controller(
                     (out.k, out.report, Some(settings))
                 }
             };
-            let mut file = gains_file(name, &k, &model.states, &model.inputs, Some((model, model_path)));
+            let mut file = gains_file(
+                name,
+                &k,
+                &model.states,
+                &model.inputs,
+                Some((model, model_path)),
+            );
             file.rc = Some(report.rc);
             if let Some(settings) = &de {
                 file.de = Some(DeRecord {
@@ -254,18 +259,19 @@ pub fn resolve_controller(
                 "{name} designed on {} at start-up (r_c {:.4}{})",
                 model.name,
                 report.rc,
-                de.map_or(String::new(), |d| format!(", seed {}, gains in ±{}", d.seed, d.bound))
+                de.map_or(String::new(), |d| format!(
+                    ", seed {}, gains in ±{}",
+                    d.seed, d.bound
+                ))
             );
-            let (states, inputs, controller) =
-                fixed(model.states.clone(), model.inputs.clone(), k)?;
-            Ok(ResolvedController {
-                states,
-                inputs,
-                controller,
+            fixed(
+                model.states.clone(),
+                model.inputs.clone(),
+                k,
                 json,
                 label,
-                report: Some(report),
-            })
+                Some(report),
+            )
         }
     }
 }
@@ -316,7 +322,10 @@ mod tests {
             "name = \"t\"\n[plant]\nkind = \"jsbsim\"\naircraft = \"xcell60\"\n[trim]\nspeed = \"4 mph\"\n\
              [controller]\n{controller}\n[run]\nrate_hz = 1000\nduration_s = 1\n"
         );
-        let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/aircraft/xcell60/linear"));
+        let dir = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/aircraft/xcell60/linear"
+        ));
         Scenario::parse(&text, Path::new("t.toml"), dir).unwrap()
     }
 

@@ -104,16 +104,25 @@ pub fn design_schedule(
     let mut designs: Vec<PointDesign> = Vec::new();
     let mut previous: Option<(&PathBuf, &LinearModel, DMatrix<f64>)> = None;
     for (path, model) in models {
-        let trim = model.trim.as_ref().ok_or_else(|| ScheduleDesignError::NoTrim {
-            model: path.clone(),
-        })?;
+        let trim = model
+            .trim
+            .as_ref()
+            .ok_or_else(|| ScheduleDesignError::NoTrim {
+                model: path.clone(),
+            })?;
         let design = |seed: u64| {
-            de_design(model, &DeDesign { seed, ..settings.clone() }, &mut ()).map_err(|source| {
-                ScheduleDesignError::Design {
-                    model: path.clone(),
+            de_design(
+                model,
+                &DeDesign {
                     seed,
-                    source,
-                }
+                    ..settings.clone()
+                },
+                &mut (),
+            )
+            .map_err(|source| ScheduleDesignError::Design {
+                model: path.clone(),
+                seed,
+                source,
             })
         };
         let (seed, outcome, segment) = match &previous {

@@ -169,8 +169,8 @@ mod tests {
         assert!((&r_inv_bt_p - &d.k).abs().max() < IDENTITY_TOL * d.k.abs().max());
         // Riccati residual AᵀP + PA − PBR⁻¹BᵀP + Q = 0, relative to Q.
         let (a, b, p) = (&d.model.a, &d.model.b, &full.p);
-        let res = a.transpose() * p + p * a - p * b * r.try_inverse().unwrap() * b.transpose() * p
-            + &q;
+        let res =
+            a.transpose() * p + p * a - p * b * r.try_inverse().unwrap() * b.transpose() * p + &q;
         assert!(res.abs().max() < IDENTITY_TOL * q.abs().max(), "{res}");
     }
 
@@ -190,7 +190,10 @@ mod tests {
         assert_eq!(held[0].field, "delta_lat_rad");
         assert_eq!(held[1].field, "delta_ped_deg");
         assert_eq!(held[1].trim, 2.0);
-        assert_eq!(stab.states, ["v_mps", "p_degps", "r_radps", "phi_rad", "b1_rad"]);
+        assert_eq!(
+            stab.states,
+            ["v_mps", "p_degps", "r_radps", "phi_rad", "b1_rad"]
+        );
         assert_eq!(stab.x_trim, vec![0.1, 0.2, 0.3, 0.4, 0.5]);
         let deg = 180.0 / std::f64::consts::PI;
         // p in deg/s: the gain per deg/s is K/deg; delta_ped in deg: ×deg.

@@ -38,7 +38,11 @@ const FLOOR_FRAMES_PER_S: f64 = 10_000.0;
 
 fn load_average() -> Option<[f64; 3]> {
     let text = std::fs::read_to_string("/proc/loadavg").ok()?;
-    let v: Vec<f64> = text.split_whitespace().take(3).filter_map(|s| s.parse().ok()).collect();
+    let v: Vec<f64> = text
+        .split_whitespace()
+        .take(3)
+        .filter_map(|s| s.parse().ok())
+        .collect();
     (v.len() == 3).then(|| [v[0], v[1], v[2]])
 }
 
@@ -64,7 +68,10 @@ pub fn run(args: Args) -> CliResult {
             };
             let r = fly(&scenario, &text, &options).map_err(Failure::runtime)?;
             if r.stop != crate::log::schema::StopReason::Completed {
-                return Err(Failure::runtime(anyhow!("benchmark run stopped: {}", r.message)));
+                return Err(Failure::runtime(anyhow!(
+                    "benchmark run stopped: {}",
+                    r.message
+                )));
             }
             let total = |r: &FlightReport| r.loop_s + r.log_close_s;
             if best[mode].as_ref().is_none_or(|b| total(&r) < total(b)) {
@@ -94,13 +101,20 @@ pub fn run(args: Args) -> CliResult {
         "load_average_before": load_before, "load_average_after": load_after,
     });
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&figures).expect("JSON serializes"));
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&figures).expect("JSON serializes")
+        );
     } else {
         println!(
             "{}: {} frames, best of {} runs per mode, one host each",
             BENCH_SCENARIO, on.frames, REPEATS
         );
-        println!("logging off: {:>8.0} frames/s ({:.3} s)", off.frames as f64 / t_off, t_off);
+        println!(
+            "logging off: {:>8.0} frames/s ({:.3} s)",
+            off.frames as f64 / t_off,
+            t_off
+        );
         println!(
             "logging on:  {:>8.0} frames/s ({:.3} s loop + {:.3} s closing the log, {} bytes)",
             on_fps,
@@ -108,13 +122,25 @@ pub fn run(args: Args) -> CliResult {
             on.log_close_s,
             log_bytes.map_or("?".into(), |b| b.to_string())
         );
-        println!("logging overhead: {:.1} % of the run time without logging", 100.0 * (t_on - t_off) / t_off);
+        println!(
+            "logging overhead: {:.1} % of the run time without logging",
+            100.0 * (t_on - t_off) / t_off
+        );
         println!(
             "goal {GOAL_FRAMES_PER_S:.0} frames/s (floor {FLOOR_FRAMES_PER_S:.0}): {}",
-            if on_fps >= GOAL_FRAMES_PER_S { "met" } else if on_fps >= FLOOR_FRAMES_PER_S { "floor met, goal not" } else { "NOT met" }
+            if on_fps >= GOAL_FRAMES_PER_S {
+                "met"
+            } else if on_fps >= FLOOR_FRAMES_PER_S {
+                "floor met, goal not"
+            } else {
+                "NOT met"
+            }
         );
         if let (Some(b), Some(a)) = (load_before, load_after) {
-            println!("load average (1/5/15 min): before {:.2} {:.2} {:.2}, after {:.2} {:.2} {:.2}", b[0], b[1], b[2], a[0], a[1], a[2]);
+            println!(
+                "load average (1/5/15 min): before {:.2} {:.2} {:.2}, after {:.2} {:.2} {:.2}",
+                b[0], b[1], b[2], a[0], a[1], a[2]
+            );
         }
     }
     Ok(ExitCode::SUCCESS)
