@@ -73,7 +73,10 @@ impl FlightError {
     /// Whether the user's input is at fault (exit 2), not the run (exit 3).
     pub fn is_input(&self) -> bool {
         match self {
-            FlightError::Law(_) | FlightError::Plant(_) => true,
+            FlightError::Law(_) => true,
+            // A linear model that cannot be stepped is the scenario's; a
+            // host failing to linearize is not.
+            FlightError::Plant(e) => !matches!(e, PlantError::Host(_)),
             FlightError::Resolve(e) => !matches!(e, ResolveError::Design { .. }),
             FlightError::Link(e) => e.is_bad_input(),
             FlightError::Run { source, .. } => matches!(

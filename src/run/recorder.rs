@@ -20,7 +20,7 @@ use crate::log::writer::FrameRecord as LogFrame;
 use crate::log::{LogError, LogSummary, RunLogWriter};
 use crate::sim::fields::{field_name, FieldLink};
 use crate::sim::law::{ControlLaw, Controller};
-use crate::sim::runner::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout, StopReason};
+use crate::sim::runner::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout};
 use crate::sim::schedule::GainPoint;
 use crate::units::PhysUnit;
 use serde_json::{json, Map, Value};
@@ -41,7 +41,6 @@ pub struct LogRecorder {
     no_saturation: Vec<bool>,
     frames: u64,
     last_k: u64,
-    stop: Option<StopReason>,
 }
 
 impl LogRecorder {
@@ -68,18 +67,12 @@ impl LogRecorder {
             no_saturation: vec![],
             frames: 0,
             last_k: 0,
-            stop: None,
         }
     }
 
     /// Frames recorded (counted even without a writer).
     pub fn frames(&self) -> u64 {
         self.frames
-    }
-
-    /// The runner's own stop reason, once it stopped normally.
-    pub fn stop(&self) -> Option<&StopReason> {
-        self.stop.as_ref()
     }
 
     /// Logs an event of the run's set-up or end, at the last frame so far.
@@ -254,10 +247,6 @@ impl Recorder for LogRecorder {
     }
 
     fn event(&mut self, event: &RunEvent) -> Result<(), RecorderError> {
-        if let RunEvent::Stopped { reason, .. } = event {
-            self.stop = Some(reason.clone());
-            return Ok(());
-        }
         let Some((t_s, level, kind, message, data)) = self.event_of(event) else {
             return Ok(());
         };
