@@ -16,7 +16,7 @@
 //! clamp, so the law must clip first and log the saturation).
 
 use super::interrupt::Interrupted;
-use super::jsbsim::{JsbsimError, JsbsimPlant};
+use super::jsbsim::JsbsimPlant;
 use super::log_name::log_path;
 use super::plant::FlownPlant;
 use super::recorder::LogRecorder;
@@ -30,10 +30,12 @@ use crate::log::schema::{
 use crate::log::{LogError, RunLogWriter};
 use crate::model::{LinearModel, OperatingPoint};
 use crate::sim::fields::FieldMap;
-use crate::sim::law::{ActuatorLimit, ControlLaw, HeldCommand, LateralStabilizer, LawError, LawSpec};
+use crate::sim::law::{
+    ActuatorLimit, ControlLaw, HeldCommand, LateralStabilizer, LawError, LawSpec,
+};
 use crate::sim::metrics::Metrics;
 use crate::sim::runner::{run, PlantError, PredictionError, RunError, RunSetup};
-use crate::sim::scenario::{Disturbance, PlantSpec, Scenario};
+use crate::sim::scenario::{PlantSpec, Scenario};
 use crate::units::PhysUnit;
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -44,8 +46,6 @@ use thiserror::Error;
 /// A failure before the run's first frame, or a bad setup the runner found.
 #[derive(Debug, Error)]
 pub enum FlightError {
-    #[error("scenario {name}: a gust needs wind on the plant, and {0}", name = .1)]
-    NoWind(JsbsimError, String),
     #[error(transparent)]
     Resolve(#[from] ResolveError),
     #[error("control law: {0}")]
@@ -73,7 +73,10 @@ impl FlightError {
     /// Whether the user's input is at fault (exit 2), not the run (exit 3).
     pub fn is_input(&self) -> bool {
         match self {
-            FlightError::NoWind(..) | FlightError::Law(_) | FlightError::Plant(_) => true,
+            FlightError::Law(_) => true,
+            // A linear model that cannot be stepped is the scenario's; a
+            // host failing to linearize is not.
+            FlightError::Plant(e) => !matches!(e, PlantError::Host(_)),
             FlightError::Resolve(e) => !matches!(e, ResolveError::Design { .. }),
             FlightError::Link(e) => e.is_bad_input(),
             FlightError::Run { source, .. } => matches!(
@@ -146,23 +149,21 @@ impl FlightReport {
 }
 
 /// Flies `scenario` (whose file text is `text`) as `options` say.
-pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<FlightReport, FlightError> {
+pub fn fly(
+    scenario: &Scenario,
+    text: &str,
+    options: &FlightOptions,
+) -> Result<FlightReport, FlightError> {
     if super::interrupt::requested() {
         return Err(Interrupted.into());
-    }
-    let jsbsim = matches!(scenario.plant, PlantSpec::Jsbsim { .. });
-    if jsbsim
-        && scenario
-            .disturbances
-            .iter()
-            .any(|d| matches!(d, Disturbance::Gust { .. }))
-    {
-        return Err(FlightError::NoWind(JsbsimError::NoWind, scenario.name.clone()));
     }
     let mut plant = start_plant(scenario, options)?;
     let (state_fields, command_fields) = {
         use crate::sim::runner::Plant;
-        (plant.state_fields().to_vec(), plant.command_fields().to_vec())
+        (
+            plant.state_fields().to_vec(),
+            plant.command_fields().to_vec(),
+        )
     };
     let flown = FlownTrim {
         state_fields: &state_fields,
@@ -176,7 +177,13 @@ pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<F
         held,
         stabilizer,
         full_model,
-    } = hold_the_rest(scenario, &mut plant, &resolved, &command_fields, &mut events)?;
+    } = hold_the_rest(
+        scenario,
+        &mut plant,
+        &resolved,
+        &command_fields,
+        &mut events,
+    )?;
     let limits = actuator_limits(scenario, &plant, &command_fields)?;
     let law = ControlLaw::new(
         LawSpec {
@@ -199,10 +206,19 @@ pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<F
     if let Some(m) = &full_model {
         models.insert(m.name.clone(), m.to_json_string());
     }
-    let header = header(scenario, text, &plant, &resolved, &state_fields, &command_fields, models);
+    let header = header(
+        scenario,
+        text,
+        &plant,
+        &resolved,
+        &state_fields,
+        &command_fields,
+        models,
+    );
     let log = match &options.log_dir {
         Some(dir) => {
-            let path = log_path(dir, &scenario.name).ok_or_else(|| FlightError::NoLogName(dir.clone()))?;
+            let path =
+                log_path(dir, &scenario.name).ok_or_else(|| FlightError::NoLogName(dir.clone()))?;
             Some(RunLogWriter::create(&path, &header)?)
         }
         None => None,
@@ -254,11 +270,21 @@ pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<F
                 LogStop::Completed
             };
             let message = summary.stop.to_string();
-            (stop, message, Some(summary.metrics), summary.prediction_error)
+            (
+                stop,
+                message,
+                Some(summary.metrics),
+                summary.prediction_error,
+            )
         }
         Err(RunError::Plant(PlantError::Host(e))) => {
             let stop = classify(e.as_ref());
-            (stop, format!("stopped at frame {}: {e}", frames.saturating_sub(1)), None, vec![])
+            (
+                stop,
+                format!("stopped at frame {}: {e}", frames.saturating_sub(1)),
+                None,
+                vec![],
+            )
         }
         Err(RunError::Recorder(e)) => (LogStop::Error, format!("log failed: {e}"), None, vec![]),
         Err(source) if frames == 0 => {
@@ -266,7 +292,10 @@ pub fn fly(scenario: &Scenario, text: &str, options: &FlightOptions) -> Result<F
             if let Some(Err(e)) = recorder.finish(LogStop::Error, &message) {
                 return Err(e.into());
             }
-            return Err(FlightError::Run { source, log: log_file });
+            return Err(FlightError::Run {
+                source,
+                log: log_file,
+            });
         }
         Err(e) => (LogStop::Error, e.to_string(), None, vec![]),
     };
@@ -362,7 +391,8 @@ fn hold_the_rest(
     command_fields: &[String],
     events: &mut Events<'_>,
 ) -> Result<Hold, FlightError> {
-    let driven = FieldMap::new("input", &resolved.inputs, command_fields).map_err(LawError::from)?;
+    let driven =
+        FieldMap::new("input", &resolved.inputs, command_fields).map_err(LawError::from)?;
     let undriven: Vec<usize> = (0..command_fields.len())
         .filter(|i| !driven.links.iter().any(|l| l.field == *i))
         .collect();
@@ -405,7 +435,8 @@ fn hold_the_rest(
         use crate::sim::runner::Plant;
         j.state_fields().to_vec()
     };
-    let (held, stabilizer) = design.bind(&state_fields, command_fields, &trim_state, &trim_commands)?;
+    let (held, stabilizer) =
+        design.bind(&state_fields, command_fields, &trim_state, &trim_commands)?;
     events.push((
         Level::Info,
         "stabilizer",
@@ -423,7 +454,11 @@ fn hold_the_rest(
 }
 
 /// The scenario's limits, intersected with the host's command limits.
-fn actuator_limits(s: &Scenario, plant: &FlownPlant, command_fields: &[String]) -> Result<Vec<ActuatorLimit>, FlightError> {
+fn actuator_limits(
+    s: &Scenario,
+    plant: &FlownPlant,
+    command_fields: &[String],
+) -> Result<Vec<ActuatorLimit>, FlightError> {
     let mut bounds: Vec<Option<(f64, f64)>> = vec![None; command_fields.len()];
     if let FlownPlant::Jsbsim(j) = plant {
         for (b, [lo, hi]) in bounds.iter_mut().zip(&j.info().command_limits) {
@@ -442,7 +477,13 @@ fn actuator_limits(s: &Scenario, plant: &FlownPlant, command_fields: &[String]) 
     Ok(command_fields
         .iter()
         .zip(bounds)
-        .filter_map(|(f, b)| b.map(|(lo, hi)| ActuatorLimit { field: f.clone(), lo, hi }))
+        .filter_map(|(f, b)| {
+            b.map(|(lo, hi)| ActuatorLimit {
+                field: f.clone(),
+                lo,
+                hi,
+            })
+        })
         .collect())
 }
 
@@ -460,7 +501,10 @@ fn header(
     let g = resolved.controller.at(speed_mps, speed_mps);
     let names = |v: &[crate::model::Signal]| v.iter().map(|s| s.name.clone()).collect::<Vec<_>>();
     let by_name = |v: &[crate::model::Signal], x: &[f64]| {
-        v.iter().map(|s| s.name.clone()).zip(x.iter().copied()).collect::<BTreeMap<_, _>>()
+        v.iter()
+            .map(|s| s.name.clone())
+            .zip(x.iter().copied())
+            .collect::<BTreeMap<_, _>>()
     };
     let initial_offsets = s
         .initial

@@ -19,8 +19,8 @@ use crate::log::schema::{Event, Level, StopReason as LogStop};
 use crate::log::writer::FrameRecord as LogFrame;
 use crate::log::{LogError, LogSummary, RunLogWriter};
 use crate::sim::fields::{field_name, FieldLink};
-use crate::sim::law::{Controller, ControlLaw};
-use crate::sim::runner::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout, StopReason};
+use crate::sim::law::{ControlLaw, Controller};
+use crate::sim::runner::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout};
 use crate::sim::schedule::GainPoint;
 use crate::units::PhysUnit;
 use serde_json::{json, Map, Value};
@@ -41,7 +41,6 @@ pub struct LogRecorder {
     no_saturation: Vec<bool>,
     frames: u64,
     last_k: u64,
-    stop: Option<StopReason>,
 }
 
 impl LogRecorder {
@@ -68,7 +67,6 @@ impl LogRecorder {
             no_saturation: vec![],
             frames: 0,
             last_k: 0,
-            stop: None,
         }
     }
 
@@ -77,13 +75,14 @@ impl LogRecorder {
         self.frames
     }
 
-    /// The runner's own stop reason, once it stopped normally.
-    pub fn stop(&self) -> Option<&StopReason> {
-        self.stop.as_ref()
-    }
-
     /// Logs an event of the run's set-up or end, at the last frame so far.
-    pub fn note(&mut self, level: Level, kind: &str, message: &str, data: Value) -> Result<(), LogError> {
+    pub fn note(
+        &mut self,
+        level: Level,
+        kind: &str,
+        message: &str,
+        data: Value,
+    ) -> Result<(), LogError> {
         let Some(w) = self.writer.as_mut() else {
             return Ok(());
         };
@@ -232,7 +231,11 @@ impl Recorder for LogRecorder {
                 t_s: f.t_s,
                 plant_state: f.state,
                 commands: if last { &self.no_commands } else { f.commands },
-                saturated: if last { &self.no_saturation } else { f.saturated },
+                saturated: if last {
+                    &self.no_saturation
+                } else {
+                    f.saturated
+                },
                 airspeed_mps: f.gain_speed_mps,
                 x_err: &self.x_err,
                 u_cmd: &self.u_cmd,
@@ -244,10 +247,6 @@ impl Recorder for LogRecorder {
     }
 
     fn event(&mut self, event: &RunEvent) -> Result<(), RecorderError> {
-        if let RunEvent::Stopped { reason, .. } = event {
-            self.stop = Some(reason.clone());
-            return Ok(());
-        }
         let Some((t_s, level, kind, message, data)) = self.event_of(event) else {
             return Ok(());
         };
