@@ -113,6 +113,7 @@ import argparse
 import json
 import math
 import os
+import select
 import socket
 import sys
 import time
@@ -442,11 +443,78 @@ def strict_json(line):
     return json.loads(line, parse_constant=no_constant)
 
 
+# How long the host polls its socket for the next request before sleeping in
+# select(): a lockstep client sends the next step a few tens of microseconds
+# after the reply, and a process (or a virtual CPU) that has gone to sleep
+# takes about as long again to be woken, on each side of every frame.
+# Measured with `heli bench link` on a 2-vCPU machine: ~17,400 frames/s with
+# 200 us, ~13,500 when the host sleeps at once.
+SPIN_S = 200e-6
+
+
+class SpinReader:
+    """Lines from a non-blocking socket: poll for SPIN_S, then block in select()."""
+
+    def __init__(self, conn, idle_timeout_s):
+        self.conn = conn
+        self.idle_timeout_s = idle_timeout_s
+        self.buf = bytearray()
+
+    def _recv(self):
+        deadline = time.perf_counter() + SPIN_S
+        while True:
+            try:
+                return self.conn.recv(1 << 16)
+            except BlockingIOError:
+                if time.perf_counter() > deadline:
+                    break
+        while True:
+            ready, _, _ = select.select([self.conn], [], [], self.idle_timeout_s)
+            if not ready:
+                raise TimeoutError
+            try:
+                return self.conn.recv(1 << 16)
+            except BlockingIOError:  # a spurious wake-up
+                continue
+
+    def readline(self, limit):
+        """The next line (with its newline), at most `limit` bytes, or b"" at EOF."""
+        while True:
+            end = self.buf.find(b"\n", 0, limit)
+            if end >= 0:
+                line = bytes(self.buf[: end + 1])
+                del self.buf[: end + 1]
+                return line
+            if len(self.buf) >= limit:
+                line = bytes(self.buf[:limit])
+                del self.buf[:limit]
+                return line
+            chunk = self._recv()
+            if not chunk:
+                line = bytes(self.buf)
+                self.buf.clear()
+                return line
+            self.buf += chunk
+
+
+def send_all(conn, data):
+    """sendall() for a non-blocking socket (replies are small: this rarely waits)."""
+    view = memoryview(data)
+    while view:
+        try:
+            view = view[conn.send(view):]
+        except BlockingIOError:
+            select.select([], [conn], [])
+
+
 def serve(conn, session, idle_timeout_s):
     """Request/reply loop on one connection; returns the process exit code."""
-    conn.settimeout(idle_timeout_s)
-    rfile = conn.makefile("rb", buffering=1 << 16)
-    send = conn.sendall
+    conn.setblocking(False)
+    rfile = SpinReader(conn, idle_timeout_s)
+
+    def send(data):
+        send_all(conn, data)
+
     step_fast = session.step_fast
     while True:
         try:

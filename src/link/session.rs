@@ -28,6 +28,14 @@ use tokio::net::UnixStream;
 /// The client name sent in `hello`.
 pub const CLIENT_NAME: &str = concat!("heli/", env!("CARGO_PKG_VERSION"));
 
+/// How long a request polls for its reply before sleeping in epoll. Long
+/// enough to cover most of a host step (~20–40 µs of Python), short enough
+/// that a slow reply (trim, linearize) costs only this much extra CPU.
+/// Measured on this 2-vCPU machine with `heli bench link`: 50 µs gave
+/// 16,900–17,400 frames/s against 13,500–14,700 without spinning, while
+/// 100 µs fell to ~9,300 (the spinning vCPU slows the host's).
+const SPIN: Duration = Duration::from_micros(50);
+
 /// How long each kind of exchange may take.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Timeouts {
@@ -314,7 +322,10 @@ impl Session {
         let io = |source| LinkError::Io { op, source };
         self.writer.write_all(&self.out).await.map_err(io)?;
         self.line.clear();
-        let limit = (MAX_LINE_BYTES + 1) as u64;
+        if self.spin_for_line(op)? {
+            return Ok(());
+        }
+        let limit = (MAX_LINE_BYTES.saturating_sub(self.line.len()) + 1) as u64;
         let n = (&mut self.reader)
             .take(limit)
             .read_until(b'\n', &mut self.line)
@@ -335,6 +346,51 @@ impl Session {
             });
         }
         Ok(())
+    }
+
+    /// Polls the socket without sleeping for up to [`SPIN`] after a request:
+    /// the host answers a step in a few tens of µs, and parking the thread
+    /// in epoll and being woken costs about as much again on each side (and
+    /// more when the core has gone idle). Returns `true` with a whole line
+    /// in `self.line`; otherwise what arrived so far stays in `self.line`
+    /// for the blocking read to complete. Only used while the buffered
+    /// reader holds nothing, so no byte is read out of order.
+    fn spin_for_line(&mut self, op: &'static str) -> Result<bool, LinkError> {
+        if !self.reader.buffer().is_empty() {
+            return Ok(false);
+        }
+        let start = std::time::Instant::now();
+        let mut chunk = [0u8; 4096];
+        while start.elapsed() < SPIN {
+            match self.reader.get_ref().try_read(&mut chunk) {
+                Ok(0) => {
+                    return Err(LinkError::Disconnected {
+                        op,
+                        stderr: self.host.stderr_tail(),
+                    })
+                }
+                Ok(n) => {
+                    self.line.extend_from_slice(&chunk[..n]);
+                    if let Some(end) = self.line.iter().position(|&b| b == b'\n') {
+                        if end + 1 != self.line.len() {
+                            // Lockstep: one reply line per request, nothing after it.
+                            return Err(LinkError::Garbage {
+                                op,
+                                problem: "bytes after the end of the reply line".into(),
+                                line: shown_line(&self.line),
+                            });
+                        }
+                        return Ok(true);
+                    }
+                    if self.line.len() > MAX_LINE_BYTES {
+                        return Ok(false);
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::hint::spin_loop(),
+                Err(source) => return Err(LinkError::Io { op, source }),
+            }
+        }
+        Ok(false)
     }
 
     fn error_reply(&self, op: &'static str) -> LinkError {
