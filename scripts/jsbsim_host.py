@@ -443,25 +443,25 @@ def strict_json(line):
     return json.loads(line, parse_constant=no_constant)
 
 
-# How long the host polls its socket for the next request before sleeping in
-# select(): a lockstep client sends the next step a few tens of microseconds
-# after the reply, and a process (or a virtual CPU) that has gone to sleep
-# takes about as long again to be woken, on each side of every frame.
-# Measured with `heli bench link` on a 2-vCPU machine: ~17,400 frames/s with
-# 200 us, ~13,500 when the host sleeps at once.
-SPIN_S = 200e-6
+# --spin-us: how long the host polls its socket for the next request before
+# sleeping in select(). A lockstep client sends the next step a few tens of
+# microseconds after the reply, and a process (or a virtual CPU) that has
+# gone to sleep takes about as long again to be woken, on each side of every
+# frame. The client asks for it when the host and the client each have a
+# core (HostConfig::spin on the Rust side); by default the host sleeps at once.
 
 
 class SpinReader:
-    """Lines from a non-blocking socket: poll for SPIN_S, then block in select()."""
+    """Lines from a non-blocking socket: poll for spin_s, then block in select()."""
 
-    def __init__(self, conn, idle_timeout_s):
+    def __init__(self, conn, idle_timeout_s, spin_s):
         self.conn = conn
         self.idle_timeout_s = idle_timeout_s
+        self.spin_s = spin_s
         self.buf = bytearray()
 
     def _recv(self):
-        deadline = time.perf_counter() + SPIN_S
+        deadline = time.perf_counter() + self.spin_s
         while True:
             try:
                 return self.conn.recv(1 << 16)
@@ -507,10 +507,10 @@ def send_all(conn, data):
             select.select([], [conn], [])
 
 
-def serve(conn, session, idle_timeout_s):
+def serve(conn, session, idle_timeout_s, spin_s):
     """Request/reply loop on one connection; returns the process exit code."""
     conn.setblocking(False)
-    rfile = SpinReader(conn, idle_timeout_s)
+    rfile = SpinReader(conn, idle_timeout_s, spin_s)
 
     def send(data):
         send_all(conn, data)
@@ -595,6 +595,8 @@ def main(argv=None):
     ap.add_argument("--aircraft", required=True)
     ap.add_argument("--dt", type=positive_float, required=True, help="frame length, s")
     ap.add_argument("--idle-timeout", type=positive_float, default=60.0, help="s without a request before exiting")
+    ap.add_argument("--spin-us", type=float, default=0.0,
+                    help="us to poll the socket for the next request before sleeping (0: sleep at once)")
     ap.add_argument("--fault", type=parse_fault, help="MODE@FRAME (tests only)")
     args = ap.parse_args(argv)
 
@@ -635,7 +637,7 @@ def main(argv=None):
     if args.tcp is not None:
         conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     with conn:
-        return serve(conn, session, args.idle_timeout)
+        return serve(conn, session, args.idle_timeout, args.spin_us * 1e-6)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,11 @@ use tokio::process::{Child, ChildStdout, Command};
 use tokio::task::JoinHandle;
 
 /// The host script, relative to the project root.
+/// The host's poll before it sleeps, when [`HostConfig::spin`] is on.
+/// Measured with `heli bench link` on a 2-vCPU machine: ~17,400 frames/s
+/// with 200 µs, ~13,500 when the host sleeps at once.
+pub const HOST_SPIN_US: u32 = 200;
+
 pub const HOST_SCRIPT: &str = "scripts/jsbsim_host.py";
 /// The aircraft directory, relative to the project root.
 pub const AIRCRAFT_DIR: &str = "aircraft";
@@ -102,6 +107,12 @@ pub struct HostConfig {
     pub startup_timeout: Duration,
     /// How many of the host's last stderr lines to keep for errors.
     pub stderr_lines: usize,
+    /// Poll the socket briefly before sleeping, on both sides (client:
+    /// the session's `SPIN`; host: `--spin-us`). Right when the host and its
+    /// client each have a core; wrong when several lockstep runs share the
+    /// cores (the spinners then steal each other's time), so batches turn
+    /// it off.
+    pub spin: bool,
 }
 
 impl HostConfig {
@@ -120,6 +131,7 @@ impl HostConfig {
             fault: None,
             startup_timeout: Duration::from_secs(30),
             stderr_lines: 40,
+            spin: true,
         })
     }
 }
@@ -196,6 +208,9 @@ impl Host {
             .arg(format!("{:?}", config.dt_s));
         if let Some(idle) = config.idle_timeout_s {
             cmd.arg("--idle-timeout").arg(format!("{idle:?}"));
+        }
+        if config.spin {
+            cmd.arg("--spin-us").arg(HOST_SPIN_US.to_string());
         }
         if let Some(fault) = config.fault {
             cmd.arg("--fault").arg(fault.to_string());

@@ -80,6 +80,8 @@ pub struct Session {
     state: State,
     /// Why the session is unusable, once it is.
     broken: Option<String>,
+    /// How long to poll for a reply before sleeping (see [`HostConfig::spin`]).
+    spin: Duration,
 }
 
 impl Session {
@@ -113,6 +115,7 @@ impl Session {
             line: Vec::with_capacity(4096),
             state: State::with_fields(0),
             broken: None,
+            spin: if config.spin { SPIN } else { Duration::ZERO },
         };
         let hello: HelloReply = session
             .call(
@@ -348,7 +351,8 @@ impl Session {
         Ok(())
     }
 
-    /// Polls the socket without sleeping for up to [`SPIN`] after a request:
+    /// Polls the socket without sleeping for up to `self.spin` ([`SPIN`], or
+    /// zero when the config turns spinning off) after a request:
     /// the host answers a step in a few tens of µs, and parking the thread
     /// in epoll and being woken costs about as much again on each side (and
     /// more when the core has gone idle). Returns `true` with a whole line
@@ -356,12 +360,12 @@ impl Session {
     /// for the blocking read to complete. Only used while the buffered
     /// reader holds nothing, so no byte is read out of order.
     fn spin_for_line(&mut self, op: &'static str) -> Result<bool, LinkError> {
-        if !self.reader.buffer().is_empty() {
+        if self.spin.is_zero() || !self.reader.buffer().is_empty() {
             return Ok(false);
         }
         let start = std::time::Instant::now();
         let mut chunk = [0u8; 4096];
-        while start.elapsed() < SPIN {
+        while start.elapsed() < self.spin {
             match self.reader.get_ref().try_read(&mut chunk) {
                 Ok(0) => {
                     return Err(LinkError::Disconnected {

@@ -29,6 +29,11 @@ pub fn fly_all(
     });
     let next = AtomicUsize::new(0);
     let workers = jobs.clamp(1, scenarios.len().max(1));
+    // Concurrent lockstep runs must not spin on the shared cores.
+    let options = &FlightOptions {
+        spin: options.spin && workers == 1,
+        ..options.clone()
+    };
     let mut flown: Vec<(usize, Flown)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..workers)
             .map(|_| {

@@ -99,6 +99,9 @@ pub struct FlightOptions {
     pub timeouts: Timeouts,
     /// Test-only fault injection in the host (see [`crate::run`]).
     pub fault: Option<Fault>,
+    /// Poll the link instead of sleeping between frames (see
+    /// [`HostConfig::spin`]); `fly_all` turns it off for concurrent runs.
+    pub spin: bool,
 }
 
 impl Default for FlightOptions {
@@ -107,6 +110,7 @@ impl Default for FlightOptions {
             log_dir: Some(PathBuf::from("logs")),
             timeouts: Timeouts::default(),
             fault: None,
+            spin: true,
         }
     }
 }
@@ -365,6 +369,7 @@ fn start_plant(s: &Scenario, options: &FlightOptions) -> Result<FlownPlant, Flig
             config.aircraft = aircraft.clone();
             config.dt_s = s.dt_s();
             config.fault = options.fault;
+            config.spin = options.spin;
             let plant = JsbsimPlant::start(&config, options.timeouts, s.trim_speed.mps())?;
             Ok(FlownPlant::Jsbsim(plant))
         }
