@@ -4,6 +4,7 @@ use super::Failure;
 use crate::control::Wedge;
 use crate::design::paper;
 use crate::model::LinearModel;
+use crate::units::{parse_speed_list, Speed, SpeedUnit};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
@@ -36,6 +37,28 @@ impl WedgeArgs {
             zeta: self.zeta,
             rho: self.rho,
         })
+    }
+}
+
+/// A list of operating points: `--speeds 4,10,16 --unit mph`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SpeedListArgs {
+    /// Comma-separated speeds, in `--unit`.
+    #[arg(long, default_value = "4,10,16")]
+    pub speeds: String,
+    /// The unit of `--speeds`: m/s, mph, kt, km/h, ft/s.
+    #[arg(long, default_value = "mph")]
+    pub unit: SpeedUnit,
+}
+
+impl SpeedListArgs {
+    /// The speeds, each checked finite and not negative.
+    pub fn speeds(&self) -> Result<Vec<Speed>, Failure> {
+        let speeds = parse_speed_list(&self.speeds, self.unit).map_err(Failure::input)?;
+        if let Some(bad) = speeds.iter().find(|s| s.value < 0.0) {
+            return Err(Failure::input(anyhow::anyhow!("speed {bad} is negative")));
+        }
+        Ok(speeds)
     }
 }
 

@@ -11,7 +11,7 @@ use crate::design::DeDesign;
 use crate::model::LinearModel;
 use crate::pyenv::project_root;
 use crate::run::schedule::{design_schedule, ScheduleDesignError};
-use crate::units::{parse_speed_list, SpeedUnit};
+use super::args::SpeedListArgs;
 use anyhow::{anyhow, Context};
 use serde_json::json;
 use std::ffi::OsString;
@@ -23,12 +23,9 @@ pub const DEFAULT_OUT: &str = "aircraft/xcell60/schedule.json";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Comma-separated design speeds, in `--unit`.
-    #[arg(long, default_value = "4,10,16")]
-    speeds: String,
-    /// The unit of `--speeds`: m/s, mph, kt, km/h, ft/s.
-    #[arg(long, default_value = "mph")]
-    unit: SpeedUnit,
+    /// The design speeds.
+    #[command(flatten)]
+    speeds: SpeedListArgs,
     /// The schedule file to write [default: <project>/aircraft/xcell60/schedule.json].
     #[arg(long)]
     out: Option<PathBuf>,
@@ -72,7 +69,7 @@ fn relative_to(path: &Path, base: &Path) -> Result<PathBuf, Failure> {
 }
 
 pub fn run(args: Args) -> CliResult {
-    let mut speeds = parse_speed_list(&args.speeds, args.unit).map_err(Failure::input)?;
+    let mut speeds = args.speeds.speeds()?;
     speeds.sort_by(|a, b| a.mps().total_cmp(&b.mps()));
     let root = project_root();
     let models_dir = args
@@ -95,8 +92,8 @@ pub fn run(args: Args) -> CliResult {
             return Err(Failure::input(anyhow!(
                 "no JSBSim linearization at {speed}: {} does not exist; run `heli trim --speeds {} --unit {}` first",
                 path.display(),
-                args.speeds,
-                args.unit
+                args.speeds.speeds,
+                args.speeds.unit
             )));
         }
         let model = LinearModel::load(&path).map_err(Failure::input)?;

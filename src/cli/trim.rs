@@ -8,7 +8,8 @@ use crate::control;
 use crate::link::protocol::COMMAND_FIELDS;
 use crate::link::{trim_and_linearize, BlockingSession, HostConfig, OperatingPointError, Timeouts};
 use crate::model::LinearModel;
-use crate::units::{parse_speed_list, Speed, SpeedUnit};
+use crate::units::{Speed, SpeedUnit};
+use super::args::SpeedListArgs;
 use anyhow::Context;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -21,12 +22,9 @@ pub const DEFAULT_OUT_DIR: &str = "aircraft/xcell60/linear";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Comma-separated trim speeds, in `--unit`.
-    #[arg(long, default_value = "4,10,16")]
-    speeds: String,
-    /// The unit of `--speeds`: m/s, mph, kt, km/h, ft/s.
-    #[arg(long, default_value = "mph")]
-    unit: SpeedUnit,
+    /// The trim speeds.
+    #[command(flatten)]
+    speeds: SpeedListArgs,
     /// Output directory for the model files [default: <project>/aircraft/xcell60/linear].
     #[arg(long)]
     out_dir: Option<PathBuf>,
@@ -69,10 +67,7 @@ struct Summary {
 }
 
 pub fn run(args: Args) -> CliResult {
-    let speeds = parse_speed_list(&args.speeds, args.unit).map_err(Failure::input)?;
-    if let Some(bad) = speeds.iter().find(|s| s.value < 0.0) {
-        return Err(Failure::input(anyhow::anyhow!("speed {bad} is negative")));
-    }
+    let speeds = args.speeds.speeds()?;
     if !(args.dt.is_finite() && args.dt > 0.0) {
         return Err(Failure::input(anyhow::anyhow!(
             "--dt {} must be a positive number of seconds",
