@@ -260,7 +260,10 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
     out.push_str("\n## Runs\n\nSettling time: the last time the error leaves its band (see `src/sim/metrics.rs`); \"never\" means it was still outside at the end.\n\n");
     runs_table(&mut out, &study.runs);
     out.push_str("\n## Linear prediction against the plant\n\nEach run logs the design model stepped alongside from the same offset with the same commands. \
-                  NRMSE = RMS(prediction − plant) / (max − min of the plant's error state), per state.\n\n");
+                  NRMSE = RMS(prediction − plant) / (max − min of the plant's error state), per state. \
+                  The prediction runs open loop on the plant's commands, so any model error accumulates: on JSBSim the five-state model \
+                  leaves out the collective → yaw → u coupling and the inflow lag (see `aircraft/xcell60/README.md`), and its lightly damped \
+                  slow mode carries the difference away over the run; on the paper's plant the prediction is the plant itself (0 %).\n\n");
     prediction_table(&mut out, &study.runs);
     out.push_str("\n## Figures\n\nJSBSim (or the paper's linear plant) solid, the linear prediction dashed; error states x − x_trim.\n\n");
     out.push_str(&fig_lines);
