@@ -102,14 +102,29 @@ pub fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(Failure::Input(e)) => {
-            eprintln!("heli: error: {e:#}");
+            eprintln!("heli: error: {}", error_text(&e));
             ExitCode::from(2)
         }
         Err(Failure::Runtime(e)) => {
-            eprintln!("heli: error: {e:#}");
+            eprintln!("heli: error: {}", error_text(&e));
             ExitCode::from(3)
         }
     }
+}
+
+/// An error and its causes on one line. The library's error messages already
+/// quote their cause (`"... {path}: {source}"`), so a cause whose text is
+/// already there is not repeated.
+fn error_text(e: &anyhow::Error) -> String {
+    let mut out = e.to_string();
+    for cause in e.chain().skip(1) {
+        let text = cause.to_string();
+        if !out.contains(&text) {
+            out.push_str(": ");
+            out.push_str(&text);
+        }
+    }
+    out
 }
 
 /// Dies quietly on a closed pipe (`heli design | head`) like other Unix

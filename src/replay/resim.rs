@@ -21,7 +21,8 @@
 use super::error::ReplayError;
 use crate::log::{RunData, Series};
 use crate::model::LinearModel;
-use crate::sim::fields::FieldMap;
+use crate::model::Signal;
+use crate::sim::fields::{field_name, parse_field, FieldMap};
 use crate::sim::linear::{LinearError, LinearPlant};
 use nalgebra::DVector;
 
@@ -39,11 +40,13 @@ pub fn resimulate(
         model: model.name.clone(),
         source,
     };
-    let states = FieldMap::new("state", &model.states, &setup.model_states).map_err(mismatch)?;
+    let design = logged_design_model(run);
+    let state_fields = as_fields(&setup.model_states, design.as_ref().map(|m| &m.states[..]));
+    let input_fields = as_fields(&setup.model_inputs, design.as_ref().map(|m| &m.inputs[..]));
+    let states = FieldMap::new("state", &model.states, &state_fields).map_err(mismatch)?;
     let commands =
         FieldMap::new("input", &model.inputs, &setup.command_fields).map_err(mismatch)?;
-    let trim_inputs =
-        FieldMap::new("input", &model.inputs, &setup.model_inputs).map_err(mismatch)?;
+    let trim_inputs = FieldMap::new("input", &model.inputs, &input_fields).map_err(mismatch)?;
     let trim_u = setup
         .model_inputs
         .iter()
@@ -119,4 +122,36 @@ pub fn resimulate(
         push(&mut out, k + 1, x);
     }
     Ok(out)
+}
+
+/// The design model recorded in the log (`heli.models`) whose states are the
+/// log's model states, if there is one.
+fn logged_design_model(run: &RunData) -> Option<LinearModel> {
+    run.models
+        .values()
+        .filter_map(|text| LinearModel::from_json_str(text).ok())
+        .find(|m| {
+            m.states.iter().map(|s| &s.name).eq(run.setup.model_states.iter())
+                && m.inputs.iter().map(|s| &s.name).eq(run.setup.model_inputs.iter())
+        })
+}
+
+/// The log's model signals as `<name>_<unit>` field names, which is how
+/// [`FieldMap`] matches names and converts units: as logged when a name
+/// carries its unit already, else with the unit the logged design model
+/// gives it (a name with neither stays as it is and fails to match, with
+/// the mismatch error naming it).
+fn as_fields(names: &[String], design: Option<&[Signal]>) -> Vec<String> {
+    names
+        .iter()
+        .map(|name| {
+            if parse_field(name).is_some() {
+                return name.clone();
+            }
+            design
+                .and_then(|signals| signals.iter().find(|s| &s.name == name))
+                .and_then(|s| s.unit.parse().ok())
+                .map_or_else(|| name.clone(), |unit| field_name(name, unit))
+        })
+        .collect()
 }
