@@ -54,18 +54,21 @@ fn time_de(model: &LinearModel, threads: usize, repeat: usize) -> Result<(f64, f
     Ok((min, median, rc, evaluations))
 }
 
-/// Mean time of one r_c evaluation of the paper's DEFC closed loop (5×5, E = H = I).
+/// Mean time of one r_c evaluation of the paper's DEFC closed loop (5×5,
+/// E = H = I), with one workspace reused across evaluations as the DE does.
 fn time_rc(model: &LinearModel) -> Result<(f64, f64), Failure> {
     let acl = &model.a - &model.b * paper::table_iii(&paper::DEFC_K);
     let n = acl.nrows();
     let eye = nalgebra::DMatrix::identity(n, n);
+    let mut workspace = control::HinfWorkspace::new();
     let mut rc = 0.0;
     let mut best = f64::INFINITY;
     for _ in 0..5 {
         let reps = 20_000;
         let start = Instant::now();
         for _ in 0..reps {
-            rc = control::stability_radius(std::hint::black_box(&acl), &eye, &eye)
+            rc = workspace
+                .stability_radius(std::hint::black_box(&acl), &eye, &eye)
                 .map_err(Failure::runtime)?;
         }
         best = best.min(start.elapsed().as_secs_f64() / reps as f64);
