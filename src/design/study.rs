@@ -17,6 +17,8 @@ pub enum DesignError {
     Control(#[from] ControlError),
     #[error(transparent)]
     Optim(#[from] OptimError),
+    #[error(transparent)]
+    Gains(#[from] super::gains::GainsError),
     #[error("gain is {rows}×{cols} but model {model:?} needs {m}×{n} (inputs × states)")]
     GainShape {
         rows: usize,

@@ -19,11 +19,6 @@ use tokio::process::{Child, ChildStdout, Command};
 use tokio::task::JoinHandle;
 
 /// The host script, relative to the project root.
-/// The host's poll before it sleeps, when [`HostConfig::spin`] is on.
-/// Measured with `heli bench link` on a 2-vCPU machine: ~17,400 frames/s
-/// with 200 µs, ~13,500 when the host sleeps at once.
-pub const HOST_SPIN_US: u32 = 200;
-
 pub const HOST_SCRIPT: &str = "scripts/jsbsim_host.py";
 /// The aircraft directory, relative to the project root.
 pub const AIRCRAFT_DIR: &str = "aircraft";
@@ -135,6 +130,11 @@ impl HostConfig {
         })
     }
 }
+
+/// The host's poll before it sleeps, when [`HostConfig::spin`] is on.
+/// Measured with `heli bench link` on a 2-vCPU machine: ~17,400 frames/s
+/// with 200 µs, ~13,500 when the host sleeps at once.
+pub const HOST_SPIN_US: u32 = 200;
 
 /// A private directory (mode 0700) for the socket, removed on drop.
 #[derive(Debug)]

@@ -247,6 +247,18 @@ impl StopReason {
             | StopReason::Error => Level::Error,
         }
     }
+
+    /// The name the log writes (`data.reason`), e.g. `host_exited`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StopReason::Completed => "completed",
+            StopReason::HostExited => "host_exited",
+            StopReason::Timeout => "timeout",
+            StopReason::Diverged => "diverged",
+            StopReason::Interrupted => "interrupted",
+            StopReason::Error => "error",
+        }
+    }
 }
 
 /// One `/events` message.
@@ -536,4 +548,17 @@ pub(crate) fn channel_specs(setup: &RunSetup) -> Vec<ChannelSpec> {
         ev,
     );
     vec![plant, actuators, controller, prediction, events]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stop_reason_names_are_the_serialized_ones() {
+        use StopReason::*;
+        for r in [Completed, HostExited, Timeout, Diverged, Interrupted, Error] {
+            assert_eq!(serde_json::to_value(r).unwrap(), r.as_str());
+        }
+    }
 }

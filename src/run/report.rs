@@ -60,7 +60,7 @@ pub fn worst(codes: impl IntoIterator<Item = u8>) -> u8 {
 }
 
 fn stop_name(s: LogStop) -> Value {
-    serde_json::to_value(s).unwrap_or(Value::Null)
+    Value::from(s.as_str())
 }
 
 /// Non-finite numbers as null (JSON has no NaN).

@@ -187,13 +187,7 @@ fn with_input_structure(
     structured.e = model.b.clone();
     structured.h = DMatrix::identity(model.n(), model.n());
     structured.e_given = true;
-    let k = design::gains::gain_from_rows(&report.k).map_err(|_| DesignError::GainShape {
-        rows: report.k.len(),
-        cols: report.k.first().map_or(0, Vec::len),
-        m: model.m(),
-        n: model.n(),
-        model: model.name.clone(),
-    })?;
+    let k = design::gains::gain_from_rows(&report.k)?;
     let rc_input = design::analyze(&structured, &report.name, &k, wedge)?.rc;
     Ok(Robustness { report, rc_input })
 }
@@ -288,13 +282,7 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
         .map(|m| (&m.a - &nominal.a).amax().max((&m.b - &nominal.b).amax()));
     let mut off_design = Vec::new();
     for r in &jsbsim_designs {
-        let k = design::gains::gain_from_rows(&r.report.k).map_err(|_| DesignError::GainShape {
-            rows: r.report.k.len(),
-            cols: 5,
-            m: nominal.m(),
-            n: nominal.n(),
-            model: nominal.name.clone(),
-        })?;
+        let k = design::gains::gain_from_rows(&r.report.k).map_err(DesignError::from)?;
         for (speed, _, model) in &models {
             let a = design::analyze(model, &r.report.name, &k, Wedge::PAPER)?;
             off_design.push(OffDesignCheck {

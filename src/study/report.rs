@@ -92,7 +92,7 @@ fn runs_table(out: &mut String, runs: &[FlownRun]) {
                     r.run.name,
                     r.run.speed,
                     r.run.controller,
-                    serde_json::to_value(f.stop).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default(),
+                    f.stop.as_str(),
                     f.frames_per_s()
                 );
             }

@@ -3,6 +3,7 @@
 //! and limits each controller needs on the JSBSim plant (the files say why),
 //! and every run of the study can be re-flown alone with `heli run`.
 
+use crate::link::operating_point::file_tag;
 use crate::sim::scenario::{ControllerSpec, DesignMethod, PaperGains, PlantSpec, Scenario};
 use crate::units::Speed;
 use std::path::{Path, PathBuf};
@@ -29,8 +30,7 @@ pub fn study_files(speeds: &[Speed]) -> Vec<String> {
     let mut files = Vec::new();
     for method in ["de", "lqr1", "lqr2"] {
         for speed in speeds {
-            let tag = crate::link::operating_point::model_stem(*speed);
-            files.push(format!("{}.toml", tag.replacen("jsbsim-", &format!("jsbsim-{method}-"), 1)));
+            files.push(format!("jsbsim-{method}-{}{}.toml", speed.value, file_tag(speed.unit)));
         }
     }
     for gains in ["defc", "lqr1", "lqr2"] {
