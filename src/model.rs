@@ -295,7 +295,10 @@ fn check_vector(field: &str, v: &[f64], len: usize) -> Result<(), ModelError> {
         ));
     }
     if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        return Err(field_err(format!("{field}[{i}]"), format!("{x} is not finite")));
+        return Err(field_err(
+            format!("{field}[{i}]"),
+            format!("{x} is not finite"),
+        ));
     }
     Ok(())
 }
@@ -395,9 +398,15 @@ mod tests {
 
     #[test]
     fn rejects_unknown_units_and_formats() {
-        let bad_unit = with("states", r#"[{"name": "x1", "unit": "furlong/s"}, {"name": "x2", "unit": "rad"}]"#);
+        let bad_unit = with(
+            "states",
+            r#"[{"name": "x1", "unit": "furlong/s"}, {"name": "x2", "unit": "rad"}]"#,
+        );
         let msg = err_of(&bad_unit);
-        assert!(msg.contains("states[0].unit") && msg.contains("furlong/s"), "{msg}");
+        assert!(
+            msg.contains("states[0].unit") && msg.contains("furlong/s"),
+            "{msg}"
+        );
         let bad_speed = with("operating_point", r#"{"speed": 10, "unit": "mps"}"#);
         assert!(LinearModel::from_json_str(&bad_speed).is_err());
         assert!(err_of(&with("format", r#""heli-linear-model/2""#)).contains("not supported"));

@@ -36,7 +36,9 @@ pub enum PyEnvError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("cannot start `{program}` ({source}); install python3 (3.9 or newer) or set HELI_PYTHON")]
+    #[error(
+        "cannot start `{program}` ({source}); install python3 (3.9 or newer) or set HELI_PYTHON"
+    )]
     NoPython {
         program: String,
         source: std::io::Error,
@@ -130,12 +132,22 @@ pub fn ensure_at(root: &Path) -> Result<PyEnv, PyEnvError> {
     eprintln!("heli: installing the pinned packages (jsbsim, numpy, scipy, mcap, ...)");
     run(
         Command::new(env.python())
-            .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "-r"])
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+                "-r",
+            ])
             .arg(&req_path),
         &base,
     )?;
     let stamp = venv.join(STAMP);
-    fs::write(&stamp, &wanted).map_err(|source| PyEnvError::Io { path: stamp, source })?;
+    fs::write(&stamp, &wanted).map_err(|source| PyEnvError::Io {
+        path: stamp,
+        source,
+    })?;
     eprintln!("heli: Python environment ready");
     drop(lock);
     Ok(env)

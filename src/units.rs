@@ -175,8 +175,9 @@ pub enum PhysUnit {
 
 impl PhysUnit {
     /// Every accepted spelling, for error messages and docs.
-    pub const KNOWN: &'static [&'static str] =
-        &["m/s", "ft/s", "rad/s", "deg/s", "rad", "deg", "m", "ft", "1"];
+    pub const KNOWN: &'static [&'static str] = &[
+        "m/s", "ft/s", "rad/s", "deg/s", "rad", "deg", "m", "ft", "1",
+    ];
 
     pub fn symbol(self) -> &'static str {
         match self {

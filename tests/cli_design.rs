@@ -10,19 +10,49 @@ fn heli(args: &[&str]) -> std::process::Output {
         .expect("heli runs")
 }
 
-const PAPER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/aircraft/xcell60/linear/paper-10mph.json");
+const PAPER: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/aircraft/xcell60/linear/paper-10mph.json"
+);
 
 #[test]
 fn design_json_has_the_documented_shape() {
     let dir = tempfile::tempdir().unwrap();
     let out_path = dir.path().join("de.json");
-    let out = heli(&["design", "--json", "--gens", "30", "--seed", "2", "--out", out_path.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("exactly one JSON object");
-    let names: Vec<&str> = v["controllers"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
+    let out = heli(&[
+        "design",
+        "--json",
+        "--gens",
+        "30",
+        "--seed",
+        "2",
+        "--out",
+        out_path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("exactly one JSON object");
+    let names: Vec<&str> = v["controllers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
     assert_eq!(names, ["LQR1", "LQR2", "DEFC-paper", "DE"]);
     for c in v["controllers"].as_array().unwrap() {
-        for key in ["name", "k", "rc", "poles", "in_region", "min_damping", "max_real"] {
+        for key in [
+            "name",
+            "k",
+            "rc",
+            "poles",
+            "in_region",
+            "min_damping",
+            "max_real",
+        ] {
             assert!(c.get(key).is_some(), "missing {key} in {c}");
         }
         assert_eq!(c["k"].as_array().unwrap().len(), 2);
@@ -32,20 +62,43 @@ fn design_json_has_the_documented_shape() {
     assert_eq!(de["evaluations"], 100 + 100 * 30);
     assert_eq!(de["seed"], 2);
     assert!(de["seconds"].as_f64().unwrap() > 0.0);
-    let gains: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+    let gains: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
     assert_eq!(gains["k"], de["k"]);
     assert_eq!(gains["rc"], de["rc"]);
     // The file written by design is read back by analyze with the same result.
-    let out = heli(&["analyze", "--model", PAPER, "--gains", out_path.to_str().unwrap(), "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = heli(&[
+        "analyze",
+        "--model",
+        PAPER,
+        "--gains",
+        out_path.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let a: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(a["controllers"][0]["rc"], de["rc"]);
 }
 
 #[test]
 fn analyze_reports_the_printed_defc_gain() {
-    let out = heli(&["analyze", "--model", PAPER, "--k", "-7.25 -0.04 5.24 -6.22 -0.40; -5.45 0.59 3.76 8.16 5.45", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = heli(&[
+        "analyze",
+        "--model",
+        PAPER,
+        "--k",
+        "-7.25 -0.04 5.24 -6.22 -0.40; -5.45 0.59 3.76 8.16 5.45",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let rc = v["controllers"][0]["rc"].as_f64().unwrap();
     // NOTES.md: the printed DEFC gain gives r_c = 1.0005 with E = H = I.
@@ -61,19 +114,34 @@ fn bad_input_exits_2_with_one_clear_message() {
         "states":[{"name":"a","unit":"m/s"}],"inputs":[{"name":"b","unit":"rad"}],"a":[[1,2]],"b":[[1]]}"#).unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["design", "--np", "x"], "invalid value"),
-        (vec!["design", "--model", "/nonexistent/model.json"], "/nonexistent/model.json"),
-        (vec!["design", "--model", bad_model.to_str().unwrap()], "`a`"),
+        (
+            vec!["design", "--model", "/nonexistent/model.json"],
+            "/nonexistent/model.json",
+        ),
+        (
+            vec!["design", "--model", bad_model.to_str().unwrap()],
+            "`a`",
+        ),
         (vec!["design", "--np", "2"], "population size 2"),
         (vec!["design", "--zeta", "1.5"], "--zeta"),
-        (vec!["analyze", "--model", PAPER, "--k", "1 2 3; 4 5 6"], "2×5"),
-        (vec!["analyze", "--model", PAPER, "--k", "1 2; x"], "not a number"),
+        (
+            vec!["analyze", "--model", PAPER, "--k", "1 2 3; 4 5 6"],
+            "2×5",
+        ),
+        (
+            vec!["analyze", "--model", PAPER, "--k", "1 2; x"],
+            "not a number",
+        ),
         (vec!["analyze", "--model", PAPER], "--gains"),
     ];
     for (args, needle) in cases {
         let out = heli(&args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
-        assert!(stderr.contains(needle), "{args:?}: {stderr:?} lacks {needle:?}");
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: {stderr:?} lacks {needle:?}"
+        );
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     }
 }

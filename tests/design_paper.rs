@@ -38,7 +38,10 @@ fn wedge() -> Wedge {
 #[test]
 fn lqr_gains_match_table_iii() {
     let model = paper_model();
-    for (which, printed) in [(PaperLqr::Lqr1, paper::LQR1_K), (PaperLqr::Lqr2, paper::LQR2_K)] {
+    for (which, printed) in [
+        (PaperLqr::Lqr1, paper::LQR1_K),
+        (PaperLqr::Lqr2, paper::LQR2_K),
+    ] {
         let k = paper_lqr(&model, which).unwrap();
         for i in 0..2 {
             for j in 0..5 {
@@ -66,13 +69,22 @@ fn stability_radii_match_notes() {
     ];
     for (name, k, rc, inside) in printed {
         let r = analyze(&model, name, &paper::table_iii(&k), wedge()).unwrap();
-        assert!((r.rc - rc).abs() <= PRINTED_RC_TOL, "{name}: r_c {} vs {rc}", r.rc);
+        assert!(
+            (r.rc - rc).abs() <= PRINTED_RC_TOL,
+            "{name}: r_c {} vs {rc}",
+            r.rc
+        );
         assert_eq!(r.in_region, inside, "{name} region");
     }
     for (which, rc) in [(PaperLqr::Lqr1, 0.7201), (PaperLqr::Lqr2, 0.3074)] {
         let k = paper_lqr(&model, which).unwrap();
         let r = analyze(&model, which.name(), &k, wedge()).unwrap();
-        assert!((r.rc - rc).abs() <= PRINTED_RC_TOL, "{}: r_c {} vs {rc}", which.name(), r.rc);
+        assert!(
+            (r.rc - rc).abs() <= PRINTED_RC_TOL,
+            "{}: r_c {} vs {rc}",
+            which.name(),
+            r.rc
+        );
     }
 }
 
@@ -87,7 +99,10 @@ fn de_with_the_papers_settings_reaches_the_best_known_radius() {
         };
         let out = de_design(&model, &settings, &mut ()).unwrap();
         assert_eq!(out.report.evaluations, Some(20_100), "Np + Np x 200");
-        assert!(out.report.in_region, "seed {seed}: DE gain outside the wedge");
+        assert!(
+            out.report.in_region,
+            "seed {seed}: DE gain outside the wedge"
+        );
         assert!(
             out.report.rc <= PROVEN_RC_BOUND,
             "seed {seed}: r_c {} above the proven bound",
@@ -98,7 +113,10 @@ fn de_with_the_papers_settings_reaches_the_best_known_radius() {
     }
     rcs.sort_by(f64::total_cmp);
     let median = 0.5 * (rcs[4] + rcs[5]);
-    assert!(median >= MEDIAN_RC_FLOOR, "median r_c {median} over seeds 1-10: {rcs:?}");
+    assert!(
+        median >= MEDIAN_RC_FLOOR,
+        "median r_c {median} over seeds 1-10: {rcs:?}"
+    );
 }
 
 #[test]

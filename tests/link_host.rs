@@ -113,6 +113,41 @@ fn steps_advance_time_by_dt_and_trim_holds_the_state() {
     );
 }
 
+/// How closely two runs from the same reset agree: JSBSim's reset is not
+/// bit-exact (measured differences up to 2e-12 in states of order 1e-3),
+/// so this slack, far below what a wrong frame or command would change.
+const RESET_REPEAT_TOL: f64 = 1e-9;
+
+#[test]
+fn a_split_step_is_the_whole_step_and_keeps_the_lockstep_order() {
+    let mut s = connect(None, Timeouts::default());
+    let trim = trim_10_mph(&mut s);
+    let out_of_turn = |e: LinkError| matches!(e, LinkError::OutOfTurn { .. });
+    s.reset(&[("u_mps", 1.0)], None).unwrap();
+    let whole: Vec<_> = (0..5)
+        .map(|k| s.step(k, &trim.commands).unwrap().clone())
+        .collect();
+    s.reset(&[("u_mps", 1.0)], None).unwrap();
+    assert!(out_of_turn(s.receive_step().unwrap_err()), "nothing sent");
+    for (k, expected) in (0..5).zip(&whole) {
+        s.send_step(k, &trim.commands).unwrap();
+        // While the host steps, every other request waits its turn...
+        assert!(out_of_turn(s.send_step(k + 1, &trim.commands).unwrap_err()));
+        assert!(out_of_turn(s.reset(&[], None).unwrap_err()));
+        assert!(out_of_turn(s.wind(1.0, 0.0).unwrap_err()));
+        // ...and refusing them leaves the link usable.
+        let got = s.receive_step().unwrap();
+        assert_eq!((got.k, got.t_s), (expected.k, expected.t_s));
+        for (a, b) in got.x.iter().zip(&expected.x) {
+            assert!(
+                (a - b).abs() <= RESET_REPEAT_TOL * b.abs().max(1.0),
+                "{a} vs {b}"
+            );
+        }
+    }
+    assert_eq!(s.reset(&[], None).unwrap().k, 0);
+}
+
 #[test]
 fn trim_at_10_mph_converges_and_linearize_has_the_announced_shape() {
     let mut s = connect(None, Timeouts::default());

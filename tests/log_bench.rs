@@ -11,7 +11,7 @@
 
 mod log_support;
 
-use heli::log::{LogCompression, LogOptions, RunLogWriter, StopReason};
+use heli::log::{LogCompression, LogOptions, LogThread, RunLogWriter, StopReason};
 use log_support::{header, Frame};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -103,15 +103,20 @@ fn log_cost_per_frame() {
 
     const FLAT: u64 = 100_000;
     let variants = [
-        (LogCompression::Zstd, 256 * 1024),
-        (LogCompression::Zstd, 1024 * 1024),
-        (LogCompression::Lz4, 256 * 1024),
-        (LogCompression::None, 256 * 1024),
+        (LogCompression::Zstd, 256 * 1024, LogThread::Background),
+        (LogCompression::Zstd, 1024 * 1024, LogThread::Background),
+        (LogCompression::Lz4, 256 * 1024, LogThread::Background),
+        (LogCompression::None, 256 * 1024, LogThread::Background),
+        (LogCompression::Zstd, 16 * 1024, LogThread::Caller),
+        (LogCompression::Zstd, 256 * 1024, LogThread::Caller),
+        (LogCompression::None, 16 * 1024, LogThread::Caller),
+        (LogCompression::None, 256 * 1024, LogThread::Caller),
     ];
-    for (compression, chunk_size_bytes) in variants {
+    for (compression, chunk_size_bytes, thread) in variants {
         let options = LogOptions {
             compression,
             chunk_size_bytes,
+            thread,
         };
         let path = dir.path().join("flat.mcap");
         let start = Instant::now();
@@ -127,7 +132,7 @@ fn log_cost_per_frame() {
         let wall = start.elapsed();
         let cpu = process_cpu() - cpu0;
         println!(
-            "flat out {compression:?} {} KiB chunks: {:.2} µs CPU/frame (both threads), {:.2} µs/frame wall \
+            "flat out {thread:?} {compression:?} {} KiB chunks: {:.2} µs CPU/frame (both threads), {:.2} µs/frame wall \
              ({:.0} frames/s), {} chunks, {:.0} B/frame",
             chunk_size_bytes / 1024,
             cpu.as_secs_f64() * 1e6 / FLAT as f64,

@@ -5,20 +5,33 @@
 mod log_support;
 
 use heli::log::{
-    read_run_bytes, Level, LogCompression, LogOptions, RunData, RunLogWriter, StopReason,
+    read_run_bytes, Level, LogCompression, LogOptions, LogThread, RunData, RunLogWriter, StopReason,
 };
 use log_support::{event, header, Frame};
 use proptest::prelude::*;
 use std::path::Path;
 
-/// Writes the synthetic run with the given chunk size and returns the file.
-fn log_bytes(frames: u64, chunk_size_bytes: u64) -> Vec<u8> {
+/// The linear runs' options (zstd on a writer thread) with another chunk size.
+fn zstd_chunks(chunk_size_bytes: u64) -> LogOptions {
+    LogOptions {
+        chunk_size_bytes,
+        ..LogOptions::default()
+    }
+}
+
+/// What each kind of run writes: linear runs, and JSBSim runs (uncompressed,
+/// on the caller's thread).
+fn run_kinds() -> [(&'static str, LogOptions); 2] {
+    [
+        ("linear", LogOptions::default()),
+        ("lockstep", LogOptions::lockstep()),
+    ]
+}
+
+/// Writes the synthetic run with `options` and returns the file.
+fn log_bytes(frames: u64, options: LogOptions) -> Vec<u8> {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
-    let options = LogOptions {
-        compression: LogCompression::Zstd,
-        chunk_size_bytes,
-    };
     let mut w = RunLogWriter::create_with(&path, &header(), options).unwrap();
     w.event(event(0, Level::Info, "trim")).unwrap();
     for k in 0..frames {
@@ -82,13 +95,36 @@ fn assert_prefix(full: &RunData, part: &RunData, cut: usize) {
 }
 
 #[test]
+fn both_threads_write_the_same_file() {
+    for compression in [LogCompression::Zstd, LogCompression::None] {
+        let [caller, background] = [LogThread::Caller, LogThread::Background].map(|thread| {
+            log_bytes(
+                500,
+                LogOptions {
+                    compression,
+                    chunk_size_bytes: 16 * 1024,
+                    thread,
+                },
+            )
+        });
+        assert!(caller == background, "{compression:?}");
+    }
+}
+
+#[test]
 fn cut_logs_read_their_complete_chunks() {
-    let full_bytes = log_bytes(3000, 256 * 1024);
+    for (kind, options) in run_kinds() {
+        cut_log_reads_its_complete_chunks(kind, options);
+    }
+}
+
+fn cut_log_reads_its_complete_chunks(kind: &str, options: LogOptions) {
+    let full_bytes = log_bytes(3000, options);
     let full = read(&full_bytes).unwrap();
     let chunks = chunk_ends_and_plant_counts(&full_bytes);
     assert!(
         chunks.len() >= 4,
-        "the test needs several chunks, got {}",
+        "{kind}: the test needs several chunks, got {}",
         chunks.len()
     );
 
@@ -104,7 +140,11 @@ fn cut_logs_read_their_complete_chunks() {
 
     for cut in cuts {
         let part = read(&full_bytes[..cut]).unwrap_or_else(|e| panic!("cut at {cut}: {e}"));
-        assert!(part.truncated, "cut at {cut} of {}", full_bytes.len());
+        assert!(
+            part.truncated,
+            "{kind}: cut at {cut} of {}",
+            full_bytes.len()
+        );
         let note = part.truncation.as_deref().unwrap();
         assert!(note.contains("ends early"), "{note}");
         let expected_plant: usize = chunks
@@ -112,7 +152,11 @@ fn cut_logs_read_their_complete_chunks() {
             .filter(|(end, _)| *end <= cut)
             .map(|(_, n)| n)
             .sum();
-        assert_eq!(part.plant.len(), expected_plant, "cut at {cut}: {note}");
+        assert_eq!(
+            part.plant.len(),
+            expected_plant,
+            "{kind}: cut at {cut}: {note}"
+        );
         assert_prefix(&full, &part, cut);
         // The stop event is the last message: only a cut in the summary keeps it.
         assert_eq!(
@@ -130,7 +174,7 @@ const TRUNCATIONS: usize = 1000;
 #[test]
 fn every_truncation_of_a_small_log_reads_or_errs_cleanly() {
     // 16 KiB chunks: a 300-frame log has several, so cuts land everywhere.
-    let bytes = log_bytes(300, 16 * 1024);
+    let bytes = log_bytes(300, zstd_chunks(16 * 1024));
     let full = read(&bytes).unwrap();
     let mut inputs = 0;
     let mut prev_frames = 0;
@@ -169,7 +213,7 @@ proptest! {
         cut in prop::option::of(any::<prop::sample::Index>()),
     ) {
         thread_local! {
-            static LOG: Vec<u8> = log_bytes(200, 16 * 1024);
+            static LOG: Vec<u8> = log_bytes(200, zstd_chunks(16 * 1024));
         }
         LOG.with(|log| {
             let mut bytes = log.clone();
@@ -191,6 +235,8 @@ const CHILD_ENV: &str = "HELI_LOG_TEST_CHILD_PATH";
 /// `frames`: log frames until killed; `error`: log a few frames and an
 /// error event, then wait to be killed.
 const CHILD_MODE_ENV: &str = "HELI_LOG_TEST_CHILD_MODE";
+/// Which of [`run_kinds`] the child writes.
+const CHILD_KIND_ENV: &str = "HELI_LOG_TEST_CHILD_KIND";
 
 /// The child process. Does nothing unless started by the tests below.
 #[test]
@@ -199,7 +245,12 @@ fn child_writes_until_killed() {
     let Some(path) = std::env::var_os(CHILD_ENV) else {
         return;
     };
-    let mut w = RunLogWriter::create(path, &header()).unwrap();
+    let kind = std::env::var(CHILD_KIND_ENV).unwrap_or_default();
+    let (_, options) = run_kinds()
+        .into_iter()
+        .find(|(k, _)| *k == kind)
+        .expect("a known run kind");
+    let mut w = RunLogWriter::create_with(path, &header(), options).unwrap();
     w.event(event(0, Level::Info, "trim")).unwrap();
     let frames: Vec<Frame> = (0..1000).map(Frame::new).collect();
     if std::env::var(CHILD_MODE_ENV).as_deref() == Ok("error") {
@@ -219,9 +270,10 @@ fn child_writes_until_killed() {
     }
 }
 
-/// Starts the child in `mode`, waits (at most 60 s) until `ready` holds
-/// for the file, SIGKILLs it (no destructor, no finish) and reads the log.
-fn kill_child_when(mode: &str, ready: impl Fn(&Path) -> bool) -> RunData {
+/// Starts the child in `mode` writing a `kind` log, waits (at most 60 s)
+/// until `ready` holds for the file, SIGKILLs it (no destructor, no finish)
+/// and reads the log.
+fn kill_child_when(mode: &str, kind: &str, ready: impl Fn(&Path) -> bool) -> RunData {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("killed.mcap");
     let mut child = std::process::Command::new(std::env::current_exe().unwrap())
@@ -233,6 +285,7 @@ fn kill_child_when(mode: &str, ready: impl Fn(&Path) -> bool) -> RunData {
         ])
         .env(CHILD_ENV, &path)
         .env(CHILD_MODE_ENV, mode)
+        .env(CHILD_KIND_ENV, kind)
         .stdout(std::process::Stdio::null())
         .spawn()
         .unwrap();
@@ -240,7 +293,7 @@ fn kill_child_when(mode: &str, ready: impl Fn(&Path) -> bool) -> RunData {
     while !ready(&path) {
         if waited == 1200 {
             child.kill().unwrap();
-            panic!("the {mode} child did not get ready in 60 s");
+            panic!("the {mode} {kind} child did not get ready in 60 s");
         }
         std::thread::sleep(std::time::Duration::from_millis(50));
         waited += 1;
@@ -252,17 +305,19 @@ fn kill_child_when(mode: &str, ready: impl Fn(&Path) -> bool) -> RunData {
 
 #[test]
 fn killed_writer_leaves_its_complete_chunks() {
-    let run = kill_child_when("frames", |p| {
-        std::fs::metadata(p).map_or(0, |m| m.len()) > 2_000_000
-    });
-    assert!(run.truncated);
-    assert!(run.plant.len() > 1000, "{} frames", run.plant.len());
-    assert!(run.stop_event().is_none());
-    println!(
-        "killed writer: {} frames read; {}",
-        run.plant.len(),
-        run.truncation.unwrap()
-    );
+    for (kind, _) in run_kinds() {
+        let run = kill_child_when("frames", kind, |p| {
+            std::fs::metadata(p).map_or(0, |m| m.len()) > 2_000_000
+        });
+        assert!(run.truncated, "{kind}");
+        assert!(run.plant.len() > 1000, "{kind}: {} frames", run.plant.len());
+        assert!(run.stop_event().is_none(), "{kind}");
+        println!(
+            "killed {kind} writer: {} frames read; {}",
+            run.plant.len(),
+            run.truncation.unwrap()
+        );
+    }
 }
 
 #[test]
@@ -271,9 +326,11 @@ fn error_event_reaches_the_file_before_the_writer_is_killed() {
     // chunk in memory, and this would time out.
     let has_error =
         |p: &Path| heli::log::read_run(p).is_ok_and(|r| r.events.iter().any(|e| e.kind == "error"));
-    let run = kill_child_when("error", has_error);
-    assert!(run.truncated);
-    assert_eq!(run.plant.len(), 10);
-    let kinds: Vec<&str> = run.events.iter().map(|e| e.kind.as_str()).collect();
-    assert_eq!(kinds, ["trim", "error"]);
+    for (kind, _) in run_kinds() {
+        let run = kill_child_when("error", kind, has_error);
+        assert!(run.truncated, "{kind}");
+        assert_eq!(run.plant.len(), 10, "{kind}");
+        let kinds: Vec<&str> = run.events.iter().map(|e| e.kind.as_str()).collect();
+        assert_eq!(kinds, ["trim", "error"], "{kind}");
+    }
 }

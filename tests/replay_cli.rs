@@ -23,7 +23,11 @@ fn replay_of_a_linear_run_against_its_own_model_is_exact() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = format!("{ROOT}/scripts/scenarios/paper-defc-linear.toml");
     let out = heli(&["run", &scenario, "--log-dir", dir.path().to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let log = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -31,8 +35,20 @@ fn replay_of_a_linear_run_against_its_own_model_is_exact() {
         .expect("a log");
     let model = format!("{ROOT}/aircraft/xcell60/linear/paper-10mph.json");
     let tol = SAME_MODEL_NRMSE_TOL.to_string();
-    let out = heli(&["replay", log.to_str().unwrap(), "--model", &model, "--tol", &tol, "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = heli(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--model",
+        &model,
+        "--tol",
+        &tol,
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["within_tol"], true);
     let resim = v["comparisons"]
@@ -41,10 +57,20 @@ fn replay_of_a_linear_run_against_its_own_model_is_exact() {
         .iter()
         .find(|c| c["against"] == "model")
         .expect("a model comparison");
-    let states: Vec<&str> = resim["states"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    let states: Vec<&str> = resim["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["name"].as_str().unwrap())
+        .collect();
     assert_eq!(states, ["u", "w", "q", "theta", "a1"]);
     // A model whose states are not the log's is refused as bad input.
     let full = format!("{ROOT}/aircraft/xcell60/linear/jsbsim-10mph-full.json");
     let out = heli(&["replay", log.to_str().unwrap(), "--model", &full]);
-    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

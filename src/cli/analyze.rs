@@ -3,8 +3,8 @@
 use super::args::{load_model, WedgeArgs};
 use super::report::{model_json, print_reports};
 use super::{CliResult, Failure};
-use crate::design::gains::{parse_gain_text, GainsFile};
 use crate::design::analyze;
+use crate::design::gains::{parse_gain_text, GainsFile};
 use anyhow::Context;
 use serde_json::json;
 use std::path::PathBuf;
@@ -38,7 +38,9 @@ pub fn run(args: Args) -> CliResult {
         (file.name, k)
     } else {
         let text = args.k.as_deref().unwrap_or_default();
-        let k = parse_gain_text(text).context("--k").map_err(Failure::Input)?;
+        let k = parse_gain_text(text)
+            .context("--k")
+            .map_err(Failure::Input)?;
         ("K".to_string(), k)
     };
     let report = analyze(&model, &name, &k, wedge).map_err(|e| match e {
@@ -46,7 +48,10 @@ pub fn run(args: Args) -> CliResult {
         other => Failure::runtime(other),
     })?;
     if args.json {
-        println!("{}", json!({ "model": model_json(&model, &args.model), "controllers": [report] }));
+        println!(
+            "{}",
+            json!({ "model": model_json(&model, &args.model), "controllers": [report] })
+        );
     } else {
         print_reports(&model, &args.model, &[report]);
     }

@@ -82,7 +82,9 @@ pub fn with_threads<T: Send>(
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         if n == 0 {
-            return Err(Failure::input(anyhow::anyhow!("--threads must be at least 1")));
+            return Err(Failure::input(anyhow::anyhow!(
+                "--threads must be at least 1"
+            )));
         }
         builder = builder.num_threads(n);
     }

@@ -79,7 +79,10 @@ pub fn run(args: Args) -> CliResult {
     let model = load_model(&path)?;
     let wedge = args.wedge.wedge()?;
     if !(args.bound.is_finite() && args.bound > 0.0) {
-        return Err(Failure::input(anyhow::anyhow!("--bound {} must be positive", args.bound)));
+        return Err(Failure::input(anyhow::anyhow!(
+            "--bound {} must be positive",
+            args.bound
+        )));
     }
     let settings = DeDesign {
         np: args.np,

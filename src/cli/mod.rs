@@ -53,7 +53,11 @@ impl Failure {
 pub type CliResult = Result<ExitCode, Failure>;
 
 #[derive(Debug, Parser)]
-#[command(name = "heli", version, about = "Robust helicopter cruise-control design by differential evolution, proven on JSBSim")]
+#[command(
+    name = "heli",
+    version,
+    about = "Robust helicopter cruise-control design by differential evolution, proven on JSBSim"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

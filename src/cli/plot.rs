@@ -46,7 +46,10 @@ pub fn run(args: Args) -> CliResult {
     }
     let title = args.title.clone().unwrap_or_else(|| {
         let names: Vec<String> = runs.iter().map(run_label).collect();
-        format!("{} — plant solid, linear prediction dashed", names.join(", "))
+        format!(
+            "{} — plant solid, linear prediction dashed",
+            names.join(", ")
+        )
     });
     let figure = paper_figure(&title, &runs);
     render(&figure, &args.out)

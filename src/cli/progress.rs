@@ -39,7 +39,10 @@ impl Observer for DeProgress {
             if g.best_violation == 0.0 {
                 bar.set_message(format!("best r_c {:.6}", -g.best_cost));
             } else {
-                bar.set_message(format!("no feasible gain yet (violation {:.3e})", g.best_violation));
+                bar.set_message(format!(
+                    "no feasible gain yet (violation {:.3e})",
+                    g.best_violation
+                ));
             }
         }
     }

@@ -5,13 +5,13 @@
 //! (speed points, gains, trims, r_c, poles; [`crate::sim::schedule`]);
 //! neighbouring points are kept on one branch ([`crate::run::schedule`]).
 
-use crate::link::operating_point::model_stem;
+use super::args::SpeedListArgs;
 use super::{CliResult, Failure};
 use crate::design::DeDesign;
+use crate::link::operating_point::model_stem;
 use crate::model::LinearModel;
 use crate::pyenv::project_root;
 use crate::run::schedule::{design_schedule, ScheduleDesignError};
-use super::args::SpeedListArgs;
 use anyhow::{anyhow, Context};
 use serde_json::json;
 use std::ffi::OsString;

@@ -41,7 +41,10 @@ struct Stages {
 
 impl study::Progress for Stages {
     fn stage(&mut self, message: &str) {
-        eprintln!("heli study [{:>6.2} s] {message}", self.start.elapsed().as_secs_f64());
+        eprintln!(
+            "heli study [{:>6.2} s] {message}",
+            self.start.elapsed().as_secs_f64()
+        );
     }
 }
 

@@ -3,13 +3,13 @@
 //! longitudinal 5-state model, and `jsbsim-{speed}{unit}-full.json`, every
 //! state the host linearizes), with a table or JSON summary.
 
+use super::args::SpeedListArgs;
 use super::{CliResult, Failure};
 use crate::control;
 use crate::link::protocol::COMMAND_FIELDS;
 use crate::link::{trim_and_linearize, BlockingSession, HostConfig, OperatingPointError, Timeouts};
 use crate::model::LinearModel;
 use crate::units::{Speed, SpeedUnit};
-use super::args::SpeedListArgs;
 use anyhow::Context;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -125,9 +125,8 @@ fn trim_one(
     write_model(&full_model_file, &op.full)?;
     write_model(&model_file, &op.lon)?;
 
-    let mut eig = control::eigenvalues(&op.lon.a).map_err(|e| {
-        Failure::runtime(anyhow::anyhow!("the longitudinal model at {speed}: {e}"))
-    })?;
+    let mut eig = control::eigenvalues(&op.lon.a)
+        .map_err(|e| Failure::runtime(anyhow::anyhow!("the longitudinal model at {speed}: {e}")))?;
     eig.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
     let r = op.trim.reply;
     Ok(TrimRow {

@@ -168,7 +168,9 @@ pub fn gain_from_rows(rows: &[Vec<f64>]) -> Result<DMatrix<f64>, GainsError> {
             )));
         }
         if let Some((j, v)) = row.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(GainsError::Shape(format!("k[{i}][{j}] = {v} is not finite")));
+            return Err(GainsError::Shape(format!(
+                "k[{i}][{j}] = {v} is not finite"
+            )));
         }
     }
     Ok(DMatrix::from_fn(rows.len(), cols, |i, j| rows[i][j]))
@@ -208,7 +210,10 @@ mod tests {
         let k = parse_gain_text("1 2 3; 4,5,6").unwrap();
         assert_eq!(k.shape(), (2, 3));
         assert_eq!(k[(1, 2)], 6.0);
-        assert!(parse_gain_text("1 2; 3").unwrap_err().to_string().contains("row 1"));
+        assert!(parse_gain_text("1 2; 3")
+            .unwrap_err()
+            .to_string()
+            .contains("row 1"));
         assert!(parse_gain_text("1 x").is_err());
         assert!(parse_gain_text("").is_err());
         assert!(parse_gain_text("1 inf").is_err());
@@ -234,8 +239,18 @@ mod tests {
         file.save(&path).unwrap();
         assert_eq!(GainsFile::load(&path).unwrap(), file);
         std::fs::write(&path, r#"{"name": "t", "k": [[1, 2], [3]]}"#).unwrap();
-        assert!(GainsFile::load(&path).unwrap_err().to_string().contains("row 1"));
-        std::fs::write(&path, r#"{"name": "t", "k": [[1]], "format": "heli-gains/9"}"#).unwrap();
-        assert!(matches!(GainsFile::load(&path), Err(GainsError::Format { .. })));
+        assert!(GainsFile::load(&path)
+            .unwrap_err()
+            .to_string()
+            .contains("row 1"));
+        std::fs::write(
+            &path,
+            r#"{"name": "t", "k": [[1]], "format": "heli-gains/9"}"#,
+        )
+        .unwrap();
+        assert!(matches!(
+            GainsFile::load(&path),
+            Err(GainsError::Format { .. })
+        ));
     }
 }

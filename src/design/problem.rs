@@ -112,7 +112,12 @@ impl GainProblem {
                 s.rows[i * n + j] = v;
             }
         }
-        control::hqr::eigenvalues_in_place(&mut s.rows, n, &mut s.poles, control::hqr::Balancing::On)
+        control::hqr::eigenvalues_in_place(
+            &mut s.rows,
+            n,
+            &mut s.poles,
+            control::hqr::Balancing::On,
+        )
     }
 
     /// The evaluation behind both [`Problem`] methods; `incumbent` enables
@@ -152,7 +157,10 @@ impl GainProblem {
                     }
                 }
             }
-            match s.hinf.hinf_norm_with_poles(&s.acl, &self.e, &self.h, &s.poles) {
+            match s
+                .hinf
+                .hinf_norm_with_poles(&s.acl, &self.e, &self.h, &s.poles)
+            {
                 Ok(norm) if norm.norm > 0.0 && norm.norm.is_finite() => {
                     s.remember_peak(norm.peak_radps);
                     Evaluation::feasible(-1.0 / norm.norm)

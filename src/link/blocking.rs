@@ -66,6 +66,14 @@ impl BlockingSession {
         self.runtime.block_on(self.session.step(k, commands))
     }
 
+    pub fn send_step(&mut self, k: u64, commands: &Commands) -> Result<(), LinkError> {
+        self.runtime.block_on(self.session.send_step(k, commands))
+    }
+
+    pub fn receive_step(&mut self) -> Result<&State, LinkError> {
+        self.runtime.block_on(self.session.receive_step())
+    }
+
     pub fn bench(&mut self, steps: u64) -> Result<BenchReply, LinkError> {
         self.runtime.block_on(self.session.bench(steps))
     }

@@ -93,6 +93,10 @@ pub enum LinkError {
     },
     #[error("the link is unusable after an earlier failure ({0}); start a new session")]
     Unusable(String),
+    /// A request made when the lockstep order does not allow it (the
+    /// caller's mistake, not the host's).
+    #[error("{op} out of turn: {why}")]
+    OutOfTurn { op: &'static str, why: &'static str },
     #[error("cannot start the async runtime for the link: {0}")]
     Runtime(std::io::Error),
 }

@@ -131,6 +131,9 @@ impl HostConfig {
     }
 }
 
+/// Environment variables that cap numpy's BLAS threads in the host at one.
+const BLAS_THREAD_VARS: [&str; 3] = ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"];
+
 /// The host's poll before it sleeps, when [`HostConfig::spin`] is on.
 /// Measured with `heli bench link` on a 2-vCPU machine: ~17,400 frames/s
 /// with 200 µs, ~13,500 when the host sleeps at once.
@@ -214,6 +217,12 @@ impl Host {
         }
         if let Some(fault) = config.fault {
             cmd.arg("--fault").arg(fault.to_string());
+        }
+        // numpy's OpenBLAS starts a thread per core that busy-waits after
+        // each call; the host's matrices are tiny (trim, linearization), and
+        // those threads would take the cores the lockstep loop runs on.
+        for var in BLAS_THREAD_VARS {
+            cmd.env(var, "1");
         }
         cmd.stdin(Stdio::null())
             .stdout(Stdio::piped())

@@ -1,5 +1,6 @@
 //! One lockstep session with the JSBSim host: the handshake, the control
-//! plane (trim, linearize, reset, bench, bye) and the per-frame step.
+//! plane (trim, linearize, reset, bench, bye) and the per-frame step,
+//! whole or in two halves so that the caller can work while the host steps.
 //!
 //! Every exchange is one request line and one reply line, each under a
 //! timeout. After a failure that may leave the byte stream out of step (a
@@ -82,6 +83,9 @@ pub struct Session {
     broken: Option<String>,
     /// How long to poll for a reply before sleeping (see [`HostConfig::spin`]).
     spin: Duration,
+    /// The frame number the host's reply to the step sent last will carry,
+    /// until [`Session::receive_step`] reads it.
+    step_in_flight: Option<u64>,
 }
 
 impl Session {
@@ -116,6 +120,7 @@ impl Session {
             state: State::with_fields(0),
             broken: None,
             spin: if config.spin { SPIN } else { Duration::ZERO },
+            step_in_flight: None,
         };
         let hello: HelloReply = session
             .call(
@@ -203,11 +208,25 @@ impl Session {
 
     /// Advances one frame: sends the commands for frame `k` (the frame
     /// whose state the caller has) and returns the state of frame `k + 1`.
-    /// Commands are saturated to the host's `command_limits` (the protocol
-    /// puts saturation on the client); a non-finite command is an error.
+    /// The same as [`Session::send_step`] then [`Session::receive_step`].
     pub async fn step(&mut self, k: u64, commands: &Commands) -> Result<&State, LinkError> {
+        self.send_step(k, commands).await?;
+        self.receive_step().await
+    }
+
+    /// The first half of [`Session::step`]: sends frame `k`'s commands and
+    /// returns as soon as they are written, so that the caller can work
+    /// (log the frame) while the host steps. Commands are saturated to the
+    /// host's `command_limits` (the protocol puts saturation on the
+    /// client); a non-finite command is an error. Until
+    /// [`Session::receive_step`] collects the reply, every other request is
+    /// refused as out of turn.
+    pub async fn send_step(&mut self, k: u64, commands: &Commands) -> Result<(), LinkError> {
         const OP: &str = "step";
-        self.usable()?;
+        self.usable(OP)?;
+        let expected = k
+            .checked_add(1)
+            .ok_or_else(|| LinkError::Unusable("frame counter overflow".into()))?;
         let mut sent = *commands;
         for (c, [lo, hi]) in sent.iter_mut().zip(&self.info.command_limits) {
             // NaN passes through `clamp` and is rejected by the encoder.
@@ -215,13 +234,27 @@ impl Session {
         }
         encode_step(&mut self.out, k, &sent)
             .map_err(|source| LinkError::Command { op: OP, source })?;
-        self.exchange(OP, self.timeouts.frame).await?;
+        self.send(OP, self.timeouts.frame).await?;
+        self.step_in_flight = Some(expected);
+        Ok(())
+    }
+
+    /// The second half of [`Session::step`]: waits (under the frame
+    /// timeout) for the state of the frame after the one
+    /// [`Session::send_step`] sent.
+    pub async fn receive_step(&mut self) -> Result<&State, LinkError> {
+        const OP: &str = "step";
+        let Some(expected) = self.step_in_flight.take() else {
+            return Err(LinkError::OutOfTurn {
+                op: OP,
+                why: "no step was sent",
+            });
+        };
+        self.unbroken()?;
+        self.receive(OP, self.timeouts.frame).await?;
         if first_byte(&self.line) == Some(b'{') {
             return Err(self.error_reply(OP));
         }
-        let expected = k
-            .checked_add(1)
-            .ok_or_else(|| LinkError::Unusable("frame counter overflow".into()))?;
         match parse_step_reply(&self.line, expected, &mut self.state) {
             Ok(()) => Ok(&self.state),
             Err(e) => Err(LinkError::Garbage {
@@ -267,7 +300,7 @@ impl Session {
         limit: Duration,
     ) -> Result<T, LinkError> {
         let op = request.op();
-        self.usable()?;
+        self.usable(op)?;
         self.out.clear();
         serde_json::to_writer(&mut self.out, request).expect("requests always serialize");
         self.out.push(b'\n');
@@ -294,17 +327,49 @@ impl Session {
         }
     }
 
-    /// Sends `self.out` and reads one reply line into `self.line`, under
-    /// `limit`. Failures that desynchronize the stream break the session.
+    /// Sends `self.out` and reads one reply line into `self.line`, each
+    /// under `limit`. Failures that desynchronize the stream break the
+    /// session.
     async fn exchange(&mut self, op: &'static str, limit: Duration) -> Result<(), LinkError> {
-        let result = match tokio::time::timeout(limit, self.send_and_read(op)).await {
-            Ok(r) => r,
-            Err(_) => Err(LinkError::Timeout {
-                op,
-                after: limit,
-                stderr: self.host.stderr_tail(),
-            }),
+        self.send(op, limit).await?;
+        self.receive(op, limit).await
+    }
+
+    /// Writes `self.out`, under `limit`.
+    async fn send(&mut self, op: &'static str, limit: Duration) -> Result<(), LinkError> {
+        let write = self.writer.write_all(&self.out);
+        let result = match tokio::time::timeout(limit, write).await {
+            Ok(r) => r.map_err(|source| LinkError::Io { op, source }),
+            Err(_) => Err(self.timeout(op, limit)),
         };
+        self.settle(op, result).await
+    }
+
+    /// Reads one reply line into `self.line`, under `limit`.
+    async fn receive(&mut self, op: &'static str, limit: Duration) -> Result<(), LinkError> {
+        self.line.clear();
+        let result = match tokio::time::timeout(limit, self.read_line(op)).await {
+            Ok(r) => r,
+            Err(_) => Err(self.timeout(op, limit)),
+        };
+        self.settle(op, result).await
+    }
+
+    fn timeout(&self, op: &'static str, after: Duration) -> LinkError {
+        LinkError::Timeout {
+            op,
+            after,
+            stderr: self.host.stderr_tail(),
+        }
+    }
+
+    /// Names a dead host as the cause of a broken pipe, and marks the
+    /// session broken when the failure may have left the stream out of step.
+    async fn settle(
+        &mut self,
+        op: &'static str,
+        result: Result<(), LinkError>,
+    ) -> Result<(), LinkError> {
         let result = match result {
             Err(LinkError::Io { .. }) | Err(LinkError::Disconnected { .. }) => {
                 Err(self.host.exit_error(op).await)
@@ -321,10 +386,7 @@ impl Session {
         result
     }
 
-    async fn send_and_read(&mut self, op: &'static str) -> Result<(), LinkError> {
-        let io = |source| LinkError::Io { op, source };
-        self.writer.write_all(&self.out).await.map_err(io)?;
-        self.line.clear();
+    async fn read_line(&mut self, op: &'static str) -> Result<(), LinkError> {
         if self.spin_for_line(op)? {
             return Ok(());
         }
@@ -333,7 +395,7 @@ impl Session {
             .take(limit)
             .read_until(b'\n', &mut self.line)
             .await
-            .map_err(io)?;
+            .map_err(|source| LinkError::Io { op, source })?;
         if n == 0 {
             return Err(LinkError::Disconnected {
                 op,
@@ -366,7 +428,7 @@ impl Session {
         let start = std::time::Instant::now();
         let mut chunk = [0u8; 4096];
         while start.elapsed() < self.spin {
-            match self.reader.get_ref().try_read(&mut chunk) {
+            match recv_now(self.reader.get_ref(), &mut chunk) {
                 Ok(0) => {
                     return Err(LinkError::Disconnected {
                         op,
@@ -412,7 +474,19 @@ impl Session {
         }
     }
 
-    fn usable(&self) -> Result<(), LinkError> {
+    /// Whether a new request `op` may be sent now.
+    fn usable(&self, op: &'static str) -> Result<(), LinkError> {
+        self.unbroken()?;
+        match self.step_in_flight {
+            Some(_) => Err(LinkError::OutOfTurn {
+                op,
+                why: "a step is in flight: receive its state first",
+            }),
+            None => Ok(()),
+        }
+    }
+
+    fn unbroken(&self) -> Result<(), LinkError> {
         match &self.broken {
             Some(why) => Err(LinkError::Unusable(why.clone())),
             None => Ok(()),
@@ -432,6 +506,25 @@ impl Session {
                 line: shown_line(&self.line),
             })
         }
+    }
+}
+
+/// One non-blocking `recv(2)` on the socket, bypassing tokio. Tokio's own
+/// `try_read` does not even make the system call while its reactor still
+/// believes the socket unreadable (readiness is only refreshed when the
+/// runtime polls epoll), so spinning on it never sees a reply arrive.
+/// Reading behind tokio's back is sound here: the socket is non-blocking and
+/// at worst tokio's next read finds nothing and clears its stale readiness.
+fn recv_now(stream: &OwnedReadHalf, buf: &mut [u8]) -> std::io::Result<usize> {
+    use std::os::fd::AsRawFd;
+    let fd = stream.as_ref().as_raw_fd();
+    // SAFETY: `buf` is valid for `buf.len()` bytes of writes, and `fd` is
+    // an open socket owned by `stream`, which outlives the call.
+    let n = unsafe { libc::recv(fd, buf.as_mut_ptr().cast(), buf.len(), libc::MSG_DONTWAIT) };
+    if n < 0 {
+        Err(std::io::Error::last_os_error())
+    } else {
+        Ok(n as usize)
     }
 }
 

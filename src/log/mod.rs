@@ -4,8 +4,8 @@
 //!
 //! - [`schema`] — the format (version [`LOG_SCHEMA_VERSION`]), specified in
 //!   its module doc, and the header and event types.
-//! - [`writer`] — [`RunLogWriter`]: cheap per-frame logging from the run's
-//!   thread, formatting and compression on a background thread.
+//! - [`writer`] — [`RunLogWriter`]: per-frame logging, written on the run's
+//!   thread while a hosted plant steps, or on a background thread.
 //! - [`reader`] — [`read_run`]: a log back as columns, tolerant of files cut
 //!   short.
 //! - `chunk` — decoding one untrusted MCAP chunk.
@@ -18,8 +18,8 @@ mod chunk;
 mod error;
 mod frame_decode;
 mod json;
-mod records;
 pub mod reader;
+mod records;
 pub mod schema;
 pub mod writer;
 
@@ -29,4 +29,4 @@ pub use schema::{
     Event, Level, PlantKind, RunHeader, RunSetup, ScenarioText, StopReason, TrimPoint, Versions,
     LOG_SCHEMA_VERSION,
 };
-pub use writer::{FrameRecord, LogCompression, LogOptions, LogSummary, RunLogWriter};
+pub use writer::{FrameRecord, LogCompression, LogOptions, LogSummary, LogThread, RunLogWriter};

@@ -4,8 +4,8 @@
 //!
 //! # File
 //!
-//! One MCAP file per closed-loop run, chunked and compressed (see the writer
-//! for the chunk size and compression). Messages are JSON (message encoding
+//! One MCAP file per closed-loop run, chunked, the chunks zstd-compressed or
+//! not (see the writer for the chunk size and when it compresses). Messages are JSON (message encoding
 //! `json`) described by JSON Schemas (schema encoding `jsonschema`, draft
 //! 2020-12), following Foxglove conventions so every numeric field plots.
 //! `log_time = publish_time` = simulation time in nanoseconds since the run's

@@ -4,37 +4,55 @@
 //!
 //! # Threading and cost
 //!
-//! A run steps at up to 25,000 frames/s, so the calling thread only copies
-//! each frame's numbers into a preallocated batch ([`BATCH_FRAMES`] frames);
-//! a full batch goes over a bounded channel ([`QUEUE_BATCHES`] deep) to a
-//! background thread that formats the JSON, compresses and writes. Batches
-//! are recycled, so a frame allocates nothing. When the writer thread falls
-//! behind, the bounded queue makes the run wait rather than grow memory.
-//! The writer thread's first error stops it; the next call on the calling
-//! thread returns that error, and every call after it [`LogError::Closed`].
+//! Formatting the JSON, compressing and writing cost about 4 µs of CPU per
+//! frame without compression and 10 µs with zstd (below), against a JSBSim
+//! frame of about 30 µs, so where that work runs decides the logging
+//! overhead. [`LogOptions::thread`] chooses:
 //!
-//! Measured with `tests/log_bench.rs` on the 2-core build machine (13 plant
+//! - [`LogThread::Caller`] (JSBSim runs, [`LogOptions::lockstep`]): each
+//!   call formats and writes at once. The runner calls [`RunLogWriter::frame`]
+//!   between sending a frame's commands to the host and reading its reply,
+//!   so the work overlaps the host's step instead of adding to the frame.
+//!   Chunks are not compressed: compressing a chunk is a burst of about
+//!   1 ms that no host step hides, and zstd on the two vCPUs of the build
+//!   machine cost 13–34 % of the run time (`heli bench run`) against about
+//!   4 % uncompressed (1.9 kB per frame instead of 0.6 kB).
+//! - [`LogThread::Background`] (linear runs, the default): the calling
+//!   thread only copies each frame's numbers into a preallocated batch
+//!   ([`BATCH_FRAMES`] frames); a full batch goes over a bounded channel
+//!   ([`QUEUE_BATCHES`] deep) to a writer thread that formats, compresses
+//!   (zstd level 1) and writes. Batches are recycled, so a frame allocates
+//!   nothing; when the writer thread falls behind, the bounded queue makes
+//!   the run wait rather than grow memory. A run that waits on nothing has
+//!   no idle time to hide the work in, but a spare core to move it to. (A
+//!   JSBSim run has no spare core on a 2-vCPU machine: its host and its
+//!   loop each keep one busy, and a writer thread there cost 28–32 %.)
+//!
+//! Either way the first error closes the writer: that call returns it, and
+//! every call after it [`LogError::Closed`].
+//!
+//! Measured with `tests/log_bench.rs` on the 2-vCPU build machine (13 plant
 //! states, 4 commands, a 5-state / 2-input model; about 1.9 kB of JSON per
-//! frame), paced at 25,000 frames/s: a `frame` call costs 0.10 µs median,
-//! 0.45 µs mean, 1.3 µs p99 on the calling thread at load average 2.6. The
-//! writer thread spends 9.5–11.6 µs of CPU per frame with zstd level 1
-//! (about 5 µs of it JSON and MCAP framing, the rest compression) for
-//! 585 B per frame; lz4 costs 10–13 µs for 1042 B, the default zstd level
-//! 17–22 µs for 632 B, no compression 5–6 µs for 1911 B. At 25,000
-//! frames/s the writer thread thus needs about a quarter of a core; when it
-//! does not get it (measured at load average 9, with a 16-batch queue:
-//! mean `frame` cost 27–45 µs) the run waits on the bounded queue.
+//! frame), frames written flat out: 4.2–5.9 µs of CPU per frame on the
+//! caller's thread uncompressed (about a third of it the kernel copying
+//! into the page cache); on the writer thread 9–11 µs with zstd level 1
+//! for 585 B per frame, 7.5–8.5 µs with lz4 for 1042 B, 4.5 µs
+//! uncompressed. Paced at 25,000 frames/s, a background `frame` call costs
+//! 0.12 µs median on the calling thread.
 //!
 //! # Durability
 //!
-//! Chunks ([`CHUNK_SIZE`] bytes uncompressed, zstd level 1) are assembled in memory
-//! and written whole, straight to the file (no user-space buffer), so a
-//! process killed mid-run leaves every completed chunk in the file and the
-//! reader recovers the run up to there. An `error`-level event closes the
-//! current chunk at once, so it reaches the file even if the process dies
-//! next. [`RunLogWriter::finish`] writes the final `stop` event, the MCAP
-//! summary and footer, and syncs the file to disk; dropping an unfinished
-//! writer does the same best-effort with reason `interrupted`.
+//! Chunks ([`CHUNK_SIZE`] bytes uncompressed) are assembled in memory and
+//! written whole, straight to the file (no user-space buffer), so a process
+//! killed mid-run leaves every completed chunk in the file and the reader
+//! recovers the run up to there. An `error`-level event closes the current
+//! chunk at once, so it reaches the file even if the process dies next.
+//! [`RunLogWriter::finish`] writes the final `stop` event and the MCAP
+//! summary and footer; dropping an unfinished writer does the same
+//! best-effort with reason `interrupted`. The file is not `fsync`ed: what a
+//! log must survive is its process dying, which the kernel's page cache
+//! already covers, and syncing 37 MB took 20 ms, 3 % of a 20,000-frame
+//! run.
 
 use super::error::LogError;
 use super::json::{push_bool, push_f64, push_u64, Template, TemplateBuilder};
@@ -54,7 +72,8 @@ use std::thread::JoinHandle;
 
 /// Uncompressed chunk size: about 137 frames of 1.9 kB, so a killed run at
 /// 1000 frames/s loses about 0.14 s of chunk; 1 MiB chunks were measured to
-/// compress under 1 % better (581 vs 585 B/frame, `tests/log_bench.rs`).
+/// compress under 1 % better (581 vs 585 B/frame, `tests/log_bench.rs`),
+/// and 16 KiB chunks cost 3 µs more per frame (per-chunk records).
 pub const CHUNK_SIZE: u64 = 256 * 1024;
 /// Frames per batch handed to the writer thread.
 pub const BATCH_FRAMES: usize = 64;
@@ -71,12 +90,25 @@ pub enum LogCompression {
     None,
 }
 
-/// Writer tuning; [`Default`] is what runs use (see the module doc).
+/// Which thread formats, compresses and writes (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogThread {
+    /// The writer's own thread: the caller only copies numbers.
+    Background,
+    /// The calling thread, inside each call: for a caller that waits on
+    /// another process every frame and logs while it waits.
+    Caller,
+}
+
+/// Writer tuning; [`Default`] (a background thread, zstd) is what linear
+/// runs use, [`LogOptions::lockstep`] what JSBSim runs use (see the module
+/// doc).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LogOptions {
     pub compression: LogCompression,
     /// Uncompressed bytes per chunk.
     pub chunk_size_bytes: u64,
+    pub thread: LogThread,
 }
 
 impl Default for LogOptions {
@@ -84,6 +116,20 @@ impl Default for LogOptions {
         LogOptions {
             compression: LogCompression::Zstd,
             chunk_size_bytes: CHUNK_SIZE,
+            thread: LogThread::Background,
+        }
+    }
+}
+
+impl LogOptions {
+    /// What a lockstep run with a hosted plant uses: the log is written on
+    /// the run's thread while the host steps, uncompressed (see the module
+    /// doc).
+    pub fn lockstep() -> Self {
+        LogOptions {
+            compression: LogCompression::None,
+            chunk_size_bytes: CHUNK_SIZE,
+            thread: LogThread::Caller,
         }
     }
 }
@@ -234,13 +280,22 @@ pub struct RunLogWriter {
     path: PathBuf,
     layout: Layout,
     batch: Batch,
-    jobs: Option<SyncSender<Job>>,
-    spare: Receiver<Batch>,
-    worker: Option<JoinHandle<Result<WorkerDone, LogError>>>,
+    /// None once closed (finished, or stopped by an error).
+    sink: Option<Sink>,
     frames: u64,
     events: u64,
     last_k: u64,
     last_t_s: f64,
+}
+
+/// Where frames go.
+enum Sink {
+    Caller(Box<Worker>),
+    Background {
+        jobs: SyncSender<Job>,
+        spare: Receiver<Batch>,
+        worker: JoinHandle<Result<WorkerDone, LogError>>,
+    },
 }
 
 impl RunLogWriter {
@@ -268,7 +323,7 @@ impl RunLogWriter {
         };
         // zstd level 1: measured at about lz4's CPU cost per frame with
         // 40 % smaller files; the default level 3 costs about 1.6 times more
-        // (tests/log_bench.rs). Level 0 is each codec's default.
+        // (tests/log_bench.rs). Level 0 is lz4's default.
         let (compression, level) = match options.compression {
             LogCompression::Zstd => (Some(Compression::Zstd), 1),
             LogCompression::Lz4 => (Some(Compression::Lz4), 0),
@@ -280,7 +335,7 @@ impl RunLogWriter {
             // Whole chunks are built in memory and written at once, so a
             // killed process never leaves a chunk header without its data.
             .disable_seeking(true)
-            // Already on our own thread; zstd's pool would compete with the run.
+            // zstd's own pool would compete with the run for the cores.
             .compression_threads(0)
             .compression_level(level)
             .library(format!("heli {}", env!("CARGO_PKG_VERSION")));
@@ -303,7 +358,6 @@ impl RunLogWriter {
                 .map_err(mcap_err)?;
         }
         let layout = Layout::of(&header.setup);
-        let (jobs_tx, jobs_rx) = mpsc::sync_channel(QUEUE_BATCHES);
         let (spare_tx, spare_rx) = mpsc::channel();
         let worker = Worker {
             path: path.clone(),
@@ -314,20 +368,29 @@ impl RunLogWriter {
             event_seq: 0,
             spare: spare_tx,
         };
-        let handle = std::thread::Builder::new()
-            .name("heli-runlog".into())
-            .spawn(move || worker.run(jobs_rx))
-            .map_err(|source| LogError::Io {
-                path: path.clone(),
-                source,
-            })?;
+        let sink = match options.thread {
+            LogThread::Caller => Sink::Caller(Box::new(worker)),
+            LogThread::Background => {
+                let (jobs_tx, jobs_rx) = mpsc::sync_channel(QUEUE_BATCHES);
+                let handle = std::thread::Builder::new()
+                    .name("heli-runlog".into())
+                    .spawn(move || worker.run(jobs_rx))
+                    .map_err(|source| LogError::Io {
+                        path: path.clone(),
+                        source,
+                    })?;
+                Sink::Background {
+                    jobs: jobs_tx,
+                    spare: spare_rx,
+                    worker: handle,
+                }
+            }
+        };
         Ok(RunLogWriter {
             path,
             layout,
             batch: Batch::new(&layout),
-            jobs: Some(jobs_tx),
-            spare: spare_rx,
-            worker: Some(handle),
+            sink: Some(sink),
             frames: 0,
             events: 0,
             last_k: 0,
@@ -343,16 +406,15 @@ impl RunLogWriter {
     /// Logs one frame on all four frame channels.
     pub fn frame(&mut self, frame: &FrameRecord) -> Result<(), LogError> {
         self.layout.check(frame)?;
-        if self.jobs.is_none() {
-            return Err(LogError::Closed {
-                path: self.path.clone(),
-            });
+        if self.sink.is_none() {
+            return Err(self.closed());
         }
         self.batch.push(frame);
         self.frames += 1;
         self.last_k = frame.k;
         self.last_t_s = frame.t_s;
-        if self.batch.k.len() >= BATCH_FRAMES {
+        let full = self.batch.k.len() >= BATCH_FRAMES;
+        if full || matches!(self.sink, Some(Sink::Caller(_))) {
             self.send_batch()?;
         }
         Ok(())
@@ -385,8 +447,14 @@ impl RunLogWriter {
             message: message.into(),
             data,
         })?;
-        self.jobs = None;
-        let done = self.join()?;
+        let done = match self.sink.take() {
+            Some(Sink::Caller(worker)) => worker.finish()?,
+            Some(Sink::Background { jobs, worker, .. }) => {
+                drop(jobs);
+                self.join(worker)?
+            }
+            None => return Err(self.closed()),
+        };
         Ok(LogSummary {
             path: self.path.clone(),
             frames: self.frames,
@@ -397,45 +465,68 @@ impl RunLogWriter {
         })
     }
 
+    fn closed(&self) -> LogError {
+        LogError::Closed {
+            path: self.path.clone(),
+        }
+    }
+
     fn send_batch(&mut self) -> Result<(), LogError> {
         if self.batch.k.is_empty() {
             return Ok(());
         }
-        let next = self
-            .spare
-            .try_recv()
-            .unwrap_or_else(|_| Batch::new(&self.layout));
+        if let Some(Sink::Caller(worker)) = &mut self.sink {
+            let written = worker.write_frames(&self.batch);
+            self.batch.clear();
+            return written.inspect_err(|_| self.sink = None);
+        }
+        let next = match &self.sink {
+            Some(Sink::Background { spare, .. }) => spare.try_recv().ok(),
+            _ => None,
+        }
+        .unwrap_or_else(|| Batch::new(&self.layout));
         let full = std::mem::replace(&mut self.batch, next);
         self.send(Job::Frames(full))
     }
 
+    /// Hands `job` to the sink. The sink's first error closes it.
     fn send(&mut self, job: Job) -> Result<(), LogError> {
-        let Some(jobs) = &self.jobs else {
-            return Err(LogError::Closed {
-                path: self.path.clone(),
-            });
-        };
-        if jobs.send(job).is_ok() {
-            return Ok(());
-        }
-        // The writer thread has stopped: its result says why.
-        self.jobs = None;
-        match self.join() {
-            Err(e) => Err(e),
-            Ok(_) => Err(LogError::WriterThread {
-                path: self.path.clone(),
-                detail: "it finished early without an error".into(),
-            }),
+        match &mut self.sink {
+            None => Err(self.closed()),
+            Some(Sink::Caller(worker)) => {
+                let done = match job {
+                    Job::Frames(batch) => worker.write_frames(&batch),
+                    Job::Event(event) => worker.write_event(&event),
+                };
+                done.inspect_err(|_| self.sink = None)
+            }
+            Some(Sink::Background { jobs, .. }) => match jobs.send(job) {
+                Ok(()) => Ok(()),
+                Err(_) => Err(self.thread_stopped()),
+            },
         }
     }
 
-    fn join(&mut self) -> Result<WorkerDone, LogError> {
-        let Some(handle) = self.worker.take() else {
-            return Err(LogError::Closed {
-                path: self.path.clone(),
-            });
-        };
-        handle.join().unwrap_or_else(|_| {
+    /// Why the writer thread stopped early (its first error); closes the
+    /// sink.
+    fn thread_stopped(&mut self) -> LogError {
+        match self.sink.take() {
+            Some(Sink::Background { worker, .. }) => match self.join(worker) {
+                Err(e) => e,
+                Ok(_) => LogError::WriterThread {
+                    path: self.path.clone(),
+                    detail: "it finished early without an error".into(),
+                },
+            },
+            _ => self.closed(),
+        }
+    }
+
+    fn join(
+        &self,
+        worker: JoinHandle<Result<WorkerDone, LogError>>,
+    ) -> Result<WorkerDone, LogError> {
+        worker.join().unwrap_or_else(|_| {
             Err(LogError::WriterThread {
                 path: self.path.clone(),
                 detail: "it panicked".into(),
@@ -446,7 +537,7 @@ impl RunLogWriter {
 
 impl Drop for RunLogWriter {
     fn drop(&mut self) {
-        if self.worker.is_some() {
+        if self.sink.is_some() {
             let _ = self.close(
                 StopReason::Interrupted,
                 "the run log was closed without finish: the run was interrupted",
@@ -525,7 +616,8 @@ struct WorkerDone {
     bytes: u64,
 }
 
-/// The writer thread: formats, compresses and writes.
+/// Formats, compresses and writes: on the writer thread, or on the
+/// caller's ([`LogThread`]).
 struct Worker {
     path: PathBuf,
     mcap: mcap::Writer<File>,
@@ -550,6 +642,11 @@ impl Worker {
                 Job::Event(event) => self.write_event(&event)?,
             }
         }
+        self.finish()
+    }
+
+    /// Writes the summary and footer.
+    fn finish(mut self) -> Result<WorkerDone, LogError> {
         let summary = self.mcap.finish().map_err(|e| self.mcap_err(e))?;
         let stats = summary.stats.unwrap_or_default();
         let file = self.mcap.into_inner();
@@ -557,7 +654,6 @@ impl Worker {
             path: self.path.clone(),
             source,
         };
-        file.sync_all().map_err(io)?;
         let bytes = file.metadata().map_err(io)?.len();
         Ok(WorkerDone {
             messages: stats.message_count,

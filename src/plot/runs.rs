@@ -63,12 +63,15 @@ pub fn paper_figure(title: &str, runs: &[RunData]) -> Figure {
     }
 }
 
-
 /// The command sent for model input `input` (the plant field `<input>_<unit>`),
 /// less its trim value (per frame from `/controller`, else the run's trim).
 fn sent_command(run: &RunData, input: &str) -> Option<(Vec<f64>, Vec<f64>)> {
     let prefix = format!("{input}_");
-    let field = run.setup.command_fields.iter().find(|f| f.starts_with(&prefix))?;
+    let field = run
+        .setup
+        .command_fields
+        .iter()
+        .find(|f| f.starts_with(&prefix))?;
     let sent = run.actuators.column(field)?;
     let trim_series = run
         .controller

@@ -131,8 +131,14 @@ fn logged_design_model(run: &RunData) -> Option<LinearModel> {
         .values()
         .filter_map(|text| LinearModel::from_json_str(text).ok())
         .find(|m| {
-            m.states.iter().map(|s| &s.name).eq(run.setup.model_states.iter())
-                && m.inputs.iter().map(|s| &s.name).eq(run.setup.model_inputs.iter())
+            m.states
+                .iter()
+                .map(|s| &s.name)
+                .eq(run.setup.model_states.iter())
+                && m.inputs
+                    .iter()
+                    .map(|s| &s.name)
+                    .eq(run.setup.model_inputs.iter())
         })
 }
 

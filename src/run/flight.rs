@@ -27,7 +27,7 @@ use crate::log::schema::{
     Level, PlantKind, RunHeader, RunSetup as LogSetup, ScenarioText, StopReason as LogStop,
     TrimPoint as LogTrim, Versions,
 };
-use crate::log::{LogError, RunLogWriter};
+use crate::log::{LogError, LogOptions, RunLogWriter};
 use crate::model::{LinearModel, OperatingPoint};
 use crate::sim::fields::FieldMap;
 use crate::sim::law::{
@@ -223,7 +223,12 @@ pub fn fly(
         Some(dir) => {
             let path =
                 log_path(dir, &scenario.name).ok_or_else(|| FlightError::NoLogName(dir.clone()))?;
-            Some(RunLogWriter::create(&path, &header)?)
+            // A JSBSim frame waits on the host: the log is written in that wait.
+            let options = match &plant {
+                FlownPlant::Jsbsim(_) => LogOptions::lockstep(),
+                FlownPlant::Linear { .. } => LogOptions::default(),
+            };
+            Some(RunLogWriter::create_with(&path, &header, options)?)
         }
         None => None,
     };

@@ -125,7 +125,7 @@ impl Plant for JsbsimPlant {
         Ok(state.x.clone())
     }
 
-    fn step(&mut self, k: u64, commands: &[f64]) -> Result<Vec<f64>, PlantError> {
+    fn send_step(&mut self, k: u64, commands: &[f64]) -> Result<(), PlantError> {
         if commands.len() != COMMAND_FIELDS.len() {
             return Err(PlantError::Shape {
                 what: "commands",
@@ -134,7 +134,11 @@ impl Plant for JsbsimPlant {
             });
         }
         self.commands.copy_from_slice(commands);
-        let state = self.session.step(k, &self.commands).map_err(host)?;
+        self.session.send_step(k, &self.commands).map_err(host)
+    }
+
+    fn receive_step(&mut self) -> Result<Vec<f64>, PlantError> {
+        let state = self.session.receive_step().map_err(host)?;
         Ok(state.x.clone())
     }
 

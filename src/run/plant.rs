@@ -77,21 +77,31 @@ impl Plant for FlownPlant {
         self.inner().reset(offsets)
     }
 
-    fn step(&mut self, k: u64, commands: &[f64]) -> Result<Vec<f64>, PlantError> {
+    fn send_step(&mut self, k: u64, commands: &[f64]) -> Result<(), PlantError> {
         if interrupt::requested() {
             return Err(PlantError::Host(Box::new(Interrupted)));
         }
-        match self.inner().step(k, commands) {
-            // The JSBSim host shares our process group and dies of the same
-            // Ctrl-C: report the cause, not the symptom.
-            Err(PlantError::Host(_)) if interrupt::requested() => {
-                Err(PlantError::Host(Box::new(Interrupted)))
-            }
-            other => other,
-        }
+        let sent = self.inner().send_step(k, commands);
+        blame_interrupt(sent)
+    }
+
+    fn receive_step(&mut self) -> Result<Vec<f64>, PlantError> {
+        let state = self.inner().receive_step();
+        blame_interrupt(state)
     }
 
     fn set_wind_body(&mut self, u_mps: f64, w_mps: f64) -> Result<(), PlantError> {
         self.inner().set_wind_body(u_mps, w_mps)
+    }
+}
+
+/// The JSBSim host shares our process group and dies of the same Ctrl-C:
+/// reports the cause, not the symptom.
+fn blame_interrupt<T>(result: Result<T, PlantError>) -> Result<T, PlantError> {
+    match result {
+        Err(PlantError::Host(_)) if interrupt::requested() => {
+            Err(PlantError::Host(Box::new(Interrupted)))
+        }
+        other => other,
     }
 }

@@ -70,9 +70,12 @@ pub trait Plant {
     /// Puts the plant at its trim plus `offsets` (one per state field) and
     /// returns the state.
     fn reset(&mut self, offsets: &[f64]) -> Result<Vec<f64>, PlantError>;
-    /// Applies `commands` (one per command field) for frame `k` and returns
-    /// the state at the end of the frame.
-    fn step(&mut self, k: u64, commands: &[f64]) -> Result<Vec<f64>, PlantError>;
+    /// Applies `commands` (one per command field) for frame `k`. A plant
+    /// hosted elsewhere returns once the commands are on their way, so that
+    /// the runner logs the frame while the plant steps.
+    fn send_step(&mut self, k: u64, commands: &[f64]) -> Result<(), PlantError>;
+    /// The state at the end of the frame [`Plant::send_step`] started.
+    fn receive_step(&mut self) -> Result<Vec<f64>, PlantError>;
     /// Sets the body-axis wind (air velocity, m/s) from the next frame on.
     fn set_wind_body(&mut self, u_mps: f64, w_mps: f64) -> Result<(), PlantError>;
 }
@@ -164,7 +167,7 @@ impl Plant for LinearPlantSim {
         Ok(self.absolute())
     }
 
-    fn step(&mut self, _k: u64, commands: &[f64]) -> Result<Vec<f64>, PlantError> {
+    fn send_step(&mut self, _k: u64, commands: &[f64]) -> Result<(), PlantError> {
         if commands.len() != self.command_fields.len() {
             return Err(PlantError::Shape {
                 what: "commands",
@@ -174,6 +177,10 @@ impl Plant for LinearPlantSim {
         }
         let u = DVector::from_column_slice(commands) - &self.u_trim;
         self.plant.step_disturbed(&u, &self.wind)?;
+        Ok(())
+    }
+
+    fn receive_step(&mut self) -> Result<Vec<f64>, PlantError> {
         Ok(self.absolute())
     }
 
@@ -895,7 +902,7 @@ pub fn run(
             events.after_law(t_s, &out.saturated, &command_fields, recorder)?;
             (measured, Some(out))
         };
-        rec(recorder.frame(&FrameRecord {
+        let record = FrameRecord {
             k,
             t_s,
             state: &state,
@@ -908,15 +915,24 @@ pub fn run(
                 .map_or(airspeed.unwrap_or(f64::NAN), |o| o.gain_speed_mps),
             wind_body_mps: events.wind,
             predicted: predicted.as_deref().unwrap_or(&[]),
-        }))?;
-        let Some(out) = out else {
+        };
+        let Some(out) = &out else {
+            rec(recorder.frame(&record))?;
             rec(recorder.event(&RunEvent::Stopped {
                 t_s,
                 reason: stop.clone(),
             }))?;
             break;
         };
-        state = match plant.step(k, &out.commands) {
+        // A hosted plant steps while this frame is logged and the
+        // prediction advances: in lockstep that time would otherwise be
+        // spent waiting for its reply.
+        let sent = plant.send_step(k, &out.commands);
+        rec(recorder.frame(&record))?;
+        if let Some(p) = predictor.as_mut() {
+            p.step(&out.commands, events.wind)?;
+        }
+        state = match sent.and_then(|()| plant.receive_step()) {
             Ok(s) => checked(s)?,
             // A linear plant refuses to return a non-finite state; that is
             // divergence, not a failure of the run.
@@ -925,9 +941,6 @@ pub fn run(
             }
             Err(e) => return Err(e.into()),
         };
-        if let Some(p) = predictor.as_mut() {
-            p.step(&out.commands, events.wind)?;
-        }
         k += 1;
     }
     Ok(RunSummary {
@@ -1056,7 +1069,8 @@ mod tests {
         assert_eq!(x, vec![5.0, 0.5, 0.0, 0.1, 0.0]);
         // At trim with trim commands the plant stays put.
         plant.reset(&[0.0; 5]).unwrap();
-        let x = plant.step(0, &[0.2, -0.1]).unwrap();
+        plant.send_step(0, &[0.2, -0.1]).unwrap();
+        let x = plant.receive_step().unwrap();
         assert!(x
             .iter()
             .zip([4.0, 0.5, 0.0, 0.1, 0.0])
@@ -1066,7 +1080,7 @@ mod tests {
             Err(PlantError::Shape { .. })
         ));
         assert!(matches!(
-            plant.step(0, &[0.0]),
+            plant.send_step(0, &[0.0]),
             Err(PlantError::Shape { .. })
         ));
     }
@@ -1080,7 +1094,8 @@ mod tests {
         let mut plant = LinearPlantSim::new(&model, dt, 0).unwrap();
         plant.reset(&[0.0; 5]).unwrap();
         plant.set_wind_body(-2.0, 0.0).unwrap();
-        let x = plant.step(0, &[0.0, 0.0]).unwrap();
+        plant.send_step(0, &[0.0, 0.0]).unwrap();
+        let x = plant.receive_step().unwrap();
         let (ad, _) = crate::sim::linear::zoh(&model.a, &model.b, dt).unwrap();
         let w = DVector::from_column_slice(&[-2.0, 0.0, 0.0, 0.0, 0.0]);
         let expect = (DMatrix::identity(5, 5) - ad) * w;

@@ -47,11 +47,18 @@ fn design<'a>(designs: &'a [Robustness], name: &str) -> Option<&'a Robustness> {
 }
 
 /// The metrics of the run of `controller` on the given plant and speed.
-fn run_states<'a>(study: &'a Study, controller: &str, jsbsim: bool, speed: Speed) -> Option<&'a [StateMetrics]> {
+fn run_states<'a>(
+    study: &'a Study,
+    controller: &str,
+    jsbsim: bool,
+    speed: Speed,
+) -> Option<&'a [StateMetrics]> {
     study
         .runs
         .iter()
-        .find(|r: &&FlownRun| r.run.controller == controller && r.run.jsbsim == jsbsim && r.run.speed == speed)
+        .find(|r: &&FlownRun| {
+            r.run.controller == controller && r.run.jsbsim == jsbsim && r.run.speed == speed
+        })
         .and_then(|r| r.outcome.as_ref().ok())
         .filter(|r| r.stop == crate::log::schema::StopReason::Completed)
         .and_then(|r| r.metrics.as_ref())
@@ -104,7 +111,12 @@ fn region_claim(designs: &[Robustness], de: &str, plant: &str) -> Claim {
         plant: plant.into(),
         criterion: "pole region check of each closed loop".into(),
         verdict: Verdict::of(d == Some(true) && l2 == Some(false)),
-        evidence: format!("{de} {}, LQR1 {}, LQR2 {}", yes_no(d), yes_no(l1), yes_no(l2)),
+        evidence: format!(
+            "{de} {}, LQR1 {}, LQR2 {}",
+            yes_no(d),
+            yes_no(l1),
+            yes_no(l2)
+        ),
     }
 }
 
@@ -113,13 +125,23 @@ pub fn judge(study: &Study) -> Vec<Claim> {
     let nominal = study.options.nominal;
     let mut claims = vec![
         radius_claim(&study.paper_designs, &["DEFC-paper", "DE"], "paper's model"),
-        radius_claim(&study.jsbsim_designs, &["DE"], "JSBSim 10 mph linearization"),
+        radius_claim(
+            &study.jsbsim_designs,
+            &["DE"],
+            "JSBSim 10 mph linearization",
+        ),
         region_claim(&study.paper_designs, "DEFC-paper", "paper's model"),
         region_claim(&study.jsbsim_designs, "DE", "JSBSim 10 mph linearization"),
     ];
     // (plant label, DE controller name on it, is JSBSim)
     let nominal_plants = [
-        ("paper's linear model, 10 mph", "DEFC-paper", "LQR1-paper", "LQR2-paper", false),
+        (
+            "paper's linear model, 10 mph",
+            "DEFC-paper",
+            "LQR1-paper",
+            "LQR2-paper",
+            false,
+        ),
         ("JSBSim, 10 mph", "DE", "LQR1", "LQR2", true),
     ];
     for (plant, de, l1, l2, jsbsim) in nominal_plants {
@@ -127,13 +149,19 @@ pub fn judge(study: &Study) -> Vec<Claim> {
         let (d, a, b) = (get(de), get(l1), get(l2));
         claims.push(match (d, a, b) {
             (Some(d), Some(a), Some(b)) => {
-                let (sd, sa, sb) = (slowest_settling(d), slowest_settling(a), slowest_settling(b));
+                let (sd, sa, sb) = (
+                    slowest_settling(d),
+                    slowest_settling(a),
+                    slowest_settling(b),
+                );
                 let ok = matches!((sd, sa, sb), (Some(x), Some(y), Some(z)) if x < y && x < z)
                     || (sd.is_some() && (sa.is_none() || sb.is_none()));
                 Claim {
                     claim: "DEFC responds faster than LQR1 and LQR2 on the nominal plant".into(),
                     plant: plant.into(),
-                    criterion: "settling time of the slowest state (Table IV offsets) below both LQRs'".into(),
+                    criterion:
+                        "settling time of the slowest state (Table IV offsets) below both LQRs'"
+                            .into(),
                     verdict: Verdict::of(ok),
                     evidence: format!(
                         "slowest settling: {de} {} s, {l1} {} s, {l2} {} s",
@@ -143,7 +171,10 @@ pub fn judge(study: &Study) -> Vec<Claim> {
                     ),
                 }
             }
-            _ => not_tested("DEFC responds faster than LQR1 and LQR2 on the nominal plant", plant),
+            _ => not_tested(
+                "DEFC responds faster than LQR1 and LQR2 on the nominal plant",
+                plant,
+            ),
         });
         claims.push(match (d, a, b) {
             (Some(d), Some(a), Some(b)) => {
@@ -169,15 +200,27 @@ pub fn judge(study: &Study) -> Vec<Claim> {
             _ => not_tested("DEFC overshoots w and q a bit more than the LQRs", plant),
         });
     }
-    let perturbed: Vec<Speed> = study.options.speeds.iter().copied().filter(|s| *s != nominal).collect();
-    if let Some(slow) = perturbed.iter().copied().min_by(|a, b| a.mps().total_cmp(&b.mps())) {
+    let perturbed: Vec<Speed> = study
+        .options
+        .speeds
+        .iter()
+        .copied()
+        .filter(|s| *s != nominal)
+        .collect();
+    if let Some(slow) = perturbed
+        .iter()
+        .copied()
+        .min_by(|a, b| a.mps().total_cmp(&b.mps()))
+    {
         let plant = format!("JSBSim, {slow}");
         let get = |c: &str| run_states(study, c, true, slow).map(slowest_settling);
         claims.push(match (get("DE"), get("LQR1"), get("LQR2")) {
             (Some(d), Some(a), Some(b)) => {
                 let late = |t: Option<f64>| t.is_none_or(|t| t > 1.0);
                 Claim {
-                    claim: format!("At {slow} LQR1 and LQR2 still show an error at 1 s, DEFC does not"),
+                    claim: format!(
+                        "At {slow} LQR1 and LQR2 still show an error at 1 s, DEFC does not"
+                    ),
                     plant,
                     criterion: "slowest state settled by 1 s for DE, not for either LQR".into(),
                     verdict: Verdict::of(!late(d) && late(a) && late(b)),
@@ -189,12 +232,23 @@ pub fn judge(study: &Study) -> Vec<Claim> {
                     ),
                 }
             }
-            _ => not_tested(&format!("At {slow} LQR1 and LQR2 still show an error at 1 s"), &plant),
+            _ => not_tested(
+                &format!("At {slow} LQR1 and LQR2 still show an error at 1 s"),
+                &plant,
+            ),
         });
     }
-    if let Some(fast) = perturbed.iter().copied().max_by(|a, b| a.mps().total_cmp(&b.mps())) {
+    if let Some(fast) = perturbed
+        .iter()
+        .copied()
+        .max_by(|a, b| a.mps().total_cmp(&b.mps()))
+    {
         let plant = format!("JSBSim, {fast}");
-        let get = |c: &str| run_states(study, c, true, fast).and_then(|s| state(s, "q")).map(|m| m.peak_abs);
+        let get = |c: &str| {
+            run_states(study, c, true, fast)
+                .and_then(|s| state(s, "q"))
+                .map(|m| m.peak_abs)
+        };
         claims.push(match (get("DE"), get("LQR1"), get("LQR2")) {
             (Some(d), Some(a), Some(b)) => Claim {
                 claim: format!("At {fast} LQR2 gives a high pitch rate"),

@@ -214,7 +214,10 @@ fn design_all(model: &LinearModel, seed: u64, bound: f64) -> Result<Vec<Robustne
 }
 
 /// Runs the whole study; see the module doc.
-pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Result<Study, StudyError> {
+pub fn paper_study(
+    options: &StudyOptions,
+    progress: &mut dyn Progress,
+) -> Result<Study, StudyError> {
     let out = &options.out_dir;
     for sub in ["models", "logs"] {
         let dir = out.join(sub);
@@ -226,13 +229,17 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
         .into_iter()
         .map(|file| {
             let path = options.scenarios_dir.join(&file);
-            scenarios::load(&path).map_err(|message| StudyError::Scenario { file: path, message })
+            scenarios::load(&path).map_err(|message| StudyError::Scenario {
+                file: path,
+                message,
+            })
         })
         .collect::<Result<Vec<StudyRun>, _>>()?;
-    let jsbsim_de_bound = scenarios::de_bound(&planned, options.nominal).ok_or_else(|| StudyError::Missing {
-        what: "a DE design scenario".into(),
-        speed: options.nominal,
-    })?;
+    let jsbsim_de_bound =
+        scenarios::de_bound(&planned, options.nominal).ok_or_else(|| StudyError::Missing {
+            what: "a DE design scenario".into(),
+            speed: options.nominal,
+        })?;
     let design_model_path = planned.iter().find_map(|r| match &r.scenario.controller {
         crate::sim::scenario::ControllerSpec::Design { model_path, .. } => Some(model_path.clone()),
         _ => None,
@@ -240,10 +247,11 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
 
     progress.stage("design on the paper's model (LQR1, LQR2, DEFC, DE)");
     let t = Instant::now();
-    let paper_model = LinearModel::load(&options.paper_model).map_err(|source| StudyError::Model {
-        path: options.paper_model.clone(),
-        source,
-    })?;
+    let paper_model =
+        LinearModel::load(&options.paper_model).map_err(|source| StudyError::Model {
+            path: options.paper_model.clone(),
+            source,
+        })?;
     let paper_designs = design_all(&paper_model, options.seed, design::paper::DE_BOUND)?;
     timings.design_s += t.elapsed().as_secs_f64();
 
@@ -255,12 +263,19 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
     let mut trim_residuals = Vec::new();
     for speed in &options.speeds {
         let op = link::trim_and_linearize(&mut session, *speed, 100.0)?;
-        for (stem, model) in [(op.stem.clone(), &op.lon), (format!("{}-full", op.stem), &op.full)] {
+        for (stem, model) in [
+            (op.stem.clone(), &op.lon),
+            (format!("{}-full", op.stem), &op.full),
+        ] {
             let path = out.join("models").join(format!("{stem}.json"));
             std::fs::write(&path, model.to_json_string() + "\n").map_err(io_err(&path))?;
         }
         trim_residuals.push((*speed, op.trim.reply.residual));
-        models.push((*speed, out.join("models").join(format!("{}.json", op.stem)), op.lon));
+        models.push((
+            *speed,
+            out.join("models").join(format!("{}.json", op.stem)),
+            op.lon,
+        ));
     }
     session.bye()?;
     timings.trim_s = t.elapsed().as_secs_f64();
@@ -298,7 +313,10 @@ pub fn paper_study(options: &StudyOptions, progress: &mut dyn Progress) -> Resul
 
     progress.stage("fly every run (JSBSim at each speed, the paper's gains on its linear model)");
     let t = Instant::now();
-    let loaded: Vec<(Scenario, String)> = planned.iter().map(|r| (r.scenario.clone(), r.text.clone())).collect();
+    let loaded: Vec<(Scenario, String)> = planned
+        .iter()
+        .map(|r| (r.scenario.clone(), r.text.clone()))
+        .collect();
     let flight = FlightOptions {
         log_dir: Some(out.join("logs")),
         ..FlightOptions::default()

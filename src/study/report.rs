@@ -17,7 +17,12 @@ pub struct Written {
 
 fn gain_cell(k: &[Vec<f64>]) -> String {
     k.iter()
-        .map(|row| row.iter().map(|v| format!("{v:.2}")).collect::<Vec<_>>().join(" "))
+        .map(|row| {
+            row.iter()
+                .map(|v| format!("{v:.2}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
         .collect::<Vec<_>>()
         .join("; ")
 }
@@ -61,7 +66,11 @@ fn runs_table(out: &mut String, runs: &[FlownRun]) {
     out.push_str("| run | plant | speed | controller | stop | settling u / w / q / θ / a1 (s) | w overshoot | peak |q| (rad/s) | saturated (s) | frames/s | log |\n");
     out.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in runs {
-        let plant = if r.run.jsbsim { "JSBSim" } else { "paper linear" };
+        let plant = if r.run.jsbsim {
+            "JSBSim"
+        } else {
+            "paper linear"
+        };
         match &r.outcome {
             Ok(f) => {
                 let (settle, over, peak_q) = f.metrics.as_ref().map_or(
@@ -70,12 +79,19 @@ fn runs_table(out: &mut String, runs: &[FlownRun]) {
                         let settle = ["u", "w", "q", "theta", "a1"]
                             .iter()
                             .map(|n| {
-                                m.state(n).and_then(|s| s.settling_time_s).map_or("never".into(), |t| format!("{t:.2}"))
+                                m.state(n)
+                                    .and_then(|s| s.settling_time_s)
+                                    .map_or("never".into(), |t| format!("{t:.2}"))
                             })
                             .collect::<Vec<_>>()
                             .join(" / ");
-                        let over = m.state("w").and_then(|s| s.overshoot).map_or("—".into(), |o| format!("{o:.3}"));
-                        let q = m.state("q").map_or("—".into(), |s| format!("{:.3}", s.peak_abs));
+                        let over = m
+                            .state("w")
+                            .and_then(|s| s.overshoot)
+                            .map_or("—".into(), |o| format!("{o:.3}"));
+                        let q = m
+                            .state("q")
+                            .map_or("—".into(), |s| format!("{:.3}", s.peak_abs));
                         (settle, over, q)
                     },
                 );
@@ -84,7 +100,10 @@ fn runs_table(out: &mut String, runs: &[FlownRun]) {
                     .as_ref()
                     .map_or(0.0, |m| m.saturation.iter().map(|s| s.saturated_s).sum());
                 let log = f.log.as_ref().map_or("—".into(), |p| {
-                    format!("`logs/{}`", p.file_name().unwrap_or_default().to_string_lossy())
+                    format!(
+                        "`logs/{}`",
+                        p.file_name().unwrap_or_default().to_string_lossy()
+                    )
                 });
                 let _ = writeln!(
                     out,
@@ -178,7 +197,11 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
         |r| !r.run.jsbsim,
     )?;
     if let Some(p) = paper_fig {
-        let _ = writeln!(fig_lines, "![paper gains on the paper's model]({})\n", p.file_name().unwrap_or_default().to_string_lossy());
+        let _ = writeln!(
+            fig_lines,
+            "![paper gains on the paper's model]({})\n",
+            p.file_name().unwrap_or_default().to_string_lossy()
+        );
         figures.push(p);
     }
     for speed in &study.options.speeds {
@@ -189,9 +212,17 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
         } else {
             "perturbed, Figure 5"
         };
-        let file = format!("fig-{}.png", crate::link::operating_point::model_stem(*speed));
-        let title = format!("DE, LQR1, LQR2 (designed at {}) on JSBSim at {speed} ({which})", study.options.nominal);
-        if let Some(p) = figure(dir, &file, &title, &study.runs, |r| r.run.jsbsim && r.run.speed == *speed)? {
+        let file = format!(
+            "fig-{}.png",
+            crate::link::operating_point::model_stem(*speed)
+        );
+        let title = format!(
+            "DE, LQR1, LQR2 (designed at {}) on JSBSim at {speed} ({which})",
+            study.options.nominal
+        );
+        if let Some(p) = figure(dir, &file, &title, &study.runs, |r| {
+            r.run.jsbsim && r.run.speed == *speed
+        })? {
             let _ = writeln!(fig_lines, "![JSBSim at {speed}]({file})\n");
             figures.push(p);
         }
@@ -220,7 +251,11 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
             Verdict::Holds => "holds".to_string(),
             other => format!("**{}**", other.label()),
         };
-        let _ = writeln!(out, "| {} | {} | {} | {verdict} | {} |", c.claim, c.plant, c.criterion, c.evidence);
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {verdict} | {} |",
+            c.claim, c.plant, c.criterion, c.evidence
+        );
     }
 
     out.push_str("\n## Table III on the paper's model\n\n");
@@ -229,8 +264,14 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
                   The model is used exactly as printed (its state order is inconsistent with its labels: see the model file's notes).\n\n");
     design_table(&mut out, &study.paper_designs);
 
-    out.push_str("\n## The JSBSim plant\n\nTrim residuals (max |body acceleration|, m/s² and rad/s²): ");
-    let trims: Vec<String> = study.trim_residuals.iter().map(|(s, r)| format!("{s}: {r:.1e}")).collect();
+    out.push_str(
+        "\n## The JSBSim plant\n\nTrim residuals (max |body acceleration|, m/s² and rad/s²): ",
+    );
+    let trims: Vec<String> = study
+        .trim_residuals
+        .iter()
+        .map(|(s, r)| format!("{s}: {r:.1e}"))
+        .collect();
     out.push_str(&trims.join(", "));
     let _ = writeln!(
         out,

@@ -30,7 +30,11 @@ pub fn study_files(speeds: &[Speed]) -> Vec<String> {
     let mut files = Vec::new();
     for method in ["de", "lqr1", "lqr2"] {
         for speed in speeds {
-            files.push(format!("jsbsim-{method}-{}{}.toml", speed.value, file_tag(speed.unit)));
+            files.push(format!(
+                "jsbsim-{method}-{}{}.toml",
+                speed.value,
+                file_tag(speed.unit)
+            ));
         }
     }
     for gains in ["defc", "lqr1", "lqr2"] {

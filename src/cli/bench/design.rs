@@ -27,12 +27,16 @@ pub struct Args {
 }
 
 /// Minimum and median of a set of timings.
-fn min_median(mut t: Vec<f64>) -> (f64, f64) {
-    t.sort_by(f64::total_cmp);
-    (t[0], t[t.len() / 2])
+fn min_median(t: Vec<f64>) -> (f64, f64) {
+    let min = t.iter().copied().fold(f64::INFINITY, f64::min);
+    (min, super::median(&t))
 }
 
-fn time_de(model: &LinearModel, threads: usize, repeat: usize) -> Result<(f64, f64, f64, usize), Failure> {
+fn time_de(
+    model: &LinearModel,
+    threads: usize,
+    repeat: usize,
+) -> Result<(f64, f64, f64, usize), Failure> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -106,7 +110,11 @@ pub fn run(args: Args) -> CliResult {
     let (one_min, one_med, rc, evals) = time_de(&model, 1, args.repeat)?;
     let (all_min, all_med, _, _) = time_de(&model, threads, args.repeat)?;
     let (rc_s, _) = time_rc(&model)?;
-    let scipy = if args.no_scipy { None } else { Some(run_scipy(&path)?) };
+    let scipy = if args.no_scipy {
+        None
+    } else {
+        Some(run_scipy(&path)?)
+    };
     let scipy_s = scipy.as_ref().and_then(|v| v["seconds"].as_f64());
     let ratio_one = scipy_s.map(|s| s / one_min);
     let ratio_all = scipy_s.map(|s| s / all_min);
@@ -125,9 +133,18 @@ pub fn run(args: Args) -> CliResult {
             })
         );
     } else {
-        println!("paper DE run ({evals} evaluations, seed 1, best r_c {rc:.6}), {} repetitions:", args.repeat);
-        println!("  1 thread        min {:>8.4} s   median {:>8.4} s", one_min, one_med);
-        println!("  {threads} threads       min {:>8.4} s   median {:>8.4} s", all_min, all_med);
+        println!(
+            "paper DE run ({evals} evaluations, seed 1, best r_c {rc:.6}), {} repetitions:",
+            args.repeat
+        );
+        println!(
+            "  1 thread        min {:>8.4} s   median {:>8.4} s",
+            one_min, one_med
+        );
+        println!(
+            "  {threads} threads       min {:>8.4} s   median {:>8.4} s",
+            all_min, all_med
+        );
         println!("one r_c evaluation (5x5, E = H = I): {:.2} us", rc_s * 1e6);
         if let Some(s) = &scipy {
             println!(

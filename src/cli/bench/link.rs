@@ -20,7 +20,6 @@ pub struct Args {
     pub json: bool,
 }
 
-
 /// The trim speed of the benchmark: the paper's nominal 10 mph.
 const BENCH_SPEED_MPS: f64 = 10.0 * MPS_PER_MPH;
 /// Untimed frames first, so that start-up effects (caches, the host's first

@@ -36,3 +36,15 @@ pub fn run(args: Args) -> CliResult {
         What::Run(a) => run::run(a),
     }
 }
+
+/// The median of `values` (the mean of the middle two for an even count);
+/// NaN when there are none.
+fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}

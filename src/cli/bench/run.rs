@@ -1,15 +1,20 @@
-//! `heli bench run [--frames N] [--json]`: closed-loop lockstep frames/s
+//! `heli bench run [--frames N] [--pairs N] [--json]`: closed-loop lockstep frames/s
 //! through the real JSBSim host with the MCAP log on and off (the shipped
 //! `jsbsim-de-10mph` scenario: DE designed at start-up, Table IV's offsets,
 //! lateral stabilizer, limits), and the logging overhead.
 //!
-//! Each mode runs three times, alternating (off, on, off, on, ...), each with its
-//! own host; the faster run of each mode counts, since on a shared machine
-//! the slower one mostly measures other load. The overhead is
+//! The runs come in pairs, one of each mode back to back (the order
+//! alternating from pair to pair), each with its own host. The overhead is
 //! `(t_on − t_off) / t_off` with `t_on` including closing the log (the
-//! writer thread's flush). The 1-minute load average is printed with the
-//! figures.
+//! final flush and sync). Two figures are printed, because this 2-vCPU
+//! virtual machine's speed drifts by a third from second to second: the
+//! best run of each mode against each other (`overhead_percent`; on a
+//! shared machine the slower runs mostly measure other load), and the
+//! median over the pairs of each pair's own overhead
+//! (`overhead_percent_median_pair`; both runs of a pair see about the same
+//! machine). The 1-minute load average is printed with the figures.
 
+use super::median;
 use crate::cli::run::load_scenarios;
 use crate::cli::{CliResult, Failure};
 use crate::pyenv::project_root;
@@ -23,6 +28,9 @@ pub struct Args {
     /// Frames per run.
     #[arg(long, default_value_t = 20_000)]
     pub frames: u64,
+    /// Pairs of runs (one with logging, one without).
+    #[arg(long, default_value_t = 5)]
+    pub pairs: usize,
     /// Print the figures as JSON.
     #[arg(long)]
     pub json: bool,
@@ -30,8 +38,6 @@ pub struct Args {
 
 /// The scenario benchmarked, relative to the project root.
 pub const BENCH_SCENARIO: &str = "scripts/scenarios/jsbsim-de-10mph.toml";
-/// Runs per mode (alternating).
-const REPEATS: usize = 3;
 /// The goal and the hard floor of issue 4, frames/s with logging on.
 const GOAL_FRAMES_PER_S: f64 = 25_000.0;
 const FLOOR_FRAMES_PER_S: f64 = 10_000.0;
@@ -50,6 +56,9 @@ pub fn run(args: Args) -> CliResult {
     if args.frames == 0 {
         return Err(Failure::input(anyhow!("--frames must be at least 1")));
     }
+    if args.pairs == 0 {
+        return Err(Failure::input(anyhow!("--pairs must be at least 1")));
+    }
     crate::run::interrupt::install();
     let path = project_root().join(BENCH_SCENARIO);
     let mut loaded = load_scenarios(&[path])?;
@@ -60,10 +69,14 @@ pub fn run(args: Args) -> CliResult {
     std::fs::create_dir_all(&log_dir).map_err(Failure::runtime)?;
     let load_before = load_average();
     let mut best: [Option<FlightReport>; 2] = [None, None];
-    for _ in 0..REPEATS {
-        for (mode, log) in [(0, None), (1, Some(log_dir.clone()))] {
+    let mut pair_overheads = Vec::with_capacity(args.pairs);
+    let total = |r: &FlightReport| r.loop_s + r.log_close_s;
+    for pair in 0..args.pairs {
+        let mut seconds = [0.0; 2];
+        let modes = if pair % 2 == 0 { [0, 1] } else { [1, 0] };
+        for mode in modes {
             let options = FlightOptions {
-                log_dir: log,
+                log_dir: (mode == 1).then(|| log_dir.clone()),
                 ..FlightOptions::default()
             };
             let r = fly(&scenario, &text, &options).map_err(Failure::runtime)?;
@@ -73,11 +86,12 @@ pub fn run(args: Args) -> CliResult {
                     r.message
                 )));
             }
-            let total = |r: &FlightReport| r.loop_s + r.log_close_s;
+            seconds[mode] = total(&r);
             if best[mode].as_ref().is_none_or(|b| total(&r) < total(b)) {
                 best[mode] = Some(r);
             }
         }
+        pair_overheads.push(100.0 * (seconds[1] - seconds[0]) / seconds[0]);
     }
     let load_after = load_average();
     let log_bytes = best[1]
@@ -90,13 +104,15 @@ pub fn run(args: Args) -> CliResult {
         return Err(Failure::runtime(anyhow!("no benchmark run finished")));
     };
     let t_off = off.loop_s;
-    let t_on = on.loop_s + on.log_close_s;
+    let t_on = total(&on);
     let on_fps = on.frames as f64 / t_on;
+    let median_pair = median(&pair_overheads);
     let figures = json!({
-        "scenario": BENCH_SCENARIO, "frames": on.frames, "repeats": REPEATS,
+        "scenario": BENCH_SCENARIO, "frames": on.frames, "repeats": args.pairs, "pairs": args.pairs,
         "off": {"frames_per_s": off.frames as f64 / t_off, "loop_s": t_off},
         "on": {"frames_per_s": on_fps, "loop_s": on.loop_s, "log_close_s": on.log_close_s, "log_bytes": log_bytes},
         "overhead_percent": 100.0 * (t_on - t_off) / t_off,
+        "overhead_percent_pairs": pair_overheads, "overhead_percent_median_pair": median_pair,
         "goal_frames_per_s": GOAL_FRAMES_PER_S, "floor_frames_per_s": FLOOR_FRAMES_PER_S,
         "load_average_before": load_before, "load_average_after": load_after,
     });
@@ -107,8 +123,8 @@ pub fn run(args: Args) -> CliResult {
         );
     } else {
         println!(
-            "{}: {} frames, best of {} runs per mode, one host each",
-            BENCH_SCENARIO, on.frames, REPEATS
+            "{}: {} frames, {} pairs of runs, one host each",
+            BENCH_SCENARIO, on.frames, args.pairs
         );
         println!(
             "logging off: {:>8.0} frames/s ({:.3} s)",
@@ -123,8 +139,15 @@ pub fn run(args: Args) -> CliResult {
             log_bytes.map_or("?".into(), |b| b.to_string())
         );
         println!(
-            "logging overhead: {:.1} % of the run time without logging",
-            100.0 * (t_on - t_off) / t_off
+            "logging overhead: {:.1} % of the run time without logging (best runs); \
+             median over pairs {:.1} % (pairs: {})",
+            100.0 * (t_on - t_off) / t_off,
+            median_pair,
+            pair_overheads
+                .iter()
+                .map(|p| format!("{p:.1}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         println!(
             "goal {GOAL_FRAMES_PER_S:.0} frames/s (floor {FLOOR_FRAMES_PER_S:.0}): {}",
