@@ -8,29 +8,118 @@
 
 use super::error::{check_finite, check_shape, ControlError};
 use super::hermitian::largest_eigenvalue_in_place;
+use super::scalar::Entry;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
-
-const ZERO: Complex64 = Complex64::new(0.0, 0.0);
 
 /// A system `(A, E, H)` loaded for fast gain evaluations.
 #[derive(Debug, Clone, Default)]
 pub struct FrequencyGain {
+    sys: System,
+    /// Buffers of the complex evaluation (any ω) and of the real one (ω = 0,
+    /// where `G(0) = −H A⁻¹ E` is real: a quarter of the flops).
+    complex: Buffers<Complex64>,
+    real: Buffers<f64>,
+}
+
+/// The loaded `(A, E, H)`: `A` n×n, `E` n×p, `H` q×n, row-major copies.
+#[derive(Debug, Clone, Default)]
+struct System {
     n: usize,
     p: usize,
     q: usize,
-    /// Row-major copies.
-    pub(crate) a: Vec<f64>,
+    a: Vec<f64>,
     e: Vec<f64>,
     h: Vec<f64>,
     e_identity: bool,
     h_identity: bool,
-    lu: Vec<Complex64>,
-    x: Vec<Complex64>,
-    g: Vec<Complex64>,
-    w: Vec<Complex64>,
-    scratch: Vec<Complex64>,
-    real: Vec<f64>,
+}
+
+/// The work buffers of one evaluation: the LU factors of `jωI − A`,
+/// `X = (jωI − A)⁻¹E`, `G = H X`, `W = GᴴG` or `GGᴴ`, and the scratch of
+/// the λ_max kernel.
+#[derive(Debug, Clone, Default)]
+struct Buffers<T> {
+    lu: Vec<T>,
+    x: Vec<T>,
+    g: Vec<T>,
+    w: Vec<T>,
+    scratch: Vec<T>,
+    reals: Vec<f64>,
+}
+
+impl<T: Entry> Buffers<T> {
+    fn resize(&mut self, n: usize, p: usize, q: usize) {
+        let k = p.min(q);
+        resize(&mut self.lu, n * n, T::ZERO);
+        resize(&mut self.x, n * p, T::ZERO);
+        resize(&mut self.g, q * p, T::ZERO);
+        resize(&mut self.w, k * k, T::ZERO);
+        resize(&mut self.scratch, 2 * k, T::ZERO);
+        resize(&mut self.reals, 2 * k, 0.0);
+    }
+
+    /// `σ_max(H (jωI − A)⁻¹ E)` in entries of type `T` (real only at ω = 0).
+    fn sigma_max(&mut self, sys: &System, w_radps: f64) -> f64 {
+        let (n, p, q) = (sys.n, sys.p, sys.q);
+        // M = jωI − A, factored in place with partial pivoting; X = M⁻¹E.
+        for i in 0..n {
+            for j in 0..n {
+                self.lu[i * n + j] =
+                    T::from_parts(-sys.a[i * n + j], if i == j { w_radps } else { 0.0 });
+            }
+        }
+        for i in 0..n {
+            for j in 0..p {
+                self.x[i * p + j] = if sys.e_identity {
+                    if i == j {
+                        T::ONE
+                    } else {
+                        T::ZERO
+                    }
+                } else {
+                    T::from_parts(sys.e[i * p + j], 0.0)
+                };
+            }
+        }
+        if !lu_solve_in_place(&mut self.lu, n, &mut self.x, p) {
+            return f64::INFINITY;
+        }
+        // G = H X (q×p); with H = I it is X itself.
+        let g: &[T] = if sys.h_identity {
+            &self.x
+        } else {
+            for i in 0..q {
+                for j in 0..p {
+                    let mut acc = T::ZERO;
+                    for l in 0..n {
+                        acc += self.x[l * p + j] * sys.h[i * n + l];
+                    }
+                    self.g[i * p + j] = acc;
+                }
+            }
+            &self.g
+        };
+        // W = GᴴG (p×p) or GGᴴ (q×q), lower triangle only.
+        let k = p.min(q);
+        for i in 0..k {
+            for j in 0..=i {
+                let mut acc = T::ZERO;
+                if p <= q {
+                    for l in 0..q {
+                        acc += g[l * p + i] * g[l * p + j].conj();
+                    }
+                } else {
+                    for l in 0..p {
+                        acc += g[i * p + l] * g[j * p + l].conj();
+                    }
+                }
+                self.w[i * k + j] = acc;
+            }
+        }
+        let lambda = largest_eigenvalue_in_place(&mut self.w, k, &mut self.scratch, &mut self.reals);
+        lambda.max(0.0).sqrt()
+    }
 }
 
 impl FrequencyGain {
@@ -47,6 +136,19 @@ impl FrequencyGain {
         e: &DMatrix<f64>,
         h: &DMatrix<f64>,
     ) -> Result<(), ControlError> {
+        self.load_reporting(a, e, h).map(|_| ())
+    }
+
+    /// [`FrequencyGain::load`], returning whether `E` or `H` differ from the
+    /// loaded ones. Reloading the same `E` and `H` (the design search: one
+    /// plant, thousands of gains) copies only `A`: their checks, copies and
+    /// identity tests were a third of the cost of a rejected trial.
+    pub(crate) fn load_reporting(
+        &mut self,
+        a: &DMatrix<f64>,
+        e: &DMatrix<f64>,
+        h: &DMatrix<f64>,
+    ) -> Result<bool, ControlError> {
         let n = a.nrows();
         if n == 0 {
             return Err(ControlError::Shape {
@@ -76,89 +178,45 @@ impl FrequencyGain {
         }
         check_shape("H", h, h.nrows(), n)?;
         check_finite("A", a)?;
+        let (p, q) = (e.ncols(), h.nrows());
+        let sys = &mut self.sys;
+        if (sys.n, sys.p, sys.q) == (n, p, q) && same_entries(&sys.e, e) && same_entries(&sys.h, h) {
+            fill_row_major(&mut sys.a, a);
+            return Ok(false);
+        }
         check_finite("E", e)?;
         check_finite("H", h)?;
-        let (p, q) = (e.ncols(), h.nrows());
-        let k = p.min(q);
-        self.n = n;
-        self.p = p;
-        self.q = q;
-        fill_row_major(&mut self.a, a);
-        fill_row_major(&mut self.e, e);
-        fill_row_major(&mut self.h, h);
-        self.e_identity = is_identity(e);
-        self.h_identity = is_identity(h);
-        resize(&mut self.lu, n * n, ZERO);
-        resize(&mut self.x, n * p, ZERO);
-        resize(&mut self.g, q * p, ZERO);
-        resize(&mut self.w, k * k, ZERO);
-        resize(&mut self.scratch, 2 * k, ZERO);
-        resize(&mut self.real, 2 * k, 0.0);
-        Ok(())
+        sys.n = n;
+        sys.p = p;
+        sys.q = q;
+        fill_row_major(&mut sys.a, a);
+        fill_row_major(&mut sys.e, e);
+        fill_row_major(&mut sys.h, h);
+        sys.e_identity = is_identity(e);
+        sys.h_identity = is_identity(h);
+        self.complex.resize(n, p, q);
+        self.real.resize(n, p, q);
+        Ok(true)
     }
 
     /// Number of states of the loaded system.
     pub fn n(&self) -> usize {
-        self.n
+        self.sys.n
+    }
+
+    /// The loaded `A`, row-major.
+    pub(crate) fn a(&self) -> &[f64] {
+        &self.sys.a
     }
 
     /// `σ_max(H (jωI − A)⁻¹ E)`; `+inf` when `jω` is an eigenvalue of `A`
     /// (the resolvent does not exist there).
     pub fn gain(&mut self, w_radps: f64) -> f64 {
-        let (n, p, q) = (self.n, self.p, self.q);
-        // M = jωI − A, factored in place with partial pivoting; X = M⁻¹E.
-        for i in 0..n {
-            for j in 0..n {
-                self.lu[i * n + j] =
-                    Complex64::new(-self.a[i * n + j], if i == j { w_radps } else { 0.0 });
-            }
-        }
-        for i in 0..n {
-            for j in 0..p {
-                self.x[i * p + j] = if self.e_identity {
-                    Complex64::new(if i == j { 1.0 } else { 0.0 }, 0.0)
-                } else {
-                    Complex64::new(self.e[i * p + j], 0.0)
-                };
-            }
-        }
-        if !lu_solve_in_place(&mut self.lu, n, &mut self.x, p) {
-            return f64::INFINITY;
-        }
-        // G = H X (q×p); with H = I it is X itself.
-        let g: &[Complex64] = if self.h_identity {
-            &self.x
+        if w_radps == 0.0 {
+            self.real.sigma_max(&self.sys, 0.0)
         } else {
-            for i in 0..q {
-                for j in 0..p {
-                    let mut acc = ZERO;
-                    for l in 0..n {
-                        acc += self.x[l * p + j] * self.h[i * n + l];
-                    }
-                    self.g[i * p + j] = acc;
-                }
-            }
-            &self.g
-        };
-        // W = GᴴG (p×p) or GGᴴ (q×q), lower triangle only.
-        let k = p.min(q);
-        for i in 0..k {
-            for j in 0..=i {
-                let mut acc = ZERO;
-                if p <= q {
-                    for l in 0..q {
-                        acc += g[l * p + i] * g[l * p + j].conj();
-                    }
-                } else {
-                    for l in 0..p {
-                        acc += g[i * p + l] * g[j * p + l].conj();
-                    }
-                }
-                self.w[i * k + j] = acc;
-            }
+            self.complex.sigma_max(&self.sys, w_radps)
         }
-        let lambda = largest_eigenvalue_in_place(&mut self.w, k, &mut self.scratch, &mut self.real);
-        lambda.max(0.0).sqrt()
     }
 }
 
@@ -186,12 +244,18 @@ pub fn gain_at(
 /// Solves `M X = B` in place (`M` n×n row-major, overwritten by its LU
 /// factors; `B` n×p row-major, overwritten by `X`). Returns false when a
 /// pivot is exactly zero (singular `M`).
-fn lu_solve_in_place(m: &mut [Complex64], n: usize, b: &mut [Complex64], p: usize) -> bool {
+fn lu_solve_in_place<T: Entry>(m: &mut [T], n: usize, b: &mut [T], p: usize) -> bool {
     for c in 0..n {
-        let piv = (c..n)
-            .max_by(|&i, &j| m[i * n + c].norm_sqr().total_cmp(&m[j * n + c].norm_sqr()))
-            .unwrap_or(c);
-        if m[piv * n + c].norm_sqr() == 0.0 {
+        // A plain scan: this search is a tenth of the gain's time when
+        // written as `max_by` over `total_cmp` (norms recomputed per compare).
+        let (mut piv, mut largest) = (c, m[c * n + c].norm_sqr());
+        for i in (c + 1)..n {
+            let size = m[i * n + c].norm_sqr();
+            if size > largest {
+                (piv, largest) = (i, size);
+            }
+        }
+        if !(largest > 0.0) {
             return false;
         }
         if piv != c {
@@ -202,10 +266,10 @@ fn lu_solve_in_place(m: &mut [Complex64], n: usize, b: &mut [Complex64], p: usiz
                 b.swap(piv * p + j, c * p + j);
             }
         }
-        let inv = m[c * n + c].inv();
+        let inv = m[c * n + c].recip();
         for i in (c + 1)..n {
             let f = m[i * n + c] * inv;
-            if f == ZERO {
+            if f == T::ZERO {
                 continue;
             }
             for j in (c + 1)..n {
@@ -219,7 +283,7 @@ fn lu_solve_in_place(m: &mut [Complex64], n: usize, b: &mut [Complex64], p: usiz
         }
     }
     for c in (0..n).rev() {
-        let inv = m[c * n + c].inv();
+        let inv = m[c * n + c].recip();
         for j in 0..p {
             let mut acc = b[c * p + j];
             for l in (c + 1)..n {
@@ -234,6 +298,13 @@ fn lu_solve_in_place(m: &mut [Complex64], n: usize, b: &mut [Complex64], p: usiz
 fn fill_row_major(buf: &mut Vec<f64>, m: &DMatrix<f64>) {
     buf.clear();
     buf.extend((0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)])));
+}
+
+/// Whether the row-major `buf` holds exactly the entries of `m` (same
+/// shape assumed).
+fn same_entries(buf: &[f64], m: &DMatrix<f64>) -> bool {
+    let cols = m.ncols();
+    buf.len() == m.len() && buf.iter().enumerate().all(|(k, &v)| v == m[(k / cols, k % cols)])
 }
 
 fn resize<T: Clone>(buf: &mut Vec<T>, len: usize, value: T) {
@@ -310,9 +381,12 @@ mod tests {
             let a = DMatrix::from_fn(n, n, |i, j| vals[i * 8 + j] - if i == j { 3.0 } else { 0.0 });
             let e = DMatrix::from_fn(n, p, |i, j| vals[64 + i * 4 + j]);
             let h = DMatrix::from_fn(q, n, |i, j| vals[96 + i * 8 + j]);
-            let got = gain_at(&a, &e, &h, w).unwrap();
-            let want = reference(&a, &e, &h, w);
-            prop_assert!((got - want).abs() <= GAIN_TOL * want.max(1e-3), "{got} vs {want}");
+            // ω = 0 takes the real path.
+            for w in [w, 0.0] {
+                let got = gain_at(&a, &e, &h, w).unwrap();
+                let want = reference(&a, &e, &h, w);
+                prop_assert!((got - want).abs() <= GAIN_TOL * want.max(1e-3), "ω = {w}: {got} vs {want}");
+            }
             let eye = DMatrix::identity(n, n);
             let got_i = gain_at(&a, &eye, &eye, w).unwrap();
             let want_i = reference(&a, &eye, &eye, w);

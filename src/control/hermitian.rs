@@ -10,7 +10,7 @@
 //! eigenvalue — the usual case near a resonance peak — takes 3–5 steps,
 //! against ~54 for bisection.
 
-use num_complex::Complex64;
+use super::scalar::Entry;
 
 /// Newton steps allowed. Near-equal top eigenvalues make the first phase
 /// behave like a double root (the distance halves per step), so the worst
@@ -18,13 +18,13 @@ use num_complex::Complex64;
 /// finite matrix.
 const NEWTON_MAX_STEPS: usize = 128;
 
-/// Largest eigenvalue of the Hermitian `k x k` row-major matrix `w`
-/// (only its lower triangle is read; `w` is overwritten). `scratch` holds at
-/// least `2k` complex and `real` at least `2k` real entries.
-pub fn largest_eigenvalue_in_place(
-    w: &mut [Complex64],
+/// Largest eigenvalue of the Hermitian (real: symmetric) `k x k` row-major
+/// matrix `w` (only its lower triangle is read; `w` is overwritten).
+/// `scratch` holds at least `2k` entries and `real` at least `2k` reals.
+pub(crate) fn largest_eigenvalue_in_place<T: Entry>(
+    w: &mut [T],
     k: usize,
-    scratch: &mut [Complex64],
+    scratch: &mut [T],
     real: &mut [f64],
 ) -> f64 {
     if k == 0 {
@@ -39,10 +39,10 @@ pub fn largest_eigenvalue_in_place(
 /// similarities; writes the (real) diagonal and the moduli of the
 /// subdiagonal, which give a real symmetric tridiagonal with the same
 /// eigenvalues.
-fn tridiagonalize(
-    w: &mut [Complex64],
+fn tridiagonalize<T: Entry>(
+    w: &mut [T],
     k: usize,
-    scratch: &mut [Complex64],
+    scratch: &mut [T],
     diag: &mut [f64],
     off: &mut [f64],
 ) {
@@ -64,7 +64,7 @@ fn tridiagonalize(
         }
         let xnorm = (x0.norm_sqr() + tail).sqrt();
         let phase = if x0.norm() == 0.0 {
-            Complex64::new(1.0, 0.0)
+            T::ONE
         } else {
             x0 / x0.norm()
         };
@@ -77,20 +77,20 @@ fn tridiagonalize(
         let beta = 2.0 / vnorm2;
         // p = β B v, K = (β/2) vᴴp, q = p − K v;  B ← B − v qᴴ − q vᴴ.
         for i in 0..r {
-            let mut acc = Complex64::new(0.0, 0.0);
+            let mut acc = T::ZERO;
             for l in 0..r {
                 acc += w[at(j + 1 + i, j + 1 + l)] * v[l];
             }
             p[i] = acc * beta;
         }
-        let kk: Complex64 = v[..r]
+        let kk: T = v[..r]
             .iter()
             .zip(&p[..r])
-            .map(|(vi, pi)| vi.conj() * pi)
-            .sum::<Complex64>()
+            .map(|(&vi, &pi)| vi.conj() * pi)
+            .sum::<T>()
             * (0.5 * beta);
         for i in 0..r {
-            p[i] -= kk.re * v[i];
+            p[i] -= v[i] * kk.re();
         }
         for i in 0..r {
             for l in 0..r {
@@ -103,7 +103,7 @@ fn tridiagonalize(
         off[k - 2] = w[at(k - 1, k - 2)].norm();
     }
     for i in 0..k {
-        diag[i] = w[at(i, i)].re;
+        diag[i] = w[at(i, i)].re();
     }
 }
 
@@ -170,6 +170,7 @@ fn largest_tridiagonal_eigenvalue(d: &[f64], e: &[f64]) -> f64 {
 mod tests {
     use super::*;
     use nalgebra::DMatrix;
+    use num_complex::Complex64;
     use proptest::prelude::*;
 
     /// The largest eigenvalue of a Hermitian matrix is perfectly conditioned:
@@ -208,7 +209,8 @@ mod tests {
     }
 
     proptest! {
-        /// Against nalgebra's Hermitian eigensolver, on GᴴG of random complex G.
+        /// Against nalgebra's Hermitian eigensolver, on GᴴG of random complex G
+        /// (and on GᵀG of its real part, for the real kernel).
         #[test]
         fn agrees_with_symmetric_eigen(k in 1usize..9, re in proptest::collection::vec(-3.0f64..3.0, 64), im in proptest::collection::vec(-3.0f64..3.0, 64)) {
             let g = DMatrix::from_fn(k, k, |i, j| Complex64::new(re[i * 8 + j], im[i * 8 + j]));
@@ -216,6 +218,14 @@ mod tests {
             let want = nalgebra::SymmetricEigen::new(w.clone()).eigenvalues.max();
             let got = lambda_max(&w);
             prop_assert!((got - want).abs() <= LAMBDA_TOL * want.max(1.0), "{got} vs {want}");
+            // The real kernel on the real part's Gram matrix.
+            let g_re = g.map(|z| z.re);
+            let w_re = g_re.transpose() * &g_re;
+            let want_re = nalgebra::SymmetricEigen::new(w_re.clone()).eigenvalues.max();
+            let mut buf: Vec<f64> = (0..k * k).map(|i| w_re[(i / k, i % k)]).collect();
+            let (mut scratch, mut real) = (vec![0.0; 2 * k], vec![0.0; 2 * k]);
+            let got_re = largest_eigenvalue_in_place(&mut buf, k, &mut scratch, &mut real);
+            prop_assert!((got_re - want_re).abs() <= LAMBDA_TOL * want_re.max(1.0), "{got_re} vs {want_re}");
         }
     }
 }

@@ -4,8 +4,8 @@
 //! Method: the level-set iteration of Boyd–Balakrishnan / Bruinsma–Steinbuch.
 //! For a level `γ`, the frequencies where `σ_max(G(jω)) = γ` are the
 //! imaginary-axis eigenvalues `jω` of the Hamiltonian
-//! `[[A, EEᵀ/γ], [−HᵀH/γ, −Aᵀ]]`. Starting from the best gain at `ω = 0`
-//! and at the imaginary parts of A's poles, each step tests the level
+//! `[[A, EEᵀ/γ], [−HᵀH/γ, −Aᵀ]]`. Starting from the gain at `ω = 0`,
+//! each step tests the level
 //! `γ_lb·(1 + 2·HINF_REL_TOL)`: no crossing proves `‖G‖∞` is below it and
 //! ends the iteration; otherwise the gain is evaluated directly at the
 //! midpoints of consecutive crossings and the best becomes the new `γ_lb`,
@@ -79,20 +79,20 @@ impl HinfWorkspace {
         e: &DMatrix<f64>,
         h: &DMatrix<f64>,
     ) -> Result<HinfNorm, ControlError> {
-        self.gain.load(a, e, h)?;
+        self.load(a, e, h)?;
         let n = self.gain.n();
         self.poles.clear();
         self.poles.resize(n, Complex64::new(0.0, 0.0));
         self.ham.clear();
-        self.ham.extend_from_slice(&self.gain.a);
+        self.ham.extend_from_slice(self.gain.a());
         eigenvalues_in_place(&mut self.ham, n, &mut self.poles, Balancing::On)?;
-        self.level_set(e, h)
+        self.level_set()
     }
 
     /// [`HinfWorkspace::hinf_norm`] when the eigenvalues of `A` are already
     /// known (the design search computes them for the pole-region
     /// constraint): saves one eigenvalue problem. `poles` must be the
-    /// eigenvalues of `A`; they decide the Hurwitz test and seed the search.
+    /// eigenvalues of `A`; they decide the Hurwitz test.
     pub fn hinf_norm_with_poles(
         &mut self,
         a: &DMatrix<f64>,
@@ -100,7 +100,33 @@ impl HinfWorkspace {
         h: &DMatrix<f64>,
         poles: &[Complex64],
     ) -> Result<HinfNorm, ControlError> {
-        self.gain.load(a, e, h)?;
+        self.load(a, e, h)?;
+        self.loaded_norm_with_poles(poles)
+    }
+
+    /// Checks and loads `(A, E, H)` for [`HinfWorkspace::gain`] and
+    /// [`HinfWorkspace::loaded_norm_with_poles`].
+    pub fn load(
+        &mut self,
+        a: &DMatrix<f64>,
+        e: &DMatrix<f64>,
+        h: &DMatrix<f64>,
+    ) -> Result<(), ControlError> {
+        if self.gain.load_reporting(a, e, h)? {
+            gram(&mut self.eet, e, false);
+            gram(&mut self.hth, h, true);
+        }
+        Ok(())
+    }
+
+    /// `σ_max(G(jω))` of the loaded system: a lower bound on its H∞ norm at
+    /// the price of one gain evaluation (see [`FrequencyGain::gain`]).
+    pub fn gain(&mut self, w_radps: f64) -> f64 {
+        self.gain.gain(w_radps)
+    }
+
+    /// [`HinfWorkspace::hinf_norm_with_poles`] of the loaded system.
+    pub fn loaded_norm_with_poles(&mut self, poles: &[Complex64]) -> Result<HinfNorm, ControlError> {
         if poles.len() != self.gain.n() {
             return Err(ControlError::Shape {
                 what: "poles",
@@ -111,29 +137,23 @@ impl HinfWorkspace {
         }
         self.poles.clear();
         self.poles.extend_from_slice(poles);
-        self.level_set(e, h)
+        self.level_set()
     }
 
     /// The level-set iteration on the loaded system, given its poles.
-    fn level_set(&mut self, e: &DMatrix<f64>, h: &DMatrix<f64>) -> Result<HinfNorm, ControlError> {
+    fn level_set(&mut self) -> Result<HinfNorm, ControlError> {
         let n = self.gain.n();
         let max_real = super::eig::spectral_abscissa(&self.poles);
         if max_real >= 0.0 {
             return Err(ControlError::NotHurwitz { max_real });
         }
-        gram(&mut self.eet, e, false);
-        gram(&mut self.hth, h, true);
-
+        // Start from ω = 0 alone: the gain there is real (cheap), and the
+        // well-damped loops of the design search mostly peak there, when the
+        // first Hamiltonian solve settles the norm. A peak elsewhere is
+        // found by the iteration itself (one more solve, typically), which
+        // costs less than complex gains at every pole frequency of every
+        // evaluation.
         let (mut best, mut peak) = (self.gain.gain(0.0), 0.0);
-        for i in 0..n {
-            let w = self.poles[i].im.abs();
-            if w > 0.0 {
-                let g = self.gain.gain(w);
-                if g > best {
-                    (best, peak) = (g, w);
-                }
-            }
-        }
         if best == 0.0 {
             (best, peak) = self.zero_gain_fallback();
             if best == 0.0 {
@@ -231,7 +251,7 @@ impl HinfWorkspace {
         self.eigs.clear();
         self.eigs.resize(m, Complex64::new(0.0, 0.0));
         let inv = 1.0 / level;
-        let a = &self.gain.a;
+        let a = self.gain.a();
         for i in 0..n {
             for j in 0..n {
                 self.ham[i * m + j] = a[i * n + j];

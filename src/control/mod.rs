@@ -9,7 +9,8 @@
 //! Files: `eig` (eigenvalues via nalgebra's capped Schur), `hqr` (the
 //! allocation-free eigenvalue-only fast path), `care`, `lqr`, `gain`
 //! (σ_max of the perturbation channel at one frequency), `hermitian` (its
-//! λ_max kernel), `hinf` (H∞ norm, stability radius), `region` (the pole
+//! λ_max kernel), `scalar` (the real/complex entries those two are generic
+//! over), `hinf` (H∞ norm, stability radius), `region` (the pole
 //! wedge), `error`.
 
 pub mod care;
@@ -23,6 +24,7 @@ pub mod lqr;
 #[cfg(test)]
 mod paper_data;
 pub mod region;
+mod scalar;
 
 pub use care::care;
 pub use eig::{eigenvalues, eigenvalues_fixed, spectral_abscissa};

@@ -12,12 +12,13 @@
 //!
 //! Early rejection (`evaluate_against`): `σ_max(H (jωI − A_cl)⁻¹ E)` at any
 //! ω is a lower bound on the H∞ norm, hence `−1/σ` is a lower bound on the
-//! cost. When that bound at ω = 0 or at a pole's frequency already exceeds
-//! the incumbent's cost, the trial provably loses and the full level-set
-//! computation is skipped. The selection outcome is identical to exact
+//! cost. When that bound at ω = 0 or at a recent peak frequency already
+//! exceeds the incumbent's cost, the trial provably loses and the full
+//! level-set computation is skipped. The selection outcome is identical to exact
 //! evaluation (see the contract in [`optim::Problem`]).
 
-use crate::control::{self, ControlError, FrequencyGain, HinfWorkspace, Wedge};
+use crate::control::hinf::HINF_REL_TOL;
+use crate::control::{self, ControlError, HinfWorkspace, Wedge};
 use crate::optim::{Evaluation, Problem};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
@@ -94,7 +95,8 @@ impl GainProblem {
         Ok(GainAssessment { poles, region, rc })
     }
 
-    /// Fills `s.acl` with `A − B K(x)` and `s.poles` with its eigenvalues.
+    /// Fills `s.acl` and `s.rows` with `A − B K(x)` and loads it into
+    /// `s.hinf`.
     fn load_closed_loop(&self, x: &[f64], s: &mut Scratch) -> Result<(), ControlError> {
         let (n, m) = (self.n(), self.m());
         if s.acl.shape() != (n, n) {
@@ -112,7 +114,7 @@ impl GainProblem {
                 s.rows[i * n + j] = v;
             }
         }
-        control::hqr::eigenvalues_in_place(&mut s.rows, n, &mut s.poles, control::hqr::Balancing::On)
+        s.hinf.load(&s.acl, &self.e, &self.h)
     }
 
     /// The evaluation behind both [`Problem`] methods; `incumbent` enables
@@ -123,36 +125,26 @@ impl GainProblem {
             if self.load_closed_loop(x, s).is_err() {
                 return Evaluation::WORST;
             }
+            let incumbent = incumbent.filter(|e| e.is_feasible());
+            // Against a feasible incumbent the gain at ω = 0 comes before the
+            // poles: its bound is valid whether or not the trial is feasible
+            // (see `Scratch::loses_by_gain`), and near the optimum it rejects
+            // most trials, infeasible ones included, for a fraction of an
+            // eigenvalue problem.
+            if let Some(bound) = incumbent.and_then(|inc| s.loses_by_gain(inc.cost, GainFrequencies::Zero)) {
+                return bound;
+            }
+            if control::hqr::eigenvalues_in_place(&mut s.rows, s.poles.len(), &mut s.poles, control::hqr::Balancing::On).is_err() {
+                return Evaluation::WORST;
+            }
             let violation = self.wedge.check(&s.poles).violation;
             if violation > 0.0 {
                 return infeasible(violation);
             }
-            if let Some(incumbent) = incumbent.filter(|e| e.is_feasible()) {
-                if s.gain.load(&s.acl, &self.e, &self.h).is_err() {
-                    return Evaluation::WORST;
-                }
-                // Any frequency gives a lower bound on the norm. The peaks of
-                // this thread's recent exact evaluations come first (the
-                // population shares its peak frequency once it has
-                // converged), then ω = 0 and the poles' frequencies (upper
-                // half-plane: conjugates share one), where a wedge-damped
-                // loop peaks. Which frequencies are tried changes only how
-                // often the bound suffices, never the result.
-                let mut lower = 0.0f64;
-                let freqs = s
-                    .recent_peaks_radps
-                    .into_iter()
-                    .flatten()
-                    .chain(std::iter::once(0.0))
-                    .chain(s.poles.iter().filter(|p| p.im > 0.0).map(|p| p.im));
-                for w in freqs {
-                    lower = lower.max(s.gain.gain(w));
-                    if lower > 0.0 && -1.0 / lower > incumbent.cost {
-                        return Evaluation::lower_bound(-1.0 / lower, 0.0);
-                    }
-                }
+            if let Some(bound) = incumbent.and_then(|inc| s.loses_by_gain(inc.cost, GainFrequencies::RecentPeaks)) {
+                return bound;
             }
-            match s.hinf.hinf_norm_with_poles(&s.acl, &self.e, &self.h, &s.poles) {
+            match s.hinf.loaded_norm_with_poles(&s.poles) {
                 Ok(norm) if norm.norm > 0.0 && norm.norm.is_finite() => {
                     s.remember_peak(norm.peak_radps);
                     Evaluation::feasible(-1.0 / norm.norm)
@@ -163,13 +155,23 @@ impl GainProblem {
     }
 }
 
+/// Which frequencies [`Scratch::loses_by_gain`] tries.
+#[derive(Clone, Copy)]
+enum GainFrequencies {
+    /// ω = 0: the gain there is real (cheap), and the search's well-damped
+    /// loops mostly peak there.
+    Zero,
+    /// The peaks of this thread's recent exact evaluations, for the loops
+    /// that peak elsewhere.
+    RecentPeaks,
+}
+
 /// Per-thread buffers of the evaluation, kept across calls.
 #[derive(Default)]
 struct Scratch {
     acl: DMatrix<f64>,
     rows: Vec<f64>,
     poles: Vec<Complex64>,
-    gain: FrequencyGain,
     hinf: HinfWorkspace,
     /// Peak frequencies of the last exact evaluations, newest first.
     recent_peaks_radps: [Option<f64>; RECENT_PEAKS],
@@ -181,6 +183,36 @@ struct Scratch {
 const RECENT_PEAKS: usize = 2;
 
 impl Scratch {
+    /// The early rejection by gain, the trial's closed loop loaded in
+    /// `self.hinf`: returns a lower bound when it proves a loss to a feasible
+    /// incumbent of cost `incumbent_cost`.
+    ///
+    /// For a Hurwitz loop the gain at any frequency is a lower bound on the
+    /// H∞ norm, so `−1/gain` bounds the cost from below. For any other loop
+    /// the exact evaluation is infeasible with the placeholder cost 0, which
+    /// the negative bound does not exceed either: the bound (violation 0,
+    /// always a lower bound) is valid without knowing the poles. Which
+    /// frequencies are tried changes only how often the bound suffices,
+    /// never the result.
+    fn loses_by_gain(&mut self, incumbent_cost: f64, which: GainFrequencies) -> Option<Evaluation> {
+        let (zero, recent) = match which {
+            GainFrequencies::Zero => (Some(0.0), [None; RECENT_PEAKS]),
+            GainFrequencies::RecentPeaks => (None, self.recent_peaks_radps),
+        };
+        let mut lower = 0.0f64;
+        for w in zero.into_iter().chain(recent.into_iter().flatten()) {
+            lower = lower.max(self.hinf.gain(w));
+            // The exact evaluation returns a gain within 2·HINF_REL_TOL
+            // below the norm (see `control::hinf`), so this is what bounds
+            // it, and hence the exact cost, from below.
+            let norm_bound = lower / (1.0 + 2.0 * HINF_REL_TOL);
+            if norm_bound > 0.0 && -1.0 / norm_bound > incumbent_cost {
+                return Some(Evaluation::lower_bound(-1.0 / norm_bound, 0.0));
+            }
+        }
+        None
+    }
+
     fn remember_peak(&mut self, w_radps: f64) {
         // ω = 0 is always tried; keep the list for the others.
         if w_radps > 0.0 && self.recent_peaks_radps[0] != Some(w_radps) {
