@@ -20,6 +20,10 @@ pub struct FrequencyGain {
     /// where `G(0) = −H A⁻¹ E` is real: a quarter of the flops).
     complex: Buffers<Complex64>,
     real: Buffers<f64>,
+    /// The gain at ω = 0 of the loaded system once computed: the design
+    /// search asks for it twice per trial (early rejection, then the level
+    /// set's start).
+    zero_gain: Option<f64>,
 }
 
 /// The loaded `(A, E, H)`: `A` n×n, `E` n×p, `H` q×n, row-major copies.
@@ -117,7 +121,8 @@ impl<T: Entry> Buffers<T> {
                 self.w[i * k + j] = acc;
             }
         }
-        let lambda = largest_eigenvalue_in_place(&mut self.w, k, &mut self.scratch, &mut self.reals);
+        let lambda =
+            largest_eigenvalue_in_place(&mut self.w, k, &mut self.scratch, &mut self.reals);
         lambda.max(0.0).sqrt()
     }
 }
@@ -180,8 +185,10 @@ impl FrequencyGain {
         check_finite("A", a)?;
         let (p, q) = (e.ncols(), h.nrows());
         let sys = &mut self.sys;
-        if (sys.n, sys.p, sys.q) == (n, p, q) && same_entries(&sys.e, e) && same_entries(&sys.h, h) {
+        if (sys.n, sys.p, sys.q) == (n, p, q) && same_entries(&sys.e, e) && same_entries(&sys.h, h)
+        {
             fill_row_major(&mut sys.a, a);
+            self.zero_gain = None;
             return Ok(false);
         }
         check_finite("E", e)?;
@@ -196,6 +203,7 @@ impl FrequencyGain {
         sys.h_identity = is_identity(h);
         self.complex.resize(n, p, q);
         self.real.resize(n, p, q);
+        self.zero_gain = None;
         Ok(true)
     }
 
@@ -213,7 +221,9 @@ impl FrequencyGain {
     /// (the resolvent does not exist there).
     pub fn gain(&mut self, w_radps: f64) -> f64 {
         if w_radps == 0.0 {
-            self.real.sigma_max(&self.sys, 0.0)
+            *self
+                .zero_gain
+                .get_or_insert_with(|| self.real.sigma_max(&self.sys, 0.0))
         } else {
             self.complex.sigma_max(&self.sys, w_radps)
         }
@@ -304,7 +314,11 @@ fn fill_row_major(buf: &mut Vec<f64>, m: &DMatrix<f64>) {
 /// shape assumed).
 fn same_entries(buf: &[f64], m: &DMatrix<f64>) -> bool {
     let cols = m.ncols();
-    buf.len() == m.len() && buf.iter().enumerate().all(|(k, &v)| v == m[(k / cols, k % cols)])
+    buf.len() == m.len()
+        && buf
+            .iter()
+            .enumerate()
+            .all(|(k, &v)| v == m[(k / cols, k % cols)])
 }
 
 fn resize<T: Clone>(buf: &mut Vec<T>, len: usize, value: T) {

@@ -126,7 +126,10 @@ impl HinfWorkspace {
     }
 
     /// [`HinfWorkspace::hinf_norm_with_poles`] of the loaded system.
-    pub fn loaded_norm_with_poles(&mut self, poles: &[Complex64]) -> Result<HinfNorm, ControlError> {
+    pub fn loaded_norm_with_poles(
+        &mut self,
+        poles: &[Complex64],
+    ) -> Result<HinfNorm, ControlError> {
         if poles.len() != self.gain.n() {
             return Err(ControlError::Shape {
                 what: "poles",

@@ -22,7 +22,7 @@ pub mod hinf;
 pub mod hqr;
 pub mod lqr;
 #[cfg(test)]
-mod paper_data;
+pub(crate) mod paper_data;
 pub mod region;
 mod scalar;
 

@@ -131,17 +131,28 @@ impl GainProblem {
             // (see `Scratch::loses_by_gain`), and near the optimum it rejects
             // most trials, infeasible ones included, for a fraction of an
             // eigenvalue problem.
-            if let Some(bound) = incumbent.and_then(|inc| s.loses_by_gain(inc.cost, GainFrequencies::Zero)) {
+            if let Some(bound) =
+                incumbent.and_then(|inc| s.loses_by_gain(inc.cost, GainFrequencies::Zero))
+            {
                 return bound;
             }
-            if control::hqr::eigenvalues_in_place(&mut s.rows, s.poles.len(), &mut s.poles, control::hqr::Balancing::On).is_err() {
+            if control::hqr::eigenvalues_in_place(
+                &mut s.rows,
+                s.poles.len(),
+                &mut s.poles,
+                control::hqr::Balancing::On,
+            )
+            .is_err()
+            {
                 return Evaluation::WORST;
             }
             let violation = self.wedge.check(&s.poles).violation;
             if violation > 0.0 {
                 return infeasible(violation);
             }
-            if let Some(bound) = incumbent.and_then(|inc| s.loses_by_gain(inc.cost, GainFrequencies::RecentPeaks)) {
+            if let Some(bound) =
+                incumbent.and_then(|inc| s.loses_by_gain(inc.cost, GainFrequencies::RecentPeaks))
+            {
                 return bound;
             }
             match s.hinf.loaded_norm_with_poles(&s.poles) {
@@ -248,5 +259,66 @@ impl Problem for GainProblem {
 
     fn evaluate_against(&self, x: &[f64], incumbent: &Evaluation) -> Evaluation {
         self.evaluate_with(x, Some(incumbent))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::paper_data::paper_model;
+    use crate::optim::DifferentialEvolution;
+
+    /// The problem with early rejection switched off: `evaluate_against`
+    /// falls back to the trait's default, the exact evaluation.
+    struct ExactOnly<'a>(&'a GainProblem);
+
+    impl Problem for ExactOnly<'_> {
+        fn dim(&self) -> usize {
+            self.0.dim()
+        }
+        fn bounds(&self) -> &[(f64, f64)] {
+            self.0.bounds()
+        }
+        fn evaluate(&self, x: &[f64]) -> Evaluation {
+            self.0.evaluate(x)
+        }
+    }
+
+    /// The early-rejection contract on the design problem itself: a run
+    /// with the gain bounds (taken before the poles) selects exactly what a
+    /// run with exact evaluations only selects, on the paper's plant
+    /// (E = H = I) and on a 3-state, 1-input plant with non-identity E, H.
+    #[test]
+    fn early_rejection_changes_no_selection() {
+        let paper = paper_model();
+        let eye = DMatrix::identity(5, 5);
+        let paper_problem =
+            GainProblem::new(paper.a, paper.b, eye.clone(), eye, Wedge::PAPER, 10.0);
+        // A companion-form plant: A − BK has the characteristic polynomial
+        // s³ + (0.2 + k₃)s² + (1 + k₂)s + (0.5 + k₁), so any pole set with
+        // small enough coefficients, the wedge included, is reachable.
+        let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -0.5, -1.0, -0.2]);
+        let b = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
+        let e = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 0.5, 0.2, 1.0]);
+        let h = DMatrix::from_row_slice(1, 3, &[1.0, 0.3, 0.0]);
+        let small = GainProblem::new(a, b, e, h, Wedge::PAPER, 10.0);
+        for (name, problem) in [("paper", &paper_problem), ("3-state", &small)] {
+            let de = DifferentialEvolution {
+                population_size: 30,
+                max_generations: 60,
+                seed: 5,
+                ..DifferentialEvolution::default()
+            };
+            let fast = de.minimize(problem).unwrap();
+            let exact = de.minimize(&ExactOnly(problem)).unwrap();
+            assert!(fast.evaluation.is_feasible(), "{name}: {fast:?}");
+            assert!(
+                fast.early_rejections > 0,
+                "{name}: the bounds were never used"
+            );
+            assert_eq!(exact.early_rejections, 0);
+            assert_eq!(fast.x, exact.x, "{name}");
+            assert_eq!(fast.evaluation, exact.evaluation, "{name}");
+        }
     }
 }
