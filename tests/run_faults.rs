@@ -70,6 +70,11 @@ impl Run {
 }
 
 fn heli_run(text: &str, fault: Option<&str>) -> Run {
+    heli_run_with(text, fault, &[])
+}
+
+/// [`heli_run`] with more arguments.
+fn heli_run_with(text: &str, fault: Option<&str>, args: &[&str]) -> Run {
     let dir = tempfile::tempdir().unwrap();
     let scenario = dir.path().join("s.toml");
     std::fs::write(&scenario, text).unwrap();
@@ -79,7 +84,8 @@ fn heli_run(text: &str, fault: Option<&str>) -> Run {
         .arg(&scenario)
         .arg("--log-dir")
         .arg(&logs)
-        .arg("--json");
+        .arg("--json")
+        .args(args);
     cmd.env_remove("HELI_HOST_FAULT");
     if let Some(f) = fault {
         cmd.env("HELI_HOST_FAULT", f);
@@ -174,6 +180,33 @@ fn a_jsbsim_run_completes_and_its_log_passes_the_python_mcap_check() {
     assert_eq!(summary["failure_count"], 0, "{stdout}");
     assert_eq!(summary["messages"]["/plant/state"], 501, "{stdout}");
     assert_eq!(summary["stop"]["data"]["reason"], "completed", "{stdout}");
+}
+
+/// The compression of every chunk in a log, read with the `mcap` crate.
+fn chunk_compressions(log: &Path) -> Vec<String> {
+    let bytes = std::fs::read(log).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+    summary
+        .chunk_indexes
+        .iter()
+        .map(|c| c.compression.clone())
+        .collect()
+}
+
+#[test]
+fn jsbsim_logs_are_uncompressed_unless_asked() {
+    let plain = heli_run(&jsbsim_scenario(""), None);
+    assert_eq!(plain.code(), 0, "{}", plain.stderr());
+    let zstd = heli_run_with(&jsbsim_scenario(""), None, &["--log-compression", "zstd"]);
+    assert_eq!(zstd.code(), 0, "{}", zstd.stderr());
+    let [a, b] = [&plain, &zstd].map(|r| chunk_compressions(&r.log()));
+    assert!(!a.is_empty() && a.iter().all(|c| c.is_empty()), "{a:?}");
+    assert!(!b.is_empty() && b.iter().all(|c| c == "zstd"), "{b:?}");
+    let [x, y] = [&plain, &zstd].map(|r| read_run(&r.log()).unwrap());
+    assert_eq!(x.plant.len(), 501);
+    assert_eq!(y.plant.len(), x.plant.len());
+    let bad = heli_run_with(&jsbsim_scenario(""), None, &["--log-compression", "rar"]);
+    assert_eq!(bad.code(), 2, "{}", bad.stderr());
 }
 
 #[test]

@@ -5,6 +5,7 @@
 
 use super::{CliResult, Failure};
 use crate::link::Fault;
+use crate::log::LogCompression;
 use crate::run::report::{exit_code, to_json, to_text, worst};
 use crate::run::{fly_all, interrupt, FlightOptions, HOST_FAULT_ENV};
 use crate::sim::scenario::Scenario;
@@ -27,6 +28,29 @@ pub struct Args {
     /// Runs in parallel, one plant each [default: number of cores].
     #[arg(long)]
     jobs: Option<usize>,
+    /// Chunk compression of the logs [default: none for JSBSim runs, which
+    /// log while the host steps and have no time to compress; zstd for
+    /// linear runs].
+    #[arg(long, value_enum)]
+    log_compression: Option<Compression>,
+}
+
+/// `--log-compression`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum Compression {
+    Zstd,
+    Lz4,
+    None,
+}
+
+impl From<Compression> for LogCompression {
+    fn from(c: Compression) -> Self {
+        match c {
+            Compression::Zstd => LogCompression::Zstd,
+            Compression::Lz4 => LogCompression::Lz4,
+            Compression::None => LogCompression::None,
+        }
+    }
 }
 
 /// The test-only host fault from the environment, if set.
@@ -70,6 +94,7 @@ pub fn run(args: Args) -> CliResult {
     let options = FlightOptions {
         log_dir: Some(args.log_dir.clone()),
         fault: host_fault_from_env()?,
+        log_compression: args.log_compression.map(LogCompression::from),
         ..FlightOptions::default()
     };
     let flown = fly_all(&scenarios, &options, jobs);

@@ -265,7 +265,8 @@ fn lu_solve_in_place<T: Entry>(m: &mut [T], n: usize, b: &mut [T], p: usize) -> 
                 (piv, largest) = (i, size);
             }
         }
-        if !(largest > 0.0) {
+        // NaN entries leave `largest` NaN: singular as far as we can tell.
+        if largest.is_nan() || largest <= 0.0 {
             return false;
         }
         if piv != c {

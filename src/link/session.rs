@@ -30,11 +30,12 @@ use tokio::net::UnixStream;
 pub const CLIENT_NAME: &str = concat!("heli/", env!("CARGO_PKG_VERSION"));
 
 /// How long a request polls for its reply before sleeping in epoll. Long
-/// enough to cover most of a host step (~20–40 µs of Python), short enough
-/// that a slow reply (trim, linearize) costs only this much extra CPU.
-/// Measured on this 2-vCPU machine with `heli bench link`: 50 µs gave
-/// 16,900–17,400 frames/s against 13,500–14,700 without spinning, while
-/// 100 µs fell to ~9,300 (the spinning vCPU slows the host's).
+/// enough to cover a host step (about 21 µs of Python, measured in the
+/// host), short enough that a slow reply (trim, linearize) costs only this
+/// much extra CPU. Measured on this 2-vCPU machine with `heli bench link`:
+/// 33,500 frames/s (29.8 µs per frame). Until the poll made its own
+/// `recv(2)` ([`recv_now`]) it never saw a reply, and the same bench gave
+/// 16,900–17,400 frames/s: epoll's wake-up alone cost as much as the step.
 const SPIN: Duration = Duration::from_micros(50);
 
 /// How long each kind of exchange may take.

@@ -11,6 +11,7 @@
 //! - `chunk` — decoding one untrusted MCAP chunk.
 //! - `records` — streaming an MCAP file's top-level records.
 //! - `json` — the hand-written JSON of the writer's hot path.
+//! - `paced` — the writer's file, written a slice per frame.
 //! - `frame_decode` — the reader's hot path: frame JSON straight into columns.
 //! - `error` — [`LogError`].
 
@@ -18,6 +19,7 @@ mod chunk;
 mod error;
 mod frame_decode;
 mod json;
+mod paced;
 pub mod reader;
 mod records;
 pub mod schema;

@@ -13,10 +13,14 @@
 //!   call formats and writes at once. The runner calls [`RunLogWriter::frame`]
 //!   between sending a frame's commands to the host and reading its reply,
 //!   so the work overlaps the host's step instead of adding to the frame.
+//!   A finished chunk reaches the file 16 KiB per frame ([`super::paced`]),
+//!   since writing 256 KiB at once stalls for about six host steps.
 //!   Chunks are not compressed: compressing a chunk is a burst of about
 //!   1 ms that no host step hides, and zstd on the two vCPUs of the build
-//!   machine cost 13–34 % of the run time (`heli bench run`) against about
-//!   4 % uncompressed (1.9 kB per frame instead of 0.6 kB).
+//!   machine cost 13–34 % of the run time (`heli bench run`, median of the
+//!   pairs) against 3–13 % uncompressed (typically 4 %; the VM's speed
+//!   drifts by a third between runs), for 1.9 kB per frame instead of
+//!   0.6 kB. `heli run --log-compression` trades the other way.
 //! - [`LogThread::Background`] (linear runs, the default): the calling
 //!   thread only copies each frame's numbers into a preallocated batch
 //!   ([`BATCH_FRAMES`] frames); a full batch goes over a bounded channel
@@ -43,9 +47,11 @@
 //! # Durability
 //!
 //! Chunks ([`CHUNK_SIZE`] bytes uncompressed) are assembled in memory and
-//! written whole, straight to the file (no user-space buffer), so a process
-//! killed mid-run leaves every completed chunk in the file and the reader
-//! recovers the run up to there. An `error`-level event closes the current
+//! written whole, straight to the file (no user-space buffer; on the
+//! caller's thread in 16 KiB slices over the next 16 frames), so a process
+//! killed mid-run leaves every completed chunk in the file (on the caller's
+//! thread, every chunk completed 16 frames before) and the reader recovers
+//! the run up to there. An `error`-level event closes the current
 //! chunk at once, so it reaches the file even if the process dies next.
 //! [`RunLogWriter::finish`] writes the final `stop` event and the MCAP
 //! summary and footer; dropping an unfinished writer does the same
@@ -56,6 +62,7 @@
 
 use super::error::LogError;
 use super::json::{push_bool, push_f64, push_u64, Template, TemplateBuilder};
+use super::paced::{paced, PacedFile, Pump};
 use super::schema::{
     channel_specs, gain_names, time_ns, validate_setup, Event, Level, RunHeader, RunSetup,
     StopReason, MESSAGE_ENCODING, META_CONTROLLER, META_MODELS, META_RUN, META_SCENARIO,
@@ -339,7 +346,8 @@ impl RunLogWriter {
             .compression_threads(0)
             .compression_level(level)
             .library(format!("heli {}", env!("CARGO_PKG_VERSION")));
-        let mut mcap = mcap_options.create(file).map_err(mcap_err)?;
+        let (sink, pump) = paced(file, options.thread == LogThread::Caller);
+        let mut mcap = mcap_options.create(sink).map_err(mcap_err)?;
         for (name, metadata) in metadata_records(header) {
             mcap.write_metadata(&Metadata {
                 name: name.to_string(),
@@ -357,11 +365,17 @@ impl RunLogWriter {
                 .add_channel(schema_id, spec.topic, MESSAGE_ENCODING, &BTreeMap::new())
                 .map_err(mcap_err)?;
         }
+        // The header, metadata and channels are on disk before any frame.
+        pump.drain().map_err(|source| LogError::Io {
+            path: path.clone(),
+            source,
+        })?;
         let layout = Layout::of(&header.setup);
         let (spare_tx, spare_rx) = mpsc::channel();
         let worker = Worker {
             path: path.clone(),
             mcap,
+            pump,
             layout,
             channels: Channels::new(ids, &header.setup),
             buf: Vec::with_capacity(4096),
@@ -620,7 +634,8 @@ struct WorkerDone {
 /// caller's ([`LogThread`]).
 struct Worker {
     path: PathBuf,
-    mcap: mcap::Writer<File>,
+    mcap: mcap::Writer<PacedFile>,
+    pump: Pump,
     layout: Layout,
     channels: Channels,
     buf: Vec<u8>,
@@ -649,17 +664,20 @@ impl Worker {
     fn finish(mut self) -> Result<WorkerDone, LogError> {
         let summary = self.mcap.finish().map_err(|e| self.mcap_err(e))?;
         let stats = summary.stats.unwrap_or_default();
-        let file = self.mcap.into_inner();
-        let io = |source| LogError::Io {
-            path: self.path.clone(),
-            source,
-        };
-        let bytes = file.metadata().map_err(io)?.len();
+        self.pump.drain().map_err(|e| self.io_err(e))?;
+        let bytes = self.pump.file_len().map_err(|e| self.io_err(e))?;
         Ok(WorkerDone {
             messages: stats.message_count,
             chunks: stats.chunk_count,
             bytes,
         })
+    }
+
+    fn io_err(&self, source: std::io::Error) -> LogError {
+        LogError::Io {
+            path: self.path.clone(),
+            source,
+        }
     }
 
     fn mcap_err(&self, source: mcap::McapError) -> LogError {
@@ -699,6 +717,9 @@ impl Worker {
                 fill_frame(template, &mut self.buf, k, t_s, nums, bools);
                 put(&mut self.mcap, &self.path, *id, seq, t_ns, &self.buf)?;
             }
+            // A finished chunk reaches the file a slice per frame (see
+            // `paced`); unpaced, there is never anything queued.
+            self.pump.pump().map_err(|e| self.io_err(e))?;
         }
         Ok(())
     }
@@ -720,6 +741,7 @@ impl Worker {
         if event.level == Level::Error {
             // An error is often the last thing a run logs before it dies.
             self.mcap.flush().map_err(|e| self.mcap_err(e))?;
+            self.pump.drain().map_err(|e| self.io_err(e))?;
         }
         Ok(())
     }
@@ -727,7 +749,7 @@ impl Worker {
 
 /// Writes one message with `log_time = publish_time = t_ns`.
 fn put(
-    mcap: &mut mcap::Writer<File>,
+    mcap: &mut mcap::Writer<PacedFile>,
     path: &Path,
     channel_id: u16,
     sequence: u32,

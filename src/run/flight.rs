@@ -27,7 +27,7 @@ use crate::log::schema::{
     Level, PlantKind, RunHeader, RunSetup as LogSetup, ScenarioText, StopReason as LogStop,
     TrimPoint as LogTrim, Versions,
 };
-use crate::log::{LogError, LogOptions, RunLogWriter};
+use crate::log::{LogCompression, LogError, LogOptions, RunLogWriter};
 use crate::model::{LinearModel, OperatingPoint};
 use crate::sim::fields::FieldMap;
 use crate::sim::law::{
@@ -102,6 +102,9 @@ pub struct FlightOptions {
     /// Poll the link instead of sleeping between frames (see
     /// [`HostConfig::spin`]); `fly_all` turns it off for concurrent runs.
     pub spin: bool,
+    /// The logs' chunk compression; None: the plant's default (see
+    /// [`crate::log::writer`]).
+    pub log_compression: Option<LogCompression>,
 }
 
 impl Default for FlightOptions {
@@ -111,6 +114,7 @@ impl Default for FlightOptions {
             timeouts: Timeouts::default(),
             fault: None,
             spin: true,
+            log_compression: None,
         }
     }
 }
@@ -224,11 +228,14 @@ pub fn fly(
             let path =
                 log_path(dir, &scenario.name).ok_or_else(|| FlightError::NoLogName(dir.clone()))?;
             // A JSBSim frame waits on the host: the log is written in that wait.
-            let options = match &plant {
+            let mut log_options = match &plant {
                 FlownPlant::Jsbsim(_) => LogOptions::lockstep(),
                 FlownPlant::Linear { .. } => LogOptions::default(),
             };
-            Some(RunLogWriter::create_with(&path, &header, options)?)
+            if let Some(c) = options.log_compression {
+                log_options.compression = c;
+            }
+            Some(RunLogWriter::create_with(&path, &header, log_options)?)
         }
         None => None,
     };
