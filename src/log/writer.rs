@@ -438,13 +438,13 @@ impl RunLogWriter {
     pub fn event(&mut self, event: Event) -> Result<(), LogError> {
         time_ns(event.k, event.t_s)?;
         self.send_batch()?;
-        self.send(Job::Event(event))?;
+        self.send_event(event)?;
         self.events += 1;
         Ok(())
     }
 
     /// Writes the final `stop` event (at the last frame's `k` and `t_s`),
-    /// closes the file durably and reports what it holds.
+    /// closes the file and reports what it holds.
     pub fn finish(mut self, reason: StopReason, message: &str) -> Result<LogSummary, LogError> {
         self.close(reason, message)
     }
@@ -485,39 +485,55 @@ impl RunLogWriter {
         }
     }
 
+    /// Writes (caller's thread) or hands over (writer thread) the frames
+    /// batched so far.
     fn send_batch(&mut self) -> Result<(), LogError> {
         if self.batch.k.is_empty() {
             return Ok(());
         }
-        if let Some(Sink::Caller(worker)) = &mut self.sink {
-            let written = worker.write_frames(&self.batch);
-            self.batch.clear();
-            return written.inspect_err(|_| self.sink = None);
-        }
-        let next = match &self.sink {
-            Some(Sink::Background { spare, .. }) => spare.try_recv().ok(),
-            _ => None,
-        }
-        .unwrap_or_else(|| Batch::new(&self.layout));
-        let full = std::mem::replace(&mut self.batch, next);
-        self.send(Job::Frames(full))
-    }
-
-    /// Hands `job` to the sink. The sink's first error closes it.
-    fn send(&mut self, job: Job) -> Result<(), LogError> {
         match &mut self.sink {
             None => Err(self.closed()),
             Some(Sink::Caller(worker)) => {
-                let done = match job {
-                    Job::Frames(batch) => worker.write_frames(&batch),
-                    Job::Event(event) => worker.write_event(&event),
-                };
-                done.inspect_err(|_| self.sink = None)
+                let written = worker.write_frames(&self.batch);
+                self.batch.clear();
+                self.close_on_error(written)
             }
-            Some(Sink::Background { jobs, .. }) => match jobs.send(job) {
-                Ok(()) => Ok(()),
-                Err(_) => Err(self.thread_stopped()),
-            },
+            Some(Sink::Background { spare, .. }) => {
+                let next = spare
+                    .try_recv()
+                    .unwrap_or_else(|_| Batch::new(&self.layout));
+                let full = std::mem::replace(&mut self.batch, next);
+                self.hand_to_thread(Job::Frames(full))
+            }
+        }
+    }
+
+    fn send_event(&mut self, event: Event) -> Result<(), LogError> {
+        match &mut self.sink {
+            None => Err(self.closed()),
+            Some(Sink::Caller(worker)) => {
+                let written = worker.write_event(&event);
+                self.close_on_error(written)
+            }
+            Some(Sink::Background { .. }) => self.hand_to_thread(Job::Event(event)),
+        }
+    }
+
+    /// The caller's-thread sink's first error closes it.
+    fn close_on_error(&mut self, result: Result<(), LogError>) -> Result<(), LogError> {
+        if result.is_err() {
+            self.sink = None;
+        }
+        result
+    }
+
+    fn hand_to_thread(&mut self, job: Job) -> Result<(), LogError> {
+        let Some(Sink::Background { jobs, .. }) = &self.sink else {
+            return Err(self.closed());
+        };
+        match jobs.send(job) {
+            Ok(()) => Ok(()),
+            Err(_) => Err(self.thread_stopped()),
         }
     }
 

@@ -6,7 +6,7 @@
 //! The runs come in pairs, one of each mode back to back (the order
 //! alternating from pair to pair), each with its own host. The overhead is
 //! `(t_on − t_off) / t_off` with `t_on` including closing the log (the
-//! final flush and sync). Two figures are printed, because this 2-vCPU
+//! final flush). Two figures are printed, because this 2-vCPU
 //! virtual machine's speed drifts by a third from second to second: the
 //! best run of each mode against each other (`overhead_percent`; on a
 //! shared machine the slower runs mostly measure other load), and the
