@@ -113,3 +113,37 @@ fn bench_link_reports_positive_rates() {
         assert!(x.is_finite() && x > 0.0, "{key} = {x}");
     }
 }
+
+#[test]
+fn bench_run_reports_pairs_on_one_host_and_the_median_interval() {
+    let out = heli(&["bench", "run", "--frames", "200", "--pairs", "6", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (v["frames"].as_u64(), v["pairs"].as_u64()),
+        (Some(200), Some(6))
+    );
+    assert_eq!(v["host_starts"], 1);
+    let pairs: Vec<f64> = v["overhead_percent_pairs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(pairs.len(), 6);
+    // With 6 pairs the 95 % interval of the median is the whole range.
+    let lo = pairs.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = pairs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let ci = &v["overhead_percent_median_pair_ci95"];
+    assert_eq!(
+        (ci[0].as_f64(), ci[1].as_f64()),
+        (Some(lo), Some(hi)),
+        "{v}"
+    );
+    let median = v["overhead_percent_median_pair"].as_f64().unwrap();
+    assert!(lo <= median && median <= hi, "{v}");
+    for key in ["/on/frames_per_s", "/off/frames_per_s", "/on/log_bytes"] {
+        let x = v.pointer(key).and_then(|x| x.as_f64());
+        assert!(x.is_some_and(|x| x > 0.0), "{key} in {v}");
+    }
+}

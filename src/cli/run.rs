@@ -35,9 +35,9 @@ pub struct Args {
     log_compression: Option<Compression>,
 }
 
-/// `--log-compression`.
+/// `--log-compression` (also of `heli bench run`).
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum Compression {
+pub(crate) enum Compression {
     Zstd,
     Lz4,
     None,

@@ -97,6 +97,17 @@ pub enum LogCompression {
     None,
 }
 
+impl LogCompression {
+    /// The name `heli run --log-compression` takes.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LogCompression::Zstd => "zstd",
+            LogCompression::Lz4 => "lz4",
+            LogCompression::None => "none",
+        }
+    }
+}
+
 /// Which thread formats, compresses and writes (see the module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LogThread {

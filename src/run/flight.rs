@@ -39,7 +39,7 @@ use crate::sim::scenario::{PlantSpec, Scenario};
 use crate::units::PhysUnit;
 use serde_json::json;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 use thiserror::Error;
 
@@ -156,12 +156,43 @@ impl FlightReport {
     }
 }
 
-/// Flies `scenario` (whose file text is `text`) as `options` say.
+/// Flies `scenario` (whose file text is `text`) once, as `options` say.
 pub fn fly(
     scenario: &Scenario,
     text: &str,
     options: &FlightOptions,
 ) -> Result<FlightReport, FlightError> {
+    let mut prepared = prepare(scenario, text, options)?;
+    let report = prepared.fly(options.log_dir.as_deref(), options.log_compression)?;
+    // A host that already failed is killed by the drop instead.
+    if matches!(report.stop, LogStop::Completed | LogStop::Diverged) {
+        prepared.close()?;
+    }
+    Ok(report)
+}
+
+/// A scenario made ready to fly: the plant started and trimmed, the
+/// controller resolved against the flown trim, the law built, and the log's
+/// header and set-up events made. [`Prepared::fly`] can fly it more than
+/// once on the same plant, since the runner resets the plant to the trim
+/// plus the initial offsets at the start of every run (`heli bench run`
+/// does, so that its runs with and without the log alternate seconds apart).
+pub struct Prepared<'a> {
+    scenario: &'a Scenario,
+    plant: FlownPlant,
+    resolved: ResolvedController,
+    law: ControlLaw,
+    setup: RunSetup,
+    header: RunHeader,
+    events: Events,
+}
+
+/// Starts the plant and builds everything a run of `scenario` needs.
+pub fn prepare<'a>(
+    scenario: &'a Scenario,
+    text: &str,
+    options: &FlightOptions,
+) -> Result<Prepared<'a>, FlightError> {
     if super::interrupt::requested() {
         return Err(Interrupted.into());
     }
@@ -180,7 +211,24 @@ pub fn fly(
         commands: plant.trim_commands(),
     };
     let resolved = resolve_controller(scenario, &flown)?;
-    let mut events: Vec<(Level, &str, String, serde_json::Value)> = Vec::new();
+    let mut events = Events::new();
+    if let FlownPlant::Jsbsim(j) = &plant {
+        let t = &j.trim().reply;
+        events.push((
+            Level::Info,
+            "trim",
+            format!(
+                "JSBSim trimmed at {:.4} m/s: residual {:.2e}, {} iterations, theta {:.3} deg",
+                t.speed_mps,
+                t.residual,
+                t.iterations,
+                t.theta_rad.to_degrees()
+            ),
+            json!({"speed_mps": t.speed_mps, "controls": t.controls, "theta_rad": t.theta_rad,
+                   "phi_rad": t.phi_rad, "residual": t.residual, "iterations": t.iterations,
+                   "state_fields": state_fields, "state": t.state}),
+        ));
+    }
     let Hold {
         held,
         stabilizer,
@@ -223,44 +271,6 @@ pub fn fly(
         &command_fields,
         models,
     );
-    let log = match &options.log_dir {
-        Some(dir) => {
-            let path =
-                log_path(dir, &scenario.name).ok_or_else(|| FlightError::NoLogName(dir.clone()))?;
-            // A JSBSim frame waits on the host: the log is written in that wait.
-            let mut log_options = match &plant {
-                FlownPlant::Jsbsim(_) => LogOptions::lockstep(),
-                FlownPlant::Linear { .. } => LogOptions::default(),
-            };
-            if let Some(c) = options.log_compression {
-                log_options.compression = c;
-            }
-            Some(RunLogWriter::create_with(&path, &header, log_options)?)
-        }
-        None => None,
-    };
-    let log_file = log.as_ref().map(|w| w.path().to_path_buf());
-    let mut recorder = LogRecorder::new(log, &law, setup.dt_s);
-    if let FlownPlant::Jsbsim(j) = &plant {
-        let t = &j.trim().reply;
-        events.insert(
-            0,
-            (
-                Level::Info,
-                "trim",
-                format!(
-                    "JSBSim trimmed at {:.4} m/s: residual {:.2e}, {} iterations, theta {:.3} deg",
-                    t.speed_mps,
-                    t.residual,
-                    t.iterations,
-                    t.theta_rad.to_degrees()
-                ),
-                json!({"speed_mps": t.speed_mps, "controls": t.controls, "theta_rad": t.theta_rad,
-                       "phi_rad": t.phi_rad, "residual": t.residual, "iterations": t.iterations,
-                       "state_fields": state_fields, "state": t.state}),
-            ),
-        );
-    }
     events.push((
         Level::Info,
         "controller",
@@ -270,91 +280,140 @@ pub fn fly(
     for w in &scenario.warnings {
         events.push((Level::Warning, "warning", w.clone(), json!({})));
     }
-    for (level, kind, message, data) in &events {
-        recorder.note(*level, kind, message, data.clone())?;
+    Ok(Prepared {
+        scenario,
+        plant,
+        resolved,
+        law,
+        setup,
+        header,
+        events,
+    })
+}
+
+impl Prepared<'_> {
+    /// Flies one run: a log in `log_dir` (none when None), compressed as
+    /// `compression` says (None: the plant's default).
+    pub fn fly(
+        &mut self,
+        log_dir: Option<&Path>,
+        compression: Option<LogCompression>,
+    ) -> Result<FlightReport, FlightError> {
+        if super::interrupt::requested() {
+            return Err(Interrupted.into());
+        }
+        let scenario = self.scenario;
+        let log = match log_dir {
+            Some(dir) => {
+                let path = log_path(dir, &scenario.name)
+                    .ok_or_else(|| FlightError::NoLogName(dir.to_path_buf()))?;
+                // A JSBSim frame waits on the host: the log is written in that wait.
+                let mut log_options = match &self.plant {
+                    FlownPlant::Jsbsim(_) => LogOptions::lockstep(),
+                    FlownPlant::Linear { .. } => LogOptions::default(),
+                };
+                if let Some(c) = compression {
+                    log_options.compression = c;
+                }
+                Some(RunLogWriter::create_with(&path, &self.header, log_options)?)
+            }
+            None => None,
+        };
+        let log_file = log.as_ref().map(|w| w.path().to_path_buf());
+        let mut recorder = LogRecorder::new(log, &self.law, self.setup.dt_s);
+        for (level, kind, message, data) in &self.events {
+            recorder.note(*level, kind, message, data.clone())?;
+        }
+
+        let started = Instant::now();
+        let result = run(&mut self.plant, &self.law, &self.setup, &mut recorder);
+        let loop_s = started.elapsed().as_secs_f64();
+        let frames = recorder.frames();
+        let (stop, message, metrics, prediction_error) = match result {
+            Ok(summary) => {
+                let stop = if summary.stop.diverged() {
+                    LogStop::Diverged
+                } else {
+                    LogStop::Completed
+                };
+                let message = summary.stop.to_string();
+                (
+                    stop,
+                    message,
+                    Some(summary.metrics),
+                    summary.prediction_error,
+                )
+            }
+            Err(RunError::Plant(PlantError::Host(e))) => {
+                let stop = classify(e.as_ref());
+                (
+                    stop,
+                    format!("stopped at frame {}: {e}", frames.saturating_sub(1)),
+                    None,
+                    vec![],
+                )
+            }
+            Err(RunError::Recorder(e)) => {
+                (LogStop::Error, format!("log failed: {e}"), None, vec![])
+            }
+            Err(source) if frames == 0 => {
+                let message = source.to_string();
+                if let Some(Err(e)) = recorder.finish(LogStop::Error, &message) {
+                    return Err(e.into());
+                }
+                return Err(FlightError::Run {
+                    source,
+                    log: log_file,
+                });
+            }
+            Err(e) => (LogStop::Error, e.to_string(), None, vec![]),
+        };
+        let trim_residual = match &self.plant {
+            FlownPlant::Jsbsim(j) => Some(j.trim().reply.residual),
+            FlownPlant::Linear { .. } => None,
+        };
+        let closing = Instant::now();
+        let closed = recorder.finish(stop, &message);
+        let log_close_s = closing.elapsed().as_secs_f64();
+        // A log that failed to close is reported, the run's own stop kept.
+        let (stop, message) = match closed {
+            Some(Err(e)) if stop == LogStop::Completed => {
+                (LogStop::Error, format!("log failed: {e}"))
+            }
+            _ => (stop, message),
+        };
+        Ok(FlightReport {
+            scenario: scenario.name.clone(),
+            file: scenario.path.clone(),
+            controller: self.resolved.label.clone(),
+            state_units: self
+                .resolved
+                .states
+                .iter()
+                .map(|s| (s.name.clone(), s.unit.clone()))
+                .collect(),
+            log: log_file,
+            stop,
+            message,
+            frames,
+            sim_s: frames.saturating_sub(1) as f64 * self.setup.dt_s,
+            loop_s,
+            log_close_s,
+            metrics,
+            prediction_error,
+            trim_speed_mps: scenario.trim_speed.mps(),
+            trim_residual,
+            warnings: scenario.warnings.clone(),
+        })
     }
 
-    let started = Instant::now();
-    let result = run(&mut plant, &law, &setup, &mut recorder);
-    let loop_s = started.elapsed().as_secs_f64();
-    let frames = recorder.frames();
-    let (stop, message, metrics, prediction_error) = match result {
-        Ok(summary) => {
-            let stop = if summary.stop.diverged() {
-                LogStop::Diverged
-            } else {
-                LogStop::Completed
-            };
-            let message = summary.stop.to_string();
-            (
-                stop,
-                message,
-                Some(summary.metrics),
-                summary.prediction_error,
-            )
-        }
-        Err(RunError::Plant(PlantError::Host(e))) => {
-            let stop = classify(e.as_ref());
-            (
-                stop,
-                format!("stopped at frame {}: {e}", frames.saturating_sub(1)),
-                None,
-                vec![],
-            )
-        }
-        Err(RunError::Recorder(e)) => (LogStop::Error, format!("log failed: {e}"), None, vec![]),
-        Err(source) if frames == 0 => {
-            let message = source.to_string();
-            if let Some(Err(e)) = recorder.finish(LogStop::Error, &message) {
-                return Err(e.into());
-            }
-            return Err(FlightError::Run {
-                source,
-                log: log_file,
-            });
-        }
-        Err(e) => (LogStop::Error, e.to_string(), None, vec![]),
-    };
-    let trim_residual = match &plant {
-        FlownPlant::Jsbsim(j) => Some(j.trim().reply.residual),
-        FlownPlant::Linear { .. } => None,
-    };
-    let closing = Instant::now();
-    let closed = recorder.finish(stop, &message);
-    let log_close_s = closing.elapsed().as_secs_f64();
-    // A log that failed to close is reported, the run's own stop kept.
-    let (stop, message) = match closed {
-        Some(Err(e)) if stop == LogStop::Completed => (LogStop::Error, format!("log failed: {e}")),
-        _ => (stop, message),
-    };
-    if let FlownPlant::Jsbsim(j) = plant {
-        // A host that already failed is killed by the drop instead.
-        if matches!(stop, LogStop::Completed | LogStop::Diverged) {
+    /// Shuts the plant down: a JSBSim host is asked to exit and waited for.
+    pub fn close(self) -> Result<(), FlightError> {
+        if let FlownPlant::Jsbsim(j) = self.plant {
             j.close()?;
         }
+        Ok(())
     }
-    Ok(FlightReport {
-        scenario: scenario.name.clone(),
-        file: scenario.path.clone(),
-        controller: resolved.label,
-        state_units: resolved
-            .states
-            .iter()
-            .map(|s| (s.name.clone(), s.unit.clone()))
-            .collect(),
-        log: log_file,
-        stop,
-        message,
-        frames,
-        sim_s: frames.saturating_sub(1) as f64 * setup.dt_s,
-        loop_s,
-        log_close_s,
-        metrics,
-        prediction_error,
-        trim_speed_mps: scenario.trim_speed.mps(),
-        trim_residual,
-        warnings: scenario.warnings.clone(),
-    })
 }
 
 /// The log's stop reason for a plant failure.
@@ -388,7 +447,8 @@ fn start_plant(s: &Scenario, options: &FlightOptions) -> Result<FlownPlant, Flig
     }
 }
 
-type Events<'a> = Vec<(Level, &'a str, String, serde_json::Value)>;
+/// Set-up events noted at the start of every run's log.
+type Events = Vec<(Level, &'static str, String, serde_json::Value)>;
 
 /// How the commands the controller does not drive are held.
 struct Hold {
@@ -406,7 +466,7 @@ fn hold_the_rest(
     plant: &mut FlownPlant,
     resolved: &ResolvedController,
     command_fields: &[String],
-    events: &mut Events<'_>,
+    events: &mut Events,
 ) -> Result<Hold, FlightError> {
     let driven =
         FieldMap::new("input", &resolved.inputs, command_fields).map_err(LawError::from)?;

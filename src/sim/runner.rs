@@ -36,9 +36,7 @@ use crate::sim::law::ControlLaw;
 use crate::sim::linear::{LinearError, LinearPlant};
 use crate::sim::metrics::{floor_si, Metrics, MetricsTracker};
 use crate::sim::quantity::{conversion_factor, si_factor, Dimension, Quantity};
-use crate::sim::scenario::{
-    Disturbance, DivergenceLimits, NoiseSpec, PlantSpec, Scenario, Transition,
-};
+use crate::sim::scenario::{Disturbance, DivergenceLimits, NoiseSpec, Scenario, Transition};
 use crate::units::PhysUnit;
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
@@ -370,15 +368,9 @@ pub struct RunSetup {
 }
 
 impl RunSetup {
-    /// The setup a scenario describes; the prediction model is the linear
-    /// plant's own model or the design model, when there is one (the caller
-    /// may replace it, e.g. by a schedule point's model).
+    /// The setup a scenario describes, its prediction the scenario's
+    /// [`Scenario::prediction_model`].
     pub fn from_scenario(s: &Scenario) -> Self {
-        let model = match (&s.plant, &s.controller) {
-            (PlantSpec::Linear { model, .. }, _) => Some(model),
-            (_, crate::sim::scenario::ControllerSpec::Design { model, .. }) => Some(model),
-            _ => None,
-        };
         RunSetup {
             dt_s: s.dt_s(),
             frames: s.frames(),
@@ -388,7 +380,7 @@ impl RunSetup {
             noise: s.noise.clone(),
             transition: s.transition.clone(),
             limits: s.limits,
-            prediction: model.map(|m| Prediction {
+            prediction: s.prediction_model.as_ref().map(|m| Prediction {
                 model: m.clone(),
                 delay_frames: s.prediction_delay_frames,
             }),

@@ -33,6 +33,8 @@
 //! duration_s = 5                         # > 0
 //! prediction_delay_frames = 1            # optional; default 1 on jsbsim (JSBSim applies a
 //!                                        # control one frame late), the plant's delay on linear
+//! prediction_model = "model.json"        # optional: the linear model the logged prediction
+//!                                        # steps (default below, "Prediction")
 //!
 //! [[disturbance]]
 //! kind = "gust"                          # body-axis wind step: the air's velocity in
@@ -85,6 +87,17 @@
 //! at 10 mph flown at 4 mph contributes its gain only, as in the paper's
 //! perturbed-plant test. Whoever resolves a `design` or `gains` controller
 //! puts the flown trim into it.
+//!
+//! # Prediction
+//!
+//! Every run logs a linear model's prediction stepped alongside from the
+//! same offsets with the same commands, when it has a model to step:
+//! `run.prediction_model` when given; else a `linear` plant's own model;
+//! else a `design` controller's model; else, for a `schedule`, the model of
+//! the point nearest `trim.speed` (a transition flies away from it, and the
+//! prediction stays about where the run started). `gains` and `paper`
+//! controllers on JSBSim have no model of their own: without
+//! `run.prediction_model` their runs log no prediction.
 //!
 //! # Consistency rules
 //!
@@ -345,6 +358,8 @@ pub struct Scenario {
     pub rate_hz: f64,
     pub duration_s: f64,
     pub prediction_delay_frames: usize,
+    /// The model the logged prediction steps (module doc, "Prediction").
+    pub prediction_model: Option<LinearModel>,
     pub disturbances: Vec<Disturbance>,
     pub noise: Option<NoiseSpec>,
     pub transition: Option<Transition>,
@@ -437,6 +452,7 @@ struct RawRun {
     rate_hz: f64,
     duration_s: f64,
     prediction_delay_frames: Option<usize>,
+    prediction_model: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -551,12 +567,17 @@ impl Ctx<'_> {
 
     fn model(&self, field: &str, rel: &str) -> Result<(PathBuf, LinearModel), ScenarioError> {
         let file = self.file(field, rel)?;
-        let model = LinearModel::load(&file).map_err(|source| ScenarioError::Model {
+        let model = self.load_model(field, &file)?;
+        Ok((file, model))
+    }
+
+    /// The model in `file`, an error naming `field` when it does not load.
+    fn load_model(&self, field: &str, file: &Path) -> Result<LinearModel, ScenarioError> {
+        LinearModel::load(file).map_err(|source| ScenarioError::Model {
             path: self.path.to_path_buf(),
             field: field.into(),
             source,
-        })?;
-        Ok((file, model))
+        })
     }
 
     /// A time in seconds: finite and ≥ 0 (or > 0 when `positive`).
@@ -568,6 +589,37 @@ impl Ctx<'_> {
             let want = if positive { "> 0" } else { "≥ 0" };
             Err(self.field(field, format!("{t} s must be finite and {want}")))
         }
+    }
+}
+
+/// The prediction model when the scenario names none (module doc,
+/// "Prediction").
+fn default_prediction_model(
+    cx: &Ctx<'_>,
+    plant: &PlantSpec,
+    controller: &ControllerSpec,
+    trim_speed: Speed,
+) -> Result<Option<LinearModel>, ScenarioError> {
+    match (plant, controller) {
+        (PlantSpec::Linear { model, .. }, _) | (_, ControllerSpec::Design { model, .. }) => {
+            Ok(Some(model.clone()))
+        }
+        (_, ControllerSpec::Schedule { file, schedule }) => {
+            let distance =
+                |p: &crate::sim::schedule::SchedulePoint| (p.speed_mps() - trim_speed.mps()).abs();
+            let Some((i, nearest)) = schedule
+                .points()
+                .iter()
+                .enumerate()
+                .min_by(|a, b| distance(a.1).total_cmp(&distance(b.1)))
+            else {
+                return Ok(None);
+            };
+            let dir = file.parent().unwrap_or(Path::new("."));
+            let field = format!("controller.file: points[{i}].model");
+            cx.load_model(&field, &dir.join(&nearest.model)).map(Some)
+        }
+        _ => Ok(None),
     }
 }
 
@@ -847,6 +899,11 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         },
     };
 
+    let prediction_model = match raw.run.prediction_model.as_deref() {
+        Some(rel) => Some(cx.model("run.prediction_model", rel)?.1),
+        None => default_prediction_model(cx, &plant, &controller, trim_speed)?,
+    };
+
     let initial = raw
         .initial
         .iter()
@@ -967,6 +1024,7 @@ fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         rate_hz,
         duration_s,
         prediction_delay_frames,
+        prediction_model,
         disturbances,
         noise,
         transition,
@@ -1300,6 +1358,7 @@ actuators = { delta_lon = ["-8 deg", "8 deg"] }
             ("start_s = 0.5", "", "disturbance[1].start_s"),
             ("model = \"paper-10mph.json\"", "aircraft = \"xcell60\"", "plant.aircraft"),
             ("duration_s = 2", "duration_s = 2\nprediction_delay_frames = 99999999999", "prediction_delay_frames"),
+            ("duration_s = 2", "duration_s = 2\nprediction_model = \"nope.json\"", "run.prediction_model"),
             ("model = \"paper-10mph.json\"", "model = \"paper-10mph.json\"\ninput_delay_frames = -1", "input_delay_frames"),
             ("kind = \"linear\"", "kind = \"xplane\"", "xplane"),
             ("kind = \"paper\"", "kind = \"magic\"", "magic"),
@@ -1318,6 +1377,46 @@ actuators = { delta_lon = ["-8 deg", "8 deg"] }
             assert!(VALID.contains(from), "case {from:?} does not apply");
             let msg = err(&VALID.replacen(from, to, 1), d);
             assert!(msg.contains(expect), "{from:?} → {to:?}: {msg}");
+        }
+    }
+
+    #[test]
+    fn the_prediction_model_is_named_or_the_plant_or_design_or_nearest_schedule_point() {
+        let dir = model_dir();
+        let d = dir.path();
+        let name = |s: &Scenario| s.prediction_model.as_ref().map(|m| m.name.clone());
+        // A linear plant predicts with its own model...
+        assert_eq!(
+            name(&load(VALID, d).unwrap()).as_deref(),
+            Some("paper-10mph")
+        );
+        // ...unless the scenario names another.
+        let text = std::fs::read_to_string(d.join("paper-10mph.json"))
+            .unwrap()
+            .replace("\"paper-10mph\"", "\"other\"");
+        std::fs::write(d.join("other.json"), text).unwrap();
+        let named = VALID.replace(
+            "duration_s = 2",
+            "duration_s = 2\nprediction_model = \"other.json\"",
+        );
+        assert_eq!(name(&load(&named, d).unwrap()).as_deref(), Some("other"));
+        // A schedule on JSBSim: the point nearest the trim speed.
+        let schedule = |speed: &str| {
+            format!(
+                "name = \"s\"\n[plant]\nkind = \"jsbsim\"\naircraft = \"xcell60\"\n\
+                 [trim]\nspeed = \"{speed}\"\n[controller]\nkind = \"schedule\"\n\
+                 file = \"{}/aircraft/xcell60/schedule.json\"\n[run]\nrate_hz = 1000\nduration_s = 1\n",
+                env!("CARGO_MANIFEST_DIR")
+            )
+        };
+        for (speed, model) in [
+            ("4 mph", "jsbsim-4mph"),
+            ("6 mph", "jsbsim-4mph"),
+            ("12 mph", "jsbsim-10mph"),
+            ("30 mph", "jsbsim-16mph"),
+        ] {
+            let s = load(&schedule(speed), d).unwrap_or_else(|e| panic!("{speed}: {e}"));
+            assert_eq!(name(&s).as_deref(), Some(model), "trim at {speed}");
         }
     }
 

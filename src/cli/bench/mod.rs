@@ -48,3 +48,62 @@ fn median(values: &[f64]) -> f64 {
         n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
     }
 }
+
+/// A distribution-free 95 % confidence interval for the median of
+/// `values`: the order statistics `x(j)` and `x(n + 1 − j)`, with `j` the
+/// largest rank for which a Binomial(n, ½) variable falls below `j` with
+/// probability at most 2.5 % (the sign-test interval). None for fewer than
+/// 6 values, which are too few for any such interval.
+fn median_ci95(values: &[f64]) -> Option<(f64, f64)> {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    // P(B <= k) accumulated in logs: 0.5^n underflows past n = 1074.
+    let ln_half_n = n as f64 * 0.5f64.ln();
+    let mut ln_choose = 0.0; // ln C(n, k)
+    let mut below = 0.0; // P(B <= k - 1)
+    let mut j = 0;
+    for k in 0..n {
+        let p_k = (ln_choose + ln_half_n).exp();
+        if below + p_k > 0.025 {
+            break;
+        }
+        below += p_k;
+        j = k + 1;
+        ln_choose += ((n - k) as f64).ln() - ((k + 1) as f64).ln();
+    }
+    (j >= 1).then(|| (v[j - 1], v[n - j]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_ci_ranks_match_the_sign_test_table() {
+        // Ranks of the 95 % interval for the median (at least 95 %
+        // coverage, two-sided): n = 6 → (1, 6), 10 → (2, 9), 20 → (6, 15),
+        // 40 → (14, 27), whose tails P(B <= j − 1) are 1/64, 11/1024,
+        // 0.02069 and 0.01924 (summed with Python's `math.comb`; the
+        // interval is the sign-test one of Conover's Practical
+        // Nonparametric Statistics).
+        for (n, lo, hi) in [(6, 1, 6), (10, 2, 9), (20, 6, 15), (40, 14, 27)] {
+            // Ranks as values, shuffled so that the sort matters.
+            let values: Vec<f64> = (1..=n).rev().map(f64::from).collect();
+            assert_eq!(
+                median_ci95(&values),
+                Some((f64::from(lo), f64::from(hi))),
+                "n = {n}"
+            );
+        }
+        assert_eq!(median_ci95(&[1.0, 2.0, 3.0, 4.0, 5.0]), None);
+        assert_eq!(median_ci95(&[]), None);
+        // Large n: no underflow, and the interval narrows around the middle.
+        let values: Vec<f64> = (0..2000).map(f64::from).collect();
+        let (lo, hi) = median_ci95(&values).unwrap();
+        assert!(
+            lo > 900.0 && hi < 1100.0 && lo < 999.5 && hi > 999.5,
+            "{lo} {hi}"
+        );
+    }
+}

@@ -1,24 +1,32 @@
-//! `heli bench run [--frames N] [--pairs N] [--json]`: closed-loop lockstep frames/s
+//! `heli bench run [--frames N] [--pairs N] [--log-compression C] [--json]`: closed-loop lockstep frames/s
 //! through the real JSBSim host with the MCAP log on and off (the shipped
 //! `jsbsim-de-10mph` scenario: DE designed at start-up, Table IV's offsets,
 //! lateral stabilizer, limits), and the logging overhead.
 //!
-//! The runs come in pairs, one of each mode back to back (the order
-//! alternating from pair to pair), each with its own host. The overhead is
-//! `(t_on − t_off) / t_off` with `t_on` including closing the log (the
-//! final flush). Two figures are printed, because this 2-vCPU
-//! virtual machine's speed drifts by a third from second to second: the
-//! best run of each mode against each other (`overhead_percent`; on a
-//! shared machine the slower runs mostly measure other load), and the
-//! median over the pairs of each pair's own overhead
-//! (`overhead_percent_median_pair`; both runs of a pair see about the same
-//! machine). The 1-minute load average is printed with the figures.
+//! One host is started and the scenario prepared once; then the runs come
+//! in pairs, one of each mode back to back (the order alternating from pair
+//! to pair), each a whole run from the reset to the trim plus the offsets,
+//! through its own log file (created, written, finished, then deleted).
+//! Reusing the host keeps a pair's two runs under a second apart: this
+//! 2-vCPU virtual machine's speed drifts by a third over tens of seconds,
+//! which is what made pairs that each started their own hosts spread from
+//! −40 % to +60 %.
+//!
+//! The overhead is `(t_on − t_off) / t_off` with `t_on` including closing
+//! the log (the final flush). Three figures are printed: the median over
+//! the pairs of each pair's own overhead (`overhead_percent_median_pair`),
+//! with its distribution-free 95 % interval
+//! (`overhead_percent_median_pair_ci95`, from 6 pairs on); and the best
+//! run of each mode against each other (`overhead_percent`; on a shared
+//! machine the slower runs mostly measure other load). The 1-minute load
+//! average is printed with the figures.
 
-use super::median;
-use crate::cli::run::load_scenarios;
+use super::{median, median_ci95};
+use crate::cli::run::{load_scenarios, Compression};
 use crate::cli::{CliResult, Failure};
+use crate::log::{LogCompression, LogOptions};
 use crate::pyenv::project_root;
-use crate::run::{fly, FlightOptions, FlightReport};
+use crate::run::flight::{prepare, FlightOptions, FlightReport};
 use anyhow::anyhow;
 use serde_json::json;
 use std::process::ExitCode;
@@ -28,9 +36,13 @@ pub struct Args {
     /// Frames per run.
     #[arg(long, default_value_t = 20_000)]
     pub frames: u64,
-    /// Pairs of runs (one with logging, one without).
-    #[arg(long, default_value_t = 5)]
+    /// Pairs of runs (one with logging, one without), all on one host.
+    #[arg(long, default_value_t = 10)]
     pub pairs: usize,
+    /// Chunk compression of the logged runs [default: none, what JSBSim
+    /// runs use].
+    #[arg(long, value_enum)]
+    pub log_compression: Option<Compression>,
     /// Print the figures as JSON.
     #[arg(long)]
     pub json: bool,
@@ -67,52 +79,34 @@ pub fn run(args: Args) -> CliResult {
     scenario.duration_s = args.frames.saturating_sub(1).max(1) as f64 / scenario.rate_hz;
     let log_dir = std::env::temp_dir().join(format!("heli-bench-run-{}", std::process::id()));
     std::fs::create_dir_all(&log_dir).map_err(Failure::runtime)?;
-    let load_before = load_average();
-    let mut best: [Option<FlightReport>; 2] = [None, None];
-    let mut pair_overheads = Vec::with_capacity(args.pairs);
-    let total = |r: &FlightReport| r.loop_s + r.log_close_s;
-    for pair in 0..args.pairs {
-        let mut seconds = [0.0; 2];
-        let modes = if pair % 2 == 0 { [0, 1] } else { [1, 0] };
-        for mode in modes {
-            let options = FlightOptions {
-                log_dir: (mode == 1).then(|| log_dir.clone()),
-                ..FlightOptions::default()
-            };
-            let r = fly(&scenario, &text, &options).map_err(Failure::runtime)?;
-            if r.stop != crate::log::schema::StopReason::Completed {
-                return Err(Failure::runtime(anyhow!(
-                    "benchmark run stopped: {}",
-                    r.message
-                )));
-            }
-            seconds[mode] = total(&r);
-            if best[mode].as_ref().is_none_or(|b| total(&r) < total(b)) {
-                best[mode] = Some(r);
-            }
-        }
-        pair_overheads.push(100.0 * (seconds[1] - seconds[0]) / seconds[0]);
-    }
-    let load_after = load_average();
-    let log_bytes = best[1]
-        .as_ref()
-        .and_then(|r| r.log.as_ref())
-        .and_then(|p| std::fs::metadata(p).ok())
-        .map(|m| m.len());
+    let compression = args
+        .log_compression
+        .map_or(LogOptions::lockstep().compression, LogCompression::from);
+    let measured = measure(&scenario, &text, &log_dir, args.pairs, compression);
     let _ = std::fs::remove_dir_all(&log_dir);
+    let Measured {
+        best,
+        pair_overheads,
+        log_bytes,
+        load_before,
+        load_after,
+    } = measured?;
     let [Some(off), Some(on)] = best else {
         return Err(Failure::runtime(anyhow!("no benchmark run finished")));
     };
     let t_off = off.loop_s;
-    let t_on = total(&on);
+    let t_on = total_s(&on);
     let on_fps = on.frames as f64 / t_on;
     let median_pair = median(&pair_overheads);
+    let median_ci = median_ci95(&pair_overheads);
     let figures = json!({
         "scenario": BENCH_SCENARIO, "frames": on.frames, "repeats": args.pairs, "pairs": args.pairs,
         "off": {"frames_per_s": off.frames as f64 / t_off, "loop_s": t_off},
-        "on": {"frames_per_s": on_fps, "loop_s": on.loop_s, "log_close_s": on.log_close_s, "log_bytes": log_bytes},
+        "on": {"frames_per_s": on_fps, "loop_s": on.loop_s, "log_close_s": on.log_close_s, "log_bytes": log_bytes,
+                "log_compression": compression.as_str()},
         "overhead_percent": 100.0 * (t_on - t_off) / t_off,
         "overhead_percent_pairs": pair_overheads, "overhead_percent_median_pair": median_pair,
+        "overhead_percent_median_pair_ci95": median_ci.map(|(lo, hi)| [lo, hi]), "host_starts": 1,
         "goal_frames_per_s": GOAL_FRAMES_PER_S, "floor_frames_per_s": FLOOR_FRAMES_PER_S,
         "load_average_before": load_before, "load_average_after": load_after,
     });
@@ -123,7 +117,7 @@ pub fn run(args: Args) -> CliResult {
         );
     } else {
         println!(
-            "{}: {} frames, {} pairs of runs, one host each",
+            "{}: {} frames, {} pairs of runs on one host",
             BENCH_SCENARIO, on.frames, args.pairs
         );
         println!(
@@ -132,17 +126,22 @@ pub fn run(args: Args) -> CliResult {
             t_off
         );
         println!(
-            "logging on:  {:>8.0} frames/s ({:.3} s loop + {:.3} s closing the log, {} bytes)",
+            "logging on:  {:>8.0} frames/s ({:.3} s loop + {:.3} s closing the log, {} bytes, compression {})",
             on_fps,
             on.loop_s,
             on.log_close_s,
-            log_bytes.map_or("?".into(), |b| b.to_string())
+            log_bytes.map_or("?".into(), |b| b.to_string()),
+            compression.as_str()
         );
         println!(
-            "logging overhead: {:.1} % of the run time without logging (best runs); \
-             median over pairs {:.1} % (pairs: {})",
-            100.0 * (t_on - t_off) / t_off,
+            "logging overhead, % of the run time without logging: median over pairs {:.1} ({}); \
+             best runs {:.1}; pairs: {}",
             median_pair,
+            median_ci.map_or(
+                "too few pairs for a 95 % interval".into(),
+                |(lo, hi)| format!("95 % interval {lo:.1} to {hi:.1}")
+            ),
+            100.0 * (t_on - t_off) / t_off,
             pair_overheads
                 .iter()
                 .map(|p| format!("{p:.1}"))
@@ -167,4 +166,70 @@ pub fn run(args: Args) -> CliResult {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A run's time: its loop, and closing its log (the final flush).
+fn total_s(r: &FlightReport) -> f64 {
+    r.loop_s + r.log_close_s
+}
+
+/// What the pairs of runs measured.
+struct Measured {
+    /// The fastest run without the log and with it.
+    best: [Option<FlightReport>; 2],
+    pair_overheads: Vec<f64>,
+    log_bytes: Option<u64>,
+    load_before: Option<[f64; 3]>,
+    load_after: Option<[f64; 3]>,
+}
+
+/// Flies `pairs` pairs of runs on one host, logs into `log_dir`.
+fn measure(
+    scenario: &crate::sim::scenario::Scenario,
+    text: &str,
+    log_dir: &std::path::Path,
+    pairs: usize,
+    compression: LogCompression,
+) -> Result<Measured, Failure> {
+    let mut prepared =
+        prepare(scenario, text, &FlightOptions::default()).map_err(Failure::runtime)?;
+    let load_before = load_average();
+    let mut best: [Option<FlightReport>; 2] = [None, None];
+    let mut pair_overheads = Vec::with_capacity(pairs);
+    let mut log_bytes = None;
+    for pair in 0..pairs {
+        let mut seconds = [0.0; 2];
+        let modes = if pair % 2 == 0 { [0, 1] } else { [1, 0] };
+        for mode in modes {
+            let r = prepared
+                .fly((mode == 1).then_some(log_dir), Some(compression))
+                .map_err(Failure::runtime)?;
+            if r.stop != crate::log::schema::StopReason::Completed {
+                return Err(Failure::runtime(anyhow!(
+                    "benchmark run stopped: {}",
+                    r.message
+                )));
+            }
+            if let Some(path) = &r.log {
+                // Deleted at once: forty runs of 37 MB would otherwise
+                // fill the page cache the later runs write through.
+                log_bytes = std::fs::metadata(path).ok().map(|m| m.len());
+                let _ = std::fs::remove_file(path);
+            }
+            seconds[mode] = total_s(&r);
+            if best[mode].as_ref().is_none_or(|b| total_s(&r) < total_s(b)) {
+                best[mode] = Some(r);
+            }
+        }
+        pair_overheads.push(100.0 * (seconds[1] - seconds[0]) / seconds[0]);
+    }
+    let load_after = load_average();
+    prepared.close().map_err(Failure::runtime)?;
+    Ok(Measured {
+        best,
+        pair_overheads,
+        log_bytes,
+        load_before,
+        load_after,
+    })
 }
