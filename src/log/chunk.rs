@@ -11,7 +11,8 @@ use mcap::records::{ChunkHeader, Record};
 use std::io::Read;
 
 /// The largest uncompressed chunk accepted; our writer's chunks are
-/// [`super::writer::CHUNK_SIZE`] plus one message, other tools' a few MiB.
+/// [`super::writer::CHUNK_SIZE`] (or smaller) plus one message, other
+/// tools' a few MiB.
 pub(crate) const MAX_CHUNK_BYTES: u64 = 256 * 1024 * 1024;
 
 /// The chunk's records, or a description of the damage.

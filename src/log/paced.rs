@@ -1,7 +1,7 @@
 //! The run log's file as the MCAP writer sees it. The writer hands over a
-//! whole chunk at once (256 KiB uncompressed in a JSBSim run), and writing
-//! that much takes the kernel about 180 µs of copying: six host steps, none
-//! of which it would overlap. A [`PacedFile`] queues the bytes in memory
+//! whole chunk at once (64 KiB uncompressed in a JSBSim run), and writing
+//! 256 KiB took the kernel about 180 µs of copying, six host steps, none of
+//! which it would overlap. A [`PacedFile`] queues the bytes in memory
 //! instead, and its [`Pump`] moves at most [`SLICE_BYTES`] of them to the
 //! file per call: the writer pumps once per frame, inside the time the
 //! frame waits for the host anyway.
@@ -19,8 +19,8 @@ use std::io::{self, Seek, SeekFrom, Write};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 /// Bytes moved to the file per [`Pump::pump`]: about 11 µs of kernel copy
-/// on the build machine, well inside a host step, and a 256 KiB chunk
-/// drains in 16 frames while the next one takes about 137 to fill.
+/// on the build machine, well inside a host step, and a 64 KiB chunk
+/// drains in 4 frames while the next one takes about 34 to fill.
 pub const SLICE_BYTES: usize = 16 * 1024;
 
 struct Queue {

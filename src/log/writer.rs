@@ -12,15 +12,23 @@
 //! - [`LogThread::Caller`] (JSBSim runs, [`LogOptions::lockstep`]): each
 //!   call formats and writes at once. The runner calls [`RunLogWriter::frame`]
 //!   between sending a frame's commands to the host and reading its reply,
-//!   so the work overlaps the host's step instead of adding to the frame.
-//!   A finished chunk reaches the file 16 KiB per frame ([`super::paced`]),
-//!   since writing 256 KiB at once stalls for about six host steps.
-//!   Chunks are not compressed: compressing a chunk is a burst of about
-//!   1 ms that no host step hides, and zstd on the two vCPUs of the build
-//!   machine cost 13–34 % of the run time (`heli bench run`, median of the
-//!   pairs) against 3–13 % uncompressed (typically 4 %; the VM's speed
-//!   drifts by a third between runs), for 1.9 kB per frame instead of
-//!   0.6 kB. `heli run --log-compression` trades the other way.
+//!   so the work overlaps the host's step (about 20 µs) instead of adding
+//!   to the frame. Nothing one frame does may outlast that step:
+//!   - a finished chunk reaches the file 16 KiB per frame
+//!     ([`super::paced`]), since writing a chunk at once stalls for several
+//!     host steps;
+//!   - chunks are [`LOCKSTEP_CHUNK_SIZE`], 64 KiB: handing a finished 256
+//!     KiB chunk over took 24–38 µs, and a frame that did that and wrote a
+//!     slice 40–100 µs, one frame in 137; a 64 KiB chunk's hand-over takes
+//!     about 11 µs;
+//!   - the frame writes its slice before its messages, so the frame that
+//!     finishes a chunk does not also write;
+//!   - chunks are not compressed: compressing a chunk is a burst that no
+//!     host step hides, and zstd cost 15.7 % of the run time, lz4 8.2 %,
+//!     against 2.0–4.2 % uncompressed (`heli bench run --pairs 20
+//!     --log-compression zstd|lz4`, median of the pairs, 256 KiB chunks),
+//!     for 1.9 kB per frame instead of 0.34 kB (zstd) or 0.59 kB (lz4).
+//!     `heli run --log-compression` trades the other way.
 //! - [`LogThread::Background`] (linear runs, the default): the calling
 //!   thread only copies each frame's numbers into a preallocated batch
 //!   ([`BATCH_FRAMES`] frames); a full batch goes over a bounded channel
@@ -46,12 +54,12 @@
 //!
 //! # Durability
 //!
-//! Chunks ([`CHUNK_SIZE`] bytes uncompressed) are assembled in memory and
-//! written whole, straight to the file (no user-space buffer; on the
-//! caller's thread in 16 KiB slices over the next 16 frames), so a process
-//! killed mid-run leaves every completed chunk in the file (on the caller's
-//! thread, every chunk completed 16 frames before) and the reader recovers
-//! the run up to there. An `error`-level event closes the current
+//! Chunks ([`CHUNK_SIZE`] or [`LOCKSTEP_CHUNK_SIZE`] bytes uncompressed)
+//! are assembled in memory and written whole, straight to the file (no
+//! user-space buffer; on the caller's thread in 16 KiB slices over the next
+//! 4 frames), so a process killed mid-run leaves every completed chunk in
+//! the file (on the caller's thread, every chunk completed 4 frames before)
+//! and the reader recovers the run up to there. An `error`-level event closes the current
 //! chunk at once, so it reaches the file even if the process dies next.
 //! [`RunLogWriter::finish`] writes the final `stop` event and the MCAP
 //! summary and footer; dropping an unfinished writer does the same
@@ -82,6 +90,10 @@ use std::thread::JoinHandle;
 /// compress under 1 % better (581 vs 585 B/frame, `tests/log_bench.rs`),
 /// and 16 KiB chunks cost 3 µs more per frame (per-chunk records).
 pub const CHUNK_SIZE: u64 = 256 * 1024;
+/// Uncompressed chunk size when the caller's thread writes (module doc):
+/// about 34 frames of 1.9 kB, small enough that handing a finished chunk
+/// to the file fits inside one host step.
+pub const LOCKSTEP_CHUNK_SIZE: u64 = 64 * 1024;
 /// Frames per batch handed to the writer thread.
 pub const BATCH_FRAMES: usize = 64;
 /// Batches in flight before the run waits for the writer thread: 4096
@@ -146,7 +158,7 @@ impl LogOptions {
     pub fn lockstep() -> Self {
         LogOptions {
             compression: LogCompression::None,
-            chunk_size_bytes: CHUNK_SIZE,
+            chunk_size_bytes: LOCKSTEP_CHUNK_SIZE,
             thread: LogThread::Caller,
         }
     }
@@ -718,6 +730,11 @@ impl Worker {
         let l = self.layout;
         let stride = l.stride();
         for (i, &k) in batch.k.iter().enumerate() {
+            // A finished chunk reaches the file a slice per frame (see
+            // `paced`), before the frame's messages: the frame whose messages
+            // finish a chunk hands it over and writes nothing. Unpaced, there
+            // is never anything queued.
+            self.pump.pump().map_err(|e| self.io_err(e))?;
             let v = &batch.values[i * stride..(i + 1) * stride];
             let sat = &batch.saturated[i * l.n_cmd..(i + 1) * l.n_cmd];
             let t_s = v[0];
@@ -744,9 +761,6 @@ impl Worker {
                 fill_frame(template, &mut self.buf, k, t_s, nums, bools);
                 put(&mut self.mcap, &self.path, *id, seq, t_ns, &self.buf)?;
             }
-            // A finished chunk reaches the file a slice per frame (see
-            // `paced`); unpaced, there is never anything queued.
-            self.pump.pump().map_err(|e| self.io_err(e))?;
         }
         Ok(())
     }
