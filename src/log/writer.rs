@@ -15,7 +15,7 @@
 //!   so the work overlaps the host's step (about 20 µs) instead of adding
 //!   to the frame. Nothing one frame does may outlast that step:
 //!   - a finished chunk reaches the file 16 KiB per frame
-//!     ([`super::paced`]), since writing a chunk at once stalls for several
+//!     (module `paced`), since writing a chunk at once stalls for several
 //!     host steps;
 //!   - chunks are [`LOCKSTEP_CHUNK_SIZE`], 64 KiB: handing a finished 256
 //!     KiB chunk over took 24–38 µs, and a frame that did that and wrote a
@@ -24,11 +24,12 @@
 //!   - the frame writes its slice before its messages, so the frame that
 //!     finishes a chunk does not also write;
 //!   - chunks are not compressed: compressing a chunk is a burst that no
-//!     host step hides, and zstd cost 15.7 % of the run time, lz4 8.2 %,
-//!     against 2.0–4.2 % uncompressed (`heli bench run --pairs 20
-//!     --log-compression zstd|lz4`, median of the pairs, 256 KiB chunks),
-//!     for 1.9 kB per frame instead of 0.34 kB (zstd) or 0.59 kB (lz4).
-//!     `heli run --log-compression` trades the other way.
+//!     host step hides, and zstd cost 11.4 % of the run time, lz4 6.8 %,
+//!     against −0.9 to 1.1 % uncompressed (`heli bench run --pairs 20
+//!     --log-compression zstd|lz4`, and `--pairs 40` three times
+//!     uncompressed; medians of the pairs), for 1.85 kB per frame instead
+//!     of 0.35 kB (zstd) or 0.61 kB (lz4). `heli run --log-compression`
+//!     trades the other way.
 //! - [`LogThread::Background`] (linear runs, the default): the calling
 //!   thread only copies each frame's numbers into a preallocated batch
 //!   ([`BATCH_FRAMES`] frames); a full batch goes over a bounded channel
