@@ -135,6 +135,9 @@ pub struct FlightReport {
     pub sim_s: f64,
     /// Wall time of the lockstep loop (reset to the last frame).
     pub loop_s: f64,
+    /// Wall time of opening the log (creating the file, writing its
+    /// metadata and set-up events).
+    pub log_open_s: f64,
     /// Wall time of closing the log (flushing the writer thread).
     pub log_close_s: f64,
     /// None when the run did not finish its loop (host failure, Ctrl-C).
@@ -303,6 +306,7 @@ impl Prepared<'_> {
             return Err(Interrupted.into());
         }
         let scenario = self.scenario;
+        let opening = Instant::now();
         let log = match log_dir {
             Some(dir) => {
                 let path = log_path(dir, &scenario.name)
@@ -324,6 +328,7 @@ impl Prepared<'_> {
         for (level, kind, message, data) in &self.events {
             recorder.note(*level, kind, message, data.clone())?;
         }
+        let log_open_s = opening.elapsed().as_secs_f64();
 
         let started = Instant::now();
         let result = run(&mut self.plant, &self.law, &self.setup, &mut recorder);
@@ -398,6 +403,7 @@ impl Prepared<'_> {
             frames,
             sim_s: frames.saturating_sub(1) as f64 * self.setup.dt_s,
             loop_s,
+            log_open_s,
             log_close_s,
             metrics,
             prediction_error,

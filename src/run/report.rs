@@ -11,7 +11,8 @@
 //! - `stop`: `completed`, `diverged`, `host_exited`, `timeout`,
 //!   `interrupted` or `error` (the log's stop reason); `message`: why;
 //! - `frames` (frames recorded, including the final state), `seconds`
-//!   (simulated), `wall_s` (lockstep loop), `frames_per_s`, `log_close_s`;
+//!   (simulated), `wall_s` (lockstep loop), `frames_per_s`, `log_open_s`,
+//!   `log_close_s`;
 //! - `trim`: `{"speed_mps", "residual"}` (residual null on a linear plant);
 //! - `metrics` (null when the loop did not finish): `{"states": [{"state",
 //!   "unit", "settling_time_s" (null: not settled), "overshoot" (fraction of
@@ -107,7 +108,7 @@ pub fn to_json(scenario: &Scenario, flown: &Flown) -> Value {
         "scenario": r.scenario, "file": r.file, "controller": r.controller, "log": r.log,
         "stop": stop_name(r.stop), "message": r.message,
         "frames": r.frames, "seconds": num(r.sim_s), "wall_s": num(r.loop_s),
-        "frames_per_s": num(r.frames_per_s()), "log_close_s": num(r.log_close_s),
+        "frames_per_s": num(r.frames_per_s()), "log_open_s": num(r.log_open_s), "log_close_s": num(r.log_close_s),
         "trim": {"speed_mps": num(r.trim_speed_mps), "residual": r.trim_residual.map(num)},
         "metrics": metrics,
         "prediction_error": r.prediction_error.iter().map(|p| json!({

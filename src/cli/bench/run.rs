@@ -12,8 +12,9 @@
 //! which is what made pairs that each started their own hosts spread from
 //! −40 % to +60 %.
 //!
-//! The overhead is `(t_on − t_off) / t_off` with `t_on` including closing
-//! the log (the final flush). Three figures are printed: the median over
+//! The overhead is `(t_on − t_off) / t_off` with `t_on` including opening
+//! the log (its metadata and set-up events) and closing it (the final
+//! flush). Three figures are printed: the median over
 //! the pairs of each pair's own overhead (`overhead_percent_median_pair`),
 //! with its distribution-free 95 % interval
 //! (`overhead_percent_median_pair_ci95`, from 6 pairs on); and the best
@@ -94,7 +95,7 @@ pub fn run(args: Args) -> CliResult {
     let [Some(off), Some(on)] = best else {
         return Err(Failure::runtime(anyhow!("no benchmark run finished")));
     };
-    let t_off = off.loop_s;
+    let t_off = total_s(&off);
     let t_on = total_s(&on);
     let on_fps = on.frames as f64 / t_on;
     let median_pair = median(&pair_overheads);
@@ -102,7 +103,7 @@ pub fn run(args: Args) -> CliResult {
     let figures = json!({
         "scenario": BENCH_SCENARIO, "frames": on.frames, "repeats": args.pairs, "pairs": args.pairs,
         "off": {"frames_per_s": off.frames as f64 / t_off, "loop_s": t_off},
-        "on": {"frames_per_s": on_fps, "loop_s": on.loop_s, "log_close_s": on.log_close_s, "log_bytes": log_bytes,
+        "on": {"frames_per_s": on_fps, "loop_s": on.loop_s, "log_open_s": on.log_open_s, "log_close_s": on.log_close_s, "log_bytes": log_bytes,
                 "log_compression": compression.as_str()},
         "overhead_percent": 100.0 * (t_on - t_off) / t_off,
         "overhead_percent_pairs": pair_overheads, "overhead_percent_median_pair": median_pair,
@@ -126,8 +127,9 @@ pub fn run(args: Args) -> CliResult {
             t_off
         );
         println!(
-            "logging on:  {:>8.0} frames/s ({:.3} s loop + {:.3} s closing the log, {} bytes, compression {})",
+            "logging on:  {:>8.0} frames/s ({:.4} s opening the log + {:.3} s loop + {:.4} s closing it, {} bytes, compression {})",
             on_fps,
+            on.log_open_s,
             on.loop_s,
             on.log_close_s,
             log_bytes.map_or("?".into(), |b| b.to_string()),
@@ -168,9 +170,9 @@ pub fn run(args: Args) -> CliResult {
     Ok(ExitCode::SUCCESS)
 }
 
-/// A run's time: its loop, and closing its log (the final flush).
+/// A run's time: opening its log, its loop, and closing its log.
 fn total_s(r: &FlightReport) -> f64 {
-    r.loop_s + r.log_close_s
+    r.log_open_s + r.loop_s + r.log_close_s
 }
 
 /// What the pairs of runs measured.
