@@ -524,7 +524,7 @@ fn hold_the_rest(
         Level::Info,
         "stabilizer",
         format!(
-            "lateral/directional LQR on [v p r phi b1] -> [delta_lat delta_ped] of the host's linearization at {}",
+            "lateral/directional LQR on [v p r phi b1 psi] -> [delta_lat delta_ped] of the host's linearization at {} (heading held)",
             s.trim_speed
         ),
         design.to_json(),

@@ -7,11 +7,22 @@
 //!
 //! States `[v p r phi b1]`, inputs `[delta_lat delta_ped]`, the rows and
 //! columns of the full model (`heli trim`'s `*-full.json`, or the host's
-//! `linearize` at the flown trim, which is what `heli run` uses). The
-//! lateral flapping `b1` is included because the lateral cyclic acts on the
-//! body only through it (its column of `B` is zero elsewhere); without it
-//! `delta_lat` would look useless to the design. The model has no heading
-//! state, so heading is not held, only the yaw rate.
+//! `linearize` at the flown trim, which is what `heli run` uses), plus the
+//! heading `psi`. The lateral flapping `b1` is included because the
+//! lateral cyclic acts on the body only through it (its column of `B` is
+//! zero elsewhere); without it `delta_lat` would look useless to the
+//! design.
+//!
+//! The heading is held too. The linearization has no heading state
+//! (nothing in the dynamics depends on it), so the design appends its
+//! kinematics at the trim attitude, `ψ̇ = (q sin φ₀ + r cos φ₀) / cos θ₀`,
+//! without the `q` term (`q` belongs to the longitudinal loop under study,
+//! and `sin φ₀` is 0.04 at 10 mph). Without heading feedback the yaw rate
+//! settled at 0.04 rad/s after the shipped gust and 0.07 rad/s in the
+//! 4 → 16 mph transition (the main rotor's torque changes with collective),
+//! and the heading ran off by 21° and 55°; a gust held in the earth frame
+//! then turns in body axes. The law wraps the heading's deviation to
+//! (−π, π] ([`LateralStabilizer::wrap`]).
 //!
 //! Weights by Bryson's rule, `Q_ii = 1/x_max²`, `R_jj = 1/u_max²`, with the
 //! largest deviations [`LATERAL_MAX_DEVIATION`] and inputs
@@ -26,18 +37,22 @@ use crate::link::linear::select;
 use crate::model::{LinearModel, ModelError};
 use crate::sim::fields::{FieldError, FieldMap};
 use crate::sim::law::{HeldCommand, LateralStabilizer};
+use crate::units::PhysUnit;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use serde_json::{json, Value};
 use thiserror::Error;
 
-/// The stabilizer's states, in the full model's naming.
+/// The stabilizer's states taken from the full model, in its naming.
 pub const LATERAL_STATES: [&str; 5] = ["v", "p", "r", "phi", "b1"];
+/// The heading state the design appends (module doc), in rad.
+pub const HEADING_STATE: &str = "psi";
 /// The stabilizer's inputs.
 pub const LATERAL_INPUTS: [&str; 2] = ["delta_lat", "delta_ped"];
-/// Bryson's largest acceptable deviations of [`LATERAL_STATES`]:
-/// v 0.5 m/s, p and r 0.5 rad/s, phi 0.1 rad (5.7 deg), b1 0.05 rad.
-pub const LATERAL_MAX_DEVIATION: [f64; 5] = [0.5, 0.5, 0.5, 0.1, 0.05];
+/// Bryson's largest acceptable deviations of [`LATERAL_STATES`] and the
+/// heading: v 0.5 m/s, p and r 0.5 rad/s, phi 0.1 rad (5.7 deg), b1
+/// 0.05 rad, psi 0.2 rad (11.5 deg).
+pub const LATERAL_MAX_DEVIATION: [f64; 6] = [0.5, 0.5, 0.5, 0.1, 0.05, 0.2];
 /// Bryson's largest acceptable inputs, rad (2.9 deg of cyclic or pedal).
 pub const LATERAL_MAX_INPUT_RAD: [f64; 2] = [0.05, 0.05];
 
@@ -62,7 +77,10 @@ pub struct StabilizerDesign {
 
 /// The LQR on the lateral block of `full` (see the module doc).
 pub fn lateral_lqr(full: &LinearModel) -> Result<StabilizerDesign, StabilizerError> {
-    let model = select(full, "lateral", &LATERAL_STATES, &LATERAL_INPUTS)?;
+    let model = with_heading(
+        select(full, "lateral", &LATERAL_STATES, &LATERAL_INPUTS)?,
+        full,
+    );
     let weights = |max: &[f64]| {
         DMatrix::from_diagonal(&DVector::from_iterator(
             max.len(),
@@ -80,6 +98,45 @@ pub fn lateral_lqr(full: &LinearModel) -> Result<StabilizerDesign, StabilizerErr
         k: design.k,
         poles: design.poles,
     })
+}
+
+/// `lateral` with the heading appended (module doc): `ψ̇ = r cos φ₀ / cos θ₀`
+/// at the trim attitude of `full` (level when it has no trim).
+fn with_heading(lateral: LinearModel, full: &LinearModel) -> LinearModel {
+    let trim_angle = |name: &str| {
+        let i = full.state_index(name)?;
+        full.trim.as_ref().map(|t| t.x[i])
+    };
+    let phi0 = trim_angle("phi").unwrap_or(0.0);
+    let theta0 = trim_angle("theta").unwrap_or(0.0);
+    let (n, m) = (lateral.n(), lateral.m());
+    let mut a = DMatrix::zeros(n + 1, n + 1);
+    a.view_mut((0, 0), (n, n)).copy_from(&lateral.a);
+    if let Some(r) = lateral.state_index("r") {
+        a[(n, r)] = phi0.cos() / theta0.cos();
+    }
+    let mut b = DMatrix::zeros(n + 1, m);
+    b.view_mut((0, 0), (n, m)).copy_from(&lateral.b);
+    let mut states = lateral.states.clone();
+    states.push(crate::model::Signal {
+        name: HEADING_STATE.into(),
+        unit: "rad".into(),
+    });
+    let mut state_units = lateral.state_units.clone();
+    state_units.push(PhysUnit::Radians);
+    LinearModel {
+        states,
+        state_units,
+        a,
+        b,
+        e: DMatrix::identity(n + 1, n + 1),
+        h: DMatrix::identity(n + 1, n + 1),
+        trim: lateral.trim.clone().map(|mut t| {
+            t.x.push(0.0);
+            t
+        }),
+        ..lateral
+    }
 }
 
 impl StabilizerDesign {
@@ -115,6 +172,14 @@ impl StabilizerDesign {
                 .collect(),
             x_trim: states.links.iter().map(|l| trim_state[l.field]).collect(),
             k,
+            // The model's heading is in rad: a turn is 2π of it.
+            wrap: self
+                .model
+                .states
+                .iter()
+                .zip(&states.links)
+                .map(|(s, l)| (s.name == HEADING_STATE).then(|| std::f64::consts::TAU / l.to_model))
+                .collect(),
         };
         Ok((held, stabilizer))
     }
@@ -147,17 +212,40 @@ mod tests {
         .unwrap()
     }
 
-    /// Riccati identities hold to rounding of a 5×5 solve.
+    /// Riccati identities hold to rounding of a 6×6 solve.
     const IDENTITY_TOL: f64 = 1e-8;
 
     #[test]
     fn lateral_lqr_stabilizes_the_lateral_block_and_satisfies_k_equals_r_inv_bt_p() {
-        let d = lateral_lqr(&full_10mph()).unwrap();
-        assert_eq!(d.k.shape(), (2, 5));
+        let full = full_10mph();
+        let d = lateral_lqr(&full).unwrap();
+        assert_eq!(d.k.shape(), (2, 6));
         assert!(d.poles.iter().all(|p| p.re < 0.0), "{:?}", d.poles);
+        // The full model's lateral block, and the heading's kinematics at
+        // the trim attitude: only r drives psi, and nothing drives psi's
+        // column (no force depends on the heading).
+        let lateral = ["v", "p", "r", "phi", "b1"].map(|n| full.state_index(n).unwrap());
+        for (i, &fi) in lateral.iter().enumerate() {
+            for (j, &fj) in lateral.iter().enumerate() {
+                assert_eq!(d.model.a[(i, j)], full.a[(fi, fj)]);
+            }
+        }
+        let trim = full.trim.as_ref().unwrap();
+        let (phi0, theta0) = (
+            trim.x[full.state_index("phi").unwrap()],
+            trim.x[full.state_index("theta").unwrap()],
+        );
+        let heading_row: Vec<f64> = d.model.a.row(5).iter().copied().collect();
+        assert_eq!(
+            heading_row,
+            [0.0, 0.0, phi0.cos() / theta0.cos(), 0.0, 0.0, 0.0]
+        );
+        assert!(d.model.a.column(5).iter().all(|&x| x == 0.0));
+        assert!(d.model.b.row(5).iter().all(|&x| x == 0.0));
+        assert_eq!(d.model.states[5].name, HEADING_STATE);
         // K = R⁻¹BᵀP with the same weights.
         let q = DMatrix::from_diagonal(&DVector::from_iterator(
-            5,
+            6,
             LATERAL_MAX_DEVIATION.iter().map(|m| 1.0 / (m * m)),
         ));
         let r = DMatrix::from_diagonal(&DVector::from_iterator(
@@ -177,13 +265,15 @@ mod tests {
     #[test]
     fn bind_converts_the_gain_to_field_units_and_takes_the_flown_trim() {
         let d = lateral_lqr(&full_10mph()).unwrap();
-        let states: Vec<String> = ["u_mps", "v_mps", "p_degps", "r_radps", "phi_rad", "b1_rad"]
-            .map(String::from)
-            .to_vec();
+        let states: Vec<String> = [
+            "u_mps", "v_mps", "p_degps", "r_radps", "phi_rad", "b1_rad", "psi_deg",
+        ]
+        .map(String::from)
+        .to_vec();
         let commands: Vec<String> = ["delta_coll_rad", "delta_lat_rad", "delta_ped_deg"]
             .map(String::from)
             .to_vec();
-        let trim_state = [4.0, 0.1, 0.2, 0.3, 0.4, 0.5];
+        let trim_state = [4.0, 0.1, 0.2, 0.3, 0.4, 0.5, 90.0];
         let (held, stab) = d
             .bind(&states, &commands, &trim_state, &[0.0, 0.01, 2.0])
             .unwrap();
@@ -192,9 +282,13 @@ mod tests {
         assert_eq!(held[1].trim, 2.0);
         assert_eq!(
             stab.states,
-            ["v_mps", "p_degps", "r_radps", "phi_rad", "b1_rad"]
+            ["v_mps", "p_degps", "r_radps", "phi_rad", "b1_rad", "psi_deg"]
         );
-        assert_eq!(stab.x_trim, vec![0.1, 0.2, 0.3, 0.4, 0.5]);
+        assert_eq!(stab.x_trim, vec![0.1, 0.2, 0.3, 0.4, 0.5, 90.0]);
+        // Only the heading wraps, once round in its field's unit.
+        let wrap_deg = stab.wrap[5].unwrap();
+        assert!((wrap_deg - 360.0).abs() < 1e-9, "{wrap_deg}");
+        assert!(stab.wrap[..5].iter().all(Option::is_none));
         let deg = 180.0 / std::f64::consts::PI;
         // p in deg/s: the gain per deg/s is K/deg; delta_ped in deg: ×deg.
         assert!((stab.k[(0, 1)] - d.k[(0, 1)] / deg).abs() < 1e-12);

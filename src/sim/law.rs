@@ -46,10 +46,12 @@ pub enum LawError {
     },
     #[error("a gain schedule needs the measured airspeed, but the plant has no airspeed or body-velocity field (plant has: {0})")]
     NoAirspeed(String),
-    #[error("lateral stabilizer gain is {rows}×{cols}, expected {held}×{states} (held commands × lateral states)")]
+    #[error("lateral stabilizer gain is {rows}×{cols} with {trims} trims and {wraps} wrap entries, expected {held}×{states} (held commands × lateral states) and {states} of each")]
     StabilizerShape {
         rows: usize,
         cols: usize,
+        trims: usize,
+        wraps: usize,
         held: usize,
         states: usize,
     },
@@ -109,6 +111,22 @@ pub struct LateralStabilizer {
     pub x_trim: Vec<f64>,
     /// held.len() × states.len(), field units.
     pub k: DMatrix<f64>,
+    /// Per state: the period of an angle whose deviation is wrapped to
+    /// (−period/2, period/2] (the heading, 2π in rad), in field units;
+    /// None for the others.
+    pub wrap: Vec<Option<f64>>,
+}
+
+impl LateralStabilizer {
+    /// The deviation of state `c` from its trim, wrapped when it is an
+    /// angle that goes round.
+    fn deviation(&self, c: usize, x: f64) -> f64 {
+        let d = x - self.x_trim[c];
+        match self.wrap[c] {
+            Some(period) => d - period * (d / period).round(),
+            None => d,
+        }
+    }
 }
 
 /// Lower and upper limit of one plant command field, in its unit.
@@ -276,10 +294,13 @@ impl ControlLaw {
             Some(s) => {
                 if s.k.shape() != (held_fields.len(), s.states.len())
                     || s.x_trim.len() != s.states.len()
+                    || s.wrap.len() != s.states.len()
                 {
                     return Err(LawError::StabilizerShape {
                         rows: s.k.nrows(),
                         cols: s.k.ncols(),
+                        trims: s.x_trim.len(),
+                        wraps: s.wrap.len(),
                         held: held_fields.len(),
                         states: s.states.len(),
                     });
@@ -373,9 +394,8 @@ impl ControlLaw {
                 Some(s) => self
                     .stabilizer_fields
                     .iter()
-                    .zip(&s.x_trim)
                     .enumerate()
-                    .map(|(c, (&f, trim))| s.k[(j, c)] * (measured[f] - trim))
+                    .map(|(c, &f)| s.k[(j, c)] * s.deviation(c, measured[f]))
                     .sum(),
             };
             commands[field] = h.trim - feedback;
@@ -490,11 +510,48 @@ mod tests {
             states: vec!["phi_rad".into()],
             x_trim: vec![0.01],
             k: DMatrix::from_element(1, 1, 0.5),
+            wrap: vec![None],
         });
         let law = ControlLaw::new(s, &states, &cmds).unwrap();
         let out = law.compute(&[5.0, 0.0, 0.11], 0.0, &[0.0]);
         // 0.02 − 0.5 · (0.11 − 0.01) = −0.03.
         assert!((out.commands[0] + 0.03).abs() < TOL);
+    }
+
+    #[test]
+    fn a_heading_deviation_is_wrapped_the_short_way_round() {
+        let states = names(&["u_mps", "theta_rad", "psi_deg"]);
+        let cmds = names(&["delta_lat_rad", "delta_lon_rad"]);
+        let mut s = spec();
+        s.stabilizer = Some(LateralStabilizer {
+            states: vec!["psi_deg".into()],
+            x_trim: vec![179.0],
+            k: DMatrix::from_element(1, 1, 0.01),
+            wrap: vec![Some(360.0)],
+        });
+        let law = ControlLaw::new(s, &states, &cmds).unwrap();
+        // 179° → −179° is 2° of heading, not −358°; and the other way.
+        for (psi_deg, deviation_deg) in [(-179.0, 2.0), (177.0, -2.0), (539.0, 0.0)] {
+            let out = law.compute(&[5.0, 0.0, psi_deg], 0.0, &[0.0]);
+            let expected = 0.02 - 0.01 * deviation_deg;
+            assert!(
+                (out.commands[0] - expected).abs() < TOL,
+                "psi {psi_deg}: {} vs {expected}",
+                out.commands[0]
+            );
+        }
+        // A wrap list of the wrong length is refused like a wrong gain.
+        let mut s = spec();
+        s.stabilizer = Some(LateralStabilizer {
+            states: vec!["psi_deg".into()],
+            x_trim: vec![0.0],
+            k: DMatrix::from_element(1, 1, 0.01),
+            wrap: vec![],
+        });
+        assert!(matches!(
+            ControlLaw::new(s, &states, &cmds),
+            Err(LawError::StabilizerShape { .. })
+        ));
     }
 
     #[test]
