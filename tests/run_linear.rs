@@ -113,3 +113,61 @@ fn a_batch_runs_in_parallel_and_reports_in_argument_order() {
     let gust = read_run(runs[2]["log"].as_str().unwrap()).unwrap();
     assert!(gust.events.iter().any(|e| e.kind == "gust"));
 }
+
+#[test]
+fn a_prediction_model_with_more_states_logs_the_controllers_states_by_name() {
+    // The plant (and so, by default, the prediction) is the full 10-state
+    // JSBSim linearization; the controller flies the 5 longitudinal states.
+    // The logged prediction picks those 5 by name out of the 10 and, the
+    // plant being the prediction's own model, equals x_err frame by frame.
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("full.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            r#"name = "full"
+[plant]
+kind = "linear"
+model = "{ROOT}/aircraft/xcell60/linear/jsbsim-10mph-full.json"
+[trim]
+speed = "10 mph"
+[controller]
+kind = "design"
+method = "LQR1"
+model = "{ROOT}/aircraft/xcell60/linear/jsbsim-10mph.json"
+[initial]
+u = "5 mph"
+w = "5 mph"
+[run]
+rate_hz = 1000
+duration_s = 0.5
+"#
+        ),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_heli"))
+        .arg("run")
+        .arg(&scenario)
+        .arg("--log-dir")
+        .arg(dir.path())
+        .arg("--json")
+        .output()
+        .unwrap();
+    let json: Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+    assert_eq!(out.status.code(), Some(0), "{json}");
+    let run = &json["runs"][0];
+    assert_eq!(run["prediction_error"].as_array().unwrap().len(), 10);
+    let data = read_run(run["log"].as_str().unwrap()).unwrap();
+    for s in ["u", "w", "q", "theta", "a1"] {
+        let p = data.prediction.column(s).unwrap();
+        let e = data.controller.column(&format!("x_err.{s}")).unwrap();
+        assert!(p.iter().all(|x| x.is_finite()), "{s} logged as null");
+        let worst = p
+            .iter()
+            .zip(e)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < IDENTITY_TOL, "{s}: {worst}");
+    }
+}

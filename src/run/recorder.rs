@@ -8,8 +8,10 @@
 //! and trim at the frame's speeds, `x_err = x_measured − x_trim` and the
 //! feedback `u_cmd = −K x_err` (a doublet's offset is in `/actuators` only).
 //! The prediction is logged as a deviation from the same trim, so it reads
-//! against `x_err`; when the prediction model's states are not the
-//! controller's, it is logged as `null`.
+//! against `x_err`; each controller state is taken from the prediction
+//! model's state of the same name and unit (a full model predicts the
+//! five longitudinal states among its ten), and a state the prediction
+//! model does not have is logged as `null`.
 //!
 //! Without a writer (logging off) the recorder only counts frames.
 //! Buffers are allocated once; a frame costs a few multiply-adds here plus
@@ -32,7 +34,8 @@ pub struct LogRecorder {
     fixed: Option<GainPoint>,
     state_links: Vec<FieldLink>,
     dt_s: f64,
-    prediction_matches: bool,
+    /// Per controller state, its index among the prediction's fields.
+    prediction_index: Vec<Option<usize>>,
     x_err: Vec<f64>,
     u_cmd: Vec<f64>,
     gains: Vec<f64>,
@@ -58,7 +61,7 @@ impl LogRecorder {
             fixed,
             state_links: law.state_map().links.clone(),
             dt_s,
-            prediction_matches: false,
+            prediction_index: vec![None; n],
             x_err: vec![0.0; n],
             u_cmd: vec![0.0; m],
             gains: vec![0.0; n * m],
@@ -185,7 +188,10 @@ impl Recorder for LogRecorder {
                 Err(_) => String::new(),
             })
             .collect();
-        self.prediction_matches = layout.prediction_fields == expected;
+        self.prediction_index = expected
+            .iter()
+            .map(|e| layout.prediction_fields.iter().position(|f| f == e))
+            .collect();
         self.no_commands = vec![f64::NAN; layout.command_fields.len()];
         self.no_saturation = vec![false; layout.command_fields.len()];
         Ok(())
@@ -219,10 +225,16 @@ impl Recorder for LogRecorder {
                 self.gains[i * n + j] = g.k[(i, j)];
             }
         }
-        if self.prediction_matches && f.predicted.len() == n {
-            for ((p, x), trim) in self.prediction.iter_mut().zip(f.predicted).zip(&g.x_trim) {
-                *p = x - trim;
-            }
+        for ((p, index), trim) in self
+            .prediction
+            .iter_mut()
+            .zip(&self.prediction_index)
+            .zip(&g.x_trim)
+        {
+            *p = match index.and_then(|i| f.predicted.get(i)) {
+                Some(x) => x - trim,
+                None => f64::NAN,
+            };
         }
         let last = f.commands.is_empty();
         writer
