@@ -102,7 +102,7 @@ pub fn run(args: Args) -> CliResult {
     let median_ci = median_ci95(&pair_overheads);
     let figures = json!({
         "scenario": BENCH_SCENARIO, "frames": on.frames, "repeats": args.pairs, "pairs": args.pairs,
-        "off": {"frames_per_s": off.frames as f64 / t_off, "loop_s": t_off},
+        "off": {"frames_per_s": off.frames as f64 / t_off, "loop_s": off.loop_s},
         "on": {"frames_per_s": on_fps, "loop_s": on.loop_s, "log_open_s": on.log_open_s, "log_close_s": on.log_close_s, "log_bytes": log_bytes,
                 "log_compression": compression.as_str()},
         "overhead_percent": 100.0 * (t_on - t_off) / t_off,
