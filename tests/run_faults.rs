@@ -10,30 +10,14 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+mod run_support;
+
+use run_support::{lqr1_10mph, JSBSIM_PLANT, ROOT, TABLE_IV_OFFSETS};
 
 /// A JSBSim scenario: LQR1 designed on the 10 mph linearization, Table IV's
 /// offsets, 0.5 s at 1 kHz.
 fn jsbsim_scenario(extra: &str) -> String {
-    format!(
-        r#"name = "fault"
-[plant]
-kind = "jsbsim"
-aircraft = "xcell60"
-[trim]
-speed = "10 mph"
-[controller]
-kind = "design"
-method = "LQR1"
-model = "{ROOT}/aircraft/xcell60/linear/jsbsim-10mph.json"
-[initial]
-u = "5 mph"
-w = "5 mph"
-[run]
-rate_hz = 1000
-duration_s = 0.5
-{extra}"#
-    )
+    lqr1_10mph("fault", JSBSIM_PLANT, TABLE_IV_OFFSETS, 0.5, extra)
 }
 
 struct Run {

@@ -5,7 +5,9 @@ use heli::log::read_run;
 use serde_json::Value;
 use std::process::Command;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+mod run_support;
+
+use run_support::{linear_plant, lqr1_10mph, ROOT, TABLE_IV_OFFSETS};
 
 fn heli_run(scenarios: &[&str], logs: &std::path::Path, extra: &[&str]) -> (i32, Value) {
     let out = Command::new(env!("CARGO_BIN_EXE_heli"))
@@ -28,6 +30,14 @@ fn heli_run(scenarios: &[&str], logs: &std::path::Path, extra: &[&str]) -> (i32,
 
 /// Products and sums of a few O(10) numbers: rounding only.
 const IDENTITY_TOL: f64 = 1e-9;
+
+/// The largest |a − b| over two series, frame by frame.
+fn worst_gap(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
 
 #[test]
 fn the_paper_defc_run_logs_its_controller_view_and_an_exact_prediction() {
@@ -52,13 +62,7 @@ fn the_paper_defc_run_logs_its_controller_view_and_an_exact_prediction() {
     // The plant is the prediction's own model with the same delay: the
     // prediction is the plant, frame by frame.
     for s in names {
-        let p = data.prediction.column(s).unwrap();
-        let e = x_err(s);
-        let worst = p
-            .iter()
-            .zip(e)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let worst = worst_gap(data.prediction.column(s).unwrap(), x_err(s));
         assert!(worst < IDENTITY_TOL, "{s}: {worst}");
     }
     // u_cmd = −K x_err with the logged gains (Table III DEFC).
@@ -124,24 +128,12 @@ fn a_prediction_model_with_more_states_logs_the_controllers_states_by_name() {
     let scenario = dir.path().join("full.toml");
     std::fs::write(
         &scenario,
-        format!(
-            r#"name = "full"
-[plant]
-kind = "linear"
-model = "{ROOT}/aircraft/xcell60/linear/jsbsim-10mph-full.json"
-[trim]
-speed = "10 mph"
-[controller]
-kind = "design"
-method = "LQR1"
-model = "{ROOT}/aircraft/xcell60/linear/jsbsim-10mph.json"
-[initial]
-u = "5 mph"
-w = "5 mph"
-[run]
-rate_hz = 1000
-duration_s = 0.5
-"#
+        lqr1_10mph(
+            "full",
+            &linear_plant("jsbsim-10mph-full.json", 0),
+            TABLE_IV_OFFSETS,
+            0.5,
+            "",
         ),
     )
     .unwrap();
@@ -163,11 +155,7 @@ duration_s = 0.5
         let p = data.prediction.column(s).unwrap();
         let e = data.controller.column(&format!("x_err.{s}")).unwrap();
         assert!(p.iter().all(|x| x.is_finite()), "{s} logged as null");
-        let worst = p
-            .iter()
-            .zip(e)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let worst = worst_gap(p, e);
         assert!(worst < IDENTITY_TOL, "{s}: {worst}");
     }
 }

@@ -6,10 +6,10 @@
 
 use heli::log::{read_run, RunData};
 use heli::run::flight::{prepare, FlightOptions};
-use heli::sim::scenario::Scenario;
+use run_support::{linear_plant, lqr1_10mph, parse, JSBSIM_PLANT, TABLE_IV_OFFSETS};
 use std::path::Path;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+mod run_support;
 
 /// JSBSim's reset is not bit-exact (differences up to 2e-12 measured in
 /// `tests/link_host.rs`), and a closed loop carries them along for a few
@@ -19,34 +19,13 @@ const JSBSIM_REPEAT_TOL: f64 = 1e-8;
 
 /// A scenario whose second half has a gust, so that a run ends in wind.
 fn scenario(plant: &str) -> String {
-    format!(
-        r#"name = "again"
-{plant}
-[trim]
-speed = "10 mph"
-[controller]
-kind = "design"
-method = "LQR1"
-model = "{ROOT}/aircraft/xcell60/linear/jsbsim-10mph.json"
-[initial]
-u = "5 mph"
-w = "5 mph"
-[run]
-rate_hz = 1000
-duration_s = 0.3
-[[disturbance]]
-kind = "gust"
-at_s = 0.15
-u = "-2 m/s"
-w = "1 m/s"
-"#
-    )
+    let gust = "[[disturbance]]\nkind = \"gust\"\nat_s = 0.15\nu = \"-2 m/s\"\nw = \"1 m/s\"\n";
+    lqr1_10mph("again", plant, TABLE_IV_OFFSETS, 0.3, gust)
 }
 
 /// Flies `text` twice on one prepared plant; returns both logs.
 fn twice(text: &str, logs: &Path) -> [RunData; 2] {
-    let s = Scenario::parse(text, Path::new("again.toml"), Path::new(ROOT))
-        .unwrap_or_else(|e| panic!("scenario: {e}"));
+    let s = parse(text, "again.toml");
     let options = FlightOptions {
         log_dir: Some(logs.to_path_buf()),
         ..FlightOptions::default()
@@ -88,9 +67,7 @@ fn assert_same(a: &RunData, b: &RunData, tol: f64) {
 #[test]
 fn a_linear_plant_flown_again_repeats_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
-    let plant = format!(
-        "[plant]\nkind = \"linear\"\nmodel = \"{ROOT}/aircraft/xcell60/linear/jsbsim-10mph.json\"\ninput_delay_frames = 1"
-    );
+    let plant = linear_plant("jsbsim-10mph.json", 1);
     let [a, b] = twice(&scenario(&plant), dir.path());
     assert_same(&a, &b, 0.0);
 }
@@ -98,9 +75,6 @@ fn a_linear_plant_flown_again_repeats_bit_for_bit() {
 #[test]
 fn a_jsbsim_host_flown_again_repeats_the_run() {
     let dir = tempfile::tempdir().unwrap();
-    let [a, b] = twice(
-        &scenario("[plant]\nkind = \"jsbsim\"\naircraft = \"xcell60\""),
-        dir.path(),
-    );
+    let [a, b] = twice(&scenario(JSBSIM_PLANT), dir.path());
     assert_same(&a, &b, JSBSIM_REPEAT_TOL);
 }

@@ -6,10 +6,9 @@
 
 use heli::log::read_run;
 use heli::run::flight::{fly, FlightOptions};
-use heli::sim::scenario::Scenario;
-use std::path::Path;
+use run_support::{lqr1_10mph, parse, JSBSIM_PLANT};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+mod run_support;
 
 /// A yaw rate this small is drift of the loop, not a turn: the unheld
 /// loop settled at 0.04 rad/s.
@@ -21,29 +20,11 @@ const MAX_HEADING_EXCURSION_RAD: f64 = 0.2;
 
 #[test]
 fn a_gust_leaves_the_heading_held_and_the_yaw_rate_at_zero() {
-    let text = format!(
-        r#"name = "heading"
-[plant]
-kind = "jsbsim"
-aircraft = "xcell60"
-[trim]
-speed = "10 mph"
-[controller]
-kind = "design"
-method = "LQR1"
-model = "{ROOT}/aircraft/xcell60/linear/jsbsim-10mph.json"
-[run]
-rate_hz = 1000
-duration_s = 8
-[[disturbance]]
-kind = "gust"
-at_s = 0.5
-u = "-2 m/s"
-w = "-1 m/s"
-"#
-    );
+    // From trim: the gust is all the heading has to ride out.
+    let gust = "[[disturbance]]\nkind = \"gust\"\nat_s = 0.5\nu = \"-2 m/s\"\nw = \"-1 m/s\"\n";
+    let text = lqr1_10mph("heading", JSBSIM_PLANT, "", 8.0, gust);
     let dir = tempfile::tempdir().unwrap();
-    let s = Scenario::parse(&text, Path::new("heading.toml"), Path::new(ROOT)).unwrap();
+    let s = parse(&text, "heading.toml");
     let options = FlightOptions {
         log_dir: Some(dir.path().to_path_buf()),
         ..FlightOptions::default()

@@ -60,8 +60,9 @@
 //! user-space buffer; on the caller's thread in 16 KiB slices over the next
 //! 4 frames), so a process killed mid-run leaves every completed chunk in
 //! the file (on the caller's thread, every chunk completed 4 frames before)
-//! and the reader recovers the run up to there. An `error`-level event closes the current
-//! chunk at once, so it reaches the file even if the process dies next.
+//! and the reader recovers the run up to there. An `error`-level event
+//! closes the current chunk at once, so it reaches the file even if the
+//! process dies next.
 //! [`RunLogWriter::finish`] writes the final `stop` event and the MCAP
 //! summary and footer; dropping an unfinished writer does the same
 //! best-effort with reason `interrupted`. The file is not `fsync`ed: what a
