@@ -3,10 +3,11 @@
 //! a schedule transition.
 
 use heli::model::LinearModel;
+use heli::run::resolve::{resolve_controller, FlownTrim};
 use heli::sim::law::{ControlLaw, Controller, LawSpec};
 use heli::sim::runner::{
     run, FrameRecord, LinearPlantSim, NullRecorder, Plant, Recorder, RecorderError, RunEvent,
-    RunLayout, RunSetup, RunSummary, StopReason,
+    RunLayout, RunSummary, StopReason,
 };
 use heli::sim::scenario::{PlantSpec, Scenario};
 use heli::sim::schedule::GainPoint;
@@ -21,7 +22,8 @@ fn scenario(name: &str) -> Scenario {
     Scenario::load(root().join("scripts/scenarios").join(name)).unwrap()
 }
 
-/// The plant and law a linear scenario with built-in gains describes.
+/// The plant and law a linear scenario describes, its controller resolved
+/// as `heli run` resolves it (about the plant's trim).
 fn bind(s: &Scenario) -> (LinearPlantSim, ControlLaw) {
     let PlantSpec::Linear {
         model,
@@ -32,11 +34,20 @@ fn bind(s: &Scenario) -> (LinearPlantSim, ControlLaw) {
         panic!("not linear")
     };
     let plant = LinearPlantSim::new(model, s.dt_s(), *input_delay_frames).unwrap();
-    let b = s.builtin_controller().unwrap();
+    let resolved = resolve_controller(
+        s,
+        &FlownTrim {
+            state_fields: plant.state_fields(),
+            command_fields: plant.command_fields(),
+            state: plant.trim_state(),
+            commands: plant.trim_commands(),
+        },
+    )
+    .unwrap();
     let spec = LawSpec {
-        states: b.states,
-        inputs: b.inputs,
-        controller: b.controller,
+        states: resolved.states,
+        inputs: resolved.inputs,
+        controller: resolved.controller,
         held: vec![],
         stabilizer: None,
         limits: vec![],
@@ -47,13 +58,7 @@ fn bind(s: &Scenario) -> (LinearPlantSim, ControlLaw) {
 
 fn fly(s: &Scenario) -> RunSummary {
     let (mut plant, law) = bind(s);
-    run(
-        &mut plant,
-        &law,
-        &RunSetup::from_scenario(s),
-        &mut NullRecorder,
-    )
-    .unwrap()
+    run(&mut plant, &law, &s.run_setup(), &mut NullRecorder).unwrap()
 }
 
 /// Recorder keeping events and a few frame facts.
@@ -156,7 +161,7 @@ fn an_unstable_gain_diverges_and_stops_with_the_reason() {
     };
     let law = ControlLaw::new(spec, plant.state_fields(), plant.command_fields()).unwrap();
     let mut keep = Keep::default();
-    let r = run(&mut plant, &law, &RunSetup::from_scenario(&s), &mut keep).unwrap();
+    let r = run(&mut plant, &law, &s.run_setup(), &mut keep).unwrap();
     assert!(r.stop.diverged(), "{:?}", r.stop);
     assert!(
         matches!(
@@ -184,7 +189,7 @@ fn a_delayed_plant_departs_from_an_undelayed_prediction() {
         *input_delay_frames = 1;
     }
     let (mut plant, law) = bind(&s);
-    let mut setup = RunSetup::from_scenario(&s);
+    let mut setup = s.run_setup();
     setup.prediction.as_mut().unwrap().delay_frames = 0;
     let r = run(&mut plant, &law, &setup, &mut NullRecorder).unwrap();
     assert_eq!(r.stop, StopReason::Completed);
@@ -215,7 +220,7 @@ fn the_prediction_works_about_the_flown_trim_not_its_models() {
     // linearized at another: only A and B of the prediction model count.
     let s = scenario("paper-defc-linear.toml");
     let (mut plant, law) = bind(&s);
-    let mut setup = RunSetup::from_scenario(&s);
+    let mut setup = s.run_setup();
     let model = &mut setup.prediction.as_mut().unwrap().model;
     model.trim = Some(heli::model::Trim {
         x: vec![7.0, 0.3, 0.0, 0.05, 0.01],
@@ -242,15 +247,9 @@ fn noise_is_seeded_and_only_affects_the_measurement() {
     let s = with_extra("paper-defc-linear.toml", extra, &dir);
     let (mut p1, law) = bind(&s);
     let mut keep = Keep::default();
-    let a = run(&mut p1, &law, &RunSetup::from_scenario(&s), &mut keep).unwrap();
+    let a = run(&mut p1, &law, &s.run_setup(), &mut keep).unwrap();
     let (mut p2, _) = bind(&s);
-    let b = run(
-        &mut p2,
-        &law,
-        &RunSetup::from_scenario(&s),
-        &mut NullRecorder,
-    )
-    .unwrap();
+    let b = run(&mut p2, &law, &s.run_setup(), &mut NullRecorder).unwrap();
     assert_eq!(a.metrics, b.metrics, "same seed, same run");
     assert!(keep.measured_minus_true > 0.0);
     // Noise of 0.01 rad/s is 6-sigma-bounded well below 0.1 rad/s.
@@ -283,7 +282,7 @@ fn doublets_and_saturation_are_events() {
     )
     .unwrap();
     let mut keep = Keep::default();
-    let r = run(&mut plant, &law, &RunSetup::from_scenario(&s), &mut keep).unwrap();
+    let r = run(&mut plant, &law, &s.run_setup(), &mut keep).unwrap();
     assert_eq!(r.stop, StopReason::Completed);
     let has = |f: &dyn Fn(&RunEvent) -> bool| keep.events.iter().any(f);
     assert!(has(
@@ -317,7 +316,7 @@ fn a_gust_leaves_the_steady_state_offset_of_proportional_feedback() {
     let s = scenario("paper-defc-gust-linear.toml");
     let mut keep = Keep::default();
     let (mut plant, law) = bind(&s);
-    let r = run(&mut plant, &law, &RunSetup::from_scenario(&s), &mut keep).unwrap();
+    let r = run(&mut plant, &law, &s.run_setup(), &mut keep).unwrap();
     assert_eq!(r.stop, StopReason::Completed);
     assert!(keep.events.iter().any(|e| matches!(e, RunEvent::WindChanged { t_s, u_mps, .. } if (*t_s - 1.0).abs() < 1e-9 && *u_mps == -2.0)));
     let PlantSpec::Linear { model, .. } = &s.plant else {
@@ -413,7 +412,7 @@ rate_per_s = "2 mph"
     assert!((s.transition.as_ref().unwrap().duration_s - 3.0).abs() < 1e-12);
     let (mut plant, law) = bind(&s);
     let mut keep = Keep::default();
-    let r = run(&mut plant, &law, &RunSetup::from_scenario(&s), &mut keep).unwrap();
+    let r = run(&mut plant, &law, &s.run_setup(), &mut keep).unwrap();
     assert_eq!(r.stop, StopReason::Completed);
     // Reference: 10 mph until 1 s, 13 mph at 2.5 s, 16 mph from 4 s.
     let at = |t: f64| keep.reference_mps[(t * 1000.0).round() as usize];

@@ -3,15 +3,15 @@
 //! settings) on each JSBSim linearization `DIR/jsbsim-<speed><unit>.json`
 //! written by `heli trim`, collected into a `heli-gain-schedule/1` file
 //! (speed points, gains, trims, r_c, poles; [`crate::sim::schedule`]);
-//! neighbouring points are kept on one branch ([`crate::run::schedule`]).
+//! neighbouring points are kept on one branch ([`crate::design::schedule`]).
 
 use super::args::SpeedListArgs;
 use super::{CliResult, Failure};
+use crate::design::schedule::{design_schedule, ScheduleDesignError};
 use crate::design::DeDesign;
 use crate::link::operating_point::model_stem;
 use crate::model::LinearModel;
 use crate::pyenv::project_root;
-use crate::run::schedule::{design_schedule, ScheduleDesignError};
 use anyhow::{anyhow, Context};
 use serde_json::json;
 use std::ffi::OsString;

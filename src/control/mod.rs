@@ -1,4 +1,5 @@
-//! Control numerics: capped eigenvalue solvers, the continuous algebraic
+//! Control numerics: capped eigenvalue solvers, the matrix exponential and
+//! zero-order-hold discretization, the continuous algebraic
 //! Riccati equation and LQR, the H∞ norm and complex stability radius, and
 //! closed-loop pole regions.
 //!
@@ -11,11 +12,13 @@
 //! (σ_max of the perturbation channel at one frequency), `hermitian` (its
 //! λ_max kernel), `scalar` (the real/complex entries those two are generic
 //! over), `hinf` (H∞ norm, stability radius), `region` (the pole
-//! wedge), `error`.
+//! wedge), `expm` (the matrix exponential), `zoh` (exact zero-order-hold
+//! discretization), `error`.
 
 pub mod care;
 pub mod eig;
 pub mod error;
+pub mod expm;
 pub mod gain;
 pub mod hermitian;
 pub mod hinf;
@@ -25,12 +28,15 @@ pub mod lqr;
 pub(crate) mod paper_data;
 pub mod region;
 mod scalar;
+pub mod zoh;
 
 pub use care::care;
 pub use eig::{eigenvalues, eigenvalues_fixed, spectral_abscissa};
 pub use error::ControlError;
+pub use expm::{expm, ExpmError};
 pub use gain::{gain_at, FrequencyGain};
 pub use hinf::{hinf_norm, stability_radius, HinfNorm, HinfWorkspace};
 pub use hqr::{eigenvalues_in_place, Balancing};
 pub use lqr::{lqr, Lqr};
 pub use region::{damping_ratio, RegionCheck, Wedge};
+pub use zoh::{zoh, ZohError};

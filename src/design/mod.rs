@@ -6,10 +6,12 @@
 //! - [`problem`] — `max r_c(A − BK, E, H)` s.t. poles in the wedge, as a DE problem.
 //! - [`study`]   — LQR1/LQR2/DEFC/DE on one model, each assessed alike.
 //! - [`gains`]   — the gains file format.
+//! - [`schedule`] — the DE gain schedule with stably interpolating neighbours (`heli schedule`).
 
 pub mod gains;
 pub mod paper;
 pub mod problem;
+pub mod schedule;
 pub mod study;
 
 pub use gains::{GainsError, GainsFile};

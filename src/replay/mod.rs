@@ -116,7 +116,7 @@ pub fn compare_model(
 }
 
 /// The prediction delay the run used, read from its scenario text with the
-/// scenario format's defaults (`src/sim/scenario.rs`):
+/// scenario format's defaults (`src/sim/scenario/mod.rs`):
 /// `run.prediction_delay_frames` if given, else 1 on JSBSim (a control acts
 /// one frame late) and the linear plant's `plant.input_delay_frames`
 /// (default 0) on a linear plant.

@@ -1,6 +1,6 @@
 //! Re-simulating a linear model from a run log: the model started from the
 //! logged initial offset and driven by the logged commands, exactly as the
-//! runner drives its own prediction (`src/sim/runner.rs`, `Predictor`):
+//! runner drives its own prediction (`src/sim/runner/predictor.rs`):
 //!
 //! - the input is the command the plant actually received (`/actuators`,
 //!   absolute and after saturation), read through the model's own input map

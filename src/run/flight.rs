@@ -34,7 +34,9 @@ use crate::sim::law::{
     ActuatorLimit, ControlLaw, HeldCommand, LateralStabilizer, LawError, LawSpec,
 };
 use crate::sim::metrics::Metrics;
-use crate::sim::runner::{run, PlantError, PredictionError, RunError, RunSetup};
+use crate::sim::runner::{
+    run, LinearPlantSim, Plant, PlantError, PredictionError, RunError, RunSetup,
+};
 use crate::sim::scenario::{PlantSpec, Scenario};
 use crate::units::PhysUnit;
 use serde_json::json;
@@ -200,13 +202,10 @@ pub fn prepare<'a>(
         return Err(Interrupted.into());
     }
     let mut plant = start_plant(scenario, options)?;
-    let (state_fields, command_fields) = {
-        use crate::sim::runner::Plant;
-        (
-            plant.state_fields().to_vec(),
-            plant.command_fields().to_vec(),
-        )
-    };
+    let (state_fields, command_fields) = (
+        plant.state_fields().to_vec(),
+        plant.command_fields().to_vec(),
+    );
     let flown = FlownTrim {
         state_fields: &state_fields,
         command_fields: &command_fields,
@@ -256,7 +255,7 @@ pub fn prepare<'a>(
         &state_fields,
         &command_fields,
     )?;
-    let setup = RunSetup::from_scenario(scenario);
+    let setup = scenario.run_setup();
 
     let mut models = BTreeMap::new();
     if let Some(p) = &setup.prediction {
@@ -314,7 +313,7 @@ impl Prepared<'_> {
                 // A JSBSim frame waits on the host: the log is written in that wait.
                 let mut log_options = match &self.plant {
                     FlownPlant::Jsbsim(_) => LogOptions::lockstep(),
-                    FlownPlant::Linear { .. } => LogOptions::default(),
+                    FlownPlant::Linear(_) => LogOptions::default(),
                 };
                 if let Some(c) = compression {
                     log_options.compression = c;
@@ -375,7 +374,7 @@ impl Prepared<'_> {
         };
         let trim_residual = match &self.plant {
             FlownPlant::Jsbsim(j) => Some(j.trim().reply.residual),
-            FlownPlant::Linear { .. } => None,
+            FlownPlant::Linear(_) => None,
         };
         let closing = Instant::now();
         let closed = recorder.finish(stop, &message);
@@ -440,7 +439,11 @@ fn start_plant(s: &Scenario, options: &FlightOptions) -> Result<FlownPlant, Flig
             model,
             input_delay_frames,
             ..
-        } => Ok(FlownPlant::linear(model, s.dt_s(), *input_delay_frames)?),
+        } => Ok(FlownPlant::Linear(LinearPlantSim::new(
+            model,
+            s.dt_s(),
+            *input_delay_frames,
+        )?)),
         PlantSpec::Jsbsim { aircraft } => {
             let mut config = HostConfig::from_project()?;
             config.aircraft = aircraft.clone();
@@ -514,10 +517,7 @@ fn hold_the_rest(
         altitude_m: None,
     })?;
     let design = lateral_lqr(&full)?;
-    let state_fields = {
-        use crate::sim::runner::Plant;
-        j.state_fields().to_vec()
-    };
+    let state_fields = j.state_fields().to_vec();
     let (held, stabilizer) =
         design.bind(&state_fields, command_fields, &trim_state, &trim_commands)?;
     events.push((
@@ -606,7 +606,7 @@ fn header(
                 Some(j.info().jsbsim.clone()),
             ),
         ),
-        FlownPlant::Linear { .. } => (PlantKind::Linear, Versions::current(None, None)),
+        FlownPlant::Linear(_) => (PlantKind::Linear, Versions::current(None, None)),
     };
     RunHeader {
         setup: LogSetup {

@@ -9,7 +9,6 @@
 //! - [`flight`]     — one scenario end to end;
 //! - [`report`]     — the per-run summary (text and the `--json` object);
 //! - [`batch`]      — several scenarios in parallel, one host each;
-//! - [`schedule`]   — the DE gain schedule with stably interpolating neighbours (`heli schedule`);
 //! - [`interrupt`]  — Ctrl-C.
 //!
 //! # Exit codes of `heli run`
@@ -35,7 +34,6 @@ pub mod plant;
 pub mod recorder;
 pub mod report;
 pub mod resolve;
-pub mod schedule;
 pub mod stabilizer;
 
 pub use batch::{fly_all, Flown};

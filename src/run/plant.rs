@@ -5,7 +5,6 @@
 
 use super::interrupt::{self, Interrupted};
 use super::jsbsim::JsbsimPlant;
-use crate::model::LinearModel;
 use crate::sim::runner::{LinearPlantSim, Plant, PlantError};
 
 /// One run's plant. (One per run: variant sizes do not matter.)
@@ -13,32 +12,15 @@ use crate::sim::runner::{LinearPlantSim, Plant, PlantError};
 #[derive(Debug)]
 pub enum FlownPlant {
     Jsbsim(JsbsimPlant),
-    Linear {
-        sim: LinearPlantSim,
-        trim_state: Vec<f64>,
-        trim_commands: Vec<f64>,
-    },
+    Linear(LinearPlantSim),
 }
 
 impl FlownPlant {
-    /// A linear plant about its model's trim (zeros when it has none).
-    pub fn linear(model: &LinearModel, dt_s: f64, delay_frames: usize) -> Result<Self, PlantError> {
-        let (trim_state, trim_commands) = match &model.trim {
-            Some(t) => (t.x.clone(), t.u.clone()),
-            None => (vec![0.0; model.n()], vec![0.0; model.m()]),
-        };
-        Ok(FlownPlant::Linear {
-            sim: LinearPlantSim::new(model, dt_s, delay_frames)?,
-            trim_state,
-            trim_commands,
-        })
-    }
-
     /// The trim state, per state field.
     pub fn trim_state(&self) -> &[f64] {
         match self {
             FlownPlant::Jsbsim(j) => j.trim_state(),
-            FlownPlant::Linear { trim_state, .. } => trim_state,
+            FlownPlant::Linear(l) => l.trim_state(),
         }
     }
 
@@ -46,14 +28,14 @@ impl FlownPlant {
     pub fn trim_commands(&self) -> &[f64] {
         match self {
             FlownPlant::Jsbsim(j) => &j.trim().commands,
-            FlownPlant::Linear { trim_commands, .. } => trim_commands,
+            FlownPlant::Linear(l) => l.trim_commands(),
         }
     }
 
     fn inner(&mut self) -> &mut dyn Plant {
         match self {
             FlownPlant::Jsbsim(j) => j,
-            FlownPlant::Linear { sim, .. } => sim,
+            FlownPlant::Linear(l) => l,
         }
     }
 }
@@ -62,14 +44,14 @@ impl Plant for FlownPlant {
     fn state_fields(&self) -> &[String] {
         match self {
             FlownPlant::Jsbsim(j) => j.state_fields(),
-            FlownPlant::Linear { sim, .. } => sim.state_fields(),
+            FlownPlant::Linear(l) => l.state_fields(),
         }
     }
 
     fn command_fields(&self) -> &[String] {
         match self {
             FlownPlant::Jsbsim(j) => j.command_fields(),
-            FlownPlant::Linear { sim, .. } => sim.command_fields(),
+            FlownPlant::Linear(l) => l.command_fields(),
         }
     }
 

@@ -365,6 +365,43 @@ mod tests {
     }
 
     #[test]
+    fn paper_gains_on_a_linear_plant_regulate_about_its_trim() {
+        let text = "name = \"t\"\n[plant]\nkind = \"linear\"\nmodel = \"paper-10mph.json\"\n\
+                    [trim]\nspeed = \"10 mph\"\n[controller]\nkind = \"paper\"\nname = \"DEFC\"\n\
+                    [run]\nrate_hz = 1000\nduration_s = 1\n";
+        let dir = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/aircraft/xcell60/linear"
+        ));
+        let s = Scenario::parse(text, Path::new("t.toml"), dir).unwrap();
+        let crate::sim::scenario::PlantSpec::Linear { model, .. } = &s.plant else {
+            unreachable!()
+        };
+        let plant = crate::sim::runner::LinearPlantSim::new(model, s.dt_s(), 0).unwrap();
+        use crate::sim::runner::Plant;
+        let r = resolve_controller(
+            &s,
+            &FlownTrim {
+                state_fields: plant.state_fields(),
+                command_fields: plant.command_fields(),
+                state: plant.trim_state(),
+                commands: plant.trim_commands(),
+            },
+        )
+        .unwrap();
+        // The paper's model has no trim: the deviation is the state.
+        assert_eq!(
+            r.controller,
+            Controller::Fixed(GainPoint {
+                k: crate::sim::scenario::PaperGains::Defc.k(),
+                x_trim: DVector::zeros(5),
+                u_trim: DVector::zeros(2),
+            })
+        );
+        assert_eq!(r.label, "the paper's printed DEFC gains (Table III)");
+    }
+
+    #[test]
     fn a_de_design_takes_the_scenario_seed_and_bound() {
         let s = scenario(
             "kind = \"design\"\nmethod = \"DE\"\nmodel = \"jsbsim-10mph.json\"\nseed = 3\nbound = 2.0",

@@ -15,7 +15,7 @@
 //! positive host command by construction; a model whose inputs follow
 //! another sign convention must say so in its own `B` matrix.
 //!
-//! [`LinearPlantSim`]: crate::sim::runner::LinearPlantSim
+//! [`LinearPlantSim`]: crate::sim::runner::plant::LinearPlantSim
 
 use crate::model::Signal;
 use crate::sim::quantity::conversion_factor;

@@ -2,27 +2,28 @@
 //! closed-loop runner.
 //!
 //! - [`quantity`] — numbers with units as scenario files write them.
-//! - [`linear`]   — exact ZOH discretization and the discrete linear plant.
+//! - [`linear`]   — the discrete linear plant (ZOH from [`crate::control::zoh`]).
 //! - [`fields`]   — plant field names and the model-signal → field map.
 //! - [`schedule`] — the gain-schedule file and interpolation on airspeed.
 //! - [`law`]      — the control law, actuator limits, held lateral commands.
 //! - [`scenario`] — the scenario TOML format and its checks.
 //! - [`metrics`]  — settling time, overshoot, peaks, saturation time.
-//! - [`runner`]   — the Plant and Recorder traits, the linear plant, the closed-loop run.
+//! - [`runner`]   — the closed-loop run: plant, recording, set-up, predictor,
+//!   events, divergence, noise, the loop.
 //!
 //! # Flying a scenario
 //!
 //! 1. [`scenario::Scenario::load`] checks everything that can be checked
 //!    without the design module (files, units, kinds, combinations).
-//! 2. The controller: [`scenario::Scenario::builtin_controller`] for the
-//!    `paper` and `schedule` kinds; `heli::design` resolves `design` and
-//!    `gains` into the same signals + [`law::Controller`].
+//! 2. The controller: `heli::run::resolve` turns every kind (`paper`,
+//!    `schedule`, `design`, `gains`) into signals + [`law::Controller`]
+//!    about the flown trim.
 //! 3. The plant: [`runner::LinearPlantSim`] for `linear`, the JSBSim link
 //!    adapted to [`runner::Plant`] for `jsbsim`.
 //! 4. [`law::ControlLaw::new`] binds a [`law::LawSpec`] (controller, held
 //!    lateral commands, optional stabilizer, limits from
 //!    [`scenario::ActuatorLimitText::bind`]) to the plant's fields.
-//! 5. [`runner::run`] with [`runner::RunSetup::from_scenario`] and a
+//! 5. [`runner::run`] with [`scenario::Scenario::run_setup`] and a
 //!    [`runner::Recorder`] (the MCAP writer, or [`runner::NullRecorder`]).
 
 pub mod fields;

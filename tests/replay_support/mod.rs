@@ -13,9 +13,10 @@ use heli::model::LinearModel;
 use heli::sim::law::{ControlLaw, Controller, LawSpec};
 use heli::sim::quantity::Quantity;
 use heli::sim::runner::{
-    self, LinearPlantSim, Plant, Prediction, Recorder, RecorderError, RunEvent, RunLayout,
+    self, DivergenceLimits, LinearPlantSim, Plant, Prediction, Recorder, RecorderError, RunEvent,
+    RunLayout,
 };
-use heli::sim::scenario::{DivergenceLimits, PaperGains};
+use heli::sim::scenario::PaperGains;
 use heli::sim::schedule::GainPoint;
 use nalgebra::DVector;
 use std::collections::BTreeMap;

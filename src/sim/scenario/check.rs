@@ -1,0 +1,544 @@
+//! Raw → checked: every field parsed and checked on its own (files found,
+//! models and schedules read, units and kinds known), then the scenario's
+//! consistency (`consistency`). Every error names its field.
+
+use super::consistency::{check_consistency, SPEED_MATCH_TOL_MPS};
+use super::design::DesignMethod;
+use super::raw::*;
+use super::{
+    ActuatorLimitText, ControllerSpec, PlantSpec, Scenario, ScenarioError, DEFAULT_MAX_ATTITUDE,
+    DEFAULT_MAX_SPEED, MAX_DELAY_FRAMES, MAX_FRAMES,
+};
+use crate::model::LinearModel;
+use crate::sim::quantity::Quantity;
+use crate::sim::runner::{Disturbance, DivergenceLimits, NoiseSpec, Transition};
+use crate::sim::schedule::GainSchedule;
+use crate::units::{PhysUnit, Speed};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Error construction bound to one file and its directory.
+pub(super) struct Ctx<'a> {
+    pub(super) path: &'a Path,
+    pub(super) dir: &'a Path,
+}
+
+impl Ctx<'_> {
+    pub(super) fn field(
+        &self,
+        field: impl Into<String>,
+        problem: impl Into<String>,
+    ) -> ScenarioError {
+        ScenarioError::Field {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            problem: problem.into(),
+        }
+    }
+
+    pub(super) fn inconsistent(&self, problem: impl Into<String>) -> ScenarioError {
+        ScenarioError::Inconsistent {
+            path: self.path.to_path_buf(),
+            problem: problem.into(),
+        }
+    }
+
+    fn quantity(&self, field: &str, text: &str) -> Result<Quantity, ScenarioError> {
+        Quantity::parse(text).map_err(|source| ScenarioError::Quantity {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            source,
+        })
+    }
+
+    fn quantity_in(&self, field: &str, text: &str, unit: PhysUnit) -> Result<f64, ScenarioError> {
+        Quantity::parse_in(text, unit).map_err(|source| ScenarioError::Quantity {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            source,
+        })
+    }
+
+    fn speed(&self, field: &str, text: &str) -> Result<Speed, ScenarioError> {
+        text.parse().map_err(|source| ScenarioError::Speed {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            source,
+        })
+    }
+
+    fn file(&self, field: &str, rel: &str) -> Result<PathBuf, ScenarioError> {
+        if rel.trim().is_empty() {
+            return Err(self.field(field, "is empty"));
+        }
+        let file = self.dir.join(rel);
+        if !file.is_file() {
+            return Err(ScenarioError::MissingFile {
+                path: self.path.to_path_buf(),
+                field: field.into(),
+                file,
+            });
+        }
+        Ok(file)
+    }
+
+    fn model(&self, field: &str, rel: &str) -> Result<(PathBuf, LinearModel), ScenarioError> {
+        let file = self.file(field, rel)?;
+        let model = self.load_model(field, &file)?;
+        Ok((file, model))
+    }
+
+    /// The model in `file`, an error naming `field` when it does not load.
+    fn load_model(&self, field: &str, file: &Path) -> Result<LinearModel, ScenarioError> {
+        LinearModel::load(file).map_err(|source| ScenarioError::Model {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            source,
+        })
+    }
+
+    /// A time in seconds: finite and ≥ 0 (or > 0 when `positive`).
+    fn time(&self, field: &str, t: f64, positive: bool) -> Result<f64, ScenarioError> {
+        let ok = t.is_finite() && if positive { t > 0.0 } else { t >= 0.0 };
+        if ok {
+            Ok(t)
+        } else {
+            let want = if positive { "> 0" } else { "≥ 0" };
+            Err(self.field(field, format!("{t} s must be finite and {want}")))
+        }
+    }
+}
+
+/// The prediction model when the scenario names none (module doc,
+/// "Prediction").
+fn default_prediction_model(
+    cx: &Ctx<'_>,
+    plant: &PlantSpec,
+    controller: &ControllerSpec,
+    trim_speed: Speed,
+) -> Result<Option<LinearModel>, ScenarioError> {
+    match (plant, controller) {
+        (PlantSpec::Linear { model, .. }, _) | (_, ControllerSpec::Design { model, .. }) => {
+            Ok(Some(model.clone()))
+        }
+        (_, ControllerSpec::Schedule { file, schedule }) => {
+            let distance =
+                |p: &crate::sim::schedule::SchedulePoint| (p.speed_mps() - trim_speed.mps()).abs();
+            let Some((i, nearest)) = schedule
+                .points()
+                .iter()
+                .enumerate()
+                .min_by(|a, b| distance(a.1).total_cmp(&distance(b.1)))
+            else {
+                return Ok(None);
+            };
+            let dir = file.parent().unwrap_or(Path::new("."));
+            let field = format!("controller.file: points[{i}].model");
+            cx.load_model(&field, &dir.join(&nearest.model)).map(Some)
+        }
+        _ => Ok(None),
+    }
+}
+
+/// The optional fields of a table with a `kind`: each kind takes some of
+/// them; one given for another kind is an error, as is a missing one the
+/// kind needs.
+struct KindFields<'a> {
+    cx: &'a Ctx<'a>,
+    table: String,
+    kind: String,
+    /// Every optional field of the table and whether the file gives it.
+    given: Vec<(&'static str, bool)>,
+}
+
+impl<'a> KindFields<'a> {
+    fn new(
+        cx: &'a Ctx<'a>,
+        table: impl Into<String>,
+        kind: impl std::fmt::Debug,
+        given: Vec<(&'static str, bool)>,
+    ) -> Self {
+        let kind = format!("{kind:?}").to_lowercase();
+        KindFields {
+            cx,
+            table: table.into(),
+            kind,
+            given,
+        }
+    }
+
+    /// Refuses any given field outside `allowed`.
+    fn allow(&self, allowed: &[&str]) -> Result<(), ScenarioError> {
+        match self
+            .given
+            .iter()
+            .find(|(name, is_given)| *is_given && !allowed.contains(name))
+        {
+            Some((name, _)) => Err(self.cx.field(
+                format!("{}.{name}", self.table),
+                format!("does not apply to kind = {:?}", self.kind),
+            )),
+            None => Ok(()),
+        }
+    }
+
+    fn need<T>(&self, name: &str, v: Option<T>) -> Result<T, ScenarioError> {
+        v.ok_or_else(|| {
+            self.cx.field(
+                format!("{}.{name}", self.table),
+                format!("is required for kind = {:?}", self.kind),
+            )
+        })
+    }
+}
+
+pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioError> {
+    if raw.name.trim().is_empty() {
+        return Err(cx.field("name", "is empty"));
+    }
+    let mut warnings = vec![];
+    let p = raw.plant;
+    let given = vec![
+        ("aircraft", p.aircraft.is_some()),
+        ("model", p.model.is_some()),
+        ("input_delay_frames", p.input_delay_frames.is_some()),
+    ];
+    let f = KindFields::new(cx, "plant", p.kind, given);
+    let plant = match p.kind {
+        PlantKind::Jsbsim => {
+            f.allow(&["aircraft"])?;
+            let aircraft = f.need("aircraft", p.aircraft)?;
+            let valid = !aircraft.is_empty()
+                && aircraft
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-'));
+            if !valid {
+                return Err(cx.field(
+                    "plant.aircraft",
+                    format!("{aircraft:?} is not an aircraft name (letters, digits, '_', '-')"),
+                ));
+            }
+            PlantSpec::Jsbsim { aircraft }
+        }
+        PlantKind::Linear => {
+            f.allow(&["model", "input_delay_frames"])?;
+            let (model_path, model) = cx.model("plant.model", &f.need("model", p.model)?)?;
+            let delay = delay_frames(cx, "plant.input_delay_frames", p.input_delay_frames)?;
+            PlantSpec::Linear {
+                model_path,
+                model,
+                input_delay_frames: delay.unwrap_or(0),
+            }
+        }
+    };
+    let trim_speed = cx.speed("trim.speed", &raw.trim.speed)?;
+    if trim_speed.value < 0.0 {
+        return Err(cx.field("trim.speed", format!("{trim_speed} is negative")));
+    }
+    let c = raw.controller;
+    let given = vec![
+        ("file", c.file.is_some()),
+        ("method", c.method.is_some()),
+        ("model", c.model.is_some()),
+        ("seed", c.seed.is_some()),
+        ("bound", c.bound.is_some()),
+        ("name", c.name.is_some()),
+    ];
+    let f = KindFields::new(cx, "controller", c.kind, given);
+    let controller = match c.kind {
+        ControllerKind::Gains => {
+            f.allow(&["file"])?;
+            ControllerSpec::Gains {
+                file: cx.file("controller.file", &f.need("file", c.file)?)?,
+            }
+        }
+        ControllerKind::Design => {
+            f.allow(&["method", "model", "seed", "bound"])?;
+            let method = f.need("method", c.method)?;
+            let (model_path, model) = cx.model("controller.model", &f.need("model", c.model)?)?;
+            match (method, c.seed) {
+                (DesignMethod::De, None) => {
+                    return Err(cx.field(
+                        "controller.seed",
+                        "DE needs a seed (runs must be reproducible)",
+                    ))
+                }
+                (DesignMethod::Lqr1 | DesignMethod::Lqr2, Some(_)) => {
+                    return Err(cx.field(
+                        "controller.seed",
+                        "only DE takes a seed; LQR is deterministic",
+                    ))
+                }
+                _ => {}
+            }
+            match c.bound {
+                Some(_) if method != DesignMethod::De => {
+                    return Err(cx.field("controller.bound", "only DE searches within a bound"))
+                }
+                Some(b) if !(b.is_finite() && b > 0.0) => {
+                    return Err(cx.field("controller.bound", format!("{b} must be finite and > 0")))
+                }
+                _ => {}
+            }
+            ControllerSpec::Design {
+                method,
+                model_path,
+                model,
+                seed: c.seed,
+                bound: c.bound,
+            }
+        }
+        ControllerKind::Schedule => {
+            f.allow(&["file"])?;
+            let file = cx.file("controller.file", &f.need("file", c.file)?)?;
+            let schedule = GainSchedule::load(&file).map_err(|source| ScenarioError::Schedule {
+                path: cx.path.to_path_buf(),
+                field: "controller.file".into(),
+                source,
+            })?;
+            ControllerSpec::Schedule { file, schedule }
+        }
+        ControllerKind::Paper => {
+            f.allow(&["name"])?;
+            ControllerSpec::Paper(f.need("name", c.name)?)
+        }
+    };
+
+    // Run length.
+    let rate_hz = raw.run.rate_hz;
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err(cx.field("run.rate_hz", format!("{rate_hz} must be finite and > 0")));
+    }
+    let duration_s = cx.time("run.duration_s", raw.run.duration_s, true)?;
+    if duration_s * rate_hz > MAX_FRAMES {
+        return Err(cx.field(
+            "run.duration_s",
+            format!("{duration_s} s at {rate_hz} Hz is more than {MAX_FRAMES} frames"),
+        ));
+    }
+    if (duration_s * rate_hz).round() < 1.0 {
+        return Err(cx.field(
+            "run.duration_s",
+            format!("{duration_s} s at {rate_hz} Hz is less than one frame"),
+        ));
+    }
+    let prediction_delay_frames = match delay_frames(
+        cx,
+        "run.prediction_delay_frames",
+        raw.run.prediction_delay_frames,
+    )? {
+        Some(d) => d,
+        None => match &plant {
+            PlantSpec::Jsbsim { .. } => 1,
+            PlantSpec::Linear {
+                input_delay_frames, ..
+            } => *input_delay_frames,
+        },
+    };
+
+    let prediction_model = match raw.run.prediction_model.as_deref() {
+        Some(rel) => Some(cx.model("run.prediction_model", rel)?.1),
+        None => default_prediction_model(cx, &plant, &controller, trim_speed)?,
+    };
+
+    let initial = raw
+        .initial
+        .iter()
+        .map(|(k, v)| Ok((k.clone(), cx.quantity(&format!("initial.{k}"), v)?)))
+        .collect::<Result<Vec<_>, ScenarioError>>()?;
+
+    let disturbances = raw
+        .disturbance
+        .into_iter()
+        .enumerate()
+        .map(|(i, d)| check_disturbance(i, d, cx))
+        .collect::<Result<Vec<_>, _>>()?;
+
+    let noise = match raw.noise {
+        None => None,
+        Some(n) => {
+            let std = n
+                .std
+                .iter()
+                .map(|(k, v)| {
+                    let field = format!("noise.std.{k}");
+                    let q = cx.quantity(&field, v)?;
+                    if q.value_si < 0.0 {
+                        return Err(cx.field(field, format!("{v} is negative")));
+                    }
+                    Ok((k.clone(), q))
+                })
+                .collect::<Result<Vec<_>, ScenarioError>>()?;
+            Some(NoiseSpec { seed: n.seed, std })
+        }
+    };
+
+    let transition = match raw.transition {
+        None => None,
+        Some(t) => {
+            let from = cx.speed("transition.from", &t.from)?;
+            let to = cx.speed("transition.to", &t.to)?;
+            let start_s = cx.time("transition.start_s", t.start_s, false)?;
+            let duration_s = match (t.duration_s, t.rate_per_s) {
+                (Some(d), None) => cx.time("transition.duration_s", d, true)?,
+                (None, Some(rate)) => {
+                    let r = cx.speed("transition.rate_per_s", &rate)?.mps();
+                    if r <= 0.0 {
+                        return Err(
+                            cx.field("transition.rate_per_s", format!("{rate} must be > 0"))
+                        );
+                    }
+                    let d = (to.mps() - from.mps()).abs() / r;
+                    // A zero-length change still needs a positive ramp time.
+                    if d > 0.0 {
+                        d
+                    } else {
+                        f64::MIN_POSITIVE
+                    }
+                }
+                _ => {
+                    return Err(cx.field(
+                        "transition",
+                        "give exactly one of duration_s and rate_per_s",
+                    ))
+                }
+            };
+            if (from.mps() - trim_speed.mps()).abs() > SPEED_MATCH_TOL_MPS {
+                return Err(cx.inconsistent(format!("transition.from ({from}) is not trim.speed ({trim_speed}): the run starts trimmed at trim.speed")));
+            }
+            Some(Transition {
+                from,
+                to,
+                start_s,
+                duration_s,
+            })
+        }
+    };
+
+    let raw_limits = raw.limits.unwrap_or(RawLimits {
+        max_attitude: None,
+        max_speed: None,
+        actuators: BTreeMap::new(),
+    });
+    let limits = DivergenceLimits {
+        max_attitude_rad: positive_limit(
+            cx,
+            "limits.max_attitude",
+            raw_limits
+                .max_attitude
+                .as_deref()
+                .unwrap_or(DEFAULT_MAX_ATTITUDE),
+            PhysUnit::Radians,
+        )?,
+        max_speed_mps: positive_limit(
+            cx,
+            "limits.max_speed",
+            raw_limits.max_speed.as_deref().unwrap_or(DEFAULT_MAX_SPEED),
+            PhysUnit::MetresPerSecond,
+        )?,
+    };
+    let mut actuator_limits = vec![];
+    for (name, [lo, hi]) in raw_limits.actuators {
+        let field = format!("limits.actuators.{name}");
+        let (l, h) = (cx.quantity(&field, &lo)?, cx.quantity(&field, &hi)?);
+        if l.dimension != h.dimension {
+            return Err(cx.field(field, format!("{lo:?} and {hi:?} measure different things")));
+        }
+        if l.value_si >= h.value_si {
+            return Err(cx.field(field, format!("lower {lo:?} is not below upper {hi:?}")));
+        }
+        actuator_limits.push(ActuatorLimitText { name, lo, hi });
+    }
+
+    let scenario = Scenario {
+        name: raw.name,
+        description: raw.description,
+        path: cx.path.to_path_buf(),
+        plant,
+        trim_speed,
+        controller,
+        initial,
+        rate_hz,
+        duration_s,
+        prediction_delay_frames,
+        prediction_model,
+        disturbances,
+        noise,
+        transition,
+        limits,
+        actuator_limits,
+        warnings: vec![],
+    };
+    check_consistency(&scenario, cx, &mut warnings)?;
+    Ok(Scenario {
+        warnings,
+        ..scenario
+    })
+}
+
+fn delay_frames(cx: &Ctx, field: &str, d: Option<usize>) -> Result<Option<usize>, ScenarioError> {
+    match d {
+        Some(d) if d > MAX_DELAY_FRAMES => {
+            Err(cx.field(field, format!("{d} frames is more than {MAX_DELAY_FRAMES}")))
+        }
+        other => Ok(other),
+    }
+}
+
+fn positive_limit(cx: &Ctx, field: &str, text: &str, unit: PhysUnit) -> Result<f64, ScenarioError> {
+    let v = cx.quantity_in(field, text, unit)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(cx.field(field, format!("{text:?} must be > 0")))
+    }
+}
+
+fn check_disturbance(i: usize, d: RawDisturbance, cx: &Ctx) -> Result<Disturbance, ScenarioError> {
+    let at = |name: &str| format!("disturbance[{i}].{name}");
+    let given = vec![
+        ("at_s", d.at_s.is_some()),
+        ("u", d.u.is_some()),
+        ("w", d.w.is_some()),
+        ("duration_s", d.duration_s.is_some()),
+        ("input", d.input.is_some()),
+        ("amplitude", d.amplitude.is_some()),
+        ("start_s", d.start_s.is_some()),
+        ("half_period_s", d.half_period_s.is_some()),
+    ];
+    let f = KindFields::new(cx, format!("disturbance[{i}]"), d.kind, given);
+    Ok(match d.kind {
+        DisturbanceKind::Gust => {
+            f.allow(&["at_s", "u", "w", "duration_s"])?;
+            if d.u.is_none() && d.w.is_none() {
+                return Err(cx.field(format!("disturbance[{i}]"), "a gust needs u or w (or both)"));
+            }
+            let wind = |name: &str, v: &Option<String>| match v {
+                Some(t) => cx.quantity_in(&at(name), t, PhysUnit::MetresPerSecond),
+                None => Ok(0.0),
+            };
+            Disturbance::Gust {
+                at_s: cx.time(&at("at_s"), f.need("at_s", d.at_s)?, false)?,
+                duration_s: d
+                    .duration_s
+                    .map(|t| cx.time(&at("duration_s"), t, true))
+                    .transpose()?,
+                u_mps: wind("u", &d.u)?,
+                w_mps: wind("w", &d.w)?,
+            }
+        }
+        DisturbanceKind::Doublet => {
+            f.allow(&["input", "amplitude", "start_s", "half_period_s"])?;
+            Disturbance::Doublet {
+                amplitude: cx.quantity(&at("amplitude"), &f.need("amplitude", d.amplitude)?)?,
+                input: f.need("input", d.input)?,
+                start_s: cx.time(&at("start_s"), f.need("start_s", d.start_s)?, false)?,
+                half_period_s: cx.time(
+                    &at("half_period_s"),
+                    f.need("half_period_s", d.half_period_s)?,
+                    true,
+                )?,
+            }
+        }
+    })
+}

@@ -1,0 +1,148 @@
+//! The scenario's consistency rules (module doc of `crate::sim::scenario`,
+//! "Consistency rules"): what each field allows depends on the others.
+
+use super::check::Ctx;
+use super::design::{PAPER_INPUTS, PAPER_STATES};
+use super::{ControllerSpec, PlantSpec, Scenario, ScenarioError};
+use crate::model::Signal;
+use crate::sim::quantity::{Dimension, Quantity};
+use crate::sim::runner::Disturbance;
+use crate::units::PhysUnit;
+
+/// Tolerance on "the same speed" (m/s): unit conversions of one speed
+/// written two ways differ by rounding only.
+pub(super) const SPEED_MATCH_TOL_MPS: f64 = 1e-9;
+
+/// Checks one named quantity against the signal of that name.
+/// `name_field` is blamed for an unknown name, `value_field` for a value of
+/// the wrong dimension.
+pub(super) fn check_signal(
+    cx: &Ctx,
+    name_field: &str,
+    value_field: &str,
+    name: &str,
+    q: &Quantity,
+    signals: &[Signal],
+) -> Result<(), ScenarioError> {
+    let names = || {
+        signals
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let s = signals.iter().find(|s| s.name == name).ok_or_else(|| {
+        cx.field(
+            name_field,
+            format!("no signal `{name}` (known: {})", names()),
+        )
+    })?;
+    let unit: PhysUnit = s
+        .unit
+        .parse()
+        .map_err(|_| cx.field(name_field, format!("signal unit {:?} is unknown", s.unit)))?;
+    let (dim, _) = crate::sim::quantity::si_factor(unit);
+    if dim != q.dimension {
+        return Err(cx.field(
+            value_field,
+            format!(
+                "`{name}` is in {unit} ({dim}), the value measures {}",
+                q.dimension
+            ),
+        ));
+    }
+    Ok(())
+}
+
+pub(super) fn check_consistency(
+    s: &Scenario,
+    cx: &Ctx,
+    warnings: &mut Vec<String>,
+) -> Result<(), ScenarioError> {
+    if let PlantSpec::Linear { model, .. } = &s.plant {
+        let model_mps = model.operating_point.speed().mps();
+        if (model_mps - s.trim_speed.mps()).abs() > SPEED_MATCH_TOL_MPS {
+            return Err(cx.inconsistent(format!(
+                "trim.speed is {} but the linear plant's model `{}` is for {}",
+                s.trim_speed,
+                model.name,
+                model.operating_point.speed()
+            )));
+        }
+        let has_velocity = |n: &str| {
+            model.states.iter().any(|st| {
+                st.name == n
+                    && st
+                        .unit
+                        .parse::<PhysUnit>()
+                        .map(|u| crate::sim::quantity::si_factor(u).0 == Dimension::Speed)
+                        .unwrap_or(false)
+            })
+        };
+        if s.disturbances
+            .iter()
+            .any(|d| matches!(d, Disturbance::Gust { .. }))
+            && !(has_velocity("u") && has_velocity("w"))
+        {
+            return Err(cx.inconsistent(format!(
+                "a gust on a linear plant needs velocity states `u` and `w`; model `{}` lacks them",
+                model.name
+            )));
+        }
+    }
+    if let ControllerSpec::Paper(p) = &s.controller {
+        match &s.plant {
+            PlantSpec::Jsbsim { .. } => {
+                return Err(cx.inconsistent(format!(
+                    "the paper's printed {p:?} gains belong to the paper's linear model; use them on a `linear` plant"
+                )))
+            }
+            PlantSpec::Linear { model, .. } => {
+                let states: Vec<&str> = model.states.iter().map(|s| s.name.as_str()).collect();
+                let inputs: Vec<&str> = model.inputs.iter().map(|s| s.name.as_str()).collect();
+                if states != PAPER_STATES || inputs != PAPER_INPUTS {
+                    return Err(cx.inconsistent(format!(
+                        "the paper's gains need states {PAPER_STATES:?} and inputs {PAPER_INPUTS:?}; model `{}` has {states:?} and {inputs:?}",
+                        model.name
+                    )));
+                }
+                if !model.name.starts_with("paper") {
+                    warnings.push(format!(
+                        "the paper's printed gains were designed on the paper's model, not on `{}`",
+                        model.name
+                    ));
+                }
+            }
+        }
+    }
+    if s.transition.is_some() && !matches!(s.controller, ControllerSpec::Schedule { .. }) {
+        return Err(cx.inconsistent(
+            "a transition needs a `schedule` controller (fixed gains have one trim point)",
+        ));
+    }
+    if let Some((states, inputs)) = s.controller_signals() {
+        for (name, q) in &s.initial {
+            let field = format!("initial.{name}");
+            check_signal(cx, &field, &field, name, q, states)?;
+        }
+        if let Some(n) = &s.noise {
+            for (name, q) in &n.std {
+                let field = format!("noise.std.{name}");
+                check_signal(cx, &field, &field, name, q, states)?;
+            }
+        }
+        for (i, d) in s.disturbances.iter().enumerate() {
+            if let Disturbance::Doublet {
+                input, amplitude, ..
+            } = d
+            {
+                let (name_field, value_field) = (
+                    format!("disturbance[{i}].input"),
+                    format!("disturbance[{i}].amplitude"),
+                );
+                check_signal(cx, &name_field, &value_field, input, amplitude, inputs)?;
+            }
+        }
+    }
+    Ok(())
+}

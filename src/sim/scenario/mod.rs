@@ -1,0 +1,351 @@
+//! The scenario file: what to fly, with what controller, from where, for how
+//! long, under which disturbances. TOML, every quantity with its unit.
+//!
+//! # Format
+//!
+//! ```toml
+//! name = "paper-defc-linear"            # required
+//! description = "..."                    # optional
+//!
+//! [plant]
+//! kind = "linear"                        # "linear" | "jsbsim"
+//! model = "../../aircraft/xcell60/linear/paper-10mph.json"   # linear: the plant's model
+//! input_delay_frames = 0                 # linear, optional: plant input delay (default 0)
+//! # kind = "jsbsim"; aircraft = "xcell60"   (the host's dt is 1 / run.rate_hz)
+//!
+//! [trim]
+//! speed = "10 mph"                       # the cruise speed the run starts at
+//!
+//! [controller]
+//! kind = "paper"                         # "paper" | "gains" | "design" | "schedule"
+//! name = "DEFC"                          # paper: "DEFC" | "LQR1" | "LQR2" (Table III)
+//! # kind = "gains";    file = "gains.json"
+//! # kind = "design";   method = "DE" | "LQR1" | "LQR2"; model = "model.json"; seed = 1 (DE only, required)
+//! #                    bound = 5.0 (DE only, optional: gains searched in [-bound, bound], default Table II's 10)
+//! # kind = "schedule"; file = "../../aircraft/xcell60/schedule.json"
+//!
+//! [initial]                              # offsets from trim, per state (Table IV)
+//! u = "5 mph"
+//! w = "5 mph"
+//!
+//! [run]
+//! rate_hz = 1000                         # frame rate, > 0
+//! duration_s = 5                         # > 0
+//! prediction_delay_frames = 1            # optional; default 1 on jsbsim (JSBSim applies a
+//!                                        # control one frame late), the plant's delay on linear
+//! prediction_model = "model.json"        # optional: the linear model the logged prediction
+//!                                        # steps (default below, "Prediction")
+//!
+//! [[disturbance]]
+//! kind = "gust"                          # body-axis wind step: the air's velocity in
+//! at_s = 2.0                             # body axes (a head wind is a negative u,
+//! u = "-2 m/s"                           # an updraft a negative w); at least one of u, w
+//! w = "-1 m/s"
+//! duration_s = 1.0                       # optional: wind removed after it (default: stays)
+//!
+//! [[disturbance]]
+//! kind = "doublet"                       # +a for half_period_s, then −a for half_period_s
+//! input = "delta_lon"
+//! amplitude = "1 deg"
+//! start_s = 1.0
+//! half_period_s = 0.25
+//!
+//! [noise]                                # optional measurement noise
+//! seed = 7
+//! std = { q = "0.01 rad/s", theta = "0.2 deg" }
+//!
+//! [transition]                           # optional cruise-speed change (schedule controller only)
+//! from = "4 mph"                         # must equal trim.speed
+//! to = "16 mph"
+//! start_s = 1.0
+//! duration_s = 10.0                      # exactly one of duration_s and rate_per_s = "1 mph"
+//!
+//! [limits]                               # optional
+//! max_attitude = "60 deg"                # |theta| or |phi| beyond stops the run (default 60 deg)
+//! max_speed = "40 m/s"                   # airspeed beyond stops the run (default 40 m/s)
+//! actuators = { delta_coll = ["-12.5 deg", "18 deg"], delta_lon = ["-8 deg", "8 deg"] }
+//! ```
+//!
+//! File paths are relative to the scenario file's directory and must exist
+//! when the scenario is loaded; models and schedules are read and checked
+//! then. Unknown keys, bare numbers where a unit is due, units of the wrong
+//! dimension, non-positive rates and durations, unknown kinds and names all
+//! are errors naming the field.
+//!
+//! # Transitions
+//!
+//! During a transition the commanded speed ramps linearly from `from` to
+//! `to`; the *reference* trim point (x_trim, u_trim) follows the commanded
+//! speed, while the *gains* follow the measured airspeed (see
+//! [`crate::sim::law`]), so the aircraft is asked to accelerate by the
+//! moving trim and stabilized by the gain of the speed it actually flies.
+//!
+//! # Operating point
+//!
+//! The run starts trimmed at `trim.speed`, and fixed gains regulate about
+//! that trim (the plant's), whatever speed they were designed at: a design
+//! at 10 mph flown at 4 mph contributes its gain only, as in the paper's
+//! perturbed-plant test. Whoever resolves a `design` or `gains` controller
+//! puts the flown trim into it.
+//!
+//! # Prediction
+//!
+//! Every run logs a linear model's prediction stepped alongside from the
+//! same offsets with the same commands, when it has a model to step:
+//! `run.prediction_model` when given; else a `linear` plant's own model;
+//! else a `design` controller's model; else, for a `schedule`, the model of
+//! the point nearest `trim.speed` (a transition flies away from it, and the
+//! prediction stays about where the run started). `gains` and `paper`
+//! controllers on JSBSim have no model of their own: without
+//! `run.prediction_model` their runs log no prediction.
+//!
+//! # Consistency rules
+//!
+//! - `paper` gains (Table III) belong to the paper's model: they are allowed
+//!   only on a `linear` plant with the paper's states and inputs, and a model
+//!   other than `paper-*` gets a warning.
+//! - A `linear` plant is one operating point: `trim.speed` must be its
+//!   model's speed.
+//! - A `transition` needs a `schedule` controller.
+//! - A gust on a `linear` plant needs velocity states `u` and `w`.
+//!
+//! # Files
+//!
+//! - `raw`         — the file as serde sees it;
+//! - `check`       — raw → checked, field by field, each error naming its field;
+//! - `consistency` — the rules above, across fields;
+//! - [`design`]    — the design knowledge a scenario names (methods, the
+//!   paper's printed gains).
+
+mod check;
+mod consistency;
+pub mod design;
+mod raw;
+#[cfg(test)]
+mod tests;
+
+pub use design::{DesignMethod, PaperGains, PAPER_INPUTS, PAPER_STATES};
+
+use crate::model::{LinearModel, ModelError, Signal};
+use crate::sim::law::{ActuatorLimit, LawError};
+use crate::sim::quantity::{Quantity, QuantityError};
+use crate::sim::runner::{
+    Disturbance, DivergenceLimits, NoiseSpec, Prediction, RunSetup, Transition,
+};
+use crate::sim::schedule::{GainSchedule, ScheduleError};
+use crate::units::{Speed, UnitError};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Longest run a scenario may ask for, in frames: ten hours at 1 kHz.
+/// Anything beyond is a typo, and would look like a hang.
+pub const MAX_FRAMES: f64 = 3.6e7;
+
+/// Longest input delay a scenario may ask for, in frames: a second at
+/// 1 kHz. JSBSim's lag is one frame; the delay line is allocated up front.
+pub const MAX_DELAY_FRAMES: usize = 1000;
+
+/// Default attitude limit for divergence: far beyond cruise attitudes,
+/// well short of the linear models' validity ending in a flip.
+pub const DEFAULT_MAX_ATTITUDE: &str = "60 deg";
+/// Default airspeed limit for divergence: above any X-Cell 60 cruise speed.
+pub const DEFAULT_MAX_SPEED: &str = "40 m/s";
+
+/// Errors from loading a scenario; every one names the file and field.
+#[derive(Debug, Error)]
+pub enum ScenarioError {
+    #[error("cannot read scenario {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("scenario {path}: {source}")]
+    Toml {
+        path: PathBuf,
+        source: toml::de::Error,
+    },
+    #[error("scenario {path}: `{field}`: {problem}")]
+    Field {
+        path: PathBuf,
+        field: String,
+        problem: String,
+    },
+    #[error("scenario {path}: `{field}`: {source}")]
+    Quantity {
+        path: PathBuf,
+        field: String,
+        source: QuantityError,
+    },
+    #[error("scenario {path}: `{field}`: {source}")]
+    Speed {
+        path: PathBuf,
+        field: String,
+        source: UnitError,
+    },
+    #[error("scenario {path}: `{field}`: file {file} does not exist (paths are relative to the scenario's directory)")]
+    MissingFile {
+        path: PathBuf,
+        field: String,
+        file: PathBuf,
+    },
+    #[error("scenario {path}: `{field}`: {source}")]
+    Model {
+        path: PathBuf,
+        field: String,
+        source: ModelError,
+    },
+    #[error("scenario {path}: `{field}`: {source}")]
+    Schedule {
+        path: PathBuf,
+        field: String,
+        source: ScheduleError,
+    },
+    #[error("scenario {path}: inconsistent: {problem}")]
+    Inconsistent { path: PathBuf, problem: String },
+}
+
+/// The plant, checked. (One per scenario: variant sizes do not matter.)
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlantSpec {
+    Jsbsim {
+        aircraft: String,
+    },
+    Linear {
+        model_path: PathBuf,
+        model: LinearModel,
+        input_delay_frames: usize,
+    },
+}
+
+/// The controller, checked (files found, models and schedules read).
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControllerSpec {
+    /// A gains file in `heli::design`'s format (read by the lead's resolver).
+    Gains {
+        file: PathBuf,
+    },
+    Design {
+        method: DesignMethod,
+        model_path: PathBuf,
+        model: LinearModel,
+        seed: Option<u64>,
+        /// DE's gain bound (Table II's ±10 when absent).
+        bound: Option<f64>,
+    },
+    Schedule {
+        file: PathBuf,
+        schedule: GainSchedule,
+    },
+    Paper(PaperGains),
+}
+
+/// One actuator's limits as written (`name`, lower, upper); bound to a
+/// plant command field by [`crate::sim::law::ActuatorLimit::parse`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActuatorLimitText {
+    pub name: String,
+    pub lo: String,
+    pub hi: String,
+}
+
+impl ActuatorLimitText {
+    /// The limit bound to the plant's command field for this actuator.
+    pub fn bind(&self, command_fields: &[String]) -> Result<ActuatorLimit, LawError> {
+        ActuatorLimit::parse(&self.name, &self.lo, &self.hi, command_fields)
+    }
+}
+
+/// A checked scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    pub description: String,
+    /// The file it was read from (or `<string>`).
+    pub path: PathBuf,
+    pub plant: PlantSpec,
+    pub trim_speed: Speed,
+    pub controller: ControllerSpec,
+    /// Offsets from trim, per state name.
+    pub initial: Vec<(String, Quantity)>,
+    pub rate_hz: f64,
+    pub duration_s: f64,
+    pub prediction_delay_frames: usize,
+    /// The model the logged prediction steps (module doc, "Prediction").
+    pub prediction_model: Option<LinearModel>,
+    pub disturbances: Vec<Disturbance>,
+    pub noise: Option<NoiseSpec>,
+    pub transition: Option<Transition>,
+    pub limits: DivergenceLimits,
+    pub actuator_limits: Vec<ActuatorLimitText>,
+    /// Legal but doubtful combinations, for the CLI to print.
+    pub warnings: Vec<String>,
+}
+
+impl Scenario {
+    /// Reads and checks a scenario file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Self::parse(&text, path, dir)
+    }
+
+    /// Parses and checks scenario text; `path` only names it in errors,
+    /// relative file paths are resolved against `dir`.
+    pub fn parse(text: &str, path: &Path, dir: &Path) -> Result<Self, ScenarioError> {
+        let raw: raw::RawScenario = toml::from_str(text).map_err(|source| ScenarioError::Toml {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        check::check(raw, &check::Ctx { path, dir })
+    }
+
+    /// The frame period, s.
+    pub fn dt_s(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
+    /// Number of frames the run lasts.
+    pub fn frames(&self) -> u64 {
+        (self.duration_s * self.rate_hz).round() as u64
+    }
+
+    /// The state and input signals the controller works on, when known at
+    /// load (not for a `gains` file on a `jsbsim` plant).
+    pub fn controller_signals(&self) -> Option<(&[Signal], &[Signal])> {
+        match (&self.controller, &self.plant) {
+            (ControllerSpec::Design { model, .. }, _) => Some((&model.states, &model.inputs)),
+            (ControllerSpec::Schedule { schedule, .. }, _) => {
+                Some((schedule.states(), schedule.inputs()))
+            }
+            (_, PlantSpec::Linear { model, .. }) => Some((&model.states, &model.inputs)),
+            (ControllerSpec::Gains { .. } | ControllerSpec::Paper(_), PlantSpec::Jsbsim { .. }) => {
+                None
+            }
+        }
+    }
+
+    /// The run this scenario describes, in the runner's own types; its
+    /// prediction is [`Scenario::prediction_model`].
+    pub fn run_setup(&self) -> RunSetup {
+        RunSetup {
+            dt_s: self.dt_s(),
+            frames: self.frames(),
+            trim_speed_mps: self.trim_speed.mps(),
+            offsets: self.initial.clone(),
+            disturbances: self.disturbances.clone(),
+            noise: self.noise.clone(),
+            transition: self.transition.clone(),
+            limits: self.limits,
+            prediction: self.prediction_model.as_ref().map(|m| Prediction {
+                model: m.clone(),
+                delay_frames: self.prediction_delay_frames,
+            }),
+        }
+    }
+}

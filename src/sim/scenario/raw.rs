@@ -1,0 +1,128 @@
+//! The scenario file as serde sees it: every table with unknown keys
+//! refused, quantities still text (checked by `check`).
+
+use super::design::{DesignMethod, PaperGains};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawScenario {
+    pub(super) name: String,
+    #[serde(default)]
+    pub(super) description: String,
+    pub(super) plant: RawPlant,
+    pub(super) trim: RawTrim,
+    pub(super) controller: RawController,
+    #[serde(default)]
+    pub(super) initial: BTreeMap<String, String>,
+    pub(super) run: RawRun,
+    #[serde(default)]
+    pub(super) disturbance: Vec<RawDisturbance>,
+    pub(super) noise: Option<RawNoise>,
+    pub(super) transition: Option<RawTransition>,
+    pub(super) limits: Option<RawLimits>,
+}
+
+// Tables with a `kind` are flat structs rather than tagged enums: serde
+// buffers a tagged enum's content and then loses the line and the field of
+// a bad value; here the kind's own fields are checked by `KindFields`.
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(super) enum PlantKind {
+    Jsbsim,
+    Linear,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawPlant {
+    pub(super) kind: PlantKind,
+    pub(super) aircraft: Option<String>,
+    pub(super) model: Option<String>,
+    pub(super) input_delay_frames: Option<usize>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawTrim {
+    pub(super) speed: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(super) enum ControllerKind {
+    Gains,
+    Design,
+    Schedule,
+    Paper,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawController {
+    pub(super) kind: ControllerKind,
+    pub(super) file: Option<String>,
+    pub(super) method: Option<DesignMethod>,
+    pub(super) model: Option<String>,
+    pub(super) seed: Option<u64>,
+    pub(super) bound: Option<f64>,
+    pub(super) name: Option<PaperGains>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawRun {
+    pub(super) rate_hz: f64,
+    pub(super) duration_s: f64,
+    pub(super) prediction_delay_frames: Option<usize>,
+    pub(super) prediction_model: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(super) enum DisturbanceKind {
+    Gust,
+    Doublet,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawDisturbance {
+    pub(super) kind: DisturbanceKind,
+    pub(super) at_s: Option<f64>,
+    pub(super) u: Option<String>,
+    pub(super) w: Option<String>,
+    pub(super) duration_s: Option<f64>,
+    pub(super) input: Option<String>,
+    pub(super) amplitude: Option<String>,
+    pub(super) start_s: Option<f64>,
+    pub(super) half_period_s: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawNoise {
+    pub(super) seed: u64,
+    pub(super) std: BTreeMap<String, String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawTransition {
+    pub(super) from: String,
+    pub(super) to: String,
+    pub(super) start_s: f64,
+    pub(super) duration_s: Option<f64>,
+    pub(super) rate_per_s: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawLimits {
+    pub(super) max_attitude: Option<String>,
+    pub(super) max_speed: Option<String>,
+    #[serde(default)]
+    pub(super) actuators: BTreeMap<String, [String; 2]>,
+}
