@@ -32,6 +32,7 @@ fn wedge() -> Wedge {
     Wedge {
         zeta: paper::WEDGE_ZETA,
         rho: paper::WEDGE_RHO,
+        omega_max_radps: f64::INFINITY,
     }
 }
 

@@ -8,7 +8,7 @@ use crate::units::{parse_speed_list, Speed, SpeedUnit};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
-/// The pole region (paper Table II defaults).
+/// The pole region (paper Table II defaults, no speed limit).
 #[derive(Debug, Clone, clap::Args)]
 pub struct WedgeArgs {
     /// Minimum damping ratio of every closed-loop pole.
@@ -17,6 +17,11 @@ pub struct WedgeArgs {
     /// Largest allowed real part of a closed-loop pole (1/s).
     #[arg(long, default_value_t = paper::WEDGE_RHO, allow_hyphen_values = true)]
     pub rho: f64,
+    /// Largest allowed closed-loop pole magnitude (rad/s; in discrete time
+    /// the largest oscillation frequency): the disk of the region
+    /// wedge ∩ disk. `inf` (the paper's region) for none.
+    #[arg(long, default_value_t = f64::INFINITY)]
+    pub omega_max: f64,
 }
 
 impl WedgeArgs {
@@ -33,9 +38,16 @@ impl WedgeArgs {
                 self.rho
             )));
         }
+        if self.omega_max.is_nan() || self.omega_max <= 0.0 {
+            return Err(Failure::input(anyhow::anyhow!(
+                "--omega-max {} must be positive (rad/s), or inf for no limit",
+                self.omega_max
+            )));
+        }
         Ok(Wedge {
             zeta: self.zeta,
             rho: self.rho,
+            omega_max_radps: self.omega_max,
         })
     }
 }

@@ -47,6 +47,22 @@ pub fn care(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
 ) -> Result<DMatrix<f64>, ControlError> {
+    let g = checked_gramian(a, b, q, r)?;
+    let p = stable_subspace_solution(a, &g, q)?;
+    let p = newton_kleinman_step(a, &g, q, p);
+    check_solution(a, &g, q, &p)?;
+    Ok(p)
+}
+
+/// Checks the inputs of a Riccati equation, continuous or discrete (`A`
+/// n×n, `B` n×m, `Q` n×n symmetric positive semidefinite, `R` m×m symmetric
+/// positive definite, all finite) and returns `G = B R⁻¹ Bᵀ`.
+pub(crate) fn checked_gramian(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, ControlError> {
     let n = a.nrows();
     check_shape("A", a, n, n)?;
     if n == 0 {
@@ -84,11 +100,7 @@ pub fn care(
     let rinv_bt = r_chol.solve(&b.transpose());
     let g = b * &rinv_bt;
     let g = (&g + g.transpose()) * 0.5;
-
-    let p = stable_subspace_solution(a, &g, q)?;
-    let p = newton_kleinman_step(a, &g, q, p);
-    check_solution(a, &g, q, &p)?;
-    Ok(p)
+    Ok(g)
 }
 
 fn stable_subspace_solution(
@@ -328,7 +340,7 @@ fn check_symmetric(what: &'static str, m: &DMatrix<f64>) -> Result<(), ControlEr
     Ok(())
 }
 
-fn min_eigenvalue(what: &'static str, m: &DMatrix<f64>) -> Result<f64, ControlError> {
+pub(crate) fn min_eigenvalue(what: &'static str, m: &DMatrix<f64>) -> Result<f64, ControlError> {
     let n = m.nrows();
     let sym = (m + m.transpose()) * 0.5;
     SymmetricEigen::try_new(sym, f64::EPSILON, schur_cap(n))

@@ -47,6 +47,9 @@ pub enum ControlError {
     /// a matrix with an eigenvalue in the closed right half-plane.
     #[error("A is not Hurwitz: an eigenvalue has real part {max_real:e} ≥ 0")]
     NotHurwitz { max_real: f64 },
+    /// The discrete counterpart: an eigenvalue on or outside the unit circle.
+    #[error("A is not Schur: an eigenvalue has modulus {spectral_radius:e} ≥ 1")]
+    NotSchur { spectral_radius: f64 },
     /// A solution was computed but fails its own check.
     #[error("{what} check failed: {quantity} = {value:e} exceeds {tolerance:e}")]
     CheckFailed {

@@ -1,5 +1,7 @@
-//! Linear-quadratic regulator: the state-feedback gain `K = R⁻¹BᵀP` from the
-//! stabilizing Riccati solution, like python-control's `lqr(A, B, Q, R)`.
+//! Linear-quadratic regulators: the continuous gain `K = R⁻¹BᵀP` from the
+//! stabilizing Riccati solution, like python-control's `lqr(A, B, Q, R)`,
+//! and the discrete gain `K = (R + BᵀPB)⁻¹BᵀPA` from the discrete one, like
+//! python-control's `dlqr(A, B, Q, R)`.
 
 use super::care::care;
 use super::eig::eigenvalues;
@@ -7,7 +9,8 @@ use super::error::ControlError;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-/// An LQR design: `u = −K x` minimizes `∫ xᵀQx + uᵀRu dt`.
+/// An LQR design: `u = −K x` minimizes `∫ xᵀQx + uᵀRu dt` (or the sum,
+/// for [`dlqr`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Lqr {
     /// The gain, m×n.
@@ -36,6 +39,20 @@ pub fn lqr(
             min_eigenvalue: f64::NAN,
         })?;
     let k = chol.solve(&(b.transpose() * &p));
+    let poles = eigenvalues(&(a - b * &k))?;
+    Ok(Lqr { k, p, poles })
+}
+
+/// Discrete LQR gain, Riccati solution and closed-loop poles (z-plane) for
+/// `x_{k+1} = A x_k + B u_k`: `u = −K x` minimizes `Σ xᵀQx + uᵀRu`.
+pub fn dlqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<Lqr, ControlError> {
+    let p = super::dare::dare(a, b, q, r)?;
+    let k = super::dare::dlqr_gain(a, b, r, &p)?;
     let poles = eigenvalues(&(a - b * &k))?;
     Ok(Lqr { k, p, poles })
 }

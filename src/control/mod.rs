@@ -1,19 +1,23 @@
-//! Control numerics: capped eigenvalue solvers, the continuous algebraic
-//! Riccati equation and LQR, the H∞ norm and complex stability radius, and
-//! closed-loop pole regions.
+//! Control numerics: capped eigenvalue solvers, the continuous and discrete
+//! algebraic Riccati equations and LQR, the H∞ norm and complex stability
+//! radius (continuous and discrete), and closed-loop pole regions.
 //!
 //! Names follow python-control where it has one (`care`, `lqr`). Every
 //! routine validates its inputs (shape, finiteness) and returns a
 //! [`ControlError`] instead of panicking, producing a NaN or looping forever.
 //!
 //! Files: `eig` (eigenvalues via nalgebra's capped Schur), `hqr` (the
-//! allocation-free eigenvalue-only fast path), `care`, `lqr`, `gain`
+//! allocation-free eigenvalue-only fast path), `care`, `dare`, `lqr`
+//! (`lqr`, `dlqr`), `gain`
 //! (σ_max of the perturbation channel at one frequency), `hermitian` (its
 //! λ_max kernel), `scalar` (the real/complex entries those two are generic
-//! over), `hinf` (H∞ norm, stability radius), `region` (the pole
-//! wedge), `error`.
+//! over), `hinf` (H∞ norm, stability radius), `dhinf` (their discrete
+//! counterparts over the unit circle), `region` (the pole wedge and disk,
+//! in the s- and the z-plane), `error`.
 
 pub mod care;
+pub mod dare;
+pub mod dhinf;
 pub mod eig;
 pub mod error;
 pub mod gain;
@@ -27,10 +31,12 @@ pub mod region;
 mod scalar;
 
 pub use care::care;
+pub use dare::dare;
+pub use dhinf::{discrete_hinf_norm, discrete_stability_radius, DiscreteHinfNorm};
 pub use eig::{eigenvalues, eigenvalues_fixed, spectral_abscissa};
 pub use error::ControlError;
 pub use gain::{gain_at, FrequencyGain};
 pub use hinf::{hinf_norm, stability_radius, HinfNorm, HinfWorkspace};
 pub use hqr::{eigenvalues_in_place, Balancing};
-pub use lqr::{lqr, Lqr};
-pub use region::{damping_ratio, RegionCheck, Wedge};
+pub use lqr::{dlqr, lqr, Lqr};
+pub use region::{damping_ratio, s_of_z, RegionCheck, Wedge};

@@ -13,14 +13,15 @@
 //!             "operating_point": {"speed": 10, "unit": "mph"}},
 //!   "rc": 1.00094,
 //!   "de": {"strategy": "rand1bin", "np": 100, "f": 0.5, "cr": 0.9, "generations": 200,
-//!          "bound": 10, "zeta": 0.7, "rho": -1},
+//!          "bound": 10, "zeta": 0.7, "rho": -1, "omega_max_radps": 60},
 //!   "seed": 1, "evaluations": 20100, "seconds": 0.05
 //! }
 //! ```
 //!
 //! `k` has one row per input and one column per state of the model it was
 //! designed on (`u = −K x`). `de`, `seed`, `evaluations` and `seconds` are
-//! present for DE designs only. Reading checks the format tag, that `k` is a
+//! present for DE designs only; `de.omega_max_radps` only when the region
+//! had a speed limit. Reading checks the format tag, that `k` is a
 //! non-empty rectangle of finite numbers, and (against a model) its shape.
 
 use crate::model::{LinearModel, OperatingPoint};
@@ -87,6 +88,27 @@ pub struct DeRecord {
     pub bound: f64,
     pub zeta: f64,
     pub rho: f64,
+    /// The region's speed limit (rad/s); absent for none (the paper's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub omega_max_radps: Option<f64>,
+}
+
+impl DeRecord {
+    /// The record of a DE design's settings, `strategy` by its CLI name.
+    pub fn of(strategy: &str, settings: &super::DeDesign) -> Self {
+        let omega = settings.wedge.omega_max_radps;
+        DeRecord {
+            strategy: strategy.to_string(),
+            np: settings.np,
+            f: settings.f,
+            cr: settings.cr,
+            generations: settings.generations,
+            bound: settings.bound,
+            zeta: settings.wedge.zeta,
+            rho: settings.wedge.rho,
+            omega_max_radps: omega.is_finite().then_some(omega),
+        }
+    }
 }
 
 /// A gains file.

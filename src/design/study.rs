@@ -50,6 +50,9 @@ pub struct ControllerReport {
     pub in_region: bool,
     pub min_damping: f64,
     pub max_real: f64,
+    /// Largest pole speed (rad/s): `|λ|`, or in discrete time `|arg z|/T`
+    /// (see `control::region`).
+    pub max_speed_radps: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub evaluations: Option<usize>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -97,6 +100,7 @@ pub fn analyze(
         in_region: assessment.region.inside,
         min_damping: assessment.region.min_damping,
         max_real: assessment.region.max_real,
+        max_speed_radps: assessment.region.max_speed_radps,
         evaluations: None,
         seconds: None,
         seed: None,
@@ -167,6 +171,7 @@ impl Default for DeDesign {
             wedge: Wedge {
                 zeta: paper::WEDGE_ZETA,
                 rho: paper::WEDGE_RHO,
+                omega_max_radps: f64::INFINITY,
             },
             seed: 1,
         }

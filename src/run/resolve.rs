@@ -237,19 +237,11 @@ pub fn resolve_controller(
             );
             file.rc = Some(report.rc);
             if let Some(settings) = &de {
-                file.de = Some(DeRecord {
-                    strategy: serde_json::to_value(settings.strategy)
-                        .ok()
-                        .and_then(|v| v.as_str().map(String::from))
-                        .unwrap_or_default(),
-                    np: settings.np,
-                    f: settings.f,
-                    cr: settings.cr,
-                    generations: settings.generations,
-                    bound: settings.bound,
-                    zeta: settings.wedge.zeta,
-                    rho: settings.wedge.rho,
-                });
+                let strategy = serde_json::to_value(settings.strategy)
+                    .ok()
+                    .and_then(|v| v.as_str().map(String::from))
+                    .unwrap_or_default();
+                file.de = Some(DeRecord::of(&strategy, settings));
                 file.seed = Some(settings.seed);
                 file.evaluations = report.evaluations;
                 file.seconds = report.seconds;

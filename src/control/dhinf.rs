@@ -1,0 +1,345 @@
+//! The discrete-time H∞ norm of `G(z) = H (zI − A)⁻¹ E` over the unit
+//! circle and the discrete complex stability radius
+//! `r_d(A, E, H) = 1 / sup_θ σ_max(G(e^{jθ}))`: the smallest complex `Δ`
+//! for which `A + E Δ H` has an eigenvalue on or outside the unit circle
+//! (Hinrichsen & Pritchard, "Stability radii of linear systems", Systems &
+//! Control Letters 7, 1986, §4, the discrete case).
+//!
+//! Method: the bilinear map `z = (1 + s)/(1 − s)` takes the unit circle to
+//! the imaginary axis (`θ = 2 atan ω`), so the norm over the circle is the
+//! continuous H∞ norm of
+//! `G(s) = C (sI − A_c)⁻¹ B + D` with `M = (I + A)⁻¹`, `A_c = M (A − I)`,
+//! `B = M E`, `C = 2 H M`, `D = −H M E`, Hurwitz exactly when `A` is Schur.
+//! (Derivation: `(zI − A)⁻¹ = (1 − s)(sI − A_c)⁻¹ M` and
+//! `(1 − s)(sI − A_c)⁻¹ = (I − A_c)(sI − A_c)⁻¹ − I` with `I − A_c = 2M`.)
+//! That system has a feedthrough, so the level set uses the Hamiltonian of
+//! Bruinsma & Steinbuch, "A fast algorithm to compute the H∞-norm of a
+//! transfer function matrix", Systems & Control Letters 14, 1990, eq. (4):
+//! for `γ > σ_max(D)`, with `R = DᵀD − γ²I`, `S = DDᵀ − γ²I`,
+//! `[[A_c − B R⁻¹DᵀC, −γ B R⁻¹Bᵀ], [γ CᵀS⁻¹C, −A_cᵀ + CᵀD R⁻¹Bᵀ]]`
+//! has `jω` as an eigenvalue exactly when `γ` is a singular value of
+//! `G(jω)`. As in [`super::hinf`], the Hamiltonian only locates
+//! frequencies: every returned value is a gain evaluated on the circle, at
+//! `σ_max(G(e^{jθ})) = |1 − jω| σ_max(H (jωI − A_c)⁻¹ M E)`, so it is a
+//! lower bound within `2·HINF_REL_TOL` of the norm (within [`D_MARGIN`]
+//! when the norm is that close to the gain at `z = −1`).
+//!
+//! Conventions as in [`super::hinf`]: `A` not Schur gives
+//! [`ControlError::NotSchur`] for the norm and radius 0; `G ≡ 0` gives norm
+//! 0 and radius `+inf`.
+
+use super::error::{check_finite, check_shape, ControlError};
+use super::gain::FrequencyGain;
+use super::hinf::{HINF_MAX_STEPS, HINF_REL_TOL};
+use super::hqr::{eigenvalues_in_place, Balancing};
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+use std::f64::consts::PI;
+
+/// `|Re λ| ≤ AXIS_TOL · ρ(Ham)` counts a Hamiltonian eigenvalue as on the
+/// imaginary axis (the reasoning of `hinf`'s tolerance of the same name: a
+/// spurious candidate only costs a gain evaluation).
+const AXIS_TOL: f64 = 1e-8;
+
+/// The level set never tests a level below `σ_max(D)·(1 + D_MARGIN)`: at
+/// `γ → σ_max(D)` the matrix `R` of the Hamiltonian becomes singular and
+/// its eigenvalues lose the accuracy the axis test needs (at 1e-12 above,
+/// the test missed a peak 0.15 % above `σ_max(D)`). So a norm within
+/// `D_MARGIN` relative of `σ_max(D)`, the gain at `z = −1`, may be returned
+/// as low as that gain: the returned value is then within `D_MARGIN`
+/// (instead of `2·HINF_REL_TOL`) of the norm.
+pub const D_MARGIN: f64 = 1e-7;
+
+/// The discrete H∞ norm and where it is attained.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiscreteHinfNorm {
+    /// `max_θ σ_max(G(e^{jθ}))` (≥ 0).
+    pub norm: f64,
+    /// A frequency θ ∈ [0, π] (rad/sample) at which the gain equals `norm`.
+    pub peak_rad: f64,
+}
+
+/// The bilinear image of `(A, E, H)`, loaded for gains and Hamiltonians.
+struct Bilinear {
+    n: usize,
+    ac: DMatrix<f64>,
+    b: DMatrix<f64>,
+    c: DMatrix<f64>,
+    d: DMatrix<f64>,
+    gain: FrequencyGain,
+}
+
+impl Bilinear {
+    /// `σ_max(G(e^{jθ}))` at `θ = 2 atan ω`; `ω = ∞` is `z = −1`.
+    fn gain(&mut self, w: f64) -> f64 {
+        if w.is_infinite() {
+            sigma_max(&self.d)
+        } else {
+            (1.0 + w * w).sqrt() * self.gain.gain(w)
+        }
+    }
+
+    /// Sorted `ω ≥ 0` where `level` is a singular value of `G(jω)`.
+    fn crossings(&self, level: f64) -> Result<Vec<f64>, ControlError> {
+        let (n, p, q) = (self.n, self.b.ncols(), self.c.nrows());
+        let g2 = level * level;
+        let r = self.d.transpose() * &self.d - DMatrix::identity(p, p) * g2;
+        let s = &self.d * self.d.transpose() - DMatrix::identity(q, q) * g2;
+        let singular = || ControlError::CheckFailed {
+            what: "discrete H∞ level set",
+            quantity: "level below σ_max(D)",
+            value: level,
+            tolerance: sigma_max(&self.d),
+        };
+        let r_inv = r.try_inverse().ok_or_else(singular)?;
+        let s_inv = s.try_inverse().ok_or_else(singular)?;
+        let br = &self.b * &r_inv;
+        let h11 = &self.ac - &br * self.d.transpose() * &self.c;
+        let h12 = &br * self.b.transpose() * (-level);
+        let h21 = self.c.transpose() * &s_inv * &self.c * level;
+        let h22 = -self.ac.transpose() + self.c.transpose() * &self.d * br.transpose();
+        let m = 2 * n;
+        let mut ham = vec![0.0; m * m];
+        for i in 0..n {
+            for j in 0..n {
+                ham[i * m + j] = h11[(i, j)];
+                ham[i * m + n + j] = h12[(i, j)];
+                ham[(n + i) * m + j] = h21[(i, j)];
+                ham[(n + i) * m + n + j] = h22[(i, j)];
+            }
+        }
+        let mut eigs = vec![Complex64::new(0.0, 0.0); m];
+        eigenvalues_in_place(&mut ham, m, &mut eigs, Balancing::Off)?;
+        let radius = eigs.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        let mut freqs: Vec<f64> = eigs
+            .iter()
+            .filter(|z| z.im >= 0.0 && z.re.abs() <= AXIS_TOL * radius)
+            .map(|z| z.im)
+            .collect();
+        freqs.sort_by(f64::total_cmp);
+        Ok(freqs)
+    }
+}
+
+/// `σ_max` of a real matrix (0 for an empty one; `+inf`, which no level
+/// can pass, if the capped symmetric eigensolver does not converge).
+fn sigma_max(m: &DMatrix<f64>) -> f64 {
+    if m.is_empty() {
+        return 0.0;
+    }
+    let gram = if m.nrows() <= m.ncols() {
+        m * m.transpose()
+    } else {
+        m.transpose() * m
+    };
+    let cap = super::eig::schur_cap(gram.nrows());
+    nalgebra::linalg::SymmetricEigen::try_new(gram, f64::EPSILON, cap)
+        .map_or(f64::INFINITY, |eig| eig.eigenvalues.max().max(0.0).sqrt())
+}
+
+/// `‖H (zI − A)⁻¹ E‖∞` over the unit circle; `A` n×n Schur, `E` n×p, `H` q×n.
+pub fn discrete_hinf_norm(
+    a: &DMatrix<f64>,
+    e: &DMatrix<f64>,
+    h: &DMatrix<f64>,
+) -> Result<DiscreteHinfNorm, ControlError> {
+    let n = a.nrows();
+    check_shape("A", a, n, n)?;
+    check_shape("E", e, n, e.ncols())?;
+    check_shape("H", h, h.nrows(), n)?;
+    check_finite("A", a)?;
+    check_finite("E", e)?;
+    check_finite("H", h)?;
+    let poles = super::eigenvalues(a)?;
+    let spectral_radius = poles.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    if spectral_radius >= 1.0 {
+        return Err(ControlError::NotSchur { spectral_radius });
+    }
+    let eye = DMatrix::<f64>::identity(n, n);
+    // Schur, so −1 is no eigenvalue and I + A is invertible.
+    let mm = (&eye + a).try_inverse().ok_or(ControlError::NotSchur {
+        spectral_radius: 1.0,
+    })?;
+    let ac = &mm * (a - &eye);
+    let b = &mm * e;
+    let mut sys = Bilinear {
+        n,
+        c: h * &mm * 2.0,
+        d: -(h * &b),
+        gain: FrequencyGain::new(),
+        ac,
+        b,
+    };
+    sys.gain.load(&sys.ac, &sys.b, h)?;
+    // Start from z = 1, z = −1, the frequency of every pole and 2n + 1
+    // frequencies evenly spaced in θ (so that a peak above the gain at
+    // z = −1 is usually seen before the first level is set).
+    let mut best = (0.0f64, 0.0f64);
+    let even = (1..=2 * n + 1).map(|k| (0.5 * PI * k as f64 / (2 * n + 2) as f64).tan());
+    let starts = [0.0, f64::INFINITY]
+        .into_iter()
+        .chain(poles.iter().map(|z| (0.5 * z.im.atan2(z.re).abs()).tan()))
+        .chain(even);
+    for w in starts {
+        let g = sys.gain(w);
+        if g > best.0 {
+            best = (g, w);
+        }
+    }
+    if best.0 == 0.0 {
+        // As in `hinf`: a nonzero G vanishes at fewer than n frequencies.
+        for i in 0..=n {
+            let w = 10f64.powf(2.0 * i as f64 / n.max(1) as f64 - 1.0);
+            let g = sys.gain(w);
+            if g > best.0 {
+                best = (g, w);
+            }
+        }
+        if best.0 == 0.0 {
+            return Ok(DiscreteHinfNorm {
+                norm: 0.0,
+                peak_rad: 0.0,
+            });
+        }
+    }
+    let floor = sigma_max(&sys.d) * (1.0 + D_MARGIN);
+    for _ in 0..HINF_MAX_STEPS {
+        let level = (best.0 * (1.0 + 2.0 * HINF_REL_TOL)).max(floor);
+        let freqs = sys.crossings(level)?;
+        let mut improved = false;
+        for pair in freqs.windows(2) {
+            let w = 0.5 * (pair[0] + pair[1]);
+            let g = sys.gain(w);
+            if g > best.0 {
+                improved |= g > level;
+                best = (g, w);
+            }
+        }
+        if !improved {
+            return Ok(DiscreteHinfNorm {
+                norm: best.0,
+                peak_rad: 2.0 * best.1.atan(),
+            });
+        }
+    }
+    Err(ControlError::NoConvergence {
+        what: "discrete H∞ level-set iteration",
+        iterations: HINF_MAX_STEPS,
+        size: n,
+    })
+}
+
+/// Discrete complex stability radius `1 / ‖H (zI − A)⁻¹ E‖∞`: 0 when `A`
+/// is not Schur, `+inf` when the transfer function is identically zero.
+pub fn discrete_stability_radius(
+    a: &DMatrix<f64>,
+    e: &DMatrix<f64>,
+    h: &DMatrix<f64>,
+) -> Result<f64, ControlError> {
+    match discrete_hinf_norm(a, e, h) {
+        Ok(DiscreteHinfNorm { norm: 0.0, .. }) => Ok(f64::INFINITY),
+        Ok(DiscreteHinfNorm { norm, .. }) => Ok(1.0 / norm),
+        Err(ControlError::NotSchur { .. }) => Ok(0.0),
+        Err(other) => Err(other),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The grid reference: `σ_max(H (e^{jθ}I − A)⁻¹ E)` straight from a
+    /// complex solve and SVD, nothing shared with the level set.
+    fn grid_gain(a: &DMatrix<f64>, e: &DMatrix<f64>, h: &DMatrix<f64>, theta: f64) -> f64 {
+        let n = a.nrows();
+        let z = Complex64::from_polar(1.0, theta);
+        let m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+            let d = if i == j { z } else { Complex64::new(0.0, 0.0) };
+            d - a[(i, j)]
+        });
+        let ec = e.map(|v| Complex64::new(v, 0.0));
+        let hc = h.map(|v| Complex64::new(v, 0.0));
+        let x = m.lu().solve(&ec).expect("Schur A: e^{jθ} is no eigenvalue");
+        let g = hc * x;
+        g.singular_values().max()
+    }
+
+    /// A dense grid misses a sharp peak by at most its curvature over half
+    /// a step; 20,001 points on [0, π] keep that below this for the
+    /// moderately damped random systems drawn here.
+    const GRID_TOL: f64 = 1e-3;
+
+    /// Random Schur matrix: a random matrix scaled to spectral radius `rho`.
+    fn schur(n: usize, seed: &[f64], rho: f64) -> DMatrix<f64> {
+        let m = DMatrix::from_fn(n, n, |i, j| seed[i * 6 + j]);
+        let r = super::super::eigenvalues(&m)
+            .unwrap()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max);
+        if r == 0.0 {
+            m
+        } else {
+            m * (rho / r)
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        /// The level set agrees with a 20,001-point grid on [0, π]: never
+        /// below it by more than D_MARGIN (the grid is a lower bound) and
+        /// within GRID_TOL above.
+        #[test]
+        fn matches_a_frequency_grid(
+            n in 1usize..6, p in 1usize..4, q in 1usize..4,
+            seed in proptest::collection::vec(-1.0f64..1.0, 36 + 36),
+            rho in 0.1f64..0.95,
+        ) {
+            let a = schur(n, &seed, rho);
+            let e = DMatrix::from_fn(n, p, |i, j| seed[36 + i * 3 + j]);
+            let h = DMatrix::from_fn(q, n, |i, j| seed[54 + i * 3 + j]);
+            let norm = discrete_hinf_norm(&a, &e, &h).unwrap();
+            let grid = (0..=20_000)
+                .map(|k| grid_gain(&a, &e, &h, std::f64::consts::PI * k as f64 / 20_000.0))
+                .fold(0.0, f64::max);
+            prop_assert!(norm.norm >= grid * (1.0 - D_MARGIN), "level set {} below grid {grid}", norm.norm);
+            prop_assert!(norm.norm <= grid * (1.0 + GRID_TOL) + 1e-12, "level set {} vs grid {grid}", norm.norm);
+            // The peak frequency really carries the norm.
+            let at_peak = grid_gain(&a, &e, &h, norm.peak_rad);
+            prop_assert!((at_peak - norm.norm).abs() <= 1e-9 * (1.0 + norm.norm));
+        }
+    }
+
+    #[test]
+    fn scalar_reference_and_conventions() {
+        // G(z) = 1/(z − a): peak 1/(1 − |a|) at z = sign(a).
+        for a in [0.5, -0.8, 0.0] {
+            let m = DMatrix::from_element(1, 1, a);
+            let eye = DMatrix::identity(1, 1);
+            let norm = discrete_hinf_norm(&m, &eye, &eye).unwrap().norm;
+            let exact = 1.0 / (1.0 - f64::abs(a));
+            assert!((norm - exact).abs() < 1e-12 * exact, "a = {a}: {norm} vs {exact}");
+        }
+        let unstable = DMatrix::from_element(1, 1, 1.2);
+        let eye = DMatrix::identity(1, 1);
+        assert_eq!(discrete_stability_radius(&unstable, &eye, &eye), Ok(0.0));
+        let zero = DMatrix::zeros(1, 1);
+        assert_eq!(
+            discrete_stability_radius(&DMatrix::from_element(1, 1, 0.3), &zero, &eye),
+            Ok(f64::INFINITY)
+        );
+    }
+
+    #[test]
+    fn approaches_the_continuous_radius_as_the_step_shrinks() {
+        // A = e^{A_c T}, E_d = ∫₀ᵀ e^{A_c s} ds ≈ T·I: r_d → r_c as T → 0.
+        let ac = DMatrix::from_row_slice(2, 2, &[-1.0, 2.0, -3.0, -0.5]);
+        let eye = DMatrix::identity(2, 2);
+        let rc = super::super::stability_radius(&ac, &eye, &eye).unwrap();
+        let dt = 1e-4;
+        let (ad, gamma) = crate::sim::linear::zoh(&ac, &eye, dt).unwrap();
+        let rd = discrete_stability_radius(&ad, &gamma, &eye).unwrap();
+        assert!((rd - rc).abs() < 1e-3 * rc, "r_d {rd} vs r_c {rc}");
+    }
+}
