@@ -20,6 +20,7 @@
 //! - [`plot`]    — time-history figures of a run, rendered to PNG/SVG.
 //! - [`replay`]  — a run log against its linear prediction and re-simulated models.
 //! - [`study`]   — `heli study paper`: the whole study and its report.
+//! - [`sweep`]   — sweeps: grid and Monte Carlo cases of a scenario, sharded, merged.
 //! - [`cli`]     — the `heli` command line, one file per subcommand.
 
 pub mod cli;
@@ -35,4 +36,5 @@ pub mod replay;
 pub mod run;
 pub mod sim;
 pub mod study;
+pub mod sweep;
 pub mod units;

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use heli::plot::{render, Figure, LineStyle, Panel, PlotError, Series, PAPER_PANELS};
+use heli::plot::{render, Figure, LineStyle, Panel, PlotError, Series, PAPER_PANELS, TIME_LABEL};
 
 /// Sample period of the synthetic runs, s (the plant's 100 Hz control rate).
 const DT_S: f64 = 0.01;
@@ -154,6 +154,7 @@ fn empty_nan_flat_and_huge_series_render() {
     };
     let ragged = Panel {
         title: "ragged".into(),
+        x_label: TIME_LABEL.into(),
         y_label: "x [1]".into(),
         series: vec![
             series("empty", 0, vec![], vec![]),
@@ -169,16 +170,19 @@ fn empty_nan_flat_and_huge_series_render() {
     };
     let flat = Panel {
         title: "flat".into(),
+        x_label: TIME_LABEL.into(),
         y_label: "theta [rad]".into(),
         series: vec![series("trim", 0, vec![0.0, 1.0, 2.0], vec![0.1; 3])],
     };
     let nothing = Panel {
         title: "no series".into(),
+        x_label: TIME_LABEL.into(),
         y_label: "y [1]".into(),
         series: vec![],
     };
     let all_nan_only = Panel {
         title: "nothing valid".into(),
+        x_label: TIME_LABEL.into(),
         y_label: "y [1]".into(),
         series: vec![series("lost", 0, vec![f64::NAN; 4], vec![f64::NAN; 4])],
     };
@@ -264,6 +268,7 @@ fn a_long_run_is_thinned_to_what_the_pixels_show() {
     };
     let panel = Panel {
         title: "long run".into(),
+        x_label: TIME_LABEL.into(),
         y_label: "y [1]".into(),
         series: vec![series],
     };

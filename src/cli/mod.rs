@@ -18,6 +18,7 @@ pub(crate) mod run;
 mod schedule;
 mod setup;
 mod study;
+mod sweep;
 mod trim;
 
 use clap::{Parser, Subcommand};
@@ -83,7 +84,9 @@ enum Command {
     Run(run::Args),
     /// DE gain schedule over the JSBSim linearizations at a list of speeds.
     Schedule(schedule::Args),
-    /// Timing benchmarks (`bench design`, `bench link`, `bench run`).
+    /// Sweeps: a scenario over a grid and a Monte Carlo, sharded (`sweep plan|run|report`).
+    Sweep(sweep::Args),
+    /// Timing benchmarks (`bench design`, `bench link`, `bench run`, `bench sweep`).
     Bench(bench::Args),
 }
 
@@ -101,6 +104,7 @@ pub fn main() -> ExitCode {
         Command::Trim(args) => trim::run(args),
         Command::Run(args) => run::run(args),
         Command::Schedule(args) => schedule::run(args),
+        Command::Sweep(args) => sweep::run(args),
         Command::Bench(args) => bench::run(args),
     };
     match result {

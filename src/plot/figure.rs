@@ -9,10 +9,13 @@ use super::PlotError;
 
 /// How a series' line is drawn. By convention the JSBSim plant is solid and
 /// the linear model's prediction dashed, so the two read as a pair.
+/// `Markers` draws each sample as a dot with no line (a scatter, e.g. a
+/// sweep's metric against an axis).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LineStyle {
     Solid,
     Dashed,
+    Markers,
 }
 
 /// One line of a panel: samples `(t_s[i], y[i])`.
@@ -33,6 +36,8 @@ pub struct Series {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Panel {
     pub title: String,
+    /// x axis label, with its unit: `"time [s]"` for time histories.
+    pub x_label: String,
     /// y axis label, with its unit, e.g. `"u [m/s]"`.
     pub y_label: String,
     pub series: Vec<Series>,
@@ -44,6 +49,9 @@ pub struct Figure {
     pub title: String,
     pub panels: Vec<Panel>,
 }
+
+/// The x axis label of a time history.
+pub const TIME_LABEL: &str = "time [s]";
 
 /// The most panels one picture holds (8 rows of 2): beyond that the picture
 /// is too tall to read and too large to hold in memory comfortably.
@@ -106,6 +114,7 @@ impl PanelSpec {
     pub fn empty_panel(&self) -> Panel {
         Panel {
             title: self.title.to_owned(),
+            x_label: TIME_LABEL.to_owned(),
             y_label: self.y_label.to_owned(),
             series: Vec::new(),
         }

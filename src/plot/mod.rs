@@ -21,5 +21,7 @@ mod segments;
 pub mod runs;
 
 pub use error::PlotError;
-pub use figure::{Figure, LineStyle, Panel, PanelSpec, Series, MAX_PANELS, PAPER_PANELS};
+pub use figure::{
+    Figure, LineStyle, Panel, PanelSpec, Series, MAX_PANELS, PAPER_PANELS, TIME_LABEL,
+};
 pub use render::{render, ImageFormat};

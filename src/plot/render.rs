@@ -170,7 +170,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) 
         .y_label_formatter(&|v| y_ticks.label(*v))
         // One light line between labelled ones: a finer grid is noise.
         .max_light_lines(1)
-        .x_desc("time [s]")
+        .x_desc(panel.x_label.as_str())
         .y_desc(panel.y_label.as_str())
         .label_style((FAMILY, TICK_LABEL_PT))
         .axis_desc_style((FAMILY, AXIS_LABEL_PT))
@@ -200,6 +200,25 @@ type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoor
 fn draw_series<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, series: &Series) -> DrawResult<DB> {
     let colour = run_colour(series.run);
     let style = colour.stroke_width(LINE_WIDTH_PX);
+    if series.style == LineStyle::Markers {
+        let dots = series
+            .t_s
+            .iter()
+            .zip(&series.y)
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .map(|(&x, &y)| Circle::new((x, y), LONE_SAMPLE_RADIUS_PX, style.filled()));
+        chart
+            .draw_series(dots)?
+            .label(series.label.as_str())
+            .legend(move |(x, y)| {
+                Circle::new(
+                    (x + LEGEND_LINE_PX / 2, y),
+                    LONE_SAMPLE_RADIUS_PX,
+                    style.filled(),
+                )
+            });
+        return Ok(());
+    }
     let x_range = chart.x_range();
     let columns = chart.plotting_area().dim_in_pixel().0 as usize;
     let mut segments = plottable_segments(&series.t_s, &series.y)
@@ -211,6 +230,7 @@ fn draw_series<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, series: &Series) -
     match series.style {
         LineStyle::Solid => annotation
             .legend(move |(x, y)| PathElement::new([(x, y), (x + LEGEND_LINE_PX, y)], style)),
+        LineStyle::Markers => unreachable!("markers are drawn above"),
         LineStyle::Dashed => annotation.legend(move |(x, y)| {
             DashedPathElement::new(
                 [(x, y), (x + LEGEND_LINE_PX, y)],
@@ -246,5 +266,6 @@ fn draw_segment<'c, 'a, DB: DrawingBackend>(
         LineStyle::Dashed => {
             chart.draw_series(DashedLineSeries::new(points, DASH_PX, DASH_GAP_PX, style))
         }
+        LineStyle::Markers => unreachable!("markers are drawn by draw_series"),
     }
 }

@@ -69,6 +69,14 @@ pub enum FlightError {
     },
     #[error("{0}")]
     Interrupted(#[from] Interrupted),
+    #[error(
+        "scenario {variant} cannot fly on the plant prepared for {prepared}: its `{field}` differs"
+    )]
+    NotAVariant {
+        variant: String,
+        prepared: String,
+        field: &'static str,
+    },
 }
 
 impl FlightError {
@@ -182,6 +190,9 @@ pub fn fly(
 /// once on the same plant, since the runner resets the plant to the trim
 /// plus the initial offsets at the start of every run (`heli bench run`
 /// does, so that its runs with and without the log alternate seconds apart).
+/// [`Prepared::fly_variant`] flies another scenario on it, one that differs
+/// only in what a run sets up at its reset (offsets, disturbances, noise,
+/// duration, divergence limits, prediction), as a sweep's cases do.
 pub struct Prepared<'a> {
     scenario: &'a Scenario,
     plant: FlownPlant,
@@ -189,7 +200,11 @@ pub struct Prepared<'a> {
     law: ControlLaw,
     setup: RunSetup,
     header: RunHeader,
+    /// The set-up events of every run (the scenario's warnings are added
+    /// per run, from the scenario flown).
     events: Events,
+    /// The linearization the lateral stabilizer was designed on.
+    full_model: Option<LinearModel>,
 }
 
 /// Starts the plant and builds everything a run of `scenario` needs.
@@ -256,14 +271,6 @@ pub fn prepare<'a>(
         &command_fields,
     )?;
     let setup = scenario.run_setup();
-
-    let mut models = BTreeMap::new();
-    if let Some(p) = &setup.prediction {
-        models.insert(p.model.name.clone(), p.model.to_json_string());
-    }
-    if let Some(m) = &full_model {
-        models.insert(m.name.clone(), m.to_json_string());
-    }
     let header = header(
         scenario,
         text,
@@ -271,7 +278,7 @@ pub fn prepare<'a>(
         &resolved,
         &state_fields,
         &command_fields,
-        models,
+        logged_models(&setup, full_model.as_ref()),
     );
     events.push((
         Level::Info,
@@ -279,9 +286,6 @@ pub fn prepare<'a>(
         resolved.label.clone(),
         json!({"report": resolved.report}),
     ));
-    for w in &scenario.warnings {
-        events.push((Level::Warning, "warning", w.clone(), json!({})));
-    }
     Ok(Prepared {
         scenario,
         plant,
@@ -290,10 +294,72 @@ pub fn prepare<'a>(
         setup,
         header,
         events,
+        full_model,
     })
 }
 
-impl Prepared<'_> {
+/// The linear models a run's log carries: the prediction's and the
+/// stabilizer's linearization.
+fn logged_models(setup: &RunSetup, full_model: Option<&LinearModel>) -> BTreeMap<String, String> {
+    let mut models = BTreeMap::new();
+    if let Some(p) = &setup.prediction {
+        models.insert(p.model.name.clone(), p.model.to_json_string());
+    }
+    if let Some(m) = full_model {
+        models.insert(m.name.clone(), m.to_json_string());
+    }
+    models
+}
+
+/// The first field in which `variant` asks for another plant, trim or law
+/// than `prepared` (None: it can fly on `prepared`'s, see [`Prepared::retarget`]).
+pub fn differing_field(prepared: &Scenario, variant: &Scenario) -> Option<&'static str> {
+    if prepared.plant != variant.plant {
+        Some("plant")
+    } else if prepared.trim_speed.mps() != variant.trim_speed.mps() {
+        Some("trim.speed")
+    } else if prepared.rate_hz != variant.rate_hz {
+        Some("run.rate_hz")
+    } else if prepared.controller != variant.controller {
+        Some("controller")
+    } else if prepared.actuator_limits != variant.actuator_limits {
+        Some("limits.actuators")
+    } else {
+        None
+    }
+}
+
+impl<'a> Prepared<'a> {
+    /// Makes `variant` (whose file text is `text`) the scenario the next
+    /// runs fly, on this plant with this law; `Err` when it needs another
+    /// plant, trim, frame rate, controller or actuator limits.
+    pub fn retarget(&mut self, variant: &'a Scenario, text: &str) -> Result<(), FlightError> {
+        if let Some(field) = differing_field(self.scenario, variant) {
+            return Err(FlightError::NotAVariant {
+                variant: variant.name.clone(),
+                prepared: self.scenario.name.clone(),
+                field,
+            });
+        }
+        let setup = variant.run_setup();
+        let (state_fields, command_fields) = (
+            self.plant.state_fields().to_vec(),
+            self.plant.command_fields().to_vec(),
+        );
+        self.header = header(
+            variant,
+            text,
+            &self.plant,
+            &self.resolved,
+            &state_fields,
+            &command_fields,
+            logged_models(&setup, self.full_model.as_ref()),
+        );
+        self.setup = setup;
+        self.scenario = variant;
+        Ok(())
+    }
+
     /// Flies one run: a log in `log_dir` (none when None), compressed as
     /// `compression` says (None: the plant's default).
     pub fn fly(
@@ -326,6 +392,9 @@ impl Prepared<'_> {
         let mut recorder = LogRecorder::new(log, &self.law, self.setup.dt_s);
         for (level, kind, message, data) in &self.events {
             recorder.note(*level, kind, message, data.clone())?;
+        }
+        for w in &scenario.warnings {
+            recorder.note(Level::Warning, "warning", w, json!({}))?;
         }
         let log_open_s = opening.elapsed().as_secs_f64();
 

@@ -1,0 +1,218 @@
+//! `heli sweep plan|run|report`: a scenario flown over a grid and a Monte
+//! Carlo of its fields and of the plant (the file format, the case list
+//! and the results directory: [`crate::sweep`]).
+//!
+//! - `heli sweep plan FILE [--json]` lists the cases (each case's scenario
+//!   read and checked). `--json`: `{"name", "sweep_id", "cases", "axes":
+//!   [{"path", "kind", "unit"}], "list": [{"case", "values": {PATH: VALUE}}]}`.
+//! - `heli sweep run FILE --out DIR [--shard I/N] [--jobs N] [--keep-logs
+//!   none|failed|all]` flies the shard's cases not yet in DIR. It exits 0
+//!   when every case of the shard has its line (failing cases included: the
+//!   report judges them), 130 when interrupted, 2 for a bad sweep file or
+//!   shard, 3 when the results cannot be written.
+//! - `heli sweep report DIR... [--out DIR]` merges the shards into
+//!   `sweep.md`, `sweep.json` and figures (in the first DIR by default);
+//!   it exits 1 when a case fails the criteria or is missing.
+
+use super::run::host_fault_from_env;
+use super::{CliResult, Failure};
+use crate::run::{interrupt, FlightOptions};
+use crate::sweep::exec::{run_shard, ExecOptions, KeepLogs};
+use crate::sweep::plan::Shard;
+use crate::sweep::report::{merge, ranges, write_report};
+use crate::sweep::{Plan, SweepError, SweepFile};
+use anyhow::anyhow;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    what: What,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum What {
+    /// List the cases of a sweep file.
+    Plan(PlanArgs),
+    /// Fly one shard of a sweep (the cases not yet in --out).
+    Run(RunArgs),
+    /// Merge shards' results into sweep.md, sweep.json and figures.
+    Report(ReportArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct PlanArgs {
+    /// The sweep file (heli-sweep/1 TOML).
+    file: PathBuf,
+    /// Print the case list as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// The sweep file (heli-sweep/1 TOML).
+    file: PathBuf,
+    /// The results directory (created if missing; shared by all shards).
+    #[arg(long)]
+    out: PathBuf,
+    /// This shard, I/N with 0 <= I < N: the cases i with i % N == I.
+    #[arg(long, default_value = "0/1")]
+    shard: String,
+    /// Cases flown at once, one plant each [default: number of cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Which runs' MCAP logs to keep in DIR/logs.
+    #[arg(long, value_enum, default_value = "failed")]
+    keep_logs: KeepLogs,
+    /// Print the shard's summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+struct ReportArgs {
+    /// Results directories of one sweep (one per shard, or one shared).
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Where sweep.md, sweep.json and the figures go [default: the first DIR].
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+pub fn run(args: Args) -> CliResult {
+    match args.what {
+        What::Plan(a) => plan(a),
+        What::Run(a) => run_cmd(a),
+        What::Report(a) => report(a),
+    }
+}
+
+fn sweep_failure(e: SweepError) -> Failure {
+    if e.is_input() {
+        Failure::input(e)
+    } else {
+        Failure::runtime(e)
+    }
+}
+
+/// Reads the sweep file and its base scenario, checking every axis.
+pub fn load_plan(file: &Path) -> Result<Plan, Failure> {
+    let sweep = SweepFile::load(file).map_err(sweep_failure)?;
+    Plan::new(sweep).map_err(sweep_failure)
+}
+
+fn plan(args: PlanArgs) -> CliResult {
+    let plan = load_plan(&args.file)?;
+    let mut list = Vec::new();
+    for i in 0..plan.total() {
+        let case = plan.case(i).map_err(sweep_failure)?;
+        // Every case's scenario is read, so that a bad draw is found now.
+        plan.materialize(&case).map_err(sweep_failure)?;
+        list.push((i, plan.values_json(&case)));
+    }
+    let record = plan.record();
+    if args.json {
+        let list: Vec<_> = list
+            .iter()
+            .map(|(i, v)| json!({"case": i, "values": v}))
+            .collect();
+        let out = json!({"name": record.name, "sweep_id": record.sweep_id, "cases": record.cases,
+                         "axes": record.axes, "list": list});
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&out).expect("JSON serializes")
+        );
+    } else {
+        println!(
+            "sweep {} ({}): {} cases of scenario {}",
+            record.name,
+            record.sweep_id,
+            record.cases,
+            plan.file.scenario.display()
+        );
+        for (i, values) in &list {
+            let text: Vec<String> = values.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            println!("{i:>7}  {}", text.join(", "));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_cmd(args: RunArgs) -> CliResult {
+    interrupt::install();
+    let shard = Shard::parse(&args.shard).map_err(sweep_failure)?;
+    if args.jobs == Some(0) {
+        return Err(Failure::input(anyhow!("--jobs must be at least 1")));
+    }
+    let plan = load_plan(&args.file)?;
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let opts = ExecOptions {
+        out: args.out.clone(),
+        shard,
+        jobs,
+        keep_logs: args.keep_logs,
+        flight: FlightOptions {
+            fault: host_fault_from_env()?,
+            ..FlightOptions::default()
+        },
+        progress: true,
+    };
+    let o = run_shard(&plan, &opts).map_err(sweep_failure)?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({
+                "sweep_id": plan.sweep_id, "shard": shard.to_string(), "shard_cases": o.shard_cases,
+                "skipped": o.skipped, "flown": o.flown, "failed": o.failed,
+                "interrupted": o.interrupted, "wall_s": o.wall_s,
+                "results": args.out.join(shard.file_name()),
+            }))
+            .expect("JSON serializes")
+        );
+    } else {
+        println!(
+            "sweep {} shard {shard}: {} cases, {} already done, {} flown ({} failing the criteria) in {:.1} s -> {}",
+            plan.file.name,
+            o.shard_cases,
+            o.skipped,
+            o.flown,
+            o.failed,
+            o.wall_s,
+            args.out.join(shard.file_name()).display()
+        );
+    }
+    if o.interrupted {
+        eprintln!("heli: interrupted; run the same shard again to fly the cases left");
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn report(args: ReportArgs) -> CliResult {
+    let merged = merge(&args.dirs).map_err(sweep_failure)?;
+    let out = args.out.unwrap_or_else(|| args.dirs[0].clone());
+    let files = write_report(&merged, &out).map_err(sweep_failure)?;
+    let failed = merged.failed().count();
+    println!(
+        "sweep {}: {} cases, {} ran, {} passed, {failed} failed, {} missing -> {}",
+        merged.plan.name,
+        merged.plan.cases,
+        merged.records.len(),
+        merged.records.len() - failed,
+        merged.missing.len(),
+        files.markdown.display()
+    );
+    if !merged.missing.is_empty() {
+        println!("missing cases: {}", ranges(&merged.missing));
+    }
+    Ok(if failed > 0 || !merged.missing.is_empty() {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}

@@ -1,0 +1,355 @@
+//! One shard of a sweep flown: its cases not yet in the results directory,
+//! on `jobs` worker threads, one plant each.
+//!
+//! Cases that share the plant, trim, frame rate, controller and actuator
+//! limits (see [`crate::run::flight::differing_field`]) are queued together
+//! and a worker keeps its prepared plant from one to the next
+//! ([`Prepared::retarget`]): a JSBSim host is started and trimmed once per
+//! trim speed and worker, not per case. A host that failed (exited, timed
+//! out) is dropped, and the next case starts a new one.
+//!
+//! Each finished case is one line appended to `DIR/shard-I-of-N.jsonl` and
+//! flushed at once ([`super::record`]); a case cut off by Ctrl-C is not
+//! written, so re-running the shard flies exactly the cases missing.
+
+use super::file::SweepError;
+use super::plan::{CaseScenario, Plan, Shard};
+use super::record::{open_for_append, read_records, write_plan, CaseRecord};
+use crate::log::schema::StopReason as LogStop;
+use crate::run::flight::{prepare, FlightError, FlightOptions, FlightReport, Prepared};
+use crate::run::report::to_json;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::collections::HashSet;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Which runs' MCAP logs stay in `DIR/logs/`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum KeepLogs {
+    None,
+    Failed,
+    All,
+}
+
+/// How to fly a shard.
+#[derive(Debug, Clone)]
+pub struct ExecOptions {
+    pub out: PathBuf,
+    pub shard: Shard,
+    pub jobs: usize,
+    pub keep_logs: KeepLogs,
+    /// Timeouts and test-only faults; its `log_dir` is replaced by `DIR/logs`.
+    pub flight: FlightOptions,
+    /// Progress on stderr (a bar on a terminal, a line per 5 % otherwise).
+    pub progress: bool,
+}
+
+/// What a shard did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShardOutcome {
+    /// Cases of the shard.
+    pub shard_cases: usize,
+    /// Already in the directory, not flown again.
+    pub skipped: usize,
+    /// Flown and written now.
+    pub flown: usize,
+    /// Of those, failing the criteria.
+    pub failed: usize,
+    pub interrupted: bool,
+    pub wall_s: f64,
+}
+
+/// The shard's cases still missing from `opts.out`, made flyable.
+pub fn missing_cases(
+    plan: &Plan,
+    opts: &ExecOptions,
+) -> Result<(Vec<CaseScenario>, usize, usize), SweepError> {
+    write_plan(&opts.out, &plan.record())?;
+    let done: HashSet<u64> = read_records(&opts.out, &plan.sweep_id)?
+        .into_iter()
+        .map(|r| r.case)
+        .collect();
+    let mut shard_cases = 0;
+    let mut todo = Vec::new();
+    for i in (opts.shard.index..plan.total()).step_by(opts.shard.count as usize) {
+        shard_cases += 1;
+        if !done.contains(&i) {
+            todo.push(plan.materialize(&plan.case(i)?)?);
+        }
+    }
+    let skipped = shard_cases - todo.len();
+    Ok((todo, shard_cases, skipped))
+}
+
+/// Flies the shard's missing cases (module doc).
+pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepError> {
+    let started = Instant::now();
+    let (cases, shard_cases, skipped) = missing_cases(plan, opts)?;
+    if let Some(c) = cases.iter().find(|c| !c.perturbation.is_nominal()) {
+        return Err(SweepError::Results {
+            dir: opts.out.clone(),
+            problem: format!(
+                "case {} perturbs the plant ({:?}), and this build's JSBSim host takes no plant perturbation yet",
+                c.index, c.perturbation
+            ),
+        });
+    }
+    let order = queue_order(&cases);
+    let log_dir = opts.out.join("logs");
+    if opts.keep_logs != KeepLogs::None {
+        std::fs::create_dir_all(&log_dir).map_err(|source| SweepError::ResultsIo {
+            dir: opts.out.clone(),
+            source,
+        })?;
+    }
+    let shard_path = opts.out.join(opts.shard.file_name());
+    let writer = Mutex::new(open_for_append(&opts.out, &shard_path)?);
+    let workers = opts.jobs.clamp(1, cases.len().max(1));
+    // Concurrent lockstep runs must not spin on the shared cores.
+    let flight = FlightOptions {
+        spin: opts.flight.spin && workers == 1,
+        log_dir: None,
+        ..opts.flight.clone()
+    };
+    let progress = Progress::new(plan, opts, cases.len());
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let interrupted = AtomicBool::new(false);
+    let failed = AtomicUsize::new(0);
+    let flown = AtomicUsize::new(0);
+    let write_error: Mutex<Option<SweepError>> = Mutex::new(None);
+    let fly_log_dir = (opts.keep_logs != KeepLogs::None).then_some(log_dir.as_path());
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                let mut host: Option<Prepared<'_>> = None;
+                while !stop.load(Ordering::Relaxed) {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&pos) = order.get(k) else { break };
+                    let case = &cases[pos];
+                    let flown_case = fly_case(&mut host, case, &flight, fly_log_dir);
+                    let Some((record, keep_host)) = flown_case.map(|f| {
+                        // After a host failure the plant is gone.
+                        let keep = f.as_ref().is_ok_and(|r| {
+                            matches!(r.stop, LogStop::Completed | LogStop::Diverged)
+                        });
+                        (to_record(plan, opts, case, f), keep)
+                    }) else {
+                        interrupted.store(true, Ordering::Relaxed);
+                        stop.store(true, Ordering::Relaxed);
+                        break;
+                    };
+                    if !keep_host {
+                        host = None;
+                    }
+                    let record = drop_unwanted_log(record, opts.keep_logs);
+                    let mut line = serde_json::to_string(&record).expect("a record serializes");
+                    line.push('\n');
+                    let written = writer
+                        .lock()
+                        .unwrap_or_else(|p| p.into_inner())
+                        .write_all(line.as_bytes());
+                    if let Err(source) = written {
+                        *write_error.lock().unwrap_or_else(|p| p.into_inner()) =
+                            Some(SweepError::ResultsIo {
+                                dir: opts.out.clone(),
+                                source,
+                            });
+                        stop.store(true, Ordering::Relaxed);
+                        break;
+                    }
+                    flown.fetch_add(1, Ordering::Relaxed);
+                    if !record.pass {
+                        failed.fetch_add(1, Ordering::Relaxed);
+                    }
+                    progress.tick(failed.load(Ordering::Relaxed));
+                }
+                if let Some(h) = host {
+                    // A host that will not say goodbye is killed by the drop.
+                    let _ = h.close();
+                }
+            });
+        }
+    });
+    progress.finish();
+    if let Some(e) = write_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
+    Ok(ShardOutcome {
+        shard_cases,
+        skipped,
+        flown: flown.into_inner(),
+        failed: failed.into_inner(),
+        interrupted: interrupted.into_inner(),
+        wall_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Case positions grouped by the plant and law they need, each group in
+/// case order: a worker then mostly takes the next case on its own plant.
+fn queue_order(cases: &[CaseScenario]) -> Vec<usize> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, c) in cases.iter().enumerate() {
+        let same = groups.iter_mut().find(|g| {
+            crate::run::flight::differing_field(&cases[g[0]].scenario, &c.scenario).is_none()
+        });
+        match same {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    groups.concat()
+}
+
+/// Flies `case` on `host` (prepared anew when missing or unfit). None when
+/// interrupted (the case is not a result).
+fn fly_case<'a>(
+    host: &mut Option<Prepared<'a>>,
+    case: &'a CaseScenario,
+    flight: &FlightOptions,
+    log_dir: Option<&Path>,
+) -> Option<Result<FlightReport, FlightError>> {
+    let reuse = host
+        .as_mut()
+        .is_some_and(|h| h.retarget(&case.scenario, &case.text).is_ok());
+    if !reuse {
+        if let Some(old) = host.take() {
+            let _ = old.close();
+        }
+        match prepare(&case.scenario, &case.text, flight) {
+            Ok(p) => *host = Some(p),
+            Err(FlightError::Interrupted(_)) => return None,
+            Err(e) => return Some(Err(e)),
+        }
+    }
+    let h = host.as_mut()?;
+    match h.fly(log_dir, flight.log_compression) {
+        Err(FlightError::Interrupted(_)) => None,
+        Ok(r) if r.stop == LogStop::Interrupted => {
+            if let Some(log) = &r.log {
+                let _ = std::fs::remove_file(log);
+            }
+            None
+        }
+        other => Some(other),
+    }
+}
+
+fn to_record(
+    plan: &Plan,
+    opts: &ExecOptions,
+    case: &CaseScenario,
+    flown: Result<FlightReport, FlightError>,
+) -> CaseRecord {
+    let base = CaseRecord {
+        sweep_id: plan.sweep_id.clone(),
+        case: case.index,
+        shard: opts.shard.to_string(),
+        values: case.values.clone(),
+        stop: String::new(),
+        message: String::new(),
+        pass: false,
+        failures: vec![],
+        metrics: serde_json::Value::Null,
+        log: None,
+        wall_s: 0.0,
+    };
+    match &flown {
+        Ok(r) => {
+            let failures = plan.file.criteria.failures(r);
+            CaseRecord {
+                stop: r.stop.as_str().to_string(),
+                message: r.message.clone(),
+                pass: failures.is_empty(),
+                failures,
+                metrics: to_json(&case.scenario, &flown)["metrics"].clone(),
+                log: r.log.clone(),
+                wall_s: r.log_open_s + r.loop_s + r.log_close_s,
+                ..base
+            }
+        }
+        Err(e) => CaseRecord {
+            stop: "not_run".into(),
+            message: e.to_string(),
+            failures: vec![format!("not run: {e}")],
+            ..base
+        },
+    }
+}
+
+/// Deletes a passing case's log unless every log is kept.
+fn drop_unwanted_log(mut r: CaseRecord, keep: KeepLogs) -> CaseRecord {
+    let wanted = match keep {
+        KeepLogs::All => true,
+        KeepLogs::Failed => !r.pass,
+        KeepLogs::None => false,
+    };
+    if !wanted {
+        if let Some(log) = r.log.take() {
+            let _ = std::fs::remove_file(log);
+        }
+    }
+    r
+}
+
+/// Progress on stderr: an indicatif bar on a terminal, else a line each
+/// time another 5 % of the cases is done.
+struct Progress {
+    bar: Option<ProgressBar>,
+    lines: bool,
+    label: String,
+    total: usize,
+    done: AtomicUsize,
+    started: Instant,
+}
+
+impl Progress {
+    fn new(plan: &Plan, opts: &ExecOptions, total: usize) -> Self {
+        let terminal = opts.progress && std::io::stderr().is_terminal();
+        let label = format!("sweep {} shard {}", plan.file.name, opts.shard);
+        let bar = terminal.then(|| {
+            let bar = ProgressBar::new(total as u64);
+            bar.set_style(
+                ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed} {msg}")
+                    .expect("static template")
+                    .progress_chars("=> "),
+            );
+            bar.set_prefix(label.clone());
+            bar.enable_steady_tick(std::time::Duration::from_millis(200));
+            bar
+        });
+        Progress {
+            bar,
+            lines: opts.progress && !terminal,
+            label,
+            total,
+            done: AtomicUsize::new(0),
+            started: Instant::now(),
+        }
+    }
+
+    fn tick(&self, failing: usize) {
+        let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Some(bar) = &self.bar {
+            bar.inc(1);
+            bar.set_message(format!("{failing} failing"));
+        } else if self.lines && (done * 20 / self.total) > ((done - 1) * 20 / self.total) {
+            eprintln!(
+                "heli {}: {done}/{} cases ({} %), {failing} failing, {:.1} s",
+                self.label,
+                self.total,
+                done * 100 / self.total,
+                self.started.elapsed().as_secs_f64()
+            );
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}

@@ -1,0 +1,307 @@
+//! The case list of a sweep (rules in [`crate::sweep`], "The case list")
+//! and each case's scenario: the base scenario's TOML with the case's
+//! values set by path, read by the scenario loader.
+
+use super::file::{AxisKind, SweepError, SweepFile};
+use super::path;
+use super::perturb::PlantPerturbation;
+use super::record::{AxisRecord, PlanRecord, RESULTS_FORMAT};
+use crate::sim::scenario::{PlantSpec, Scenario};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+
+/// One case: its index and one value per axis, in the file's axis order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    pub index: u64,
+    pub values: Vec<toml::Value>,
+}
+
+/// A case made flyable.
+#[derive(Debug, Clone)]
+pub struct CaseScenario {
+    pub index: u64,
+    /// The case's values by axis path ([`Plan::values_json`]).
+    pub values: serde_json::Map<String, serde_json::Value>,
+    pub scenario: Scenario,
+    /// The scenario's text as flown (the base with the case's values set).
+    pub text: String,
+    pub perturbation: PlantPerturbation,
+}
+
+/// `--shard I/N`: the cases with `index % N == I`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    pub fn parse(text: &str) -> Result<Self, SweepError> {
+        let bad = || SweepError::Shard(text.to_string());
+        let (i, n) = text.split_once('/').ok_or_else(bad)?;
+        let index: u64 = i.trim().parse().map_err(|_| bad())?;
+        let count: u64 = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    pub fn holds(&self, case: u64) -> bool {
+        case % self.count == self.index
+    }
+
+    /// The results file of this shard, `shard-I-of-N.jsonl`.
+    pub fn file_name(&self) -> String {
+        format!("shard-{}-of-{}.jsonl", self.index, self.count)
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// A checked sweep with its base scenario.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub file: SweepFile,
+    pub base: Scenario,
+    base_toml: toml::Value,
+    /// FNV-1a of the sweep file's and the base scenario's texts: results
+    /// carry it, so that a directory never mixes two sweeps.
+    pub sweep_id: String,
+}
+
+/// FNV-1a, 64 bit (offset basis and prime of the FNV reference).
+fn fnv1a64(parts: &[&str]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for part in parts {
+        for b in part.bytes().chain(std::iter::once(0)) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+impl Plan {
+    /// Reads the base scenario and checks every axis's path on it.
+    pub fn new(file: SweepFile) -> Result<Self, SweepError> {
+        let sweep_path = file.path.clone();
+        let field = |f: &str, problem: String| SweepError::Field {
+            path: sweep_path.clone(),
+            field: f.to_string(),
+            problem,
+        };
+        let text = std::fs::read_to_string(&file.scenario).map_err(|e| {
+            field(
+                "scenario",
+                format!("cannot read {}: {e}", file.scenario.display()),
+            )
+        })?;
+        let base = Scenario::load(&file.scenario).map_err(|e| field("scenario", e.to_string()))?;
+        let base_toml: toml::Value = toml::from_str(&text)
+            .map_err(|e| field("scenario", format!("{}: {e}", file.scenario.display())))?;
+        let sweep_id = format!("{:016x}", fnv1a64(&[&file.text, &text]));
+        let plan = Plan {
+            file,
+            base,
+            base_toml,
+            sweep_id,
+        };
+        for axis in &plan.file.axes {
+            let axis_err = |source: Box<dyn std::error::Error + Send + Sync>| SweepError::Axis {
+                path: plan.file.path.clone(),
+                axis: axis.path.clone(),
+                source,
+            };
+            let example = axis.example();
+            if PlantPerturbation::is_perturbation(&axis.path) {
+                if !matches!(plan.base.plant, PlantSpec::Jsbsim { .. }) {
+                    return Err(axis_err(
+                        "plant perturbations need a jsbsim plant (the base scenario's is linear)"
+                            .into(),
+                    ));
+                }
+                let mut p = PlantPerturbation::NOMINAL;
+                p.set(&axis.path, &example)
+                    .map_err(|e| axis_err(e.into()))?;
+            } else {
+                let mut doc = plan.base_toml.clone();
+                path::set(&mut doc, &axis.path, example).map_err(|e| axis_err(e.into()))?;
+                plan.read_scenario(&doc).map_err(|e| axis_err(e.into()))?;
+            }
+        }
+        if let Some((states, _)) = plan.base.controller_signals() {
+            plan.file
+                .criteria
+                .check_states(states)
+                .map_err(|(f, problem)| field(&format!("criteria.{f}"), problem))?;
+        }
+        Ok(plan)
+    }
+
+    pub fn total(&self) -> u64 {
+        self.file.total_cases()
+    }
+
+    /// Case `index`'s values (rules in [`crate::sweep`]).
+    pub fn case(&self, index: u64) -> Result<Case, SweepError> {
+        let cell = index / self.file.cases;
+        let draw = index % self.file.cases;
+        let mut rng = ChaCha8Rng::seed_from_u64(self.file.seed);
+        rng.set_stream(draw);
+        // Mixed radix over the grid axes, the first slowest.
+        let mut stride: u64 = self
+            .file
+            .axes
+            .iter()
+            .map(|a| match &a.kind {
+                AxisKind::Grid(v) => v.len() as u64,
+                AxisKind::Random(_) => 1,
+            })
+            .product();
+        let mut values = Vec::with_capacity(self.file.axes.len());
+        for axis in &self.file.axes {
+            values.push(match &axis.kind {
+                AxisKind::Grid(v) => {
+                    stride /= v.len() as u64;
+                    v[((cell / stride) % v.len() as u64) as usize].clone()
+                }
+                AxisKind::Random(d) => d.draw(&mut rng).map_err(|e| SweepError::Axis {
+                    path: self.file.path.clone(),
+                    axis: axis.path.clone(),
+                    source: e.into(),
+                })?,
+            });
+        }
+        Ok(Case { index, values })
+    }
+
+    /// The case's values as a JSON object keyed by axis path.
+    pub fn values_json(&self, case: &Case) -> serde_json::Map<String, serde_json::Value> {
+        self.file
+            .axes
+            .iter()
+            .zip(&case.values)
+            .map(|(a, v)| {
+                (
+                    a.path.clone(),
+                    serde_json::to_value(v).unwrap_or(serde_json::Value::Null),
+                )
+            })
+            .collect()
+    }
+
+    /// The results directory's description of this sweep (`plan.json`).
+    pub fn record(&self) -> PlanRecord {
+        PlanRecord {
+            format: RESULTS_FORMAT.to_string(),
+            sweep_id: self.sweep_id.clone(),
+            name: self.file.name.clone(),
+            sweep_file: self.file.path.clone(),
+            cases: self.total(),
+            axes: self
+                .file
+                .axes
+                .iter()
+                .map(|a| AxisRecord {
+                    path: a.path.clone(),
+                    kind: match a.kind {
+                        AxisKind::Grid(_) => "grid",
+                        AxisKind::Random(_) => "random",
+                    }
+                    .to_string(),
+                    unit: a.plot_unit().and_then(|s| s.unit.map(|u| u.text)),
+                })
+                .collect(),
+            criteria: serde_json::to_value(&self.file.criteria).expect("criteria serialize"),
+        }
+    }
+
+    /// The case's scenario and plant perturbation.
+    pub fn materialize(&self, case: &Case) -> Result<CaseScenario, SweepError> {
+        let case_err = |source: Box<dyn std::error::Error + Send + Sync>| SweepError::Case {
+            path: self.file.path.clone(),
+            case: case.index,
+            values: serde_json::Value::Object(self.values_json(case)).to_string(),
+            source,
+        };
+        let mut doc = self.base_toml.clone();
+        let mut perturbation = PlantPerturbation::NOMINAL;
+        for (axis, v) in self.file.axes.iter().zip(&case.values) {
+            if PlantPerturbation::is_perturbation(&axis.path) {
+                perturbation
+                    .set(&axis.path, v)
+                    .map_err(|e| case_err(e.into()))?;
+            } else {
+                path::set(&mut doc, &axis.path, v.clone()).map_err(|e| case_err(e.into()))?;
+            }
+        }
+        path::set(
+            &mut doc,
+            "name",
+            format!("{}-case{:06}", self.base.name, case.index).into(),
+        )
+        .map_err(|e| case_err(e.into()))?;
+        let text = toml::to_string(&doc).map_err(|e| case_err(e.into()))?;
+        let scenario = self
+            .read_scenario_text(&text)
+            .map_err(|e| case_err(e.into()))?;
+        Ok(CaseScenario {
+            index: case.index,
+            values: self.values_json(case),
+            scenario,
+            text,
+            perturbation,
+        })
+    }
+
+    fn read_scenario(
+        &self,
+        doc: &toml::Value,
+    ) -> Result<Scenario, Box<dyn std::error::Error + Send + Sync>> {
+        let text = toml::to_string(doc)?;
+        Ok(self.read_scenario_text(&text)?)
+    }
+
+    fn read_scenario_text(
+        &self,
+        text: &str,
+    ) -> Result<Scenario, crate::sim::scenario::ScenarioError> {
+        let path = &self.file.scenario;
+        Scenario::parse(text, path, path.parent().unwrap_or(Path::new(".")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse_and_partition() {
+        assert_eq!(Shard::parse("2/4").unwrap(), Shard { index: 2, count: 4 });
+        for bad in ["4/4", "0/0", "1", "-1/3", "a/b"] {
+            assert!(Shard::parse(bad).is_err(), "{bad}");
+        }
+        let shards: Vec<Shard> = (0..3).map(|i| Shard { index: i, count: 3 }).collect();
+        for case in 0..20 {
+            assert_eq!(shards.iter().filter(|s| s.holds(case)).count(), 1);
+        }
+    }
+
+    #[test]
+    fn fnv_matches_the_reference_vectors() {
+        // FNV-1a 64 of "a" is 0xaf63dc4c8601ec8c (FNV reference test
+        // vectors); here each part is followed by a NUL, so "" alone is the
+        // hash of one NUL byte: 0xaf63bd4c8601b7df.
+        assert_eq!(fnv1a64(&[""]), 0xaf63_bd4c_8601_b7df);
+        assert_ne!(fnv1a64(&["ab", "c"]), fnv1a64(&["a", "bc"]));
+    }
+}
