@@ -33,6 +33,10 @@ struct PaperArgs {
     /// The scenario files to fly (default: the project's scripts/scenarios).
     #[arg(long)]
     scenarios_dir: Option<PathBuf>,
+    /// Also fly the envelope sweep (scripts/sweeps/envelope.toml) into
+    /// OUT/sweep and add its report to the study's.
+    #[arg(long)]
+    sweep: bool,
 }
 
 struct Stages {
@@ -86,6 +90,52 @@ pub fn run(args: Args) -> CliResult {
         count(Verdict::DoesNotHold),
         count(Verdict::NotTested),
     );
+    if args.sweep {
+        stages.stage("fly the envelope sweep");
+        envelope_sweep(&args.out, options.jobs, &written.report)?;
+    }
     println!("report: {}", written.report.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// The shipped envelope sweep, relative to the project root.
+pub const ENVELOPE_SWEEP: &str = "scripts/sweeps/envelope.toml";
+
+/// Flies the envelope sweep into `out/sweep`, writes its report there and
+/// appends its summary to the study's `report`.
+fn envelope_sweep(
+    out: &std::path::Path,
+    jobs: usize,
+    report: &std::path::Path,
+) -> Result<(), Failure> {
+    let plan = super::sweep::load_plan(&crate::pyenv::project_root().join(ENVELOPE_SWEEP))?;
+    let dir = out.join("sweep");
+    let failure = |e: crate::sweep::SweepError| Failure::runtime(e);
+    let opts = crate::sweep::exec::ExecOptions {
+        out: dir.clone(),
+        shard: crate::sweep::plan::Shard::WHOLE,
+        jobs,
+        keep_logs: crate::sweep::exec::KeepLogs::Failed,
+        flight: crate::run::FlightOptions::default(),
+        progress: true,
+    };
+    let outcome = crate::sweep::exec::run_shard(&plan, &opts).map_err(failure)?;
+    if outcome.interrupted {
+        return Err(Failure::runtime(anyhow::anyhow!(
+            "the envelope sweep was interrupted; run the study again to finish it"
+        )));
+    }
+    let merged = crate::sweep::report::merge(std::slice::from_ref(&dir)).map_err(failure)?;
+    crate::sweep::report::write_report(&merged, &dir).map_err(failure)?;
+    let section = crate::sweep::report::summary_markdown(&merged, "sweep/sweep.md");
+    let mut text = std::fs::read_to_string(report).map_err(Failure::runtime)?;
+    text.push_str(&section);
+    std::fs::write(report, text).map_err(Failure::runtime)?;
+    println!(
+        "envelope sweep: {} cases, {} failing the criteria -> {}",
+        merged.records.len(),
+        merged.failed().count(),
+        dir.join("sweep.md").display()
+    );
+    Ok(())
 }

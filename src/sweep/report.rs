@@ -139,6 +139,36 @@ pub fn to_json(m: &Merged, figures: &[String]) -> Value {
     })
 }
 
+/// A short section for another report (the study's): the counts, the
+/// failing cases' values, and a link to the full report at `link`.
+pub fn summary_markdown(m: &Merged, link: &str) -> String {
+    let failed: Vec<&CaseRecord> = m.failed().collect();
+    let mut md = format!(
+        "\n## Sweep `{}`\n\n{} cases ({} axes): {} ran, {} passed, {} failed, {} missing. Criteria: `{}`. Full report: [{link}]({link}).\n",
+        m.plan.name,
+        m.plan.cases,
+        m.plan.axes.len(),
+        m.records.len(),
+        m.records.len() - failed.len(),
+        failed.len(),
+        m.missing.len(),
+        m.plan.criteria
+    );
+    for r in failed.iter().take(10) {
+        let _ = writeln!(
+            md,
+            "- case {}: {} ({})",
+            r.case,
+            r.failures.join("; "),
+            values_text(r)
+        );
+    }
+    if failed.len() > 10 {
+        let _ = writeln!(md, "- and {} more", failed.len() - 10);
+    }
+    md
+}
+
 /// `0-9, 12, 14-15`.
 pub fn ranges(cases: &[u64]) -> String {
     let mut out: Vec<String> = Vec::new();

@@ -6,10 +6,12 @@
 //!   JSBSim step rate the host measures itself.
 //! - `bench run`: closed-loop frames/s of a scenario with the MCAP log on
 //!   and off, and the logging overhead.
+//! - `bench sweep`: sweep runs/s beside the bare JSBSim step limit.
 
 mod design;
 mod link;
 mod run;
+mod sweep;
 
 use super::CliResult;
 
@@ -27,6 +29,8 @@ enum What {
     Link(link::Args),
     /// Closed-loop frames/s through the JSBSim host with logging on vs. off.
     Run(run::Args),
+    /// Sweep runs/s (4 s JSBSim runs) beside the bare JSBSim step limit.
+    Sweep(sweep::Args),
 }
 
 pub fn run(args: Args) -> CliResult {
@@ -34,6 +38,7 @@ pub fn run(args: Args) -> CliResult {
         What::Design(a) => design::run(a),
         What::Link(a) => link::run(a),
         What::Run(a) => run::run(a),
+        What::Sweep(a) => sweep::run(a),
     }
 }
 

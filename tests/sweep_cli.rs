@@ -1,0 +1,246 @@
+//! `heli sweep` on the paper's linear plant: bad sweep files exit 2 naming
+//! the field, three local shards merge into the unsharded result bit for
+//! bit, and a shard killed midway completes only its missing cases.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+const HELI: &str = env!("CARGO_BIN_EXE_heli");
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+/// The killed shard's cases take a tenth of a second or more each; it is
+/// killed after its third line, long before this.
+const KILL_WAIT: Duration = Duration::from_secs(60);
+
+fn heli(args: &[&str], files: &[&Path]) -> Output {
+    Command::new(HELI)
+        .args(args)
+        .args(files)
+        .output()
+        .expect("heli runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A sweep file on the paper's gust scenario with `body` after the header.
+fn sweep(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let scenario = Path::new(ROOT).join("scripts/scenarios/paper-defc-gust-linear.toml");
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            "format = \"heli-sweep/1\"\nname = \"{name}\"\nscenario = \"{}\"\n{body}",
+            scenario.display()
+        ),
+    )
+    .unwrap();
+    path
+}
+
+/// 3 gust sizes × 4 draws, 2 s runs.
+const SMALL: &str = "seed = 5\ncases = 4\n\
+    [[axis]]\npath = \"disturbance.0.u\"\ngrid = [\"-1 m/s\", \"-2 m/s\", \"-3 m/s\"]\n\
+    [[axis]]\npath = \"initial.u\"\nrandom = \"normal\"\nmean = \"0 mph\"\nstd = \"2 mph\"\n\
+    [[axis]]\npath = \"run.duration_s\"\ngrid = [2]\n";
+
+/// Each case's result without what may differ between runs (wall time,
+/// shard, log path).
+fn results(dir: &Path) -> Vec<serde_json::Value> {
+    let o = heli(&["sweep", "report"], &[dir]);
+    assert!(
+        matches!(o.status.code(), Some(0 | 1)),
+        "report: {}",
+        stderr(&o)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(
+        v["missing"].as_array().map(Vec::len),
+        Some(0),
+        "{}",
+        v["missing"]
+    );
+    v["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            serde_json::json!({"case": r["case"], "values": r["values"], "stop": r["stop"],
+                "pass": r["pass"], "failures": r["failures"], "metrics": r["metrics"]})
+        })
+        .collect()
+}
+
+#[test]
+fn bad_sweep_files_exit_2_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        ("unknown", "[[axis]]\npath = \"trim.sped\"\ngrid = [\"4 mph\"]\n", "trim.sped"),
+        ("index", "[[axis]]\npath = \"disturbance.3.u\"\ngrid = [\"1 m/s\"]\n", "disturbance.3.u"),
+        ("dimension", "[[axis]]\npath = \"initial.u\"\ngrid = [\"5 deg\"]\n", "initial.u"),
+        (
+            "bounds",
+            "seed = 1\n[[axis]]\npath = \"initial.u\"\nrandom = \"uniform\"\nlow = \"0 mph\"\nhigh = \"1 rad\"\n",
+            "initial.u",
+        ),
+        ("empty", "[[axis]]\npath = \"initial.u\"\ngrid = []\n", "`grid` is empty"),
+        ("none", "", "`axis`"),
+        (
+            "perturbed-linear",
+            "[[axis]]\npath = \"plant.mass_scale\"\ngrid = [1.1]\n",
+            "plant.mass_scale",
+        ),
+        (
+            "criteria",
+            "[[axis]]\npath = \"initial.u\"\ngrid = [\"1 mph\"]\n[criteria]\nmax_peak = { q = \"1 m/s\" }\n",
+            "criteria.max_peak.q",
+        ),
+    ];
+    for (name, body, needle) in cases {
+        let file = sweep(dir.path(), name, body);
+        for args in [
+            &["sweep", "plan"][..],
+            &["sweep", "run", "--out", "/nonexistent/x"][..],
+        ] {
+            let o = heli(args, &[&file]);
+            assert_eq!(o.status.code(), Some(2), "{name} {args:?}: {}", stderr(&o));
+            assert!(
+                stderr(&o).contains(needle),
+                "{name}: {needle:?} not in {}",
+                stderr(&o)
+            );
+        }
+    }
+    let file = sweep(dir.path(), "small", SMALL);
+    let out = dir.path().join("out");
+    for shard in ["3/3", "0/0", "1", "a/2"] {
+        let o = heli(&["sweep", "run", "--shard", shard, "--out"], &[&out, &file]);
+        assert_eq!(o.status.code(), Some(2), "--shard {shard}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("--shard {shard}")),
+            "{}",
+            stderr(&o)
+        );
+    }
+}
+
+#[test]
+fn three_local_shards_equal_the_unsharded_run_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = sweep(dir.path(), "small", SMALL);
+    let whole = dir.path().join("whole");
+    let o = heli(
+        &["sweep", "run", "--keep-logs", "none", "--out"],
+        &[&whole, &file],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let sharded = dir.path().join("sharded");
+    for i in 0..3 {
+        let shard = format!("{i}/3");
+        let o = heli(
+            &[
+                "sweep",
+                "run",
+                "--keep-logs",
+                "none",
+                "--jobs",
+                "1",
+                "--shard",
+                &shard,
+                "--out",
+            ],
+            &[&sharded, &file],
+        );
+        assert!(o.status.success(), "shard {shard}: {}", stderr(&o));
+    }
+    let (a, b) = (results(&whole), results(&sharded));
+    assert_eq!(a.len(), 12);
+    assert_eq!(a, b);
+    // A shard's results in a directory of another sweep are refused.
+    let other = sweep(dir.path(), "other", &SMALL.replace("seed = 5", "seed = 6"));
+    let o = heli(&["sweep", "run", "--out"], &[&whole, &other]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
+#[test]
+fn a_killed_shard_resumes_with_only_its_missing_cases() {
+    let dir = tempfile::tempdir().unwrap();
+    // 30 cases of 10 s at 1 kHz: 10 000 frames each.
+    let file = sweep(
+        dir.path(),
+        "resume",
+        "seed = 9\ncases = 30\n[[axis]]\npath = \"initial.u\"\nrandom = \"uniform\"\nlow = \"-5 mph\"\nhigh = \"5 mph\"\n",
+    );
+    let out = dir.path().join("out");
+    let results_file = out.join("shard-0-of-1.jsonl");
+    let lines = || {
+        std::fs::read_to_string(&results_file)
+            .map(|t| t.matches('\n').count())
+            .unwrap_or(0)
+    };
+    let mut child = Command::new(HELI)
+        .args([
+            "sweep",
+            "run",
+            "--jobs",
+            "1",
+            "--keep-logs",
+            "none",
+            "--out",
+        ])
+        .arg(&out)
+        .arg(&file)
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while lines() < 3 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the shard ended before it could be killed"
+        );
+        assert!(
+            started.elapsed() < KILL_WAIT,
+            "no third line after {KILL_WAIT:?}"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done = lines();
+    assert!(
+        done < 30,
+        "the shard finished before the kill ({done} lines)"
+    );
+    let o = heli(
+        &[
+            "sweep",
+            "run",
+            "--jobs",
+            "1",
+            "--keep-logs",
+            "none",
+            "--json",
+            "--out",
+        ],
+        &[&out, &file],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["skipped"], done);
+    assert_eq!(summary["flown"], 30 - done);
+    let resumed = results(&out);
+    let cases: Vec<u64> = resumed
+        .iter()
+        .map(|r| r["case"].as_u64().unwrap())
+        .collect();
+    assert_eq!(cases, (0..30).collect::<Vec<_>>(), "each case once");
+    let fresh = dir.path().join("fresh");
+    let o = heli(
+        &["sweep", "run", "--keep-logs", "none", "--out"],
+        &[&fresh, &file],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(resumed, results(&fresh));
+}
