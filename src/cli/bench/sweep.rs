@@ -30,7 +30,7 @@ use crate::sweep::{Plan, SweepFile};
 use crate::units::MPS_PER_MPH;
 use anyhow::anyhow;
 use serde_json::json;
-use std::process::ExitCode;
+use crate::cli::exit::Exit;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -142,7 +142,7 @@ pub fn run(args: Args) -> CliResult {
             }
         );
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }
 
 /// Flies the sweep: (runs, shard wall time, summed flying time of the runs).
