@@ -4,6 +4,7 @@
 //! Module map (each module's own doc says what it owns):
 //!
 //! - [`units`]   — quantities whose unit is part of the value (speeds).
+//! - [`input`]   — reading the files a user names: regular files under a size cap.
 //! - [`model`]   — the linear-model file format (`x' = A x + B u`, with the
 //!                 perturbation structure `E`, `H` of the stability radius).
 //! - [`control`] — control numerics: Riccati/LQR, H∞ norm and complex stability
@@ -14,6 +15,7 @@
 //!                 gains files.
 //! - [`pyenv`]   — the project-managed Python virtual environment.
 //! - [`link`]    — the lockstep socket link to the JSBSim host process.
+//! - [`shown`]   — outside text in messages: escaped and cut short.
 //! - [`sim`]     — linear simulation, scenarios, gain schedules, control law.
 //! - [`log`]     — the MCAP run-log schema, writer and reader.
 //! - [`run`]     — flying scenarios: controller resolution, the JSBSim plant, logging, batches.
@@ -26,6 +28,7 @@
 pub mod cli;
 pub mod control;
 pub mod design;
+pub mod input;
 pub mod link;
 pub mod log;
 pub mod model;
@@ -34,6 +37,7 @@ pub mod plot;
 pub mod pyenv;
 pub mod replay;
 pub mod run;
+pub mod shown;
 pub mod sim;
 pub mod study;
 pub mod sweep;

@@ -24,12 +24,37 @@
 //! Units are those of [`PhysUnit`]; an unknown unit is an error. Every number
 //! must be finite; every matrix must be non-empty and its shape must agree
 //! with `states` and `inputs`. Errors name the field and the bad value.
+//!
+//! # Names and sizes
+//!
+//! A state or input name follows the run log's field-name rule
+//! ([`crate::log::schema::field_name_problem`]: ASCII letters, digits and
+//! `_`, starting with a letter or `_`, at most 64 bytes, not `k` or `t_s`)
+//! since it becomes a log field, and is unique among the states (or the
+//! inputs): signals are bound to plant fields and gains by name. A model
+//! has at most [`MAX_SIGNALS`] (64) states, inputs, and rows of `h` and
+//! columns of `e`: the dense O(n³) eigenvalue and Riccati solvers keep
+//! their iteration caps well inside that size (the largest model shipped
+//! has 9 states), and anything larger is refused as bad input rather than
+//! failing numerically. The model `name` is at most [`MAX_NAME_BYTES`]
+//! (128) bytes without control characters. The file itself is capped by
+//! [`crate::input::TEXT_CAP_BYTES`].
 
+use crate::input::{read_text_input, InputError};
+use crate::log::schema::field_name_problem;
+use crate::shown::shown;
 use crate::units::{PhysUnit, Speed, SpeedUnit, UnitError};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
+
+/// The most states, inputs, perturbation inputs or outputs a model may
+/// have (module doc, "Names and sizes").
+pub const MAX_SIGNALS: usize = 64;
+
+/// The longest model `name`, bytes (module doc, "Names and sizes").
+pub const MAX_NAME_BYTES: usize = 128;
 
 /// The `format` string this version reads and writes.
 pub const MODEL_FORMAT: &str = "heli-linear-model/1";
@@ -37,11 +62,8 @@ pub const MODEL_FORMAT: &str = "heli-linear-model/1";
 /// Errors from reading or validating a model file.
 #[derive(Debug, Error)]
 pub enum ModelError {
-    #[error("cannot read model file {path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    #[error("model file: {0}")]
+    Input(#[from] InputError),
     #[error("model file {path} is not valid JSON for a linear model: {source}")]
     Json {
         path: PathBuf,
@@ -156,10 +178,7 @@ impl LinearModel {
     /// Reads and checks a model file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = read_text_input(path)?;
         Self::from_json_str(&text).map_err(|e| match e {
             ModelError::Json { source, .. } => ModelError::Json {
                 path: path.to_path_buf(),
@@ -190,6 +209,15 @@ impl LinearModel {
                 format!("{} is not finite", f.operating_point.speed),
             ));
         }
+        if f.name.len() > MAX_NAME_BYTES || f.name.chars().any(char::is_control) {
+            return Err(field_err(
+                "name",
+                format!(
+                    "{:?} must be at most {MAX_NAME_BYTES} bytes without control characters",
+                    shown(&f.name)
+                ),
+            ));
+        }
         let state_units = parse_units("states", &f.states)?;
         let input_units = parse_units("inputs", &f.inputs)?;
         let n = f.states.len();
@@ -210,6 +238,14 @@ impl LinearModel {
             Some(rows) => matrix("h", rows, None, Some(n))?,
             None => DMatrix::identity(n, n),
         };
+        for (field, size) in [("e (columns)", e.ncols()), ("h (rows)", h.nrows())] {
+            if size > MAX_SIGNALS {
+                return Err(field_err(
+                    field,
+                    format!("has {size}, more than the {MAX_SIGNALS} a model may have"),
+                ));
+            }
+        }
         if let Some(trim) = &f.trim {
             check_vector("trim.x", &trim.x, n)?;
             check_vector("trim.u", &trim.u, m)?;
@@ -271,13 +307,34 @@ impl LinearModel {
     }
 }
 
+/// Checks the signal names (module doc, "Names and sizes") and parses the
+/// units.
 fn parse_units(field: &str, signals: &[Signal]) -> Result<Vec<PhysUnit>, ModelError> {
+    if signals.len() > MAX_SIGNALS {
+        return Err(field_err(
+            field,
+            format!(
+                "has {} entries, more than the {MAX_SIGNALS} a model may have",
+                signals.len()
+            ),
+        ));
+    }
     signals
         .iter()
         .enumerate()
         .map(|(i, s)| {
-            if s.name.trim().is_empty() {
-                return Err(field_err(format!("{field}[{i}].name"), "is empty"));
+            let name_field = || format!("{field}[{i}].name");
+            if let Some(problem) = field_name_problem(&s.name) {
+                return Err(field_err(
+                    name_field(),
+                    format!("{:?}: {problem}", shown(&s.name)),
+                ));
+            }
+            if let Some(j) = signals[..i].iter().position(|o| o.name == s.name) {
+                return Err(field_err(
+                    name_field(),
+                    format!("{:?} repeats {field}[{j}].name", shown(&s.name)),
+                ));
             }
             s.unit.parse().map_err(|source| ModelError::Unit {
                 field: format!("{field}[{i}].unit ({})", s.name),

@@ -260,7 +260,7 @@ fn unwritable_paths_are_errors() {
     // A directory cannot be created as a file; /dev/full refuses every write.
     for path in [dir.path().to_path_buf(), "/dev/full".into()] {
         match RunLogWriter::create(&path, &header()) {
-            Err(LogError::Io { .. } | LogError::Mcap { .. }) => {}
+            Err(LogError::Io { .. } | LogError::Mcap { .. } | LogError::NoSpace { .. }) => {}
             Err(other) => panic!("{}: unexpected error {other}", path.display()),
             Ok(_) => panic!("{}: writing a log there should fail", path.display()),
         }

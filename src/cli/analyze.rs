@@ -1,5 +1,6 @@
 //! `heli analyze`: any gain on any model (with the model's `E` and `H`).
 
+use super::exit::Exit;
 use super::args::{load_model, WedgeArgs};
 use super::report::{model_json, print_reports};
 use super::{CliResult, Failure};
@@ -8,7 +9,6 @@ use crate::design::gains::{parse_gain_text, GainsFile};
 use anyhow::Context;
 use serde_json::json;
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("gain").required(true).args(["gains", "k"])))]
@@ -34,7 +34,8 @@ pub fn run(args: Args) -> CliResult {
     let wedge = args.wedge.wedge()?;
     let (name, k) = if let Some(path) = &args.gains {
         let file = GainsFile::load(path).map_err(Failure::input)?;
-        let k = file.gain().map_err(Failure::input)?;
+        // Bound by name, as `heli run` binds it (gains module doc).
+        let k = file.gain_for(&model).map_err(Failure::input)?;
         (file.name, k)
     } else {
         let text = args.k.as_deref().unwrap_or_default();
@@ -43,10 +44,7 @@ pub fn run(args: Args) -> CliResult {
             .map_err(Failure::Input)?;
         ("K".to_string(), k)
     };
-    let report = analyze(&model, &name, &k, wedge).map_err(|e| match e {
-        crate::design::DesignError::GainShape { .. } => Failure::input(e),
-        other => Failure::runtime(other),
-    })?;
+    let report = analyze(&model, &name, &k, wedge).map_err(Failure::design)?;
     if args.json {
         println!(
             "{}",
@@ -55,5 +53,5 @@ pub fn run(args: Args) -> CliResult {
     } else {
         print_reports(&model, &args.model, &[report]);
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }

@@ -2,6 +2,7 @@
 //! the paper's Q/R, the printed DEFC gain (on the paper's model), and a fresh
 //! DE search — reported side by side.
 
+use super::exit::Exit;
 use super::args::{default_model_path, load_model, with_threads, WedgeArgs};
 use super::progress::DeProgress;
 use super::report::{model_json, print_reports};
@@ -11,7 +12,6 @@ use crate::design::{baseline_controllers, de_design, paper, DeDesign};
 use crate::optim::Strategy;
 use serde_json::json;
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -94,14 +94,11 @@ pub fn run(args: Args) -> CliResult {
         wedge,
         seed: args.seed,
     };
-    let mut reports = baseline_controllers(&model, wedge).map_err(Failure::runtime)?;
+    let mut reports = baseline_controllers(&model, wedge).map_err(Failure::design)?;
     let mut progress = DeProgress::new("DE", settings.generations);
     let outcome = with_threads(args.threads, || de_design(&model, &settings, &mut progress))?;
     progress.finish();
-    let outcome = outcome.map_err(|e| match e {
-        crate::design::DesignError::Optim(_) => Failure::input(e),
-        other => Failure::runtime(other),
-    })?;
+    let outcome = outcome.map_err(Failure::design)?;
     if let Some(out) = &args.out {
         let file = GainsFile {
             format: Some(GAINS_FORMAT.to_string()),
@@ -128,5 +125,5 @@ pub fn run(args: Args) -> CliResult {
     } else {
         print_reports(&model, &path, &reports);
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }

@@ -2,14 +2,15 @@
 //! subcommand.
 //!
 //! Every subcommand returns a [`CliResult`]; [`main`] maps it to the exit
-//! code documented in `src/main.rs`: input problems (bad flags, bad files, a
-//! gain of the wrong shape) exit 2, runtime failures (a host that died, a
-//! numerical failure) exit 3, and a check that ran but failed exits 1.
+//! code of [`exit::Exit`] (the README's table): a subcommand that ran
+//! returns its `Exit` (0, 1 or 130), a [`Failure::Input`] exits 2, a
+//! [`Failure::Runtime`] 3.
 
 mod analyze;
 mod args;
 mod bench;
 mod design;
+pub mod exit;
 mod plot;
 mod progress;
 mod replay;
@@ -22,6 +23,7 @@ mod sweep;
 mod trim;
 
 use clap::{Parser, Subcommand};
+use exit::Exit;
 use std::process::ExitCode;
 
 /// Why a subcommand failed, which decides the exit code.
@@ -40,6 +42,15 @@ impl Failure {
     pub fn runtime(e: impl Into<anyhow::Error>) -> Self {
         Failure::Runtime(e.into())
     }
+    /// A design failure: input when the model or settings given are at
+    /// fault ([`crate::design::DesignError::is_input`]).
+    pub fn design(e: crate::design::DesignError) -> Self {
+        if e.is_input() {
+            Failure::input(e)
+        } else {
+            Failure::runtime(e)
+        }
+    }
     /// A link failure: input when the host refused a value we were given.
     pub fn link(e: crate::link::LinkError) -> Self {
         if e.is_bad_input() {
@@ -51,7 +62,7 @@ impl Failure {
 }
 
 /// What every subcommand returns.
-pub type CliResult = Result<ExitCode, Failure>;
+pub type CliResult = Result<Exit, Failure>;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -107,17 +118,18 @@ pub fn main() -> ExitCode {
         Command::Sweep(args) => sweep::run(args),
         Command::Bench(args) => bench::run(args),
     };
-    match result {
-        Ok(code) => code,
-        Err(Failure::Input(e)) => {
+    let exit = match result {
+        Ok(exit) => exit,
+        Err(failure) => {
+            let (exit, e) = match failure {
+                Failure::Input(e) => (Exit::BadInput, e),
+                Failure::Runtime(e) => (Exit::RuntimeFailure, e),
+            };
             eprintln!("heli: error: {}", error_text(&e));
-            ExitCode::from(2)
+            exit
         }
-        Err(Failure::Runtime(e)) => {
-            eprintln!("heli: error: {}", error_text(&e));
-            ExitCode::from(3)
-        }
-    }
+    };
+    exit.into()
 }
 
 /// An error and its causes on one line. The library's error messages already

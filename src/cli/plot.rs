@@ -7,13 +7,13 @@
 //! paper plots deviations from the operating point); the commands are the
 //! feedback part `−K x_err`.
 
+use super::exit::Exit;
 use super::{CliResult, Failure};
 use crate::log::read_run;
 use crate::plot::runs::{paper_figure, run_label};
 use crate::plot::{render, ImageFormat};
 use anyhow::Context;
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -56,5 +56,5 @@ pub fn run(args: Args) -> CliResult {
         .with_context(|| format!("writing {}", args.out.display()))
         .map_err(Failure::Runtime)?;
     println!("wrote {}", args.out.display());
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }

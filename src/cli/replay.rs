@@ -30,6 +30,7 @@
 //!   constant but the error is not;
 //! - `tol` (or null), `within_tol` (bool, or null without `--tol`).
 
+use super::exit::Exit;
 use super::{args::load_model, CliResult, Failure};
 use crate::log::{read_run, RunData};
 use crate::replay::{
@@ -37,7 +38,6 @@ use crate::replay::{
 };
 use serde_json::{json, Value};
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -93,15 +93,15 @@ pub fn run(args: Args) -> CliResult {
             for e in &over {
                 eprintln!("heli: {}", describe(e, tol));
             }
-            Ok(ExitCode::from(1))
+            Ok(Exit::CheckFailed)
         }
         (Some(tol), _) => {
             if !args.json {
                 println!("every normalized error is within --tol {tol}");
             }
-            Ok(ExitCode::SUCCESS)
+            Ok(Exit::Success)
         }
-        _ => Ok(ExitCode::SUCCESS),
+        _ => Ok(Exit::Success),
     }
 }
 

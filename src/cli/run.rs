@@ -3,16 +3,17 @@
 //! summary per run. Exit codes and `--json` keys: [`crate::run`] and
 //! [`crate::run::report`].
 
+use super::exit::Exit;
 use super::{CliResult, Failure};
 use crate::link::Fault;
 use crate::log::LogCompression;
-use crate::run::report::{exit_code, to_json, to_text, worst};
+use crate::run::report::{exit_of, to_json, to_text};
 use crate::run::{fly_all, interrupt, FlightOptions, HOST_FAULT_ENV};
 use crate::sim::scenario::Scenario;
 use anyhow::{anyhow, Context};
 use serde_json::json;
-use std::path::PathBuf;
-use std::process::ExitCode;
+use crate::input::read_text_input;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -69,11 +70,12 @@ pub fn load_scenarios(paths: &[PathBuf]) -> Result<Vec<(Scenario, String)>, Fail
     paths
         .iter()
         .map(|p| {
-            let scenario = Scenario::load(p).map_err(Failure::input)?;
-            // Load read the same file a moment ago; the text goes in the log.
-            let text = std::fs::read_to_string(p)
-                .with_context(|| format!("cannot read {}", p.display()))
+            // The text is read once: it is parsed and goes in the log.
+            let text = read_text_input(p)
+                .context("scenario file")
                 .map_err(Failure::input)?;
+            let dir = p.parent().unwrap_or(Path::new("."));
+            let scenario = Scenario::parse(&text, p, dir).map_err(Failure::input)?;
             Ok((scenario, text))
         })
         .collect()
@@ -98,7 +100,7 @@ pub fn run(args: Args) -> CliResult {
         ..FlightOptions::default()
     };
     let flown = fly_all(&scenarios, &options, jobs);
-    let code = worst(flown.iter().map(exit_code));
+    let exit = Exit::worst(flown.iter().map(exit_of));
     // A scenario that could not fly is an error on stderr in either mode.
     for ((s, _), f) in scenarios.iter().zip(&flown) {
         if f.is_err() {
@@ -113,7 +115,7 @@ pub fn run(args: Args) -> CliResult {
             .collect();
         println!(
             "{}",
-            serde_json::to_string_pretty(&json!({"runs": runs, "exit_code": code}))
+            serde_json::to_string_pretty(&json!({"runs": runs, "exit_code": exit.code()}))
                 .expect("a JSON value serializes")
         );
     } else {
@@ -123,8 +125,8 @@ pub fn run(args: Args) -> CliResult {
             }
         }
     }
-    if code == 130 {
+    if exit == Exit::Interrupted {
         eprintln!("heli: interrupted; the logs are closed and readable");
     }
-    Ok(ExitCode::from(code))
+    Ok(exit)
 }

@@ -5,6 +5,7 @@
 //! (speed points, gains, trims, r_c, poles; [`crate::sim::schedule`]);
 //! neighbouring points are kept on one branch ([`crate::design::schedule`]).
 
+use super::exit::Exit;
 use super::args::SpeedListArgs;
 use super::{CliResult, Failure};
 use crate::design::schedule::{design_schedule, ScheduleDesignError};
@@ -16,7 +17,6 @@ use anyhow::{anyhow, Context};
 use serde_json::json;
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// Where the schedule goes unless `--out` says otherwise (project root).
 pub const DEFAULT_OUT: &str = "aircraft/xcell60/schedule.json";
@@ -123,6 +123,7 @@ pub fn run(args: Args) -> CliResult {
     };
     let design = design_schedule(&models, &settings, &model_ref).map_err(|e| match e {
         ScheduleDesignError::NoTrim { .. } => Failure::input(e),
+        ScheduleDesignError::Design { ref source, .. } if source.is_input() => Failure::input(e),
         other => Failure::runtime(other),
     })?;
     let schedule = design.schedule;
@@ -168,5 +169,5 @@ pub fn run(args: Args) -> CliResult {
         }
         println!("wrote {}", out.display());
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }

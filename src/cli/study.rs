@@ -1,10 +1,10 @@
 //! `heli study paper`: the main job — the paper's design study on the JSBSim
 //! plant, end to end, into one directory with a report (see [`crate::study`]).
 
+use super::exit::Exit;
 use super::{CliResult, Failure};
 use crate::study::{self, claims::Verdict, Progress, StudyOptions};
 use std::path::PathBuf;
-use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
@@ -95,7 +95,7 @@ pub fn run(args: Args) -> CliResult {
         envelope_sweep(&args.out, options.jobs, &written.report)?;
     }
     println!("report: {}", written.report.display());
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }
 
 /// The shipped envelope sweep, relative to the project root.

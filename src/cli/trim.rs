@@ -3,6 +3,7 @@
 //! longitudinal 5-state model, and `jsbsim-{speed}{unit}-full.json`, every
 //! state the host linearizes), with a table or JSON summary.
 
+use super::exit::Exit;
 use super::args::SpeedListArgs;
 use super::{CliResult, Failure};
 use crate::control;
@@ -14,7 +15,6 @@ use anyhow::Context;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// Where the models go unless `--out-dir` says otherwise (under the
 /// project root).
@@ -106,7 +106,7 @@ pub fn run(args: Args) -> CliResult {
             serde_json::to_string_pretty(&Summary { trims: rows }).expect("the summary serializes");
         println!("{text}");
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }
 
 /// Trims and linearizes at one speed and writes its two model files.

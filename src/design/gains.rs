@@ -18,13 +18,28 @@
 //! }
 //! ```
 //!
-//! `k` has one row per input and one column per state of the model it was
-//! designed on (`u = −K x`). `de`, `seed`, `evaluations` and `seconds` are
-//! present for DE designs only; `de.omega_max_radps` only when the region
-//! had a speed limit. Reading checks the format tag, that `k` is a
-//! non-empty rectangle of finite numbers, and (against a model) its shape.
+//! `k` has one row per input and one column per state (`u = −K x`).
+//! `de`, `seed`, `evaluations` and `seconds` are present for DE designs
+//! only; `de.omega_max_radps` only when the region had a speed limit.
+//! Reading checks the format tag, that `k` is a non-empty rectangle of
+//! finite numbers, and that `states`/`inputs`, when given, are unique names
+//! as many as `k`'s columns/rows.
+//!
+//! # Binding by name
+//!
+//! Column `j` of `k` belongs to the state named `states[j]` and row `i` to
+//! the input `inputs[i]`; a file without `states` (or `inputs`) is on the
+//! paper's `u w q theta a1` (`delta_coll delta_lon`). Every reader binds the
+//! gain by these names, never by position: against a model with
+//! [`GainsFile::gain_for`] (`heli analyze`), to plant fields in
+//! `crate::run::resolve` (`heli run`). A file whose lists are permuted,
+//! with `k` permuted alike, is the same controller everywhere; a file that
+//! does not name exactly the model's states and inputs is refused.
 
+use crate::input::{read_text_input, InputError};
 use crate::model::{LinearModel, OperatingPoint};
+use crate::shown::shown;
+use crate::sim::scenario::{PAPER_INPUTS, PAPER_STATES};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -35,11 +50,8 @@ pub const GAINS_FORMAT: &str = "heli-gains/1";
 
 #[derive(Debug, Error)]
 pub enum GainsError {
-    #[error("cannot read gains file {path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    #[error("gains file: {0}")]
+    Input(#[from] InputError),
     #[error("gains file {path} is not valid JSON for a gains file: {source}")]
     Json {
         path: PathBuf,
@@ -49,6 +61,10 @@ pub enum GainsError {
     Format { found: String },
     #[error("gain `k`: {0}")]
     Shape(String),
+    #[error("gains file: {0}")]
+    Names(String),
+    #[error("the gain does not bind to model {model}: {problem}")]
+    Binding { model: String, problem: String },
     #[error("cannot write gains file {path}: {source}")]
     Write {
         path: PathBuf,
@@ -141,10 +157,7 @@ impl GainsFile {
     /// Reads a gains file and checks its format and `k`.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, GainsError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| GainsError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = read_text_input(path)?;
         let file: GainsFile = serde_json::from_str(&text).map_err(|source| GainsError::Json {
             path: path.to_path_buf(),
             source,
@@ -156,8 +169,87 @@ impl GainsFile {
                 });
             }
         }
-        file.gain()?;
+        let k = file.gain()?;
+        for (list, names, len) in [
+            ("states", &file.states, k.ncols()),
+            ("inputs", &file.inputs, k.nrows()),
+        ] {
+            if names.is_empty() {
+                continue;
+            }
+            if names.len() != len {
+                return Err(GainsError::Names(format!(
+                    "`{list}` names {} signals but k has {len}",
+                    names.len()
+                )));
+            }
+            for (i, name) in names.iter().enumerate() {
+                if names[..i].contains(name) {
+                    return Err(GainsError::Names(format!(
+                        "`{list}[{i}]` {:?} appears twice",
+                        shown(name)
+                    )));
+                }
+            }
+        }
         Ok(file)
+    }
+
+    /// The names of `k`'s columns (module doc, "Binding by name").
+    pub fn state_names(&self) -> Vec<String> {
+        names_or(&self.states, &PAPER_STATES)
+    }
+
+    /// The names of `k`'s rows (module doc, "Binding by name").
+    pub fn input_names(&self) -> Vec<String> {
+        names_or(&self.inputs, &PAPER_INPUTS)
+    }
+
+    /// `k` bound by name to `model`: rows in the model's input order,
+    /// columns in its state order. An error when the file does not name
+    /// exactly the model's states and inputs.
+    pub fn gain_for(&self, model: &LinearModel) -> Result<DMatrix<f64>, GainsError> {
+        let k = self.gain()?;
+        let binding = |problem: String| GainsError::Binding {
+            model: shown(&model.name),
+            problem,
+        };
+        let order = |kind: &str, have: &[String], want: &[crate::model::Signal]| {
+            if have.len() != want.len() {
+                return Err(binding(format!(
+                    "the file has {} {kind}s ({}), the model {} ({})",
+                    have.len(),
+                    shown(&have.join(" ")),
+                    want.len(),
+                    shown(&want.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(" "))
+                )));
+            }
+            want.iter()
+                .map(|s| {
+                    have.iter().position(|h| *h == s.name).ok_or_else(|| {
+                        binding(format!(
+                            "model {kind} `{}` is not among the file's {kind}s ({})",
+                            shown(&s.name),
+                            shown(&have.join(" "))
+                        ))
+                    })
+                })
+                .collect::<Result<Vec<usize>, _>>()
+        };
+        let cols = order("state", &self.state_names(), &model.states)?;
+        let rows = order("input", &self.input_names(), &model.inputs)?;
+        if k.shape() != (rows.len(), cols.len()) {
+            return Err(binding(format!(
+                "k is {}×{} but names {} inputs and {} states",
+                k.nrows(),
+                k.ncols(),
+                rows.len(),
+                cols.len()
+            )));
+        }
+        Ok(DMatrix::from_fn(rows.len(), cols.len(), |i, j| {
+            k[(rows[i], cols[j])]
+        }))
     }
 
     /// Writes the file as pretty JSON.
@@ -173,6 +265,14 @@ impl GainsFile {
     /// `k` as a matrix, checked to be a non-empty rectangle of finite numbers.
     pub fn gain(&self) -> Result<DMatrix<f64>, GainsError> {
         gain_from_rows(&self.k)
+    }
+}
+
+fn names_or(given: &[String], default: &[&str]) -> Vec<String> {
+    if given.is_empty() {
+        default.iter().map(|s| s.to_string()).collect()
+    } else {
+        given.to_vec()
     }
 }
 

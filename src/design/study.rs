@@ -38,6 +38,20 @@ pub enum DesignError {
     NoFeasibleGain { violation: f64 },
 }
 
+impl DesignError {
+    /// Whether what the user gave is at fault (a gain or model of the wrong
+    /// shape, bad DE settings, a bad gains file), not the numerics.
+    pub fn is_input(&self) -> bool {
+        matches!(
+            self,
+            DesignError::GainShape { .. }
+                | DesignError::WeightShape { .. }
+                | DesignError::Gains(_)
+                | DesignError::Optim(_)
+        )
+    }
+}
+
 /// One controller on one model, as `heli design`/`heli analyze` report it
 /// (these field names are the `--json` contract).
 #[derive(Debug, Clone, Serialize)]

@@ -348,34 +348,79 @@ impl Drop for Host {
     }
 }
 
-/// Reads the host's stderr line by line, keeping the last `keep` lines.
-/// Bytes, not text: a non-UTF-8 line must not stop the draining, or a
-/// chatty host would block on a full pipe.
-async fn keep_tail(
-    pipe: tokio::process::ChildStderr,
+/// The most bytes of one host stderr line kept; the rest of a longer line
+/// is drained and dropped, so the tail's memory is bounded by
+/// `stderr_lines` × this whatever the host writes.
+pub const STDERR_LINE_KEPT_BYTES: usize = 1000;
+
+/// Reads the host's stderr line by line, keeping the last `keep` lines,
+/// each cut to [`STDERR_LINE_KEPT_BYTES`]. Bytes, not text: a non-UTF-8
+/// line must not stop the draining, or a chatty host would block on a full
+/// pipe.
+async fn keep_tail<R: tokio::io::AsyncRead + Unpin>(
+    pipe: R,
     tail: Arc<Mutex<VecDeque<String>>>,
     keep: usize,
 ) {
-    let mut reader = BufReader::new(pipe);
-    let mut line = Vec::new();
-    loop {
-        line.clear();
-        match reader.read_until(b'\n', &mut line).await {
-            Ok(0) | Err(_) => return,
-            Ok(_) => {}
-        }
+    let push = |line: &[u8], cut: bool| {
         if let Ok(mut q) = tail.lock() {
             if q.len() >= keep.max(1) {
                 q.pop_front();
             }
-            q.push_back(String::from_utf8_lossy(&line).trim_end().to_string());
+            let mut text = String::from_utf8_lossy(line).trim_end().to_string();
+            if cut {
+                text.push_str(" ... (line cut)");
+            }
+            q.push_back(text);
         }
+    };
+    let mut reader = BufReader::new(pipe);
+    let mut line = Vec::new();
+    let mut cut = false;
+    loop {
+        let (used, line_end) = match reader.fill_buf().await {
+            Ok([]) | Err(_) => {
+                if !line.is_empty() {
+                    push(&line, cut);
+                }
+                return;
+            }
+            Ok(buf) => {
+                let end = buf.iter().position(|&b| b == b'\n');
+                let piece = &buf[..end.unwrap_or(buf.len())];
+                let room = STDERR_LINE_KEPT_BYTES.saturating_sub(line.len());
+                line.extend_from_slice(&piece[..piece.len().min(room)]);
+                cut |= piece.len() > room;
+                (end.map_or(buf.len(), |e| e + 1), end.is_some())
+            }
+        };
+        reader.consume(used);
+        if !line_end {
+            continue;
+        }
+        push(&line, cut);
+        line.clear();
+        cut = false;
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_stderr_tail_keeps_few_short_lines_of_a_flood() {
+        let tail = Arc::new(Mutex::new(VecDeque::new()));
+        let mut input = vec![b'x'; 5 * 1024 * 1024];
+        input.extend_from_slice(b"\nlast words\n");
+        let rt = tokio::runtime::Builder::new_current_thread().build().unwrap();
+        rt.block_on(keep_tail(&input[..], Arc::clone(&tail), 3));
+        let q = tail.lock().unwrap();
+        assert_eq!(q.len(), 2);
+        assert!(q[0].len() < STDERR_LINE_KEPT_BYTES + 20, "{}", q[0].len());
+        assert!(q[0].ends_with("(line cut)"));
+        assert_eq!(q[1], "last words");
+    }
 
     #[test]
     fn faults_parse_and_print() {

@@ -367,7 +367,7 @@ pub enum PacketError {
     WrongFrame { expected: u64, got: u64 },
     #[error("{got} state values, expected {expected}")]
     FieldCount { expected: usize, got: usize },
-    #[error("state value {index} is not a number or null")]
+    #[error("state value {index} is not a finite number or null")]
     NotANumber { index: usize },
 }
 
@@ -536,7 +536,7 @@ impl Scanner<'_> {
     }
 
     /// `null` or a number in strict JSON syntax
-    /// (`-?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?`).
+    /// (`-?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?`) within f64's range.
     fn value(&mut self) -> Result<Value, PacketError> {
         self.skip_ws();
         let start = self.i;
@@ -574,10 +574,14 @@ impl Scanner<'_> {
             self.digits();
         }
         // The bytes just scanned are ASCII, so the slice is on character
-        // boundaries and the parse succeeds; both are still checked.
+        // boundaries and the parse succeeds; both are still checked. A
+        // number beyond f64's range (`1e400`) parses as infinity: the host
+        // sends a non-finite value as `null`, so that is a bad packet, not
+        // a divergence.
         self.text
             .get(start..self.i)
-            .and_then(|t| t.parse().ok())
+            .and_then(|t| t.parse::<f64>().ok())
+            .filter(|v| v.is_finite())
             .map(Value::Number)
             .ok_or(bad)
     }
@@ -631,6 +635,16 @@ mod tests {
         assert_eq!(&s.x[..2], &[1.5, -2e-3]);
         assert!(s.x[2].is_nan());
         assert_eq!(s.x[3], 0.0);
+    }
+
+    #[test]
+    fn a_number_beyond_f64_is_a_bad_packet_not_infinity() {
+        assert_eq!(
+            parse("[\"S\",7,0.1,1e400,2]\n", 7, 2),
+            Err(PacketError::NotANumber { index: 0 })
+        );
+        assert!(parse("[\"S\",7,-1e309,1,2]\n", 7, 2).is_err());
+        assert_eq!(parse("[\"S\",7,0.1,1e308,2]\n", 7, 2).unwrap().x[0], 1e308);
     }
 
     #[test]

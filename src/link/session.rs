@@ -7,6 +7,13 @@
 //! timeout, a dead host, an I/O error) the session refuses further use
 //! rather than misread a late reply as the answer to a new request.
 //!
+//! A reply's timeout measures the host's silence, not the client's own
+//! suspension: the wait runs in slices of [`SILENCE_SLICE`], and a slice
+//! that took longer than planned (heli was stopped by SIGSTOP or Ctrl-Z,
+//! or not scheduled) counts only its planned length, after which the socket
+//! is read again. A reply that arrived while heli was stopped is therefore
+//! read, not timed out.
+//!
 //! The step is the hot path: the request is encoded into a reused buffer
 //! and sent with one write, the reply is read into a reused line buffer and
 //! parsed into a reused [`State`], so a frame allocates nothing.
@@ -37,6 +44,10 @@ pub const CLIENT_NAME: &str = concat!("heli/", env!("CARGO_PKG_VERSION"));
 /// `recv(2)` ([`recv_now`]) it never saw a reply, and the same bench gave
 /// 16,900–17,400 frames/s: epoll's wake-up alone cost as much as the step.
 const SPIN: Duration = Duration::from_micros(50);
+
+/// The slice a reply is awaited in (module doc): short against every
+/// timeout, long against a timer's cost.
+pub const SILENCE_SLICE: Duration = Duration::from_millis(100);
 
 /// How long each kind of exchange may take.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -346,12 +357,28 @@ impl Session {
         self.settle(op, result).await
     }
 
-    /// Reads one reply line into `self.line`, under `limit`.
+    /// Reads one reply line into `self.line`, once the host has been
+    /// silent for `limit` a timeout (module doc: the client's own
+    /// suspension is not counted).
     async fn receive(&mut self, op: &'static str, limit: Duration) -> Result<(), LinkError> {
         self.line.clear();
-        let result = match tokio::time::timeout(limit, self.read_line(op)).await {
-            Ok(r) => r,
-            Err(_) => Err(self.timeout(op, limit)),
+        let mut silent = Duration::ZERO;
+        let result = loop {
+            let slice = limit.saturating_sub(silent).min(SILENCE_SLICE);
+            let start = std::time::Instant::now();
+            // A cancelled `read_line` keeps what it read in `self.line` and
+            // the reader's buffer, so the next slice goes on from there.
+            match tokio::time::timeout(slice, self.read_line(op)).await {
+                Ok(r) => break r,
+                Err(_) => {
+                    // Beyond the slice (and a half for timer lateness) the
+                    // time was heli's own, not the host's.
+                    silent += start.elapsed().min(slice + slice / 2);
+                    if silent >= limit {
+                        break Err(self.timeout(op, limit));
+                    }
+                }
+            }
         };
         self.settle(op, result).await
     }
@@ -559,6 +586,22 @@ fn check_hello(hello: &HelloReply, dt_s: f64) -> Result<(), LinkError> {
             "state fields start {head:?}, expected {REQUIRED_STATE_FIELDS:?}"
         ));
     }
+    // Every field becomes a log field and is looked up by name: a bad or
+    // repeated name is the host's protocol error, not the user's input.
+    for (i, name) in hello.state_fields.iter().enumerate() {
+        if let Some(problem) = crate::log::schema::field_name_problem(name) {
+            return fail(format!(
+                "state field {i} {:?} is not a field name: {problem}",
+                crate::shown::shown(name)
+            ));
+        }
+        if hello.state_fields[..i].contains(name) {
+            return fail(format!(
+                "state field {i} {:?} appears twice",
+                crate::shown::shown(name)
+            ));
+        }
+    }
     if hello.command_fields != COMMAND_FIELDS {
         return fail(format!(
             "command fields {:?}, expected {COMMAND_FIELDS:?}",
@@ -616,5 +659,10 @@ mod tests {
         let mut h = hello();
         h.command_limits[2] = [0.1, -0.1];
         assert!(msg(h, 0.001).contains("limits"));
+        for (extra, problem) in [("alt_m", "appears twice"), ("x y", "not a field name")] {
+            let mut h = hello();
+            h.state_fields.push(extra.into());
+            assert!(msg(h, 0.001).contains(problem), "{extra}");
+        }
     }
 }

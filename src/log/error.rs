@@ -1,11 +1,13 @@
 //! The one error type of the run log: everything the writer and reader can
 //! fail with, each message carrying the offending path, value or record.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum LogError {
+    #[error("run log: {0}")]
+    Input(#[from] crate::input::InputError),
     #[error("I/O error on run log {path}: {source}")]
     Io {
         path: PathBuf,
@@ -34,6 +36,15 @@ pub enum LogError {
         path: PathBuf,
         name: &'static str,
         detail: String,
+    },
+    #[error("{path} is damaged: message {index} on {topic} is frame k = {found}, where frame k = {expected} was due ({what}); the frames of a channel follow one another from k = 0 without gaps or repeats")]
+    Discontinuity {
+        path: PathBuf,
+        topic: String,
+        index: usize,
+        expected: u64,
+        found: u64,
+        what: String,
     },
     #[error("{path}: message {index} on {topic} is invalid: {detail}")]
     BadMessage {
@@ -64,4 +75,45 @@ pub enum LogError {
     WriterThread { path: PathBuf, detail: String },
     #[error("the run log {path} was already closed by an earlier error")]
     Closed { path: PathBuf },
+    #[error("no space left on {dir} (writing run log {path})")]
+    NoSpace { dir: PathBuf, path: PathBuf },
+    #[error("the run log {path} is gone: it was removed (or its directory was) while the run wrote it")]
+    Vanished { path: PathBuf },
+}
+
+impl LogError {
+    /// An I/O error on the run log at `path`; a full disk says so and names
+    /// the log's directory.
+    pub(crate) fn io(path: &Path, source: std::io::Error) -> Self {
+        if source.raw_os_error() == Some(libc::ENOSPC) {
+            return Self::no_space(path);
+        }
+        LogError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    /// An MCAP writer error on the run log at `path`; its I/O errors as
+    /// [`LogError::io`].
+    pub(crate) fn mcap(path: &Path, source: mcap::McapError) -> Self {
+        match source {
+            mcap::McapError::Io(e) => Self::io(path, e),
+            source => LogError::Mcap {
+                path: path.to_path_buf(),
+                source,
+            },
+        }
+    }
+
+    fn no_space(path: &Path) -> Self {
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        LogError::NoSpace {
+            dir,
+            path: path.to_path_buf(),
+        }
+    }
 }

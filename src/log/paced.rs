@@ -123,6 +123,13 @@ impl Pump {
     pub fn file_len(&self) -> io::Result<u64> {
         Ok(lock(&self.0).file.metadata()?.len())
     }
+
+    /// Whether the file still has a name: false once it was removed (or
+    /// its directory was) while open.
+    pub fn file_linked(&self) -> io::Result<bool> {
+        use std::os::unix::fs::MetadataExt;
+        Ok(lock(&self.0).file.metadata()?.nlink() > 0)
+    }
 }
 
 #[cfg(test)]

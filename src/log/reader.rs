@@ -9,6 +9,11 @@
 //! [`RunData::truncated`] says it ended early, with
 //! [`RunData::truncation`] saying where and why.
 //!
+//! Every frame channel's messages are frames `k = 0, 1, 2, ...` in order
+//! (the schema's `k`): a frame missing or repeated is damage, a
+//! [`LogError::Discontinuity`] naming the first bad frame, not a shorter
+//! or longer run.
+//!
 //! Nothing from the file is trusted: every failure is a [`LogError`] or a
 //! truncation, never a panic (`tests/log_damaged.rs`: cuts, random byte
 //! changes, a writer killed with SIGKILL).
@@ -109,6 +114,11 @@ pub fn read_run(path: impl AsRef<Path>) -> Result<RunData, LogError> {
         path: path.to_path_buf(),
         source,
     };
+    // A FIFO or device would block or never end: refused before opening.
+    crate::input::check_regular_file(path).map_err(|e| match e {
+        crate::input::InputError::Io { source, .. } => io(source),
+        other => LogError::Input(other),
+    })?;
     let file = File::open(path).map_err(io)?;
     let len = file.metadata().map_err(io)?.len();
     read_from(path, BufReader::new(file), len)
@@ -255,15 +265,27 @@ impl FrameColumns {
     }
 }
 
+/// Why a frame message was not appended.
+enum FrameProblem {
+    Invalid(String),
+    /// The frame number is not the next one: (expected, found).
+    Discontinuous(u64, u64),
+}
+
 /// Decodes one frame message and appends its values to `series`; a bad
-/// message leaves the columns as they were. The flags are in `scratch`.
+/// message, or one whose `k` is not the next frame, leaves the columns as
+/// they were. The flags are in `scratch`.
 fn push_frame(
     series: &mut Series,
     shape: &FrameShape,
     data: &[u8],
     scratch: &mut Decoded,
-) -> Result<(), String> {
-    let (k, t_s) = shape.decode(data, scratch)?;
+) -> Result<(), FrameProblem> {
+    let (k, t_s) = shape.decode(data, scratch).map_err(FrameProblem::Invalid)?;
+    let expected = series.k.last().map_or(0, |last| last + 1);
+    if k != expected {
+        return Err(FrameProblem::Discontinuous(expected, k));
+    }
     series.k.push(k);
     series.t_s.push(t_s);
     for (col, v) in series.columns.iter_mut().zip(&scratch.values) {
@@ -401,7 +423,21 @@ impl Accumulator {
             // Channels added by other tools are skipped.
             _ => Ok(()),
         }
-        .map_err(bad)
+        .map_err(|problem| match problem {
+            FrameProblem::Invalid(detail) => bad(detail),
+            FrameProblem::Discontinuous(expected, found) => LogError::Discontinuity {
+                path: self.path.clone(),
+                topic: topic.clone(),
+                index,
+                expected,
+                found,
+                what: if found > expected {
+                    format!("{} frames missing", found - expected)
+                } else {
+                    "a repeat or a frame out of order".into()
+                },
+            },
+        })
     }
 
     fn finish(self, truncation: Option<String>) -> Result<RunData, LogError> {

@@ -19,7 +19,8 @@
 //! Field names (plant states, commands, model states and inputs) are given
 //! by the run header and carry their SI unit in the name (`u_mps`,
 //! `theta_rad`, `delta_coll_rad`). They are ASCII letters, digits and `_`,
-//! start with a letter or `_`, and are unique within their list; `k` and
+//! start with a letter or `_`, are at most 64 bytes
+//! ([`MAX_FIELD_NAME_BYTES`]) and are unique within their list; `k` and
 //! `t_s` are reserved. Each channel's JSON Schema is generated at run start
 //! from these lists, so its `properties` name every field of the run.
 //!
@@ -335,19 +336,8 @@ pub(crate) fn validate_setup(setup: &RunSetup) -> Result<(), LogError> {
                 name: name.clone(),
                 problem,
             };
-            let mut chars = name.chars();
-            match chars.next() {
-                None => return Err(bad("it is empty")),
-                Some(c) if !(c.is_ascii_alphabetic() || c == '_') => {
-                    return Err(bad("it must start with an ASCII letter or `_`"))
-                }
-                _ => {}
-            }
-            if !chars.all(|c| c.is_ascii_alphanumeric() || c == '_') {
-                return Err(bad("only ASCII letters, digits and `_` are allowed"));
-            }
-            if name == "k" || name == "t_s" {
-                return Err(bad("`k` and `t_s` are reserved"));
+            if let Some(problem) = field_name_problem(name) {
+                return Err(bad(problem));
             }
             if names[..i].contains(name) {
                 return Err(bad("it appears twice"));
@@ -363,6 +353,33 @@ pub(crate) fn validate_setup(setup: &RunSetup) -> Result<(), LogError> {
         });
     }
     Ok(())
+}
+
+/// The longest field name a log takes, bytes (module doc, "File"): ample
+/// for a signal name and its unit suffix, short enough to print.
+pub const MAX_FIELD_NAME_BYTES: usize = 64;
+
+/// What is wrong with a field name under the rule of the module doc
+/// ("File"), uniqueness aside; `None` when it is a good name.
+pub fn field_name_problem(name: &str) -> Option<&'static str> {
+    let mut chars = name.chars();
+    match chars.next() {
+        None => return Some("it is empty"),
+        Some(c) if !(c.is_ascii_alphabetic() || c == '_') => {
+            return Some("it must start with an ASCII letter or `_`")
+        }
+        _ => {}
+    }
+    if !chars.all(|c| c.is_ascii_alphanumeric() || c == '_') {
+        return Some("only ASCII letters, digits and `_` are allowed");
+    }
+    if name.len() > MAX_FIELD_NAME_BYTES {
+        return Some("it is longer than the 64 bytes a field name may have");
+    }
+    if name == "k" || name == "t_s" {
+        return Some("`k` and `t_s` are reserved");
+    }
+    None
 }
 
 /// A channel to register: topic, schema name, JSON Schema text.

@@ -69,6 +69,30 @@
 //! log must survive is its process dying, which the kernel's page cache
 //! already covers, and syncing 37 MB took 20 ms, 3 % of a 20,000-frame
 //! run.
+//!
+//! What a killed process (SIGKILL) loses, per run kind, counted in frames
+//! flown but not in the file:
+//!
+//! - JSBSim runs ([`LogThread::Caller`]): the open chunk, at most
+//!   [`LOCKSTEP_CHUNK_SIZE`] of JSON (about 34 frames), plus the 4 frames
+//!   a finished chunk takes to reach the file: at most about 40 frames.
+//! - Linear runs ([`LogThread::Background`]): the batch being filled
+//!   (< [`BATCH_FRAMES`]), the batches queued for the writer thread
+//!   (≤ [`QUEUE_BATCHES`] × [`BATCH_FRAMES`] = 4096), the batch it is
+//!   writing ([`BATCH_FRAMES`]) and its open chunk ([`CHUNK_SIZE`], about
+//!   137 frames): at most [`MAX_LOST_FRAMES_BACKGROUND`] frames, a bound
+//!   independent of the run's length. A linear run flies 20,000 frames in
+//!   well under a second, so that is a tenth or more of a short run;
+//!   nothing is lost of a run that ends, however it ends, short of SIGKILL.
+//!
+//! Errors while writing: the first closes the writer and the run stops
+//! with `log failed: ...` (exit 3). A full disk reads "no space left on
+//! DIR" ([`LogError::NoSpace`]); the file then ends at its last complete
+//! chunk and reads back as truncated. A log that cannot take its header
+//! (a disk already full) is removed, not left as an empty `.mcap`. A log
+//! removed while it is written (its directory deleted) is found at
+//! [`RunLogWriter::finish`] ([`LogError::Vanished`]), and the run fails
+//! instead of printing a path that no longer exists.
 
 use super::error::LogError;
 use super::json::{push_bool, push_f64, push_u64, Template, TemplateBuilder};
@@ -102,6 +126,12 @@ pub const BATCH_FRAMES: usize = 64;
 /// frames (0.16 s at 25 kHz, about 1.5 MB), to ride out the writer thread
 /// being descheduled on a busy machine.
 pub const QUEUE_BATCHES: usize = 64;
+
+/// The most frames a SIGKILLed linear run's log lacks (module doc,
+/// "Durability"): the batch being filled, the queue, the batch being
+/// written and one chunk of about 1.9 kB frames.
+pub const MAX_LOST_FRAMES_BACKGROUND: usize =
+    (QUEUE_BATCHES + 2) * BATCH_FRAMES + (CHUNK_SIZE as usize) / 1900 + 1;
 
 /// How chunks are compressed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -345,14 +375,26 @@ impl RunLogWriter {
     ) -> Result<Self, LogError> {
         let path = path.as_ref().to_path_buf();
         validate_setup(&header.setup)?;
-        let file = File::create(&path).map_err(|source| LogError::Io {
-            path: path.clone(),
-            source,
-        })?;
-        let mcap_err = |source| LogError::Mcap {
-            path: path.clone(),
-            source,
-        };
+        let file = File::create(&path).map_err(|source| LogError::io(&path, source))?;
+        let created = file.metadata().map(|m| m.file_type().is_file());
+        // A log that cannot even take its header (a full disk) is removed
+        // rather than left as an empty or partial `.mcap`; `/dev/full` or
+        // another non-file is not ours to remove.
+        Self::start(path.clone(), file, header, options).inspect_err(|_| {
+            if matches!(created, Ok(true)) {
+                let _ = std::fs::remove_file(&path);
+            }
+        })
+    }
+
+    /// [`RunLogWriter::create_with`] on the created `file`.
+    fn start(
+        path: PathBuf,
+        file: File,
+        header: &RunHeader,
+        options: LogOptions,
+    ) -> Result<Self, LogError> {
+        let mcap_err = |source| LogError::mcap(&path, source);
         // zstd level 1: measured at about lz4's CPU cost per frame with
         // 40 % smaller files; the default level 3 costs about 1.6 times more
         // (tests/log_bench.rs). Level 0 is lz4's default.
@@ -391,10 +433,7 @@ impl RunLogWriter {
                 .map_err(mcap_err)?;
         }
         // The header, metadata and channels are on disk before any frame.
-        pump.drain().map_err(|source| LogError::Io {
-            path: path.clone(),
-            source,
-        })?;
+        pump.drain().map_err(|source| LogError::io(&path, source))?;
         let layout = Layout::of(&header.setup);
         let (spare_tx, spare_rx) = mpsc::channel();
         let worker = Worker {
@@ -414,10 +453,7 @@ impl RunLogWriter {
                 let handle = std::thread::Builder::new()
                     .name("heli-runlog".into())
                     .spawn(move || worker.run(jobs_rx))
-                    .map_err(|source| LogError::Io {
-                        path: path.clone(),
-                        source,
-                    })?;
+                    .map_err(|source| LogError::io(&path, source))?;
                 Sink::Background {
                     jobs: jobs_tx,
                     spare: spare_rx,
@@ -706,6 +742,12 @@ impl Worker {
         let summary = self.mcap.finish().map_err(|e| self.mcap_err(e))?;
         let stats = summary.stats.unwrap_or_default();
         self.pump.drain().map_err(|e| self.io_err(e))?;
+        // Writes to a removed file succeed and vanish with it.
+        if !self.pump.file_linked().map_err(|e| self.io_err(e))? {
+            return Err(LogError::Vanished {
+                path: self.path.clone(),
+            });
+        }
         let bytes = self.pump.file_len().map_err(|e| self.io_err(e))?;
         Ok(WorkerDone {
             messages: stats.message_count,
@@ -715,17 +757,11 @@ impl Worker {
     }
 
     fn io_err(&self, source: std::io::Error) -> LogError {
-        LogError::Io {
-            path: self.path.clone(),
-            source,
-        }
+        LogError::io(&self.path, source)
     }
 
     fn mcap_err(&self, source: mcap::McapError) -> LogError {
-        LogError::Mcap {
-            path: self.path.clone(),
-            source,
-        }
+        LogError::mcap(&self.path, source)
     }
 
     fn write_frames(&mut self, batch: &Batch) -> Result<(), LogError> {
@@ -806,10 +842,7 @@ fn put(
         publish_time: t_ns,
     };
     mcap.write_to_known_channel(&header, data)
-        .map_err(|source| LogError::Mcap {
-            path: path.to_path_buf(),
-            source,
-        })
+        .map_err(|source| LogError::mcap(path, source))
 }
 
 /// Fills a frame message: slot 0 is `k`, slot 1 `t_s`, then `nums`, then

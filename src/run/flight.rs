@@ -176,10 +176,17 @@ pub fn fly(
     options: &FlightOptions,
 ) -> Result<FlightReport, FlightError> {
     let mut prepared = prepare(scenario, text, options)?;
-    let report = prepared.fly(options.log_dir.as_deref(), options.log_compression)?;
-    // A host that already failed is killed by the drop instead.
+    let mut report = prepared.fly(options.log_dir.as_deref(), options.log_compression)?;
+    // A host that already failed is killed by the drop instead. One that
+    // fails only on the way out (no exit after `bye`) is killed too, but the
+    // run was flown and its log is complete: its stop and exit code stand,
+    // with a warning (`crate::run`, "Exit codes").
     if matches!(report.stop, LogStop::Completed | LogStop::Diverged) {
-        prepared.close()?;
+        if let Err(e) = prepared.close() {
+            report
+                .warnings
+                .push(format!("the host was killed after the run: {e}"));
+        }
     }
     Ok(report)
 }

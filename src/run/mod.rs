@@ -17,7 +17,11 @@
 //! failure (host exited, hung past the frame timeout, sent a malformed
 //! packet, a log or design failure), 2 bad input (scenario file, gains file),
 //! 1 a run diverged (NaN, attitude or speed beyond the
-//! scenario's limits), 0 every run completed.
+//! scenario's limits), 0 every run completed ([`crate::cli::exit::Exit`]).
+//! A host that does not exit after `bye` once every frame was flown is
+//! killed, and the run keeps its stop and code (0 when completed) with the
+//! warning "the host was killed after the run: ...": the log is complete
+//! and the results stand; only the host misbehaved.
 //!
 //! # Test-only fault injection
 //!

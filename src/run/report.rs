@@ -28,36 +28,25 @@
 
 use super::batch::Flown;
 use super::flight::{FlightError, FlightReport};
+use crate::cli::exit::Exit;
 use crate::log::schema::StopReason as LogStop;
 use crate::sim::scenario::Scenario;
 use serde_json::{json, Value};
 use std::fmt::Write;
 
-/// Exit code of one run (see [`crate::run`]).
-pub fn exit_code(flown: &Flown) -> u8 {
+/// The exit of one run (see [`crate::run`]).
+pub fn exit_of(flown: &Flown) -> Exit {
     match flown {
         Ok(r) => match r.stop {
-            LogStop::Completed => 0,
-            LogStop::Diverged => 1,
-            LogStop::Interrupted => 130,
-            LogStop::HostExited | LogStop::Timeout | LogStop::Error => 3,
+            LogStop::Completed => Exit::Success,
+            LogStop::Diverged => Exit::CheckFailed,
+            LogStop::Interrupted => Exit::Interrupted,
+            LogStop::HostExited | LogStop::Timeout | LogStop::Error => Exit::RuntimeFailure,
         },
-        Err(FlightError::Interrupted(_)) => 130,
-        Err(e) if e.is_input() => 2,
-        Err(_) => 3,
+        Err(FlightError::Interrupted(_)) => Exit::Interrupted,
+        Err(e) if e.is_input() => Exit::BadInput,
+        Err(_) => Exit::RuntimeFailure,
     }
-}
-
-/// The worst of several exit codes: 130, then 3, 2, 1, 0.
-pub fn worst(codes: impl IntoIterator<Item = u8>) -> u8 {
-    let rank = |c: u8| match c {
-        130 => 4,
-        3 => 3,
-        2 => 2,
-        1 => 1,
-        _ => 0,
-    };
-    codes.into_iter().max_by_key(|&c| rank(c)).unwrap_or(0)
 }
 
 fn stop_name(s: LogStop) -> Value {

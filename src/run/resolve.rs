@@ -154,13 +154,6 @@ pub fn resolve_controller(
             };
             let g = GainsFile::load(file).map_err(gains_err)?;
             let k = g.gain().map_err(gains_err)?;
-            let names = |given: &[String], default: &[&str]| -> Vec<String> {
-                if given.is_empty() {
-                    default.iter().map(|s| s.to_string()).collect()
-                } else {
-                    given.to_vec()
-                }
-            };
             let to_signals = |names: Vec<String>| {
                 names
                     .into_iter()
@@ -176,8 +169,8 @@ pub fn resolve_controller(
                     })
                     .collect::<Result<Vec<_>, _>>()
             };
-            let states = to_signals(names(&g.states, &PAPER_STATES))?;
-            let inputs = to_signals(names(&g.inputs, &PAPER_INPUTS))?;
+            let states = to_signals(g.state_names())?;
+            let inputs = to_signals(g.input_names())?;
             if k.shape() != (inputs.len(), states.len()) {
                 return Err(ResolveError::GainShape {
                     path: file.clone(),

@@ -33,6 +33,7 @@
 //! Linear interpolation of gains does not preserve closed-loop properties
 //! between points; that is what the transition scenario checks.
 
+use crate::input::{read_text_input, InputError};
 use crate::model::{OperatingPoint, Signal, Trim};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
@@ -46,11 +47,8 @@ pub const SCHEDULE_FORMAT: &str = "heli-gain-schedule/1";
 /// Errors from reading or checking a gain schedule.
 #[derive(Debug, Error)]
 pub enum ScheduleError {
-    #[error("cannot read schedule file {path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    #[error("schedule file: {0}")]
+    Input(#[from] InputError),
     #[error("schedule file {path} is not valid JSON for a gain schedule: {source}")]
     Json {
         path: PathBuf,
@@ -180,10 +178,7 @@ impl GainSchedule {
     /// model file exists relative to the file's directory.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ScheduleError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ScheduleError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = read_text_input(path)?;
         let s = Self::parse(&text).map_err(|e| match e {
             ScheduleError::Json { source, .. } => ScheduleError::Json {
                 path: path.to_path_buf(),

@@ -2,6 +2,7 @@
 //! thread and on all threads, one r_c evaluation, and scipy's
 //! `differential_evolution` on the same problem, measured in the same run.
 
+use crate::cli::exit::Exit;
 use crate::cli::args::default_model_path;
 use crate::cli::{CliResult, Failure};
 use crate::control;
@@ -10,7 +11,7 @@ use crate::model::LinearModel;
 use crate::pyenv;
 use anyhow::Context;
 use serde_json::json;
-use std::process::{Command, ExitCode};
+use std::process::Command;
 use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
@@ -160,5 +161,5 @@ pub fn run(args: Args) -> CliResult {
             );
         }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }

@@ -2,12 +2,12 @@
 //! host with the Rust client, beside the bare JSBSim step rate the host
 //! measures itself.
 
+use crate::cli::exit::Exit;
 use crate::cli::{CliResult, Failure};
 use crate::link::protocol::{encode_step, parse_step_reply, State};
 use crate::link::{BlockingSession, HostConfig, Timeouts, TrimRequest};
 use crate::units::MPS_PER_MPH;
 use serde::Serialize;
-use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
@@ -98,7 +98,7 @@ pub fn run(args: Args) -> CliResult {
             figures.codec_us_per_frame
         );
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }
 
 /// Times the Rust side of a frame without the socket: encode a request and

@@ -22,6 +22,7 @@
 //! machine the slower runs mostly measure other load). The 1-minute load
 //! average is printed with the figures.
 
+use crate::cli::exit::Exit;
 use super::{median, median_ci95};
 use crate::cli::run::{load_scenarios, Compression};
 use crate::cli::{CliResult, Failure};
@@ -30,7 +31,6 @@ use crate::pyenv::project_root;
 use crate::run::flight::{prepare, FlightOptions, FlightReport};
 use anyhow::anyhow;
 use serde_json::json;
-use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -167,7 +167,7 @@ pub fn run(args: Args) -> CliResult {
             );
         }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }
 
 /// A run's time: opening its log, its loop, and closing its log.
