@@ -33,8 +33,10 @@
 //! gain by these names, never by position: against a model with
 //! [`GainsFile::gain_for`] (`heli analyze`), to plant fields in
 //! `crate::run::resolve` (`heli run`). A file whose lists are permuted,
-//! with `k` permuted alike, is the same controller everywhere; a file that
-//! does not name exactly the model's states and inputs is refused.
+//! with `k` permuted alike, is the same controller everywhere. A model
+//! state the file does not name gets no feedback (a zero column), a model
+//! input it does not name no command (a zero row), as in a run; a name the
+//! model does not have is refused.
 
 use crate::input::{read_text_input, InputError};
 use crate::model::{LinearModel, OperatingPoint};
@@ -205,51 +207,55 @@ impl GainsFile {
         names_or(&self.inputs, &PAPER_INPUTS)
     }
 
-    /// `k` bound by name to `model`: rows in the model's input order,
-    /// columns in its state order. An error when the file does not name
-    /// exactly the model's states and inputs.
+    /// `k` bound by name to `model`: an m×n gain in the model's input and
+    /// state order (module doc, "Binding by name"). An error when the file
+    /// names a signal the model does not have.
     pub fn gain_for(&self, model: &LinearModel) -> Result<DMatrix<f64>, GainsError> {
         let k = self.gain()?;
-        let binding = |problem: String| GainsError::Binding {
-            model: shown(&model.name),
-            problem,
-        };
-        let order = |kind: &str, have: &[String], want: &[crate::model::Signal]| {
-            if have.len() != want.len() {
-                return Err(binding(format!(
-                    "the file has {} {kind}s ({}), the model {} ({})",
-                    have.len(),
-                    shown(&have.join(" ")),
-                    want.len(),
-                    shown(&want.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(" "))
-                )));
-            }
-            want.iter()
-                .map(|s| {
-                    have.iter().position(|h| *h == s.name).ok_or_else(|| {
-                        binding(format!(
-                            "model {kind} `{}` is not among the file's {kind}s ({})",
-                            shown(&s.name),
-                            shown(&have.join(" "))
-                        ))
-                    })
+        let (states, inputs) = (self.state_names(), self.input_names());
+        if k.shape() != (inputs.len(), states.len()) {
+            return Err(GainsError::Names(format!(
+                "k is {}×{} but the file is on {} inputs and {} states",
+                k.nrows(),
+                k.ncols(),
+                inputs.len(),
+                states.len()
+            )));
+        }
+        // Where each of the file's signals is in the model.
+        let place = |kind: &str, names: &[String], model_signals: &[crate::model::Signal]| {
+            names
+                .iter()
+                .map(|name| {
+                    model_signals
+                        .iter()
+                        .position(|s| s.name == *name)
+                        .ok_or_else(|| GainsError::Binding {
+                            model: shown(&model.name),
+                            problem: format!(
+                                "the file's {kind} `{}` is not among the model's {kind}s ({})",
+                                shown(name),
+                                shown(
+                                    &model_signals
+                                        .iter()
+                                        .map(|s| s.name.as_str())
+                                        .collect::<Vec<_>>()
+                                        .join(" ")
+                                )
+                            ),
+                        })
                 })
                 .collect::<Result<Vec<usize>, _>>()
         };
-        let cols = order("state", &self.state_names(), &model.states)?;
-        let rows = order("input", &self.input_names(), &model.inputs)?;
-        if k.shape() != (rows.len(), cols.len()) {
-            return Err(binding(format!(
-                "k is {}×{} but names {} inputs and {} states",
-                k.nrows(),
-                k.ncols(),
-                rows.len(),
-                cols.len()
-            )));
+        let cols = place("state", &states, &model.states)?;
+        let rows = place("input", &inputs, &model.inputs)?;
+        let mut bound = DMatrix::zeros(model.m(), model.n());
+        for (i, &r) in rows.iter().enumerate() {
+            for (j, &c) in cols.iter().enumerate() {
+                bound[(r, c)] = k[(i, j)];
+            }
         }
-        Ok(DMatrix::from_fn(rows.len(), cols.len(), |i, j| {
-            k[(rows[i], cols[j])]
-        }))
+        Ok(bound)
     }
 
     /// Writes the file as pretty JSON.

@@ -90,9 +90,9 @@
 //! DIR" ([`LogError::NoSpace`]); the file then ends at its last complete
 //! chunk and reads back as truncated. A log that cannot take its header
 //! (a disk already full) is removed, not left as an empty `.mcap`. A log
-//! removed while it is written (its directory deleted) is found at
-//! [`RunLogWriter::finish`] ([`LogError::Vanished`]), and the run fails
-//! instead of printing a path that no longer exists.
+//! removed while it is written (its directory deleted) is found within
+//! 4096 frames and at [`RunLogWriter::finish`] ([`LogError::Vanished`]),
+//! and the run fails instead of printing a path that no longer exists.
 
 use super::error::LogError;
 use super::json::{push_bool, push_f64, push_u64, Template, TemplateBuilder};
@@ -445,6 +445,7 @@ impl RunLogWriter {
             buf: Vec::with_capacity(4096),
             event_seq: 0,
             spare: spare_tx,
+            unchecked_frames: 0,
         };
         let sink = match options.thread {
             LogThread::Caller => Sink::Caller(Box::new(worker)),
@@ -718,7 +719,13 @@ struct Worker {
     buf: Vec<u8>,
     event_seq: u32,
     spare: Sender<Batch>,
+    /// Frames written since the file was last checked to still have a name.
+    unchecked_frames: usize,
 }
+
+/// Frames between checks that the log still has a name (an `fstat`, about
+/// a microsecond): a run whose log was removed stops within this many.
+const LINK_CHECK_FRAMES: usize = 4096;
 
 impl Worker {
     fn run(mut self, jobs: Receiver<Job>) -> Result<WorkerDone, LogError> {
@@ -742,12 +749,7 @@ impl Worker {
         let summary = self.mcap.finish().map_err(|e| self.mcap_err(e))?;
         let stats = summary.stats.unwrap_or_default();
         self.pump.drain().map_err(|e| self.io_err(e))?;
-        // Writes to a removed file succeed and vanish with it.
-        if !self.pump.file_linked().map_err(|e| self.io_err(e))? {
-            return Err(LogError::Vanished {
-                path: self.path.clone(),
-            });
-        }
+        self.check_linked()?;
         let bytes = self.pump.file_len().map_err(|e| self.io_err(e))?;
         Ok(WorkerDone {
             messages: stats.message_count,
@@ -764,7 +766,24 @@ impl Worker {
         LogError::mcap(&self.path, source)
     }
 
+    /// Writes to a removed file succeed and vanish with it: an error
+    /// instead.
+    fn check_linked(&mut self) -> Result<(), LogError> {
+        self.unchecked_frames = 0;
+        if self.pump.file_linked().map_err(|e| self.io_err(e))? {
+            Ok(())
+        } else {
+            Err(LogError::Vanished {
+                path: self.path.clone(),
+            })
+        }
+    }
+
     fn write_frames(&mut self, batch: &Batch) -> Result<(), LogError> {
+        self.unchecked_frames += batch.k.len();
+        if self.unchecked_frames >= LINK_CHECK_FRAMES {
+            self.check_linked()?;
+        }
         let l = self.layout;
         let stride = l.stride();
         for (i, &k) in batch.k.iter().enumerate() {

@@ -1,0 +1,544 @@
+//! Adversarial inputs by class, through the `heli` binary (issue 14): every
+//! command answers within [`ANSWER_LIMIT`] with the exit code the README's
+//! table gives the class (`src/cli/exit.rs`). Each test prints how many
+//! inputs it tried.
+//!
+//! Classes: input files that are not regular files or are over the size
+//! cap; models with bad or repeated signal names or over the size caps;
+//! gains files with permuted or mismatched names; run logs with frames
+//! missing or repeated; a full disk, a disk already full and a log
+//! directory removed mid-run; an interrupted run.
+
+mod replay_support;
+
+use heli::log::{FrameRecord, RunLogWriter, StopReason};
+use replay_support::{paper_model_path, small_header, write_linear_run};
+use serde_json::{json, Value};
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Every command answers within this on every input here (issue 14's
+/// figure).
+const ANSWER_LIMIT: Duration = Duration::from_secs(10);
+
+/// The text input size cap (`heli::input::TEXT_CAP_BYTES`).
+const CAP: u64 = heli::input::TEXT_CAP_BYTES;
+
+struct Answer {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+/// Waits for `child` up to [`ANSWER_LIMIT`]; kills it (by pid) and fails
+/// the test when it does not answer.
+fn answer(mut child: Child, what: &str) -> Answer {
+    let start = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let out = child.wait_with_output().unwrap();
+            return Answer {
+                code: status.code().unwrap_or(-1),
+                stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+                stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+            };
+        }
+        if start.elapsed() > ANSWER_LIMIT {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{what}: no answer within {ANSWER_LIMIT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn spawn<S: AsRef<OsStr>>(args: &[S]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_heli"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("heli starts")
+}
+
+fn heli<S: AsRef<OsStr> + std::fmt::Debug>(args: &[S]) -> Answer {
+    answer(spawn(args), &format!("heli {args:?}"))
+}
+
+fn expect_code(args: &[String], code: i32) -> Answer {
+    let a = heli(args);
+    assert_eq!(
+        a.code, code,
+        "heli {args:?}: expected exit {code}\nstdout: {}\nstderr: {}",
+        a.stdout, a.stderr
+    );
+    a
+}
+
+fn s(p: &Path) -> String {
+    p.to_str().unwrap().to_string()
+}
+
+const DEFC_K: &str = "-0.16 -0.02 -0.36 -0.5 -0.11; 0.2 0.01 0.52 1.34 0.67";
+
+fn paper_model() -> Value {
+    serde_json::from_str(&std::fs::read_to_string(paper_model_path()).unwrap()).unwrap()
+}
+
+/// A linear-plant scenario on `model` with `controller` (a TOML table
+/// body), flown for `duration_s`.
+fn linear_scenario(model: &Path, controller: &str, duration_s: f64) -> String {
+    format!(
+        "name = \"fuzz\"\n[plant]\nkind = \"linear\"\nmodel = \"{}\"\n[trim]\nspeed = \"10 mph\"\n\
+         [controller]\n{controller}\n[initial]\nu = \"5 mph\"\nw = \"5 mph\"\n[run]\nrate_hz = 1000\n\
+         duration_s = {duration_s}\n",
+        model.display()
+    )
+}
+
+fn mkfifo(path: &Path) {
+    let c = std::ffi::CString::new(path.to_str().unwrap()).unwrap();
+    // SAFETY: a valid NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0, "mkfifo");
+}
+
+#[test]
+fn every_input_path_refuses_devices_fifos_directories_and_oversized_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("fifo");
+    mkfifo(&fifo);
+    let big = dir.path().join("big.json");
+    std::fs::write(&big, vec![b' '; CAP as usize + 1]).unwrap();
+    let link = dir.path().join("zero-link");
+    std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+    let log = dir.path().join("run.mcap");
+    write_linear_run(&log, 200);
+    let paper = s(&paper_model_path());
+    let bad: Vec<PathBuf> = vec![
+        "/dev/zero".into(),
+        "/dev/urandom".into(),
+        fifo,
+        dir.path().to_path_buf(),
+        big.clone(),
+        link,
+    ];
+    let out = s(&dir.path().join("plot.png"));
+    let mut inputs = 0;
+    for b in &bad {
+        let b = s(b);
+        let text_inputs: Vec<Vec<String>> = vec![
+            vec!["run".into(), b.clone(), "--log-dir".into(), out.clone()],
+            vec!["analyze".into(), "--model".into(), b.clone(), "--k".into(), DEFC_K.into()],
+            vec!["analyze".into(), "--model".into(), paper.clone(), "--gains".into(), b.clone()],
+            vec!["design".into(), "--model".into(), b.clone(), "--gens".into(), "1".into()],
+            vec!["replay".into(), s(&log), "--model".into(), b.clone()],
+        ];
+        let log_inputs: Vec<Vec<String>> = vec![
+            vec!["replay".into(), b.clone()],
+            vec!["plot".into(), b.clone(), "--out".into(), out.clone()],
+        ];
+        for args in &text_inputs {
+            inputs += 1;
+            let a = expect_code(args, 2);
+            assert!(
+                a.stderr.contains("not a regular file") || a.stderr.contains("byte limit"),
+                "{args:?}: {}",
+                a.stderr
+            );
+        }
+        // A log is not capped in size, only checked to be a regular file
+        // (an oversized non-MCAP file is "not an MCAP file").
+        for args in &log_inputs {
+            inputs += 1;
+            expect_code(args, 2);
+        }
+    }
+    println!("{inputs} invocations on {} bad input paths answered with exit 2", bad.len());
+}
+
+/// Mutations of the paper model that are bad input, each with a word of
+/// the error it must give.
+fn bad_models() -> Vec<(String, Value, &'static str)> {
+    let base = paper_model();
+    let mut out = Vec::new();
+    for list in ["states", "inputs"] {
+        let n = base[list].as_array().unwrap().len();
+        for i in 0..n {
+            for j in 0..n {
+                if i != j {
+                    let mut m = base.clone();
+                    m[list][j]["name"] = base[list][i]["name"].clone();
+                    out.push((format!("{list}[{j}] repeats [{i}]"), m, "repeats"));
+                }
+            }
+            for bad in ["", " ", "w w", "1w", "é", "a-b", "k", "t_s", "a\u{1b}[2J", "x.y"] {
+                let mut m = base.clone();
+                m[list][i]["name"] = json!(bad);
+                out.push((format!("{list}[{i}] = {bad:?}"), m, "name"));
+            }
+            let mut m = base.clone();
+            m[list][i]["name"] = json!("w".repeat(300));
+            out.push((format!("{list}[{i}] 300 bytes"), m, "64 bytes"));
+        }
+    }
+    for len in [129, 300, 10_000] {
+        let mut m = base.clone();
+        m["name"] = json!("n".repeat(len));
+        out.push((format!("model name of {len} bytes"), m, "128 bytes"));
+    }
+    for n in [65, 300] {
+        let mut m = base.clone();
+        m["states"] = json!((0..n).map(|i| json!({"name": format!("x{i}"), "unit": "m/s"})).collect::<Vec<_>>());
+        m["a"] = json!((0..n).map(|i| (0..n).map(|j| if i == j { -1.0 } else { 0.0 }).collect::<Vec<f64>>()).collect::<Vec<_>>());
+        m["b"] = json!((0..n).map(|_| vec![1.0, 0.0]).collect::<Vec<_>>());
+        m.as_object_mut().unwrap().remove("trim");
+        out.push((format!("{n} states"), m, "more than the 64"));
+    }
+    out
+}
+
+#[test]
+fn bad_model_names_and_sizes_are_bad_input_for_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let logs = s(&dir.path().join("logs"));
+    let mut inputs = 0;
+    let models = bad_models();
+    for (i, (what, model, word)) in models.iter().enumerate() {
+        let path = dir.path().join(format!("m{i}.json"));
+        std::fs::write(&path, model.to_string()).unwrap();
+        let scenario = dir.path().join(format!("s{i}.toml"));
+        std::fs::write(&scenario, linear_scenario(&path, "kind = \"paper\"\nname = \"DEFC\"", 0.1)).unwrap();
+        let n = model["states"].as_array().unwrap().len();
+        let k = vec![vec!["0.1"; n].join(" "); 2].join("; ");
+        for args in [
+            vec!["analyze".into(), "--model".into(), s(&path), "--k".into(), k],
+            vec!["design".into(), "--model".into(), s(&path), "--gens".into(), "1".into(), "--np".into(), "4".into()],
+            vec!["run".into(), s(&scenario), "--log-dir".into(), logs.clone()],
+        ] {
+            inputs += 1;
+            let a = expect_code(&args, 2);
+            assert!(a.stderr.contains(word), "{what}: {args:?}: {}", a.stderr);
+            // Long names are cut in messages (src/shown.rs).
+            assert!(a.stderr.len() < 2000, "{what}: {} bytes of error", a.stderr.len());
+        }
+    }
+    println!("{inputs} invocations on {} bad models answered with exit 2", models.len());
+}
+
+/// A small deterministic generator (a 64-bit LCG, Knuth's MMIX constants),
+/// so the permutations tried are the same every run.
+struct Lcg(u64);
+
+impl Lcg {
+    fn below(&mut self, n: usize) -> usize {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((self.0 >> 33) % n as u64) as usize
+    }
+
+    fn permutation(&mut self, n: usize) -> Vec<usize> {
+        let mut p: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            p.swap(i, self.below(i + 1));
+        }
+        p
+    }
+}
+
+const STATES: [&str; 5] = ["u", "w", "q", "theta", "a1"];
+const INPUTS: [&str; 2] = ["delta_coll", "delta_lon"];
+/// The paper's DEFC gains file (Table III) with its states permuted by
+/// `ps` and inputs by `pi` (k permuted alike).
+fn permuted_gains(ps: &[usize], pi: &[usize]) -> Value {
+    let defc = heli::sim::scenario::PaperGains::Defc.k();
+    json!({
+        "format": "heli-gains/1",
+        "name": "DEFC",
+        "states": ps.iter().map(|&j| STATES[j]).collect::<Vec<_>>(),
+        "inputs": pi.iter().map(|&i| INPUTS[i]).collect::<Vec<_>>(),
+        "k": pi.iter().map(|&i| ps.iter().map(|&j| defc[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+    })
+}
+
+#[test]
+fn gains_bind_by_name_in_analyze_and_run_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let paper = paper_model_path();
+    let logs = s(&dir.path().join("logs"));
+    let analyze = |gains: &Path| {
+        let a = expect_code(
+            &["analyze".into(), "--model".into(), s(&paper), "--gains".into(), s(gains), "--json".into()],
+            0,
+        );
+        let v: Value = serde_json::from_str(&a.stdout).unwrap();
+        let c = v["controllers"][0].clone();
+        (c["rc"].clone(), c["in_region"].clone(), c["poles"].clone())
+    };
+    let fly = |gains: &Path, tag: &str| {
+        let scenario = dir.path().join(format!("{tag}.toml"));
+        let controller = format!("kind = \"gains\"\nfile = \"{}\"", gains.display());
+        std::fs::write(&scenario, linear_scenario(&paper, &controller, 0.5)).unwrap();
+        let a = expect_code(&["run".into(), s(&scenario), "--log-dir".into(), logs.clone(), "--json".into()], 0);
+        let v: Value = serde_json::from_str(&a.stdout).unwrap();
+        // Metrics are listed in the controller's state order: by name.
+        let mut peaks: Vec<(String, f64)> = v["runs"][0]["metrics"]["states"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|st| (st["state"].as_str().unwrap().to_string(), st["peak_abs"].as_f64().unwrap()))
+            .collect();
+        peaks.sort_by(|a, b| a.0.cmp(&b.0));
+        peaks
+    };
+    // The law sums K x in the file's state order: a permutation changes the
+    // rounding only.
+    let same_flight = |a: &[(String, f64)], b: &[(String, f64)]| {
+        a.len() == b.len()
+            && a.iter().zip(b).all(|((n, x), (m, y))| n == m && (x - y).abs() <= 1e-9 * x.abs().max(1e-12))
+    };
+    let write = |v: &Value, tag: &str| {
+        let p = dir.path().join(format!("{tag}.json"));
+        std::fs::write(&p, v.to_string()).unwrap();
+        p
+    };
+    let identity = write(&permuted_gains(&[0, 1, 2, 3, 4], &[0, 1]), "identity");
+    let reference = analyze(&identity);
+    let flown = fly(&identity, "identity");
+    let mut rng = Lcg(14);
+    let mut inputs = 0;
+    for t in 0..40 {
+        let (ps, pi) = (rng.permutation(5), rng.permutation(2));
+        let g = write(&permuted_gains(&ps, &pi), &format!("p{t}"));
+        inputs += 1;
+        assert_eq!(analyze(&g), reference, "permutation {ps:?} {pi:?}");
+        if t < 4 {
+            inputs += 1;
+            let f = fly(&g, &format!("p{t}"));
+            assert!(same_flight(&f, &flown), "flown with {ps:?} {pi:?}: {f:?} vs {flown:?}");
+        }
+    }
+    // A state the file leaves out gets no feedback, as in a run: the same
+    // as a zero column.
+    for j in 0..5 {
+        let mut dropped = permuted_gains(&[0, 1, 2, 3, 4], &[0, 1]);
+        let mut zeroed = dropped.clone();
+        dropped["states"].as_array_mut().unwrap().remove(j);
+        for (row, zrow) in dropped["k"].as_array_mut().unwrap().iter_mut().zip(zeroed["k"].as_array_mut().unwrap()) {
+            row.as_array_mut().unwrap().remove(j);
+            zrow[j] = json!(0.0);
+        }
+        inputs += 2;
+        assert_eq!(analyze(&write(&dropped, "dropped")), analyze(&write(&zeroed, "zeroed")), "state {j} left out");
+    }
+    // Names the model does not have, or repeated, are refused by both.
+    let mut mismatched = Vec::new();
+    for j in 0..5 {
+        let mut g = permuted_gains(&[0, 1, 2, 3, 4], &[0, 1]);
+        g["states"][j] = json!("v");
+        mismatched.push(g.clone());
+        g["states"][j] = g["states"][(j + 1) % 5].clone();
+        mismatched.push(g);
+    }
+    for i in 0..2 {
+        let mut g = permuted_gains(&[0, 1, 2, 3, 4], &[0, 1]);
+        g["inputs"][i] = json!("delta_ped");
+        mismatched.push(g);
+    }
+    for (t, g) in mismatched.iter().enumerate() {
+        let p = write(g, &format!("bad{t}"));
+        inputs += 1;
+        expect_code(&["analyze".into(), "--model".into(), s(&paper), "--gains".into(), s(&p)], 2);
+        let scenario = dir.path().join(format!("bad{t}.toml"));
+        let controller = format!("kind = \"gains\"\nfile = \"{}\"", p.display());
+        std::fs::write(&scenario, linear_scenario(&paper, &controller, 0.1)).unwrap();
+        inputs += 1;
+        expect_code(&["run".into(), s(&scenario), "--log-dir".into(), logs.clone()], 2);
+    }
+    println!("{inputs} gains files tried: permutations bind alike, mismatches exit 2");
+}
+
+/// Writes a log whose frames are `ks` in that order.
+fn log_with_frames(path: &Path, ks: &[u64]) {
+    let header = small_header(&["u_mps"], 0.001, ks.len() as f64 * 0.001);
+    let mut w = RunLogWriter::create(path, &header).unwrap();
+    for &k in ks {
+        let x = [0.01 * k as f64];
+        w.frame(&FrameRecord {
+            k,
+            t_s: k as f64 * 0.001,
+            plant_state: &x,
+            commands: &[0.0],
+            saturated: &[false],
+            airspeed_mps: 4.4704,
+            x_err: &x,
+            u_cmd: &[0.0],
+            u_trim: &[0.0],
+            gains: &[0.0],
+            prediction: &x,
+        })
+        .unwrap();
+    }
+    w.finish(StopReason::Completed, "hand-made").unwrap();
+}
+
+#[test]
+fn replay_and_plot_report_missing_and_repeated_frames_with_the_first_bad_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 500u64;
+    let all: Vec<u64> = (0..n).collect();
+    let mut cases: Vec<(String, Vec<u64>, u64)> = vec![
+        ("every other frame".into(), (0..n).step_by(2).collect(), 1),
+        ("first frame missing".into(), (1..n).collect(), 0),
+        ("all frames twice".into(), all.iter().flat_map(|&k| [k, k]).collect(), 1),
+    ];
+    let mut rng = Lcg(9);
+    for t in 0..20 {
+        let at = 1 + rng.below(n as usize - 2) as u64;
+        let mut gap = all.clone();
+        gap.remove(at as usize);
+        cases.push((format!("frame {at} missing ({t})"), gap, at));
+        let mut rep = all.clone();
+        rep.insert(at as usize, at - 1);
+        cases.push((format!("frame {} repeated ({t})", at - 1), rep, at));
+        let mut swapped = all.clone();
+        swapped.swap(at as usize - 1, at as usize);
+        cases.push((format!("frames {} and {at} swapped ({t})", at - 1), swapped, at - 1));
+    }
+    let plots = s(&dir.path().join("plot.png"));
+    let mut inputs = 0;
+    for (i, (what, ks, first_bad)) in cases.iter().enumerate() {
+        let log = dir.path().join(format!("l{i}.mcap"));
+        log_with_frames(&log, ks);
+        for args in [
+            vec!["replay".to_string(), s(&log)],
+            vec!["plot".to_string(), s(&log), "--out".into(), plots.clone()],
+        ] {
+            inputs += 1;
+            let a = expect_code(&args, 2);
+            assert!(
+                a.stderr.contains(&format!("frame k = {first_bad} was due")),
+                "{what}: {args:?}: {}",
+                a.stderr
+            );
+        }
+    }
+    let good = dir.path().join("good.mcap");
+    log_with_frames(&good, &all);
+    expect_code(&["replay".to_string(), s(&good)], 0);
+    println!("{inputs} replays and plots of {} damaged logs answered exit 2", cases.len());
+}
+
+/// A tmpfs of `size` mounted on a fresh directory, unmounted (lazily, so a
+/// file still open cannot keep it) and removed on drop.
+struct Tmpfs {
+    dir: tempfile::TempDir,
+}
+
+impl Tmpfs {
+    fn mount(size: &str) -> Tmpfs {
+        let dir = tempfile::tempdir().unwrap();
+        let status = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(dir.path())
+            .status()
+            .expect("mount runs");
+        assert!(
+            status.success(),
+            "cannot mount a tmpfs on {} ({status}); this test needs root to make a small full disk",
+            dir.path().display()
+        );
+        Tmpfs { dir }
+    }
+
+    fn path(&self) -> &Path {
+        self.dir.path()
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg("-l").arg(self.dir.path()).status();
+    }
+}
+
+fn mcap_files(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(dir)
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension() == Some(OsStr::new("mcap")))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn a_full_disk_stops_the_run_with_no_space_left_and_a_readable_log() {
+    let disk = Tmpfs::mount("2m");
+    let logs = disk.path().join("logs");
+    let scenario = disk.path().join("long.toml");
+    // 60 s at 1 kHz: about 35 MB of zstd log, far past the 2 MiB disk.
+    std::fs::write(&scenario, linear_scenario(&paper_model_path(), "kind = \"paper\"\nname = \"DEFC\"", 60.0)).unwrap();
+    let a = expect_code(&["run".into(), s(&scenario), "--log-dir".into(), s(&logs)], 3);
+    assert!(
+        a.stdout.contains(&format!("no space left on {}", logs.display())),
+        "{}\n{}",
+        a.stdout,
+        a.stderr
+    );
+    let written = mcap_files(&logs);
+    assert_eq!(written.len(), 1, "{written:?}");
+    let run = heli::log::read_run(&written[0]).expect("the log reads up to its last chunk");
+    assert!(run.plant.len() > 100, "{} frames", run.plant.len());
+    // The disk already full: no empty `.mcap` is left behind.
+    std::fs::remove_file(&written[0]).unwrap();
+    let filler = disk.path().join("filler");
+    let mut f = std::fs::File::create(&filler).unwrap();
+    let block = vec![0u8; 64 * 1024];
+    while std::io::Write::write_all(&mut f, &block).is_ok() {}
+    drop(f);
+    let a = expect_code(&["run".into(), s(&scenario), "--log-dir".into(), s(&logs)], 3);
+    assert!(a.stderr.contains("no space left on"), "{}", a.stderr);
+    assert_eq!(mcap_files(&logs), Vec::<PathBuf>::new());
+    println!("2 runs on a full 2 MiB tmpfs exited 3 naming the full disk");
+}
+
+#[test]
+fn a_log_directory_removed_mid_run_fails_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let logs = dir.path().join("logs");
+    let scenario = dir.path().join("long.toml");
+    std::fs::write(&scenario, linear_scenario(&paper_model_path(), "kind = \"paper\"\nname = \"DEFC\"", 3000.0)).unwrap();
+    let child = spawn(&["run".to_string(), s(&scenario), "--log-dir".into(), s(&logs)]);
+    let start = Instant::now();
+    while mcap_files(&logs).is_empty() {
+        assert!(start.elapsed() < ANSWER_LIMIT, "no log appeared");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::fs::remove_dir_all(&logs).unwrap();
+    let a = answer(child, "heli run with its log directory removed");
+    assert_eq!(a.code, 3, "{}\n{}", a.stdout, a.stderr);
+    assert!(a.stdout.contains("is gone"), "{}\n{}", a.stdout, a.stderr);
+}
+
+#[test]
+fn an_interrupted_run_exits_130_with_a_readable_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let logs = dir.path().join("logs");
+    let scenario = dir.path().join("long.toml");
+    std::fs::write(&scenario, linear_scenario(&paper_model_path(), "kind = \"paper\"\nname = \"DEFC\"", 3000.0)).unwrap();
+    let child = spawn(&["run".to_string(), s(&scenario), "--log-dir".into(), s(&logs)]);
+    let start = Instant::now();
+    while mcap_files(&logs).is_empty() {
+        assert!(start.elapsed() < ANSWER_LIMIT, "no log appeared");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    // SAFETY: signalling the child this test started, by its pid.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let a = answer(child, "heli run interrupted");
+    assert_eq!(a.code, 130, "{}\n{}", a.stdout, a.stderr);
+    let run = heli::log::read_run(&mcap_files(&logs)[0]).unwrap();
+    assert!(!run.truncated);
+}
