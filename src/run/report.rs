@@ -30,6 +30,7 @@ use super::batch::Flown;
 use super::flight::{FlightError, FlightReport};
 use crate::cli::exit::Exit;
 use crate::log::schema::StopReason as LogStop;
+use crate::shown::shown;
 use crate::sim::scenario::Scenario;
 use serde_json::{json, Value};
 use std::fmt::Write;
@@ -117,14 +118,14 @@ pub fn to_text(scenario: &Scenario, flown: &Flown) -> String {
     let r = match flown {
         Ok(r) => r,
         Err(e) => {
-            let _ = writeln!(out, "{}: not run: {e}", scenario.name);
+            let _ = writeln!(out, "{}: not run: {e}", shown(&scenario.name));
             return out;
         }
     };
     let _ = writeln!(
         out,
         "{}: {} ({}); {} frames, {:.3} s simulated in {:.3} s ({:.0} frames/s)",
-        r.scenario,
+        shown(&r.scenario),
         stop_name(r.stop).as_str().unwrap_or("?"),
         r.message,
         r.frames,
