@@ -6,7 +6,7 @@
 //!
 //! | what | cap | why |
 //! |---|---|---|
-//! | text inputs: scenarios, models, gains, schedules ([`TEXT_CAP_BYTES`]) | 16 MiB | the largest shipped model is under 20 KiB; a 300-state model in JSON is about 2 MiB |
+//! | text inputs: scenarios, models, gains, schedules ([`TEXT_CAP_BYTES`]) | 16 MiB | the largest shipped input is 5.1 kB (`jsbsim-10mph-full.json`); a 300-state model written compactly is 0.47 MB, far over the model size cap and still read in milliseconds |
 //!
 //! Run logs (MCAP) have no size cap, as a long run's log is legitimately
 //! large; they are streamed, and only checked to be regular files

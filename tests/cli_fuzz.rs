@@ -542,3 +542,68 @@ fn an_interrupted_run_exits_130_with_a_readable_log() {
     let run = heli::log::read_run(&mcap_files(&logs)[0]).unwrap();
     assert!(!run.truncated);
 }
+
+/// Parses a scenario text as if it were `dir/s.toml`.
+fn parse_scenario(text: &str) -> Result<heli::sim::scenario::Scenario, String> {
+    heli::sim::scenario::Scenario::parse(text, Path::new("s.toml"), Path::new("."))
+        .map_err(|e| e.to_string())
+}
+
+#[test]
+fn scenario_limits_lengths_and_late_disturbances_are_checked() {
+    let paper = paper_model_path();
+    let defc = "kind = \"paper\"\nname = \"DEFC\"";
+    let base = linear_scenario(&paper, defc, 6.0);
+    let mut inputs = 0;
+    // Actuator limits are exactly [lower, upper].
+    for limit in ["[\"-8 deg\"]", "[\"-8 deg\", \"8 deg\", \"9 deg\"]", "[]"] {
+        inputs += 1;
+        let text = format!("{base}[limits]\nactuators = {{ delta_lon = {limit} }}\n");
+        let e = parse_scenario(&text).unwrap_err();
+        assert!(e.contains("a limit is [lower, upper]"), "{limit}: {e}");
+    }
+    inputs += 1;
+    parse_scenario(&format!("{base}[limits]\nactuators = {{ delta_lon = [\"-8 deg\", \"8 deg\"] }}\n")).unwrap();
+    // Long or fast runs need `run.long_run = true`, and then warn.
+    for (rate, duration) in [("3.6e7", "1"), ("1000", "36000"), ("20000", "0.1"), ("1000", "3600.5")] {
+        inputs += 2;
+        let text = linear_scenario(&paper, defc, 1.0)
+            .replace("rate_hz = 1000\nduration_s = 1", &format!("rate_hz = {rate}\nduration_s = {duration}"));
+        let e = parse_scenario(&text).unwrap_err();
+        assert!(e.contains("run.long_run = true"), "{rate} Hz {duration} s: {e}");
+        let s = parse_scenario(&format!("{text}long_run = true\n")).unwrap();
+        assert!(s.warnings.iter().any(|w| w.contains("long run")), "{:?}", s.warnings);
+    }
+    inputs += 1;
+    let at_limit = linear_scenario(&paper, defc, 3600.0);
+    assert!(parse_scenario(&at_limit).unwrap().warnings.is_empty());
+    // A disturbance after the end of the run never acts: a warning.
+    for (table, late) in [
+        ("kind = \"gust\"\nat_s = 20.0\nu = \"-2 m/s\"", true),
+        ("kind = \"gust\"\nat_s = 6.0\nu = \"-2 m/s\"", true),
+        ("kind = \"gust\"\nat_s = 5.9\nu = \"-2 m/s\"", false),
+        ("kind = \"doublet\"\ninput = \"delta_lon\"\namplitude = \"1 deg\"\nstart_s = 7\nhalf_period_s = 0.2", true),
+    ] {
+        inputs += 1;
+        let s = parse_scenario(&format!("{base}[[disturbance]]\n{table}\n")).unwrap();
+        let warned = s.warnings.iter().any(|w| w.contains("never acts"));
+        assert_eq!(warned, late, "{table}: {:?}", s.warnings);
+    }
+    println!("{inputs} scenarios tried: limits, run lengths and late disturbances");
+}
+
+#[test]
+fn a_jsbsim_rate_below_its_floor_is_bad_input() {
+    let mut inputs = 0;
+    for rate in ["10", "1", "49.9", "0.5"] {
+        inputs += 1;
+        let text = format!(
+            "name = \"slow\"\n[plant]\nkind = \"jsbsim\"\naircraft = \"xcell60\"\n[trim]\nspeed = \"10 mph\"\n\
+             [controller]\nkind = \"design\"\nmethod = \"LQR1\"\nmodel = \"{}\"\n[run]\nrate_hz = {rate}\nduration_s = 6\n",
+            paper_model_path().with_file_name("jsbsim-10mph.json").display()
+        );
+        let e = parse_scenario(&text).unwrap_err();
+        assert!(e.contains("run.rate_hz") && e.contains("50 Hz"), "{rate}: {e}");
+    }
+    println!("{inputs} slow JSBSim scenarios refused");
+}

@@ -12,8 +12,7 @@ use crate::run::{fly_all, interrupt, FlightOptions, HOST_FAULT_ENV};
 use crate::sim::scenario::Scenario;
 use anyhow::{anyhow, Context};
 use serde_json::json;
-use crate::input::read_text_input;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -69,15 +68,7 @@ pub fn host_fault_from_env() -> Result<Option<Fault>, Failure> {
 pub fn load_scenarios(paths: &[PathBuf]) -> Result<Vec<(Scenario, String)>, Failure> {
     paths
         .iter()
-        .map(|p| {
-            // The text is read once: it is parsed and goes in the log.
-            let text = read_text_input(p)
-                .context("scenario file")
-                .map_err(Failure::input)?;
-            let dir = p.parent().unwrap_or(Path::new("."));
-            let scenario = Scenario::parse(&text, p, dir).map_err(Failure::input)?;
-            Ok((scenario, text))
-        })
+        .map(|p| Scenario::load_with_text(p).map_err(Failure::input))
         .collect()
 }
 

@@ -3,7 +3,6 @@
 //! and limits each controller needs on the JSBSim plant (the files say why),
 //! and every run of the study can be re-flown alone with `heli run`.
 
-use crate::input::read_text_input;
 use crate::link::operating_point::file_tag;
 use crate::sim::scenario::{ControllerSpec, DesignMethod, PaperGains, PlantSpec, Scenario};
 use crate::units::Speed;
@@ -67,9 +66,7 @@ fn controller_name(spec: &ControllerSpec) -> String {
 
 /// Loads one scenario file as a study run.
 pub fn load(path: &Path) -> Result<StudyRun, String> {
-    let text = read_text_input(path).map_err(|e| e.to_string())?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let scenario = Scenario::parse(&text, path, dir).map_err(|e| e.to_string())?;
+    let (scenario, text) = Scenario::load_with_text(path).map_err(|e| e.to_string())?;
     Ok(StudyRun {
         name: scenario.name.clone(),
         controller: controller_name(&scenario.controller),

@@ -7,7 +7,7 @@ use super::design::DesignMethod;
 use super::raw::*;
 use super::{
     ActuatorLimitText, ControllerSpec, PlantSpec, Scenario, ScenarioError, DEFAULT_MAX_ATTITUDE,
-    DEFAULT_MAX_SPEED, MAX_DELAY_FRAMES, MAX_FRAMES,
+    DEFAULT_MAX_SPEED, MAX_DELAY_FRAMES, MAX_FRAMES, MAX_PLAIN_FRAMES, MAX_PLAIN_RATE_HZ,
 };
 use crate::model::LinearModel;
 use crate::sim::quantity::Quantity;
@@ -316,6 +316,21 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
             format!("{duration_s} s at {rate_hz} Hz is more than {MAX_FRAMES} frames"),
         ));
     }
+    let frames = duration_s * rate_hz;
+    if (frames > MAX_PLAIN_FRAMES || rate_hz > MAX_PLAIN_RATE_HZ) && !raw.run.long_run {
+        return Err(cx.field(
+            "run.duration_s",
+            format!(
+                "{duration_s} s at {rate_hz} Hz is {frames:.0} frames; more than {MAX_PLAIN_FRAMES} \
+                 frames or a rate over {MAX_PLAIN_RATE_HZ} Hz needs `run.long_run = true`"
+            ),
+        ));
+    }
+    if frames > MAX_PLAIN_FRAMES || rate_hz > MAX_PLAIN_RATE_HZ {
+        warnings.push(format!(
+            "a long run (run.long_run): {frames:.0} frames, {duration_s} s at {rate_hz} Hz"
+        ));
+    }
     if (duration_s * rate_hz).round() < 1.0 {
         return Err(cx.field(
             "run.duration_s",
@@ -438,8 +453,14 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
         )?,
     };
     let mut actuator_limits = vec![];
-    for (name, [lo, hi]) in raw_limits.actuators {
+    for (name, bounds) in raw_limits.actuators {
         let field = format!("limits.actuators.{name}");
+        let [lo, hi] = <[String; 2]>::try_from(bounds).map_err(|b| {
+            cx.field(
+                &field,
+                format!("has {} elements; a limit is [lower, upper]", b.len()),
+            )
+        })?;
         let (l, h) = (cx.quantity(&field, &lo)?, cx.quantity(&field, &hi)?);
         if l.dimension != h.dimension {
             return Err(cx.field(field, format!("{lo:?} and {hi:?} measure different things")));

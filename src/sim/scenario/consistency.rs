@@ -3,7 +3,7 @@
 
 use super::check::Ctx;
 use super::design::{PAPER_INPUTS, PAPER_STATES};
-use super::{ControllerSpec, PlantSpec, Scenario, ScenarioError};
+use super::{ControllerSpec, PlantSpec, Scenario, ScenarioError, MIN_JSBSIM_RATE_HZ};
 use crate::model::Signal;
 use crate::sim::quantity::{Dimension, Quantity};
 use crate::sim::runner::Disturbance;
@@ -59,6 +59,15 @@ pub(super) fn check_consistency(
     cx: &Ctx,
     warnings: &mut Vec<String>,
 ) -> Result<(), ScenarioError> {
+    if matches!(s.plant, PlantSpec::Jsbsim { .. }) && s.rate_hz < MIN_JSBSIM_RATE_HZ {
+        return Err(cx.field(
+            "run.rate_hz",
+            format!(
+                "{} Hz is below the {MIN_JSBSIM_RATE_HZ} Hz a jsbsim plant is integrated at, at least",
+                s.rate_hz
+            ),
+        ));
+    }
     if let PlantSpec::Linear { model, .. } = &s.plant {
         let model_mps = model.operating_point.speed().mps();
         if (model_mps - s.trim_speed.mps()).abs() > SPEED_MATCH_TOL_MPS {
@@ -113,6 +122,18 @@ pub(super) fn check_consistency(
                     ));
                 }
             }
+        }
+    }
+    for (i, d) in s.disturbances.iter().enumerate() {
+        let (what, at_s) = match d {
+            Disturbance::Gust { at_s, .. } => ("gust", *at_s),
+            Disturbance::Doublet { start_s, .. } => ("doublet", *start_s),
+        };
+        if at_s >= s.duration_s {
+            warnings.push(format!(
+                "disturbance[{i}]: the {what} at {at_s} s starts after the run's end ({} s) and never acts",
+                s.duration_s
+            ));
         }
     }
     if s.transition.is_some() && !matches!(s.controller, ControllerSpec::Schedule { .. }) {

@@ -35,6 +35,9 @@
 //!                                        # control one frame late), the plant's delay on linear
 //! prediction_model = "model.json"        # optional: the linear model the logged prediction
 //!                                        # steps (default below, "Prediction")
+//! long_run = true                        # optional: allow more than MAX_PLAIN_FRAMES frames
+//!                                        # (an hour at 1 kHz) or a rate over MAX_PLAIN_RATE_HZ,
+//!                                        # with a warning; refused without it
 //!
 //! [[disturbance]]
 //! kind = "gust"                          # body-axis wind step: the air's velocity in
@@ -141,6 +144,22 @@ use thiserror::Error;
 /// Anything beyond is a typo, and would look like a hang.
 pub const MAX_FRAMES: f64 = 3.6e7;
 
+/// Most frames a run has without `run.long_run = true`: an hour at 1 kHz.
+/// A longer run takes long and writes a large log (about 0.6 kB a frame
+/// zstd-compressed, 1.9 kB uncompressed, as the log writer measures), so it
+/// must be asked for; it is then flown with a warning, up to [`MAX_FRAMES`].
+pub const MAX_PLAIN_FRAMES: f64 = 3.6e6;
+
+/// Highest frame rate without `run.long_run = true`, Hz: ten times the
+/// JSBSim host's default 1 kHz.
+pub const MAX_PLAIN_RATE_HZ: f64 = 1e4;
+
+/// Lowest frame rate on a `jsbsim` plant, Hz (the host integrates at the
+/// frame period). Measured with LQR1 at 10 mph (`heli run`, 1 s): at 10 Hz
+/// the host's trim did not answer within its 120 s; at 50, 100, 200 and
+/// 500 Hz it trimmed and flew. A lower rate is bad input, not a failed trim.
+pub const MIN_JSBSIM_RATE_HZ: f64 = 50.0;
+
 /// Longest input delay a scenario may ask for, in frames: a second at
 /// 1 kHz. JSBSim's lag is one frame; the delay line is allocated up front.
 pub const MAX_DELAY_FRAMES: usize = 1000;
@@ -154,11 +173,8 @@ pub const DEFAULT_MAX_SPEED: &str = "40 m/s";
 /// Errors from loading a scenario; every one names the file and field.
 #[derive(Debug, Error)]
 pub enum ScenarioError {
-    #[error("cannot read scenario {path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    #[error("scenario file: {0}")]
+    Input(#[from] crate::input::InputError),
     #[error("scenario {path}: {source}")]
     Toml {
         path: PathBuf,
@@ -286,13 +302,17 @@ pub struct Scenario {
 impl Scenario {
     /// Reads and checks a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
+        Self::load_with_text(path).map(|(scenario, _)| scenario)
+    }
+
+    /// [`Scenario::load`], also returning the file's text (which goes in
+    /// the run's log). The file is a regular file under
+    /// [`crate::input::TEXT_CAP_BYTES`], read once.
+    pub fn load_with_text(path: impl AsRef<Path>) -> Result<(Self, String), ScenarioError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::input::read_text_input(path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        Self::parse(&text, path, dir)
+        Ok((Self::parse(&text, path, dir)?, text))
     }
 
     /// Parses and checks scenario text; `path` only names it in errors,

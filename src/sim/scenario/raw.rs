@@ -78,6 +78,8 @@ pub(super) struct RawRun {
     pub(super) duration_s: f64,
     pub(super) prediction_delay_frames: Option<usize>,
     pub(super) prediction_model: Option<String>,
+    #[serde(default)]
+    pub(super) long_run: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -124,5 +126,5 @@ pub(super) struct RawLimits {
     pub(super) max_attitude: Option<String>,
     pub(super) max_speed: Option<String>,
     #[serde(default)]
-    pub(super) actuators: BTreeMap<String, [String; 2]>,
+    pub(super) actuators: BTreeMap<String, Vec<String>>,
 }
