@@ -504,18 +504,26 @@ fn a_full_disk_stops_the_run_with_no_space_left_and_a_readable_log() {
     println!("2 runs on a full 2 MiB tmpfs exited 3 naming the full disk");
 }
 
-#[test]
-fn a_log_directory_removed_mid_run_fails_the_run() {
-    let dir = tempfile::tempdir().unwrap();
-    let logs = dir.path().join("logs");
-    let scenario = dir.path().join("long.toml");
-    std::fs::write(&scenario, linear_scenario(&paper_model_path(), "kind = \"paper\"\nname = \"DEFC\"", 3000.0)).unwrap();
+/// Starts `heli run` on a 3000 s linear run logging to `dir/logs` and
+/// waits until its log exists (the loop is then running).
+fn start_long_run(dir: &Path) -> (Child, PathBuf) {
+    let logs = dir.join("logs");
+    let scenario = dir.join("long.toml");
+    let text = linear_scenario(&paper_model_path(), "kind = \"paper\"\nname = \"DEFC\"", 3000.0);
+    std::fs::write(&scenario, text).unwrap();
     let child = spawn(&["run".to_string(), s(&scenario), "--log-dir".into(), s(&logs)]);
     let start = Instant::now();
     while mcap_files(&logs).is_empty() {
         assert!(start.elapsed() < ANSWER_LIMIT, "no log appeared");
         std::thread::sleep(Duration::from_millis(5));
     }
+    (child, logs)
+}
+
+#[test]
+fn a_log_directory_removed_mid_run_fails_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (child, logs) = start_long_run(dir.path());
     std::fs::remove_dir_all(&logs).unwrap();
     let a = answer(child, "heli run with its log directory removed");
     assert_eq!(a.code, 3, "{}\n{}", a.stdout, a.stderr);
@@ -525,15 +533,7 @@ fn a_log_directory_removed_mid_run_fails_the_run() {
 #[test]
 fn an_interrupted_run_exits_130_with_a_readable_log() {
     let dir = tempfile::tempdir().unwrap();
-    let logs = dir.path().join("logs");
-    let scenario = dir.path().join("long.toml");
-    std::fs::write(&scenario, linear_scenario(&paper_model_path(), "kind = \"paper\"\nname = \"DEFC\"", 3000.0)).unwrap();
-    let child = spawn(&["run".to_string(), s(&scenario), "--log-dir".into(), s(&logs)]);
-    let start = Instant::now();
-    while mcap_files(&logs).is_empty() {
-        assert!(start.elapsed() < ANSWER_LIMIT, "no log appeared");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let (child, logs) = start_long_run(dir.path());
     std::thread::sleep(Duration::from_millis(200));
     // SAFETY: signalling the child this test started, by its pid.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };

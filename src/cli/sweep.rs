@@ -14,6 +14,7 @@
 //!   `sweep.md`, `sweep.json` and figures (in the first DIR by default);
 //!   it exits 1 when a case fails the criteria or is missing.
 
+use super::exit::Exit;
 use super::run::host_fault_from_env;
 use super::{CliResult, Failure};
 use crate::run::{interrupt, FlightOptions};
@@ -24,7 +25,6 @@ use crate::sweep::{Plan, SweepError, SweepFile};
 use anyhow::anyhow;
 use serde_json::json;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -138,7 +138,7 @@ fn plan(args: PlanArgs) -> CliResult {
             println!("{i:>7}  {}", text.join(", "));
         }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }
 
 fn run_cmd(args: RunArgs) -> CliResult {
@@ -188,9 +188,9 @@ fn run_cmd(args: RunArgs) -> CliResult {
     }
     if o.interrupted {
         eprintln!("heli: interrupted; run the same shard again to fly the cases left");
-        return Ok(ExitCode::from(130));
+        return Ok(Exit::Interrupted);
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }
 
 fn report(args: ReportArgs) -> CliResult {
@@ -211,8 +211,8 @@ fn report(args: ReportArgs) -> CliResult {
         println!("missing cases: {}", ranges(&merged.missing));
     }
     Ok(if failed > 0 || !merged.missing.is_empty() {
-        ExitCode::from(1)
+        Exit::CheckFailed
     } else {
-        ExitCode::SUCCESS
+        Exit::Success
     })
 }

@@ -17,11 +17,8 @@ pub const MAX_CASES: u64 = 10_000_000;
 /// Errors of a sweep: its file, its cases, its results directory.
 #[derive(Debug, Error)]
 pub enum SweepError {
-    #[error("cannot read sweep {path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    #[error("sweep file: {0}")]
+    Input(#[from] crate::input::InputError),
     #[error("sweep {path}: {source}")]
     Toml {
         path: PathBuf,
@@ -146,10 +143,7 @@ enum RandomKind {
 
 impl SweepFile {
     pub fn load(path: &Path) -> Result<Self, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SweepError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::input::read_text_input(path)?;
         Self::parse(&text, path)
     }
 

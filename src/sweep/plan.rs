@@ -99,13 +99,8 @@ impl Plan {
             field: f.to_string(),
             problem,
         };
-        let text = std::fs::read_to_string(&file.scenario).map_err(|e| {
-            field(
-                "scenario",
-                format!("cannot read {}: {e}", file.scenario.display()),
-            )
-        })?;
-        let base = Scenario::load(&file.scenario).map_err(|e| field("scenario", e.to_string()))?;
+        let (base, text) = Scenario::load_with_text(&file.scenario)
+            .map_err(|e| field("scenario", e.to_string()))?;
         let base_toml: toml::Value = toml::from_str(&text)
             .map_err(|e| field("scenario", format!("{}: {e}", file.scenario.display())))?;
         let sweep_id = format!("{:016x}", fnv1a64(&[&file.text, &text]));

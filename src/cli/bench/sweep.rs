@@ -20,6 +20,7 @@
 //! host steps JSBSim once per frame); the default 1,000 gives the 4,000
 //! JSBSim steps per run of the limit.
 
+use crate::cli::exit::Exit;
 use crate::cli::{CliResult, Failure};
 use crate::link::{BlockingSession, HostConfig, Timeouts, TrimRequest};
 use crate::pyenv::project_root;
@@ -30,7 +31,6 @@ use crate::sweep::{Plan, SweepFile};
 use crate::units::MPS_PER_MPH;
 use anyhow::anyhow;
 use serde_json::json;
-use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -142,7 +142,7 @@ pub fn run(args: Args) -> CliResult {
             }
         );
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }
 
 /// Flies the sweep: (runs, shard wall time, summed flying time of the runs).
