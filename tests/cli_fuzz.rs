@@ -504,18 +504,26 @@ fn a_full_disk_stops_the_run_with_no_space_left_and_a_readable_log() {
     println!("2 runs on a full 2 MiB tmpfs exited 3 naming the full disk");
 }
 
-#[test]
-fn a_log_directory_removed_mid_run_fails_the_run() {
-    let dir = tempfile::tempdir().unwrap();
-    let logs = dir.path().join("logs");
-    let scenario = dir.path().join("long.toml");
-    std::fs::write(&scenario, linear_scenario(&paper_model_path(), "kind = \"paper\"\nname = \"DEFC\"", 3000.0)).unwrap();
+/// Starts `heli run` on a 3000 s linear run logging to `dir/logs` and
+/// waits until its log exists (the loop is then running).
+fn start_long_run(dir: &Path) -> (Child, PathBuf) {
+    let logs = dir.join("logs");
+    let scenario = dir.join("long.toml");
+    let text = linear_scenario(&paper_model_path(), "kind = \"paper\"\nname = \"DEFC\"", 3000.0);
+    std::fs::write(&scenario, text).unwrap();
     let child = spawn(&["run".to_string(), s(&scenario), "--log-dir".into(), s(&logs)]);
     let start = Instant::now();
     while mcap_files(&logs).is_empty() {
         assert!(start.elapsed() < ANSWER_LIMIT, "no log appeared");
         std::thread::sleep(Duration::from_millis(5));
     }
+    (child, logs)
+}
+
+#[test]
+fn a_log_directory_removed_mid_run_fails_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (child, logs) = start_long_run(dir.path());
     std::fs::remove_dir_all(&logs).unwrap();
     let a = answer(child, "heli run with its log directory removed");
     assert_eq!(a.code, 3, "{}\n{}", a.stdout, a.stderr);
@@ -525,15 +533,7 @@ fn a_log_directory_removed_mid_run_fails_the_run() {
 #[test]
 fn an_interrupted_run_exits_130_with_a_readable_log() {
     let dir = tempfile::tempdir().unwrap();
-    let logs = dir.path().join("logs");
-    let scenario = dir.path().join("long.toml");
-    std::fs::write(&scenario, linear_scenario(&paper_model_path(), "kind = \"paper\"\nname = \"DEFC\"", 3000.0)).unwrap();
-    let child = spawn(&["run".to_string(), s(&scenario), "--log-dir".into(), s(&logs)]);
-    let start = Instant::now();
-    while mcap_files(&logs).is_empty() {
-        assert!(start.elapsed() < ANSWER_LIMIT, "no log appeared");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let (child, logs) = start_long_run(dir.path());
     std::thread::sleep(Duration::from_millis(200));
     // SAFETY: signalling the child this test started, by its pid.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
@@ -541,4 +541,69 @@ fn an_interrupted_run_exits_130_with_a_readable_log() {
     assert_eq!(a.code, 130, "{}\n{}", a.stdout, a.stderr);
     let run = heli::log::read_run(&mcap_files(&logs)[0]).unwrap();
     assert!(!run.truncated);
+}
+
+/// Parses a scenario text as if it were `dir/s.toml`.
+fn parse_scenario(text: &str) -> Result<heli::sim::scenario::Scenario, String> {
+    heli::sim::scenario::Scenario::parse(text, Path::new("s.toml"), Path::new("."))
+        .map_err(|e| e.to_string())
+}
+
+#[test]
+fn scenario_limits_lengths_and_late_disturbances_are_checked() {
+    let paper = paper_model_path();
+    let defc = "kind = \"paper\"\nname = \"DEFC\"";
+    let base = linear_scenario(&paper, defc, 6.0);
+    let mut inputs = 0;
+    // Actuator limits are exactly [lower, upper].
+    for limit in ["[\"-8 deg\"]", "[\"-8 deg\", \"8 deg\", \"9 deg\"]", "[]"] {
+        inputs += 1;
+        let text = format!("{base}[limits]\nactuators = {{ delta_lon = {limit} }}\n");
+        let e = parse_scenario(&text).unwrap_err();
+        assert!(e.contains("a limit is [lower, upper]"), "{limit}: {e}");
+    }
+    inputs += 1;
+    parse_scenario(&format!("{base}[limits]\nactuators = {{ delta_lon = [\"-8 deg\", \"8 deg\"] }}\n")).unwrap();
+    // Long or fast runs need `run.long_run = true`, and then warn.
+    for (rate, duration) in [("3.6e7", "1"), ("1000", "36000"), ("20000", "0.1"), ("1000", "3600.5")] {
+        inputs += 2;
+        let text = linear_scenario(&paper, defc, 1.0)
+            .replace("rate_hz = 1000\nduration_s = 1", &format!("rate_hz = {rate}\nduration_s = {duration}"));
+        let e = parse_scenario(&text).unwrap_err();
+        assert!(e.contains("run.long_run = true"), "{rate} Hz {duration} s: {e}");
+        let s = parse_scenario(&format!("{text}long_run = true\n")).unwrap();
+        assert!(s.warnings.iter().any(|w| w.contains("long run")), "{:?}", s.warnings);
+    }
+    inputs += 1;
+    let at_limit = linear_scenario(&paper, defc, 3600.0);
+    assert!(parse_scenario(&at_limit).unwrap().warnings.is_empty());
+    // A disturbance after the end of the run never acts: a warning.
+    for (table, late) in [
+        ("kind = \"gust\"\nat_s = 20.0\nu = \"-2 m/s\"", true),
+        ("kind = \"gust\"\nat_s = 6.0\nu = \"-2 m/s\"", true),
+        ("kind = \"gust\"\nat_s = 5.9\nu = \"-2 m/s\"", false),
+        ("kind = \"doublet\"\ninput = \"delta_lon\"\namplitude = \"1 deg\"\nstart_s = 7\nhalf_period_s = 0.2", true),
+    ] {
+        inputs += 1;
+        let s = parse_scenario(&format!("{base}[[disturbance]]\n{table}\n")).unwrap();
+        let warned = s.warnings.iter().any(|w| w.contains("never acts"));
+        assert_eq!(warned, late, "{table}: {:?}", s.warnings);
+    }
+    println!("{inputs} scenarios tried: limits, run lengths and late disturbances");
+}
+
+#[test]
+fn a_jsbsim_rate_below_its_floor_is_bad_input() {
+    let mut inputs = 0;
+    for rate in ["10", "1", "49.9", "0.5"] {
+        inputs += 1;
+        let text = format!(
+            "name = \"slow\"\n[plant]\nkind = \"jsbsim\"\naircraft = \"xcell60\"\n[trim]\nspeed = \"10 mph\"\n\
+             [controller]\nkind = \"design\"\nmethod = \"LQR1\"\nmodel = \"{}\"\n[run]\nrate_hz = {rate}\nduration_s = 6\n",
+            paper_model_path().with_file_name("jsbsim-10mph.json").display()
+        );
+        let e = parse_scenario(&text).unwrap_err();
+        assert!(e.contains("run.rate_hz") && e.contains("50 Hz"), "{rate}: {e}");
+    }
+    println!("{inputs} slow JSBSim scenarios refused");
 }

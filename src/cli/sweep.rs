@@ -14,6 +14,7 @@
 //!   `sweep.md`, `sweep.json` and figures (in the first DIR by default);
 //!   it exits 1 when a case fails the criteria or is missing.
 
+use super::exit::Exit;
 use super::run::host_fault_from_env;
 use super::{CliResult, Failure};
 use crate::run::{interrupt, FlightOptions};
@@ -24,7 +25,6 @@ use crate::sweep::{Plan, SweepError, SweepFile};
 use anyhow::anyhow;
 use serde_json::json;
 use std::path::{Path, PathBuf};
-use crate::cli::exit::Exit;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
