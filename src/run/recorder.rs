@@ -2,42 +2,40 @@
 //! becomes one frame of the log (plant state, actuators, the controller's
 //! view, the prediction), each runner event an `/events` message.
 //!
-//! The runner reports the plant's fields; the log's `/controller` and
-//! `/linear/prediction` channels are in the design model's states, so the
-//! recorder re-derives the controller's view from the law: the active gain
-//! and trim at the frame's speeds, `x_err = x_measured − x_trim` and the
-//! feedback `u_cmd = −K x_err` (a doublet's offset is in `/actuators` only).
-//! The prediction is logged as a deviation from the same trim, so it reads
-//! against `x_err`; each controller state is taken from the prediction
-//! model's state of the same name and unit (a full model predicts the
-//! five longitudinal states among its ten), and a state the prediction
-//! model does not have is logged as `null`.
+//! The log's `/controller` channel is the law's [`Feedback`] as the runner
+//! hands it over (`x_err` is its `x_dev`, `u_cmd` its `u_feedback`, and its
+//! gain and trims; a doublet's offset is in `/actuators` only). The
+//! `/linear/prediction` channel is in the controller's states, as a
+//! deviation from the same trim, so it reads against `x_err`; each
+//! controller state is taken from the prediction model's state of the same
+//! name and unit (a full model predicts the five longitudinal states among
+//! its ten), and a state the prediction model does not have is logged as
+//! `null`.
 //!
 //! Without a writer (logging off) the recorder only counts frames.
-//! Buffers are allocated once; a frame costs a few multiply-adds here plus
-//! the writer's copy into its batch.
+//! Buffers are allocated once; a frame is a copy of fields here plus the
+//! writer's copy into its batch.
+//!
+//! [`Feedback`]: crate::sim::law::Feedback
 
 use crate::log::schema::{Event, Level, StopReason as LogStop};
 use crate::log::writer::FrameRecord as LogFrame;
 use crate::log::{LogError, LogSummary, RunLogWriter};
-use crate::sim::fields::{field_name, FieldLink};
-use crate::sim::law::{ControlLaw, Controller};
+use crate::sim::fields::field_name;
+use crate::sim::law::ControlLaw;
 use crate::sim::runner::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout};
-use crate::sim::schedule::GainPoint;
 use crate::units::PhysUnit;
 use serde_json::{json, Map, Value};
 
 /// Records a run into an MCAP log (or just counts its frames).
 pub struct LogRecorder {
     writer: Option<RunLogWriter>,
-    law: ControlLaw,
-    fixed: Option<GainPoint>,
-    state_links: Vec<FieldLink>,
+    /// The controller's states as plant field names (empty: no known unit).
+    state_fields: Vec<String>,
     dt_s: f64,
     /// Per controller state, its index among the prediction's fields.
     prediction_index: Vec<Option<usize>>,
-    x_err: Vec<f64>,
-    u_cmd: Vec<f64>,
+    /// The gain, row-major as the log has it.
     gains: Vec<f64>,
     prediction: Vec<f64>,
     no_commands: Vec<f64>,
@@ -51,19 +49,19 @@ impl LogRecorder {
     pub fn new(writer: Option<RunLogWriter>, law: &ControlLaw, dt_s: f64) -> Self {
         let spec = law.spec();
         let (n, m) = (spec.states.len(), spec.inputs.len());
-        let fixed = match &spec.controller {
-            Controller::Fixed(g) => Some(g.clone()),
-            Controller::Schedule(_) => None,
-        };
+        let state_fields = spec
+            .states
+            .iter()
+            .map(|s| match s.unit.parse::<PhysUnit>() {
+                Ok(u) => field_name(&s.name, u),
+                Err(_) => String::new(),
+            })
+            .collect();
         LogRecorder {
             writer,
-            law: law.clone(),
-            fixed,
-            state_links: law.state_map().links.clone(),
+            state_fields,
             dt_s,
             prediction_index: vec![None; n],
-            x_err: vec![0.0; n],
-            u_cmd: vec![0.0; m],
             gains: vec![0.0; n * m],
             prediction: vec![f64::NAN; n],
             no_commands: vec![],
@@ -179,16 +177,8 @@ fn boxed(e: LogError) -> RecorderError {
 
 impl Recorder for LogRecorder {
     fn start(&mut self, layout: &RunLayout) -> Result<(), RecorderError> {
-        let spec = self.law.spec();
-        let expected: Vec<String> = spec
-            .states
-            .iter()
-            .map(|s| match s.unit.parse::<PhysUnit>() {
-                Ok(u) => field_name(&s.name, u),
-                Err(_) => String::new(),
-            })
-            .collect();
-        self.prediction_index = expected
+        self.prediction_index = self
+            .state_fields
             .iter()
             .map(|e| layout.prediction_fields.iter().position(|f| f == e))
             .collect();
@@ -203,24 +193,10 @@ impl Recorder for LogRecorder {
         let Some(writer) = self.writer.as_mut() else {
             return Ok(());
         };
-        let scheduled;
-        let g = match &self.fixed {
-            Some(g) => g,
-            None => {
-                scheduled = self
-                    .law
-                    .spec()
-                    .controller
-                    .at(f.gain_speed_mps, f.reference_speed_mps);
-                &scheduled
-            }
-        };
-        for ((e, l), trim) in self.x_err.iter_mut().zip(&self.state_links).zip(&g.x_trim) {
-            *e = f.measured[l.field] * l.to_model - trim;
-        }
-        let n = self.x_err.len();
-        for (i, u) in self.u_cmd.iter_mut().enumerate() {
-            *u = -(0..n).map(|j| g.k[(i, j)] * self.x_err[j]).sum::<f64>();
+        let feedback = f.feedback;
+        let g = &feedback.point;
+        let n = g.k.ncols();
+        for i in 0..g.k.nrows() {
             for j in 0..n {
                 self.gains[i * n + j] = g.k[(i, j)];
             }
@@ -248,9 +224,9 @@ impl Recorder for LogRecorder {
                 } else {
                     f.saturated
                 },
-                airspeed_mps: f.gain_speed_mps,
-                x_err: &self.x_err,
-                u_cmd: &self.u_cmd,
+                airspeed_mps: feedback.gain_speed_mps,
+                x_err: feedback.x_dev.as_slice(),
+                u_cmd: feedback.u_feedback.as_slice(),
                 u_trim: g.u_trim.as_slice(),
                 gains: &self.gains,
                 prediction: &self.prediction,

@@ -189,6 +189,22 @@ pub struct LawSpec {
     pub limits: Vec<ActuatorLimit>,
 }
 
+/// The state feedback of one frame, in model units, before it is written
+/// onto the plant's command fields: what the log's `/controller` shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Feedback {
+    /// The gain and trim in effect (the fixed ones, or the schedule's at
+    /// the frame's speeds).
+    pub point: GainPoint,
+    /// `x − x_trim` as the gain saw it.
+    pub x_dev: DVector<f64>,
+    /// `−K x_dev`: the feedback alone, without `u_trim` and doublets.
+    pub u_feedback: DVector<f64>,
+    /// The schedule variable used for the gain (m/s; NaN when the plant has
+    /// no airspeed and the gains are fixed).
+    pub gain_speed_mps: f64,
+}
+
 /// What the law commands in one frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LawOutput {
@@ -198,11 +214,8 @@ pub struct LawOutput {
     pub saturated: Vec<bool>,
     /// The model inputs actually applied (after limits), model units.
     pub u_applied: DVector<f64>,
-    /// `x − x_trim` as the gain saw it, model units.
-    pub x_dev: DVector<f64>,
-    /// The schedule variable used for the gain (m/s; NaN when the plant has
-    /// no airspeed and the gains are fixed).
-    pub gain_speed_mps: f64,
+    /// The feedback the commands were made of.
+    pub feedback: Feedback,
 }
 
 /// A control law bound to a plant's state and command fields.
@@ -378,11 +391,8 @@ impl ControlLaw {
         trim_speed_mps: f64,
         input_offsets: &[f64],
     ) -> LawOutput {
-        let gain_speed_mps = self.airspeed_mps(measured).unwrap_or(f64::NAN);
-        let g = self.spec.controller.at(gain_speed_mps, trim_speed_mps);
-        let x = DVector::from_vec(self.state_map.to_model(measured));
-        let x_dev = x - &g.x_trim;
-        let mut u = &g.u_trim - &g.k * &x_dev;
+        let feedback = self.feedback(measured, trim_speed_mps);
+        let mut u = &feedback.point.u_trim + &feedback.u_feedback;
         for (ui, off) in u.iter_mut().zip(input_offsets) {
             *ui += off;
         }
@@ -417,7 +427,22 @@ impl ControlLaw {
             commands,
             saturated,
             u_applied,
+            feedback,
+        }
+    }
+
+    /// The state feedback for plant state field values `measured` at the
+    /// reference speed `trim_speed_mps` (the gain at the measured airspeed).
+    pub fn feedback(&self, measured: &[f64], trim_speed_mps: f64) -> Feedback {
+        let gain_speed_mps = self.airspeed_mps(measured).unwrap_or(f64::NAN);
+        let point = self.spec.controller.at(gain_speed_mps, trim_speed_mps);
+        let x = DVector::from_vec(self.state_map.to_model(measured));
+        let x_dev = x - &point.x_trim;
+        let u_feedback = -(&point.k * &x_dev);
+        Feedback {
+            point,
             x_dev,
+            u_feedback,
             gain_speed_mps,
         }
     }
@@ -614,7 +639,7 @@ mod tests {
         // Flying at 10 mph (gain 2, midway) with the reference at 16 mph
         // (trim u = 7.15264 m/s): u = −2 (4.4704 − 7.15264).
         let out = law.compute(&[4.4704, 0.0], 16.0 * 0.44704, &[0.0]);
-        assert!((out.gain_speed_mps - 4.4704).abs() < TOL);
+        assert!((out.feedback.gain_speed_mps - 4.4704).abs() < TOL);
         assert!((out.commands[0] - (-2.0 * (4.4704 - 7.15264))).abs() < 1e-9);
         assert!(ControlLaw::new(
             law.spec().clone(),

@@ -187,7 +187,7 @@ impl Recorder for LogRecorder<'_> {
                 plant_state: f.state,
                 commands,
                 saturated: &saturated,
-                airspeed_mps: f.gain_speed_mps,
+                airspeed_mps: f.feedback.gain_speed_mps,
                 x_err: f.state,
                 u_cmd: commands,
                 u_trim: &vec![0.0; commands.len()],

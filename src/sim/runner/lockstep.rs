@@ -193,6 +193,15 @@ pub fn run(
             events.after_law(t_s, &out.saturated, &command_fields, recorder)?;
             (measured, Some(out))
         };
+        // The final record shows the feedback the final state would get.
+        let final_feedback;
+        let feedback = match &out {
+            Some(o) => &o.feedback,
+            None => {
+                final_feedback = law.feedback(&measured, reference_speed_mps);
+                &final_feedback
+            }
+        };
         let record = FrameRecord {
             k,
             t_s,
@@ -201,9 +210,7 @@ pub fn run(
             commands: out.as_ref().map_or(&[][..], |o| &o.commands),
             saturated: out.as_ref().map_or(&[][..], |o| &o.saturated),
             reference_speed_mps,
-            gain_speed_mps: out
-                .as_ref()
-                .map_or(airspeed.unwrap_or(f64::NAN), |o| o.gain_speed_mps),
+            feedback,
             wind_body_mps: events.wind,
             predicted: predicted.as_deref().unwrap_or(&[]),
         };

@@ -2,6 +2,8 @@
 //! the run's layout once, every frame, and the events (disturbances
 //! switching, saturation, the stop and its [`StopReason`]).
 
+use crate::sim::law::Feedback;
+
 /// Receives the run as it happens (the MCAP writer implements it).
 pub trait Recorder {
     /// Once, before the first frame.
@@ -56,7 +58,9 @@ pub struct FrameRecord<'a> {
     pub commands: &'a [f64],
     pub saturated: &'a [bool],
     pub reference_speed_mps: f64,
-    pub gain_speed_mps: f64,
+    /// The law's feedback on `measured` (on the final record, what it would
+    /// be: no commands are sent).
+    pub feedback: &'a Feedback,
     pub wind_body_mps: [f64; 2],
     /// Predicted absolute state per prediction field.
     pub predicted: &'a [f64],
