@@ -29,13 +29,7 @@ fn main() {
         "/aircraft/xcell60/linear/paper-10mph.json"
     ))
     .expect("paper model");
-    let defc = DMatrix::from_row_slice(
-        2,
-        5,
-        &[
-            -7.25, -0.04, 5.24, -6.22, -0.40, -5.45, 0.59, 3.76, 8.16, 5.45,
-        ],
-    );
+    let defc = heli::design::paper::PaperGains::Defc.k();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let closed_loops: Vec<DMatrix<f64>> = (0..TRIALS)
         .map(|_| {

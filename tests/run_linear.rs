@@ -54,7 +54,7 @@ fn the_paper_defc_run_logs_its_controller_view_and_an_exact_prediction() {
     assert!(run["metrics"]["peak_q"].as_f64().unwrap() > 0.0);
 
     let data = read_run(run["log"].as_str().unwrap()).unwrap();
-    let names = ["u", "w", "q", "theta", "a1"];
+    let names = heli::design::paper::PAPER_STATES;
     let x_err = |s: &str| data.controller.column(&format!("x_err.{s}")).unwrap();
     // Table IV's offsets at frame 0 (5 mph = 2.2352 m/s), about a zero trim.
     assert!((x_err("u")[0] - 2.2352).abs() < IDENTITY_TOL);
@@ -68,7 +68,7 @@ fn the_paper_defc_run_logs_its_controller_view_and_an_exact_prediction() {
     // u_cmd = −K x_err with the logged gains (Table III DEFC).
     assert_eq!(
         data.controller.column("gains.k_delta_coll_u").unwrap()[0],
-        -7.25
+        heli::design::paper::DEFC_K[0][0]
     );
     for k in [0usize, 10, 1000] {
         for input in ["delta_coll", "delta_lon"] {

@@ -37,7 +37,7 @@ fn stand_in_tree() -> tempfile::TempDir {
     let point = |mph: f64| {
         serde_json::json!({
             "operating_point": {"speed": mph, "unit": "mph"},
-            "k": [[-7.25, -0.04, 5.24, -6.22, -0.40], [-5.45, 0.59, 3.76, 8.16, 5.45]],
+            "k": heli::design::paper::DEFC_K,
             "trim": {"x": [mph * 0.44704, 0, 0, 0, 0], "u": [0, 0]},
             "r_c": 1.0, "poles": [], "model": "linear/jsbsim-10mph.json"
         })
@@ -110,19 +110,23 @@ fn the_jsbsim_study_covers_every_method_and_speed() {
 
 #[test]
 fn missing_inputs_are_reported_with_their_resolved_path() {
-    // In the real tree the JSBSim linearization exists only after `heli trim`.
-    let real = root().join("aircraft/xcell60/linear/jsbsim-10mph.json");
-    let result = Scenario::load(root().join("scripts/scenarios/jsbsim-de-10mph.toml"));
-    match (real.is_file(), result) {
-        (true, r) => assert!(r.is_ok(), "{:?}", r.err()),
-        (false, Err(ScenarioError::MissingFile { field, file, .. })) => {
+    // A tree without the JSBSim linearization (as before `heli trim`).
+    let tree = stand_in_tree();
+    let model = tree
+        .path()
+        .join("aircraft/xcell60/linear/jsbsim-10mph.json");
+    std::fs::remove_file(&model).unwrap();
+    let result = Scenario::load(tree.path().join("scripts/scenarios/jsbsim-de-10mph.toml"));
+    match result {
+        Err(ScenarioError::MissingFile { field, file, .. }) => {
             assert_eq!(field, "controller.model");
+            assert!(!file.exists(), "{} exists", file.display());
             assert!(
                 file.ends_with(Path::new("aircraft/xcell60/linear/jsbsim-10mph.json")),
                 "{}",
                 file.display()
             );
         }
-        (false, other) => panic!("expected a missing-file error, got {other:?}"),
+        other => panic!("expected a missing-file error, got {other:?}"),
     }
 }

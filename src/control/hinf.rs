@@ -351,8 +351,11 @@ pub fn stability_radius(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::paper_data::{paper_model, DEFC_PRINTED, LQR1_PRINTED, LQR2_PRINTED};
+    use crate::control::paper_data::paper_model;
     use crate::control::{eigenvalues, gain_at, lqr, Wedge};
+    use crate::design::paper::{
+        DEFC_K as DEFC_PRINTED, LQR1_K as LQR1_PRINTED, LQR2_K as LQR2_PRINTED,
+    };
     use crate::model::LinearModel;
     use proptest::prelude::*;
 

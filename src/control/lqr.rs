@@ -60,7 +60,8 @@ pub fn dlqr(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::paper_data::{paper_model, LQR1_PRINTED, LQR2_PRINTED};
+    use crate::control::paper_data::paper_model;
+    use crate::design::paper::{LQR1_K as LQR1_PRINTED, LQR2_K as LQR2_PRINTED};
     use proptest::prelude::*;
 
     /// Table III prints gains to two decimals, but not consistently rounded:

@@ -2,11 +2,19 @@
 //! of Table II, the pole region and Table IV's initial offsets.
 //!
 //! Source for every constant: "DE-based Robust Controller Design for
-//! Helicopter Cruise Control" (the paper in `../shared/paper/`), section and
-//! table named beside each.
+//! Helicopter Cruise Control", section, table or equation named beside
+//! each. This is the one place the paper's numbers and its state and input
+//! names are written; everything else refers to them.
 
 use crate::model::LinearModel;
 use nalgebra::DMatrix;
+use serde::Deserialize;
+
+/// The states of the paper's longitudinal model, in its order (Section II,
+/// equation (1)): the columns of A and of every gain.
+pub const PAPER_STATES: [&str; 5] = ["u", "w", "q", "theta", "a1"];
+/// The paper's inputs, in its order (equation (1)): the rows of every gain.
+pub const PAPER_INPUTS: [&str; 2] = ["delta_coll", "delta_lon"];
 
 /// LQR1 state weight: Q1 = 10 I5 (Section V-A).
 pub const LQR1_Q_DIAG: [f64; 5] = [10.0, 10.0, 10.0, 10.0, 10.0];
@@ -22,7 +30,8 @@ pub const DEFC_K: [[f64; 5]; 2] = [
     [-7.25, -0.04, 5.24, -6.22, -0.40],
     [-5.45, 0.59, 3.76, 8.16, 5.45],
 ];
-/// Table III, LQR1.
+/// Table III, LQR1 (its printed 3.14 is a gain, not an approximation of π).
+#[allow(clippy::approx_constant)]
 pub const LQR1_K: [[f64; 5]; 2] = [
     [-3.09, -0.28, 3.12, -3.06, -0.21],
     [-0.04, 3.14, 0.36, 3.87, 9.00],
@@ -68,6 +77,33 @@ pub const PAPER_B: [[f64; 2]; 5] = [
     [0.0, 0.0],
     [0.0, 35.0700],
 ];
+
+/// The paper's printed gains (Table III), by the name the paper gives them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum PaperGains {
+    #[serde(rename = "DEFC")]
+    Defc,
+    #[serde(rename = "LQR1")]
+    Lqr1,
+    #[serde(rename = "LQR2")]
+    Lqr2,
+}
+
+impl PaperGains {
+    /// The printed rows (inputs [`PAPER_INPUTS`] × states [`PAPER_STATES`]).
+    pub fn printed(self) -> &'static [[f64; 5]; 2] {
+        match self {
+            PaperGains::Defc => &DEFC_K,
+            PaperGains::Lqr1 => &LQR1_K,
+            PaperGains::Lqr2 => &LQR2_K,
+        }
+    }
+
+    /// The printed gain as a matrix.
+    pub fn k(self) -> DMatrix<f64> {
+        table_iii(self.printed())
+    }
+}
 
 /// A 2×5 gain of Table III as a matrix.
 pub fn table_iii(k: &[[f64; 5]; 2]) -> DMatrix<f64> {

@@ -8,9 +8,9 @@ use crate::model::{LinearModel, ModelError, OperatingPoint};
 use serde_json::json;
 
 /// The paper's longitudinal state, in its order.
-pub const LONGITUDINAL_STATES: [&str; 5] = ["u", "w", "q", "theta", "a1"];
+pub const LONGITUDINAL_STATES: [&str; 5] = crate::design::paper::PAPER_STATES;
 /// The paper's longitudinal inputs, in its order.
-pub const LONGITUDINAL_INPUTS: [&str; 2] = ["delta_coll", "delta_lon"];
+pub const LONGITUDINAL_INPUTS: [&str; 2] = crate::design::paper::PAPER_INPUTS;
 
 /// What the model files say about where a linearization came from.
 #[derive(Debug, Clone, PartialEq)]

@@ -76,7 +76,7 @@ fn runs_table(out: &mut String, runs: &[FlownRun]) {
                 let (settle, over, peak_q) = f.metrics.as_ref().map_or(
                     ("—".to_string(), "—".to_string(), "—".to_string()),
                     |m| {
-                        let settle = ["u", "w", "q", "theta", "a1"]
+                        let settle = crate::design::paper::PAPER_STATES
                             .iter()
                             .map(|n| {
                                 m.state(n)
