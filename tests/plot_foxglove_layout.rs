@@ -5,18 +5,21 @@ use std::collections::BTreeSet;
 
 use serde_json::Value;
 
-/// The run log's channels (log schema v1, `/work/spec/task-log.md`; the
-/// constants live in `heli::log::schema` on the log branch).
+use heli::log::schema::{
+    TOPIC_ACTUATORS, TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_PLANT, TOPIC_PREDICTION,
+};
+
+/// The run log's channels (specified in `heli::log::schema`).
 const CHANNELS: [&str; 5] = [
-    "/plant/state",
-    "/actuators",
-    "/controller",
-    "/linear/prediction",
-    "/events",
+    TOPIC_PLANT,
+    TOPIC_ACTUATORS,
+    TOPIC_CONTROLLER,
+    TOPIC_PREDICTION,
+    TOPIC_EVENTS,
 ];
 
 /// The design model's states, as named in `x_err` and the prediction's `x`.
-const STATES: [&str; 5] = ["u", "w", "q", "theta", "a1"];
+const STATES: [&str; 5] = heli::design::paper::PAPER_STATES;
 
 /// The two rotor commands of the paper's longitudinal model.
 const COMMANDS: [&str; 2] = ["delta_coll_rad", "delta_lon_rad"];
@@ -117,13 +120,13 @@ fn every_plotted_path_is_a_field_of_a_log_channel_on_sim_time() {
         let value = path["value"].as_str().unwrap();
         let (topic, field) = split_message_path(value);
         let known = match topic {
-            "/controller" => field
+            TOPIC_CONTROLLER => field
                 .strip_prefix("x_err.")
                 .is_some_and(|s| STATES.contains(&s)),
-            "/linear/prediction" => field
+            TOPIC_PREDICTION => field
                 .strip_prefix("x.")
                 .is_some_and(|s| STATES.contains(&s)),
-            "/actuators" => COMMANDS.contains(&field),
+            TOPIC_ACTUATORS => COMMANDS.contains(&field),
             _ => false,
         };
         assert!(
@@ -147,8 +150,8 @@ fn each_state_pairs_jsbsim_with_the_linear_prediction_and_commands_and_events_ar
             .map(|(id, _)| id.clone())
     };
     for state in STATES {
-        let jsbsim = panel_of(&format!("/controller.x_err.{state}"));
-        let linear = panel_of(&format!("/linear/prediction.x.{state}"));
+        let jsbsim = panel_of(&format!("{TOPIC_CONTROLLER}.x_err.{state}"));
+        let linear = panel_of(&format!("{TOPIC_PREDICTION}.x.{state}"));
         assert!(
             jsbsim.is_some() && jsbsim == linear,
             "{state}: JSBSim in {jsbsim:?}, prediction in {linear:?}"
@@ -156,7 +159,7 @@ fn each_state_pairs_jsbsim_with_the_linear_prediction_and_commands_and_events_ar
     }
     for command in COMMANDS {
         assert!(
-            panel_of(&format!("/actuators.{command}")).is_some(),
+            panel_of(&format!("{TOPIC_ACTUATORS}.{command}")).is_some(),
             "{command} not plotted"
         );
     }
@@ -167,5 +170,5 @@ fn each_state_pairs_jsbsim_with_the_linear_prediction_and_commands_and_events_ar
         .filter(|(id, _)| id.starts_with("RawMessages!"))
         .map(|(_, config)| config["topicPath"].as_str().unwrap())
         .collect::<Vec<_>>();
-    assert_eq!(events, ["/events"]);
+    assert_eq!(events, [TOPIC_EVENTS]);
 }

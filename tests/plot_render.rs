@@ -137,9 +137,24 @@ fn svg_names_every_title_axis_and_legend_entry() {
         assert!(svg.contains(run));
         assert!(svg.contains(&format!("{run} (linear)")));
     }
+    // A dashed line is drawn as one element per dash: the same figure with
+    // every line solid has far fewer elements.
+    let mut solid = figure.clone();
+    for panel in &mut solid.panels {
+        for series in &mut panel.series {
+            series.style = LineStyle::Solid;
+        }
+    }
+    let solid_path = dir.path().join("solid.svg");
+    render(&solid, &solid_path).unwrap();
+    let solid_svg = std::fs::read_to_string(&solid_path).unwrap();
+    let elements = |svg: &str| svg.matches('<').count();
+    let dashed_series = RUNS.len() * PAPER_PANELS.len();
     assert!(
-        svg.contains("stroke-dasharray") || svg.matches("<polyline").count() > 28,
-        "dashed lines missing"
+        elements(&svg) > elements(&solid_svg) + 10 * dashed_series,
+        "dashed lines missing: {} elements dashed, {} solid",
+        elements(&svg),
+        elements(&solid_svg)
     );
 }
 
