@@ -101,7 +101,8 @@ fn analyze_reports_the_printed_defc_gain() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let rc = v["controllers"][0]["rc"].as_f64().unwrap();
-    // NOTES.md: the printed DEFC gain gives r_c = 1.0005 with E = H = I.
+    // The printed DEFC gain (Table III) gives r_c = 1.0005 with E = H = I
+    // (see tests/design_paper.rs).
     assert!((rc - 1.0005).abs() < 0.5e-4, "{rc}");
     assert_eq!(v["controllers"][0]["in_region"], true);
 }

@@ -1,5 +1,6 @@
 //! The paper's design study reproduced end to end (issue 2's figures):
-//! LQR1/LQR2 against Table III, every r_c of NOTES.md, and the DE search
+//! LQR1/LQR2 against Table III, the r_c of every printed and solved gain,
+//! and the DE search
 //! with the paper's settings over seeds 1–10.
 
 use heli::control::Wedge;
@@ -10,13 +11,13 @@ use heli::model::LinearModel;
 /// −3.0967 is printed −3.09) and rounds others (3.1160 → 3.12), so a solved
 /// gain matches its print within one unit of the last digit (issue 2: ±0.01).
 const PRINTED_GAIN_TOL: f64 = 0.01 + 1e-9;
-/// NOTES.md prints r_c to four decimals.
+/// The reference r_c values below are given to four decimals.
 const PRINTED_RC_TOL: f64 = 0.5e-4 + 1e-9;
-/// The best r_c known for this plant with the paper's budget (NOTES.md:
-/// scipy with the paper's settings reached 1.00094; 15x longer runs reach
-/// 1.000940). Issue 2 asks the median over seeds 1–10 to reach 1.00093.
+/// The best r_c known for this plant with the paper's budget (a scipy DE
+/// with Table II's settings reached 1.00094; runs 15x longer reach
+/// 1.000940 and no higher). Issue 2 asks the median over seeds 1–10 to reach 1.00093.
 const MEDIAN_RC_FLOOR: f64 = 1.00093;
-/// NOTES.md: row 4 of B is zero, so row 4 of A − BK is fixed and
+/// Equation (1): row 4 of B is zero, so row 4 of A − BK is fixed and
 /// r_c ≤ sqrt(1 + 0.0621²) = 1.00193 for every K.
 const PROVEN_RC_BOUND: f64 = 1.001926;
 
@@ -60,8 +61,9 @@ fn lqr_gains_match_table_iii() {
 
 #[test]
 fn stability_radii_match_notes() {
-    // NOTES.md, "The design problem": with E = H = I the printed gains give
-    // DEFC 1.0005, LQR1 0.7195, LQR2 0.3078; solved LQR gains give 0.7201, 0.3074.
+    // The paper prints neither E nor H; with E = H = I (which reproduces
+    // its ordering) the printed gains give DEFC 1.0005, LQR1 0.7195, LQR2
+    // 0.3078 and solved LQR gains 0.7201, 0.3074.
     let model = paper_model();
     let printed = [
         ("DEFC", paper::DEFC_K, 1.0005, true),
