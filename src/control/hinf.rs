@@ -408,7 +408,8 @@ mod tests {
     fn paper_stability_radii() {
         let m = paper_model();
         let eye = DMatrix::identity(5, 5);
-        // Table III gains; r_c values from NOTES.md (checked there with E = H = I).
+        // Table III gains; r_c with E = H = I (the paper prints neither; this
+        // choice reproduces its ordering), as tests/design_paper.rs checks.
         let defc = closed_loop(&m, &DEFC_PRINTED);
         let lqr1 = closed_loop(&m, &LQR1_PRINTED);
         let lqr2 = closed_loop(&m, &LQR2_PRINTED);
@@ -435,7 +436,8 @@ mod tests {
             ws.stability_radius_with_poles(&defc, &eye, &eye, &[Complex64::new(-1.0, 0.0)]),
             Err(ControlError::Shape { what: "poles", .. })
         ));
-        // DEFC's poles (NOTES.md): −627, −155, −13.6, −26.8 ± 22.5j, inside the wedge.
+        // DEFC's poles (numpy.linalg.eigvals(A − B K_DEFC)): −627, −155,
+        // −13.6, −26.8 ± 22.5j, inside the wedge.
         let poles = eigenvalues(&defc).unwrap();
         for want in [
             Complex64::new(-627.0, 0.0),

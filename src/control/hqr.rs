@@ -5,8 +5,8 @@
 //! This is the fast path of [`super::eig`]: the H∞ level-set iteration needs
 //! the eigenvalues of a 2n×2n Hamiltonian several times per evaluation and
 //! thousands of evaluations per design, and nalgebra's Schur always builds
-//! the Schur vectors too (about 9 µs wall time for a 10x10 on this shared
-//! machine, against the 10 µs budget for a whole stability radius).
+//! the Schur vectors too, which alone costs about the whole budget of a
+//! stability radius (`benches/stability_radius.rs` measures it).
 //! Matrices are row-major `n*n` slices owned by the caller.
 
 use super::error::ControlError;

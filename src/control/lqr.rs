@@ -126,7 +126,8 @@ mod tests {
         let lqr2 = lqr(&m.a, &m.b, &q2, &(DMatrix::identity(2, 2) * 10.0)).unwrap();
         assert_gain(&lqr2.k, LQR2_PRINTED, PRINTED_TOL);
         assert_gain(&lqr2.k, SCIPY_LQR2, SCIPY_TOL);
-        // NOTES.md: the slowest closed-loop poles are −1.41 (LQR1) and −0.45 (LQR2).
+        // numpy.linalg.eigvals(A − B K) with Table III's gains: the slowest
+        // closed-loop poles are −1.41 (LQR1) and −0.45 (LQR2).
         let slowest =
             |poles: &[Complex64]| poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
         assert!(

@@ -218,10 +218,14 @@ const FUZZ_CASES: u32 = 2000;
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(FUZZ_CASES))]
 
-    /// Arbitrary text never panics the loader.
+    /// Arbitrary text never panics the loader: it is refused, with an
+    /// error naming the file.
     #[test]
     fn arbitrary_text_never_panics(text in ".{0,400}") {
-        let _ = load(&text, shared_model_dir());
+        match load(&text, shared_model_dir()) {
+            Ok(s) => prop_assert!(false, "arbitrary text loaded: {s:?}"),
+            Err(e) => prop_assert!(e.to_string().starts_with("scenario test.toml"), "{e}"),
+        }
     }
 
     /// Mutations of a valid scenario (a byte range replaced by random
@@ -239,6 +243,9 @@ proptest! {
         if let Some(l) = drop_line {
             text = text.lines().enumerate().filter(|(i, _)| *i != l).map(|(_, s)| s).collect::<Vec<_>>().join("\n");
         }
-        let _ = load(&text, shared_model_dir());
+        // Loaded, or refused with an error naming the file.
+        if let Err(e) = load(&text, shared_model_dir()) {
+            prop_assert!(e.to_string().starts_with("scenario test.toml"), "{e}");
+        }
     }
 }
