@@ -1,11 +1,13 @@
-//! `heli analyze`: any gain on any model (with the model's `E` and `H`).
+//! `heli analyze`: any gain on any model (with the model's `E` and `H`),
+//! continuously or, with `--rate-hz`, in discrete time (`design::point`).
 
 use super::exit::Exit;
 use super::args::{load_model, WedgeArgs};
 use super::report::{model_json, print_reports};
 use super::{CliResult, Failure};
-use crate::design::analyze;
 use crate::design::gains::{parse_gain_text, GainsFile};
+use crate::design::point::{DesignPoint, Timing};
+use crate::design::{analyze, analyze_points, DesignError};
 use anyhow::Context;
 use serde_json::json;
 use std::path::PathBuf;
@@ -24,6 +26,13 @@ pub struct Args {
     pub k: Option<String>,
     #[command(flatten)]
     pub wedge: WedgeArgs,
+    /// Assess in discrete time at this controller rate (Hz): ZOH plant,
+    /// input delay and servo states, z-plane region, r_d.
+    #[arg(long)]
+    pub rate_hz: Option<f64>,
+    /// Input delay in frames of the discrete assessment (with --rate-hz).
+    #[arg(long, default_value_t = 1, requires = "rate_hz")]
+    pub delay_frames: usize,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -44,7 +53,19 @@ pub fn run(args: Args) -> CliResult {
             .map_err(Failure::Input)?;
         ("K".to_string(), k)
     };
-    let report = analyze(&model, &name, &k, wedge).map_err(Failure::design)?;
+    let report = match args.rate_hz {
+        None => analyze(&model, &name, &k, wedge),
+        Some(rate_hz) => DesignPoint::new(
+            &model,
+            Timing::Discrete {
+                rate_hz,
+                delay_frames: args.delay_frames,
+            },
+        )
+        .map_err(DesignError::from)
+        .and_then(|point| analyze_points(&[point], &name, &k, wedge)),
+    }
+    .map_err(Failure::design)?;
     if args.json {
         println!(
             "{}",

@@ -1,14 +1,22 @@
 //! `heli design`: the paper's study on one linear model — LQR1 and LQR2 from
 //! the paper's Q/R, the printed DEFC gain (on the paper's model), and a fresh
-//! DE search — reported side by side.
+//! DE search — reported side by side. With `--models` (several models) or
+//! `--rate-hz` (discrete-time evaluation, `--delay-frames`), the DE runs the
+//! robust problem over those design points (`design::robust`) and every
+//! controller, LQR1-d/LQR2-d included in discrete time, is assessed at
+//! every point (`controllers[].points[]` in `--json`).
 
 use super::exit::Exit;
 use super::args::{default_model_path, load_model, with_threads, WedgeArgs};
 use super::progress::DeProgress;
-use super::report::{model_json, print_reports};
+use super::report::{model_json, print_point_reports, print_reports};
 use super::{CliResult, Failure};
 use crate::design::gains::{rows_of, DeRecord, GainsFile, ModelRef, GAINS_FORMAT};
-use crate::design::{baseline_controllers, de_design, paper, DeDesign};
+use crate::design::point::Timing;
+use crate::design::{
+    baseline_controllers, de_design, design_points, paper, point_baselines, robust_de_design,
+    DeDesign,
+};
 use crate::optim::Strategy;
 use serde_json::json;
 use std::path::PathBuf;
@@ -16,8 +24,19 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Linear model file (default: the paper's nominal model).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "models")]
     pub model: Option<PathBuf>,
+    /// Multi-point design: comma-separated model files; the DE maximizes
+    /// the smallest robustness over them, the region at every one.
+    #[arg(long, value_delimiter = ',')]
+    pub models: Option<Vec<PathBuf>>,
+    /// Evaluate every gain in discrete time at this controller rate (Hz):
+    /// ZOH plant, input delay and servo states, z-plane region, r_d.
+    #[arg(long)]
+    pub rate_hz: Option<f64>,
+    /// Input delay in frames of the discrete evaluation (with --rate-hz).
+    #[arg(long, default_value_t = 1, requires = "rate_hz")]
+    pub delay_frames: usize,
     /// DE random seed; the result depends on it and on nothing else.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -75,25 +94,13 @@ impl StrategyArg {
 }
 
 pub fn run(args: Args) -> CliResult {
+    let wedge = args.wedge.wedge()?;
+    if args.models.is_some() || args.rate_hz.is_some() {
+        return run_points(args, wedge);
+    }
     let path = args.model.clone().unwrap_or_else(default_model_path);
     let model = load_model(&path)?;
-    let wedge = args.wedge.wedge()?;
-    if !(args.bound.is_finite() && args.bound > 0.0) {
-        return Err(Failure::input(anyhow::anyhow!(
-            "--bound {} must be positive",
-            args.bound
-        )));
-    }
-    let settings = DeDesign {
-        np: args.np,
-        f: args.f,
-        cr: args.cr,
-        generations: args.gens,
-        strategy: args.strategy.strategy(),
-        bound: args.bound,
-        wedge,
-        seed: args.seed,
-    };
+    let settings = settings(&args, wedge)?;
     let mut reports = baseline_controllers(&model, wedge).map_err(Failure::design)?;
     let mut progress = DeProgress::new("DE", settings.generations);
     let outcome = with_threads(args.threads, || de_design(&model, &settings, &mut progress))?;
@@ -124,6 +131,108 @@ pub fn run(args: Args) -> CliResult {
         println!("{doc}");
     } else {
         print_reports(&model, &path, &reports);
+    }
+    Ok(Exit::Success)
+}
+
+/// The DE settings of the flags.
+fn settings(args: &Args, wedge: crate::control::Wedge) -> Result<DeDesign, Failure> {
+    if !(args.bound.is_finite() && args.bound > 0.0) {
+        return Err(Failure::input(anyhow::anyhow!(
+            "--bound {} must be positive",
+            args.bound
+        )));
+    }
+    Ok(DeDesign {
+        np: args.np,
+        f: args.f,
+        cr: args.cr,
+        generations: args.gens,
+        strategy: args.strategy.strategy(),
+        bound: args.bound,
+        wedge,
+        seed: args.seed,
+    })
+}
+
+
+/// `heli design --models ... / --rate-hz ...`: the robust design over design
+/// points (`design::robust`), with the baselines assessed at every point.
+fn run_points(args: Args, wedge: crate::control::Wedge) -> CliResult {
+    let paths = match (&args.models, &args.model) {
+        (Some(paths), _) => paths.clone(),
+        (None, Some(path)) => vec![path.clone()],
+        (None, None) => vec![default_model_path()],
+    };
+    let models = paths
+        .iter()
+        .map(|p| load_model(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let timing = match args.rate_hz {
+        None => Timing::Continuous,
+        Some(rate_hz) => {
+            if !(rate_hz.is_finite() && rate_hz > 0.0) {
+                return Err(Failure::input(anyhow::anyhow!(
+                    "--rate-hz {rate_hz} must be finite and positive"
+                )));
+            }
+            Timing::Discrete {
+                rate_hz,
+                delay_frames: args.delay_frames,
+            }
+        }
+    };
+    let settings = settings(&args, wedge)?;
+    let points = design_points(&models, timing).map_err(Failure::design)?;
+    let mut reports = point_baselines(&models, &points, wedge).map_err(Failure::design)?;
+    let mut progress = DeProgress::new("DE", settings.generations);
+    let outcome = with_threads(args.threads, || {
+        robust_de_design(&models, timing, &settings, "DE", &mut progress)
+    })?;
+    progress.finish();
+    let outcome = outcome.map_err(Failure::design)?;
+    if let Some(out) = &args.out {
+        let first = &models[0];
+        let n_k = points[0].n_k();
+        let file = GainsFile {
+            format: Some(GAINS_FORMAT.to_string()),
+            name: "DE".to_string(),
+            k: rows_of(&outcome.k),
+            states: first.states[..n_k].iter().map(|s| s.name.clone()).collect(),
+            inputs: first.inputs.iter().map(|s| s.name.clone()).collect(),
+            model: Some(ModelRef::of(first, Some(&paths[0]))),
+            rc: Some(outcome.report.rc),
+            de: Some(DeRecord::of(args.strategy.name(), &settings)),
+            seed: Some(settings.seed),
+            evaluations: outcome.report.evaluations,
+            seconds: outcome.report.seconds,
+        };
+        file.save(out).map_err(Failure::runtime)?;
+        if !args.json {
+            eprintln!("heli: wrote the DE gain to {}", out.display());
+        }
+    }
+    reports.push(outcome.report);
+    let timing_json = match timing {
+        Timing::Continuous => json!({"kind": "continuous"}),
+        Timing::Discrete {
+            rate_hz,
+            delay_frames,
+        } => {
+            json!({"kind": "discrete", "rate_hz": rate_hz, "delay_frames": delay_frames})
+        }
+    };
+    if args.json {
+        let doc = json!({
+            "model": model_json(&models[0], &paths[0]),
+            "models": models.iter().zip(&paths).map(|(m, p)| model_json(m, p)).collect::<Vec<_>>(),
+            "timing": timing_json,
+            "controllers": reports,
+        });
+        println!("{doc}");
+    } else {
+        println!("timing: {timing_json}");
+        print_point_reports(&models, &paths, &reports);
     }
     Ok(Exit::Success)
 }

@@ -47,6 +47,11 @@ pub fn print_reports(model: &LinearModel, file: &Path, reports: &[ControllerRepo
         );
     }
     println!();
+    print_gains(reports);
+}
+
+/// Each gain with its search's cost, if any.
+fn print_gains(reports: &[ControllerReport]) {
     for r in reports {
         let extra = match (r.evaluations, r.seconds, r.seed) {
             (Some(e), Some(s), Some(seed)) => {
@@ -60,6 +65,43 @@ pub fn print_reports(model: &LinearModel, file: &Path, reports: &[ControllerRepo
             println!("  [{}]", cells.join(" "));
         }
     }
+}
+
+/// The multi-point table: one line per controller and point, then each gain.
+pub fn print_point_reports(
+    models: &[LinearModel],
+    files: &[std::path::PathBuf],
+    reports: &[ControllerReport],
+) {
+    for (m, f) in models.iter().zip(files) {
+        println!(
+            "model {} ({}) at {}",
+            m.name,
+            f.display(),
+            m.operating_point.speed()
+        );
+    }
+    println!();
+    println!(
+        "{:<12} {:<20} {:>10} {:>9} {:>11} {:>10} {:>10}",
+        "controller", "point", "r", "in region", "min damping", "max real", "max speed"
+    );
+    for r in reports {
+        for p in r.points.iter().flatten() {
+            println!(
+                "{:<12} {:<20} {:>10.6} {:>9} {:>11.4} {:>10.4} {:>10.3}",
+                r.name,
+                p.model,
+                p.rc,
+                if p.in_region { "yes" } else { "NO" },
+                p.min_damping,
+                p.max_real,
+                p.max_speed_radps
+            );
+        }
+    }
+    println!();
+    print_gains(reports);
 }
 
 fn format_pole(re: f64, im: f64) -> String {

@@ -319,7 +319,10 @@ mod tests {
             let eye = DMatrix::identity(1, 1);
             let norm = discrete_hinf_norm(&m, &eye, &eye).unwrap().norm;
             let exact = 1.0 / (1.0 - f64::abs(a));
-            assert!((norm - exact).abs() < 1e-12 * exact, "a = {a}: {norm} vs {exact}");
+            assert!(
+                (norm - exact).abs() < 1e-12 * exact,
+                "a = {a}: {norm} vs {exact}"
+            );
         }
         let unstable = DMatrix::from_element(1, 1, 1.2);
         let eye = DMatrix::identity(1, 1);

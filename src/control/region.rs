@@ -212,9 +212,11 @@ mod tests {
         assert!((r.max_speed_radps - std::f64::consts::PI / dt_s).abs() < MAP_TOL);
         assert!(!r.inside);
         // z = e^{−2T} is s = −2: inside the paper's wedge; e^{−0.5T} is not.
-        assert!(Wedge::PAPER
-            .check_discrete(&[c((-2.0 * dt_s).exp(), 0.0)], dt_s)
-            .inside);
+        assert!(
+            Wedge::PAPER
+                .check_discrete(&[c((-2.0 * dt_s).exp(), 0.0)], dt_s)
+                .inside
+        );
         let r = Wedge::PAPER.check_discrete(&[c((-0.5 * dt_s).exp(), 0.0)], dt_s);
         assert!((r.violation - 0.5).abs() < MAP_TOL, "{r:?}");
     }

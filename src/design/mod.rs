@@ -4,19 +4,24 @@
 //!
 //! - [`paper`]   — the paper's constants (weights, Table II–IV).
 //! - [`problem`] — `max r_c(A − BK, E, H)` s.t. poles in the wedge, as a DE problem.
+//! - [`point`]   — one model's loop, continuous or discrete (rate, delay, servos).
+//! - [`robust`]  — `max min_i robustness_i` over design points, s.t. the region at each.
 //! - [`study`]   — LQR1/LQR2/DEFC/DE on one model, each assessed alike.
 //! - [`gains`]   — the gains file format.
 //! - [`schedule`] — the DE gain schedule with stably interpolating neighbours (`heli schedule`).
 
 pub mod gains;
 pub mod paper;
+pub mod point;
 pub mod problem;
 pub mod schedule;
+pub mod robust;
 pub mod study;
 
 pub use gains::{GainsError, GainsFile};
 pub use problem::GainProblem;
 pub use study::{
-    analyze, baseline_controllers, de_design, paper_lqr, ControllerReport, DeDesign, DeOutcome,
-    DesignError, PaperLqr,
+    analyze, analyze_points, baseline_controllers, de_design, design_points, paper_dlqr, paper_lqr,
+    point_baselines, robust_de_design, ControllerReport, DeDesign, DeOutcome, DesignError,
+    PaperLqr, PointReport,
 };

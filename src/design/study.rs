@@ -3,10 +3,12 @@
 //! only), and a fresh DE search — each assessed the same way.
 
 use super::paper;
+use super::point::{DesignPoint, PointError, Timing};
 use super::problem::GainProblem;
+use super::robust::RobustProblem;
 use crate::control::{self, ControlError, Wedge};
 use crate::model::LinearModel;
-use crate::optim::{DifferentialEvolution, Observer, OptimError, Strategy};
+use crate::optim::{DifferentialEvolution, Observer, OptimError, Problem, Solution, Strategy};
 use nalgebra::DMatrix;
 use serde::Serialize;
 use thiserror::Error;
@@ -19,6 +21,8 @@ pub enum DesignError {
     Optim(#[from] OptimError),
     #[error(transparent)]
     Gains(#[from] super::gains::GainsError),
+    #[error(transparent)]
+    Point(#[from] PointError),
     #[error("gain is {rows}×{cols} but model {model:?} needs {m}×{n} (inputs × states)")]
     GainShape {
         rows: usize,
@@ -48,6 +52,7 @@ impl DesignError {
                 | DesignError::WeightShape { .. }
                 | DesignError::Gains(_)
                 | DesignError::Optim(_)
+                | DesignError::Point(_)
         )
     }
 }
@@ -67,12 +72,88 @@ pub struct ControllerReport {
     /// Largest pole speed (rad/s): `|λ|`, or in discrete time `|arg z|/T`
     /// (see `control::region`).
     pub max_speed_radps: f64,
+    /// Per design point (discrete or multi-point assessments): the fields
+    /// above are then the worst over the points (smallest r_c, damping;
+    /// largest real part, speed; in region only if at every point), and
+    /// `poles` are those of the point with the smallest r_c.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub points: Option<Vec<PointReport>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub evaluations: Option<usize>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub seconds: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
+}
+
+/// One controller at one design point (`points[]` of a [`ControllerReport`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct PointReport {
+    pub model: String,
+    /// r_c, or in discrete time r_d over the unit circle (`design::point`).
+    pub rc: f64,
+    /// `[re, im]`: s-plane poles, or z-plane poles in discrete time.
+    pub poles: Vec<[f64; 2]>,
+    pub in_region: bool,
+    pub min_damping: f64,
+    /// Of the poles in the s-plane (discrete ones mapped by `s = ln z / T`).
+    pub max_real: f64,
+    pub max_speed_radps: f64,
+}
+
+/// Poles as sorted `[re, im]` pairs.
+fn sorted_poles(poles: &[num_complex::Complex64]) -> Vec<[f64; 2]> {
+    let mut out: Vec<[f64; 2]> = poles.iter().map(|p| [p.re, p.im]).collect();
+    out.sort_by(|x, y| x[0].total_cmp(&y[0]).then(x[1].total_cmp(&y[1])));
+    out
+}
+
+/// Assesses gain `k` at every point, into one report (see
+/// [`ControllerReport::points`]). `k` has the points' fed-back states as
+/// columns, or all the loop's states (a full-state LQR gain).
+pub fn analyze_points(
+    points: &[DesignPoint],
+    name: &str,
+    k: &DMatrix<f64>,
+    wedge: Wedge,
+) -> Result<ControllerReport, DesignError> {
+    let mut reports = Vec::with_capacity(points.len());
+    for point in points {
+        let a = point.assess(k, &wedge)?;
+        reports.push(PointReport {
+            model: point.model_name.clone(),
+            rc: a.robustness,
+            poles: sorted_poles(&a.poles),
+            in_region: a.region.inside,
+            min_damping: a.region.min_damping,
+            max_real: a.region.max_real,
+            max_speed_radps: a.region.max_speed_radps,
+        });
+    }
+    let worst = reports
+        .iter()
+        .min_by(|a, b| a.rc.total_cmp(&b.rc))
+        .ok_or(PointError::NoPoints)?;
+    Ok(ControllerReport {
+        name: name.to_string(),
+        k: super::gains::rows_of(k),
+        rc: worst.rc,
+        poles: worst.poles.clone(),
+        in_region: reports.iter().all(|r| r.in_region),
+        min_damping: reports.iter().map(|r| r.min_damping).fold(1.0, f64::min),
+        max_real: reports
+            .iter()
+            .map(|r| r.max_real)
+            .fold(f64::NEG_INFINITY, f64::max),
+        max_speed_radps: reports
+            .iter()
+            .map(|r| r.max_speed_radps)
+            .fold(0.0, f64::max),
+        points: Some(reports),
+        evaluations: None,
+        seconds: None,
+        seed: None,
+    })
 }
 
 /// The problem of the paper's Table I on `model`, with the model's `E`, `H`.
@@ -104,8 +185,7 @@ pub fn analyze(
         });
     }
     let assessment = problem_for(model, wedge, paper::DE_BOUND).assess(k)?;
-    let mut poles: Vec<[f64; 2]> = assessment.poles.iter().map(|p| [p.re, p.im]).collect();
-    poles.sort_by(|x, y| x[0].total_cmp(&y[0]).then(x[1].total_cmp(&y[1])));
+    let poles = sorted_poles(&assessment.poles);
     Ok(ControllerReport {
         name: name.to_string(),
         k: super::gains::rows_of(k),
@@ -115,6 +195,7 @@ pub fn analyze(
         min_damping: assessment.region.min_damping,
         max_real: assessment.region.max_real,
         max_speed_radps: assessment.region.max_speed_radps,
+        points: None,
         evaluations: None,
         seconds: None,
         seed: None,
@@ -133,6 +214,14 @@ impl PaperLqr {
         match self {
             PaperLqr::Lqr1 => "LQR1",
             PaperLqr::Lqr2 => "LQR2",
+        }
+    }
+
+    /// The name of the discrete counterpart (`LQR1-d`, `LQR2-d`).
+    pub fn discrete_name(self) -> &'static str {
+        match self {
+            PaperLqr::Lqr1 => "LQR1-d",
+            PaperLqr::Lqr2 => "LQR2-d",
         }
     }
 
@@ -158,6 +247,22 @@ pub fn paper_lqr(model: &LinearModel, which: PaperLqr) -> Result<DMatrix<f64>, D
     let q = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(q));
     let r = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(r));
     Ok(control::lqr(&model.a, &model.b, &q, &r)?.k)
+}
+
+/// LQR1-d or LQR2-d: the paper's Q/R by discrete LQR on the loop of a
+/// discrete `point` (delay and servo states included, weighted 0), a
+/// full-state gain. The point must feed back 5 states through 2 inputs.
+pub fn paper_dlqr(point: &DesignPoint, which: PaperLqr) -> Result<DMatrix<f64>, DesignError> {
+    let (q, r) = which.weights();
+    if point.n_k() != q.len() || point.m() != r.len() {
+        return Err(DesignError::WeightShape {
+            which: which.discrete_name(),
+            model: point.model_name.clone(),
+            n: point.n_k(),
+            m: point.m(),
+        });
+    }
+    Ok(point.lqr(q, r)?)
 }
 
 /// The settings of a DE design (Table II by default).
@@ -207,6 +312,18 @@ pub fn de_design(
     observer: &mut dyn Observer,
 ) -> Result<DeOutcome, DesignError> {
     let problem = problem_for(model, settings.wedge, settings.bound);
+    let result = run_de(&problem, settings, observer)?;
+    let k = problem.gain(&result.x);
+    let report = analyze(model, "DE", &k, settings.wedge)?;
+    Ok(outcome(k, report, &result, settings))
+}
+
+/// The DE search of `settings` on `problem`; an infeasible best is an error.
+fn run_de(
+    problem: &impl Problem,
+    settings: &DeDesign,
+    observer: &mut dyn Observer,
+) -> Result<Solution, DesignError> {
     let de = DifferentialEvolution {
         population_size: settings.np,
         mutation_factor: settings.f,
@@ -216,18 +333,84 @@ pub fn de_design(
         seed: settings.seed,
         ..DifferentialEvolution::default()
     };
-    let result = de.minimize_observed(&problem, observer)?;
+    let result = de.minimize_observed(problem, observer)?;
     if !result.evaluation.is_feasible() {
         return Err(DesignError::NoFeasibleGain {
             violation: result.evaluation.violation,
         });
     }
-    let k = problem.gain(&result.x);
-    let mut report = analyze(model, "DE", &k, settings.wedge)?;
+    Ok(result)
+}
+
+fn outcome(
+    k: DMatrix<f64>,
+    mut report: ControllerReport,
+    result: &Solution,
+    settings: &DeDesign,
+) -> DeOutcome {
     report.evaluations = Some(result.evaluations);
     report.seconds = Some(result.elapsed_s);
     report.seed = Some(settings.seed);
-    Ok(DeOutcome { k, report })
+    DeOutcome { k, report }
+}
+
+/// The DE search on the design points of `models` closed with `timing`:
+/// maximize the smallest robustness over the points, the region at every
+/// point (see [`super::robust`]); reported as `name`.
+pub fn robust_de_design(
+    models: &[LinearModel],
+    timing: Timing,
+    settings: &DeDesign,
+    name: &str,
+    observer: &mut dyn Observer,
+) -> Result<DeOutcome, DesignError> {
+    let points = design_points(models, timing)?;
+    let problem = RobustProblem::new(points, settings.wedge, settings.bound)?;
+    let result = run_de(&problem, settings, observer)?;
+    let k = problem.gain(&result.x);
+    let report = analyze_points(problem.points(), name, &k, settings.wedge)?;
+    Ok(outcome(k, report, &result, settings))
+}
+
+/// The design point of every model, closed with `timing`.
+pub fn design_points(
+    models: &[LinearModel],
+    timing: Timing,
+) -> Result<Vec<DesignPoint>, DesignError> {
+    Ok(models
+        .iter()
+        .map(|m| DesignPoint::new(m, timing))
+        .collect::<Result<_, _>>()?)
+}
+
+/// The baselines of a discrete or multi-point study, each assessed at every
+/// point: LQR1 and LQR2 solved (continuously) on the first model when the
+/// paper's weights fit it, and in discrete time LQR1-d and LQR2-d by
+/// discrete LQR on the first point's loop.
+pub fn point_baselines(
+    models: &[LinearModel],
+    points: &[DesignPoint],
+    wedge: Wedge,
+) -> Result<Vec<ControllerReport>, DesignError> {
+    let (first_model, first_point) = match (models.first(), points.first()) {
+        (Some(m), Some(p)) => (m, p),
+        _ => return Err(PointError::NoPoints.into()),
+    };
+    let mut out = Vec::new();
+    for which in [PaperLqr::Lqr1, PaperLqr::Lqr2] {
+        if first_point.n_k() == first_model.n() {
+            if let Ok(k) = paper_lqr(first_model, which) {
+                out.push(analyze_points(points, which.name(), &k, wedge)?);
+            }
+        }
+    }
+    if first_point.timing != Timing::Continuous {
+        for which in [PaperLqr::Lqr1, PaperLqr::Lqr2] {
+            let k = paper_dlqr(first_point, which)?;
+            out.push(analyze_points(points, which.discrete_name(), &k, wedge)?);
+        }
+    }
+    Ok(out)
 }
 
 /// The three fixed controllers of the study on `model`: LQR1 and LQR2 solved

@@ -1,0 +1,217 @@
+//! The robust design problem over one or more design points: maximize the
+//! smallest robustness (r_c, or r_d in discrete time, see
+//! [`super::point`]) over the points, subject to every closed-loop pole of
+//! every point lying in the region, every gain within the bounds.
+//!
+//! The decision vector is `K` row-major (m rows of `n_k` gains), one gain
+//! for every point (a multi-point design: the models are linearizations at
+//! several speeds, and the gain must hold at each). Cost is
+//! `−min_i robustness_i` for a feasible `K`; an infeasible one carries the
+//! summed region violation of all points and no cost (its cost is never
+//! compared under the feasibility rules, see [`super::problem`]).
+//!
+//! Early rejection (`evaluate_against`): each point's robustness bounds the
+//! minimum from above, so once `−robustness_i` of any point exceeds the
+//! incumbent's cost the trial provably loses, and the remaining points are
+//! skipped. The selection is identical to exact evaluation (the contract of
+//! [`crate::optim::Problem`]).
+
+use super::point::{DesignPoint, PointError};
+use crate::control::hqr::{eigenvalues_in_place, Balancing};
+use crate::control::{HinfWorkspace, Wedge};
+use crate::optim::{Evaluation, Problem};
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+use std::cell::RefCell;
+
+/// `max_K min_i robustness_i(K)` s.t. every point's poles in the region.
+#[derive(Debug, Clone)]
+pub struct RobustProblem {
+    points: Vec<DesignPoint>,
+    wedge: Wedge,
+    bounds: Vec<(f64, f64)>,
+    m: usize,
+    n_k: usize,
+}
+
+impl RobustProblem {
+    /// The problem over `points` (at least one; all with the same inputs
+    /// and fed-back states), every gain in `[-bound, bound]`.
+    pub fn new(points: Vec<DesignPoint>, wedge: Wedge, bound: f64) -> Result<Self, PointError> {
+        let first = points.first().ok_or(PointError::NoPoints)?;
+        let (m, n_k) = (first.m(), first.n_k());
+        if let Some(other) = points.iter().find(|p| (p.m(), p.n_k()) != (m, n_k)) {
+            return Err(PointError::Mismatch {
+                first: first.model_name.clone(),
+                other: other.model_name.clone(),
+                first_shape: (m, n_k),
+                other_shape: (other.m(), other.n_k()),
+            });
+        }
+        Ok(RobustProblem {
+            points,
+            wedge,
+            bounds: vec![(-bound, bound); m * n_k],
+            m,
+            n_k,
+        })
+    }
+
+    pub fn points(&self) -> &[DesignPoint] {
+        &self.points
+    }
+
+    /// The gain matrix a decision vector stands for.
+    pub fn gain(&self, x: &[f64]) -> DMatrix<f64> {
+        DMatrix::from_row_slice(self.m, self.n_k, x)
+    }
+
+    fn evaluate_with(&self, x: &[f64], incumbent: Option<&Evaluation>) -> Evaluation {
+        SCRATCH.with(|cell| {
+            let s = &mut *cell.borrow_mut();
+            let mut violation = 0.0;
+            for point in &self.points {
+                let size = point.size();
+                point.closed_loop_rows(x, self.n_k, &mut s.rows);
+                s.poles.clear();
+                s.poles.resize(size, Complex64::new(0.0, 0.0));
+                if eigenvalues_in_place(&mut s.rows, size, &mut s.poles, Balancing::On).is_err() {
+                    return Evaluation::WORST;
+                }
+                violation += point.check(&self.wedge, &s.poles).violation;
+            }
+            if violation > 0.0 {
+                return Evaluation::constrained(0.0, violation);
+            }
+            let incumbent = incumbent.filter(|e| e.is_feasible());
+            let mut worst = f64::INFINITY;
+            for point in &self.points {
+                let size = point.size();
+                point.closed_loop_rows(x, self.n_k, &mut s.rows);
+                let acl = DMatrix::from_row_slice(size, size, &s.rows);
+                match point.robustness(&acl, &mut s.hinf) {
+                    Ok(r) if !r.is_nan() => worst = worst.min(r),
+                    _ => return Evaluation::WORST,
+                }
+                if let Some(inc) = incumbent {
+                    if -worst > inc.cost {
+                        return Evaluation::lower_bound(-worst, 0.0);
+                    }
+                }
+            }
+            if worst.is_finite() {
+                Evaluation::feasible(-worst)
+            } else {
+                Evaluation::WORST
+            }
+        })
+    }
+}
+
+/// Per-thread buffers of the evaluation, kept across calls.
+#[derive(Default)]
+struct Scratch {
+    rows: Vec<f64>,
+    poles: Vec<Complex64>,
+    hinf: HinfWorkspace,
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+impl Problem for RobustProblem {
+    fn dim(&self) -> usize {
+        self.bounds.len()
+    }
+
+    fn bounds(&self) -> &[(f64, f64)] {
+        &self.bounds
+    }
+
+    fn evaluate(&self, x: &[f64]) -> Evaluation {
+        self.evaluate_with(x, None)
+    }
+
+    fn evaluate_against(&self, x: &[f64], incumbent: &Evaluation) -> Evaluation {
+        self.evaluate_with(x, Some(incumbent))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::paper_data::paper_model;
+    use crate::design::point::Timing;
+    use crate::design::problem::GainProblem;
+    use crate::optim::DifferentialEvolution;
+
+    /// On one continuous point the robust problem is the paper's: the same
+    /// evaluation for any gain (and so the same search).
+    #[test]
+    fn one_continuous_point_is_the_papers_problem() {
+        let model = paper_model();
+        let point = DesignPoint::new(&model, Timing::Continuous).unwrap();
+        let robust = RobustProblem::new(vec![point], Wedge::PAPER, 10.0).unwrap();
+        let paper = GainProblem::new(
+            model.a.clone(),
+            model.b.clone(),
+            model.e.clone(),
+            model.h.clone(),
+            Wedge::PAPER,
+            10.0,
+        );
+        let de = DifferentialEvolution {
+            population_size: 20,
+            max_generations: 30,
+            seed: 3,
+            ..DifferentialEvolution::default()
+        };
+        let a = de.minimize(&robust).unwrap();
+        let b = de.minimize(&paper).unwrap();
+        assert_eq!(a.x, b.x);
+        assert!((a.evaluation.cost - b.evaluation.cost).abs() <= 1e-12);
+    }
+
+    /// The early rejection changes no selection on a two-point discrete
+    /// problem.
+    #[test]
+    fn early_rejection_changes_no_selection() {
+        struct ExactOnly<'a>(&'a RobustProblem);
+        impl Problem for ExactOnly<'_> {
+            fn dim(&self) -> usize {
+                self.0.dim()
+            }
+            fn bounds(&self) -> &[(f64, f64)] {
+                self.0.bounds()
+            }
+            fn evaluate(&self, x: &[f64]) -> Evaluation {
+                self.0.evaluate(x)
+            }
+        }
+        let model = paper_model();
+        let mut slower = model.clone();
+        slower.name = "paper-perturbed".into();
+        slower.a[(0, 0)] -= 0.1;
+        slower.a[(4, 4)] += 1.0;
+        let timing = Timing::Discrete {
+            rate_hz: 100.0,
+            delay_frames: 1,
+        };
+        let points = vec![
+            DesignPoint::new(&model, timing).unwrap(),
+            DesignPoint::new(&slower, timing).unwrap(),
+        ];
+        let problem = RobustProblem::new(points, Wedge::PAPER, 10.0).unwrap();
+        let de = DifferentialEvolution {
+            population_size: 20,
+            max_generations: 25,
+            seed: 2,
+            ..DifferentialEvolution::default()
+        };
+        let fast = de.minimize(&problem).unwrap();
+        let exact = de.minimize(&ExactOnly(&problem)).unwrap();
+        assert_eq!(fast.x, exact.x);
+        assert_eq!(fast.evaluation, exact.evaluation);
+    }
+}

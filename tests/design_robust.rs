@@ -1,0 +1,155 @@
+//! The robust design of issue 12 on the JSBSim linearizations: discrete-time
+//! evaluation at 100 Hz with the input delay, a servo-augmented model, the
+//! multi-point design over 4/10/16 mph, and the region's speed limit.
+
+use heli::control::Wedge;
+use heli::design::point::{DesignPoint, Timing};
+use heli::design::{analyze_points, paper_dlqr, robust_de_design, DeDesign, PaperLqr};
+use heli::model::LinearModel;
+use nalgebra::DMatrix;
+
+fn model(name: &str) -> LinearModel {
+    LinearModel::load(format!(
+        "{}/aircraft/xcell60/linear/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
+}
+
+/// A first-order servo lag of this time constant on each input: X-Cell
+/// 60-class digital servos move 60° in about 0.1 s, a lag of a few hertz.
+const SERVO_TAU_S: f64 = 0.05;
+
+/// `model` with a first-order servo on each input (`δ' = (δ_cmd − δ)/τ`):
+/// the 5 design states, then one servo state per input, the servo commands
+/// as inputs, and the perturbation channel of the design states only.
+fn with_servos(m: &LinearModel) -> LinearModel {
+    let (n, k) = (m.n(), m.m());
+    let mut a = DMatrix::zeros(n + k, n + k);
+    a.view_mut((0, 0), (n, n)).copy_from(&m.a);
+    a.view_mut((0, n), (n, k)).copy_from(&m.b);
+    let mut b = DMatrix::zeros(n + k, k);
+    for i in 0..k {
+        a[(n + i, n + i)] = -1.0 / SERVO_TAU_S;
+        b[(n + i, i)] = 1.0 / SERVO_TAU_S;
+    }
+    let mut e = DMatrix::zeros(n + k, n);
+    e.view_mut((0, 0), (n, n)).copy_from(&m.e);
+    let mut h = DMatrix::zeros(n, n + k);
+    h.view_mut((0, 0), (n, n)).copy_from(&m.h);
+    let mut out = m.clone();
+    out.name = format!("{}-servo", m.name);
+    out.a = a;
+    out.b = b;
+    out.e = e;
+    out.h = h;
+    let mut states = m.states.clone();
+    let mut units = m.state_units.clone();
+    for (signal, unit) in m.inputs.iter().zip(&m.input_units) {
+        states.push(heli::model::Signal {
+            name: format!("{}_servo", signal.name),
+            unit: signal.unit.clone(),
+        });
+        units.push(*unit);
+    }
+    out.states = states;
+    out.state_units = units;
+    out.inputs = m
+        .inputs
+        .iter()
+        .map(|s| heli::model::Signal {
+            name: format!("{}_cmd", s.name),
+            unit: s.unit.clone(),
+        })
+        .collect();
+    out
+}
+
+const DISCRETE_100HZ: Timing = Timing::Discrete {
+    rate_hz: 100.0,
+    delay_frames: 1,
+};
+
+/// Table II's search in the given region.
+fn settings(wedge: Wedge) -> DeDesign {
+    DeDesign {
+        wedge,
+        ..DeDesign::default()
+    }
+}
+
+#[test]
+fn discrete_design_at_100_hz_holds_where_the_continuous_lqrs_do_not() {
+    let m = model("jsbsim-10mph");
+    let wedge = Wedge {
+        omega_max_radps: 30.0,
+        ..Wedge::PAPER
+    };
+    let point = DesignPoint::new(&m, DISCRETE_100HZ).unwrap();
+    // The paper's continuous LQR1 gain closed at 100 Hz behind one frame of
+    // delay is unstable on this plant (a z-plane pole outside the circle).
+    let lqr1 = heli::design::paper_lqr(&m, PaperLqr::Lqr1).unwrap();
+    let r = analyze_points(std::slice::from_ref(&point), "LQR1", &lqr1, wedge).unwrap();
+    assert_eq!(r.rc, 0.0, "{r:?}");
+    assert!(r.max_real > 0.0);
+    // The DE design on the discrete loop is inside the mapped region.
+    let out = robust_de_design(
+        &[m.clone()],
+        DISCRETE_100HZ,
+        &settings(wedge),
+        "DE",
+        &mut (),
+    )
+    .unwrap();
+    assert!(out.report.in_region, "{:?}", out.report);
+    assert!(out.report.rc > 0.0);
+    assert!(out.report.max_speed_radps <= 30.0);
+    // LQR1-d by discrete LQR on the same loop is stable there.
+    let k = paper_dlqr(&point, PaperLqr::Lqr1).unwrap();
+    assert_eq!(k.ncols(), point.size());
+    let r = analyze_points(&[point], "LQR1-d", &k, wedge).unwrap();
+    assert!(r.rc > 0.0, "{r:?}");
+}
+
+#[test]
+fn servo_model_feeds_back_the_design_states_only() {
+    let servo = with_servos(&model("jsbsim-10mph"));
+    let point = DesignPoint::new(&servo, DISCRETE_100HZ).unwrap();
+    assert_eq!(point.n_k(), 5);
+    assert_eq!(point.size(), 7 + 2);
+    let out = robust_de_design(
+        &[servo],
+        DISCRETE_100HZ,
+        &settings(Wedge::PAPER),
+        "DE",
+        &mut (),
+    )
+    .unwrap();
+    assert_eq!(out.k.shape(), (2, 5));
+    assert!(
+        out.report.in_region && out.report.rc > 0.0,
+        "{:?}",
+        out.report
+    );
+}
+
+#[test]
+fn multi_point_design_holds_the_region_at_every_point() {
+    let models: Vec<_> = ["jsbsim-4mph", "jsbsim-10mph", "jsbsim-16mph"]
+        .iter()
+        .map(|n| model(n))
+        .collect();
+    let wedge = Wedge {
+        omega_max_radps: 30.0,
+        ..Wedge::PAPER
+    };
+    let out = robust_de_design(&models, DISCRETE_100HZ, &settings(wedge), "DE", &mut ()).unwrap();
+    let points = out.report.points.as_ref().unwrap();
+    assert_eq!(points.len(), 3);
+    assert!(
+        points.iter().all(|p| p.in_region && p.rc > 0.0),
+        "{points:?}"
+    );
+    let min = points.iter().map(|p| p.rc).fold(f64::INFINITY, f64::min);
+    assert_eq!(out.report.rc, min);
+}
