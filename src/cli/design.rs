@@ -14,8 +14,8 @@ use super::{CliResult, Failure};
 use crate::design::gains::{rows_of, DeRecord, GainsFile, ModelRef, GAINS_FORMAT};
 use crate::design::point::Timing;
 use crate::design::{
-    baseline_controllers, de_design, design_points, paper, point_baselines, robust_de_design,
-    DeDesign,
+    analyze_points, baseline_controllers, de_design, design_points, paper, point_baselines,
+    robust_de_design, DeDesign,
 };
 use crate::optim::Strategy;
 use serde_json::json;
@@ -66,6 +66,12 @@ pub struct Args {
     /// Write the DE gain to this gains file.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The robust preset: multi-point over the JSBSim 4/10/16 mph
+    /// linearizations (their `-servo` models when all three exist), at
+    /// 100 Hz with one frame of delay, ω_max 30 rad/s unless --omega-max is
+    /// given; adds DE-robust (and LQR1-d, LQR2-d) to the report.
+    #[arg(long, conflicts_with = "model")]
+    pub robust: bool,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -93,7 +99,42 @@ impl StrategyArg {
     }
 }
 
-pub fn run(args: Args) -> CliResult {
+/// `--robust`: the controller rate of small-helicopter flight computers
+/// (50–100 Hz).
+pub const ROBUST_RATE_HZ: f64 = 100.0;
+/// `--robust`: the region's speed limit, below the servos' bandwidth (a few
+/// hertz: 20–40 rad/s) and a tenth of the 100 Hz Nyquist frequency
+/// (314 rad/s), so that no closed-loop mode asks for more than the servos
+/// and the frame rate give.
+pub const ROBUST_OMEGA_MAX_RADPS: f64 = 30.0;
+/// `--robust`: the operating points of the multi-point design (mph).
+pub const ROBUST_SPEEDS_MPH: [u32; 3] = [4, 10, 16];
+
+/// The `--robust` models: the `-servo` linearizations when all exist.
+fn robust_models() -> Vec<PathBuf> {
+    let dir = crate::pyenv::project_root().join("aircraft/xcell60/linear");
+    let servo: Vec<PathBuf> = ROBUST_SPEEDS_MPH
+        .iter()
+        .map(|v| dir.join(format!("jsbsim-{v}mph-servo.json")))
+        .collect();
+    if servo.iter().all(|p| p.exists()) {
+        return servo;
+    }
+    eprintln!("heli: --robust: no jsbsim-*mph-servo.json models yet, designing on the 5-state linearizations");
+    ROBUST_SPEEDS_MPH
+        .iter()
+        .map(|v| dir.join(format!("jsbsim-{v}mph.json")))
+        .collect()
+}
+
+pub fn run(mut args: Args) -> CliResult {
+    if args.robust {
+        args.models.get_or_insert_with(robust_models);
+        args.rate_hz.get_or_insert(ROBUST_RATE_HZ);
+        if args.wedge.omega_max.is_infinite() {
+            args.wedge.omega_max = ROBUST_OMEGA_MAX_RADPS;
+        }
+    }
     let wedge = args.wedge.wedge()?;
     if args.models.is_some() || args.rate_hz.is_some() {
         return run_points(args, wedge);
@@ -185,9 +226,26 @@ fn run_points(args: Args, wedge: crate::control::Wedge) -> CliResult {
     let settings = settings(&args, wedge)?;
     let points = design_points(&models, timing).map_err(Failure::design)?;
     let mut reports = point_baselines(&models, &points, wedge).map_err(Failure::design)?;
-    let mut progress = DeProgress::new("DE", settings.generations);
+    let name = if args.robust { "DE-robust" } else { "DE" };
+    if args.robust && points[0].n_k() == models[0].n() {
+        // The paper's design (continuous, first model, paper region) beside
+        // it, where it is a gain on the same states (not on a servo model).
+        let paper_settings = DeDesign {
+            wedge: crate::control::Wedge::PAPER,
+            ..settings.clone()
+        };
+        let de = with_threads(args.threads, || {
+            de_design(&models[0], &paper_settings, &mut ())
+        })?
+        .map_err(Failure::design)?;
+        let mut report = analyze_points(&points, "DE", &de.k, wedge).map_err(Failure::design)?;
+        (report.evaluations, report.seconds, report.seed) =
+            (de.report.evaluations, de.report.seconds, de.report.seed);
+        reports.push(report);
+    }
+    let mut progress = DeProgress::new(name, settings.generations);
     let outcome = with_threads(args.threads, || {
-        robust_de_design(&models, timing, &settings, "DE", &mut progress)
+        robust_de_design(&models, timing, &settings, name, &mut progress)
     })?;
     progress.finish();
     let outcome = outcome.map_err(Failure::design)?;
@@ -196,7 +254,7 @@ fn run_points(args: Args, wedge: crate::control::Wedge) -> CliResult {
         let n_k = points[0].n_k();
         let file = GainsFile {
             format: Some(GAINS_FORMAT.to_string()),
-            name: "DE".to_string(),
+            name: name.to_string(),
             k: rows_of(&outcome.k),
             states: first.states[..n_k].iter().map(|s| s.name.clone()).collect(),
             inputs: first.inputs.iter().map(|s| s.name.clone()).collect(),
