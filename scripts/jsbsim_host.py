@@ -5,108 +5,9 @@ This module owns the transport and the protocol; the plant itself (property
 paths, units, stepping, inflow settling) is scripts/plant/jsbsim_plant.py,
 the trim scripts/plant/trim.py, the linearization scripts/plant/linearize.py.
 
-heli-link protocol, version 1 (the normative copy is the module doc of
-src/link/protocol.rs; this is a repetition that must match it)
-==========================================================================
-
-Process and transport
----------------------
-- The client creates a private directory (mode 0700) and starts the host:
-  `python scripts/jsbsim_host.py --socket DIR/host.sock --aircraft-dir aircraft
-  --aircraft xcell60 --dt 0.001 [--idle-timeout 60] [--fault MODE@FRAME]`
-  or with `--tcp 0` instead of `--socket` (TCP on 127.0.0.1 only; 0 = the host
-  picks a port).
-- When it is listening, the host prints exactly one line on stdout,
-  `LISTENING unix:/path/to/host.sock` or `LISTENING tcp:127.0.0.1:PORT`, then
-  flushes; nothing else ever goes to stdout (JSBSim's own console output is
-  redirected to stderr). Diagnostics go to stderr.
-- One client, one connection. The host exits 0 after `bye` or client EOF;
-  exits non-zero with a message on stderr on any fatal problem (1: startup or
-  internal failure, 2: bad `hello`, 3: idle timeout, 17: injected `exit`
-  fault); exits when no request arrives for `--idle-timeout` seconds (default
-  60), also while waiting for the connection. It never blocks forever.
-
-Framing
--------
-UTF-8, one JSON value per line terminated by `\\n`; one reply per request, in
-order. Lines longer than 1 MiB are an error (`bad_request`; the rest of the
-line is discarded). Non-finite numbers are never written as NaN/Infinity: a
-non-finite state value is sent as `null`.
-
-Errors
-------
-`{"op":"error","ok":false,"code":CODE,"message":TEXT,"request_op":OP_OR_NULL}`
-with CODE one of `bad_json`, `bad_request` (unknown op, missing/extra field,
-wrong type, protocol mismatch), `out_of_range` (message names the field, the
-value and the limits), `bad_state` (request before `hello`, step before
-reset, wrong frame counter, linearize before trim), `trim_failed` (message
-gives the best residual), `sim_failure` (JSBSim failed), `internal` (a bug
-in the host, with the exception text). After an error the connection stays
-usable, except after `bad_request` on `hello` (the host then exits 2).
-
-Requests (control plane, JSON objects)
---------------------------------------
-1. `{"op":"hello","protocol":1,"client":"heli/0.1.0"}` (must be first) ->
-   `{"op":"hello","ok":true,"protocol":1,"jsbsim":"1.3.3","aircraft":"xcell60",
-   "dt_s":0.001,"state_fields":[...],"command_fields":[...],"command_limits":[[lo,hi],...]}`.
-   state_fields: u_mps v_mps w_mps p_radps q_radps r_radps phi_rad theta_rad
-   psi_rad a1_rad, then b1_rad vt_mps alt_m x_north_m y_east_m.
-   command_fields: delta_coll_rad delta_lon_rad delta_lat_rad delta_ped_rad.
-2. `{"op":"trim","speed_mps":4.4704,"altitude_m":100.0,"tol":1e-9,"max_iter":100}`
-   (altitude_m, tol, max_iter optional; speed 0..25 m/s, altitude 0..3000 m,
-   tol in (0, 1e-3], max_iter 1..1000) ->
-   `{"op":"trim","ok":true,"speed_mps":..,"controls":{"delta_coll_rad":..,...},
-   "theta_rad":..,"phi_rad":..,"residual":..,"residuals":[udot,vdot,wdot,pdot,qdot,rdot],
-   "iterations":N,"seconds":S,"state":[...]}`. Level flight, zero sideslip,
-   velocity due north. The trim becomes the operating point of `linearize`
-   and `reset`.
-3. `{"op":"linearize"}` -> `{"op":"linearize","ok":true,"states":[{"name":"u","unit":"m/s"},...],
-   "inputs":[{"name":"delta_coll","unit":"rad"},...],"a":[[..]],"b":[[..]],
-   "x_trim":[..],"u_trim":[..],"seconds":S}`; states u v w p q r phi theta a1 b1,
-   inputs delta_coll delta_lon delta_lat delta_ped (SI, body axes).
-4. `{"op":"reset","offsets":{"u_mps":2.2352},"controls":{...}}` (both optional)
-   -> `{"op":"reset","ok":true,"k":0,"t_s":0.0,"state":[...]}`. The state is
-   the trim plus the offsets; offset keys are the settable state fields
-   (the first eleven and alt_m; another key is `bad_request`). `controls`
-   (a subset of command_fields) default to the trim controls. Before any
-   `trim`, the operating point is a hover trim at 100 m (done on demand).
-   A reset settles the rotor inflow for the new state (suspended frames).
-5. `{"op":"bench","steps":20000}` (1..10^7) -> `{"op":"bench","ok":true,
-   "steps":N,"seconds":S,"steps_per_s":R}`: bare fdm.run() rate from the
-   current state with the controls held; afterwards `reset` before stepping.
-6. `{"op":"bye"}` -> `{"op":"bye","ok":true}`, then the host exits 0.
-7. `{"op":"wind","u_mps":-2.0,"w_mps":-1.0}` (each within +-30 m/s) ->
-   `{"op":"wind","ok":true,"ned_mps":[n,e,d]}`: the air mass moves at
-   (u, 0, w) in the body axes of the current state (a head wind is a
-   negative u, an updraft a negative w), held as that constant NED wind
-   from the next step on. `trim` and `reset` put the air at rest.
-
-Step (hot path: compact JSON arrays, fixed field order)
--------------------------------------------------------
-Request `["s",k,c0,c1,c2,c3]`: k is the frame whose state the client has (0
-after reset), c* the commands in command_fields order. The host applies the
-commands, advances one dt_s and replies `["S",k+1,t_s,x0,x1,...]` (state in
-state_fields order; t_s = (k+1) dt_s). `k` not the current frame ->
-`bad_state`; a non-finite command or one outside command_limits ->
-`out_of_range` (the host never clamps).
-
-Timing: the commands of request k are written to JSBSim before its run().
-JSBSim integrates the rigid body first (with the accelerations of the
-previous frame), then evaluates rotors and forces with the new commands. So
-the reply to request k (frame k+1) shows c_k only in a1_rad and b1_rad (the
-flapping update runs in the FCS of that same run()); the rigid-body states
-u..psi first reflect c_k in frame k+2. Against a zero-order-hold linear
-model x' = Ax + Bu this is an input delay of exactly one frame for the rigid
-body: x[k+1] = x[k] + dt f(x[k], c[k-1]) (explicit Euler, forced by the host).
-
-Fault injection (tests only)
-----------------------------
-`--fault MODE@FRAME`, triggered once, by the first step request with
-k == FRAME: `exit` exits at once with code 17 without replying; `hang` stops
-replying (sleeps until the idle timeout, then exits 3); `garbage` replies one
-line that is not JSON instead of executing the step (the frame counter does
-not advance), then carries on; `nan` executes the step and from then on
-sends every state value as null.
+The protocol (heli-link, version PROTOCOL below) is specified once, in the
+module doc of src/link/protocol.rs; this file implements it and does not
+repeat it.
 """
 
 import argparse
@@ -121,7 +22,7 @@ import traceback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-PROTOCOL = 1
+PROTOCOL = 2
 MAX_LINE = 1 << 20
 FAULT_MODES = ("exit", "hang", "garbage", "nan")
 SPEED_LIMITS_MPS = (0.0, 25.0)
@@ -176,10 +77,28 @@ def finite_or_null(values):
     return [v if math.isfinite(v) else None for v in values]
 
 
+def perturbation_of(req, mod):
+    """The `perturbation` field of a trim or reset request, range-checked,
+    as a full dict (absent keys at their nominal values)."""
+    given = req.get("perturbation", {})
+    if not isinstance(given, dict):
+        raise RequestError("bad_request", "field `perturbation` must be an object")
+    known = {name: limits for name, _, limits in mod.PERTURBATIONS}
+    for key in given:
+        if key not in known:
+            raise RequestError("bad_request", f"perturbation key `{key}` is not one of {', '.join(known)}")
+    p = dict(mod.NOMINAL_PERTURBATION)
+    for key, limits in known.items():
+        v = number_in(given, key, limits)
+        if v is not None:
+            p[key] = float(v)
+    return p
+
+
 class Session:
     """The state of the one connection: handshake, operating point, frame."""
 
-    def __init__(self, plant, aircraft, fault, idle_timeout_s):
+    def __init__(self, plant, aircraft, fault, idle_timeout_s, frame_dt_s):
         from plant import jsbsim_plant
 
         self.mod = jsbsim_plant
@@ -193,7 +112,10 @@ class Session:
         self.trim_speed = None
         self.k = -1               # frame counter; -1 until the first reset
         self.nan_out = False
-        self.dt_s = plant.dt_s
+        # A frame is `substeps` JSBSim steps of plant.dt_s.
+        self.dt_s = frame_dt_s
+        self.settable = jsbsim_plant.SETTABLE_STATES + (
+            jsbsim_plant.REALISTIC_STATES if plant.realistic else ())
         limits = jsbsim_plant.COMMAND_LIMITS
         self.lo = tuple(l for l, _ in limits)
         self.hi = tuple(h for _, h in limits)
@@ -314,7 +236,12 @@ class Session:
             "protocol": PROTOCOL,
             "jsbsim": self.plant.jsbsim_version,
             "aircraft": self.aircraft,
+            "profile": self.plant.profile,
             "dt_s": self.dt_s,
+            "substeps": self.plant.substeps,
+            "integration_dt_s": self.plant.dt_s,
+            "servos": self.plant.servo_parameters(),
+            "engine_power_max_w": self.plant.engine_power_max_w if self.plant.realistic else None,
             "state_fields": list(m.STATE_NAMES),
             "command_fields": list(m.COMMAND_FIELDS),
             "command_limits": [list(l) for l in m.COMMAND_LIMITS],
@@ -323,13 +250,15 @@ class Session:
     def op_trim(self, req):
         from plant import trim as trim_mod
 
-        check_fields(req, ("speed_mps",), ("altitude_m", "tol", "max_iter"))
+        check_fields(req, ("speed_mps",), ("altitude_m", "tol", "max_iter", "perturbation"))
         speed = number_in(req, "speed_mps", SPEED_LIMITS_MPS)
         alt = number_in(req, "altitude_m", ALTITUDE_LIMITS_M, HOVER_ALTITUDE_M)
-        tol = number_in(req, "tol", TOL_LIMITS, 1e-9, open_low=True)
+        tol = number_in(req, "tol", TOL_LIMITS, trim_mod.DEFAULT_TOL, open_low=True)
         max_iter = number_in(req, "max_iter", MAX_ITER_LIMITS, 100, integer=True)
+        perturbation = perturbation_of(req, self.mod)
         self.k = -1  # the trim moves the plant: a step needs a reset first
         self.plant.clear_wind()
+        self.plant.set_perturbation(perturbation)
         try:
             result = trim_mod.trim(self.plant, float(speed), float(alt), float(tol), max_iter)
         except trim_mod.TrimFailed as e:
@@ -337,8 +266,16 @@ class Session:
         except self.mod.PlantError as e:
             raise RequestError("sim_failure", str(e))
         self.trim, self.trim_speed = result, float(speed)
+        x = self.plant.state()
+        m = self.mod
         return {
             "speed_mps": speed,
+            "profile": self.plant.profile,
+            "perturbation": perturbation,
+            "rotor_rpm": x[m.STATE_NAMES.index("rotor_rpm")],
+            "power_w": x[m.POWER_INDEX],
+            "ct": x[m.CT_INDEX],
+            "throttle": result["throttle"],
             "controls": dict(zip(self.mod.COMMAND_FIELDS, result["controls"])),
             "theta_rad": result["theta_rad"],
             "phi_rad": result["phi_rad"],
@@ -346,7 +283,7 @@ class Session:
             "residuals": result["residuals"],
             "iterations": result["iterations"],
             "seconds": result["seconds"],
-            "state": finite_or_null(self.plant.state()),
+            "state": finite_or_null(x),
         }
 
     def op_linearize(self, req):
@@ -365,7 +302,8 @@ class Session:
         return result
 
     def op_reset(self, req):
-        check_fields(req, (), ("offsets", "controls"))
+        check_fields(req, (), ("offsets", "controls", "perturbation"))
+        perturbation = perturbation_of(req, self.mod)
         offsets = req.get("offsets", {})
         controls = req.get("controls", {})
         for name, obj in (("offsets", offsets), ("controls", controls)):
@@ -373,8 +311,8 @@ class Session:
                 raise RequestError("bad_request", f"field `{name}` must be an object")
         m = self.mod
         for key, v in offsets.items():
-            if key not in m.SETTABLE_STATES:
-                raise RequestError("bad_request", f"offset key `{key}` is not a settable state field (one of {', '.join(m.SETTABLE_STATES)})")
+            if key not in self.settable:
+                raise RequestError("bad_request", f"offset key `{key}` is not a settable state field (one of {', '.join(self.settable)})")
             if not is_number(v) or not math.isfinite(v):
                 raise RequestError("bad_request", f"offset `{key}` must be a finite number, got {json.dumps(v)}")
         for key, v in controls.items():
@@ -398,6 +336,7 @@ class Session:
             commands[m.COMMAND_FIELDS.index(key)] = float(v)
         try:
             self.plant.clear_wind()
+            self.plant.set_perturbation(perturbation)
             self.plant.set_commands(commands)
             self.plant.set_state(state)
         except m.PlantError as e:
@@ -594,6 +533,8 @@ def main(argv=None):
     ap.add_argument("--aircraft-dir", required=True)
     ap.add_argument("--aircraft", required=True)
     ap.add_argument("--dt", type=positive_float, required=True, help="frame length, s")
+    ap.add_argument("--substeps", type=int, default=1, help="JSBSim steps per frame (JSBSim's dt = dt / substeps)")
+    ap.add_argument("--profile", choices=("ideal", "realistic"), default="ideal", help="plant profile")
     ap.add_argument("--idle-timeout", type=positive_float, default=60.0, help="s without a request before exiting")
     ap.add_argument("--spin-us", type=float, default=0.0,
                     help="us to poll the socket for the next request before sleeping (0: sleep at once)")
@@ -605,8 +546,10 @@ def main(argv=None):
     # The protocol owns stdout; anything JSBSim's C++ code prints goes to stderr.
     proto_out = reserve_stdout()
 
-    plant = Plant(args.aircraft_dir, args.aircraft, args.dt)
-    session = Session(plant, args.aircraft, args.fault, args.idle_timeout)
+    if args.substeps < 1:
+        raise SystemExit(f"jsbsim_host: --substeps must be at least 1, got {args.substeps}")
+    plant = Plant(args.aircraft_dir, args.aircraft, args.dt / args.substeps, args.profile, args.substeps)
+    session = Session(plant, args.aircraft, args.fault, args.idle_timeout, args.dt)
 
     if args.socket is not None:
         server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)

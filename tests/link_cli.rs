@@ -85,6 +85,24 @@ fn trim_rejects_bad_input_with_exit_2() {
         vec!["trim", "--speeds", "10", "--dt", "0", "--out-dir", d],
         // Beyond the host's trim range: the host's out_of_range is an input error.
         vec!["trim", "--speeds", "500", "--unit", "mph", "--out-dir", d],
+        vec![
+            "trim",
+            "--speeds",
+            "10",
+            "--profile",
+            "realist",
+            "--out-dir",
+            d,
+        ],
+        vec![
+            "bench",
+            "link",
+            "--profile",
+            "realistic",
+            "--rate-hz",
+            "300",
+        ],
+        vec!["bench", "link", "--profile", "bogus"],
     ] {
         let out = heli(&args);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
@@ -95,6 +113,56 @@ fn trim_rejects_bad_input_with_exit_2() {
             .filter(|l| l.starts_with("heli: error") || l.starts_with("error:"));
         assert_eq!(errors.count(), 1, "{msg}");
     }
+}
+
+#[test]
+fn realistic_trim_reports_the_rotor_and_writes_the_servo_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = heli(&[
+        "trim",
+        "--speeds",
+        "10",
+        "--profile",
+        "realistic",
+        "--json",
+        "--out-dir",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let t = &v["trims"][0];
+    assert!(t["residual"].as_f64().unwrap() <= TRIM_RESIDUAL_TOL, "{t}");
+    // 167 rad/s, the governor's set point (Gavrilets' nominal rotor speed).
+    assert!(
+        (t["rotor_rpm"].as_f64().unwrap() - 1594.7325).abs() < 1e-3,
+        "{t}"
+    );
+    let power = t["power_w"].as_f64().unwrap();
+    assert!(power > 0.0 && power < 2000.0, "{t}");
+    let ct = t["ct"].as_f64().unwrap();
+    assert!(ct > 0.0 && ct <= 0.0055, "{t}");
+    let servo = LinearModel::load(t["servo_model_file"].as_str().unwrap()).unwrap();
+    let names: Vec<&str> = servo.states.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["u", "w", "q", "theta", "a1", "servo_coll", "servo_lon"]
+    );
+    let full = LinearModel::load(t["full_model_file"].as_str().unwrap()).unwrap();
+    for name in ["servo_coll", "servo_ped", "omega", "gov_int"] {
+        assert!(full.state_index(name).is_some(), "{name}");
+    }
+    // The design model's inputs are the servo positions: its B is the full
+    // model's A in the servo columns.
+    let lon = LinearModel::load(t["model_file"].as_str().unwrap()).unwrap();
+    let (w, coll) = (
+        full.state_index("w").unwrap(),
+        full.state_index("servo_coll").unwrap(),
+    );
+    assert_eq!(lon.b[(1, 0)], full.a[(w, coll)]);
+    assert!(dir
+        .path()
+        .join("jsbsim-realistic-10mph-servo.json")
+        .is_file());
 }
 
 #[test]

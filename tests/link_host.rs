@@ -60,9 +60,20 @@ fn armed(mode: FaultMode, frame: u64, timeouts: Timeouts) -> (BlockingSession, [
 fn handshake_announces_the_protocol_fields() {
     let s = connect(None, Timeouts::default());
     let info = s.info();
-    assert_eq!(info.protocol, 1);
+    assert_eq!(info.protocol, heli::link::protocol::PROTOCOL_VERSION);
     assert_eq!(info.dt_s, 0.001);
     assert_eq!(info.aircraft, "xcell60");
+    assert_eq!(info.profile, heli::link::Profile::Ideal);
+    assert_eq!((info.substeps, info.integration_dt_s), (1, 0.001));
+    for name in [
+        "rotor_rpm",
+        "power_w",
+        "ct",
+        "servo_coll_cmd_rad",
+        "servo_ped_rad",
+    ] {
+        assert!(info.state_fields.iter().any(|f| f == name), "{name}");
+    }
     assert_eq!(&info.state_fields[..10], &REQUIRED_STATE_FIELDS);
     assert_eq!(info.command_fields, COMMAND_FIELDS);
     let status = s.bye().unwrap();

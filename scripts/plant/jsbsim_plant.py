@@ -5,6 +5,12 @@ below) and the SI <-> JSBSim unit conversions. Everything above it (the host,
 the trim, the linearization, the validation) speaks SI and the field names of
 the heli-link protocol.
 
+Profiles. The aircraft file carries both (its header comment): `ideal`
+(commands straight to the rotor, rotor speed dictated) and `realistic`
+(servo actuators, engine, governor, thrust bound, no FGRotor H-force, speed
+flap-back), chosen by one FCS property that `Plant` sets before the first
+`run_ic`. A frame is `substeps` JSBSim steps with the commands held.
+
 Stepping and timing. JSBSim's `run()` first integrates the rigid body with the
 accelerations computed at the end of the previous `run()`, then evaluates the
 FCS, the rotors and the forces at the new state with the controls set before
@@ -44,6 +50,39 @@ P_A1DOT = "fcs/a1dot-rad_sec"
 P_B1DOT = "fcs/b1dot-rad_sec"
 P_FLAP_A_LON = "fcs/flap-a-lon"
 P_FLAP_B_LAT = "fcs/flap-b-lat"
+P_FLAP_TAU = "fcs/flap-tau-s"
+P_FLAP_BACK = "fcs/flap-back-a1dot-per-mps"
+P_PROFILE = "fcs/profile-realistic"
+P_RPM_SCALE = "fcs/rotor-rpm-scale"
+P_SERVO_LAG_SCALE = "fcs/servo-lag-scale"
+# Servo positions (actuator outputs) and what the rotor and flapping see
+# (the command when ideal, the servo position when realistic).
+P_SERVO = ("fcs/servo-coll-rad", "fcs/servo-lon-rad", "fcs/servo-lat-rad", "fcs/servo-ped-rad")
+P_APPLIED = ("fcs/coll-applied-rad", "fcs/lon-applied-rad", "fcs/lat-applied-rad", "fcs/ped-applied-rad")
+# Each servo's lag 1/tau (rad/s) as the actuator uses it.
+P_SERVO_LAG = ("fcs/servo-swash-lag-rad_sec", "fcs/servo-swash-lag-rad_sec",
+               "fcs/servo-swash-lag-rad_sec", "fcs/servo-tail-lag-rad_sec")
+P_SERVO_LAG_NOMINAL = ("fcs/servo-swash-lag-nominal-rad_sec", "fcs/servo-swash-lag-nominal-rad_sec",
+                       "fcs/servo-swash-lag-nominal-rad_sec", "fcs/servo-tail-lag-nominal-rad_sec")
+P_SERVO_RATE = ("fcs/servo-coll-rate-rad_sec", "fcs/servo-cyclic-rate-rad_sec",
+                "fcs/servo-cyclic-rate-rad_sec", "fcs/servo-ped-rate-rad_sec")
+P_OMEGA = "fcs/rotor-omega-rad_sec"
+P_OMEGA_NOMINAL = "fcs/rotor-omega-nominal-rad_sec"
+P_OMEGA_CMD = "fcs/rotor-omega-cmd-rad_sec"
+P_OMEGADOT = "fcs/rotor-omegadot-rad_sec2"
+P_THROTTLE = "fcs/throttle-norm"
+P_GOV_INTEGRATOR = "fcs/throttle-norm/initial-integrator-value"
+P_GOV_KI = "fcs/governor-ki"
+P_ENGINE_POWER = "fcs/engine-power-w"
+P_ENGINE_POWER_MAX = "fcs/engine-power-max-w"
+P_ROTOR_POWER = "fcs/rotor-power-w"
+P_CT_MAX = "fcs/ct-max"
+P_MAIN_CT = "propulsion/engine[0]/thrust-coefficient"
+P_MAIN_RPM = "propulsion/engine[0]/rotor-rpm"
+# Perturbation point masses (xcell60.xml, in this order) and the empty weight.
+P_PM_WEIGHT = tuple(f"inertia/pointmass-weight-lbs[{i}]" for i in range(7))
+P_EMPTY_WEIGHT = "inertia/empty-weight-lbs"
+P_INERTIA = ("inertia/ixx-slugs_ft2", "inertia/iyy-slugs_ft2", "inertia/izz-slugs_ft2")
 P_U, P_V, P_W = "velocities/u-fps", "velocities/v-fps", "velocities/w-fps"
 P_P, P_Q, P_R = "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec"
 P_PHI, P_THETA, P_PSI = "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad"
@@ -79,6 +118,13 @@ P_INTEGRATORS = (
 EULER_INTEGRATOR = 1.0
 
 FT = 0.3048  # m per ft
+SLUG_FT2 = 1.3558179  # kg m^2 per slug ft^2
+LBF = 4.4482216  # N per lbf
+G0 = 9.80665  # m/s^2, JSBSim's lbf <-> slug
+PM_ARM_M = 20 * 0.0254  # the perturbation masses' distance from the CG
+RAD_S_PER_RPM = math.pi / 30.0
+
+PROFILES = ("ideal", "realistic")
 
 # --- Protocol field lists, in packet order ------------------------------------
 # (name, property, SI scale from the JSBSim value)
@@ -98,12 +144,40 @@ STATE_FIELDS = (
     ("alt_m", P_ALT, FT),
     ("x_north_m", P_NORTH, 1.0),
     ("y_east_m", P_EAST, 1.0),
+    ("rotor_rpm", P_MAIN_RPM, 1.0),
+    # power_w and ct are filled in by Plant.state (profile-dependent).
+    ("power_w", P_ROTOR_POWER, 1.0),
+    ("ct", P_MAIN_CT, 1.0),
+    ("servo_coll_cmd_rad", P_DELTA_COLL, 1.0),
+    ("servo_coll_rad", P_APPLIED[0], 1.0),
+    ("servo_lon_cmd_rad", P_DELTA_LON, 1.0),
+    ("servo_lon_rad", P_APPLIED[1], 1.0),
+    ("servo_lat_cmd_rad", P_DELTA_LAT, 1.0),
+    ("servo_lat_rad", P_APPLIED[2], 1.0),
+    ("servo_ped_cmd_rad", P_DELTA_PED, 1.0),
+    ("servo_ped_rad", P_APPLIED[3], 1.0),
 )
 STATE_NAMES = tuple(f[0] for f in STATE_FIELDS)
 PSI_INDEX = STATE_NAMES.index("psi_rad")
+POWER_INDEX = STATE_NAMES.index("power_w")
+CT_INDEX = STATE_NAMES.index("ct")
 TWO_PI = 2.0 * math.pi
-# The fields `set_state` accepts (the others are derived).
+# The fields `set_state` accepts (the others are derived); the realistic
+# profile also takes the servo positions, the rotor speed and the governor
+# integral (`throttle`, the throttle it holds at zero rpm error).
 SETTABLE_STATES = STATE_NAMES[:11] + ("alt_m",)
+SERVO_STATES = ("servo_coll_rad", "servo_lon_rad", "servo_lat_rad", "servo_ped_rad")
+REALISTIC_STATES = SERVO_STATES + ("rotor_rpm", "throttle")
+
+# Perturbations a trim or reset may carry: (name, default, inclusive range).
+PERTURBATIONS = (
+    ("mass_scale", 1.0, (0.5, 2.0)),
+    ("iyy_scale", 1.0, (0.5, 2.0)),
+    ("cg_x_m", 0.0, (-0.1, 0.1)),
+    ("servo_lag_scale", 1.0, (0.25, 4.0)),
+    ("rotor_rpm_scale", 1.0, (0.8, 1.2)),
+)
+NOMINAL_PERTURBATION = {name: default for name, default, _ in PERTURBATIONS}
 
 COMMAND_FIELDS = ("delta_coll_rad", "delta_lon_rad", "delta_lat_rad", "delta_ped_rad")
 COMMAND_PROPS = (P_DELTA_COLL, P_DELTA_LON, P_DELTA_LAT, P_DELTA_PED)
@@ -144,16 +218,24 @@ class PlantError(Exception):
 
 
 class Plant:
-    """One JSBSim instance of the X-Cell 60SE with cached property nodes."""
+    """One JSBSim instance of the X-Cell 60SE with cached property nodes.
 
-    def __init__(self, aircraft_dir, aircraft, dt_s):
+    `dt_s` is JSBSim's integration step; a frame (`step`) is `substeps` of
+    them with the commands held. `profile` is one of PROFILES."""
+
+    def __init__(self, aircraft_dir, aircraft, dt_s, profile="ideal", substeps=1):
+        if profile not in PROFILES:
+            raise PlantError(f"unknown profile {profile!r} (one of {', '.join(PROFILES)})")
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise PlantError(f"substeps must be a positive integer, got {substeps!r}")
         aircraft_dir = os.path.abspath(aircraft_dir)
         model_dir = os.path.join(aircraft_dir, aircraft)
         if not os.path.isfile(os.path.join(model_dir, aircraft + ".xml")):
             raise PlantError(f"no aircraft file {model_dir}/{aircraft}.xml")
         fdm = jsbsim.FGFDMExec(None)
         fdm.set_debug_level(0)
-        # FGRotor keeps the dt it was built with: set it before loading.
+        # FGRotor and the FCS components keep the dt they were built with:
+        # set it before loading.
         fdm.set_dt(dt_s)
         fdm.set_aircraft_path(aircraft_dir)
         fdm.set_engine_path(os.path.join(model_dir, "Engines"))
@@ -162,6 +244,9 @@ class Plant:
             raise PlantError(f"JSBSim could not load aircraft {aircraft!r} from {aircraft_dir}")
         self.fdm = fdm
         self.dt_s = dt_s
+        self.substeps = substeps
+        self.profile = profile
+        self.realistic = profile == "realistic"
         self.jsbsim_version = jsbsim.__version__
         pm = fdm.get_property_manager()
 
@@ -171,36 +256,62 @@ class Plant:
                 raise PlantError(f"property {path} does not exist in the model")
             return n
 
+        self._node = node
+        node(P_PROFILE).set_double_value(1.0 if self.realistic else 0.0)
         for path in P_INTEGRATORS:
             node(path).set_double_value(EULER_INTEGRATOR)
         self._cmd_set = tuple(node(p).set_double_value for p in COMMAND_PROPS)
-        self._state_get = tuple((node(p).get_double_value, s) for _, p, s in STATE_FIELDS)
+        self._cmd_get = tuple(node(p).get_double_value for p in COMMAND_PROPS)
+        getters = [(node(p).get_double_value, s) for _, p, s in STATE_FIELDS]
+        if self.realistic:
+            getters[POWER_INDEX] = (node(P_ENGINE_POWER).get_double_value, 1.0)
+        self._state_get = tuple(getters)
+        self._ct_max = node(P_CT_MAX).get_double_value() if self.realistic else math.inf
         self._accel_get = tuple(node(p).get_double_value for p in P_ACCEL)
         self._flap_set = (node(P_A1).set_double_value, node(P_B1).set_double_value)
         self._flapdot_get = (node(P_A1DOT).get_double_value, node(P_B1DOT).get_double_value)
         self._thrust_get = (node(P_MAIN_THRUST).get_double_value, node(P_TAIL_THRUST).get_double_value)
         self._ic_set = {p: node(p).set_double_value for p in IC_UVW + IC_PQR + IC_EULER + (IC_ALT, IC_LAT, IC_LON)}
-        # Flapping model constants, read from the aircraft file.
+        # Flapping model constants, read from the aircraft file; the speed
+        # flap-back (realistic) makes a1's equilibrium tau K u_air.
         self.flap_gain_lon = node(P_FLAP_A_LON).get_double_value()
         self.flap_gain_lat = node(P_FLAP_B_LAT).get_double_value()
+        self.flap_back_rad_per_mps = (node(P_FLAP_TAU).get_double_value() * node(P_FLAP_BACK).get_double_value()
+                                      if self.realistic else 0.0)
+        self.engine_power_max_w = node(P_ENGINE_POWER_MAX).get_double_value()
+        self._empty_weight_lbf = node(P_EMPTY_WEIGHT).get_double_value()
+        self._nominal_inertia = tuple(node(p).get_double_value() for p in P_INERTIA)
+        self.perturbation = dict(NOMINAL_PERTURBATION)
         self._run = fdm.run
 
     # --- hot path -------------------------------------------------------------
     def step(self, c0, c1, c2, c3):
-        """Set the commands (rad), advance one frame; False if JSBSim failed."""
+        """Set the commands (rad), advance one frame (`substeps` JSBSim
+        steps, commands held); False if JSBSim failed."""
         s = self._cmd_set
         s[0](c0)
         s[1](c1)
         s[2](c2)
         s[3](c3)
-        return self._run()
+        run = self._run
+        if self.substeps == 1:
+            return run()
+        for _ in range(self.substeps):
+            if not run():
+                return False
+        return True
 
     def state(self):
         """The state in STATE_FIELDS order, SI; psi in (-pi, pi] (JSBSim
-        reports 0..2pi, which would put a trim heading of -0.001 rad at 6.28)."""
+        reports 0..2pi, which would put a trim heading of -0.001 rad at 6.28).
+        power_w is the engine's output (realistic) or the shaft power the
+        rotors absorb (ideal, no engine); ct is the main rotor's applied
+        thrust coefficient (bounded at C_T,max when realistic)."""
         x = [g() * k for g, k in self._state_get]
         if x[PSI_INDEX] > math.pi:
             x[PSI_INDEX] -= TWO_PI
+        if x[CT_INDEX] > self._ct_max:
+            x[CT_INDEX] = self._ct_max
         return x
 
     # --- setting a state ------------------------------------------------------
@@ -208,10 +319,20 @@ class Plant:
         for setter, value in zip(self._cmd_set, commands):
             setter(value)
 
+    def commands(self):
+        return [g() for g in self._cmd_get]
+
+    def rotor_omega_cmd_radps(self):
+        """The governor's set point (realistic) or the dictated speed (ideal), rad/s."""
+        return self._node(P_OMEGA_NOMINAL).get_double_value() * self.perturbation["rotor_rpm_scale"]
+
     def set_state(self, values):
         """Re-initialize JSBSim at `values` (dict over SETTABLE_STATES, SI;
-        missing ones are 0, altitude 100 m) and settle the inflow. The
-        commands in force are kept. Raises PlantError on a JSBSim failure."""
+        missing ones are 0, altitude 100 m; realistic: also REALISTIC_STATES,
+        missing servo positions are the commands, a missing rotor speed the
+        governor's set point, a missing governor integral stays) and settle
+        the inflow. The commands in force are kept. Raises PlantError on a
+        JSBSim failure."""
         ic = self._ic_set
         get = values.get
         ic[IC_UVW[0]](get("u_mps", 0.0) / FT)
@@ -228,11 +349,105 @@ class Plant:
         ic[IC_LON](START_LON_DEG)
         self._flap_set[0](get("a1_rad", 0.0))
         self._flap_set[1](get("b1_rad", 0.0))
-        self._run_ic()
-        self.settle()
-        # run_ic once more so that JSBSim's derivative history is the one of
-        # the settled inflow (run_ic keeps the rotor inflow).
-        self._run_ic()
+        if not self.realistic:
+            self._run_ic()
+            self.settle()
+            # run_ic once more so that JSBSim's derivative history is the one of
+            # the settled inflow (run_ic keeps the rotor inflow).
+            self._run_ic()
+            return
+        node = self._node
+        omega = get("rotor_rpm", self.rotor_omega_cmd_radps() / RAD_S_PER_RPM) * RAD_S_PER_RPM
+        node(P_OMEGA).set_double_value(omega)
+        if "throttle" in values:
+            node(P_GOV_INTEGRATOR).set_double_value(values["throttle"])
+        commands = self.commands()
+        # With the trim status on, every JSBSim actuator passes its input
+        # straight through and restarts its lag and rate limit from it
+        # (FGActuator::Run): the servos are set by commanding their positions
+        # during these suspended frames; the real commands come back after.
+        self.set_commands([get(name, c) for name, c in zip(SERVO_STATES, commands)])
+        self.fdm.set_trim_status(True)
+        try:
+            self._run_ic()
+            self.settle()
+            self._run_ic()
+        finally:
+            self.fdm.set_trim_status(False)
+            self.set_commands(commands)
+
+    # --- perturbations --------------------------------------------------------
+    def set_perturbation(self, perturbation):
+        """Applies a perturbation dict over PERTURBATIONS (missing keys take
+        their defaults; the caller checked the ranges), from the next
+        set_state on. Mass, Iyy and CG come from the perturbation point
+        masses: their weights solve, exactly, for the scaled mass, the
+        shifted CG (`cg_x_m`, forward positive) and the scaled Iyy about it,
+        with Ixx and Izz kept."""
+        p = dict(NOMINAL_PERTURBATION)
+        p.update(perturbation)
+        node = self._node
+        node(P_SERVO_LAG_SCALE).set_double_value(p["servo_lag_scale"])
+        node(P_RPM_SCALE).set_double_value(p["rotor_rpm_scale"])
+        for path, w in zip(P_PM_WEIGHT, self._perturbation_weights_lbf(p)):
+            node(path).set_double_value(w)
+        self.perturbation = p
+
+    def _perturbation_weights_lbf(self, p):
+        import numpy as np
+
+        m = self._empty_weight_lbf * LBF / G0
+        ixx, iyy, izz = (v * SLUG_FT2 for v in self._nominal_inertia)
+        s, k = p["mass_scale"], p["iyy_scale"]
+        c = -p["cg_x_m"]  # structural x is aft
+        L = PM_ARM_M
+        # Unknown masses (kg): at the CG, x aft, x forward, each y, each z.
+        # Rows: total mass, first moment in x, then Ixx, Iyy, Izz about the
+        # new CG (parallel axis for the empty mass and every point mass).
+        a = np.array([
+            [1.0, 1.0, 1.0, 2.0, 2.0],
+            [0.0, L, -L, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 2 * L * L, 2 * L * L],
+            [c * c, (L - c) ** 2, (L + c) ** 2, 2 * c * c, 2 * (L * L + c * c)],
+            [c * c, (L - c) ** 2, (L + c) ** 2, 2 * (L * L + c * c), 2 * c * c],
+        ])
+        rhs = np.array([(s - 1.0) * m, s * m * c, 0.0, (k - 1.0) * iyy - m * c * c, -m * c * c])
+        m0, ma, mf, my, mz = np.linalg.solve(a, rhs)
+        to_lbf = G0 / LBF
+        return [v * to_lbf for v in (m0, ma, mf, my, my, mz, mz)]
+
+    def mass_properties(self):
+        """Mass (kg), CG x (m, forward positive) and Ixx, Iyy, Izz (kg m^2)
+        as JSBSim computes them now."""
+        g = self.fdm.get_property_value
+        return {
+            "mass_kg": g("inertia/mass-slugs") * LBF / FT,
+            "cg_x_m": -g("inertia/cg-x-in") * 0.0254,
+            "inertia_kgm2": [g(p) * SLUG_FT2 for p in P_INERTIA],
+        }
+
+    # --- realistic-profile rates (the linearization reads them) --------------
+    def servo_rates(self):
+        """Each servo's rate lag (cmd - position), rad/s: the continuous lag
+        the actuator discretizes (its rate limit is inactive near trim)."""
+        node = self._node
+        return [node(lag).get_double_value() * (node(cmd).get_double_value() - node(pos).get_double_value())
+                for lag, cmd, pos in zip(P_SERVO_LAG, COMMAND_PROPS, P_SERVO)]
+
+    def rotor_rates(self):
+        """[Omega' (rad/s^2), governor integral' (1/s)] at the current state."""
+        node = self._node
+        err = node(P_OMEGA_CMD).get_double_value() - node(P_OMEGA).get_double_value()
+        return [node(P_OMEGADOT).get_double_value(), node(P_GOV_KI).get_double_value() * err]
+
+    def servo_parameters(self):
+        """Per channel: lag 1/tau (rad/s) and rate limit (rad/s) under the
+        current perturbation (the FCS divides the nominal lag by the scale,
+        as here; its own output exists only after a run)."""
+        node = self._node
+        scale = self.perturbation["servo_lag_scale"]
+        return [{"lag_radps": node(lag).get_double_value() / scale, "rate_limit_radps": node(rate).get_double_value()}
+                for lag, rate in zip(P_SERVO_LAG_NOMINAL, P_SERVO_RATE)]
 
     # --- wind -----------------------------------------------------------------
     def set_wind_body(self, u_mps, w_mps):

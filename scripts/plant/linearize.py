@@ -1,7 +1,10 @@
 """Central-difference linearization of the X-Cell plant about a trim.
 
 States x = [u v w p q r phi theta a1 b1] (m/s, rad/s, rad; body axes),
-inputs [delta_coll delta_lon delta_lat delta_ped] (rad). psi is left out:
+inputs [delta_coll delta_lon delta_lat delta_ped] (rad). On the realistic
+profile the states add the four servo positions (rad), the rotor speed
+omega (rad/s) and the governor integral gov_int (throttle, 1), and the
+inputs are the servo commands: they act on the servo states only. psi is left out:
 nothing in the dynamics depends on it. Each derivative evaluation sets the
 perturbed state and commands exactly as a reset does (JSBSim run_ic, then
 suspended frames until the rotor inflow is steady), so the model treats the
@@ -10,7 +13,10 @@ the same way the host starts every run. The derivatives are
 
 - udot..rdot: JSBSim's body accelerations;
 - phidot, thetadot: the Euler kinematics from p, q, r, phi, theta;
-- a1dot, b1dot: the FCS flapping model's own rate properties.
+- a1dot, b1dot: the FCS flapping model's own rate properties;
+- realistic: each servo's continuous lag (cmd - position)/tau (the rate
+  limit is inactive at these steps), the FCS rotor acceleration, and the
+  governor integral's rate K_i (Omega_cmd - Omega).
 
 Step sizes (central, so the truncation error is O(h^2)): 0.01 m/s for
 velocities, 1e-3 rad/s for rates, 1e-3 rad for attitude, 1e-4 rad for
@@ -39,6 +45,16 @@ STATES = (
     ("a1", "rad", "a1_rad", 1e-4),
     ("b1", "rad", "b1_rad", 1e-4),
 )
+# Realistic-profile states: (name, unit, state key, step, key units per
+# state unit). The rotor speed is set in rpm.
+REALISTIC_STATES = (
+    ("servo_coll", "rad", "servo_coll_rad", 1e-4, 1.0),
+    ("servo_lon", "rad", "servo_lon_rad", 1e-4, 1.0),
+    ("servo_lat", "rad", "servo_lat_rad", 1e-4, 1.0),
+    ("servo_ped", "rad", "servo_ped_rad", 1e-4, 1.0),
+    ("omega", "rad/s", "rotor_rpm", 0.01, 30.0 / math.pi),
+    ("gov_int", "1", "throttle", 1e-4, 1.0),
+)
 INPUTS = (
     ("delta_coll", "rad", 1e-4),
     ("delta_lon", "rad", 1e-4),
@@ -51,8 +67,14 @@ class LinearizeError(Exception):
     """A derivative came out non-finite."""
 
 
+def states_of(plant):
+    """(name, unit, key, step, scale) of every state of `plant`'s model."""
+    rigid = tuple(s + (1.0,) for s in STATES)
+    return rigid + (REALISTIC_STATES if plant.realistic else ())
+
+
 def derivatives(plant, state, commands):
-    """f(x, u) in STATES order at the state dict `state` and `commands`."""
+    """f(x, u) in states_of(plant) order at the state dict `state` and `commands`."""
     plant.set_commands(commands)
     plant.set_state(state)
     acc = plant.accelerations()
@@ -61,22 +83,26 @@ def derivatives(plant, state, commands):
     phi, theta = state["phi_rad"], state["theta_rad"]
     phidot = p + (q * math.sin(phi) + r * math.cos(phi)) * math.tan(theta)
     thetadot = q * math.cos(phi) - r * math.sin(phi)
-    return np.array(acc + [phidot, thetadot, a1dot, b1dot])
+    f = acc + [phidot, thetadot, a1dot, b1dot]
+    if plant.realistic:
+        f += plant.servo_rates() + plant.rotor_rates()
+    return np.array(f)
 
 
 def linearize(plant, trim):
     """A, B about `trim` (a result of plant.trim.trim); leaves the plant at the trim."""
     t0 = time.perf_counter()
-    x0 = {key: 0.0 for _, _, key, _ in STATES}
+    states = states_of(plant)
+    x0 = {key: 0.0 for _, _, key, _, _ in states}
     x0.update(trim["state"])
     u0 = list(trim["controls"])
-    n, m = len(STATES), len(INPUTS)
+    n, m = len(states), len(INPUTS)
     a = np.empty((n, n))
     b = np.empty((n, m))
-    for j, (_, _, key, h) in enumerate(STATES):
+    for j, (_, _, key, h, scale) in enumerate(states):
         xp, xm = dict(x0), dict(x0)
-        xp[key] += h
-        xm[key] -= h
+        xp[key] += h * scale
+        xm[key] -= h * scale
         a[:, j] = (derivatives(plant, xp, u0) - derivatives(plant, xm, u0)) / (2 * h)
     for j, (_, _, h) in enumerate(INPUTS):
         up, um = list(u0), list(u0)
@@ -88,11 +114,11 @@ def linearize(plant, trim):
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         raise LinearizeError("the linearization has non-finite entries")
     return {
-        "states": [{"name": name, "unit": unit} for name, unit, _, _ in STATES],
+        "states": [{"name": name, "unit": unit} for name, unit, _, _, _ in states],
         "inputs": [{"name": name, "unit": unit} for name, unit, _ in INPUTS],
         "a": a.tolist(),
         "b": b.tolist(),
-        "x_trim": [x0[key] for _, _, key, _ in STATES],
+        "x_trim": [x0[key] / scale for _, _, key, _, scale in states],
         "u_trim": u0,
         "seconds": time.perf_counter() - t0,
     }

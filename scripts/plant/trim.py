@@ -10,8 +10,15 @@ The flapping states are set to their steady values for q = p = 0:
 a1 = A_lon delta_lon, b1 = B_lat delta_lat (the FCS model's equilibrium,
 with the gains read from the aircraft).
 
+On the realistic profile the rotor speed is a state: the unknowns add the
+governor's integral (the throttle, 0..1, it holds at zero rpm error), the
+residuals add the rotor acceleration Omega' (rad/s^2), the rotor runs at the
+governor's set point and each servo sits at its command.
+
 The Jacobian is by forward differences (step JAC_STEP_RAD); LM damping is
-adapted by the gain ratio. Convergence: max |residual| <= tol.
+adapted by the gain ratio. The iteration aims at max |residual| <= min(tol,
+GOAL) and stops when no step lowers the cost; the trim succeeds when the
+best max |residual| <= tol.
 """
 
 import math
@@ -19,11 +26,23 @@ import time
 
 import numpy as np
 
+from plant.jsbsim_plant import RAD_S_PER_RPM, SERVO_STATES
+
 # Forward-difference step for the Jacobian: 1e-6 rad is well above the
 # settling noise (~1e-11 in the accelerations) and well inside the linear range.
 JAC_STEP_RAD = 1e-6
 DAMPING_START = 1e-3
 DAMPING_MAX = 1e12
+# What the iteration aims for. The residual has a floor near 1e-9: the
+# inflow settles geometrically (ratio e^(-dt/tau) = 0.957 per 1 ms frame),
+# so the settling stop at 2e-11 lbf per frame leaves up to ~5e-10 lbf that
+# depends on the previous evaluation. Aiming here reproduces the trims that
+# reached it; a trim stuck on the floor still succeeds under `tol`.
+GOAL = 1e-9
+# The default tolerance: two decades above the floor.
+DEFAULT_TOL = 1e-7
+# Governor integral to start from (throttle; hover needs about 0.3).
+THROTTLE_START = 0.3
 
 
 class TrimFailed(Exception):
@@ -34,48 +53,67 @@ class TrimFailed(Exception):
         self.residual = residual
 
 
-def flight_state(plant, speed_mps, theta, phi, alt_m, lon, lat):
-    """The state dict for level flight north at `speed_mps`, zero sideslip."""
+def flight_state(plant, speed_mps, theta, phi, alt_m, controls, throttle=None):
+    """The state dict for level flight north at `speed_mps`, zero sideslip,
+    flapping in equilibrium; realistic: servos at `controls`, rotor at the
+    governor's set point, governor integral `throttle`."""
+    lon, lat = controls[1], controls[2]
     psi = math.atan(math.tan(phi) * math.sin(theta))
     # Body components of the NED velocity (V, 0, 0): first column of the
     # NED->body direction cosine matrix.
     cth, sth = math.cos(theta), math.sin(theta)
     cph, sph = math.cos(phi), math.sin(phi)
     cps, sps = math.cos(psi), math.sin(psi)
-    return {
-        "u_mps": speed_mps * cth * cps,
+    u = speed_mps * cth * cps
+    state = {
+        "u_mps": u,
         "v_mps": speed_mps * (sph * sth * cps - cph * sps),
         "w_mps": speed_mps * (cph * sth * cps + sph * sps),
         "phi_rad": phi,
         "theta_rad": theta,
         "psi_rad": psi,
-        "a1_rad": plant.flap_gain_lon * lon,
+        "a1_rad": plant.flap_gain_lon * lon + plant.flap_back_rad_per_mps * u,
         "b1_rad": plant.flap_gain_lat * lat,
         "alt_m": alt_m,
     }
+    if plant.realistic:
+        state.update(zip(SERVO_STATES, controls))
+        state["rotor_rpm"] = plant.rotor_omega_cmd_radps() / RAD_S_PER_RPM
+        state["throttle"] = throttle
+    return state
 
 
-def trim(plant, speed_mps, alt_m=100.0, tol=1e-9, max_iter=100, start=None):
+def trim(plant, speed_mps, alt_m=100.0, tol=DEFAULT_TOL, max_iter=100, start=None):
     """Trim `plant` (a jsbsim_plant.Plant). Returns a dict with controls,
     attitude, residuals, iterations, seconds and the state dict; leaves the
     plant at the trim. Raises TrimFailed."""
     t0 = time.perf_counter()
 
-    def residual(z):
-        coll, lon, lat, ped, theta, phi = z
-        plant.set_commands((coll, lon, lat, ped))
-        plant.set_state(flight_state(plant, speed_mps, theta, phi, alt_m, lon, lat))
-        return np.array(plant.accelerations())
+    realistic = plant.realistic
+    n = 7 if realistic else 6
 
-    z = np.array(start if start is not None else [0.09, 0.0, 0.0, -0.1, 0.0, 0.0], dtype=float)
+    def state_at(z):
+        return flight_state(plant, speed_mps, z[4], z[5], alt_m, z[:4], z[6] if realistic else None)
+
+    def residual(z):
+        plant.set_commands(z[:4])
+        plant.set_state(state_at(z))
+        acc = plant.accelerations()
+        if realistic:
+            acc.append(plant.rotor_rates()[0])
+        return np.array(acc)
+
+    first = [0.09, 0.0, 0.0, -0.1, 0.0, 0.0] + ([THROTTLE_START] if realistic else [])
+    z = np.array(start if start is not None else first, dtype=float)
+    goal = min(tol, GOAL)
     r = residual(z)
     cost = float(r @ r)
     mu = DAMPING_START
     iterations = 0
-    while float(np.max(np.abs(r))) > tol and iterations < max_iter:
+    while float(np.max(np.abs(r))) > goal and iterations < max_iter:
         iterations += 1
-        jac = np.empty((6, 6))
-        for j in range(6):
+        jac = np.empty((n, n))
+        for j in range(n):
             zp = z.copy()
             zp[j] += JAC_STEP_RAD
             jac[:, j] = (residual(zp) - r) / JAC_STEP_RAD
@@ -106,14 +144,15 @@ def trim(plant, speed_mps, alt_m=100.0, tol=1e-9, max_iter=100, start=None):
         raise TrimFailed(
             f"trim at {speed_mps} m/s did not converge: best residual {best:.3e} > tol {tol:g} "
             f"after {iterations} iterations", best)
-    coll, lon, lat, ped, theta, phi = (float(v) for v in z)
+    z = [float(v) for v in z]
     return {
-        "controls": [coll, lon, lat, ped],
-        "theta_rad": theta,
-        "phi_rad": phi,
+        "controls": z[:4],
+        "theta_rad": z[4],
+        "phi_rad": z[5],
+        "throttle": z[6] if realistic else None,
         "residual": best,
         "residuals": [float(v) for v in r],
         "iterations": iterations,
         "seconds": time.perf_counter() - t0,
-        "state": flight_state(plant, speed_mps, theta, phi, alt_m, lon, lat),
+        "state": state_at(z),
     }

@@ -1,7 +1,7 @@
-//! `heli schedule --speeds 4,10,16 --unit mph [--out FILE] [--models-dir DIR] [--seed N] [--json]`:
+//! `heli schedule --speeds 4,10,16 --unit mph [--out FILE] [--models-dir DIR] [--seed N] [--json] [--profile P]`:
 //! the paper's DE design (objective `max r_c`, the pole wedge, Table II's
 //! settings) on each JSBSim linearization `DIR/jsbsim-<speed><unit>.json`
-//! written by `heli trim`, collected into a `heli-gain-schedule/1` file
+//! (`jsbsim-realistic-...` with `--profile realistic`) written by `heli trim`, collected into a `heli-gain-schedule/1` file
 //! (speed points, gains, trims, r_c, poles; [`crate::sim::schedule`]);
 //! neighbouring points are kept on one branch ([`crate::design::schedule`]).
 
@@ -42,6 +42,9 @@ pub struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// Design on this profile's linearizations (`heli trim --profile`).
+    #[arg(long, value_enum, default_value_t = crate::link::Profile::Ideal)]
+    profile: crate::link::Profile,
 }
 
 /// `path` relative to the directory `base` (both must exist).
@@ -87,13 +90,14 @@ pub fn run(args: Args) -> CliResult {
 
     let mut models: Vec<(PathBuf, LinearModel)> = Vec::new();
     for speed in &speeds {
-        let path = models_dir.join(format!("{}.json", model_stem(*speed)));
+        let path = models_dir.join(format!("{}.json", model_stem(*speed, args.profile)));
         if !path.is_file() {
             return Err(Failure::input(anyhow!(
-                "no JSBSim linearization at {speed}: {} does not exist; run `heli trim --speeds {} --unit {}` first",
+                "no JSBSim linearization at {speed}: {} does not exist; run `heli trim --speeds {} --unit {} --profile {}` first",
                 path.display(),
                 args.speeds.speeds,
-                args.speeds.unit
+                args.speeds.unit,
+                args.profile
             )));
         }
         let model = LinearModel::load(&path).map_err(Failure::input)?;

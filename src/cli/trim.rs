@@ -1,13 +1,17 @@
 //! `heli trim`: trim and linearize the JSBSim plant at a list of speeds and
 //! write the linear models (`jsbsim-{speed}{unit}.json`, the paper's
 //! longitudinal 5-state model, and `jsbsim-{speed}{unit}-full.json`, every
-//! state the host linearizes), with a table or JSON summary.
+//! state the host linearizes; `--profile realistic` writes
+//! `jsbsim-realistic-{speed}{unit}{,-full,-servo}.json`, the last the
+//! longitudinal model with its two servos), with a table or JSON summary.
 
 use super::args::SpeedListArgs;
 use super::{CliResult, Failure};
 use crate::control;
 use crate::link::protocol::COMMAND_FIELDS;
-use crate::link::{trim_and_linearize, BlockingSession, HostConfig, OperatingPointError, Timeouts};
+use crate::link::{
+    trim_and_linearize, BlockingSession, HostConfig, OperatingPointError, Profile, Timeouts,
+};
 use crate::model::LinearModel;
 use crate::units::{Speed, SpeedUnit};
 use anyhow::Context;
@@ -37,6 +41,9 @@ pub struct Args {
     /// Trim altitude above sea level, m.
     #[arg(long, default_value_t = 100.0)]
     altitude_m: f64,
+    /// The plant profile (aircraft/xcell60/README.md describes both).
+    #[arg(long, value_enum, default_value_t = Profile::Ideal)]
+    profile: Profile,
 }
 
 /// One row of the summary (the `--json` shape).
@@ -52,6 +59,15 @@ struct TrimRow {
     iterations: u32,
     model_file: PathBuf,
     full_model_file: PathBuf,
+    /// The longitudinal model with its two servos (realistic profile).
+    servo_model_file: Option<PathBuf>,
+    profile: Profile,
+    /// Main rotor speed at trim.
+    rotor_rpm: f64,
+    /// Engine output (realistic) or the rotors' shaft power (ideal), W.
+    power_w: f64,
+    /// Main rotor thrust coefficient.
+    ct: f64,
     /// Of the longitudinal model, sorted by real part.
     eigenvalues: Vec<[f64; 2]>,
     /// Wall time of trim plus linearization, seen from here.
@@ -90,6 +106,7 @@ pub fn run(args: Args) -> CliResult {
 
     let mut config = HostConfig::from_project().map_err(Failure::runtime)?;
     config.dt_s = args.dt;
+    config.profile = args.profile;
     let mut session =
         BlockingSession::connect(&config, Timeouts::default()).map_err(Failure::link)?;
     let mut rows = Vec::with_capacity(speeds.len());
@@ -124,6 +141,14 @@ fn trim_one(
     let model_file = out_dir.join(format!("{}.json", op.stem));
     write_model(&full_model_file, &op.full)?;
     write_model(&model_file, &op.lon)?;
+    let servo_model_file = match &op.servo {
+        Some(servo) => {
+            let path = out_dir.join(format!("{}.json", servo.name));
+            write_model(&path, servo)?;
+            Some(path)
+        }
+        None => None,
+    };
 
     let mut eig = control::eigenvalues(&op.lon.a)
         .map_err(|e| Failure::runtime(anyhow::anyhow!("the longitudinal model at {speed}: {e}")))?;
@@ -140,6 +165,11 @@ fn trim_one(
         iterations: r.iterations,
         model_file,
         full_model_file,
+        servo_model_file,
+        profile: r.profile,
+        rotor_rpm: r.rotor_rpm,
+        power_w: r.power_w,
+        ct: r.ct,
         eigenvalues: eig.iter().map(|z| [z.re, z.im]).collect(),
         seconds: op.seconds,
         trim_seconds: r.seconds,
@@ -167,6 +197,10 @@ fn print_row(row: &TrimRow) {
         "  attitude  theta_rad {:+.5}  phi_rad {:+.5}",
         row.theta_rad, row.phi_rad
     );
+    println!(
+        "  rotor     {:.2} rpm  power {:.1} W  C_T {:.5}  ({} profile)",
+        row.rotor_rpm, row.power_w, row.ct, row.profile
+    );
     let eig: Vec<String> = row
         .eigenvalues
         .iter()
@@ -184,4 +218,7 @@ fn print_row(row: &TrimRow) {
         row.model_file.display(),
         row.full_model_file.display()
     );
+    if let Some(servo) = &row.servo_model_file {
+        println!("  wrote     {}", servo.display());
+    }
 }

@@ -7,6 +7,7 @@
 
 use super::error::{LinkError, StderrTail};
 use super::host::HostConfig;
+use super::perturbation::PlantPerturbation;
 use super::protocol::{
     BenchReply, Commands, HelloReply, LinearizeReply, State, TrimRequest, WindReply,
 };
@@ -60,6 +61,18 @@ impl BlockingSession {
         controls: Option<&Commands>,
     ) -> Result<&State, LinkError> {
         self.runtime.block_on(self.session.reset(offsets, controls))
+    }
+
+    pub fn reset_perturbed(
+        &mut self,
+        offsets: &[(&str, f64)],
+        controls: Option<&Commands>,
+        perturbation: Option<&PlantPerturbation>,
+    ) -> Result<&State, LinkError> {
+        self.runtime.block_on(
+            self.session
+                .reset_perturbed(offsets, controls, perturbation),
+        )
     }
 
     pub fn step(&mut self, k: u64, commands: &Commands) -> Result<&State, LinkError> {

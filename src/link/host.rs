@@ -4,6 +4,7 @@
 //! never outlives us (killed and reaped on drop).
 
 use super::error::{LinkError, StderrTail};
+use super::profile::{Profile, Stepping};
 use crate::pyenv;
 use std::collections::VecDeque;
 use std::fmt;
@@ -93,7 +94,11 @@ pub struct HostConfig {
     /// The directory holding `<aircraft>/<aircraft>.xml`.
     pub aircraft_dir: PathBuf,
     pub aircraft: String,
+    /// The frame (the controller's period).
     pub dt_s: f64,
+    /// JSBSim steps per frame (JSBSim's step is `dt_s / substeps`).
+    pub substeps: u32,
+    pub profile: Profile,
     /// The host exits after this long without a request (its default: 60 s).
     pub idle_timeout_s: Option<f64>,
     pub fault: Option<Fault>,
@@ -111,8 +116,16 @@ pub struct HostConfig {
 }
 
 impl HostConfig {
+    /// Flies `profile` with frames and JSBSim steps of `stepping`.
+    pub fn set_plant(&mut self, profile: Profile, stepping: Stepping) {
+        self.profile = profile;
+        self.dt_s = stepping.frame_dt_s();
+        self.substeps = stepping.substeps();
+    }
+
     /// The project's host in the project's venv (creating the venv if
-    /// needed), at the default aircraft and step.
+    /// needed), at the default aircraft and step, ideal profile (what
+    /// callers that name no profile flew before profiles existed).
     pub fn from_project() -> Result<Self, LinkError> {
         let env = pyenv::ensure()?;
         let root = env.root();
@@ -122,6 +135,8 @@ impl HostConfig {
             aircraft_dir: root.join(AIRCRAFT_DIR),
             aircraft: DEFAULT_AIRCRAFT.to_string(),
             dt_s: DEFAULT_DT_S,
+            substeps: 1,
+            profile: Profile::Ideal,
             idle_timeout_s: None,
             fault: None,
             startup_timeout: Duration::from_secs(30),
@@ -209,7 +224,11 @@ impl Host {
             .arg("--aircraft")
             .arg(&config.aircraft)
             .arg("--dt")
-            .arg(format!("{:?}", config.dt_s));
+            .arg(format!("{:?}", config.dt_s))
+            .arg("--substeps")
+            .arg(config.substeps.to_string())
+            .arg("--profile")
+            .arg(config.profile.as_str());
         if let Some(idle) = config.idle_timeout_s {
             cmd.arg("--idle-timeout").arg(format!("{idle:?}"));
         }

@@ -11,6 +11,16 @@ use serde_json::json;
 pub const LONGITUDINAL_STATES: [&str; 5] = ["u", "w", "q", "theta", "a1"];
 /// The paper's longitudinal inputs, in its order.
 pub const LONGITUDINAL_INPUTS: [&str; 2] = ["delta_coll", "delta_lon"];
+/// The realistic plant's servo-position state behind each command input.
+pub const SERVO_STATE_OF: [(&str, &str); 4] = [
+    ("delta_coll", "servo_coll"),
+    ("delta_lon", "servo_lon"),
+    ("delta_lat", "servo_lat"),
+    ("delta_ped", "servo_ped"),
+];
+/// The longitudinal design states plus the two longitudinal servos: the
+/// `-servo` model, driven by the servo commands.
+pub const SERVO_MODEL_STATES: [&str; 7] = ["u", "w", "q", "theta", "a1", "servo_coll", "servo_lon"];
 
 /// What the model files say about where a linearization came from.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,6 +59,31 @@ pub fn full_model(
     LinearModel::from_json_str(&file.to_string())
 }
 
+/// Indices of the `wanted` signals in `have`, by name.
+fn indices(
+    field: &str,
+    have: &[crate::model::Signal],
+    wanted: &[&str],
+) -> Result<Vec<usize>, ModelError> {
+    wanted
+        .iter()
+        .map(|w| {
+            have.iter()
+                .position(|s| s.name == *w)
+                .ok_or_else(|| ModelError::Field {
+                    field: field.to_string(),
+                    problem: format!(
+                        "no signal named {w:?} (have: {})",
+                        have.iter()
+                            .map(|s| s.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                })
+        })
+        .collect()
+}
+
 /// The sub-model on the named states and inputs, in the order given (rows
 /// and columns of `a`, `b` and the trim picked out; `e`, `h` identity).
 pub fn select(
@@ -57,30 +92,8 @@ pub fn select(
     states: &[&str],
     inputs: &[&str],
 ) -> Result<LinearModel, ModelError> {
-    let find = |field: &str,
-                have: &[crate::model::Signal],
-                wanted: &[&str]|
-     -> Result<Vec<usize>, ModelError> {
-        wanted
-            .iter()
-            .map(|w| {
-                have.iter()
-                    .position(|s| s.name == *w)
-                    .ok_or_else(|| ModelError::Field {
-                        field: field.to_string(),
-                        problem: format!(
-                            "no signal named {w:?} (have: {})",
-                            have.iter()
-                                .map(|s| s.name.as_str())
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        ),
-                    })
-            })
-            .collect()
-    };
-    let si = find("states", &model.states, states)?;
-    let ui = find("inputs", &model.inputs, inputs)?;
+    let si = indices("states", &model.states, states)?;
+    let ui = indices("inputs", &model.inputs, inputs)?;
     let mut sub = model.clone();
     sub.name = name.to_string();
     sub.states = si.iter().map(|&i| model.states[i].clone()).collect();
@@ -97,6 +110,47 @@ pub fn select(
         x: si.iter().map(|&i| t.x[i]).collect(),
         u: ui.iter().map(|&j| t.u[j]).collect(),
     });
+    Ok(sub)
+}
+
+/// Whether `model` has servo states (the realistic plant's full model).
+pub fn has_servo_states(model: &LinearModel) -> bool {
+    SERVO_STATE_OF
+        .iter()
+        .all(|(_, servo)| model.state_index(servo).is_some())
+}
+
+/// The sub-model on `states` of a full model with servo states, with the
+/// servo *positions* as its `inputs` (named as the commands they follow):
+/// the design model of a plant whose servos are taken as ideal. Its `b`
+/// is the full model's `a` in the servo states' columns (the commands
+/// themselves act only on the servo states).
+pub fn servo_positions_as_inputs(
+    full: &LinearModel,
+    name: &str,
+    states: &[&str],
+    inputs: &[&str],
+) -> Result<LinearModel, ModelError> {
+    let servos: Vec<&str> = inputs
+        .iter()
+        .map(|input| {
+            SERVO_STATE_OF
+                .iter()
+                .find(|(i, _)| i == input)
+                .map(|(_, servo)| *servo)
+                .ok_or_else(|| ModelError::Field {
+                    field: "inputs".into(),
+                    problem: format!("{input:?} has no servo state"),
+                })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut sub = select(full, name, states, inputs)?;
+    let si = indices("states", &full.states, states)?;
+    let vi = indices("states", &full.states, &servos)?;
+    sub.b = full.a.select_rows(&si).select_columns(&vi);
+    if let (Some(t), Some(ft)) = (sub.trim.as_mut(), full.trim.as_ref()) {
+        t.u = vi.iter().map(|&i| ft.x[i]).collect();
+    }
     Ok(sub)
 }
 

@@ -9,6 +9,8 @@
 //!   step, bench, bye, each under a timeout;
 //! - [`blocking`] — the same session behind a synchronous facade;
 //! - [`linear`] — turning a linearization into `heli::model` files;
+//! - [`profile`] — the plant profile and the frame/integration rates;
+//! - [`perturbation`] — plant perturbations for sweeps;
 //! - [`error`] — [`LinkError`].
 
 pub mod blocking;
@@ -16,6 +18,8 @@ pub mod error;
 pub mod host;
 pub mod linear;
 pub mod operating_point;
+pub mod perturbation;
+pub mod profile;
 pub mod protocol;
 pub mod session;
 
@@ -23,5 +27,7 @@ pub use blocking::BlockingSession;
 pub use error::{LinkError, StderrTail};
 pub use host::{Fault, FaultMode, HostConfig};
 pub use operating_point::{trim_and_linearize, OperatingModels, OperatingPointError};
+pub use perturbation::{PerturbationError, PlantPerturbation};
+pub use profile::{Profile, ProfileError, Stepping};
 pub use protocol::{Commands, State, TrimRequest};
 pub use session::{Session, Timeouts, TrimPoint};

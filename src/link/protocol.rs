@@ -1,15 +1,25 @@
 //! The heli-link wire protocol: message types and the compact step-packet
-//! codec. This module doc is the normative text of the protocol (the Python
-//! host, `scripts/jsbsim_host.py`, repeats it in its docstring; both must
-//! match). Changes bump [`PROTOCOL_VERSION`].
+//! codec. This module doc is the one specification of the protocol (the
+//! Python host, `scripts/jsbsim_host.py`, implements it and points here).
+//! Changes bump [`PROTOCOL_VERSION`].
 //!
-//! # heli-link protocol, version 1
+//! # heli-link protocol, version 2
+//!
+//! Version 2 over 1: plant profiles (`--profile`), frames of several JSBSim
+//! steps (`--substeps`), plant perturbations on `trim` and `reset`, rotor,
+//! engine and servo state fields, the trim's rotor figures, and a trim
+//! tolerance above the settling floor.
 //!
 //! ## Process and transport
 //!
 //! - The Rust client creates a private directory (mode 0700) and starts the host:
-//!   `.venv/bin/python scripts/jsbsim_host.py --socket DIR/host.sock --aircraft-dir aircraft --aircraft xcell60 --dt 0.001 [--idle-timeout 60] [--fault MODE@FRAME]`
+//!   `.venv/bin/python scripts/jsbsim_host.py --socket DIR/host.sock --aircraft-dir aircraft --aircraft xcell60 --dt 0.01 --substeps 10 --profile realistic [--idle-timeout 60] [--spin-us N] [--fault MODE@FRAME]`
 //!   or with `--tcp 0` instead of `--socket` (TCP on 127.0.0.1 only; 0 = host picks a port).
+//!   `--dt` is the frame (the controller's period, s); JSBSim integrates at
+//!   `dt / substeps` (`--substeps`, default 1) and a step request advances
+//!   `substeps` JSBSim steps with its commands held. `--profile` is `ideal`
+//!   (default) or `realistic` (the aircraft README gives both, parameter by
+//!   parameter).
 //! - When it is listening, the host prints exactly one line on **stdout**:
 //!   `LISTENING unix:/path/to/host.sock` or `LISTENING tcp:127.0.0.1:PORT`,
 //!   then flushes; nothing else ever goes to stdout. Diagnostics go to stderr.
@@ -43,24 +53,39 @@
 //! ## Requests (control plane: JSON objects)
 //!
 //! 1. `hello` (must be first):
-//!    `{"op":"hello","protocol":1,"client":"heli/0.1.0"}` →
-//!    `{"op":"hello","ok":true,"protocol":1,"jsbsim":"1.3.3","aircraft":"xcell60","dt_s":0.001,
+//!    `{"op":"hello","protocol":2,"client":"heli/0.1.0"}` →
+//!    `{"op":"hello","ok":true,"protocol":2,"jsbsim":"1.3.3","aircraft":"xcell60","profile":"realistic",
+//!      "dt_s":0.01,"substeps":10,"integration_dt_s":0.001,
+//!      "servos":[{"lag_radps":31.4,"rate_limit_radps":2.54},...],"engine_power_max_w":2000.0,
 //!      "state_fields":["u_mps","v_mps","w_mps","p_radps","q_radps","r_radps","phi_rad","theta_rad","psi_rad","a1_rad", ...],
 //!      "command_fields":["delta_coll_rad","delta_lon_rad","delta_lat_rad","delta_ped_rad"],
 //!      "command_limits":[[lo,hi],[lo,hi],[lo,hi],[lo,hi]]}`
+//!    `dt_s` is the frame; `servos` the four servos' lag 1/τ and rate limit
+//!    in command order (in force on the realistic profile); `engine_power_max_w`
+//!    is `null` on the ideal profile (no engine).
 //!    The field lists are the fixed order of every step packet. Names carry units.
 //!    The first ten state fields are exactly those shown (body velocities, body rates,
-//!    Euler angles, longitudinal flapping a1); further fields (e.g. `b1_rad`, `vt_mps`,
-//!    `alt_m`, `x_north_m`, `y_east_m`, `rotor_rpm`) may follow.
+//!    Euler angles, longitudinal flapping a1); further fields follow. This host sends
+//!    `b1_rad vt_mps alt_m x_north_m y_east_m`, then `rotor_rpm` (main rotor), `power_w`
+//!    (the engine's output on `realistic`; the shaft power the rotors absorb on `ideal`),
+//!    `ct` (the main rotor's applied thrust coefficient, bounded at C_T,max on `realistic`),
+//!    and per channel `servo_<ch>_cmd_rad`, `servo_<ch>_rad` (commanded and actual servo
+//!    position; equal on `ideal`) for `ch` = `coll lon lat ped`.
 //!
 //! 2. `trim`:
-//!    `{"op":"trim","speed_mps":4.4704,"altitude_m":100.0,"tol":1e-9,"max_iter":100}`
-//!    (`altitude_m`, `tol`, `max_iter` optional) →
-//!    `{"op":"trim","ok":true,"speed_mps":4.4704,
+//!    `{"op":"trim","speed_mps":4.4704,"altitude_m":100.0,"tol":1e-7,"max_iter":100,"perturbation":{...}}`
+//!    (`altitude_m`, `tol`, `max_iter`, `perturbation` optional; speed 0..25 m/s,
+//!    altitude 0..3000 m, tol in (0, 1e-3], default 1e-7, max_iter 1..1000) →
+//!    `{"op":"trim","ok":true,"speed_mps":4.4704,"profile":"realistic","perturbation":{...all five...},
 //!      "controls":{"delta_coll_rad":..,"delta_lon_rad":..,"delta_lat_rad":..,"delta_ped_rad":..},
-//!      "theta_rad":..,"phi_rad":..,"residual":<max abs of the six body accelerations, m/s^2 and rad/s^2>,
-//!      "residuals":[udot,vdot,wdot,pdot,qdot,rdot],"iterations":N,"seconds":S,"state":[... state_fields ...]}`
-//!    Level flight, zero sideslip, heading north. The trim becomes the host's
+//!      "theta_rad":..,"phi_rad":..,"residual":<max abs residual>,
+//!      "residuals":[udot,vdot,wdot,pdot,qdot,rdot(,omegadot)],"iterations":N,"seconds":S,
+//!      "rotor_rpm":..,"power_w":..,"ct":..,"throttle":<0..1, or null on ideal>,"state":[... state_fields ...]}`
+//!    Level flight, zero sideslip, heading north; on `realistic` the rotor at the
+//!    governor's set point, its acceleration a seventh residual (rad/s^2) and the
+//!    governor's integral (`throttle`) a seventh unknown, the servos at the controls.
+//!    The solver aims at a residual of min(tol, 1e-9) and succeeds at `tol` (the
+//!    inflow settling leaves a floor near 1e-9). The trim becomes the host's
 //!    operating point (used by `linearize` and `reset`).
 //!
 //! 3. `linearize` (about the current trim; central finite differences):
@@ -69,16 +94,31 @@
 //!      "a":[[..]],"b":[[..]],"x_trim":[..],"u_trim":[..],"seconds":S}`
 //!    The full model: rigid-body states plus flapping, at least
 //!    `u v w p q r phi theta` (SI, body axes) and `a1` (plus `b1` if modelled);
-//!    inputs `delta_coll delta_lon delta_lat delta_ped` (rad). The client extracts
-//!    the longitudinal model `[u w q theta a1] x [delta_coll delta_lon]` by name.
+//!    inputs `delta_coll delta_lon delta_lat delta_ped` (rad). On `realistic` the
+//!    states go on with `servo_coll servo_lon servo_lat servo_ped` (rad), `omega`
+//!    (rotor speed, rad/s) and `gov_int` (the governor's integral, 1), and the inputs
+//!    (the servo commands) act on the servo states only. The client extracts
+//!    sub-models by name.
 //!
 //! 4. `reset` (to the trim plus offsets; frame counter back to 0):
-//!    `{"op":"reset","offsets":{"u_mps":2.2352,"w_mps":2.2352},"controls":{...optional, default trim...}}` →
+//!    `{"op":"reset","offsets":{"u_mps":2.2352,"w_mps":2.2352},"controls":{...optional, default trim...},"perturbation":{...optional...}}` →
 //!    `{"op":"reset","ok":true,"k":0,"t_s":0.0,"state":[... state_fields ...]}`
-//!    Offset keys are state field names; an unknown key is `bad_request`.
+//!    Offset keys are the settable state fields: the first eleven and `alt_m`, on
+//!    `realistic` also `servo_coll_rad servo_lon_rad servo_lat_rad servo_ped_rad rotor_rpm
+//!    throttle`; another key is `bad_request`. Before any `trim`, the operating point is
+//!    a hover trim at 100 m.
+//!
+//!    `perturbation` (on `trim` and `reset`; every key optional, absent = nominal; the
+//!    plant keeps it until the next `trim` or `reset`): `mass_scale` (total mass / nominal,
+//!    0.5..2), `iyy_scale` (Iyy about the CG / nominal, 0.5..2), `cg_x_m` (CG shift along
+//!    body x, forward positive, -0.1..0.1 m), `servo_lag_scale` (servo time constants /
+//!    nominal, 0.25..4), `rotor_rpm_scale` (rotor speed or governor set point / nominal,
+//!    0.8..1.2). Outside its range → `out_of_range`; an unknown key → `bad_request`.
+//!    A reset with a perturbation starts the perturbed plant from the (unperturbed,
+//!    or differently perturbed) trim state: the departure is the perturbation's effect.
 //!
 //! 5. `bench`: `{"op":"bench","steps":20000}` → `{"op":"bench","ok":true,"steps":N,"seconds":S,"steps_per_s":R}`:
-//!    bare `fdm.run()` rate measured inside the host, from the current state,
+//!    bare `fdm.run()` rate (JSBSim steps, not frames) measured inside the host, from the current state,
 //!    controls held. Afterwards the simulation state is unspecified: `reset` before stepping.
 //!
 //! 6. `bye`: `{"op":"bye"}` → `{"op":"bye","ok":true}`, then the host exits 0.
@@ -94,14 +134,20 @@
 //!
 //! Request: `["s",k,c0,c1,c2,c3]` — `k` is the index of the frame whose state the
 //! client has (0 right after `reset`), `c*` the commands in `command_fields` order.
-//! The host applies the commands, advances one `dt_s`, and replies
+//! The host applies the commands, advances one `dt_s` (`substeps` JSBSim steps,
+//! commands held), and replies
 //! `["S",k+1,t_s,x0,x1,...]` with the state in `state_fields` order.
 //! Errors: `k` not the host's current frame → `bad_state`; a non-finite command or
 //! one outside `command_limits` → `out_of_range` (the client saturates; the host
 //! never clamps silently).
 //!
-//! Timing: JSBSim applies a new control one frame late relative to a zero-order-hold
-//! linear model — the host documents exactly which frame's state first reflects `c*`.
+//! Timing: JSBSim's `run()` integrates the rigid body with the accelerations of the
+//! previous step, then evaluates the FCS (servos, flapping), rotors and forces with
+//! the commands just written. So the reply to request k shows `c_k` in `a1_rad`,
+//! `b1_rad` and the servo positions, while the rigid body first feels it one
+//! JSBSim step later: against a zero-order-hold linear model at the frame rate,
+//! an input delay of one integration step (`dt_s / substeps`; one whole frame
+//! when `substeps` = 1). Rigid-body integration is explicit Euler (forced by the host).
 //!
 //! ## Fault injection (tests only)
 //!
@@ -120,6 +166,8 @@
 //! above, JSON number syntax, the expected frame number and field count — and
 //! never panics on any input: a reply from another process is outside input.
 
+use super::perturbation::PlantPerturbation;
+use super::profile::Profile;
 use serde::{Deserialize, Deserializer, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -127,7 +175,7 @@ use std::io::Write;
 use thiserror::Error;
 
 /// The protocol version this client speaks.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Longest line either side may send (the framing limit).
 pub const MAX_LINE_BYTES: usize = 1 << 20;
@@ -171,6 +219,8 @@ pub enum Request<'a> {
         offsets: BTreeMap<&'a str, f64>,
         #[serde(skip_serializing_if = "Option::is_none")]
         controls: Option<BTreeMap<&'a str, f64>>,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        perturbation: Option<&'a PlantPerturbation>,
     },
     Bench {
         steps: u64,
@@ -207,6 +257,8 @@ pub struct TrimRequest {
     pub tol: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_iter: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub perturbation: Option<PlantPerturbation>,
 }
 
 impl TrimRequest {
@@ -217,8 +269,17 @@ impl TrimRequest {
             altitude_m: None,
             tol: None,
             max_iter: None,
+            perturbation: None,
         }
     }
+}
+
+/// One servo's dynamics as the host announces them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+pub struct ServoInfo {
+    /// 1/τ of its first-order lag.
+    pub lag_radps: f64,
+    pub rate_limit_radps: f64,
 }
 
 /// The host's answer to `hello`.
@@ -227,7 +288,15 @@ pub struct HelloReply {
     pub protocol: u32,
     pub jsbsim: String,
     pub aircraft: String,
+    pub profile: Profile,
+    /// The frame.
     pub dt_s: f64,
+    /// JSBSim steps per frame.
+    pub substeps: u32,
+    pub integration_dt_s: f64,
+    /// In [`COMMAND_FIELDS`] order.
+    pub servos: Vec<ServoInfo>,
+    pub engine_power_max_w: Option<f64>,
     pub state_fields: Vec<String>,
     pub command_fields: Vec<String>,
     pub command_limits: Vec<[f64; 2]>,
@@ -237,6 +306,12 @@ pub struct HelloReply {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct TrimReply {
     pub speed_mps: f64,
+    pub profile: Profile,
+    pub rotor_rpm: f64,
+    pub power_w: f64,
+    pub ct: f64,
+    /// The governor's integral at trim (realistic), else `None`.
+    pub throttle: Option<f64>,
     pub controls: BTreeMap<String, f64>,
     pub theta_rad: f64,
     pub phi_rad: f64,
@@ -797,10 +872,23 @@ mod tests {
         let reset = Request::Reset {
             offsets: [("u_mps", 2.0)].into(),
             controls: None,
+            perturbation: None,
         };
         assert_eq!(
             serde_json::to_string(&reset).unwrap(),
             r#"{"op":"reset","offsets":{"u_mps":2.0}}"#
         );
+        let p = PlantPerturbation {
+            mass_scale: 1.2,
+            ..Default::default()
+        };
+        let reset = Request::Reset {
+            offsets: BTreeMap::new(),
+            controls: None,
+            perturbation: Some(&p),
+        };
+        let v: serde_json::Value = serde_json::to_value(&reset).unwrap();
+        assert_eq!(v["perturbation"]["mass_scale"], 1.2);
+        assert_eq!(v["perturbation"]["cg_x_m"], 0.0);
     }
 }

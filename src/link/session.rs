@@ -13,6 +13,7 @@
 
 use super::error::{shown_line, LinkError};
 use super::host::{Host, HostConfig};
+use super::perturbation::PlantPerturbation;
 use super::protocol::{
     encode_step, parse_step_reply, BenchReply, ByeReply, Commands, ErrorReply, HelloReply,
     LinearizeReply, Request, ResetReply, State, TrimReply, TrimRequest, WindReply, COMMAND_FIELDS,
@@ -132,7 +133,7 @@ impl Session {
                 timeouts.control,
             )
             .await?;
-        check_hello(&hello, config.dt_s)?;
+        check_hello(&hello, config)?;
         session.state = State::with_fields(hello.state_fields.len());
         session.info = hello;
         Ok(session)
@@ -177,12 +178,24 @@ impl Session {
 
     /// Resets to the trim plus `offsets` (state field name, value), with
     /// the trim controls or `controls`; the frame counter restarts at 0.
+    /// The plant is the nominal one.
     pub async fn reset(
         &mut self,
         offsets: &[(&str, f64)],
         controls: Option<&Commands>,
     ) -> Result<&State, LinkError> {
+        self.reset_perturbed(offsets, controls, None).await
+    }
+
+    /// [`Session::reset`] onto the plant with `perturbation` (nominal if `None`).
+    pub async fn reset_perturbed(
+        &mut self,
+        offsets: &[(&str, f64)],
+        controls: Option<&Commands>,
+        perturbation: Option<&PlantPerturbation>,
+    ) -> Result<&State, LinkError> {
         let request = Request::Reset {
+            perturbation,
             offsets: offsets.iter().copied().collect(),
             controls: controls.map(|c| {
                 COMMAND_FIELDS
@@ -533,8 +546,8 @@ fn first_byte(line: &[u8]) -> Option<u8> {
     line.iter().copied().find(|b| !b.is_ascii_whitespace())
 }
 
-/// Checks the handshake against what this client needs.
-fn check_hello(hello: &HelloReply, dt_s: f64) -> Result<(), LinkError> {
+/// Checks the handshake against what this client needs and asked for.
+fn check_hello(hello: &HelloReply, config: &HostConfig) -> Result<(), LinkError> {
     let fail = |s: String| Err(LinkError::Handshake(s));
     if hello.protocol != PROTOCOL_VERSION {
         return fail(format!(
@@ -542,10 +555,23 @@ fn check_hello(hello: &HelloReply, dt_s: f64) -> Result<(), LinkError> {
             hello.protocol
         ));
     }
-    if hello.dt_s != dt_s {
+    if hello.dt_s != config.dt_s {
         return fail(format!(
-            "host steps at dt_s = {}, requested {dt_s}",
-            hello.dt_s
+            "host steps at dt_s = {}, requested {}",
+            hello.dt_s, config.dt_s
+        ));
+    }
+    if hello.substeps != config.substeps || hello.profile != config.profile {
+        return fail(format!(
+            "host flies the {} profile with {} JSBSim steps per frame, requested {} with {}",
+            hello.profile, hello.substeps, config.profile, config.substeps
+        ));
+    }
+    if hello.servos.len() != COMMAND_FIELDS.len() {
+        return fail(format!(
+            "host announces {} servos, expected {}",
+            hello.servos.len(),
+            COMMAND_FIELDS.len()
         ));
     }
     let head: Vec<&str> = hello
@@ -585,10 +611,15 @@ mod tests {
 
     fn hello() -> HelloReply {
         HelloReply {
-            protocol: 1,
+            protocol: PROTOCOL_VERSION,
             jsbsim: "1.3.3".into(),
             aircraft: "xcell60".into(),
+            profile: crate::link::Profile::Ideal,
             dt_s: 0.001,
+            substeps: 1,
+            integration_dt_s: 0.001,
+            servos: vec![Default::default(); 4],
+            engine_power_max_w: None,
             state_fields: REQUIRED_STATE_FIELDS
                 .iter()
                 .map(|s| s.to_string())
@@ -599,14 +630,37 @@ mod tests {
         }
     }
 
+    fn config(dt_s: f64) -> HostConfig {
+        HostConfig {
+            python: "python3".into(),
+            script: "host.py".into(),
+            aircraft_dir: "aircraft".into(),
+            aircraft: "xcell60".into(),
+            dt_s,
+            substeps: 1,
+            profile: crate::link::Profile::Ideal,
+            idle_timeout_s: None,
+            fault: None,
+            startup_timeout: Duration::from_secs(1),
+            stderr_lines: 1,
+            spin: false,
+        }
+    }
+
     #[test]
     fn accepts_a_good_hello_and_names_what_is_wrong_in_a_bad_one() {
-        assert!(check_hello(&hello(), 0.001).is_ok());
-        let msg = |h: HelloReply, dt: f64| check_hello(&h, dt).unwrap_err().to_string();
+        assert!(check_hello(&hello(), &config(0.001)).is_ok());
+        let msg = |h: HelloReply, dt: f64| check_hello(&h, &config(dt)).unwrap_err().to_string();
         assert!(msg(hello(), 0.002).contains("0.002"));
         let mut h = hello();
-        h.protocol = 2;
-        assert!(msg(h, 0.001).contains("protocol 2"));
+        h.protocol = 1;
+        assert!(msg(h, 0.001).contains("protocol 1"));
+        let mut h = hello();
+        h.profile = crate::link::Profile::Realistic;
+        assert!(msg(h, 0.001).contains("realistic"));
+        let mut h = hello();
+        h.substeps = 10;
+        assert!(msg(h, 0.001).contains("10 JSBSim steps"));
         let mut h = hello();
         h.state_fields.swap(0, 1);
         assert!(msg(h, 0.001).contains("v_mps"));

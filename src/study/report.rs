@@ -214,7 +214,7 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
         };
         let file = format!(
             "fig-{}.png",
-            crate::link::operating_point::model_stem(*speed)
+            crate::link::operating_point::model_stem(*speed, crate::link::Profile::Ideal)
         );
         let title = format!(
             "DE, LQR1, LQR2 (designed at {}) on JSBSim at {speed} ({which})",

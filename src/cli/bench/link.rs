@@ -1,10 +1,13 @@
 //! `heli bench link`: lockstep frames per second through the real JSBSim
 //! host with the Rust client, beside the bare JSBSim step rate the host
-//! measures itself.
+//! measures itself in the same run. With sub-steps (`--profile realistic`
+//! defaults to 100 Hz frames of 10 JSBSim steps) the figure that compares
+//! is JSBSim sub-steps per second in lockstep against the bare step rate:
+//! the socket's cost is paid once per frame.
 
 use crate::cli::{CliResult, Failure};
 use crate::link::protocol::{encode_step, parse_step_reply, State};
-use crate::link::{BlockingSession, HostConfig, Timeouts, TrimRequest};
+use crate::link::{BlockingSession, HostConfig, Profile, Stepping, Timeouts, TrimRequest};
 use crate::units::MPS_PER_MPH;
 use serde::Serialize;
 use std::process::ExitCode;
@@ -18,6 +21,15 @@ pub struct Args {
     /// Print the figures as JSON.
     #[arg(long)]
     pub json: bool,
+    /// The plant profile.
+    #[arg(long, value_enum, default_value_t = Profile::Ideal)]
+    pub profile: Profile,
+    /// Controller frame rate, Hz [default: the profile's: ideal 1000, realistic 100].
+    #[arg(long)]
+    pub rate_hz: Option<u32>,
+    /// JSBSim's integration rate, Hz (an integer multiple of the frame rate).
+    #[arg(long, default_value_t = Profile::DEFAULT_INTEGRATION_HZ)]
+    pub integration_hz: u32,
 }
 
 /// The trim speed of the benchmark: the paper's nominal 10 mph.
@@ -28,11 +40,17 @@ const WARMUP_FRAMES: u64 = 500;
 
 #[derive(Debug, Serialize)]
 struct LinkFigures {
+    profile: Profile,
+    rate_hz: u32,
+    integration_hz: u32,
+    substeps: u32,
     frames: u64,
     lockstep_frames_per_s: f64,
     lockstep_us_per_frame: f64,
     bare_steps_per_s: f64,
-    /// Lockstep rate over bare rate.
+    /// JSBSim steps per second inside lockstep (frames/s x substeps).
+    lockstep_substeps_per_s: f64,
+    /// Lockstep JSBSim steps per second over the bare rate.
     ratio: f64,
     /// Encoding a step request and parsing a reply of the host's size, in
     /// this process alone: the Rust side's share of a frame.
@@ -46,7 +64,13 @@ pub fn run(args: Args) -> CliResult {
             "--frames must be at least 1"
         )));
     }
-    let config = HostConfig::from_project().map_err(Failure::runtime)?;
+    let stepping = Stepping::new(
+        args.rate_hz.unwrap_or(args.profile.default_rate_hz()),
+        args.integration_hz,
+    )
+    .map_err(Failure::input)?;
+    let mut config = HostConfig::from_project().map_err(Failure::runtime)?;
+    config.set_plant(args.profile, stepping);
     let mut s = BlockingSession::connect(&config, Timeouts::default()).map_err(Failure::link)?;
     let trim = s
         .trim(&TrimRequest::at(BENCH_SPEED_MPS))
@@ -67,16 +91,25 @@ pub fn run(args: Args) -> CliResult {
         .map_err(Failure::link)?
         .clone();
 
-    let bare = s.bench(args.frames).map_err(Failure::link)?;
+    let substeps = stepping.substeps();
+    let bare = s
+        .bench(args.frames * u64::from(substeps))
+        .map_err(Failure::link)?;
     s.bye().map_err(Failure::link)?;
 
     let lockstep_frames_per_s = args.frames as f64 / lockstep_s;
+    let lockstep_substeps_per_s = lockstep_frames_per_s * f64::from(substeps);
     let figures = LinkFigures {
+        profile: args.profile,
+        rate_hz: stepping.rate_hz,
+        integration_hz: stepping.integration_hz,
+        substeps,
         frames: args.frames,
         lockstep_frames_per_s,
         lockstep_us_per_frame: 1e6 * lockstep_s / args.frames as f64,
         bare_steps_per_s: bare.steps_per_s,
-        ratio: lockstep_frames_per_s / bare.steps_per_s,
+        lockstep_substeps_per_s,
+        ratio: lockstep_substeps_per_s / bare.steps_per_s,
         codec_us_per_frame: codec_us_per_frame(&state, &c, args.frames)?,
         trim_seconds: trim.reply.seconds,
     };
@@ -86,8 +119,12 @@ pub fn run(args: Args) -> CliResult {
             serde_json::to_string_pretty(&figures).expect("figures serialize")
         );
     } else {
-        println!("lockstep through the host: {:.0} frames/s ({:.1} us/frame, {} frames at the 10 mph trim)",
-            figures.lockstep_frames_per_s, figures.lockstep_us_per_frame, figures.frames);
+        println!("lockstep through the host: {:.0} frames/s ({:.1} us/frame, {} frames at the 10 mph trim, {} profile, {} JSBSim steps per frame)",
+            figures.lockstep_frames_per_s, figures.lockstep_us_per_frame, figures.frames, figures.profile, figures.substeps);
+        println!(
+            "JSBSim steps in lockstep:  {:.0} steps/s",
+            figures.lockstep_substeps_per_s
+        );
         println!(
             "bare JSBSim in the host:   {:.0} steps/s",
             figures.bare_steps_per_s
