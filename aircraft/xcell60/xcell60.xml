@@ -240,10 +240,12 @@
 
     <channel name="engine and governor">
       <!-- Shaft power the rotors absorb at the last rotor evaluation (W):
-           FGRotor's torques (lbf ft, 1.3558179 N m each) times their speeds. -->
+           FGRotor's torques (lbf ft, 1.3558179 N m each) times their speeds
+           (rpm x pi/30 = rad/s). -->
       <fcs_function name="fcs/rotor-power-w">
         <function>
-          <product> <value> 1.3558179 </value> <property> fcs/rotor-omega-rad_sec </property>
+          <product> <value> 1.3558179 </value> <value> 0.104719755 </value>
+            <property> propulsion/engine[0]/rotor-rpm </property>
             <sum> <property> propulsion/engine[0]/torque-lbsft </property>
               <product> <property> fcs/tail-gear-ratio </property>
                 <property> propulsion/engine[1]/torque-lbsft </property> </product> </sum> </product>
