@@ -73,6 +73,13 @@ def check_session(tcp):
     u = list(trim["controls"].values())
     r = send(c, {"op": "reset", "offsets": {"vt_mps": 1.0}})
     check(f"{tag}: reset with a derived field is bad_request", error_code(r) == "bad_request")
+    r = send(c, {"op": "reset", "offsets": {"rotor_rpm": 10.0}})
+    check(f"{tag}: rotor speed offset on the ideal profile is bad_request", error_code(r) == "bad_request")
+    r = send(c, {"op": "reset", "perturbation": {"mass": 1.0}})
+    check(f"{tag}: unknown perturbation key is bad_request", error_code(r) == "bad_request")
+    r = send(c, {"op": "reset", "perturbation": {"servo_lag_scale": 10.0}})
+    check(f"{tag}: perturbation out of range names the field", error_code(r) == "out_of_range" and b"servo_lag_scale" in r,
+          r.decode()[:200])
     reset = json.loads(send(c, {"op": "reset", "offsets": {"u_mps": 2.2352, "w_mps": 2.2352}}))
     check(f"{tag}: reset applies offsets", reset.get("ok") and abs(reset["state"][0] - trim["state"][0] - 2.2352) < 1e-9,
           str(reset.get("state", [])[:3]))
@@ -152,7 +159,7 @@ def check_process_rules():
     check("idle timeout: exits 3 without requests", code == EXIT_IDLE, f"code {code} after {time.perf_counter() - t0:.1f} s")
 
     c = HostClient()
-    r = send(c, {"op": "hello", "protocol": 2, "client": "x"})
+    r = send(c, {"op": "hello", "protocol": 99, "client": "x"})
     code = c.proc.wait(10)
     check("bad hello: bad_request and exit 2", error_code(r) == "bad_request" and code == EXIT_BAD_HELLO, f"code {code}")
 
