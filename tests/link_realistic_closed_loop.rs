@@ -50,7 +50,9 @@ fn nrms(lin: &[f64], nl: &[f64]) -> f64 {
         .sqrt();
     let (lo, hi) = nl
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+            (l.min(v), h.max(v))
+        });
     rms / (hi - lo)
 }
 
@@ -179,7 +181,10 @@ fn lqr1_on_the_realistic_plant_follows_the_full_linearization() {
         let speed: Speed = format!("{mph} mph").parse().unwrap();
         let op = trim_and_linearize(&mut s, speed, 100.0).unwrap();
         let r = DMatrix::from_diagonal(&DVector::from_row_slice(&LQR1_R_DIAG));
-        let servo = op.servo.as_ref().expect("the realistic plant has a servo model");
+        let servo = op
+            .servo
+            .as_ref()
+            .expect("the realistic plant has a servo model");
         let q = DMatrix::identity(servo.n(), servo.n()) * LQR1_Q_DIAG[0];
         let k = lqr(&servo.a, &servo.b, &q, &r).unwrap().k;
         let rho_design = spectral_radius_with_design_lqr1(&op, dt_s, &r);
@@ -200,5 +205,9 @@ fn lqr1_on_the_realistic_plant_follows_the_full_linearization() {
         "closed-loop LQR1 weights on the servo model, realistic, {RATE_HZ} Hz, {SECONDS} s: NRMS per longitudinal state\n  {}",
         report.join("\n  ")
     );
-    assert!(worst <= NRMS_MAX, "worst NRMS {worst}:\n  {}", report.join("\n  "));
+    assert!(
+        worst <= NRMS_MAX,
+        "worst NRMS {worst}:\n  {}",
+        report.join("\n  ")
+    );
 }

@@ -84,7 +84,10 @@ fn the_jsbsim_study_covers_every_method_and_speed() {
     for method in ["de", "lqr1", "lqr2"] {
         for mph in [4.0, 10.0, 16.0] {
             let s = Scenario::load(dir.join(format!("jsbsim-{method}-{mph}mph.toml"))).unwrap();
-            assert!(matches!(s.plant, PlantSpec::Jsbsim { ref aircraft } if aircraft == "xcell60"));
+            assert!(
+                matches!(s.plant, PlantSpec::Jsbsim { ref aircraft, profile, .. }
+                if aircraft == "xcell60" && profile == heli::link::Profile::Ideal)
+            );
             assert_eq!(s.trim_speed.value, mph);
             let ControllerSpec::Design {
                 method: m,

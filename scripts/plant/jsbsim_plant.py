@@ -73,6 +73,7 @@ P_OMEGADOT = "fcs/rotor-omegadot-rad_sec2"
 P_THROTTLE = "fcs/throttle-norm"
 P_GOV_INTEGRATOR = "fcs/throttle-norm/initial-integrator-value"
 P_GOV_KI = "fcs/governor-ki"
+P_GOV_KP = "fcs/governor-kp"
 P_ENGINE_POWER = "fcs/engine-power-w"
 P_ENGINE_POWER_MAX = "fcs/engine-power-max-w"
 P_ROTOR_POWER = "fcs/rotor-power-w"
@@ -156,10 +157,16 @@ STATE_FIELDS = (
     ("servo_lat_rad", P_APPLIED[2], 1.0),
     ("servo_ped_cmd_rad", P_DELTA_PED, 1.0),
     ("servo_ped_rad", P_APPLIED[3], 1.0),
+    # The linearization's rotor states, under the names the client maps
+    # model states by: the rotor speed in rad/s and the governor's integral
+    # (filled in by Plant.state).
+    ("omega_radps", P_MAIN_RPM, RAD_S_PER_RPM),
+    ("gov_int_nd", P_THROTTLE, 1.0),
 )
 STATE_NAMES = tuple(f[0] for f in STATE_FIELDS)
 PSI_INDEX = STATE_NAMES.index("psi_rad")
 POWER_INDEX = STATE_NAMES.index("power_w")
+GOV_INT_INDEX = STATE_NAMES.index("gov_int_nd")
 CT_INDEX = STATE_NAMES.index("ct")
 TWO_PI = 2.0 * math.pi
 # The fields `set_state` accepts (the others are derived); the realistic
@@ -267,6 +274,9 @@ class Plant:
             getters[POWER_INDEX] = (node(P_ENGINE_POWER).get_double_value, 1.0)
         self._state_get = tuple(getters)
         self._ct_max = node(P_CT_MAX).get_double_value() if self.realistic else math.inf
+        self._gov_kp = node(P_GOV_KP).get_double_value
+        omega_cmd, omega = node(P_OMEGA_CMD).get_double_value, node(P_OMEGA).get_double_value
+        self._gov_error = lambda: omega_cmd() - omega()
         self._accel_get = tuple(node(p).get_double_value for p in P_ACCEL)
         self._flap_set = (node(P_A1).set_double_value, node(P_B1).set_double_value)
         self._flapdot_get = (node(P_A1DOT).get_double_value, node(P_B1DOT).get_double_value)
@@ -312,6 +322,9 @@ class Plant:
             x[PSI_INDEX] -= TWO_PI
         if x[CT_INDEX] > self._ct_max:
             x[CT_INDEX] = self._ct_max
+        # The pid's output is K_p e + integral while unclipped; the integral
+        # itself is not a property.
+        x[GOV_INT_INDEX] -= self._gov_kp() * self._gov_error()
         return x
 
     # --- setting a state ------------------------------------------------------

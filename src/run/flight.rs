@@ -513,10 +513,14 @@ fn start_plant(s: &Scenario, options: &FlightOptions) -> Result<FlownPlant, Flig
             s.dt_s(),
             *input_delay_frames,
         )?)),
-        PlantSpec::Jsbsim { aircraft } => {
+        PlantSpec::Jsbsim {
+            aircraft,
+            profile,
+            stepping,
+        } => {
             let mut config = HostConfig::from_project()?;
             config.aircraft = aircraft.clone();
-            config.dt_s = s.dt_s();
+            config.set_plant(*profile, *stepping);
             config.fault = options.fault;
             config.spin = options.spin;
             let plant = JsbsimPlant::start(&config, options.timeouts, s.trim_speed.mps())?;

@@ -33,7 +33,7 @@
 //! ignored by the design, and exercised by the run.
 
 use crate::control::{lqr, ControlError};
-use crate::link::linear::select;
+use crate::link::linear::{has_servo_states, select, servo_positions_as_inputs};
 use crate::model::{LinearModel, ModelError};
 use crate::sim::fields::{FieldError, FieldMap};
 use crate::sim::law::{HeldCommand, LateralStabilizer};
@@ -75,12 +75,16 @@ pub struct StabilizerDesign {
     pub poles: Vec<Complex64>,
 }
 
-/// The LQR on the lateral block of `full` (see the module doc).
+/// The LQR on the lateral block of `full` (see the module doc). On the
+/// realistic plant's full model (with servo states) the block takes the
+/// lateral servo positions as its inputs, as the design models do.
 pub fn lateral_lqr(full: &LinearModel) -> Result<StabilizerDesign, StabilizerError> {
-    let model = with_heading(
-        select(full, "lateral", &LATERAL_STATES, &LATERAL_INPUTS)?,
-        full,
-    );
+    let block = if has_servo_states(full) {
+        servo_positions_as_inputs(full, "lateral", &LATERAL_STATES, &LATERAL_INPUTS)?
+    } else {
+        select(full, "lateral", &LATERAL_STATES, &LATERAL_INPUTS)?
+    };
+    let model = with_heading(block, full);
     let weights = |max: &[f64]| {
         DMatrix::from_diagonal(&DVector::from_iterator(
             max.len(),

@@ -10,7 +10,8 @@ use std::path::Path;
 pub const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 /// The `[plant]` table of the JSBSim X-Cell 60.
-pub const JSBSIM_PLANT: &str = "[plant]\nkind = \"jsbsim\"\naircraft = \"xcell60\"\n";
+pub const JSBSIM_PLANT: &str =
+    "[plant]\nkind = \"jsbsim\"\naircraft = \"xcell60\"\nprofile = \"ideal\"\n";
 
 /// Table IV's initial offsets.
 pub const TABLE_IV_OFFSETS: &str = "[initial]\nu = \"5 mph\"\nw = \"5 mph\"\n";

@@ -202,11 +202,13 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
         ("aircraft", p.aircraft.is_some()),
         ("model", p.model.is_some()),
         ("input_delay_frames", p.input_delay_frames.is_some()),
+        ("profile", p.profile.is_some()),
+        ("integration_hz", p.integration_hz.is_some()),
     ];
     let f = KindFields::new(cx, "plant", p.kind, given);
     let plant = match p.kind {
         PlantKind::Jsbsim => {
-            f.allow(&["aircraft"])?;
+            f.allow(&["aircraft", "profile", "integration_hz"])?;
             let aircraft = f.need("aircraft", p.aircraft)?;
             let valid = !aircraft.is_empty()
                 && aircraft
@@ -218,7 +220,24 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
                     format!("{aircraft:?} is not an aircraft name (letters, digits, '_', '-')"),
                 ));
             }
-            PlantSpec::Jsbsim { aircraft }
+            let rate_hz = raw.run.rate_hz;
+            let integration_hz = p
+                .integration_hz
+                .unwrap_or(crate::link::Profile::DEFAULT_INTEGRATION_HZ);
+            if !(rate_hz.is_finite() && rate_hz >= 1.0 && rate_hz.fract() == 0.0 && rate_hz <= 1e6)
+            {
+                return Err(cx.field(
+                    "run.rate_hz",
+                    format!("{rate_hz} must be a whole number of Hz on a JSBSim plant (plant.integration_hz = {integration_hz} Hz is a multiple of it)"),
+                ));
+            }
+            let stepping = crate::link::Stepping::new(rate_hz as u32, integration_hz)
+                .map_err(|e| cx.field("plant.integration_hz", e.to_string()))?;
+            PlantSpec::Jsbsim {
+                aircraft,
+                profile: p.profile.unwrap_or_default(),
+                stepping,
+            }
         }
         PlantKind::Linear => {
             f.allow(&["model", "input_delay_frames"])?;
@@ -329,7 +348,7 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
     )? {
         Some(d) => d,
         None => match &plant {
-            PlantSpec::Jsbsim { .. } => 1,
+            PlantSpec::Jsbsim { stepping, .. } => usize::from(stepping.substeps() == 1),
             PlantSpec::Linear {
                 input_delay_frames, ..
             } => *input_delay_frames,

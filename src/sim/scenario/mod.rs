@@ -11,7 +11,11 @@
 //! kind = "linear"                        # "linear" | "jsbsim"
 //! model = "../../aircraft/xcell60/linear/paper-10mph.json"   # linear: the plant's model
 //! input_delay_frames = 0                 # linear, optional: plant input delay (default 0)
-//! # kind = "jsbsim"; aircraft = "xcell60"   (the host's dt is 1 / run.rate_hz)
+//! # kind = "jsbsim"; aircraft = "xcell60"
+//! # profile = "realistic"                 jsbsim: "ideal" | "realistic" (default; aircraft README)
+//! # integration_hz = 1000                 jsbsim: JSBSim's rate, an integer multiple of run.rate_hz
+//! #                                       (default 1000); the host steps integration_hz / rate_hz
+//! #                                       JSBSim steps per frame, holding the commands
 //!
 //! [trim]
 //! speed = "10 mph"                       # the cruise speed the run starts at
@@ -29,10 +33,11 @@
 //! w = "5 mph"
 //!
 //! [run]
-//! rate_hz = 1000                         # frame rate, > 0
+//! rate_hz = 1000                         # the controller's frame rate, > 0 (an integer on jsbsim)
 //! duration_s = 5                         # > 0
-//! prediction_delay_frames = 1            # optional; default 1 on jsbsim (JSBSim applies a
-//!                                        # control one frame late), the plant's delay on linear
+//! prediction_delay_frames = 1            # optional; default on jsbsim 1 with one JSBSim step per
+//!                                        # frame (a control acts one step late), else 0; the
+//!                                        # plant's delay on linear
 //! prediction_model = "model.json"        # optional: the linear model the logged prediction
 //!                                        # steps (default below, "Prediction")
 //!
@@ -210,6 +215,8 @@ pub enum ScenarioError {
 pub enum PlantSpec {
     Jsbsim {
         aircraft: String,
+        profile: crate::link::Profile,
+        stepping: crate::link::Stepping,
     },
     Linear {
         model_path: PathBuf,

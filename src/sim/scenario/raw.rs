@@ -42,6 +42,8 @@ pub(super) struct RawPlant {
     pub(super) aircraft: Option<String>,
     pub(super) model: Option<String>,
     pub(super) input_delay_frames: Option<usize>,
+    pub(super) profile: Option<crate::link::Profile>,
+    pub(super) integration_hz: Option<u32>,
 }
 
 #[derive(Debug, Deserialize)]
