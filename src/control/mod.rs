@@ -15,7 +15,8 @@
 //! over), `hinf` (H∞ norm, stability radius), `dhinf` (their discrete
 //! counterparts over the unit circle), `region` (the pole wedge and disk,
 //! in the s- and the z-plane), `expm` (the matrix exponential), `zoh`
-//! (exact zero-order-hold discretization), `error`.
+//! (exact zero-order-hold discretization), `margins` (gain and delay
+//! margins of a sampled loop), `error`.
 
 pub mod care;
 pub mod dare;
@@ -28,6 +29,7 @@ pub mod hermitian;
 pub mod hinf;
 pub mod hqr;
 pub mod lqr;
+pub mod margins;
 #[cfg(test)]
 pub(crate) mod paper_data;
 pub mod region;

@@ -48,6 +48,14 @@ pub enum PlotError {
         source: image::ImageError,
     },
 
+    /// A grid figure's cells do not fill its rows × columns.
+    #[error("grid figure {title:?}: the cells do not form {rows} rows × {columns} columns")]
+    GridShape {
+        title: String,
+        rows: usize,
+        columns: usize,
+    },
+
     /// The finished image could not be written to disk.
     #[error("writing {path:?} failed: {source}")]
     Write {

@@ -8,12 +8,16 @@
 //! The default picture is the paper's Figures 3–5 folded into one grid
 //! ([`PAPER_PANELS`]): the five states and the two rotor commands, JSBSim
 //! solid and the linear prediction dashed, one colour per run.
+//!
+//! [`heatmap`] draws grid figures (a value per cell of two swept
+//! parameters) as SVG.
 
 mod axis;
 mod decimate;
 mod error;
 mod figure;
 mod font;
+pub mod heatmap;
 mod palette;
 mod render;
 mod segments;

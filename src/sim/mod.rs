@@ -8,6 +8,7 @@
 //! - [`law`]      — the control law, actuator limits, held lateral commands.
 //! - [`scenario`] — the scenario TOML format and its checks.
 //! - [`metrics`]  — settling time, overshoot, peaks, saturation time.
+//! - [`limit_cycle`] — chatter between the actuator stops, sustained oscillation.
 //! - [`runner`]   — the closed-loop run: plant, recording, set-up, predictor,
 //!   events, divergence, noise, the loop.
 //!
@@ -28,6 +29,7 @@
 
 pub mod fields;
 pub mod law;
+pub mod limit_cycle;
 pub mod linear;
 pub mod metrics;
 pub mod quantity;
