@@ -11,6 +11,7 @@
 //! - [`limit_cycle`] — chatter between the actuator stops, sustained oscillation.
 //! - [`runner`]   — the closed-loop run: plant, recording, set-up, predictor,
 //!   events, divergence, noise, the loop.
+//! - [`closed_loop`] — the prediction model flown by the same law, and its error.
 //!
 //! # Flying a scenario
 //!
@@ -27,6 +28,7 @@
 //! 5. [`runner::run`] with [`scenario::Scenario::run_setup`] and a
 //!    [`runner::Recorder`] (the MCAP writer, or [`runner::NullRecorder`]).
 
+pub mod closed_loop;
 pub mod fields;
 pub mod law;
 pub mod limit_cycle;
