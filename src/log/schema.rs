@@ -1,5 +1,5 @@
-//! The run-log format, version 1 ([`LOG_SCHEMA_VERSION`]): the one place it
-//! is specified. The writer ([`super::writer`]) produces exactly this, the
+//! The run-log format, version 1.1 ([`LOG_SCHEMA_VERSION`] and
+//! [`LOG_SCHEMA_MINOR`]): the one place it is specified. The writer ([`super::writer`]) produces exactly this, the
 //! reader ([`super::reader`]) and `scripts/check_mcap.py` check it.
 //!
 //! # File
@@ -67,8 +67,8 @@
 //! - `message`: a human-readable sentence.
 //! - `data`: an object with the event's details (any JSON).
 //! - The `stop` event's `data.reason` is one of [`StopReason`]'s names
-//!   (`completed`, `host_exited`, `timeout`, `diverged`, `interrupted`,
-//!   `error`) and its `message` says why the run ended.
+//!   (`completed`, `host_exited`, `timeout`, `diverged`, `limit_cycle`,
+//!   `interrupted`, `error`) and its `message` says why the run ended.
 //!
 //! # Metadata records (MCAP metadata, string → string)
 //!
@@ -82,6 +82,16 @@
 //!
 //! A reader rejects a file whose `heli.versions.log_schema` is newer than
 //! the version it knows; older versions stay readable.
+//!
+//! # Minor versions
+//!
+//! A minor version only adds: a reader of the same major version reads the
+//! file and may ignore what it does not know. `heli.versions` carries it as
+//! `log_schema_minor` (absent: 0).
+//!
+//! - 1.1: the stop reason `limit_cycle` (the run kept chattering between
+//!   its actuator stops or kept a state oscillating, see
+//!   [`crate::sim::limit_cycle`]; its `message` names the command or state).
 
 use super::error::LogError;
 use serde::{Deserialize, Serialize};
@@ -90,6 +100,10 @@ use std::collections::BTreeMap;
 
 /// The log format version this build writes and the newest it reads.
 pub const LOG_SCHEMA_VERSION: u32 = 1;
+
+/// The additive revision of [`LOG_SCHEMA_VERSION`] this build writes
+/// (module doc, "Minor versions").
+pub const LOG_SCHEMA_MINOR: u32 = 1;
 
 pub const TOPIC_PLANT: &str = "/plant/state";
 pub const TOPIC_ACTUATORS: &str = "/actuators";
@@ -171,6 +185,7 @@ impl Versions {
         let mut m = BTreeMap::new();
         m.insert("software".into(), self.software.clone());
         m.insert("log_schema".into(), self.log_schema.to_string());
+        m.insert("log_schema_minor".into(), LOG_SCHEMA_MINOR.to_string());
         if let Some(p) = &self.link_protocol {
             m.insert("link_protocol".into(), p.clone());
         }
@@ -232,6 +247,8 @@ pub enum StopReason {
     HostExited,
     Timeout,
     Diverged,
+    /// A sustained limit cycle (log schema 1.1).
+    LimitCycle,
     Interrupted,
     Error,
 }
@@ -245,6 +262,7 @@ impl StopReason {
             StopReason::HostExited
             | StopReason::Timeout
             | StopReason::Diverged
+            | StopReason::LimitCycle
             | StopReason::Error => Level::Error,
         }
     }
@@ -256,6 +274,7 @@ impl StopReason {
             StopReason::HostExited => "host_exited",
             StopReason::Timeout => "timeout",
             StopReason::Diverged => "diverged",
+            StopReason::LimitCycle => "limit_cycle",
             StopReason::Interrupted => "interrupted",
             StopReason::Error => "error",
         }

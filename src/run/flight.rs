@@ -9,7 +9,8 @@
 //! [`FlightReport`] whose `stop` says why: `completed`, `diverged` (the
 //! runner's NaN/attitude/speed check), `host_exited`, `timeout`, `error`
 //! (a malformed packet, a log failure) or `interrupted` (Ctrl-C). The log
-//! always ends with that `stop` event.
+//! always ends with that `stop` event. A run that flew to its end but kept
+//! a limit cycle ([`super::watch`]) ends `limit_cycle`.
 //!
 //! Actuator limits: the scenario's, intersected with the JSBSim host's own
 //! `command_limits` (the host refuses a command outside them rather than
@@ -22,6 +23,7 @@ use super::plant::FlownPlant;
 use super::recorder::LogRecorder;
 use super::resolve::{resolve_controller, FlownTrim, ResolveError, ResolvedController};
 use super::stabilizer::{lateral_lqr, StabilizerError};
+use super::watch::{ClosedLoopPlan, Watch};
 use crate::link::{Fault, HostConfig, LinkError, Timeouts};
 use crate::log::schema::{
     Level, PlantKind, RunHeader, RunSetup as LogSetup, ScenarioText, StopReason as LogStop,
@@ -29,11 +31,15 @@ use crate::log::schema::{
 };
 use crate::log::{LogCompression, LogError, LogOptions, RunLogWriter};
 use crate::model::{LinearModel, OperatingPoint};
+use crate::sim::closed_loop::StateNrmse;
+use crate::sim::delayed::DelayedPlant;
 use crate::sim::fields::FieldMap;
 use crate::sim::law::{
     ActuatorLimit, ControlLaw, HeldCommand, LateralStabilizer, LawError, LawSpec,
 };
+use crate::sim::limit_cycle::LimitCycle;
 use crate::sim::metrics::Metrics;
+use crate::sim::quantity::Quantity;
 use crate::sim::runner::{
     run, LinearPlantSim, Plant, PlantError, PredictionError, RunError, RunSetup,
 };
@@ -77,6 +83,8 @@ pub enum FlightError {
         prepared: String,
         field: &'static str,
     },
+    #[error("margin trial: no input loop {input} to scale by {g}")]
+    Trial { input: usize, g: f64 },
 }
 
 impl FlightError {
@@ -153,6 +161,12 @@ pub struct FlightReport {
     /// None when the run did not finish its loop (host failure, Ctrl-C).
     pub metrics: Option<Metrics>,
     pub prediction_error: Vec<PredictionError>,
+    /// The sustained limit cycle the run ended with (its stop is then
+    /// `limit_cycle`, unless it also diverged).
+    pub limit_cycle: Option<LimitCycle>,
+    /// The closed-loop prediction's error per model state (empty without
+    /// a prediction model, or with doublets: see [`super::watch`]).
+    pub closed_loop: Vec<StateNrmse>,
     pub trim_speed_mps: f64,
     /// The JSBSim trim's residual (max |body acceleration|), when trimmed there.
     pub trim_residual: Option<f64>,
@@ -212,6 +226,11 @@ pub struct Prepared<'a> {
     events: Events,
     /// The linearization the lateral stabilizer was designed on.
     full_model: Option<LinearModel>,
+    /// Frames of delay added to the plant's own (a delay-margin trial).
+    extra_delay_frames: usize,
+    /// The law as resolved, before any gain-margin trial scaled it.
+    nominal: LawSpec,
+    state_fields: Vec<String>,
 }
 
 /// Starts the plant and builds everything a run of `scenario` needs.
@@ -265,18 +284,15 @@ pub fn prepare<'a>(
         &mut events,
     )?;
     let limits = actuator_limits(scenario, &plant, &command_fields)?;
-    let law = ControlLaw::new(
-        LawSpec {
-            states: resolved.states.clone(),
-            inputs: resolved.inputs.clone(),
-            controller: resolved.controller.clone(),
-            held,
-            stabilizer,
-            limits,
-        },
-        &state_fields,
-        &command_fields,
-    )?;
+    let nominal = LawSpec {
+        states: resolved.states.clone(),
+        inputs: resolved.inputs.clone(),
+        controller: resolved.controller.clone(),
+        held,
+        stabilizer,
+        limits,
+    };
+    let law = ControlLaw::new(nominal.clone(), &state_fields, &command_fields)?;
     let setup = scenario.run_setup();
     let header = header(
         scenario,
@@ -302,6 +318,9 @@ pub fn prepare<'a>(
         header,
         events,
         full_model,
+        extra_delay_frames: 0,
+        nominal,
+        state_fields,
     })
 }
 
@@ -366,6 +385,46 @@ impl<'a> Prepared<'a> {
         self.scenario = variant;
         Ok(())
     }
+}
+
+impl Prepared<'_> {
+    /// The law the runs fly.
+    pub fn law(&self) -> &ControlLaw {
+        &self.law
+    }
+
+    /// The run set-up (offsets, prediction, frames).
+    pub fn setup(&self) -> &RunSetup {
+        &self.setup
+    }
+
+    /// The next runs start from these offsets (per state name).
+    pub fn set_offsets(&mut self, offsets: Vec<(String, Quantity)>) {
+        self.setup.offsets = offsets;
+    }
+
+    /// The next runs fly the nominal law with input loop `input`'s gain
+    /// scaled by `g` (1: nominal) and `extra_delay_frames` more frames of
+    /// input delay on the plant.
+    pub fn set_trial(
+        &mut self,
+        input: usize,
+        g: f64,
+        extra_delay_frames: usize,
+    ) -> Result<(), FlightError> {
+        let controller = self
+            .nominal
+            .controller
+            .with_loop_gain(input, g)
+            .ok_or(FlightError::Trial { input, g })?;
+        let spec = LawSpec {
+            controller,
+            ..self.nominal.clone()
+        };
+        self.law = ControlLaw::new(spec, &self.state_fields, &self.header.setup.command_fields)?;
+        self.extra_delay_frames = extra_delay_frames;
+        Ok(())
+    }
 
     /// Flies one run: a log in `log_dir` (none when None), compressed as
     /// `compression` says (None: the plant's default).
@@ -405,18 +464,45 @@ impl<'a> Prepared<'a> {
         }
         let log_open_s = opening.elapsed().as_secs_f64();
 
+        let plan = self.setup.prediction.as_ref().map(|p| ClosedLoopPlan {
+            model: p.model.clone(),
+            delay_frames: p.delay_frames,
+            trim_state: self.plant.trim_state().to_vec(),
+            trim_commands: self.law.trim_commands(self.setup.trim_speed_mps),
+        });
+        let command_fields = self.header.setup.command_fields.clone();
+        let law = self.law.clone();
+        let mut watch = Watch::new(&mut recorder, &law, &command_fields, self.setup.dt_s, plan);
         let started = Instant::now();
-        let result = run(&mut self.plant, &self.law, &self.setup, &mut recorder);
+        let result = match self.extra_delay_frames {
+            0 => run(&mut self.plant, &self.law, &self.setup, &mut watch),
+            extra => {
+                let trim = self.law.trim_commands(self.setup.trim_speed_mps);
+                let mut delayed = DelayedPlant::new(&mut self.plant, extra, trim);
+                run(&mut delayed, &self.law, &self.setup, &mut watch)
+            }
+        };
         let loop_s = started.elapsed().as_secs_f64();
+        let limit_cycle = watch.limit_cycle();
+        let closed_loop = watch.closed_loop();
+        let mut warnings = scenario.warnings.clone();
+        if let Some(e) = watch.closed_loop_error.take() {
+            warnings.push(e.to_string());
+        }
         let frames = recorder.frames();
         let (stop, message, metrics, prediction_error) = match result {
             Ok(summary) => {
-                let stop = if summary.stop.diverged() {
-                    LogStop::Diverged
-                } else {
-                    LogStop::Completed
+                let (stop, message) = match (&summary.stop, &limit_cycle) {
+                    (s, _) if s.diverged() => (LogStop::Diverged, s.to_string()),
+                    (_, Some(lc)) => (LogStop::LimitCycle, lc.to_string()),
+                    _ => (
+                        LogStop::Completed,
+                        format!(
+                            "flew all {:.3} s: no divergence, no limit cycle",
+                            summary.sim_s
+                        ),
+                    ),
                 };
-                let message = summary.stop.to_string();
                 (
                     stop,
                     message,
@@ -457,7 +543,7 @@ impl<'a> Prepared<'a> {
         let log_close_s = closing.elapsed().as_secs_f64();
         // A log that failed to close is reported, the run's own stop kept.
         let (stop, message) = match closed {
-            Some(Err(e)) if stop == LogStop::Completed => {
+            Some(Err(e)) if matches!(stop, LogStop::Completed | LogStop::LimitCycle) => {
                 (LogStop::Error, format!("log failed: {e}"))
             }
             _ => (stop, message),
@@ -482,9 +568,11 @@ impl<'a> Prepared<'a> {
             log_close_s,
             metrics,
             prediction_error,
+            limit_cycle,
+            closed_loop,
             trim_speed_mps: scenario.trim_speed.mps(),
             trim_residual,
-            warnings: scenario.warnings.clone(),
+            warnings,
         })
     }
 

@@ -5,6 +5,7 @@
 //! - [`jsbsim`]     — the JSBSim host as a [`crate::sim::runner::Plant`];
 //! - [`plant`]      — JSBSim or linear, with the Ctrl-C check;
 //! - [`recorder`]   — the runner's frames and events into the MCAP log;
+//! - [`watch`]      — the limit-cycle detector and the closed-loop prediction fed from the frames;
 //! - [`log_name`]   — `<log dir>/<scenario>-<UTC stamp>.mcap`;
 //! - [`flight`]     — one scenario end to end;
 //! - [`report`]     — the per-run summary (text and the `--json` object);
@@ -17,7 +18,7 @@
 //! failure (host exited, hung past the frame timeout, sent a malformed
 //! packet, a log or design failure), 2 bad input (scenario file, gains file),
 //! 1 a run diverged (NaN, attitude or speed beyond the
-//! scenario's limits), 0 every run completed ([`crate::cli::exit::Exit`]).
+//! scenario's limits) or ended in a limit cycle, 0 every run completed ([`crate::cli::exit::Exit`]).
 //! A host that does not exit after `bye` once every frame was flown is
 //! killed, and the run keeps its stop and code (0 when completed) with the
 //! warning "the host was killed after the run: ...": the log is complete
@@ -39,6 +40,7 @@ pub mod recorder;
 pub mod report;
 pub mod resolve;
 pub mod stabilizer;
+pub mod watch;
 
 pub use batch::{fly_all, Flown};
 pub use flight::{fly, FlightError, FlightOptions, FlightReport};

@@ -8,8 +8,12 @@
 //!
 //! - `scenario` (name), `file` (scenario path), `controller` (what the gains are);
 //! - `log`: the MCAP file, or null without logging;
-//! - `stop`: `completed`, `diverged`, `host_exited`, `timeout`,
-//!   `interrupted` or `error` (the log's stop reason); `message`: why;
+//! - `stop`: `completed`, `diverged`, `limit_cycle`, `host_exited`,
+//!   `timeout`, `interrupted` or `error` (the log's stop reason); `message`:
+//!   why;
+//! - `limit_cycle` (bool): the run kept a limit cycle (chatter between the
+//!   actuator stops or a sustained oscillation, [`crate::sim::limit_cycle`]);
+//!   the message then says which;
 //! - `frames` (frames recorded, including the final state), `seconds`
 //!   (simulated), `wall_s` (lockstep loop), `frames_per_s`, `log_open_s`,
 //!   `log_close_s`;
@@ -21,6 +25,8 @@
 //!   without q), "saturation": [{"field", "saturated_s"}]}`;
 //! - `prediction_error`: `[{"state", "unit", "max_abs"}]`, largest
 //!   |plant − linear prediction|;
+//! - `closed_loop`: `[{"state", "nrmse"}]`, the closed-loop linear
+//!   prediction's normalized RMS error (null: undefined, or it diverged);
 //! - `warnings`: the scenario's.
 //!
 //! A scenario that could not fly: `{"scenario", "file", "stop": "not_run",
@@ -39,7 +45,7 @@ pub fn exit_of(flown: &Flown) -> Exit {
     match flown {
         Ok(r) => match r.stop {
             LogStop::Completed => Exit::Success,
-            LogStop::Diverged => Exit::CheckFailed,
+            LogStop::Diverged | LogStop::LimitCycle => Exit::CheckFailed,
             LogStop::Interrupted => Exit::Interrupted,
             LogStop::HostExited | LogStop::Timeout | LogStop::Error => Exit::RuntimeFailure,
         },
@@ -95,13 +101,16 @@ pub fn to_json(scenario: &Scenario, flown: &Flown) -> Value {
     });
     json!({
         "scenario": r.scenario, "file": r.file, "controller": r.controller, "log": r.log,
-        "stop": stop_name(r.stop), "message": r.message,
+        "stop": stop_name(r.stop), "message": r.message, "limit_cycle": r.limit_cycle.is_some(),
         "frames": r.frames, "seconds": num(r.sim_s), "wall_s": num(r.loop_s),
         "frames_per_s": num(r.frames_per_s()), "log_open_s": num(r.log_open_s), "log_close_s": num(r.log_close_s),
         "trim": {"speed_mps": num(r.trim_speed_mps), "residual": r.trim_residual.map(num)},
         "metrics": metrics,
         "prediction_error": r.prediction_error.iter().map(|p| json!({
             "state": p.state, "unit": p.unit.to_string(), "max_abs": num(p.max_abs),
+        })).collect::<Vec<_>>(),
+        "closed_loop": r.closed_loop.iter().map(|c| json!({
+            "state": c.state, "nrmse": c.nrmse.map(num),
         })).collect::<Vec<_>>(),
         "warnings": r.warnings,
     })

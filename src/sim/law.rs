@@ -87,6 +87,45 @@ impl Controller {
         }
     }
 
+    /// The same controller with input loop `input`'s gain row scaled by
+    /// `g` at every speed (a gain-margin trial); `None` when there is no
+    /// such input.
+    pub fn with_loop_gain(&self, input: usize, g: f64) -> Option<Controller> {
+        let scale = |p: &GainPoint| {
+            let mut p = p.clone();
+            p.k.row_mut(input).scale_mut(g);
+            p
+        };
+        if input >= self.shape().0 {
+            return None;
+        }
+        Some(match self {
+            Controller::Fixed(p) => Controller::Fixed(scale(p)),
+            Controller::Schedule(s) => {
+                let points = s
+                    .points()
+                    .iter()
+                    .map(|pt| crate::sim::schedule::SchedulePoint {
+                        gains: scale(&pt.gains),
+                        ..pt.clone()
+                    })
+                    .collect();
+                // Scaling a row keeps every check of the schedule (shapes,
+                // speeds, finiteness for a finite g).
+                Controller::Schedule(
+                    GainSchedule::new(
+                        s.name().to_string(),
+                        s.states().to_vec(),
+                        s.inputs().to_vec(),
+                        points,
+                        s.notes().map(str::to_string),
+                    )
+                    .ok()?,
+                )
+            }
+        })
+    }
+
     fn shape(&self) -> (usize, usize) {
         match self {
             Controller::Fixed(g) => g.k.shape(),
@@ -329,6 +368,16 @@ impl ControlLaw {
 
     pub fn spec(&self) -> &LawSpec {
         &self.spec
+    }
+
+    /// Per plant command field: its command field name and `(lo, hi)`
+    /// limits (infinite when unlimited).
+    pub fn limits(&self, command_fields: &[String]) -> Vec<(String, f64, f64)> {
+        command_fields
+            .iter()
+            .zip(&self.bounds)
+            .map(|(f, (lo, hi))| (f.clone(), *lo, *hi))
+            .collect()
     }
 
     pub fn state_map(&self) -> &FieldMap {

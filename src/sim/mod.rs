@@ -12,6 +12,7 @@
 //! - [`runner`]   — the closed-loop run: plant, recording, set-up, predictor,
 //!   events, divergence, noise, the loop.
 //! - [`closed_loop`] — the prediction model flown by the same law, and its error.
+//! - [`delayed`]  — a plant with extra input delay (delay-margin trials).
 //!
 //! # Flying a scenario
 //!
@@ -29,6 +30,7 @@
 //!    [`runner::Recorder`] (the MCAP writer, or [`runner::NullRecorder`]).
 
 pub mod closed_loop;
+pub mod delayed;
 pub mod fields;
 pub mod law;
 pub mod limit_cycle;
