@@ -23,6 +23,7 @@
 //! - [`replay`]  — a run log against its linear prediction and re-simulated models.
 //! - [`study`]   — `heli study paper`: the whole study and its report.
 //! - [`sweep`]   — sweeps: grid and Monte Carlo cases of a scenario, sharded, merged.
+//! - [`validate`] — `heli validate`: a controller over speeds × offsets × rates, margins on the plant.
 //! - [`cli`]     — the `heli` command line, one file per subcommand.
 
 pub mod cli;
@@ -42,3 +43,4 @@ pub mod sim;
 pub mod study;
 pub mod sweep;
 pub mod units;
+pub mod validate;

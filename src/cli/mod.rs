@@ -21,6 +21,7 @@ mod setup;
 mod study;
 mod sweep;
 mod trim;
+pub(crate) mod validate;
 
 use clap::{Parser, Subcommand};
 use exit::Exit;
@@ -97,8 +98,10 @@ enum Command {
     Schedule(schedule::Args),
     /// Sweeps: a scenario over a grid and a Monte Carlo, sharded (`sweep plan|run|report`).
     Sweep(sweep::Args),
-    /// Timing benchmarks (`bench design`, `bench link`, `bench run`, `bench sweep`).
+    /// Timing benchmarks (`bench design`, `bench link`, `bench run`, `bench sweep`, `bench validate`).
     Bench(bench::Args),
+    /// Sweep a controller over speeds × offsets × rates on the plant, with its closed-loop prediction and margins.
+    Validate(validate::Args),
 }
 
 /// Parses the command line, runs the subcommand and returns its exit code.
@@ -117,6 +120,7 @@ pub fn main() -> ExitCode {
         Command::Schedule(args) => schedule::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Validate(args) => validate::run(args),
     };
     let exit = match result {
         Ok(exit) => exit,

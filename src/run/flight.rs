@@ -388,6 +388,11 @@ impl<'a> Prepared<'a> {
 }
 
 impl Prepared<'_> {
+    /// What the controller is (its label).
+    pub fn label(&self) -> &str {
+        &self.resolved.label
+    }
+
     /// The law the runs fly.
     pub fn law(&self) -> &ControlLaw {
         &self.law

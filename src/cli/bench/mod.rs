@@ -7,11 +7,13 @@
 //! - `bench run`: closed-loop frames/s of a scenario with the MCAP log on
 //!   and off, and the logging overhead.
 //! - `bench sweep`: sweep runs/s beside the bare JSBSim step limit.
+//! - `bench validate`: the wall time of `heli validate` on the default grid.
 
 mod design;
 mod link;
 mod run;
 mod sweep;
+mod validate;
 
 use super::CliResult;
 
@@ -31,6 +33,8 @@ enum What {
     Run(run::Args),
     /// Sweep runs/s (4 s JSBSim runs) beside the bare JSBSim step limit.
     Sweep(sweep::Args),
+    /// Wall time of `heli validate` on the default grid (goal 60 s).
+    Validate(validate::Args),
 }
 
 pub fn run(args: Args) -> CliResult {
@@ -39,6 +43,7 @@ pub fn run(args: Args) -> CliResult {
         What::Link(a) => link::run(a),
         What::Run(a) => run::run(a),
         What::Sweep(a) => sweep::run(a),
+        What::Validate(a) => validate::run(a),
     }
 }
 

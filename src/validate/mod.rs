@@ -1,0 +1,520 @@
+//! `heli validate`: will a linear design hold on the aircraft? A controller
+//! is flown on the plant over a grid of cruise speeds × offset scales ×
+//! controller rates, each case beside its closed-loop linear prediction
+//! ([`crate::sim::closed_loop`]), and its stability margins are measured on
+//! the plant and set beside the linear model's ([`crate::control::margins`]).
+//!
+//! # A case
+//!
+//! The template scenario at speed `s` (trim), rate `r` (frame rate), from
+//! Table IV's offsets (u = w = 5 mph) times the scale, for the template's
+//! duration, without a log. It records:
+//! - `outcome`: `stable` (flew to the end), `limit_cycle` or `diverged`
+//!   (the run's stop);
+//! - `nrmse` per controller state: the closed-loop prediction's normalized
+//!   RMS error (null: no prediction model, undefined, or the prediction
+//!   diverged);
+//! - `settling_s`: the slowest state's settling time (null: some state did
+//!   not settle);
+//! - `saturated_s`: the longest time any command spent at its limits.
+//!
+//! # Margins
+//!
+//! At each speed and rate, from the smallest scale's offsets: per input
+//! loop the gain margin (the loop's gain scaled by `g` until the run limit-
+//! cycles or diverges) and the delay margin (extra frames of input delay),
+//! each found by the bisection of [`crate::control::margins`] with a flight
+//! per trial; the predicted ones from the prediction model's discrete loop
+//! at the same rate and input delay, with the controller's gain at the trim
+//! speed.
+//!
+//! # Verdict
+//!
+//! Pass when every case is `stable` and, at the smallest scale, every
+//! state's NRMSE is defined and at most `max_nrmse`.
+//!
+//! # Hosts
+//!
+//! One plant (JSBSim host) per speed and rate, reused by that pair's cases
+//! and margin trials ([`crate::run::flight::Prepared`]): the host's frame is
+//! fixed when it starts, so a speed's rates need a host each.
+
+pub mod report;
+
+use crate::control::margins::{delay_margin, gain_margin, DiscreteLoop, MarginError, Search};
+use crate::design::paper::{TABLE_IV_U_MPH, TABLE_IV_W_MPH};
+use crate::log::schema::StopReason as LogStop;
+use crate::run::flight::{prepare, FlightError, FlightOptions, FlightReport, Prepared};
+use crate::sim::quantity::{Dimension, Quantity};
+use crate::sim::scenario::Scenario;
+use crate::units::{Speed, SpeedUnit};
+use nalgebra::DMatrix;
+use std::sync::Mutex;
+use thiserror::Error;
+
+/// Errors that stop a validation.
+#[derive(Debug, Error)]
+pub enum ValidateError {
+    #[error("{speed_mph} mph at {rate_hz} Hz: {source}")]
+    Flight {
+        speed_mph: f64,
+        rate_hz: f64,
+        source: FlightError,
+    },
+    #[error("{speed_mph} mph at {rate_hz} Hz: the run ended `{stop}`: {message}")]
+    Run {
+        speed_mph: f64,
+        rate_hz: f64,
+        stop: &'static str,
+        message: String,
+    },
+    #[error("predicted margins: {0}")]
+    Margin(#[from] MarginError),
+    #[error("grid: {0}")]
+    Grid(String),
+}
+
+impl ValidateError {
+    /// Whether the user's input is at fault (exit 2).
+    pub fn is_input(&self) -> bool {
+        match self {
+            ValidateError::Flight { source, .. } => source.is_input(),
+            ValidateError::Grid(_) => true,
+            _ => false,
+        }
+    }
+}
+
+/// The swept grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    pub speeds_mph: Vec<f64>,
+    pub scales: Vec<f64>,
+    pub rates_hz: Vec<f64>,
+}
+
+impl Default for Grid {
+    /// 4 to 16 mph every 2 mph plus 13; Table IV × 0.01, 0.1, 0.3, 1; 50,
+    /// 100, 200 Hz.
+    fn default() -> Self {
+        Grid {
+            speeds_mph: vec![4.0, 6.0, 8.0, 10.0, 12.0, 13.0, 14.0, 16.0],
+            scales: vec![0.01, 0.1, 0.3, 1.0],
+            rates_hz: vec![50.0, 100.0, 200.0],
+        }
+    }
+}
+
+impl Grid {
+    fn check(&self) -> Result<(), ValidateError> {
+        let bad = |what: &str, v: &[f64]| {
+            if v.is_empty() || v.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+                Err(ValidateError::Grid(format!(
+                    "{what} must be a non-empty list of finite positive numbers, got {v:?}"
+                )))
+            } else {
+                Ok(())
+            }
+        };
+        bad("speeds", &self.speeds_mph)?;
+        bad("scales", &self.scales)?;
+        bad("rates", &self.rates_hz)
+    }
+
+    pub fn smallest_scale(&self) -> f64 {
+        self.scales.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// How a case ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    Stable,
+    LimitCycle,
+    Diverged,
+}
+
+impl Outcome {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Stable => "stable",
+            Outcome::LimitCycle => "limit_cycle",
+            Outcome::Diverged => "diverged",
+        }
+    }
+}
+
+/// One flown case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    pub speed_mph: f64,
+    pub scale: f64,
+    pub rate_hz: f64,
+    pub outcome: Outcome,
+    /// Per controller state: the closed-loop NRMSE.
+    pub nrmse: Vec<(String, Option<f64>)>,
+    pub settling_s: Option<f64>,
+    pub saturated_s: f64,
+    pub message: String,
+}
+
+/// One input loop's margins at a speed and rate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Margins {
+    pub speed_mph: f64,
+    pub rate_hz: f64,
+    pub input: String,
+    pub gain_measured: Option<f64>,
+    pub gain_predicted: Option<f64>,
+    pub delay_frames_measured: Option<usize>,
+    pub delay_frames_predicted: Option<usize>,
+}
+
+/// Everything a validation found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Validation {
+    pub controller: String,
+    pub profile: String,
+    pub grid: Grid,
+    pub max_nrmse: f64,
+    pub cases: Vec<Case>,
+    pub margins: Vec<Margins>,
+}
+
+impl Validation {
+    /// The failures the verdict counts (module doc, "Verdict").
+    pub fn failures(&self) -> Vec<String> {
+        let small = self.grid.smallest_scale();
+        let mut out = vec![];
+        for c in &self.cases {
+            let at = format!("{} mph, scale {}, {} Hz", c.speed_mph, c.scale, c.rate_hz);
+            if c.outcome != Outcome::Stable {
+                out.push(format!("{at}: {}", c.outcome.as_str()));
+            }
+            if c.scale == small {
+                for (state, e) in &c.nrmse {
+                    match e {
+                        Some(x) if *x <= self.max_nrmse => {}
+                        Some(x) => out.push(format!(
+                            "{at}: NRMSE of {state} {x:.4} above {}",
+                            self.max_nrmse
+                        )),
+                        None => out.push(format!("{at}: NRMSE of {state} undefined")),
+                    }
+                }
+                if c.nrmse.is_empty() {
+                    out.push(format!("{at}: no closed-loop prediction"));
+                }
+            }
+        }
+        out
+    }
+
+    pub fn passed(&self) -> bool {
+        self.failures().is_empty()
+    }
+
+    /// The verdict line.
+    pub fn verdict(&self) -> String {
+        let f = self.failures();
+        if f.is_empty() {
+            format!(
+                "PASS: all {} cases stable, closed-loop NRMSE ≤ {} at scale {}",
+                self.cases.len(),
+                self.max_nrmse,
+                self.grid.smallest_scale()
+            )
+        } else {
+            format!("FAIL: {} of the criteria failed (first: {})", f.len(), f[0])
+        }
+    }
+}
+
+/// One finished case, for progress reporting.
+pub type OnCase<'a> = &'a (dyn Fn(&Case, usize, usize) + Sync);
+
+/// The template at one speed and rate, from `scale` × Table IV.
+fn at(template: &Scenario, speed_mph: f64, rate_hz: f64, scale: f64) -> Scenario {
+    let mut s = template.clone();
+    s.trim_speed = mph(speed_mph);
+    s.rate_hz = rate_hz;
+    s.initial = offsets(scale);
+    s.name = format!("{}-{speed_mph}mph-{rate_hz}hz", template.name);
+    s
+}
+
+fn mph(value: f64) -> Speed {
+    Speed {
+        value,
+        unit: SpeedUnit::MilesPerHour,
+    }
+}
+
+/// Table IV's offsets of u and w times `scale`.
+fn offsets(scale: f64) -> Vec<(String, Quantity)> {
+    let q = |v_mph: f64| Quantity {
+        value_si: scale * mph(v_mph).mps(),
+        dimension: Dimension::Speed,
+    };
+    vec![
+        ("u".into(), q(TABLE_IV_U_MPH)),
+        ("w".into(), q(TABLE_IV_W_MPH)),
+    ]
+}
+
+fn outcome_of(r: &FlightReport, speed_mph: f64, rate_hz: f64) -> Result<Outcome, ValidateError> {
+    match r.stop {
+        LogStop::Completed => Ok(Outcome::Stable),
+        LogStop::LimitCycle => Ok(Outcome::LimitCycle),
+        LogStop::Diverged => Ok(Outcome::Diverged),
+        other => Err(ValidateError::Run {
+            speed_mph,
+            rate_hz,
+            stop: other.as_str(),
+            message: r.message.clone(),
+        }),
+    }
+}
+
+/// Flies one prepared pair's cases and margins.
+fn fly_pair(
+    prepared: &mut Prepared<'_>,
+    grid: &Grid,
+    speed_mph: f64,
+    rate_hz: f64,
+    search: &Search,
+    on_case: OnCase<'_>,
+    done: &Mutex<usize>,
+    total: usize,
+) -> Result<(Vec<Case>, Vec<Margins>), ValidateError> {
+    let flight = |source| ValidateError::Flight {
+        speed_mph,
+        rate_hz,
+        source,
+    };
+    let mut cases = vec![];
+    for &scale in &grid.scales {
+        prepared.set_offsets(offsets(scale));
+        let r = prepared.fly(None, None).map_err(flight)?;
+        let outcome = outcome_of(&r, speed_mph, rate_hz)?;
+        let metrics = r.metrics.as_ref();
+        let settling_s = metrics.and_then(|m| {
+            m.states
+                .iter()
+                .map(|s| s.settling_time_s)
+                .try_fold(0.0f64, |a, t| t.map(|t| a.max(t)))
+        });
+        let saturated_s = metrics.map_or(0.0, |m| {
+            m.saturation
+                .iter()
+                .map(|s| s.saturated_s)
+                .fold(0.0, f64::max)
+        });
+        let controller_states: Vec<&str> = prepared
+            .law()
+            .spec()
+            .states
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect();
+        let case = Case {
+            speed_mph,
+            scale,
+            rate_hz,
+            outcome,
+            nrmse: r
+                .closed_loop
+                .iter()
+                .filter(|c| controller_states.contains(&c.state.as_str()))
+                .map(|c| (c.state.clone(), c.nrmse))
+                .collect(),
+            settling_s,
+            saturated_s,
+            message: r.message.clone(),
+        };
+        let n = {
+            let mut d = done.lock().unwrap_or_else(|p| p.into_inner());
+            *d += 1;
+            *d
+        };
+        on_case(&case, n, total);
+        cases.push(case);
+    }
+
+    // Margins, from the smallest scale's offsets.
+    prepared.set_offsets(offsets(grid.smallest_scale()));
+    let inputs: Vec<String> = prepared
+        .law()
+        .spec()
+        .inputs
+        .iter()
+        .map(|s| s.name.clone())
+        .collect();
+
+    let mut stable = |input: usize, g: f64, extra: usize| -> Result<bool, ValidateError> {
+        prepared.set_trial(input, g, extra).map_err(flight)?;
+        let r = prepared.fly(None, None).map_err(flight)?;
+        Ok(outcome_of(&r, speed_mph, rate_hz)? == Outcome::Stable)
+    };
+    let delay = delay_margin(search, |e| stable(0, 1.0, e))?;
+    let mut gains = vec![];
+    for i in 0..inputs.len() {
+        gains.push(gain_margin(search, |g| stable(i, g, 0))?);
+    }
+    drop(stable);
+    prepared.set_trial(0, 1.0, 0).map_err(flight)?;
+    let predicted = predicted_loop(prepared, speed_mph)?;
+    let mut margins = vec![];
+    for (i, name) in inputs.iter().enumerate() {
+        let (gp, dp) = match &predicted {
+            Some(l) => (
+                l.gain_margin(search, i)?.value,
+                l.delay_margin(search)?.frames,
+            ),
+            None => (None, None),
+        };
+        margins.push(Margins {
+            speed_mph,
+            rate_hz,
+            input: name.clone(),
+            gain_measured: gains[i].value,
+            gain_predicted: gp,
+            delay_frames_measured: delay.frames,
+            delay_frames_predicted: dp,
+        });
+    }
+    Ok((cases, margins))
+}
+
+/// The prediction model's discrete loop with the controller's gain at the
+/// trim speed, its columns placed on the model's states of the same name
+/// (a state the controller does not feed back gets no gain).
+fn predicted_loop(
+    prepared: &Prepared<'_>,
+    speed_mph: f64,
+) -> Result<Option<DiscreteLoop>, ValidateError> {
+    let setup = prepared.setup();
+    let Some(p) = &setup.prediction else {
+        return Ok(None);
+    };
+    let spec = prepared.law().spec();
+    let v = mph(speed_mph).mps();
+    let k = spec.controller.at(v, v).k;
+    let model = &p.model;
+    let mut km = DMatrix::zeros(model.m(), model.n());
+    for (c, s) in spec.states.iter().enumerate() {
+        if let Some(j) = model.state_index(&s.name) {
+            for (r, input) in spec.inputs.iter().enumerate() {
+                if let Some(i) = model.inputs.iter().position(|u| u.name == input.name) {
+                    km[(i, j)] = k[(r, c)];
+                }
+            }
+        }
+    }
+    Ok(Some(DiscreteLoop::new(
+        &model.a,
+        &model.b,
+        &km,
+        setup.dt_s,
+        p.delay_frames,
+    )?))
+}
+
+/// Validates `template`'s controller over `grid`, `jobs` speed-rate pairs
+/// at a time; `on_case` is told of every finished case.
+pub fn validate(
+    template: &Scenario,
+    profile: &str,
+    grid: &Grid,
+    max_nrmse: f64,
+    jobs: usize,
+    on_case: OnCase<'_>,
+) -> Result<Validation, ValidateError> {
+    grid.check()?;
+    let pairs: Vec<(f64, f64)> = grid
+        .speeds_mph
+        .iter()
+        .flat_map(|&s| grid.rates_hz.iter().map(move |&r| (s, r)))
+        .collect();
+    let scenarios: Vec<Scenario> = pairs
+        .iter()
+        .map(|&(s, r)| at(template, s, r, grid.smallest_scale()))
+        .collect();
+    let total = pairs.len() * grid.scales.len();
+    let done = Mutex::new(0usize);
+    let search = Search::default();
+    let options = FlightOptions {
+        log_dir: None,
+        // Several hosts at once share the cores: no spinning.
+        spin: false,
+        ..FlightOptions::default()
+    };
+    let next = Mutex::new(0usize);
+    let results: Mutex<Vec<Option<Result<(Vec<Case>, Vec<Margins>), ValidateError>>>> =
+        Mutex::new((0..pairs.len()).map(|_| None).collect());
+    let controller = Mutex::new(String::new());
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.max(1).min(pairs.len()) {
+            scope.spawn(|| loop {
+                let i = {
+                    let mut n = next.lock().unwrap_or_else(|p| p.into_inner());
+                    let i = *n;
+                    *n += 1;
+                    i
+                };
+                let Some(&(speed_mph, rate_hz)) = pairs.get(i) else {
+                    break;
+                };
+                let result = prepare(&scenarios[i], "", &options)
+                    .map_err(|source| ValidateError::Flight {
+                        speed_mph,
+                        rate_hz,
+                        source,
+                    })
+                    .and_then(|mut p| {
+                        {
+                            let mut c = controller.lock().unwrap_or_else(|p| p.into_inner());
+                            if c.is_empty() {
+                                *c = p.label().to_string();
+                            }
+                        }
+                        let r = fly_pair(
+                            &mut p, grid, speed_mph, rate_hz, &search, on_case, &done, total,
+                        );
+                        p.close().map_err(|source| ValidateError::Flight {
+                            speed_mph,
+                            rate_hz,
+                            source,
+                        })?;
+                        r
+                    });
+                let failed = result.is_err();
+                results.lock().unwrap_or_else(|p| p.into_inner())[i] = Some(result);
+                if failed {
+                    // Let the other workers finish their pair, start no more.
+                    *next.lock().unwrap_or_else(|p| p.into_inner()) = pairs.len();
+                }
+            });
+        }
+    });
+    let mut cases = vec![];
+    let mut margins = vec![];
+    for r in results
+        .into_inner()
+        .unwrap_or_else(|p| p.into_inner())
+        .into_iter()
+        .flatten()
+    {
+        let (c, m) = r?;
+        cases.extend(c);
+        margins.extend(m);
+    }
+    Ok(Validation {
+        controller: controller.into_inner().unwrap_or_else(|p| p.into_inner()),
+        profile: profile.to_string(),
+        grid: grid.clone(),
+        max_nrmse,
+        cases,
+        margins,
+    })
+}
