@@ -17,7 +17,7 @@ use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
+use crate::cli::exit::Exit;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -214,5 +214,5 @@ pub fn run(args: Args) -> CliResult {
             println!("wrote {}", dir.join("validate.md").display());
         }
     }
-    Ok(ExitCode::from(if v.passed() { 0 } else { 1 }))
+    Ok(if v.passed() { Exit::Success } else { Exit::CheckFailed })
 }

@@ -33,7 +33,7 @@
 
 use crate::control::{self, ControlError, HinfWorkspace, RegionCheck, Wedge};
 use crate::model::LinearModel;
-use crate::sim::linear::{zoh, LinearError};
+use crate::control::{zoh, ZohError};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 use thiserror::Error;
@@ -49,7 +49,7 @@ pub enum PointError {
     Discretize {
         model: String,
         rate_hz: f64,
-        source: LinearError,
+        source: ZohError,
     },
     #[error("rate {rate_hz} Hz must be finite and positive")]
     BadRate { rate_hz: f64 },

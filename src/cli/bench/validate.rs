@@ -10,7 +10,7 @@ use crate::sim::scenario::Scenario;
 use crate::validate::Grid;
 use serde_json::json;
 use std::path::PathBuf;
-use std::process::ExitCode;
+use crate::cli::exit::Exit;
 use std::time::Instant;
 
 /// The goal for the default grid (the validation issue's), s.
@@ -54,5 +54,5 @@ pub fn run(args: Args) -> CliResult {
         );
         println!("  {}", v.verdict());
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }
