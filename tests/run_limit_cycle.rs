@@ -37,6 +37,8 @@ fn lqr1_at_500_hz_from_a_13_mph_design_is_a_limit_cycle() {
 [plant]
 kind = "jsbsim"
 aircraft = "xcell60"
+profile = "ideal"
+integration_hz = 500
 [trim]
 speed = "13 mph"
 [controller]

@@ -224,6 +224,17 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
             let integration_hz = p
                 .integration_hz
                 .unwrap_or(crate::link::Profile::DEFAULT_INTEGRATION_HZ);
+            // The floor first: a rate below it is refused for what it is,
+            // whether or not it is also a fraction of the integration rate.
+            if rate_hz < super::MIN_JSBSIM_RATE_HZ {
+                return Err(cx.field(
+                    "run.rate_hz",
+                    format!(
+                        "{rate_hz} Hz is below the {} Hz a jsbsim plant is integrated at, at least",
+                        super::MIN_JSBSIM_RATE_HZ
+                    ),
+                ));
+            }
             if !(rate_hz.is_finite() && rate_hz >= 1.0 && rate_hz.fract() == 0.0 && rate_hz <= 1e6)
             {
                 return Err(cx.field(

@@ -3,7 +3,7 @@
 
 use super::check::Ctx;
 use super::design::{PAPER_INPUTS, PAPER_STATES};
-use super::{ControllerSpec, PlantSpec, Scenario, ScenarioError, MIN_JSBSIM_RATE_HZ};
+use super::{ControllerSpec, PlantSpec, Scenario, ScenarioError};
 use crate::model::Signal;
 use crate::sim::quantity::{Dimension, Quantity};
 use crate::sim::runner::Disturbance;
@@ -59,15 +59,6 @@ pub(super) fn check_consistency(
     cx: &Ctx,
     warnings: &mut Vec<String>,
 ) -> Result<(), ScenarioError> {
-    if matches!(s.plant, PlantSpec::Jsbsim { .. }) && s.rate_hz < MIN_JSBSIM_RATE_HZ {
-        return Err(cx.field(
-            "run.rate_hz",
-            format!(
-                "{} Hz is below the {MIN_JSBSIM_RATE_HZ} Hz a jsbsim plant is integrated at, at least",
-                s.rate_hz
-            ),
-        ));
-    }
     if let PlantSpec::Linear { model, .. } = &s.plant {
         let model_mps = model.operating_point.speed().mps();
         if (model_mps - s.trim_speed.mps()).abs() > SPEED_MATCH_TOL_MPS {
