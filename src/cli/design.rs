@@ -15,7 +15,7 @@ use crate::design::gains::{rows_of, DeRecord, GainsFile, ModelRef, GAINS_FORMAT}
 use crate::design::point::Timing;
 use crate::design::reduced::design_state_model;
 use crate::design::{
-    analyze_points, baseline_controllers, de_design, design_points, paper, point_baselines,
+    analyze_points, baseline_controllers, de_design, design_points, paper, point_baselines, preset,
     robust_de_design, DeDesign,
 };
 use crate::optim::Strategy;
@@ -101,33 +101,13 @@ impl StrategyArg {
     }
 }
 
-/// `--robust`: the controller rate of small-helicopter flight computers
-/// (50–100 Hz).
-pub const ROBUST_RATE_HZ: f64 = 100.0;
-/// `--robust`: the region's speed limit, below the servos' bandwidth (a few
-/// hertz: 20–40 rad/s) and a tenth of the 100 Hz Nyquist frequency
-/// (314 rad/s), so that no closed-loop mode asks for more than the servos
-/// and the frame rate give.
-pub const ROBUST_OMEGA_MAX_RADPS: f64 = 30.0;
-/// `--robust`: the operating points of the multi-point design (mph).
-pub const ROBUST_SPEEDS_MPH: [u32; 3] = [4, 10, 16];
-
-/// The `--robust` models: the realistic profile's linearizations with
-/// their servo states, at [`ROBUST_SPEEDS_MPH`].
-fn robust_models() -> Vec<PathBuf> {
-    let dir = crate::pyenv::project_root().join("aircraft/xcell60/linear");
-    ROBUST_SPEEDS_MPH
-        .iter()
-        .map(|v| dir.join(format!("jsbsim-realistic-{v}mph-servo.json")))
-        .collect()
-}
-
 pub fn run(mut args: Args) -> CliResult {
     if args.robust {
-        args.models.get_or_insert_with(robust_models);
-        args.rate_hz.get_or_insert(ROBUST_RATE_HZ);
+        args.models
+            .get_or_insert_with(|| preset::models(&crate::pyenv::project_root()));
+        args.rate_hz.get_or_insert(preset::RATE_HZ);
         if args.wedge.omega_max.is_infinite() {
-            args.wedge.omega_max = ROBUST_OMEGA_MAX_RADPS;
+            args.wedge.omega_max = preset::OMEGA_MAX_RADPS;
         }
     }
     let wedge = args.wedge.wedge()?;
@@ -220,7 +200,7 @@ fn run_points(args: Args, wedge: crate::control::Wedge) -> CliResult {
     let settings = settings(&args, wedge)?;
     let points = design_points(&models, timing).map_err(Failure::design)?;
     let mut reports = point_baselines(&models, &points, wedge).map_err(Failure::design)?;
-    let name = if args.robust { "DE-robust" } else { "DE" };
+    let name = if args.robust { preset::NAME } else { "DE" };
     if args.robust {
         // The paper's design (continuous, paper region) on the first
         // model's design states beside it.

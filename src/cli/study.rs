@@ -115,11 +115,14 @@ pub fn run(args: Args) -> CliResult {
     let written = study::report::write(&result).map_err(Failure::runtime)?;
     result.timings.report_s = t.elapsed().as_secs_f64();
     let count = |v: Verdict| written.claims.iter().filter(|c| c.verdict == v).count();
+    let realistic_runs = || result.realistic.runs.iter().map(|(_, r)| r);
     let failed_runs = result.runs.iter().filter(|r| r.outcome.is_err()).count();
+    let realistic_failed = realistic_runs().filter(|r| r.outcome.is_err()).count();
     let t = &result.timings;
     println!(
         "study done in {:.2} s (design {:.2} s, trim {:.2} s, runs {:.2} s, report {:.2} s): \
-         {} runs ({} failed), claims: {} hold, {} do not hold, {} not tested",
+         {} runs ({} failed) on the ideal plant and the paper's model, {} on the realistic plant ({} failed), \
+         claims: {} hold, {} do not hold, {} not tested",
         start.elapsed().as_secs_f64(),
         t.design_s,
         t.trim_s,
@@ -127,6 +130,8 @@ pub fn run(args: Args) -> CliResult {
         t.report_s,
         result.runs.len(),
         failed_runs,
+        realistic_runs().count(),
+        realistic_failed,
         count(Verdict::Holds),
         count(Verdict::DoesNotHold),
         count(Verdict::NotTested),

@@ -7,6 +7,7 @@
 //! - [`point`]   — one model's loop, continuous or discrete (rate, delay, servos).
 //! - [`reduced`] — a servo model's design states with the servos at steady state.
 //! - [`robust`]  — `max min_i robustness_i` over design points, s.t. the region at each.
+//! - [`preset`]  — the named robust design `DE-robust` and its defaults.
 //! - [`study`]   — LQR1/LQR2/DEFC/DE on one model, each assessed alike.
 //! - [`gains`]   — the gains file format.
 //! - [`schedule`] — the DE gain schedule with stably interpolating neighbours (`heli schedule`).
@@ -14,6 +15,7 @@
 pub mod gains;
 pub mod paper;
 pub mod point;
+pub mod preset;
 pub mod problem;
 pub mod reduced;
 pub mod robust;

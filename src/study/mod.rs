@@ -13,7 +13,11 @@
 //!    JSBSim plant at 4, 10 and 16 mph from Table IV's offsets, and the
 //!    paper's printed gains on the paper's linear model; every run logged to
 //!    MCAP (`DIR/logs/`).
-//! 5. **Report**: `DIR/report.md` and the paper's Figures 3–5 as PNGs, with
+//! 5. **Fly the realistic plant** ([`realistic`]): the same designs, and
+//!    the robust preset's `DE-robust`, `LQR1-d` and `LQR2-d`, on the
+//!    `realistic` profile at 100 Hz with its sensor noise, at 4, 10, 13 and
+//!    16 mph and into a head-wind gust (`DIR/realistic/`).
+//! 6. **Report**: `DIR/report.md` and the paper's Figures 3–5 as PNGs, with
 //!    the linear-vs-JSBSim errors of every run and a plain verdict on each
 //!    of the paper's claims ([`claims`]).
 //!
@@ -23,6 +27,7 @@
 //! its fresh linearization equals the shipped one ([`Study::design_model_diff`]).
 
 pub mod claims;
+pub mod realistic;
 pub mod report;
 pub mod scenarios;
 
@@ -63,6 +68,8 @@ pub enum StudyError {
     Scenario { file: PathBuf, message: String },
     #[error("the study needs {what} at {speed}; it is not among its speeds or scenarios")]
     Missing { what: String, speed: Speed },
+    #[error("the study has no {0} design on the JSBSim model")]
+    NoDesign(String),
     #[error("plot {path}: {source}")]
     Plot {
         path: PathBuf,
@@ -169,6 +176,8 @@ pub struct Study {
     pub design_model_diff: Option<f64>,
     pub off_design: Vec<OffDesignCheck>,
     pub runs: Vec<FlownRun>,
+    /// The realistic profile's section.
+    pub realistic: realistic::Realistic,
     pub timings: Timings,
 }
 
@@ -240,6 +249,14 @@ pub fn paper_study(
             what: "a DE design scenario".into(),
             speed: options.nominal,
         })?;
+    let template = planned
+        .iter()
+        .find(|r| r.jsbsim && r.speed == options.nominal && r.controller == "DE")
+        .cloned()
+        .ok_or_else(|| StudyError::Missing {
+            what: "a DE scenario on JSBSim".into(),
+            speed: options.nominal,
+        })?;
     let design_model_path = planned.iter().find_map(|r| match &r.scenario.controller {
         crate::sim::scenario::ControllerSpec::Design { model_path, .. } => Some(model_path.clone()),
         _ => None,
@@ -282,10 +299,10 @@ pub fn paper_study(
 
     progress.stage("design on the JSBSim nominal linearization (LQR1, LQR2, DE)");
     let t = Instant::now();
-    let nominal = models
+    let (nominal_file, nominal) = models
         .iter()
         .find(|(s, _, _)| *s == options.nominal)
-        .map(|(_, _, m)| m.clone())
+        .map(|(_, p, m)| (p.clone(), m.clone()))
         .ok_or(StudyError::Missing {
             what: "a linearization".into(),
             speed: options.nominal,
@@ -342,6 +359,17 @@ pub fn paper_study(
         .collect();
     timings.runs_s = t.elapsed().as_secs_f64();
 
+    let realistic = realistic::fly_realistic(
+        out,
+        &crate::pyenv::project_root(),
+        &template,
+        (&jsbsim_designs, &nominal, &nominal_file),
+        options.jobs,
+        progress,
+    )?;
+    timings.design_s += realistic.design_s;
+    timings.runs_s += realistic.runs_s;
+
     Ok(Study {
         options: options.clone(),
         paper_model,
@@ -353,6 +381,7 @@ pub fn paper_study(
         design_model_diff,
         off_design,
         runs,
+        realistic,
         timings,
     })
 }

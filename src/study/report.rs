@@ -1,11 +1,94 @@
 //! `report.md` and its figures, written from a finished [`Study`].
 
 use super::claims::{judge, Claim, Verdict};
+use super::realistic::{self, Realistic};
 use super::{io_err, FlownRun, Robustness, Study, StudyError};
+use crate::log::schema::StopKind;
 use crate::log::read_run;
 use crate::plot::{render, runs::paper_figure};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+/// The realistic profile's designs and runs, with a verdict per controller.
+fn realistic_section(out: &mut String, r: &Realistic) {
+    let _ = writeln!(
+        out,
+        "\n## The realistic plant ({} Hz)\n\n\
+         The JSBSim plant's `realistic` profile: servos with lag, rate limit and travel on every channel, a governed rotor with an engine power limit, \
+         a C_T bound, and IMU-class sensors that the controller sees instead of the true state (`aircraft/xcell60/README.md`, parameter by parameter). \
+         Every controller runs at {} Hz, behind a flight computer's rate, from Table IV's offsets at {} mph and into a {} m/s head-wind gust from trim at {} mph (at {} s). \
+         The paper's JSBSim designs (the section above) fly beside the robust preset's (`heli design --robust`): DE-robust, and LQR1-d / LQR2-d, the paper's Q/R by discrete LQR \
+         on the same servo-and-delay models ({}). Re-fly any run with `heli run realistic/scenarios/<name>.toml`.\n",
+        realistic::RATE_HZ,
+        realistic::RATE_HZ,
+        realistic::SPEEDS_MPH.map(|v| v.to_string()).join(", "),
+        realistic::GUST_HEAD_WIND_MPS,
+        realistic::GUST_SPEED_MPH,
+        realistic::GUST_AT_S,
+        r.model_files
+            .iter()
+            .map(|p| format!("`{}`", p.file_name().unwrap_or_default().to_string_lossy()))
+            .collect::<Vec<_>>()
+            .join(", "),
+    );
+    out.push_str("| controller | K (rows: coll; lon) | r_d per design point | in region at every point | min damping | max pole speed (rad/s) |\n|---|---|---|---|---|---|\n");
+    for d in &r.designs {
+        let per_point = d.points.as_deref().unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "| {} | `{}` | {} | {} | {:.3} | {:.1} |",
+            d.name,
+            gain_cell(&d.k),
+            per_point
+                .iter()
+                .map(|p| format!("{:.4}", p.rc))
+                .collect::<Vec<_>>()
+                .join(" / "),
+            if d.in_region { "yes" } else { "**no**" },
+            d.min_damping,
+            d.max_speed_radps,
+        );
+    }
+    out.push_str("\nr_d = 0 marks a loop that is unstable at 100 Hz with the servos and one frame of delay.\n\n");
+    runs_table(out, r.runs.iter().map(|(_, f)| f), "realistic/logs");
+    out.push_str("\nVerdict per controller (a run flies when it completes with no divergence and no limit cycle):\n\n");
+    for name in realistic::ROBUST_GROUP.iter().chain(&realistic::PAPER_GROUP) {
+        let runs: Vec<&FlownRun> = r
+            .runs
+            .iter()
+            .map(|(_, f)| f)
+            .filter(|f| f.run.controller == *name)
+            .collect();
+        let flies = runs
+            .iter()
+            .filter(|f| f.outcome.as_ref().is_ok_and(|o| o.stop == StopKind::Completed))
+            .count();
+        let failed: Vec<String> = runs
+            .iter()
+            .filter_map(|f| match &f.outcome {
+                Ok(o) if o.stop == StopKind::Completed => None,
+                Ok(o) => Some(format!("{} {}", f.run.name, o.stop.as_str())),
+                Err(_) => Some(format!("{} failed to run", f.run.name)),
+            })
+            .collect();
+        let verdict = if flies == runs.len() {
+            "**flies every case**".to_string()
+        } else if flies == 0 {
+            "**flies no case**".to_string()
+        } else {
+            format!("flies {flies} of {} cases", runs.len())
+        };
+        let _ = writeln!(
+            out,
+            "- {name}: {verdict}{}",
+            if failed.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", failed.join(", "))
+            }
+        );
+    }
+}
 
 /// Where the report went.
 #[derive(Debug, Clone)]
@@ -62,7 +145,9 @@ fn design_table(out: &mut String, designs: &[Robustness]) {
     }
 }
 
-fn runs_table(out: &mut String, runs: &[FlownRun]) {
+/// The runs as a table; `logs` is the runs' log directory relative to the
+/// report.
+fn runs_table<'a>(out: &mut String, runs: impl IntoIterator<Item = &'a FlownRun>, logs: &str) {
     out.push_str("| run | plant | speed | controller | stop | settling u / w / q / θ / a1 (s) | w overshoot | peak |q| (rad/s) | saturated (s) | frames/s | log |\n");
     out.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in runs {
@@ -101,7 +186,7 @@ fn runs_table(out: &mut String, runs: &[FlownRun]) {
                     .map_or(0.0, |m| m.saturation.iter().map(|s| s.saturated_s).sum());
                 let log = f.log.as_ref().map_or("—".into(), |p| {
                     format!(
-                        "`logs/{}`",
+                        "`{logs}/{}`",
                         p.file_name().unwrap_or_default().to_string_lossy()
                     )
                 });
@@ -299,7 +384,8 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
     }
 
     out.push_str("\n## Runs\n\nSettling time: the last time the error leaves its band (see `src/sim/metrics.rs`); \"never\" means it was still outside at the end.\n\n");
-    runs_table(&mut out, &study.runs);
+    runs_table(&mut out, &study.runs, "logs");
+    realistic_section(&mut out, &study.realistic);
     out.push_str("\n## Linear prediction against the plant\n\nEach run logs the design model stepped alongside from the same offset with the same commands. \
                   NRMSE = RMS(prediction − plant) / (max − min of the plant's error state), per state. \
                   The prediction runs open loop on the plant's commands, so any model error accumulates: on JSBSim the five-state model \

@@ -1,0 +1,61 @@
+//! The named robust design, `DE-robust` (`heli design --robust`, and the
+//! study's realistic section): one place for its defaults, so the CLI and
+//! the study design the same controller.
+//!
+//! - **Rate and delay.** 100 Hz with one frame of input delay: the rate of
+//!   small-helicopter flight computers (50–100 Hz), and the frame a
+//!   lockstep controller needs to compute its command.
+//! - **Region.** The paper's wedge (ζ ≥ 0.7, Re s ≤ −1) intersected with the
+//!   disk |s| ≤ 30 rad/s: below the servos' bandwidth (a few hertz, 20–40
+//!   rad/s) and a tenth of the 100 Hz Nyquist frequency (314 rad/s), so no
+//!   closed-loop mode asks for more than the servos and the frame rate give.
+//! - **Points.** The realistic profile's 4, 10 and 16 mph linearizations
+//!   with their servo states (`jsbsim-realistic-<v>mph-servo.json`), the
+//!   cruise envelope's ends and middle; the DE maximizes the smallest
+//!   robustness over them.
+//! - **Everything else** is the paper's Table II (`DeDesign::default`).
+
+use super::point::Timing;
+use super::study::DeDesign;
+use crate::control::Wedge;
+use std::path::{Path, PathBuf};
+
+/// The controller rate (Hz).
+pub const RATE_HZ: f64 = 100.0;
+/// The input delay of the design loop (frames).
+pub const DELAY_FRAMES: usize = 1;
+/// The region's speed limit (rad/s).
+pub const OMEGA_MAX_RADPS: f64 = 30.0;
+/// The operating points of the multi-point design (mph).
+pub const SPEEDS_MPH: [u32; 3] = [4, 10, 16];
+/// The report's name of the preset's DE design.
+pub const NAME: &str = "DE-robust";
+
+/// The preset's design models under the project root `root`.
+pub fn models(root: &Path) -> Vec<PathBuf> {
+    let dir = root.join("aircraft/xcell60/linear");
+    SPEEDS_MPH
+        .iter()
+        .map(|v| dir.join(format!("jsbsim-realistic-{v}mph-servo.json")))
+        .collect()
+}
+
+/// The preset's discrete evaluation.
+pub fn timing() -> Timing {
+    Timing::Discrete {
+        rate_hz: RATE_HZ,
+        delay_frames: DELAY_FRAMES,
+    }
+}
+
+/// The preset's DE settings: Table II with the speed-limited region.
+pub fn settings() -> DeDesign {
+    let paper = DeDesign::default();
+    DeDesign {
+        wedge: Wedge {
+            omega_max_radps: OMEGA_MAX_RADPS,
+            ..paper.wedge
+        },
+        ..paper
+    }
+}

@@ -1,0 +1,411 @@
+//! The study's realistic section: the designs flown on the `realistic`
+//! JSBSim profile (servos, governed rotor, IMU-class sensors) at the rate
+//! of a small helicopter's flight computer, each with a plain verdict.
+//!
+//! Two groups of controllers fly the same cases:
+//! - **the paper's transplanted designs**, LQR1, LQR2 and DE from the
+//!   study's JSBSim 10 mph linearization (the `ideal` section's gains), to
+//!   show what happens to a design judged only in continuous time with
+//!   ideal actuators;
+//! - **the implementable designs** of the robust preset
+//!   ([`crate::design::preset`]): `DE-robust`, and the paper's Q/R by
+//!   discrete LQR on the same servo-and-delay models (`LQR1-d`, `LQR2-d`),
+//!   all designed on the shipped realistic `-servo` linearizations.
+//!
+//! The cases: Table IV's offsets at [`SPEEDS_MPH`] (13 mph lies between the
+//! design points), and a [`GUST_HEAD_WIND_MPS`] head-wind gust from trim at
+//! [`GUST_SPEED_MPH`]. Every run keeps the realistic profile's sensor
+//! model, so the controller sees IMU-class noise, bias and latency.
+//!
+//! The cases are scenario files, written to `DIR/realistic/scenarios/`
+//! from the study's nominal DE scenario (its limits, offsets and
+//! integration rate, so the shipped file stays the one source of them),
+//! with the gains in `DIR/realistic/gains/`: each run can be re-flown
+//! alone with `heli run`.
+
+use super::scenarios::{self, StudyRun};
+use super::{io_err, FlownRun, Progress, Robustness, StudyError};
+use crate::design::gains::{rows_of, DeRecord, GainsFile, ModelRef, GAINS_FORMAT};
+use crate::design::{self, preset, ControllerReport, DesignError};
+use crate::model::LinearModel;
+use crate::run::{fly_all, FlightOptions};
+use crate::sim::scenario::Scenario;
+use crate::units::{Speed, SpeedUnit};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The controller rate of every realistic run (Hz): the preset's.
+pub const RATE_HZ: f64 = preset::RATE_HZ;
+/// The speeds flown from Table IV's offsets (mph).
+pub const SPEEDS_MPH: [f64; 4] = [4.0, 10.0, 13.0, 16.0];
+/// The speed of the gust case (mph).
+pub const GUST_SPEED_MPH: f64 = 10.0;
+/// The gust: a body-axis head wind of this speed (m/s), stepped on at
+/// [`GUST_AT_S`], the size the robust-design criteria name.
+pub const GUST_HEAD_WIND_MPS: f64 = 3.0;
+pub const GUST_AT_S: f64 = 2.0;
+/// Run length (s): long enough for the slow u mode of a 0.06-radius design
+/// to settle.
+pub const DURATION_S: f64 = 10.0;
+
+/// Which case a realistic run flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Case {
+    /// From Table IV's offsets.
+    Offsets,
+    /// From trim, into the head-wind gust.
+    Gust,
+}
+
+impl Case {
+    pub fn label(self) -> &'static str {
+        match self {
+            Case::Offsets => "Table IV offsets",
+            Case::Gust => "head-wind gust",
+        }
+    }
+}
+
+/// The realistic section's results.
+#[derive(Debug, Clone)]
+pub struct Realistic {
+    /// The preset's design models, in design-point order.
+    pub model_files: Vec<PathBuf>,
+    /// LQR1-d, LQR2-d and DE-robust, each assessed at every design point
+    /// in the preset's discrete loop (rate, delay, servos): r_d and region.
+    pub designs: Vec<ControllerReport>,
+    /// Every run, with its case.
+    pub runs: Vec<(Case, FlownRun)>,
+    pub design_s: f64,
+    pub runs_s: f64,
+}
+
+impl Realistic {
+    /// The run of `controller` in `case` at `speed_mph`.
+    pub fn run(&self, controller: &str, case: Case, speed_mph: f64) -> Option<&FlownRun> {
+        self.runs
+            .iter()
+            .find(|(c, r)| {
+                *c == case && r.run.controller == controller && r.run.speed.value == speed_mph
+            })
+            .map(|(_, r)| r)
+    }
+}
+
+/// The controller names of the two groups, in report order.
+pub const PAPER_GROUP: [&str; 3] = ["DE", "LQR1", "LQR2"];
+pub const ROBUST_GROUP: [&str; 3] = [preset::NAME, "LQR1-d", "LQR2-d"];
+
+/// `value` mph.
+pub fn mph(value: f64) -> Speed {
+    Speed {
+        value,
+        unit: SpeedUnit::MilesPerHour,
+    }
+}
+
+/// Designs the preset's controllers on its models (under `root`).
+fn robust_designs(
+    root: &Path,
+) -> Result<(Vec<PathBuf>, Vec<LinearModel>, Vec<ControllerReport>, GainsFile), StudyError> {
+    let files = preset::models(root);
+    let models = files
+        .iter()
+        .map(|p| {
+            LinearModel::load(p).map_err(|source| StudyError::Model {
+                path: p.clone(),
+                source,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let settings = preset::settings();
+    let points = design::design_points(&models, preset::timing())?;
+    let mut reports: Vec<ControllerReport> =
+        design::point_baselines(&models, &points, settings.wedge)?
+            .into_iter()
+            .filter(|r| ROBUST_GROUP.contains(&r.name.as_str()))
+            .collect();
+    let de = design::robust_de_design(&models, preset::timing(), &settings, preset::NAME, &mut ())?;
+    let n_k = points.first().map_or(0, |p| p.n_k());
+    let first = &models[0];
+    let gains = GainsFile {
+        format: Some(GAINS_FORMAT.to_string()),
+        name: preset::NAME.to_string(),
+        k: rows_of(&de.k),
+        states: first.states[..n_k].iter().map(|s| s.name.clone()).collect(),
+        inputs: first.inputs.iter().map(|s| s.name.clone()).collect(),
+        model: Some(ModelRef::of(first, Some(&files[0]))),
+        rc: Some(de.report.rc),
+        de: Some(DeRecord::of("rand1bin", &settings)),
+        seed: Some(settings.seed),
+        evaluations: de.report.evaluations,
+        seconds: de.report.seconds,
+    };
+    reports.insert(0, de.report);
+    Ok((files, models, reports, gains))
+}
+
+/// The gains file of a design report whose gain acts on `model`'s first
+/// states.
+fn report_gains(report: &ControllerReport, model: &LinearModel, file: &Path) -> GainsFile {
+    let n_k = report.k.first().map_or(0, Vec::len).min(model.n());
+    GainsFile {
+        format: Some(GAINS_FORMAT.to_string()),
+        name: report.name.clone(),
+        k: report.k.clone(),
+        states: model.states[..n_k].iter().map(|s| s.name.clone()).collect(),
+        inputs: model.inputs.iter().map(|s| s.name.clone()).collect(),
+        model: Some(ModelRef::of(model, Some(file))),
+        rc: Some(report.rc),
+        de: None,
+        seed: report.seed,
+        evaluations: report.evaluations,
+        seconds: report.seconds,
+    }
+}
+
+/// The scenario text of one case, made from the nominal scenario's text
+/// `template`: its plant, limits and offsets are kept; the profile, trim
+/// speed, controller, rate, length and disturbances are the case's.
+pub fn case_text(
+    template: &str,
+    name: &str,
+    controller: &str,
+    gains_file: &str,
+    speed_mph: f64,
+    case: Case,
+) -> Result<String, String> {
+    let mut doc: toml::Table = template
+        .parse()
+        .map_err(|e| format!("the template scenario does not parse: {e}"))?;
+    let table = |doc: &mut toml::Table, key: &str| -> Result<toml::Table, String> {
+        match doc.remove(key) {
+            Some(toml::Value::Table(t)) => Ok(t),
+            None => Ok(toml::Table::new()),
+            Some(_) => Err(format!("the template's `{key}` is not a table")),
+        }
+    };
+    let s = |v: &str| toml::Value::String(v.to_string());
+    doc.insert("name".into(), s(name));
+    doc.insert(
+        "description".into(),
+        s(&format!(
+            "{controller} on the realistic JSBSim profile at {RATE_HZ} Hz, {speed_mph} mph, {}. \
+             Written by `heli study paper` from its nominal DE scenario.",
+            case.label()
+        )),
+    );
+    let mut plant = table(&mut doc, "plant")?;
+    plant.insert("profile".into(), s("realistic"));
+    doc.insert("plant".into(), plant.into());
+    let mut trim = table(&mut doc, "trim")?;
+    trim.insert("speed".into(), s(&format!("{speed_mph} mph")));
+    doc.insert("trim".into(), trim.into());
+    let mut ctrl = toml::Table::new();
+    ctrl.insert("kind".into(), s("gains"));
+    ctrl.insert("file".into(), s(gains_file));
+    doc.insert("controller".into(), ctrl.into());
+    let mut run = table(&mut doc, "run")?;
+    run.insert("rate_hz".into(), toml::Value::Integer(RATE_HZ as i64));
+    run.insert("duration_s".into(), toml::Value::Float(DURATION_S));
+    doc.insert("run".into(), run.into());
+    // The realistic profile's own sensor model is the one flown.
+    doc.remove("noise");
+    doc.remove("disturbance");
+    if case == Case::Gust {
+        doc.remove("initial");
+        let mut gust = toml::Table::new();
+        gust.insert("kind".into(), s("gust"));
+        gust.insert("at_s".into(), toml::Value::Float(GUST_AT_S));
+        gust.insert("u".into(), s(&format!("{} m/s", -GUST_HEAD_WIND_MPS)));
+        gust.insert("w".into(), s("0 m/s"));
+        doc.insert(
+            "disturbance".into(),
+            toml::Value::Array(vec![gust.into()]),
+        );
+    }
+    toml::to_string(&doc).map_err(|e| format!("the case scenario does not serialize: {e}"))
+}
+
+/// File-name form of a controller name (`DE-robust` → `de-robust`).
+fn slug(controller: &str) -> String {
+    controller.to_ascii_lowercase()
+}
+
+/// Designs the preset's controllers, writes every case's gains and
+/// scenario under `out/realistic/`, and flies them `jobs` at a time.
+/// `template` is the nominal DE scenario's study run; `paper_designs` the
+/// `ideal` section's JSBSim designs with the model they were made on.
+pub fn fly_realistic(
+    out: &Path,
+    root: &Path,
+    template: &StudyRun,
+    paper_designs: (&[Robustness], &LinearModel, &Path),
+    jobs: usize,
+    progress: &mut dyn Progress,
+) -> Result<Realistic, StudyError> {
+    let dir = out.join("realistic");
+    let (gains_dir, scenario_dir, logs_dir) = (
+        dir.join("gains"),
+        dir.join("scenarios"),
+        dir.join("logs"),
+    );
+    for d in [&gains_dir, &scenario_dir, &logs_dir] {
+        std::fs::create_dir_all(d).map_err(io_err(d))?;
+    }
+
+    progress.stage("design DE-robust, LQR1-d and LQR2-d (the robust preset, 100 Hz, servos, delay)");
+    let t = Instant::now();
+    let (model_files, models, designs, de_robust) = robust_designs(root)?;
+    let design_s = t.elapsed().as_secs_f64();
+    let mut files: Vec<(String, GainsFile)> = vec![(preset::NAME.to_string(), de_robust)];
+    for r in designs.iter().filter(|r| r.name != preset::NAME) {
+        files.push((r.name.clone(), report_gains(r, &models[0], &model_files[0])));
+    }
+    let (paper, paper_model, paper_file) = paper_designs;
+    for name in PAPER_GROUP {
+        let d = paper
+            .iter()
+            .find(|d| d.report.name == name)
+            .ok_or_else(|| StudyError::NoDesign(name.to_string()))?;
+        files.push((name.to_string(), report_gains(&d.report, paper_model, paper_file)));
+    }
+    for (name, gains) in &files {
+        let path = gains_dir.join(format!("{name}.json"));
+        gains.save(&path).map_err(DesignError::from)?;
+    }
+
+    let mut planned = Vec::new();
+    for (controller, _) in &files {
+        let cases = SPEEDS_MPH
+            .iter()
+            .map(|v| (Case::Offsets, *v))
+            .chain([(Case::Gust, GUST_SPEED_MPH)]);
+        for (case, speed_mph) in cases {
+            let name = match case {
+                Case::Offsets => format!("realistic-{}-{speed_mph}mph", slug(controller)),
+                Case::Gust => format!("realistic-{}-gust-{speed_mph}mph", slug(controller)),
+            };
+            let text = case_text(
+                &template.text,
+                &name,
+                controller,
+                &format!("../gains/{controller}.json"),
+                speed_mph,
+                case,
+            )
+            .map_err(|message| StudyError::Scenario {
+                file: template.file.clone(),
+                message,
+            })?;
+            let path = scenario_dir.join(format!("{name}.toml"));
+            std::fs::write(&path, &text).map_err(io_err(&path))?;
+            let run = scenarios::load(&path).map_err(|message| StudyError::Scenario {
+                file: path.clone(),
+                message,
+            })?;
+            planned.push((case, run));
+        }
+    }
+
+    progress.stage(&format!(
+        "fly {} runs on the realistic profile at {RATE_HZ} Hz (servos, rotor governor, IMU noise)",
+        planned.len()
+    ));
+    let t = Instant::now();
+    let loaded: Vec<(Scenario, String)> = planned
+        .iter()
+        .map(|(_, r)| (r.scenario.clone(), r.text.clone()))
+        .collect();
+    let flight = FlightOptions {
+        log_dir: Some(logs_dir),
+        ..FlightOptions::default()
+    };
+    let flown = fly_all(&loaded, &flight, jobs);
+    let runs = planned
+        .into_iter()
+        .zip(flown)
+        .map(|((case, run), outcome)| {
+            (
+                case,
+                FlownRun {
+                    run,
+                    outcome: outcome.map_err(|e| e.to_string()),
+                    prediction: None,
+                },
+            )
+        })
+        .collect();
+    Ok(Realistic {
+        model_files,
+        designs,
+        runs,
+        design_s,
+        runs_s: t.elapsed().as_secs_f64(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEMPLATE: &str = r#"
+name = "t"
+description = "d"
+[plant]
+kind = "jsbsim"
+aircraft = "xcell60"
+profile = "ideal"
+integration_hz = 1000
+[trim]
+speed = "10 mph"
+[controller]
+kind = "design"
+method = "DE"
+model = "m.json"
+seed = 1
+[initial]
+u = "5 mph"
+w = "5 mph"
+[run]
+rate_hz = 1000
+duration_s = 4
+[noise]
+seed = 3
+[limits]
+actuators = { delta_coll = ["-12.5 deg", "18 deg"] }
+"#;
+
+    #[test]
+    fn a_case_keeps_the_templates_plant_limits_and_offsets() {
+        let text = case_text(TEMPLATE, "x", "DE-robust", "../gains/DE-robust.json", 13.0, Case::Offsets)
+            .unwrap();
+        let doc: toml::Table = text.parse().unwrap();
+        assert_eq!(doc["plant"]["profile"].as_str(), Some("realistic"));
+        assert_eq!(doc["plant"]["integration_hz"].as_integer(), Some(1000));
+        assert_eq!(doc["trim"]["speed"].as_str(), Some("13 mph"));
+        assert_eq!(doc["controller"]["kind"].as_str(), Some("gains"));
+        assert_eq!(doc["run"]["rate_hz"].as_integer(), Some(100));
+        assert_eq!(doc["initial"]["u"].as_str(), Some("5 mph"));
+        assert!(doc["limits"]["actuators"].get("delta_coll").is_some());
+        assert!(doc.get("noise").is_none(), "the profile's sensor model is flown");
+        assert!(doc.get("disturbance").is_none());
+    }
+
+    #[test]
+    fn the_gust_case_flies_from_trim_into_a_head_wind() {
+        let text =
+            case_text(TEMPLATE, "x", "LQR1-d", "g.json", GUST_SPEED_MPH, Case::Gust).unwrap();
+        let doc: toml::Table = text.parse().unwrap();
+        assert!(doc.get("initial").is_none());
+        let gust = &doc["disturbance"][0];
+        assert_eq!(gust["kind"].as_str(), Some("gust"));
+        assert_eq!(gust["u"].as_str(), Some("-3 m/s"));
+        assert_eq!(gust["at_s"].as_float(), Some(GUST_AT_S));
+    }
+
+    #[test]
+    fn a_template_that_is_not_toml_is_an_error() {
+        assert!(case_text("[plant", "x", "c", "g", 4.0, Case::Offsets).is_err());
+    }
+}
