@@ -1,7 +1,8 @@
-//! `heli schedule --speeds 4,10,16 --unit mph [--out FILE | --in-place] [--models-dir DIR] [--seed N] [--json] [--profile P]`:
+//! `heli schedule --speeds 4,10,16 --unit mph [--out FILE | --in-place] [--models-dir DIR] [--seed N] [--json] [--profile P] [--robust]`:
 //! the paper's DE design (objective `max r_c`, the pole wedge, Table II's
 //! settings) on each JSBSim linearization `DIR/jsbsim-<speed><unit>.json`
-//! (`jsbsim-realistic-...` with `--profile realistic`) written by `heli trim`, collected into a `heli-gain-schedule/1` file
+//! (`jsbsim-realistic-...` with `--profile realistic`) written by `heli trim`, collected into a `heli-gain-schedule/1` file;
+//! with `--robust`, the robust preset's one gain over every speed's servo model ([`crate::design::schedule::robust_schedule`])
 //! (speed points, gains, trims, r_c, poles; [`crate::sim::schedule`]);
 //! neighbouring points are kept on one branch ([`crate::design::schedule`]).
 //!
@@ -13,7 +14,7 @@
 use super::args::SpeedListArgs;
 use super::exit::Exit;
 use super::{CliResult, Failure};
-use crate::design::schedule::{design_schedule, ScheduleDesignError};
+use crate::design::schedule::{design_schedule, robust_schedule, ScheduleDesignError};
 use crate::design::DeDesign;
 use crate::link::operating_point::model_stem;
 use crate::model::LinearModel;
@@ -61,6 +62,13 @@ pub struct Args {
     /// Design on this profile's linearizations (`heli trim --profile`).
     #[arg(long, value_enum, default_value_t = crate::link::Profile::Ideal)]
     profile: crate::link::Profile,
+    /// The schedule of the robust preset (`heli design --robust`): one
+    /// DE-robust gain over every speed's realistic servo model
+    /// (`jsbsim-realistic-<speed><unit>-servo.json`) at 100 Hz with one
+    /// frame of delay and ω_max 30 rad/s, held at every point with each
+    /// point's trim. Implies --profile realistic.
+    #[arg(long)]
+    robust: bool,
 }
 
 /// `path` relative to the directory `base` (both must exist).
@@ -116,16 +124,22 @@ pub fn run(args: Args) -> CliResult {
         .clone()
         .unwrap_or_else(|| root.join(crate::cli::trim::DEFAULT_OUT_DIR));
 
+    let profile = if args.robust {
+        crate::link::Profile::Realistic
+    } else {
+        args.profile
+    };
+    let suffix = if args.robust { "-servo" } else { "" };
     let mut models: Vec<(PathBuf, LinearModel)> = Vec::new();
     for speed in &speeds {
-        let path = models_dir.join(format!("{}.json", model_stem(*speed, args.profile)));
+        let path = models_dir.join(format!("{}{suffix}.json", model_stem(*speed, profile)));
         if !path.is_file() {
             return Err(Failure::input(anyhow!(
                 "no JSBSim linearization at {speed}: {} does not exist; run `heli trim --speeds {} --unit {} --profile {}` first and pass its directory (logs/latest) as --models-dir",
                 path.display(),
                 args.speeds.speeds,
                 args.speeds.unit,
-                args.profile
+                profile
             )));
         }
         let model = LinearModel::load(&path).map_err(Failure::input)?;
@@ -147,10 +161,15 @@ pub fn run(args: Args) -> CliResult {
     std::fs::create_dir_all(out_dir)
         .with_context(|| format!("cannot create {}", out_dir.display()))
         .map_err(Failure::input)?;
+    let base = if args.robust {
+        crate::design::preset::settings()
+    } else {
+        DeDesign::default()
+    };
     let settings = DeDesign {
         seed: args.seed,
         bound: args.bound,
-        ..DeDesign::default()
+        ..base
     };
     // Model paths relative to the schedule file, as the format wants.
     let mut refs = Vec::new();
@@ -163,7 +182,12 @@ pub fn run(args: Args) -> CliResult {
             |(_, r)| r.to_string_lossy().into_owned(),
         )
     };
-    let design = design_schedule(&models, &settings, &model_ref).map_err(|e| match e {
+    let designed = if args.robust {
+        robust_schedule(&models, &settings, &model_ref)
+    } else {
+        design_schedule(&models, &settings, &model_ref)
+    };
+    let design = designed.map_err(|e| match e {
         ScheduleDesignError::NoTrim { .. } => Failure::input(e),
         ScheduleDesignError::Design { ref source, .. } if source.is_input() => Failure::input(e),
         other => Failure::runtime(other),

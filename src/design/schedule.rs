@@ -12,9 +12,18 @@
 //! model, at [`SEGMENT_STEPS`] interior fractions, has every pole in the
 //! left half plane. The interpolated model stands in for the plant between
 //! the points; the transition scenario is the test on the real one.
+//!
+//! `heli schedule --robust` ([`robust_schedule`]) needs no seed search: the
+//! robust preset's multi-point design ([`super::preset`]) gives one gain
+//! for every point's servo model, so the schedule holds that gain at each
+//! speed with the speed's own trim, and only the trims are interpolated.
+//! Each segment is still checked, in the preset's discrete loop (rate,
+//! delay, servos) on the interpolated servo model.
 
 use crate::control::{eigenvalues, spectral_abscissa, ControlError};
-use crate::design::{de_design, ControllerReport, DeDesign, DesignError};
+use super::point::{DesignPoint, Timing};
+use super::preset;
+use crate::design::{de_design, robust_de_design, ControllerReport, DeDesign, DeOutcome, DesignError};
 use crate::model::LinearModel;
 use crate::sim::schedule::{GainPoint, GainSchedule, ScheduleError, SchedulePoint};
 use nalgebra::{DMatrix, DVector};
@@ -91,6 +100,166 @@ pub fn segment_abscissa(
         worst = worst.max(spectral_abscissa(&eigenvalues(&(a - b * k))?));
     }
     Ok(worst)
+}
+
+/// The worst continuous-equivalent spectral abscissa, `ln max|z| / T`
+/// (1/s), of gain `k` in the discrete loop `timing` over the interior
+/// fractions of the segment between two models (servo models, with `k`
+/// on their fed-back states).
+pub fn discrete_segment_abscissa(
+    from: &LinearModel,
+    to: &LinearModel,
+    k: &DMatrix<f64>,
+    timing: Timing,
+) -> Result<f64, DesignError> {
+    let Timing::Discrete { rate_hz, .. } = timing else {
+        return Ok(segment_abscissa((from, k), (to, k))?);
+    };
+    let mut worst = f64::NEG_INFINITY;
+    for i in 1..=SEGMENT_STEPS {
+        let f = i as f64 / (SEGMENT_STEPS + 1) as f64;
+        let mut model = from.clone();
+        model.a = lerp(&from.a, &to.a, f);
+        model.b = lerp(&from.b, &to.b, f);
+        let poles = DesignPoint::new(&model, timing)?.assess(k, &crate::control::Wedge::PAPER)?.poles;
+        let radius = poles.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        worst = worst.max(radius.ln() * rate_hz);
+    }
+    Ok(worst)
+}
+
+/// `heli schedule --robust`: the robust preset's one gain (DE-robust, over
+/// every point's servo model at once) at each point, with each point's
+/// trim on the gain's states; see the module doc. `models` are the servo
+/// models, sorted by speed.
+pub fn robust_schedule(
+    models: &[(PathBuf, LinearModel)],
+    settings: &DeDesign,
+    model_ref: &dyn Fn(&PathBuf) -> String,
+) -> Result<ScheduleDesign, ScheduleDesignError> {
+    let first = models.first().ok_or(ScheduleDesignError::Empty)?;
+    let only: Vec<LinearModel> = models.iter().map(|(_, m)| m.clone()).collect();
+    let outcome = robust_de_design(&only, preset::timing(), settings, preset::NAME, &mut ())
+        .map_err(|source| ScheduleDesignError::Design {
+            model: first.0.clone(),
+            seed: settings.seed,
+            source,
+        })?;
+    schedule_of_robust_gain(models, &outcome, settings, model_ref)
+}
+
+/// The schedule of [`robust_schedule`] from its design `outcome`, already
+/// made over `models` with `settings`.
+pub fn schedule_of_robust_gain(
+    models: &[(PathBuf, LinearModel)],
+    outcome: &DeOutcome,
+    settings: &DeDesign,
+    model_ref: &dyn Fn(&PathBuf) -> String,
+) -> Result<ScheduleDesign, ScheduleDesignError> {
+    let first = models.first().ok_or(ScheduleDesignError::Empty)?;
+    let design_err = |source| ScheduleDesignError::Design {
+        model: first.0.clone(),
+        seed: settings.seed,
+        source,
+    };
+    let timing = preset::timing();
+    let n_k = outcome.k.ncols();
+    let per_point = outcome.report.points.clone().unwrap_or_default();
+    let rate_hz = preset::RATE_HZ;
+    let mut points = Vec::new();
+    let mut designs = Vec::new();
+    for (i, (path, model)) in models.iter().enumerate() {
+        let trim = model
+            .trim
+            .as_ref()
+            .filter(|t| t.x.len() >= n_k)
+            .ok_or_else(|| ScheduleDesignError::NoTrim {
+                model: path.clone(),
+            })?;
+        let point = per_point.get(i).ok_or_else(|| {
+            design_err(DesignError::Point(super::point::PointError::NoPoints))
+        })?;
+        let segment = match i {
+            0 => None,
+            _ => {
+                let s = discrete_segment_abscissa(&models[i - 1].1, model, &outcome.k, timing)
+                    .map_err(design_err)?;
+                if s >= 0.0 {
+                    return Err(ScheduleDesignError::NoStableSegment {
+                        from: models[i - 1].0.clone(),
+                        to: path.clone(),
+                        first: settings.seed,
+                        last: settings.seed,
+                        best: s,
+                    });
+                }
+                Some(s)
+            }
+        };
+        // The schedule's poles are in 1/s: the z-plane poles mapped by
+        // s = ln z / T (a dead-beat pole at z = 0 has no s-plane image).
+        let poles: Vec<Complex64> = point
+            .poles
+            .iter()
+            .map(|[re, im]| Complex64::new(*re, *im))
+            .filter(|z| z.norm() > 0.0)
+            .map(|z| z.ln() * rate_hz)
+            .collect();
+        points.push(SchedulePoint {
+            operating_point: model.operating_point.clone(),
+            gains: GainPoint {
+                k: outcome.k.clone(),
+                x_trim: DVector::from_column_slice(&trim.x[..n_k]),
+                u_trim: DVector::from_column_slice(&trim.u),
+            },
+            r_c: point.rc,
+            poles,
+            model: model_ref(path),
+        });
+        designs.push(PointDesign {
+            model: path.clone(),
+            seed: settings.seed,
+            report: ControllerReport {
+                rc: point.rc,
+                poles: point.poles.clone(),
+                in_region: point.in_region,
+                min_damping: point.min_damping,
+                max_real: point.max_real,
+                max_speed_radps: point.max_speed_radps,
+                points: None,
+                ..outcome.report.clone()
+            },
+            segment_abscissa: segment,
+        });
+    }
+    let schedule = GainSchedule::new(
+        "de-robust-jsbsim-realistic".into(),
+        first.1.states[..n_k].to_vec(),
+        first.1.inputs.clone(),
+        points,
+        Some(format!(
+            "heli schedule --robust: one {} gain, DE/rand/1/bin (Np {}, F {}, CR {}, {} generations, gains in ±{}, seed {}) \
+             maximizing the smallest discrete stability radius r_d over every point's servo model at {} Hz with {} frame(s) of delay, \
+             every pole in the wedge (Re s <= {}, damping >= {}) within |s| <= {} rad/s mapped by z = e^(sT); \
+             the same gain at every point, trims from each point's model (r_c is that point's r_d; poles are ln z / T).",
+            preset::NAME,
+            settings.np,
+            settings.f,
+            settings.cr,
+            settings.generations,
+            settings.bound,
+            settings.seed,
+            rate_hz,
+            preset::DELAY_FRAMES,
+            settings.wedge.rho,
+            settings.wedge.zeta,
+            settings.wedge.omega_max_radps,
+        )),
+    )?;
+    Ok(ScheduleDesign {
+        schedule,
+        points: designs,
+    })
 }
 
 /// Designs every point (models sorted by speed); `model_ref` writes a
@@ -203,6 +372,7 @@ pub fn design_schedule(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     fn model(mph: u32) -> (PathBuf, LinearModel) {
         let path = PathBuf::from(format!(
@@ -234,6 +404,33 @@ mod tests {
         let s = segment_abscissa((&m, &k), (&m, &(-&k))).unwrap();
         let open = spectral_abscissa(&eigenvalues(&m.a).unwrap());
         assert!(s >= open - 1e-9, "{s} vs open loop {open}");
+    }
+
+    /// The robust schedule holds one gain at each realistic point, with
+    /// each point's own trim, and every segment is stable in the preset's
+    /// discrete loop.
+    #[test]
+    fn the_robust_schedule_holds_one_gain_with_each_points_trim() {
+        let models: Vec<(PathBuf, LinearModel)> = preset::models(Path::new(env!("CARGO_MANIFEST_DIR")))
+            .into_iter()
+            .map(|p| {
+                let m = LinearModel::load(&p).unwrap();
+                (p, m)
+            })
+            .collect();
+        let d = robust_schedule(&models, &preset::settings(), &|p| p.display().to_string()).unwrap();
+        let points = d.schedule.points();
+        assert_eq!(points.len(), 3);
+        for (p, (_, m)) in points.iter().zip(&models) {
+            assert_eq!(p.gains.k, points[0].gains.k);
+            assert_eq!(p.gains.k.shape(), (2, 5));
+            let trim = m.trim.as_ref().unwrap();
+            assert_eq!(p.gains.x_trim.as_slice(), &trim.x[..5]);
+            assert!(p.r_c > 0.0, "r_d {} at {:?}", p.r_c, p.operating_point);
+        }
+        for p in &d.points[1..] {
+            assert!(p.segment_abscissa.unwrap() < 0.0);
+        }
     }
 
     #[test]

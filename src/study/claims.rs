@@ -274,6 +274,32 @@ pub fn judge(study: &Study) -> Vec<Claim> {
         },
         None => not_tested(&claim, &gust_plant),
     });
+    let claim = format!(
+        "{} flies the speed change of `{}`",
+        realistic::ROBUST_SCHEDULE,
+        realistic::TRANSITION_SCENARIO
+    );
+    let run = r
+        .runs
+        .iter()
+        .find(|(c, _)| *c == realistic::Case::Transition)
+        .and_then(|(_, f)| Ended::of(f));
+    claims.push(match run {
+        Some(ended) => Claim {
+            claim,
+            plant: plant.clone(),
+            criterion: "the transition run completes: no divergence, no limit cycle".into(),
+            verdict: Verdict::of(matches!(ended, Ended::Completed(_))),
+            evidence: match ended.states() {
+                Some(states) => format!(
+                    "completed; final error u {} m/s",
+                    fmt_opt(state(states, "u").map(|m| m.final_error), 3)
+                ),
+                None => "the run diverged or limit-cycled".into(),
+            },
+        },
+        None => not_tested(&claim, &plant),
+    });
     claims
 }
 

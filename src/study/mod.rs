@@ -68,6 +68,8 @@ pub enum StudyError {
     Scenario { file: PathBuf, message: String },
     #[error("the study needs {what} at {speed}; it is not among its speeds or scenarios")]
     Missing { what: String, speed: Speed },
+    #[error("the robust schedule: {0}")]
+    Schedule(#[from] crate::design::schedule::ScheduleDesignError),
     #[error("the study has no {0} design on the JSBSim model")]
     NoDesign(String),
     #[error("plot {path}: {source}")]
@@ -359,10 +361,18 @@ pub fn paper_study(
         .collect();
     timings.runs_s = t.elapsed().as_secs_f64();
 
+    let transition_file = options.scenarios_dir.join(realistic::TRANSITION_SCENARIO);
+    let transition = scenarios::load(&transition_file).map_err(|message| StudyError::Scenario {
+        file: transition_file.clone(),
+        message,
+    })?;
     let realistic = realistic::fly_realistic(
         out,
         &crate::pyenv::project_root(),
-        &template,
+        realistic::Templates {
+            nominal: &template,
+            transition: &transition,
+        },
         (&jsbsim_designs, &nominal, &nominal_file),
         options.jobs,
         progress,

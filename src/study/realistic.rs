@@ -26,7 +26,9 @@
 use super::scenarios::{self, StudyRun};
 use super::{io_err, FlownRun, Progress, Robustness, StudyError};
 use crate::design::gains::{rows_of, DeRecord, GainsFile, ModelRef, GAINS_FORMAT};
+use crate::design::schedule::schedule_of_robust_gain;
 use crate::design::{self, preset, ControllerReport, DesignError};
+use crate::sim::schedule::GainSchedule;
 use crate::model::LinearModel;
 use crate::run::{fly_all, FlightOptions};
 use crate::sim::scenario::Scenario;
@@ -55,6 +57,9 @@ pub enum Case {
     Offsets,
     /// From trim, into the head-wind gust.
     Gust,
+    /// The cruise-speed change of the shipped transition scenario, on the
+    /// robust preset's schedule.
+    Transition,
 }
 
 impl Case {
@@ -62,6 +67,7 @@ impl Case {
         match self {
             Case::Offsets => "Table IV offsets",
             Case::Gust => "head-wind gust",
+            Case::Transition => "schedule transition",
         }
     }
 }
@@ -92,6 +98,12 @@ impl Realistic {
     }
 }
 
+/// The shipped scenario whose speed change the transition case flies.
+pub const TRANSITION_SCENARIO: &str = "jsbsim-schedule-transition-4to16mph.toml";
+/// The report's name of the robust preset's schedule
+/// (`heli schedule --robust`), and its file stem.
+pub const ROBUST_SCHEDULE: &str = "DE-robust-schedule";
+
 /// The controller names of the two groups, in report order.
 pub const PAPER_GROUP: [&str; 3] = ["DE", "LQR1", "LQR2"];
 pub const ROBUST_GROUP: [&str; 3] = [preset::NAME, "LQR1-d", "LQR2-d"];
@@ -105,9 +117,16 @@ pub fn mph(value: f64) -> Speed {
 }
 
 /// Designs the preset's controllers on its models (under `root`).
-fn robust_designs(
-    root: &Path,
-) -> Result<(Vec<PathBuf>, Vec<LinearModel>, Vec<ControllerReport>, GainsFile), StudyError> {
+struct RobustDesigns {
+    files: Vec<PathBuf>,
+    models: Vec<LinearModel>,
+    /// DE-robust, LQR1-d, LQR2-d.
+    reports: Vec<ControllerReport>,
+    de_robust: GainsFile,
+    schedule: GainSchedule,
+}
+
+fn robust_designs(root: &Path) -> Result<RobustDesigns, StudyError> {
     let files = preset::models(root);
     let models = files
         .iter()
@@ -141,8 +160,19 @@ fn robust_designs(
         evaluations: de.report.evaluations,
         seconds: de.report.seconds,
     };
+    let with_files: Vec<(PathBuf, LinearModel)> =
+        files.iter().cloned().zip(models.iter().cloned()).collect();
+    let schedule = schedule_of_robust_gain(&with_files, &de, &settings, &|p| p.display().to_string())
+?
+        .schedule;
     reports.insert(0, de.report);
-    Ok((files, models, reports, gains))
+    Ok(RobustDesigns {
+        files,
+        models,
+        reports,
+        de_robust: gains,
+        schedule,
+    })
 }
 
 /// The gains file of a design report whose gain acts on `model`'s first
@@ -164,9 +194,12 @@ fn report_gains(report: &ControllerReport, model: &LinearModel, file: &Path) -> 
     }
 }
 
-/// The scenario text of one case, made from the nominal scenario's text
-/// `template`: its plant, limits and offsets are kept; the profile, trim
-/// speed, controller, rate, length and disturbances are the case's.
+/// The scenario text of one case, made from the text `template` (the
+/// nominal DE scenario; for [`Case::Transition`] the transition scenario):
+/// its plant, limits and offsets are kept; the profile, trim speed (not in
+/// a transition), controller, rate, length (not in a transition) and
+/// disturbances are the case's. `gains_file` is a gains file, or for a
+/// transition a schedule file.
 pub fn case_text(
     template: &str,
     name: &str,
@@ -198,16 +231,21 @@ pub fn case_text(
     let mut plant = table(&mut doc, "plant")?;
     plant.insert("profile".into(), s("realistic"));
     doc.insert("plant".into(), plant.into());
-    let mut trim = table(&mut doc, "trim")?;
-    trim.insert("speed".into(), s(&format!("{speed_mph} mph")));
-    doc.insert("trim".into(), trim.into());
+    let transition = case == Case::Transition;
+    if !transition {
+        let mut trim = table(&mut doc, "trim")?;
+        trim.insert("speed".into(), s(&format!("{speed_mph} mph")));
+        doc.insert("trim".into(), trim.into());
+    }
     let mut ctrl = toml::Table::new();
-    ctrl.insert("kind".into(), s("gains"));
+    ctrl.insert("kind".into(), s(if transition { "schedule" } else { "gains" }));
     ctrl.insert("file".into(), s(gains_file));
     doc.insert("controller".into(), ctrl.into());
     let mut run = table(&mut doc, "run")?;
     run.insert("rate_hz".into(), toml::Value::Integer(RATE_HZ as i64));
-    run.insert("duration_s".into(), toml::Value::Float(DURATION_S));
+    if !transition {
+        run.insert("duration_s".into(), toml::Value::Float(DURATION_S));
+    }
     doc.insert("run".into(), run.into());
     // The realistic profile's own sensor model is the one flown.
     doc.remove("noise");
@@ -232,14 +270,22 @@ fn slug(controller: &str) -> String {
     controller.to_ascii_lowercase()
 }
 
+/// The shipped scenarios the cases are made from.
+pub struct Templates<'a> {
+    /// The nominal DE scenario (offsets and gust cases).
+    pub nominal: &'a StudyRun,
+    /// [`TRANSITION_SCENARIO`].
+    pub transition: &'a StudyRun,
+}
+
 /// Designs the preset's controllers, writes every case's gains and
 /// scenario under `out/realistic/`, and flies them `jobs` at a time.
-/// `template` is the nominal DE scenario's study run; `paper_designs` the
-/// `ideal` section's JSBSim designs with the model they were made on.
+/// `paper_designs` are the `ideal` section's JSBSim designs with the model
+/// they were made on.
 pub fn fly_realistic(
     out: &Path,
     root: &Path,
-    template: &StudyRun,
+    templates: Templates,
     paper_designs: (&[Robustness], &LinearModel, &Path),
     jobs: usize,
     progress: &mut dyn Progress,
@@ -256,12 +302,16 @@ pub fn fly_realistic(
 
     progress.stage("design DE-robust, LQR1-d and LQR2-d (the robust preset, 100 Hz, servos, delay)");
     let t = Instant::now();
-    let (model_files, models, designs, de_robust) = robust_designs(root)?;
+    let robust = robust_designs(root)?;
     let design_s = t.elapsed().as_secs_f64();
-    let mut files: Vec<(String, GainsFile)> = vec![(preset::NAME.to_string(), de_robust)];
+    let (model_files, designs) = (robust.files, robust.reports);
+    let mut files: Vec<(String, GainsFile)> = vec![(preset::NAME.to_string(), robust.de_robust)];
     for r in designs.iter().filter(|r| r.name != preset::NAME) {
-        files.push((r.name.clone(), report_gains(r, &models[0], &model_files[0])));
+        files.push((r.name.clone(), report_gains(r, &robust.models[0], &model_files[0])));
     }
+    let schedule_path = gains_dir.join(format!("{ROBUST_SCHEDULE}.json"));
+    std::fs::write(&schedule_path, robust.schedule.to_json_string() + "\n")
+        .map_err(io_err(&schedule_path))?;
     let (paper, paper_model, paper_file) = paper_designs;
     for name in PAPER_GROUP {
         let d = paper
@@ -276,16 +326,32 @@ pub fn fly_realistic(
     }
 
     let mut planned = Vec::new();
+    let mut cases: Vec<(&str, Case, f64)> = Vec::new();
     for (controller, _) in &files {
-        let cases = SPEEDS_MPH
-            .iter()
-            .map(|v| (Case::Offsets, *v))
-            .chain([(Case::Gust, GUST_SPEED_MPH)]);
-        for (case, speed_mph) in cases {
-            let name = match case {
-                Case::Offsets => format!("realistic-{}-{speed_mph}mph", slug(controller)),
-                Case::Gust => format!("realistic-{}-gust-{speed_mph}mph", slug(controller)),
-            };
+        cases.extend(SPEEDS_MPH.iter().map(|v| (controller.as_str(), Case::Offsets, *v)));
+        cases.push((controller, Case::Gust, GUST_SPEED_MPH));
+    }
+    cases.push((
+        ROBUST_SCHEDULE,
+        Case::Transition,
+        templates.transition.speed.value,
+    ));
+    for (controller, case, speed_mph) in cases {
+        let (name, template) = match case {
+            Case::Offsets => (
+                format!("realistic-{}-{speed_mph}mph", slug(controller)),
+                templates.nominal,
+            ),
+            Case::Gust => (
+                format!("realistic-{}-gust-{speed_mph}mph", slug(controller)),
+                templates.nominal,
+            ),
+            Case::Transition => (
+                format!("realistic-{}-transition", slug(controller)),
+                templates.transition,
+            ),
+        };
+        {
             let text = case_text(
                 &template.text,
                 &name,

@@ -16,7 +16,8 @@ fn realistic_section(out: &mut String, r: &Realistic) {
         "\n## The realistic plant ({} Hz)\n\n\
          The JSBSim plant's `realistic` profile: servos with lag, rate limit and travel on every channel, a governed rotor with an engine power limit, \
          a C_T bound, and IMU-class sensors that the controller sees instead of the true state (`aircraft/xcell60/README.md`, parameter by parameter). \
-         Every controller runs at {} Hz, behind a flight computer's rate, from Table IV's offsets at {} mph and into a {} m/s head-wind gust from trim at {} mph (at {} s). \
+         Every controller runs at {} Hz, behind a flight computer's rate, from Table IV's offsets at {} mph and into a {} m/s head-wind gust from trim at {} mph (at {} s); \
+         the robust preset's schedule (`heli schedule --robust`: DE-robust's one gain with each speed's trim) flies the shipped 4 → 16 mph transition. \
          The paper's JSBSim designs (the section above) fly beside the robust preset's (`heli design --robust`): DE-robust, and LQR1-d / LQR2-d, the paper's Q/R by discrete LQR \
          on the same servo-and-delay models ({}). Re-fly any run with `heli run realistic/scenarios/<name>.toml`.\n",
         realistic::RATE_HZ,
@@ -52,7 +53,11 @@ fn realistic_section(out: &mut String, r: &Realistic) {
     out.push_str("\nr_d = 0 marks a loop that is unstable at 100 Hz with the servos and one frame of delay.\n\n");
     runs_table(out, r.runs.iter().map(|(_, f)| f), "realistic/logs");
     out.push_str("\nVerdict per controller (a run flies when it completes with no divergence and no limit cycle):\n\n");
-    for name in realistic::ROBUST_GROUP.iter().chain(&realistic::PAPER_GROUP) {
+    let names = realistic::ROBUST_GROUP
+        .iter()
+        .chain(&realistic::PAPER_GROUP)
+        .chain(&[realistic::ROBUST_SCHEDULE]);
+    for name in names {
         let runs: Vec<&FlownRun> = r
             .runs
             .iter()
