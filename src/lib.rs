@@ -7,13 +7,13 @@
 //! - [`input`]   — reading the files a user names: regular files under a size cap.
 //! - [`number`]  — measured numbers as plain decimals for people to read.
 //! - [`model`]   — the linear-model file format (`x' = A x + B u`, with the
-//!                 perturbation structure `E`, `H` of the stability radius).
+//!   perturbation structure `E`, `H` of the stability radius).
 //! - [`control`] — control numerics: Riccati/LQR, H∞ norm and complex stability
-//!                 radius, pole regions, capped eigenvalue solvers.
+//!   radius, pole regions, capped eigenvalue solvers.
 //! - [`optim`]   — differential evolution over a generic constrained problem,
-//!                 with observers for progress and history.
+//!   with observers for progress and history.
 //! - [`design`]  — the paper's design problem and study (LQR1, LQR2, DEFC, DE),
-//!                 gains files.
+//!   gains files.
 //! - [`pyenv`]   — the project-managed Python virtual environment.
 //! - [`link`]    — the lockstep socket link to the JSBSim host process.
 //! - [`shown`]   — outside text in messages: escaped and cut short.

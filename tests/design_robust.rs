@@ -94,7 +94,7 @@ fn discrete_design_at_100_hz_holds_where_the_continuous_lqrs_do_not() {
     assert!(r.max_real > 0.0);
     // The DE design on the discrete loop is inside the mapped region.
     let out = robust_de_design(
-        &[m.clone()],
+        std::slice::from_ref(&m),
         DISCRETE_100HZ,
         &settings(wedge),
         "DE",

@@ -186,7 +186,7 @@ fn jsbsim_logs_are_uncompressed_unless_asked() {
     let [a, b] = [&plain, &zstd].map(|r| chunk_compressions(&r.log()));
     assert!(!a.is_empty() && a.iter().all(|c| c.is_empty()), "{a:?}");
     assert!(!b.is_empty() && b.iter().all(|c| c == "zstd"), "{b:?}");
-    let [x, y] = [&plain, &zstd].map(|r| read_run(&r.log()).unwrap());
+    let [x, y] = [&plain, &zstd].map(|r| read_run(r.log()).unwrap());
     assert_eq!(x.plant.len(), 501);
     assert_eq!(y.plant.len(), x.plant.len());
     let bad = heli_run_with(&jsbsim_scenario(""), None, &["--log-compression", "rar"]);

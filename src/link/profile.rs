@@ -90,7 +90,7 @@ impl Stepping {
                 integration_hz,
             });
         }
-        if integration_hz % rate_hz != 0 {
+        if !integration_hz.is_multiple_of(rate_hz) {
             return Err(ProfileError::NotAMultiple {
                 rate_hz,
                 integration_hz,

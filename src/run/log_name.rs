@@ -344,7 +344,7 @@ mod tests {
             std::fs::read_link(&latest).unwrap(),
             a.path.file_name().unwrap()
         );
-        assert!(a.discard_if_empty() == false && a.path.is_dir());
+        assert!(!a.discard_if_empty() && a.path.is_dir());
         let lone = tempfile::tempdir().unwrap();
         let c = RunDir::create_at(lone.path(), "c", 0).unwrap();
         assert!(c.discard_if_empty());

@@ -260,7 +260,7 @@ impl Detector {
             }
         }
         self.frame += 1;
-        if self.frame % self.frames_per_window == 0 {
+        if self.frame.is_multiple_of(self.frames_per_window) {
             self.close_window();
             if self.found.is_some() {
                 return self.found.as_ref();

@@ -367,7 +367,7 @@ mod tests {
     fn bad_files_name_the_field() {
         let cases = [
             (format!("{HEAD}[[axis]]\npath = \"trim.speed\"\ngrid = []\n"), "`grid` is empty"),
-            (format!("{HEAD}"), "`axis`"),
+            (HEAD.to_string(), "`axis`"),
             (
                 format!("{HEAD}[[axis]]\npath = \"initial.u\"\nrandom = \"uniform\"\nlow = \"1 m/s\"\nhigh = \"2 deg\"\n"),
                 "axis `initial.u`",

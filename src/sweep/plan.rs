@@ -142,7 +142,7 @@ impl Plan {
             } else {
                 let mut doc = plan.base_toml.clone();
                 path::set(&mut doc, &axis.path, example).map_err(|e| axis_err(e.into()))?;
-                plan.read_scenario(&doc).map_err(|e| axis_err(e.into()))?;
+                plan.read_scenario(&doc).map_err(axis_err)?;
             }
         }
         if let Some((states, _)) = plan.base.controller_signals() {

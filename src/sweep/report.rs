@@ -15,7 +15,7 @@ use super::record::{read_plan, read_records, AxisRecord, CaseRecord, PlanRecord}
 use super::value::{plot_position, Scalar};
 use crate::plot::{render, Figure, LineStyle, Panel, Series, MAX_PANELS};
 use serde_json::{json, Value};
-use std::collections::BTreeMap;
+use std::collections::btree_map::{BTreeMap, Entry};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
@@ -64,10 +64,11 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, SweepError> {
                     problem: format!("case {} of a sweep of {} cases", r.case, p.cases),
                 });
             }
-            if by_case.contains_key(&r.case) {
-                duplicates += 1;
-            } else {
-                by_case.insert(r.case, r);
+            match by_case.entry(r.case) {
+                Entry::Occupied(_) => duplicates += 1,
+                Entry::Vacant(v) => {
+                    v.insert(r);
+                }
             }
         }
         plan.get_or_insert(p);

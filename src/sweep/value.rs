@@ -188,13 +188,13 @@ impl Distribution {
         bounds: Option<(&Scalar, &Scalar)>,
     ) -> Result<Self, ValueError> {
         let std_in_mean = std.in_unit_of(&mean)?;
-        if !(std_in_mean > 0.0) {
+        if std_in_mean.is_nan() || std_in_mean <= 0.0 {
             return Err(ValueError::Bounds(format!("std {std} is not positive")));
         }
         let bounds_in_mean = match bounds {
             Some((lo, hi)) => {
                 let (lo_v, hi_v) = (lo.in_unit_of(&mean)?, hi.in_unit_of(&mean)?);
-                if !(lo_v <= mean.value && mean.value <= hi_v) {
+                if !(lo_v..=hi_v).contains(&mean.value) {
                     return Err(ValueError::Bounds(format!(
                         "the mean {mean} is not within [low, high] = [{lo}, {hi}]"
                     )));

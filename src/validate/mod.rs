@@ -233,6 +233,27 @@ impl Validation {
 /// One finished case, for progress reporting.
 pub type OnCase<'a> = &'a (dyn Fn(&Case, usize, usize) + Sync);
 
+/// A pair's flown cases and margins.
+type PairResult = Result<(Vec<Case>, Vec<Margins>), ValidateError>;
+
+/// Progress shared by the workers: every finished case is counted and told.
+struct Progress<'a> {
+    on_case: OnCase<'a>,
+    done: Mutex<usize>,
+    total: usize,
+}
+
+impl Progress<'_> {
+    fn finished(&self, case: &Case) {
+        let n = {
+            let mut d = self.done.lock().unwrap_or_else(|p| p.into_inner());
+            *d += 1;
+            *d
+        };
+        (self.on_case)(case, n, self.total);
+    }
+}
+
 /// The template at one speed and rate, from `scale` × Table IV.
 fn at(template: &Scenario, speed_mph: f64, rate_hz: f64, scale: f64) -> Scenario {
     let mut s = template.clone();
@@ -283,10 +304,8 @@ fn fly_pair(
     speed_mph: f64,
     rate_hz: f64,
     search: &Search,
-    on_case: OnCase<'_>,
-    done: &Mutex<usize>,
-    total: usize,
-) -> Result<(Vec<Case>, Vec<Margins>), ValidateError> {
+    progress: &Progress<'_>,
+) -> PairResult {
     let flight = |source| ValidateError::Flight {
         speed_mph,
         rate_hz,
@@ -332,12 +351,7 @@ fn fly_pair(
             saturated_s,
             message: r.message.clone(),
         };
-        let n = {
-            let mut d = done.lock().unwrap_or_else(|p| p.into_inner());
-            *d += 1;
-            *d
-        };
-        on_case(&case, n, total);
+        progress.finished(&case);
         cases.push(case);
     }
 
@@ -351,17 +365,19 @@ fn fly_pair(
         .map(|s| s.name.clone())
         .collect();
 
-    let mut stable = |input: usize, g: f64, extra: usize| -> Result<bool, ValidateError> {
-        prepared.set_trial(input, g, extra).map_err(flight)?;
-        let r = prepared.fly(None, None).map_err(flight)?;
-        Ok(outcome_of(&r, speed_mph, rate_hz)? == Outcome::Stable)
+    let (delay, gains) = {
+        let mut stable = |input: usize, g: f64, extra: usize| -> Result<bool, ValidateError> {
+            prepared.set_trial(input, g, extra).map_err(flight)?;
+            let r = prepared.fly(None, None).map_err(flight)?;
+            Ok(outcome_of(&r, speed_mph, rate_hz)? == Outcome::Stable)
+        };
+        let delay = delay_margin(search, |e| stable(0, 1.0, e))?;
+        let mut gains = vec![];
+        for i in 0..inputs.len() {
+            gains.push(gain_margin(search, |g| stable(i, g, 0))?);
+        }
+        (delay, gains)
     };
-    let delay = delay_margin(search, |e| stable(0, 1.0, e))?;
-    let mut gains = vec![];
-    for i in 0..inputs.len() {
-        gains.push(gain_margin(search, |g| stable(i, g, 0))?);
-    }
-    drop(stable);
     prepared.set_trial(0, 1.0, 0).map_err(flight)?;
     let predicted = predicted_loop(prepared, speed_mph)?;
     let mut margins = vec![];
@@ -440,8 +456,11 @@ pub fn validate(
         .iter()
         .map(|&(s, r)| at(template, s, r, grid.smallest_scale()))
         .collect();
-    let total = pairs.len() * grid.scales.len();
-    let done = Mutex::new(0usize);
+    let progress = Progress {
+        on_case,
+        done: Mutex::new(0),
+        total: pairs.len() * grid.scales.len(),
+    };
     let search = Search::default();
     let options = FlightOptions {
         log_dir: None,
@@ -450,7 +469,7 @@ pub fn validate(
         ..FlightOptions::default()
     };
     let next = Mutex::new(0usize);
-    let results: Mutex<Vec<Option<Result<(Vec<Case>, Vec<Margins>), ValidateError>>>> =
+    let results: Mutex<Vec<Option<PairResult>>> =
         Mutex::new((0..pairs.len()).map(|_| None).collect());
     let controller = Mutex::new(String::new());
     std::thread::scope(|scope| {
@@ -478,9 +497,7 @@ pub fn validate(
                                 *c = p.label().to_string();
                             }
                         }
-                        let r = fly_pair(
-                            &mut p, grid, speed_mph, rate_hz, &search, on_case, &done, total,
-                        );
+                        let r = fly_pair(&mut p, grid, speed_mph, rate_hz, &search, &progress);
                         p.close().map_err(|source| ValidateError::Flight {
                             speed_mph,
                             rate_hz,

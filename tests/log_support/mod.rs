@@ -87,7 +87,7 @@ fn mix(mut z: u64) -> u64 {
 /// arbitrary bit pattern.
 fn value(k: u64, i: u64) -> f64 {
     let h = mix(k.wrapping_mul(1000).wrapping_add(i));
-    if h % 8 == 0 {
+    if h.is_multiple_of(8) {
         f64::from_bits(mix(h))
     } else {
         ((k as f64) * 1e-3 * (1.0 + i as f64)).sin() * (i as f64 + 0.5)
@@ -130,7 +130,7 @@ impl Frame {
             plant: take(STATE_FIELDS.len()),
             commands: take(COMMAND_FIELDS.len()),
             saturated: (0..COMMAND_FIELDS.len())
-                .map(|c| mix(k + c as u64) % 5 == 0)
+                .map(|c| mix(k + c as u64).is_multiple_of(5))
                 .collect(),
             airspeed_mps: take(1)[0],
             x_err: take(ns),
@@ -141,7 +141,7 @@ impl Frame {
             measured: take(STATE_FIELDS.len()),
             // Every third frame without a pose, as a plant without one.
             // (a pose is finite: the recorder gives none otherwise).
-            pose: (k % 3 != 0).then(|| {
+            pose: (!k.is_multiple_of(3)).then(|| {
                 let t = k as f64 * 1e-3;
                 Pose::from_ned([4.0 * t, t.sin(), -t], 0.1 * t.cos(), 0.2, 3.0 * t)
             }),

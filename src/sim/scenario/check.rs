@@ -337,7 +337,7 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
                 }
             }
             if let Some(w) = c.omega_max_radps {
-                if !(w > 0.0) {
+                if w.is_nan() || w <= 0.0 {
                     return Err(cx.field(
                         "controller.omega_max_radps",
                         format!("{w} must be > 0 (rad/s; inf for no speed limit)"),
