@@ -492,6 +492,7 @@ fn log_with_frames(path: &Path, ks: &[u64]) {
             u_trim: &[0.0],
             gains: &[0.0],
             prediction: &x,
+            closed_loop: &x,
             measured: &x,
             pose: None,
         })

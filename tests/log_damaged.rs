@@ -73,6 +73,7 @@ fn assert_prefix(full: &RunData, part: &RunData, cut: usize) {
         (&full.controller, &part.controller),
         (&full.prediction, &part.prediction),
         (&full.measured, &part.measured),
+        (&full.closed_loop, &part.closed_loop),
     ];
     for (f, p) in pairs {
         let n = p.len();
@@ -328,7 +329,7 @@ fn loss_bound(options: LogOptions) -> usize {
 fn killed_writer_leaves_its_complete_chunks() {
     for (kind, options) in run_kinds() {
         let (run, logged) = kill_child_when("frames", kind, |p| {
-            std::fs::metadata(p).map_or(0, |m| m.len()) > 2_000_000
+            std::fs::metadata(p).map_or(0, |m| m.len()) > 3_000_000
         });
         assert!(run.truncated, "{kind}");
         assert!(run.plant.len() > 1000, "{kind}: {} frames", run.plant.len());
@@ -408,7 +409,14 @@ fn a_full_disk_finishes_the_log_at_its_last_chunk() {
             stop.message
         );
         // The stop event counts the frames the file holds whole.
-        let whole = [&run.plant, &run.actuators, &run.controller, &run.prediction]
+        let whole = [
+            &run.plant,
+            &run.actuators,
+            &run.controller,
+            &run.prediction,
+            &run.measured,
+            &run.closed_loop,
+        ]
             .iter()
             .map(|s| s.len())
             .min()

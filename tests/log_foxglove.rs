@@ -201,6 +201,7 @@ fn every_number_on_every_channel_states_its_unit() {
     let expect = [
         ("/controller.x_err.q_radps", "rad/s"),
         ("/linear/prediction.x.u_mps", "m/s"),
+        ("/linear/closed_loop.x.u_mps", "m/s"),
         ("/controller.u_cmd.delta_lon_rad", "rad"),
         ("/controller.gains.k_delta_lon_rad_u_mps", "rad/(m/s)"),
         ("/plant/state.altitude_m", "m"),

@@ -46,6 +46,7 @@ fn python_mcap_reader_validates_every_message() {
         "/controller",
         "/linear/prediction",
         "/plant/measured",
+        "/linear/closed_loop",
     ] {
         assert_eq!(summary["messages"][topic], FRAMES, "{topic}: {stdout}");
     }

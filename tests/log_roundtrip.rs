@@ -32,11 +32,14 @@ fn write_run(path: &Path, n: u64) -> (Vec<Frame>, Vec<heli::log::Event>) {
         .finish(StopKind::Completed, "completed: reached duration_s")
         .unwrap();
     assert_eq!(summary.frames, n);
-    // 5 frame channels (with `/plant/measured`), `/tf` for the frames with
+    // 6 frame channels (with `/plant/measured` and `/linear/closed_loop`), `/tf` for the frames with
     // a pose, and the events above and the stop event each on `/events` and
     // `/log`.
     let poses = frames.iter().filter(|f| f.pose.is_some()).count() as u64;
-    assert_eq!(summary.messages, 5 * n + poses + 2 * (events.len() as u64 + 1));
+    assert_eq!(
+        summary.messages,
+        6 * n + poses + 2 * (events.len() as u64 + 1)
+    );
     assert_eq!(summary.events, events.len() as u64 + 1);
     (frames, events)
 }
@@ -89,6 +92,7 @@ fn round_trip_is_exact() {
         &run.controller,
         &run.prediction,
         &run.measured,
+        &run.closed_loop,
     ] {
         assert_eq!(series.k, frames.iter().map(|f| f.k).collect::<Vec<_>>());
         assert!(series.t_s.iter().zip(&frames).all(|(&t, f)| same(f.t_s, t)));
@@ -118,6 +122,7 @@ fn round_trip_is_exact() {
             &frames,
         );
         assert_column(&run, &run.prediction, s, |f| f.prediction[j], &frames);
+        assert_column(&run, &run.closed_loop, s, |f| f.closed_loop[j], &frames);
         for (i, u) in MODEL_INPUTS.iter().enumerate() {
             let name = format!("gains.k_{u}_{s}");
             assert_column(

@@ -7,7 +7,8 @@ use serde_json::Value;
 
 use heli::log::pose::{FRAME_BODY, FRAME_WORLD};
 use heli::log::schema::{
-    TOPICS, TOPIC_ACTUATORS, TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_LOG, TOPIC_PREDICTION, TOPIC_TF,
+    TOPICS, TOPIC_ACTUATORS, TOPIC_CLOSED_LOOP, TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_LOG,
+    TOPIC_PREDICTION, TOPIC_TF,
 };
 
 /// The run log's channels (specified in `heli::log::schema`).
@@ -118,7 +119,7 @@ fn every_plotted_path_is_a_field_of_a_log_channel_on_sim_time() {
             TOPIC_CONTROLLER => field
                 .strip_prefix("x_err.")
                 .is_some_and(|s| STATES.contains(&s)),
-            TOPIC_PREDICTION => field
+            TOPIC_PREDICTION | TOPIC_CLOSED_LOOP => field
                 .strip_prefix("x.")
                 .is_some_and(|s| STATES.contains(&s)),
             TOPIC_ACTUATORS => COMMANDS.contains(&field),
@@ -147,9 +148,10 @@ fn each_state_pairs_jsbsim_with_the_linear_prediction_and_commands_and_events_ar
     for state in STATES {
         let jsbsim = panel_of(&format!("{TOPIC_CONTROLLER}.x_err.{state}"));
         let linear = panel_of(&format!("{TOPIC_PREDICTION}.x.{state}"));
+        let closed = panel_of(&format!("{TOPIC_CLOSED_LOOP}.x.{state}"));
         assert!(
-            jsbsim.is_some() && jsbsim == linear,
-            "{state}: JSBSim in {jsbsim:?}, prediction in {linear:?}"
+            jsbsim.is_some() && jsbsim == linear && jsbsim == closed,
+            "{state}: JSBSim in {jsbsim:?}, prediction in {linear:?}, closed loop in {closed:?}"
         );
     }
     for command in COMMANDS {

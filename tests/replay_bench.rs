@@ -57,6 +57,7 @@ fn write_jsbsim_sized(path: &Path) {
             u_trim: &[0.05, 0.05],
             gains: &gains,
             prediction: &prediction,
+            closed_loop: &prediction,
             measured: &plant,
             pose: None,
         })

@@ -60,10 +60,13 @@ fn the_paper_defc_run_logs_its_controller_view_and_an_exact_prediction() {
     assert!((x_err("u")[0] - 2.2352).abs() < IDENTITY_TOL);
     assert!((x_err("w")[0] - 2.2352).abs() < IDENTITY_TOL);
     // The plant is the prediction's own model with the same delay: the
-    // prediction is the plant, frame by frame.
+    // open-loop prediction is the plant frame by frame, and so is the
+    // closed-loop one (the same law on the same model, log schema 1.3).
     for s in names {
         let worst = worst_gap(data.prediction.column(s).unwrap(), x_err(s));
         assert!(worst < IDENTITY_TOL, "{s}: {worst}");
+        let worst = worst_gap(data.closed_loop.column(s).unwrap(), x_err(s));
+        assert!(worst < IDENTITY_TOL, "closed loop {s}: {worst}");
     }
     // u_cmd = −K x_err with the logged gains (Table III DEFC).
     assert_eq!(

@@ -25,7 +25,8 @@ use super::records::Records;
 use super::schema::{
     gain_names, Event, RunMetadata, ScenarioText, Versions, LOG_SCHEMA_VERSION, META_CONTROLLER,
     META_MODELS, META_RUN, META_SCENARIO, META_VERSIONS, STOP_KIND, TOPIC_ACTUATORS,
-    TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_MEASURED, TOPIC_PLANT, TOPIC_PREDICTION,
+    TOPIC_CLOSED_LOOP, TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_MEASURED, TOPIC_PLANT,
+    TOPIC_PREDICTION,
 };
 use mcap::records::Record;
 use std::collections::{BTreeMap, HashMap};
@@ -95,6 +96,9 @@ pub struct RunData {
     /// `/plant/measured` (log schema 1.2), columns named by
     /// `setup.state_fields`; no frames in an older log.
     pub measured: Series,
+    /// `/linear/closed_loop` (log schema 1.3), columns named by
+    /// `setup.model_states`; no frames in an older log.
+    pub closed_loop: Series,
     pub events: Vec<Event>,
     /// The log ended before its footer: the writer was killed or the file
     /// was cut. The data above is the intact prefix.
@@ -228,6 +232,7 @@ struct FrameColumns {
     controller: (Series, FrameShape),
     prediction: (Series, FrameShape),
     measured: (Series, FrameShape),
+    closed_loop: (Series, FrameShape),
     /// The message being decoded, reused.
     scratch: Decoded,
 }
@@ -257,13 +262,14 @@ impl FrameColumns {
             keys(None, &s.command_fields),
             Some(("saturated", s.command_fields.clone())),
         );
-        let pred = FrameShape::new(keys(Some("x"), &s.model_states), None);
+        let pred = || FrameShape::new(keys(Some("x"), &s.model_states), None);
         FrameColumns {
             plant: FrameShape::new(keys(None, &s.state_fields), None),
             actuators: (Series::with_names(s.command_fields.clone()), act),
             saturated: vec![Vec::new(); s.command_fields.len()],
             controller: (Series::with_names(ctl.column_names()), ctl),
-            prediction: (Series::with_names(s.model_states.clone()), pred),
+            prediction: (Series::with_names(s.model_states.clone()), pred()),
+            closed_loop: (Series::with_names(s.model_states.clone()), pred()),
             measured: (
                 Series::with_names(s.state_fields.clone()),
                 FrameShape::new(keys(None, &s.state_fields), None),
@@ -416,6 +422,7 @@ impl Accumulator {
             controller,
             prediction,
             measured,
+            closed_loop,
             scratch,
         } = cols;
         match topic.as_str() {
@@ -430,6 +437,7 @@ impl Accumulator {
             TOPIC_CONTROLLER => push_frame(&mut controller.0, &controller.1, data, scratch),
             TOPIC_PREDICTION => push_frame(&mut prediction.0, &prediction.1, data, scratch),
             TOPIC_MEASURED => push_frame(&mut measured.0, &measured.1, data, scratch),
+            TOPIC_CLOSED_LOOP => push_frame(&mut closed_loop.0, &closed_loop.1, data, scratch),
             // Channels added by other tools are skipped.
             _ => Ok(()),
         }
@@ -474,6 +482,7 @@ impl Accumulator {
             controller: cols.controller.0,
             prediction: cols.prediction.0,
             measured: cols.measured.0,
+            closed_loop: cols.closed_loop.0,
             events: self.events,
             truncated: truncation.is_some(),
             truncation,

@@ -1,4 +1,4 @@
-//! The run-log format, version 1.2 ([`LOG_SCHEMA_VERSION`] and
+//! The run-log format, version 1.3 ([`LOG_SCHEMA_VERSION`] and
 //! [`LOG_SCHEMA_MINOR`]): the one place it is specified. The writer ([`super::writer`]) produces exactly this, the
 //! reader ([`super::reader`]) and `scripts/check_mcap.py` check it.
 //!
@@ -42,6 +42,7 @@
 //! | `/actuators` | `heli.Actuators.v1` | `{"k", "t_s", <command field>: number\|null, ..., "saturated": {<command field>: bool}}` |
 //! | `/controller` | `heli.Controller.v1` | `{"k", "t_s", "airspeed_mps", "x_err": {<model state>: ..}, "u_cmd": {<model input>: ..}, "u_trim": {<model input>: ..}, "gains": {"k_<input>_<state>": ..}}` |
 //! | `/linear/prediction` | `heli.LinearPrediction.v1` | `{"k", "t_s", "x": {<model state>: ..}}` |
+//! | `/linear/closed_loop` | `heli.LinearClosedLoop.v1` | `{"k", "t_s", "x": {<model state>: ..}}` (1.3) |
 //! | `/events` | `heli.Event.v1` | `{"k", "t_s", "level", "kind", "message", "data"}` |
 //! | `/plant/measured` | `heli.MeasuredState.v1` | `{"k", "t_s", <state field>: number\|null, ...}` (1.2) |
 //! | `/log` | `foxglove.Log` | `{"timestamp": {"sec", "nsec"}, "level", "message", "name", "file", "line"}` (1.2) |
@@ -94,6 +95,19 @@
 //! `/linear/prediction`: `x` is the design model stepped alongside the plant
 //! from the same initial offset with the same commands — a deviation from
 //! trim in the units of `x_err` — so replay compares without re-running.
+//!
+//! `/linear/closed_loop` (1.3): `x` is the closed-loop prediction of the
+//! same frame (`crate::sim::closed_loop`): the prediction model flown by
+//! the run's own control law from the same offset, at the same frame (ZOH),
+//! input delay, actuator limits, reference speed, doublets and wind, with
+//! the model's servo states when it has them; in the same states, units
+//! and deviation from trim as `/linear/prediction`. The open-loop
+//! prediction answers "what does the model do with these commands", this
+//! one "what does the design do on the model"; their difference from
+//! `/plant/state` is drift plus model error, and model error alone. A
+//! state the prediction model does not have, and every state once the
+//! predicted loop has diverged, is `null`. A run without a prediction
+//! model logs the channel with `null`s, as `/linear/prediction`.
 //!
 //! `/events`: things that happen once.
 //! - `level`: `"info"`, `"warning"` or `"error"`.
@@ -155,6 +169,8 @@
 //!   (`foxglove.FrameTransform`); a `unit` on every number of the frame
 //!   channels' schemas; `model_state_units` and `model_input_units` in
 //!   `heli.run` (absent in older logs: read as empty, units unknown).
+//! - 1.3: the channel `/linear/closed_loop` (the closed-loop prediction;
+//!   an older log has none).
 
 use super::error::LogError;
 use crate::sim::fields::field_unit_symbol;
@@ -167,12 +183,14 @@ pub const LOG_SCHEMA_VERSION: u32 = 1;
 
 /// The additive revision of [`LOG_SCHEMA_VERSION`] this build writes
 /// (module doc, "Minor versions").
-pub const LOG_SCHEMA_MINOR: u32 = 2;
+pub const LOG_SCHEMA_MINOR: u32 = 3;
 
 pub const TOPIC_PLANT: &str = "/plant/state";
 pub const TOPIC_ACTUATORS: &str = "/actuators";
 pub const TOPIC_CONTROLLER: &str = "/controller";
 pub const TOPIC_PREDICTION: &str = "/linear/prediction";
+/// The closed-loop prediction (1.3).
+pub const TOPIC_CLOSED_LOOP: &str = "/linear/closed_loop";
 pub const TOPIC_EVENTS: &str = "/events";
 pub const TOPIC_MEASURED: &str = "/plant/measured";
 /// The events as `foxglove.Log` (1.2).
@@ -180,7 +198,7 @@ pub const TOPIC_LOG: &str = "/log";
 /// The aircraft's pose as `foxglove.FrameTransform` (1.2).
 pub const TOPIC_TF: &str = "/tf";
 /// Every channel of a run log, in the order the writer registers them.
-pub const TOPICS: [&str; 8] = [
+pub const TOPICS: [&str; 9] = [
     TOPIC_PLANT,
     TOPIC_ACTUATORS,
     TOPIC_CONTROLLER,
@@ -189,6 +207,7 @@ pub const TOPICS: [&str; 8] = [
     TOPIC_MEASURED,
     TOPIC_LOG,
     TOPIC_TF,
+    TOPIC_CLOSED_LOOP,
 ];
 /// The schema name of `/log`, Foxglove's.
 pub const SCHEMA_FOXGLOVE_LOG: &str = "foxglove.Log";
@@ -464,8 +483,16 @@ pub(crate) fn validate_setup(setup: &RunMetadata) -> Result<(), LogError> {
         }
     }
     let units = [
-        ("model_state_units", &setup.model_state_units, &setup.model_states),
-        ("model_input_units", &setup.model_input_units, &setup.model_inputs),
+        (
+            "model_state_units",
+            &setup.model_state_units,
+            &setup.model_states,
+        ),
+        (
+            "model_input_units",
+            &setup.model_input_units,
+            &setup.model_inputs,
+        ),
     ];
     for (list, units, names) in units {
         if !units.is_empty() && units.len() != names.len() {
@@ -618,8 +645,8 @@ fn spec(
     }
 }
 
-/// The JSON Schemas of the eight channels for a run with these field lists,
-/// in the order of [`TOPICS`].
+/// The JSON Schemas of the channels for a run with these field lists, in
+/// the order of [`TOPICS`].
 pub(crate) fn channel_specs(setup: &RunMetadata) -> Vec<ChannelSpec> {
     let plant = spec(
         TOPIC_PLANT,
@@ -704,19 +731,28 @@ pub(crate) fn channel_specs(setup: &RunMetadata) -> Vec<ChannelSpec> {
         frame_props(ctl),
     );
 
-    let mut pred = Map::new();
-    pred.insert(
-        "x".into(),
-        object(
-            "linear-model state, deviation from trim in the units of x_err",
-            numbers(&setup.model_states, &state_units, "predicted state"),
-        ),
-    );
+    let predicted = |what: &str| {
+        let mut x = Map::new();
+        x.insert(
+            "x".into(),
+            object(
+                &format!("{what} linear-model state, deviation from trim in the units of x_err"),
+                numbers(&setup.model_states, &state_units, &format!("{what} state")),
+            ),
+        );
+        frame_props(x)
+    };
     let prediction = spec(
         TOPIC_PREDICTION,
         "heli.LinearPrediction.v1",
         "The design model stepped alongside the plant with the same commands.",
-        frame_props(pred),
+        predicted("predicted"),
+    );
+    let closed_loop = spec(
+        TOPIC_CLOSED_LOOP,
+        "heli.LinearClosedLoop.v1",
+        "The prediction model flown by the same control law as the plant (closed-loop prediction).",
+        predicted("closed-loop predicted"),
     );
 
     let mut ev = Map::new();
@@ -765,6 +801,7 @@ pub(crate) fn channel_specs(setup: &RunMetadata) -> Vec<ChannelSpec> {
         measured,
         foxglove_log(),
         foxglove_frame_transform(),
+        closed_loop,
     ]
 }
 

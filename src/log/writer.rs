@@ -94,8 +94,10 @@ use super::paced::{paced, Mark, PacedFile, Pump};
 use super::pose::{Pose, FRAME_BODY, FRAME_WORLD};
 use super::schema::{
     channel_specs, foxglove_level, gain_names, time_ns, validate_setup, Event, Level, RunHeader,
-    RunMetadata, StopKind, MESSAGE_ENCODING, META_CONTROLLER, META_MODELS, META_RUN,
-    META_SCENARIO, META_VERSIONS, SCHEMA_ENCODING, STOP_KIND, TOPICS,
+    RunMetadata, StopKind, MESSAGE_ENCODING, META_CONTROLLER, META_MODELS, META_RUN, META_SCENARIO,
+    META_VERSIONS, SCHEMA_ENCODING, STOP_KIND, TOPICS, TOPIC_ACTUATORS, TOPIC_CLOSED_LOOP,
+    TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_LOG, TOPIC_MEASURED, TOPIC_PLANT, TOPIC_PREDICTION,
+    TOPIC_TF,
 };
 use super::tail::sealed_tail;
 use mcap::records::{MessageHeader, Metadata};
@@ -192,6 +194,8 @@ pub struct LogFrame<'a> {
     pub gains: &'a [f64],
     /// Linear-model prediction, one per `model_states`.
     pub prediction: &'a [f64],
+    /// Closed-loop linear prediction, one per `model_states`.
+    pub closed_loop: &'a [f64],
     /// What the control law saw, one per `state_fields`.
     pub measured: &'a [f64],
     /// The aircraft's pose for `/tf`; `None`: no `/tf` message this frame.
@@ -244,6 +248,7 @@ impl Layout {
             ("u_trim", self.n_mi, f.u_trim.len()),
             ("gains", self.n_mi * self.n_ms, f.gains.len()),
             ("prediction", self.n_ms, f.prediction.len()),
+            ("closed_loop", self.n_ms, f.closed_loop.len()),
             ("measured", self.n_state, f.measured.len()),
         ];
         for (what, expected, found) in want {
@@ -312,7 +317,7 @@ impl RunLogWriter {
         &self.path
     }
 
-    /// Logs one frame on the five frame channels and, with a pose, `/tf`.
+    /// Logs one frame on the six frame channels and, with a pose, `/tf`.
     pub fn frame(&mut self, frame: &LogFrame) -> Result<(), LogError> {
         self.layout.check(frame)?;
         let Some(worker) = self.worker.as_mut() else {
@@ -459,6 +464,7 @@ struct Channels {
     actuators: (u16, Template),
     controller: (u16, Template),
     prediction: (u16, Template),
+    closed_loop: (u16, Template),
     tf: (u16, Template),
     events: u16,
     measured: (u16, Template),
@@ -466,7 +472,15 @@ struct Channels {
 }
 
 impl Channels {
-    fn new(ids: [u16; TOPICS.len()], s: &RunMetadata) -> Self {
+    /// `ids`: the channel id of each topic, as registered.
+    fn new(ids: &[(&'static str, u16)], s: &RunMetadata) -> Self {
+        // Every topic is registered from `channel_specs`.
+        let id = |topic: &str| {
+            ids.iter()
+                .find(|(t, _)| *t == topic)
+                .map(|(_, id)| *id)
+                .expect("every topic is registered from channel_specs")
+        };
         let frame = || TemplateBuilder::new().slot("k").slot("t_s");
         let plant = frame().slots(&s.state_fields).build();
         let measured = frame().slots(&s.state_fields).build();
@@ -491,7 +505,7 @@ impl Channels {
             .slots(&gain_names(&s.model_inputs, &s.model_states))
             .close()
             .build();
-        let prediction = frame().open("x").slots(&s.model_states).close().build();
+        let predicted = || frame().open("x").slots(&s.model_states).close().build();
         let quoted = |frame: &str| format!("\"{frame}\"");
         let tf = TemplateBuilder::new()
             .open("timestamp")
@@ -506,16 +520,16 @@ impl Channels {
             .slots(&["x", "y", "z", "w"])
             .close()
             .build();
-        // The order of `TOPICS`.
         Channels {
-            plant: (ids[0], plant),
-            actuators: (ids[1], actuators),
-            controller: (ids[2], controller),
-            prediction: (ids[3], prediction),
-            events: ids[4],
-            measured: (ids[5], measured),
-            log: ids[6],
-            tf: (ids[7], tf),
+            plant: (id(TOPIC_PLANT), plant),
+            actuators: (id(TOPIC_ACTUATORS), actuators),
+            controller: (id(TOPIC_CONTROLLER), controller),
+            prediction: (id(TOPIC_PREDICTION), predicted()),
+            closed_loop: (id(TOPIC_CLOSED_LOOP), predicted()),
+            events: id(TOPIC_EVENTS),
+            measured: (id(TOPIC_MEASURED), measured),
+            log: id(TOPIC_LOG),
+            tf: (id(TOPIC_TF), tf),
         }
     }
 }
@@ -585,15 +599,16 @@ impl Worker {
         for attachment in attachments(header) {
             mcap.attach(&attachment).map_err(mcap_err)?;
         }
-        let mut ids = [0u16; TOPICS.len()];
-        for (id, spec) in ids.iter_mut().zip(channel_specs(&header.setup)) {
+        let mut ids = Vec::with_capacity(TOPICS.len());
+        for spec in channel_specs(&header.setup) {
             let schema = serde_json::to_vec(&spec.schema).expect("a JSON value always serializes");
             let schema_id = mcap
                 .add_schema(spec.schema_name, SCHEMA_ENCODING, &schema)
                 .map_err(mcap_err)?;
-            *id = mcap
+            let id = mcap
                 .add_channel(schema_id, spec.topic, MESSAGE_ENCODING, &BTreeMap::new())
                 .map_err(mcap_err)?;
+            ids.push((spec.topic, id));
         }
         // The header, metadata and channels are on disk before any frame
         // (the channels close a chunk of their own): a log sealed after its
@@ -606,7 +621,7 @@ impl Worker {
             path,
             mcap,
             pump,
-            channels: Channels::new(ids, &header.setup),
+            channels: Channels::new(&ids, &header.setup),
             buf: Vec::with_capacity(4096),
             controller: Vec::with_capacity(layout.n_ctl()),
             event_seq: 0,
@@ -723,6 +738,7 @@ impl Worker {
             (&channels.controller, &controller[..], &[][..]),
             (&channels.prediction, f.prediction, &[][..]),
             (&channels.measured, f.measured, &[][..]),
+            (&channels.closed_loop, f.closed_loop, &[][..]),
         ];
         for ((id, template), nums, bools) in messages {
             fill_frame(template, buf, f.k, f.t_s, nums, bools);

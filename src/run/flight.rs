@@ -23,11 +23,10 @@ use super::plant::FlownPlant;
 use super::recorder::LogRecorder;
 use super::resolve::{resolve_controller, FlownTrim, ResolveError, ResolvedController};
 use super::stabilizer::{lateral_lqr, StabilizerError};
-use super::watch::{ClosedLoopPlan, Watch};
+use super::watch::Watch;
 use crate::link::{Fault, HostConfig, LinkError, PlantPerturbation, Timeouts};
 use crate::log::schema::{
-    Level, PlantKind, RunHeader, RunMetadata, ScenarioText, StopKind,
-    TrimPoint, Versions,
+    Level, PlantKind, RunHeader, RunMetadata, ScenarioText, StopKind, TrimPoint, Versions,
 };
 use crate::log::{LogCompression, LogError, LogOptions, RunLogWriter};
 use crate::model::{LinearModel, OperatingPoint};
@@ -107,6 +106,7 @@ impl FlightError {
                     | RunError::UnknownSensorState { .. }
                     | RunError::DoubletInput { .. }
                     | RunError::PredictionMap(_)
+                    | RunError::ClosedLoop(_)
                     | RunError::BadRun { .. }
             ),
             _ => false,
@@ -169,8 +169,8 @@ pub struct FlightReport {
     /// The sustained limit cycle the run ended with (its stop is then
     /// `limit_cycle`, unless it also diverged).
     pub limit_cycle: Option<LimitCycle>,
-    /// The closed-loop prediction's error per model state (empty without
-    /// a prediction model, or with doublets: see [`super::watch`]).
+    /// The closed-loop prediction's error per prediction-model state (empty
+    /// without a prediction model, or when the run did not finish its loop).
     pub closed_loop: Vec<StateNrmse>,
     pub trim_speed_mps: f64,
     /// The JSBSim trim's residual (max |body acceleration|), when trimmed there.
@@ -540,33 +540,29 @@ impl Prepared<'_> {
         }
         let log_open_s = opening.elapsed().as_secs_f64();
 
-        let plan = self.setup.prediction.as_ref().map(|p| ClosedLoopPlan {
-            model: p.model.clone(),
-            delay_frames: p.delay_frames,
-            trim_state: self.plant.trim_state().to_vec(),
-            trim_commands: self.law.trim_commands(self.setup.trim_speed_mps),
-        });
         let command_fields = self.header.setup.command_fields.clone();
         let law = self.law.clone();
-        let mut watch = Watch::new(&mut recorder, &law, &command_fields, self.setup.dt_s, plan);
+        let mut watch = Watch::new(&mut recorder, &law, &command_fields, self.setup.dt_s);
         let started = Instant::now();
         let result = match self.extra_delay_frames {
             0 => run(&mut self.plant, &self.law, &self.setup, &mut watch),
             extra => {
+                // The predictions fly the loop that is flown: with the
+                // trial's delay too.
+                let mut setup = self.setup.clone();
+                if let Some(p) = setup.prediction.as_mut() {
+                    p.delay_frames += extra;
+                }
                 let trim = self.law.trim_commands(self.setup.trim_speed_mps);
                 let mut delayed = DelayedPlant::new(&mut self.plant, extra, trim);
-                run(&mut delayed, &self.law, &self.setup, &mut watch)
+                run(&mut delayed, &self.law, &setup, &mut watch)
             }
         };
         let loop_s = started.elapsed().as_secs_f64();
         let limit_cycle = watch.limit_cycle();
-        let closed_loop = watch.closed_loop();
-        let mut warnings = scenario.warnings.clone();
-        if let Some(e) = watch.closed_loop_error.take() {
-            warnings.push(e.to_string());
-        }
+        let warnings = scenario.warnings.clone();
         let frames = recorder.frames();
-        let (stop, message, metrics, prediction_error) = match result {
+        let (stop, message, metrics, prediction_error, closed_loop) = match result {
             Ok(summary) => {
                 let (stop, message) = match (&summary.stop, &limit_cycle) {
                     (s, _) if s.diverged() => (StopKind::Diverged, s.to_string()),
@@ -584,6 +580,7 @@ impl Prepared<'_> {
                     message,
                     Some(summary.metrics),
                     summary.prediction_error,
+                    summary.closed_loop,
                 )
             }
             Err(RunError::Plant(PlantError::Host(e))) => {
@@ -593,11 +590,16 @@ impl Prepared<'_> {
                     format!("stopped at frame {}: {e}", frames.saturating_sub(1)),
                     None,
                     vec![],
+                    vec![],
                 )
             }
-            Err(RunError::Recorder(e)) => {
-                (StopKind::Error, format!("log failed: {e}"), None, vec![])
-            }
+            Err(RunError::Recorder(e)) => (
+                StopKind::Error,
+                format!("log failed: {e}"),
+                None,
+                vec![],
+                vec![],
+            ),
             Err(source) if frames == 0 => {
                 let message = source.to_string();
                 if let Some(Err(e)) = recorder.finish(StopKind::Error, &message) {
@@ -608,7 +610,7 @@ impl Prepared<'_> {
                     log: log_file,
                 });
             }
-            Err(e) => (StopKind::Error, e.to_string(), None, vec![]),
+            Err(e) => (StopKind::Error, e.to_string(), None, vec![], vec![]),
         };
         let (trim_residual, perturbation) = match &self.plant {
             FlownPlant::Jsbsim(j) => (Some(j.trim().reply.residual), Some(*j.perturbation())),

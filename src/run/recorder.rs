@@ -10,7 +10,8 @@
 //! controller state is taken from the prediction model's state of the same
 //! name and unit (a full model predicts the five longitudinal states among
 //! its ten), and a state the prediction model does not have is logged as
-//! `null`.
+//! `null`. `/linear/closed_loop` (log schema 1.3), the closed-loop
+//! prediction, is taken the same way.
 //!
 //! The `/tf` pose (log schema 1.2, see [`crate::log::schema`]) is the
 //! plant's position (`x_north_m`, `y_east_m`, `alt_m`) when the plant has
@@ -51,6 +52,7 @@ pub struct LogRecorder {
     /// The gain, row-major as the log has it.
     gains: Vec<f64>,
     prediction: Vec<f64>,
+    closed_loop: Vec<f64>,
     no_commands: Vec<f64>,
     no_saturation: Vec<bool>,
     pose: PoseTracker,
@@ -155,6 +157,7 @@ impl LogRecorder {
             prediction_index: vec![None; n],
             gains: vec![0.0; n * m],
             prediction: vec![f64::NAN; n],
+            closed_loop: vec![f64::NAN; n],
             no_commands: vec![],
             no_saturation: vec![],
             pose: PoseTracker::default(),
@@ -294,16 +297,16 @@ impl Recorder for LogRecorder {
                 self.gains[i * n + j] = g.k[(i, j)];
             }
         }
-        for ((p, index), trim) in self
-            .prediction
-            .iter_mut()
-            .zip(&self.prediction_index)
-            .zip(&g.x_trim)
-        {
-            *p = match index.and_then(|i| f.predicted.get(i)) {
-                Some(x) => x - trim,
-                None => f64::NAN,
-            };
+        for (out, predicted) in [
+            (&mut self.prediction, f.predicted),
+            (&mut self.closed_loop, f.closed_loop),
+        ] {
+            for ((p, index), trim) in out.iter_mut().zip(&self.prediction_index).zip(&g.x_trim) {
+                *p = match index.and_then(|i| predicted.get(i)) {
+                    Some(x) => x - trim,
+                    None => f64::NAN,
+                };
+            }
         }
         let last = f.commands.is_empty();
         writer
@@ -323,6 +326,7 @@ impl Recorder for LogRecorder {
                 u_trim: g.u_trim.as_slice(),
                 gains: &self.gains,
                 prediction: &self.prediction,
+                closed_loop: &self.closed_loop,
                 measured: f.measured,
                 pose: self.pose.pose(f.state),
             })

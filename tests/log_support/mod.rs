@@ -7,7 +7,7 @@
 
 use heli::log::pose::Pose;
 use heli::log::{
-    Event, LogFrame, Level, PlantKind, RunHeader, RunMetadata, ScenarioText, TrimPoint, Versions,
+    Event, Level, LogFrame, PlantKind, RunHeader, RunMetadata, ScenarioText, TrimPoint, Versions,
 };
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -109,6 +109,7 @@ pub struct Frame {
     pub gains: Vec<f64>,
     pub prediction: Vec<f64>,
     pub measured: Vec<f64>,
+    pub closed_loop: Vec<f64>,
     pub pose: Option<Pose>,
 }
 
@@ -139,6 +140,7 @@ impl Frame {
             gains: take(ns * ni),
             prediction: take(ns),
             measured: take(STATE_FIELDS.len()),
+            closed_loop: take(ns),
             // Every third frame without a pose, as a plant without one.
             // (a pose is finite: the recorder gives none otherwise).
             pose: (k % 3 != 0).then(|| {
@@ -162,6 +164,7 @@ impl Frame {
             gains: &self.gains,
             prediction: &self.prediction,
             measured: &self.measured,
+            closed_loop: &self.closed_loop,
             pose: self.pose,
         }
     }

@@ -104,6 +104,7 @@ pub fn write_frames(
             u_trim: &[0.0],
             gains: &gains,
             prediction: p,
+            closed_loop: p,
             measured: x,
             pose: None,
         })
@@ -199,6 +200,7 @@ impl Recorder for LogRecorder<'_> {
                 u_trim: &vec![0.0; commands.len()],
                 gains: &self.k_fixed,
                 prediction: f.predicted,
+                closed_loop: f.closed_loop,
                 measured: f.measured,
                 pose: None,
             })?;

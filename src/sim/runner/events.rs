@@ -203,6 +203,12 @@ impl Events {
         Ok(&self.input_offsets)
     }
 
+    /// The doublet offsets per controller input of the last
+    /// [`Events::before_law`].
+    pub(super) fn input_offsets(&self) -> &[f64] {
+        &self.input_offsets
+    }
+
     /// Reports saturation starting and ending per command field.
     pub(super) fn after_law(
         &mut self,

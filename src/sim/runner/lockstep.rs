@@ -6,8 +6,10 @@
 //! feed the metrics, apply wind changes due at `t`, measure (the sensor
 //! model on the true state), compute the law at the reference speed of `t` (the transition's
 //! commanded speed, else the trim speed), record, then step the plant and
-//! the prediction with the same commands. After the last frame the final
-//! state is checked and recorded as well.
+//! the open-loop prediction with the same commands, and the closed-loop
+//! prediction ([`crate::sim::closed_loop`]: the prediction model flown by
+//! the same law, with the same reference speed, doublet offsets and wind).
+//! After the last frame the final state is checked and recorded as well.
 
 use super::divergence::Divergence;
 use super::events::Events;
@@ -16,6 +18,7 @@ use super::predictor::{PredictionError, Predictor};
 use super::record::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout, StopReason};
 use super::sensor::Sensors;
 use super::setup::{bind, Prediction, RunSetup};
+use crate::sim::closed_loop::{ClosedLoop, ClosedLoopError, StateNrmse};
 use crate::sim::law::ControlLaw;
 use crate::sim::linear::LinearError;
 use crate::sim::metrics::{floor_si, Metrics, MetricsTracker};
@@ -49,6 +52,8 @@ pub enum RunError {
     UnknownSensorState { name: String, available: String },
     #[error("prediction model: {0}")]
     PredictionMap(#[from] crate::sim::fields::FieldError),
+    #[error(transparent)]
+    ClosedLoop(#[from] ClosedLoopError),
     #[error("time step {dt_s} s and {frames} frames do not make a run")]
     BadRun { dt_s: f64, frames: u64 },
 }
@@ -65,6 +70,9 @@ pub struct RunSummary {
     pub wall_s: f64,
     pub metrics: Metrics,
     pub prediction_error: Vec<PredictionError>,
+    /// The closed-loop prediction's error per prediction-model state (empty
+    /// without a prediction).
+    pub closed_loop: Vec<StateNrmse>,
 }
 
 pub(super) fn rec(r: Result<(), RecorderError>) -> Result<(), RunError> {
@@ -153,6 +161,22 @@ pub fn run(
             Predictor::new(p, setup.dt_s, fields, &offsets, &plant_trim, &trim_commands)
         })
         .transpose()?;
+    let mut closed_loop = setup
+        .prediction
+        .as_ref()
+        .map(|p| {
+            ClosedLoop::new(
+                &p.model,
+                law.spec(),
+                setup.dt_s,
+                p.delay_frames,
+                (&state_fields, &command_fields),
+                &plant_trim,
+                &law.trim_commands(setup.trim_speed_mps),
+                &offsets,
+            )
+        })
+        .transpose()?;
     let mut events = Events::new(
         &setup.disturbances,
         setup.transition.as_ref(),
@@ -175,6 +199,9 @@ pub fn run(
             p.compare(&state);
             p.predicted()
         });
+        if let Some(c) = closed_loop.as_mut() {
+            c.compare(&state);
+        }
         // The last record (completed or diverged) carries the final state
         // and no commands.
         let last = stop.diverged() || k == setup.frames;
@@ -208,6 +235,7 @@ pub fn run(
             feedback,
             wind_body_mps: events.wind,
             predicted: predicted.as_deref().unwrap_or(&[]),
+            closed_loop: closed_loop.as_ref().map_or(&[][..], ClosedLoop::predicted),
         };
         let Some(out) = &out else {
             rec(recorder.frame(&record))?;
@@ -224,6 +252,9 @@ pub fn run(
         rec(recorder.frame(&record))?;
         if let Some(p) = predictor.as_mut() {
             p.step(&out.commands, events.wind)?;
+        }
+        if let Some(c) = closed_loop.as_mut() {
+            c.step(reference_speed_mps, events.input_offsets(), events.wind)?;
         }
         state = match sent.and_then(|()| plant.receive_step()) {
             Ok(s) => checked(s)?,
@@ -243,6 +274,7 @@ pub fn run(
         wall_s: started.elapsed().as_secs_f64(),
         metrics: metrics.finish(),
         prediction_error: predictor.map(|p| p.errors()).unwrap_or_default(),
+        closed_loop: closed_loop.map(|c| c.errors()).unwrap_or_default(),
     })
 }
 

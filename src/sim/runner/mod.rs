@@ -1,6 +1,8 @@
 //! The closed-loop runner: a [`Plant`] flown by a [`ControlLaw`] in lockstep,
-//! frame by frame, with the run's disturbances, sensors and transition, a
-//! linear prediction stepped alongside, divergence checks, and a
+//! frame by frame, with the run's disturbances, sensors and transition, the
+//! linear predictions stepped alongside (open loop with the plant's
+//! commands, and closed loop: [`crate::sim::closed_loop`]), divergence
+//! checks, and a
 //! [`Recorder`] told about every frame and event.
 //!
 //! The runner has its own types for what it flies ([`RunSetup`] and the

@@ -41,7 +41,7 @@ pub struct RunLayout {
     pub state_fields: Vec<String>,
     pub command_fields: Vec<String>,
     /// The prediction model's state fields (names with unit suffixes), empty
-    /// without a prediction.
+    /// without a prediction; the open- and the closed-loop prediction's.
     pub prediction_fields: Vec<String>,
 }
 
@@ -64,6 +64,9 @@ pub struct FrameRecord<'a> {
     pub wind_body_mps: [f64; 2],
     /// Predicted absolute state per prediction field.
     pub predicted: &'a [f64],
+    /// The closed-loop prediction's absolute state per prediction field
+    /// (empty without a prediction).
+    pub closed_loop: &'a [f64],
 }
 
 /// Something that happened at a time.
