@@ -1,12 +1,16 @@
 //! `heli bench design`: the paper's full DE run (20,100 evaluations) on one
 //! thread and on all threads, one r_c evaluation, and scipy's
 //! `differential_evolution` on the same problem, measured in the same run.
+//! `--robust` times the robust preset instead (`heli design --robust`:
+//! DE-robust over the three realistic servo models in discrete time), on
+//! one thread and on all threads; there is no scipy twin of that problem
+//! yet, so it reports none.
 
 use crate::cli::args::default_model_path;
 use crate::cli::exit::Exit;
 use crate::cli::{CliResult, Failure};
 use crate::control;
-use crate::design::{de_design, paper, DeDesign};
+use crate::design::{de_design, paper, preset, robust_de_design, DeDesign, DeOutcome, DesignError};
 use crate::model::LinearModel;
 use crate::pyenv;
 use anyhow::Context;
@@ -25,6 +29,9 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Time the robust preset's design (`heli design --robust`) instead.
+    #[arg(long)]
+    pub robust: bool,
 }
 
 /// Minimum and median of a set of timings.
@@ -33,8 +40,10 @@ fn min_median(t: Vec<f64>) -> (f64, f64) {
     (min, super::median(&t))
 }
 
+/// Times `design` on a pool of `threads`, `repeat` times: (min s, median
+/// s, its robustness, its evaluations).
 fn time_de(
-    model: &LinearModel,
+    design: &(dyn Fn() -> Result<DeOutcome, DesignError> + Sync),
     threads: usize,
     repeat: usize,
 ) -> Result<(f64, f64, f64, usize), Failure> {
@@ -42,15 +51,12 @@ fn time_de(
         .num_threads(threads)
         .build()
         .map_err(Failure::runtime)?;
-    let settings = DeDesign::default();
     let mut times = Vec::with_capacity(repeat);
     let mut rc = 0.0;
     let mut evaluations = 0;
     for _ in 0..repeat.max(1) {
         let start = Instant::now();
-        let out = pool
-            .install(|| de_design(model, &settings, &mut ()))
-            .map_err(Failure::runtime)?;
+        let out = pool.install(design).map_err(Failure::runtime)?;
         times.push(start.elapsed().as_secs_f64());
         rc = out.report.rc;
         evaluations = out.report.evaluations.unwrap_or(0);
@@ -104,12 +110,58 @@ fn run_scipy(model_path: &std::path::Path) -> Result<serde_json::Value, Failure>
         .map_err(Failure::Runtime)
 }
 
+/// The goal of the robust preset's design time on 2 threads (s).
+const ROBUST_GOAL_S: f64 = 0.5;
+
+/// `--robust`: the preset's design, timed.
+fn run_robust(args: &Args, threads: usize) -> CliResult {
+    let files = preset::models(&pyenv::project_root());
+    let models = files
+        .iter()
+        .map(LinearModel::load)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(Failure::input)?;
+    let settings = preset::settings();
+    let design = || robust_de_design(&models, preset::timing(), &settings, preset::NAME, &mut ());
+    let (one_min, one_med, rd, evals) = time_de(&design, 1, args.repeat)?;
+    let (all_min, all_med, _, _) = time_de(&design, threads, args.repeat)?;
+    if args.json {
+        println!(
+            "{}",
+            json!({
+                "problem": "robust",
+                "models": files,
+                "evaluations": evals,
+                "rd": rd,
+                "de_1_thread_s": {"min": one_min, "median": one_med},
+                "de_all_threads_s": {"min": all_min, "median": all_med, "threads": threads},
+                "goal_s": ROBUST_GOAL_S,
+                "scipy": null,
+            })
+        );
+    } else {
+        println!(
+            "robust preset (DE-robust, {evals} evaluations, seed 1, smallest r_d {rd:.6}), {} repetitions:",
+            args.repeat
+        );
+        println!("  1 thread        min {one_min:>8.4} s   median {one_med:>8.4} s");
+        println!("  {threads} threads       min {all_min:>8.4} s   median {all_med:>8.4} s   (goal {ROBUST_GOAL_S} s on 2 threads)");
+        println!("scipy: no twin of the discrete multi-point problem (not measured)");
+    }
+    Ok(Exit::Success)
+}
+
 pub fn run(args: Args) -> CliResult {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if args.robust {
+        return run_robust(&args, threads);
+    }
     let path = default_model_path();
     let model = LinearModel::load(&path).map_err(Failure::input)?;
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let (one_min, one_med, rc, evals) = time_de(&model, 1, args.repeat)?;
-    let (all_min, all_med, _, _) = time_de(&model, threads, args.repeat)?;
+    let settings = DeDesign::default();
+    let design = || de_design(&model, &settings, &mut ());
+    let (one_min, one_med, rc, evals) = time_de(&design, 1, args.repeat)?;
+    let (all_min, all_med, _, _) = time_de(&design, threads, args.repeat)?;
     let (rc_s, _) = time_rc(&model)?;
     let scipy = if args.no_scipy {
         None
