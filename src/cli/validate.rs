@@ -1,19 +1,25 @@
 //! `heli validate (--scenario FILE | --gains FILE | --schedule FILE)
-//! [--plant-profile ideal] [--speeds LIST] [--scales LIST] [--rates LIST]
-//! [--max-nrmse X] [--out DIR] [--json] [--jobs N]`: a controller over
+//! [--plant-profile ideal|realistic] [--sensor-noise] [--speeds LIST]
+//! [--scales LIST] [--rates LIST] [--max-nrmse X] [--out DIR] [--json]
+//! [--jobs N]`: a controller over
 //! speeds × offset scales × rates on the plant, with margins measured and
 //! predicted ([`crate::validate`]). Exit 1 when the verdict fails.
 //!
 //! `--gains`/`--schedule` make the template: the JSBSim X-Cell 60 at
 //! 10 mph, 4 s, the shipped scenarios' actuator limits (collective
-//! −12.5..18 deg, cyclic ±8 deg).
+//! −12.5..18 deg, cyclic ±8 deg), on the `ideal` profile unless
+//! `--plant-profile` says otherwise. `--plant-profile` sets the JSBSim
+//! profile of any template (default: the template's). Sensors fly as
+//! `none` unless `--sensor-noise` keeps the template's sensor model
+//! ([`crate::validate`], "Sensor noise").
 
 use super::{CliResult, Failure};
 use crate::cli::exit::Exit;
 use crate::run::interrupt;
 use crate::sim::scenario::Scenario;
 use crate::validate::report::{to_json, write_all};
-use crate::validate::{validate, Case, Grid, Validation};
+use crate::link::Profile;
+use crate::validate::{validate, Case, Grid, PlantChoice, Validation};
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -30,9 +36,12 @@ pub struct Args {
     /// A gain-schedule file (the JSBSim template).
     #[arg(long)]
     schedule: Option<PathBuf>,
-    /// The plant profile: `ideal` (the JSBSim model as shipped).
-    #[arg(long, default_value = "ideal")]
-    plant_profile: String,
+    /// The JSBSim plant profile, `ideal` or `realistic` [default: the template's].
+    #[arg(long)]
+    plant_profile: Option<String>,
+    /// Fly the template's sensor model (default: none, the true state).
+    #[arg(long)]
+    sensor_noise: bool,
     /// Cruise speeds, mph [default: 4,6,8,10,12,13,14,16].
     #[arg(long, value_delimiter = ',')]
     speeds: Option<Vec<f64>>,
@@ -63,6 +72,7 @@ fn template_text(kind: &str, file: &Path) -> String {
 [plant]
 kind = "jsbsim"
 aircraft = "xcell60"
+profile = "ideal"
 [trim]
 speed = "10 mph"
 [controller]
@@ -104,14 +114,11 @@ pub fn template(
     Scenario::parse(&text, Path::new("<validate template>"), Path::new(".")).map_err(Failure::input)
 }
 
-/// The profile, checked: only `ideal` exists in this build.
-pub fn check_profile(profile: &str) -> Result<(), Failure> {
-    match profile {
-        "ideal" => Ok(()),
-        other => Err(Failure::input(anyhow!(
-            "plant profile `{other}` is not available (this build has: ideal)"
-        ))),
-    }
+/// The profile flag, checked.
+pub fn check_profile(profile: Option<&str>) -> Result<Option<Profile>, Failure> {
+    profile
+        .map(|p| p.parse::<Profile>().map_err(|e| Failure::input(anyhow!("--plant-profile: {e}"))))
+        .transpose()
 }
 
 /// A bar on a terminal, a line per case otherwise (stderr).
@@ -149,7 +156,7 @@ fn progress(total_hint: usize) -> (Option<ProgressBar>, impl Fn(&Case, usize, us
 /// Runs a validation as the flags say (also for `heli bench validate`).
 pub fn run_validation(
     template: &Scenario,
-    profile: &str,
+    choice: &PlantChoice,
     grid: &Grid,
     max_nrmse: f64,
     jobs: Option<usize>,
@@ -160,7 +167,7 @@ pub fn run_validation(
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let total = grid.speeds_mph.len() * grid.scales.len() * grid.rates_hz.len();
     let (bar, on_case) = progress(total);
-    let v = validate(template, profile, grid, max_nrmse, jobs, &on_case);
+    let v = validate(template, choice, grid, max_nrmse, jobs, &on_case);
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -175,7 +182,10 @@ pub fn run_validation(
 
 pub fn run(args: Args) -> CliResult {
     interrupt::install();
-    check_profile(&args.plant_profile)?;
+    let choice = PlantChoice {
+        profile: check_profile(args.plant_profile.as_deref())?,
+        sensor_noise: args.sensor_noise,
+    };
     let template = template(
         args.scenario.as_deref(),
         args.gains.as_deref(),
@@ -195,7 +205,7 @@ pub fn run(args: Args) -> CliResult {
     }
     let v = run_validation(
         &template,
-        &args.plant_profile,
+        &choice,
         &grid,
         args.max_nrmse,
         args.jobs,

@@ -474,6 +474,29 @@ impl Prepared<'_> {
         &self.setup
     }
 
+    /// The JSBSim host's full linearization about the prepared trim (None
+    /// on a linear plant).
+    pub fn linearize_full(
+        &mut self,
+        operating_point: OperatingPoint,
+    ) -> Result<Option<LinearModel>, FlightError> {
+        match &mut self.plant {
+            FlownPlant::Jsbsim(j) => Ok(Some(j.linearize_full(operating_point)?)),
+            FlownPlant::Linear(_) => Ok(None),
+        }
+    }
+
+    /// The next runs predict with `model` (open and closed loop), at the
+    /// run's prediction delay.
+    pub fn set_prediction_model(&mut self, model: LinearModel) {
+        let delay_frames = self.scenario.prediction_delay_frames;
+        self.setup.prediction = Some(crate::sim::runner::Prediction {
+            model,
+            delay_frames,
+        });
+        self.header.models = logged_models(&self.setup, self.full_model.as_ref());
+    }
+
     /// The next runs start from these offsets (per state name).
     pub fn set_offsets(&mut self, offsets: Vec<(String, Quantity)>) {
         self.setup.offsets = offsets;

@@ -219,6 +219,35 @@ fn runs_table<'a>(out: &mut String, runs: impl IntoIterator<Item = &'a FlownRun>
     }
 }
 
+/// The closed-loop prediction's NRMSE per state (`heli run`'s
+/// `closed_loop`, from the run itself): the design flown on its model.
+fn closed_loop_table(out: &mut String, runs: &[FlownRun]) {
+    out.push_str("| run | NRMSE u | w | q | θ | a1 |\n|---|---|---|---|---|---|\n");
+    for r in runs {
+        let Ok(f) = &r.outcome else { continue };
+        if f.closed_loop.is_empty() {
+            continue;
+        }
+        let cell = |name: &str| {
+            f.closed_loop
+                .iter()
+                .find(|s| s.state == name)
+                .and_then(|s| s.nrmse)
+                .map_or("—".into(), |v| format!("{:.1}%", 100.0 * v))
+        };
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {} |",
+            r.run.name,
+            cell("u"),
+            cell("w"),
+            cell("q"),
+            cell("theta"),
+            cell("a1")
+        );
+    }
+}
+
 fn prediction_table(out: &mut String, runs: &[FlownRun]) {
     out.push_str("| run | NRMSE u | w | q | θ | a1 | max |error| of u (m/s) at t (s) |\n|---|---|---|---|---|---|---|\n");
     for r in runs {
@@ -391,7 +420,12 @@ pub fn write(study: &Study) -> Result<Written, StudyError> {
     out.push_str("\n## Runs\n\nSettling time: the last time the error leaves its band (see `src/sim/metrics.rs`); \"never\" means it was still outside at the end.\n\n");
     runs_table(&mut out, &study.runs, "logs");
     realistic_section(&mut out, &study.realistic);
-    out.push_str("\n## Linear prediction against the plant\n\nEach run logs the design model stepped alongside from the same offset with the same commands. \
+    out.push_str("\n## Linear prediction against the plant\n\n### Closed loop\n\nEach run also flies its prediction model with the same control law \
+                  (`/linear/closed_loop`: the same frame, input delay, actuator limits, offsets and wind; `src/sim/closed_loop.rs`), so its \
+                  difference from the plant is model error, not drift. NRMSE = RMS(closed-loop prediction − plant) / (max − min of the plant's \
+                  state), per state; — where the predicted loop diverged or the run has no prediction model.\n\n");
+    closed_loop_table(&mut out, &study.runs);
+    out.push_str("\n### Open loop\n\nEach run logs the design model stepped alongside from the same offset with the same commands. \
                   NRMSE = RMS(prediction − plant) / (max − min of the plant's error state), per state. \
                   The prediction runs open loop on the plant's commands, so any model error accumulates: on JSBSim the five-state model \
                   leaves out the collective → yaw → u coupling and the inflow lag (see `aircraft/xcell60/README.md`), and its lightly damped \

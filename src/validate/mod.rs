@@ -6,9 +6,26 @@
 //!
 //! # A case
 //!
-//! The template scenario at speed `s` (trim), rate `r` (frame rate), from
-//! Table IV's offsets (u = w = 5 mph) times the scale, for the template's
-//! duration, without a log. It records:
+//! The template scenario at speed `s` (trim), rate `r` (frame rate; on
+//! JSBSim the host steps the template's `integration_hz` in frames of
+//! `1/r`, and the prediction's input delay follows the scenario format's
+//! default for that stepping), on the chosen plant profile, from Table
+//! IV's offsets (u = w = 5 mph) times the scale, for the template's
+//! duration, without a log.
+//!
+//! The closed-loop prediction of a JSBSim case is the host's own
+//! linearization at the case's trim: on a profile with servo states
+//! (`realistic`) its design states plus the two longitudinal servo
+//! positions driven by the servo commands (the `-servo` model of `heli
+//! trim`), so the prediction has the plant's servo dynamics; otherwise its
+//! five design states (the model `heli trim` writes). A linear plant's
+//! case keeps the template's prediction model.
+//!
+//! Sensor noise: a clean comparison needs the law to see the true state,
+//! since the prediction does not model the sensors. Validation therefore
+//! flies with the sensor model `none` (as `[noise] model = "none"`) unless
+//! told to keep the template's (`heli validate --sensor-noise`); the
+//! report's `sensors` line says which. It records:
 //! - `outcome`: `stable` (flew to the end), `limit_cycle` or `diverged`
 //!   (the run's stop);
 //! - `nrmse` per controller state: the closed-loop prediction's normalized
@@ -44,9 +61,12 @@ pub mod report;
 use crate::control::margins::{delay_margin, gain_margin, DiscreteLoop, MarginError, Search};
 use crate::design::paper::{TABLE_IV_U_MPH, TABLE_IV_W_MPH};
 use crate::log::schema::StopKind;
+use crate::link::{linear as link_linear, Profile, Stepping};
+use crate::model::OperatingPoint;
 use crate::run::flight::{prepare, FlightError, FlightOptions, FlightReport, Prepared};
 use crate::sim::quantity::{Dimension, Quantity};
-use crate::sim::scenario::Scenario;
+use crate::sim::runner::{NoiseSpec, SensorBase};
+use crate::sim::scenario::{PlantSpec, Scenario};
 use crate::units::{Speed, SpeedUnit};
 use nalgebra::DMatrix;
 use std::sync::Mutex;
@@ -72,6 +92,8 @@ pub enum ValidateError {
     Margin(#[from] MarginError),
     #[error("grid: {0}")]
     Grid(String),
+    #[error("{speed_mph} mph: the host's linearization: {message}")]
+    Model { speed_mph: f64, message: String },
 }
 
 impl ValidateError {
@@ -175,6 +197,8 @@ pub struct Margins {
 pub struct Validation {
     pub controller: String,
     pub profile: String,
+    /// Whether the template's sensor model flew (false: none).
+    pub sensor_noise: bool,
     pub grid: Grid,
     pub max_nrmse: f64,
     pub cases: Vec<Case>,
@@ -254,14 +278,104 @@ impl Progress<'_> {
     }
 }
 
-/// The template at one speed and rate, from `scale` × Table IV.
-fn at(template: &Scenario, speed_mph: f64, rate_hz: f64, scale: f64) -> Scenario {
+/// How the plant of a validation is set up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlantChoice {
+    /// The JSBSim profile to fly (None: the template's).
+    pub profile: Option<Profile>,
+    /// Keep the template's sensor model (false: none, module doc).
+    pub sensor_noise: bool,
+}
+
+/// The profile a validation of `template` flies.
+pub fn profile_of(template: &Scenario, choice: &PlantChoice) -> String {
+    match &template.plant {
+        PlantSpec::Jsbsim { profile, .. } => choice.profile.unwrap_or(*profile).to_string(),
+        PlantSpec::Linear { .. } => "linear".to_string(),
+    }
+}
+
+/// The template at one speed and rate, from `scale` × Table IV, on the
+/// chosen plant (module doc, "A case").
+fn at(
+    template: &Scenario,
+    choice: &PlantChoice,
+    speed_mph: f64,
+    rate_hz: f64,
+    scale: f64,
+) -> Result<Scenario, ValidateError> {
     let mut s = template.clone();
     s.trim_speed = mph(speed_mph);
     s.rate_hz = rate_hz;
     s.initial = offsets(scale);
     s.name = format!("{}-{speed_mph}mph-{rate_hz}hz", template.name);
-    s
+    match &mut s.plant {
+        PlantSpec::Jsbsim {
+            profile, stepping, ..
+        } => {
+            if let Some(p) = choice.profile {
+                *profile = p;
+            }
+            let grid = |e: crate::link::ProfileError| {
+                ValidateError::Grid(format!("rate {rate_hz} Hz: {e}"))
+            };
+            if rate_hz.fract() != 0.0 || rate_hz > f64::from(u32::MAX) {
+                return Err(ValidateError::Grid(format!(
+                    "rate {rate_hz} Hz: a JSBSim plant needs a whole number of hertz"
+                )));
+            }
+            *stepping = Stepping::new(rate_hz as u32, stepping.integration_hz).map_err(grid)?;
+            s.prediction_delay_frames = usize::from(stepping.substeps() == 1);
+        }
+        PlantSpec::Linear { .. } if choice.profile.is_some() => {
+            return Err(ValidateError::Grid(
+                "a plant profile needs a JSBSim plant; the template's plant is linear".into(),
+            ))
+        }
+        PlantSpec::Linear { .. } => {}
+    }
+    if !choice.sensor_noise {
+        s.noise = Some(NoiseSpec {
+            base: Some(SensorBase::None),
+            ..NoiseSpec::default()
+        });
+    }
+    Ok(s)
+}
+
+/// The host's linearization at the prepared trim as the prediction model
+/// (module doc, "A case"); a linear plant keeps its own.
+fn predict_with_host_model(
+    prepared: &mut Prepared<'_>,
+    speed_mph: f64,
+    rate_hz: f64,
+) -> Result<(), ValidateError> {
+    let flight = |source| ValidateError::Flight {
+        speed_mph,
+        rate_hz,
+        source,
+    };
+    let op = OperatingPoint {
+        speed: speed_mph,
+        unit: SpeedUnit::MilesPerHour,
+        altitude_m: None,
+    };
+    let Some(full) = prepared.linearize_full(op).map_err(flight)? else {
+        return Ok(());
+    };
+    let states: &[&str] = if link_linear::has_servo_states(&full) {
+        &link_linear::SERVO_MODEL_STATES
+    } else {
+        &link_linear::LONGITUDINAL_STATES
+    };
+    let name = format!("{}-prediction", full.name);
+    let model = link_linear::select(&full, &name, states, &link_linear::LONGITUDINAL_INPUTS)
+        .map_err(|e| ValidateError::Model {
+            speed_mph,
+            message: e.to_string(),
+        })?;
+    prepared.set_prediction_model(model);
+    Ok(())
 }
 
 fn mph(value: f64) -> Speed {
@@ -440,7 +554,7 @@ fn predicted_loop(
 /// at a time; `on_case` is told of every finished case.
 pub fn validate(
     template: &Scenario,
-    profile: &str,
+    choice: &PlantChoice,
     grid: &Grid,
     max_nrmse: f64,
     jobs: usize,
@@ -454,8 +568,8 @@ pub fn validate(
         .collect();
     let scenarios: Vec<Scenario> = pairs
         .iter()
-        .map(|&(s, r)| at(template, s, r, grid.smallest_scale()))
-        .collect();
+        .map(|&(s, r)| at(template, choice, s, r, grid.smallest_scale()))
+        .collect::<Result<_, _>>()?;
     let progress = Progress {
         on_case,
         done: Mutex::new(0),
@@ -497,7 +611,9 @@ pub fn validate(
                                 *c = p.label().to_string();
                             }
                         }
-                        let r = fly_pair(&mut p, grid, speed_mph, rate_hz, &search, &progress);
+                        let r = predict_with_host_model(&mut p, speed_mph, rate_hz).and_then(|()| {
+                            fly_pair(&mut p, grid, speed_mph, rate_hz, &search, &progress)
+                        });
                         p.close().map_err(|source| ValidateError::Flight {
                             speed_mph,
                             rate_hz,
@@ -528,10 +644,71 @@ pub fn validate(
     }
     Ok(Validation {
         controller: controller.into_inner().unwrap_or_else(|p| p.into_inner()),
-        profile: profile.to_string(),
+        profile: profile_of(template, choice),
+        sensor_noise: choice.sensor_noise,
         grid: grid.clone(),
         max_nrmse,
         cases,
         margins,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shipped(name: &str) -> Scenario {
+        Scenario::load(format!(
+            "{}/scripts/scenarios/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap()
+    }
+
+    /// A case at another rate than the template's steps the host in its
+    /// own frame, on the chosen profile, without sensor noise unless kept.
+    #[test]
+    fn a_case_flies_its_own_rate_profile_and_sensors() {
+        // 1000 Hz, one JSBSim step per frame, ideal.
+        let t = shipped("jsbsim-lqr1-10mph");
+        let choice = PlantChoice {
+            profile: Some(Profile::Realistic),
+            sensor_noise: false,
+        };
+        let s = at(&t, &choice, 4.0, 100.0, 0.01).unwrap();
+        let PlantSpec::Jsbsim {
+            profile, stepping, ..
+        } = &s.plant
+        else {
+            panic!("a JSBSim template stays JSBSim")
+        };
+        assert_eq!(*profile, Profile::Realistic);
+        assert_eq!((stepping.rate_hz, stepping.integration_hz), (100, 1000));
+        assert_eq!(s.prediction_delay_frames, 0);
+        assert_eq!(s.dt_s(), 0.01);
+        assert_eq!(
+            s.run_setup().sensors,
+            crate::sim::runner::SensorSpec::none()
+        );
+        assert_eq!(profile_of(&t, &choice), "realistic");
+        // Kept noise: the realistic profile's IMU model.
+        let noisy = at(
+            &t,
+            &PlantChoice {
+                sensor_noise: true,
+                ..choice
+            },
+            4.0,
+            100.0,
+            0.01,
+        )
+        .unwrap();
+        assert!(!noisy.run_setup().sensors.channels.is_empty());
+        // A rate the integration rate is no multiple of is refused.
+        let e = at(&t, &choice, 4.0, 300.0, 0.01).unwrap_err();
+        assert!(e.is_input() && e.to_string().contains("300"), "{e}");
+        // A profile on a linear plant is refused.
+        let e = at(&shipped("paper-lqr1-linear"), &choice, 10.0, 100.0, 0.01).unwrap_err();
+        assert!(e.is_input(), "{e}");
+    }
 }

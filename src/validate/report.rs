@@ -54,7 +54,9 @@ pub fn to_json(v: &Validation) -> Value {
         })
         .collect();
     json!({
-        "controller": v.controller, "profile": v.profile, "cases": cases, "margins": margins,
+        "controller": v.controller, "profile": v.profile,
+        "sensors": if v.sensor_noise { "template" } else { "none" },
+        "cases": cases, "margins": margins,
         "verdict": v.verdict(), "passed": v.passed(), "max_nrmse": v.max_nrmse,
         "failures": v.failures(),
     })
@@ -73,6 +75,20 @@ pub fn to_markdown(v: &Validation, figures: &[String]) -> String {
         v.controller, v.profile
     );
     let _ = writeln!(out, "**{}**\n", v.verdict());
+    let _ = writeln!(
+        out,
+        "Sensors: {}. The closed-loop prediction is the host's linearization at each case's trim{}.\n",
+        if v.sensor_noise {
+            "the template's sensor model (the prediction does not model it)"
+        } else {
+            "none, the law sees the true state (`heli validate --sensor-noise` keeps the template's)"
+        },
+        if v.profile == "realistic" {
+            ", with the longitudinal servo states"
+        } else {
+            ""
+        }
+    );
     let states: Vec<&str> = v
         .cases
         .iter()

@@ -36,7 +36,16 @@ pub fn run(args: Args) -> CliResult {
     let template = Scenario::load(&path).map_err(Failure::input)?;
     let grid = Grid::default();
     let started = Instant::now();
-    let v = run_validation(&template, "ideal", &grid, 0.05, args.jobs)?;
+    let v = run_validation(
+        &template,
+        &crate::validate::PlantChoice {
+            profile: None,
+            sensor_noise: false,
+        },
+        &grid,
+        0.05,
+        args.jobs,
+    )?;
     let wall_s = started.elapsed().as_secs_f64();
     let cases = v.cases.len();
     let margins = v.margins.len();
