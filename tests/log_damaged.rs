@@ -344,7 +344,7 @@ fn killed_writer_leaves_its_complete_chunks() {
         println!(
             "killed {kind} writer: {logged} frames logged, {} read, {lost} lost (bound {bound}); {}",
             run.plant.len(),
-            run.truncation.unwrap()
+            run.info.truncation.unwrap()
         );
     }
 }

@@ -3,8 +3,7 @@
 
 mod replay_support;
 
-use heli::log::read_run;
-use heli::replay::{compare_prediction, exceeding};
+use heli::replay::{exceeding, replay_log};
 use replay_support::{heli, json_of, small_header, write_frames};
 use std::path::PathBuf;
 
@@ -55,7 +54,7 @@ fn close(found: f64, want: f64) {
 fn metrics_match_the_hand_computation() {
     let dir = tempfile::tempdir().unwrap();
     let path = five_frame_log(dir.path());
-    let c = compare_prediction(&read_run(&path).unwrap());
+    let c = replay_log(&path, None, None).unwrap().comparisons.remove(0);
     assert_eq!(c.frames, 5);
     let [u, theta] = &c.states[..] else {
         panic!("{:?}", c.states)

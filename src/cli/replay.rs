@@ -37,12 +37,10 @@
 
 use super::exit::Exit;
 use super::{args::load_model, CliResult, Failure};
-use crate::log::{read_run, RunData};
+use crate::log::{FrameChannel, RunInfo};
 use crate::model::LinearModel;
 use crate::number::plain;
-use crate::replay::{
-    compare_model, compare_prediction, default_delay_frames, exceeding, Comparison, Exceedance,
-};
+use crate::replay::{exceeding, replay_log, Comparison, Exceedance};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -125,27 +123,20 @@ fn replay_one(
     model: Option<&LinearModel>,
     args: &Args,
 ) -> Result<(Exit, Option<Value>), Failure> {
-    let run = read_run(log).map_err(Failure::input)?;
-    let mut comparisons = vec![compare_prediction(&run)];
-    if let Some(model) = model {
-        let delay = args
-            .delay_frames
-            .unwrap_or_else(|| default_delay_frames(&run));
-        let c = compare_model(&run, model, delay).map_err(|e| {
-            if e.is_bad_input() {
-                Failure::input(e)
-            } else {
-                Failure::runtime(e)
-            }
-        })?;
-        comparisons.push(c);
-    }
-    let over = args.tol.map(|tol| exceeding(&comparisons, tol));
+    let replayed = replay_log(log, model, args.delay_frames).map_err(|e| {
+        if e.is_bad_input() {
+            Failure::input(e)
+        } else {
+            Failure::runtime(e)
+        }
+    })?;
+    let (run, comparisons) = (&replayed.info, &replayed.comparisons);
+    let over = args.tol.map(|tol| exceeding(comparisons, tol));
     let json = args
         .json
-        .then(|| to_json(&run, &comparisons, args.tol, over.as_deref()));
+        .then(|| to_json(run, comparisons, args.tol, over.as_deref()));
     if !args.json {
-        print_text(&run, &comparisons);
+        print_text(run, comparisons);
     }
     match (args.tol, over) {
         (Some(tol), Some(over)) if !over.is_empty() => {
@@ -182,7 +173,7 @@ fn describe(e: &Exceedance, tol: f64) -> String {
     }
 }
 
-fn stop_json(run: &RunData) -> Value {
+fn stop_json(run: &RunInfo) -> Value {
     run.stop_event().map_or(
         Value::Null,
         |e| json!({"reason": e.data.get("reason"), "message": e.message, "t_s": e.t_s}),
@@ -190,7 +181,7 @@ fn stop_json(run: &RunData) -> Value {
 }
 
 fn to_json(
-    run: &RunData,
+    run: &RunInfo,
     comparisons: &[Comparison],
     tol: Option<f64>,
     over: Option<&[Exceedance]>,
@@ -210,7 +201,7 @@ fn to_json(
         "plant": plant_name(run.setup.plant_kind),
         "dt_s": run.setup.dt_s,
         "duration_s": run.setup.duration_s,
-        "frames": run.plant.len(),
+        "frames": run.frames(FrameChannel::Plant),
         "stop": stop_json(run),
         "comparisons": comparisons.iter().map(|c| json!({
             "against": c.against.name(),
@@ -241,7 +232,7 @@ fn cell(x: Option<f64>) -> String {
     x.map_or_else(|| "-".to_string(), |v| plain(v, DIGITS))
 }
 
-fn print_text(run: &RunData, comparisons: &[Comparison]) {
+fn print_text(run: &RunInfo, comparisons: &[Comparison]) {
     let v = &run.versions;
     let s = &run.setup;
     println!("run log   {}", run.path.display());
@@ -264,7 +255,7 @@ fn print_text(run: &RunData, comparisons: &[Comparison]) {
         "plant     {kind}, dt {} s, duration {} s, {} frames read",
         s.dt_s,
         s.duration_s,
-        run.plant.len()
+        run.frames(FrameChannel::Plant)
     );
     match run.stop_event() {
         Some(e) => println!(

@@ -15,11 +15,23 @@ use std::io::Read;
 /// tools' a few MiB.
 pub(crate) const MAX_CHUNK_BYTES: u64 = 256 * 1024 * 1024;
 
-/// The chunk's records, or a description of the damage.
-pub(crate) fn chunk_records(
-    header: &ChunkHeader,
-    data: &[u8],
-) -> Result<Vec<Record<'static>>, String> {
+/// A chunk's records are parsed out of its decompressed bytes, borrowing
+/// them: a message's data is not copied.
+pub(crate) struct PlainChunk(Vec<u8>);
+
+impl PlainChunk {
+    /// Every record of the chunk, or a description of the damage; all or
+    /// nothing, so a chunk is used whole or not at all.
+    pub fn records(&self) -> Result<Vec<Record<'_>>, String> {
+        mcap::read::LinearReader::sans_magic(&self.0)
+            .collect::<Result<_, _>>()
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// The chunk decompressed and its CRC checked, or a description of the
+/// damage.
+pub(crate) fn decode_chunk(header: &ChunkHeader, data: &[u8]) -> Result<PlainChunk, String> {
     if header.uncompressed_size > MAX_CHUNK_BYTES {
         return Err(format!(
             "it declares {} bytes uncompressed, more than the {MAX_CHUNK_BYTES} this reader accepts",
@@ -36,10 +48,7 @@ pub(crate) fn chunk_records(
             ));
         }
     }
-    mcap::read::LinearReader::sans_magic(&plain)
-        .map(|r| r.map(Record::into_owned))
-        .collect::<Result<_, _>>()
-        .map_err(|e| e.to_string())
+    Ok(PlainChunk(plain))
 }
 
 fn decompress(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {

@@ -37,7 +37,7 @@ impl Key {
 
 /// What a top-level key of a message holds.
 #[derive(Clone, Copy)]
-enum Top {
+pub(super) enum Top {
     K,
     TimeS,
     Number(usize),
@@ -46,7 +46,7 @@ enum Top {
 }
 
 /// Key → value, trying the entry after the last hit before hashing.
-struct Lookup<T> {
+pub(super) struct Lookup<T> {
     entries: Vec<(String, T)>,
     index: HashMap<String, usize>,
     next: Cell<usize>,
@@ -66,7 +66,7 @@ impl<T: Copy> Lookup<T> {
         }
     }
 
-    fn get(&self, key: &str) -> Option<T> {
+    pub(super) fn get(&self, key: &str) -> Option<T> {
         let guess = self.next.get();
         let i = match self.entries.get(guess) {
             Some((k, _)) if k == key => guess,
@@ -80,11 +80,11 @@ impl<T: Copy> Lookup<T> {
 /// Where each field of a frame channel's messages goes.
 pub(crate) struct FrameShape {
     keys: Vec<Key>,
-    top: Lookup<Top>,
+    pub(super) top: Lookup<Top>,
     /// Per group: key → value slot.
-    groups: Vec<Lookup<usize>>,
+    pub(super) groups: Vec<Lookup<usize>>,
     /// Flag object's name and key → flag slot.
-    flags: Option<(&'static str, Vec<String>, Lookup<usize>)>,
+    pub(super) flags: Option<(&'static str, Vec<String>, Lookup<usize>)>,
 }
 
 /// One decoded message; reused from message to message.
@@ -94,9 +94,26 @@ pub(crate) struct Decoded {
     t_s: Option<f64>,
     /// One per [`Key`], NaN for `null`.
     pub values: Vec<f64>,
-    seen: Vec<bool>,
+    pub(super) seen: Vec<bool>,
     pub flags: Vec<bool>,
-    flag_seen: Vec<bool>,
+    pub(super) flag_seen: Vec<bool>,
+}
+
+impl Decoded {
+    /// Empty slots for one message of `shape`.
+    pub(super) fn reset(&mut self, shape: &FrameShape) {
+        let n_flags = shape.flags.as_ref().map_or(0, |f| f.1.len());
+        self.k = None;
+        self.t_s = None;
+        self.values.clear();
+        self.values.resize(shape.keys.len(), f64::NAN);
+        self.seen.clear();
+        self.seen.resize(shape.keys.len(), false);
+        self.flags.clear();
+        self.flags.resize(n_flags, false);
+        self.flag_seen.clear();
+        self.flag_seen.resize(n_flags, false);
+    }
 }
 
 impl FrameShape {
@@ -142,19 +159,29 @@ impl FrameShape {
     }
 
     /// Decodes one message into `out` and returns its `k` and `t_s`; the
-    /// error describes what is wrong.
-    pub fn decode(&self, bytes: &[u8], out: &mut Decoded) -> Result<(u64, f64), String> {
-        let n_flags = self.flags.as_ref().map_or(0, |f| f.1.len());
-        out.k = None;
-        out.t_s = None;
-        out.values.clear();
-        out.values.resize(self.keys.len(), f64::NAN);
-        out.seen.clear();
-        out.seen.resize(self.keys.len(), false);
-        out.flags.clear();
-        out.flags.resize(n_flags, false);
-        out.flag_seen.clear();
-        out.flag_seen.resize(n_flags, false);
+    /// error describes what is wrong. The byte scanner (`frame_scan`)
+    /// decodes the writer's messages; what it leaves goes through serde.
+    /// Without `convert` the values may be left NaN (checked, not converted).
+    pub fn decode(
+        &self,
+        bytes: &[u8],
+        out: &mut Decoded,
+        convert: bool,
+    ) -> Result<(u64, f64), String> {
+        out.reset(self);
+        if let Some(frame) = super::frame_scan::scan(self, bytes, out, convert) {
+            return Ok(frame);
+        }
+        self.decode_with_serde(bytes, out)
+    }
+
+    /// [`FrameShape::decode`] through serde alone.
+    pub(super) fn decode_with_serde(
+        &self,
+        bytes: &[u8],
+        out: &mut Decoded,
+    ) -> Result<(u64, f64), String> {
+        out.reset(self);
         // One UTF-8 check of the whole message is cheaper than serde_json's
         // check of every key.
         let text = std::str::from_utf8(bytes).map_err(|e| format!("not UTF-8: {e}"))?;
@@ -361,14 +388,14 @@ mod tests {
         let s = shape();
         let mut d = Decoded::default();
         let msg = br#"{"k":3,"t_s":0.5,"a_mps":1.5,"x":{"u_mps":null,"q_radps":-2},"saturated":{"a_mps":true}}"#;
-        assert_eq!(s.decode(msg, &mut d).unwrap(), (3, 0.5));
+        assert_eq!(s.decode(msg, &mut d, true).unwrap(), (3, 0.5));
         assert_eq!(d.values[0], 1.5);
         assert!(d.values[1].is_nan());
         assert_eq!(d.values[2], -2.0);
         assert_eq!(d.flags, [true]);
         // Reordered, with extra keys: the guess misses, the index finds it.
         let msg = br#"{"extra":{"deep":[1,{"k":2}]},"x":{"q_radps":4,"zz":1,"u_mps":5},"saturated":{"a_mps":false},"a_mps":0,"t_s":1,"k":9}"#;
-        assert_eq!(s.decode(msg, &mut d).unwrap(), (9, 1.0));
+        assert_eq!(s.decode(msg, &mut d, true).unwrap(), (9, 1.0));
         assert_eq!(d.values, [0.0, 5.0, 4.0]);
         assert_eq!(d.flags, [false]);
     }
@@ -386,10 +413,10 @@ mod tests {
             (br#"{"k":0,"t_s":0,"a_mps":1,"x":[1,2],"saturated":{"a_mps":true}}"#, "an object"),
         ];
         for (msg, want) in cases {
-            let e = s.decode(msg, &mut d).unwrap_err();
+            let e = s.decode(msg, &mut d, true).unwrap_err();
             assert!(e.contains(want), "{}: {e}", String::from_utf8_lossy(msg));
         }
-        assert!(s.decode(b"{} trailing", &mut d).is_err());
-        assert!(s.decode(b"[1]", &mut d).is_err());
+        assert!(s.decode(b"{} trailing", &mut d, true).is_err());
+        assert!(s.decode(b"[1]", &mut d, true).is_err());
     }
 }

@@ -6,7 +6,8 @@
 //!   its module doc, and the header and event types.
 //! - [`writer`] — [`RunLogWriter`]: per-frame logging, written on the run's
 //!   thread while a hosted plant steps, or on a background thread.
-//! - [`reader`] — [`read_run`]: a log back as columns, tolerant of files cut
+//! - [`reader`] — [`stream_run`]: a log back frame by frame in bounded
+//!   memory, or [`read_run`] as columns; tolerant of files cut
 //!   short.
 //! - `chunk` — decoding one untrusted MCAP chunk.
 //! - `records` — streaming an MCAP file's top-level records.
@@ -14,11 +15,13 @@
 //! - `paced` — the writer's file, written a slice per frame.
 //! - [`pose`] — the aircraft's pose on `/tf` and its frame conventions.
 //! - `frame_decode` — the reader's hot path: frame JSON straight into columns.
+//! - `frame_scan` — its fast path, a byte scanner for the writer's JSON.
 //! - `error` — [`LogError`].
 
 mod chunk;
 mod error;
 mod frame_decode;
+mod frame_scan;
 mod json;
 mod paced;
 pub mod pose;
@@ -29,9 +32,12 @@ mod tail;
 pub mod writer;
 
 pub use error::LogError;
-pub use reader::{read_run, read_run_bytes, RunData, Series};
+pub use reader::{
+    read_run, read_run_bytes, stream_run, Frame, FrameChannel, FrameSink, LogStart, RunData,
+    RunInfo, Series,
+};
 pub use schema::{
     Event, Level, PlantKind, RunHeader, RunMetadata, ScenarioText, StopKind, TrimPoint, Versions,
     LOG_SCHEMA_VERSION,
 };
-pub use writer::{LogFrame, LogCompression, LogOptions, LogSummary, RunLogWriter};
+pub use writer::{LogCompression, LogFrame, LogOptions, LogSummary, RunLogWriter};

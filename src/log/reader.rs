@@ -1,5 +1,6 @@
-//! Reading a run log back: metadata, per-channel time series as columns,
-//! and events, for replay and plotting.
+//! Reading a run log back: metadata, per-channel time series and events,
+//! for replay and plotting — streamed frame by frame to a [`FrameSink`]
+//! ([`stream_run`]), or collected into columns ([`read_run`]).
 //!
 //! The file is streamed front to back with the `mcap` crate's linear
 //! record reader (module `records`), which needs no summary or footer, so a
@@ -14,11 +15,25 @@
 //! [`LogError::Discontinuity`] naming the first bad frame, not a shorter
 //! or longer run.
 //!
+//! # Memory
+//!
+//! [`stream_run`] holds one chunk at a time: the chunk record as read
+//! (compressed) and its decompressed bytes, both at most
+//! `MAX_CHUNK_BYTES` (256 MiB, for other tools' chunks; heli's own are
+//! 256 KiB for linear runs and 64 KiB for JSBSim runs, see the writer), and
+//! the decoded records borrowing the latter. Besides that it keeps the
+//! metadata and the events (a run logs a handful), and one decoded message.
+//! So memory depends on the chunk size and the number of channels and
+//! fields, not on the log's length: `heli bench replay` measures it on a
+//! 3.6 M-frame log (the README has the figure). [`read_run`] keeps every
+//! frame, 8 bytes per field per frame (about 1.4 GB for that log): it is
+//! for short logs and tests.
+//!
 //! Nothing from the file is trusted: every failure is a [`LogError`] or a
 //! truncation, never a panic (`tests/log_damaged.rs`: cuts, random byte
 //! changes, a writer killed with SIGKILL).
 
-use super::chunk::chunk_records;
+use super::chunk::decode_chunk;
 use super::error::LogError;
 use super::frame_decode::{Decoded, FrameShape, Key};
 use super::records::Records;
@@ -29,10 +44,146 @@ use super::schema::{
     TOPIC_PREDICTION,
 };
 use mcap::records::Record;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufReader, Cursor, ErrorKind, Read};
+use std::ops::Deref;
 use std::path::{Path, PathBuf};
+
+/// The frame channels: each message is one frame `k` of the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameChannel {
+    /// `/plant/state`, fields named by `setup.state_fields`.
+    Plant,
+    /// `/actuators`, fields named by `setup.command_fields`, with the
+    /// `saturated` flags.
+    Actuators,
+    /// `/controller`, fields named by their message path: `airspeed_mps`,
+    /// `x_err.<state>`, `u_cmd.<input>`, `u_trim.<input>`,
+    /// `gains.k_<input>_<state>`.
+    Controller,
+    /// `/linear/prediction`, fields named by `setup.model_states`.
+    Prediction,
+    /// `/plant/measured` (log schema 1.2), fields named by
+    /// `setup.state_fields`; no frames in an older log.
+    Measured,
+    /// `/linear/closed_loop` (log schema 1.3), fields named by
+    /// `setup.model_states`; no frames in an older log.
+    ClosedLoop,
+}
+
+impl FrameChannel {
+    pub const ALL: [FrameChannel; CHANNELS] = [
+        FrameChannel::Plant,
+        FrameChannel::Actuators,
+        FrameChannel::Controller,
+        FrameChannel::Prediction,
+        FrameChannel::Measured,
+        FrameChannel::ClosedLoop,
+    ];
+
+    pub fn topic(self) -> &'static str {
+        match self {
+            FrameChannel::Plant => TOPIC_PLANT,
+            FrameChannel::Actuators => TOPIC_ACTUATORS,
+            FrameChannel::Controller => TOPIC_CONTROLLER,
+            FrameChannel::Prediction => TOPIC_PREDICTION,
+            FrameChannel::Measured => TOPIC_MEASURED,
+            FrameChannel::ClosedLoop => TOPIC_CLOSED_LOOP,
+        }
+    }
+
+    fn of_topic(topic: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|c| c.topic() == topic)
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// The number of frame channels.
+const CHANNELS: usize = 6;
+
+/// One frame message, decoded.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame<'a> {
+    pub k: u64,
+    pub t_s: f64,
+    /// One value per field of the channel ([`LogStart::fields`]), NaN where
+    /// the log has `null`.
+    pub values: &'a [f64],
+    /// `/actuators`: per command, whether it was saturated; else empty.
+    pub flags: &'a [bool],
+}
+
+/// What the log said before its first frame (a heli log writes all its
+/// metadata first), handed to a [`FrameSink`] once.
+#[derive(Debug, Clone, Copy)]
+pub struct LogStart<'a> {
+    pub setup: &'a RunMetadata,
+    pub scenario: Option<&'a ScenarioText>,
+    pub controller_json: Option<&'a str>,
+    pub models: &'a BTreeMap<String, String>,
+    fields: &'a [Vec<String>; CHANNELS],
+}
+
+impl LogStart<'_> {
+    /// The field names of `channel`'s frames, the order of [`Frame::values`].
+    pub fn fields(&self, channel: FrameChannel) -> &[String] {
+        &self.fields[channel.index()]
+    }
+}
+
+/// A consumer of a log's frames, in file order. Every frame handed over
+/// has passed the reader's checks (decoded, continuous); damage found later
+/// still makes the read an error, so a sink's result counts only when
+/// [`stream_run`] succeeds.
+pub trait FrameSink {
+    /// Called once, before the first frame (or at the end of a log with
+    /// none), when the log has its `heli.run` metadata.
+    fn start(&mut self, start: &LogStart<'_>);
+    fn frame(&mut self, channel: FrameChannel, frame: &Frame<'_>);
+    /// Whether the sink uses `channel`'s values. A channel it does not is
+    /// still decoded and checked in full, but its numbers need not be
+    /// converted: its [`Frame::values`] may be NaN. Asked after `start`.
+    fn wants(&self, channel: FrameChannel) -> bool {
+        let _ = channel;
+        true
+    }
+}
+
+/// Everything a run log holds but its frames.
+#[derive(Debug, Clone)]
+pub struct RunInfo {
+    pub path: PathBuf,
+    pub versions: Versions,
+    pub setup: RunMetadata,
+    pub scenario: Option<ScenarioText>,
+    pub controller_json: Option<String>,
+    /// Model name → model JSON text.
+    pub models: BTreeMap<String, String>,
+    pub events: Vec<Event>,
+    /// Frames read per channel, in [`FrameChannel::ALL`] order.
+    pub frames: [usize; CHANNELS],
+    /// The log ended before its footer: the writer was killed or the file
+    /// was cut. The frames read are the intact prefix.
+    pub truncated: bool,
+    /// Where and why reading stopped early, when `truncated`.
+    pub truncation: Option<String>,
+}
+
+impl RunInfo {
+    /// The final `stop` event, present when the run was finished properly.
+    pub fn stop_event(&self) -> Option<&Event> {
+        self.events.iter().rev().find(|e| e.kind == STOP_KIND)
+    }
+
+    /// Frames read on `channel`.
+    pub fn frames(&self, channel: FrameChannel) -> usize {
+        self.frames[channel.index()]
+    }
+}
 
 /// One channel's frames as columns. `columns[i]` is the time series of
 /// `names[i]`; every column has one value per frame (NaN where the log has
@@ -54,6 +205,14 @@ impl Series {
         }
     }
 
+    fn push(&mut self, frame: &Frame<'_>) {
+        self.k.push(frame.k);
+        self.t_s.push(frame.t_s);
+        for (col, v) in self.columns.iter_mut().zip(frame.values) {
+            col.push(*v);
+        }
+    }
+
     /// The column of `name`, if the channel has it.
     pub fn column(&self, name: &str) -> Option<&[f64]> {
         let i = self.names.iter().position(|n| n == name)?;
@@ -70,52 +229,87 @@ impl Series {
     }
 }
 
-/// Everything a run log holds.
+/// A whole run log in memory: its [`RunInfo`] (through `Deref`) and every
+/// frame channel as columns.
 #[derive(Debug, Clone)]
 pub struct RunData {
-    pub path: PathBuf,
-    pub versions: Versions,
-    pub setup: RunMetadata,
-    pub scenario: Option<ScenarioText>,
-    pub controller_json: Option<String>,
-    /// Model name → model JSON text.
-    pub models: BTreeMap<String, String>,
-    /// `/plant/state`, columns named by `setup.state_fields`.
+    pub info: RunInfo,
     pub plant: Series,
-    /// `/actuators`, columns named by `setup.command_fields`.
     pub actuators: Series,
     /// Per command (in `setup.command_fields` order), per frame of
     /// `actuators`: whether it was saturated.
     pub saturated: Vec<Vec<bool>>,
-    /// `/controller`, columns named by their message path: `airspeed_mps`,
-    /// `x_err.<state>`, `u_cmd.<input>`, `u_trim.<input>`,
-    /// `gains.k_<input>_<state>`.
     pub controller: Series,
-    /// `/linear/prediction`, columns named by `setup.model_states`.
     pub prediction: Series,
-    /// `/plant/measured` (log schema 1.2), columns named by
-    /// `setup.state_fields`; no frames in an older log.
     pub measured: Series,
-    /// `/linear/closed_loop` (log schema 1.3), columns named by
-    /// `setup.model_states`; no frames in an older log.
     pub closed_loop: Series,
-    pub events: Vec<Event>,
-    /// The log ended before its footer: the writer was killed or the file
-    /// was cut. The data above is the intact prefix.
-    pub truncated: bool,
-    /// Where and why reading stopped early, when `truncated`.
-    pub truncation: Option<String>,
 }
 
-impl RunData {
-    /// The final `stop` event, present when the run was finished properly.
-    pub fn stop_event(&self) -> Option<&Event> {
-        self.events.iter().rev().find(|e| e.kind == STOP_KIND)
+impl Deref for RunData {
+    type Target = RunInfo;
+    fn deref(&self) -> &RunInfo {
+        &self.info
     }
 }
 
-/// Reads a run log. See the module doc for what a damaged file gives.
+/// The [`FrameSink`] of [`read_run`]: every frame into columns.
+#[derive(Default)]
+struct Columns {
+    series: [Series; CHANNELS],
+    saturated: Vec<Vec<bool>>,
+}
+
+impl FrameSink for Columns {
+    fn start(&mut self, start: &LogStart<'_>) {
+        for c in FrameChannel::ALL {
+            self.series[c.index()] = Series::with_names(start.fields(c).to_vec());
+        }
+        self.saturated = vec![Vec::new(); start.setup.command_fields.len()];
+    }
+
+    fn frame(&mut self, channel: FrameChannel, frame: &Frame<'_>) {
+        self.series[channel.index()].push(frame);
+        if channel == FrameChannel::Actuators {
+            for (col, f) in self.saturated.iter_mut().zip(frame.flags) {
+                col.push(*f);
+            }
+        }
+    }
+}
+
+/// Reads a whole run log into memory. See the module doc for what a
+/// damaged file gives, and for memory: [`stream_run`] reads a long log in
+/// bounded memory.
 pub fn read_run(path: impl AsRef<Path>) -> Result<RunData, LogError> {
+    let mut columns = Columns::default();
+    let info = stream_run(path, &mut columns)?;
+    Ok(collected(info, columns))
+}
+
+/// [`read_run`] on bytes already in memory; `path` names them in errors.
+pub fn read_run_bytes(path: &Path, bytes: &[u8]) -> Result<RunData, LogError> {
+    let mut columns = Columns::default();
+    let info = read_from(path, bytes, bytes.len() as u64, &mut columns)?;
+    Ok(collected(info, columns))
+}
+
+fn collected(info: RunInfo, columns: Columns) -> RunData {
+    let [plant, actuators, controller, prediction, measured, closed_loop] = columns.series;
+    RunData {
+        info,
+        plant,
+        actuators,
+        saturated: columns.saturated,
+        controller,
+        prediction,
+        measured,
+        closed_loop,
+    }
+}
+
+/// Streams a run log's frames to `sink` and returns the rest of what it
+/// holds. See the module doc for damage and memory.
+pub fn stream_run(path: impl AsRef<Path>, sink: &mut impl FrameSink) -> Result<RunInfo, LogError> {
     let path = path.as_ref();
     let io = |source| LogError::Io {
         path: path.to_path_buf(),
@@ -128,16 +322,16 @@ pub fn read_run(path: impl AsRef<Path>) -> Result<RunData, LogError> {
     })?;
     let file = File::open(path).map_err(io)?;
     let len = file.metadata().map_err(io)?.len();
-    read_from(path, BufReader::new(file), len)
-}
-
-/// [`read_run`] on bytes already in memory; `path` names them in errors.
-pub fn read_run_bytes(path: &Path, bytes: &[u8]) -> Result<RunData, LogError> {
-    read_from(path, bytes, bytes.len() as u64)
+    read_from(path, BufReader::new(file), len, sink)
 }
 
 /// Reads a log of `len` bytes from `source`.
-fn read_from(path: &Path, mut source: impl Read, len: u64) -> Result<RunData, LogError> {
+fn read_from(
+    path: &Path,
+    mut source: impl Read,
+    len: u64,
+    sink: &mut impl FrameSink,
+) -> Result<RunInfo, LogError> {
     let mut magic = [0u8; 8];
     let not_mcap = |detail: &str| LogError::NotMcap {
         path: path.to_path_buf(),
@@ -157,7 +351,7 @@ fn read_from(path: &Path, mut source: impl Read, len: u64) -> Result<RunData, Lo
         }
     }
     let reader = Records::new(Cursor::new(magic).chain(source), len);
-    let mut acc = Accumulator::new(path);
+    let mut acc = Accumulator::new(path, sink);
     let mut chunks = 0usize;
     let mut stopped: Option<String> = None;
     let mut saw_data_end = false;
@@ -171,18 +365,25 @@ fn read_from(path: &Path, mut source: impl Read, len: u64) -> Result<RunData, Lo
             }
         };
         match record {
-            Record::Chunk { header, data } => match chunk_records(&header, &data) {
-                Ok(records) => {
-                    for r in records {
-                        acc.record(r)?;
+            Record::Chunk { header, data } => {
+                let plain = decode_chunk(&header, &data);
+                match plain
+                    .as_ref()
+                    .map_err(String::clone)
+                    .and_then(|p| p.records())
+                {
+                    Ok(records) => {
+                        for r in records {
+                            acc.record(r)?;
+                        }
+                        chunks += 1;
                     }
-                    chunks += 1;
+                    Err(e) => {
+                        stopped = Some(format!("chunk {} is damaged: {e}", chunks + 1));
+                        break;
+                    }
                 }
-                Err(e) => {
-                    stopped = Some(format!("chunk {} is damaged: {e}", chunks + 1));
-                    break;
-                }
-            },
+            }
             Record::DataEnd(_) => saw_data_end = true,
             Record::Footer(_) => saw_footer = true,
             other => acc.record(other)?,
@@ -197,9 +398,9 @@ fn read_from(path: &Path, mut source: impl Read, len: u64) -> Result<RunData, Lo
         } else {
             "its data section"
         };
-        let last_frame = match (acc.plant.k.last(), acc.plant.t_s.last()) {
-            (Some(k), Some(t_s)) => format!("frame k = {k}, t_s = {t_s}"),
-            _ => "no frame".to_string(),
+        let last_frame = match acc.last_plant {
+            Some((k, t_s)) => format!("frame k = {k}, t_s = {t_s}"),
+            None => "no frame".to_string(),
         };
         let why = stopped.map_or(String::new(), |e| format!(": {e}"));
         Some(format!(
@@ -209,30 +410,33 @@ fn read_from(path: &Path, mut source: impl Read, len: u64) -> Result<RunData, Lo
     acc.finish(truncation)
 }
 
-/// Builds [`RunData`] record by record.
-struct Accumulator {
+/// Hands the records to the sink, keeping the rest of [`RunInfo`].
+struct Accumulator<'s, S> {
     path: PathBuf,
-    topics: HashMap<u16, String>,
+    sink: &'s mut S,
+    /// Per channel id: its topic and messages read so far (a table, not a
+    /// hash map: it is looked up once per message).
+    channels: Vec<Option<(String, usize)>>,
     versions: Option<Versions>,
     setup: Option<RunMetadata>,
     scenario: Option<ScenarioText>,
     controller_json: Option<String>,
     models: BTreeMap<String, String>,
-    columns: Option<FrameColumns>,
-    plant: Series,
+    shapes: Option<Shapes>,
+    /// Whether the sink has been started.
+    started: bool,
+    last_plant: Option<(u64, f64)>,
     events: Vec<Event>,
-    counts: HashMap<u16, usize>,
 }
 
-/// The frame channels' columns and how to decode each channel's messages.
-struct FrameColumns {
-    plant: FrameShape,
-    actuators: (Series, FrameShape),
-    saturated: Vec<Vec<bool>>,
-    controller: (Series, FrameShape),
-    prediction: (Series, FrameShape),
-    measured: (Series, FrameShape),
-    closed_loop: (Series, FrameShape),
+/// How to decode each frame channel's messages, and where each stands.
+struct Shapes {
+    shapes: [FrameShape; CHANNELS],
+    fields: [Vec<String>; CHANNELS],
+    /// The last frame number read per channel.
+    last_k: [Option<u64>; CHANNELS],
+    /// Whether the sink wants each channel's values ([`FrameSink::wants`]).
+    wants: [bool; CHANNELS],
     /// The message being decoded, reused.
     scratch: Decoded,
 }
@@ -247,7 +451,7 @@ fn keys(group: Option<&'static str>, names: &[String]) -> Vec<Key> {
         .collect()
 }
 
-impl FrameColumns {
+impl Shapes {
     fn new(s: &RunMetadata) -> Self {
         let mut ctl = keys(None, &["airspeed_mps".to_string()]);
         ctl.extend(keys(Some("x_err"), &s.model_states));
@@ -257,71 +461,49 @@ impl FrameColumns {
             Some("gains"),
             &gain_names(&s.model_inputs, &s.model_states),
         ));
-        let ctl = FrameShape::new(ctl, None);
-        let act = FrameShape::new(
-            keys(None, &s.command_fields),
-            Some(("saturated", s.command_fields.clone())),
-        );
-        let pred = || FrameShape::new(keys(Some("x"), &s.model_states), None);
-        FrameColumns {
-            plant: FrameShape::new(keys(None, &s.state_fields), None),
-            actuators: (Series::with_names(s.command_fields.clone()), act),
-            saturated: vec![Vec::new(); s.command_fields.len()],
-            controller: (Series::with_names(ctl.column_names()), ctl),
-            prediction: (Series::with_names(s.model_states.clone()), pred()),
-            closed_loop: (Series::with_names(s.model_states.clone()), pred()),
-            measured: (
-                Series::with_names(s.state_fields.clone()),
-                FrameShape::new(keys(None, &s.state_fields), None),
+        let shapes = [
+            FrameShape::new(keys(None, &s.state_fields), None),
+            FrameShape::new(
+                keys(None, &s.command_fields),
+                Some(("saturated", s.command_fields.clone())),
             ),
+            FrameShape::new(ctl, None),
+            FrameShape::new(keys(Some("x"), &s.model_states), None),
+            FrameShape::new(keys(None, &s.state_fields), None),
+            FrameShape::new(keys(Some("x"), &s.model_states), None),
+        ];
+        Shapes {
+            fields: [
+                s.state_fields.clone(),
+                s.command_fields.clone(),
+                shapes[2].column_names(),
+                s.model_states.clone(),
+                s.state_fields.clone(),
+                s.model_states.clone(),
+            ],
+            shapes,
+            last_k: [None; CHANNELS],
+            wants: [true; CHANNELS],
             scratch: Decoded::default(),
         }
     }
 }
 
-/// Why a frame message was not appended.
-enum FrameProblem {
-    Invalid(String),
-    /// The frame number is not the next one: (expected, found).
-    Discontinuous(u64, u64),
-}
-
-/// Decodes one frame message and appends its values to `series`; a bad
-/// message, or one whose `k` is not the next frame, leaves the columns as
-/// they were. The flags are in `scratch`.
-fn push_frame(
-    series: &mut Series,
-    shape: &FrameShape,
-    data: &[u8],
-    scratch: &mut Decoded,
-) -> Result<(), FrameProblem> {
-    let (k, t_s) = shape.decode(data, scratch).map_err(FrameProblem::Invalid)?;
-    let expected = series.k.last().map_or(0, |last| last + 1);
-    if k != expected {
-        return Err(FrameProblem::Discontinuous(expected, k));
-    }
-    series.k.push(k);
-    series.t_s.push(t_s);
-    for (col, v) in series.columns.iter_mut().zip(&scratch.values) {
-        col.push(*v);
-    }
-    Ok(())
-}
-
-impl Accumulator {
-    fn new(path: &Path) -> Self {
+impl<'s, S: FrameSink> Accumulator<'s, S> {
+    fn new(path: &Path, sink: &'s mut S) -> Self {
         Accumulator {
             path: path.to_path_buf(),
-            topics: HashMap::new(),
+            sink,
+            channels: Vec::new(),
             versions: None,
             setup: None,
             scenario: None,
             controller_json: None,
             models: BTreeMap::new(),
-            columns: None,
-            plant: Series::default(),
+            shapes: None,
+            started: false,
+            last_plant: None,
             events: Vec::new(),
-            counts: HashMap::new(),
         }
     }
 
@@ -336,7 +518,11 @@ impl Accumulator {
     fn record(&mut self, record: Record) -> Result<(), LogError> {
         match record {
             Record::Channel(c) => {
-                self.topics.insert(c.id, c.topic);
+                let id = usize::from(c.id);
+                if self.channels.len() <= id {
+                    self.channels.resize(id + 1, None);
+                }
+                self.channels[id] = Some((c.topic, 0));
             }
             Record::Metadata(m) => self.metadata(&m.name, m.metadata)?,
             Record::Message { header, data } => self.message(header.channel_id, &data)?,
@@ -366,9 +552,10 @@ impl Accumulator {
                     .ok_or_else(|| self.bad_meta(META_RUN, "no `json` key"))?;
                 let setup: RunMetadata = serde_json::from_str(&json)
                     .map_err(|e| self.bad_meta(META_RUN, e.to_string()))?;
-                let columns = FrameColumns::new(&setup);
-                self.plant = Series::with_names(setup.state_fields.clone());
-                self.columns = Some(columns);
+                if self.started {
+                    return Err(self.bad_meta(META_RUN, "it follows the first frame"));
+                }
+                self.shapes = Some(Shapes::new(&setup));
                 self.setup = Some(setup);
             }
             META_SCENARIO => {
@@ -385,8 +572,45 @@ impl Accumulator {
         Ok(())
     }
 
+    /// Starts the sink, once, if the log has named its fields.
+    fn start(&mut self) {
+        if self.started {
+            return;
+        }
+        if let (Some(setup), Some(shapes)) = (&self.setup, &self.shapes) {
+            self.sink.start(&LogStart {
+                setup,
+                scenario: self.scenario.as_ref(),
+                controller_json: self.controller_json.as_deref(),
+                models: &self.models,
+                fields: &shapes.fields,
+            });
+            self.started = true;
+            let sink = &self.sink;
+            if let Some(shapes) = self.shapes.as_mut() {
+                shapes.wants = FrameChannel::ALL.map(|c| sink.wants(c));
+            }
+        }
+    }
+
+    fn topic(&self, channel_id: u16) -> String {
+        self.channels
+            .get(usize::from(channel_id))
+            .and_then(|c| c.as_ref())
+            .map_or_else(String::new, |(topic, _)| topic.clone())
+    }
+
+    fn bad_message(&self, channel_id: u16, index: usize, detail: String) -> LogError {
+        LogError::BadMessage {
+            path: self.path.clone(),
+            topic: self.topic(channel_id),
+            index,
+            detail,
+        }
+    }
+
     fn message(&mut self, channel_id: u16, data: &[u8]) -> Result<(), LogError> {
-        let Some(topic) = self.topics.get(&channel_id).cloned() else {
+        let Some(Some((topic, count))) = self.channels.get_mut(usize::from(channel_id)) else {
             return Err(LogError::BadMessage {
                 path: self.path.clone(),
                 topic: format!("channel {channel_id}"),
@@ -394,96 +618,82 @@ impl Accumulator {
                 detail: "the channel was never announced".into(),
             });
         };
-        let index = {
-            let n = self.counts.entry(channel_id).or_insert(0);
-            *n += 1;
-            *n - 1
-        };
-        let bad = |detail: String| LogError::BadMessage {
-            path: self.path.clone(),
-            topic: topic.clone(),
-            index,
-            detail,
-        };
-        if topic == TOPIC_EVENTS {
-            let event: Event = serde_json::from_slice(data).map_err(|e| bad(e.to_string()))?;
+        let is_event = topic == TOPIC_EVENTS;
+        let channel = FrameChannel::of_topic(topic);
+        let index = *count;
+        *count += 1;
+        if is_event {
+            let event: Event = serde_json::from_slice(data)
+                .map_err(|e| self.bad_message(channel_id, index, e.to_string()))?;
             self.events.push(event);
             return Ok(());
         }
-        let Some(cols) = self.columns.as_mut() else {
-            return Err(bad(format!(
-                "it precedes the `{META_RUN}` metadata that names its fields"
-            )));
+        // Channels added by other tools are skipped.
+        let Some(channel) = channel else {
+            return Ok(());
         };
-        let FrameColumns {
-            plant,
-            actuators,
-            saturated,
-            controller,
-            prediction,
-            measured,
-            closed_loop,
-            scratch,
-        } = cols;
-        match topic.as_str() {
-            TOPIC_PLANT => push_frame(&mut self.plant, plant, data, scratch),
-            TOPIC_ACTUATORS => {
-                push_frame(&mut actuators.0, &actuators.1, data, scratch).map(|()| {
-                    for (col, f) in saturated.iter_mut().zip(&scratch.flags) {
-                        col.push(*f);
-                    }
-                })
-            }
-            TOPIC_CONTROLLER => push_frame(&mut controller.0, &controller.1, data, scratch),
-            TOPIC_PREDICTION => push_frame(&mut prediction.0, &prediction.1, data, scratch),
-            TOPIC_MEASURED => push_frame(&mut measured.0, &measured.1, data, scratch),
-            TOPIC_CLOSED_LOOP => push_frame(&mut closed_loop.0, &closed_loop.1, data, scratch),
-            // Channels added by other tools are skipped.
-            _ => Ok(()),
-        }
-        .map_err(|problem| match problem {
-            FrameProblem::Invalid(detail) => bad(detail),
-            FrameProblem::Discontinuous(expected, found) => LogError::Discontinuity {
+        self.start();
+        let Some(shapes) = self.shapes.as_mut() else {
+            let detail = format!("it precedes the `{META_RUN}` metadata that names its fields");
+            return Err(self.bad_message(channel_id, index, detail));
+        };
+        let c = channel.index();
+        let (k, t_s) = match shapes.shapes[c].decode(data, &mut shapes.scratch, shapes.wants[c]) {
+            Ok(frame) => frame,
+            Err(detail) => return Err(self.bad_message(channel_id, index, detail)),
+        };
+        let expected = shapes.last_k[c].map_or(0, |last| last + 1);
+        if k != expected {
+            return Err(LogError::Discontinuity {
                 path: self.path.clone(),
-                topic: topic.clone(),
+                topic: self.topic(channel_id),
                 index,
                 expected,
-                found,
-                what: if found > expected {
-                    format!("{} frames missing", found - expected)
+                found: k,
+                what: if k > expected {
+                    format!("{} frames missing", k - expected)
                 } else {
                     "a repeat or a frame out of order".into()
                 },
+            });
+        }
+        shapes.last_k[c] = Some(k);
+        if channel == FrameChannel::Plant {
+            self.last_plant = Some((k, t_s));
+        }
+        self.sink.frame(
+            channel,
+            &Frame {
+                k,
+                t_s,
+                values: &shapes.scratch.values,
+                flags: &shapes.scratch.flags,
             },
-        })
+        );
+        Ok(())
     }
 
-    fn finish(self, truncation: Option<String>) -> Result<RunData, LogError> {
+    fn finish(mut self, truncation: Option<String>) -> Result<RunInfo, LogError> {
+        self.start();
         let versions = self.versions.ok_or(LogError::MissingMetadata {
             path: self.path.clone(),
             name: META_VERSIONS,
         })?;
-        let (Some(setup), Some(cols)) = (self.setup, self.columns) else {
+        let (Some(setup), Some(shapes)) = (self.setup, self.shapes) else {
             return Err(LogError::MissingMetadata {
                 path: self.path,
                 name: META_RUN,
             });
         };
-        Ok(RunData {
+        Ok(RunInfo {
             path: self.path,
             versions,
             setup,
             scenario: self.scenario,
             controller_json: self.controller_json,
             models: self.models,
-            plant: self.plant,
-            actuators: cols.actuators.0,
-            saturated: cols.saturated,
-            controller: cols.controller.0,
-            prediction: cols.prediction.0,
-            measured: cols.measured.0,
-            closed_loop: cols.closed_loop.0,
             events: self.events,
+            frames: shapes.last_k.map(|k| k.map_or(0, |k| k as usize + 1)),
             truncated: truncation.is_some(),
             truncation,
         })

@@ -33,92 +33,109 @@ pub struct StateError {
     pub nrmse: Option<f64>,
 }
 
-/// Compares `other` with `truth`, both sampled at `t_s`; the three slices
-/// have the same length.
-pub fn state_error(
-    name: &str,
-    unit: Option<PhysUnit>,
-    t_s: &[f64],
-    truth: &[f64],
-    other: &[f64],
-) -> StateError {
-    let mut frames = 0usize;
-    let mut sum_sq = 0.0f64;
-    let mut max_abs = -1.0f64;
-    let mut t_max_s = f64::NAN;
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for ((&t, &x), &y) in t_s.iter().zip(truth).zip(other) {
-        let e = y - x;
-        if !e.is_finite() {
-            continue;
+/// One state's error, accumulated frame by frame: what [`StateError`] needs
+/// and nothing per frame, so a replay's memory does not grow with the log.
+#[derive(Debug, Clone)]
+pub struct ErrorSums {
+    /// Pairs offered, finite or not.
+    offered: usize,
+    frames: usize,
+    sum_sq: f64,
+    max_abs: f64,
+    t_max_s: f64,
+    lo: f64,
+    hi: f64,
+}
+
+impl Default for ErrorSums {
+    fn default() -> Self {
+        ErrorSums {
+            offered: 0,
+            frames: 0,
+            sum_sq: 0.0,
+            max_abs: -1.0,
+            t_max_s: f64::NAN,
+            lo: f64::INFINITY,
+            hi: f64::NEG_INFINITY,
         }
-        frames += 1;
-        sum_sq += e * e;
-        if e.abs() > max_abs {
-            max_abs = e.abs();
-            t_max_s = t;
-        }
-        lo = lo.min(x);
-        hi = hi.max(x);
     }
-    let skipped = truth.len().min(other.len()) - frames;
-    if frames == 0 {
-        return StateError {
+}
+
+impl ErrorSums {
+    /// Adds the frame at `t_s` where the truth is `truth` and the other
+    /// series `other`.
+    pub fn push(&mut self, t_s: f64, truth: f64, other: f64) {
+        self.offered += 1;
+        let e = other - truth;
+        if !e.is_finite() {
+            return;
+        }
+        self.frames += 1;
+        self.sum_sq += e * e;
+        if e.abs() > self.max_abs {
+            self.max_abs = e.abs();
+            self.t_max_s = t_s;
+        }
+        self.lo = self.lo.min(truth);
+        self.hi = self.hi.max(truth);
+    }
+
+    /// The metrics of the frames pushed so far.
+    pub fn finish(&self, name: &str, unit: Option<PhysUnit>) -> StateError {
+        let (frames, skipped) = (self.frames, self.offered - self.frames);
+        if frames == 0 {
+            return StateError {
+                name: name.to_string(),
+                unit,
+                frames,
+                skipped,
+                rms: None,
+                max_abs: None,
+                t_max_s: None,
+                nrmse: None,
+            };
+        }
+        let rms = (self.sum_sq / frames as f64).sqrt();
+        let range = self.hi - self.lo;
+        let nrmse = if range > 0.0 {
+            Some(rms / range)
+        } else if rms == 0.0 {
+            Some(0.0)
+        } else {
+            None
+        };
+        StateError {
             name: name.to_string(),
             unit,
             frames,
             skipped,
-            rms: None,
-            max_abs: None,
-            t_max_s: None,
-            nrmse: None,
-        };
-    }
-    let rms = (sum_sq / frames as f64).sqrt();
-    let range = hi - lo;
-    let nrmse = if range > 0.0 {
-        Some(rms / range)
-    } else if rms == 0.0 {
-        Some(0.0)
-    } else {
-        None
-    };
-    StateError {
-        name: name.to_string(),
-        unit,
-        frames,
-        skipped,
-        rms: Some(rms),
-        max_abs: Some(max_abs),
-        t_max_s: Some(t_max_s),
-        nrmse,
-    }
-}
-
-/// Index pairs `(i, j)` with `a[i] == b[j]`, for two increasing frame-number
-/// lists (channels of one log: equal, or one a prefix of the other when the
-/// file was cut between a frame's messages).
-pub fn align(a: &[u64], b: &[u64]) -> Vec<(usize, usize)> {
-    let mut pairs = Vec::with_capacity(a.len().min(b.len()));
-    let (mut i, mut j) = (0, 0);
-    while i < a.len() && j < b.len() {
-        match a[i].cmp(&b[j]) {
-            std::cmp::Ordering::Less => i += 1,
-            std::cmp::Ordering::Greater => j += 1,
-            std::cmp::Ordering::Equal => {
-                pairs.push((i, j));
-                i += 1;
-                j += 1;
-            }
+            rms: Some(rms),
+            max_abs: Some(self.max_abs),
+            t_max_s: Some(self.t_max_s),
+            nrmse,
         }
     }
-    pairs
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// `other` against `truth`, both sampled at `t_s`.
+    fn state_error(
+        name: &str,
+        unit: Option<PhysUnit>,
+        t_s: &[f64],
+        truth: &[f64],
+        other: &[f64],
+    ) -> StateError {
+        let mut sums = ErrorSums::default();
+        for ((&t, &x), &y) in t_s.iter().zip(truth).zip(other) {
+            sums.push(t, x, y);
+        }
+        sums.finish(name, unit)
+    }
 
     #[test]
     fn hand_computed_metrics() {
@@ -151,13 +168,6 @@ mod tests {
         assert_eq!(same.nrmse, Some(0.0));
         let none = state_error("q", None, &t, &[f64::NAN; 3], &[1.0; 3]);
         assert_eq!((none.rms, none.nrmse, none.skipped), (None, None, 3));
-    }
-
-    #[test]
-    fn align_pairs_equal_frame_numbers() {
-        assert_eq!(align(&[0, 1, 2, 3], &[1, 2, 4]), vec![(1, 0), (2, 1)]);
-        assert_eq!(align(&[0, 1, 2], &[0, 1]), vec![(0, 0), (1, 1)]);
-        assert!(align(&[], &[0]).is_empty());
     }
 
     proptest! {

@@ -24,126 +24,158 @@
 //! a gust run differs from the logged prediction by the gust's response.
 
 use super::error::ReplayError;
-use crate::log::{RunData, Series};
+use crate::log::{LogStart, RunMetadata};
 use crate::model::LinearModel;
 use crate::model::Signal;
 use crate::sim::fields::{field_name, parse_field, FieldError, FieldLink, FieldMap};
 use crate::sim::linear::{LinearError, LinearPlant};
 use nalgebra::DVector;
+use std::collections::BTreeMap;
 
-/// The model's state at every frame it can be stepped to: from frame 0
-/// (the initial offset) through the frame after the last logged frame with
-/// finite commands. Columns are named by the log's model states, in the
-/// log's units.
-pub fn resimulate(
-    run: &RunData,
-    model: &LinearModel,
-    delay_frames: usize,
-) -> Result<Series, ReplayError> {
-    let setup = &run.setup;
-    let mismatch = |source| ReplayError::Mismatch {
-        model: model.name.clone(),
-        source,
-    };
-    let design = logged_design_model(run);
-    let state_fields = as_fields(&setup.model_states, design.as_ref().map(|m| &m.states[..]));
-    let input_fields = as_fields(&setup.model_inputs, design.as_ref().map(|m| &m.inputs[..]));
-    let states = partial_links("state", &model.states, &state_fields).map_err(mismatch)?;
-    let commands =
-        FieldMap::new("input", &model.inputs, &setup.command_fields).map_err(mismatch)?;
-    let trim_inputs = partial_links("input", &model.inputs, &input_fields).map_err(mismatch)?;
-    let trim_u = trim_inputs
-        .iter()
-        .enumerate()
-        .map(|(i, link)| match link {
-            Some(l) => {
-                let name = &setup.model_inputs[l.field];
-                setup
+/// A model being re-simulated as the log's `/actuators` frames stream by:
+/// its state at frame 0 (the initial offset), then one step per frame of
+/// commands, through the frame after the last frame with finite commands.
+pub struct Resim {
+    model: String,
+    plant: LinearPlant,
+    commands: FieldMap,
+    u_trim: DVector<f64>,
+    /// The compared states: (model index, link) of those the log has.
+    shown: Vec<(usize, FieldLink)>,
+    names: Vec<String>,
+    /// The shown state, in the log's units.
+    state: Vec<f64>,
+    /// A non-finite command (the final record) ended the re-simulation.
+    ended: bool,
+}
+
+impl Resim {
+    /// `model` at frame 0 of the run `start` describes, its input acting
+    /// `delay_frames` frames late.
+    pub fn new(
+        start: &LogStart<'_>,
+        model: &LinearModel,
+        delay_frames: usize,
+    ) -> Result<Self, ReplayError> {
+        let setup = start.setup;
+        let mismatch = |source| ReplayError::Mismatch {
+            model: model.name.clone(),
+            source,
+        };
+        let design = logged_design_model(setup, start.models);
+        let state_fields = as_fields(&setup.model_states, design.as_ref().map(|m| &m.states[..]));
+        let input_fields = as_fields(&setup.model_inputs, design.as_ref().map(|m| &m.inputs[..]));
+        let states = partial_links("state", &model.states, &state_fields).map_err(mismatch)?;
+        let commands =
+            FieldMap::new("input", &model.inputs, &setup.command_fields).map_err(mismatch)?;
+        let trim_inputs = partial_links("input", &model.inputs, &input_fields).map_err(mismatch)?;
+        let trim_u = trim_inputs
+            .iter()
+            .enumerate()
+            .map(|(i, link)| match link {
+                Some(l) => {
+                    let name = &setup.model_inputs[l.field];
+                    setup
+                        .trim
+                        .u
+                        .get(name)
+                        .map(|v| v * l.to_model)
+                        .ok_or_else(|| ReplayError::MissingTrim {
+                            input: name.clone(),
+                        })
+                }
+                None => model
                     .trim
-                    .u
-                    .get(name)
-                    .map(|v| v * l.to_model)
+                    .as_ref()
+                    .and_then(|t| t.u.get(i).copied())
                     .ok_or_else(|| ReplayError::MissingTrim {
-                        input: name.clone(),
-                    })
-            }
-            None => model
-                .trim
-                .as_ref()
-                .and_then(|t| t.u.get(i).copied())
-                .ok_or_else(|| ReplayError::MissingTrim {
-                    input: model.inputs[i].name.clone(),
-                }),
-        })
-        .collect::<Result<Vec<f64>, _>>()?;
-    let u_trim = DVector::from_vec(trim_u);
-    let x0: Vec<f64> = states
-        .iter()
-        .map(|link| {
-            link.map_or(0.0, |l| {
-                let name = &setup.model_states[l.field];
-                setup.initial_offsets.get(name).copied().unwrap_or(0.0) * l.to_model
+                        input: model.inputs[i].name.clone(),
+                    }),
             })
-        })
-        .collect();
+            .collect::<Result<Vec<f64>, _>>()?;
+        let x0: Vec<f64> = states
+            .iter()
+            .map(|link| {
+                link.map_or(0.0, |l| {
+                    let name = &setup.model_states[l.field];
+                    setup.initial_offsets.get(name).copied().unwrap_or(0.0) * l.to_model
+                })
+            })
+            .collect();
+        let linear = |source| ReplayError::Linear {
+            model: model.name.clone(),
+            source,
+        };
+        let mut plant =
+            LinearPlant::new(&model.a, &model.b, setup.dt_s, delay_frames).map_err(linear)?;
+        plant.reset(DVector::from_vec(x0)).map_err(linear)?;
+        let shown: Vec<(usize, FieldLink)> = states
+            .iter()
+            .enumerate()
+            .filter_map(|(i, l)| l.map(|l| (i, l)))
+            .collect();
+        let names = shown
+            .iter()
+            .map(|(_, l)| setup.model_states[l.field].clone())
+            .collect();
+        let mut resim = Resim {
+            model: model.name.clone(),
+            plant,
+            commands,
+            u_trim: DVector::from_vec(trim_u),
+            shown,
+            names,
+            state: Vec::new(),
+            ended: false,
+        };
+        resim.show();
+        Ok(resim)
+    }
 
-    let linear = |source| ReplayError::Linear {
-        model: model.name.clone(),
-        source,
-    };
-    let mut plant =
-        LinearPlant::new(&model.a, &model.b, setup.dt_s, delay_frames).map_err(linear)?;
-    plant.reset(DVector::from_vec(x0)).map_err(linear)?;
+    /// The log's model states the re-simulation has, the order of
+    /// [`Resim::state`].
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
 
-    // The compared states: (model index, link) of those the log has.
-    let shown: Vec<(usize, FieldLink)> = states
-        .iter()
-        .enumerate()
-        .filter_map(|(i, l)| l.map(|l| (i, l)))
-        .collect();
-    let names: Vec<String> = shown
-        .iter()
-        .map(|(_, l)| setup.model_states[l.field].clone())
-        .collect();
-    let n_frames = run.actuators.len() + 1;
-    let mut out = Series {
-        k: Vec::with_capacity(n_frames),
-        t_s: Vec::with_capacity(n_frames),
-        columns: vec![Vec::with_capacity(n_frames); names.len()],
-        names,
-    };
-    let push = |out: &mut Series, k: u64, x: &DVector<f64>| {
-        out.k.push(k);
-        out.t_s.push(k as f64 * setup.dt_s);
-        for (col, (i, link)) in out.columns.iter_mut().zip(&shown) {
-            col.push(x[*i] / link.to_model);
+    /// The state after the last step, in the log's units.
+    pub fn state(&self) -> &[f64] {
+        &self.state
+    }
+
+    fn show(&mut self) {
+        let x = self.plant.x();
+        self.state.clear();
+        self.state
+            .extend(self.shown.iter().map(|(i, link)| x[*i] / link.to_model));
+    }
+
+    /// Steps with frame `k`'s commands (the `/actuators` values, in
+    /// `command_fields` order) to the state at frame `k + 1`. Ok(false) when
+    /// there is no next state: a non-finite command (the final record of a
+    /// diverged run) ends the re-simulation, and every later frame too.
+    pub fn step(&mut self, k: u64, commands: &[f64]) -> Result<bool, ReplayError> {
+        if self.ended {
+            return Ok(false);
         }
-    };
-    push(&mut out, 0, plant.x());
-    let mut row = vec![0.0; setup.command_fields.len()];
-    for (i, &k) in run.actuators.k.iter().enumerate() {
-        // Frames must follow on from the state we have; a gap (a damaged
-        // log) or a frame without commands (the final record) ends it.
-        if out.k.last() != Some(&k) {
-            break;
-        }
-        for (r, col) in row.iter_mut().zip(&run.actuators.columns) {
-            *r = col[i];
-        }
-        let u = DVector::from_vec(commands.to_model(&row)) - &u_trim;
+        let u = DVector::from_vec(self.commands.to_model(commands)) - &self.u_trim;
         if u.iter().any(|v| !v.is_finite()) {
-            break;
+            self.ended = true;
+            return Ok(false);
         }
-        let x = plant.step(&u).map_err(|e| match e {
+        self.plant.step(&u).map_err(|e| match e {
             LinearError::NonFiniteState { .. } => ReplayError::Diverged {
-                model: model.name.clone(),
+                model: self.model.clone(),
                 k: k + 1,
             },
-            other => linear(other),
+            other => ReplayError::Linear {
+                model: self.model.clone(),
+                source: other,
+            },
         })?;
-        push(&mut out, k + 1, x);
+        self.show();
+        Ok(true)
     }
-    Ok(out)
 }
 
 /// Each signal's link into `fields`, None for a signal `fields` lacks; an
@@ -173,19 +205,22 @@ fn partial_links(
 
 /// The design model recorded in the log (`heli.models`) whose states are the
 /// log's model states, if there is one.
-pub(crate) fn logged_design_model(run: &RunData) -> Option<LinearModel> {
-    run.models
+pub(crate) fn logged_design_model(
+    setup: &RunMetadata,
+    models: &BTreeMap<String, String>,
+) -> Option<LinearModel> {
+    models
         .values()
         .filter_map(|text| LinearModel::from_json_str(text).ok())
         .find(|m| {
             m.states
                 .iter()
                 .map(|s| &s.name)
-                .eq(run.setup.model_states.iter())
+                .eq(setup.model_states.iter())
                 && m.inputs
                     .iter()
                     .map(|s| &s.name)
-                    .eq(run.setup.model_inputs.iter())
+                    .eq(setup.model_inputs.iter())
         })
 }
 

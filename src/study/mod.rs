@@ -34,9 +34,8 @@ pub mod scenarios;
 use crate::control::Wedge;
 use crate::design::{self, ControllerReport, DeDesign, DesignError};
 use crate::link::{self, BlockingSession, HostConfig, Timeouts};
-use crate::log::read_run;
 use crate::model::LinearModel;
-use crate::replay::{compare_prediction, Comparison};
+use crate::replay::{replay_log, Comparison};
 use crate::run::{fly_all, FlightOptions, FlightReport};
 use crate::sim::scenario::Scenario;
 use crate::units::{Speed, SpeedUnit};
@@ -350,8 +349,8 @@ pub fn paper_study(
                 .as_ref()
                 .ok()
                 .and_then(|r| r.log.as_ref())
-                .and_then(|log| read_run(log).ok())
-                .map(|data| compare_prediction(&data));
+                .and_then(|log| replay_log(log, None, None).ok())
+                .and_then(|replayed| replayed.comparisons.into_iter().next());
             FlownRun {
                 run,
                 outcome,

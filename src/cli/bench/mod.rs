@@ -7,10 +7,13 @@
 //! - `bench run`: closed-loop frames/s of a scenario with the MCAP log on
 //!   and off, and the logging overhead.
 //! - `bench sweep`: sweep runs/s beside the bare JSBSim step limit.
+//! - `bench replay`: wall time, CPU time and peak memory of `heli replay`
+//!   on an hour's linear log.
 //! - `bench validate`: the wall time of `heli validate` on the default grid.
 
 mod design;
 mod link;
+mod replay;
 mod run;
 mod sweep;
 mod validate;
@@ -33,6 +36,8 @@ enum What {
     Run(run::Args),
     /// Sweep runs/s (4 s JSBSim runs, realistic at 100 Hz) beside the bare JSBSim step limit.
     Sweep(sweep::Args),
+    /// Wall time, CPU time and max RSS of `heli replay` on a 3.6 M-frame linear log.
+    Replay(replay::Args),
     /// Wall time of `heli validate` on the default grid (goal 60 s).
     Validate(validate::Args),
 }
@@ -41,10 +46,22 @@ pub fn run(args: Args) -> CliResult {
     match args.what {
         What::Design(a) => design::run(a),
         What::Link(a) => link::run(a),
+        What::Replay(a) => replay::run(a),
         What::Run(a) => run::run(a),
         What::Sweep(a) => sweep::run(a),
         What::Validate(a) => validate::run(a),
     }
+}
+
+/// The load averages over 1, 5 and 15 minutes (`/proc/loadavg`).
+fn load_average() -> Option<[f64; 3]> {
+    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let v: Vec<f64> = text
+        .split_whitespace()
+        .take(3)
+        .filter_map(|s| s.parse().ok())
+        .collect();
+    (v.len() == 3).then(|| [v[0], v[1], v[2]])
 }
 
 /// The median of `values` (the mean of the middle two for an even count);

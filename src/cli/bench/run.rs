@@ -22,7 +22,7 @@
 //! machine the slower runs mostly measure other load). The 1-minute load
 //! average is printed with the figures.
 
-use super::{median, median_ci95};
+use super::{load_average, median, median_ci95};
 use crate::cli::exit::Exit;
 use crate::cli::run::{load_scenarios, Compression};
 use crate::cli::{CliResult, Failure};
@@ -54,16 +54,6 @@ pub const BENCH_SCENARIO: &str = "scripts/scenarios/jsbsim-de-10mph.toml";
 /// The goal and the hard floor of issue 4, frames/s with logging on.
 const GOAL_FRAMES_PER_S: f64 = 25_000.0;
 const FLOOR_FRAMES_PER_S: f64 = 10_000.0;
-
-fn load_average() -> Option<[f64; 3]> {
-    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
-    let v: Vec<f64> = text
-        .split_whitespace()
-        .take(3)
-        .filter_map(|s| s.parse().ok())
-        .collect();
-    (v.len() == 3).then(|| [v[0], v[1], v[2]])
-}
 
 pub fn run(args: Args) -> CliResult {
     if args.frames == 0 {

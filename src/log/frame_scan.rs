@@ -1,0 +1,401 @@
+//! The reader's fast path for one frame message: a byte scanner for the
+//! JSON the writer produces (one object of numbers, `null`s and objects of
+//! numbers or bools), about three times cheaper than going through serde.
+//!
+//! It only ever accepts, never rejects: a message it does not fully
+//! understand — an escape in a string, an array, a nested object where a
+//! number belongs, a missing field, a number out of `f64` range, anything
+//! malformed — is left to the serde decoder in `frame_decode`, which then
+//! accepts or names the error exactly as it always has. What it accepts it
+//! decodes to the same values: strict JSON grammar; floats by `f64`'s
+//! correctly rounded parse, integers too: serde_json's `float_roundtrip`
+//! parse is correctly rounded, and it reads an integer exactly as `u64` or
+//! `i64` (`-0` as −0.0), whose conversion to `f64` rounds the same way.
+//! `tests` checks the two agree on generated messages.
+
+use super::frame_decode::{Decoded, FrameShape, Top};
+
+/// Decodes `bytes` into `out` as [`FrameShape::decode`] would, or None to
+/// leave the message to the serde decoder. Without `convert` the field
+/// values are checked but not converted (they stay NaN): `k` and `t_s`
+/// are always converted.
+pub(super) fn scan(
+    shape: &FrameShape,
+    bytes: &[u8],
+    out: &mut Decoded,
+    convert: bool,
+) -> Option<(u64, f64)> {
+    // One check of the whole message (serde's path makes the same one);
+    // then every token is sliced out of `text` at ASCII bytes.
+    let text = std::str::from_utf8(bytes).ok()?;
+    let mut s = Scanner {
+        text,
+        b: bytes,
+        i: 0,
+    };
+    s.ws();
+    s.eat(b'{')?;
+    let (mut k, mut t_s) = (None, None);
+    s.ws();
+    if !s.peek_is(b'}') {
+        loop {
+            let key = s.key()?;
+            match shape.top.get(key) {
+                Some(Top::K) => k = Some(s.unsigned()?),
+                Some(Top::TimeS) => t_s = Some(s.number_or_null(true)?),
+                Some(Top::Number(i)) => {
+                    out.values[i] = s.number_or_null(convert)?;
+                    out.seen[i] = true;
+                }
+                Some(Top::Group(g)) => {
+                    let keys = &shape.groups[g];
+                    s.object(|s, key| {
+                        match keys.get(key) {
+                            Some(i) => {
+                                out.values[i] = s.number_or_null(convert)?;
+                                out.seen[i] = true;
+                            }
+                            None => s.skip_scalar()?,
+                        }
+                        Some(())
+                    })?;
+                }
+                Some(Top::Flags) => {
+                    let keys = &shape.flags.as_ref()?.2;
+                    s.object(|s, key| {
+                        match keys.get(key) {
+                            Some(i) => {
+                                out.flags[i] = s.boolean()?;
+                                out.flag_seen[i] = true;
+                            }
+                            None => s.skip_scalar()?,
+                        }
+                        Some(())
+                    })?;
+                }
+                None => s.skip_scalar()?,
+            }
+            s.ws();
+            if s.eat(b',').is_none() {
+                break;
+            }
+        }
+    }
+    s.eat(b'}')?;
+    s.ws();
+    if s.i != bytes.len() || out.seen.contains(&false) || out.flag_seen.contains(&false) {
+        return None;
+    }
+    Some((k?, t_s?))
+}
+
+/// A number's text, whether it has no fraction or exponent, and its digits
+/// before the point plus its exponent (the decimal magnitude, roughly).
+struct Token<'a> {
+    text: &'a str,
+    integer: bool,
+    magnitude: i64,
+}
+
+struct Scanner<'a> {
+    text: &'a str,
+    /// `text` as bytes.
+    b: &'a [u8],
+    i: usize,
+}
+
+impl<'a> Scanner<'a> {
+    fn peek(&self) -> Option<u8> {
+        self.b.get(self.i).copied()
+    }
+
+    fn peek_is(&self, c: u8) -> bool {
+        self.peek() == Some(c)
+    }
+
+    fn eat(&mut self, c: u8) -> Option<()> {
+        if self.peek_is(c) {
+            self.i += 1;
+            Some(())
+        } else {
+            None
+        }
+    }
+
+    fn ws(&mut self) {
+        while matches!(self.peek(), Some(b' ' | b'\t' | b'\n' | b'\r')) {
+            self.i += 1;
+        }
+    }
+
+    /// A string without escapes or control characters.
+    fn string(&mut self) -> Option<&'a str> {
+        self.eat(b'"')?;
+        let start = self.i;
+        loop {
+            match self.peek()? {
+                b'"' => break,
+                b'\\' | 0..=0x1f => return None,
+                _ => self.i += 1,
+            }
+        }
+        // Both ends are at a `"`, so on character boundaries.
+        let text = self.text.get(start..self.i)?;
+        self.i += 1;
+        Some(text)
+    }
+
+    /// `"key"` and its `:`, with the whitespace around them.
+    fn key(&mut self) -> Option<&'a str> {
+        self.ws();
+        let key = self.string()?;
+        self.ws();
+        self.eat(b':')?;
+        self.ws();
+        Some(key)
+    }
+
+    /// An object whose members `member` reads (the scanner after the key).
+    fn object(&mut self, mut member: impl FnMut(&mut Self, &str) -> Option<()>) -> Option<()> {
+        self.eat(b'{')?;
+        self.ws();
+        if self.eat(b'}').is_some() {
+            return Some(());
+        }
+        loop {
+            let key = self.key()?;
+            member(self, key)?;
+            self.ws();
+            match self.peek()? {
+                b',' => self.i += 1,
+                b'}' => {
+                    self.i += 1;
+                    return Some(());
+                }
+                _ => return None,
+            }
+        }
+    }
+
+    fn literal(&mut self, word: &[u8]) -> bool {
+        if self.b[self.i..].starts_with(word) {
+            self.i += word.len();
+            true
+        } else {
+            false
+        }
+    }
+
+    fn digits(&mut self) -> usize {
+        let start = self.i;
+        while matches!(self.peek(), Some(b'0'..=b'9')) {
+            self.i += 1;
+        }
+        self.i - start
+    }
+
+    /// A JSON number token.
+    fn number_token(&mut self) -> Option<Token<'a>> {
+        let start = self.i;
+        let _ = self.eat(b'-');
+        match self.peek()? {
+            b'0' => self.i += 1,
+            b'1'..=b'9' => {
+                self.digits();
+            }
+            _ => return None,
+        }
+        let int_digits = (self.i - start) as i64;
+        let mut integer = true;
+        if self.eat(b'.').is_some() {
+            integer = false;
+            if self.digits() == 0 {
+                return None;
+            }
+        }
+        let mut exponent = 0i64;
+        if matches!(self.peek(), Some(b'e' | b'E')) {
+            integer = false;
+            self.i += 1;
+            let sign_at = self.i;
+            if matches!(self.peek(), Some(b'+' | b'-')) {
+                self.i += 1;
+            }
+            let digits_at = self.i;
+            if self.digits() == 0 {
+                return None;
+            }
+            // Saturated: only "far beyond f64's range" matters.
+            exponent = self.text[digits_at..self.i].parse::<i64>().unwrap_or(i64::MAX);
+            if self.b[sign_at] == b'-' {
+                exponent = -exponent;
+            }
+        }
+        Some(Token {
+            text: self.text.get(start..self.i)?,
+            integer,
+            magnitude: int_digits.saturating_add(exponent),
+        })
+    }
+
+    /// A number as serde_json gives it to an `f64` visitor, or `null` as NaN;
+    /// without `convert`, a number that is surely finite is only checked,
+    /// and read as NaN.
+    fn number_or_null(&mut self, convert: bool) -> Option<f64> {
+        if self.literal(b"null") {
+            return Some(f64::NAN);
+        }
+        let token = self.number_token()?;
+        // Below 10^300 a number cannot overflow f64 (its largest is
+        // 1.8e308); one beyond f64's range is serde_json's error.
+        if !convert && token.magnitude < 300 {
+            return Some(f64::NAN);
+        }
+        token.text.parse::<f64>().ok().filter(|v| v.is_finite())
+    }
+
+    /// A non-negative integer that fits `u64`.
+    fn unsigned(&mut self) -> Option<u64> {
+        let token = self.number_token()?;
+        if !token.integer || token.text.starts_with('-') {
+            return None;
+        }
+        token.text.parse().ok()
+    }
+
+    fn boolean(&mut self) -> Option<bool> {
+        if self.literal(b"true") {
+            Some(true)
+        } else if self.literal(b"false") {
+            Some(false)
+        } else {
+            None
+        }
+    }
+
+    /// An unknown key's value, when it is a number, literal or plain string.
+    fn skip_scalar(&mut self) -> Option<()> {
+        match self.peek()? {
+            b'"' => self.string().map(|_| ()),
+            b't' | b'f' => self.boolean().map(|_| ()),
+            b'n' => self.literal(b"null").then_some(()),
+            _ => self.number_token().map(|_| ()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::frame_decode::Key;
+    use super::*;
+    use proptest::prelude::*;
+
+    fn shape() -> FrameShape {
+        let key = |group, key: &str| Key {
+            group,
+            key: key.into(),
+        };
+        FrameShape::new(
+            vec![
+                key(None, "a_mps"),
+                key(Some("x"), "u_mps"),
+                key(Some("x"), "q_radps"),
+            ],
+            Some(("saturated", vec!["a_mps".into()])),
+        )
+    }
+
+    /// The serde decoder's result for `bytes`, with the fast path off.
+    fn by_serde(shape: &FrameShape, bytes: &[u8]) -> Result<(u64, f64, Vec<f64>, Vec<bool>), String> {
+        let mut d = Decoded::default();
+        let (k, t) = shape.decode_with_serde(bytes, &mut d)?;
+        Ok((k, t, d.values.clone(), d.flags.clone()))
+    }
+
+    fn by_scan(shape: &FrameShape, bytes: &[u8]) -> Option<(u64, f64, Vec<f64>, Vec<bool>)> {
+        let mut d = Decoded::default();
+        d.reset(shape);
+        let (k, t) = scan(shape, bytes, &mut d, true)?;
+        Some((k, t, d.values.clone(), d.flags.clone()))
+    }
+
+    fn same(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+    }
+
+    /// Pieces of messages: valid values, and near misses serde may or may
+    /// not accept.
+    fn value() -> impl Strategy<Value = String> {
+        prop_oneof![
+            any::<f64>().prop_map(|v| if v.is_finite() { format!("{v:?}") } else { "null".into() }),
+            any::<i64>().prop_map(|v| v.to_string()),
+            Just("-0".to_string()),
+            Just("1e400".to_string()),
+            Just("01".to_string()),
+            Just("1.".to_string()),
+            Just("true".to_string()),
+            Just("\"s\"".to_string()),
+            Just("[1]".to_string()),
+            Just("{}".to_string()),
+            Just("18446744073709551616".to_string()),
+        ]
+    }
+
+    proptest! {
+        /// Whatever the scanner accepts, serde accepts with the same
+        /// values; a message as the writer makes it is always accepted.
+        #[test]
+        fn agrees_with_serde(
+            k in prop_oneof![any::<u32>().prop_map(|k| k.to_string()), value()],
+            a in value(), u in value(), q in value(), flag in value(),
+            extra in proptest::option::of(value()),
+            spaces in any::<bool>(),
+        ) {
+            let sp = if spaces { " " } else { "" };
+            let extra = extra.map_or(String::new(), |v| format!(",{sp}\"zz\":{sp}{v}"));
+            let msg = format!(
+                "{{\"k\":{k},\"t_s\":{sp}0.5,\"a_mps\":{a}{extra},\"x\":{{\"u_mps\":{u},{sp}\"q_radps\":{q}}},\"saturated\":{{\"a_mps\":{flag}}}}}{sp}"
+            );
+            let s = shape();
+            if let Some((k1, t1, v1, f1)) = by_scan(&s, msg.as_bytes()) {
+                let serde = by_serde(&s, msg.as_bytes());
+                prop_assert!(serde.is_ok(), "{msg}: {serde:?}");
+                let (k2, t2, v2, f2) = serde.unwrap();
+                prop_assert_eq!(k1, k2);
+                prop_assert_eq!(t1.to_bits(), t2.to_bits());
+                prop_assert!(same(&v1, &v2), "{msg}: {v1:?} vs {v2:?}");
+                prop_assert_eq!(f1, f2);
+            }
+        }
+
+        #[test]
+        fn accepts_what_the_writer_writes(k in any::<u64>(), v in proptest::collection::vec(any::<f64>(), 3), flag in any::<bool>()) {
+            let n = |x: f64| if x.is_finite() { format!("{x:?}") } else { "null".into() };
+            let msg = format!(
+                "{{\"k\":{k},\"t_s\":0.001,\"a_mps\":{},\"x\":{{\"u_mps\":{},\"q_radps\":{}}},\"saturated\":{{\"a_mps\":{flag}}}}}",
+                n(v[0]), n(v[1]), n(v[2])
+            );
+            let s = shape();
+            let scanned = by_scan(&s, msg.as_bytes());
+            prop_assert!(scanned.is_some(), "{msg}");
+            let (_, _, values, _) = scanned.unwrap();
+            let (_, _, want, _) = by_serde(&s, msg.as_bytes()).unwrap();
+            prop_assert!(same(&values, &want));
+        }
+    }
+
+    #[test]
+    fn leaves_what_it_does_not_understand_to_serde() {
+        let s = shape();
+        for msg in [
+            r#"{"k":1,"t_s":0,"a_mps":"\u0031","x":{"u_mps":1,"q_radps":1},"saturated":{"a_mps":true}}"#,
+            r#"{"k":1,"t_s":0,"a_mps":1,"x":{"u_mps":1},"saturated":{"a_mps":true}}"#,
+            r#"{"k":1,"t_s":0,"a_mps":1e400,"x":{"u_mps":1,"q_radps":1},"saturated":{"a_mps":true}}"#,
+            r#"{"k":1,"t_s":0,"a_mps":1,"x":{"u_mps":1,"q_radps":1},"saturated":{"a_mps":true},}"#,
+            r#"{"k":1.0,"t_s":0,"a_mps":1,"x":{"u_mps":1,"q_radps":1},"saturated":{"a_mps":true}}"#,
+            r#"{"extra":[1],"k":1,"t_s":0,"a_mps":1,"x":{"u_mps":1,"q_radps":1},"saturated":{"a_mps":true}}"#,
+        ] {
+            assert!(by_scan(&s, msg.as_bytes()).is_none(), "{msg}");
+        }
+    }
+}
