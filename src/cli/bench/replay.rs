@@ -151,7 +151,7 @@ fn own_log(duration_s: f64) -> Result<PathBuf, Failure> {
     let mut loaded = load_scenarios(&[root.join(SCENARIO)])?;
     let (mut scenario, text) = loaded.remove(0);
     let frames = duration_s * scenario.rate_hz;
-    if !(duration_s.is_finite() && frames >= 1.0 && frames <= MAX_PLAIN_FRAMES) {
+    if !(duration_s.is_finite() && (1.0..=MAX_PLAIN_FRAMES).contains(&frames)) {
         return Err(Failure::input(anyhow!(
             "--duration-s {duration_s}: at {} Hz it must give 1 to {MAX_PLAIN_FRAMES} frames",
             scenario.rate_hz
