@@ -43,7 +43,7 @@
 use crate::input::{read_text_input, InputError};
 use crate::log::schema::field_name_problem;
 use crate::shown::shown;
-use crate::units::{PhysUnit, Speed, SpeedUnit, UnitError};
+use crate::units::{PhysUnit, Speed, SpeedUnit};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -73,8 +73,6 @@ pub enum ModelError {
     Format { found: String },
     #[error("field `{field}`: {problem}")]
     Field { field: String, problem: String },
-    #[error("field `{field}`: {source}")]
-    Unit { field: String, source: UnitError },
 }
 
 fn field_err(field: impl Into<String>, problem: impl Into<String>) -> ModelError {
@@ -84,11 +82,11 @@ fn field_err(field: impl Into<String>, problem: impl Into<String>) -> ModelError
     }
 }
 
-/// A named signal with its unit, as written in the file.
+/// A named signal with its unit (read by [`crate::units`]'s grammar).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Signal {
     pub name: String,
-    pub unit: String,
+    pub unit: PhysUnit,
 }
 
 /// The flight condition a linear model belongs to.
@@ -150,8 +148,6 @@ pub struct LinearModel {
     pub operating_point: OperatingPoint,
     pub states: Vec<Signal>,
     pub inputs: Vec<Signal>,
-    pub state_units: Vec<PhysUnit>,
-    pub input_units: Vec<PhysUnit>,
     pub a: DMatrix<f64>,
     pub b: DMatrix<f64>,
     pub e: DMatrix<f64>,
@@ -218,8 +214,8 @@ impl LinearModel {
                 ),
             ));
         }
-        let state_units = parse_units("states", &f.states)?;
-        let input_units = parse_units("inputs", &f.inputs)?;
+        check_signals("states", &f.states)?;
+        check_signals("inputs", &f.inputs)?;
         let n = f.states.len();
         let m = f.inputs.len();
         if n == 0 {
@@ -256,8 +252,6 @@ impl LinearModel {
             operating_point: f.operating_point,
             states: f.states,
             inputs: f.inputs,
-            state_units,
-            input_units,
             a,
             b,
             e,
@@ -297,6 +291,14 @@ impl LinearModel {
     }
 
     /// Index of the state called `name`.
+    pub fn state_units(&self) -> Vec<PhysUnit> {
+        self.states.iter().map(|s| s.unit).collect()
+    }
+
+    pub fn input_units(&self) -> Vec<PhysUnit> {
+        self.inputs.iter().map(|s| s.unit).collect()
+    }
+
     pub fn state_index(&self, name: &str) -> Option<usize> {
         self.states.iter().position(|s| s.name == name)
     }
@@ -307,9 +309,8 @@ impl LinearModel {
     }
 }
 
-/// Checks the signal names (module doc, "Names and sizes") and parses the
-/// units.
-fn parse_units(field: &str, signals: &[Signal]) -> Result<Vec<PhysUnit>, ModelError> {
+/// Checks the signal names (module doc, "Names and sizes").
+fn check_signals(field: &str, signals: &[Signal]) -> Result<(), ModelError> {
     if signals.len() > MAX_SIGNALS {
         return Err(field_err(
             field,
@@ -319,29 +320,22 @@ fn parse_units(field: &str, signals: &[Signal]) -> Result<Vec<PhysUnit>, ModelEr
             ),
         ));
     }
-    signals
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            let name_field = || format!("{field}[{i}].name");
-            if let Some(problem) = field_name_problem(&s.name) {
-                return Err(field_err(
-                    name_field(),
-                    format!("{:?}: {problem}", shown(&s.name)),
-                ));
-            }
-            if let Some(j) = signals[..i].iter().position(|o| o.name == s.name) {
-                return Err(field_err(
-                    name_field(),
-                    format!("{:?} repeats {field}[{j}].name", shown(&s.name)),
-                ));
-            }
-            s.unit.parse().map_err(|source| ModelError::Unit {
-                field: format!("{field}[{i}].unit ({})", s.name),
-                source,
-            })
-        })
-        .collect()
+    for (i, s) in signals.iter().enumerate() {
+        let name_field = || format!("{field}[{i}].name");
+        if let Some(problem) = field_name_problem(&s.name) {
+            return Err(field_err(
+                name_field(),
+                format!("{:?}: {problem}", shown(&s.name)),
+            ));
+        }
+        if let Some(j) = signals[..i].iter().position(|o| o.name == s.name) {
+            return Err(field_err(
+                name_field(),
+                format!("{:?} repeats {field}[{j}].name", shown(&s.name)),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn check_vector(field: &str, v: &[f64], len: usize) -> Result<(), ModelError> {
@@ -461,7 +455,7 @@ mod tests {
         );
         let msg = err_of(&bad_unit);
         assert!(
-            msg.contains("states[0].unit") && msg.contains("furlong/s"),
+            msg.contains("furlong/s") && msg.contains("accepted: m/s, mph"),
             "{msg}"
         );
         let bad_speed = with("operating_point", r#"{"speed": 10, "unit": "mps"}"#);

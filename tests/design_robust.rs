@@ -44,22 +44,19 @@ fn with_servos(m: &LinearModel) -> LinearModel {
     out.e = e;
     out.h = h;
     let mut states = m.states.clone();
-    let mut units = m.state_units.clone();
-    for (signal, unit) in m.inputs.iter().zip(&m.input_units) {
+    for signal in &m.inputs {
         states.push(heli::model::Signal {
             name: format!("{}_servo", signal.name),
-            unit: signal.unit.clone(),
+            unit: signal.unit,
         });
-        units.push(*unit);
     }
     out.states = states;
-    out.state_units = units;
     out.inputs = m
         .inputs
         .iter()
         .map(|s| heli::model::Signal {
             name: format!("{}_cmd", s.name),
-            unit: s.unit.clone(),
+            unit: s.unit,
         })
         .collect();
     out

@@ -55,10 +55,11 @@ impl WedgeArgs {
 /// A list of operating points: `--speeds 4,10,16 --unit mph`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct SpeedListArgs {
-    /// Comma-separated speeds, in `--unit`.
+    /// Comma-separated speeds, each with its unit ("10 mph", "4.5m/s") or a
+    /// bare number in `--unit`.
     #[arg(long, default_value = "4,10,16")]
     pub speeds: String,
-    /// The unit of `--speeds`: m/s, mph, kt, km/h, ft/s.
+    /// The unit of bare numbers in `--speeds`: m/s, mph, kt, km/h, ft/s.
     #[arg(long, default_value = "mph")]
     pub unit: SpeedUnit,
 }
@@ -66,12 +67,22 @@ pub struct SpeedListArgs {
 impl SpeedListArgs {
     /// The speeds, each checked finite and not negative.
     pub fn speeds(&self) -> Result<Vec<Speed>, Failure> {
-        let speeds = parse_speed_list(&self.speeds, self.unit).map_err(Failure::input)?;
-        if let Some(bad) = speeds.iter().find(|s| s.value < 0.0) {
-            return Err(Failure::input(anyhow::anyhow!("speed {bad} is negative")));
-        }
-        Ok(speeds)
+        speed_list("--speeds", &self.speeds, self.unit)
     }
+}
+
+/// A `--speeds` list in the unit grammar of [`crate::units`], bare numbers
+/// in `bare_unit`; each speed finite and not negative.
+pub fn speed_list(flag: &str, list: &str, bare_unit: SpeedUnit) -> Result<Vec<Speed>, Failure> {
+    let speeds = parse_speed_list(list, bare_unit)
+        .with_context(|| format!("{flag} {list:?}"))
+        .map_err(Failure::Input)?;
+    if let Some(bad) = speeds.iter().find(|s| s.value < 0.0) {
+        return Err(Failure::input(anyhow::anyhow!(
+            "{flag}: speed {bad} is negative"
+        )));
+    }
+    Ok(speeds)
 }
 
 /// The paper's nominal model, shipped with the project.

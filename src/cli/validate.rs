@@ -8,10 +8,12 @@
 //! 10 mph, 4 s, the shipped scenarios' actuator limits (collective
 //! −12.5..18 deg, cyclic ±8 deg).
 
+use super::args::speed_list;
 use super::{CliResult, Failure};
 use crate::cli::exit::Exit;
 use crate::run::interrupt;
 use crate::sim::scenario::Scenario;
+use crate::units::{SpeedUnit, MPS_PER_MPH};
 use crate::validate::report::{to_json, write_all};
 use crate::validate::{validate, Case, Grid, Validation};
 use anyhow::anyhow;
@@ -33,9 +35,10 @@ pub struct Args {
     /// The plant profile: `ideal` (the JSBSim model as shipped).
     #[arg(long, default_value = "ideal")]
     plant_profile: String,
-    /// Cruise speeds, mph [default: 4,6,8,10,12,13,14,16].
-    #[arg(long, value_delimiter = ',')]
-    speeds: Option<Vec<f64>>,
+    /// Cruise speeds, each with its unit ("10 mph") or a bare number in mph
+    /// [default: 4,6,8,10,12,13,14,16].
+    #[arg(long)]
+    speeds: Option<String>,
     /// Multiples of Table IV's offsets [default: 0.01,0.1,0.3,1].
     #[arg(long, value_delimiter = ',')]
     scales: Option<Vec<f64>>,
@@ -183,7 +186,13 @@ pub fn run(args: Args) -> CliResult {
     )?;
     let d = Grid::default();
     let grid = Grid {
-        speeds_mph: args.speeds.unwrap_or(d.speeds_mph),
+        speeds_mph: match &args.speeds {
+            Some(list) => speed_list("--speeds", list, SpeedUnit::MilesPerHour)?
+                .iter()
+                .map(|s| s.mps() / MPS_PER_MPH)
+                .collect(),
+            None => d.speeds_mph,
+        },
         scales: args.scales.unwrap_or(d.scales),
         rates_hz: args.rates.unwrap_or(d.rates_hz),
     };

@@ -70,8 +70,6 @@ pub fn design_state_model(model: &LinearModel) -> Result<LinearModel, PointError
         operating_point: model.operating_point.clone(),
         states: model.states[..n_k].to_vec(),
         inputs: model.inputs.clone(),
-        state_units: model.state_units[..n_k].to_vec(),
-        input_units: model.input_units.clone(),
         a,
         b,
         e,

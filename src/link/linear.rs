@@ -97,9 +97,7 @@ pub fn select(
     let mut sub = model.clone();
     sub.name = name.to_string();
     sub.states = si.iter().map(|&i| model.states[i].clone()).collect();
-    sub.state_units = si.iter().map(|&i| model.state_units[i]).collect();
     sub.inputs = ui.iter().map(|&j| model.inputs[j].clone()).collect();
-    sub.input_units = ui.iter().map(|&j| model.input_units[j]).collect();
     sub.a = model.a.select_rows(&si).select_columns(&si);
     sub.b = model.b.select_rows(&si).select_columns(&ui);
     sub.e = nalgebra::DMatrix::identity(si.len(), si.len());
@@ -225,7 +223,7 @@ mod tests {
     #[test]
     fn rejects_a_reply_with_bad_units_or_shapes() {
         let mut r = reply();
-        r.states[0].unit = "knots".into();
+        r.states[0].unit = "furlong/s".into();
         assert!(full_model(&r, &provenance()).is_err());
         let mut r = reply();
         r.b.pop();

@@ -88,10 +88,8 @@ fn compare_with(
                     .as_ref()?
                     .states
                     .iter()
-                    .find(|s| &s.name == name)?
-                    .unit
-                    .parse()
-                    .ok()
+                    .find(|s| &s.name == name)
+                    .map(|s| s.unit)
             });
             Some(state_error(name, unit, &t_s, &x, &y))
         })

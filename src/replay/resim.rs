@@ -203,7 +203,7 @@ fn as_fields(names: &[String], design: Option<&[Signal]>) -> Vec<String> {
             }
             design
                 .and_then(|signals| signals.iter().find(|s| &s.name == name))
-                .and_then(|s| s.unit.parse().ok())
+                .map(|s| s.unit)
                 .map_or_else(|| name.clone(), |unit| field_name(name, unit))
         })
         .collect()

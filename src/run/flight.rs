@@ -21,7 +21,9 @@ use super::jsbsim::JsbsimPlant;
 use super::log_name::log_path;
 use super::plant::FlownPlant;
 use super::recorder::LogRecorder;
-use super::resolve::{resolve_controller, FlownTrim, ResolveError, ResolvedController};
+use super::resolve::{
+    initial_offsets, resolve_controller, FlownTrim, ResolveError, ResolvedController,
+};
 use super::stabilizer::{lateral_lqr, StabilizerError};
 use super::watch::Watch;
 use crate::link::{Fault, HostConfig, LinkError, PlantPerturbation, Timeouts};
@@ -38,7 +40,7 @@ use crate::sim::law::{
 };
 use crate::sim::limit_cycle::LimitCycle;
 use crate::sim::metrics::Metrics;
-use crate::sim::quantity::Quantity;
+use crate::units::Quantity;
 use crate::sim::runner::{
     run, LinearPlantSim, Plant, PlantError, PredictionError, RunError, RunSetup,
 };
@@ -149,7 +151,7 @@ pub struct FlightReport {
     pub file: PathBuf,
     pub controller: String,
     /// The controller's states with their units (metrics are in these).
-    pub state_units: Vec<(String, String)>,
+    pub state_units: Vec<(String, PhysUnit)>,
     pub log: Option<PathBuf>,
     pub stop: StopKind,
     pub message: String,
@@ -346,7 +348,7 @@ pub fn prepare_perturbed<'a>(
         &state_fields,
         &command_fields,
         logged_models(&setup, full_model.as_ref()),
-    );
+    )?;
     events.push((
         Level::Info,
         "controller",
@@ -443,7 +445,7 @@ impl<'a> Prepared<'a> {
             &state_fields,
             &command_fields,
             logged_models(&setup, self.full_model.as_ref()),
-        );
+        )?;
         self.setup = setup;
         self.scenario = variant;
         Ok(())
@@ -639,7 +641,7 @@ impl Prepared<'_> {
                 .resolved
                 .states
                 .iter()
-                .map(|s| (s.name.clone(), s.unit.clone()))
+                .map(|s| (s.name.clone(), s.unit))
                 .collect(),
             log: log_file,
             stop,
@@ -842,26 +844,18 @@ fn header(
     state_fields: &[String],
     command_fields: &[String],
     models: BTreeMap<String, String>,
-) -> RunHeader {
+) -> Result<RunHeader, ResolveError> {
     let speed_mps = s.trim_speed.mps();
     let g = resolved.controller.at(speed_mps, speed_mps);
     let names = |v: &[crate::model::Signal]| v.iter().map(|s| s.name.clone()).collect::<Vec<_>>();
-    let units = |v: &[crate::model::Signal]| v.iter().map(|s| s.unit.clone()).collect::<Vec<_>>();
+    let units = |v: &[crate::model::Signal]| v.iter().map(|s| s.unit.to_string()).collect::<Vec<_>>();
     let by_name = |v: &[crate::model::Signal], x: &[f64]| {
         v.iter()
             .map(|s| s.name.clone())
             .zip(x.iter().copied())
             .collect::<BTreeMap<_, _>>()
     };
-    let initial_offsets = s
-        .initial
-        .iter()
-        .filter_map(|(name, q)| {
-            let signal = resolved.states.iter().find(|s| &s.name == name)?;
-            let unit: PhysUnit = signal.unit.parse().ok()?;
-            Some((name.clone(), q.in_unit(unit)?))
-        })
-        .collect();
+    let initial_offsets = initial_offsets(s, &resolved.states)?;
     let (plant_kind, versions) = match plant {
         FlownPlant::Jsbsim(j) => (
             PlantKind::Jsbsim,
@@ -872,7 +866,7 @@ fn header(
         ),
         FlownPlant::Linear(_) => (PlantKind::Linear, Versions::current(None, None)),
     };
-    RunHeader {
+    Ok(RunHeader {
         setup: RunMetadata {
             plant_kind,
             dt_s: s.dt_s(),
@@ -900,5 +894,5 @@ fn header(
         },
         controller_json: resolved.json.clone(),
         models,
-    }
+    })
 }

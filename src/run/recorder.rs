@@ -38,7 +38,6 @@ use crate::log::{LogError, LogSummary, RunLogWriter};
 use crate::sim::fields::field_name;
 use crate::sim::law::ControlLaw;
 use crate::sim::runner::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout};
-use crate::units::PhysUnit;
 use serde_json::{json, Map, Value};
 
 /// Records a run into an MCAP log (or just counts its frames).
@@ -145,10 +144,7 @@ impl LogRecorder {
         let state_fields = spec
             .states
             .iter()
-            .map(|s| match s.unit.parse::<PhysUnit>() {
-                Ok(u) => field_name(&s.name, u),
-                Err(_) => String::new(),
-            })
+            .map(|s| field_name(&s.name, s.unit))
             .collect();
         LogRecorder {
             writer,

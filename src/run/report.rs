@@ -77,7 +77,7 @@ fn unit_of<'a>(r: &'a FlightReport, state: &str) -> &'a str {
     r.state_units
         .iter()
         .find(|(n, _)| n == state)
-        .map_or("", |(_, u)| u.as_str())
+        .map_or("", |(_, u)| u.symbol())
 }
 
 /// One run as its `--json` object.

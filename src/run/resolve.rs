@@ -31,7 +31,8 @@ use crate::sim::law::Controller;
 use crate::sim::scenario::{ControllerSpec, DesignMethod, Scenario, PAPER_INPUTS, PAPER_STATES};
 use crate::sim::schedule::GainPoint;
 use nalgebra::{DMatrix, DVector};
-use std::collections::HashMap;
+use crate::units::PhysUnit;
+use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 use thiserror::Error;
@@ -59,6 +60,8 @@ pub enum ResolveError {
     },
     #[error("controller signals against the plant: {0}")]
     Field(#[from] FieldError),
+    #[error("`initial.{name}`: {problem}")]
+    InitialOffset { name: String, problem: String },
 }
 
 /// The plant's trim as field values: where fixed gains regulate to.
@@ -113,14 +116,49 @@ fn designed<E>(
 }
 
 /// Unit of a signal in a gains file (SI, see the module doc).
-fn si_unit(name: &str) -> Option<&'static str> {
+fn si_unit(name: &str) -> Option<PhysUnit> {
     match name {
-        "u" | "v" | "w" => Some("m/s"),
-        "p" | "q" | "r" => Some("rad/s"),
-        "phi" | "theta" | "psi" | "a1" | "b1" => Some("rad"),
-        n if n.starts_with("delta_") => Some("rad"),
+        "u" | "v" | "w" => Some(PhysUnit::MetresPerSecond),
+        "p" | "q" | "r" => Some(PhysUnit::RadiansPerSecond),
+        "phi" | "theta" | "psi" | "a1" | "b1" => Some(PhysUnit::Radians),
+        n if n.starts_with("delta_") => Some(PhysUnit::Radians),
         _ => None,
     }
+}
+
+/// The scenario's initial offsets in the units of the controller's states,
+/// as the log header records them. An offset on a name that is not one of
+/// the controller's states, or of another dimension, is an error, as the
+/// scenario check makes it for controllers whose states it knows.
+pub fn initial_offsets(
+    s: &Scenario,
+    states: &[Signal],
+) -> Result<BTreeMap<String, f64>, ResolveError> {
+    s.initial
+        .iter()
+        .map(|(name, q)| {
+            let bad = |problem: String| ResolveError::InitialOffset {
+                name: name.clone(),
+                problem,
+            };
+            let state = states.iter().find(|st| &st.name == name).ok_or_else(|| {
+                let known: Vec<&str> = states.iter().map(|st| st.name.as_str()).collect();
+                bad(format!(
+                    "no controller state `{name}` (known: {})",
+                    known.join(", ")
+                ))
+            })?;
+            let value = q.in_unit(state.unit).ok_or_else(|| {
+                bad(format!(
+                    "`{name}` is in {} ({}), the offset measures {}",
+                    state.unit,
+                    state.unit.dimension(),
+                    q.dimension
+                ))
+            })?;
+            Ok((name.clone(), value))
+        })
+        .collect()
 }
 
 fn method_name(m: DesignMethod) -> &'static str {
@@ -197,10 +235,7 @@ pub fn resolve_controller(
                 names
                     .into_iter()
                     .map(|name| match si_unit(&name) {
-                        Some(unit) => Ok(Signal {
-                            name,
-                            unit: unit.into(),
-                        }),
+                        Some(unit) => Ok(Signal { name, unit }),
                         None => Err(ResolveError::UnknownSignal {
                             path: file.clone(),
                             name,
@@ -330,7 +365,7 @@ fn signals(names: &[&str]) -> Vec<Signal> {
         .iter()
         .map(|n| Signal {
             name: n.to_string(),
-            unit: si_unit(n).unwrap_or("1").to_string(),
+            unit: si_unit(n).unwrap_or(PhysUnit::One),
         })
         .collect()
 }

@@ -124,13 +124,10 @@ fn with_heading(lateral: LinearModel, full: &LinearModel) -> LinearModel {
     let mut states = lateral.states.clone();
     states.push(crate::model::Signal {
         name: HEADING_STATE.into(),
-        unit: "rad".into(),
+        unit: PhysUnit::Radians,
     });
-    let mut state_units = lateral.state_units.clone();
-    state_units.push(PhysUnit::Radians);
     LinearModel {
         states,
-        state_units,
         a,
         b,
         e: DMatrix::identity(n + 1, n + 1),

@@ -8,9 +8,8 @@
 use crate::sim::law::ControlLaw;
 use crate::sim::limit_cycle::{Criteria, Detector, LimitCycle};
 use crate::sim::metrics::floor_si;
-use crate::sim::quantity::{si_factor, Dimension};
 use crate::sim::runner::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout};
-use crate::units::PhysUnit;
+use crate::units::si_factor;
 
 /// A recorder that watches the run and passes every call on to `inner`.
 pub struct Watch<'a> {
@@ -24,13 +23,8 @@ fn floors(law: &ControlLaw) -> Vec<(String, f64)> {
         .states
         .iter()
         .map(|s| {
-            let floor =
-                s.unit
-                    .parse::<PhysUnit>()
-                    .map_or(floor_si(Dimension::Dimensionless), |u| {
-                        let (d, f) = si_factor(u);
-                        floor_si(d) / f
-                    });
+            let (d, f) = si_factor(s.unit);
+            let floor = floor_si(d) / f;
             (s.name.clone(), floor)
         })
         .collect()

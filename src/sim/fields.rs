@@ -18,7 +18,7 @@
 //! [`LinearPlantSim`]: crate::sim::runner::plant::LinearPlantSim
 
 use crate::model::Signal;
-use crate::sim::quantity::conversion_factor;
+use crate::units::conversion_factor;
 use crate::units::PhysUnit;
 use thiserror::Error;
 
@@ -39,14 +39,15 @@ pub enum FieldError {
         unit: PhysUnit,
         matches: String,
     },
-    #[error("model signal `{name}` has unit {unit:?} that is not a physical unit")]
-    BadUnit { name: String, unit: String },
 }
 
 /// Field-name suffixes and the units they stand for.
 const SUFFIXES: &[(&str, PhysUnit)] = &[
     ("mps", PhysUnit::MetresPerSecond),
     ("fps", PhysUnit::FeetPerSecond),
+    ("mph", PhysUnit::MilesPerHour),
+    ("kt", PhysUnit::Knots),
+    ("kmph", PhysUnit::KilometresPerHour),
     ("radps", PhysUnit::RadiansPerSecond),
     ("degps", PhysUnit::DegreesPerSecond),
     ("rad", PhysUnit::Radians),
@@ -119,13 +120,7 @@ impl FieldMap {
     ) -> Result<Self, FieldError> {
         let links = signals
             .iter()
-            .map(|s| {
-                let unit: PhysUnit = s.unit.parse().map_err(|_| FieldError::BadUnit {
-                    name: s.name.clone(),
-                    unit: s.unit.clone(),
-                })?;
-                link(kind, &s.name, unit, fields)
-            })
+            .map(|s| link(kind, &s.name, s.unit, fields))
             .collect::<Result<_, _>>()?;
         Ok(FieldMap { links })
     }
@@ -241,7 +236,7 @@ mod tests {
     fn sig(name: &str, unit: &str) -> Signal {
         Signal {
             name: name.into(),
-            unit: unit.into(),
+            unit: unit.parse().unwrap(),
         }
     }
 
@@ -297,5 +292,8 @@ mod tests {
             parse_field("delta_coll_rad"),
             Some(("delta_coll", PhysUnit::Radians))
         );
+        for unit in PhysUnit::ALL {
+            assert_eq!(parse_field(&field_name("x", unit)), Some(("x", unit)));
+        }
     }
 }

@@ -18,8 +18,8 @@
 
 use crate::model::Signal;
 use crate::sim::fields::{parse_field, AirspeedSource, FieldError, FieldMap};
-use crate::sim::quantity::{Quantity, QuantityError};
 use crate::sim::schedule::{GainPoint, GainSchedule};
+use crate::units::{Quantity, UnitError};
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
@@ -56,7 +56,7 @@ pub enum LawError {
         states: usize,
     },
     #[error("limit for `{name}`: {source}")]
-    LimitValue { name: String, source: QuantityError },
+    LimitValue { name: String, source: UnitError },
     #[error("limit for `{name}`: lower {lo} is not below upper {hi}")]
     LimitOrder { name: String, lo: f64, hi: f64 },
     #[error("limit for `{name}`: no plant command field is called `{name}_<unit>` (plant has: {available})")]
@@ -507,7 +507,7 @@ mod tests {
     fn sig(name: &str, unit: &str) -> Signal {
         Signal {
             name: name.into(),
-            unit: unit.into(),
+            unit: unit.parse().unwrap(),
         }
     }
 

@@ -25,7 +25,7 @@
 //! sample pops the smaller ones before it), holding only samples above the
 //! floor, so a settled run keeps almost nothing.
 
-use crate::sim::quantity::Dimension;
+use crate::units::Dimension;
 
 /// Fraction of the peak error that defines the settling band.
 pub const SETTLE_FRACTION: f64 = 0.02;

@@ -1,7 +1,6 @@
 //! Linear simulation, scenarios, gain schedules, the control law and the
 //! closed-loop runner.
 //!
-//! - [`quantity`] — numbers with units as scenario files write them.
 //! - [`linear`]   — the discrete linear plant (ZOH from [`crate::control::zoh`]).
 //! - [`fields`]   — plant field names and the model-signal → field map.
 //! - [`schedule`] — the gain-schedule file and interpolation on airspeed.
@@ -36,7 +35,6 @@ pub mod law;
 pub mod limit_cycle;
 pub mod linear;
 pub mod metrics;
-pub mod quantity;
 pub mod runner;
 pub mod scenario;
 pub mod schedule;

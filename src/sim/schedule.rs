@@ -240,16 +240,6 @@ impl GainSchedule {
         if m == 0 {
             return Err(field_err("inputs", "is empty"));
         }
-        for (field, signals) in [("states", &self.states), ("inputs", &self.inputs)] {
-            for (i, s) in signals.iter().enumerate() {
-                if s.unit.parse::<crate::units::PhysUnit>().is_err() {
-                    return Err(field_err(
-                        format!("{field}[{i}].unit"),
-                        format!("unknown unit {:?}", s.unit),
-                    ));
-                }
-            }
-        }
         if self.points.is_empty() {
             return Err(field_err("points", "is empty"));
         }
@@ -415,7 +405,7 @@ mod tests {
     fn sig(name: &str, unit: &str) -> Signal {
         Signal {
             name: name.into(),
-            unit: unit.into(),
+            unit: unit.parse().unwrap(),
         }
     }
 

@@ -12,8 +12,7 @@
 use crate::log::schema::StopKind;
 use crate::model::Signal;
 use crate::run::FlightReport;
-use crate::sim::quantity::Quantity;
-use crate::units::PhysUnit;
+use crate::units::Quantity;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -110,10 +109,7 @@ impl Criteria {
         for (name, (text, q)) in &self.max_peak {
             let field = format!("max_peak.{name}");
             let s = find(field.clone(), name)?;
-            let unit: PhysUnit = s
-                .unit
-                .parse()
-                .map_err(|e| (field.clone(), format!("{e}")))?;
+            let unit = s.unit;
             if q.in_unit(unit).is_none() {
                 return Err((
                     field,
@@ -152,7 +148,7 @@ impl Criteria {
                 .state_units
                 .iter()
                 .find(|(n, _)| n == name)
-                .and_then(|(_, u)| u.parse::<PhysUnit>().ok());
+                .map(|(_, u)| *u);
             match (
                 m.state(name),
                 unit.and_then(|u| q.in_unit(u).map(|l| (u, l))),
@@ -184,7 +180,7 @@ mod tests {
         assert_eq!(c.stops, ["completed"]);
         let q = Signal {
             name: "q".into(),
-            unit: "rad/s".into(),
+            unit: crate::units::PhysUnit::RadiansPerSecond,
         };
         assert!(c.check_states(std::slice::from_ref(&q)).is_ok());
         let c = Criteria::check(raw("max_peak = { q = \"30 deg\" }")).unwrap();

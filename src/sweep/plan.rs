@@ -225,7 +225,7 @@ impl Plan {
                         AxisKind::Random(_) => "random",
                     }
                     .to_string(),
-                    unit: a.plot_unit().and_then(|s| s.unit.map(|u| u.text)),
+                    unit: a.plot_unit().and_then(|s| s.unit.map(|u| u.to_string())),
                 })
                 .collect(),
             criteria: serde_json::to_value(&self.file.criteria).expect("criteria serialize"),

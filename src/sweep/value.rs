@@ -8,7 +8,7 @@
 //! first bound (`low`, `mean`), so `low = "-5 mph"`, `high = "2 m/s"` draws
 //! in mph.
 
-use crate::sim::quantity::{Dimension, Quantity, QuantityError};
+use crate::units::{read_quantity, si_factor, PhysUnit, UnitError};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use thiserror::Error;
@@ -22,7 +22,7 @@ pub const MAX_REDRAWS: usize = 10_000;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ValueError {
     #[error(transparent)]
-    Quantity(#[from] QuantityError),
+    Quantity(#[from] UnitError),
     #[error("{0} is not a number or a quantity with its unit")]
     NotScalar(String),
     #[error("{a} and {b} measure different things ({da} and {db})")]
@@ -43,17 +43,9 @@ pub enum ValueError {
 pub struct Scalar {
     /// The number as written.
     pub value: f64,
-    pub unit: Option<Unit>,
+    pub unit: Option<PhysUnit>,
     /// Written as a TOML integer.
     pub integer: bool,
-}
-
-/// A quantity's unit as written, with what it measures and its SI factor.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Unit {
-    pub text: String,
-    pub dimension: Dimension,
-    pub si_factor: f64,
 }
 
 impl Scalar {
@@ -71,21 +63,10 @@ impl Scalar {
                 integer: false,
             }),
             toml::Value::String(s) => {
-                let (number, unit) = split_quantity(s);
-                let value: f64 = number
-                    .parse()
-                    .map_err(|_| QuantityError::Malformed(s.clone()))?;
-                // The quantity parser checks the unit and the number.
-                let q = Quantity::parse(s)?;
-                let one = Quantity::parse(&format!("1 {unit}"))?;
-                debug_assert_eq!(q.dimension, one.dimension);
+                let (value, unit) = read_quantity(s)?;
                 Ok(Scalar {
                     value,
-                    unit: Some(Unit {
-                        text: unit.to_string(),
-                        dimension: one.dimension,
-                        si_factor: one.value_si,
-                    }),
+                    unit: Some(unit),
                     integer: false,
                 })
             }
@@ -98,8 +79,8 @@ impl Scalar {
     pub fn in_unit_of(&self, other: &Scalar) -> Result<f64, ValueError> {
         match (&self.unit, &other.unit) {
             (None, None) => Ok(self.value),
-            (Some(a), Some(b)) if a.dimension == b.dimension => {
-                Ok(self.value * a.si_factor / b.si_factor)
+            (Some(a), Some(b)) if a.dimension() == b.dimension() => {
+                Ok(self.value * si_factor(*a).1 / si_factor(*b).1)
             }
             (a, b) => Err(ValueError::Dimensions {
                 a: self.to_string(),
@@ -113,7 +94,7 @@ impl Scalar {
     /// `value` in this scalar's unit, as a TOML value a scenario reads.
     pub fn with_value(&self, value: f64) -> toml::Value {
         match &self.unit {
-            Some(u) => toml::Value::String(format!("{value} {}", u.text)),
+            Some(u) => toml::Value::String(format!("{value} {u}")),
             None if self.integer => toml::Value::Integer(value as i64),
             None => toml::Value::Float(value),
         }
@@ -123,25 +104,14 @@ impl Scalar {
 impl std::fmt::Display for Scalar {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match &self.unit {
-            Some(u) => write!(f, "\"{} {}\"", self.value, u.text),
+            Some(u) => write!(f, "\"{} {u}\"", self.value),
             None => write!(f, "{}", self.value),
         }
     }
 }
 
-fn dimension_name(u: &Option<Unit>) -> String {
-    u.as_ref()
-        .map_or("a bare number".to_string(), |u| u.dimension.to_string())
-}
-
-/// `"-5 mph"` → (`"-5"`, `"mph"`), as [`Quantity::parse`] splits it.
-fn split_quantity(text: &str) -> (&str, &str) {
-    let t = text.trim();
-    let split = t
-        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
-        .unwrap_or(t.len());
-    let (n, u) = t.split_at(split);
-    (n.trim(), u.trim())
+fn dimension_name(u: &Option<PhysUnit>) -> String {
+    u.map_or("a bare number".to_string(), |u| u.dimension().to_string())
 }
 
 /// A value's position on a plot axis: the number of a scalar in `unit`'s

@@ -45,7 +45,7 @@ use crate::control::margins::{delay_margin, gain_margin, DiscreteLoop, MarginErr
 use crate::design::paper::{TABLE_IV_U_MPH, TABLE_IV_W_MPH};
 use crate::log::schema::StopKind;
 use crate::run::flight::{prepare, FlightError, FlightOptions, FlightReport, Prepared};
-use crate::sim::quantity::{Dimension, Quantity};
+use crate::units::{Dimension, Quantity};
 use crate::sim::scenario::Scenario;
 use crate::units::{Speed, SpeedUnit};
 use nalgebra::DMatrix;

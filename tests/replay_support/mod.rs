@@ -11,7 +11,7 @@ use heli::log::{
 };
 use heli::model::LinearModel;
 use heli::sim::law::{ControlLaw, Controller, LawSpec};
-use heli::sim::quantity::Quantity;
+use heli::units::Quantity;
 use heli::sim::runner::{
     self, DivergenceLimits, LinearPlantSim, Plant, Prediction, Recorder, RecorderError, RunEvent,
     RunLayout,

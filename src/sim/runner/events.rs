@@ -6,8 +6,8 @@ use super::lockstep::{rec, RunError};
 use super::plant::Plant;
 use super::record::{Recorder, RunEvent};
 use crate::model::Signal;
-use crate::sim::quantity::Quantity;
-use crate::units::{PhysUnit, Speed};
+use crate::units::Quantity;
+use crate::units::Speed;
 
 /// A disturbance; quantities are converted to the target signal's unit
 /// when the run binds them.
@@ -91,8 +91,7 @@ fn bind_doublets(
                 .iter()
                 .position(|s| &s.name == name)
                 .ok_or_else(err)?;
-            let unit: PhysUnit = inputs[input].unit.parse().map_err(|_| err())?;
-            let amplitude = amp.in_unit(unit).ok_or_else(err)?;
+            let amplitude = amp.in_unit(inputs[input].unit).ok_or_else(err)?;
             Ok(Doublet {
                 input,
                 name: name.clone(),

@@ -22,8 +22,7 @@ use crate::sim::closed_loop::{ClosedLoop, ClosedLoopError, StateNrmse};
 use crate::sim::law::ControlLaw;
 use crate::sim::linear::LinearError;
 use crate::sim::metrics::{floor_si, Metrics, MetricsTracker};
-use crate::sim::quantity::{si_factor, Dimension};
-use crate::units::PhysUnit;
+use crate::units::{si_factor, Dimension};
 use std::time::Instant;
 use thiserror::Error;
 
@@ -105,14 +104,8 @@ pub fn run(
         .states
         .iter()
         .map(|s| {
-            let floor = s.unit.parse::<PhysUnit>().map(|u| {
-                let (d, f) = si_factor(u);
-                floor_si(d) / f
-            });
-            (
-                s.name.clone(),
-                floor.unwrap_or(floor_si(Dimension::Dimensionless)),
-            )
+            let (d, f) = si_factor(s.unit);
+            (s.name.clone(), floor_si(d) / f)
         })
         .collect();
     let mut metrics = MetricsTracker::new(&state_names, &command_fields, setup.dt_s);
@@ -283,10 +276,10 @@ mod tests {
     use super::*;
     use crate::model::LinearModel;
     use crate::sim::law::LawSpec;
-    use crate::sim::quantity::Quantity;
     use crate::sim::runner::{DivergenceLimits, LinearPlantSim, NullRecorder};
     use crate::sim::scenario::PaperGains;
     use crate::sim::schedule::GainPoint;
+    use crate::units::Quantity;
     use nalgebra::{DMatrix, DVector};
 
     fn paper_model() -> LinearModel {

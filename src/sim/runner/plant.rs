@@ -14,7 +14,7 @@
 use crate::model::LinearModel;
 use crate::sim::fields::field_name;
 use crate::sim::linear::{LinearError, LinearPlant};
-use crate::sim::quantity::conversion_factor;
+use crate::units::conversion_factor;
 use crate::units::PhysUnit;
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
@@ -58,7 +58,7 @@ pub trait Plant {
 pub(super) fn wind_matrix(model: &LinearModel) -> Option<DMatrix<f64>> {
     let column = |name: &str| {
         let i = model.state_index(name)?;
-        let to_state = conversion_factor(PhysUnit::MetresPerSecond, model.state_units[i])?;
+        let to_state = conversion_factor(PhysUnit::MetresPerSecond, model.states[i].unit)?;
         Some(-model.a.column(i) * to_state)
     };
     Some(DMatrix::from_columns(&[column("u")?, column("w")?]))
@@ -96,11 +96,10 @@ impl LinearPlantSim {
         let plant =
             LinearPlant::with_disturbance(&model.a, &model.b, &e, dt_s, input_delay_frames)?;
         let (x_trim, u_trim) = trim_of(model);
-        let names = |signals: &[crate::model::Signal], units: &[PhysUnit]| {
+        let names = |signals: &[crate::model::Signal]| {
             signals
                 .iter()
-                .zip(units)
-                .map(|(s, u)| field_name(&s.name, *u))
+                .map(|s| field_name(&s.name, s.unit))
                 .collect()
         };
         Ok(LinearPlantSim {
@@ -108,8 +107,8 @@ impl LinearPlantSim {
             plant,
             x_trim,
             u_trim,
-            state_fields: names(&model.states, &model.state_units),
-            command_fields: names(&model.inputs, &model.input_units),
+            state_fields: names(&model.states),
+            command_fields: names(&model.inputs),
         })
     }
 

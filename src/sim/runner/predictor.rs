@@ -71,7 +71,7 @@ impl Predictor {
             has_wind,
             max_err: vec![0.0; m.n()],
             names: m.states.iter().map(|s| s.name.clone()).collect(),
-            units: m.state_units.clone(),
+            units: m.state_units(),
         })
     }
 

@@ -42,7 +42,7 @@
 use super::lockstep::RunError;
 use super::setup::bind;
 use crate::sim::fields::parse_field;
-use crate::sim::quantity::{Dimension, Quantity};
+use crate::units::{Dimension, Quantity};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;

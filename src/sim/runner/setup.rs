@@ -8,7 +8,7 @@ use super::lockstep::RunError;
 use super::sensor::SensorSpec;
 use crate::model::LinearModel;
 use crate::sim::fields::{field_name, parse_field};
-use crate::sim::quantity::Quantity;
+use crate::units::Quantity;
 
 /// A linear prediction to step alongside the plant.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,8 +23,7 @@ impl Prediction {
         self.model
             .states
             .iter()
-            .zip(&self.model.state_units)
-            .map(|(s, u)| field_name(&s.name, *u))
+            .map(|s| field_name(&s.name, s.unit))
             .collect()
     }
 }

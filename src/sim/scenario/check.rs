@@ -11,11 +11,11 @@ use super::{
     DEFAULT_MAX_SPEED, MAX_DELAY_FRAMES, MAX_FRAMES, MAX_PLAIN_FRAMES, MAX_PLAIN_RATE_HZ,
 };
 use crate::model::LinearModel;
-use crate::sim::quantity::Quantity;
+use crate::units::Quantity;
 use crate::sim::runner::sensor::MAX_LATENCY_S;
 use crate::sim::runner::{Disturbance, DivergenceLimits, NoiseSpec, SensorBase, Transition};
 use crate::sim::schedule::GainSchedule;
-use crate::units::{PhysUnit, Speed};
+use crate::units::{PhysUnit, QuantityText, Speed};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -525,7 +525,7 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
     let mut actuator_limits = vec![];
     for (name, bounds) in raw_limits.actuators {
         let field = format!("limits.actuators.{name}");
-        let [lo, hi] = <[String; 2]>::try_from(bounds).map_err(|b| {
+        let [lo, hi] = <[QuantityText; 2]>::try_from(bounds).map_err(|b| {
             cx.field(
                 &field,
                 format!("has {} elements; a limit is [lower, upper]", b.len()),
@@ -538,7 +538,11 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
         if l.value_si >= h.value_si {
             return Err(cx.field(field, format!("lower {lo:?} is not below upper {hi:?}")));
         }
-        actuator_limits.push(ActuatorLimitText { name, lo, hi });
+        actuator_limits.push(ActuatorLimitText {
+            name,
+            lo: lo.0,
+            hi: hi.0,
+        });
     }
 
     let scenario = Scenario {
@@ -604,7 +608,7 @@ fn check_disturbance(i: usize, d: RawDisturbance, cx: &Ctx) -> Result<Disturbanc
             if d.u.is_none() && d.w.is_none() {
                 return Err(cx.field(format!("disturbance[{i}]"), "a gust needs u or w (or both)"));
             }
-            let wind = |name: &str, v: &Option<String>| match v {
+            let wind = |name: &str, v: &Option<QuantityText>| match v {
                 Some(t) => cx.quantity_in(&at(name), t, PhysUnit::MetresPerSecond),
                 None => Ok(0.0),
             };
@@ -643,7 +647,7 @@ fn check_noise(n: RawNoise, cx: &Ctx) -> Result<NoiseSpec, ScenarioError> {
                 .map_err(|e| cx.field("noise.model", e.to_string()))
         })
         .transpose()?;
-    let quantities = |key: &str, map: &BTreeMap<String, String>, non_negative: bool| {
+    let quantities = |key: &str, map: &BTreeMap<String, QuantityText>, non_negative: bool| {
         map.iter()
             .map(|(k, v)| {
                 let field = format!("noise.{key}.{k}");

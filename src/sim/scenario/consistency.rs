@@ -5,9 +5,8 @@ use super::check::Ctx;
 use super::design::{PAPER_INPUTS, PAPER_STATES};
 use super::{ControllerSpec, PlantSpec, Scenario, ScenarioError};
 use crate::model::Signal;
-use crate::sim::quantity::{Dimension, Quantity};
 use crate::sim::runner::Disturbance;
-use crate::units::PhysUnit;
+use crate::units::{Dimension, Quantity};
 
 /// Tolerance on "the same speed" (m/s): unit conversions of one speed
 /// written two ways differ by rounding only.
@@ -37,17 +36,15 @@ pub(super) fn check_signal(
             format!("no signal `{name}` (known: {})", names()),
         )
     })?;
-    let unit: PhysUnit = s
-        .unit
-        .parse()
-        .map_err(|_| cx.field(name_field, format!("signal unit {:?} is unknown", s.unit)))?;
-    let (dim, _) = crate::sim::quantity::si_factor(unit);
+    let unit = s.unit;
+    let dim = unit.dimension();
     if dim != q.dimension {
         return Err(cx.field(
             value_field,
             format!(
-                "`{name}` is in {unit} ({dim}), the value measures {}",
-                q.dimension
+                "`{name}` is in {unit} ({dim}), the value measures {} ({dim} units: {})",
+                q.dimension,
+                dim.accepted()
             ),
         ));
     }
@@ -70,14 +67,10 @@ pub(super) fn check_consistency(
             )));
         }
         let has_velocity = |n: &str| {
-            model.states.iter().any(|st| {
-                st.name == n
-                    && st
-                        .unit
-                        .parse::<PhysUnit>()
-                        .map(|u| crate::sim::quantity::si_factor(u).0 == Dimension::Speed)
-                        .unwrap_or(false)
-            })
+            model
+                .states
+                .iter()
+                .any(|st| st.name == n && st.unit.dimension() == Dimension::Speed)
         };
         if s.disturbances
             .iter()

@@ -147,13 +147,12 @@ pub use design::{DesignMethod, PaperGains, PAPER_INPUTS, PAPER_STATES};
 
 use crate::model::{LinearModel, ModelError, Signal};
 use crate::sim::law::{ActuatorLimit, LawError};
-use crate::sim::quantity::{Quantity, QuantityError};
 use crate::sim::runner::{
     Disturbance, DivergenceLimits, NoiseSpec, Prediction, RunSetup, SensorBase, SensorSpec,
     Transition,
 };
 use crate::sim::schedule::{GainSchedule, ScheduleError};
-use crate::units::{Speed, UnitError};
+use crate::units::{Quantity, Speed, UnitError};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -207,7 +206,7 @@ pub enum ScenarioError {
     Quantity {
         path: PathBuf,
         field: String,
-        source: QuantityError,
+        source: UnitError,
     },
     #[error("scenario {path}: `{field}`: {source}")]
     Speed {

@@ -1,7 +1,9 @@
 //! The scenario file as serde sees it: every table with unknown keys
-//! refused, quantities still text (checked by `check`).
+//! refused, quantities still text (checked by `check`; a bare number is
+//! kept as text so that the check says its unit is missing).
 
 use super::design::{DesignMethod, PaperGains};
+use crate::units::QuantityText;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
@@ -15,7 +17,7 @@ pub(super) struct RawScenario {
     pub(super) trim: RawTrim,
     pub(super) controller: RawController,
     #[serde(default)]
-    pub(super) initial: BTreeMap<String, String>,
+    pub(super) initial: BTreeMap<String, QuantityText>,
     pub(super) run: RawRun,
     #[serde(default)]
     pub(super) disturbance: Vec<RawDisturbance>,
@@ -49,7 +51,7 @@ pub(super) struct RawPlant {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawTrim {
-    pub(super) speed: String,
+    pub(super) speed: QuantityText,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -99,11 +101,11 @@ pub(super) enum DisturbanceKind {
 pub(super) struct RawDisturbance {
     pub(super) kind: DisturbanceKind,
     pub(super) at_s: Option<f64>,
-    pub(super) u: Option<String>,
-    pub(super) w: Option<String>,
+    pub(super) u: Option<QuantityText>,
+    pub(super) w: Option<QuantityText>,
     pub(super) duration_s: Option<f64>,
     pub(super) input: Option<String>,
-    pub(super) amplitude: Option<String>,
+    pub(super) amplitude: Option<QuantityText>,
     pub(super) start_s: Option<f64>,
     pub(super) half_period_s: Option<f64>,
 }
@@ -114,9 +116,9 @@ pub(super) struct RawNoise {
     pub(super) model: Option<String>,
     pub(super) seed: Option<u64>,
     #[serde(default)]
-    pub(super) std: BTreeMap<String, String>,
+    pub(super) std: BTreeMap<String, QuantityText>,
     #[serde(default)]
-    pub(super) bias: BTreeMap<String, String>,
+    pub(super) bias: BTreeMap<String, QuantityText>,
     #[serde(default)]
     pub(super) latency_s: BTreeMap<String, f64>,
 }
@@ -124,18 +126,18 @@ pub(super) struct RawNoise {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawTransition {
-    pub(super) from: String,
-    pub(super) to: String,
+    pub(super) from: QuantityText,
+    pub(super) to: QuantityText,
     pub(super) start_s: f64,
     pub(super) duration_s: Option<f64>,
-    pub(super) rate_per_s: Option<String>,
+    pub(super) rate_per_s: Option<QuantityText>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawLimits {
-    pub(super) max_attitude: Option<String>,
-    pub(super) max_speed: Option<String>,
+    pub(super) max_attitude: Option<QuantityText>,
+    pub(super) max_speed: Option<QuantityText>,
     #[serde(default)]
-    pub(super) actuators: BTreeMap<String, Vec<String>>,
+    pub(super) actuators: BTreeMap<String, Vec<QuantityText>>,
 }
