@@ -412,7 +412,7 @@ mod tests {
     fn the_model_law_keeps_what_the_model_has() {
         let sig = |n: &str, u: &str| crate::model::Signal {
             name: n.into(),
-            unit: u.into(),
+            unit: u.parse().unwrap(),
         };
         let spec = LawSpec {
             states: vec![sig("u", "m/s")],
