@@ -13,10 +13,12 @@
 //! `none` unless `--sensor-noise` keeps the template's sensor model
 //! ([`crate::validate`], "Sensor noise").
 
+use super::args::speed_list;
 use super::{CliResult, Failure};
 use crate::cli::exit::Exit;
 use crate::run::interrupt;
 use crate::sim::scenario::Scenario;
+use crate::units::{SpeedUnit, MPS_PER_MPH};
 use crate::validate::report::{to_json, write_all};
 use crate::link::Profile;
 use crate::validate::{validate, Case, Grid, PlantChoice, Validation};
@@ -42,9 +44,10 @@ pub struct Args {
     /// Fly the template's sensor model (default: none, the true state).
     #[arg(long)]
     sensor_noise: bool,
-    /// Cruise speeds, mph [default: 4,6,8,10,12,13,14,16].
-    #[arg(long, value_delimiter = ',')]
-    speeds: Option<Vec<f64>>,
+    /// Cruise speeds, each with its unit ("10 mph") or a bare number in mph
+    /// [default: 4,6,8,10,12,13,14,16].
+    #[arg(long)]
+    speeds: Option<String>,
     /// Multiples of Table IV's offsets [default: 0.01,0.1,0.3,1].
     #[arg(long, value_delimiter = ',')]
     scales: Option<Vec<f64>>,
@@ -193,7 +196,13 @@ pub fn run(args: Args) -> CliResult {
     )?;
     let d = Grid::default();
     let grid = Grid {
-        speeds_mph: args.speeds.unwrap_or(d.speeds_mph),
+        speeds_mph: match &args.speeds {
+            Some(list) => speed_list("--speeds", list, SpeedUnit::MilesPerHour)?
+                .iter()
+                .map(|s| s.mps() / MPS_PER_MPH)
+                .collect(),
+            None => d.speeds_mph,
+        },
         scales: args.scales.unwrap_or(d.scales),
         rates_hz: args.rates.unwrap_or(d.rates_hz),
     };

@@ -118,10 +118,8 @@ fn compared(start: &LogStart<'_>, others: &[String]) -> Vec<Compared> {
                     .as_ref()?
                     .states
                     .iter()
-                    .find(|s| &s.name == name)?
-                    .unit
-                    .parse()
-                    .ok()
+                    .find(|s| &s.name == name)
+                    .map(|s| s.unit)
             });
             Some(Compared {
                 name: name.clone(),

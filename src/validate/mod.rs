@@ -64,7 +64,7 @@ use crate::log::schema::StopKind;
 use crate::link::{linear as link_linear, Profile, Stepping};
 use crate::model::OperatingPoint;
 use crate::run::flight::{prepare, FlightError, FlightOptions, FlightReport, Prepared};
-use crate::sim::quantity::{Dimension, Quantity};
+use crate::units::{Dimension, Quantity};
 use crate::sim::runner::{NoiseSpec, SensorBase};
 use crate::sim::scenario::{PlantSpec, Scenario};
 use crate::units::{Speed, SpeedUnit};
