@@ -233,7 +233,7 @@ fn closed_loop_table(out: &mut String, runs: &[FlownRun]) {
                 .iter()
                 .find(|s| s.state == name)
                 .and_then(|s| s.nrmse)
-                .map_or("—".into(), |v| format!("{:.1}%", 100.0 * v))
+                .map_or("—".into(), percent_cell)
         };
         let _ = writeln!(
             out,
@@ -248,6 +248,11 @@ fn closed_loop_table(out: &mut String, runs: &[FlownRun]) {
     }
 }
 
+/// An NRMSE as a table cell, in percent.
+fn percent_cell(v: f64) -> String {
+    format!("{:.1}%", 100.0 * v)
+}
+
 fn prediction_table(out: &mut String, runs: &[FlownRun]) {
     out.push_str("| run | NRMSE u | w | q | θ | a1 | max |error| of u (m/s) at t (s) |\n|---|---|---|---|---|---|---|\n");
     for r in runs {
@@ -257,7 +262,7 @@ fn prediction_table(out: &mut String, runs: &[FlownRun]) {
                 .iter()
                 .find(|s| s.name == name)
                 .and_then(|s| s.nrmse)
-                .map_or("—".into(), |v| format!("{:.1}%", 100.0 * v))
+                .map_or("—".into(), percent_cell)
         };
         let umax = c
             .states
