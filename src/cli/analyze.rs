@@ -6,6 +6,7 @@ use super::exit::Exit;
 use super::report::{model_json, print_reports};
 use super::{CliResult, Failure};
 use crate::design::gains::{parse_gain_text, GainsFile};
+use crate::design::integral::{augment, integrated_state};
 use crate::design::point::{DesignPoint, Timing};
 use crate::design::{analyze, analyze_points, DesignError};
 use anyhow::Context;
@@ -39,10 +40,19 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> CliResult {
-    let model = load_model(&args.model)?;
+    let mut model = load_model(&args.model)?;
     let wedge = args.wedge.wedge()?;
     let (name, k) = if let Some(path) = &args.gains {
         let file = GainsFile::load(path).map_err(Failure::input)?;
+        // A gain with integral action is assessed on the model with its
+        // integrators (gains module doc), unless the model has them.
+        let has_integrators = model
+            .states
+            .iter()
+            .any(|s| integrated_state(&s.name).is_some());
+        if !has_integrators {
+            model = augment(&model, &file.integral()).map_err(Failure::input)?;
+        }
         // Bound by name, as `heli run` binds it (gains module doc).
         let k = file.gain_for(&model).map_err(Failure::input)?;
         (file.name, k)

@@ -12,6 +12,7 @@ use super::progress::DeProgress;
 use super::report::{model_json, print_point_reports, print_reports};
 use super::{CliResult, Failure};
 use crate::design::gains::{rows_of, DeRecord, GainsFile, ModelRef, GAINS_FORMAT};
+use crate::design::integral::{augment, Integral};
 use crate::design::point::Timing;
 use crate::design::reduced::design_state_model;
 use crate::design::{
@@ -71,9 +72,16 @@ pub struct Args {
     /// linearizations with their servo states
     /// (`jsbsim-realistic-<v>mph-servo.json`) unless --models is given, at
     /// 100 Hz with one frame of delay, ω_max 30 rad/s unless --omega-max is
-    /// given; adds DE-robust (and LQR1-d, LQR2-d) to the report.
+    /// given, integral action on u unless --integral is given; adds
+    /// DE-robust (and LQR1-d, LQR2-d) to the report.
     #[arg(long, conflicts_with = "model")]
     pub robust: bool,
+    /// Integral action: augment every model with the integral of these
+    /// states' error (`u`, `u,w`; `none` for none), so the gain is 2×6
+    /// (2×7) with the integrators `int_u` (`int_w`) after the design
+    /// states. Default: `u` with --robust, else none (the paper).
+    #[arg(long, value_name = "u[,w]|none")]
+    pub integral: Option<String>,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -111,11 +119,16 @@ pub fn run(mut args: Args) -> CliResult {
         }
     }
     let wedge = args.wedge.wedge()?;
+    let integral = match &args.integral {
+        Some(text) => Integral::parse(text).map_err(|e| Failure::input(e))?,
+        None if args.robust => preset::integral(),
+        None => Integral::none(),
+    };
     if args.models.is_some() || args.rate_hz.is_some() {
-        return run_points(args, wedge);
+        return run_points(args, wedge, &integral);
     }
     let path = args.model.clone().unwrap_or_else(default_model_path);
-    let model = load_model(&path)?;
+    let model = augmented(&load_model(&path)?, &integral)?;
     let settings = settings(&args, wedge)?;
     let mut reports = baseline_controllers(&model, wedge).map_err(Failure::design)?;
     let mut progress = DeProgress::new("DE", settings.generations);
@@ -151,6 +164,14 @@ pub fn run(mut args: Args) -> CliResult {
     Ok(Exit::Success)
 }
 
+/// `model` with the integrators of `integral` (`design::integral`).
+fn augmented(
+    model: &crate::model::LinearModel,
+    integral: &Integral,
+) -> Result<crate::model::LinearModel, Failure> {
+    augment(model, integral).map_err(|e| Failure::input(e))
+}
+
 /// The DE settings of the flags.
 fn settings(args: &Args, wedge: crate::control::Wedge) -> Result<DeDesign, Failure> {
     if !(args.bound.is_finite() && args.bound > 0.0) {
@@ -173,7 +194,7 @@ fn settings(args: &Args, wedge: crate::control::Wedge) -> Result<DeDesign, Failu
 
 /// `heli design --models ... / --rate-hz ...`: the robust design over design
 /// points (`design::robust`), with the baselines assessed at every point.
-fn run_points(args: Args, wedge: crate::control::Wedge) -> CliResult {
+fn run_points(args: Args, wedge: crate::control::Wedge, integral: &Integral) -> CliResult {
     let paths = match (&args.models, &args.model) {
         (Some(paths), _) => paths.clone(),
         (None, Some(path)) => vec![path.clone()],
@@ -181,7 +202,7 @@ fn run_points(args: Args, wedge: crate::control::Wedge) -> CliResult {
     };
     let models = paths
         .iter()
-        .map(|p| load_model(p))
+        .map(|p| augmented(&load_model(p)?, integral))
         .collect::<Result<Vec<_>, _>>()?;
     let timing = match args.rate_hz {
         None => Timing::Continuous,
@@ -260,11 +281,12 @@ fn run_points(args: Args, wedge: crate::control::Wedge) -> CliResult {
             "model": model_json(&models[0], &paths[0]),
             "models": models.iter().zip(&paths).map(|(m, p)| model_json(m, p)).collect::<Vec<_>>(),
             "timing": timing_json,
+            "integral": integral.label(),
             "controllers": reports,
         });
         println!("{doc}");
     } else {
-        println!("timing: {timing_json}");
+        println!("timing: {timing_json}, integral: {}", integral.label());
         print_point_reports(&models, &paths, &reports);
     }
     Ok(Exit::Success)

@@ -37,6 +37,16 @@
 //! state the file does not name gets no feedback (a zero column), a model
 //! input it does not name no command (a zero row), as in a run; a name the
 //! model does not have is refused.
+//!
+//! # Integral action
+//!
+//! A gain designed with `--integral u` has the column `int_u` (after the
+//! design states, [`super::integral`]): the control law's own integrator,
+//! not a state of the plant model. [`GainsFile::integral`] says which
+//! integrators a file has; a model binds them once augmented with them
+//! ([`super::integral::augment`], as `heli analyze` does), and binding to a
+//! model without them is refused with that advice. `heli run` binds them
+//! to the law's integrators ([`crate::sim::integrator`]).
 
 use crate::input::{read_text_input, InputError};
 use crate::model::{LinearModel, OperatingPoint};
@@ -207,6 +217,11 @@ impl GainsFile {
         names_or(&self.inputs, &PAPER_INPUTS)
     }
 
+    /// The integral action the file's states carry (module doc).
+    pub fn integral(&self) -> super::integral::Integral {
+        super::integral::Integral::of_names(self.state_names().iter().map(String::as_str))
+    }
+
     /// `k` bound by name to `model`: an m×n gain in the model's input and
     /// state order (module doc, "Binding by name"). An error when the file
     /// names a signal the model does not have.
@@ -233,7 +248,7 @@ impl GainsFile {
                         .ok_or_else(|| GainsError::Binding {
                             model: shown(&model.name),
                             problem: format!(
-                                "the file's {kind} `{}` is not among the model's {kind}s ({})",
+                                "the file's {kind} `{}` is not among the model's {kind}s ({}){}",
                                 shown(name),
                                 shown(
                                     &model_signals
@@ -241,7 +256,15 @@ impl GainsFile {
                                         .map(|s| s.name.as_str())
                                         .collect::<Vec<_>>()
                                         .join(" ")
-                                )
+                                ),
+                                match super::integral::integrated_state(name) {
+                                    Some(x) => format!(
+                                        ": it is the integrator of `{}` (integral action), bind the gain to the model augmented with it (`--integral {}`)",
+                                        shown(x),
+                                        shown(x)
+                                    ),
+                                    None => String::new(),
+                                }
                             ),
                         })
                 })

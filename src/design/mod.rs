@@ -5,6 +5,7 @@
 //! - [`paper`]   — the paper's constants (weights, Table II–IV).
 //! - [`problem`] — `max r_c(A − BK, E, H)` s.t. poles in the wedge, as a DE problem.
 //! - [`point`]   — one model's loop, continuous or discrete (rate, delay, servos).
+//! - [`integral`] — a model augmented with the integral of the speed error.
 //! - [`reduced`] — a servo model's design states with the servos at steady state.
 //! - [`robust`]  — `max min_i robustness_i` over design points, s.t. the region at each.
 //! - [`preset`]  — the named robust design `DE-robust` and its defaults.
@@ -13,6 +14,7 @@
 //! - [`schedule`] — the DE gain schedule with stably interpolating neighbours (`heli schedule`).
 
 pub mod gains;
+pub mod integral;
 pub mod paper;
 pub mod point;
 pub mod preset;

@@ -13,8 +13,15 @@
 //!   with their servo states (`jsbsim-realistic-<v>mph-servo.json`), the
 //!   cruise envelope's ends and middle; the DE maximizes the smallest
 //!   robustness over them.
+//! - **Integral action** on `u` ([`integral`]): the models are augmented
+//!   with `int_u` ([`super::integral`]), so a steady head wind leaves no
+//!   steady airspeed error; the gain is 2×6. `w` stays proportional (the
+//!   cruise controller's job is the airspeed; `--integral u,w` adds it).
+//!   `heli design --robust --integral none` is the preset without
+//!   integral action, as the study's realistic section designed it before.
 //! - **Everything else** is the paper's Table II (`DeDesign::default`).
 
+use super::integral::Integral;
 use super::point::Timing;
 use super::study::DeDesign;
 use crate::control::Wedge;
@@ -38,6 +45,11 @@ pub fn models(root: &Path) -> Vec<PathBuf> {
         .iter()
         .map(|v| dir.join(format!("jsbsim-realistic-{v}mph-servo.json")))
         .collect()
+}
+
+/// The preset's integral action (module doc).
+pub fn integral() -> Integral {
+    Integral::u()
 }
 
 /// The preset's discrete evaluation.

@@ -32,7 +32,7 @@ pub enum DesignError {
         n: usize,
         model: String,
     },
-    #[error("the paper's {which} weights are for 5 states and 2 inputs; model {model:?} has {n} states and {m} inputs")]
+    #[error("the paper's {which} weights are for 5 states (then their integrators) and 2 inputs; model {model:?} has {n} states and {m} inputs")]
     WeightShape {
         which: &'static str,
         model: String,
@@ -267,27 +267,49 @@ pub fn paper_dlqr(
     Ok(control::dlqr(&ad, &bd, &q, &r)?.k)
 }
 
-/// The paper's Q and R for `which` on `model`, which must have 5 states and
-/// 2 inputs; `name` names the design in the error.
+/// The paper's Q and R for `which` on `model`, which must have the paper's
+/// 5 states (then any integrator states, [`super::integral`]) and 2 inputs;
+/// `name` names the design in the error.
+///
+/// An integrator `int_x` is weighted as the paper weights its state `x`
+/// divided by (1 s)²: the integrated error after one second weighs as much
+/// as the same speed error now, so the integral acts on the time scale of
+/// the loop's own speed modes (the region asks for Re s ≤ −1 rad/s) rather
+/// than much slower (leaving the wind's error for long) or much faster
+/// (fighting the proportional feedback). Without integrators the weights
+/// are the paper's, unchanged.
 fn weight_matrices(
     model: &LinearModel,
     which: PaperLqr,
     name: &'static str,
 ) -> Result<(DMatrix<f64>, DMatrix<f64>), DesignError> {
     let (q, r) = which.weights();
-    if model.n() != q.len() || model.m() != r.len() {
-        return Err(DesignError::WeightShape {
-            which: name,
-            model: model.name.clone(),
-            n: model.n(),
-            m: model.m(),
-        });
+    let shape_err = || DesignError::WeightShape {
+        which: name,
+        model: model.name.clone(),
+        n: model.n(),
+        m: model.m(),
+    };
+    if model.n() < q.len() || model.m() != r.len() {
+        return Err(shape_err());
+    }
+    let mut diag = q.to_vec();
+    for s in &model.states[q.len()..] {
+        let weight = super::integral::integrated_state(&s.name)
+            .and_then(|x| model.states[..q.len()].iter().position(|p| p.name == x))
+            .map(|i| q[i] * INTEGRAL_WEIGHT_PER_S2)
+            .ok_or_else(shape_err)?;
+        diag.push(weight);
     }
     Ok((
-        DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(q)),
+        DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&diag)),
         DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(r)),
     ))
 }
+
+/// The LQR weight of an integrator relative to its state's (1/s², see
+/// [`weight_matrices`]).
+const INTEGRAL_WEIGHT_PER_S2: f64 = 1.0;
 
 /// The settings of a DE design (Table II by default).
 #[derive(Debug, Clone, PartialEq)]
@@ -425,8 +447,7 @@ pub fn point_baselines(
     };
     let reduced = design_state_model(first_model)?;
     let mut out = Vec::new();
-    let (q, r) = PaperLqr::Lqr1.weights();
-    if (reduced.n(), reduced.m()) != (q.len(), r.len()) {
+    if weight_matrices(&reduced, PaperLqr::Lqr1, PaperLqr::Lqr1.name()).is_err() {
         // The paper's weights do not fit: no baselines to compare.
         return Ok(out);
     }

@@ -21,12 +21,14 @@
 
 use crate::design::gains::{rows_of, DeRecord, GainsError, GainsFile, ModelRef, GAINS_FORMAT};
 use crate::control::Wedge;
+use crate::design::integral::{self, integrated_state};
 use crate::design::point::Timing;
 use crate::design::{
     de_design, paper_lqr, robust_de_design, ControllerReport, DeDesign, DesignError, PaperLqr,
 };
 use crate::model::{LinearModel, Signal};
 use crate::sim::fields::{FieldError, FieldMap};
+use crate::sim::integrator::{IntegratorError, Integrators};
 use crate::sim::law::Controller;
 use crate::sim::scenario::{ControllerSpec, DesignMethod, Scenario, PAPER_INPUTS, PAPER_STATES};
 use crate::sim::schedule::GainPoint;
@@ -41,7 +43,7 @@ use thiserror::Error;
 pub enum ResolveError {
     #[error("gains file {path}: {source}")]
     Gains { path: PathBuf, source: GainsError },
-    #[error("gains file {path}: signal `{name}` has no known SI unit (known: u v w p q r phi theta psi a1 b1 delta_*)")]
+    #[error("gains file {path}: signal `{name}` has no known SI unit (known: u v w p q r phi theta psi a1 b1 delta_*, and int_u int_w for integral action)")]
     UnknownSignal { path: PathBuf, name: String },
     #[error("gains file {path}: k is {rows}×{cols} but names {inputs} inputs and {states} states")]
     GainShape {
@@ -60,6 +62,8 @@ pub enum ResolveError {
     },
     #[error("controller signals against the plant: {0}")]
     Field(#[from] FieldError),
+    #[error("controller states: {0}")]
+    Integrator(#[from] IntegratorError),
     #[error("`initial.{name}`: {problem}")]
     InitialOffset { name: String, problem: String },
 }
@@ -115,9 +119,13 @@ fn designed<E>(
     Ok(d)
 }
 
-/// Unit of a signal in a gains file (SI, see the module doc).
+/// Unit of a signal in a gains file (SI, see the module doc; an
+/// integrator `int_u` of a speed is in metres).
 fn si_unit(name: &str) -> Option<PhysUnit> {
     match name {
+        n if integrated_state(n).and_then(si_unit) == Some(PhysUnit::MetresPerSecond) => {
+            Some(integral::UNIT)
+        }
         "u" | "v" | "w" => Some(PhysUnit::MetresPerSecond),
         "p" | "q" | "r" => Some(PhysUnit::RadiansPerSecond),
         "phi" | "theta" | "psi" | "a1" | "b1" => Some(PhysUnit::Radians),
@@ -181,11 +189,14 @@ pub fn resolve_controller(
                  json: String,
                  label: String,
                  report: Option<ControllerReport>| {
-        let x = FieldMap::new("state", &states, flown.state_fields)?;
+        // Integrators (integral action) are the law's own states, at 0 in
+        // the trim; the others are the plant's.
+        let integrators = Integrators::new(&states)?;
+        let x = FieldMap::new("state", integrators.plant_states(), flown.state_fields)?;
         let u = FieldMap::new("input", &inputs, flown.command_fields)?;
         let point = GainPoint {
             k,
-            x_trim: DVector::from_vec(x.to_model(flown.state)),
+            x_trim: integrators.trim(&x.to_model(flown.state)),
             u_trim: DVector::from_vec(u.to_model(flown.commands)),
         };
         Ok(ResolvedController {

@@ -173,6 +173,8 @@ pub struct ClosedLoop {
     names: Vec<String>,
     nrmse: Vec<Nrmse>,
     wind: [f64; 2],
+    /// The frame (s): the law's integrators advance by it.
+    dt_s: f64,
     /// The prediction left the finite numbers (its loop is unstable).
     diverged: bool,
 }
@@ -220,6 +222,7 @@ impl ClosedLoop {
             names: model.states.iter().map(|s| s.name.clone()).collect(),
             nrmse: vec![Nrmse::new(); model.n()],
             wind: [0.0, 0.0],
+            dt_s,
             diverged: false,
         })
     }
@@ -255,7 +258,7 @@ impl ClosedLoop {
         }
         let out = self
             .law
-            .compute(&self.state, reference_speed_mps, input_offsets);
+            .compute(&self.state, reference_speed_mps, input_offsets, self.dt_s);
         match self.plant.send_step(0, &out.commands) {
             Ok(()) => self.state = self.plant.receive_step()?,
             // The linear plant refuses a non-finite state: the predicted
@@ -362,7 +365,7 @@ mod tests {
         let offsets = [2.2352, 2.2352, 0.0, 0.0, 0.0];
         let Fixture {
             mut plant,
-            law,
+            mut law,
             mut cl,
         } = fixture(PaperGains::Lqr1.k(), limits, 1, &offsets);
         let mut state = plant.reset(&offsets).unwrap();
@@ -380,7 +383,7 @@ mod tests {
                 [0.0, 0.0]
             };
             plant.set_wind_body(wind[0], wind[1]).unwrap();
-            let out = law.compute(&state, 4.4704, &doublet);
+            let out = law.compute(&state, 4.4704, &doublet, 0.01);
             saturated += usize::from(out.saturated[0]);
             plant.send_step(k, &out.commands).unwrap();
             state = plant.receive_step().unwrap();

@@ -15,9 +15,15 @@
 //!   plant state fields (e.g. `v_mps p_radps r_radps phi_rad psi_rad`).
 //! - Limits are per plant command field, in that field's unit; a command
 //!   outside is clipped and flagged as saturated for that frame.
+//! - Integral action: a controller state `int_<x>` is the law's own
+//!   integrator of `x`'s error ([`crate::sim::integrator`]: forward Euler
+//!   at the frame, clamping anti-windup), not a plant field. The law is
+//!   therefore stateful: [`ControlLaw::compute`] advances the integrators,
+//!   [`ControlLaw::reset`] zeroes them for a new run.
 
 use crate::model::Signal;
 use crate::sim::fields::{parse_field, AirspeedSource, FieldError, FieldMap};
+use crate::sim::integrator::{IntegratorError, Integrators, Saturation};
 use crate::sim::schedule::{GainPoint, GainSchedule};
 use crate::units::{Quantity, UnitError};
 use nalgebra::{DMatrix, DVector};
@@ -28,6 +34,8 @@ use thiserror::Error;
 pub enum LawError {
     #[error(transparent)]
     Field(#[from] FieldError),
+    #[error(transparent)]
+    Integrator(#[from] IntegratorError),
     #[error("controller has {found} {what}, the signal list has {expected}")]
     Shape {
         what: &'static str,
@@ -235,7 +243,7 @@ pub struct Feedback {
     /// The gain and trim in effect (the fixed ones, or the schedule's at
     /// the frame's speeds).
     pub point: GainPoint,
-    /// `x − x_trim` as the gain saw it.
+    /// `x − x_trim` as the gain saw it (an integrator's entry is its value).
     pub x_dev: DVector<f64>,
     /// `−K x_dev`: the feedback alone, without `u_trim` and doublets.
     pub u_feedback: DVector<f64>,
@@ -269,6 +277,8 @@ pub struct ControlLaw {
     /// Per command field: (lo, hi), infinite when unlimited.
     bounds: Vec<(f64, f64)>,
     n_commands: usize,
+    /// The controller states that are the law's own (integral action).
+    integrators: Integrators,
 }
 
 fn index_of(kind: &'static str, name: &str, fields: &[String]) -> Result<usize, LawError> {
@@ -315,7 +325,8 @@ impl ControlLaw {
                 });
             }
         }
-        let state_map = FieldMap::new("state", &spec.states, state_fields)?;
+        let integrators = Integrators::new(&spec.states)?;
+        let state_map = FieldMap::new("state", integrators.plant_states(), state_fields)?;
         let input_map = FieldMap::new("input", &spec.inputs, command_fields)?;
         let airspeed = AirspeedSource::find(state_fields);
         if matches!(spec.controller, Controller::Schedule(_)) && airspeed.is_none() {
@@ -376,7 +387,19 @@ impl ControlLaw {
             stabilizer_fields,
             bounds,
             n_commands: command_fields.len(),
+            integrators,
         })
+    }
+
+    /// Zeroes the integrators: the law as at the start of a run.
+    pub fn reset(&mut self) {
+        self.integrators.reset();
+    }
+
+    /// The law's state from plant state field values: the plant states in
+    /// model units with the integrators' values.
+    fn state(&self, measured: &[f64]) -> DVector<f64> {
+        self.integrators.state(&self.state_map.to_model(measured))
     }
 
     pub fn spec(&self) -> &LawSpec {
@@ -415,7 +438,7 @@ impl ControlLaw {
             .controller
             .at(trim_speed_mps, trim_speed_mps)
             .x_trim;
-        DVector::from_vec(self.state_map.to_model(state)) - x_trim
+        self.state(state) - x_trim
     }
 
     /// The commands at zero error: trim inputs at `trim_speed_mps` and held
@@ -431,14 +454,16 @@ impl ControlLaw {
         commands
     }
 
-    /// The commands for one frame. `measured` are plant state field values,
-    /// `trim_speed_mps` the reference speed, `input_offsets` per model input
-    /// (model units; doublets) added before the limits.
+    /// The commands for one frame of `dt_s`. `measured` are plant state
+    /// field values, `trim_speed_mps` the reference speed, `input_offsets`
+    /// per model input (model units; doublets) added before the limits.
+    /// The integrators then advance by the frame.
     pub fn compute(
-        &self,
+        &mut self,
         measured: &[f64],
         trim_speed_mps: f64,
         input_offsets: &[f64],
+        dt_s: f64,
     ) -> LawOutput {
         let feedback = self.feedback(measured, trim_speed_mps);
         let mut u = &feedback.point.u_trim + &feedback.u_feedback;
@@ -472,6 +497,20 @@ impl ControlLaw {
             *c = clipped;
         }
         let u_applied = DVector::from_vec(self.input_map.to_model(&commands));
+        if !self.integrators.is_empty() {
+            let inputs: Vec<Saturation> = self
+                .input_map
+                .links
+                .iter()
+                .map(|l| match (saturated[l.field], commands[l.field] >= self.bounds[l.field].1) {
+                    (false, _) => Saturation::Free,
+                    (true, true) => Saturation::Upper,
+                    (true, false) => Saturation::Lower,
+                })
+                .collect();
+            self.integrators
+                .step(&feedback.x_dev, &feedback.point.k, &inputs, dt_s);
+        }
         LawOutput {
             commands,
             saturated,
@@ -485,8 +524,7 @@ impl ControlLaw {
     pub fn feedback(&self, measured: &[f64], trim_speed_mps: f64) -> Feedback {
         let gain_speed_mps = self.airspeed_mps(measured).unwrap_or(f64::NAN);
         let point = self.spec.controller.at(gain_speed_mps, trim_speed_mps);
-        let x = DVector::from_vec(self.state_map.to_model(measured));
-        let x_dev = x - &point.x_trim;
+        let x_dev = self.state(measured) - &point.x_trim;
         let u_feedback = -(&point.k * &x_dev);
         Feedback {
             point,
@@ -540,10 +578,10 @@ mod tests {
     fn computes_the_law_through_the_field_map() {
         let states = names(&["u_mps", "theta_deg", "phi_rad"]);
         let cmds = names(&["delta_lat_rad", "delta_lon_deg"]);
-        let law = ControlLaw::new(spec(), &states, &cmds).unwrap();
+        let mut law = ControlLaw::new(spec(), &states, &cmds).unwrap();
         // u = 5.1 m/s, theta = 0.5 deg: u = 0.1 - (2·0.1 + 1·0.5π/180) rad.
         let theta_rad = 0.5f64.to_radians();
-        let out = law.compute(&[5.1, 0.5, 0.0], 0.0, &[0.0]);
+        let out = law.compute(&[5.1, 0.5, 0.0], 0.0, &[0.0], 0.01);
         let expect_rad = 0.1 - (2.0 * 0.1 + theta_rad);
         assert!((out.commands[1] - expect_rad.to_degrees()).abs() < 1e-9);
         assert!((out.u_applied[0] - expect_rad).abs() < TOL);
@@ -553,7 +591,7 @@ mod tests {
         let trim = law.trim_commands(0.0);
         assert_eq!(trim[0], 0.02);
         assert!((trim[1] - 0.1f64.to_degrees()).abs() < 1e-12);
-        let at_trim = law.compute(&[5.0, 0.0, 0.0], 0.0, &[0.0]);
+        let at_trim = law.compute(&[5.0, 0.0, 0.0], 0.0, &[0.0], 0.01);
         assert_eq!(at_trim.commands, trim);
     }
 
@@ -564,9 +602,9 @@ mod tests {
         let mut s = spec();
         s.limits
             .push(ActuatorLimit::parse("delta_lon", "-8 deg", "8 deg", &cmds).unwrap());
-        let law = ControlLaw::new(s, &states, &cmds).unwrap();
+        let mut law = ControlLaw::new(s, &states, &cmds).unwrap();
         // x_dev = [1, 0] → u = 0.1 − 2 = −1.9 rad, clipped to −8°.
-        let out = law.compute(&[6.0, 0.0], 0.0, &[0.0]);
+        let out = law.compute(&[6.0, 0.0], 0.0, &[0.0], 0.01);
         assert!((out.commands[1] + 8f64.to_radians()).abs() < TOL);
         assert_eq!(out.saturated, vec![false, true]);
         assert!((out.u_applied[0] + 8f64.to_radians()).abs() < TOL);
@@ -586,8 +624,8 @@ mod tests {
             k: DMatrix::from_element(1, 1, 0.5),
             wrap: vec![None],
         });
-        let law = ControlLaw::new(s, &states, &cmds).unwrap();
-        let out = law.compute(&[5.0, 0.0, 0.11], 0.0, &[0.0]);
+        let mut law = ControlLaw::new(s, &states, &cmds).unwrap();
+        let out = law.compute(&[5.0, 0.0, 0.11], 0.0, &[0.0], 0.01);
         // 0.02 − 0.5 · (0.11 − 0.01) = −0.03.
         assert!((out.commands[0] + 0.03).abs() < TOL);
     }
@@ -603,10 +641,10 @@ mod tests {
             k: DMatrix::from_element(1, 1, 0.01),
             wrap: vec![Some(360.0)],
         });
-        let law = ControlLaw::new(s, &states, &cmds).unwrap();
+        let mut law = ControlLaw::new(s, &states, &cmds).unwrap();
         // 179° → −179° is 2° of heading, not −358°; and the other way.
         for (psi_deg, deviation_deg) in [(-179.0, 2.0), (177.0, -2.0), (539.0, 0.0)] {
-            let out = law.compute(&[5.0, 0.0, psi_deg], 0.0, &[0.0]);
+            let out = law.compute(&[5.0, 0.0, psi_deg], 0.0, &[0.0], 0.01);
             let expected = 0.02 - 0.01 * deviation_deg;
             assert!(
                 (out.commands[0] - expected).abs() < TOL,
@@ -679,7 +717,7 @@ mod tests {
         let mut s = spec();
         s.controller = Controller::Schedule(sched);
         s.held.clear();
-        let law = ControlLaw::new(
+        let mut law = ControlLaw::new(
             s,
             &names(&["u_mps", "theta_rad"]),
             &names(&["delta_lon_rad"]),
@@ -687,7 +725,7 @@ mod tests {
         .unwrap();
         // Flying at 10 mph (gain 2, midway) with the reference at 16 mph
         // (trim u = 7.15264 m/s): u = −2 (4.4704 − 7.15264).
-        let out = law.compute(&[4.4704, 0.0], 16.0 * 0.44704, &[0.0]);
+        let out = law.compute(&[4.4704, 0.0], 16.0 * 0.44704, &[0.0], 0.01);
         assert!((out.feedback.gain_speed_mps - 4.4704).abs() < TOL);
         assert!((out.commands[0] - (-2.0 * (4.4704 - 7.15264))).abs() < 1e-9);
         assert!(ControlLaw::new(

@@ -5,6 +5,7 @@
 //! - [`fields`]   — plant field names and the model-signal → field map.
 //! - [`schedule`] — the gain-schedule file and interpolation on airspeed.
 //! - [`law`]      — the control law, actuator limits, held lateral commands.
+//! - [`integrator`] — the law's integrators (integral action) and their anti-windup.
 //! - [`scenario`] — the scenario TOML format and its checks.
 //! - [`metrics`]  — settling time, overshoot, peaks, saturation time.
 //! - [`limit_cycle`] — chatter between the actuator stops, sustained oscillation.
@@ -31,6 +32,7 @@
 pub mod closed_loop;
 pub mod delayed;
 pub mod fields;
+pub mod integrator;
 pub mod law;
 pub mod limit_cycle;
 pub mod linear;

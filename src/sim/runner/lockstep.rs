@@ -91,6 +91,9 @@ pub fn run(
             frames: setup.frames,
         });
     }
+    // The run's own copy of the law: its integrators start at 0.
+    let mut law = law.clone();
+    law.reset();
     let state_fields = plant.state_fields().to_vec();
     let command_fields = plant.command_fields().to_vec();
     let mut offsets = vec![0.0; state_fields.len()];
@@ -203,7 +206,7 @@ pub fn run(
             None
         } else {
             let input_offsets = events.before_law(t_s, plant, recorder)?;
-            let out = law.compute(&measured, reference_speed_mps, input_offsets);
+            let out = law.compute(&measured, reference_speed_mps, input_offsets, setup.dt_s);
             metrics.push_saturation(&out.saturated);
             events.after_law(t_s, &out.saturated, &command_fields, recorder)?;
             Some(out)
