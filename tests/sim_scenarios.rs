@@ -30,6 +30,13 @@ fn stand_in_tree() -> tempfile::TempDir {
     for p in shipped() {
         std::fs::copy(&p, scen.join(p.file_name().unwrap())).unwrap();
     }
+    // Shipped gains files, as they are (`kind = "gains"` scenarios).
+    let gains = dir.path().join("aircraft/xcell60/gains");
+    std::fs::create_dir_all(&gains).unwrap();
+    for g in std::fs::read_dir(root().join("aircraft/xcell60/gains")).unwrap() {
+        let g = g.unwrap().path();
+        std::fs::copy(&g, gains.join(g.file_name().unwrap())).unwrap();
+    }
     let paper = root().join("aircraft/xcell60/linear/paper-10mph.json");
     std::fs::copy(&paper, lin.join("paper-10mph.json")).unwrap();
     std::fs::copy(&paper, lin.join("jsbsim-10mph.json")).unwrap();

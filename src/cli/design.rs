@@ -59,9 +59,10 @@ pub struct Args {
     pub strategy: StrategyArg,
     #[command(flatten)]
     pub wedge: WedgeArgs,
-    /// Every gain is searched in [-bound, bound].
-    #[arg(long, default_value_t = paper::DE_BOUND)]
-    pub bound: f64,
+    /// Every gain is searched in [-bound, bound] (default: Table II's 10;
+    /// the preset's ±0.3 with --robust and integral action).
+    #[arg(long)]
+    pub bound: Option<f64>,
     /// Worker threads for the DE population (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -120,7 +121,7 @@ pub fn run(mut args: Args) -> CliResult {
     }
     let wedge = args.wedge.wedge()?;
     let integral = match &args.integral {
-        Some(text) => Integral::parse(text).map_err(|e| Failure::input(e))?,
+        Some(text) => Integral::parse(text).map_err(Failure::input)?,
         None if args.robust => preset::integral(),
         None => Integral::none(),
     };
@@ -129,7 +130,7 @@ pub fn run(mut args: Args) -> CliResult {
     }
     let path = args.model.clone().unwrap_or_else(default_model_path);
     let model = augmented(&load_model(&path)?, &integral)?;
-    let settings = settings(&args, wedge)?;
+    let settings = settings(&args, wedge, &integral)?;
     let mut reports = baseline_controllers(&model, wedge).map_err(Failure::design)?;
     let mut progress = DeProgress::new("DE", settings.generations);
     let outcome = with_threads(args.threads, || de_design(&model, &settings, &mut progress))?;
@@ -169,15 +170,24 @@ fn augmented(
     model: &crate::model::LinearModel,
     integral: &Integral,
 ) -> Result<crate::model::LinearModel, Failure> {
-    augment(model, integral).map_err(|e| Failure::input(e))
+    augment(model, integral).map_err(Failure::input)
 }
 
-/// The DE settings of the flags.
-fn settings(args: &Args, wedge: crate::control::Wedge) -> Result<DeDesign, Failure> {
-    if !(args.bound.is_finite() && args.bound > 0.0) {
+/// The DE settings of the flags: the bound given, else the preset's with
+/// --robust and integral action, else Table II's.
+fn settings(
+    args: &Args,
+    wedge: crate::control::Wedge,
+    integral: &Integral,
+) -> Result<DeDesign, Failure> {
+    let bound = args.bound.unwrap_or(if args.robust && !integral.is_none() {
+        preset::INTEGRAL_BOUND
+    } else {
+        paper::DE_BOUND
+    });
+    if !(bound.is_finite() && bound > 0.0) {
         return Err(Failure::input(anyhow::anyhow!(
-            "--bound {} must be positive",
-            args.bound
+            "--bound {bound} must be positive"
         )));
     }
     Ok(DeDesign {
@@ -186,7 +196,7 @@ fn settings(args: &Args, wedge: crate::control::Wedge) -> Result<DeDesign, Failu
         cr: args.cr,
         generations: args.gens,
         strategy: args.strategy.strategy(),
-        bound: args.bound,
+        bound,
         wedge,
         seed: args.seed,
     })
@@ -200,9 +210,13 @@ fn run_points(args: Args, wedge: crate::control::Wedge, integral: &Integral) -> 
         (None, Some(path)) => vec![path.clone()],
         (None, None) => vec![default_model_path()],
     };
-    let models = paths
+    let plain = paths
         .iter()
-        .map(|p| augmented(&load_model(p)?, integral))
+        .map(|p| load_model(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let models = plain
+        .iter()
+        .map(|m| augmented(m, integral))
         .collect::<Result<Vec<_>, _>>()?;
     let timing = match args.rate_hz {
         None => Timing::Continuous,
@@ -218,23 +232,27 @@ fn run_points(args: Args, wedge: crate::control::Wedge, integral: &Integral) -> 
             }
         }
     };
-    let settings = settings(&args, wedge)?;
+    let settings = settings(&args, wedge, integral)?;
     let points = design_points(&models, timing).map_err(Failure::design)?;
     let mut reports = point_baselines(&models, &points, wedge).map_err(Failure::design)?;
     let name = if args.robust { preset::NAME } else { "DE" };
     if args.robust {
-        // The paper's design (continuous, paper region) on the first
-        // model's design states beside it.
+        // The paper's design (continuous, paper region, no integral
+        // action, the bound given or Table II's) on the first model's
+        // design states beside it; its integrator columns are zero.
         let paper_settings = DeDesign {
             wedge: crate::control::Wedge::PAPER,
+            bound: args.bound.unwrap_or(paper::DE_BOUND),
             ..settings.clone()
         };
-        let design_states = design_state_model(&models[0]).map_err(|e| Failure::design(e.into()))?;
+        let design_states = design_state_model(&plain[0]).map_err(|e| Failure::design(e.into()))?;
         let de = with_threads(args.threads, || {
             de_design(&design_states, &paper_settings, &mut ())
         })?
         .map_err(Failure::design)?;
-        let mut report = analyze_points(&points, "DE", &de.k, wedge).map_err(Failure::design)?;
+        let mut k = nalgebra::DMatrix::zeros(de.k.nrows(), points[0].n_k());
+        k.columns_mut(0, de.k.ncols()).copy_from(&de.k);
+        let mut report = analyze_points(&points, "DE", &k, wedge).map_err(Failure::design)?;
         (report.evaluations, report.seconds, report.seed) =
             (de.report.evaluations, de.report.seconds, de.report.seed);
         reports.push(report);

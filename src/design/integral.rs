@@ -285,7 +285,17 @@ mod tests {
         let names: Vec<&str> = aug.states.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(
             names,
-            ["u", "w", "q", "theta", "a1", "int_u", "int_w", "servo_coll", "servo_lon"]
+            [
+                "u",
+                "w",
+                "q",
+                "theta",
+                "a1",
+                "int_u",
+                "int_w",
+                "servo_coll",
+                "servo_lon"
+            ]
         );
         assert_eq!(aug.name, model.name);
         assert_eq!(super::super::point::feedback_states(&aug).unwrap(), 7);

@@ -18,7 +18,14 @@
 //!   steady airspeed error; the gain is 2×6. `w` stays proportional (the
 //!   cruise controller's job is the airspeed; `--integral u,w` adds it).
 //!   `heli design --robust --integral none` is the preset without
-//!   integral action, as the study's realistic section designed it before.
+//!   integral action, as the study's realistic section designs it.
+//! - **Gain bound with integral action**: ±[`INTEGRAL_BOUND`] instead of
+//!   Table II's ±10. With ±10 (and ±5) the DE (Table II's population and
+//!   generations, seed 1) finds no gain with every pole of the three
+//!   points in the region; narrower bounds find feasible gains, the
+//!   smallest r_d over the points (`heli design --robust --bound B
+//!   --json`, measured): ±2 0.066, ±1 0.146, ±0.5 0.244, ±0.3 0.275,
+//!   ±0.2 0.270, ±0.1 0.242. ±0.3 is the best of these.
 //! - **Everything else** is the paper's Table II (`DeDesign::default`).
 
 use super::integral::Integral;
@@ -35,6 +42,8 @@ pub const DELAY_FRAMES: usize = 1;
 pub const OMEGA_MAX_RADPS: f64 = 30.0;
 /// The operating points of the multi-point design (mph).
 pub const SPEEDS_MPH: [u32; 3] = [4, 10, 16];
+/// The gain bound of the preset with integral action (module doc).
+pub const INTEGRAL_BOUND: f64 = 0.3;
 /// The report's name of the preset's DE design.
 pub const NAME: &str = "DE-robust";
 

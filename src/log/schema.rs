@@ -1,4 +1,4 @@
-//! The run-log format, version 1.3 ([`LOG_SCHEMA_VERSION`] and
+//! The run-log format, version 1.4 ([`LOG_SCHEMA_VERSION`] and
 //! [`LOG_SCHEMA_MINOR`]): the one place it is specified. The writer ([`super::writer`]) produces exactly this, the
 //! reader ([`super::reader`]) and `scripts/check_mcap.py` check it.
 //!
@@ -91,6 +91,13 @@
 //! - `u_trim`: the trim inputs at the scheduling airspeed.
 //! - `gains`: the active (scheduled) state-feedback gain matrix `K`
 //!   (`u_cmd = −K x_err`), element `K[i][j]` named `k_<input i>_<state j>`.
+//! - Integral action (1.4): a controller with integrators has the model
+//!   states `int_<x>` (e.g. `int_u`, in m) after its design states
+//!   (`crate::design::integral`); their `x_err` entry is the law's
+//!   integrator value of the frame, before its update
+//!   (`crate::sim::integrator`), and their gains are named as any other
+//!   (`k_delta_coll_int_u`). The predictions' `x` has `null` for them (no
+//!   plant model has them).
 //!
 //! `/linear/prediction`: `x` is the design model stepped alongside the plant
 //! from the same initial offset with the same commands — a deviation from
@@ -171,6 +178,9 @@
 //!   `heli.run` (absent in older logs: read as empty, units unknown).
 //! - 1.3: the channel `/linear/closed_loop` (the closed-loop prediction;
 //!   an older log has none).
+//! - 1.4: the integrator states `int_<x>` of integral action among the
+//!   model states (`x_err`, gain names, `model_states` in `heli.run`); an
+//!   older log's controller has none.
 
 use super::error::LogError;
 use crate::sim::fields::field_unit_symbol;
@@ -183,7 +193,7 @@ pub const LOG_SCHEMA_VERSION: u32 = 1;
 
 /// The additive revision of [`LOG_SCHEMA_VERSION`] this build writes
 /// (module doc, "Minor versions").
-pub const LOG_SCHEMA_MINOR: u32 = 3;
+pub const LOG_SCHEMA_MINOR: u32 = 4;
 
 pub const TOPIC_PLANT: &str = "/plant/state";
 pub const TOPIC_ACTUATORS: &str = "/actuators";

@@ -19,8 +19,8 @@
 //! plant), not about the design model's, so a 10 mph design flown at 4 mph
 //! contributes its gain only, as in the paper's perturbed-plant test.
 
-use crate::design::gains::{rows_of, DeRecord, GainsError, GainsFile, ModelRef, GAINS_FORMAT};
 use crate::control::Wedge;
+use crate::design::gains::{rows_of, DeRecord, GainsError, GainsFile, ModelRef, GAINS_FORMAT};
 use crate::design::integral::{self, integrated_state};
 use crate::design::point::Timing;
 use crate::design::{
@@ -32,8 +32,8 @@ use crate::sim::integrator::{IntegratorError, Integrators};
 use crate::sim::law::Controller;
 use crate::sim::scenario::{ControllerSpec, DesignMethod, Scenario, PAPER_INPUTS, PAPER_STATES};
 use crate::sim::schedule::GainPoint;
-use nalgebra::{DMatrix, DVector};
 use crate::units::PhysUnit;
+use nalgebra::{DMatrix, DVector};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -97,10 +97,7 @@ type Designed = (DMatrix<f64>, ControllerReport, Option<DeDesign>);
 /// The design `key` names (its method, settings and model), made by
 /// `design` the first time this process asks for it. Concurrent callers of
 /// one key wait for the first; a failed design is not kept.
-fn designed<E>(
-    key: String,
-    design: impl FnOnce() -> Result<Designed, E>,
-) -> Result<Designed, E> {
+fn designed<E>(key: String, design: impl FnOnce() -> Result<Designed, E>) -> Result<Designed, E> {
     type Slot = Arc<Mutex<Option<Designed>>>;
     static MEMO: OnceLock<Mutex<HashMap<String, Slot>>> = OnceLock::new();
     let slot = MEMO
@@ -297,8 +294,7 @@ pub fn resolve_controller(
                     };
                     let k = paper_lqr(model, which)?;
                     let settings = DeDesign::default();
-                    let report =
-                        crate::design::analyze(model, name, &k, settings.wedge)?;
+                    let report = crate::design::analyze(model, name, &k, settings.wedge)?;
                     Ok((k, report, None))
                 }
                 DesignMethod::De => {
@@ -331,13 +327,7 @@ pub fn resolve_controller(
             // A discrete design on a servo model feeds back its design
             // states only, the first columns of the model's state.
             let states = &model.states[..k.ncols()];
-            let mut file = gains_file(
-                name,
-                &k,
-                states,
-                &model.inputs,
-                Some((model, model_path)),
-            );
+            let mut file = gains_file(name, &k, states, &model.inputs, Some((model, model_path)));
             file.rc = Some(report.rc);
             if let Some(settings) = &de {
                 let strategy = serde_json::to_value(settings.strategy)

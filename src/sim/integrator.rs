@@ -178,7 +178,13 @@ impl Integrators {
     /// One frame's update after the command (module doc): `x_dev` the
     /// law's state deviation the gain `k` saw, `inputs` each model input's
     /// saturation this frame, `dt_s` the frame.
-    pub fn step(&mut self, x_dev: &DVector<f64>, k: &DMatrix<f64>, inputs: &[Saturation], dt_s: f64) {
+    pub fn step(
+        &mut self,
+        x_dev: &DVector<f64>,
+        k: &DMatrix<f64>,
+        inputs: &[Saturation],
+        dt_s: f64,
+    ) {
         for (value, ch) in self.values.iter_mut().zip(&self.channels) {
             let increment = dt_s * ch.factor * x_dev[ch.source];
             if !increment.is_finite() {
@@ -214,7 +220,11 @@ mod tests {
     fn finds_integrators_and_refuses_one_without_its_state() {
         let states = [sig("u", "mph"), sig("int_u", "m"), sig("theta", "rad")];
         let ints = Integrators::new(&states).unwrap();
-        let plant: Vec<&str> = ints.plant_states().iter().map(|s| s.name.as_str()).collect();
+        let plant: Vec<&str> = ints
+            .plant_states()
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect();
         assert_eq!(plant, ["u", "theta"]);
         assert_eq!(ints.state(&[1.0, 2.0]).as_slice(), [1.0, 0.0, 2.0]);
         assert_eq!(ints.trim(&[5.0, 0.1]).as_slice(), [5.0, 0.0, 0.1]);
@@ -248,7 +258,12 @@ mod tests {
         ints.step(&x, &k, &[Saturation::Upper], 0.1);
         assert!(ints.values[0] > held);
         // A non-finite error leaves it alone.
-        ints.step(&DVector::from_column_slice(&[f64::NAN, 0.0]), &k, &[Saturation::Free], 0.1);
+        ints.step(
+            &DVector::from_column_slice(&[f64::NAN, 0.0]),
+            &k,
+            &[Saturation::Free],
+            0.1,
+        );
         assert!(ints.values[0].is_finite());
         ints.reset();
         assert_eq!(ints.values[0], 0.0);

@@ -502,10 +502,15 @@ impl ControlLaw {
                 .input_map
                 .links
                 .iter()
-                .map(|l| match (saturated[l.field], commands[l.field] >= self.bounds[l.field].1) {
-                    (false, _) => Saturation::Free,
-                    (true, true) => Saturation::Upper,
-                    (true, false) => Saturation::Lower,
+                .map(|l| {
+                    match (
+                        saturated[l.field],
+                        commands[l.field] >= self.bounds[l.field].1,
+                    ) {
+                        (false, _) => Saturation::Free,
+                        (true, true) => Saturation::Upper,
+                        (true, false) => Saturation::Lower,
+                    }
                 })
                 .collect();
             self.integrators
