@@ -618,6 +618,50 @@ mod tests {
         assert!(ActuatorLimit::parse("delta_ped", "-1 deg", "1 deg", &cmds).is_err());
     }
 
+    /// An `int_u` state is the law's own: it integrates the u error frame
+    /// by frame (reported in `x_dev` before the frame's update), holds while
+    /// the command it drives sits at a limit it would push further into,
+    /// unwinds when the error turns, and starts again from 0 after a reset.
+    #[test]
+    fn the_integrator_integrates_clamps_at_a_limit_and_resets() {
+        let states = names(&["u_mps", "theta_rad"]);
+        let cmds = names(&["delta_lat_rad", "delta_lon_rad"]);
+        let mut s = spec();
+        s.states.push(sig("int_u", "m"));
+        // Integral feedback only: delta_lon = −1 rad/m · int_u.
+        s.controller = Controller::Fixed(GainPoint {
+            k: DMatrix::from_row_slice(1, 3, &[0.0, 0.0, 1.0]),
+            x_trim: DVector::from_column_slice(&[5.0, 0.0, 0.0]),
+            u_trim: DVector::from_column_slice(&[0.0]),
+        });
+        s.limits
+            .push(ActuatorLimit::parse("delta_lon", "-0.15 rad", "0.15 rad", &cmds).unwrap());
+        let mut law = ControlLaw::new(s, &states, &cmds).unwrap();
+        let dt_s = 0.1;
+        // u 1 m/s above trim: int_u grows 0.1 m a frame until the command
+        // (−int_u) is clipped at −0.15 rad, then holds at 0.2 m.
+        let ints: Vec<f64> = (0..5)
+            .map(|_| law.compute(&[6.0, 0.0], 0.0, &[0.0], dt_s).feedback.x_dev[2])
+            .collect();
+        for (got, want) in ints.iter().zip([0.0, 0.1, 0.2, 0.2, 0.2]) {
+            assert!((got - want).abs() < TOL, "{ints:?}");
+        }
+        // The error turns: integrating lowers int_u, which unwinds the
+        // saturation, so it integrates again.
+        law.compute(&[4.0, 0.0], 0.0, &[0.0], dt_s);
+        let after = law.feedback(&[4.0, 0.0], 0.0).x_dev[2];
+        assert!((after - 0.1).abs() < TOL, "{after}");
+        law.reset();
+        assert_eq!(law.feedback(&[6.0, 0.0], 0.0).x_dev[2], 0.0);
+        // An integrator of a state the controller lacks cannot be provided.
+        let mut bad = spec();
+        bad.states[1] = sig("int_w", "m");
+        assert!(matches!(
+            ControlLaw::new(bad, &states, &cmds),
+            Err(LawError::Integrator(_))
+        ));
+    }
+
     #[test]
     fn stabilizer_feeds_back_lateral_states() {
         let states = names(&["u_mps", "theta_rad", "phi_rad"]);
