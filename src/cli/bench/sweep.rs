@@ -7,11 +7,19 @@
 //! scenario on the realistic profile at 100 Hz (10 JSBSim steps of 1 ms per
 //! frame: 4,000 JSBSim steps per run) by default, flown by `heli sweep
 //! run`'s own machinery on `--jobs` workers with no logs. The cases start
-//! at the trim (no offsets: the shipped designs do not hold the realistic
-//! plant from Table IV's offsets, see the README) of a plant whose mass is
-//! drawn from 0.99, 1 and 1.01 of nominal, with the DE gains bounded to
-//! ±0.5: every case flies its 4 s, a worker trims once per mass, and the
-//! DE design is made once. Two figures: `runs_per_s`, the cases over the
+//! at the trim of a plant whose mass is drawn from 0.99, 1 and 1.01 of
+//! nominal: every case flies its 4 s, a worker trims once per mass, and
+//! the design is made once. The design must hold the plant it is flown
+//! on, sensors included, or the cases stop early and the figure flatters:
+//! - on `realistic`, the robust preset's design at one point: DE on the
+//!   10 mph `-servo` linearization, in discrete time at the run's rate
+//!   with the scenario format's default delay (one frame, the preset's),
+//!   and with the preset's pole-speed limit (`design::preset`), so it holds
+//!   the servos and the IMU-class sensor noise the profile flies with;
+//! - on `ideal` (true states, no servos), the scenario's DE with its gains
+//!   bounded to ±0.5.
+//!
+//! Two figures: `runs_per_s`, the cases over the
 //! whole shard's wall time (host starts, trims and the design included),
 //! and `runs_per_s_flying`, the cases over the time the workers spent
 //! flying them (the steady rate of a long sweep).
@@ -28,6 +36,7 @@
 
 use crate::cli::exit::Exit;
 use crate::cli::{CliResult, Failure};
+use crate::design::preset;
 use crate::link::{BlockingSession, HostConfig, Profile, Stepping, Timeouts, TrimRequest};
 use crate::pyenv::project_root;
 use crate::sweep::exec::{run_shard, ExecOptions, KeepLogs};
@@ -65,23 +74,43 @@ pub struct Args {
 const BENCH_SCENARIO: &str = "scripts/scenarios/jsbsim-de-10mph.toml";
 /// Simulated seconds per run.
 const RUN_S: f64 = 4.0;
-/// The DE gains' bound: the shipped ±2 design does not hold the realistic
-/// plant even from its trim; ±0.5 does for 4 s (from the trim only).
-const DE_BOUND: f64 = 0.5;
+/// The DE gains' bound on `ideal`: the scenario's ±2 design at 1000 Hz
+/// chatters at lower frame rates; ±0.5 flies 4 s from the trim.
+const IDEAL_DE_BOUND: f64 = 0.5;
+/// The model of the design on `realistic`, relative to the project root.
+const REALISTIC_MODEL: &str = "aircraft/xcell60/linear/jsbsim-realistic-10mph-servo.json";
 /// Issue 13's goal, runs per second on 2 cores.
 const GOAL_RUNS_PER_S: f64 = 30.0;
 /// Runs timed for the profile, each from a reset.
 const PROFILE_RUNS: u64 = 5;
 
+/// The controller axes of the module doc's design for `profile`.
+fn design_axes(profile: Profile, stepping: Stepping) -> String {
+    match profile {
+        Profile::Ideal => {
+            format!("[[axis]]\npath = \"controller.bound\"\ngrid = [{IDEAL_DE_BOUND:?}]\n")
+        }
+        Profile::Realistic => format!(
+            "[[axis]]\npath = \"controller.model\"\ngrid = [{:?}]\n\
+             [[axis]]\npath = \"controller.rate_hz\"\ngrid = [{}]\n\
+             [[axis]]\npath = \"controller.omega_max_radps\"\ngrid = [{:?}]\n",
+            project_root().join(REALISTIC_MODEL),
+            stepping.rate_hz,
+            preset::OMEGA_MAX_RADPS,
+        ),
+    }
+}
+
 fn sweep_text(runs: u64, profile: Profile, stepping: Stepping) -> String {
     let scenario = project_root().join(BENCH_SCENARIO);
+    let design = design_axes(profile, stepping);
     format!(
         "format = \"heli-sweep/1\"\nname = \"bench-sweep\"\nscenario = {scenario:?}\nseed = 1\ncases = {runs}\n\
          [[axis]]\npath = \"plant.profile\"\ngrid = [\"{}\"]\n\
          [[axis]]\npath = \"plant.integration_hz\"\ngrid = [{}]\n\
          [[axis]]\npath = \"run.rate_hz\"\ngrid = [{}]\n\
          [[axis]]\npath = \"run.duration_s\"\ngrid = [{RUN_S:?}]\n\
-         [[axis]]\npath = \"controller.bound\"\ngrid = [{DE_BOUND:?}]\n\
+         {design}\
          [[axis]]\npath = \"initial.u\"\ngrid = [\"0 mph\"]\n\
          [[axis]]\npath = \"initial.w\"\ngrid = [\"0 mph\"]\n\
          [[axis]]\npath = \"plant.mass_scale\"\nrandom = \"choice\"\nvalues = [0.99, 1.0, 1.01]\n",
