@@ -149,10 +149,10 @@ impl HostConfig {
 /// Environment variables that cap numpy's BLAS threads in the host at one.
 const BLAS_THREAD_VARS: [&str; 3] = ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"];
 
-/// The host's poll before it sleeps, when [`HostConfig::spin`] is on.
-/// Measured with `heli bench link` on a 2-vCPU machine (while the client
-/// still slept in epoll for each reply): ~17,400 frames/s with 200 µs,
-/// ~13,500 when the host sleeps at once.
+/// The host's poll before it sleeps, when [`HostConfig::spin`] is on:
+/// longer than the client takes between a reply and its next request, so
+/// the host does not pay a wake-up per frame (`heli bench link`; figures
+/// in the README).
 pub const HOST_SPIN_US: u32 = 200;
 
 /// A private directory (mode 0700) for the socket, removed on drop.

@@ -38,12 +38,11 @@ use tokio::net::UnixStream;
 pub const CLIENT_NAME: &str = concat!("heli/", env!("CARGO_PKG_VERSION"));
 
 /// How long a request polls for its reply before sleeping in epoll. Long
-/// enough to cover a host step (about 21 µs of Python, measured in the
-/// host), short enough that a slow reply (trim, linearize) costs only this
-/// much extra CPU. Measured on this 2-vCPU machine with `heli bench link`:
-/// 33,500 frames/s (29.8 µs per frame). Until the poll made its own
-/// `recv(2)` ([`recv_now`]) it never saw a reply, and the same bench gave
-/// 16,900–17,400 frames/s: epoll's wake-up alone cost as much as the step.
+/// enough to cover a host step of the ideal profile, short enough that a
+/// slow reply (trim, linearize) costs only this much extra CPU. The poll
+/// makes its own `recv(2)` ([`recv_now`]): looking only at epoll it never
+/// saw a reply, and epoll's wake-up alone cost as much as the step
+/// (`heli bench link`; figures in the README).
 const SPIN: Duration = Duration::from_micros(50);
 
 /// The slice a reply is awaited in (module doc): short against every

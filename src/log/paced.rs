@@ -1,7 +1,7 @@
 //! The run log's file as the MCAP writer sees it. The writer hands over a
-//! whole chunk at once (64 KiB uncompressed in a JSBSim run), and writing
-//! 256 KiB took the kernel about 180 µs of copying, six host steps, none of
-//! which it would overlap. A [`PacedFile`] queues the bytes in memory
+//! whole chunk at once (64 KiB uncompressed in a JSBSim run), and the
+//! kernel's copy of a whole chunk lasts several host steps, none of which
+//! it would overlap. A [`PacedFile`] queues the bytes in memory
 //! instead, and its [`Pump`] moves at most [`SLICE_BYTES`] of them to the
 //! file per call: the writer pumps once per frame, inside the time the
 //! frame waits for the host anyway.
@@ -40,9 +40,9 @@ use std::os::fd::AsRawFd;
 use std::os::unix::fs::FileExt;
 use std::sync::{Arc, Mutex, MutexGuard};
 
-/// Bytes moved to the file per [`Pump::pump`]: about 11 µs of kernel copy
-/// on the build machine, well inside a host step, and a 64 KiB chunk
-/// drains in 4 frames while the next one takes about 34 to fill.
+/// Bytes moved to the file per [`Pump::pump`]: a copy well inside a host
+/// step (README, "The measurements behind the constants"), and a 64 KiB
+/// chunk drains in 4 frames while the next one takes about 34 to fill.
 pub const SLICE_BYTES: usize = 16 * 1024;
 
 /// Bytes kept allocated past the last byte written, for the ending

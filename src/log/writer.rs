@@ -4,50 +4,42 @@
 //!
 //! # Where the work runs, and its cost
 //!
-//! Formatting the JSON, compressing and writing cost about 4 µs of CPU per
-//! frame without compression and 10 µs with zstd (below). It all runs on
+//! Formatting the JSON, compressing and writing cost a few microseconds of
+//! CPU per frame, about twice that with zstd (the README's "The
+//! measurements behind the constants" has the figures). It all runs on
 //! the caller's thread, inside [`RunLogWriter::frame`]; [`LogOptions`]
 //! chooses how:
 //!
 //! - JSBSim runs ([`LogOptions::lockstep`], `paced`): the runner calls
 //!   [`RunLogWriter::frame`] between sending a frame's commands to the host
-//!   and reading its reply, so the work overlaps the host's step (about
-//!   20 µs) instead of adding to the frame. Nothing one frame does may
+//!   and reading its reply, so the work overlaps the host's step instead
+//!   of adding to the frame. Nothing one frame does may
 //!   outlast that step:
 //!   - a finished chunk reaches the file 16 KiB per frame
 //!     (module `paced`), since writing a chunk at once stalls for several
 //!     host steps;
-//!   - chunks are [`LOCKSTEP_CHUNK_SIZE`], 64 KiB: handing a finished 256
-//!     KiB chunk over took 24–38 µs, and a frame that did that and wrote a
-//!     slice 40–100 µs, one frame in 137; a 64 KiB chunk's hand-over takes
-//!     about 11 µs;
+//!   - chunks are [`LOCKSTEP_CHUNK_SIZE`], 64 KiB: handing a finished
+//!     256 KiB chunk over outlasted a host step, a 64 KiB one does not;
 //!   - the frame writes its slice before its messages, so the frame that
 //!     finishes a chunk does not also write;
 //!   - chunks are not compressed: compressing a chunk is a burst that no
-//!     host step hides, and zstd cost 11.4 % of the run time, lz4 6.8 %,
-//!     against −0.9 to 1.1 % uncompressed (`heli bench run --pairs 20
-//!     --log-compression zstd|lz4`, and `--pairs 40` three times
-//!     uncompressed; medians of the pairs), for 1.85 kB per frame instead
-//!     of 0.35 kB (zstd) or 0.61 kB (lz4). `heli run --log-compression`
-//!     trades the other way.
+//!     host step hides, so it adds to the run time, where an uncompressed
+//!     log costs nothing measurable (`heli bench run --log-compression
+//!     zstd|lz4|none`), for about five times the bytes per frame.
+//!     `heli run --log-compression` trades the other way.
 //! - Linear runs ([`Default`]): zstd level 1, [`CHUNK_SIZE`] chunks, each
 //!   written whole as it closes. A linear run waits on nothing, so the log's
 //!   work adds to its frames; it was once handed to a writer thread, but
-//!   the run then waited on that thread anyway (60,000 frames: 0.67 s of
-//!   wall time for 0.64 s of CPU across both threads), and every frame
-//!   queued for the thread was a frame a killed run lost (10–17 % of a
-//!   short run). On the caller's thread the run costs the same and loses at
-//!   most one chunk.
+//!   the run then waited on that thread anyway (its wall time was no
+//!   shorter than the CPU of both threads), and every frame queued for
+//!   the thread was a frame a killed run lost. On the caller's thread the
+//!   run costs the same and loses at most one chunk.
 //!
 //! Either way the first error closes the writer: that call returns it, and
 //! every call after it [`LogError::Closed`].
 //!
-//! Measured with `tests/log_bench.rs` on the 2-vCPU build machine (13 plant
-//! states, 4 commands, a 5-state / 2-input model; about 1.9 kB of JSON per
-//! frame), frames written flat out: 4.2–5.9 µs of CPU per frame
-//! uncompressed (about a third of it the kernel copying into the page
-//! cache); 9–11 µs with zstd level 1 for 585 B per frame, 7.5–8.5 µs with
-//! lz4 for 1042 B.
+//! `tests/log_bench.rs` measures the cost per frame, frames written flat
+//! out, in each compression.
 //!
 //! # Durability
 //!
@@ -61,8 +53,8 @@
 //! the MCAP summary and footer; dropping an unfinished writer does the
 //! same best-effort with reason `interrupted`. The file is not `fsync`ed:
 //! what a log must survive is its process dying, which the kernel's page
-//! cache already covers, and syncing 37 MB took 20 ms, 3 % of a
-//! 20,000-frame run.
+//! cache already covers, and a sync would add to every run's time
+//! (README, "The measurements behind the constants").
 //!
 //! What a killed process (SIGKILL) loses, per run kind, counted in frames
 //! flown but not in the file:
@@ -108,9 +100,9 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 
 /// Uncompressed chunk size: about 137 frames of 1.9 kB, so a killed run at
-/// 1000 frames/s loses about 0.14 s of chunk; 1 MiB chunks were measured to
-/// compress under 1 % better (581 vs 585 B/frame, `tests/log_bench.rs`),
-/// and 16 KiB chunks cost 3 µs more per frame (per-chunk records).
+/// 1000 frames/s loses about 0.14 s of chunk. Larger chunks compress
+/// under 1 % better, and smaller ones cost more per frame in per-chunk
+/// records (`tests/log_bench.rs`; figures in the README).
 pub const CHUNK_SIZE: u64 = 256 * 1024;
 /// Uncompressed chunk size when the writes are paced (module doc):
 /// about 34 frames of 1.9 kB, small enough that handing a finished chunk
