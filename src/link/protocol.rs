@@ -816,25 +816,111 @@ mod tests {
     /// few for a parser; 4096 of each kind runs in well under a second.
     const FUZZ_CASES: u32 = 4096;
 
+    /// The step reply in `bytes` as an independent JSON parser reads it:
+    /// `["S", k, t_s, x...]` with `k` a `u64`, `t_s` a number and each `x`
+    /// a number or null (`None`); `None` when it is not such a reply.
+    fn reference_reply(bytes: &[u8]) -> Option<(u64, f64, Vec<Option<f64>>)> {
+        let v: serde_json::Value = serde_json::from_slice(bytes).ok()?;
+        let items = v.as_array()?;
+        if items.first()?.as_str()? != "S" {
+            return None;
+        }
+        let k = items.get(1)?.as_u64()?;
+        let t_s = items.get(2)?.as_f64()?;
+        let xs = items[3..]
+            .iter()
+            .map(|x| match x {
+                serde_json::Value::Null => Some(None),
+                x => x.as_f64().map(Some),
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some((k, t_s, xs))
+    }
+
+    /// `parse_step_reply(bytes, 1, ..)` for three fields agrees with
+    /// [`reference_reply`]: what the reference rejects is an error, a
+    /// reply of another frame is `WrongFrame`, one of another length is
+    /// `FieldCount`, and a good one reads the reference's values exactly
+    /// (serde_json is built with `float_roundtrip`: both round correctly).
+    fn agrees_with_reference(bytes: &[u8]) -> Result<(), TestCaseError> {
+        let mut s = State::with_fields(3);
+        let got = parse_step_reply(bytes, 1, &mut s);
+        let shown = String::from_utf8_lossy(bytes);
+        match reference_reply(bytes) {
+            None => prop_assert!(got.is_err(), "accepted {:?}, not a JSON step reply", shown),
+            Some((k, _, _)) if k != 1 => prop_assert!(
+                matches!(got, Err(PacketError::WrongFrame { expected: 1, got }) if got == k),
+                "{:?}: {:?}",
+                shown,
+                got
+            ),
+            Some((_, _, xs)) if xs.len() != 3 => prop_assert!(
+                matches!(got, Err(PacketError::FieldCount { expected: 3, got }) if got == xs.len()),
+                "{:?}: {:?}",
+                shown,
+                got
+            ),
+            Some((_, t_s, xs)) => {
+                prop_assert!(got.is_ok(), "{:?}: {:?}", shown, got);
+                prop_assert_eq!(s.k, 1);
+                prop_assert_eq!(s.t_s, t_s);
+                for (got, want) in s.x.iter().zip(&xs) {
+                    match want {
+                        Some(w) => prop_assert_eq!(got, w),
+                        None => prop_assert!(got.is_nan()),
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A value of a near-reply: a number in Rust's or exponent form, null,
+    /// or something a lax parser might take for a number.
+    fn near_value() -> impl Strategy<Value = String> {
+        prop_oneof![
+            any::<f64>()
+                .prop_filter("finite", |v| v.is_finite())
+                .prop_map(|v| format!("{v:?}")),
+            (-1e6f64..1e6).prop_map(|v| format!("{v:e}")),
+            Just("null".to_string()),
+            proptest::sample::select(vec![
+                "1e400", "-1e400", "1e-400", "01", "-", ".5", "1.", "+1", "nul", "NaN", "Infinity",
+                "\"1\"", "[]", "-0", "1E+2", " 2 ", "0x10",
+            ])
+            .prop_map(str::to_string),
+        ]
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(FUZZ_CASES))]
 
         #[test]
-        fn never_panics_on_arbitrary_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
-            let mut s = State::with_fields(3);
-            let _ = parse_step_reply(&bytes, 1, &mut s);
+        fn agrees_with_json_on_arbitrary_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
+            agrees_with_reference(&bytes)?;
         }
 
         #[test]
-        fn never_panics_on_arbitrary_text(text in "\\PC{0,120}") {
-            let mut s = State::with_fields(3);
-            let _ = parse_step_reply(text.as_bytes(), 1, &mut s);
+        fn agrees_with_json_on_arbitrary_text(text in "\\PC{0,120}") {
+            agrees_with_reference(text.as_bytes())?;
         }
 
         #[test]
-        fn never_panics_on_packet_like_text(text in r#"\[ ?"S" ?,[0-9]{0,3},[-0-9.eE+nul,\] ]{0,60}\]?\n?"#) {
-            let mut s = State::with_fields(3);
-            let _ = parse_step_reply(text.as_bytes(), 1, &mut s);
+        fn agrees_with_json_on_packet_like_text(text in r#"\[ ?"S" ?,[0-9]{0,3},[-0-9.eE+nul,\] ]{0,60}\]?\n?"#) {
+            agrees_with_reference(text.as_bytes())?;
+        }
+
+        /// Near-replies: right and wrong frame numbers and field counts,
+        /// with numbers, nulls and number-like junk, so that every branch of
+        /// the comparison is taken.
+        #[test]
+        fn agrees_with_json_on_near_replies(
+            k in 0u64..3,
+            values in proptest::collection::vec(near_value(), 1..6),
+            newline in any::<bool>(),
+        ) {
+            let line = format!("[\"S\",{k},{}]{}", values.join(","), if newline { "\n" } else { "" });
+            agrees_with_reference(line.as_bytes())?;
         }
 
         #[test]
