@@ -7,9 +7,8 @@
 
 use crate::sim::law::ControlLaw;
 use crate::sim::limit_cycle::{Criteria, Detector, LimitCycle};
-use crate::sim::metrics::floor_si;
+use crate::sim::metrics::state_floors;
 use crate::sim::runner::{FrameRecord, Recorder, RecorderError, RunEvent, RunLayout};
-use crate::units::si_factor;
 
 /// A recorder that watches the run and passes every call on to `inner`.
 pub struct Watch<'a> {
@@ -17,19 +16,6 @@ pub struct Watch<'a> {
     law: &'a ControlLaw,
     detector: Detector,
 }
-/// The detector's per-state floor: the settling floor of the state's unit.
-fn floors(law: &ControlLaw) -> Vec<(String, f64)> {
-    law.spec()
-        .states
-        .iter()
-        .map(|s| {
-            let (d, f) = si_factor(s.unit);
-            let floor = floor_si(d) / f;
-            (s.name.clone(), floor)
-        })
-        .collect()
-}
-
 impl<'a> Watch<'a> {
     pub fn new(
         inner: &'a mut dyn Recorder,
@@ -44,7 +30,7 @@ impl<'a> Watch<'a> {
                 Criteria::default(),
                 dt_s,
                 &law.limits(command_fields),
-                &floors(law),
+                &state_floors(&law.spec().states),
             ),
         }
     }

@@ -25,7 +25,8 @@
 //! sample pops the smaller ones before it), holding only samples above the
 //! floor, so a settled run keeps almost nothing.
 
-use crate::units::Dimension;
+use crate::model::Signal;
+use crate::units::{si_factor, Dimension};
 
 /// Fraction of the peak error that defines the settling band.
 pub const SETTLE_FRACTION: f64 = 0.02;
@@ -41,6 +42,18 @@ pub fn floor_si(d: Dimension) -> f64 {
         Dimension::Length => 0.01,
         Dimension::Dimensionless => 1e-3,
     }
+}
+
+/// Each state's name with its settling floor ([`floor_si`]) in the
+/// state's own unit: what the metrics and the limit-cycle detector take.
+pub fn state_floors(states: &[Signal]) -> Vec<(String, f64)> {
+    states
+        .iter()
+        .map(|s| {
+            let (d, f) = si_factor(s.unit);
+            (s.name.clone(), floor_si(d) / f)
+        })
+        .collect()
 }
 
 /// Metrics of one state.

@@ -21,8 +21,8 @@ use super::setup::{bind, Prediction, RunSetup};
 use crate::sim::closed_loop::{ClosedLoop, ClosedLoopError, StateNrmse};
 use crate::sim::law::ControlLaw;
 use crate::sim::linear::LinearError;
-use crate::sim::metrics::{floor_si, Metrics, MetricsTracker};
-use crate::units::{si_factor, Dimension};
+use crate::sim::metrics::{state_floors, Metrics, MetricsTracker};
+use crate::units::Dimension;
 use std::time::Instant;
 use thiserror::Error;
 
@@ -99,15 +99,7 @@ pub fn run(
         offsets[i] = v;
     }
     let mut sensors = Sensors::new(&setup.sensors, &state_fields, setup.dt_s)?;
-    let state_names: Vec<(String, f64)> = law
-        .spec()
-        .states
-        .iter()
-        .map(|s| {
-            let (d, f) = si_factor(s.unit);
-            (s.name.clone(), floor_si(d) / f)
-        })
-        .collect();
+    let state_names = state_floors(&law.spec().states);
     let mut metrics = MetricsTracker::new(&state_names, &command_fields, setup.dt_s);
     let divergence = Divergence::new(setup.limits, &state_fields);
     let reference_speed = |t: f64| {
