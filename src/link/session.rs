@@ -553,19 +553,14 @@ impl Session {
 /// `try_read` does not even make the system call while its reactor still
 /// believes the socket unreadable (readiness is only refreshed when the
 /// runtime polls epoll), so spinning on it never sees a reply arrive.
-/// Reading behind tokio's back is sound here: the socket is non-blocking and
-/// at worst tokio's next read finds nothing and clears its stale readiness.
+/// Reading behind tokio's back is sound here: tokio made the socket
+/// non-blocking, so the read returns `WouldBlock` rather than wait, and at
+/// worst tokio's next read finds nothing and clears its stale readiness.
+/// `socket2::SockRef` borrows the descriptor without owning or closing it.
 fn recv_now(stream: &OwnedReadHalf, buf: &mut [u8]) -> std::io::Result<usize> {
-    use std::os::fd::AsRawFd;
-    let fd = stream.as_ref().as_raw_fd();
-    // SAFETY: `buf` is valid for `buf.len()` bytes of writes, and `fd` is
-    // an open socket owned by `stream`, which outlives the call.
-    let n = unsafe { libc::recv(fd, buf.as_mut_ptr().cast(), buf.len(), libc::MSG_DONTWAIT) };
-    if n < 0 {
-        Err(std::io::Error::last_os_error())
-    } else {
-        Ok(n as usize)
-    }
+    use std::io::Read;
+    let socket = socket2::SockRef::from(stream.as_ref());
+    (&*socket).read(buf)
 }
 
 fn first_byte(line: &[u8]) -> Option<u8> {
