@@ -22,7 +22,7 @@ import traceback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-PROTOCOL = 2
+PROTOCOL = 3
 MAX_LINE = 1 << 20
 FAULT_MODES = ("exit", "hang", "garbage", "nan")
 SPEED_LIMITS_MPS = (0.0, 25.0)

@@ -17,6 +17,7 @@
 //! | `b` | n×m array of arrays | row-major |
 //! | `e` | n×p, optional | perturbation input matrix; identity (n×n) when absent |
 //! | `h` | q×n, optional | perturbation output matrix; identity (n×n) when absent |
+//! | `b_wind` | n×2, optional | the body-axis wind inputs: `x' = A x + B u + B_wind (u_g, w_g)`, with `(u_g, w_g)` the air mass's velocity along body x and z in m/s (a head wind is a negative `u_g`); when absent, [`LinearModel::wind_inputs`] takes `−A[:, {u, w}]` (forces that depend on the air-relative velocity only) |
 //! | `trim` | object, optional | `{"x": [n], "u": [m]}`: the operating point's state and input values, in the units above, that `x` and `u` are deviations from |
 //! | `notes` | string, optional | free text (known caveats) |
 //! | `extra` | any, optional | tool-specific data, carried through untouched |
@@ -55,6 +56,9 @@ pub const MAX_SIGNALS: usize = 64;
 
 /// The longest model `name`, bytes (module doc, "Names and sizes").
 pub const MAX_NAME_BYTES: usize = 128;
+
+/// Columns of `b_wind`: the body-axis wind along x and z (module doc).
+pub const WIND_INPUTS: usize = 2;
 
 /// The `format` string this version reads and writes.
 pub const MODEL_FORMAT: &str = "heli-linear-model/1";
@@ -132,6 +136,8 @@ struct ModelFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     h: Option<Vec<Vec<f64>>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    b_wind: Option<Vec<Vec<f64>>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     trim: Option<Trim>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     notes: Option<String>,
@@ -155,6 +161,8 @@ pub struct LinearModel {
     /// Whether `e`/`h` were given in the file (false: identity by default).
     pub e_given: bool,
     pub h_given: bool,
+    /// The file's `b_wind` (n×2, per m/s of body wind), if it has one.
+    pub b_wind: Option<DMatrix<f64>>,
     pub trim: Option<Trim>,
     pub notes: Option<String>,
     pub extra: Option<serde_json::Value>,
@@ -234,6 +242,10 @@ impl LinearModel {
             Some(rows) => matrix("h", rows, None, Some(n))?,
             None => DMatrix::identity(n, n),
         };
+        let b_wind = match &f.b_wind {
+            Some(rows) => Some(matrix("b_wind", rows, Some(n), Some(WIND_INPUTS))?),
+            None => None,
+        };
         for (field, size) in [("e (columns)", e.ncols()), ("h (rows)", h.nrows())] {
             if size > MAX_SIGNALS {
                 return Err(field_err(
@@ -258,6 +270,7 @@ impl LinearModel {
             h,
             e_given: f.e.is_some(),
             h_given: f.h.is_some(),
+            b_wind,
             trim: f.trim,
             notes: f.notes,
             extra: f.extra,
@@ -283,11 +296,29 @@ impl LinearModel {
             b: rows(&self.b),
             e: self.e_given.then(|| rows(&self.e)),
             h: self.h_given.then(|| rows(&self.h)),
+            b_wind: self.b_wind.as_ref().map(rows),
             trim: self.trim.clone(),
             notes: self.notes.clone(),
             extra: self.extra.clone(),
         };
         serde_json::to_string_pretty(&file).expect("a model always serializes")
+    }
+
+    /// The body-axis wind inputs, n×2 per m/s of wind along body x and z:
+    /// the file's `b_wind`, or else `−A[:, {u, w}]` (module doc) scaled
+    /// from m/s to the `u` and `w` states' units; `None` when the model
+    /// has neither (no `b_wind`, and no velocity states `u` and `w`).
+    pub fn wind_inputs(&self) -> Option<DMatrix<f64>> {
+        if let Some(b) = &self.b_wind {
+            return Some(b.clone());
+        }
+        let column = |name: &str| {
+            let i = self.state_index(name)?;
+            let to_state =
+                crate::units::conversion_factor(PhysUnit::MetresPerSecond, self.states[i].unit)?;
+            Some(-self.a.column(i) * to_state)
+        };
+        Some(DMatrix::from_columns(&[column("u")?, column("w")?]))
     }
 
     /// Index of the state called `name`.

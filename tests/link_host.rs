@@ -178,6 +178,20 @@ fn trim_at_10_mph_converges_and_linearize_has_the_announced_shape() {
         .iter()
         .all(|r| r.len() == m && r.iter().all(|v| v.is_finite())));
     assert_eq!((lin.x_trim.len(), lin.u_trim.len()), (n, m));
+    // The wind inputs (protocol version 3): a heave wind moves w' as
+    // minus the heave velocity does, by the linearization's own numbers.
+    let b_wind = lin.b_wind.as_ref().expect("a version-3 linearize sends b_wind");
+    assert_eq!(b_wind.len(), n);
+    assert!(b_wind
+        .iter()
+        .all(|r| r.len() == 2 && r.iter().all(|v| v.is_finite())));
+    let w = lin.states.iter().position(|s| s.name == "w").unwrap();
+    assert!(
+        (b_wind[w][1] + lin.a[w][w]).abs() < 1e-3 * lin.a[w][w].abs(),
+        "b_wind[w][w_g] = {}, A[w][w] = {}",
+        b_wind[w][1],
+        lin.a[w][w]
+    );
     for name in heli::link::linear::LONGITUDINAL_STATES {
         assert!(lin.states.iter().any(|s| s.name == name), "no state {name}");
     }

@@ -2,7 +2,8 @@
 //! written by `scripts/plant/validate.py --write-models`) load with the
 //! project's model reader and keep the properties the plant guarantees: the
 //! paper's state and input order, the a1 lag and cyclic gain of the FCS
-//! flapping model, and a cyclic that acts on a1 only.
+//! flapping model, a cyclic that acts on a1 only, and wind inputs that act
+//! as minus the air-relative velocity.
 
 use heli::model::LinearModel;
 
@@ -46,4 +47,45 @@ fn committed_jsbsim_models_have_the_flapping_structure() {
             );
         }
     }
+}
+
+/// How far the linearized wind inputs may sit from `−A[:, {u, w}]`: the
+/// fuselage's side drag `v|v|` has no second derivative at `v = 0`, so the
+/// central differences of the `v` row (full models) carry an error
+/// proportional to the step, measured at 1.5e-4 1/s; elsewhere they agree
+/// to the settling noise.
+const WIND_IDENTITY_TOL: f64 = 5e-4;
+
+/// Every committed JSBSim model carries the wind inputs its linearization
+/// measured (`b_wind`), and they are what air-relative aerodynamics implies:
+/// a wind of the air mass acts as minus the same ground velocity.
+#[test]
+fn committed_jsbsim_models_have_air_relative_wind_inputs() {
+    let dir = heli::pyenv::project_root().join("aircraft/xcell60/linear");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if !name.starts_with("jsbsim-") {
+            continue;
+        }
+        let model = LinearModel::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let b_wind = model
+            .b_wind
+            .as_ref()
+            .unwrap_or_else(|| panic!("{name}: no b_wind"));
+        for (j, state) in ["u", "w"].iter().enumerate() {
+            let col = model.state_index(state).unwrap();
+            for i in 0..model.n() {
+                let (got, want) = (b_wind[(i, j)], -model.a[(i, col)]);
+                assert!(
+                    (got - want).abs() <= WIND_IDENTITY_TOL,
+                    "{name}: b_wind[{}][{state}] = {got}, −A = {want}",
+                    model.states[i].name
+                );
+            }
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 15, "the committed JSBSim models in {}", dir.display());
 }

@@ -82,7 +82,7 @@ def main():
     ap.add_argument("--tcp", action="store_true")
     args = ap.parse_args()
     client = HostClient(tcp=args.tcp)
-    client.request({"op": "hello", "protocol": 2, "client": "bench_client"})
+    client.request({"op": "hello", "protocol": 3, "client": "bench_client"})
     trim = client.request({"op": "trim", "speed_mps": args.speed_mps})
     c = ",".join(repr(v) for v in trim["controls"].values())
     bare = client.request({"op": "bench", "steps": 20000})

@@ -20,7 +20,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from plant.bench_client import HostClient  # noqa: E402
 
-HELLO = {"op": "hello", "protocol": 2, "client": "host_check"}
+HELLO = {"op": "hello", "protocol": 3, "client": "host_check"}
 EXIT_BAD_HELLO, EXIT_IDLE, EXIT_FAULT = 2, 3, 17
 
 checks = []

@@ -26,6 +26,13 @@ nonlinearity: at 10 mph, halving every step changes no entry of A by more
 than 8e-5 and none of B by more than 3e-5 (measured). The largest change is
 in Y_v (dv'/dv = -0.0687 1/s): the fuselage side drag v|v| has no second
 derivative at v = 0, so its central difference is proportional to the step.
+
+The wind inputs b_wind (n x 2) are the derivatives with respect to a
+body-axis wind (the air mass's velocity along body x and z, m/s, steps of
+WIND_STEP_MPS): the state is set as for every other derivative, then the
+wind (plant.set_wind_body), and the inflow settled under it. JSBSim's forces
+depend on the air-relative velocity, so b_wind comes out as -A[:, {u, w}] up
+to the v|v| side drag's difference noise.
 """
 
 import math
@@ -55,6 +62,9 @@ REALISTIC_STATES = (
     ("omega", "rad/s", "rotor_rpm", 0.01, 30.0 / math.pi),
     ("gov_int", "1", "throttle", 1e-4, 1.0),
 )
+# The wind step of b_wind's central differences, m/s: the velocity states' step.
+WIND_STEP_MPS = 0.01
+
 INPUTS = (
     ("delta_coll", "rad", 1e-4),
     ("delta_lon", "rad", 1e-4),
@@ -73,10 +83,15 @@ def states_of(plant):
     return rigid + (REALISTIC_STATES if plant.realistic else ())
 
 
-def derivatives(plant, state, commands):
-    """f(x, u) in states_of(plant) order at the state dict `state` and `commands`."""
+def derivatives(plant, state, commands, wind_body_mps=None):
+    """f(x, u) in states_of(plant) order at the state dict `state` and
+    `commands`, with the body-axis wind `(u_g, w_g)` m/s if given (set after
+    the state, since run_ic clears the wind, then the inflow settled)."""
     plant.set_commands(commands)
     plant.set_state(state)
+    if wind_body_mps is not None:
+        plant.set_wind_body(*wind_body_mps)
+        plant.settle()
     acc = plant.accelerations()
     a1dot, b1dot = plant.flapping_rates()
     p, q, r = state["p_radps"], state["q_radps"], state["r_radps"]
@@ -109,15 +124,22 @@ def linearize(plant, trim):
         up[j] += h
         um[j] -= h
         b[:, j] = (derivatives(plant, x0, up) - derivatives(plant, x0, um)) / (2 * h)
+    b_wind = np.empty((n, 2))
+    for j in range(2):
+        wp, wm = [0.0, 0.0], [0.0, 0.0]
+        wp[j], wm[j] = WIND_STEP_MPS, -WIND_STEP_MPS
+        b_wind[:, j] = (derivatives(plant, x0, u0, wp) - derivatives(plant, x0, u0, wm)) / (2 * WIND_STEP_MPS)
+    plant.set_wind_body(0.0, 0.0)
     plant.set_commands(u0)
     plant.set_state(x0)
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b)) and np.all(np.isfinite(b_wind))):
         raise LinearizeError("the linearization has non-finite entries")
     return {
         "states": [{"name": name, "unit": unit} for name, unit, _, _, _ in states],
         "inputs": [{"name": name, "unit": unit} for name, unit, _ in INPUTS],
         "a": a.tolist(),
         "b": b.tolist(),
+        "b_wind": b_wind.tolist(),
         "x_trim": [x0[key] / scale for _, _, key, _, scale in states],
         "u_trim": u0,
         "seconds": time.perf_counter() - t0,

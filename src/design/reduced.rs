@@ -15,7 +15,10 @@
 //! - the perturbation channel, when the file gives `e` or `h`:
 //!   `E_r = E₁ − A₁₂A₂₂⁻¹E₂`, `H_r = H₁ − H₂A₂₂⁻¹A₂₁` (the channel's
 //!   steady state with the command held); when it gives neither, identity
-//!   on the design states, as the file format's default would be.
+//!   on the design states, as the file format's default would be;
+//! - the wind inputs, when the file gives `b_wind`:
+//!   `B_wind,r = B_wind,1 − A₁₂A₂₂⁻¹B_wind,2` (else the reduced model's own
+//!   default, `−A_r[:, {u, w}]`, applies).
 //!
 //! For first-order servos of unit steady-state gain (`A₂₂ = −I/τ`,
 //! `B₂ = I/τ`, `A₂₁ = 0`, `B₁ = 0`) this is `(A₁₁, A₁₂)`: the model with
@@ -76,6 +79,10 @@ pub fn design_state_model(model: &LinearModel) -> Result<LinearModel, PointError
         h,
         e_given: model.e_given,
         h_given: model.h_given,
+        b_wind: model.b_wind.as_ref().map(|bw| {
+            let w = bw.ncols();
+            bw.view((0, 0), (n_k, w)) - &a12_a22inv * bw.view((n_k, 0), (s, w))
+        }),
         trim: model.trim.as_ref().map(|t| Trim {
             x: t.x[..n_k].to_vec(),
             u: t.u.clone(),

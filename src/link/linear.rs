@@ -53,6 +53,9 @@ pub fn full_model(
         "b": reply.b,
         "trim": {"x": reply.x_trim, "u": reply.u_trim},
     });
+    if let Some(b_wind) = &reply.b_wind {
+        file["b_wind"] = json!(b_wind);
+    }
     if let Some(notes) = &provenance.notes {
         file["notes"] = json!(notes);
     }
@@ -98,6 +101,7 @@ pub fn select(
     sub.name = name.to_string();
     sub.states = si.iter().map(|&i| model.states[i].clone()).collect();
     sub.inputs = ui.iter().map(|&j| model.inputs[j].clone()).collect();
+    sub.b_wind = model.b_wind.as_ref().map(|bw| bw.select_rows(&si));
     sub.a = model.a.select_rows(&si).select_columns(&si);
     sub.b = model.b.select_rows(&si).select_columns(&ui);
     sub.e = nalgebra::DMatrix::identity(si.len(), si.len());
@@ -178,6 +182,11 @@ mod tests {
             b: (0..n)
                 .map(|i| (0..2).map(|j| (100 + 10 * i + j) as f64).collect())
                 .collect(),
+            b_wind: Some(
+                (0..n)
+                    .map(|i| (0..2).map(|j| (1000 + 10 * i + j) as f64).collect())
+                    .collect(),
+            ),
             x_trim: vec![4.0, 0.0, 0.1],
             u_trim: vec![0.05, -0.01],
             seconds: 0.0,
@@ -206,6 +215,11 @@ mod tests {
         assert_eq!(sub.a[(1, 0)], 2.0);
         assert_eq!(sub.b[(0, 0)], 121.0);
         assert_eq!(sub.b[(1, 0)], 101.0);
+        // The wind inputs follow the states' rows, both columns kept.
+        let wind = sub.b_wind.as_ref().unwrap();
+        assert_eq!((wind[(0, 0)], wind[(0, 1)]), (1020.0, 1021.0));
+        assert_eq!((wind[(1, 0)], wind[(1, 1)]), (1000.0, 1001.0));
+        assert_eq!(sub.wind_inputs().as_ref(), Some(wind));
         assert_eq!(sub.trim.as_ref().unwrap().x, vec![0.1, 4.0]);
         assert_eq!(sub.trim.as_ref().unwrap().u, vec![-0.01]);
         // The result is a valid model file.

@@ -3,7 +3,10 @@
 //! Python host, `scripts/jsbsim_host.py`, implements it and points here).
 //! Changes bump [`PROTOCOL_VERSION`].
 //!
-//! # heli-link protocol, version 2
+//! # heli-link protocol, version 3
+//!
+//! Version 3 over 2: the `linearize` reply carries the wind inputs,
+//! `b_wind`.
 //!
 //! Version 2 over 1: plant profiles (`--profile`), frames of several JSBSim
 //! steps (`--substeps`), plant perturbations on `trim` and `reset`, rotor,
@@ -53,8 +56,8 @@
 //! ## Requests (control plane: JSON objects)
 //!
 //! 1. `hello` (must be first):
-//!    `{"op":"hello","protocol":2,"client":"heli/0.1.0"}` →
-//!    `{"op":"hello","ok":true,"protocol":2,"jsbsim":"1.3.3","aircraft":"xcell60","profile":"realistic",
+//!    `{"op":"hello","protocol":3,"client":"heli/0.1.0"}` →
+//!    `{"op":"hello","ok":true,"protocol":3,"jsbsim":"1.3.3","aircraft":"xcell60","profile":"realistic",
 //!      "dt_s":0.01,"substeps":10,"integration_dt_s":0.001,
 //!      "servos":[{"lag_radps":31.4,"rate_limit_radps":2.54},...],"engine_power_max_w":2000.0,
 //!      "state_fields":["u_mps","v_mps","w_mps","p_radps","q_radps","r_radps","phi_rad","theta_rad","psi_rad","a1_rad", ...],
@@ -97,14 +100,17 @@
 //! 3. `linearize` (about the current trim; central finite differences):
 //!    `{"op":"linearize"}` →
 //!    `{"op":"linearize","ok":true,"states":[{"name":"u","unit":"m/s"},...],"inputs":[{"name":"delta_coll","unit":"rad"},...],
-//!      "a":[[..]],"b":[[..]],"x_trim":[..],"u_trim":[..],"seconds":S}`
+//!      "a":[[..]],"b":[[..]],"b_wind":[[..]],"x_trim":[..],"u_trim":[..],"seconds":S}`
 //!    The full model: rigid-body states plus flapping, at least
 //!    `u v w p q r phi theta` (SI, body axes) and `a1` (plus `b1` if modelled);
 //!    inputs `delta_coll delta_lon delta_lat delta_ped` (rad). On `realistic` the
 //!    states go on with `servo_coll servo_lon servo_lat servo_ped` (rad), `omega`
 //!    (rotor speed, rad/s) and `gov_int` (the governor's integral, 1), and the inputs
-//!    (the servo commands) act on the servo states only. The client extracts
-//!    sub-models by name.
+//!    (the servo commands) act on the servo states only. `b_wind` (n×2) is the
+//!    derivative of the state rates with respect to a body-axis wind (the air
+//!    mass's velocity along body x and z, m/s), by the same central
+//!    differences: the wind is set after each state is, and the inflow
+//!    settled under it. The client extracts sub-models by name.
 //!
 //! 4. `reset` (to the trim plus offsets; frame counter back to 0):
 //!    `{"op":"reset","offsets":{"u_mps":2.2352,"w_mps":2.2352},"controls":{...optional, default trim...},"perturbation":{...optional...}}` →
@@ -181,7 +187,7 @@ use std::io::Write;
 use thiserror::Error;
 
 /// The protocol version this client speaks.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Longest line either side may send (the framing limit).
 pub const MAX_LINE_BYTES: usize = 1 << 20;
@@ -343,6 +349,8 @@ pub struct LinearizeReply {
     pub inputs: Vec<SignalName>,
     pub a: Vec<Vec<f64>>,
     pub b: Vec<Vec<f64>>,
+    /// The body-axis wind inputs (n×2; version 3).
+    pub b_wind: Option<Vec<Vec<f64>>>,
     pub x_trim: Vec<f64>,
     pub u_trim: Vec<f64>,
     pub seconds: f64,

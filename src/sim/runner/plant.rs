@@ -3,10 +3,11 @@
 //!
 //! [`LinearPlantSim`]: absolute states are trim + deviation (the model's
 //! trim, or zeros when it has none); its fields are the model's names with
-//! unit suffixes ([`crate::sim::fields`]). Wind enters as air-relative
-//! velocity: with the body wind `(u_g, w_g)`, `x' = A (x − W) + B u` where
-//! `W` puts the wind into the `u` and `w` slots, i.e. the disturbance matrix
-//! is `−A[:, {u,w}]`. On the paper's printed model this applies to column 2
+//! unit suffixes ([`crate::sim::fields`]). Wind enters through the model's
+//! wind inputs ([`LinearModel::wind_inputs`]): the linearization's own
+//! `b_wind` when the model has one, else air-relative velocity, `x' =
+//! A (x − W) + B u` where `W` puts the wind into the `u` and `w` slots, i.e.
+//! `−A[:, {u,w}]`. On the paper's printed model this applies to column 2
 //! what is labelled `w` but behaves as `q` (the printed A's second column
 //! does not couple like a heave velocity); a gust there is a test of the
 //! plumbing, not of physics.
@@ -14,8 +15,6 @@
 use crate::model::LinearModel;
 use crate::sim::fields::field_name;
 use crate::sim::linear::{LinearError, LinearPlant};
-use crate::units::conversion_factor;
-use crate::units::PhysUnit;
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
@@ -53,17 +52,6 @@ pub trait Plant {
     fn set_wind_body(&mut self, u_mps: f64, w_mps: f64) -> Result<(), PlantError>;
 }
 
-/// The wind disturbance matrix `−A[:, {u, w}]` of a model with velocity
-/// states `u` and `w` (scaled from m/s to the states' units), or `None`.
-pub(super) fn wind_matrix(model: &LinearModel) -> Option<DMatrix<f64>> {
-    let column = |name: &str| {
-        let i = model.state_index(name)?;
-        let to_state = conversion_factor(PhysUnit::MetresPerSecond, model.states[i].unit)?;
-        Some(-model.a.column(i) * to_state)
-    };
-    Some(DMatrix::from_columns(&[column("u")?, column("w")?]))
-}
-
 /// Model trim, or zeros when the model has none.
 fn trim_of(model: &LinearModel) -> (DVector<f64>, DVector<f64>) {
     match &model.trim {
@@ -92,7 +80,7 @@ impl LinearPlantSim {
         dt_s: f64,
         input_delay_frames: usize,
     ) -> Result<Self, PlantError> {
-        let e = wind_matrix(model).unwrap_or_else(|| DMatrix::zeros(model.n(), 0));
+        let e = model.wind_inputs().unwrap_or_else(|| DMatrix::zeros(model.n(), 0));
         let plant =
             LinearPlant::with_disturbance(&model.a, &model.b, &e, dt_s, input_delay_frames)?;
         let (x_trim, u_trim) = trim_of(model);

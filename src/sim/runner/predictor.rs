@@ -10,7 +10,6 @@
 //! is reported per model state as the largest |true − predicted|.
 
 use super::lockstep::RunError;
-use super::plant::wind_matrix;
 use super::setup::Prediction;
 use crate::sim::fields::FieldMap;
 use crate::sim::linear::LinearPlant;
@@ -52,7 +51,7 @@ impl Predictor {
     ) -> Result<Self, RunError> {
         let (state_fields, command_fields) = fields;
         let m = &p.model;
-        let e = wind_matrix(m);
+        let e = m.wind_inputs();
         let has_wind = e.is_some();
         let e = e.unwrap_or_else(|| DMatrix::zeros(m.n(), 0));
         let mut plant = LinearPlant::with_disturbance(&m.a, &m.b, &e, dt_s, p.delay_frames)
