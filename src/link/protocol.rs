@@ -3,7 +3,10 @@
 //! Python host, `scripts/jsbsim_host.py`, implements it and points here).
 //! Changes bump [`PROTOCOL_VERSION`].
 //!
-//! # heli-link protocol, version 2
+//! # heli-link protocol, version 3
+//!
+//! Version 3 over 2: the `linearize` reply carries the wind inputs,
+//! `b_wind`.
 //!
 //! Version 2 over 1: plant profiles (`--profile`), frames of several JSBSim
 //! steps (`--substeps`), plant perturbations on `trim` and `reset`, rotor,
@@ -53,8 +56,8 @@
 //! ## Requests (control plane: JSON objects)
 //!
 //! 1. `hello` (must be first):
-//!    `{"op":"hello","protocol":2,"client":"heli/0.1.0"}` →
-//!    `{"op":"hello","ok":true,"protocol":2,"jsbsim":"1.3.3","aircraft":"xcell60","profile":"realistic",
+//!    `{"op":"hello","protocol":3,"client":"heli/0.1.0"}` →
+//!    `{"op":"hello","ok":true,"protocol":3,"jsbsim":"1.3.3","aircraft":"xcell60","profile":"realistic",
 //!      "dt_s":0.01,"substeps":10,"integration_dt_s":0.001,
 //!      "servos":[{"lag_radps":31.4,"rate_limit_radps":2.54},...],"engine_power_max_w":2000.0,
 //!      "state_fields":["u_mps","v_mps","w_mps","p_radps","q_radps","r_radps","phi_rad","theta_rad","psi_rad","a1_rad", ...],
@@ -97,14 +100,17 @@
 //! 3. `linearize` (about the current trim; central finite differences):
 //!    `{"op":"linearize"}` →
 //!    `{"op":"linearize","ok":true,"states":[{"name":"u","unit":"m/s"},...],"inputs":[{"name":"delta_coll","unit":"rad"},...],
-//!      "a":[[..]],"b":[[..]],"x_trim":[..],"u_trim":[..],"seconds":S}`
+//!      "a":[[..]],"b":[[..]],"b_wind":[[..]],"x_trim":[..],"u_trim":[..],"seconds":S}`
 //!    The full model: rigid-body states plus flapping, at least
 //!    `u v w p q r phi theta` (SI, body axes) and `a1` (plus `b1` if modelled);
 //!    inputs `delta_coll delta_lon delta_lat delta_ped` (rad). On `realistic` the
 //!    states go on with `servo_coll servo_lon servo_lat servo_ped` (rad), `omega`
 //!    (rotor speed, rad/s) and `gov_int` (the governor's integral, 1), and the inputs
-//!    (the servo commands) act on the servo states only. The client extracts
-//!    sub-models by name.
+//!    (the servo commands) act on the servo states only. `b_wind` (n×2) is the
+//!    derivative of the state rates with respect to a body-axis wind (the air
+//!    mass's velocity along body x and z, m/s), by the same central
+//!    differences: the wind is set after each state is, and the inflow
+//!    settled under it. The client extracts sub-models by name.
 //!
 //! 4. `reset` (to the trim plus offsets; frame counter back to 0):
 //!    `{"op":"reset","offsets":{"u_mps":2.2352,"w_mps":2.2352},"controls":{...optional, default trim...},"perturbation":{...optional...}}` →
@@ -181,7 +187,7 @@ use std::io::Write;
 use thiserror::Error;
 
 /// The protocol version this client speaks.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Longest line either side may send (the framing limit).
 pub const MAX_LINE_BYTES: usize = 1 << 20;
@@ -343,6 +349,8 @@ pub struct LinearizeReply {
     pub inputs: Vec<SignalName>,
     pub a: Vec<Vec<f64>>,
     pub b: Vec<Vec<f64>>,
+    /// The body-axis wind inputs (n×2; version 3).
+    pub b_wind: Option<Vec<Vec<f64>>>,
     pub x_trim: Vec<f64>,
     pub u_trim: Vec<f64>,
     pub seconds: f64,
@@ -816,25 +824,111 @@ mod tests {
     /// few for a parser; 4096 of each kind runs in well under a second.
     const FUZZ_CASES: u32 = 4096;
 
+    /// The step reply in `bytes` as an independent JSON parser reads it:
+    /// `["S", k, t_s, x...]` with `k` a `u64`, `t_s` a number and each `x`
+    /// a number or null (`None`); `None` when it is not such a reply.
+    fn reference_reply(bytes: &[u8]) -> Option<(u64, f64, Vec<Option<f64>>)> {
+        let v: serde_json::Value = serde_json::from_slice(bytes).ok()?;
+        let items = v.as_array()?;
+        if items.first()?.as_str()? != "S" {
+            return None;
+        }
+        let k = items.get(1)?.as_u64()?;
+        let t_s = items.get(2)?.as_f64()?;
+        let xs = items[3..]
+            .iter()
+            .map(|x| match x {
+                serde_json::Value::Null => Some(None),
+                x => x.as_f64().map(Some),
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some((k, t_s, xs))
+    }
+
+    /// `parse_step_reply(bytes, 1, ..)` for three fields agrees with
+    /// [`reference_reply`]: what the reference rejects is an error, a
+    /// reply of another frame is `WrongFrame`, one of another length is
+    /// `FieldCount`, and a good one reads the reference's values exactly
+    /// (serde_json is built with `float_roundtrip`: both round correctly).
+    fn agrees_with_reference(bytes: &[u8]) -> Result<(), TestCaseError> {
+        let mut s = State::with_fields(3);
+        let got = parse_step_reply(bytes, 1, &mut s);
+        let shown = String::from_utf8_lossy(bytes);
+        match reference_reply(bytes) {
+            None => prop_assert!(got.is_err(), "accepted {:?}, not a JSON step reply", shown),
+            Some((k, _, _)) if k != 1 => prop_assert!(
+                matches!(got, Err(PacketError::WrongFrame { expected: 1, got }) if got == k),
+                "{:?}: {:?}",
+                shown,
+                got
+            ),
+            Some((_, _, xs)) if xs.len() != 3 => prop_assert!(
+                matches!(got, Err(PacketError::FieldCount { expected: 3, got }) if got == xs.len()),
+                "{:?}: {:?}",
+                shown,
+                got
+            ),
+            Some((_, t_s, xs)) => {
+                prop_assert!(got.is_ok(), "{:?}: {:?}", shown, got);
+                prop_assert_eq!(s.k, 1);
+                prop_assert_eq!(s.t_s, t_s);
+                for (got, want) in s.x.iter().zip(&xs) {
+                    match want {
+                        Some(w) => prop_assert_eq!(got, w),
+                        None => prop_assert!(got.is_nan()),
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A value of a near-reply: a number in Rust's or exponent form, null,
+    /// or something a lax parser might take for a number.
+    fn near_value() -> impl Strategy<Value = String> {
+        prop_oneof![
+            any::<f64>()
+                .prop_filter("finite", |v| v.is_finite())
+                .prop_map(|v| format!("{v:?}")),
+            (-1e6f64..1e6).prop_map(|v| format!("{v:e}")),
+            Just("null".to_string()),
+            proptest::sample::select(vec![
+                "1e400", "-1e400", "1e-400", "01", "-", ".5", "1.", "+1", "nul", "NaN", "Infinity",
+                "\"1\"", "[]", "-0", "1E+2", " 2 ", "0x10",
+            ])
+            .prop_map(str::to_string),
+        ]
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(FUZZ_CASES))]
 
         #[test]
-        fn never_panics_on_arbitrary_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
-            let mut s = State::with_fields(3);
-            let _ = parse_step_reply(&bytes, 1, &mut s);
+        fn agrees_with_json_on_arbitrary_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
+            agrees_with_reference(&bytes)?;
         }
 
         #[test]
-        fn never_panics_on_arbitrary_text(text in "\\PC{0,120}") {
-            let mut s = State::with_fields(3);
-            let _ = parse_step_reply(text.as_bytes(), 1, &mut s);
+        fn agrees_with_json_on_arbitrary_text(text in "\\PC{0,120}") {
+            agrees_with_reference(text.as_bytes())?;
         }
 
         #[test]
-        fn never_panics_on_packet_like_text(text in r#"\[ ?"S" ?,[0-9]{0,3},[-0-9.eE+nul,\] ]{0,60}\]?\n?"#) {
-            let mut s = State::with_fields(3);
-            let _ = parse_step_reply(text.as_bytes(), 1, &mut s);
+        fn agrees_with_json_on_packet_like_text(text in r#"\[ ?"S" ?,[0-9]{0,3},[-0-9.eE+nul,\] ]{0,60}\]?\n?"#) {
+            agrees_with_reference(text.as_bytes())?;
+        }
+
+        /// Near-replies: right and wrong frame numbers and field counts,
+        /// with numbers, nulls and number-like junk, so that every branch of
+        /// the comparison is taken.
+        #[test]
+        fn agrees_with_json_on_near_replies(
+            k in 0u64..3,
+            values in proptest::collection::vec(near_value(), 1..6),
+            newline in any::<bool>(),
+        ) {
+            let line = format!("[\"S\",{k},{}]{}", values.join(","), if newline { "\n" } else { "" });
+            agrees_with_reference(line.as_bytes())?;
         }
 
         #[test]
