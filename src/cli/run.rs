@@ -1,6 +1,8 @@
-//! `heli run SCENARIO... [--log-dir DIR] [--json] [--jobs N]`: fly scenario
-//! files in lockstep (JSBSim host or linear model), one MCAP log each, a
-//! summary per run. The logs of one invocation go into its own run
+//! `heli run SCENARIO... [--log-dir DIR] [--json] [--jobs N] [--no-preflight]`:
+//! fly scenario files in lockstep (JSBSim host or linear model), one MCAP
+//! log each, a summary per run. Each law is checked first on the plant's
+//! full discrete linearization ([`crate::run::preflight`]); an unstable one
+//! is not flown (exit 2) unless `--no-preflight` is given. The logs of one invocation go into its own run
 //! directory `DIR/<UTC stamp>-<scenario>/`, and `DIR/latest` points at it
 //! ([`crate::run::log_name`]). Exit codes and `--json` keys: [`crate::run`]
 //! and [`crate::run::report`]; `--json` adds `log_dir` (the run directory,
@@ -12,6 +14,7 @@ use crate::link::Fault;
 use crate::log::LogCompression;
 use crate::run::log_name::{what_of_scenarios, RunDir, LATEST};
 use crate::run::report::{exit_of, to_json, to_text};
+use crate::run::flight::PreflightPolicy;
 use crate::run::{fly_all, interrupt, FlightOptions, HOST_FAULT_ENV};
 use crate::sim::scenario::Scenario;
 use anyhow::anyhow;
@@ -39,6 +42,12 @@ pub struct Args {
     /// linear runs].
     #[arg(long, value_enum)]
     log_compression: Option<Compression>,
+    /// Fly even a law whose small-signal loop is unstable on the plant's
+    /// full discrete linearization at the run's rate and delay (the
+    /// preflight check, `crate::run::preflight`, otherwise refuses it with
+    /// exit 2).
+    #[arg(long)]
+    no_preflight: bool,
 }
 
 /// `--log-compression` (also of `heli bench run`).
@@ -96,6 +105,11 @@ pub fn run(args: Args) -> CliResult {
         log_dir: Some(run_dir.path.clone()),
         fault: host_fault_from_env()?,
         log_compression: args.log_compression.map(LogCompression::from),
+        preflight: if args.no_preflight {
+            PreflightPolicy::Skip
+        } else {
+            PreflightPolicy::Refuse
+        },
         ..FlightOptions::default()
     };
     let flown = fly_all(&scenarios, &options, jobs);

@@ -12,6 +12,12 @@
 //! always ends with that `stop` event. A run that flew to its end but kept
 //! a limit cycle ([`super::watch`]) ends `limit_cycle`.
 //!
+//! Preflight ([`super::preflight`]): once the law is built, before the
+//! first frame, its small-signal loop is checked on the plant's full
+//! linearization at the run's rate and input delay, as
+//! [`FlightOptions::preflight`] says: refused when unstable (`heli run`),
+//! recorded in the report (every other caller), or skipped.
+//!
 //! Actuator limits: the scenario's, intersected with the JSBSim host's own
 //! `command_limits` (the host refuses a command outside them rather than
 //! clamp, so the law must clip first and log the saturation).
@@ -24,7 +30,8 @@ use super::recorder::LogRecorder;
 use super::resolve::{
     initial_offsets, resolve_controller, FlownTrim, ResolveError, ResolvedController,
 };
-use super::stabilizer::{lateral_lqr, StabilizerError};
+use super::preflight::{Feedback, Preflight, PreflightError, PreflightLoop};
+use super::stabilizer::{lateral_lqr, with_heading_state, StabilizerDesign, StabilizerError};
 use super::watch::Watch;
 use crate::link::{Fault, HostConfig, LinkError, PlantPerturbation, Timeouts};
 use crate::log::schema::{
@@ -90,13 +97,27 @@ pub enum FlightError {
     PerturbedLinear { scenario: String },
     #[error("margin trial: no input loop {input} to scale by {g}")]
     Trial { input: usize, g: f64 },
+    #[error(
+        "preflight: the closed loop of {controller} at {speed} on {} {} is unstable: {}; fly anyway with --no-preflight",
+        preflight.plant, preflight.timing_text(), preflight.worst_pole_text()
+    )]
+    Unstable {
+        controller: String,
+        speed: String,
+        preflight: Box<Preflight>,
+    },
+    #[error("preflight: {0}")]
+    Preflight(#[from] PreflightError),
 }
 
 impl FlightError {
     /// Whether the user's input is at fault (exit 2), not the run (exit 3).
     pub fn is_input(&self) -> bool {
         match self {
-            FlightError::Law(_) | FlightError::PerturbedLinear { .. } => true,
+            FlightError::Law(_)
+            | FlightError::PerturbedLinear { .. }
+            | FlightError::Unstable { .. } => true,
+            FlightError::Preflight(e) => e.is_input(),
             // A linear model that cannot be stepped is the scenario's; a
             // host failing to linearize is not.
             FlightError::Plant(e) => !matches!(e, PlantError::Host(_)),
@@ -130,6 +151,22 @@ pub struct FlightOptions {
     /// The logs' chunk compression; None: the plant's default (see
     /// [`crate::log::writer`]).
     pub log_compression: Option<LogCompression>,
+    /// What the preflight check does before the first frame.
+    pub preflight: PreflightPolicy,
+}
+
+/// What a flight does with its preflight check ([`super::preflight`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PreflightPolicy {
+    /// Refuse to fly an unstable law ([`FlightError::Unstable`]): `heli run`.
+    Refuse,
+    /// Check and report ([`FlightReport::preflight`]), fly whatever it
+    /// says; a law the check cannot bind is a warning, not an error. The
+    /// default: sweeps, validations and the study fly unstable laws on
+    /// purpose (margin trials, the paper's designs on JSBSim).
+    Record,
+    /// No check (`heli run --no-preflight`).
+    Skip,
 }
 
 impl Default for FlightOptions {
@@ -140,6 +177,7 @@ impl Default for FlightOptions {
             fault: None,
             spin: true,
             log_compression: None,
+            preflight: PreflightPolicy::Record,
         }
     }
 }
@@ -181,6 +219,9 @@ pub struct FlightReport {
     pub trim_controls: BTreeMap<String, f64>,
     /// The JSBSim plant's perturbation (None on a linear plant).
     pub perturbation: Option<PlantPerturbation>,
+    /// The preflight check at the run's trim (None: skipped, or it could
+    /// not bind the law, with a warning).
+    pub preflight: Option<Preflight>,
     pub warnings: Vec<String>,
 }
 
@@ -242,6 +283,10 @@ pub struct Prepared<'a> {
     /// The law as resolved, before any gain-margin trial scaled it.
     nominal: LawSpec,
     state_fields: Vec<String>,
+    /// The nominal law's preflight check.
+    preflight: Option<Preflight>,
+    /// Why the preflight could not be checked ([`PreflightPolicy::Record`]).
+    preflight_warning: Option<String>,
 }
 
 /// Starts the plant and builds everything a run of `scenario` needs.
@@ -322,6 +367,7 @@ pub fn prepare_perturbed<'a>(
         held,
         stabilizer,
         full_model,
+        lateral,
     } = hold_the_rest(
         scenario,
         &mut plant,
@@ -339,6 +385,34 @@ pub fn prepare_perturbed<'a>(
         limits,
     };
     let law = ControlLaw::new(nominal.clone(), &state_fields, &command_fields)?;
+    let checked = match options.preflight {
+        PreflightPolicy::Skip => Ok(None),
+        _ => preflight(
+            scenario,
+            &mut plant,
+            &resolved,
+            full_model.as_ref(),
+            lateral.as_ref(),
+        )
+        .map(Some),
+    };
+    let (preflight, preflight_warning) = match (options.preflight, checked) {
+        (PreflightPolicy::Refuse, Ok(Some(pf))) if !pf.stable => {
+            if let FlownPlant::Jsbsim(j) = plant {
+                // A host that will not say goodbye is killed by the drop.
+                let _ = j.close();
+            }
+            return Err(FlightError::Unstable {
+                controller: resolved.label.clone(),
+                speed: scenario.trim_speed.to_string(),
+                preflight: Box::new(pf),
+            });
+        }
+        (PreflightPolicy::Record, Err(e)) => {
+            (None, Some(format!("preflight not checked: {e}")))
+        }
+        (_, checked) => (checked?, None),
+    };
     let setup = scenario.run_setup();
     let header = header(
         scenario,
@@ -367,7 +441,81 @@ pub fn prepare_perturbed<'a>(
         extra_delay_frames: 0,
         nominal,
         state_fields,
+        preflight,
+        preflight_warning,
     })
+}
+
+/// The preflight of the resolved law at the scenario's trim speed (module
+/// doc): the controller's gain there and the lateral stabilizer, on the
+/// linear plant's model, or on the host's full linearization at the flown
+/// trim (the one `full` the stabilizer was designed on, else asked for),
+/// with the heading the stabilizer holds.
+fn preflight(
+    s: &Scenario,
+    plant: &mut FlownPlant,
+    resolved: &ResolvedController,
+    full: Option<&LinearModel>,
+    lateral: Option<&StabilizerDesign>,
+) -> Result<Preflight, FlightError> {
+    let (model, delay_frames, label) = match (plant, &s.plant) {
+        (
+            FlownPlant::Jsbsim(j),
+            PlantSpec::Jsbsim {
+                aircraft, profile, ..
+            },
+        ) => {
+            let full = match full {
+                Some(f) => f.clone(),
+                None => j.linearize_full(OperatingPoint {
+                    speed: s.trim_speed.value,
+                    unit: s.trim_speed.unit,
+                    altitude_m: None,
+                })?,
+            };
+            let model = match lateral {
+                Some(_) => with_heading_state(&full),
+                None => full,
+            };
+            let label = format!("the JSBSim {aircraft} ({profile}) linearized at its trim");
+            (model, s.prediction_delay_frames, label)
+        }
+        (
+            _,
+            PlantSpec::Linear {
+                model,
+                input_delay_frames,
+                ..
+            },
+        ) => (model.clone(), *input_delay_frames, model.name.clone()),
+        // The plant is started from its spec: the kinds agree.
+        (FlownPlant::Linear(_), PlantSpec::Jsbsim { .. }) => {
+            unreachable!("a linear plant started from a JSBSim spec")
+        }
+    };
+    let speed_mps = s.trim_speed.mps();
+    let gain = resolved.controller.at(speed_mps, speed_mps).k;
+    let mut feedbacks = vec![Feedback {
+        states: &resolved.states,
+        inputs: &resolved.inputs,
+        k: &gain,
+    }];
+    if let Some(d) = lateral {
+        feedbacks.push(Feedback {
+            states: &d.model.states,
+            inputs: &d.model.inputs,
+            k: &d.k,
+        });
+    }
+    let mut checked = PreflightLoop {
+        plant: &model,
+        feedbacks,
+        rate_hz: s.rate_hz,
+        delay_frames,
+    }
+    .check()?;
+    checked.plant = label;
+    Ok(checked)
 }
 
 /// The linear models a run's log carries: the prediction's and the
@@ -585,7 +733,8 @@ impl Prepared<'_> {
         };
         let loop_s = started.elapsed().as_secs_f64();
         let limit_cycle = watch.limit_cycle();
-        let warnings = scenario.warnings.clone();
+        let mut warnings = scenario.warnings.clone();
+        warnings.extend(self.preflight_warning.clone());
         let frames = recorder.frames();
         let (stop, message, metrics, prediction_error, closed_loop) = match result {
             Ok(summary) => {
@@ -682,6 +831,7 @@ impl Prepared<'_> {
             trim_residual,
             trim_controls,
             perturbation,
+            preflight: self.preflight.clone(),
             warnings,
         })
     }
@@ -753,6 +903,8 @@ struct Hold {
     stabilizer: Option<LateralStabilizer>,
     /// The linearization the stabilizer was designed on.
     full_model: Option<LinearModel>,
+    /// The stabilizer's design, in model units.
+    lateral: Option<StabilizerDesign>,
 }
 
 /// Held commands for the plant commands the controller does not drive: on
@@ -790,6 +942,7 @@ fn hold_the_rest(
             held: at_trim(&undriven),
             stabilizer: None,
             full_model: None,
+            lateral: None,
         });
     };
     if lateral != super::stabilizer::LATERAL_INPUTS {
@@ -797,6 +950,7 @@ fn hold_the_rest(
             held: at_trim(&undriven),
             stabilizer: None,
             full_model: None,
+            lateral: None,
         });
     }
     let full = j.linearize_full(OperatingPoint {
@@ -821,6 +975,7 @@ fn hold_the_rest(
         held,
         stabilizer: Some(stabilizer),
         full_model: Some(full),
+        lateral: Some(design),
     })
 }
 

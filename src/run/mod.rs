@@ -5,6 +5,8 @@
 //! - [`jsbsim`]     — the JSBSim host as a [`crate::sim::runner::Plant`];
 //! - [`plant`]      — JSBSim or linear, with the Ctrl-C check;
 //! - [`recorder`]   — the runner's frames and events into the MCAP log;
+//! - [`preflight`]  — the law's small-signal loop on the plant's full
+//!   discrete linearization, checked before flying;
 //! - [`watch`]      — the limit-cycle detector and the closed-loop prediction fed from the frames;
 //! - [`log_name`]   — run directories `<log dir>/<UTC stamp>-<what>/`, `latest`, safe log names;
 //! - [`flight`]     — one scenario end to end;
@@ -37,6 +39,7 @@ pub mod interrupt;
 pub mod jsbsim;
 pub mod log_name;
 pub mod plant;
+pub mod preflight;
 pub mod progress;
 pub mod recorder;
 pub mod report;

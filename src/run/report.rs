@@ -30,10 +30,15 @@
 //!   |plant − linear prediction|;
 //! - `closed_loop`: `[{"state", "nrmse"}]`, the closed-loop linear
 //!   prediction's normalized RMS error (null: undefined, or it diverged);
+//! - `preflight`: the preflight check ([`crate::run::preflight`]), null
+//!   when skipped (`--no-preflight`): `{"stable", "plant", "rate_hz",
+//!   "delay_frames", "loop_states", "spectral_radius", "worst_pole_z":
+//!   [re, im], "worst_pole_s_per_s": [re, im]}`;
 //! - `warnings`: the scenario's.
 //!
 //! A scenario that could not fly: `{"scenario", "file", "stop": "not_run",
-//! "error": message, "input_error": bool}`.
+//! "error": message, "input_error": bool}`, plus `preflight` (the object
+//! above) when the preflight refused it.
 
 use super::batch::Flown;
 use super::flight::{FlightError, FlightReport};
@@ -85,10 +90,14 @@ pub fn to_json(scenario: &Scenario, flown: &Flown) -> Value {
     let r = match flown {
         Ok(r) => r,
         Err(e) => {
-            return json!({
+            let mut not_run = json!({
                 "scenario": scenario.name, "file": scenario.path, "stop": "not_run",
                 "error": format!("{e}"), "input_error": e.is_input(),
-            })
+            });
+            if let FlightError::Unstable { preflight, .. } = e {
+                not_run["preflight"] = preflight.to_json();
+            }
+            return not_run;
         }
     };
     let metrics = r.metrics.as_ref().map(|m| {
@@ -118,6 +127,7 @@ pub fn to_json(scenario: &Scenario, flown: &Flown) -> Value {
         "closed_loop": r.closed_loop.iter().map(|c| json!({
             "state": c.state, "nrmse": c.nrmse.map(num),
         })).collect::<Vec<_>>(),
+        "preflight": r.preflight.as_ref().map(|p| p.to_json()),
         "warnings": r.warnings,
     })
 }
@@ -148,6 +158,16 @@ pub fn to_text(scenario: &Scenario, flown: &Flown) -> String {
         r.frames_per_s()
     );
     let _ = writeln!(out, "  controller: {}", r.controller);
+    if let Some(p) = &r.preflight {
+        let _ = writeln!(
+            out,
+            "  preflight: {} on {} {}, worst {}",
+            if p.stable { "stable" } else { "UNSTABLE" },
+            p.plant,
+            p.timing_text(),
+            p.worst_pole_text()
+        );
+    }
     if let Some(m) = &r.metrics {
         let _ = writeln!(
             out,

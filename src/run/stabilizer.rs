@@ -104,6 +104,12 @@ pub fn lateral_lqr(full: &LinearModel) -> Result<StabilizerDesign, StabilizerErr
     })
 }
 
+/// The full model with the heading appended (module doc): the plant whose
+/// states every feedback of a stabilized run names (`super::preflight`).
+pub fn with_heading_state(full: &LinearModel) -> LinearModel {
+    with_heading(full.clone(), full)
+}
+
 /// `lateral` with the heading appended (module doc): `ψ̇ = r cos φ₀ / cos θ₀`
 /// at the trim attitude of `full` (level when it has no trim).
 fn with_heading(lateral: LinearModel, full: &LinearModel) -> LinearModel {
