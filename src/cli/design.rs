@@ -12,6 +12,7 @@ use super::progress::DeProgress;
 use super::report::{model_json, print_point_reports, print_reports};
 use super::{CliResult, Failure};
 use crate::design::gains::{rows_of, DeRecord, GainsFile, ModelRef, GAINS_FORMAT};
+use crate::design::defaults::{de_defaults, DeDefaults, TABLE_II};
 use crate::design::point::Timing;
 use crate::design::reduced::design_state_model;
 use crate::design::{
@@ -58,9 +59,12 @@ pub struct Args {
     pub strategy: StrategyArg,
     #[command(flatten)]
     pub wedge: WedgeArgs,
-    /// Every gain is searched in [-bound, bound].
-    #[arg(long, default_value_t = paper::DE_BOUND)]
-    pub bound: f64,
+    /// Every gain is searched in [-bound, bound] [default: per model
+    /// (`design::defaults`): Table II's 10; 2 for a continuous design on a
+    /// JSBSim linearization]. Likewise an --omega-max left at inf becomes
+    /// 30 rad/s for a continuous design on a realistic-profile one.
+    #[arg(long)]
+    pub bound: Option<f64>,
     /// Worker threads for the DE population (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -116,7 +120,7 @@ pub fn run(mut args: Args) -> CliResult {
     }
     let path = args.model.clone().unwrap_or_else(default_model_path);
     let model = load_model(&path)?;
-    let settings = settings(&args, wedge)?;
+    let (settings, wedge) = settings(&args, wedge, de_defaults(&model, Timing::Continuous))?;
     let mut reports = baseline_controllers(&model, wedge).map_err(Failure::design)?;
     let mut progress = DeProgress::new("DE", settings.generations);
     let outcome = with_threads(args.threads, || de_design(&model, &settings, &mut progress))?;
@@ -151,24 +155,33 @@ pub fn run(mut args: Args) -> CliResult {
     Ok(Exit::Success)
 }
 
-/// The DE settings of the flags.
-fn settings(args: &Args, wedge: crate::control::Wedge) -> Result<DeDesign, Failure> {
-    if !(args.bound.is_finite() && args.bound > 0.0) {
+/// The DE settings of the flags, with the design model's `defaults` for
+/// the bound and region's speed limit the flags leave open; and the region.
+fn settings(
+    args: &Args,
+    mut wedge: crate::control::Wedge,
+    defaults: DeDefaults,
+) -> Result<(DeDesign, crate::control::Wedge), Failure> {
+    let bound = args.bound.unwrap_or(defaults.bound);
+    if !(bound.is_finite() && bound > 0.0) {
         return Err(Failure::input(anyhow::anyhow!(
-            "--bound {} must be positive",
-            args.bound
+            "--bound {bound} must be positive"
         )));
     }
-    Ok(DeDesign {
+    if wedge.omega_max_radps.is_infinite() {
+        wedge.omega_max_radps = defaults.omega_max_radps;
+    }
+    let settings = DeDesign {
         np: args.np,
         f: args.f,
         cr: args.cr,
         generations: args.gens,
         strategy: args.strategy.strategy(),
-        bound: args.bound,
+        bound,
         wedge,
         seed: args.seed,
-    })
+    };
+    Ok((settings, wedge))
 }
 
 /// `heli design --models ... / --rate-hz ...`: the robust design over design
@@ -197,7 +210,10 @@ fn run_points(args: Args, wedge: crate::control::Wedge) -> CliResult {
             }
         }
     };
-    let settings = settings(&args, wedge)?;
+    let defaults = models
+        .first()
+        .map_or(TABLE_II, |first| de_defaults(first, timing));
+    let (settings, wedge) = settings(&args, wedge, defaults)?;
     let points = design_points(&models, timing).map_err(Failure::design)?;
     let mut reports = point_baselines(&models, &points, wedge).map_err(Failure::design)?;
     let name = if args.robust { preset::NAME } else { "DE" };

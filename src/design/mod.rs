@@ -8,10 +8,12 @@
 //! - [`reduced`] — a servo model's design states with the servos at steady state.
 //! - [`robust`]  — `max min_i robustness_i` over design points, s.t. the region at each.
 //! - [`preset`]  — the named robust design `DE-robust` and its defaults.
+//! - [`defaults`] — DE's bound and region per design model, so that defaults fly.
 //! - [`study`]   — LQR1/LQR2/DEFC/DE on one model, each assessed alike.
 //! - [`gains`]   — the gains file format.
 //! - [`schedule`] — the DE gain schedule with stably interpolating neighbours (`heli schedule`).
 
+pub mod defaults;
 pub mod gains;
 pub mod paper;
 pub mod point;

@@ -12,6 +12,12 @@ use crate::units::{Speed, SpeedUnit};
 use std::time::Instant;
 use thiserror::Error;
 
+/// How the `source` of a model this module writes begins: what tells a
+/// JSBSim linearization from another model (`design::defaults`).
+pub const JSBSIM_SOURCE_PREFIX: &str = "JSBSim ";
+/// What the `source` of a realistic-profile linearization says of its plant.
+pub const REALISTIC_SOURCE_MARK: &str = "realistic profile";
+
 #[derive(Debug, Error)]
 pub enum OperatingPointError {
     #[error(transparent)]
@@ -88,12 +94,12 @@ pub fn trim_and_linearize(
     let plant = match info.profile {
         // The ideal files' text as it was before profiles existed.
         Profile::Ideal => format!("dt {} s", info.integration_dt_s),
-        Profile::Realistic => format!("realistic profile, JSBSim dt {} s", info.integration_dt_s),
+        Profile::Realistic => format!("{REALISTIC_SOURCE_MARK}, JSBSim dt {} s", info.integration_dt_s),
     };
     let provenance = Provenance {
         name: format!("{stem}-full"),
         source: format!(
-            "JSBSim {} via the heli-link host: aircraft {}, {plant}, level trim at {} ({} m/s) and {} m altitude, \
+            "{JSBSIM_SOURCE_PREFIX}{} via the heli-link host: aircraft {}, {plant}, level trim at {} ({} m/s) and {} m altitude, \
              central-difference linearization about the trim",
             info.jsbsim, info.aircraft, speed, speed.mps(), altitude_m
         ),

@@ -19,7 +19,8 @@
 //!
 //! The worst run decides: 130 a run was interrupted (Ctrl-C), 3 a runtime
 //! failure (host exited, hung past the frame timeout, sent a malformed
-//! packet, a log or design failure), 2 bad input (scenario file, gains file),
+//! packet, a log or design failure), 2 bad input (scenario file, gains file,
+//! a law the preflight finds unstable, [`preflight`]),
 //! 1 a run diverged (NaN, attitude or speed beyond the
 //! scenario's limits) or ended in a limit cycle, 0 every run completed ([`crate::cli::exit::Exit`]).
 //! A host that does not exit after `bye` once every frame was flown is

@@ -220,10 +220,11 @@ impl PreflightLoop<'_> {
         point.closed_loop_rows(&rows, self.plant.n(), &mut a_cl);
         let size = point.size();
         let poles_z = eigenvalues(&DMatrix::from_row_slice(size, size, &a_cl))?;
+        // Of a conjugate pair, the one with the positive imaginary part.
         let worst_z = poles_z
             .iter()
             .copied()
-            .max_by(|a, b| a.norm().total_cmp(&b.norm()))
+            .max_by(|a, b| (a.norm(), a.im).partial_cmp(&(b.norm(), b.im)).unwrap_or(std::cmp::Ordering::Equal))
             .unwrap_or_default();
         Ok(Preflight {
             plant: self.plant.name.clone(),

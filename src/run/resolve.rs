@@ -3,7 +3,8 @@
 //!
 //! - `design`: LQR1/LQR2 by [`design::paper_lqr`] (the paper's Q and R), DE
 //!   by [`design::de_design`] with Table II's settings and the scenario's
-//!   seed, on the scenario's model;
+//!   seed, on the scenario's model, its gain bound and region (when the
+//!   scenario names none) the model's ([`crate::design::defaults`]);
 //! - `gains`: a `heli-gains/1` file (its `states`/`inputs`, default the
 //!   paper's five states and two inputs, are in SI units as every model
 //!   the project writes: m/s, rad/s, rad);
@@ -21,6 +22,7 @@
 
 use crate::design::gains::{rows_of, DeRecord, GainsError, GainsFile, ModelRef, GAINS_FORMAT};
 use crate::control::Wedge;
+use crate::design::defaults::de_defaults;
 use crate::design::point::Timing;
 use crate::design::{
     de_design, paper_lqr, robust_de_design, ControllerReport, DeDesign, DesignError, PaperLqr,
@@ -292,13 +294,14 @@ pub fn resolve_controller(
                 }
                 DesignMethod::De => {
                     let defaults = DeDesign::default();
+                    // Bound and region per model when not given (`design::defaults`).
+                    let per_model = de_defaults(model, *timing);
                     let settings = DeDesign {
                         // The loader requires a seed for DE.
                         seed: seed.unwrap_or(defaults.seed),
-                        bound: bound.unwrap_or(defaults.bound),
+                        bound: bound.unwrap_or(per_model.bound),
                         wedge: Wedge {
-                            omega_max_radps: omega_max_radps
-                                .unwrap_or(defaults.wedge.omega_max_radps),
+                            omega_max_radps: omega_max_radps.unwrap_or(per_model.omega_max_radps),
                             ..defaults.wedge
                         },
                         ..defaults

@@ -78,8 +78,8 @@ pub fn load(path: &Path) -> Result<StudyRun, String> {
     })
 }
 
-/// The DE gain bound the study's nominal DE scenario designs with (Table
-/// II's ±10 when it names none).
+/// The DE gain bound the study's nominal DE scenario designs with (its
+/// model's default when it names none, `design::defaults`).
 pub fn de_bound(runs: &[StudyRun], nominal: Speed) -> Option<f64> {
     runs.iter()
         .filter(|r| r.jsbsim && r.speed == nominal)
@@ -87,8 +87,10 @@ pub fn de_bound(runs: &[StudyRun], nominal: Speed) -> Option<f64> {
             ControllerSpec::Design {
                 method: DesignMethod::De,
                 bound,
+                model,
+                timing,
                 ..
-            } => Some(bound.unwrap_or(crate::design::paper::DE_BOUND)),
+            } => Some(bound.unwrap_or(crate::design::defaults::de_defaults(model, *timing).bound)),
             _ => None,
         })
 }

@@ -25,8 +25,10 @@
 //! name = "DEFC"                          # paper: "DEFC" | "LQR1" | "LQR2" (Table III)
 //! # kind = "gains";    file = "gains.json"
 //! # kind = "design";   method = "DE" | "LQR1" | "LQR2"; model = "model.json"; seed = 1 (DE only, required)
-//! #                    bound = 5.0 (DE only, optional: gains searched in [-bound, bound], default Table II's 10)
-//! #                    omega_max_radps = 30.0 (DE only, optional: the region's pole-speed limit, rad/s; default none)
+//! #                    bound = 5.0 (DE only, optional: gains searched in [-bound, bound]; default per model,
+//! #                    crate::design::defaults: Table II's 10, 2 for a continuous design on a JSBSim model)
+//! #                    omega_max_radps = 30.0 (DE only, optional: the region's pole-speed limit, rad/s; default
+//! #                    per model: none, 30 for a continuous design on a realistic-profile JSBSim model)
 //! #                    rate_hz = 100 (DE only, optional: design in discrete time at this rate, ZOH plant,
 //! #                    servo states of a -servo model, z-plane region, r_d; default: continuous, the paper)
 //! #                    delay_frames = 1 (with rate_hz: input delay of the design loop, frames; default 1)
@@ -265,9 +267,9 @@ pub enum ControllerSpec {
         model_path: PathBuf,
         model: LinearModel,
         seed: Option<u64>,
-        /// DE's gain bound (Table II's ±10 when absent).
+        /// DE's gain bound (the model's default when absent, `design::defaults`).
         bound: Option<f64>,
-        /// DE's pole-speed limit (rad/s; none, as in the paper, when absent).
+        /// DE's pole-speed limit (rad/s; the model's default when absent).
         omega_max_radps: Option<f64>,
         /// How DE judges a gain: continuously (the paper), or at a rate
         /// with a delay and the model's servo states (`design::point`).

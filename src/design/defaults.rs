@@ -1,0 +1,115 @@
+//! The DE search's defaults per design model: gains bound and region chosen
+//! so that a default design on a JSBSim linearization flies on that plant
+//! (issue 12, "defaults that fly"). Where a setting is not given (`heli
+//! design --bound/--omega-max`, a scenario's `bound`/`omega_max_radps`):
+//!
+//! | design model | timing | bound | ω_max |
+//! |---|---|---|---|
+//! | the paper's (any non-JSBSim model) | any | Table II's 10 | none (the paper's wedge) |
+//! | a JSBSim linearization, any | discrete (`rate_hz`) | 10 | none |
+//! | a JSBSim linearization, `ideal` profile | continuous | [`JSBSIM_BOUND`] (2) | none |
+//! | a JSBSim linearization, `realistic` profile | continuous | 2 | [`SERVO_OMEGA_MAX_RADPS`] (30 rad/s) |
+//!
+//! - **Which model.** A JSBSim linearization is one whose `source` begins
+//!   as `heli trim` writes it ([`JSBSIM_SOURCE_PREFIX`]); a realistic one
+//!   says so in it ([`REALISTIC_SOURCE_MARK`]). Every other model keeps
+//!   the paper's settings, so the paper's numbers do not move.
+//! - **Bound 2.** JSBSim's collective acts on `w` about 9 times as strongly
+//!   as on the paper's model (B[w, coll] −140 vs −16 m/s²/rad): the ±10
+//!   optimum asks for about 12 rad of collective from Table IV's offsets,
+//!   saturates, and limit-cycles at 10 mph; ±2 flies 4, 10 and 16 mph
+//!   (measured for the shipped `jsbsim-de-*.toml` scenarios, which carry
+//!   the measurement in their comment) at 4 % of r_c.
+//! - **ω_max on the realistic profile.** The continuous design knows no
+//!   servos; its poles at −120 to −1400 1/s are beyond their bandwidth.
+//!   Measured at 13 mph from trim on the realistic plant, 1 kHz, one frame
+//!   of delay (`heli run`, the DE on `jsbsim-realistic-10mph.json`, seed 1):
+//!   ±10 and ±2 are unstable on the full linearization (|z| 1.015, the
+//!   preflight) and diverge in flight (|θ| or |φ| past 60° within 1.6 s);
+//!   with ω_max 30 rad/s, the robust preset's limit below the servos'
+//!   bandwidth ([`super::preset`]), the loop is stable (|z| 0.9993) and
+//!   flies the 4 s.
+//! - **Discrete designs** judge each gain at their rate with the input
+//!   delay and the servo states of a `-servo` model (`super::point`): they
+//!   are unstable there only by an infeasible optimum, so they keep Table
+//!   II's bound (and the robust preset's pinned results).
+
+use super::point::Timing;
+use crate::link::operating_point::{JSBSIM_SOURCE_PREFIX, REALISTIC_SOURCE_MARK};
+use crate::model::LinearModel;
+
+/// The gain bound of a continuous DE design on a JSBSim linearization.
+pub const JSBSIM_BOUND: f64 = 2.0;
+/// The region's speed limit of a continuous DE design on a linearization
+/// with servos (rad/s): the robust preset's.
+pub const SERVO_OMEGA_MAX_RADPS: f64 = super::preset::OMEGA_MAX_RADPS;
+
+/// The bound and speed limit a DE design on `model` with `timing` takes
+/// when not told (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeDefaults {
+    pub bound: f64,
+    /// `inf`: no limit.
+    pub omega_max_radps: f64,
+}
+
+/// Table II's bound, the paper's region (no speed limit).
+pub const TABLE_II: DeDefaults = DeDefaults {
+    bound: super::paper::DE_BOUND,
+    omega_max_radps: f64::INFINITY,
+};
+
+/// Whether `model` is a JSBSim linearization (module doc).
+pub fn is_jsbsim(model: &LinearModel) -> bool {
+    model.source.starts_with(JSBSIM_SOURCE_PREFIX)
+}
+
+/// The defaults for `model` (module doc's table).
+pub fn de_defaults(model: &LinearModel, timing: Timing) -> DeDefaults {
+    if timing != Timing::Continuous || !is_jsbsim(model) {
+        return TABLE_II;
+    }
+    let omega_max_radps = if model.source.contains(REALISTIC_SOURCE_MARK) {
+        SERVO_OMEGA_MAX_RADPS
+    } else {
+        f64::INFINITY
+    };
+    DeDefaults {
+        bound: JSBSIM_BOUND,
+        omega_max_radps,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(name: &str) -> LinearModel {
+        LinearModel::load(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("aircraft/xcell60/linear")
+                .join(name),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn the_paper_keeps_table_ii_and_jsbsim_models_get_theirs() {
+        let continuous = Timing::Continuous;
+        assert_eq!(de_defaults(&model("paper-10mph.json"), continuous), TABLE_II);
+        let ideal = de_defaults(&model("jsbsim-10mph.json"), continuous);
+        assert_eq!(ideal.bound, JSBSIM_BOUND);
+        assert!(ideal.omega_max_radps.is_infinite());
+        let realistic = de_defaults(&model("jsbsim-realistic-10mph.json"), continuous);
+        assert_eq!(realistic.bound, JSBSIM_BOUND);
+        assert_eq!(realistic.omega_max_radps, SERVO_OMEGA_MAX_RADPS);
+        let discrete = Timing::Discrete {
+            rate_hz: 100.0,
+            delay_frames: 1,
+        };
+        assert_eq!(
+            de_defaults(&model("jsbsim-realistic-10mph-servo.json"), discrete),
+            TABLE_II
+        );
+    }
+}
