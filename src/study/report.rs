@@ -52,6 +52,7 @@ fn realistic_section(out: &mut String, r: &Realistic) {
     }
     out.push_str("\nr_d = 0 marks a loop that is unstable at 100 Hz with the servos and one frame of delay.\n\n");
     runs_table(out, r.runs.iter().map(|(_, f)| f), "realistic/logs");
+    preflight_summary(out, r.runs.iter().map(|(_, f)| f));
     out.push_str("\nVerdict per controller (a run flies when it completes with no divergence and no limit cycle):\n\n");
     let names = realistic::ROBUST_GROUP
         .iter()
@@ -93,6 +94,31 @@ fn realistic_section(out: &mut String, r: &Realistic) {
             }
         );
     }
+}
+
+/// Does `heli run`'s preflight predict the flights? Its verdict (recorded,
+/// not enforced: the study flies the unstable designs on purpose) against
+/// how each run ended.
+fn preflight_summary<'a>(out: &mut String, runs: impl IntoIterator<Item = &'a FlownRun>) {
+    // (predicted stable, flew to the end without a limit cycle) → count.
+    let mut counts = [[0usize; 2]; 2];
+    for f in runs {
+        let Ok(o) = &f.outcome else { continue };
+        let Some(p) = &o.preflight else { continue };
+        counts[usize::from(p.stable)][usize::from(o.stop == StopKind::Completed)] += 1;
+    }
+    let _ = writeln!(
+        out,
+        "\nThe preflight check of `heli run` (the law's small-signal loop on the host's full linearization at the run's trim, rate and delay, servos included; \
+         `src/run/preflight.rs`) is recorded here, not enforced. Predicted unstable: {} runs, of which {} did not complete (diverged or limit cycle) and {} completed. \
+         Predicted stable: {} runs, of which {} completed and {} did not.",
+        counts[0][0] + counts[0][1],
+        counts[0][0],
+        counts[0][1],
+        counts[1][0] + counts[1][1],
+        counts[1][1],
+        counts[1][0],
+    );
 }
 
 /// Where the report went.
@@ -153,8 +179,8 @@ fn design_table(out: &mut String, designs: &[Robustness]) {
 /// The runs as a table; `logs` is the runs' log directory relative to the
 /// report.
 fn runs_table<'a>(out: &mut String, runs: impl IntoIterator<Item = &'a FlownRun>, logs: &str) {
-    out.push_str("| run | plant | speed | controller | stop | settling u / w / q / θ / a1 (s) | w overshoot | peak |q| (rad/s) | saturated (s) | frames/s | log |\n");
-    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    out.push_str("| run | plant | speed | controller | stop | preflight (spectral radius) | settling u / w / q / θ / a1 (s) | w overshoot | peak |q| (rad/s) | saturated (s) | frames/s | log |\n");
+    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in runs {
         let plant = if r.run.jsbsim {
             "JSBSim"
@@ -195,9 +221,13 @@ fn runs_table<'a>(out: &mut String, runs: impl IntoIterator<Item = &'a FlownRun>
                         p.file_name().unwrap_or_default().to_string_lossy()
                     )
                 });
+                let preflight = f.preflight.as_ref().map_or("—".into(), |p| {
+                    let verdict = if p.stable { "stable" } else { "**unstable**" };
+                    format!("{verdict} ({:.4})", p.spectral_radius())
+                });
                 let _ = writeln!(
                     out,
-                    "| {} | {plant} | {} | {} | {} | {settle} | {over} | {peak_q} | {saturated:.2} | {:.0} | {log} |",
+                    "| {} | {plant} | {} | {} | {} | {preflight} | {settle} | {over} | {peak_q} | {saturated:.2} | {:.0} | {log} |",
                     r.run.name,
                     r.run.speed,
                     r.run.controller,
@@ -208,7 +238,7 @@ fn runs_table<'a>(out: &mut String, runs: impl IntoIterator<Item = &'a FlownRun>
             Err(e) => {
                 let _ = writeln!(
                     out,
-                    "| {} | {plant} | {} | {} | **failed**: {} | | | | | | |",
+                    "| {} | {plant} | {} | {} | **failed**: {} | | | | | | | |",
                     r.run.name,
                     r.run.speed,
                     r.run.controller,
