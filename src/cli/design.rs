@@ -12,6 +12,7 @@ use super::progress::DeProgress;
 use super::report::{model_json, print_point_reports, print_reports};
 use super::{CliResult, Failure};
 use crate::design::gains::{rows_of, DeRecord, GainsFile, ModelRef, GAINS_FORMAT};
+use crate::design::defaults::{de_defaults, DeDefaults, TABLE_II};
 use crate::design::integral::{augment, Integral};
 use crate::design::point::Timing;
 use crate::design::reduced::design_state_model;
@@ -59,8 +60,11 @@ pub struct Args {
     pub strategy: StrategyArg,
     #[command(flatten)]
     pub wedge: WedgeArgs,
-    /// Every gain is searched in [-bound, bound] (default: Table II's 10;
-    /// the preset's ±0.3 with --robust and integral action).
+    /// Every gain is searched in [-bound, bound] [default: per model
+    /// (`design::defaults`): Table II's 10; 2 for a continuous design on a
+    /// JSBSim linearization; the preset's ±0.3 with --robust and integral
+    /// action]. Likewise an --omega-max left at inf becomes 30 rad/s for a
+    /// continuous design on a realistic-profile one.
     #[arg(long)]
     pub bound: Option<f64>,
     /// Worker threads for the DE population (default: all cores).
@@ -129,8 +133,14 @@ pub fn run(mut args: Args) -> CliResult {
         return run_points(args, wedge, &integral);
     }
     let path = args.model.clone().unwrap_or_else(default_model_path);
-    let model = augmented(&load_model(&path)?, &integral)?;
-    let settings = settings(&args, wedge, &integral)?;
+    let raw = load_model(&path)?;
+    let model = augmented(&raw, &integral)?;
+    let (settings, wedge) = settings(
+        &args,
+        wedge,
+        de_defaults(&raw, Timing::Continuous),
+        &integral,
+    )?;
     let mut reports = baseline_controllers(&model, wedge).map_err(Failure::design)?;
     let mut progress = DeProgress::new("DE", settings.generations);
     let outcome = with_threads(args.threads, || de_design(&model, &settings, &mut progress))?;
@@ -173,24 +183,30 @@ fn augmented(
     augment(model, integral).map_err(Failure::input)
 }
 
-/// The DE settings of the flags: the bound given, else the preset's with
-/// --robust and integral action, else Table II's.
+/// The DE settings of the flags, with the design model's `defaults` for
+/// the bound and region's speed limit the flags leave open (the bound is
+/// the preset's ±0.3 with --robust and integral action); and the region.
 fn settings(
     args: &Args,
-    wedge: crate::control::Wedge,
+    mut wedge: crate::control::Wedge,
+    defaults: DeDefaults,
     integral: &Integral,
-) -> Result<DeDesign, Failure> {
-    let bound = args.bound.unwrap_or(if args.robust && !integral.is_none() {
+) -> Result<(DeDesign, crate::control::Wedge), Failure> {
+    let default_bound = if args.robust && !integral.is_none() {
         preset::INTEGRAL_BOUND
     } else {
-        paper::DE_BOUND
-    });
+        defaults.bound
+    };
+    let bound = args.bound.unwrap_or(default_bound);
     if !(bound.is_finite() && bound > 0.0) {
         return Err(Failure::input(anyhow::anyhow!(
             "--bound {bound} must be positive"
         )));
     }
-    Ok(DeDesign {
+    if wedge.omega_max_radps.is_infinite() {
+        wedge.omega_max_radps = defaults.omega_max_radps;
+    }
+    let settings = DeDesign {
         np: args.np,
         f: args.f,
         cr: args.cr,
@@ -199,7 +215,8 @@ fn settings(
         bound,
         wedge,
         seed: args.seed,
-    })
+    };
+    Ok((settings, wedge))
 }
 
 /// `heli design --models ... / --rate-hz ...`: the robust design over design
@@ -232,7 +249,10 @@ fn run_points(args: Args, wedge: crate::control::Wedge, integral: &Integral) -> 
             }
         }
     };
-    let settings = settings(&args, wedge, integral)?;
+    let defaults = models
+        .first()
+        .map_or(TABLE_II, |first| de_defaults(first, timing));
+    let (settings, wedge) = settings(&args, wedge, defaults, integral)?;
     let points = design_points(&models, timing).map_err(Failure::design)?;
     let mut reports = point_baselines(&models, &points, wedge).map_err(Failure::design)?;
     let name = if args.robust { preset::NAME } else { "DE" };

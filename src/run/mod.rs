@@ -5,6 +5,8 @@
 //! - [`jsbsim`]     — the JSBSim host as a [`crate::sim::runner::Plant`];
 //! - [`plant`]      — JSBSim or linear, with the Ctrl-C check;
 //! - [`recorder`]   — the runner's frames and events into the MCAP log;
+//! - [`preflight`]  — the law's small-signal loop on the plant's full
+//!   discrete linearization, checked before flying;
 //! - [`watch`]      — the limit-cycle detector and the closed-loop prediction fed from the frames;
 //! - [`log_name`]   — run directories `<log dir>/<UTC stamp>-<what>/`, `latest`, safe log names;
 //! - [`flight`]     — one scenario end to end;
@@ -17,7 +19,8 @@
 //!
 //! The worst run decides: 130 a run was interrupted (Ctrl-C), 3 a runtime
 //! failure (host exited, hung past the frame timeout, sent a malformed
-//! packet, a log or design failure), 2 bad input (scenario file, gains file),
+//! packet, a log or design failure), 2 bad input (scenario file, gains file,
+//! a law the preflight finds unstable, [`preflight`]),
 //! 1 a run diverged (NaN, attitude or speed beyond the
 //! scenario's limits) or ended in a limit cycle, 0 every run completed ([`crate::cli::exit::Exit`]).
 //! A host that does not exit after `bye` once every frame was flown is
@@ -37,6 +40,7 @@ pub mod interrupt;
 pub mod jsbsim;
 pub mod log_name;
 pub mod plant;
+pub mod preflight;
 pub mod progress;
 pub mod recorder;
 pub mod report;
