@@ -4,10 +4,11 @@
 //! inside the decompressed stream before the chunk's CRC is checked, so a
 //! damaged chunk can ask for exabytes. Here a chunk is decompressed as a
 //! stream cut at its declared size (bounded by [`MAX_CHUNK_BYTES`]), its CRC
-//! is checked, and only then are its records parsed — by a record reader whose
-//! length limit is the buffer itself.
+//! is checked, and only then are its records parsed — framed here, each
+//! record's length checked against the bytes left, messages (nearly every
+//! record) read in place and the rest by the `mcap` crate's record parser.
 
-use mcap::records::{ChunkHeader, Record};
+use mcap::records::{op, ChunkHeader, Record};
 use std::io::Read;
 
 /// The largest uncompressed chunk accepted; our writer's chunks are
@@ -15,69 +16,138 @@ use std::io::Read;
 /// tools' a few MiB.
 pub(crate) const MAX_CHUNK_BYTES: u64 = 256 * 1024 * 1024;
 
+/// A record's opcode (1 byte) and length (8).
+const RECORD_HEADER_BYTES: usize = 9;
+
+/// A message record's fields before its data: channel id (2 bytes),
+/// sequence (4), log time (8) and publish time (8).
+const MESSAGE_HEADER_BYTES: usize = 22;
+
 /// A chunk's records are parsed out of its decompressed bytes, borrowing
 /// them: a message's data is not copied.
 pub(crate) struct PlainChunk(Vec<u8>);
 
+/// One record of a chunk.
+pub(crate) enum ChunkRecord<'a> {
+    /// A message: its channel and its data, borrowed from the chunk.
+    Message { channel_id: u16, data: &'a [u8] },
+    /// Any other record (a chunk also holds schemas and channels).
+    Other(Record<'a>),
+}
+
 impl PlainChunk {
     /// Every record of the chunk, or a description of the damage; all or
     /// nothing, so a chunk is used whole or not at all.
-    pub fn records(&self) -> Result<Vec<Record<'_>>, String> {
-        mcap::read::LinearReader::sans_magic(&self.0)
-            .collect::<Result<_, _>>()
-            .map_err(|e| e.to_string())
+    pub fn records(&self) -> Result<Vec<ChunkRecord<'_>>, String> {
+        let mut records = Vec::new();
+        let mut rest = &self.0[..];
+        while !rest.is_empty() {
+            let Some((header, after)) = rest.split_first_chunk::<RECORD_HEADER_BYTES>() else {
+                return Err(format!(
+                    "its last record is cut short: {} bytes, less than a record header",
+                    rest.len()
+                ));
+            };
+            let [opcode, length @ ..] = *header;
+            let length = u64::from_le_bytes(length);
+            let Some(body) = usize::try_from(length).ok().and_then(|n| after.get(..n)) else {
+                return Err(format!(
+                    "a record (opcode {opcode:#04x}) claims {length} bytes, but {} are left",
+                    after.len()
+                ));
+            };
+            rest = &after[body.len()..];
+            records.push(if opcode == op::MESSAGE {
+                message(body)?
+            } else {
+                ChunkRecord::Other(mcap::parse_record(opcode, body).map_err(|e| e.to_string())?)
+            });
+        }
+        Ok(records)
     }
 }
 
-/// The chunk decompressed and its CRC checked, or a description of the
-/// damage.
-pub(crate) fn decode_chunk(header: &ChunkHeader, data: &[u8]) -> Result<PlainChunk, String> {
-    if header.uncompressed_size > MAX_CHUNK_BYTES {
-        return Err(format!(
-            "it declares {} bytes uncompressed, more than the {MAX_CHUNK_BYTES} this reader accepts",
-            header.uncompressed_size
-        ));
+/// A message record's body read in place.
+fn message(body: &[u8]) -> Result<ChunkRecord<'_>, String> {
+    match body.split_first_chunk::<MESSAGE_HEADER_BYTES>() {
+        Some((header, data)) => Ok(ChunkRecord::Message {
+            channel_id: u16::from_le_bytes([header[0], header[1]]),
+            data,
+        }),
+        None => Err(format!(
+            "a message record has {} bytes, less than its {MESSAGE_HEADER_BYTES}-byte header",
+            body.len()
+        )),
     }
-    let plain = decompress(header, data)?;
-    if header.uncompressed_crc != 0 {
-        let crc = crc32fast::hash(&plain);
-        if crc != header.uncompressed_crc {
+}
+
+/// Decodes chunks one after another, reusing one zstd context.
+#[derive(Default)]
+pub(crate) struct ChunkDecoder {
+    zstd: Option<zstd::bulk::Decompressor<'static>>,
+}
+
+impl ChunkDecoder {
+    /// The chunk decompressed and its CRC checked, or a description of the
+    /// damage.
+    pub fn decode(&mut self, header: &ChunkHeader, data: &[u8]) -> Result<PlainChunk, String> {
+        if header.uncompressed_size > MAX_CHUNK_BYTES {
             return Err(format!(
-                "its CRC is {crc:#010x}, but its header says {:#010x}",
-                header.uncompressed_crc
+                "it declares {} bytes uncompressed, more than the {MAX_CHUNK_BYTES} this reader accepts",
+                header.uncompressed_size
             ));
         }
-    }
-    Ok(PlainChunk(plain))
-}
-
-fn decompress(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
-    let size = header.uncompressed_size;
-    let decoder: Box<dyn Read + '_> = match header.compression.as_str() {
-        "" => Box::new(data),
-        "zstd" => {
-            Box::new(zstd::stream::read::Decoder::with_buffer(data).map_err(|e| e.to_string())?)
-        }
-        "lz4" => Box::new(lz4::Decoder::new(data).map_err(|e| e.to_string())?),
-        other => return Err(format!("its compression {other:?} is not zstd or lz4")),
-    };
-    // One byte more than declared tells a too-long stream from an exact
-    // one, and bounds the buffer by what the header declares.
-    let mut out = Vec::new();
-    decoder
-        .take(size + 1)
-        .read_to_end(&mut out)
-        .map_err(|e| format!("it does not decompress: {e}"))?;
-    if out.len() as u64 != size {
-        return Err(format!(
-            "it decompresses to {}{} bytes, but declares {size}",
-            out.len(),
-            if out.len() as u64 > size {
-                " or more"
-            } else {
-                ""
+        let plain = self.decompress(header, data)?;
+        if header.uncompressed_crc != 0 {
+            let crc = crc32fast::hash(&plain);
+            if crc != header.uncompressed_crc {
+                return Err(format!(
+                    "its CRC is {crc:#010x}, but its header says {:#010x}",
+                    header.uncompressed_crc
+                ));
             }
-        ));
+        }
+        Ok(PlainChunk(plain))
     }
-    Ok(out)
+
+    fn decompress(&mut self, header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
+        // At most MAX_CHUNK_BYTES, checked above.
+        let size = header.uncompressed_size as usize;
+        // One byte more than declared tells a too-long output from an
+        // exact one, and bounds the buffer by what the header declares.
+        let mut out = Vec::with_capacity(size + 1);
+        match header.compression.as_str() {
+            "zstd" => {
+                let zstd = match &mut self.zstd {
+                    Some(z) => z,
+                    None => self
+                        .zstd
+                        .insert(zstd::bulk::Decompressor::new().map_err(|e| e.to_string())?),
+                };
+                // Into the buffer's spare capacity, which it cannot exceed:
+                // a longer output is an error here.
+                zstd.decompress_to_buffer(data, &mut out)
+                    .map_err(|e| format!("it does not decompress to at most {size} bytes: {e}"))?;
+            }
+            other => {
+                let decoder: Box<dyn Read + '_> = match other {
+                    "" => Box::new(data),
+                    "lz4" => Box::new(lz4::Decoder::new(data).map_err(|e| e.to_string())?),
+                    other => return Err(format!("its compression {other:?} is not zstd or lz4")),
+                };
+                decoder
+                    .take(size as u64 + 1)
+                    .read_to_end(&mut out)
+                    .map_err(|e| format!("it does not decompress: {e}"))?;
+            }
+        }
+        if out.len() != size {
+            return Err(format!(
+                "it decompresses to {}{} bytes, but declares {size}",
+                out.len(),
+                if out.len() > size { " or more" } else { "" }
+            ));
+        }
+        Ok(out)
+    }
 }

@@ -13,7 +13,13 @@
 //! naming it. Keys are looked up by [`Lookup`], which first tries the key
 //! that followed the previous one last time: the writer always writes the
 //! same order, so hashing (12 % of the reader's time in a profile) is rarely needed.
+//!
+//! Three decoders, fastest first: the channel's learned layout
+//! (`frame_layout`), which compares the text between the values; the byte
+//! scanner (`frame_scan`), whose layout is then learned; and serde, for
+//! everything the scanner does not accept.
 
+use super::frame_layout::{Layout, Span};
 use serde::de::{self, DeserializeSeed, Deserializer, IgnoredAny, MapAccess, Visitor};
 use std::cell::Cell;
 use std::collections::HashMap;
@@ -72,7 +78,8 @@ impl<T: Copy> Lookup<T> {
             Some((k, _)) if k == key => guess,
             _ => *self.index.get(key)?,
         };
-        self.next.set(i + 1);
+        // After the last key the next message's first is guessed.
+        self.next.set(if i + 1 == self.entries.len() { 0 } else { i + 1 });
         Some(self.entries[i].1)
     }
 }
@@ -85,6 +92,10 @@ pub(crate) struct FrameShape {
     pub(super) groups: Vec<Lookup<usize>>,
     /// Flag object's name and key → flag slot.
     pub(super) flags: Option<(&'static str, Vec<String>, Lookup<usize>)>,
+    /// The layout of the last message the scanner accepted.
+    layout: Layout,
+    /// The values the scanner read, reused.
+    spans: Vec<Span>,
 }
 
 /// One decoded message; reused from message to message.
@@ -151,6 +162,8 @@ impl FrameShape {
             top: Lookup::new(top),
             groups: groups.into_iter().map(Lookup::new).collect(),
             flags,
+            layout: Layout::default(),
+            spans: Vec::new(),
         }
     }
 
@@ -158,21 +171,38 @@ impl FrameShape {
         self.keys.iter().map(Key::column_name).collect()
     }
 
+    /// The number of fields (of [`Decoded::values`]).
+    pub fn field_count(&self) -> usize {
+        self.keys.len()
+    }
+
     /// Decodes one message into `out` and returns its `k` and `t_s`; the
-    /// error describes what is wrong. The byte scanner (`frame_scan`)
-    /// decodes the writer's messages; what it leaves goes through serde.
-    /// Without `convert` the values may be left NaN (checked, not converted).
+    /// error describes what is wrong. The learned layout or the byte
+    /// scanner decode the writer's messages (see the module doc); what they
+    /// leave goes through serde. Field `i` whose `convert[i]` is false may
+    /// be left NaN (checked, not converted); `convert` has one entry per
+    /// field.
     pub fn decode(
-        &self,
+        &mut self,
         bytes: &[u8],
         out: &mut Decoded,
-        convert: bool,
+        convert: &[bool],
     ) -> Result<(u64, f64), String> {
         out.reset(self);
-        if let Some(frame) = super::frame_scan::scan(self, bytes, out, convert) {
+        if let Some(frame) = self.layout.decode(bytes, out, convert) {
             return Ok(frame);
         }
-        self.decode_with_serde(bytes, out)
+        out.reset(self);
+        let mut spans = std::mem::take(&mut self.spans);
+        let scanned = super::frame_scan::scan(self, bytes, out, convert, &mut spans);
+        if scanned.is_some() {
+            self.layout.learn(bytes, &spans);
+        }
+        self.spans = spans;
+        match scanned {
+            Some(frame) => Ok(frame),
+            None => self.decode_with_serde(bytes, out),
+        }
     }
 
     /// [`FrameShape::decode`] through serde alone.
@@ -368,6 +398,9 @@ where
 mod tests {
     use super::*;
 
+    /// Every field of [`shape`] converted.
+    const ALL: [bool; 3] = [true; 3];
+
     fn shape() -> FrameShape {
         let key = |group, key: &str| Key {
             group,
@@ -385,24 +418,24 @@ mod tests {
 
     #[test]
     fn decodes_in_any_key_order_and_skips_unknown_keys() {
-        let s = shape();
+        let mut s = shape();
         let mut d = Decoded::default();
         let msg = br#"{"k":3,"t_s":0.5,"a_mps":1.5,"x":{"u_mps":null,"q_radps":-2},"saturated":{"a_mps":true}}"#;
-        assert_eq!(s.decode(msg, &mut d, true).unwrap(), (3, 0.5));
+        assert_eq!(s.decode(msg, &mut d, &ALL).unwrap(), (3, 0.5));
         assert_eq!(d.values[0], 1.5);
         assert!(d.values[1].is_nan());
         assert_eq!(d.values[2], -2.0);
         assert_eq!(d.flags, [true]);
         // Reordered, with extra keys: the guess misses, the index finds it.
         let msg = br#"{"extra":{"deep":[1,{"k":2}]},"x":{"q_radps":4,"zz":1,"u_mps":5},"saturated":{"a_mps":false},"a_mps":0,"t_s":1,"k":9}"#;
-        assert_eq!(s.decode(msg, &mut d, true).unwrap(), (9, 1.0));
+        assert_eq!(s.decode(msg, &mut d, &ALL).unwrap(), (9, 1.0));
         assert_eq!(d.values, [0.0, 5.0, 4.0]);
         assert_eq!(d.flags, [false]);
     }
 
     #[test]
     fn missing_and_mistyped_fields_are_named() {
-        let s = shape();
+        let mut s = shape();
         let mut d = Decoded::default();
         let cases: [(&[u8], &str); 6] = [
             (br#"{"t_s":0,"a_mps":1,"x":{"u_mps":1,"q_radps":1},"saturated":{"a_mps":true}}"#, "`k`"),
@@ -413,10 +446,10 @@ mod tests {
             (br#"{"k":0,"t_s":0,"a_mps":1,"x":[1,2],"saturated":{"a_mps":true}}"#, "an object"),
         ];
         for (msg, want) in cases {
-            let e = s.decode(msg, &mut d, true).unwrap_err();
+            let e = s.decode(msg, &mut d, &ALL).unwrap_err();
             assert!(e.contains(want), "{}: {e}", String::from_utf8_lossy(msg));
         }
-        assert!(s.decode(b"{} trailing", &mut d, true).is_err());
-        assert!(s.decode(b"[1]", &mut d, true).is_err());
+        assert!(s.decode(b"{} trailing", &mut d, &ALL).is_err());
+        assert!(s.decode(b"[1]", &mut d, &ALL).is_err());
     }
 }

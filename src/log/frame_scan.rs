@@ -11,28 +11,31 @@
 //! correctly rounded parse, integers too: serde_json's `float_roundtrip`
 //! parse is correctly rounded, and it reads an integer exactly as `u64` or
 //! `i64` (`-0` as −0.0), whose conversion to `f64` rounds the same way.
-//! `tests` checks the two agree on generated messages.
+//! UTF-8 is checked where it can occur: outside strings the grammar admits
+//! ASCII alone, and every string's bytes are checked, so a message it
+//! accepts is valid UTF-8 as serde's path requires. `tests` checks the two
+//! agree on generated messages.
+//!
+//! Each value it reads is recorded as a [`Span`], from which
+//! `frame_layout` learns the message's layout for the next one.
 
 use super::frame_decode::{Decoded, FrameShape, Top};
+use super::frame_layout::{Slot, Span};
 
 /// Decodes `bytes` into `out` as [`FrameShape::decode`] would, or None to
-/// leave the message to the serde decoder. Without `convert` the field
-/// values are checked but not converted (they stay NaN): `k` and `t_s`
-/// are always converted.
+/// leave the message to the serde decoder, recording each value read in
+/// `spans` (cleared first). Values whose `convert` entry is false are
+/// checked but not converted (they stay NaN): `k` and `t_s` are always
+/// converted.
 pub(super) fn scan(
     shape: &FrameShape,
     bytes: &[u8],
     out: &mut Decoded,
-    convert: bool,
+    convert: &[bool],
+    spans: &mut Vec<Span>,
 ) -> Option<(u64, f64)> {
-    // One check of the whole message (serde's path makes the same one);
-    // then every token is sliced out of `text` at ASCII bytes.
-    let text = std::str::from_utf8(bytes).ok()?;
-    let mut s = Scanner {
-        text,
-        b: bytes,
-        i: 0,
-    };
+    spans.clear();
+    let mut s = Scanner { b: bytes, i: 0 };
     s.ws();
     s.eat(b'{')?;
     let (mut k, mut t_s) = (None, None);
@@ -40,40 +43,81 @@ pub(super) fn scan(
     if !s.peek_is(b'}') {
         loop {
             let key = s.key()?;
-            match shape.top.get(key) {
-                Some(Top::K) => k = Some(s.unsigned()?),
-                Some(Top::TimeS) => t_s = Some(s.number_or_null(true)?),
+            let start = s.i;
+            // An object's members are recorded one by one, not the object.
+            let slot = match shape.top.get(key) {
+                Some(Top::K) => {
+                    k = Some(s.unsigned()?);
+                    Some(Slot::K)
+                }
+                Some(Top::TimeS) => {
+                    t_s = Some(s.number_or_null(true)?);
+                    Some(Slot::TimeS)
+                }
                 Some(Top::Number(i)) => {
-                    out.values[i] = s.number_or_null(convert)?;
+                    out.values[i] = s.number_or_null(*convert.get(i)?)?;
                     out.seen[i] = true;
+                    Some(Slot::Number(i))
                 }
                 Some(Top::Group(g)) => {
                     let keys = &shape.groups[g];
                     s.object(|s, key| {
-                        match keys.get(key) {
+                        let start = s.i;
+                        let slot = match keys.get(key) {
                             Some(i) => {
-                                out.values[i] = s.number_or_null(convert)?;
+                                out.values[i] = s.number_or_null(*convert.get(i)?)?;
                                 out.seen[i] = true;
+                                Slot::Number(i)
                             }
-                            None => s.skip_scalar()?,
-                        }
+                            None => {
+                                s.skip_scalar()?;
+                                Slot::Skip
+                            }
+                        };
+                        spans.push(Span {
+                            start,
+                            end: s.i,
+                            slot,
+                        });
                         Some(())
                     })?;
+                    None
                 }
                 Some(Top::Flags) => {
                     let keys = &shape.flags.as_ref()?.2;
                     s.object(|s, key| {
-                        match keys.get(key) {
+                        let start = s.i;
+                        let slot = match keys.get(key) {
                             Some(i) => {
                                 out.flags[i] = s.boolean()?;
                                 out.flag_seen[i] = true;
+                                Slot::Flag(i)
                             }
-                            None => s.skip_scalar()?,
-                        }
+                            None => {
+                                s.skip_scalar()?;
+                                Slot::Skip
+                            }
+                        };
+                        spans.push(Span {
+                            start,
+                            end: s.i,
+                            slot,
+                        });
                         Some(())
                     })?;
+                    None
                 }
-                None => s.skip_scalar()?,
+                None => {
+                    s.skip_scalar()?;
+                    Some(Slot::Skip)
+                }
+            };
+            if let Some(slot) = slot {
+                spans.push(Span {
+                    start,
+                    end: s.i,
+                    slot,
+                });
             }
             s.ws();
             if s.eat(b',').is_none() {
@@ -89,22 +133,33 @@ pub(super) fn scan(
     Some((k?, t_s?))
 }
 
-/// A number's text, whether it has no fraction or exponent, and its digits
+/// A number's bytes, whether it has no fraction or exponent, and its digits
 /// before the point plus its exponent (the decimal magnitude, roughly).
 struct Token<'a> {
-    text: &'a str,
+    bytes: &'a [u8],
     integer: bool,
     magnitude: i64,
 }
 
-struct Scanner<'a> {
-    text: &'a str,
-    /// `text` as bytes.
+impl Token<'_> {
+    /// The number's text; its every byte is ASCII (so this never fails),
+    /// checked only for a number converted.
+    fn text(&self) -> Option<&str> {
+        std::str::from_utf8(self.bytes).ok()
+    }
+}
+
+/// A cursor over a message's bytes; `frame_layout` reads values with it.
+pub(super) struct Scanner<'a> {
     b: &'a [u8],
-    i: usize,
+    pub(super) i: usize,
 }
 
 impl<'a> Scanner<'a> {
+    pub(super) fn at(b: &'a [u8], i: usize) -> Self {
+        Scanner { b, i }
+    }
+
     fn peek(&self) -> Option<u8> {
         self.b.get(self.i).copied()
     }
@@ -128,20 +183,17 @@ impl<'a> Scanner<'a> {
         }
     }
 
-    /// A string without escapes or control characters.
+    /// A string without escapes or control characters, valid UTF-8.
     fn string(&mut self) -> Option<&'a str> {
         self.eat(b'"')?;
         let start = self.i;
-        loop {
-            match self.peek()? {
-                b'"' => break,
-                b'\\' | 0..=0x1f => return None,
-                _ => self.i += 1,
-            }
+        let len = self.b.get(start..)?.iter().position(|&c| c == b'"')?;
+        let bytes = &self.b[start..start + len];
+        if bytes.iter().any(|&c| c == b'\\' || c < 0x20) {
+            return None;
         }
-        // Both ends are at a `"`, so on character boundaries.
-        let text = self.text.get(start..self.i)?;
-        self.i += 1;
+        let text = std::str::from_utf8(bytes).ok()?;
+        self.i = start + len + 1;
         Some(text)
     }
 
@@ -178,7 +230,7 @@ impl<'a> Scanner<'a> {
     }
 
     fn literal(&mut self, word: &[u8]) -> bool {
-        if self.b[self.i..].starts_with(word) {
+        if self.b.get(self.i..).is_some_and(|rest| rest.starts_with(word)) {
             self.i += word.len();
             true
         } else {
@@ -187,11 +239,13 @@ impl<'a> Scanner<'a> {
     }
 
     fn digits(&mut self) -> usize {
-        let start = self.i;
-        while matches!(self.peek(), Some(b'0'..=b'9')) {
-            self.i += 1;
-        }
-        self.i - start
+        // One pass over a slice: the hot loop of a frame's numbers.
+        let n = self
+            .b
+            .get(self.i..)
+            .map_or(0, |rest| rest.iter().take_while(|c| c.is_ascii_digit()).count());
+        self.i += n;
+        n
     }
 
     /// A JSON number token.
@@ -214,25 +268,32 @@ impl<'a> Scanner<'a> {
             }
         }
         let mut exponent = 0i64;
+        let mut exponent_negative = false;
         if matches!(self.peek(), Some(b'e' | b'E')) {
             integer = false;
             self.i += 1;
-            let sign_at = self.i;
-            if matches!(self.peek(), Some(b'+' | b'-')) {
-                self.i += 1;
+            match self.peek() {
+                Some(b'-') => {
+                    exponent_negative = true;
+                    self.i += 1;
+                }
+                Some(b'+') => self.i += 1,
+                _ => {}
             }
             let digits_at = self.i;
             if self.digits() == 0 {
                 return None;
             }
             // Saturated: only "far beyond f64's range" matters.
-            exponent = self.text[digits_at..self.i].parse::<i64>().unwrap_or(i64::MAX);
-            if self.b[sign_at] == b'-' {
+            exponent = self.b[digits_at..self.i]
+                .iter()
+                .fold(0i64, |e, d| e.saturating_mul(10).saturating_add(i64::from(d - b'0')));
+            if exponent_negative {
                 exponent = -exponent;
             }
         }
         Some(Token {
-            text: self.text.get(start..self.i)?,
+            bytes: &self.b[start..self.i],
             integer,
             magnitude: int_digits.saturating_add(exponent),
         })
@@ -241,7 +302,7 @@ impl<'a> Scanner<'a> {
     /// A number as serde_json gives it to an `f64` visitor, or `null` as NaN;
     /// without `convert`, a number that is surely finite is only checked,
     /// and read as NaN.
-    fn number_or_null(&mut self, convert: bool) -> Option<f64> {
+    pub(super) fn number_or_null(&mut self, convert: bool) -> Option<f64> {
         if self.literal(b"null") {
             return Some(f64::NAN);
         }
@@ -251,19 +312,19 @@ impl<'a> Scanner<'a> {
         if !convert && token.magnitude < 300 {
             return Some(f64::NAN);
         }
-        token.text.parse::<f64>().ok().filter(|v| v.is_finite())
+        token.text()?.parse::<f64>().ok().filter(|v| v.is_finite())
     }
 
     /// A non-negative integer that fits `u64`.
-    fn unsigned(&mut self) -> Option<u64> {
+    pub(super) fn unsigned(&mut self) -> Option<u64> {
         let token = self.number_token()?;
-        if !token.integer || token.text.starts_with('-') {
+        if !token.integer || token.bytes.starts_with(b"-") {
             return None;
         }
-        token.text.parse().ok()
+        token.text()?.parse().ok()
     }
 
-    fn boolean(&mut self) -> Option<bool> {
+    pub(super) fn boolean(&mut self) -> Option<bool> {
         if self.literal(b"true") {
             Some(true)
         } else if self.literal(b"false") {
@@ -274,7 +335,7 @@ impl<'a> Scanner<'a> {
     }
 
     /// An unknown key's value, when it is a number, literal or plain string.
-    fn skip_scalar(&mut self) -> Option<()> {
+    pub(super) fn skip_scalar(&mut self) -> Option<()> {
         match self.peek()? {
             b'"' => self.string().map(|_| ()),
             b't' | b'f' => self.boolean().map(|_| ()),
@@ -315,7 +376,7 @@ mod tests {
     fn by_scan(shape: &FrameShape, bytes: &[u8]) -> Option<(u64, f64, Vec<f64>, Vec<bool>)> {
         let mut d = Decoded::default();
         d.reset(shape);
-        let (k, t) = scan(shape, bytes, &mut d, true)?;
+        let (k, t) = scan(shape, bytes, &mut d, &[true; 3], &mut Vec::new())?;
         Some((k, t, d.values.clone(), d.flags.clone()))
     }
 

@@ -16,11 +16,13 @@
 //! - [`pose`] — the aircraft's pose on `/tf` and its frame conventions.
 //! - `frame_decode` — the reader's hot path: frame JSON straight into columns.
 //! - `frame_scan` — its fast path, a byte scanner for the writer's JSON.
+//! - `frame_layout` — the fastest path: a channel's layout, learned by the scanner.
 //! - `error` — [`LogError`].
 
 mod chunk;
 mod error;
 mod frame_decode;
+mod frame_layout;
 mod frame_scan;
 mod json;
 mod paced;

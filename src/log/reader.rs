@@ -33,7 +33,7 @@
 //! truncation, never a panic (`tests/log_damaged.rs`: cuts, random byte
 //! changes, a writer killed with SIGKILL).
 
-use super::chunk::decode_chunk;
+use super::chunk::{ChunkDecoder, ChunkRecord, PlainChunk};
 use super::error::LogError;
 use super::frame_decode::{Decoded, FrameShape, Key};
 use super::records::Records;
@@ -49,6 +49,7 @@ use std::fs::File;
 use std::io::{BufReader, Cursor, ErrorKind, Read};
 use std::ops::Deref;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Receiver, SyncSender};
 
 /// The frame channels: each message is one frame `k` of the run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -144,11 +145,13 @@ pub trait FrameSink {
     /// none), when the log has its `heli.run` metadata.
     fn start(&mut self, start: &LogStart<'_>);
     fn frame(&mut self, channel: FrameChannel, frame: &Frame<'_>);
-    /// Whether the sink uses `channel`'s values. A channel it does not is
-    /// still decoded and checked in full, but its numbers need not be
-    /// converted: its [`Frame::values`] may be NaN. Asked after `start`.
-    fn wants(&self, channel: FrameChannel) -> bool {
-        let _ = channel;
+    /// Whether the sink uses the values of `channel`'s field `field` (a
+    /// name of [`LogStart::fields`]). A field it does not is still decoded
+    /// and checked in full, but its numbers need not be converted: its
+    /// place in [`Frame::values`] may be NaN. Asked after `start`, once
+    /// per field.
+    fn wants(&self, channel: FrameChannel, field: &str) -> bool {
+        let _ = (channel, field);
         true
     }
 }
@@ -325,10 +328,26 @@ pub fn stream_run(path: impl AsRef<Path>, sink: &mut impl FrameSink) -> Result<R
     read_from(path, BufReader::new(file), len, sink)
 }
 
-/// Reads a log of `len` bytes from `source`.
+/// Chunks the reading thread may decompress ahead of the one whose frames
+/// are being decoded (see the module doc's memory bound).
+const CHUNKS_AHEAD: usize = 1;
+
+/// What the reading thread hands over, in file order.
+enum Item {
+    /// A record outside any chunk.
+    Record(Record<'static>),
+    /// A chunk, decompressed and its CRC checked, or its damage; nothing
+    /// follows a damaged one.
+    Chunk(Result<PlainChunk, String>),
+    /// The record stream failed here; nothing follows.
+    Failed(String),
+}
+
+/// Reads a log of `len` bytes from `source`: a second thread reads and
+/// decompresses the chunks while this one decodes their frames.
 fn read_from(
     path: &Path,
-    mut source: impl Read,
+    mut source: impl Read + Send,
     len: u64,
     sink: &mut impl FrameSink,
 ) -> Result<RunInfo, LogError> {
@@ -337,44 +356,78 @@ fn read_from(
         path: path.to_path_buf(),
         detail: detail.into(),
     };
+    let io = |source| LogError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     match source.read_exact(&mut magic) {
         Ok(()) if magic[..] == mcap::MAGIC[..] => {}
         Ok(()) => return Err(not_mcap("it does not start with the MCAP magic bytes")),
         Err(e) if e.kind() == ErrorKind::UnexpectedEof => {
             return Err(not_mcap("it is shorter than the MCAP magic bytes"))
         }
-        Err(source) => {
-            return Err(LogError::Io {
-                path: path.to_path_buf(),
-                source,
-            })
+        Err(source) => return Err(io(source)),
+    }
+    let records = Records::new(Cursor::new(magic).chain(source), len);
+    std::thread::scope(|scope| {
+        let (items, received) = mpsc::sync_channel(CHUNKS_AHEAD);
+        std::thread::Builder::new()
+            .name("log-read".into())
+            .spawn_scoped(scope, move || read_ahead(records, items))
+            .map_err(io)?;
+        // `received` is dropped when decoding returns, early or not, which
+        // ends the reading thread's next send.
+        decode(path, received, sink)
+    })
+}
+
+/// The reading thread: records and decompressed chunks to `items` until
+/// the file ends, fails, or the decoder stops listening.
+fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>) {
+    let mut chunks = ChunkDecoder::default();
+    for record in records {
+        let (item, last) = match record {
+            Err(e) => (Item::Failed(e.to_string()), true),
+            Ok(Record::Chunk { header, data }) => {
+                let plain = chunks.decode(&header, &data);
+                let damaged = plain.is_err();
+                (Item::Chunk(plain), damaged)
+            }
+            Ok(other) => (Item::Record(other), false),
+        };
+        if items.send(item).is_err() || last {
+            return;
         }
     }
-    let reader = Records::new(Cursor::new(magic).chain(source), len);
+}
+
+/// Decodes the items of the reading thread into the sink.
+fn decode(
+    path: &Path,
+    items: Receiver<Item>,
+    sink: &mut impl FrameSink,
+) -> Result<RunInfo, LogError> {
     let mut acc = Accumulator::new(path, sink);
     let mut chunks = 0usize;
     let mut stopped: Option<String> = None;
     let mut saw_data_end = false;
     let mut saw_footer = false;
-    for record in reader {
-        let record = match record {
-            Ok(r) => r,
-            Err(e) => {
-                stopped = Some(e.to_string());
+    for item in items {
+        match item {
+            Item::Failed(e) => {
+                stopped = Some(e);
                 break;
             }
-        };
-        match record {
-            Record::Chunk { header, data } => {
-                let plain = decode_chunk(&header, &data);
-                match plain
-                    .as_ref()
-                    .map_err(String::clone)
-                    .and_then(|p| p.records())
-                {
+            Item::Chunk(plain) => {
+                match plain.as_ref().map_err(String::clone).and_then(|p| p.records()) {
                     Ok(records) => {
                         for r in records {
-                            acc.record(r)?;
+                            match r {
+                                ChunkRecord::Message { channel_id, data } => {
+                                    acc.message(channel_id, data)?
+                                }
+                                ChunkRecord::Other(r) => acc.record(r)?,
+                            }
                         }
                         chunks += 1;
                     }
@@ -384,9 +437,9 @@ fn read_from(
                     }
                 }
             }
-            Record::DataEnd(_) => saw_data_end = true,
-            Record::Footer(_) => saw_footer = true,
-            other => acc.record(other)?,
+            Item::Record(Record::DataEnd(_)) => saw_data_end = true,
+            Item::Record(Record::Footer(_)) => saw_footer = true,
+            Item::Record(other) => acc.record(other)?,
         }
     }
     // The record stream checks the end magic after the footer.
@@ -435,8 +488,9 @@ struct Shapes {
     fields: [Vec<String>; CHANNELS],
     /// The last frame number read per channel.
     last_k: [Option<u64>; CHANNELS],
-    /// Whether the sink wants each channel's values ([`FrameSink::wants`]).
-    wants: [bool; CHANNELS],
+    /// Per channel, per field: whether the sink wants its values
+    /// ([`FrameSink::wants`]).
+    wants: [Vec<bool>; CHANNELS],
     /// The message being decoded, reused.
     scratch: Decoded,
 }
@@ -473,6 +527,7 @@ impl Shapes {
             FrameShape::new(keys(Some("x"), &s.model_states), None),
         ];
         Shapes {
+            wants: shapes.each_ref().map(|shape| vec![true; shape.field_count()]),
             fields: [
                 s.state_fields.clone(),
                 s.command_fields.clone(),
@@ -483,7 +538,6 @@ impl Shapes {
             ],
             shapes,
             last_k: [None; CHANNELS],
-            wants: [true; CHANNELS],
             scratch: Decoded::default(),
         }
     }
@@ -588,7 +642,12 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             self.started = true;
             let sink = &self.sink;
             if let Some(shapes) = self.shapes.as_mut() {
-                shapes.wants = FrameChannel::ALL.map(|c| sink.wants(c));
+                shapes.wants = FrameChannel::ALL.map(|c| {
+                    shapes.fields[c.index()]
+                        .iter()
+                        .map(|f| sink.wants(c, f))
+                        .collect()
+                });
             }
         }
     }
@@ -638,7 +697,7 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             return Err(self.bad_message(channel_id, index, detail));
         };
         let c = channel.index();
-        let (k, t_s) = match shapes.shapes[c].decode(data, &mut shapes.scratch, shapes.wants[c]) {
+        let (k, t_s) = match shapes.shapes[c].decode(data, &mut shapes.scratch, &shapes.wants[c]) {
             Ok(frame) => frame,
             Err(detail) => return Err(self.bad_message(channel_id, index, detail)),
         };

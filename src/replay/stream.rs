@@ -200,9 +200,11 @@ impl FrameSink for Replay<'_> {
         }
     }
 
-    fn wants(&self, channel: FrameChannel) -> bool {
+    fn wants(&self, channel: FrameChannel, field: &str) -> bool {
         match channel {
-            FrameChannel::Controller | FrameChannel::Prediction => true,
+            // Of the controller's view only the error states are compared.
+            FrameChannel::Controller => field.starts_with("x_err."),
+            FrameChannel::Prediction => true,
             FrameChannel::Actuators => self.model.is_some(),
             FrameChannel::Plant | FrameChannel::Measured | FrameChannel::ClosedLoop => false,
         }
