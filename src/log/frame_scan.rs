@@ -402,21 +402,32 @@ mod tests {
         ]
     }
 
+    /// A message of [`shape`]'s keys, mostly valid but with any of
+    /// [`value`] in places, with or without spaces and an unknown key.
+    fn message() -> impl Strategy<Value = String> {
+        // Mostly valid values, so that layouts are learned and matched.
+        let number = || prop_oneof![6 => any::<f64>().prop_map(|v| format!("{v:?}")).prop_filter("finite", |v| v.parse::<f64>().is_ok_and(f64::is_finite)), 1 => value()];
+        (
+            prop_oneof![any::<u32>().prop_map(|k| k.to_string()), value()],
+            [number(), number(), number()],
+            prop_oneof![6 => any::<bool>().prop_map(|b| b.to_string()), 1 => value()],
+            proptest::option::of(value()),
+            any::<bool>(),
+        )
+            .prop_map(|(k, [a, u, q], flag, extra, spaces)| {
+                let sp = if spaces { " " } else { "" };
+                let extra = extra.map_or(String::new(), |v| format!(",{sp}\"zz\":{sp}{v}"));
+                format!(
+                    "{{\"k\":{k},\"t_s\":{sp}0.5,\"a_mps\":{a}{extra},\"x\":{{\"u_mps\":{u},{sp}\"q_radps\":{q}}},\"saturated\":{{\"a_mps\":{flag}}}}}{sp}"
+                )
+            })
+    }
+
     proptest! {
         /// Whatever the scanner accepts, serde accepts with the same
         /// values; a message as the writer makes it is always accepted.
         #[test]
-        fn agrees_with_serde(
-            k in prop_oneof![any::<u32>().prop_map(|k| k.to_string()), value()],
-            a in value(), u in value(), q in value(), flag in value(),
-            extra in proptest::option::of(value()),
-            spaces in any::<bool>(),
-        ) {
-            let sp = if spaces { " " } else { "" };
-            let extra = extra.map_or(String::new(), |v| format!(",{sp}\"zz\":{sp}{v}"));
-            let msg = format!(
-                "{{\"k\":{k},\"t_s\":{sp}0.5,\"a_mps\":{a}{extra},\"x\":{{\"u_mps\":{u},{sp}\"q_radps\":{q}}},\"saturated\":{{\"a_mps\":{flag}}}}}{sp}"
-            );
+        fn agrees_with_serde(msg in message()) {
             let s = shape();
             if let Some((k1, t1, v1, f1)) = by_scan(&s, msg.as_bytes()) {
                 let serde = by_serde(&s, msg.as_bytes());
@@ -426,6 +437,30 @@ mod tests {
                 prop_assert_eq!(t1.to_bits(), t2.to_bits());
                 prop_assert!(same(&v1, &v2), "{msg}: {v1:?} vs {v2:?}");
                 prop_assert_eq!(f1, f2);
+            }
+        }
+
+        /// A message decoded after another, through the layout learned
+        /// from it (`frame_layout`) when it matches, is decoded as serde
+        /// decodes it, or is an error when serde's is.
+        #[test]
+        fn a_learned_layout_agrees_with_serde(first in message(), second in message()) {
+            let mut s = shape();
+            let mut d = Decoded::default();
+            let convert = [true; 3];
+            let _ = s.decode(first.as_bytes(), &mut d, &convert);
+            let got = s
+                .decode(second.as_bytes(), &mut d, &convert)
+                .map(|(k, t)| (k, t, d.values.clone(), d.flags.clone()));
+            match (got, by_serde(&s, second.as_bytes())) {
+                (Ok((k1, t1, v1, f1)), Ok((k2, t2, v2, f2))) => {
+                    prop_assert_eq!(k1, k2);
+                    prop_assert_eq!(t1.to_bits(), t2.to_bits());
+                    prop_assert!(same(&v1, &v2), "{second}: {v1:?} vs {v2:?}");
+                    prop_assert_eq!(f1, f2);
+                }
+                (Err(a), Err(b)) => prop_assert_eq!(a, b),
+                (got, want) => prop_assert!(false, "{first} then {second}: {got:?} vs {want:?}"),
             }
         }
 
