@@ -17,17 +17,23 @@
 //!
 //! # Memory
 //!
-//! [`stream_run`] holds one chunk at a time: the chunk record as read
-//! (compressed) and its decompressed bytes, both at most
-//! `MAX_CHUNK_BYTES` (256 MiB, for other tools' chunks; heli's own are
-//! 256 KiB for linear runs and 64 KiB for JSBSim runs, see the writer), and
-//! the decoded records borrowing the latter. Besides that it keeps the
-//! metadata and the events (a run logs a handful), and one decoded message.
-//! So memory depends on the chunk size and the number of channels and
-//! fields, not on the log's length: `heli bench replay` measures it on a
-//! 3.6 M-frame log (the README has the figure). [`read_run`] keeps every
-//! frame, 8 bytes per field per frame (about 1.4 GB for that log): it is
-//! for short logs and tests.
+//! [`stream_run`] reads on two threads: a reading thread reads the file's
+//! records and decompresses each chunk (checking its CRC) while the calling
+//! thread decodes the frames of the chunk before it; at most
+//! `CHUNKS_AHEAD` (one) decompressed chunk waits between them. So at most
+//! three decompressed chunks are alive at once (one being decoded, one
+//! waiting, one being decompressed) besides the compressed record being
+//! decompressed, each at most `MAX_CHUNK_BYTES` (256 MiB, for other tools'
+//! chunks; heli's own are 256 KiB for linear runs and 64 KiB for JSBSim
+//! runs, see the writer): about 1 MiB for heli's logs, at most 1 GiB for
+//! another tool's. Besides that it keeps the metadata and the events (a run
+//! logs a handful), one decoded message, and per frame channel the layout
+//! of its last message (`frame_layout`, at most one message's bytes). So
+//! memory depends on the chunk size and the number of channels and fields,
+//! not on the log's length: `heli bench replay` measures it on a 3.6 M-frame
+//! log (the README has the figure). [`read_run`] keeps every frame, 8 bytes
+//! per field per frame (about 1.4 GB for that log): it is for short logs
+//! and tests.
 //!
 //! Nothing from the file is trusted: every failure is a [`LogError`] or a
 //! truncation, never a panic (`tests/log_damaged.rs`: cuts, random byte
