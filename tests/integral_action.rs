@@ -74,6 +74,13 @@ fn final_u_error_mps(dir: &Path, gains: &Path) -> f64 {
         ..FlightOptions::default()
     };
     let report = fly(&scenario, &text, &options).unwrap();
+    // The preflight closes the law's integrator on the plant too: it binds
+    // `int_u` (no warning) and finds the loop of a region design stable.
+    let preflight = report
+        .preflight
+        .as_ref()
+        .unwrap_or_else(|| panic!("no preflight: {:?}", report.warnings));
+    assert!(preflight.stable, "{}", preflight.worst_pole_text());
     let metrics = report.metrics.expect("a completed run has metrics");
     metrics.state("u").unwrap().final_error
 }

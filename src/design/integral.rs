@@ -163,6 +163,23 @@ pub fn augment(model: &LinearModel, integral: &Integral) -> Result<LinearModel, 
         return Ok(model.clone());
     }
     let n_k = super::point::feedback_states(model)?;
+    insert(model, integral, n_k)
+}
+
+/// `model` with the integrators of `integral` after all of its states, for
+/// a model that is not split into design and servo states (the plant's
+/// full linearization that the run's preflight closes the law on); any of
+/// its states may be integrated.
+pub fn append(model: &LinearModel, integral: &Integral) -> Result<LinearModel, IntegralError> {
+    if integral.is_none() {
+        return Ok(model.clone());
+    }
+    insert(model, integral, model.n())
+}
+
+/// `model` with the integrators of `integral` inserted at index `n_k`, of
+/// states among the first `n_k`.
+fn insert(model: &LinearModel, integral: &Integral, n_k: usize) -> Result<LinearModel, IntegralError> {
     let (n, m, c) = (model.n(), model.m(), integral.states.len());
     let mut rows = Vec::with_capacity(c);
     for name in &integral.states {
@@ -214,6 +231,15 @@ pub fn augment(model: &LinearModel, integral: &Integral) -> Result<LinearModel, 
     for (r, &(i, to_mps)) in rows.iter().enumerate() {
         a[(n_k + r, i)] = to_mps;
     }
+    // The integrators integrate the speed states, which carry the wind
+    // already: their rows of the wind inputs are zero.
+    let b_wind = model.b_wind.as_ref().map(|bw| {
+        let mut out = DMatrix::zeros(size, bw.ncols());
+        for j in 0..n {
+            out.row_mut(at(j)).copy_from(&bw.row(j));
+        }
+        out
+    });
     let mut states = model.states[..n_k].to_vec();
     states.extend(integral.states.iter().map(|s| Signal {
         name: state_name(s),
@@ -236,6 +262,7 @@ pub fn augment(model: &LinearModel, integral: &Integral) -> Result<LinearModel, 
         // (identity) would not: it is given from here on.
         e_given: true,
         h_given: true,
+        b_wind,
         trim,
         ..model.clone()
     })

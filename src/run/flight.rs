@@ -31,6 +31,7 @@ use super::resolve::{
     initial_offsets, resolve_controller, FlownTrim, ResolveError, ResolvedController,
 };
 use super::preflight::{Feedback, Preflight, PreflightError, PreflightLoop};
+use crate::design::integral::{append, Integral};
 use super::stabilizer::{lateral_lqr, with_heading_state, StabilizerDesign, StabilizerError};
 use super::watch::Watch;
 use crate::link::{Fault, HostConfig, LinkError, PlantPerturbation, Timeouts};
@@ -493,6 +494,9 @@ fn preflight(
             unreachable!("a linear plant started from a JSBSim spec")
         }
     };
+    // The law's own integrators (`int_u`, ...) close on the plant's states.
+    let integral = Integral::of_names(resolved.states.iter().map(|s| s.name.as_str()));
+    let model = append(&model, &integral).map_err(PreflightError::from)?;
     let speed_mps = s.trim_speed.mps();
     let gain = resolved.controller.at(speed_mps, speed_mps).k;
     let mut feedbacks = vec![Feedback {

@@ -28,11 +28,14 @@
 //!
 //! # Extra controller states
 //!
-//! A law with states of its own (an integrator of a tracking error) feeds
-//! them back like any other state, by name: whoever adds them appends their
-//! rows to the plant model (as the stabilizer's heading is appended) and
-//! their gains to a [`Feedback`]; a feedback on a state the model does not
-//! have is refused ([`PreflightError::UnknownState`]).
+//! A law with states of its own feeds them back like any other state, by
+//! name: the run appends their rows to the plant model (as the
+//! stabilizer's heading is appended), so the law's gain binds to them. The
+//! integrators of integral action (`int_u`, `int_w`) are appended by
+//! [`crate::design::integral::append`], as the continuous integral of the
+//! speed's deviation (the law's forward-Euler sum differs from it by a
+//! fraction of a frame, `design::integral`). A feedback on a state the model
+//! does not have is refused ([`PreflightError::UnknownState`]).
 
 use crate::control::{eigenvalues, s_of_z, ControlError};
 use crate::design::point::{DesignPoint, PointError, Timing};
@@ -84,6 +87,9 @@ pub enum PreflightError {
     DrivenTwice(String),
     #[error(transparent)]
     Point(#[from] PointError),
+    /// The law's integrators could not be added to the plant's model.
+    #[error("the law's integrators: {0}")]
+    Integral(#[from] crate::design::integral::IntegralError),
     #[error("closed-loop poles: {0}")]
     Eigen(#[from] ControlError),
 }
