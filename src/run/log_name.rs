@@ -122,10 +122,19 @@ fn numbered<'a>(dir: &'a Path, base: &str, ext: &str) -> impl Iterator<Item = Pa
     })
 }
 
-/// A log path for the scenario `name` in `dir` that does not exist yet
-/// (None when every counter is taken).
+/// A log path for the scenario `name` in `dir` that did not exist, claimed
+/// by creating it empty with `O_EXCL`, so that the concurrent runs of one
+/// invocation (`--jobs`) never take the same name between looking and
+/// writing; None when every counter is taken. A creation that fails for
+/// another reason than the name being taken gives that path, for the log
+/// writer to report the error with it.
 pub fn log_path(dir: &Path, name: &str) -> Option<PathBuf> {
-    numbered(dir, &safe_file_stem(name), ".mcap").find(|p| !p.exists())
+    numbered(dir, &safe_file_stem(name), ".mcap").find(|p| {
+        match std::fs::OpenOptions::new().write(true).create_new(true).open(p) {
+            Ok(_) => true,
+            Err(e) => e.kind() != std::io::ErrorKind::AlreadyExists,
+        }
+    })
 }
 
 /// One invocation's own output directory (module doc).
@@ -265,10 +274,23 @@ mod tests {
     fn paths_do_not_collide() {
         let dir = tempfile::tempdir().unwrap();
         let a = log_path(dir.path(), "s").unwrap();
-        std::fs::write(&a, b"").unwrap();
         let b = log_path(dir.path(), "s").unwrap();
         assert_eq!(a, dir.path().join("s.mcap"));
         assert_eq!(b, dir.path().join("s-2.mcap"));
+    }
+
+    #[test]
+    fn concurrent_claims_get_distinct_paths() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut paths: Vec<PathBuf> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..8)
+                .map(|_| scope.spawn(|| log_path(dir.path(), "s").unwrap()))
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        paths.sort();
+        paths.dedup();
+        assert_eq!(paths.len(), 8, "{paths:?}");
     }
 
     #[test]
