@@ -1,9 +1,8 @@
 //! Decoding a frame message's JSON straight into its channel's next column
 //! values, without building a JSON tree: the reader's hot path, since a
-//! 60 s run at 1 kHz is 240,000 frame messages. Measured on a JSBSim-sized
-//! 60 s log (`tests/replay_bench.rs`, release build, load average 3 on the
-//! 2-core machine): reading through `serde_json::Value` took 0.65 s of CPU,
-//! this decoder 0.36–0.38 s.
+//! 60 s run at 1 kHz is 240,000 frame messages, and a `serde_json::Value`
+//! tree per message costs about twice this decoder's time
+//! (`tests/replay_bench.rs`; figures in the README).
 //!
 //! A [`FrameShape`] knows where every number of a channel's messages goes
 //! (a top-level field or one inside a named object) and, for
