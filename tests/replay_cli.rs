@@ -1,6 +1,7 @@
 //! `heli replay --model` on a log written by `heli run` itself (model
 //! states logged by their plain names, units from the logged design model):
-//! re-simulating the very model the linear plant is must reproduce the run.
+//! re-simulating the very model the linear plant is must reproduce the run,
+//! and so must the logged closed-loop prediction.
 
 use std::process::Command;
 
@@ -65,6 +66,15 @@ fn replay_of_a_linear_run_against_its_own_model_is_exact() {
         .map(|s| s["name"].as_str().unwrap())
         .collect();
     assert_eq!(states, ["u", "w", "q", "theta", "a1"]);
+    // The logged closed-loop prediction flies the same law on the model the
+    // plant is: compared too, and within the same tolerance (`within_tol`).
+    let closed_loop = v["comparisons"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["against"] == "closed_loop")
+        .expect("a closed-loop comparison");
+    assert_eq!(closed_loop["frames"], resim["frames"]);
     // A model with inputs the log lacks (the full model's lateral ones, on
     // a longitudinal linear plant) is refused as bad input.
     let full = format!("{ROOT}/aircraft/xcell60/linear/jsbsim-10mph-full.json");

@@ -72,13 +72,28 @@ fn reference(text: &str) -> serde_json::Value {
     serde_json::from_str(text).expect("a recorded report")
 }
 
+/// `report` without its closed-loop comparison, which replay gained after
+/// the references were recorded, and that comparison.
+fn split_closed_loop(mut report: serde_json::Value) -> (serde_json::Value, serde_json::Value) {
+    let comparisons = report["comparisons"].as_array_mut().expect("comparisons");
+    let at = comparisons
+        .iter()
+        .position(|c| c["against"] == "closed_loop")
+        .expect("a closed-loop comparison: the log has /linear/closed_loop");
+    let closed_loop = comparisons.remove(at);
+    (report, closed_loop)
+}
+
 #[test]
 fn a_streamed_replay_reports_what_the_fully_loaded_one_did() {
     let dir = tempfile::tempdir().unwrap();
     let wave = wave_log(dir.path());
-    let report = replay_json(&["replay", wave.to_str().unwrap(), "--json"]);
+    let (report, closed_loop) =
+        split_closed_loop(replay_json(&["replay", wave.to_str().unwrap(), "--json"]));
     // Exact: the same sums in the same order, so the same bits.
     assert_eq!(report, reference(WAVE_REPORT));
+    // The hand-made log writes one series as both predictions.
+    assert_eq!(closed_loop["states"], report["comparisons"][0]["states"]);
 }
 
 #[test]
@@ -96,5 +111,7 @@ fn a_streamed_re_simulation_reports_what_the_fully_loaded_one_did() {
         "5",
         "--json",
     ]);
+    let (report, closed_loop) = split_closed_loop(report);
     assert_eq!(report, reference(LINEAR_REPORT));
+    assert_eq!(closed_loop["frames"], 3001);
 }

@@ -1,7 +1,9 @@
 //! `heli replay LOG.mcap... [--model PATH] [--delay-frames N] [--json] [--tol X]`:
 //! what a run was made with, and how far its plant error states were from
-//! the linear prediction logged beside them and, with `--model`, from that
-//! model re-simulated from the logged offset and commands. Several logs
+//! the linear predictions logged beside them (the open-loop one driven by
+//! the plant's commands, and the closed-loop one that flies the same law on
+//! the design model) and, with `--model`, from that model re-simulated from
+//! the logged offset and commands. Several logs
 //! (a shell glob) give one report each, in the order given.
 //!
 //! The normalized error is `RMS(other − plant) / (max − min of the logged
@@ -27,7 +29,9 @@
 //!   `frames` (plant frames read);
 //! - `stop`: `{"reason", "message", "t_s"}` of the final stop event, or null
 //!   (a truncated log has none);
-//! - `comparisons`: `[{"against": "prediction" | "model", "model" (name or
+//! - `comparisons`: `[{"against": "prediction" | "model" | "closed_loop",
+//!   in that order, `closed_loop` when the log has the channel (log schema
+//!   1.3 on), "model" (name or
 //!   null), "delay_frames" (re-simulation only, else null), "frames"
 //!   (frames compared), "states": [{"name", "unit", "rms", "max_abs",
 //!   "t_max_s", "nrmse", "frames", "skipped"}]}]`; metrics are null when no
@@ -40,7 +44,7 @@ use super::{args::load_model, CliResult, Failure};
 use crate::log::{FrameChannel, RunInfo};
 use crate::model::LinearModel;
 use crate::number::plain;
-use crate::replay::{exceeding, replay_log, Comparison, Exceedance};
+use crate::replay::{exceeding, replay_log, Against, Comparison, Exceedance};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -156,9 +160,10 @@ fn replay_one(
 }
 
 fn describe(e: &Exceedance, tol: f64) -> String {
-    let against = match &e.model {
-        Some(m) => format!("model `{m}`"),
-        None => "the logged prediction".to_string(),
+    let against = match (&e.model, e.against) {
+        (Some(m), _) => format!("model `{m}`"),
+        (None, Against::ClosedLoop) => "the logged closed-loop prediction".to_string(),
+        (None, _) => "the logged prediction".to_string(),
     };
     match e.nrmse {
         Some(n) => format!(
@@ -270,9 +275,13 @@ fn print_text(run: &RunInfo, comparisons: &[Comparison]) {
         None => println!("stop      (no stop event: the log ends early)"),
     }
     for c in comparisons {
-        let what = match (&c.model, c.delay_frames) {
-            (Some(m), Some(d)) => format!("model `{m}` re-simulated, input delay {d} frames"),
-            _ => "the logged linear prediction".to_string(),
+        let what = match (&c.model, c.delay_frames, c.against) {
+            (Some(m), Some(d), _) => format!("model `{m}` re-simulated, input delay {d} frames"),
+            (_, _, Against::ClosedLoop) => {
+                "the logged closed-loop prediction (the same law on the design model)".to_string()
+            }
+            _ => "the logged open-loop prediction (the design model driven by the plant's commands)"
+                .to_string(),
         };
         println!();
         println!("plant x_err against {what}: {} frames", c.frames);

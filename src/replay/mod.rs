@@ -32,6 +32,9 @@ pub enum Against {
     Prediction,
     /// A model re-simulated by [`Resim`].
     Model,
+    /// The closed-loop prediction the run logged (`/linear/closed_loop`,
+    /// log schema 1.3): the design model closed with the same law.
+    ClosedLoop,
 }
 
 impl Against {
@@ -39,6 +42,7 @@ impl Against {
         match self {
             Against::Prediction => "prediction",
             Against::Model => "model",
+            Against::ClosedLoop => "closed_loop",
         }
     }
 }

@@ -1,7 +1,8 @@
 //! The replay of one log in a single streaming pass ([`replay_log`]): the
 //! log's frames go to a [`FrameSink`] that pairs the plant's error states
-//! (`/controller` `x_err`) with the logged prediction and, with a model,
-//! with its re-simulation stepped on each `/actuators` frame, accumulating
+//! (`/controller` `x_err`) with the logged predictions (open loop, and closed
+//! loop when the log has it) and, with a model, with its re-simulation
+//! stepped on each `/actuators` frame, accumulating
 //! the errors as frames pair. Nothing is kept per frame: memory is the
 //! reader's (one chunk, see `crate::log::reader`) plus at most
 //! [`MAX_LEAD_FRAMES`](super::MAX_LEAD_FRAMES) unpaired frames per
@@ -22,7 +23,9 @@ use std::path::Path;
 #[derive(Debug, Clone)]
 pub struct Replayed {
     pub info: RunInfo,
-    /// The logged prediction first, then the model's re-simulation.
+    /// The logged (open-loop) prediction first, then the model's
+    /// re-simulation, then the logged closed-loop prediction when the log
+    /// has one (log schema 1.3 on).
     pub comparisons: Vec<Comparison>,
 }
 
@@ -52,6 +55,9 @@ pub fn replay_log(
     let mut comparisons = vec![active.prediction.finish()?];
     if let Some(m) = active.model {
         comparisons.push(m.comparing.finish()?);
+    }
+    if let (Some(c), true) = (active.closed_loop, active.closed_loop_seen) {
+        comparisons.push(c.finish()?);
     }
     Ok(Replayed { info, comparisons })
 }
@@ -91,6 +97,11 @@ struct ModelRun {
 struct Active {
     prediction: Comparing,
     model: Option<ModelRun>,
+    /// None when the run logs no prediction states.
+    closed_loop: Option<Comparing>,
+    /// Whether a `/linear/closed_loop` frame was read: a log older than
+    /// schema 1.3 has the prediction's states but not the channel.
+    closed_loop_seen: bool,
 }
 
 struct Replay<'m> {
@@ -166,7 +177,19 @@ impl FrameSink for Replay<'_> {
                 }
             }
         };
-        self.active = Some(Active { prediction, model });
+        let closed_loop_fields = start.fields(FrameChannel::ClosedLoop);
+        let closed_loop = (!closed_loop_fields.is_empty()).then(|| Comparing {
+            against: Against::ClosedLoop,
+            model: None,
+            delay_frames: None,
+            pairing: Pairing::new(compared(start, closed_loop_fields)),
+        });
+        self.active = Some(Active {
+            prediction,
+            model,
+            closed_loop,
+            closed_loop_seen: false,
+        });
     }
 
     fn frame(&mut self, channel: FrameChannel, frame: &Frame<'_>) {
@@ -182,8 +205,17 @@ impl FrameSink for Replay<'_> {
                 if let Some(m) = active.model.as_mut() {
                     m.comparing.pairing.push_truth(frame.t_s, frame.values);
                 }
+                if let Some(c) = active.closed_loop.as_mut() {
+                    c.pairing.push_truth(frame.t_s, frame.values);
+                }
             }
             FrameChannel::Prediction => active.prediction.pairing.push_other(frame.values),
+            FrameChannel::ClosedLoop => {
+                active.closed_loop_seen = true;
+                if let Some(c) = active.closed_loop.as_mut() {
+                    c.pairing.push_other(frame.values);
+                }
+            }
             FrameChannel::Actuators => {
                 if self.failure.is_some() {
                     return;
@@ -196,7 +228,7 @@ impl FrameSink for Replay<'_> {
                     }
                 }
             }
-            FrameChannel::Plant | FrameChannel::Measured | FrameChannel::ClosedLoop => {}
+            FrameChannel::Plant | FrameChannel::Measured => {}
         }
     }
 
@@ -204,9 +236,9 @@ impl FrameSink for Replay<'_> {
         match channel {
             // Of the controller's view only the error states are compared.
             FrameChannel::Controller => field.starts_with("x_err."),
-            FrameChannel::Prediction => true,
+            FrameChannel::Prediction | FrameChannel::ClosedLoop => true,
             FrameChannel::Actuators => self.model.is_some(),
-            FrameChannel::Plant | FrameChannel::Measured | FrameChannel::ClosedLoop => false,
+            FrameChannel::Plant | FrameChannel::Measured => false,
         }
     }
 }
