@@ -19,7 +19,7 @@
 //! Each value it reads is recorded as a [`Span`], from which
 //! `frame_layout` learns the message's layout for the next one.
 
-use super::frame_decode::{Decoded, FrameShape, Top};
+use super::frame_decode::{Decoded, FrameShape, Lookup, Top};
 use super::frame_layout::{Slot, Span};
 
 /// Decodes `bytes` into `out` as [`FrameShape::decode`] would, or None to
@@ -60,50 +60,18 @@ pub(super) fn scan(
                     Some(Slot::Number(i))
                 }
                 Some(Top::Group(g)) => {
-                    let keys = &shape.groups[g];
-                    s.object(|s, key| {
-                        let start = s.i;
-                        let slot = match keys.get(key) {
-                            Some(i) => {
-                                out.values[i] = s.number_or_null(*convert.get(i)?)?;
-                                out.seen[i] = true;
-                                Slot::Number(i)
-                            }
-                            None => {
-                                s.skip_scalar()?;
-                                Slot::Skip
-                            }
-                        };
-                        spans.push(Span {
-                            start,
-                            end: s.i,
-                            slot,
-                        });
-                        Some(())
+                    members(&mut s, &shape.groups[g], spans, |s, i| {
+                        out.values[i] = s.number_or_null(*convert.get(i)?)?;
+                        out.seen[i] = true;
+                        Some(Slot::Number(i))
                     })?;
                     None
                 }
                 Some(Top::Flags) => {
-                    let keys = &shape.flags.as_ref()?.2;
-                    s.object(|s, key| {
-                        let start = s.i;
-                        let slot = match keys.get(key) {
-                            Some(i) => {
-                                out.flags[i] = s.boolean()?;
-                                out.flag_seen[i] = true;
-                                Slot::Flag(i)
-                            }
-                            None => {
-                                s.skip_scalar()?;
-                                Slot::Skip
-                            }
-                        };
-                        spans.push(Span {
-                            start,
-                            end: s.i,
-                            slot,
-                        });
-                        Some(())
+                    members(&mut s, &shape.flags.as_ref()?.2, spans, |s, i| {
+                        out.flags[i] = s.boolean()?;
+                        out.flag_seen[i] = true;
+                        Some(Slot::Flag(i))
                     })?;
                     None
                 }
@@ -131,6 +99,33 @@ pub(super) fn scan(
         return None;
     }
     Some((k?, t_s?))
+}
+
+/// An object's members, each recorded in `spans`: a member `keys` knows
+/// (its index `i`) is read by `read`, which gives its slot; any other is
+/// skipped.
+fn members(
+    s: &mut Scanner<'_>,
+    keys: &Lookup<usize>,
+    spans: &mut Vec<Span>,
+    mut read: impl FnMut(&mut Scanner<'_>, usize) -> Option<Slot>,
+) -> Option<()> {
+    s.object(|s, key| {
+        let start = s.i;
+        let slot = match keys.get(key) {
+            Some(i) => read(s, i)?,
+            None => {
+                s.skip_scalar()?;
+                Slot::Skip
+            }
+        };
+        spans.push(Span {
+            start,
+            end: s.i,
+            slot,
+        });
+        Some(())
+    })
 }
 
 /// A number's bytes, whether it has no fraction or exponent, and its digits
