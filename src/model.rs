@@ -93,6 +93,15 @@ pub struct Signal {
     pub unit: PhysUnit,
 }
 
+/// A signal from its name and unit text, for tests (the unit must parse).
+#[cfg(test)]
+pub(crate) fn sig(name: &str, unit: &str) -> Signal {
+    Signal {
+        name: name.into(),
+        unit: unit.parse().unwrap(),
+    }
+}
+
 /// The flight condition a linear model belongs to.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OperatingPoint {

@@ -227,17 +227,11 @@ impl AirspeedSource {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::sig;
     use crate::units::MPS_PER_FPS;
 
     fn names(v: &[&str]) -> Vec<String> {
         v.iter().map(|s| s.to_string()).collect()
-    }
-
-    fn sig(name: &str, unit: &str) -> Signal {
-        Signal {
-            name: name.into(),
-            unit: unit.parse().unwrap(),
-        }
     }
 
     #[test]

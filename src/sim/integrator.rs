@@ -208,13 +208,7 @@ impl Integrators {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn sig(name: &str, unit: &str) -> Signal {
-        Signal {
-            name: name.into(),
-            unit: unit.parse().unwrap(),
-        }
-    }
+    use crate::model::sig;
 
     #[test]
     fn finds_integrators_and_refuses_one_without_its_state() {

@@ -543,16 +543,10 @@ impl ControlLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::sig;
     use crate::model::OperatingPoint;
     use crate::sim::schedule::SchedulePoint;
     use crate::units::SpeedUnit;
-
-    fn sig(name: &str, unit: &str) -> Signal {
-        Signal {
-            name: name.into(),
-            unit: unit.parse().unwrap(),
-        }
-    }
 
     fn names(v: &[&str]) -> Vec<String> {
         v.iter().map(|s| s.to_string()).collect()

@@ -399,15 +399,9 @@ fn vector(field: &str, v: &[f64], len: usize) -> Result<DVector<f64>, ScheduleEr
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::sig;
     use crate::units::SpeedUnit;
     use proptest::prelude::*;
-
-    fn sig(name: &str, unit: &str) -> Signal {
-        Signal {
-            name: name.into(),
-            unit: unit.parse().unwrap(),
-        }
-    }
 
     fn point(speed_mph: f64, scale: f64) -> SchedulePoint {
         SchedulePoint {
