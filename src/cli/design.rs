@@ -11,7 +11,7 @@ use super::exit::Exit;
 use super::progress::DeProgress;
 use super::report::{model_json, print_point_reports, print_reports};
 use super::{CliResult, Failure};
-use crate::design::gains::{rows_of, DeRecord, GainsFile, ModelRef, GAINS_FORMAT};
+use crate::design::gains::{DeRecord, GainsFile};
 use crate::design::defaults::{de_defaults, DeDefaults, TABLE_II};
 use crate::design::integral::{augment, Integral};
 use crate::design::point::Timing;
@@ -147,19 +147,8 @@ pub fn run(mut args: Args) -> CliResult {
     progress.finish();
     let outcome = outcome.map_err(Failure::design)?;
     if let Some(out) = &args.out {
-        let file = GainsFile {
-            format: Some(GAINS_FORMAT.to_string()),
-            name: "DE".to_string(),
-            k: rows_of(&outcome.k),
-            states: model.states.iter().map(|s| s.name.clone()).collect(),
-            inputs: model.inputs.iter().map(|s| s.name.clone()).collect(),
-            model: Some(ModelRef::of(&model, Some(&path))),
-            rc: Some(outcome.report.rc),
-            de: Some(DeRecord::of(args.strategy.name(), &settings)),
-            seed: Some(settings.seed),
-            evaluations: outcome.report.evaluations,
-            seconds: outcome.report.seconds,
-        };
+        let file = GainsFile::of_report(&outcome.report, &model, &path)
+            .with_de(DeRecord::of(args.strategy.name(), &settings));
         file.save(out).map_err(Failure::runtime)?;
         if !args.json {
             eprintln!("heli: wrote the DE gain to {}", out.display());
@@ -284,21 +273,8 @@ fn run_points(args: Args, wedge: crate::control::Wedge, integral: &Integral) -> 
     progress.finish();
     let outcome = outcome.map_err(Failure::design)?;
     if let Some(out) = &args.out {
-        let first = &models[0];
-        let n_k = points[0].n_k();
-        let file = GainsFile {
-            format: Some(GAINS_FORMAT.to_string()),
-            name: name.to_string(),
-            k: rows_of(&outcome.k),
-            states: first.states[..n_k].iter().map(|s| s.name.clone()).collect(),
-            inputs: first.inputs.iter().map(|s| s.name.clone()).collect(),
-            model: Some(ModelRef::of(first, Some(&paths[0]))),
-            rc: Some(outcome.report.rc),
-            de: Some(DeRecord::of(args.strategy.name(), &settings)),
-            seed: Some(settings.seed),
-            evaluations: outcome.report.evaluations,
-            seconds: outcome.report.seconds,
-        };
+        let file = GainsFile::of_report(&outcome.report, &models[0], &paths[0])
+            .with_de(DeRecord::of(args.strategy.name(), &settings));
         file.save(out).map_err(Failure::runtime)?;
         if !args.json {
             eprintln!("heli: wrote the DE gain to {}", out.display());

@@ -49,7 +49,8 @@
 //! to the law's integrators ([`crate::sim::integrator`]).
 
 use crate::input::{read_text_input, InputError};
-use crate::model::{LinearModel, OperatingPoint};
+use super::study::ControllerReport;
+use crate::model::{LinearModel, OperatingPoint, Signal};
 use crate::shown::shown;
 use crate::sim::scenario::{PAPER_INPUTS, PAPER_STATES};
 use nalgebra::DMatrix;
@@ -166,6 +167,56 @@ pub struct GainsFile {
 }
 
 impl GainsFile {
+    /// A gain `k` on the named `states` (columns) and `inputs` (rows), with
+    /// no provenance yet: [`Self::designed_on`] and [`Self::with_de`] add it.
+    pub fn new(name: &str, k: Vec<Vec<f64>>, states: &[Signal], inputs: &[Signal]) -> Self {
+        GainsFile {
+            format: Some(GAINS_FORMAT.to_string()),
+            name: name.to_string(),
+            k,
+            states: states.iter().map(|s| s.name.clone()).collect(),
+            inputs: inputs.iter().map(|s| s.name.clone()).collect(),
+            model: None,
+            rc: None,
+            de: None,
+            seed: None,
+            evaluations: None,
+            seconds: None,
+        }
+    }
+
+    /// The file of a designed gain: `report`'s gain, robustness and run
+    /// figures, bound to `model`'s inputs and to its first states, as many
+    /// as the gain has columns (a discrete design on a servo model feeds
+    /// back its design states only), designed on `model` read from `file`.
+    pub fn of_report(report: &ControllerReport, model: &LinearModel, file: &Path) -> Self {
+        let n_k = report.k.first().map_or(0, Vec::len).min(model.n());
+        let mut gains = Self::new(
+            &report.name,
+            report.k.clone(),
+            &model.states[..n_k],
+            &model.inputs,
+        )
+        .designed_on(model, file);
+        gains.rc = Some(report.rc);
+        gains.seed = report.seed;
+        gains.evaluations = report.evaluations;
+        gains.seconds = report.seconds;
+        gains
+    }
+
+    /// Records the model the gain was designed on, read from `file`.
+    pub fn designed_on(mut self, model: &LinearModel, file: &Path) -> Self {
+        self.model = Some(ModelRef::of(model, Some(file)));
+        self
+    }
+
+    /// Records the DE settings the gain was found with.
+    pub fn with_de(mut self, de: DeRecord) -> Self {
+        self.de = Some(de);
+        self
+    }
+
     /// Reads a gains file and checks its format and `k`.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, GainsError> {
         let path = path.as_ref();
@@ -374,19 +425,8 @@ mod tests {
     fn gains_files_round_trip_and_reject_bad_ones() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("g.json");
-        let file = GainsFile {
-            format: Some(GAINS_FORMAT.into()),
-            name: "t".into(),
-            k: vec![vec![1.0, 2.0], vec![3.0, 4.0]],
-            states: vec![],
-            inputs: vec![],
-            model: None,
-            rc: Some(0.5),
-            de: None,
-            seed: None,
-            evaluations: None,
-            seconds: None,
-        };
+        let mut file = GainsFile::new("t", vec![vec![1.0, 2.0], vec![3.0, 4.0]], &[], &[]);
+        file.rc = Some(0.5);
         file.save(&path).unwrap();
         assert_eq!(GainsFile::load(&path).unwrap(), file);
         std::fs::write(&path, r#"{"name": "t", "k": [[1, 2], [3]]}"#).unwrap();

@@ -155,6 +155,20 @@ pub fn integrated_state(name: &str) -> Option<&str> {
     name.strip_prefix(PREFIX).filter(|s| !s.is_empty())
 }
 
+/// The factor from a speed in `speed_unit` held for one second to a length
+/// in `length_unit` (1 mph · 1 s = 0.44704 m); `None` unless the units are
+/// a speed and a length. The design's augmentation and the control law's
+/// integrators both scale by it, so a gain means the same in both.
+pub fn integration_factor(speed_unit: PhysUnit, length_unit: PhysUnit) -> Option<f64> {
+    if speed_unit.dimension() != Dimension::Speed || length_unit.dimension() != Dimension::Length {
+        return None;
+    }
+    Some(
+        conversion_factor(speed_unit, PhysUnit::MetresPerSecond)?
+            * conversion_factor(PhysUnit::Metres, length_unit)?,
+    )
+}
+
 /// `model` with the integrators of `integral` (module doc); the model
 /// itself when `integral` is none. The name is kept, so a `-servo` model
 /// stays one.
@@ -203,10 +217,7 @@ fn insert(model: &LinearModel, integral: &Integral, n_k: usize) -> Result<Linear
                     .join(" "),
             })?;
         let unit = model.states[i].unit;
-        let to_mps = (unit.dimension() == Dimension::Speed)
-            .then(|| conversion_factor(unit, PhysUnit::MetresPerSecond))
-            .flatten()
-            .ok_or_else(|| IntegralError::NotSpeed {
+        let to_mps = integration_factor(unit, UNIT).ok_or_else(|| IntegralError::NotSpeed {
                 model: model.name.clone(),
                 name: name.clone(),
                 unit,
@@ -279,6 +290,21 @@ mod tests {
             "/aircraft/xcell60/linear/jsbsim-realistic-10mph-servo.json"
         ))
         .unwrap()
+    }
+
+    #[test]
+    fn integration_factor_follows_the_unit_definitions() {
+        // Exact by definition (NIST SP 811, appendix B): 1 mi = 1609.344 m,
+        // 1 ft = 0.3048 m, so 1 mph for 1 s is 1609.344 / 3600 m.
+        const EXACT_TOL: f64 = 1e-15;
+        let mph_m = integration_factor(PhysUnit::MilesPerHour, PhysUnit::Metres).unwrap();
+        assert!((mph_m - 0.44704).abs() < EXACT_TOL);
+        let fps_ft = integration_factor(PhysUnit::FeetPerSecond, PhysUnit::Feet).unwrap();
+        assert!((fps_ft - 1.0).abs() < EXACT_TOL);
+        let mps_ft = integration_factor(PhysUnit::MetresPerSecond, PhysUnit::Feet).unwrap();
+        assert!((mps_ft * 0.3048 - 1.0).abs() < EXACT_TOL);
+        assert_eq!(integration_factor(PhysUnit::Degrees, PhysUnit::Metres), None);
+        assert_eq!(integration_factor(PhysUnit::MetresPerSecond, PhysUnit::Degrees), None);
     }
 
     #[test]

@@ -22,13 +22,13 @@
 
 use crate::control::Wedge;
 use crate::design::defaults::de_defaults;
-use crate::design::gains::{rows_of, DeRecord, GainsError, GainsFile, ModelRef, GAINS_FORMAT};
+use crate::design::gains::{rows_of, DeRecord, GainsError, GainsFile};
 use crate::design::integral::{self, integrated_state};
 use crate::design::point::Timing;
 use crate::design::{
     de_design, paper_lqr, robust_de_design, ControllerReport, DeDesign, DesignError, PaperLqr,
 };
-use crate::model::{LinearModel, Signal};
+use crate::model::Signal;
 use crate::sim::fields::{FieldError, FieldMap};
 use crate::sim::integrator::{IntegratorError, Integrators};
 use crate::sim::law::Controller;
@@ -230,7 +230,7 @@ pub fn resolve_controller(
             };
             let k = p.k();
             let name = format!("{p:?}").to_uppercase();
-            let json = to_json(&gains_file(&name, &k, &states, &inputs, None));
+            let json = to_json(&GainsFile::new(&name, rows_of(&k), &states, &inputs));
             let label = format!("the paper's printed {name} gains (Table III)");
             fixed(states, inputs, k, json, label, None)
         }
@@ -327,20 +327,13 @@ pub fn resolve_controller(
                 }
             })
             .map_err(err)?;
-            // A discrete design on a servo model feeds back its design
-            // states only, the first columns of the model's state.
-            let states = &model.states[..k.ncols()];
-            let mut file = gains_file(name, &k, states, &model.inputs, Some((model, model_path)));
-            file.rc = Some(report.rc);
+            let mut file = GainsFile::of_report(&report, model, model_path);
             if let Some(settings) = &de {
                 let strategy = serde_json::to_value(settings.strategy)
                     .ok()
                     .and_then(|v| v.as_str().map(String::from))
                     .unwrap_or_default();
-                file.de = Some(DeRecord::of(&strategy, settings));
-                file.seed = Some(settings.seed);
-                file.evaluations = report.evaluations;
-                file.seconds = report.seconds;
+                file = file.with_de(DeRecord::of(&strategy, settings));
             }
             let json = to_json(&file);
             let label = format!(
@@ -352,8 +345,10 @@ pub fn resolve_controller(
                     d.seed, d.bound
                 ))
             );
+            // A discrete design on a servo model feeds back its design
+            // states only, the first columns of the model's state.
             fixed(
-                states.to_vec(),
+                model.states[..k.ncols()].to_vec(),
                 model.inputs.clone(),
                 k,
                 json,
@@ -372,28 +367,6 @@ fn signals(names: &[&str]) -> Vec<Signal> {
             unit: si_unit(n).unwrap_or(PhysUnit::One),
         })
         .collect()
-}
-
-fn gains_file(
-    name: &str,
-    k: &DMatrix<f64>,
-    states: &[Signal],
-    inputs: &[Signal],
-    model: Option<(&LinearModel, &PathBuf)>,
-) -> GainsFile {
-    GainsFile {
-        format: Some(GAINS_FORMAT.to_string()),
-        name: name.to_string(),
-        k: rows_of(k),
-        states: states.iter().map(|s| s.name.clone()).collect(),
-        inputs: inputs.iter().map(|s| s.name.clone()).collect(),
-        model: model.map(|(m, p)| ModelRef::of(m, Some(p))),
-        rc: None,
-        de: None,
-        seed: None,
-        evaluations: None,
-        seconds: None,
-    }
 }
 
 fn to_json(file: &GainsFile) -> String {

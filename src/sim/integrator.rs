@@ -23,9 +23,9 @@
 //! the command cannot follow it, so a long saturation (a large initial
 //! offset) leaves no stored error to overshoot with.
 
-use crate::design::integral::integrated_state;
+use crate::design::integral::{integrated_state, integration_factor};
 use crate::model::Signal;
-use crate::units::{conversion_factor, Dimension, PhysUnit};
+use crate::units::PhysUnit;
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
@@ -106,16 +106,7 @@ impl Integrators {
                 }
             })?;
             let source_unit = states[source].unit;
-            let factor = (source_unit.dimension() == Dimension::Speed
-                && s.unit.dimension() == Dimension::Length)
-                .then(|| {
-                    Some(
-                        conversion_factor(source_unit, PhysUnit::MetresPerSecond)?
-                            * conversion_factor(PhysUnit::Metres, s.unit)?,
-                    )
-                })
-                .flatten()
-                .ok_or_else(|| IntegratorError::Units {
+            let factor = integration_factor(source_unit, s.unit).ok_or_else(|| IntegratorError::Units {
                     name: s.name.clone(),
                     unit: s.unit,
                     integrates: x.to_string(),

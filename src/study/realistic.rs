@@ -25,7 +25,7 @@
 
 use super::scenarios::{self, StudyRun};
 use super::{io_err, FlownRun, Progress, Robustness, StudyError};
-use crate::design::gains::{rows_of, DeRecord, GainsFile, ModelRef, GAINS_FORMAT};
+use crate::design::gains::{DeRecord, GainsFile};
 use crate::design::schedule::schedule_of_robust_gain;
 use crate::design::{self, preset, ControllerReport, DesignError};
 use crate::sim::schedule::GainSchedule;
@@ -145,21 +145,8 @@ fn robust_designs(root: &Path) -> Result<RobustDesigns, StudyError> {
             .filter(|r| ROBUST_GROUP.contains(&r.name.as_str()))
             .collect();
     let de = design::robust_de_design(&models, preset::timing(), &settings, preset::NAME, &mut ())?;
-    let n_k = points.first().map_or(0, |p| p.n_k());
-    let first = &models[0];
-    let gains = GainsFile {
-        format: Some(GAINS_FORMAT.to_string()),
-        name: preset::NAME.to_string(),
-        k: rows_of(&de.k),
-        states: first.states[..n_k].iter().map(|s| s.name.clone()).collect(),
-        inputs: first.inputs.iter().map(|s| s.name.clone()).collect(),
-        model: Some(ModelRef::of(first, Some(&files[0]))),
-        rc: Some(de.report.rc),
-        de: Some(DeRecord::of("rand1bin", &settings)),
-        seed: Some(settings.seed),
-        evaluations: de.report.evaluations,
-        seconds: de.report.seconds,
-    };
+    let gains = GainsFile::of_report(&de.report, &models[0], &files[0])
+        .with_de(DeRecord::of("rand1bin", &settings));
     let with_files: Vec<(PathBuf, LinearModel)> =
         files.iter().cloned().zip(models.iter().cloned()).collect();
     let schedule = schedule_of_robust_gain(&with_files, &de, &settings, &|p| p.display().to_string())
@@ -173,25 +160,6 @@ fn robust_designs(root: &Path) -> Result<RobustDesigns, StudyError> {
         de_robust: gains,
         schedule,
     })
-}
-
-/// The gains file of a design report whose gain acts on `model`'s first
-/// states.
-fn report_gains(report: &ControllerReport, model: &LinearModel, file: &Path) -> GainsFile {
-    let n_k = report.k.first().map_or(0, Vec::len).min(model.n());
-    GainsFile {
-        format: Some(GAINS_FORMAT.to_string()),
-        name: report.name.clone(),
-        k: report.k.clone(),
-        states: model.states[..n_k].iter().map(|s| s.name.clone()).collect(),
-        inputs: model.inputs.iter().map(|s| s.name.clone()).collect(),
-        model: Some(ModelRef::of(model, Some(file))),
-        rc: Some(report.rc),
-        de: None,
-        seed: report.seed,
-        evaluations: report.evaluations,
-        seconds: report.seconds,
-    }
 }
 
 /// The scenario text of one case, made from the text `template` (the
@@ -307,7 +275,7 @@ pub fn fly_realistic(
     let (model_files, designs) = (robust.files, robust.reports);
     let mut files: Vec<(String, GainsFile)> = vec![(preset::NAME.to_string(), robust.de_robust)];
     for r in designs.iter().filter(|r| r.name != preset::NAME) {
-        files.push((r.name.clone(), report_gains(r, &robust.models[0], &model_files[0])));
+        files.push((r.name.clone(), GainsFile::of_report(r, &robust.models[0], &model_files[0])));
     }
     let schedule_path = gains_dir.join(format!("{ROBUST_SCHEDULE}.json"));
     std::fs::write(&schedule_path, robust.schedule.to_json_string() + "\n")
@@ -318,7 +286,7 @@ pub fn fly_realistic(
             .iter()
             .find(|d| d.report.name == name)
             .ok_or_else(|| StudyError::NoDesign(name.to_string()))?;
-        files.push((name.to_string(), report_gains(&d.report, paper_model, paper_file)));
+        files.push((name.to_string(), GainsFile::of_report(&d.report, paper_model, paper_file)));
     }
     for (name, gains) in &files {
         let path = gains_dir.join(format!("{name}.json"));
