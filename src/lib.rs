@@ -26,6 +26,15 @@
 //! - [`sweep`]   — sweeps: grid and Monte Carlo cases of a scenario, sharded, merged.
 //! - [`validate`] — `heli validate`: a controller over speeds × offsets × rates, margins on the plant.
 //! - [`cli`]     — the `heli` command line, one file per subcommand.
+//!
+//! Failure: outside input (a file, a packet, a flag, a host's behaviour)
+//! never panics; it is an `Err` of the owning module's error enum. The
+//! crate denies `unwrap` outside tests (below); the `expect`s that remain
+//! each name an invariant of this crate's own making (a value it built
+//! serializes, a static template parses, a piped child has its pipes), not
+//! a property of what a user gave it.
+
+#![cfg_attr(not(test), deny(clippy::unwrap_used))]
 
 pub mod cli;
 pub mod control;
