@@ -11,8 +11,8 @@ use super::exit::Exit;
 use super::progress::DeProgress;
 use super::report::{model_json, print_point_reports, print_reports};
 use super::{CliResult, Failure};
-use crate::design::gains::{DeRecord, GainsFile};
 use crate::design::defaults::{de_defaults, DeDefaults, TABLE_II};
+use crate::design::gains::{DeRecord, GainsFile};
 use crate::design::integral::{augment, Integral};
 use crate::design::point::Timing;
 use crate::design::reduced::design_state_model;
@@ -181,8 +181,8 @@ fn settings(
     defaults: DeDefaults,
     integral: &Integral,
 ) -> Result<(DeDesign, crate::control::Wedge), Failure> {
-    let default_bound = if args.robust && !integral.is_none() {
-        preset::INTEGRAL_BOUND
+    let default_bound = if args.robust {
+        preset::bound(integral)
     } else {
         defaults.bound
     };

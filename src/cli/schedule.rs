@@ -1,10 +1,13 @@
-//! `heli schedule --speeds 4,10,16 --unit mph [--out FILE | --in-place] [--models-dir DIR] [--seed N] [--json] [--profile P] [--robust]`:
+//! `heli schedule --speeds 4,10,16 --unit mph [--out FILE | --in-place] [--models-dir DIR] [--seed N] [--json] [--profile P] [--robust] [--integral u[,w]|none]`:
 //! the paper's DE design (objective `max r_c`, the pole wedge, Table II's
 //! settings) on each JSBSim linearization `DIR/jsbsim-<speed><unit>.json`
 //! (`jsbsim-realistic-...` with `--profile realistic`) written by `heli trim`, collected into a `heli-gain-schedule/1` file;
 //! with `--robust`, the robust preset's one gain over every speed's servo model ([`crate::design::schedule::robust_schedule`])
 //! (speed points, gains, trims, r_c, poles; [`crate::sim::schedule`]);
 //! neighbouring points are kept on one branch ([`crate::design::schedule`]).
+//! `--integral` augments every point's model with the integrators of
+//! [`crate::design::integral`] (the robust preset's `u` by default with
+//! `--robust`), so the schedule's gains and trims carry `int_u` by name.
 //!
 //! Where: `logs/<UTC stamp>-schedule/schedule.json` (a fresh run directory,
 //! which `logs/latest` then points at) unless `--out FILE` says where, or
@@ -14,6 +17,8 @@
 use super::args::SpeedListArgs;
 use super::exit::Exit;
 use super::{CliResult, Failure};
+use crate::design::integral::{augment, Integral};
+use crate::design::preset;
 use crate::design::schedule::{design_schedule, robust_schedule, ScheduleDesignError};
 use crate::design::DeDesign;
 use crate::link::operating_point::model_stem;
@@ -52,10 +57,12 @@ pub struct Args {
     /// point is stable, so the seeds printed per point can differ.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Every gain is searched in [-bound, bound] (Table II: 10; the shipped
-    /// JSBSim schedule uses 2, see the DE scenarios for why).
-    #[arg(long, default_value_t = crate::design::paper::DE_BOUND)]
-    bound: f64,
+    /// Every gain is searched in [-bound, bound] [default: Table II's 10;
+    /// with --robust the preset's (`heli design --robust`): ±0.3 with
+    /// integral action, 10 without]. The shipped JSBSim schedule uses 2,
+    /// see the DE scenarios for why.
+    #[arg(long)]
+    bound: Option<f64>,
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
@@ -66,9 +73,15 @@ pub struct Args {
     /// DE-robust gain over every speed's realistic servo model
     /// (`jsbsim-realistic-<speed><unit>-servo.json`) at 100 Hz with one
     /// frame of delay and ω_max 30 rad/s, held at every point with each
-    /// point's trim. Implies --profile realistic.
+    /// point's trim, with integral action on u unless --integral is given.
+    /// Implies --profile realistic.
     #[arg(long)]
     robust: bool,
+    /// Integral action: augment every model with the integral of these
+    /// states' error (`u`, `u,w`; `none` for none), as `heli design
+    /// --integral` does. Default: `u` with --robust, else none.
+    #[arg(long, value_name = "u[,w]|none")]
+    integral: Option<String>,
 }
 
 /// `path` relative to the directory `base` (both must exist).
@@ -130,6 +143,11 @@ pub fn run(args: Args) -> CliResult {
         args.profile
     };
     let suffix = if args.robust { "-servo" } else { "" };
+    let integral = match &args.integral {
+        Some(text) => Integral::parse(text).map_err(Failure::input)?,
+        None if args.robust => preset::integral(),
+        None => Integral::none(),
+    };
     let mut models: Vec<(PathBuf, LinearModel)> = Vec::new();
     for speed in &speeds {
         let path = models_dir.join(format!("{}{suffix}.json", model_stem(*speed, profile)));
@@ -143,12 +161,17 @@ pub fn run(args: Args) -> CliResult {
             )));
         }
         let model = LinearModel::load(&path).map_err(Failure::input)?;
+        let model = augment(&model, &integral).map_err(Failure::input)?;
         models.push((path, model));
     }
-    if !(args.bound.is_finite() && args.bound > 0.0) {
+    let bound = args.bound.unwrap_or(if args.robust {
+        preset::bound(&integral)
+    } else {
+        crate::design::paper::DE_BOUND
+    });
+    if !(bound.is_finite() && bound > 0.0) {
         return Err(Failure::input(anyhow!(
-            "--bound {} must be finite and > 0",
-            args.bound
+            "--bound {bound} must be finite and > 0"
         )));
     }
     // Made only once the input is known good, so a bad one leaves no
@@ -162,13 +185,13 @@ pub fn run(args: Args) -> CliResult {
         .with_context(|| format!("cannot create {}", out_dir.display()))
         .map_err(Failure::input)?;
     let base = if args.robust {
-        crate::design::preset::settings()
+        preset::settings()
     } else {
         DeDesign::default()
     };
     let settings = DeDesign {
         seed: args.seed,
-        bound: args.bound,
+        bound,
         ..base
     };
     // Model paths relative to the schedule file, as the format wants.

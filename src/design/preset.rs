@@ -18,7 +18,8 @@
 //!   steady airspeed error; the gain is 2×6. `w` stays proportional (the
 //!   cruise controller's job is the airspeed; `--integral u,w` adds it).
 //!   `heli design --robust --integral none` is the preset without
-//!   integral action, as the study's realistic section designs it.
+//!   integral action. `heli schedule --robust` and the study's realistic
+//!   section design with it too, so all three fly the same DE-robust.
 //! - **Gain bound with integral action**: ±[`INTEGRAL_BOUND`] instead of
 //!   Table II's ±10. With ±10 (and ±5) the DE (Table II's population and
 //!   generations, seed 1) finds no gain with every pole of the three
@@ -59,6 +60,16 @@ pub fn models(root: &Path) -> Vec<PathBuf> {
 /// The preset's integral action (module doc).
 pub fn integral() -> Integral {
     Integral::u()
+}
+
+/// The preset's gain bound with `integral` action: ±[`INTEGRAL_BOUND`]
+/// with integrators (module doc), Table II's without.
+pub fn bound(integral: &Integral) -> f64 {
+    if integral.is_none() {
+        DeDesign::default().bound
+    } else {
+        INTEGRAL_BOUND
+    }
 }
 
 /// The preset's discrete evaluation.

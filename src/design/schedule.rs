@@ -20,10 +20,12 @@
 //! Each segment is still checked, in the preset's discrete loop (rate,
 //! delay, servos) on the interpolated servo model.
 
-use crate::control::{eigenvalues, spectral_abscissa, ControlError};
 use super::point::{DesignPoint, Timing};
 use super::preset;
-use crate::design::{de_design, robust_de_design, ControllerReport, DeDesign, DeOutcome, DesignError};
+use crate::control::{eigenvalues, spectral_abscissa, ControlError};
+use crate::design::{
+    de_design, robust_de_design, ControllerReport, DeDesign, DeOutcome, DesignError,
+};
 use crate::model::LinearModel;
 use crate::sim::schedule::{GainPoint, GainSchedule, ScheduleError, SchedulePoint};
 use nalgebra::{DMatrix, DVector};
@@ -121,7 +123,9 @@ pub fn discrete_segment_abscissa(
         let mut model = from.clone();
         model.a = lerp(&from.a, &to.a, f);
         model.b = lerp(&from.b, &to.b, f);
-        let poles = DesignPoint::new(&model, timing)?.assess(k, &crate::control::Wedge::PAPER)?.poles;
+        let poles = DesignPoint::new(&model, timing)?
+            .assess(k, &crate::control::Wedge::PAPER)?
+            .poles;
         let radius = poles.iter().map(|z| z.norm()).fold(0.0, f64::max);
         worst = worst.max(radius.ln() * rate_hz);
     }
@@ -176,9 +180,9 @@ pub fn schedule_of_robust_gain(
             .ok_or_else(|| ScheduleDesignError::NoTrim {
                 model: path.clone(),
             })?;
-        let point = per_point.get(i).ok_or_else(|| {
-            design_err(DesignError::Point(super::point::PointError::NoPoints))
-        })?;
+        let point = per_point
+            .get(i)
+            .ok_or_else(|| design_err(DesignError::Point(super::point::PointError::NoPoints)))?;
         let segment = match i {
             0 => None,
             _ => {
@@ -373,6 +377,7 @@ pub fn design_schedule(
 mod tests {
     use super::*;
     use std::path::Path;
+use crate::design::integral::{augment, Integral};
 
     fn model(mph: u32) -> (PathBuf, LinearModel) {
         let path = PathBuf::from(format!(
@@ -409,16 +414,22 @@ mod tests {
     /// The robust schedule holds one gain at each realistic point, with
     /// each point's own trim, and every segment is stable in the preset's
     /// discrete loop.
-    #[test]
-    fn the_robust_schedule_holds_one_gain_with_each_points_trim() {
-        let models: Vec<(PathBuf, LinearModel)> = preset::models(Path::new(env!("CARGO_MANIFEST_DIR")))
+    /// The preset's servo models, augmented with `integral`.
+    fn preset_models(integral: &Integral) -> Vec<(PathBuf, LinearModel)> {
+        preset::models(Path::new(env!("CARGO_MANIFEST_DIR")))
             .into_iter()
             .map(|p| {
-                let m = LinearModel::load(&p).unwrap();
+                let m = augment(&LinearModel::load(&p).unwrap(), integral).unwrap();
                 (p, m)
             })
-            .collect();
-        let d = robust_schedule(&models, &preset::settings(), &|p| p.display().to_string()).unwrap();
+            .collect()
+    }
+
+    #[test]
+    fn the_robust_schedule_holds_one_gain_with_each_points_trim() {
+        let models = preset_models(&Integral::none());
+        let d =
+            robust_schedule(&models, &preset::settings(), &|p| p.display().to_string()).unwrap();
         let points = d.schedule.points();
         assert_eq!(points.len(), 3);
         for (p, (_, m)) in points.iter().zip(&models) {
@@ -430,6 +441,27 @@ mod tests {
         }
         for p in &d.points[1..] {
             assert!(p.segment_abscissa.unwrap() < 0.0);
+        }
+    }
+
+    /// `heli schedule --robust` with the preset's integral action: the
+    /// schedule names `int_u` after the design states, whose trim is zero
+    /// (an integrator starts empty at every point), and every point holds.
+    #[test]
+    fn the_robust_schedule_carries_the_integrator_by_name() {
+        let integral = preset::integral();
+        let models = preset_models(&integral);
+        let settings = DeDesign {
+            bound: preset::bound(&integral),
+            ..preset::settings()
+        };
+        let d = robust_schedule(&models, &settings, &|p| p.display().to_string()).unwrap();
+        let names: Vec<&str> = d.schedule.states().iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["u", "w", "q", "theta", "a1", "int_u"]);
+        for p in d.schedule.points() {
+            assert_eq!(p.gains.k.shape(), (2, 6));
+            assert_eq!(p.gains.x_trim[5], 0.0);
+            assert!(p.r_c > 0.0, "r_d {} at {:?}", p.r_c, p.operating_point);
         }
     }
 

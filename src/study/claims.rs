@@ -3,6 +3,7 @@
 //! (a run that failed) is "not tested", never silently passed.
 
 use super::{realistic, FlownRun, Robustness, Study};
+use crate::design::integral::integrated_state;
 use crate::design::ControllerReport;
 use crate::sim::metrics::StateMetrics;
 use crate::units::Speed;
@@ -94,9 +95,13 @@ impl<'a> Ended<'a> {
 type Lookup<'a> = dyn Fn(&str, Speed) -> Option<Ended<'a>> + 'a;
 
 /// The slowest state's settling time (`None`: a state never settled).
+/// The law's integrators (`int_u`) are not the aircraft's states: they
+/// settle on the integral of the error flown, not back to zero, so they
+/// are not judged.
 fn slowest_settling(states: &[StateMetrics]) -> Option<f64> {
     states
         .iter()
+        .filter(|s| integrated_state(&s.name).is_none())
         .map(|s| s.settling_time_s)
         .try_fold(0.0f64, |acc, t| t.map(|t| acc.max(t)))
 }
@@ -122,7 +127,11 @@ fn radius_claim(
     let [de, l1n, l2n] = names;
     let rc = |n: &str| design(designs, n).map(|d| d.rc);
     let (l1, l2) = (rc(l1n), rc(l2n));
-    let mut evidence = format!("{measure}: {l1n} {}, {l2n} {}", fmt_opt(l1, 4), fmt_opt(l2, 4));
+    let mut evidence = format!(
+        "{measure}: {l1n} {}, {l2n} {}",
+        fmt_opt(l1, 4),
+        fmt_opt(l2, 4)
+    );
     let mut ok = l1.is_some() && l2.is_some();
     for name in std::iter::once(&de).chain(also) {
         let v = rc(name);
@@ -140,7 +149,12 @@ fn radius_claim(
 
 /// The region claim: `names[0]` inside the region, the LQR `names[2]`
 /// outside (`names[1]` reported).
-fn region_claim(designs: &[&ControllerReport], names: [&str; 3], plant: &str, region: &str) -> Claim {
+fn region_claim(
+    designs: &[&ControllerReport],
+    names: [&str; 3],
+    plant: &str,
+    region: &str,
+) -> Claim {
     let [de, l1n, l2n] = names;
     let inside = |n: &str| design(designs, n).map(|d| d.in_region);
     let (d, l1, l2) = (inside(de), inside(l1n), inside(l2n));
@@ -164,11 +178,20 @@ fn region_claim(designs: &[&ControllerReport], names: [&str; 3], plant: &str, re
 /// preset's designs in the paper's roles.
 pub fn judge(study: &Study) -> Vec<Claim> {
     let nominal = study.options.nominal;
-    let (paper, jsbsim_designs) = (reports(&study.paper_designs), reports(&study.jsbsim_designs));
+    let (paper, jsbsim_designs) = (
+        reports(&study.paper_designs),
+        reports(&study.jsbsim_designs),
+    );
     let rc = ("r_c", "E = H = I");
     let wedge = "the paper's wedge";
     let mut claims = vec![
-        radius_claim(&paper, ["DEFC-paper", "LQR1", "LQR2"], &["DE"], "paper's model", rc),
+        radius_claim(
+            &paper,
+            ["DEFC-paper", "LQR1", "LQR2"],
+            &["DE"],
+            "paper's model",
+            rc,
+        ),
         radius_claim(
             &jsbsim_designs,
             ["DE", "LQR1", "LQR2"],
@@ -176,7 +199,12 @@ pub fn judge(study: &Study) -> Vec<Claim> {
             "JSBSim 10 mph linearization",
             rc,
         ),
-        region_claim(&paper, ["DEFC-paper", "LQR1", "LQR2"], "paper's model", wedge),
+        region_claim(
+            &paper,
+            ["DEFC-paper", "LQR1", "LQR2"],
+            "paper's model",
+            wedge,
+        ),
         region_claim(
             &jsbsim_designs,
             ["DE", "LQR1", "LQR2"],
@@ -242,7 +270,12 @@ pub fn judge(study: &Study) -> Vec<Claim> {
         realistic_nominal,
         &flown,
     ));
-    claims.extend(perturbed_claims(&plant, robust, &realistic_perturbed, &flown));
+    claims.extend(perturbed_claims(
+        &plant,
+        robust,
+        &realistic_perturbed,
+        &flown,
+    ));
     let gust = r
         .run(robust[0], realistic::Case::Gust, realistic::GUST_SPEED_MPH)
         .and_then(Ended::of);
@@ -256,8 +289,10 @@ pub fn judge(study: &Study) -> Vec<Claim> {
         Some(ended) => Claim {
             claim,
             plant: gust_plant,
-            // Without integral action a steady head wind leaves a steady
-            // airspeed error, so settling back to trim is not asked.
+            // The wind is a step that stays: only the preset's integrated
+            // `u` can return to trim (its `w` is proportional), so the
+            // criterion asks that the run holds and the evidence shows the
+            // final errors.
             criterion: "the gust run completes: no divergence, no limit cycle".into(),
             verdict: Verdict::of(matches!(ended, Ended::Completed(_))),
             evidence: match ended.states() {
@@ -316,9 +351,16 @@ fn nominal_claims(plant: &str, names: [&str; 3], nominal: Speed, get: &Lookup) -
             let (sd, sa, sb) = (d.settling(), a.settling(), b.settling());
             // An LQR that never settles (or is unstable) is slower than a
             // DEFC that does.
-            let slower = |t: Option<f64>| matches!((sd, t), (Some(x), Some(y)) if x < y)
-                || (sd.is_some() && t.is_none());
-            let unstable = |e: Ended| if matches!(e, Ended::Unstable) { " (unstable)" } else { "" };
+            let slower = |t: Option<f64>| {
+                matches!((sd, t), (Some(x), Some(y)) if x < y) || (sd.is_some() && t.is_none())
+            };
+            let unstable = |e: Ended| {
+                if matches!(e, Ended::Unstable) {
+                    " (unstable)"
+                } else {
+                    ""
+                }
+            };
             Claim {
                 claim: faster.into(),
                 plant: plant.into(),
@@ -370,7 +412,12 @@ fn nominal_claims(plant: &str, names: [&str; 3], nominal: Speed, get: &Lookup) -
 }
 
 /// The claims at the perturbed speeds (the slowest, the fastest, and all).
-fn perturbed_claims(plant: &str, names: [&str; 3], perturbed: &[Speed], get: &Lookup) -> Vec<Claim> {
+fn perturbed_claims(
+    plant: &str,
+    names: [&str; 3],
+    perturbed: &[Speed],
+    get: &Lookup,
+) -> Vec<Claim> {
     let [de, l1, l2] = names;
     let mut claims = Vec::new();
     if let Some(slow) = perturbed

@@ -67,6 +67,8 @@ pub enum StudyError {
     Scenario { file: PathBuf, message: String },
     #[error("the study needs {what} at {speed}; it is not among its speeds or scenarios")]
     Missing { what: String, speed: Speed },
+    #[error("the robust preset's integral action: {0}")]
+    Integral(#[from] crate::design::integral::IntegralError),
     #[error("the robust schedule: {0}")]
     Schedule(#[from] crate::design::schedule::ScheduleDesignError),
     #[error("the study has no {0} design on the JSBSim model")]

@@ -26,12 +26,13 @@
 use super::scenarios::{self, StudyRun};
 use super::{io_err, FlownRun, Progress, Robustness, StudyError};
 use crate::design::gains::{DeRecord, GainsFile};
+use crate::design::integral::augment;
 use crate::design::schedule::schedule_of_robust_gain;
-use crate::design::{self, preset, ControllerReport, DesignError};
-use crate::sim::schedule::GainSchedule;
+use crate::design::{self, preset, ControllerReport, DeDesign, DesignError};
 use crate::model::LinearModel;
 use crate::run::{fly_all, FlightOptions};
 use crate::sim::scenario::Scenario;
+use crate::sim::schedule::GainSchedule;
 use crate::units::{Speed, SpeedUnit};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -126,18 +127,25 @@ struct RobustDesigns {
     schedule: GainSchedule,
 }
 
+/// The preset's designs as `heli design --robust` makes them: with its
+/// integral action and the bound that goes with it.
 fn robust_designs(root: &Path) -> Result<RobustDesigns, StudyError> {
     let files = preset::models(root);
+    let integral = preset::integral();
     let models = files
         .iter()
         .map(|p| {
-            LinearModel::load(p).map_err(|source| StudyError::Model {
+            let model = LinearModel::load(p).map_err(|source| StudyError::Model {
                 path: p.clone(),
                 source,
-            })
+            })?;
+            Ok(augment(&model, &integral)?)
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    let settings = preset::settings();
+        .collect::<Result<Vec<_>, StudyError>>()?;
+    let settings = DeDesign {
+        bound: preset::bound(&integral),
+        ..preset::settings()
+    };
     let points = design::design_points(&models, preset::timing())?;
     let mut reports: Vec<ControllerReport> =
         design::point_baselines(&models, &points, settings.wedge)?
@@ -149,9 +157,9 @@ fn robust_designs(root: &Path) -> Result<RobustDesigns, StudyError> {
         .with_de(DeRecord::of("rand1bin", &settings));
     let with_files: Vec<(PathBuf, LinearModel)> =
         files.iter().cloned().zip(models.iter().cloned()).collect();
-    let schedule = schedule_of_robust_gain(&with_files, &de, &settings, &|p| p.display().to_string())
-?
-        .schedule;
+    let schedule =
+        schedule_of_robust_gain(&with_files, &de, &settings, &|p| p.display().to_string())?
+            .schedule;
     reports.insert(0, de.report);
     Ok(RobustDesigns {
         files,
@@ -206,7 +214,10 @@ pub fn case_text(
         doc.insert("trim".into(), trim.into());
     }
     let mut ctrl = toml::Table::new();
-    ctrl.insert("kind".into(), s(if transition { "schedule" } else { "gains" }));
+    ctrl.insert(
+        "kind".into(),
+        s(if transition { "schedule" } else { "gains" }),
+    );
     ctrl.insert("file".into(), s(gains_file));
     doc.insert("controller".into(), ctrl.into());
     let mut run = table(&mut doc, "run")?;
@@ -225,10 +236,7 @@ pub fn case_text(
         gust.insert("at_s".into(), toml::Value::Float(GUST_AT_S));
         gust.insert("u".into(), s(&format!("{} m/s", -GUST_HEAD_WIND_MPS)));
         gust.insert("w".into(), s("0 m/s"));
-        doc.insert(
-            "disturbance".into(),
-            toml::Value::Array(vec![gust.into()]),
-        );
+        doc.insert("disturbance".into(), toml::Value::Array(vec![gust.into()]));
     }
     toml::to_string(&doc).map_err(|e| format!("the case scenario does not serialize: {e}"))
 }
@@ -259,23 +267,24 @@ pub fn fly_realistic(
     progress: &mut dyn Progress,
 ) -> Result<Realistic, StudyError> {
     let dir = out.join("realistic");
-    let (gains_dir, scenario_dir, logs_dir) = (
-        dir.join("gains"),
-        dir.join("scenarios"),
-        dir.join("logs"),
-    );
+    let (gains_dir, scenario_dir, logs_dir) =
+        (dir.join("gains"), dir.join("scenarios"), dir.join("logs"));
     for d in [&gains_dir, &scenario_dir, &logs_dir] {
         std::fs::create_dir_all(d).map_err(io_err(d))?;
     }
 
-    progress.stage("design DE-robust, LQR1-d and LQR2-d (the robust preset, 100 Hz, servos, delay)");
+    progress
+        .stage("design DE-robust, LQR1-d and LQR2-d (the robust preset, 100 Hz, servos, delay)");
     let t = Instant::now();
     let robust = robust_designs(root)?;
     let design_s = t.elapsed().as_secs_f64();
     let (model_files, designs) = (robust.files, robust.reports);
     let mut files: Vec<(String, GainsFile)> = vec![(preset::NAME.to_string(), robust.de_robust)];
     for r in designs.iter().filter(|r| r.name != preset::NAME) {
-        files.push((r.name.clone(), GainsFile::of_report(r, &robust.models[0], &model_files[0])));
+        files.push((
+            r.name.clone(),
+            GainsFile::of_report(r, &robust.models[0], &model_files[0]),
+        ));
     }
     let schedule_path = gains_dir.join(format!("{ROBUST_SCHEDULE}.json"));
     std::fs::write(&schedule_path, robust.schedule.to_json_string() + "\n")
@@ -286,7 +295,10 @@ pub fn fly_realistic(
             .iter()
             .find(|d| d.report.name == name)
             .ok_or_else(|| StudyError::NoDesign(name.to_string()))?;
-        files.push((name.to_string(), GainsFile::of_report(&d.report, paper_model, paper_file)));
+        files.push((
+            name.to_string(),
+            GainsFile::of_report(&d.report, paper_model, paper_file),
+        ));
     }
     for (name, gains) in &files {
         let path = gains_dir.join(format!("{name}.json"));
@@ -296,7 +308,11 @@ pub fn fly_realistic(
     let mut planned = Vec::new();
     let mut cases: Vec<(&str, Case, f64)> = Vec::new();
     for (controller, _) in &files {
-        cases.extend(SPEEDS_MPH.iter().map(|v| (controller.as_str(), Case::Offsets, *v)));
+        cases.extend(
+            SPEEDS_MPH
+                .iter()
+                .map(|v| (controller.as_str(), Case::Offsets, *v)),
+        );
         cases.push((controller, Case::Gust, GUST_SPEED_MPH));
     }
     cases.push((
@@ -412,8 +428,15 @@ actuators = { delta_coll = ["-12.5 deg", "18 deg"] }
 
     #[test]
     fn a_case_keeps_the_templates_plant_limits_and_offsets() {
-        let text = case_text(TEMPLATE, "x", "DE-robust", "../gains/DE-robust.json", 13.0, Case::Offsets)
-            .unwrap();
+        let text = case_text(
+            TEMPLATE,
+            "x",
+            "DE-robust",
+            "../gains/DE-robust.json",
+            13.0,
+            Case::Offsets,
+        )
+        .unwrap();
         let doc: toml::Table = text.parse().unwrap();
         assert_eq!(doc["plant"]["profile"].as_str(), Some("realistic"));
         assert_eq!(doc["plant"]["integration_hz"].as_integer(), Some(1000));
@@ -422,14 +445,24 @@ actuators = { delta_coll = ["-12.5 deg", "18 deg"] }
         assert_eq!(doc["run"]["rate_hz"].as_integer(), Some(100));
         assert_eq!(doc["initial"]["u"].as_str(), Some("5 mph"));
         assert!(doc["limits"]["actuators"].get("delta_coll").is_some());
-        assert!(doc.get("noise").is_none(), "the profile's sensor model is flown");
+        assert!(
+            doc.get("noise").is_none(),
+            "the profile's sensor model is flown"
+        );
         assert!(doc.get("disturbance").is_none());
     }
 
     #[test]
     fn the_gust_case_flies_from_trim_into_a_head_wind() {
-        let text =
-            case_text(TEMPLATE, "x", "LQR1-d", "g.json", GUST_SPEED_MPH, Case::Gust).unwrap();
+        let text = case_text(
+            TEMPLATE,
+            "x",
+            "LQR1-d",
+            "g.json",
+            GUST_SPEED_MPH,
+            Case::Gust,
+        )
+        .unwrap();
         let doc: toml::Table = text.parse().unwrap();
         assert!(doc.get("initial").is_none());
         let gust = &doc["disturbance"][0];

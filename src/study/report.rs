@@ -3,8 +3,8 @@
 use super::claims::{judge, Claim, Verdict};
 use super::realistic::{self, Realistic};
 use super::{io_err, FlownRun, Robustness, Study, StudyError};
-use crate::log::schema::StopKind;
 use crate::log::read_run;
+use crate::log::schema::StopKind;
 use crate::plot::{render, runs::paper_figure};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -18,8 +18,9 @@ fn realistic_section(out: &mut String, r: &Realistic) {
          a C_T bound, and IMU-class sensors that the controller sees instead of the true state (`aircraft/xcell60/README.md`, parameter by parameter). \
          Every controller runs at {} Hz, behind a flight computer's rate, from Table IV's offsets at {} mph and into a {} m/s head-wind gust from trim at {} mph (at {} s); \
          the robust preset's schedule (`heli schedule --robust`: DE-robust's one gain with each speed's trim) flies the shipped 4 → 16 mph transition. \
-         The paper's JSBSim designs (the section above) fly beside the robust preset's (`heli design --robust`): DE-robust, and LQR1-d / LQR2-d, the paper's Q/R by discrete LQR \
-         on the same servo-and-delay models ({}). Re-fly any run with `heli run realistic/scenarios/<name>.toml`.\n",
+         The paper's JSBSim designs (the section above) fly beside the robust preset's (`heli design --robust`, with its integral action on u, `int_u`): DE-robust, \
+         and LQR1-d / LQR2-d, the paper's Q/R by discrete LQR on the design states (the servos at their steady state) at the same rate, \
+         all judged on the same servo-and-delay models ({}). Re-fly any run with `heli run realistic/scenarios/<name>.toml`.\n",
         realistic::RATE_HZ,
         realistic::RATE_HZ,
         realistic::SPEEDS_MPH.map(|v| v.to_string()).join(", "),
@@ -67,7 +68,11 @@ fn realistic_section(out: &mut String, r: &Realistic) {
             .collect();
         let flies = runs
             .iter()
-            .filter(|f| f.outcome.as_ref().is_ok_and(|o| o.stop == StopKind::Completed))
+            .filter(|f| {
+                f.outcome
+                    .as_ref()
+                    .is_ok_and(|o| o.stop == StopKind::Completed)
+            })
             .count();
         let failed: Vec<String> = runs
             .iter()
