@@ -7,7 +7,7 @@
 
 use heli::design::gains::{rows_of, GainsFile, GAINS_FORMAT};
 use heli::design::integral::{augment, Integral};
-use heli::design::{preset, robust_de_design, DeDesign};
+use heli::design::{preset, robust_de_design};
 use heli::model::LinearModel;
 use heli::run::{fly, FlightOptions};
 use heli::sim::scenario::Scenario;
@@ -23,10 +23,7 @@ fn model_path() -> PathBuf {
 /// or without the integrator: its gains file in `dir`.
 fn design(dir: &Path, integral: &Integral) -> PathBuf {
     let model = augment(&LinearModel::load(model_path()).unwrap(), integral).unwrap();
-    let settings = DeDesign {
-        bound: preset::INTEGRAL_BOUND,
-        ..preset::settings()
-    };
+    let settings = preset::settings();
     let out = robust_de_design(
         std::slice::from_ref(&model),
         preset::timing(),

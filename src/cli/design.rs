@@ -11,7 +11,7 @@ use super::exit::Exit;
 use super::progress::DeProgress;
 use super::report::{model_json, print_point_reports, print_reports};
 use super::{CliResult, Failure};
-use crate::design::defaults::{de_defaults, DeDefaults, TABLE_II};
+use crate::design::defaults::{de_defaults, servo_caveat, DeDefaults, TABLE_II};
 use crate::design::gains::{DeRecord, GainsFile};
 use crate::design::integral::{augment, Integral};
 use crate::design::point::Timing;
@@ -62,8 +62,8 @@ pub struct Args {
     pub wedge: WedgeArgs,
     /// Every gain is searched in [-bound, bound] [default: per model
     /// (`design::defaults`): Table II's 10; 2 for a continuous design on a
-    /// JSBSim linearization; the preset's ±0.3 with --robust and integral
-    /// action]. Likewise an --omega-max left at inf becomes 30 rad/s for a
+    /// JSBSim linearization; 0.3, the preset's, for a discrete design on a
+    /// JSBSim `-servo` one and with --robust]. Likewise an --omega-max left at inf becomes 30 rad/s for a
     /// continuous design on a realistic-profile one.
     #[arg(long)]
     pub bound: Option<f64>,
@@ -134,13 +134,9 @@ pub fn run(mut args: Args) -> CliResult {
     }
     let path = args.model.clone().unwrap_or_else(default_model_path);
     let raw = load_model(&path)?;
+    warn_servo_caveat(&raw);
     let model = augmented(&raw, &integral)?;
-    let (settings, wedge) = settings(
-        &args,
-        wedge,
-        de_defaults(&raw, Timing::Continuous),
-        &integral,
-    )?;
+    let (settings, wedge) = settings(&args, wedge, de_defaults(&raw, Timing::Continuous))?;
     let mut reports = baseline_controllers(&model, wedge).map_err(Failure::design)?;
     let mut progress = DeProgress::new("DE", settings.generations);
     let outcome = with_threads(args.threads, || de_design(&model, &settings, &mut progress))?;
@@ -164,6 +160,14 @@ pub fn run(mut args: Args) -> CliResult {
     Ok(Exit::Success)
 }
 
+/// Says on stderr why a design on `model` will not fly, if it will not
+/// (`design::defaults::servo_caveat`); the design is still made, as asked.
+fn warn_servo_caveat(model: &crate::model::LinearModel) {
+    if let Some(caveat) = servo_caveat(model) {
+        eprintln!("heli: warning: {caveat}");
+    }
+}
+
 /// `model` with the integrators of `integral` (`design::integral`).
 fn augmented(
     model: &crate::model::LinearModel,
@@ -174,15 +178,14 @@ fn augmented(
 
 /// The DE settings of the flags, with the design model's `defaults` for
 /// the bound and region's speed limit the flags leave open (the bound is
-/// the preset's ±0.3 with --robust and integral action); and the region.
+/// the preset's with --robust); and the region.
 fn settings(
     args: &Args,
     mut wedge: crate::control::Wedge,
     defaults: DeDefaults,
-    integral: &Integral,
 ) -> Result<(DeDesign, crate::control::Wedge), Failure> {
     let default_bound = if args.robust {
-        preset::bound(integral)
+        preset::BOUND
     } else {
         defaults.bound
     };
@@ -220,6 +223,7 @@ fn run_points(args: Args, wedge: crate::control::Wedge, integral: &Integral) -> 
         .iter()
         .map(|p| load_model(p))
         .collect::<Result<Vec<_>, _>>()?;
+    plain.iter().for_each(warn_servo_caveat);
     let models = plain
         .iter()
         .map(|m| augmented(m, integral))
@@ -241,7 +245,7 @@ fn run_points(args: Args, wedge: crate::control::Wedge, integral: &Integral) -> 
     let defaults = models
         .first()
         .map_or(TABLE_II, |first| de_defaults(first, timing));
-    let (settings, wedge) = settings(&args, wedge, defaults, integral)?;
+    let (settings, wedge) = settings(&args, wedge, defaults)?;
     let points = design_points(&models, timing).map_err(Failure::design)?;
     let mut reports = point_baselines(&models, &points, wedge).map_err(Failure::design)?;
     let name = if args.robust { preset::NAME } else { "DE" };

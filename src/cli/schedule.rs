@@ -165,7 +165,7 @@ pub fn run(args: Args) -> CliResult {
         models.push((path, model));
     }
     let bound = args.bound.unwrap_or(if args.robust {
-        preset::bound(&integral)
+        preset::BOUND
     } else {
         crate::design::paper::DE_BOUND
     });

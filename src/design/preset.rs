@@ -20,13 +20,17 @@
 //!   `heli design --robust --integral none` is the preset without
 //!   integral action. `heli schedule --robust` and the study's realistic
 //!   section design with it too, so all three fly the same DE-robust.
-//! - **Gain bound with integral action**: ±[`INTEGRAL_BOUND`] instead of
-//!   Table II's ±10. With ±10 (and ±5) the DE (Table II's population and
-//!   generations, seed 1) finds no gain with every pole of the three
-//!   points in the region; narrower bounds find feasible gains, the
-//!   smallest r_d over the points (`heli design --robust --bound B
-//!   --json`, measured): ±2 0.066, ±1 0.146, ±0.5 0.244, ±0.3 0.275,
-//!   ±0.2 0.270, ±0.1 0.242. ±0.3 is the best of these.
+//! - **Gain bound** ±[`BOUND`] instead of Table II's ±10, with or without
+//!   integral action. With integral action and ±10 (and ±5) the DE (Table
+//!   II's population and generations, seed 1) finds no gain with every
+//!   pole of the three points in the region; narrower bounds find
+//!   feasible gains, the smallest r_d over the points (`heli design
+//!   --robust --bound B --json`, measured): ±2 0.066, ±1 0.146, ±0.5
+//!   0.244, ±0.3 0.275, ±0.2 0.270, ±0.1 0.242. ±0.3 is the best of
+//!   these. Without integral action (`--integral none`) ±10 is feasible
+//!   but its optimum is the worse one: r_d 0.0565 against 0.2856 at ±0.3
+//!   (same command), a search space too wide for Table II's budget to
+//!   find the small gains a servo loop wants.
 //! - **Everything else** is the paper's Table II (`DeDesign::default`).
 
 use super::integral::Integral;
@@ -43,8 +47,8 @@ pub const DELAY_FRAMES: usize = 1;
 pub const OMEGA_MAX_RADPS: f64 = 30.0;
 /// The operating points of the multi-point design (mph).
 pub const SPEEDS_MPH: [u32; 3] = [4, 10, 16];
-/// The gain bound of the preset with integral action (module doc).
-pub const INTEGRAL_BOUND: f64 = 0.3;
+/// The gain bound of the preset (module doc).
+pub const BOUND: f64 = 0.3;
 /// The report's name of the preset's DE design.
 pub const NAME: &str = "DE-robust";
 
@@ -62,16 +66,6 @@ pub fn integral() -> Integral {
     Integral::u()
 }
 
-/// The preset's gain bound with `integral` action: ±[`INTEGRAL_BOUND`]
-/// with integrators (module doc), Table II's without.
-pub fn bound(integral: &Integral) -> f64 {
-    if integral.is_none() {
-        DeDesign::default().bound
-    } else {
-        INTEGRAL_BOUND
-    }
-}
-
 /// The preset's discrete evaluation.
 pub fn timing() -> Timing {
     Timing::Discrete {
@@ -80,7 +74,8 @@ pub fn timing() -> Timing {
     }
 }
 
-/// The preset's DE settings: Table II with the speed-limited region.
+/// The preset's DE settings: Table II with the speed-limited region and
+/// the preset's bound.
 pub fn settings() -> DeDesign {
     let paper = DeDesign::default();
     DeDesign {
@@ -88,6 +83,7 @@ pub fn settings() -> DeDesign {
             omega_max_radps: OMEGA_MAX_RADPS,
             ..paper.wedge
         },
+        bound: BOUND,
         ..paper
     }
 }

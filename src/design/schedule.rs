@@ -451,11 +451,8 @@ use crate::design::integral::{augment, Integral};
     fn the_robust_schedule_carries_the_integrator_by_name() {
         let integral = preset::integral();
         let models = preset_models(&integral);
-        let settings = DeDesign {
-            bound: preset::bound(&integral),
-            ..preset::settings()
-        };
-        let d = robust_schedule(&models, &settings, &|p| p.display().to_string()).unwrap();
+        let d =
+            robust_schedule(&models, &preset::settings(), &|p| p.display().to_string()).unwrap();
         let names: Vec<&str> = d.schedule.states().iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, ["u", "w", "q", "theta", "a1", "int_u"]);
         for p in d.schedule.points() {

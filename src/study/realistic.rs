@@ -28,7 +28,7 @@ use super::{io_err, FlownRun, Progress, Robustness, StudyError};
 use crate::design::gains::{DeRecord, GainsFile};
 use crate::design::integral::augment;
 use crate::design::schedule::schedule_of_robust_gain;
-use crate::design::{self, preset, ControllerReport, DeDesign, DesignError};
+use crate::design::{self, preset, ControllerReport, DesignError};
 use crate::model::LinearModel;
 use crate::run::{fly_all, FlightOptions};
 use crate::sim::scenario::Scenario;
@@ -142,10 +142,7 @@ fn robust_designs(root: &Path) -> Result<RobustDesigns, StudyError> {
             Ok(augment(&model, &integral)?)
         })
         .collect::<Result<Vec<_>, StudyError>>()?;
-    let settings = DeDesign {
-        bound: preset::bound(&integral),
-        ..preset::settings()
-    };
+    let settings = preset::settings();
     let points = design::design_points(&models, preset::timing())?;
     let mut reports: Vec<ControllerReport> =
         design::point_baselines(&models, &points, settings.wedge)?

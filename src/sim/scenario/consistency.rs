@@ -108,6 +108,9 @@ pub(super) fn check_consistency(
             }
         }
     }
+    if let ControllerSpec::Design { model, .. } = &s.controller {
+        warnings.extend(crate::design::defaults::servo_caveat(model));
+    }
     for (i, d) in s.disturbances.iter().enumerate() {
         let (what, at_s) = match d {
             Disturbance::Gust { at_s, .. } => ("gust", *at_s),
