@@ -14,8 +14,8 @@ import argparse
 import json
 import math
 import os
-import select
 import socket
+import struct
 import sys
 import time
 import traceback
@@ -388,7 +388,7 @@ def strict_json(line):
 
 
 # --spin-us: how long the host polls its socket for the next request before
-# sleeping in select(). A lockstep client sends the next step a few tens of
+# sleeping in recv(). A lockstep client sends the next step a few tens of
 # microseconds after the reply, and a process (or a virtual CPU) that has
 # gone to sleep takes about as long again to be woken, on each side of every
 # frame. The client asks for it when the host and the client each have a
@@ -396,30 +396,38 @@ def strict_json(line):
 
 
 class SpinReader:
-    """Lines from a non-blocking socket: poll for spin_s, then block in select()."""
+    """Lines from a blocking socket whose receive times out after
+    idle_timeout_s (SO_RCVTIMEO): poll for spin_s without blocking, then
+    block in recv() itself. One system call per request when the request
+    is there or the host sleeps at once, where a select() before the recv()
+    cost a second one, and a refused non-blocking recv() a Python exception,
+    on every frame."""
 
     def __init__(self, conn, idle_timeout_s, spin_s):
         self.conn = conn
-        self.idle_timeout_s = idle_timeout_s
         self.spin_s = spin_s
         self.buf = bytearray()
+        conn.setblocking(True)
+        whole = int(idle_timeout_s)
+        micros = min(int((idle_timeout_s - whole) * 1e6), 999_999)
+        conn.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, struct.pack("ll", whole, micros))
 
     def _recv(self):
-        deadline = time.perf_counter() + self.spin_s
-        while True:
-            try:
-                return self.conn.recv(1 << 16)
-            except BlockingIOError:
-                if time.perf_counter() > deadline:
-                    break
-        while True:
-            ready, _, _ = select.select([self.conn], [], [], self.idle_timeout_s)
-            if not ready:
-                raise TimeoutError
-            try:
-                return self.conn.recv(1 << 16)
-            except BlockingIOError:  # a spurious wake-up
-                continue
+        conn = self.conn
+        if self.spin_s > 0.0:
+            deadline = time.perf_counter() + self.spin_s
+            while True:
+                try:
+                    return conn.recv(1 << 16, socket.MSG_DONTWAIT)
+                except BlockingIOError:
+                    if time.perf_counter() > deadline:
+                        break
+                    # Lets a client on this core run (returns at once when none waits).
+                    os.sched_yield()
+        try:
+            return conn.recv(1 << 16)
+        except BlockingIOError:  # SO_RCVTIMEO ran out: EAGAIN
+            raise TimeoutError from None
 
     def readline(self, limit):
         """The next line (with its newline), at most `limit` bytes, or b"" at EOF."""
@@ -441,23 +449,10 @@ class SpinReader:
             self.buf += chunk
 
 
-def send_all(conn, data):
-    """sendall() for a non-blocking socket (replies are small: this rarely waits)."""
-    view = memoryview(data)
-    while view:
-        try:
-            view = view[conn.send(view):]
-        except BlockingIOError:
-            select.select([], [conn], [])
-
-
 def serve(conn, session, idle_timeout_s, spin_s):
     """Request/reply loop on one connection; returns the process exit code."""
-    conn.setblocking(False)
     rfile = SpinReader(conn, idle_timeout_s, spin_s)
-
-    def send(data):
-        send_all(conn, data)
+    send = conn.sendall
 
     step_fast = session.step_fast
     while True:

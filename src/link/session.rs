@@ -29,7 +29,7 @@ use super::protocol::{
 use serde::de::DeserializeOwned;
 use std::collections::BTreeMap;
 use std::process::ExitStatus;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
 use tokio::net::unix::{OwnedReadHalf, OwnedWriteHalf};
 use tokio::net::UnixStream;
@@ -43,7 +43,22 @@ pub const CLIENT_NAME: &str = concat!("heli/", env!("CARGO_PKG_VERSION"));
 /// makes its own `recv(2)` ([`recv_now`]): looking only at epoll it never
 /// saw a reply, and epoll's wake-up alone cost as much as the step
 /// (`heli bench link`; figures in the README).
+///
+/// A step polls longer when its host takes longer: for up to
+/// [`STEP_SPIN_FACTOR`] times the last step's reply time, between `SPIN`
+/// and [`STEP_SPIN_MAX`]. A frame of several JSBSim steps (the realistic
+/// profile's 10) takes the host more than `SPIN`, and a fixed poll then
+/// gave up just before every reply and paid epoll's wake-up on each frame.
 const SPIN: Duration = Duration::from_micros(50);
+
+/// A step polls for up to this multiple of the last step's reply time:
+/// room for the host's jitter from frame to frame.
+const STEP_SPIN_FACTOR: u32 = 2;
+
+/// The longest a step polls before sleeping, whatever the last reply took:
+/// one slow frame (the host descheduled) costs at most this much CPU on
+/// the next, and a host that is slow on every frame is not polled for.
+const STEP_SPIN_MAX: Duration = Duration::from_millis(2);
 
 /// The slice a reply is awaited in (module doc): short against every
 /// timeout, long against a timer's cost.
@@ -96,8 +111,11 @@ pub struct Session {
     /// How long to poll for a reply before sleeping (see [`HostConfig::spin`]).
     spin: Duration,
     /// The frame number the host's reply to the step sent last will carry,
-    /// until [`Session::receive_step`] reads it.
-    step_in_flight: Option<u64>,
+    /// and when that step was sent, until [`Session::receive_step`] reads it.
+    step_in_flight: Option<(u64, Instant)>,
+    /// How long the last step took from its send to its whole reply (the
+    /// step's poll follows it, see [`SPIN`]).
+    step_reply_time: Duration,
 }
 
 impl Session {
@@ -133,6 +151,7 @@ impl Session {
             broken: None,
             spin: if config.spin { SPIN } else { Duration::ZERO },
             step_in_flight: None,
+            step_reply_time: Duration::ZERO,
         };
         let hello: HelloReply = session
             .call(
@@ -259,7 +278,7 @@ impl Session {
         encode_step(&mut self.out, k, &sent)
             .map_err(|source| LinkError::Command { op: OP, source })?;
         self.send(OP, self.timeouts.frame).await?;
-        self.step_in_flight = Some(expected);
+        self.step_in_flight = Some((expected, Instant::now()));
         Ok(())
     }
 
@@ -268,14 +287,16 @@ impl Session {
     /// [`Session::send_step`] sent.
     pub async fn receive_step(&mut self) -> Result<&State, LinkError> {
         const OP: &str = "step";
-        let Some(expected) = self.step_in_flight.take() else {
+        let Some((expected, sent_at)) = self.step_in_flight.take() else {
             return Err(LinkError::OutOfTurn {
                 op: OP,
                 why: "no step was sent",
             });
         };
         self.unbroken()?;
-        self.receive(OP, self.timeouts.frame).await?;
+        let spin_until = sent_at + self.step_spin();
+        self.receive(OP, self.timeouts.frame, spin_until).await?;
+        self.step_reply_time = sent_at.elapsed();
         if first_byte(&self.line) == Some(b'{') {
             return Err(self.error_reply(OP));
         }
@@ -356,7 +377,16 @@ impl Session {
     /// session.
     async fn exchange(&mut self, op: &'static str, limit: Duration) -> Result<(), LinkError> {
         self.send(op, limit).await?;
-        self.receive(op, limit).await
+        let spin_until = Instant::now() + self.spin;
+        self.receive(op, limit, spin_until).await
+    }
+
+    /// How long after its send a step's reply is polled for ([`SPIN`]).
+    fn step_spin(&self) -> Duration {
+        if self.spin.is_zero() {
+            return Duration::ZERO;
+        }
+        (self.step_reply_time * STEP_SPIN_FACTOR).clamp(self.spin, STEP_SPIN_MAX)
     }
 
     /// Writes `self.out`, under `limit`.
@@ -369,18 +399,24 @@ impl Session {
         self.settle(op, result).await
     }
 
-    /// Reads one reply line into `self.line`, once the host has been
-    /// silent for `limit` a timeout (module doc: the client's own
-    /// suspension is not counted).
-    async fn receive(&mut self, op: &'static str, limit: Duration) -> Result<(), LinkError> {
+    /// Reads one reply line into `self.line`, polling for it until
+    /// `spin_until` before sleeping; once the host has been silent for
+    /// `limit` a timeout (module doc: the client's own suspension is not
+    /// counted).
+    async fn receive(
+        &mut self,
+        op: &'static str,
+        limit: Duration,
+        spin_until: Instant,
+    ) -> Result<(), LinkError> {
         self.line.clear();
         let mut silent = Duration::ZERO;
         let result = loop {
             let slice = limit.saturating_sub(silent).min(SILENCE_SLICE);
-            let start = std::time::Instant::now();
+            let start = Instant::now();
             // A cancelled `read_line` keeps what it read in `self.line` and
             // the reader's buffer, so the next slice goes on from there.
-            match tokio::time::timeout(slice, self.read_line(op)).await {
+            match tokio::time::timeout(slice, self.read_line(op, spin_until)).await {
                 Ok(r) => break r,
                 Err(_) => {
                     // Beyond the slice (and a half for timer lateness) the
@@ -426,8 +462,8 @@ impl Session {
         result
     }
 
-    async fn read_line(&mut self, op: &'static str) -> Result<(), LinkError> {
-        if self.spin_for_line(op)? {
+    async fn read_line(&mut self, op: &'static str, spin_until: Instant) -> Result<(), LinkError> {
+        if self.spin_for_line(op, spin_until)? {
             return Ok(());
         }
         let limit = (MAX_LINE_BYTES.saturating_sub(self.line.len()) + 1) as u64;
@@ -453,21 +489,21 @@ impl Session {
         Ok(())
     }
 
-    /// Polls the socket without sleeping for up to `self.spin` ([`SPIN`], or
-    /// zero when the config turns spinning off) after a request:
+    /// Polls the socket without sleeping until `spin_until` ([`SPIN`] after
+    /// a request, longer for a step; never when the config turns spinning
+    /// off):
     /// the host answers a step in a few tens of µs, and parking the thread
     /// in epoll and being woken costs about as much again on each side (and
     /// more when the core has gone idle). Returns `true` with a whole line
     /// in `self.line`; otherwise what arrived so far stays in `self.line`
     /// for the blocking read to complete. Only used while the buffered
     /// reader holds nothing, so no byte is read out of order.
-    fn spin_for_line(&mut self, op: &'static str) -> Result<bool, LinkError> {
-        if self.spin.is_zero() || !self.reader.buffer().is_empty() {
+    fn spin_for_line(&mut self, op: &'static str, spin_until: Instant) -> Result<bool, LinkError> {
+        if !self.reader.buffer().is_empty() {
             return Ok(false);
         }
-        let start = std::time::Instant::now();
         let mut chunk = [0u8; 4096];
-        while start.elapsed() < self.spin {
+        while Instant::now() < spin_until {
             match recv_now(self.reader.get_ref(), &mut chunk) {
                 Ok(0) => {
                     return Err(LinkError::Disconnected {
@@ -492,7 +528,10 @@ impl Session {
                         return Ok(false);
                     }
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::hint::spin_loop(),
+                // Yielding, not a busy loop: on a machine with a core to
+                // spare it returns at once, on a loaded one it lets the host
+                // (or whoever else waits) have the core the poll holds.
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::thread::yield_now(),
                 Err(source) => return Err(LinkError::Io { op, source }),
             }
         }
