@@ -294,7 +294,7 @@ impl Session {
             });
         };
         self.unbroken()?;
-        let spin_until = sent_at + self.step_spin();
+        let spin_until = sent_at + step_poll(self.spin, self.step_reply_time);
         self.receive(OP, self.timeouts.frame, spin_until).await?;
         self.step_reply_time = sent_at.elapsed();
         if first_byte(&self.line) == Some(b'{') {
@@ -379,14 +379,6 @@ impl Session {
         self.send(op, limit).await?;
         let spin_until = Instant::now() + self.spin;
         self.receive(op, limit, spin_until).await
-    }
-
-    /// How long after its send a step's reply is polled for ([`SPIN`]).
-    fn step_spin(&self) -> Duration {
-        if self.spin.is_zero() {
-            return Duration::ZERO;
-        }
-        (self.step_reply_time * STEP_SPIN_FACTOR).clamp(self.spin, STEP_SPIN_MAX)
     }
 
     /// Writes `self.out`, under `limit`.
@@ -602,6 +594,15 @@ fn recv_now(stream: &OwnedReadHalf, buf: &mut [u8]) -> std::io::Result<usize> {
     (&*socket).read(buf)
 }
 
+/// A step's poll ([`SPIN`]) when a request polls for `spin` (zero: never)
+/// and the last step's reply took `last_reply`.
+fn step_poll(spin: Duration, last_reply: Duration) -> Duration {
+    if spin.is_zero() {
+        return Duration::ZERO;
+    }
+    (last_reply * STEP_SPIN_FACTOR).clamp(spin, STEP_SPIN_MAX)
+}
+
 fn first_byte(line: &[u8]) -> Option<u8> {
     line.iter().copied().find(|b| !b.is_ascii_whitespace())
 }
@@ -684,6 +685,20 @@ fn check_hello(hello: &HelloReply, config: &HostConfig) -> Result<(), LinkError>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_step_polls_twice_the_last_reply_within_its_bounds() {
+        let us = Duration::from_micros;
+        // Spinning off stays off, however long the host took.
+        assert_eq!(step_poll(Duration::ZERO, us(130)), Duration::ZERO);
+        // The first step (no reply yet) and fast hosts poll the base.
+        assert_eq!(step_poll(SPIN, Duration::ZERO), SPIN);
+        assert_eq!(step_poll(SPIN, us(10)), SPIN);
+        // A realistic frame: 10 JSBSim steps and the host's Python.
+        assert_eq!(step_poll(SPIN, us(130)), us(260));
+        // One descheduled frame costs at most the cap.
+        assert_eq!(step_poll(SPIN, Duration::from_millis(40)), STEP_SPIN_MAX);
+    }
 
     fn hello() -> HelloReply {
         HelloReply {
