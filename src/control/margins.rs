@@ -12,8 +12,30 @@
 //! `x_{k+1} = Ad x_k + Bd u_{k−d}`, `u_k = −G K x_k`, with `(Ad, Bd)` the
 //! ZOH discretization at the controller's frame, `d` the input delay in
 //! frames (the plant applies a command `d` frames after it was computed) and
-//! `G = diag(1, …, g, …, 1)` scaling input loop `i`. With the `d` pending
-//! commands as extra states the loop is the matrix
+//! `G = diag(1, …, g, …, 1)` scaling input loop `i`.
+//!
+//! # Timing
+//!
+//! A plant may feel a command at two moments ([`Timing`]): the states in
+//! `immediate` from the start of the frame it is applied in, the others a
+//! lag `τ ≤ dt` later. That is the JSBSim host's step (`src/link/protocol.rs`,
+//! "Timing"): the FCS states (flapping, servos) take the command in the
+//! step it is written, the rigid body one integration step later. The input
+//! then enters as `B_now u(t) + B_lag u(t − τ)` (`B_now`: the rows of `B`
+//! of the immediate states, `B_lag` the others) and its exact ZOH
+//! discretization (Åström & Wittenmark, *Computer-Controlled Systems*,
+//! §2.3, systems with time delay) is
+//!
+//! ```text
+//! x_{k+1} = Φ x_k + Γ0 u_{k−d} + Γ1 u_{k−d−1},
+//! Φ = e^{A dt},  Γ(h) = ∫_0^h e^{A s} ds,
+//! Γ0 = Γ(dt) B_now + Γ(dt − τ) B_lag,  Γ1 = e^{A (dt − τ)} Γ(τ) B_lag.
+//! ```
+//!
+//! `τ = 0` is the plain loop above; `τ = dt` with no immediate state is one
+//! more whole frame of delay. With the pending commands as extra states the
+//! loop is the matrix (shown for `Γ1 = 0`; `Γ1` multiplies the next older
+//! block)
 //!
 //! ```text
 //! [ Ad    0  …  0   Bd ]
@@ -37,8 +59,11 @@
 //!   largest stable `g < 1` (the factor the gain must be cut by), `None`
 //!   when none is stable down to `1 / gain_cap`.
 //! - Delay margin: the largest number of extra frames `e` with the loop
-//!   stable at delay `d + e`, by doubling then bisecting on integers, up to
-//!   [`Search::delay_cap_frames`]; `None` when the nominal loop is unstable.
+//!   stable at delay `d + e` (every input loop of `K` delayed together; on
+//!   the plant only the controller's commands are delayed, not the held or
+//!   stabilizer ones: [`crate::sim::delayed`]), by doubling then bisecting
+//!   on integers, up to [`Search::delay_cap_frames`]; `None` when the
+//!   nominal loop is unstable.
 //!
 //! Both assume stability is lost once along the search direction (true of
 //! a loop whose phase only falls with gain and delay); the bracket the
@@ -71,6 +96,85 @@ pub enum MarginError {
     },
     #[error("input loop {input} does not exist ({inputs} inputs)")]
     NoInput { input: usize, inputs: usize },
+    #[error("lag {lag_s} s must be in [0, {dt_s}] s (the frame)")]
+    Lag { lag_s: f64, dt_s: f64 },
+    #[error("timing names {given} states, the model has {states}")]
+    Immediate { given: usize, states: usize },
+}
+
+/// When a command computed in frame `k` reaches the plant's states
+/// (module doc, "Timing").
+#[derive(Debug, Clone, PartialEq)]
+pub struct Timing {
+    pub dt_s: f64,
+    /// Whole frames of delay on every input.
+    pub delay_frames: usize,
+    /// The further lag of the states not in `immediate` (s, `0..=dt_s`).
+    pub lag_s: f64,
+    /// Per model state: whether it feels a command without the lag.
+    pub immediate: Vec<bool>,
+}
+
+impl Timing {
+    /// Whole frames of delay only (no lag).
+    pub fn frames(dt_s: f64, delay_frames: usize) -> Self {
+        Timing {
+            dt_s,
+            delay_frames,
+            lag_s: 0.0,
+            immediate: vec![],
+        }
+    }
+}
+
+/// `(Φ, Γ0, Γ1)` of the module doc ("Timing"); `Γ1` is None without a lag.
+type TimedZoh = (DMatrix<f64>, DMatrix<f64>, Option<DMatrix<f64>>);
+
+/// [`TimedZoh`] of `(a, b)` with timing `t`.
+fn timed_zoh(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    t: &Timing,
+) -> Result<TimedZoh, MarginError> {
+    let lagged: Vec<bool> = (0..a.nrows())
+        .map(|r| !t.immediate.get(r).copied().unwrap_or(false))
+        .collect();
+    if !t.immediate.is_empty() && t.immediate.len() != a.nrows() {
+        return Err(MarginError::Immediate {
+            given: t.immediate.len(),
+            states: a.nrows(),
+        });
+    }
+    if !(t.lag_s >= 0.0 && t.lag_s <= t.dt_s) {
+        return Err(MarginError::Lag {
+            lag_s: t.lag_s,
+            dt_s: t.dt_s,
+        });
+    }
+    if t.lag_s == 0.0 || !lagged.iter().any(|&l| l) {
+        let (ad, bd) = zoh(a, b, t.dt_s)?;
+        return Ok((ad, bd, None));
+    }
+    let rows = |keep: bool| {
+        let mut m = b.clone();
+        for (r, &l) in lagged.iter().enumerate() {
+            if l != keep {
+                m.row_mut(r).fill(0.0);
+            }
+        }
+        m
+    };
+    let (b_now, b_lag) = (rows(false), rows(true));
+    let (phi, mut g0) = zoh(a, &b_now, t.dt_s)?;
+    let rest_s = t.dt_s - t.lag_s;
+    let mut phi_rest = DMatrix::identity(a.nrows(), a.nrows());
+    if rest_s > 0.0 {
+        let (p, g) = zoh(a, &b_lag, rest_s)?;
+        g0 += g;
+        phi_rest = p;
+    }
+    let (_, g_lag) = zoh(a, &b_lag, t.lag_s)?;
+    Ok((phi, g0, Some(phi_rest * g_lag)))
 }
 
 /// The search limits.
@@ -222,19 +326,32 @@ pub fn delay_margin<E>(
 #[derive(Debug, Clone)]
 pub struct DiscreteLoop {
     ad: DMatrix<f64>,
-    bd: DMatrix<f64>,
+    /// Γ0 and Γ1 of the module doc ("Timing").
+    now: DMatrix<f64>,
+    lagged: Option<DMatrix<f64>>,
     k: DMatrix<f64>,
     delay_frames: usize,
 }
 
 impl DiscreteLoop {
-    /// `k` is inputs × states of the model `(a, b)`, in the model's units.
+    /// `k` is inputs × states of the model `(a, b)`, in the model's units;
+    /// the loop is sampled at `dt_s` with `delay_frames` of input delay.
     pub fn new(
         a: &DMatrix<f64>,
         b: &DMatrix<f64>,
         k: &DMatrix<f64>,
         dt_s: f64,
         delay_frames: usize,
+    ) -> Result<Self, MarginError> {
+        Self::timed(a, b, k, &Timing::frames(dt_s, delay_frames))
+    }
+
+    /// [`DiscreteLoop::new`] with a lag on some states (module doc, "Timing").
+    pub fn timed(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        k: &DMatrix<f64>,
+        timing: &Timing,
     ) -> Result<Self, MarginError> {
         if k.shape() != (b.ncols(), a.nrows()) {
             return Err(MarginError::Shape {
@@ -244,12 +361,13 @@ impl DiscreteLoop {
                 states: a.nrows(),
             });
         }
-        let (ad, bd) = zoh(a, b, dt_s)?;
+        let (ad, now, lagged) = timed_zoh(a, b, timing)?;
         Ok(DiscreteLoop {
             ad,
-            bd,
+            now,
+            lagged,
             k: k.clone(),
-            delay_frames,
+            delay_frames: timing.delay_frames,
         })
     }
 
@@ -261,24 +379,33 @@ impl DiscreteLoop {
         g: f64,
         extra_frames: usize,
     ) -> Result<DMatrix<f64>, MarginError> {
-        let (n, m) = (self.ad.nrows(), self.bd.ncols());
+        let (n, m) = (self.ad.nrows(), self.now.ncols());
         if input >= m {
             return Err(MarginError::NoInput { input, inputs: m });
         }
         let mut gk = self.k.clone();
         gk.row_mut(input).scale_mut(g);
         let d = self.delay_frames + extra_frames;
-        let size = n + d * m;
+        // Pending-command blocks: block j holds u_{k−1−j}.
+        let blocks = d + usize::from(self.lagged.is_some());
+        let size = n + blocks * m;
         let mut c = DMatrix::zeros(size, size);
         c.view_mut((0, 0), (n, n)).copy_from(&self.ad);
-        if d == 0 {
-            c.view_mut((0, 0), (n, n))
-                .copy_from(&(&self.ad - &self.bd * gk));
-        } else {
-            // Applied this frame: the oldest pending command.
-            c.view_mut((0, n + (d - 1) * m), (n, m)).copy_from(&self.bd);
+        let terms = std::iter::once((d, &self.now)).chain(self.lagged.iter().map(|g1| (d + 1, g1)));
+        for (age, gamma) in terms {
+            // u_{k−age}: the fresh command is −GK x_k, an older one a block.
+            if age == 0 {
+                let closed = c.view((0, 0), (n, n)) - gamma * &gk;
+                c.view_mut((0, 0), (n, n)).copy_from(&closed);
+            } else {
+                let col = n + (age - 1) * m;
+                let sum = c.view((0, col), (n, m)) + gamma;
+                c.view_mut((0, col), (n, m)).copy_from(&sum);
+            }
+        }
+        if blocks > 0 {
             c.view_mut((n, 0), (m, n)).copy_from(&(-gk));
-            for j in 1..d {
+            for j in 1..blocks {
                 c.view_mut((n + j * m, n + (j - 1) * m), (m, m))
                     .fill_with_identity();
             }
@@ -302,7 +429,7 @@ impl DiscreteLoop {
     }
 
     pub fn inputs(&self) -> usize {
-        self.bd.ncols()
+        self.now.ncols()
     }
 
     /// The predicted gain margin of loop `input`.
@@ -383,6 +510,100 @@ mod tests {
         // An open-loop-unstable plant with no feedback is stable nowhere.
         let l = scalar(1.0, 1.0, 0.0, 0.1, 0);
         assert_eq!(l.gain_margin(&Search::default(), 0).unwrap().value, None);
+    }
+
+    /// Bit-level rounding of the ZOH sums (a few ulps of entries ~1).
+    const ROUNDING: f64 = 1e-12;
+
+    #[test]
+    fn a_whole_frame_lag_is_one_frame_of_delay() {
+        // τ = dt on every state: Γ0 = 0, Γ1 = Γ(dt) B, the 1-frame loop.
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -4.0, -0.4]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+        let k = DMatrix::from_row_slice(1, 2, &[2.0, 0.5]);
+        let framed = DiscreteLoop::new(&a, &b, &k, 0.1, 1).unwrap();
+        let lag = Timing {
+            lag_s: 0.1,
+            ..Timing::frames(0.1, 0)
+        };
+        let lagged = DiscreteLoop::timed(&a, &b, &k, &lag).unwrap();
+        for (g, e) in [(1.0, 0), (3.0, 2)] {
+            let (x, y) = (
+                framed.matrix(0, g, e).unwrap(),
+                lagged.matrix(0, g, e).unwrap(),
+            );
+            assert_eq!(x.shape(), y.shape());
+            assert!((x - y).amax() < ROUNDING);
+        }
+        // Immediate states feel no lag: all immediate is the plain loop.
+        let none = Timing {
+            immediate: vec![true, true],
+            ..lag
+        };
+        let plain = DiscreteLoop::new(&a, &b, &k, 0.1, 0).unwrap();
+        let same = DiscreteLoop::timed(&a, &b, &k, &none).unwrap();
+        assert!(
+            (plain.matrix(0, 2.0, 1).unwrap() - same.matrix(0, 2.0, 1).unwrap()).amax() < ROUNDING
+        );
+    }
+
+    #[test]
+    fn a_fractional_lag_is_the_exact_delayed_zoh() {
+        // The integrator x' = u with u held over the frame and felt τ late:
+        // x_{k+1} = x_k + (dt − τ) u_k + τ u_{k−1} exactly.
+        let (dt, tau) = (0.1, 0.03);
+        let t = Timing {
+            lag_s: tau,
+            ..Timing::frames(dt, 0)
+        };
+        let l = DiscreteLoop::timed(
+            &DMatrix::zeros(1, 1),
+            &DMatrix::from_element(1, 1, 1.0),
+            &DMatrix::from_element(1, 1, 2.0),
+            &t,
+        )
+        .unwrap();
+        let m = l.matrix(0, 1.0, 0).unwrap();
+        // [x; u_{k−1}]: x+ = (1 − 2(dt − τ)) x + τ u_{k−1}, u_k = −2 x.
+        let want = DMatrix::from_row_slice(2, 2, &[1.0 - 2.0 * (dt - tau), tau, -2.0, 0.0]);
+        assert!((m - want).amax() < ROUNDING);
+        // A lag longer than the frame, or a mask of the wrong size, is refused.
+        let long = Timing {
+            lag_s: 0.2,
+            ..t.clone()
+        };
+        let one = DMatrix::from_element(1, 1, 1.0);
+        assert!(matches!(
+            DiscreteLoop::timed(&one, &one, &one, &long),
+            Err(MarginError::Lag { .. })
+        ));
+        let mask = Timing {
+            immediate: vec![true, false],
+            ..t
+        };
+        assert!(matches!(
+            DiscreteLoop::timed(&one, &one, &one, &mask),
+            Err(MarginError::Immediate { .. })
+        ));
+    }
+
+    #[test]
+    fn a_quarter_frame_lag_has_its_closed_form_margin() {
+        // The integrator, k dt = 0.5, felt τ = dt/4 late: with c = g k,
+        // x+ = (1 − c(dt − τ)) x − cτ x_prev, so the characteristic
+        // polynomial is z² − (1 − 0.375 g) z + 0.125 g. Jury: |0.125 g| < 1
+        // and 2 − 0.25 g > 0, both g < 8: twice the undelayed margin (4),
+        // the lag damps the ZOH's overshoot.
+        let one = DMatrix::from_element(1, 1, 1.0);
+        let k = DMatrix::from_element(1, 1, 5.0);
+        let t = Timing {
+            lag_s: 0.025,
+            ..Timing::frames(0.1, 0)
+        };
+        let l = DiscreteLoop::timed(&DMatrix::zeros(1, 1), &one, &k, &t).unwrap();
+        let gm = l.gain_margin(&Search::default(), 0).unwrap();
+        let (lo, hi) = (gm.value.unwrap(), gm.unstable_at.unwrap());
+        assert!(lo <= 8.0 && 8.0 <= hi, "{lo} {hi}");
     }
 
     #[test]

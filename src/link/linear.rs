@@ -18,6 +18,13 @@ pub const SERVO_STATE_OF: [(&str, &str); 4] = [
     ("delta_lat", "servo_lat"),
     ("delta_ped", "servo_ped"),
 ];
+/// Whether the host's step updates `state` with the commands just written:
+/// the FCS's flapping angles and servo positions do, while the rigid body
+/// feels a command one JSBSim step later (`src/link/protocol.rs`, "Timing").
+pub fn feels_commands_in_step(state: &str) -> bool {
+    matches!(state, "a1" | "b1") || SERVO_STATE_OF.iter().any(|(_, s)| *s == state)
+}
+
 /// The longitudinal design states plus the two longitudinal servos: the
 /// `-servo` model, driven by the servo commands.
 pub const SERVO_MODEL_STATES: [&str; 7] = ["u", "w", "q", "theta", "a1", "servo_coll", "servo_lon"];

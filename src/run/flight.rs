@@ -658,7 +658,8 @@ impl Prepared<'_> {
 
     /// The next runs fly the nominal law with input loop `input`'s gain
     /// scaled by `g` (1: nominal) and `extra_delay_frames` more frames of
-    /// input delay on the plant.
+    /// delay on the controller's commands to the plant (the held and
+    /// stabilizer commands are not delayed, [`DelayedPlant`]).
     pub fn set_trial(
         &mut self,
         input: usize,
@@ -731,7 +732,16 @@ impl Prepared<'_> {
                     p.delay_frames += extra;
                 }
                 let trim = self.law.trim_commands(self.setup.trim_speed_mps);
-                let mut delayed = DelayedPlant::new(&mut self.plant, extra, trim);
+                // The controller's commands only (the margin's loop).
+                let inputs = &self.nominal.inputs;
+                let mask = command_fields
+                    .iter()
+                    .map(|f| {
+                        crate::sim::fields::parse_field(f)
+                            .is_some_and(|(base, _)| inputs.iter().any(|s| s.name == base))
+                    })
+                    .collect();
+                let mut delayed = DelayedPlant::new(&mut self.plant, extra, trim, mask);
                 run(&mut delayed, &self.law, &setup, &mut watch)
             }
         };

@@ -41,9 +41,19 @@
 //! loop the gain margin (the loop's gain scaled by `g` until the run limit-
 //! cycles or diverges) and the delay margin (extra frames of input delay),
 //! each found by the bisection of [`crate::control::margins`] with a flight
-//! per trial; the predicted ones from the prediction model's discrete loop
-//! at the same rate and input delay, with the controller's gain at the trim
-//! speed.
+//! per trial (a delay trial delays the controller's commands, not the held
+//! or stabilizer ones); the predicted ones from the prediction model's
+//! discrete loop at the same rate, with the controller's gain at the trim
+//! speed and the plant's timing: on JSBSim the host's step (the flapping
+//! and servo states feel a command in the frame it is applied, the rigid
+//! body one integration step later: `src/link/protocol.rs`, "Timing"), on
+//! a linear plant its input delay.
+//!
+//! What the prediction does not have: FGRotor's inflow lag (23 ms; the
+//! linearization settles the inflow, `aircraft/xcell60/README.md`). A loop
+//! fast enough to feel it (LQR1's collective loop at 1000 Hz) has less
+//! gain and delay margin on the plant than predicted; the lateral axis
+//! (the stabilizer holds it, the prediction model has no lateral states).
 //!
 //! # Verdict
 //!
@@ -58,11 +68,13 @@
 
 pub mod report;
 
-use crate::control::margins::{delay_margin, gain_margin, DiscreteLoop, MarginError, Search};
+use crate::control::margins::{
+    delay_margin, gain_margin, DiscreteLoop, MarginError, Search, Timing,
+};
 use crate::design::paper::{TABLE_IV_U_MPH, TABLE_IV_W_MPH};
 use crate::log::schema::StopKind;
 use crate::link::{linear as link_linear, Profile, Stepping};
-use crate::model::OperatingPoint;
+use crate::model::{LinearModel, OperatingPoint};
 use crate::run::flight::{prepare, FlightError, FlightOptions, FlightReport, Prepared};
 use crate::units::{Dimension, Quantity};
 use crate::sim::runner::{NoiseSpec, SensorBase};
@@ -414,6 +426,7 @@ fn outcome_of(r: &FlightReport, speed_mph: f64, rate_hz: f64) -> Result<Outcome,
 /// Flies one prepared pair's cases and margins.
 fn fly_pair(
     prepared: &mut Prepared<'_>,
+    plant: &PlantSpec,
     grid: &Grid,
     speed_mph: f64,
     rate_hz: f64,
@@ -493,7 +506,7 @@ fn fly_pair(
         (delay, gains)
     };
     prepared.set_trial(0, 1.0, 0).map_err(flight)?;
-    let predicted = predicted_loop(prepared, speed_mph)?;
+    let predicted = predicted_loop(prepared, plant, speed_mph)?;
     let mut margins = vec![];
     for (i, name) in inputs.iter().enumerate() {
         let (gp, dp) = match &predicted {
@@ -518,9 +531,11 @@ fn fly_pair(
 
 /// The prediction model's discrete loop with the controller's gain at the
 /// trim speed, its columns placed on the model's states of the same name
-/// (a state the controller does not feed back gets no gain).
+/// (a state the controller does not feed back gets no gain), with the
+/// plant's timing ([`margin_timing`]).
 fn predicted_loop(
     prepared: &Prepared<'_>,
+    plant: &PlantSpec,
     speed_mph: f64,
 ) -> Result<Option<DiscreteLoop>, ValidateError> {
     let setup = prepared.setup();
@@ -541,13 +556,28 @@ fn predicted_loop(
             }
         }
     }
-    Ok(Some(DiscreteLoop::new(
-        &model.a,
-        &model.b,
-        &km,
-        setup.dt_s,
-        p.delay_frames,
-    )?))
+    let timing = margin_timing(plant, model, setup.dt_s, p.delay_frames);
+    Ok(Some(DiscreteLoop::timed(&model.a, &model.b, &km, &timing)?))
+}
+
+/// When the plant feels a command (module doc, "Margins"): on JSBSim the
+/// host's step, the FCS states (flapping, servos) in the frame the command
+/// is applied and the rigid body one integration step later; on a linear
+/// plant its whole frames of input delay (`delay_frames`).
+fn margin_timing(plant: &PlantSpec, model: &LinearModel, dt_s: f64, delay_frames: usize) -> Timing {
+    match plant {
+        PlantSpec::Jsbsim { stepping, .. } => Timing {
+            dt_s,
+            delay_frames: 0,
+            lag_s: dt_s / f64::from(stepping.substeps()),
+            immediate: model
+                .states
+                .iter()
+                .map(|s| link_linear::feels_commands_in_step(&s.name))
+                .collect(),
+        },
+        PlantSpec::Linear { .. } => Timing::frames(dt_s, delay_frames),
+    }
 }
 
 /// Validates `template`'s controller over `grid`, `jobs` speed-rate pairs
@@ -612,7 +642,8 @@ pub fn validate(
                             }
                         }
                         let r = predict_with_host_model(&mut p, speed_mph, rate_hz).and_then(|()| {
-                            fly_pair(&mut p, grid, speed_mph, rate_hz, &search, &progress)
+                            let plant = &scenarios[i].plant;
+                            fly_pair(&mut p, plant, grid, speed_mph, rate_hz, &search, &progress)
                         });
                         p.close().map_err(|source| ValidateError::Flight {
                             speed_mph,
@@ -663,6 +694,35 @@ mod tests {
             env!("CARGO_MANIFEST_DIR")
         ))
         .unwrap()
+    }
+
+    /// On a linear plant the prediction model is the plant: the margins
+    /// measured by flying must be the predicted ones, the gain margin to
+    /// one bisection bracket (`Search::rel_tol`: the two searches see the
+    /// same stability boundary but flights judge a loop near it by its
+    /// run, not its spectral radius), the delay margin exactly.
+    #[test]
+    fn margins_measured_on_an_exact_model_are_the_predicted_ones() {
+        let grid = Grid {
+            speeds_mph: vec![10.0],
+            scales: vec![0.01],
+            rates_hz: vec![200.0, 1000.0],
+        };
+        let choice = PlantChoice {
+            profile: None,
+            sensor_noise: false,
+        };
+        let v = validate(&shipped("paper-lqr1-linear"), &choice, &grid, 0.05, 1, &|_, _, _| {})
+            .unwrap();
+        assert_eq!(v.margins.len(), 4);
+        let tol = Search::default().rel_tol;
+        for m in &v.margins {
+            let (gm, gp) = (m.gain_measured.unwrap(), m.gain_predicted.unwrap());
+            assert!((gm / gp - 1.0).abs() <= tol, "{m:?}");
+            assert_eq!(m.delay_frames_measured, m.delay_frames_predicted, "{m:?}");
+        }
+        // Not a vacuous agreement: at 1000 Hz the loop takes frames of delay.
+        assert!(v.margins.iter().any(|m| m.delay_frames_predicted >= Some(1)));
     }
 
     /// A case at another rate than the template's steps the host in its
