@@ -131,11 +131,7 @@ impl Timing {
 type TimedZoh = (DMatrix<f64>, DMatrix<f64>, Option<DMatrix<f64>>);
 
 /// [`TimedZoh`] of `(a, b)` with timing `t`.
-fn timed_zoh(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    t: &Timing,
-) -> Result<TimedZoh, MarginError> {
+fn timed_zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, t: &Timing) -> Result<TimedZoh, MarginError> {
     let lagged: Vec<bool> = (0..a.nrows())
         .map(|r| !t.immediate.get(r).copied().unwrap_or(false))
         .collect();
@@ -331,6 +327,8 @@ pub struct DiscreteLoop {
     lagged: Option<DMatrix<f64>>,
     k: DMatrix<f64>,
     delay_frames: usize,
+    /// Per input: whether extra frames delay it (empty: every input).
+    extra_on: Vec<bool>,
 }
 
 impl DiscreteLoop {
@@ -368,7 +366,15 @@ impl DiscreteLoop {
             lagged,
             k: k.clone(),
             delay_frames: timing.delay_frames,
+            extra_on: vec![],
         })
+    }
+
+    /// Extra frames delay only the inputs marked (the plant's trial delays
+    /// the controller's commands, not a stabilizer's: [`crate::sim::delayed`]).
+    pub fn extra_delay_on(mut self, inputs: Vec<bool>) -> Self {
+        self.extra_on = inputs;
+        self
     }
 
     /// The closed-loop matrix with loop `input` scaled by `g` and
@@ -385,14 +391,38 @@ impl DiscreteLoop {
         }
         let mut gk = self.k.clone();
         gk.row_mut(input).scale_mut(g);
-        let d = self.delay_frames + extra_frames;
+        let d = self.delay_frames;
         // Pending-command blocks: block j holds u_{k−1−j}.
-        let blocks = d + usize::from(self.lagged.is_some());
+        let blocks = d + extra_frames + usize::from(self.lagged.is_some());
         let size = n + blocks * m;
         let mut c = DMatrix::zeros(size, size);
         c.view_mut((0, 0), (n, n)).copy_from(&self.ad);
-        let terms = std::iter::once((d, &self.now)).chain(self.lagged.iter().map(|g1| (d + 1, g1)));
-        for (age, gamma) in terms {
+        // Each Γ's columns at their input's age: d (+1 for Γ1), plus the
+        // extra frames on the inputs they delay.
+        let delayed = |j: usize| {
+            self.extra_on
+                .get(j)
+                .copied()
+                .unwrap_or(self.extra_on.is_empty())
+        };
+        let split = |gamma: &DMatrix<f64>, late: bool| {
+            let mut g = gamma.clone();
+            for j in 0..m {
+                if delayed(j) != late {
+                    g.column_mut(j).fill(0.0);
+                }
+            }
+            g
+        };
+        let mut terms = vec![];
+        for (age, gamma) in
+            std::iter::once((d, &self.now)).chain(self.lagged.iter().map(|g1| (d + 1, g1)))
+        {
+            terms.push((age, split(gamma, false)));
+            terms.push((age + extra_frames, split(gamma, true)));
+        }
+        for (age, gamma) in &terms {
+            let age = *age;
             // u_{k−age}: the fresh command is −GK x_k, an older one a block.
             if age == 0 {
                 let closed = c.view((0, 0), (n, n)) - gamma * &gk;

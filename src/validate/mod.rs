@@ -15,11 +15,13 @@
 //!
 //! The closed-loop prediction of a JSBSim case is the host's own
 //! linearization at the case's trim: on a profile with servo states
-//! (`realistic`) its design states plus the two longitudinal servo
-//! positions driven by the servo commands (the `-servo` model of `heli
-//! trim`), so the prediction has the plant's servo dynamics; otherwise its
-//! five design states (the model `heli trim` writes). A linear plant's
-//! case keeps the template's prediction model.
+//! (`realistic`) the whole of it (the `-full` model of `heli trim`: servos,
+//! rotor speed, governor and the lateral axis under the run's stabilizer),
+//! since its `-servo` selection drops the couplings through the rotor
+//! speed and the lateral axis (DE-robust at 10 mph, scale 0.01, 100 Hz:
+//! NRMSE 7–25 % per longitudinal state on `-servo`, 2.4–3.6 % on `-full`);
+//! otherwise its five design states (the model `heli trim` writes). A
+//! linear plant's case keeps the template's prediction model.
 //!
 //! Sensor noise: a clean comparison needs the law to see the true state,
 //! since the prediction does not model the sensors. Validation therefore
@@ -49,11 +51,19 @@
 //! body one integration step later: `src/link/protocol.rs`, "Timing"), on
 //! a linear plant its input delay.
 //!
-//! What the prediction does not have: FGRotor's inflow lag (23 ms; the
-//! linearization settles the inflow, `aircraft/xcell60/README.md`). A loop
-//! fast enough to feel it (LQR1's collective loop at 1000 Hz) has less
-//! gain and delay margin on the plant than predicted; the lateral axis
-//! (the stabilizer holds it, the prediction model has no lateral states).
+//! What the comparison cannot see:
+//! - FGRotor's inflow lag (23 ms; the linearization settles the inflow,
+//!   `aircraft/xcell60/README.md`): a loop fast enough to feel it (LQR1's
+//!   collective loop at 1000 Hz on `ideal`) has less gain and delay margin
+//!   on the plant than predicted.
+//! - A loss of stability too slow to show in the run: a trial is judged by
+//!   its flight (diverged, or a limit cycle, whose oscillation criterion
+//!   needs 4 crossings per 0.5 s window, [`crate::sim::limit_cycle`]), so a
+//!   slowly growing mode below that frequency that stays inside the
+//!   divergence limits for the run's duration counts as stable, and the
+//!   measured margin can exceed the predicted one.
+//! - Without a lateral model (the `ideal` profile's five states) the
+//!   lateral stabilizer's part of the loop.
 //!
 //! # Verdict
 //!
@@ -375,17 +385,23 @@ fn predict_with_host_model(
     let Some(full) = prepared.linearize_full(op).map_err(flight)? else {
         return Ok(());
     };
-    let states: &[&str] = if link_linear::has_servo_states(&full) {
-        &link_linear::SERVO_MODEL_STATES
-    } else {
-        &link_linear::LONGITUDINAL_STATES
-    };
+    if link_linear::has_servo_states(&full) {
+        // The whole linearization: the rotor speed, governor and lateral
+        // axis are in the loop on this profile (module doc, "A case").
+        prepared.set_prediction_model(full);
+        return Ok(());
+    }
     let name = format!("{}-prediction", full.name);
-    let model = link_linear::select(&full, &name, states, &link_linear::LONGITUDINAL_INPUTS)
-        .map_err(|e| ValidateError::Model {
-            speed_mph,
-            message: e.to_string(),
-        })?;
+    let model = link_linear::select(
+        &full,
+        &name,
+        &link_linear::LONGITUDINAL_STATES,
+        &link_linear::LONGITUDINAL_INPUTS,
+    )
+    .map_err(|e| ValidateError::Model {
+        speed_mph,
+        message: e.to_string(),
+    })?;
     prepared.set_prediction_model(model);
     Ok(())
 }
@@ -531,8 +547,10 @@ fn fly_pair(
 
 /// The prediction model's discrete loop with the controller's gain at the
 /// trim speed, its columns placed on the model's states of the same name
-/// (a state the controller does not feed back gets no gain), with the
-/// plant's timing ([`margin_timing`]).
+/// (a state the controller does not feed back gets no gain) and the lateral
+/// stabilizer's on the lateral states, with the plant's timing
+/// ([`margin_timing`]); a trial's extra frames delay the controller's
+/// inputs only, as on the plant.
 fn predicted_loop(
     prepared: &Prepared<'_>,
     plant: &PlantSpec,
@@ -546,18 +564,39 @@ fn predicted_loop(
     let v = mph(speed_mph).mps();
     let k = spec.controller.at(v, v).k;
     let model = &p.model;
+    let input_of = |name: &str| model.inputs.iter().position(|u| u.name == name);
     let mut km = DMatrix::zeros(model.m(), model.n());
+    let mut controlled = vec![false; model.m()];
     for (c, s) in spec.states.iter().enumerate() {
         if let Some(j) = model.state_index(&s.name) {
             for (r, input) in spec.inputs.iter().enumerate() {
-                if let Some(i) = model.inputs.iter().position(|u| u.name == input.name) {
+                if let Some(i) = input_of(&input.name) {
                     km[(i, j)] = k[(r, c)];
+                    controlled[i] = true;
+                }
+            }
+        }
+    }
+    // The lateral stabilizer's rows, on the model's states it has (the
+    // heading stays at its trim in the model, as in the closed-loop
+    // prediction); its fields are in the model's SI units.
+    if let Some(st) = &spec.stabilizer {
+        let base = |f: &str| crate::sim::fields::parse_field(f).map(|(b, _)| b.to_string());
+        for (r, held) in spec.held.iter().enumerate() {
+            let Some(i) = base(&held.field).and_then(|b| input_of(&b)) else {
+                continue;
+            };
+            for (c, field) in st.states.iter().enumerate() {
+                if let Some(j) = base(field).and_then(|b| model.state_index(&b)) {
+                    km[(i, j)] = st.k[(r, c)];
                 }
             }
         }
     }
     let timing = margin_timing(plant, model, setup.dt_s, p.delay_frames);
-    Ok(Some(DiscreteLoop::timed(&model.a, &model.b, &km, &timing)?))
+    Ok(Some(
+        DiscreteLoop::timed(&model.a, &model.b, &km, &timing)?.extra_delay_on(controlled),
+    ))
 }
 
 /// When the plant feels a command (module doc, "Margins"): on JSBSim the
