@@ -184,12 +184,14 @@ pub struct Search {
 }
 
 impl Default for Search {
-    /// Gains up to ×16, 2 % resolution (a fifth of the 20 % the predicted
-    /// and measured margins are compared at), 24 trials, 32 extra frames.
+    /// Gains up to ×16, 5 % resolution (a quarter of the 20 % the predicted
+    /// and measured margins are compared at; on the plant every trial is a
+    /// flight, and 2 % cost `heli bench validate` two more flights per gain
+    /// search), 24 trials, 32 extra frames.
     fn default() -> Self {
         Search {
             gain_cap: 16.0,
-            rel_tol: 0.02,
+            rel_tol: 0.05,
             max_trials: 24,
             delay_cap_frames: 32,
         }
