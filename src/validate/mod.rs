@@ -15,11 +15,13 @@
 //!
 //! The closed-loop prediction of a JSBSim case is the host's own
 //! linearization at the case's trim: on a profile with servo states
-//! (`realistic`) its design states plus the two longitudinal servo
-//! positions driven by the servo commands (the `-servo` model of `heli
-//! trim`), so the prediction has the plant's servo dynamics; otherwise its
-//! five design states (the model `heli trim` writes). A linear plant's
-//! case keeps the template's prediction model.
+//! (`realistic`) the whole of it (the `-full` model of `heli trim`: servos,
+//! rotor speed, governor and the lateral axis under the run's stabilizer),
+//! since its `-servo` selection drops the couplings through the rotor
+//! speed and the lateral axis (DE-robust at 10 mph, scale 0.01, 100 Hz:
+//! NRMSE 7–25 % per longitudinal state on `-servo`, 2.4–3.6 % on `-full`);
+//! otherwise its five design states (the model `heli trim` writes). A
+//! linear plant's case keeps the template's prediction model.
 //!
 //! Sensor noise: a clean comparison needs the law to see the true state,
 //! since the prediction does not model the sensors. Validation therefore
@@ -41,9 +43,27 @@
 //! loop the gain margin (the loop's gain scaled by `g` until the run limit-
 //! cycles or diverges) and the delay margin (extra frames of input delay),
 //! each found by the bisection of [`crate::control::margins`] with a flight
-//! per trial; the predicted ones from the prediction model's discrete loop
-//! at the same rate and input delay, with the controller's gain at the trim
-//! speed.
+//! per trial (a delay trial delays the controller's commands, not the held
+//! or stabilizer ones); the predicted ones from the prediction model's
+//! discrete loop at the same rate, with the controller's gain at the trim
+//! speed and the plant's timing: on JSBSim the host's step (the flapping
+//! and servo states feel a command in the frame it is applied, the rigid
+//! body one integration step later: `src/link/protocol.rs`, "Timing"), on
+//! a linear plant its input delay.
+//!
+//! What the comparison cannot see:
+//! - FGRotor's inflow lag (23 ms; the linearization settles the inflow,
+//!   `aircraft/xcell60/README.md`): a loop fast enough to feel it (LQR1's
+//!   collective loop at 1000 Hz on `ideal`) has less gain and delay margin
+//!   on the plant than predicted.
+//! - A loss of stability too slow to show in the run: a trial is judged by
+//!   its flight (diverged, or a limit cycle, whose oscillation criterion
+//!   needs 4 crossings per 0.5 s window, [`crate::sim::limit_cycle`]), so a
+//!   slowly growing mode below that frequency that stays inside the
+//!   divergence limits for the run's duration counts as stable, and the
+//!   measured margin can exceed the predicted one.
+//! - Without a lateral model (the `ideal` profile's five states) the
+//!   lateral stabilizer's part of the loop.
 //!
 //! # Verdict
 //!
@@ -58,11 +78,13 @@
 
 pub mod report;
 
-use crate::control::margins::{delay_margin, gain_margin, DiscreteLoop, MarginError, Search};
+use crate::control::margins::{
+    delay_margin, gain_margin, DiscreteLoop, MarginError, Search, Timing,
+};
 use crate::design::paper::{TABLE_IV_U_MPH, TABLE_IV_W_MPH};
 use crate::log::schema::StopKind;
 use crate::link::{linear as link_linear, Profile, Stepping};
-use crate::model::OperatingPoint;
+use crate::model::{LinearModel, OperatingPoint};
 use crate::run::flight::{prepare, FlightError, FlightOptions, FlightReport, Prepared};
 use crate::units::{Dimension, Quantity};
 use crate::sim::runner::{NoiseSpec, SensorBase};
@@ -363,17 +385,23 @@ fn predict_with_host_model(
     let Some(full) = prepared.linearize_full(op).map_err(flight)? else {
         return Ok(());
     };
-    let states: &[&str] = if link_linear::has_servo_states(&full) {
-        &link_linear::SERVO_MODEL_STATES
-    } else {
-        &link_linear::LONGITUDINAL_STATES
-    };
+    if link_linear::has_servo_states(&full) {
+        // The whole linearization: the rotor speed, governor and lateral
+        // axis are in the loop on this profile (module doc, "A case").
+        prepared.set_prediction_model(full);
+        return Ok(());
+    }
     let name = format!("{}-prediction", full.name);
-    let model = link_linear::select(&full, &name, states, &link_linear::LONGITUDINAL_INPUTS)
-        .map_err(|e| ValidateError::Model {
-            speed_mph,
-            message: e.to_string(),
-        })?;
+    let model = link_linear::select(
+        &full,
+        &name,
+        &link_linear::LONGITUDINAL_STATES,
+        &link_linear::LONGITUDINAL_INPUTS,
+    )
+    .map_err(|e| ValidateError::Model {
+        speed_mph,
+        message: e.to_string(),
+    })?;
     prepared.set_prediction_model(model);
     Ok(())
 }
@@ -414,6 +442,7 @@ fn outcome_of(r: &FlightReport, speed_mph: f64, rate_hz: f64) -> Result<Outcome,
 /// Flies one prepared pair's cases and margins.
 fn fly_pair(
     prepared: &mut Prepared<'_>,
+    plant: &PlantSpec,
     grid: &Grid,
     speed_mph: f64,
     rate_hz: f64,
@@ -493,7 +522,7 @@ fn fly_pair(
         (delay, gains)
     };
     prepared.set_trial(0, 1.0, 0).map_err(flight)?;
-    let predicted = predicted_loop(prepared, speed_mph)?;
+    let predicted = predicted_loop(prepared, plant, speed_mph)?;
     let mut margins = vec![];
     for (i, name) in inputs.iter().enumerate() {
         let (gp, dp) = match &predicted {
@@ -518,9 +547,13 @@ fn fly_pair(
 
 /// The prediction model's discrete loop with the controller's gain at the
 /// trim speed, its columns placed on the model's states of the same name
-/// (a state the controller does not feed back gets no gain).
+/// (a state the controller does not feed back gets no gain) and the lateral
+/// stabilizer's on the lateral states, with the plant's timing
+/// ([`margin_timing`]); a trial's extra frames delay the controller's
+/// inputs only, as on the plant.
 fn predicted_loop(
     prepared: &Prepared<'_>,
+    plant: &PlantSpec,
     speed_mph: f64,
 ) -> Result<Option<DiscreteLoop>, ValidateError> {
     let setup = prepared.setup();
@@ -531,23 +564,59 @@ fn predicted_loop(
     let v = mph(speed_mph).mps();
     let k = spec.controller.at(v, v).k;
     let model = &p.model;
+    let input_of = |name: &str| model.inputs.iter().position(|u| u.name == name);
     let mut km = DMatrix::zeros(model.m(), model.n());
+    let mut controlled = vec![false; model.m()];
     for (c, s) in spec.states.iter().enumerate() {
         if let Some(j) = model.state_index(&s.name) {
             for (r, input) in spec.inputs.iter().enumerate() {
-                if let Some(i) = model.inputs.iter().position(|u| u.name == input.name) {
+                if let Some(i) = input_of(&input.name) {
                     km[(i, j)] = k[(r, c)];
+                    controlled[i] = true;
                 }
             }
         }
     }
-    Ok(Some(DiscreteLoop::new(
-        &model.a,
-        &model.b,
-        &km,
-        setup.dt_s,
-        p.delay_frames,
-    )?))
+    // The lateral stabilizer's rows, on the model's states it has (the
+    // heading stays at its trim in the model, as in the closed-loop
+    // prediction); its fields are in the model's SI units.
+    if let Some(st) = &spec.stabilizer {
+        let base = |f: &str| crate::sim::fields::parse_field(f).map(|(b, _)| b.to_string());
+        for (r, held) in spec.held.iter().enumerate() {
+            let Some(i) = base(&held.field).and_then(|b| input_of(&b)) else {
+                continue;
+            };
+            for (c, field) in st.states.iter().enumerate() {
+                if let Some(j) = base(field).and_then(|b| model.state_index(&b)) {
+                    km[(i, j)] = st.k[(r, c)];
+                }
+            }
+        }
+    }
+    let timing = margin_timing(plant, model, setup.dt_s, p.delay_frames);
+    Ok(Some(
+        DiscreteLoop::timed(&model.a, &model.b, &km, &timing)?.extra_delay_on(controlled),
+    ))
+}
+
+/// When the plant feels a command (module doc, "Margins"): on JSBSim the
+/// host's step, the FCS states (flapping, servos) in the frame the command
+/// is applied and the rigid body one integration step later; on a linear
+/// plant its whole frames of input delay (`delay_frames`).
+fn margin_timing(plant: &PlantSpec, model: &LinearModel, dt_s: f64, delay_frames: usize) -> Timing {
+    match plant {
+        PlantSpec::Jsbsim { stepping, .. } => Timing {
+            dt_s,
+            delay_frames: 0,
+            lag_s: dt_s / f64::from(stepping.substeps()),
+            immediate: model
+                .states
+                .iter()
+                .map(|s| link_linear::feels_commands_in_step(&s.name))
+                .collect(),
+        },
+        PlantSpec::Linear { .. } => Timing::frames(dt_s, delay_frames),
+    }
 }
 
 /// Validates `template`'s controller over `grid`, `jobs` speed-rate pairs
@@ -612,7 +681,8 @@ pub fn validate(
                             }
                         }
                         let r = predict_with_host_model(&mut p, speed_mph, rate_hz).and_then(|()| {
-                            fly_pair(&mut p, grid, speed_mph, rate_hz, &search, &progress)
+                            let plant = &scenarios[i].plant;
+                            fly_pair(&mut p, plant, grid, speed_mph, rate_hz, &search, &progress)
                         });
                         p.close().map_err(|source| ValidateError::Flight {
                             speed_mph,
@@ -663,6 +733,35 @@ mod tests {
             env!("CARGO_MANIFEST_DIR")
         ))
         .unwrap()
+    }
+
+    /// On a linear plant the prediction model is the plant: the margins
+    /// measured by flying must be the predicted ones, the gain margin to
+    /// one bisection bracket (`Search::rel_tol`: the two searches see the
+    /// same stability boundary but flights judge a loop near it by its
+    /// run, not its spectral radius), the delay margin exactly.
+    #[test]
+    fn margins_measured_on_an_exact_model_are_the_predicted_ones() {
+        let grid = Grid {
+            speeds_mph: vec![10.0],
+            scales: vec![0.01],
+            rates_hz: vec![200.0, 1000.0],
+        };
+        let choice = PlantChoice {
+            profile: None,
+            sensor_noise: false,
+        };
+        let v = validate(&shipped("paper-lqr1-linear"), &choice, &grid, 0.05, 1, &|_, _, _| {})
+            .unwrap();
+        assert_eq!(v.margins.len(), 4);
+        let tol = Search::default().rel_tol;
+        for m in &v.margins {
+            let (gm, gp) = (m.gain_measured.unwrap(), m.gain_predicted.unwrap());
+            assert!((gm / gp - 1.0).abs() <= tol, "{m:?}");
+            assert_eq!(m.delay_frames_measured, m.delay_frames_predicted, "{m:?}");
+        }
+        // Not a vacuous agreement: at 1000 Hz the loop takes frames of delay.
+        assert!(v.margins.iter().any(|m| m.delay_frames_predicted >= Some(1)));
     }
 
     /// A case at another rate than the template's steps the host in its
