@@ -87,6 +87,13 @@ pub struct Args {
     /// states. Default: `u` with --robust, else none (the paper).
     #[arg(long, value_name = "u[,w]|none")]
     pub integral: Option<String>,
+    /// Noise bound of a discrete design (rad/s RMS): the IMU-class sensor
+    /// noise of the realistic plant may drive each servo command's rate to
+    /// at most this RMS at every point (`design::noise`); `inf` for no
+    /// bound. Default: the preset's 0.13 with --robust and integral
+    /// action, else none.
+    #[arg(long, value_name = "RADPS")]
+    pub max_noise_rate: Option<f64>,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -131,6 +138,11 @@ pub fn run(mut args: Args) -> CliResult {
     };
     if args.models.is_some() || args.rate_hz.is_some() {
         return run_points(args, wedge, &integral);
+    }
+    if args.max_noise_rate.is_some() {
+        return Err(Failure::input(anyhow::anyhow!(
+            "--max-noise-rate needs a discrete design (--rate-hz or --robust): the noise rate is per frame"
+        )));
     }
     let path = args.model.clone().unwrap_or_else(default_model_path);
     let raw = load_model(&path)?;
@@ -206,6 +218,16 @@ fn settings(
     if wedge.omega_max_radps.is_infinite() {
         wedge.omega_max_radps = defaults.omega_max_radps;
     }
+    let max_noise_rate_radps = match (args.max_noise_rate, args.robust) {
+        (Some(x), _) => x,
+        (None, true) => preset::max_noise_rate_radps(integral),
+        (None, false) => f64::INFINITY,
+    };
+    if max_noise_rate_radps.is_nan() || max_noise_rate_radps <= 0.0 {
+        return Err(Failure::input(anyhow::anyhow!(
+            "--max-noise-rate {max_noise_rate_radps} must be positive (rad/s RMS), or inf for no bound"
+        )));
+    }
     let settings = DeDesign {
         np: args.np,
         f: args.f,
@@ -215,6 +237,7 @@ fn settings(
         bound,
         wedge,
         seed: args.seed,
+        max_noise_rate_radps,
     };
     Ok((settings, wedge))
 }
@@ -263,6 +286,7 @@ fn run_points(args: Args, wedge: crate::control::Wedge, integral: &Integral) -> 
         let paper_settings = DeDesign {
             wedge: crate::control::Wedge::PAPER,
             bound: args.bound.unwrap_or(paper::DE_BOUND),
+            max_noise_rate_radps: f64::INFINITY,
             ..settings.clone()
         };
         let design_states = design_state_model(&plain[0]).map_err(|e| Failure::design(e.into()))?;

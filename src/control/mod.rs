@@ -1,14 +1,16 @@
 //! Control numerics: capped eigenvalue solvers, the matrix exponential and
 //! zero-order-hold discretization, the continuous and discrete algebraic
-//! Riccati equations and LQR, the H∞ norm and complex stability radius
-//! (continuous and discrete), and closed-loop pole regions.
+//! Riccati equations and LQR, the discrete Lyapunov equation, the H∞ norm
+//! and complex stability radius (continuous and discrete), and closed-loop
+//! pole regions.
 //!
 //! Names follow python-control where it has one (`care`, `lqr`). Every
 //! routine validates its inputs (shape, finiteness) and returns a
 //! [`ControlError`] instead of panicking, producing a NaN or looping forever.
 //!
 //! Files: `eig` (eigenvalues via nalgebra's capped Schur), `hqr` (the
-//! allocation-free eigenvalue-only fast path), `care`, `dare`, `lqr`
+//! allocation-free eigenvalue-only fast path), `care`, `dare`, `dlyap`
+//! (the discrete Lyapunov equation, a noise covariance), `lqr`
 //! (`lqr`, `dlqr`), `gain`
 //! (σ_max of the perturbation channel at one frequency), `hermitian` (its
 //! λ_max kernel), `scalar` (the real/complex entries those two are generic
@@ -21,6 +23,7 @@
 pub mod care;
 pub mod dare;
 pub mod dhinf;
+pub mod dlyap;
 pub mod eig;
 pub mod error;
 pub mod expm;
@@ -39,6 +42,7 @@ pub mod zoh;
 pub use care::care;
 pub use dare::dare;
 pub use dhinf::{discrete_hinf_norm, discrete_stability_radius, DiscreteHinfNorm};
+pub use dlyap::dlyap;
 pub use eig::{eigenvalues, eigenvalues_fixed, spectral_abscissa};
 pub use error::ControlError;
 pub use expm::{expm, ExpmError};

@@ -7,6 +7,7 @@
 //! - [`point`]   — one model's loop, continuous or discrete (rate, delay, servos).
 //! - [`integral`] — a model augmented with the integral of the speed error.
 //! - [`reduced`] — a servo model's design states with the servos at steady state.
+//! - [`noise`]   — the servo command rate that sensor noise drives, and its bound.
 //! - [`robust`]  — `max min_i robustness_i` over design points, s.t. the region at each.
 //! - [`preset`]  — the named robust design `DE-robust` and its defaults.
 //! - [`defaults`] — DE's bound and region per design model, so that defaults fly.
@@ -17,6 +18,7 @@
 pub mod defaults;
 pub mod gains;
 pub mod integral;
+pub mod noise;
 pub mod paper;
 pub mod point;
 pub mod preset;

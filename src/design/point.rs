@@ -33,7 +33,7 @@
 
 use crate::control::{self, ControlError, HinfWorkspace, RegionCheck, Wedge};
 use crate::control::{zoh, ZohError};
-use crate::model::LinearModel;
+use crate::model::{LinearModel, Signal};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 use thiserror::Error;
@@ -137,8 +137,16 @@ pub struct DesignPoint {
     g: DMatrix<f64>,
     /// Fed-back states: the first `n_k` of the loop's state.
     n_k: usize,
+    /// The fed-back states' names and units (the model's first `n_k`).
+    fed_back: Vec<Signal>,
     e: DMatrix<f64>,
     h: DMatrix<f64>,
+    /// Discrete only (zero in continuous time): how an error in the
+    /// measurement of each fed-back state enters the loop's next state
+    /// other than through the gain. The law's integrators sum the measured
+    /// state (forward Euler, [`super::integral`]), so an integrator's row
+    /// is `T` times its row of the model's `A` on the fed-back states.
+    measured_into_state: DMatrix<f64>,
 }
 
 /// Number of states a gain feeds back on `model` (module doc).
@@ -162,12 +170,13 @@ impl DesignPoint {
     pub fn new(model: &LinearModel, timing: Timing) -> Result<Self, PointError> {
         let n_k = feedback_states(model)?;
         let (n, m) = (model.n(), model.m());
-        let (a0, g, e, h) = match timing {
+        let (a0, g, e, h, measured_into_state) = match timing {
             Timing::Continuous => (
                 model.a.clone(),
                 model.b.clone(),
                 model.e.clone(),
                 model.h.clone(),
+                DMatrix::zeros(n, n_k),
             ),
             Timing::Discrete {
                 rate_hz,
@@ -206,7 +215,15 @@ impl DesignPoint {
                 e.view_mut((0, 0), (n, model.e.ncols())).copy_from(&ed);
                 let mut h = DMatrix::zeros(model.h.nrows(), size);
                 h.view_mut((0, 0), (model.h.nrows(), n)).copy_from(&model.h);
-                (a0, g, e, h)
+                let mut measured_into_state = DMatrix::zeros(size, n_k);
+                for (i, state) in model.states.iter().enumerate().take(n_k) {
+                    if super::integral::integrated_state(&state.name).is_some() {
+                        for j in 0..n_k {
+                            measured_into_state[(i, j)] = dt_s * model.a[(i, j)];
+                        }
+                    }
+                }
+                (a0, g, e, h, measured_into_state)
             }
         };
         Ok(DesignPoint {
@@ -215,9 +232,22 @@ impl DesignPoint {
             a0,
             g,
             n_k,
+            fed_back: model.states[..n_k].to_vec(),
             e,
             h,
+            measured_into_state,
         })
+    }
+
+    /// The loop's input matrix `G`: the command's entry into the loop state.
+    pub fn input_matrix(&self) -> &DMatrix<f64> {
+        &self.g
+    }
+
+    /// How a measurement error enters the loop's next state other than
+    /// through the gain (see the field's doc; zero in continuous time).
+    pub fn measured_into_state(&self) -> &DMatrix<f64> {
+        &self.measured_into_state
     }
 
     /// Number of inputs (rows of `K`).
@@ -228,6 +258,11 @@ impl DesignPoint {
     /// Number of fed-back states (columns of `K`).
     pub fn n_k(&self) -> usize {
         self.n_k
+    }
+
+    /// The fed-back states' names and units.
+    pub fn fed_back_states(&self) -> &[Signal] {
+        &self.fed_back
     }
 
     /// Size of the closed loop's state.

@@ -26,6 +26,21 @@
 //!   smallest r_d over the points (`heli design --robust --bound B
 //!   --json`, measured): ±2 0.066, ±1 0.146, ±0.5 0.244, ±0.3 0.275,
 //!   ±0.2 0.270, ±0.1 0.242. ±0.3 is the best of these.
+//! - **Noise bound with integral action**: the IMU-class sensor noise may
+//!   drive each servo command's rate to at most [`MAX_NOISE_RATE_RADPS`]
+//!   = 0.13 rad/s RMS at every point ([`super::noise`]): a tenth of the
+//!   slower (cyclic) servo's rate limit, 1.33 rad/s
+//!   (`fcs/servo-cyclic-rate-rad_sec` in `aircraft/xcell60/xcell60.xml`),
+//!   so a 3σ noise excursion takes under a third of a servo's slew and the
+//!   rest is left to the control. Unbounded, the DE's gain (seed 1) has
+//!   0.44 rad/s RMS on the collective, a sixth of that servo's 2.54 rad/s
+//!   limit, flown 0.44 on the realistic plant. Measured (`heli design
+//!   --robust --max-noise-rate X --seed S --json`, smallest r_d over the
+//!   points, seeds 1–5): ∞ 0.275 0.262 0.269 0.255 0.270; 0.13 0.234
+//!   0.199 0.235 0.216 0.234 (median −13 %). Without integral action
+//!   (`--integral none`, Table II's bound) no gain meets 0.13 (the DE
+//!   finds none) and there is no default bound; the study's realistic
+//!   section designs that way ([`settings`] has no bound).
 //! - **Everything else** is the paper's Table II (`DeDesign::default`).
 
 use super::integral::Integral;
@@ -44,6 +59,9 @@ pub const OMEGA_MAX_RADPS: f64 = 30.0;
 pub const SPEEDS_MPH: [u32; 3] = [4, 10, 16];
 /// The gain bound of the preset with integral action (module doc).
 pub const INTEGRAL_BOUND: f64 = 0.3;
+/// The preset's noise bound with integral action (rad/s RMS per servo
+/// command, module doc).
+pub const MAX_NOISE_RATE_RADPS: f64 = 0.13;
 /// The report's name of the preset's DE design.
 pub const NAME: &str = "DE-robust";
 
@@ -59,6 +77,16 @@ pub fn models(root: &Path) -> Vec<PathBuf> {
 /// The preset's integral action (module doc).
 pub fn integral() -> Integral {
     Integral::u()
+}
+
+/// The preset's noise bound for `integral` (module doc): none without
+/// integral action, where no gain in the bounds meets it.
+pub fn max_noise_rate_radps(integral: &Integral) -> f64 {
+    if integral.is_none() {
+        f64::INFINITY
+    } else {
+        MAX_NOISE_RATE_RADPS
+    }
 }
 
 /// The preset's discrete evaluation.

@@ -10,12 +10,20 @@
 //! summed region violation of all points and no cost (its cost is never
 //! compared under the feasibility rules, see [`super::problem`]).
 //!
+//! With a noise bound ([`RobustProblem::with_noise_bound`],
+//! [`super::noise`]) a gain inside the region must also keep the RMS
+//! servo command rate that the sensor noise drives below the bound at
+//! every point, else it carries the summed excess as its violation; the
+//! measure (a discrete Lyapunov solve per point) is computed only for
+//! gains inside the region, whose loops are therefore stable.
+//!
 //! Early rejection (`evaluate_against`): each point's robustness bounds the
 //! minimum from above, so once `−robustness_i` of any point exceeds the
 //! incumbent's cost the trial provably loses, and the remaining points are
 //! skipped. The selection is identical to exact evaluation (the contract of
 //! [`crate::optim::Problem`]).
 
+use super::noise::{noise_rate_rms, NoiseError, SensorNoise};
 use super::point::{DesignPoint, PointError};
 use crate::control::hqr::{eigenvalues_in_place, Balancing};
 use crate::control::{HinfWorkspace, Wedge};
@@ -23,6 +31,11 @@ use crate::optim::{Evaluation, Problem};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 use std::cell::RefCell;
+
+/// With a noise bound, what a region violation adds to rank it behind
+/// every noise excess (module doc): the excess of a gain in the bounds is
+/// a few rad/s at most, since the noise measure is dominated by `KΣ/T`.
+const REGION_RANK: f64 = 1e3;
 
 /// `max_K min_i robustness_i(K)` s.t. every point's poles in the region.
 #[derive(Debug, Clone)]
@@ -32,6 +45,9 @@ pub struct RobustProblem {
     bounds: Vec<(f64, f64)>,
     m: usize,
     n_k: usize,
+    /// Per point its fed-back states' sensor noise, with the largest RMS
+    /// command rate allowed (rad/s); none: no bound.
+    noise: Option<(Vec<SensorNoise>, f64)>,
 }
 
 impl RobustProblem {
@@ -54,7 +70,31 @@ impl RobustProblem {
             bounds: vec![(-bound, bound); m * n_k],
             m,
             n_k,
+            noise: None,
         })
+    }
+
+    /// The problem with the noise bound `max_rate_radps` (module doc): the
+    /// IMU-class sensor noise of every point's fed-back states may drive
+    /// each command's rate to at most this RMS. Every point must be
+    /// discrete.
+    pub fn with_noise_bound(mut self, max_rate_radps: f64) -> Result<Self, NoiseError> {
+        if max_rate_radps.is_nan() || max_rate_radps <= 0.0 {
+            return Err(NoiseError::BadBound {
+                value: max_rate_radps,
+            });
+        }
+        let mut noise = Vec::with_capacity(self.points.len());
+        for point in &self.points {
+            if point.timing.dt_s().is_none() {
+                return Err(NoiseError::Continuous {
+                    model: point.model_name.clone(),
+                });
+            }
+            noise.push(SensorNoise::imu(point.fed_back_states())?);
+        }
+        self.noise = Some((noise, max_rate_radps));
+        Ok(self)
     }
 
     pub fn points(&self) -> &[DesignPoint] {
@@ -81,7 +121,33 @@ impl RobustProblem {
                 violation += point.check(&self.wedge, &s.poles).violation;
             }
             if violation > 0.0 {
-                return Evaluation::constrained(0.0, violation);
+                let rank = if self.noise.is_some() {
+                    REGION_RANK
+                } else {
+                    0.0
+                };
+                return Evaluation::constrained(0.0, rank + violation);
+            }
+            if let Some((noise, max_rate_radps)) = &self.noise {
+                let k = self.gain(x);
+                let mut excess = 0.0;
+                for (point, noise) in self.points.iter().zip(noise) {
+                    let size = point.size();
+                    point.closed_loop_rows(x, self.n_k, &mut s.rows);
+                    let acl = DMatrix::from_row_slice(size, size, &s.rows);
+                    match noise_rate_rms(point, &acl, &k, noise) {
+                        Ok(rates) => {
+                            excess += rates
+                                .iter()
+                                .map(|r| (r - max_rate_radps).max(0.0))
+                                .sum::<f64>()
+                        }
+                        Err(_) => return Evaluation::WORST,
+                    }
+                }
+                if excess > 0.0 {
+                    return Evaluation::constrained(0.0, excess);
+                }
             }
             let incumbent = incumbent.filter(|e| e.is_feasible());
             let mut worst = f64::INFINITY;

@@ -226,6 +226,7 @@ pub fn schedule_of_robust_gain(
                 min_damping: point.min_damping,
                 max_real: point.max_real,
                 max_speed_radps: point.max_speed_radps,
+                noise_rate_rms_radps: point.noise_rate_max_radps(),
                 points: None,
                 ..outcome.report.clone()
             },

@@ -2,6 +2,7 @@
 //! paper's weights, the paper's printed DEFC gain (on the paper's own model
 //! only), and a fresh DE search — each assessed the same way.
 
+use super::noise::{noise_rate_rms, NoiseError, SensorNoise};
 use super::paper;
 use super::point::{DesignPoint, PointError, Timing};
 use super::problem::GainProblem;
@@ -24,6 +25,8 @@ pub enum DesignError {
     Gains(#[from] super::gains::GainsError),
     #[error(transparent)]
     Point(#[from] PointError),
+    #[error(transparent)]
+    Noise(#[from] NoiseError),
     #[error("gain is {rows}×{cols} but model {model:?} needs {m}×{n} (inputs × states)")]
     GainShape {
         rows: usize,
@@ -39,7 +42,7 @@ pub enum DesignError {
         n: usize,
         m: usize,
     },
-    #[error("DE found no gain inside the pole region (best total violation {violation:.3e}); widen --bound or relax --zeta/--rho")]
+    #[error("DE found no gain inside the pole region and, when one is set, the noise bound (best total violation {violation:.3e}); widen --bound, relax --zeta/--rho or raise --max-noise-rate")]
     NoFeasibleGain { violation: f64 },
 }
 
@@ -56,6 +59,7 @@ impl DesignError {
                 | DesignError::Gains(_)
                 | DesignError::Optim(_)
         ) || matches!(self, DesignError::Point(p) if p.is_input())
+            || matches!(self, DesignError::Noise(n) if n.is_input())
     }
 }
 
@@ -74,6 +78,11 @@ pub struct ControllerReport {
     /// Largest pole speed (rad/s): `|λ|`, or in discrete time `|arg z|/T`
     /// (see `control::region`).
     pub max_speed_radps: f64,
+    /// Largest RMS servo command rate (rad/s) that the IMU-class sensor
+    /// noise drives, over the points and inputs (`design::noise`);
+    /// discrete assessments only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_rate_rms_radps: Option<f64>,
     /// Per design point (discrete or multi-point assessments): the fields
     /// above are then the worst over the points (smallest r_c, damping;
     /// largest real part, speed; in region only if at every point), and
@@ -101,6 +110,19 @@ pub struct PointReport {
     /// Of the poles in the s-plane (discrete ones mapped by `s = ln z / T`).
     pub max_real: f64,
     pub max_speed_radps: f64,
+    /// Per input, the RMS command rate (rad/s) that the IMU-class sensor
+    /// noise drives (`design::noise`); discrete points with a stable loop only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_rate_rms_radps: Option<Vec<f64>>,
+}
+
+impl PointReport {
+    /// The largest of the inputs' noise-driven RMS command rates (rad/s).
+    pub fn noise_rate_max_radps(&self) -> Option<f64> {
+        self.noise_rate_rms_radps
+            .as_ref()
+            .map(|v| v.iter().copied().fold(0.0, f64::max))
+    }
 }
 
 /// Poles as sorted `[re, im]` pairs.
@@ -122,6 +144,7 @@ pub fn analyze_points(
     let mut reports = Vec::with_capacity(points.len());
     for point in points {
         let a = point.assess(k, &wedge)?;
+        let noise_rate_rms_radps = noise_rates(point, k, &a)?;
         reports.push(PointReport {
             model: point.model_name.clone(),
             rc: a.robustness,
@@ -130,6 +153,7 @@ pub fn analyze_points(
             min_damping: a.region.min_damping,
             max_real: a.region.max_real,
             max_speed_radps: a.region.max_speed_radps,
+            noise_rate_rms_radps,
         });
     }
     let worst = reports
@@ -151,11 +175,32 @@ pub fn analyze_points(
             .iter()
             .map(|r| r.max_speed_radps)
             .fold(0.0, f64::max),
+        noise_rate_rms_radps: reports
+            .iter()
+            .map(PointReport::noise_rate_max_radps)
+            .collect::<Option<Vec<f64>>>()
+            .map(|v| v.into_iter().fold(0.0, f64::max)),
         points: Some(reports),
         evaluations: None,
         seconds: None,
         seed: None,
     })
+}
+
+/// The noise measure of gain `k` at `point` (`design::noise`): none for a
+/// continuous point or a loop that is not stable.
+fn noise_rates(
+    point: &DesignPoint,
+    k: &DMatrix<f64>,
+    assessment: &super::point::PointAssessment,
+) -> Result<Option<Vec<f64>>, DesignError> {
+    let stable = assessment.poles.iter().all(|z| z.norm() < 1.0);
+    if point.timing.dt_s().is_none() || !stable {
+        return Ok(None);
+    }
+    let noise = SensorNoise::imu(point.fed_back_states())?;
+    let acl = point.closed_loop(k)?;
+    Ok(Some(noise_rate_rms(point, &acl, k, &noise)?))
 }
 
 /// The problem of the paper's Table I on `model`, with the model's `E`, `H`.
@@ -197,6 +242,7 @@ pub fn analyze(
         min_damping: assessment.region.min_damping,
         max_real: assessment.region.max_real,
         max_speed_radps: assessment.region.max_speed_radps,
+        noise_rate_rms_radps: None,
         points: None,
         evaluations: None,
         seconds: None,
@@ -322,6 +368,10 @@ pub struct DeDesign {
     pub bound: f64,
     pub wedge: Wedge,
     pub seed: u64,
+    /// The noise bound of a discrete design (`design::noise`): the largest
+    /// RMS servo command rate (rad/s) the IMU-class sensor noise may drive
+    /// at any point; infinite: no bound (the paper's designs).
+    pub max_noise_rate_radps: f64,
 }
 
 impl Default for DeDesign {
@@ -339,6 +389,7 @@ impl Default for DeDesign {
                 omega_max_radps: f64::INFINITY,
             },
             seed: 1,
+            max_noise_rate_radps: f64::INFINITY,
         }
     }
 }
@@ -411,7 +462,10 @@ pub fn robust_de_design(
     observer: &mut dyn Observer,
 ) -> Result<DeOutcome, DesignError> {
     let points = design_points(models, timing)?;
-    let problem = RobustProblem::new(points, settings.wedge, settings.bound)?;
+    let mut problem = RobustProblem::new(points, settings.wedge, settings.bound)?;
+    if settings.max_noise_rate_radps.is_finite() {
+        problem = problem.with_noise_bound(settings.max_noise_rate_radps)?;
+    }
     let result = run_de(&problem, settings, observer)?;
     let k = problem.gain(&result.x);
     let report = analyze_points(problem.points(), name, &k, settings.wedge)?;

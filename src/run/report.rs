@@ -25,7 +25,9 @@
 //!   "unit", "settling_time_s" (null: not settled), "overshoot" (fraction of
 //!   the initial error, null for a state starting at trim), "peak_abs",
 //!   "final_error", "band"}], "peak_q" (peak |q| in the state's unit, null
-//!   without q), "saturation": [{"field", "saturated_s"}]}`;
+//!   without q), "saturation": [{"field", "saturated_s"}], "command_rate":
+//!   [{"field", "rms_per_s"}] (RMS of the command's frame-to-frame rate in
+//!   the field's unit per second, [`crate::sim::metrics`])}`;
 //! - `prediction_error`: `[{"state", "unit", "max_abs"}]`, largest
 //!   |plant − linear prediction|;
 //! - `closed_loop`: `[{"state", "nrmse"}]`, the closed-loop linear
@@ -110,6 +112,9 @@ pub fn to_json(scenario: &Scenario, flown: &Flown) -> Value {
             "peak_q": m.state("q").map(|q| num(q.peak_abs)),
             "saturation": m.saturation.iter().map(|s| json!({
                 "field": s.field, "saturated_s": num(s.saturated_s),
+            })).collect::<Vec<_>>(),
+            "command_rate": m.command_rate.iter().map(|c| json!({
+                "field": c.field, "rms_per_s": c.rms_per_s.map(num),
             })).collect::<Vec<_>>(),
         })
     });

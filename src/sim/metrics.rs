@@ -18,7 +18,11 @@
 //! - **peak**: max `|e|` (the paper's "peak |q|" is the peak of `q`).
 //! - **final error**: `e` at the last frame.
 //!
-//! Per plant command field: the **saturation time**, frames clipped × dt.
+//! Per plant command field: the **saturation time**, frames clipped × dt,
+//! and the **RMS command rate**, `√(mean ((c_k − c_{k−1}) / dt)²)` over the
+//! frames after the first (in the field's unit per second): what the servo
+//! is asked to move, the quantity sensor noise drives (`design::noise`
+//! predicts it for a design).
 //!
 //! The settling time needs the last exceedance of a band known only at the
 //! end; it is found exactly with a stack of suffix maxima of `|e|` (each new
@@ -146,11 +150,20 @@ pub struct SaturationMetrics {
     pub saturated_s: f64,
 }
 
+/// RMS rate of one plant command field (its unit per second; `None`
+/// with fewer than two frames of commands).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CommandRateMetrics {
+    pub field: String,
+    pub rms_per_s: Option<f64>,
+}
+
 /// All metrics of a run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Metrics {
     pub states: Vec<StateMetrics>,
     pub saturation: Vec<SaturationMetrics>,
+    pub command_rate: Vec<CommandRateMetrics>,
 }
 
 impl Metrics {
@@ -167,6 +180,10 @@ pub struct MetricsTracker {
     saturation_frames: Vec<u64>,
     command_fields: Vec<String>,
     dt_s: f64,
+    /// The previous frame's commands, and per field Σ (Δc/dt)² over `steps`.
+    last_commands: Option<Vec<f64>>,
+    rate_sum_sq: Vec<f64>,
+    steps: u64,
 }
 
 impl MetricsTracker {
@@ -180,7 +197,21 @@ impl MetricsTracker {
             saturation_frames: vec![0; command_fields.len()],
             command_fields: command_fields.to_vec(),
             dt_s,
+            last_commands: None,
+            rate_sum_sq: vec![0.0; command_fields.len()],
+            steps: 0,
         }
+    }
+
+    /// Adds one frame's commands (per command field, after limits).
+    pub fn push_commands(&mut self, commands: &[f64]) {
+        if let Some(last) = &self.last_commands {
+            for (s, (c, l)) in self.rate_sum_sq.iter_mut().zip(commands.iter().zip(last)) {
+                *s += ((c - l) / self.dt_s).powi(2);
+            }
+            self.steps += 1;
+        }
+        self.last_commands = Some(commands.to_vec());
     }
 
     /// Adds one frame's state errors (in tracker order).
@@ -211,6 +242,15 @@ impl MetricsTracker {
                 .map(|(f, n)| SaturationMetrics {
                     field: f.clone(),
                     saturated_s: *n as f64 * self.dt_s,
+                })
+                .collect(),
+            command_rate: self
+                .command_fields
+                .iter()
+                .zip(&self.rate_sum_sq)
+                .map(|(f, s)| CommandRateMetrics {
+                    field: f.clone(),
+                    rms_per_s: (self.steps > 0).then(|| (s / self.steps as f64).sqrt()),
                 })
                 .collect(),
         }
@@ -302,5 +342,18 @@ mod tests {
         assert_eq!(m.saturation[0].saturated_s, 0.5);
         assert_eq!(m.saturation[1].saturated_s, 0.25);
         assert!(m.state("u").is_some());
+        assert_eq!(m.command_rate[0].rms_per_s, None, "no commands pushed");
+    }
+
+    #[test]
+    fn command_rate_is_the_rms_of_the_frame_differences() {
+        // a: 0, 1, 0 at dt 0.5 → rates ±2, RMS 2; b: constant → 0.
+        let mut t = MetricsTracker::new(&[], &["a".into(), "b".into()], 0.5);
+        for c in [[0.0, 3.0], [1.0, 3.0], [0.0, 3.0]] {
+            t.push_commands(&c);
+        }
+        let m = t.finish();
+        assert_eq!(m.command_rate[0].rms_per_s, Some(2.0));
+        assert_eq!(m.command_rate[1].rms_per_s, Some(0.0));
     }
 }

@@ -200,6 +200,7 @@ pub fn run(
             let input_offsets = events.before_law(t_s, plant, recorder)?;
             let out = law.compute(&measured, reference_speed_mps, input_offsets, setup.dt_s);
             metrics.push_saturation(&out.saturated);
+            metrics.push_commands(&out.commands);
             events.after_law(t_s, &out.saturated, &command_fields, recorder)?;
             Some(out)
         };

@@ -304,7 +304,7 @@ impl Sensors {
 }
 
 /// One draw of N(0, 1) (Box–Muller).
-fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
+pub(crate) fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
     // 1 − U ∈ (0, 1], so the log is finite.
     let u1: f64 = 1.0 - rng.random::<f64>();
     let u2: f64 = rng.random::<f64>();
