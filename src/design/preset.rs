@@ -89,6 +89,21 @@ pub fn max_noise_rate_radps(integral: &Integral) -> f64 {
     }
 }
 
+/// The preset's DE settings for `integral` as `heli design --robust` uses
+/// them: with integral action the bound ±[`INTEGRAL_BOUND`] and the noise
+/// bound ([`max_noise_rate_radps`]), else [`settings`].
+pub fn settings_for(integral: &Integral) -> DeDesign {
+    let base = settings();
+    if integral.is_none() {
+        return base;
+    }
+    DeDesign {
+        bound: INTEGRAL_BOUND,
+        max_noise_rate_radps: max_noise_rate_radps(integral),
+        ..base
+    }
+}
+
 /// The preset's discrete evaluation.
 pub fn timing() -> Timing {
     Timing::Discrete {

@@ -2,7 +2,8 @@
 //! thread and on all threads, one r_c evaluation, and scipy's
 //! `differential_evolution` on the same problem, measured in the same run.
 //! `--robust` times the robust preset instead (`heli design --robust`:
-//! DE-robust over the three realistic servo models in discrete time), on
+//! DE-robust over the three realistic servo models in discrete time, with
+//! its integral action, gain bound and noise bound), on
 //! one thread and on all threads; there is no scipy twin of that problem
 //! yet, so it reports none.
 
@@ -10,6 +11,7 @@ use crate::cli::args::default_model_path;
 use crate::cli::exit::Exit;
 use crate::cli::{CliResult, Failure};
 use crate::control;
+use crate::design::integral::augment;
 use crate::design::{de_design, paper, preset, robust_de_design, DeDesign, DeOutcome, DesignError};
 use crate::model::LinearModel;
 use crate::pyenv;
@@ -116,12 +118,15 @@ const ROBUST_GOAL_S: f64 = 0.5;
 /// `--robust`: the preset's design, timed.
 fn run_robust(args: &Args, threads: usize) -> CliResult {
     let files = preset::models(&pyenv::project_root());
+    let integral = preset::integral();
     let models = files
         .iter()
-        .map(LinearModel::load)
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(Failure::input)?;
-    let settings = preset::settings();
+        .map(|f| {
+            let model = LinearModel::load(f).map_err(Failure::input)?;
+            augment(&model, &integral).map_err(Failure::input)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let settings = preset::settings_for(&integral);
     let design = || robust_de_design(&models, preset::timing(), &settings, preset::NAME, &mut ());
     let (one_min, one_med, rd, evals) = time_de(&design, 1, args.repeat)?;
     let (all_min, all_med, _, _) = time_de(&design, threads, args.repeat)?;
@@ -135,13 +140,17 @@ fn run_robust(args: &Args, threads: usize) -> CliResult {
                 "rd": rd,
                 "de_1_thread_s": {"min": one_min, "median": one_med},
                 "de_all_threads_s": {"min": all_min, "median": all_med, "threads": threads},
+                "integral": integral.label(),
+                "max_noise_rate_radps": settings.max_noise_rate_radps,
                 "goal_s": ROBUST_GOAL_S,
                 "scipy": null,
             })
         );
     } else {
         println!(
-            "robust preset (DE-robust, {evals} evaluations, seed 1, smallest r_d {rd:.6}), {} repetitions:",
+            "robust preset (DE-robust, integral {}, noise bound {} rad/s, {evals} evaluations, seed 1, smallest r_d {rd:.6}), {} repetitions:",
+            integral.label(),
+            settings.max_noise_rate_radps,
             args.repeat
         );
         println!("  1 thread        min {one_min:>8.4} s   median {one_med:>8.4} s");
