@@ -181,3 +181,44 @@ fn realistic_servo_baselines_are_design_state_gains() {
     assert_eq!(out.k.shape(), (2, 5));
     assert!(out.report.in_region && out.report.rc > 0.0, "{:?}", out.report);
 }
+
+/// The preset with its noise bound (`design::noise`, `design::preset`):
+/// the DE-robust gain keeps the IMU-class noise's RMS servo command rate
+/// within the bound at every point, where the same search without the
+/// bound does not; and it keeps most of the robustness (the preset's
+/// module doc gives the measured cost).
+#[test]
+fn the_presets_noise_bound_is_met_at_every_point() {
+    use heli::design::integral::augment;
+    use heli::design::preset;
+    let integral = preset::integral();
+    let models: Vec<LinearModel> = preset::models(std::path::Path::new(env!("CARGO_MANIFEST_DIR")))
+        .iter()
+        .map(|p| augment(&LinearModel::load(p).unwrap(), &integral).unwrap())
+        .collect();
+    let bounded = preset::settings_for(&integral);
+    let bound = bounded.max_noise_rate_radps;
+    assert!(bound.is_finite());
+    let unbounded = DeDesign {
+        max_noise_rate_radps: f64::INFINITY,
+        ..bounded.clone()
+    };
+    let design = |settings: &DeDesign| {
+        robust_de_design(&models, preset::timing(), settings, preset::NAME, &mut ())
+            .unwrap()
+            .report
+    };
+    let with = design(&bounded);
+    let without = design(&unbounded);
+    let points = with.points.as_ref().unwrap();
+    assert_eq!(points.len(), 3);
+    for p in points {
+        let rates = p.noise_rate_rms_radps.as_ref().unwrap();
+        assert_eq!(rates.len(), 2, "one per servo command");
+        assert!(rates.iter().all(|r| *r <= bound), "{}: {rates:?} > {bound}", p.model);
+    }
+    let unbounded_rate = without.noise_rate_rms_radps.unwrap();
+    assert!(unbounded_rate > bound, "the bound is active: {unbounded_rate}");
+    // Measured 0.234 vs 0.275 (seed 1); below 0.8x would be a regression.
+    assert!(with.rc >= 0.8 * without.rc, "r_d {} vs {}", with.rc, without.rc);
+}

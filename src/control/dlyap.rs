@@ -46,10 +46,13 @@ pub fn dlyap(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, Control
     for _ in 0..DLYAP_MAX_STEPS {
         let term = &ak * &pk * ak.transpose();
         pk += &term;
-        if !pk.iter().all(|v| v.is_finite()) {
+        // Norms, not entries: entries near 1e160 are finite but their
+        // squares are not, and inf ≤ inf would pass the test below.
+        let (term_norm, p_norm) = (term.norm(), pk.norm());
+        if !(term_norm.is_finite() && p_norm.is_finite()) {
             break;
         }
-        if term.norm() <= DLYAP_STEP_TOL * pk.norm() {
+        if term_norm <= DLYAP_STEP_TOL * p_norm {
             converged = true;
             break;
         }
@@ -73,7 +76,7 @@ pub fn dlyap(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, Control
     let p = (&pk + pk.transpose()) * 0.5;
     let residual = dlyap_residual(a, q, &p);
     let scale = q.norm() + p.norm() * (1.0 + a.norm_squared());
-    if residual > DLYAP_RESIDUAL_TOL * scale.max(f64::MIN_POSITIVE) {
+    if residual.is_nan() || residual > DLYAP_RESIDUAL_TOL * scale.max(f64::MIN_POSITIVE) {
         return Err(ControlError::CheckFailed {
             what: "discrete Lyapunov solution",
             quantity: "relative residual",
