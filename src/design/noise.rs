@@ -181,11 +181,10 @@ mod tests {
     /// shipped DE-robust gain (aircraft/xcell60/gains/de-robust-int-u.json).
     fn shipped() -> (LinearModel, DesignPoint, DMatrix<f64>) {
         let dir = root().join("aircraft/xcell60");
-        let raw = LinearModel::load(&dir.join("linear/jsbsim-realistic-10mph-servo.json")).unwrap();
+        let raw = LinearModel::load(dir.join("linear/jsbsim-realistic-10mph-servo.json")).unwrap();
         let model = augment(&raw, &Integral::u()).unwrap();
         let point = DesignPoint::new(&model, crate::design::preset::timing()).unwrap();
-        let gains =
-            crate::design::GainsFile::load(&dir.join("gains/de-robust-int-u.json")).unwrap();
+        let gains = crate::design::GainsFile::load(dir.join("gains/de-robust-int-u.json")).unwrap();
         (model, point, gains.gain().unwrap())
     }
 
