@@ -230,6 +230,7 @@ pub fn schedule_of_robust_gain(
                 min_damping: point.min_damping,
                 max_real: point.max_real,
                 max_speed_radps: point.max_speed_radps,
+                noise_rate_rms_radps: point.noise_rate_max_radps(),
                 points: None,
                 ..outcome.report.clone()
             },
@@ -452,7 +453,8 @@ use crate::design::integral::{augment, Integral};
         let integral = preset::integral();
         let models = preset_models(&integral);
         let d =
-            robust_schedule(&models, &preset::settings(), &|p| p.display().to_string()).unwrap();
+            robust_schedule(&models, &preset::settings_for(&integral), &|p| p.display().to_string())
+                .unwrap();
         let names: Vec<&str> = d.schedule.states().iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, ["u", "w", "q", "theta", "a1", "int_u"]);
         for p in d.schedule.points() {
