@@ -196,7 +196,7 @@ fn the_presets_noise_bound_is_met_at_every_point() {
         .iter()
         .map(|p| augment(&LinearModel::load(p).unwrap(), &integral).unwrap())
         .collect();
-    let bounded = preset::settings_for(&integral);
+    let bounded = preset::settings();
     let bound = bounded.max_noise_rate_radps;
     assert!(bound.is_finite());
     let unbounded = DeDesign {

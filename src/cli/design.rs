@@ -148,7 +148,7 @@ pub fn run(mut args: Args) -> CliResult {
     let raw = load_model(&path)?;
     warn_servo_caveat(&raw);
     let model = augmented(&raw, &integral)?;
-    let (settings, wedge) = settings(&args, wedge, de_defaults(&raw, Timing::Continuous), &integral)?;
+    let (settings, wedge) = settings(&args, wedge, de_defaults(&raw, Timing::Continuous))?;
     let mut reports = baseline_controllers(&model, wedge).map_err(Failure::design)?;
     let mut progress = DeProgress::new("DE", settings.generations);
     let outcome = with_threads(args.threads, || de_design(&model, &settings, &mut progress))?;
@@ -195,7 +195,6 @@ fn settings(
     args: &Args,
     mut wedge: crate::control::Wedge,
     defaults: DeDefaults,
-    integral: &Integral,
 ) -> Result<(DeDesign, crate::control::Wedge), Failure> {
     let default_bound = if args.robust {
         preset::BOUND
@@ -213,7 +212,7 @@ fn settings(
     }
     let max_noise_rate_radps = match (args.max_noise_rate, args.robust) {
         (Some(x), _) => x,
-        (None, true) => preset::max_noise_rate_radps(integral),
+        (None, true) => preset::MAX_NOISE_RATE_RADPS,
         (None, false) => f64::INFINITY,
     };
     if max_noise_rate_radps.is_nan() || max_noise_rate_radps <= 0.0 {
@@ -269,7 +268,7 @@ fn run_points(args: Args, wedge: crate::control::Wedge, integral: &Integral) -> 
     let defaults = models
         .first()
         .map_or(TABLE_II, |first| de_defaults(first, timing));
-    let (settings, wedge) = settings(&args, wedge, defaults, integral)?;
+    let (settings, wedge) = settings(&args, wedge, defaults)?;
     let points = design_points(&models, timing).map_err(Failure::design)?;
     let mut reports = point_baselines(&models, &points, wedge).map_err(Failure::design)?;
     let name = if args.robust { preset::NAME } else { "DE" };

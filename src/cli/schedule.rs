@@ -185,7 +185,7 @@ pub fn run(args: Args) -> CliResult {
         .with_context(|| format!("cannot create {}", out_dir.display()))
         .map_err(Failure::input)?;
     let base = if args.robust {
-        preset::settings_for(&integral)
+        preset::settings()
     } else {
         DeDesign::default()
     };

@@ -31,7 +31,7 @@
 //!   but its optimum is the worse one: r_d 0.0565 against 0.2856 at ±0.3
 //!   (same command), a search space too wide for Table II's budget to
 //!   find the small gains a servo loop wants.
-//! - **Noise bound with integral action**: the IMU-class sensor noise may
+//! - **Noise bound**, with or without integral action: the IMU-class sensor noise may
 //!   drive each servo command's rate to at most [`MAX_NOISE_RATE_RADPS`]
 //!   = 0.13 rad/s RMS at every point ([`super::noise`]): a tenth of the
 //!   slower (cyclic) servo's rate limit, 1.33 rad/s
@@ -43,9 +43,9 @@
 //!   --robust --max-noise-rate X --seed S --json`, smallest r_d over the
 //!   points, seeds 1–5): ∞ 0.275 0.262 0.269 0.255 0.270; 0.13 0.234
 //!   0.199 0.235 0.216 0.234 (median −13 %). Without integral action
-//!   (`--integral none`, with Table II's bound) the DE found no gain that
-//!   meets 0.13, so the preset sets no noise bound there
-//!   ([`settings_for`]).
+//!   (`--integral none`, same command, seed 1): ∞ r_d 0.2856 with 0.466
+//!   rad/s RMS, 0.13 r_d 0.2851 with 0.112. (With Table II's ±10 instead
+//!   of ±0.3 the DE found no gain that meets 0.13.)
 //! - **Everything else** is the paper's Table II (`DeDesign::default`).
 
 use super::integral::Integral;
@@ -64,8 +64,7 @@ pub const OMEGA_MAX_RADPS: f64 = 30.0;
 pub const SPEEDS_MPH: [u32; 3] = [4, 10, 16];
 /// The gain bound of the preset (module doc).
 pub const BOUND: f64 = 0.3;
-/// The preset's noise bound with integral action (rad/s RMS per servo
-/// command, module doc).
+/// The preset's noise bound (rad/s RMS per servo command, module doc).
 pub const MAX_NOISE_RATE_RADPS: f64 = 0.13;
 /// The report's name of the preset's DE design.
 pub const NAME: &str = "DE-robust";
@@ -84,26 +83,6 @@ pub fn integral() -> Integral {
     Integral::u()
 }
 
-/// The preset's noise bound for `integral` (module doc): none without
-/// integral action, where no gain in the bounds meets it.
-pub fn max_noise_rate_radps(integral: &Integral) -> f64 {
-    if integral.is_none() {
-        f64::INFINITY
-    } else {
-        MAX_NOISE_RATE_RADPS
-    }
-}
-
-/// The preset's DE settings for `integral` as `heli design --robust`,
-/// `heli schedule --robust` and the study use them: [`settings`] with the
-/// noise bound of [`max_noise_rate_radps`].
-pub fn settings_for(integral: &Integral) -> DeDesign {
-    DeDesign {
-        max_noise_rate_radps: max_noise_rate_radps(integral),
-        ..settings()
-    }
-}
-
 /// The preset's discrete evaluation.
 pub fn timing() -> Timing {
     Timing::Discrete {
@@ -112,8 +91,8 @@ pub fn timing() -> Timing {
     }
 }
 
-/// The preset's DE settings: Table II with the speed-limited region and
-/// the preset's bound.
+/// The preset's DE settings: Table II with the speed-limited region, the
+/// preset's bound and its noise bound, with or without integral action.
 pub fn settings() -> DeDesign {
     let paper = DeDesign::default();
     DeDesign {
@@ -122,6 +101,7 @@ pub fn settings() -> DeDesign {
             ..paper.wedge
         },
         bound: BOUND,
+        max_noise_rate_radps: MAX_NOISE_RATE_RADPS,
         ..paper
     }
 }

@@ -453,7 +453,7 @@ use crate::design::integral::{augment, Integral};
         let integral = preset::integral();
         let models = preset_models(&integral);
         let d =
-            robust_schedule(&models, &preset::settings_for(&integral), &|p| p.display().to_string())
+            robust_schedule(&models, &preset::settings(), &|p| p.display().to_string())
                 .unwrap();
         let names: Vec<&str> = d.schedule.states().iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, ["u", "w", "q", "theta", "a1", "int_u"]);

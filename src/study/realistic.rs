@@ -142,7 +142,7 @@ fn robust_designs(root: &Path) -> Result<RobustDesigns, StudyError> {
             Ok(augment(&model, &integral)?)
         })
         .collect::<Result<Vec<_>, StudyError>>()?;
-    let settings = preset::settings_for(&integral);
+    let settings = preset::settings();
     let points = design::design_points(&models, preset::timing())?;
     let mut reports: Vec<ControllerReport> =
         design::point_baselines(&models, &points, settings.wedge)?

@@ -126,7 +126,7 @@ fn run_robust(args: &Args, threads: usize) -> CliResult {
             augment(&model, &integral).map_err(Failure::input)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let settings = preset::settings_for(&integral);
+    let settings = preset::settings();
     let design = || robust_de_design(&models, preset::timing(), &settings, preset::NAME, &mut ());
     let (one_min, one_med, rd, evals) = time_de(&design, 1, args.repeat)?;
     let (all_min, all_med, _, _) = time_de(&design, threads, args.repeat)?;
