@@ -173,13 +173,28 @@ fn realistic_servo_baselines_are_design_state_gains() {
     let names: Vec<_> = baselines.iter().map(|r| r.name.as_str()).collect();
     assert_eq!(names, ["LQR1", "LQR2", "LQR1-d", "LQR2-d"]);
     for r in &baselines {
-        assert!(r.k.iter().all(|row| row.len() == 5), "{}: {:?}", r.name, r.k);
+        assert!(
+            r.k.iter().all(|row| row.len() == 5),
+            "{}: {:?}",
+            r.name,
+            r.k
+        );
         assert_eq!(r.points.as_ref().unwrap().len(), 3);
     }
-    let out = robust_de_design(&models, DISCRETE_100HZ, &settings(wedge), "DE-robust", &mut ())
-        .unwrap();
+    let out = robust_de_design(
+        &models,
+        DISCRETE_100HZ,
+        &settings(wedge),
+        "DE-robust",
+        &mut (),
+    )
+    .unwrap();
     assert_eq!(out.k.shape(), (2, 5));
-    assert!(out.report.in_region && out.report.rc > 0.0, "{:?}", out.report);
+    assert!(
+        out.report.in_region && out.report.rc > 0.0,
+        "{:?}",
+        out.report
+    );
 }
 
 /// The preset with its noise bound (`design::noise`, `design::preset`):
@@ -215,10 +230,22 @@ fn the_presets_noise_bound_is_met_at_every_point() {
     for p in points {
         let rates = p.noise_rate_rms_radps.as_ref().unwrap();
         assert_eq!(rates.len(), 2, "one per servo command");
-        assert!(rates.iter().all(|r| *r <= bound), "{}: {rates:?} > {bound}", p.model);
+        assert!(
+            rates.iter().all(|r| *r <= bound),
+            "{}: {rates:?} > {bound}",
+            p.model
+        );
     }
     let unbounded_rate = without.noise_rate_rms_radps.unwrap();
-    assert!(unbounded_rate > bound, "the bound is active: {unbounded_rate}");
+    assert!(
+        unbounded_rate > bound,
+        "the bound is active: {unbounded_rate}"
+    );
     // Measured 0.234 vs 0.275 (seed 1); below 0.8x would be a regression.
-    assert!(with.rc >= 0.8 * without.rc, "r_d {} vs {}", with.rc, without.rc);
+    assert!(
+        with.rc >= 0.8 * without.rc,
+        "r_d {} vs {}",
+        with.rc,
+        without.rc
+    );
 }

@@ -5,7 +5,7 @@
 
 use heli::link::protocol::{COMMAND_FIELDS, REQUIRED_STATE_FIELDS};
 use heli::link::{
-    BlockingSession, Fault, FaultMode, HostConfig, LinkError, Timeouts, HostTrim, TrimRequest,
+    BlockingSession, Fault, FaultMode, HostConfig, HostTrim, LinkError, Timeouts, TrimRequest,
 };
 use heli::units::MPS_PER_MPH;
 use std::time::{Duration, Instant};
@@ -180,7 +180,10 @@ fn trim_at_10_mph_converges_and_linearize_has_the_announced_shape() {
     assert_eq!((lin.x_trim.len(), lin.u_trim.len()), (n, m));
     // The wind inputs (protocol version 3): a heave wind moves w' as
     // minus the heave velocity does, by the linearization's own numbers.
-    let b_wind = lin.b_wind.as_ref().expect("a version-3 linearize sends b_wind");
+    let b_wind = lin
+        .b_wind
+        .as_ref()
+        .expect("a version-3 linearize sends b_wind");
     assert_eq!(b_wind.len(), n);
     assert!(b_wind
         .iter()

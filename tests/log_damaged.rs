@@ -8,8 +8,8 @@ mod tmpfs_support;
 use heli::log::{read_run_bytes, Level, LogError, LogOptions, RunData, RunLogWriter, StopKind};
 use log_support::{event, header, Frame};
 use proptest::prelude::*;
-use tmpfs_support::Tmpfs;
 use std::path::Path;
+use tmpfs_support::Tmpfs;
 
 /// The linear runs' options (zstd, chunks written whole) with another chunk size.
 fn zstd_chunks(chunk_size_bytes: u64) -> LogOptions {
@@ -417,10 +417,10 @@ fn a_full_disk_finishes_the_log_at_its_last_chunk() {
             &run.measured,
             &run.closed_loop,
         ]
-            .iter()
-            .map(|s| s.len())
-            .min()
-            .unwrap();
+        .iter()
+        .map(|s| s.len())
+        .min()
+        .unwrap();
         assert_eq!(stop.data["frames"], whole as u64, "{kind}");
         assert_eq!(stop.k + 1, whole as u64, "{kind}");
         let lost = logged - run.plant.len() as u64;

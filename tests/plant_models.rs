@@ -87,5 +87,10 @@ fn committed_jsbsim_models_have_air_relative_wind_inputs() {
         }
         checked += 1;
     }
-    assert_eq!(checked, 15, "the committed JSBSim models in {}", dir.display());
+    assert_eq!(
+        checked,
+        15,
+        "the committed JSBSim models in {}",
+        dir.display()
+    );
 }

@@ -144,7 +144,12 @@ fn a_jsbsim_run_completes_and_its_log_passes_the_python_mcap_check() {
         assert!(kinds.contains(&kind), "{kinds:?}");
     }
     assert!(data.versions.jsbsim.is_some() && data.versions.link_protocol.is_some());
-    assert!(data.scenario.as_ref().unwrap().text.contains("method = \"LQR1\""));
+    assert!(data
+        .scenario
+        .as_ref()
+        .unwrap()
+        .text
+        .contains("method = \"LQR1\""));
     assert!(data.controller_json.as_deref().unwrap().contains("LQR1"));
     assert_eq!(data.models.len(), 2, "{:?}", data.models.keys());
 

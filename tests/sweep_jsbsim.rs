@@ -51,17 +51,31 @@ fn perturbed_cases_trim_and_fly_the_perturbed_plant() {
     for c in &r {
         // Heavier with a slower rotor, the design may lose the aircraft:
         // that is a result too, but every case must have flown.
-        assert!(matches!(c["stop"].as_str(), Some("completed" | "diverged")), "{c}");
+        assert!(
+            matches!(c["stop"].as_str(), Some("completed" | "diverged")),
+            "{c}"
+        );
         let p = &c["trim"]["perturbation"];
         assert_eq!(p["mass_scale"], c["values"]["plant.mass_scale"], "{c}");
-        assert_eq!(p["rotor_rpm_scale"], c["values"]["plant.rotor_rpm_scale"], "{c}");
+        assert_eq!(
+            p["rotor_rpm_scale"], c["values"]["plant.rotor_rpm_scale"],
+            "{c}"
+        );
     }
     // Level flight holds the weight up: 30 % more mass needs more thrust,
     // so more collective; a rotor 10 % slower needs more blade pitch for
     // the same thrust (thrust grows with the square of the tip speed).
     let nominal = collective(&r[0]);
-    assert!(collective(&r[2]) > nominal, "heavier: {} vs {nominal}", collective(&r[2]));
-    assert!(collective(&r[1]) > nominal, "slower rotor: {} vs {nominal}", collective(&r[1]));
+    assert!(
+        collective(&r[2]) > nominal,
+        "heavier: {} vs {nominal}",
+        collective(&r[2])
+    );
+    assert!(
+        collective(&r[1]) > nominal,
+        "slower rotor: {} vs {nominal}",
+        collective(&r[1])
+    );
     assert!(collective(&r[3]) > collective(&r[2]), "heavier and slower");
     // The runs fly the perturbed plant: the responses differ, not only the trims.
     assert_ne!(r[0]["metrics"], r[2]["metrics"]);
@@ -88,7 +102,15 @@ fn three_local_shards_equal_the_unsharded_jsbsim_run_bit_for_bit() {
         let shard = format!("{i}/3");
         let o = heli(
             &[
-                "sweep", "run", "--keep-logs", "none", "--jobs", "1", "--shard", &shard, "--out",
+                "sweep",
+                "run",
+                "--keep-logs",
+                "none",
+                "--jobs",
+                "1",
+                "--shard",
+                &shard,
+                "--out",
             ],
             &[&sharded_dir, &file],
         );

@@ -280,8 +280,10 @@ fn print_text(run: &RunInfo, comparisons: &[Comparison]) {
             (_, _, Against::ClosedLoop) => {
                 "the logged closed-loop prediction (the same law on the design model)".to_string()
             }
-            _ => "the logged open-loop prediction (the design model driven by the plant's commands)"
-                .to_string(),
+            _ => {
+                "the logged open-loop prediction (the design model driven by the plant's commands)"
+                    .to_string()
+            }
         };
         println!();
         println!("plant x_err against {what}: {} frames", c.frames);

@@ -16,11 +16,11 @@
 use super::args::speed_list;
 use super::{CliResult, Failure};
 use crate::cli::exit::Exit;
+use crate::link::Profile;
 use crate::run::interrupt;
 use crate::sim::scenario::Scenario;
 use crate::units::{SpeedUnit, MPS_PER_MPH};
 use crate::validate::report::{to_json, write_all};
-use crate::link::Profile;
 use crate::validate::{validate, Case, Grid, PlantChoice, Validation};
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -120,7 +120,10 @@ pub fn template(
 /// The profile flag, checked.
 pub fn check_profile(profile: Option<&str>) -> Result<Option<Profile>, Failure> {
     profile
-        .map(|p| p.parse::<Profile>().map_err(|e| Failure::input(anyhow!("--plant-profile: {e}"))))
+        .map(|p| {
+            p.parse::<Profile>()
+                .map_err(|e| Failure::input(anyhow!("--plant-profile: {e}")))
+        })
         .transpose()
 }
 
@@ -212,13 +215,7 @@ pub fn run(args: Args) -> CliResult {
             args.max_nrmse
         )));
     }
-    let v = run_validation(
-        &template,
-        &choice,
-        &grid,
-        args.max_nrmse,
-        args.jobs,
-    )?;
+    let v = run_validation(&template, &choice, &grid, args.max_nrmse, args.jobs)?;
     if let Some(dir) = &args.out {
         write_all(&v, dir).map_err(Failure::runtime)?;
     }

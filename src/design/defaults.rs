@@ -154,7 +154,10 @@ mod tests {
     #[test]
     fn the_paper_keeps_table_ii_and_jsbsim_models_get_theirs() {
         let continuous = Timing::Continuous;
-        assert_eq!(de_defaults(&model("paper-10mph.json"), continuous), TABLE_II);
+        assert_eq!(
+            de_defaults(&model("paper-10mph.json"), continuous),
+            TABLE_II
+        );
         let ideal = de_defaults(&model("jsbsim-10mph.json"), continuous);
         assert_eq!(ideal.bound, JSBSIM_BOUND);
         assert!(ideal.omega_max_radps.is_infinite());

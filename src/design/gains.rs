@@ -48,8 +48,8 @@
 //! model without them is refused with that advice. `heli run` binds them
 //! to the law's integrators ([`crate::sim::integrator`]).
 
-use crate::input::{read_text_input, InputError};
 use super::study::ControllerReport;
+use crate::input::{read_text_input, InputError};
 use crate::model::{LinearModel, OperatingPoint, Signal};
 use crate::shown::shown;
 use crate::sim::scenario::{PAPER_INPUTS, PAPER_STATES};

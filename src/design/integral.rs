@@ -193,7 +193,11 @@ pub fn append(model: &LinearModel, integral: &Integral) -> Result<LinearModel, I
 
 /// `model` with the integrators of `integral` inserted at index `n_k`, of
 /// states among the first `n_k`.
-fn insert(model: &LinearModel, integral: &Integral, n_k: usize) -> Result<LinearModel, IntegralError> {
+fn insert(
+    model: &LinearModel,
+    integral: &Integral,
+    n_k: usize,
+) -> Result<LinearModel, IntegralError> {
     let (n, m, c) = (model.n(), model.m(), integral.states.len());
     let mut rows = Vec::with_capacity(c);
     for name in &integral.states {
@@ -218,10 +222,10 @@ fn insert(model: &LinearModel, integral: &Integral, n_k: usize) -> Result<Linear
             })?;
         let unit = model.states[i].unit;
         let to_mps = integration_factor(unit, UNIT).ok_or_else(|| IntegralError::NotSpeed {
-                model: model.name.clone(),
-                name: name.clone(),
-                unit,
-            })?;
+            model: model.name.clone(),
+            name: name.clone(),
+            unit,
+        })?;
         rows.push((i, to_mps));
     }
     // Old state j sits at new index `at(j)`: integrators at n_k..n_k + c.
@@ -303,8 +307,14 @@ mod tests {
         assert!((fps_ft - 1.0).abs() < EXACT_TOL);
         let mps_ft = integration_factor(PhysUnit::MetresPerSecond, PhysUnit::Feet).unwrap();
         assert!((mps_ft * 0.3048 - 1.0).abs() < EXACT_TOL);
-        assert_eq!(integration_factor(PhysUnit::Degrees, PhysUnit::Metres), None);
-        assert_eq!(integration_factor(PhysUnit::MetresPerSecond, PhysUnit::Degrees), None);
+        assert_eq!(
+            integration_factor(PhysUnit::Degrees, PhysUnit::Metres),
+            None
+        );
+        assert_eq!(
+            integration_factor(PhysUnit::MetresPerSecond, PhysUnit::Degrees),
+            None
+        );
     }
 
     #[test]

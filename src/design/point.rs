@@ -369,7 +369,9 @@ mod tests {
         let bad_step = PointError::Discretize {
             model: "m".into(),
             rate_hz: 0.0,
-            source: ZohError::BadStep { dt_s: f64::INFINITY },
+            source: ZohError::BadStep {
+                dt_s: f64::INFINITY,
+            },
         };
         assert!(bad_step.is_input());
         for input in [PointError::BadRate { rate_hz: -1.0 }, PointError::NoPoints] {
@@ -383,7 +385,10 @@ mod tests {
             delay_frames: DEFAULT_DELAY_FRAMES,
         };
         let err = DesignPoint::new(&model, timing).unwrap_err();
-        assert!(err.is_input() && err.to_string().contains("rate 0 Hz"), "{err}");
+        assert!(
+            err.is_input() && err.to_string().contains("rate 0 Hz"),
+            "{err}"
+        );
     }
 
     /// Rounding of two different products of the same matrices over 50 steps.

@@ -57,8 +57,7 @@ pub fn design_state_model(model: &LinearModel) -> Result<LinearModel, PointError
         let p = model.e.ncols();
         let q = model.h.nrows();
         let e = model.e.view((0, 0), (n_k, p)) - &a12_a22inv * model.e.view((n_k, 0), (s, p));
-        let h = model.h.view((0, 0), (q, n_k))
-            - model.h.view((0, n_k), (q, s)) * &a22_inv * a21;
+        let h = model.h.view((0, 0), (q, n_k)) - model.h.view((0, n_k), (q, s)) * &a22_inv * a21;
         (e, h)
     } else {
         (DMatrix::identity(n_k, n_k), DMatrix::identity(n_k, n_k))

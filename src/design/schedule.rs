@@ -377,8 +377,8 @@ pub fn design_schedule(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::design::integral::{augment, Integral};
     use std::path::Path;
-use crate::design::integral::{augment, Integral};
 
     fn model(mph: u32) -> (PathBuf, LinearModel) {
         let path = PathBuf::from(format!(
@@ -453,9 +453,13 @@ use crate::design::integral::{augment, Integral};
         let integral = preset::integral();
         let models = preset_models(&integral);
         let d =
-            robust_schedule(&models, &preset::settings(), &|p| p.display().to_string())
-                .unwrap();
-        let names: Vec<&str> = d.schedule.states().iter().map(|s| s.name.as_str()).collect();
+            robust_schedule(&models, &preset::settings(), &|p| p.display().to_string()).unwrap();
+        let names: Vec<&str> = d
+            .schedule
+            .states()
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect();
         assert_eq!(names, ["u", "w", "q", "theta", "a1", "int_u"]);
         for p in d.schedule.points() {
             assert_eq!(p.gains.k.shape(), (2, 6));

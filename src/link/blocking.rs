@@ -11,7 +11,7 @@ use super::perturbation::PlantPerturbation;
 use super::protocol::{
     BenchReply, Commands, HelloReply, LinearizeReply, State, TrimRequest, WindReply,
 };
-use super::session::{Session, Timeouts, HostTrim};
+use super::session::{HostTrim, Session, Timeouts};
 use std::process::ExitStatus;
 use tokio::runtime::{Builder, Runtime};
 

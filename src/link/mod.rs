@@ -30,4 +30,4 @@ pub use operating_point::{trim_and_linearize, OperatingModels, OperatingPointErr
 pub use perturbation::{PerturbationError, PlantPerturbation};
 pub use profile::{Profile, ProfileError, Stepping};
 pub use protocol::{Commands, State, TrimRequest};
-pub use session::{Session, Timeouts, HostTrim};
+pub use session::{HostTrim, Session, Timeouts};

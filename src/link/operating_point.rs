@@ -6,7 +6,7 @@
 use super::linear::{
     self, Provenance, LONGITUDINAL_INPUTS, LONGITUDINAL_STATES, SERVO_MODEL_STATES,
 };
-use super::{BlockingSession, LinkError, Profile, HostTrim, TrimRequest};
+use super::{BlockingSession, HostTrim, LinkError, Profile, TrimRequest};
 use crate::model::{LinearModel, ModelError, OperatingPoint};
 use crate::units::{Speed, SpeedUnit};
 use std::time::Instant;
@@ -94,7 +94,10 @@ pub fn trim_and_linearize(
     let plant = match info.profile {
         // The ideal files' text as it was before profiles existed.
         Profile::Ideal => format!("dt {} s", info.integration_dt_s),
-        Profile::Realistic => format!("{REALISTIC_SOURCE_MARK}, JSBSim dt {} s", info.integration_dt_s),
+        Profile::Realistic => format!(
+            "{REALISTIC_SOURCE_MARK}, JSBSim dt {} s",
+            info.integration_dt_s
+        ),
     };
     let provenance = Provenance {
         name: format!("{stem}-full"),

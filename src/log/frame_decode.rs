@@ -78,7 +78,11 @@ impl<T: Copy> Lookup<T> {
             _ => *self.index.get(key)?,
         };
         // After the last key the next message's first is guessed.
-        self.next.set(if i + 1 == self.entries.len() { 0 } else { i + 1 });
+        self.next.set(if i + 1 == self.entries.len() {
+            0
+        } else {
+            i + 1
+        });
         Some(self.entries[i].1)
     }
 }

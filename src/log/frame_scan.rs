@@ -225,7 +225,11 @@ impl<'a> Scanner<'a> {
     }
 
     fn literal(&mut self, word: &[u8]) -> bool {
-        if self.b.get(self.i..).is_some_and(|rest| rest.starts_with(word)) {
+        if self
+            .b
+            .get(self.i..)
+            .is_some_and(|rest| rest.starts_with(word))
+        {
             self.i += word.len();
             true
         } else {
@@ -235,10 +239,9 @@ impl<'a> Scanner<'a> {
 
     fn digits(&mut self) -> usize {
         // One pass over a slice: the hot loop of a frame's numbers.
-        let n = self
-            .b
-            .get(self.i..)
-            .map_or(0, |rest| rest.iter().take_while(|c| c.is_ascii_digit()).count());
+        let n = self.b.get(self.i..).map_or(0, |rest| {
+            rest.iter().take_while(|c| c.is_ascii_digit()).count()
+        });
         self.i += n;
         n
     }
@@ -280,9 +283,9 @@ impl<'a> Scanner<'a> {
                 return None;
             }
             // Saturated: only "far beyond f64's range" matters.
-            exponent = self.b[digits_at..self.i]
-                .iter()
-                .fold(0i64, |e, d| e.saturating_mul(10).saturating_add(i64::from(d - b'0')));
+            exponent = self.b[digits_at..self.i].iter().fold(0i64, |e, d| {
+                e.saturating_mul(10).saturating_add(i64::from(d - b'0'))
+            });
             if exponent_negative {
                 exponent = -exponent;
             }
@@ -362,7 +365,10 @@ mod tests {
     }
 
     /// The serde decoder's result for `bytes`, with the fast path off.
-    fn by_serde(shape: &FrameShape, bytes: &[u8]) -> Result<(u64, f64, Vec<f64>, Vec<bool>), String> {
+    fn by_serde(
+        shape: &FrameShape,
+        bytes: &[u8],
+    ) -> Result<(u64, f64, Vec<f64>, Vec<bool>), String> {
         let mut d = Decoded::default();
         let (k, t) = shape.decode_with_serde(bytes, &mut d)?;
         Ok((k, t, d.values.clone(), d.flags.clone()))
@@ -376,14 +382,21 @@ mod tests {
     }
 
     fn same(a: &[f64], b: &[f64]) -> bool {
-        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
     }
 
     /// Pieces of messages: valid values, and near misses serde may or may
     /// not accept.
     fn value() -> impl Strategy<Value = String> {
         prop_oneof![
-            any::<f64>().prop_map(|v| if v.is_finite() { format!("{v:?}") } else { "null".into() }),
+            any::<f64>().prop_map(|v| if v.is_finite() {
+                format!("{v:?}")
+            } else {
+                "null".into()
+            }),
             any::<i64>().prop_map(|v| v.to_string()),
             Just("-0".to_string()),
             Just("1e400".to_string()),

@@ -128,7 +128,10 @@ mod tests {
         // Yaw right (towards east) turns the nose towards -y (west is +y).
         let q = Pose::from_ned([0.0; 3], 0.0, 0.0, 0.5).rotation_xyzw;
         let nose = rotate(q, [1.0, 0.0, 0.0]);
-        assert!(close(nose, [0.5f64.cos(), -(0.5f64.sin()), 0.0]), "{nose:?}");
+        assert!(
+            close(nose, [0.5f64.cos(), -(0.5f64.sin()), 0.0]),
+            "{nose:?}"
+        );
     }
 
     #[test]

@@ -425,7 +425,11 @@ fn decode(
                 break;
             }
             Item::Chunk(plain) => {
-                match plain.as_ref().map_err(String::clone).and_then(|p| p.records()) {
+                match plain
+                    .as_ref()
+                    .map_err(String::clone)
+                    .and_then(|p| p.records())
+                {
                     Ok(records) => {
                         for r in records {
                             match r {
@@ -533,7 +537,9 @@ impl Shapes {
             FrameShape::new(keys(Some("x"), &s.model_states), None),
         ];
         Shapes {
-            wants: shapes.each_ref().map(|shape| vec![true; shape.field_count()]),
+            wants: shapes
+                .each_ref()
+                .map(|shape| vec![true; shape.field_count()]),
             fields: [
                 s.state_fields.clone(),
                 s.command_fields.clone(),

@@ -51,7 +51,7 @@ mod variation;
 #[cfg(test)]
 mod tests;
 
-pub use de::{DifferentialEvolution, Solution, Termination, Strategy};
+pub use de::{DifferentialEvolution, Solution, Strategy, Termination};
 pub use error::OptimError;
 pub use evaluation::Evaluation;
 pub use observer::{GenerationReport, History, HistoryEntry, Observer};

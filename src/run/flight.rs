@@ -26,14 +26,14 @@ use super::interrupt::Interrupted;
 use super::jsbsim::JsbsimPlant;
 use super::log_name::log_path;
 use super::plant::FlownPlant;
+use super::preflight::{Feedback, Preflight, PreflightError, PreflightLoop};
 use super::recorder::LogRecorder;
 use super::resolve::{
     initial_offsets, resolve_controller, FlownTrim, ResolveError, ResolvedController,
 };
-use super::preflight::{Feedback, Preflight, PreflightError, PreflightLoop};
-use crate::design::integral::{append, Integral};
 use super::stabilizer::{lateral_lqr, with_heading_state, StabilizerDesign, StabilizerError};
 use super::watch::Watch;
+use crate::design::integral::{append, Integral};
 use crate::link::{Fault, HostConfig, LinkError, PlantPerturbation, Timeouts};
 use crate::log::schema::{
     Level, PlantKind, RunHeader, RunMetadata, ScenarioText, StopKind, TrimPoint, Versions,
@@ -48,12 +48,12 @@ use crate::sim::law::{
 };
 use crate::sim::limit_cycle::LimitCycle;
 use crate::sim::metrics::Metrics;
-use crate::units::Quantity;
 use crate::sim::runner::{
     run, LinearPlantSim, Plant, PlantError, PredictionError, RunError, RunSetup,
 };
 use crate::sim::scenario::{PlantSpec, Scenario};
 use crate::units::PhysUnit;
+use crate::units::Quantity;
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -409,9 +409,7 @@ pub fn prepare_perturbed<'a>(
                 preflight: Box::new(pf),
             });
         }
-        (PreflightPolicy::Record, Err(e)) => {
-            (None, Some(format!("preflight not checked: {e}")))
-        }
+        (PreflightPolicy::Record, Err(e)) => (None, Some(format!("preflight not checked: {e}"))),
         (_, checked) => (checked?, None),
     };
     let setup = scenario.run_setup();
@@ -1040,7 +1038,8 @@ fn header(
     let speed_mps = s.trim_speed.mps();
     let g = resolved.controller.at(speed_mps, speed_mps);
     let names = |v: &[crate::model::Signal]| v.iter().map(|s| s.name.clone()).collect::<Vec<_>>();
-    let units = |v: &[crate::model::Signal]| v.iter().map(|s| s.unit.to_string()).collect::<Vec<_>>();
+    let units =
+        |v: &[crate::model::Signal]| v.iter().map(|s| s.unit.to_string()).collect::<Vec<_>>();
     let by_name = |v: &[crate::model::Signal], x: &[f64]| {
         v.iter()
             .map(|s| s.name.clone())

@@ -17,7 +17,7 @@
 use crate::link::linear::{full_model, Provenance};
 use crate::link::protocol::{Commands, HelloReply, COMMAND_FIELDS};
 use crate::link::{
-    BlockingSession, HostConfig, LinkError, PlantPerturbation, Timeouts, HostTrim, TrimRequest,
+    BlockingSession, HostConfig, HostTrim, LinkError, PlantPerturbation, Timeouts, TrimRequest,
 };
 use crate::model::{LinearModel, ModelError, OperatingPoint};
 use crate::sim::runner::{Plant, PlantError};

@@ -130,7 +130,11 @@ fn numbered<'a>(dir: &'a Path, base: &str, ext: &str) -> impl Iterator<Item = Pa
 /// writer to report the error with it.
 pub fn log_path(dir: &Path, name: &str) -> Option<PathBuf> {
     numbered(dir, &safe_file_stem(name), ".mcap").find(|p| {
-        match std::fs::OpenOptions::new().write(true).create_new(true).open(p) {
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(p)
+        {
             Ok(_) => true,
             Err(e) => e.kind() != std::io::ErrorKind::AlreadyExists,
         }

@@ -149,7 +149,12 @@ pub fn feedback_gain(
     plant: &LinearModel,
     feedbacks: &[Feedback<'_>],
 ) -> Result<DMatrix<f64>, PreflightError> {
-    let names = |v: &[Signal]| v.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", ");
+    let names = |v: &[Signal]| {
+        v.iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let factor = |law: &Signal, plant_signal: &Signal, from_plant: bool| {
         let f = if from_plant {
             conversion_factor(plant_signal.unit, law.unit)
@@ -230,7 +235,11 @@ impl PreflightLoop<'_> {
         let worst_z = poles_z
             .iter()
             .copied()
-            .max_by(|a, b| (a.norm(), a.im).partial_cmp(&(b.norm(), b.im)).unwrap_or(std::cmp::Ordering::Equal))
+            .max_by(|a, b| {
+                (a.norm(), a.im)
+                    .partial_cmp(&(b.norm(), b.im))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            })
             .unwrap_or_default();
         Ok(Preflight {
             plant: self.plant.name.clone(),
@@ -263,7 +272,11 @@ impl Preflight {
 
     /// "at 100 Hz with 1 frame of delay".
     pub fn timing_text(&self) -> String {
-        let frames = if self.delay_frames == 1 { "frame" } else { "frames" };
+        let frames = if self.delay_frames == 1 {
+            "frame"
+        } else {
+            "frames"
+        };
         format!(
             "at {} Hz with {} {frames} of delay",
             self.rate_hz, self.delay_frames
@@ -434,7 +447,10 @@ mod tests {
         assert!(!slow.stable && slow.spectral_radius() > 1.1, "{slow:?}");
         assert!(fast.stable && fast.spectral_radius() < 1.0, "{fast:?}");
         let text = slow.worst_pole_text();
-        assert!(text.starts_with("pole z = ") && text.contains("1/s"), "{text}");
+        assert!(
+            text.starts_with("pole z = ") && text.contains("1/s"),
+            "{text}"
+        );
         assert_eq!(slow.timing_text(), "at 1000 Hz with 1 frame of delay");
     }
 
@@ -468,7 +484,10 @@ mod tests {
             }],
         )
         .unwrap_err();
-        assert!(matches!(err, PreflightError::Unit { .. }) && err.is_input(), "{err}");
+        assert!(
+            matches!(err, PreflightError::Unit { .. }) && err.is_input(),
+            "{err}"
+        );
         let twice = [
             Feedback {
                 states: &model.states,

@@ -139,7 +139,10 @@ fn with_heading(lateral: LinearModel, full: &LinearModel) -> LinearModel {
         e: DMatrix::identity(n + 1, n + 1),
         h: DMatrix::identity(n + 1, n + 1),
         // The heading's rate carries no wind: a zero row.
-        b_wind: lateral.b_wind.as_ref().map(|bw| bw.clone().insert_row(n, 0.0)),
+        b_wind: lateral
+            .b_wind
+            .as_ref()
+            .map(|bw| bw.clone().insert_row(n, 0.0)),
         trim: lateral.trim.clone().map(|mut t| {
             t.x.push(0.0);
             t

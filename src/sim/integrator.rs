@@ -106,7 +106,8 @@ impl Integrators {
                 }
             })?;
             let source_unit = states[source].unit;
-            let factor = integration_factor(source_unit, s.unit).ok_or_else(|| IntegratorError::Units {
+            let factor =
+                integration_factor(source_unit, s.unit).ok_or_else(|| IntegratorError::Units {
                     name: s.name.clone(),
                     unit: s.unit,
                     integrates: x.to_string(),

@@ -82,13 +82,13 @@ use crate::control::margins::{
     delay_margin, gain_margin, DiscreteLoop, MarginError, Search, Timing,
 };
 use crate::design::paper::{TABLE_IV_U_MPH, TABLE_IV_W_MPH};
-use crate::log::schema::StopKind;
 use crate::link::{linear as link_linear, Profile, Stepping};
+use crate::log::schema::StopKind;
 use crate::model::{LinearModel, OperatingPoint};
 use crate::run::flight::{prepare, FlightError, FlightOptions, FlightReport, Prepared};
-use crate::units::{Dimension, Quantity};
 use crate::sim::runner::{NoiseSpec, SensorBase};
 use crate::sim::scenario::{PlantSpec, Scenario};
+use crate::units::{Dimension, Quantity};
 use crate::units::{Speed, SpeedUnit};
 use nalgebra::DMatrix;
 use std::sync::Mutex;
@@ -680,10 +680,13 @@ pub fn validate(
                                 *c = p.label().to_string();
                             }
                         }
-                        let r = predict_with_host_model(&mut p, speed_mph, rate_hz).and_then(|()| {
-                            let plant = &scenarios[i].plant;
-                            fly_pair(&mut p, plant, grid, speed_mph, rate_hz, &search, &progress)
-                        });
+                        let r =
+                            predict_with_host_model(&mut p, speed_mph, rate_hz).and_then(|()| {
+                                let plant = &scenarios[i].plant;
+                                fly_pair(
+                                    &mut p, plant, grid, speed_mph, rate_hz, &search, &progress,
+                                )
+                            });
                         p.close().map_err(|source| ValidateError::Flight {
                             speed_mph,
                             rate_hz,
@@ -751,8 +754,15 @@ mod tests {
             profile: None,
             sensor_noise: false,
         };
-        let v = validate(&shipped("paper-lqr1-linear"), &choice, &grid, 0.05, 1, &|_, _, _| {})
-            .unwrap();
+        let v = validate(
+            &shipped("paper-lqr1-linear"),
+            &choice,
+            &grid,
+            0.05,
+            1,
+            &|_, _, _| {},
+        )
+        .unwrap();
         assert_eq!(v.margins.len(), 4);
         let tol = Search::default().rel_tol;
         for m in &v.margins {
@@ -761,7 +771,10 @@ mod tests {
             assert_eq!(m.delay_frames_measured, m.delay_frames_predicted, "{m:?}");
         }
         // Not a vacuous agreement: at 1000 Hz the loop takes frames of delay.
-        assert!(v.margins.iter().any(|m| m.delay_frames_predicted >= Some(1)));
+        assert!(v
+            .margins
+            .iter()
+            .any(|m| m.delay_frames_predicted >= Some(1)));
     }
 
     /// A case at another rate than the template's steps the host in its

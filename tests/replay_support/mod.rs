@@ -6,18 +6,18 @@
 #![allow(dead_code)] // each test binary uses its own part of the support
 
 use heli::log::{
-    LogFrame, LogSummary, PlantKind, RunHeader, RunLogWriter, RunMetadata, ScenarioText,
-    StopKind, TrimPoint, Versions,
+    LogFrame, LogSummary, PlantKind, RunHeader, RunLogWriter, RunMetadata, ScenarioText, StopKind,
+    TrimPoint, Versions,
 };
 use heli::model::LinearModel;
 use heli::sim::law::{ControlLaw, Controller, LawSpec};
-use heli::units::Quantity;
 use heli::sim::runner::{
     self, DivergenceLimits, LinearPlantSim, Plant, Prediction, Recorder, RecorderError, RunEvent,
     RunLayout,
 };
 use heli::sim::scenario::PaperGains;
 use heli::sim::schedule::GainPoint;
+use heli::units::Quantity;
 use nalgebra::DVector;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -185,25 +185,22 @@ impl Recorder for LogRecorder<'_> {
             f.commands
         };
         let saturated = vec![false; commands.len()];
-        self.writer
-            .as_mut()
-            .ok_or("no writer")?
-            .frame(&LogFrame {
-                k: f.k,
-                t_s: f.t_s,
-                plant_state: f.state,
-                commands,
-                saturated: &saturated,
-                airspeed_mps: f.feedback.gain_speed_mps,
-                x_err: f.state,
-                u_cmd: commands,
-                u_trim: &vec![0.0; commands.len()],
-                gains: &self.k_fixed,
-                prediction: f.predicted,
-                closed_loop: f.closed_loop,
-                measured: f.measured,
-                pose: None,
-            })?;
+        self.writer.as_mut().ok_or("no writer")?.frame(&LogFrame {
+            k: f.k,
+            t_s: f.t_s,
+            plant_state: f.state,
+            commands,
+            saturated: &saturated,
+            airspeed_mps: f.feedback.gain_speed_mps,
+            x_err: f.state,
+            u_cmd: commands,
+            u_trim: &vec![0.0; commands.len()],
+            gains: &self.k_fixed,
+            prediction: f.predicted,
+            closed_loop: f.closed_loop,
+            measured: f.measured,
+            pose: None,
+        })?;
         Ok(())
     }
 

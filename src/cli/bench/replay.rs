@@ -86,11 +86,7 @@ pub fn run(args: Args) -> CliResult {
         samples.push(sample);
     }
     let med = |f: fn(&Sample) -> f64| median(&samples.iter().map(f).collect::<Vec<_>>());
-    let (wall_s, cpu_s, rss_mb) = (
-        med(|s| s.wall_s),
-        med(|s| s.cpu_s),
-        med(|s| s.max_rss_mb),
-    );
+    let (wall_s, cpu_s, rss_mb) = (med(|s| s.wall_s), med(|s| s.cpu_s), med(|s| s.max_rss_mb));
     // The goals are for an hour's log; a shorter one is timed, not judged.
     let met = frames
         .filter(|&f| f >= GOAL_FRAMES)
@@ -179,7 +175,8 @@ fn own_log(duration_s: f64) -> Result<PathBuf, Failure> {
     }
     scenario.name = format!("{name}-partial");
     scenario.duration_s = duration_s;
-    let text = format!("{text}\n# flown by `heli bench replay` with run.duration_s = {duration_s}\n");
+    let text =
+        format!("{text}\n# flown by `heli bench replay` with run.duration_s = {duration_s}\n");
     eprintln!(
         "heli bench replay: flying {SCENARIO} for {duration_s} s into {} (once; later runs reuse it)",
         log.display()

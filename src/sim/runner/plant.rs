@@ -80,7 +80,9 @@ impl LinearPlantSim {
         dt_s: f64,
         input_delay_frames: usize,
     ) -> Result<Self, PlantError> {
-        let e = model.wind_inputs().unwrap_or_else(|| DMatrix::zeros(model.n(), 0));
+        let e = model
+            .wind_inputs()
+            .unwrap_or_else(|| DMatrix::zeros(model.n(), 0));
         let plant =
             LinearPlant::with_disturbance(&model.a, &model.b, &e, dt_s, input_delay_frames)?;
         let (x_trim, u_trim) = trim_of(model);

@@ -4,17 +4,17 @@
 
 use super::consistency::{check_consistency, SPEED_MATCH_TOL_MPS};
 use super::design::DesignMethod;
-use crate::design::point::{Timing, DEFAULT_DELAY_FRAMES};
 use super::raw::*;
 use super::{
     ActuatorLimitText, ControllerSpec, PlantSpec, Scenario, ScenarioError, DEFAULT_MAX_ATTITUDE,
     DEFAULT_MAX_SPEED, MAX_DELAY_FRAMES, MAX_FRAMES, MAX_PLAIN_FRAMES, MAX_PLAIN_RATE_HZ,
 };
+use crate::design::point::{Timing, DEFAULT_DELAY_FRAMES};
 use crate::model::LinearModel;
-use crate::units::Quantity;
 use crate::sim::runner::sensor::MAX_LATENCY_S;
 use crate::sim::runner::{Disturbance, DivergenceLimits, NoiseSpec, SensorBase, Transition};
 use crate::sim::schedule::GainSchedule;
+use crate::units::Quantity;
 use crate::units::{PhysUnit, QuantityText, Speed};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -221,7 +221,11 @@ fn inconsistent_combinations_are_refused_or_warned() {
         } if w == 30.0 && rate_hz == 100.0
     ));
     let lqr_rate = design_lqr_seed.replace("seed = 1", "rate_hz = 100");
-    assert!(err(&lqr_rate, d).contains("controller.rate_hz"), "{}", err(&lqr_rate, d));
+    assert!(
+        err(&lqr_rate, d).contains("controller.rate_hz"),
+        "{}",
+        err(&lqr_rate, d)
+    );
     let delay_only = design_de.replace("seed = 1", "seed = 1\ndelay_frames = 2");
     assert!(err(&delay_only, d).contains("needs controller.rate_hz"));
     let bad_omega = design_de.replace("seed = 1", "seed = 1\nomega_max_radps = -3");
