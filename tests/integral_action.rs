@@ -5,7 +5,7 @@
 //! head wind, leaves no steady airspeed error; the same design without the
 //! integrator leaves one.
 
-use heli::design::gains::{rows_of, GainsFile, GAINS_FORMAT};
+use heli::design::gains::{rows_of, GainsFile};
 use heli::design::integral::{augment, Integral};
 use heli::design::{preset, robust_de_design};
 use heli::model::LinearModel;
@@ -33,37 +33,38 @@ fn design(dir: &Path, integral: &Integral) -> PathBuf {
     )
     .unwrap();
     let n_k = out.k.ncols();
-    let file = GainsFile {
-        format: Some(GAINS_FORMAT.into()),
-        name: format!("DE integral {}", integral.label()),
-        k: rows_of(&out.k),
-        states: model.states[..n_k].iter().map(|s| s.name.clone()).collect(),
-        inputs: model.inputs.iter().map(|s| s.name.clone()).collect(),
-        model: None,
-        rc: Some(out.report.rc),
-        de: None,
-        seed: None,
-        evaluations: None,
-        seconds: None,
-    };
+    let mut file = GainsFile::new(
+        &format!("DE integral {}", integral.label()),
+        rows_of(&out.k),
+        &model.states[..n_k],
+        &model.inputs,
+    );
+    file.rc = Some(out.report.rc);
     let path = dir.join(format!("gains-{}.json", integral.label()));
     file.save(&path).unwrap();
     path
 }
 
-/// The final u error of the design in `gains` flown from trim into a 2 m/s
-/// head wind from 1 s, on the model itself as the plant at 100 Hz with
-/// the design's one frame of delay.
-fn final_u_error_mps(dir: &Path, gains: &Path) -> f64 {
+/// The `[controller]` table flying the gains file `gains`.
+fn gains_controller(gains: &Path) -> String {
+    format!(
+        "kind = \"gains\"\nfile = {:?}\n",
+        gains.display().to_string()
+    )
+}
+
+/// The final u error of `controller` (a scenario's `[controller]` table)
+/// flown from trim into a 2 m/s head wind from 1 s, on the model itself as
+/// the plant at 100 Hz with the design's one frame of delay.
+fn final_u_error_mps(dir: &Path, controller: &str) -> f64 {
     let text = format!(
         "name = \"integral-headwind\"\n\
          [plant]\nkind = \"linear\"\nmodel = {model:?}\ninput_delay_frames = 1\n\
          [trim]\nspeed = \"10 mph\"\n\
-         [controller]\nkind = \"gains\"\nfile = {gains:?}\n\
+         [controller]\n{controller}\
          [run]\nrate_hz = 100\nduration_s = 40\n\
          [[disturbance]]\nkind = \"gust\"\nat_s = 1.0\nu = \"-2 m/s\"\n",
         model = model_path().display().to_string(),
-        gains = gains.display().to_string(),
     );
     let scenario = Scenario::parse(&text, &dir.join("headwind.toml"), dir).unwrap();
     let options = FlightOptions {
@@ -95,11 +96,33 @@ const PROPORTIONAL_MIN_MPS: f64 = 1e-3;
 #[test]
 fn a_steady_head_wind_leaves_no_airspeed_error_with_the_integrator_only() {
     let dir = tempfile::tempdir().unwrap();
-    let with = final_u_error_mps(dir.path(), &design(dir.path(), &Integral::u()));
-    let without = final_u_error_mps(dir.path(), &design(dir.path(), &Integral::none()));
+    let with = final_u_error_mps(
+        dir.path(),
+        &gains_controller(&design(dir.path(), &Integral::u())),
+    );
+    let without = final_u_error_mps(
+        dir.path(),
+        &gains_controller(&design(dir.path(), &Integral::none())),
+    );
     assert!(with.abs() < STEADY_TOL_MPS, "with int_u: {with} m/s");
     assert!(
         without.abs() > PROPORTIONAL_MIN_MPS,
         "without: {without} m/s"
     );
+}
+
+/// A scenario's own design (`kind = "design"`) with `integral = "u"`: the
+/// run designs on the model augmented with `int_u` and the law binds the
+/// integrator by name, so the head wind leaves no steady error either.
+#[test]
+fn a_scenario_design_with_integral_action_holds_the_airspeed() {
+    let dir = tempfile::tempdir().unwrap();
+    let controller = format!(
+        "kind = \"design\"\nmethod = \"DE\"\nmodel = {:?}\nseed = 1\nrate_hz = 100\n\
+         omega_max_radps = {}\nintegral = \"u\"\n",
+        model_path().display().to_string(),
+        preset::OMEGA_MAX_RADPS,
+    );
+    let with = final_u_error_mps(dir.path(), &controller);
+    assert!(with.abs() < STEADY_TOL_MPS, "with int_u: {with} m/s");
 }

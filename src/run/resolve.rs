@@ -62,6 +62,13 @@ pub enum ResolveError {
         // Boxed: a design error is large, and every run's error carries this one.
         source: Box<DesignError>,
     },
+    #[error("integral action of the {method} design on {model}: {source}")]
+    Integral {
+        method: &'static str,
+        model: String,
+        // Boxed as `Design` is: it can carry a design-point error.
+        source: Box<integral::IntegralError>,
+    },
     #[error("controller signals against the plant: {0}")]
     Field(#[from] FieldError),
     #[error("controller states: {0}")]
@@ -276,6 +283,8 @@ pub fn resolve_controller(
             bound,
             omega_max_radps,
             timing,
+            integral: integral_action,
+            max_noise_rate_radps,
         } => {
             let name = method_name(*method);
             let err = |source| ResolveError::Design {
@@ -283,8 +292,18 @@ pub fn resolve_controller(
                 model: model_path.display().to_string(),
                 source: Box::new(source),
             };
+            // The design's own model carries the law's integrators, which
+            // the law binds by name (`sim::integrator`).
+            let augmented = integral::augment(model, integral_action).map_err(|source| {
+                ResolveError::Integral {
+                    method: name,
+                    model: model_path.display().to_string(),
+                    source: Box::new(source),
+                }
+            })?;
+            let model = &augmented;
             let key = format!(
-                "{name} {seed:?} {bound:?} {omega_max_radps:?} {timing:?} {}",
+                "{name} {seed:?} {bound:?} {omega_max_radps:?} {timing:?} {max_noise_rate_radps:?} {}",
                 model.to_json_string()
             );
             let (k, report, de) = designed(key, || match method {
@@ -311,6 +330,7 @@ pub fn resolve_controller(
                             omega_max_radps: omega_max_radps.unwrap_or(per_model.omega_max_radps),
                             ..defaults.wedge
                         },
+                        max_noise_rate_radps: max_noise_rate_radps.unwrap_or(f64::INFINITY),
                         ..defaults
                     };
                     let out = match timing {

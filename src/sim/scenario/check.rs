@@ -9,6 +9,7 @@ use super::{
     ActuatorLimitText, ControllerSpec, PlantSpec, Scenario, ScenarioError, DEFAULT_MAX_ATTITUDE,
     DEFAULT_MAX_SPEED, MAX_DELAY_FRAMES, MAX_FRAMES, MAX_PLAIN_FRAMES, MAX_PLAIN_RATE_HZ,
 };
+use crate::design::integral::{augment, Integral};
 use crate::design::point::{Timing, DEFAULT_DELAY_FRAMES};
 use crate::model::LinearModel;
 use crate::sim::runner::sensor::MAX_LATENCY_S;
@@ -277,6 +278,8 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
         ("omega_max_radps", c.omega_max_radps.is_some()),
         ("rate_hz", c.rate_hz.is_some()),
         ("delay_frames", c.delay_frames.is_some()),
+        ("integral", c.integral.is_some()),
+        ("max_noise_rate_radps", c.max_noise_rate_radps.is_some()),
         ("name", c.name.is_some()),
     ];
     let f = KindFields::new(cx, "controller", c.kind, given);
@@ -296,9 +299,20 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
                 "omega_max_radps",
                 "rate_hz",
                 "delay_frames",
+                "integral",
+                "max_noise_rate_radps",
             ])?;
             let method = f.need("method", c.method)?;
             let (model_path, model) = cx.model("controller.model", &f.need("model", c.model)?)?;
+            let integral = match &c.integral {
+                Some(text) => Integral::parse(text)
+                    .map_err(|e| cx.field("controller.integral", e.to_string()))?,
+                None => Integral::none(),
+            };
+            // Checked here so a bad one is a scenario error; the design
+            // augments its own copy (`run::resolve`).
+            augment(&model, &integral)
+                .map_err(|e| cx.field("controller.integral", e.to_string()))?;
             match (method, c.seed) {
                 (DesignMethod::De, None) => {
                     return Err(cx.field(
@@ -327,6 +341,10 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
                 ("controller.omega_max_radps", c.omega_max_radps.is_some()),
                 ("controller.rate_hz", c.rate_hz.is_some()),
                 ("controller.delay_frames", c.delay_frames.is_some()),
+                (
+                    "controller.max_noise_rate_radps",
+                    c.max_noise_rate_radps.is_some(),
+                ),
             ];
             if let Some((field, _)) = de_only.iter().find(|(_, given)| *given) {
                 if method != DesignMethod::De {
@@ -365,6 +383,20 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
                     }
                 }
             };
+            if let Some(x) = c.max_noise_rate_radps {
+                if timing == Timing::Continuous {
+                    return Err(cx.field(
+                        "controller.max_noise_rate_radps",
+                        "needs controller.rate_hz (the noise bound is judged on the discrete loop)",
+                    ));
+                }
+                if x.is_nan() || x <= 0.0 {
+                    return Err(cx.field(
+                        "controller.max_noise_rate_radps",
+                        format!("{x} must be > 0 (rad/s RMS; inf for no bound)"),
+                    ));
+                }
+            }
             ControllerSpec::Design {
                 method,
                 model_path,
@@ -373,6 +405,8 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
                 bound: c.bound,
                 omega_max_radps: c.omega_max_radps,
                 timing,
+                integral,
+                max_noise_rate_radps: c.max_noise_rate_radps,
             }
         }
         ControllerKind::Schedule => {

@@ -32,6 +32,11 @@
 //! #                    rate_hz = 100 (DE only, optional: design in discrete time at this rate, ZOH plant,
 //! #                    servo states of a -servo model, z-plane region, r_d; default: continuous, the paper)
 //! #                    delay_frames = 1 (with rate_hz: input delay of the design loop, frames; default 1)
+//! #                    integral = "u" (optional: "u" | "u,w" | "none", the default; integral action, the model
+//! #                    augmented with int_u after its design states, crate::design::integral; the law
+//! #                    integrates with clamping anti-windup)
+//! #                    max_noise_rate_radps = 0.13 (DE with rate_hz only, optional: the noise bound of
+//! #                    crate::design::noise, rad/s RMS per servo command; default none)
 //! # kind = "schedule"; file = "../../aircraft/xcell60/schedule.json"
 //!
 //! [initial]                              # offsets from trim, per state (Table IV)
@@ -274,6 +279,12 @@ pub enum ControllerSpec {
         /// How DE judges a gain: continuously (the paper), or at a rate
         /// with a delay and the model's servo states (`design::point`).
         timing: crate::design::point::Timing,
+        /// Integral action: the design augments `model` with these
+        /// integrators (`design::integral`), and the law integrates them.
+        integral: crate::design::integral::Integral,
+        /// DE's noise bound (rad/s RMS per servo command, `design::noise`;
+        /// none when absent).
+        max_noise_rate_radps: Option<f64>,
     },
     Schedule {
         file: PathBuf,

@@ -75,6 +75,8 @@ pub(super) struct RawController {
     pub(super) omega_max_radps: Option<f64>,
     pub(super) rate_hz: Option<f64>,
     pub(super) delay_frames: Option<usize>,
+    pub(super) integral: Option<String>,
+    pub(super) max_noise_rate_radps: Option<f64>,
     pub(super) name: Option<PaperGains>,
 }
 

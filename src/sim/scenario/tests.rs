@@ -230,6 +230,33 @@ fn inconsistent_combinations_are_refused_or_warned() {
     assert!(err(&delay_only, d).contains("needs controller.rate_hz"));
     let bad_omega = design_de.replace("seed = 1", "seed = 1\nomega_max_radps = -3");
     assert!(err(&bad_omega, d).contains("-3"));
+    // Integral action is parsed and checked against the model; the noise
+    // bound needs a rate.
+    let integral_de = design_de.replace("seed = 1", "seed = 1\nintegral = \"u\"");
+    let s = load(&integral_de, d).unwrap();
+    assert!(matches!(
+        &s.controller,
+        ControllerSpec::Design { integral, .. } if integral.label() == "u"
+    ));
+    let bad_integral = design_de.replace("seed = 1", "seed = 1\nintegral = \"q\"");
+    assert!(
+        err(&bad_integral, d).contains("controller.integral"),
+        "{}",
+        err(&bad_integral, d)
+    );
+    let noise_continuous = design_de.replace("seed = 1", "seed = 1\nmax_noise_rate_radps = 0.13");
+    assert!(err(&noise_continuous, d).contains("needs controller.rate_hz"));
+    let noise_discrete = design_de.replace(
+        "seed = 1",
+        "seed = 1\nrate_hz = 100\nmax_noise_rate_radps = 0.13",
+    );
+    assert!(matches!(
+        load(&noise_discrete, d).unwrap().controller,
+        ControllerSpec::Design {
+            max_noise_rate_radps: Some(x),
+            ..
+        } if x == 0.13
+    ));
     // A renamed copy of the paper model is accepted with a warning.
     let text = std::fs::read_to_string(d.join("paper-10mph.json"))
         .unwrap()
