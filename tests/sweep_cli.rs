@@ -7,7 +7,7 @@ mod sweep_support;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
-use sweep_support::{heli, report as results, stderr, sweep_on, HELI};
+use sweep_support::{heli, report as results, run_in_shards, stderr, sweep_on, HELI};
 
 /// The killed shard's cases take a tenth of a second or more each; it is
 /// killed after its third line, long before this.
@@ -124,24 +124,7 @@ fn three_local_shards_equal_the_unsharded_run_bit_for_bit() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let sharded = dir.path().join("sharded");
-    for i in 0..3 {
-        let shard = format!("{i}/3");
-        let o = heli(
-            &[
-                "sweep",
-                "run",
-                "--keep-logs",
-                "none",
-                "--jobs",
-                "1",
-                "--shard",
-                &shard,
-                "--out",
-            ],
-            &[&sharded, &file],
-        );
-        assert!(o.status.success(), "shard {shard}: {}", stderr(&o));
-    }
+    run_in_shards(&file, &sharded, 3);
     let (a, b) = (results(&whole), results(&sharded));
     assert_eq!(a.len(), 12);
     assert_eq!(a, b);

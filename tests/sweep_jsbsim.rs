@@ -6,7 +6,7 @@
 mod sweep_support;
 
 use std::path::{Path, PathBuf};
-use sweep_support::{heli, report as results, stderr, sweep_on};
+use sweep_support::{heli, report as results, run_in_shards, stderr, sweep_on};
 
 /// A sweep file on the shipped 10 mph DE scenario (ideal profile, 1 kHz)
 /// with `body` after the header, and 1 s runs.
@@ -98,24 +98,7 @@ fn three_local_shards_equal_the_unsharded_jsbsim_run_bit_for_bit() {
     );
     let whole = run_and_report(&file, &dir.path().join("whole"), &["--jobs", "2"]);
     let sharded_dir = dir.path().join("sharded");
-    for i in 0..3 {
-        let shard = format!("{i}/3");
-        let o = heli(
-            &[
-                "sweep",
-                "run",
-                "--keep-logs",
-                "none",
-                "--jobs",
-                "1",
-                "--shard",
-                &shard,
-                "--out",
-            ],
-            &[&sharded_dir, &file],
-        );
-        assert!(o.status.success(), "shard {shard}: {}", stderr(&o));
-    }
+    run_in_shards(&file, &sharded_dir, 3);
     let sharded = results(&sharded_dir);
     assert_eq!(whole.len(), 6);
     for (w, s) in whole.iter().zip(&sharded) {

@@ -23,6 +23,30 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Runs the sweep `file` into `out` as `shards` shards, one after the
+/// other with one job each, as a job array's tasks would; panics naming
+/// the shard that fails.
+pub fn run_in_shards(file: &Path, out: &Path, shards: usize) {
+    for i in 0..shards {
+        let shard = format!("{i}/{shards}");
+        let o = heli(
+            &[
+                "sweep",
+                "run",
+                "--keep-logs",
+                "none",
+                "--jobs",
+                "1",
+                "--shard",
+                &shard,
+                "--out",
+            ],
+            &[out, file],
+        );
+        assert!(o.status.success(), "shard {shard}: {}", stderr(&o));
+    }
+}
+
 /// A sweep file `DIR/NAME.toml` on the shipped scenario `scenario`
 /// (`scripts/scenarios/`) with `body` after the header.
 pub fn sweep_on(dir: &Path, name: &str, scenario: &str, body: &str) -> PathBuf {
