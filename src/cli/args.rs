@@ -2,11 +2,37 @@
 
 use super::Failure;
 use crate::control::Wedge;
-use crate::design::paper;
+use crate::design::integral::Integral;
+use crate::design::{paper, preset};
 use crate::model::LinearModel;
 use crate::units::{parse_speed_list, Speed, SpeedUnit};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
+
+/// Integral action (`design::integral`), as `heli design` and `heli
+/// schedule` take it.
+#[derive(Debug, Clone, clap::Args)]
+pub struct IntegralArgs {
+    /// Integral action: augment every model with the integral of these
+    /// states' error (`u`, `u,w`; `none` for none), so the gain is 2×6
+    /// (2×7) with the integrators `int_u` (`int_w`) after the design
+    /// states. Default: `u` with --robust (the preset's), else none (the
+    /// paper).
+    #[arg(long, value_name = "u[,w]|none")]
+    pub integral: Option<String>,
+}
+
+impl IntegralArgs {
+    /// The integral action asked for: the flag's, else the robust
+    /// preset's when `robust`, else none.
+    pub fn integral(&self, robust: bool) -> Result<Integral, Failure> {
+        match &self.integral {
+            Some(text) => Integral::parse(text).map_err(Failure::input),
+            None if robust => Ok(preset::integral()),
+            None => Ok(Integral::none()),
+        }
+    }
+}
 
 /// The pole region (paper Table II defaults, no speed limit).
 #[derive(Debug, Clone, clap::Args)]

@@ -6,7 +6,7 @@
 //! controller, LQR1-d/LQR2-d included in discrete time, is assessed at
 //! every point (`controllers[].points[]` in `--json`).
 
-use super::args::{default_model_path, load_model, with_threads, WedgeArgs};
+use super::args::{default_model_path, load_model, with_threads, IntegralArgs, WedgeArgs};
 use super::exit::Exit;
 use super::progress::DeProgress;
 use super::report::{model_json, print_point_reports, print_reports};
@@ -81,17 +81,13 @@ pub struct Args {
     /// DE-robust (and LQR1-d, LQR2-d) to the report.
     #[arg(long, conflicts_with = "model")]
     pub robust: bool,
-    /// Integral action: augment every model with the integral of these
-    /// states' error (`u`, `u,w`; `none` for none), so the gain is 2×6
-    /// (2×7) with the integrators `int_u` (`int_w`) after the design
-    /// states. Default: `u` with --robust, else none (the paper).
-    #[arg(long, value_name = "u[,w]|none")]
-    pub integral: Option<String>,
+    #[command(flatten)]
+    pub integral: IntegralArgs,
     /// Noise bound of a discrete design (rad/s RMS): the IMU-class sensor
     /// noise of the realistic plant may drive each servo command's rate to
     /// at most this RMS at every point (`design::noise`); `inf` for no
-    /// bound. Default: the preset's 0.13 with --robust and integral
-    /// action, else none.
+    /// bound. Default: the preset's 0.13 with --robust (with or without
+    /// integral action), else none.
     #[arg(long, value_name = "RADPS")]
     pub max_noise_rate: Option<f64>,
     /// Print one JSON object instead of the table.
@@ -131,11 +127,7 @@ pub fn run(mut args: Args) -> CliResult {
         }
     }
     let wedge = args.wedge.wedge()?;
-    let integral = match &args.integral {
-        Some(text) => Integral::parse(text).map_err(Failure::input)?,
-        None if args.robust => preset::integral(),
-        None => Integral::none(),
-    };
+    let integral = args.integral.integral(args.robust)?;
     if args.models.is_some() || args.rate_hz.is_some() {
         return run_points(args, wedge, &integral);
     }

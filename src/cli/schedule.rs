@@ -14,10 +14,10 @@
 //! `--in-place` writes the project's own `aircraft/xcell60/schedule.json`
 //! (saying which project root that is, [`crate::pyenv::project_root`]).
 
-use super::args::SpeedListArgs;
+use super::args::{IntegralArgs, SpeedListArgs};
 use super::exit::Exit;
 use super::{CliResult, Failure};
-use crate::design::integral::{augment, Integral};
+use crate::design::integral::augment;
 use crate::design::preset;
 use crate::design::schedule::{design_schedule, robust_schedule, ScheduleDesignError};
 use crate::design::DeDesign;
@@ -58,9 +58,8 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Every gain is searched in [-bound, bound] [default: Table II's 10;
-    /// with --robust the preset's (`heli design --robust`): ±0.3 with
-    /// integral action, 10 without]. The shipped JSBSim schedule uses 2,
-    /// see the DE scenarios for why.
+    /// with --robust the preset's ±0.3 (`heli design --robust`)]. The
+    /// shipped JSBSim schedule uses 2, see the DE scenarios for why.
     #[arg(long)]
     bound: Option<f64>,
     /// Print the summary as JSON.
@@ -77,11 +76,8 @@ pub struct Args {
     /// Implies --profile realistic.
     #[arg(long)]
     robust: bool,
-    /// Integral action: augment every model with the integral of these
-    /// states' error (`u`, `u,w`; `none` for none), as `heli design
-    /// --integral` does. Default: `u` with --robust, else none.
-    #[arg(long, value_name = "u[,w]|none")]
-    integral: Option<String>,
+    #[command(flatten)]
+    integral: IntegralArgs,
 }
 
 /// `path` relative to the directory `base` (both must exist).
@@ -143,11 +139,7 @@ pub fn run(args: Args) -> CliResult {
         args.profile
     };
     let suffix = if args.robust { "-servo" } else { "" };
-    let integral = match &args.integral {
-        Some(text) => Integral::parse(text).map_err(Failure::input)?,
-        None if args.robust => preset::integral(),
-        None => Integral::none(),
-    };
+    let integral = args.integral.integral(args.robust)?;
     let mut models: Vec<(PathBuf, LinearModel)> = Vec::new();
     for speed in &speeds {
         let path = models_dir.join(format!("{}{suffix}.json", model_stem(*speed, profile)));
