@@ -115,13 +115,27 @@ pub fn run(args: Args) -> CliResult {
     let written = study::report::write(&result).map_err(Failure::runtime)?;
     result.timings.report_s = t.elapsed().as_secs_f64();
     let count = |v: Verdict| written.claims.iter().filter(|c| c.verdict == v).count();
-    let realistic_runs = || result.realistic.runs.iter().map(|(_, r)| r);
+    let front_runs = || {
+        result
+            .realistic
+            .front
+            .iter()
+            .flat_map(|l| l.flown.iter().chain(&l.flown_noise_free))
+    };
+    let realistic_runs = || {
+        result
+            .realistic
+            .runs
+            .iter()
+            .map(|(_, r)| r)
+            .chain(front_runs())
+    };
     let failed_runs = result.runs.iter().filter(|r| r.outcome.is_err()).count();
     let realistic_failed = realistic_runs().filter(|r| r.outcome.is_err()).count();
     let t = &result.timings;
     println!(
         "study done in {:.2} s (design {:.2} s, trim {:.2} s, runs {:.2} s, report {:.2} s): \
-         {} runs ({} failed) on the ideal plant and the paper's model, {} on the realistic plant ({} failed), \
+         {} runs ({} failed) on the ideal plant and the paper's model, {} on the realistic plant ({} of them for the settling-robustness front; {} failed), \
          claims: {} hold, {} do not hold, {} not tested",
         start.elapsed().as_secs_f64(),
         t.design_s,
@@ -131,6 +145,7 @@ pub fn run(args: Args) -> CliResult {
         result.runs.len(),
         failed_runs,
         realistic_runs().count(),
+        front_runs().count(),
         realistic_failed,
         count(Verdict::Holds),
         count(Verdict::DoesNotHold),

@@ -98,7 +98,7 @@ type Lookup<'a> = dyn Fn(&str, Speed) -> Option<Ended<'a>> + 'a;
 /// The law's integrators (`int_u`) are not the aircraft's states: they
 /// settle on the integral of the error flown, not back to zero, so they
 /// are not judged.
-fn slowest_settling(states: &[StateMetrics]) -> Option<f64> {
+pub(super) fn slowest_settling(states: &[StateMetrics]) -> Option<f64> {
     states
         .iter()
         .filter(|s| integrated_state(&s.name).is_none())
@@ -361,14 +361,27 @@ fn nominal_claims(plant: &str, names: [&str; 3], nominal: Speed, get: &Lookup) -
                     ""
                 }
             };
+            // Against two loops that never settle the comparison tests
+            // nothing: the study shows a front of settling against
+            // robustness instead (`pareto`), where it has one.
+            let vacuous = matches!((a, b), (Ended::Unstable, Ended::Unstable));
             Claim {
                 claim: faster.into(),
                 plant: plant.into(),
                 criterion: "settling time of the slowest state (Table IV offsets) below both LQRs'"
                     .into(),
-                verdict: Verdict::of(slower(sa) && slower(sb)),
+                verdict: if vacuous {
+                    Verdict::NotTested
+                } else {
+                    Verdict::of(slower(sa) && slower(sb))
+                },
                 evidence: format!(
-                    "slowest settling: {de} {} s{}, {l1} {} s{}, {l2} {} s{}",
+                    "{}slowest settling: {de} {} s{}, {l1} {} s{}, {l2} {} s{}",
+                    if vacuous {
+                        "both LQRs are unstable, so there is no settling to compare (see the front of settling against robustness); "
+                    } else {
+                        ""
+                    },
                     fmt_opt(sd, 3),
                     unstable(d),
                     fmt_opt(sa, 3),

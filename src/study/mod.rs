@@ -16,7 +16,9 @@
 //! 5. **Fly the realistic plant** ([`realistic`]): the same designs, and
 //!    the robust preset's `DE-robust`, `LQR1-d` and `LQR2-d`, on the
 //!    `realistic` profile at 100 Hz with its sensor noise, at 4, 10, 13 and
-//!    16 mph and into a head-wind gust (`DIR/realistic/`).
+//!    16 mph and into a head-wind gust (`DIR/realistic/`); and the front of
+//!    settling against robustness ([`pareto`]): the preset redesigned at
+//!    each level of its decay bound, each flown at 10 mph.
 //! 6. **Report**: `DIR/report.md` and the paper's Figures 3–5 as PNGs, with
 //!    the linear-vs-JSBSim errors of every run and a plain verdict on each
 //!    of the paper's claims ([`claims`]).
@@ -27,6 +29,7 @@
 //! its fresh linearization equals the shipped one ([`Study::design_model_diff`]).
 
 pub mod claims;
+pub mod pareto;
 pub mod realistic;
 pub mod report;
 pub mod scenarios;

@@ -17,12 +17,18 @@
 //! [`GUST_SPEED_MPH`]. Every run keeps the realistic profile's sensor
 //! model, so the controller sees IMU-class noise, bias and latency.
 //!
+//! The front of settling against robustness ([`pareto`]) is designed here
+//! too, and its levels fly Table IV's offsets at
+//! [`pareto::FLOWN_SPEED_MPH`], with the profile's sensors and with ideal
+//! ones ([`Case::OffsetsNoiseFree`]), in the same batch.
+//!
 //! The cases are scenario files, written to `DIR/realistic/scenarios/`
 //! from the study's nominal DE scenario (its limits, offsets and
 //! integration rate, so the shipped file stays the one source of them),
 //! with the gains in `DIR/realistic/gains/`: each run can be re-flown
 //! alone with `heli run`.
 
+use super::pareto;
 use super::scenarios::{self, StudyRun};
 use super::{io_err, FlownRun, Progress, Robustness, StudyError};
 use crate::design::gains::{DeRecord, GainsFile};
@@ -56,6 +62,10 @@ pub const DURATION_S: f64 = 10.0;
 pub enum Case {
     /// From Table IV's offsets.
     Offsets,
+    /// From Table IV's offsets with the sensors ideal (`[noise] model =
+    /// "none"`): the design's own settling, which sensor noise would
+    /// otherwise mask in the states it holds near their settling floor.
+    OffsetsNoiseFree,
     /// From trim, into the head-wind gust.
     Gust,
     /// The cruise-speed change of the shipped transition scenario, on the
@@ -67,6 +77,7 @@ impl Case {
     pub fn label(self) -> &'static str {
         match self {
             Case::Offsets => "Table IV offsets",
+            Case::OffsetsNoiseFree => "Table IV offsets, no sensor noise",
             Case::Gust => "head-wind gust",
             Case::Transition => "schedule transition",
         }
@@ -83,6 +94,9 @@ pub struct Realistic {
     pub designs: Vec<ControllerReport>,
     /// Every run, with its case.
     pub runs: Vec<(Case, FlownRun)>,
+    /// The front of settling against robustness ([`pareto`]), each
+    /// feasible level flown at [`pareto::FLOWN_SPEED_MPH`].
+    pub front: Vec<pareto::Level>,
     pub design_s: f64,
     pub runs_s: f64,
 }
@@ -223,8 +237,14 @@ pub fn case_text(
         run.insert("duration_s".into(), toml::Value::Float(DURATION_S));
     }
     doc.insert("run".into(), run.into());
-    // The realistic profile's own sensor model is the one flown.
+    // The realistic profile's own sensor model is the one flown, unless
+    // the case asks for ideal sensors.
     doc.remove("noise");
+    if case == Case::OffsetsNoiseFree {
+        let mut noise = toml::Table::new();
+        noise.insert("model".into(), s("none"));
+        doc.insert("noise".into(), noise.into());
+    }
     doc.remove("disturbance");
     if case == Case::Gust {
         doc.remove("initial");
@@ -274,6 +294,11 @@ pub fn fly_realistic(
         .stage("design DE-robust, LQR1-d and LQR2-d (the robust preset, 100 Hz, servos, delay)");
     let t = Instant::now();
     let robust = robust_designs(root)?;
+    progress.stage(&format!(
+        "design the settling-robustness front ({} levels of the decay bound)",
+        pareto::NOISE_BOUNDED_DECAYS_RADPS.len() + pareto::UNBOUNDED_DECAYS_RADPS.len()
+    ));
+    let mut front = pareto::design_front(&robust.models, &robust.files[0])?;
     let design_s = t.elapsed().as_secs_f64();
     let (model_files, designs) = (robust.files, robust.reports);
     let mut files: Vec<(String, GainsFile)> = vec![(preset::NAME.to_string(), robust.de_robust)];
@@ -283,6 +308,14 @@ pub fn fly_realistic(
             GainsFile::of_report(r, &robust.models[0], &model_files[0]),
         ));
     }
+    let front_names: Vec<String> = front
+        .iter()
+        .filter_map(|l| l.design.as_ref().ok().map(|d| (l, d)))
+        .map(|(l, d)| {
+            files.push((l.name.clone(), d.gains.clone()));
+            l.name.clone()
+        })
+        .collect();
     let schedule_path = gains_dir.join(format!("{ROBUST_SCHEDULE}.json"));
     std::fs::write(&schedule_path, robust.schedule.to_json_string() + "\n")
         .map_err(io_err(&schedule_path))?;
@@ -305,6 +338,12 @@ pub fn fly_realistic(
     let mut planned = Vec::new();
     let mut cases: Vec<(&str, Case, f64)> = Vec::new();
     for (controller, _) in &files {
+        if front_names.contains(controller) {
+            for case in [Case::Offsets, Case::OffsetsNoiseFree] {
+                cases.push((controller, case, pareto::FLOWN_SPEED_MPH));
+            }
+            continue;
+        }
         cases.extend(
             SPEEDS_MPH
                 .iter()
@@ -321,6 +360,10 @@ pub fn fly_realistic(
         let (name, template) = match case {
             Case::Offsets => (
                 format!("realistic-{}-{speed_mph}mph", slug(controller)),
+                templates.nominal,
+            ),
+            Case::OffsetsNoiseFree => (
+                format!("realistic-{}-{speed_mph}mph-noise-free", slug(controller)),
                 templates.nominal,
             ),
             Case::Gust => (
@@ -369,24 +412,24 @@ pub fn fly_realistic(
         ..FlightOptions::default()
     };
     let flown = fly_all(&loaded, &flight, jobs);
-    let runs = planned
-        .into_iter()
-        .zip(flown)
-        .map(|((case, run), outcome)| {
-            (
-                case,
-                FlownRun {
-                    run,
-                    outcome: outcome.map_err(|e| e.to_string()),
-                    prediction: None,
-                },
-            )
-        })
-        .collect();
+    let mut runs = Vec::new();
+    for ((case, run), outcome) in planned.into_iter().zip(flown) {
+        let flown = FlownRun {
+            run,
+            outcome: outcome.map_err(|e| e.to_string()),
+            prediction: None,
+        };
+        match front.iter_mut().find(|l| l.name == flown.run.controller) {
+            Some(level) if case == Case::OffsetsNoiseFree => level.flown_noise_free = Some(flown),
+            Some(level) => level.flown = Some(flown),
+            None => runs.push((case, flown)),
+        }
+    }
     Ok(Realistic {
         model_files,
         designs,
         runs,
+        front,
         design_s,
         runs_s: t.elapsed().as_secs_f64(),
     })
@@ -466,6 +509,27 @@ actuators = { delta_coll = ["-12.5 deg", "18 deg"] }
         assert_eq!(gust["kind"].as_str(), Some("gust"));
         assert_eq!(gust["u"].as_str(), Some("-3 m/s"));
         assert_eq!(gust["at_s"].as_float(), Some(GUST_AT_S));
+    }
+
+    #[test]
+    fn the_noise_free_case_overrides_the_profiles_sensors_with_none() {
+        let text = case_text(
+            TEMPLATE,
+            "x",
+            "front-1",
+            "g.json",
+            10.0,
+            Case::OffsetsNoiseFree,
+        )
+        .unwrap();
+        let doc: toml::Table = text.parse().unwrap();
+        assert_eq!(doc["noise"]["model"].as_str(), Some("none"));
+        assert_eq!(
+            doc["noise"].as_table().map(toml::Table::len),
+            Some(1),
+            "the template's noise seed is not carried over"
+        );
+        assert_eq!(doc["initial"]["u"].as_str(), Some("5 mph"));
     }
 
     #[test]

@@ -1,11 +1,13 @@
 //! `report.md` and its figures, written from a finished [`Study`].
 
-use super::claims::{judge, Claim, Verdict};
+use super::claims::{judge, slowest_settling, Claim, Verdict};
+use super::pareto::{self, Level};
 use super::realistic::{self, Realistic};
 use super::{io_err, FlownRun, Robustness, Study, StudyError};
 use crate::log::read_run;
 use crate::log::schema::StopKind;
 use crate::plot::{render, runs::paper_figure};
+use crate::sim::metrics::Metrics;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -99,6 +101,155 @@ fn realistic_section(out: &mut String, r: &Realistic) {
             }
         );
     }
+    front_section(out, r);
+}
+
+/// The front of settling against robustness ([`pareto`]): each level's
+/// design, what it predicts and how it flew, and where each series ends.
+fn front_section(out: &mut String, r: &Realistic) {
+    let _ = writeln!(
+        out,
+        "\n### Settling against robustness: the front\n\n\
+         LQR1-d and LQR2-d are unstable on the servo loop (r_d 0 above), so \"DE-robust settles faster than both\" holds only because they never settle. \
+         What faster settling costs is a front instead (`src/study/pareto.rs`, the ε-constraint method): the robust preset's design repeated with the region's \
+         decay bound Re s ≤ −σ at each level, everything else the preset's, with and without its noise bound of {} rad/s RMS. \
+         Predicted settling is the slowest state's (the run metrics' 2 % band) of the design loop itself (100 Hz, delay, servos, noise-free, unsaturated) from Table IV's offsets, \
+         the worst over the design points; each design also flies Table IV's offsets at {} mph on this plant, sensor noise included.\n",
+        crate::design::preset::MAX_NOISE_RATE_RADPS,
+        pareto::FLOWN_SPEED_MPH,
+    );
+    out.push_str("| level | σ (1/s) | noise bound (rad/s RMS) | r_d (smallest over the points) | noise-driven command rate (rad/s RMS) | predicted settling (s) | flown, ideal sensors: slowest settling (s) | flown with sensor noise | its settling u / w / q / θ / a1 (s) | on its series' front | log |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let front = pareto::on_front(&r.front);
+    for (level, on_front) in r.front.iter().zip(front) {
+        let bound = if level.max_noise_rate_radps.is_finite() {
+            format!("{}", level.max_noise_rate_radps)
+        } else {
+            "none".into()
+        };
+        let (rd, noise, predicted) = match &level.design {
+            Ok(d) => (
+                format!("{:.4}", d.report.rc),
+                d.report
+                    .noise_rate_rms_radps
+                    .map_or("—".into(), |v| format!("{v:.3}")),
+                d.predicted_settling_s
+                    .map_or("never".into(), |t| format!("{t:.2}")),
+            ),
+            Err(violation) => (
+                format!("no feasible gain (violation {violation:.2e})"),
+                "—".into(),
+                "—".into(),
+            ),
+        };
+        let (stop, settle, log) = match level.flown.as_ref().map(|f| &f.outcome) {
+            None => ("—".into(), "—".into(), "—".into()),
+            Some(Err(e)) => (
+                format!("**failed**: {}", e.replace('|', "/").replace('\n', " ")),
+                "—".into(),
+                "—".into(),
+            ),
+            Some(Ok(f)) => (
+                f.stop.as_str().to_string(),
+                f.metrics.as_ref().map_or("—".into(), settling_cell),
+                f.log.as_ref().map_or("—".into(), |p| {
+                    format!(
+                        "`realistic/logs/{}`",
+                        p.file_name().unwrap_or_default().to_string_lossy()
+                    )
+                }),
+            ),
+        };
+        let noise_free = match level.flown_noise_free.as_ref().map(|f| &f.outcome) {
+            None => "—".to_string(),
+            Some(Err(_)) => "**failed**".into(),
+            Some(Ok(f)) if f.stop != StopKind::Completed => f.stop.as_str().to_string(),
+            Some(Ok(f)) => f
+                .metrics
+                .as_ref()
+                .and_then(|m| slowest_settling(&m.states))
+                .map_or("never".into(), |t| format!("{t:.2}")),
+        };
+        let _ = writeln!(
+            out,
+            "| {} | {} | {bound} | {rd} | {noise} | {predicted} | {noise_free} | {stop} | {settle} | {} | {log} |",
+            level.name,
+            level.decay_radps,
+            if on_front { "yes" } else { "no" },
+        );
+    }
+    out.push('\n');
+    for (label, bounded) in [("With the noise bound", true), ("Without it", false)] {
+        let series: Vec<&Level> = r
+            .front
+            .iter()
+            .filter(|l| l.max_noise_rate_radps.is_finite() == bounded)
+            .collect();
+        let fastest = series
+            .iter()
+            .filter_map(|l| l.design.as_ref().ok().map(|d| (l, d)))
+            .max_by(|a, b| a.0.decay_radps.total_cmp(&b.0.decay_radps));
+        let infeasible: Vec<String> = series
+            .iter()
+            .filter(|l| l.design.is_err())
+            .map(|l| format!("σ = {}", l.decay_radps))
+            .collect();
+        let diverged: Vec<String> = series
+            .iter()
+            .filter(|l| {
+                l.flown.as_ref().is_some_and(|f| {
+                    f.outcome
+                        .as_ref()
+                        .map_or(true, |o| o.stop != StopKind::Completed)
+                })
+            })
+            .map(|l| format!("σ = {}", l.decay_radps))
+            .collect();
+        let _ = writeln!(
+            out,
+            "- {label}: {}; no feasible gain at {}; did not fly to the end on the plant: {}.",
+            fastest.map_or("no level is feasible".into(), |(l, d)| format!(
+                "the fastest feasible level is σ = {} (r_d {:.4}, predicted settling {}, noise-driven command rate {})",
+                l.decay_radps,
+                d.report.rc,
+                d.predicted_settling_s.map_or("never".into(), |t| format!("{t:.2} s")),
+                d.report
+                    .noise_rate_rms_radps
+                    .map_or("—".into(), |v| format!("{v:.3} rad/s RMS")),
+            )),
+            if infeasible.is_empty() { "none of the levels".into() } else { infeasible.join(", ") },
+            if diverged.is_empty() { "none".into() } else { diverged.join(", ") },
+        );
+    }
+    // A gain that meets a stricter decay bound meets every looser one, so
+    // the true front's r_d does not grow with σ (module doc of `pareto`).
+    let short: Vec<String> = r
+        .front
+        .iter()
+        .filter_map(|l| {
+            let rd = l.design.as_ref().ok()?.report.rc;
+            let stricter = r
+                .front
+                .iter()
+                .filter(|o| {
+                    o.max_noise_rate_radps == l.max_noise_rate_radps
+                        && o.decay_radps > l.decay_radps
+                })
+                .filter_map(|o| o.design.as_ref().ok().map(|d| (o, d.report.rc)))
+                .filter(|(_, ro)| *ro > rd)
+                .max_by(|a, b| a.1.total_cmp(&b.1))?;
+            Some(format!(
+                "{} (r_d {rd:.4}, below {}'s {:.4})",
+                l.name, stricter.0.name, stricter.1
+            ))
+        })
+        .collect();
+    if !short.is_empty() {
+        let _ = writeln!(
+            out,
+            "- The DE (Table II's budget, seed 1) fell short at {}: a gain that meets a stricter decay bound meets the looser one too, so the front there is at least the stricter level's r_d.",
+            short.join(", ")
+        );
+    }
 }
 
 /// Does `heli run`'s preflight predict the flights? Its verdict (recorded,
@@ -183,6 +334,19 @@ fn design_table(out: &mut String, designs: &[Robustness]) {
 
 /// The runs as a table; `logs` is the runs' log directory relative to the
 /// report.
+/// Each of the paper's states' settling time (s), `never` when it did not.
+fn settling_cell(m: &Metrics) -> String {
+    crate::design::paper::PAPER_STATES
+        .iter()
+        .map(|n| {
+            m.state(n)
+                .and_then(|s| s.settling_time_s)
+                .map_or("never".into(), |t| format!("{t:.2}"))
+        })
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
 fn runs_table<'a>(out: &mut String, runs: impl IntoIterator<Item = &'a FlownRun>, logs: &str) {
     out.push_str("| run | plant | speed | controller | stop | preflight (spectral radius) | settling u / w / q / θ / a1 (s) | w overshoot | peak |q| (rad/s) | saturated (s) | frames/s | log |\n");
     out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
@@ -197,15 +361,7 @@ fn runs_table<'a>(out: &mut String, runs: impl IntoIterator<Item = &'a FlownRun>
                 let (settle, over, peak_q) = f.metrics.as_ref().map_or(
                     ("—".to_string(), "—".to_string(), "—".to_string()),
                     |m| {
-                        let settle = crate::design::paper::PAPER_STATES
-                            .iter()
-                            .map(|n| {
-                                m.state(n)
-                                    .and_then(|s| s.settling_time_s)
-                                    .map_or("never".into(), |t| format!("{t:.2}"))
-                            })
-                            .collect::<Vec<_>>()
-                            .join(" / ");
+                        let settle = settling_cell(m);
                         let over = m
                             .state("w")
                             .and_then(|s| s.overshoot)
