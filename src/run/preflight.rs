@@ -458,50 +458,39 @@ mod tests {
     fn a_feedback_must_name_the_plant_signals_in_a_compatible_unit() {
         let model = paper_model();
         let k = table_iii(&LQR1_K);
+        // The error of the law LQR1 on `model` when it names `states`.
+        let err_with = |states: &[Signal]| {
+            feedback_gain(
+                &model,
+                &[Feedback {
+                    states,
+                    inputs: &model.inputs,
+                    k: &k,
+                }],
+            )
+            .unwrap_err()
+        };
         let mut states = model.states.clone();
         states[0].name = "x_int".into();
-        let err = feedback_gain(
-            &model,
-            &[Feedback {
-                states: &states,
-                inputs: &model.inputs,
-                k: &k,
-            }],
-        )
-        .unwrap_err();
+        let err = err_with(&states);
         assert!(
             matches!(err, PreflightError::UnknownState { ref name, .. } if name == "x_int"),
             "{err}"
         );
         let mut states = model.states.clone();
         states[0].unit = crate::units::PhysUnit::Radians;
-        let err = feedback_gain(
-            &model,
-            &[Feedback {
-                states: &states,
-                inputs: &model.inputs,
-                k: &k,
-            }],
-        )
-        .unwrap_err();
+        let err = err_with(&states);
         assert!(
             matches!(err, PreflightError::Unit { .. }) && err.is_input(),
             "{err}"
         );
-        let twice = [
-            Feedback {
-                states: &model.states,
-                inputs: &model.inputs,
-                k: &k,
-            },
-            Feedback {
-                states: &model.states,
-                inputs: &model.inputs,
-                k: &k,
-            },
-        ];
+        let law = Feedback {
+            states: &model.states,
+            inputs: &model.inputs,
+            k: &k,
+        };
         assert!(matches!(
-            feedback_gain(&model, &twice),
+            feedback_gain(&model, &[law, law]),
             Err(PreflightError::DrivenTwice(_))
         ));
     }
