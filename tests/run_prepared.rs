@@ -5,7 +5,8 @@
 //! leak into it (a wind, a delay line, a frame counter).
 
 use heli::log::{read_run, RunData};
-use heli::run::flight::{prepare, FlightOptions};
+use heli::run::flight::FlightOptions;
+use heli::run::prepare::prepare;
 use run_support::{linear_plant, lqr1_10mph, parse, JSBSIM_PLANT, TABLE_IV_OFFSETS};
 use std::path::Path;
 

@@ -9,7 +9,10 @@
 //!   discrete linearization, checked before flying;
 //! - [`watch`]      — the limit-cycle detector and the closed-loop prediction fed from the frames;
 //! - [`log_name`]   — run directories `<log dir>/<UTC stamp>-<what>/`, `latest`, safe log names;
-//! - [`flight`]     — one scenario end to end;
+//! - [`prepare`]    — a scenario made ready to fly: plant started, law built, preflight checked;
+//!   with `commands` (the commands the controller does not drive, and the limits) and
+//!   `header` (what a run's log starts with);
+//! - [`flight`]     — one run of a prepared scenario, and one scenario end to end;
 //! - [`report`]     — the per-run summary (text and the `--json` object);
 //! - [`batch`]      — several scenarios in parallel, one host each;
 //! - [`progress`]   — simulated time against the total, on stderr;
@@ -35,12 +38,15 @@
 //! exists for `tests/run_faults.rs`; nothing else should set it.
 
 pub mod batch;
+mod commands;
 pub mod flight;
+mod header;
 pub mod interrupt;
 pub mod jsbsim;
 pub mod log_name;
 pub mod plant;
 pub mod preflight;
+pub mod prepare;
 pub mod progress;
 pub mod recorder;
 pub mod report;

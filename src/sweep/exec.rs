@@ -2,7 +2,7 @@
 //! on `jobs` worker threads, one plant each.
 //!
 //! Cases that share the plant, trim, frame rate, controller, actuator
-//! limits and plant perturbation (see [`crate::run::flight::differing_field`])
+//! limits and plant perturbation (see [`crate::run::prepare::differing_field`])
 //! are queued together and a worker keeps its prepared plant from one to
 //! the next ([`Prepared::retarget`]): a JSBSim host is trimmed once per trim
 //! speed, perturbation and worker, not per case. A case that needs another
@@ -19,7 +19,8 @@ use super::file::SweepError;
 use super::plan::{CaseScenario, Plan, Shard};
 use super::record::{open_for_append, read_records, write_plan, CaseRecord};
 use crate::log::schema::StopKind;
-use crate::run::flight::{prepare_perturbed, FlightError, FlightOptions, FlightReport, Prepared};
+use crate::run::flight::{FlightError, FlightOptions, FlightReport};
+use crate::run::prepare::{prepare_perturbed, Prepared};
 use crate::run::report::to_json;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::HashSet;
@@ -190,7 +191,7 @@ fn queue_order(cases: &[CaseScenario]) -> Vec<usize> {
         let same = groups.iter_mut().find(|g| {
             let first = &cases[g[0]];
             first.perturbation == c.perturbation
-                && crate::run::flight::differing_field(&first.scenario, &c.scenario).is_none()
+                && crate::run::prepare::differing_field(&first.scenario, &c.scenario).is_none()
         });
         match same {
             Some(g) => g.push(i),

@@ -73,7 +73,7 @@
 //! # Hosts
 //!
 //! One plant (JSBSim host) per speed and rate, reused by that pair's cases
-//! and margin trials ([`crate::run::flight::Prepared`]): the host's frame is
+//! and margin trials ([`crate::run::prepare::Prepared`]): the host's frame is
 //! fixed when it starts, so a speed's rates need a host each.
 
 pub mod report;
@@ -85,7 +85,8 @@ use crate::design::paper::{TABLE_IV_U_MPH, TABLE_IV_W_MPH};
 use crate::link::{linear as link_linear, Profile, Stepping};
 use crate::log::schema::StopKind;
 use crate::model::{LinearModel, OperatingPoint};
-use crate::run::flight::{prepare, FlightError, FlightOptions, FlightReport, Prepared};
+use crate::run::flight::{FlightError, FlightOptions, FlightReport};
+use crate::run::prepare::{prepare, Prepared};
 use crate::sim::runner::{NoiseSpec, SensorBase};
 use crate::sim::scenario::{PlantSpec, Scenario};
 use crate::units::{Dimension, Quantity};

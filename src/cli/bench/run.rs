@@ -28,7 +28,8 @@ use crate::cli::run::{load_scenarios, Compression};
 use crate::cli::{CliResult, Failure};
 use crate::log::{LogCompression, LogOptions};
 use crate::pyenv::project_root;
-use crate::run::flight::{prepare, FlightOptions, FlightReport};
+use crate::run::flight::{FlightOptions, FlightReport};
+use crate::run::prepare::prepare;
 use anyhow::anyhow;
 use serde_json::json;
 
