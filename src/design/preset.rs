@@ -48,11 +48,13 @@
 //!   of ±0.3 the DE found no gain that meets 0.13.)
 //! - **Everything else** is the paper's Table II (`DeDesign::default`).
 
-use super::integral::Integral;
+use super::integral::{augment, Integral, IntegralError};
 use super::point::Timing;
 use super::study::DeDesign;
 use crate::control::Wedge;
+use crate::model::{LinearModel, ModelError};
 use std::path::{Path, PathBuf};
+use thiserror::Error;
 
 /// The controller rate (Hz).
 pub const RATE_HZ: f64 = 100.0;
@@ -75,6 +77,37 @@ pub fn models(root: &Path) -> Vec<PathBuf> {
     SPEEDS_MPH
         .iter()
         .map(|v| dir.join(format!("jsbsim-realistic-{v}mph-servo.json")))
+        .collect()
+}
+
+/// Why the preset's design models could not be made.
+#[derive(Debug, Error)]
+pub enum PresetError {
+    #[error("the preset's model {}: {source}", path.display())]
+    Model { path: PathBuf, source: ModelError },
+    #[error("the preset's model {}: {source}", path.display())]
+    Integral {
+        path: PathBuf,
+        source: IntegralError,
+    },
+}
+
+/// The preset's design models under `root` ([`models`]), each loaded and
+/// augmented with the preset's [`integral`] action, with its file.
+pub fn design_models(root: &Path) -> Result<Vec<(PathBuf, LinearModel)>, PresetError> {
+    let integral = integral();
+    models(root)
+        .into_iter()
+        .map(|path| {
+            let model = match LinearModel::load(&path) {
+                Ok(m) => m,
+                Err(source) => return Err(PresetError::Model { path, source }),
+            };
+            match augment(&model, &integral) {
+                Ok(m) => Ok((path, m)),
+                Err(source) => Err(PresetError::Integral { path, source }),
+            }
+        })
         .collect()
 }
 

@@ -72,6 +72,8 @@ pub enum StudyError {
     Missing { what: String, speed: Speed },
     #[error("the robust preset's integral action: {0}")]
     Integral(#[from] crate::design::integral::IntegralError),
+    #[error("{0}")]
+    Preset(#[from] crate::design::preset::PresetError),
     #[error("the robust schedule: {0}")]
     Schedule(#[from] crate::design::schedule::ScheduleDesignError),
     #[error("the study has no {0} design on the JSBSim model")]

@@ -32,7 +32,6 @@ use super::pareto;
 use super::scenarios::{self, StudyRun};
 use super::{io_err, FlownRun, Progress, Robustness, StudyError};
 use crate::design::gains::{DeRecord, GainsFile};
-use crate::design::integral::augment;
 use crate::design::schedule::schedule_of_robust_gain;
 use crate::design::{self, preset, ControllerReport, DesignError};
 use crate::model::LinearModel;
@@ -144,18 +143,8 @@ struct RobustDesigns {
 /// The preset's designs as `heli design --robust` makes them: with its
 /// integral action and the bound that goes with it.
 fn robust_designs(root: &Path) -> Result<RobustDesigns, StudyError> {
-    let files = preset::models(root);
-    let integral = preset::integral();
-    let models = files
-        .iter()
-        .map(|p| {
-            let model = LinearModel::load(p).map_err(|source| StudyError::Model {
-                path: p.clone(),
-                source,
-            })?;
-            Ok(augment(&model, &integral)?)
-        })
-        .collect::<Result<Vec<_>, StudyError>>()?;
+    let with_files = preset::design_models(root)?;
+    let (files, models): (Vec<PathBuf>, Vec<LinearModel>) = with_files.iter().cloned().unzip();
     let settings = preset::settings();
     let points = design::design_points(&models, preset::timing())?;
     let mut reports: Vec<ControllerReport> =
@@ -166,8 +155,6 @@ fn robust_designs(root: &Path) -> Result<RobustDesigns, StudyError> {
     let de = design::robust_de_design(&models, preset::timing(), &settings, preset::NAME, &mut ())?;
     let gains = GainsFile::of_report(&de.report, &models[0], &files[0])
         .with_de(DeRecord::of("rand1bin", &settings));
-    let with_files: Vec<(PathBuf, LinearModel)> =
-        files.iter().cloned().zip(models.iter().cloned()).collect();
     let schedule =
         schedule_of_robust_gain(&with_files, &de, &settings, &|p| p.display().to_string())?
             .schedule;
