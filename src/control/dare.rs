@@ -164,6 +164,7 @@ fn check_solution(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::reference::assert_matches;
     use proptest::prelude::*;
 
     /// Agreement with scipy's solution, printed to 11 significant digits.
@@ -185,16 +186,7 @@ mod tests {
         let q = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[1.0, 0.5, 0.0]));
         let r = DMatrix::from_element(1, 1, 2.0);
         let p = dare(&a, &b, &q, &r).unwrap();
-        for i in 0..3 {
-            for j in 0..3 {
-                let want = SCIPY_P[i][j];
-                assert!(
-                    (p[(i, j)] - want).abs() <= SCIPY_TOL * (1.0 + want.abs()),
-                    "P[{i}][{j}] = {} vs scipy {want}",
-                    p[(i, j)]
-                );
-            }
-        }
+        assert_matches(&p, &SCIPY_P, SCIPY_TOL, "scipy's P");
     }
 
     /// `scipy.linalg.solve_discrete_are` (scipy 1.17.1) on the problem of

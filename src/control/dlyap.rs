@@ -95,6 +95,7 @@ fn dlyap_residual(a: &DMatrix<f64>, q: &DMatrix<f64>, p: &DMatrix<f64>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::reference::assert_matches;
     use proptest::prelude::*;
 
     /// Agreement with scipy's solution, printed to 11 significant digits.
@@ -110,16 +111,7 @@ mod tests {
         let a = DMatrix::from_row_slice(3, 3, &[0.9, 0.2, 0.0, -0.1, 0.8, 0.3, 0.0, 0.0, 0.0]);
         let q = DMatrix::from_row_slice(3, 3, &[1.0, 0.2, 0.0, 0.2, 0.5, 0.1, 0.0, 0.1, 2.0]);
         let p = dlyap(&a, &q).unwrap();
-        for i in 0..3 {
-            for j in 0..3 {
-                let want = SCIPY_P[i][j];
-                assert!(
-                    (p[(i, j)] - want).abs() <= SCIPY_TOL * (1.0 + want.abs()),
-                    "P[{i}][{j}] = {} vs scipy {want}",
-                    p[(i, j)]
-                );
-            }
-        }
+        assert_matches(&p, &SCIPY_P, SCIPY_TOL, "scipy's P");
     }
 
     /// `scipy.linalg.solve_discrete_lyapunov(a, q)` (scipy 1.17.1) on the

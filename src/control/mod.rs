@@ -35,6 +35,8 @@ pub mod lqr;
 pub mod margins;
 #[cfg(test)]
 pub(crate) mod paper_data;
+#[cfg(test)]
+pub(crate) mod reference;
 pub mod region;
 mod scalar;
 pub mod zoh;
