@@ -22,7 +22,9 @@ import traceback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-PROTOCOL = 3
+from plant import step_frame  # noqa: E402
+
+PROTOCOL = 4
 MAX_LINE = 1 << 20
 FAULT_MODES = ("exit", "hang", "garbage", "nan")
 SPEED_LIMITS_MPS = (0.0, 25.0)
@@ -34,7 +36,17 @@ BENCH_LIMITS = (1, 10_000_000)
 HOVER_ALTITUDE_M = 100.0
 EXIT_BAD_HELLO = 2
 EXIT_IDLE = 3
+EXIT_LOST_FRAMING = 4
 EXIT_FAULT = 17
+NAN = float("nan")
+
+
+class FrameTooLong(Exception):
+    """A frame whose announced payload is over the limit: the stream cannot
+    be read on (where the next message starts is unknown)."""
+
+    def __init__(self, announced):
+        super().__init__(f"a frame announces {announced} payload bytes, over the {MAX_LINE}-byte limit")
 
 
 class RequestError(Exception):
@@ -120,29 +132,25 @@ class Session:
         limits = jsbsim_plant.COMMAND_LIMITS
         self.lo = tuple(l for l, _ in limits)
         self.hi = tuple(h for _, h in limits)
-        self.reply_format = b'["S",%d,%.17g,' + b",".join([b"%.17g"] * len(jsbsim_plant.STATE_NAMES)) + b"]\n"
+        n = len(jsbsim_plant.STATE_NAMES)
+        self.reply_frame = step_frame.reply_struct(n)
+        self.reply_head = (step_frame.FRAME_MARK, step_frame.STEP_REPLY, step_frame.reply_payload_bytes(n))
 
     # --- hot path -------------------------------------------------------------
-    def step_fast(self, line):
-        """Serve `["s",k,c0,c1,c2,c3]` without the json module; None if the
-        line is not in the plain form (then the generic path decides)."""
-        body = line[5:].rstrip()
-        # float() and int() accept forms JSON does not ("1_0", "+1"):
-        # leave those, and anything unusual, to the strict parser.
-        if not body.endswith(b"]") or b"_" in body or b"+" in body:
-            return None
-        parts = body[:-1].split(b",")
-        if len(parts) != 5:
-            return None
-        try:
-            k = int(parts[0])
-            c0, c1, c2, c3 = float(parts[1]), float(parts[2]), float(parts[3]), float(parts[4])
-        except ValueError:
-            return None
+    def step_frame(self, msg):
+        """Serve a binary step request frame (its length already framed)."""
+        if not self.greeted:
+            raise RequestError("bad_state", "the first request must be hello")
+        if len(msg) != step_frame.REQUEST.size or msg[1] != step_frame.STEP_REQUEST:
+            raise RequestError("bad_request", f"a step request is a frame of kind 0x73 and {step_frame.REQUEST.size} bytes, "
+                               f"got kind {msg[1:2].hex() or 'none'} and {len(msg)} bytes")
+        _, _, _, k, c0, c1, c2, c3 = step_frame.REQUEST.unpack(msg)
         s = c0 + c1 + c2 + c3
+        c = (c0, c1, c2, c3)
         if s - s != 0.0:
-            return None  # a non-finite token: let the strict parser classify it
-        return self.step(k, (c0, c1, c2, c3))
+            i = next(i for i in range(4) if not math.isfinite(c[i]))
+            raise RequestError("out_of_range", f"command `{self.mod.COMMAND_FIELDS[i]}` = {c[i]!r} is not finite")
+        return self.step(k, c)
 
     def step(self, k, c):
         if k != self.k:
@@ -164,12 +172,10 @@ class Session:
         self.k = k = k + 1
         x = self.plant.state()
         s = sum(x)
-        if s - s == 0.0 and not self.nan_out:
-            # %.17g round-trips every double exactly and formats faster than repr.
-            return self.reply_format % (k, k * self.dt_s, *x)
-        values = [b"null"] * len(x) if self.nan_out else [
-            b"%.17g" % v if v is not None else b"null" for v in finite_or_null(x)]
-        return b'["S",%d,%.17g,%s]\n' % (k, k * self.dt_s, b",".join(values))
+        if s - s != 0.0 or self.nan_out:
+            # Non-finite values go as NaN, never as an infinity (the protocol).
+            x = [NAN] * len(x) if self.nan_out else [v if math.isfinite(v) else NAN for v in x]
+        return self.reply_frame.pack(*self.reply_head, k, k * self.dt_s, *x)
 
     def fault(self, k):
         mode = self.fault_mode
@@ -190,25 +196,9 @@ class Session:
     def handle(self, req):
         """Serve one parsed request; returns the reply bytes."""
         if isinstance(req, list):
-            if len(req) != 6 or req[0] != "s":
-                raise RequestError("bad_request", "a step packet is [\"s\", k, c0, c1, c2, c3]")
-            if not self.greeted:
-                raise RequestError("bad_state", "the first request must be hello")
-            k = req[1]
-            if not isinstance(k, int) or isinstance(k, bool):
-                raise RequestError("bad_request", f"step field `k` must be an integer, got {json.dumps(k)}")
-            c = req[2:]
-            for i, v in enumerate(c):
-                name = self.mod.COMMAND_FIELDS[i]
-                if v is None:
-                    raise RequestError("out_of_range", f"command `{name}` is not finite")
-                if not is_number(v):
-                    raise RequestError("bad_request", f"command `{name}` must be a number, got {json.dumps(v)}")
-                if not math.isfinite(v):
-                    raise RequestError("out_of_range", f"command `{name}` = {v!r} is not finite")
-            return self.step(k, tuple(float(v) for v in c))
+            raise RequestError("bad_request", f"a step is a binary frame in protocol {PROTOCOL}, not a JSON array")
         if not isinstance(req, dict):
-            raise RequestError("bad_request", "a request is a JSON object or a step array")
+            raise RequestError("bad_request", "a request is a JSON object or a step frame")
         op = req.get("op")
         if not isinstance(op, str):
             raise RequestError("bad_request", "field `op` (a string) is missing")
@@ -429,6 +419,41 @@ class SpinReader:
         except BlockingIOError:  # SO_RCVTIMEO ran out: EAGAIN
             raise TimeoutError from None
 
+    def _fill(self, n):
+        """Reads until the buffer holds `n` bytes; False at EOF before."""
+        while len(self.buf) < n:
+            chunk = self._recv()
+            if not chunk:
+                return False
+            self.buf += chunk
+        return True
+
+    def read_message(self, limit):
+        """The next message: a whole frame, or a line as readline() gives it;
+        b"" at EOF; what there is of a frame cut by EOF. FrameTooLong for a
+        frame announcing more than MAX_LINE payload bytes."""
+        if not self.buf:
+            chunk = self._recv()
+            if not chunk:
+                return b""
+            # The lockstep case: one whole frame per recv, no copying.
+            if chunk[0] == step_frame.FRAME_MARK and len(chunk) >= step_frame.HEADER.size \
+                    and len(chunk) == step_frame.HEADER.size + step_frame.HEADER.unpack_from(chunk)[2]:
+                return chunk
+            self.buf += chunk
+        if self.buf[0] != step_frame.FRAME_MARK:
+            return self.readline(limit)
+        end = step_frame.HEADER.size
+        if self._fill(end):
+            announced = step_frame.HEADER.unpack_from(self.buf)[2]
+            if announced > MAX_LINE:
+                raise FrameTooLong(announced)
+            end += announced
+            self._fill(end)
+        msg = bytes(self.buf[:end])
+        del self.buf[:end]
+        return msg
+
     def readline(self, limit):
         """The next line (with its newline), at most `limit` bytes, or b"" at EOF."""
         while True:
@@ -454,17 +479,21 @@ def serve(conn, session, idle_timeout_s, spin_s):
     rfile = SpinReader(conn, idle_timeout_s, spin_s)
     send = conn.sendall
 
-    step_fast = session.step_fast
+    step_frame_of = session.step_frame
     while True:
         try:
-            line = rfile.readline(MAX_LINE + 1)
+            line = rfile.read_message(MAX_LINE + 1)
+        except FrameTooLong as e:
+            send(error_reply("bad_request", str(e), "s"))
+            print(f"jsbsim_host: {e}; cannot read on, exiting", file=sys.stderr, flush=True)
+            return EXIT_LOST_FRAMING
         except (socket.timeout, TimeoutError):
             print(f"jsbsim_host: no request for {idle_timeout_s} s, exiting", file=sys.stderr, flush=True)
             return EXIT_IDLE
         if not line:
             print("jsbsim_host: client closed the connection", file=sys.stderr, flush=True)
             return 0
-        if len(line) > MAX_LINE and not line.endswith(b"\n"):
+        if line[0] != step_frame.FRAME_MARK and len(line) > MAX_LINE and not line.endswith(b"\n"):
             # Drop the rest of the over-long line before answering.
             while True:
                 rest = rfile.readline(MAX_LINE)
@@ -474,12 +503,10 @@ def serve(conn, session, idle_timeout_s, spin_s):
             continue
         request_op = None
         try:
-            if line.startswith(b'["s",') and session.greeted:
+            if line[0] == step_frame.FRAME_MARK:
                 request_op = "s"
-                reply = step_fast(line)
-                if reply is not None:
-                    send(reply)
-                    continue
+                send(step_frame_of(line))
+                continue
             try:
                 req = strict_json(line)
             except (ValueError, UnicodeDecodeError) as e:

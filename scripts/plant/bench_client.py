@@ -23,6 +23,10 @@ import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from plant.step_frame import pack_request, read_frame, unpack_reply  # noqa: E402
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 HOST = os.path.join(ROOT, "scripts", "jsbsim_host.py")
@@ -65,6 +69,11 @@ class HostClient:
         self.sock.sendall(line)
         return self.rfile.readline()
 
+    def raw_step(self, frame):
+        """Send one raw step frame, return the raw reply (a frame, or an error line)."""
+        self.sock.sendall(frame)
+        return read_frame(self.rfile)
+
     def close(self):
         try:
             self.request({"op": "bye"})
@@ -82,20 +91,20 @@ def main():
     ap.add_argument("--tcp", action="store_true")
     args = ap.parse_args()
     client = HostClient(tcp=args.tcp)
-    client.request({"op": "hello", "protocol": 3, "client": "bench_client"})
+    client.request({"op": "hello", "protocol": 4, "client": "bench_client"})
     trim = client.request({"op": "trim", "speed_mps": args.speed_mps})
-    c = ",".join(repr(v) for v in trim["controls"].values())
+    c = list(trim["controls"].values())
     bare = client.request({"op": "bench", "steps": 20000})
     client.request({"op": "reset"})
-    send, readline = client.sock.sendall, client.rfile.readline
+    send, rfile = client.sock.sendall, client.rfile
     t0 = time.perf_counter()
     for k in range(args.frames):
-        send(b'["s",%d,%s]\n' % (k, c.encode()))
-        readline()
+        send(pack_request(k, c))
+        read_frame(rfile)
     seconds = time.perf_counter() - t0
-    last = json.loads(client.raw(b'["s",%d,%s]\n' % (args.frames, c.encode())))
-    if last[1] != args.frames + 1:
-        raise RuntimeError(f"lost lockstep: {last[:2]}")
+    last_k, _, _ = unpack_reply(client.raw_step(pack_request(args.frames, c)))
+    if last_k != args.frames + 1:
+        raise RuntimeError(f"lost lockstep: frame {last_k}")
     client.close()
     print(json.dumps({
         "frames": args.frames,

@@ -1,4 +1,4 @@
-"""Protocol conformance checks of scripts/jsbsim_host.py (heli-link v1).
+"""Protocol conformance checks of scripts/jsbsim_host.py (heli-link v4).
 
 Starts the host several times (Unix socket and TCP, with and without
 --fault) and checks the behaviour the protocol promises: the single
@@ -19,9 +19,11 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from plant.bench_client import HostClient  # noqa: E402
+from plant.step_frame import HEADER, pack_request, unpack_reply  # noqa: E402
 
-HELLO = {"op": "hello", "protocol": 3, "client": "host_check"}
-EXIT_BAD_HELLO, EXIT_IDLE, EXIT_FAULT = 2, 3, 17
+HELLO = {"op": "hello", "protocol": 4, "client": "host_check"}
+EXIT_BAD_HELLO, EXIT_IDLE, EXIT_LOST_FRAMING, EXIT_FAULT = 2, 3, 4, 17
+NAN, INF = float("nan"), float("inf")
 
 checks = []
 
@@ -43,8 +45,16 @@ def error_code(reply_line):
     return reply.get("code") if isinstance(reply, dict) and reply.get("op") == "error" else None
 
 
-def step_line(k, c):
-    return ('["s",%d,%s]\n' % (k, ",".join(repr(v) for v in c))).encode()
+def step(client, k, c):
+    return client.raw_step(pack_request(k, c))
+
+
+def reply_of(frame):
+    """(k, t_s, state) of a reply frame, or None if it is not one."""
+    try:
+        return unpack_reply(frame)
+    except ValueError:
+        return None
 
 
 def check_session(tcp):
@@ -58,6 +68,7 @@ def check_session(tcp):
     check(f"{tag}: second hello is bad_state", error_code(send(c, HELLO)) == "bad_state")
     check(f"{tag}: not JSON is bad_json", error_code(send(c, b"{not json\n")) == "bad_json")
     check(f"{tag}: NaN literal is bad_json", error_code(send(c, b'["s",0,NaN,0,0,0]\n')) == "bad_json")
+    check(f"{tag}: a step as a JSON array (v3) is bad_request", error_code(send(c, b'["s",0,0.1,0,0,0]\n')) == "bad_request")
     check(f"{tag}: unknown op is bad_request", error_code(send(c, {"op": "fly"})) == "bad_request")
     check(f"{tag}: extra field is bad_request", error_code(send(c, {"op": "bye", "now": True})) == "bad_request")
     check(f"{tag}: missing field is bad_request", error_code(send(c, {"op": "trim"})) == "bad_request")
@@ -65,7 +76,7 @@ def check_session(tcp):
     r = send(c, {"op": "trim", "speed_mps": 99.0})
     check(f"{tag}: trim speed out of range names the field", error_code(r) == "out_of_range" and b"speed_mps" in r, r.decode()[:200])
     check(f"{tag}: linearize before trim is bad_state", error_code(send(c, {"op": "linearize"})) == "bad_state")
-    check(f"{tag}: step before reset is bad_state", error_code(send(c, step_line(0, [0.08, 0, 0, -0.1]))) == "bad_state")
+    check(f"{tag}: step before reset is bad_state", error_code(step(c, 0, [0.08, 0, 0, -0.1])) == "bad_state")
     long_line = b'{"op":"bye","pad":"' + b"x" * (1 << 20) + b'"}\n'
     check(f"{tag}: line over 1 MiB is bad_request", error_code(send(c, long_line)) == "bad_request")
     trim = json.loads(send(c, {"op": "trim", "speed_mps": 4.4704}))
@@ -83,14 +94,22 @@ def check_session(tcp):
     reset = json.loads(send(c, {"op": "reset", "offsets": {"u_mps": 2.2352, "w_mps": 2.2352}}))
     check(f"{tag}: reset applies offsets", reset.get("ok") and abs(reset["state"][0] - trim["state"][0] - 2.2352) < 1e-9,
           str(reset.get("state", [])[:3]))
-    reply = json.loads(send(c, step_line(0, u)))
-    check(f"{tag}: step replies frame 1", reply[0] == "S" and reply[1] == 1 and len(reply) == 3 + len(hello["state_fields"]))
-    check(f"{tag}: wrong k is bad_state", error_code(send(c, step_line(5, u))) == "bad_state")
-    r = send(c, step_line(1, [1.0] + u[1:]))
+    reply = reply_of(step(c, 0, u))
+    check(f"{tag}: step replies frame 1", reply is not None and reply[0] == 1 and len(reply[2]) == len(hello["state_fields"]),
+          str(reply)[:200])
+    check(f"{tag}: wrong k is bad_state", error_code(step(c, 5, u)) == "bad_state")
+    r = step(c, 1, [1.0] + u[1:])
     check(f"{tag}: command out of range names the field", error_code(r) == "out_of_range" and b"delta_coll_rad" in r)
-    check(f"{tag}: null command is out_of_range", error_code(send(c, b'["s",1,null,0,0,0]\n')) == "out_of_range")
-    reply = json.loads(send(c, step_line(1, u)))
-    check(f"{tag}: connection usable after errors", reply[:2] == ["S", 2])
+    for bad in (NAN, INF):
+        r = step(c, 1, u[:2] + [bad] + u[3:])
+        check(f"{tag}: {bad} command is out_of_range and named", error_code(r) == "out_of_range" and b"delta_lat_rad" in r)
+    short = pack_request(1, u)[:-8]
+    short = short[:2] + HEADER.pack(0, 0x73, len(short) - HEADER.size)[2:] + short[HEADER.size:]
+    check(f"{tag}: a step frame of the wrong length is bad_request", error_code(c.raw_step(short)) == "bad_request")
+    kind = b"\x00S" + pack_request(1, u)[2:]
+    check(f"{tag}: a frame of the wrong kind is bad_request", error_code(c.raw_step(kind)) == "bad_request")
+    reply = reply_of(step(c, 1, u))
+    check(f"{tag}: connection usable after errors", reply is not None and reply[0] == 2)
     bench = json.loads(send(c, {"op": "bench", "steps": 1000}))
     check(f"{tag}: bench reports a rate", bench.get("ok") and bench["steps_per_s"] > 0)
     lin = json.loads(send(c, {"op": "linearize"}))
@@ -114,32 +133,30 @@ def ready_client(extra_args):
 def check_faults():
     c, u = ready_client(["--fault", "exit@3"])
     for k in range(3):
-        send(c, step_line(k, u))
-    c.sock.sendall(step_line(3, u))
+        step(c, k, u)
+    c.sock.sendall(pack_request(3, u))
     reply = c.rfile.readline()
     code = c.proc.wait(10)
     check("fault exit: no reply, exit code 17", reply == b"" and code == EXIT_FAULT, f"reply {reply!r}, code {code}")
 
     c, u = ready_client(["--fault", "garbage@2"])
-    send(c, step_line(0, u))
-    send(c, step_line(1, u))
-    garbage = send(c, step_line(2, u))
-    after = json.loads(send(c, step_line(2, u)))
-    check("fault garbage: one non-JSON line, then carries on", error_code(garbage) is None and not garbage.startswith(b"[")
-          and after[:2] == ["S", 3], f"{garbage!r} then {after[:2]}")
+    step(c, 0, u)
+    step(c, 1, u)
+    garbage = step(c, 2, u)
+    after = reply_of(step(c, 2, u))
+    check("fault garbage: one non-JSON line, then carries on", error_code(garbage) is None and garbage.endswith(b"\n")
+          and reply_of(garbage) is None and after is not None and after[0] == 3, f"{garbage!r} then {after}")
     c.close()
 
     c, u = ready_client(["--fault", "nan@1"])
-    first = json.loads(send(c, step_line(0, u)))
-    second = json.loads(send(c, step_line(1, u)))
-    third = json.loads(send(c, step_line(2, u)))
-    check("fault nan: states become null from the frame on", all(v is not None for v in first[3:])
-          and all(v is None for v in second[3:] + third[3:]))
+    first, second, third = (reply_of(step(c, k, u))[2] for k in range(3))
+    check("fault nan: states become NaN from the frame on", all(v == v for v in first)
+          and all(v != v for v in second + third))
     c.close()
 
     c, u = ready_client(["--fault", "hang@1", "--idle-timeout", "1"])
-    send(c, step_line(0, u))
-    c.sock.sendall(step_line(1, u))
+    step(c, 0, u)
+    c.sock.sendall(pack_request(1, u))
     t0 = time.perf_counter()
     c.sock.settimeout(10)
     try:
@@ -162,6 +179,13 @@ def check_process_rules():
     r = send(c, {"op": "hello", "protocol": 99, "client": "x"})
     code = c.proc.wait(10)
     check("bad hello: bad_request and exit 2", error_code(r) == "bad_request" and code == EXIT_BAD_HELLO, f"code {code}")
+
+    c = HostClient()
+    send(c, HELLO)
+    r = c.raw(HEADER.pack(0, 0x73, (1 << 20) + 1))
+    code = c.proc.wait(10)
+    check("frame over 1 MiB: bad_request and exit 4", error_code(r) == "bad_request" and code == EXIT_LOST_FRAMING,
+          f"{r!r}, code {code}")
 
     c = HostClient()
     send(c, HELLO)

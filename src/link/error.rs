@@ -3,7 +3,8 @@
 //! stderr lines, the operation that timed out and after how long, the bad
 //! line).
 
-use super::protocol::{ErrorCode, PacketError};
+use super::frame::PacketError;
+use super::protocol::ErrorCode;
 use crate::pyenv::PyEnvError;
 use std::fmt;
 use std::path::PathBuf;

@@ -1,8 +1,8 @@
 //! The lockstep socket link to the JSBSim host process
 //! (`scripts/jsbsim_host.py`, Python, where JSBSim lives).
 //!
-//! - [`protocol`] — the wire protocol (its normative text), message types and
-//!   the allocation-free step-packet codec;
+//! - [`protocol`] — the wire protocol (its normative text) and message types;
+//! - [`frame`] — the allocation-free binary step frame and where a message ends;
 //! - [`host`] — spawning the host from the venv in a private socket
 //!   directory, its stderr, killing it on drop;
 //! - [`session`] — the async [`Session`]: handshake, trim, linearize, reset,
@@ -15,6 +15,7 @@
 
 pub mod blocking;
 pub mod error;
+pub mod frame;
 pub mod host;
 pub mod linear;
 pub mod operating_point;

@@ -2,8 +2,8 @@
 //! plane (trim, linearize, reset, bench, bye) and the per-frame step,
 //! whole or in two halves so that the caller can work while the host steps.
 //!
-//! Every exchange is one request line and one reply line, each under a
-//! timeout. After a failure that may leave the byte stream out of step (a
+//! Every exchange is one request and one reply (a JSON line, or for the
+//! step a binary frame: [`super::frame`]), each under a timeout. After a failure that may leave the byte stream out of step (a
 //! timeout, a dead host, an I/O error) the session refuses further use
 //! rather than misread a late reply as the answer to a new request.
 //!
@@ -15,22 +15,23 @@
 //! read, not timed out.
 //!
 //! The step is the hot path: the request is encoded into a reused buffer
-//! and sent with one write, the reply is read into a reused line buffer and
+//! and sent with one write, the reply is read into a reused buffer and
 //! parsed into a reused [`State`], so a frame allocates nothing.
 
 use super::error::{shown_line, LinkError};
+use super::frame::{encode_step, message_end, parse_step_reply};
 use super::host::{Host, HostConfig};
 use super::perturbation::PlantPerturbation;
 use super::protocol::{
-    encode_step, parse_step_reply, BenchReply, ByeReply, Commands, ErrorReply, HelloReply,
-    LinearizeReply, Request, ResetReply, State, TrimReply, TrimRequest, WindReply, COMMAND_FIELDS,
-    MAX_LINE_BYTES, PROTOCOL_VERSION, REQUIRED_STATE_FIELDS,
+    BenchReply, ByeReply, Commands, ErrorReply, HelloReply, LinearizeReply, Request, ResetReply,
+    State, TrimReply, TrimRequest, WindReply, COMMAND_FIELDS, PROTOCOL_VERSION,
+    REQUIRED_STATE_FIELDS,
 };
 use serde::de::DeserializeOwned;
 use std::collections::BTreeMap;
 use std::process::ExitStatus;
 use std::time::{Duration, Instant};
-use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::unix::{OwnedReadHalf, OwnedWriteHalf};
 use tokio::net::UnixStream;
 
@@ -63,6 +64,10 @@ const STEP_SPIN_MAX: Duration = Duration::from_millis(2);
 /// The slice a reply is awaited in (module doc): short against every
 /// timeout, long against a timer's cost.
 pub const SILENCE_SLICE: Duration = Duration::from_millis(100);
+
+/// Room made in the reply buffer before each read: a realistic step reply
+/// (22 + 8 × 31 bytes) or most control replies in one read.
+const READ_CHUNK: usize = 64 * 1024;
 
 /// How long each kind of exchange may take.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,12 +104,15 @@ pub struct HostTrim {
 #[derive(Debug)]
 pub struct Session {
     host: Host,
-    reader: BufReader<OwnedReadHalf>,
+    reader: OwnedReadHalf,
     writer: OwnedWriteHalf,
     info: HelloReply,
     timeouts: Timeouts,
     out: Vec<u8>,
+    /// The reply being received: a JSON line or a step frame.
     line: Vec<u8>,
+    /// How much of `line` is known to hold no line end.
+    scanned: usize,
     state: State,
     /// Why the session is unusable, once it is.
     broken: Option<String>,
@@ -140,13 +148,14 @@ impl Session {
         let (read, writer) = stream.into_split();
         let mut session = Session {
             host,
-            reader: BufReader::with_capacity(64 * 1024, read),
+            reader: read,
             writer,
             // Filled in by the hello below.
             info: HelloReply::default(),
             timeouts,
             out: Vec::with_capacity(256),
-            line: Vec::with_capacity(4096),
+            line: Vec::with_capacity(READ_CHUNK),
+            scanned: 0,
             state: State::with_fields(0),
             broken: None,
             spin: if config.spin { SPIN } else { Duration::ZERO },
@@ -372,7 +381,7 @@ impl Session {
         }
     }
 
-    /// Sends `self.out` and reads one reply line into `self.line`, each
+    /// Sends `self.out` and reads one reply into `self.line`, each
     /// under `limit`. Failures that desynchronize the stream break the
     /// session.
     async fn exchange(&mut self, op: &'static str, limit: Duration) -> Result<(), LinkError> {
@@ -391,7 +400,7 @@ impl Session {
         self.settle(op, result).await
     }
 
-    /// Reads one reply line into `self.line`, polling for it until
+    /// Reads one reply into `self.line`, polling for it until
     /// `spin_until` before sleeping; once the host has been silent for
     /// `limit` a timeout (module doc: the client's own suspension is not
     /// counted).
@@ -402,13 +411,14 @@ impl Session {
         spin_until: Instant,
     ) -> Result<(), LinkError> {
         self.line.clear();
+        self.scanned = 0;
         let mut silent = Duration::ZERO;
         let result = loop {
             let slice = limit.saturating_sub(silent).min(SILENCE_SLICE);
             let start = Instant::now();
-            // A cancelled `read_line` keeps what it read in `self.line` and
-            // the reader's buffer, so the next slice goes on from there.
-            match tokio::time::timeout(slice, self.read_line(op, spin_until)).await {
+            // A cancelled `read_reply` keeps what it read in `self.line`
+            // (`read_buf` is cancel-safe), so the next slice goes on from there.
+            match tokio::time::timeout(slice, self.read_reply(op, spin_until)).await {
                 Ok(r) => break r,
                 Err(_) => {
                     // Beyond the slice (and a half for timer lateness) the
@@ -445,40 +455,69 @@ impl Session {
             other => other,
         };
         if let Err(e) = &result {
-            // A complete bad line leaves the stream in step (one reply per
+            // A complete bad reply leaves the stream in step (one reply per
             // request); a cut one does not.
-            if e.breaks_link() || self.line.last() != Some(&b'\n') {
+            if e.breaks_link() || message_end(&self.line, 0) != Ok(Some(self.line.len())) {
                 self.broken = Some(e.to_string());
             }
         }
         result
     }
 
-    async fn read_line(&mut self, op: &'static str, spin_until: Instant) -> Result<(), LinkError> {
-        if self.spin_for_line(op, spin_until)? {
+    async fn read_reply(&mut self, op: &'static str, spin_until: Instant) -> Result<(), LinkError> {
+        if self.spin_for_reply(op, spin_until)? {
             return Ok(());
         }
-        let limit = (MAX_LINE_BYTES.saturating_sub(self.line.len()) + 1) as u64;
-        let n = (&mut self.reader)
-            .take(limit)
-            .read_until(b'\n', &mut self.line)
-            .await
-            .map_err(|source| LinkError::Io { op, source })?;
-        if n == 0 {
-            return Err(LinkError::Disconnected {
-                op,
-                stderr: self.host.stderr_tail(),
-            });
+        loop {
+            if self.reply_complete(op)? {
+                return Ok(());
+            }
+            self.line.reserve(READ_CHUNK);
+            let n = self
+                .reader
+                .read_buf(&mut self.line)
+                .await
+                .map_err(|source| LinkError::Io { op, source })?;
+            if n == 0 {
+                if self.line.is_empty() {
+                    return Err(LinkError::Disconnected {
+                        op,
+                        stderr: self.host.stderr_tail(),
+                    });
+                }
+                return Err(LinkError::Garbage {
+                    op,
+                    problem: format!(
+                        "the reply is cut short by EOF after {} bytes",
+                        self.line.len()
+                    ),
+                    line: shown_line(&self.line),
+                });
+            }
         }
-        if self.line.last() != Some(&b'\n') {
-            // Either the 1 MiB framing limit or a line cut by EOF.
-            return Err(LinkError::Garbage {
-                op,
-                problem: format!("no line end within {} bytes", self.line.len()),
-                line: shown_line(&self.line),
-            });
+    }
+
+    /// Whether `self.line` holds one whole reply: a frame as long as its
+    /// length prefix says or a line up to its end, and nothing after it
+    /// (lockstep: one reply per request).
+    fn reply_complete(&mut self, op: &'static str) -> Result<bool, LinkError> {
+        let garbage = |line: &[u8], problem: String| LinkError::Garbage {
+            op,
+            problem,
+            line: shown_line(line),
+        };
+        match message_end(&self.line, self.scanned) {
+            Ok(Some(end)) if end == self.line.len() => Ok(true),
+            Ok(Some(_)) => Err(garbage(
+                &self.line,
+                "bytes after the end of the reply".into(),
+            )),
+            Ok(None) => {
+                self.scanned = self.line.len();
+                Ok(false)
+            }
+            Err(e) => Err(garbage(&self.line, e.to_string())),
         }
-        Ok(())
     }
 
     /// Polls the socket without sleeping until `spin_until` ([`SPIN`] after
@@ -486,17 +525,13 @@ impl Session {
     /// off):
     /// the host answers a step in a few tens of µs, and parking the thread
     /// in epoll and being woken costs about as much again on each side (and
-    /// more when the core has gone idle). Returns `true` with a whole line
+    /// more when the core has gone idle). Returns `true` with a whole reply
     /// in `self.line`; otherwise what arrived so far stays in `self.line`
-    /// for the blocking read to complete. Only used while the buffered
-    /// reader holds nothing, so no byte is read out of order.
-    fn spin_for_line(&mut self, op: &'static str, spin_until: Instant) -> Result<bool, LinkError> {
-        if !self.reader.buffer().is_empty() {
-            return Ok(false);
-        }
+    /// for the blocking read to complete.
+    fn spin_for_reply(&mut self, op: &'static str, spin_until: Instant) -> Result<bool, LinkError> {
         let mut chunk = [0u8; 4096];
         while Instant::now() < spin_until {
-            match recv_now(self.reader.get_ref(), &mut chunk) {
+            match recv_now(&self.reader, &mut chunk) {
                 Ok(0) => {
                     return Err(LinkError::Disconnected {
                         op,
@@ -505,19 +540,8 @@ impl Session {
                 }
                 Ok(n) => {
                     self.line.extend_from_slice(&chunk[..n]);
-                    if let Some(end) = self.line.iter().position(|&b| b == b'\n') {
-                        if end + 1 != self.line.len() {
-                            // Lockstep: one reply line per request, nothing after it.
-                            return Err(LinkError::Garbage {
-                                op,
-                                problem: "bytes after the end of the reply line".into(),
-                                line: shown_line(&self.line),
-                            });
-                        }
+                    if self.reply_complete(op)? {
                         return Ok(true);
-                    }
-                    if self.line.len() > MAX_LINE_BYTES {
-                        return Ok(false);
                     }
                 }
                 // Yielding, not a busy loop: on a machine with a core to

@@ -7,7 +7,8 @@
 
 use crate::cli::exit::Exit;
 use crate::cli::{CliResult, Failure};
-use crate::link::protocol::{encode_step, parse_step_reply, State};
+use crate::link::frame::{encode_step, encode_step_reply, parse_step_reply};
+use crate::link::protocol::State;
 use crate::link::{BlockingSession, HostConfig, Profile, Stepping, Timeouts, TrimRequest};
 use crate::units::MPS_PER_MPH;
 use serde::Serialize;
@@ -139,20 +140,17 @@ pub fn run(args: Args) -> CliResult {
 }
 
 /// Times the Rust side of a frame without the socket: encode a request and
-/// parse a reply written the way the host writes it (17 significant digits).
+/// parse a reply frame the way the host writes it.
 fn codec_us_per_frame(state: &State, c: &[f64; 4], frames: u64) -> Result<f64, Failure> {
-    let mut reply = format!("[\"S\",{},{:.16e}", state.k, state.t_s);
-    for v in &state.x {
-        reply.push_str(&format!(",{v:.16e}"));
-    }
-    reply.push_str("]\n");
+    let mut reply = Vec::new();
+    encode_step_reply(&mut reply, state.k, state.t_s, &state.x);
     let mut out = Vec::with_capacity(256);
     let mut parsed = State::with_fields(state.x.len());
     let t0 = Instant::now();
     for _ in 0..frames {
         // Checked every time: a silently failing parse would time as fast.
         encode_step(&mut out, state.k, std::hint::black_box(c)).map_err(Failure::runtime)?;
-        parse_step_reply(std::hint::black_box(reply.as_bytes()), state.k, &mut parsed)
+        parse_step_reply(std::hint::black_box(&reply), state.k, &mut parsed)
             .map_err(Failure::runtime)?;
     }
     Ok(1e6 * t0.elapsed().as_secs_f64() / frames as f64)
