@@ -26,7 +26,7 @@ from plant import step_frame  # noqa: E402
 
 PROTOCOL = 4
 MAX_LINE = 1 << 20
-FAULT_MODES = ("exit", "hang", "garbage", "nan")
+FAULT_MODES = ("exit", "hang", "garbage", "nan", "inf")
 SPEED_LIMITS_MPS = (0.0, 25.0)
 WIND_LIMITS_MPS = (-30.0, 30.0)
 ALTITUDE_LIMITS_M = (0.0, 3000.0)
@@ -125,6 +125,7 @@ class Session:
         self.trim_perturbation = None
         self.k = -1               # frame counter; -1 until the first reset
         self.nan_out = False
+        self.inf_out = False
         # A frame is `substeps` JSBSim steps of plant.dt_s.
         self.dt_s = frame_dt_s
         self.settable = jsbsim_plant.SETTABLE_STATES + (
@@ -175,6 +176,9 @@ class Session:
         if s - s != 0.0 or self.nan_out:
             # Non-finite values go as NaN, never as an infinity (the protocol).
             x = [NAN] * len(x) if self.nan_out else [v if math.isfinite(v) else NAN for v in x]
+        if self.inf_out:
+            self.inf_out = False
+            x[0] = math.inf
         return self.reply_frame.pack(*self.reply_head, k, k * self.dt_s, *x)
 
     def fault(self, k):
@@ -189,7 +193,10 @@ class Session:
             os._exit(EXIT_IDLE)
         if mode == "garbage":
             return b"this line is not JSON {\n"
-        self.nan_out = True
+        if mode == "inf":
+            self.inf_out = True
+        else:
+            self.nan_out = True
         return None
 
     # --- control plane --------------------------------------------------------

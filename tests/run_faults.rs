@@ -125,6 +125,13 @@ fn a_garbage_packet_stops_the_run_with_an_error() {
     check_fault("garbage@200", 3, "error", "not valid");
 }
 
+/// Issue 14: a host value out of range is a protocol error (exit 3), not a
+/// divergence: a binary frame can carry an infinity, which the host never sends.
+#[test]
+fn an_infinite_state_value_is_a_protocol_error() {
+    check_fault("inf@200", 3, "error", "never an infinity");
+}
+
 #[test]
 fn a_nan_state_is_a_divergence() {
     check_fault("nan@200", 1, "diverged", "not finite");

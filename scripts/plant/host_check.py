@@ -4,13 +4,14 @@ Starts the host several times (Unix socket and TCP, with and without
 --fault) and checks the behaviour the protocol promises: the single
 LISTENING line on stdout, the error codes and that the connection stays
 usable after them, the hello rule, frame counting, the 1 MiB line limit,
-the idle timeout, the exit codes and the four fault modes. Prints one JSON
+the idle timeout, the exit codes and the five fault modes. Prints one JSON
 object {"checks": [{"name", "ok", "detail"}], "failed": N}.
 
     python scripts/plant/host_check.py
 """
 
 import json
+import math
 import os
 import socket
 import sys
@@ -152,6 +153,12 @@ def check_faults():
     first, second, third = (reply_of(step(c, k, u))[2] for k in range(3))
     check("fault nan: states become NaN from the frame on", all(v == v for v in first)
           and all(v != v for v in second + third))
+    c.close()
+
+    c, u = ready_client(["--fault", "inf@1"])
+    states = [reply_of(step(c, k, u))[2] for k in range(3)]
+    check("fault inf: one reply carries an infinity, once", states[1][0] == INF
+          and all(math.isfinite(v) for v in states[0] + states[1][1:] + states[2]), str([x[:2] for x in states]))
     c.close()
 
     c, u = ready_client(["--fault", "hang@1", "--idle-timeout", "1"])

@@ -46,6 +46,7 @@ pub enum FaultMode {
     Hang,
     Garbage,
     Nan,
+    Inf,
 }
 
 impl fmt::Display for Fault {
@@ -55,6 +56,7 @@ impl fmt::Display for Fault {
             FaultMode::Hang => "hang",
             FaultMode::Garbage => "garbage",
             FaultMode::Nan => "nan",
+            FaultMode::Inf => "inf",
         };
         write!(f, "{mode}@{}", self.frame)
     }
@@ -71,9 +73,10 @@ impl FromStr for Fault {
             "hang" => FaultMode::Hang,
             "garbage" => FaultMode::Garbage,
             "nan" => FaultMode::Nan,
+            "inf" => FaultMode::Inf,
             other => {
                 return Err(format!(
-                    "unknown fault mode {other:?} (exit, hang, garbage, nan)"
+                    "unknown fault mode {other:?} (exit, hang, garbage, nan, inf)"
                 ))
             }
         };

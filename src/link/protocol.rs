@@ -194,7 +194,9 @@
 //! - `exit`: exits immediately with code 17 without replying;
 //! - `hang`: stops replying (sleeps; still exits by itself after the idle timeout);
 //! - `garbage`: replies one line that is not JSON, then carries on;
-//! - `nan`: from this frame on, sends every state value as NaN.
+//! - `nan`: from this frame on, sends every state value as NaN;
+//! - `inf`: this frame's reply carries +infinity as its first state value (a
+//!   bad packet: the client must refuse it as such, not fly on it).
 //!
 //! # This implementation
 //!
