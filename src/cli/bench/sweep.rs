@@ -32,7 +32,9 @@
 //! Python, model load, handshake), a trim, a reset (a fresh JSBSim and the
 //! inflow settled), and a run's frames in lockstep at the trim, split into
 //! the JSBSim steps (at the bare rate) and the rest of a frame (socket
-//! round trip, the host's parsing and formatting, the client's law).
+//! round trip, the host's Python around the steps: unpacking the request,
+//! reading the state, packing the reply). The profile holds the trim
+//! commands: no law is computed in it.
 
 use crate::cli::exit::Exit;
 use crate::cli::{CliResult, Failure};
@@ -241,7 +243,7 @@ pub fn run(args: Args) -> CliResult {
             p.bare_steps_per_s
         );
         println!(
-            "  one host: start {:.3} s, trim {:.3} s, reset {:.4} s; a frame {:.1} us = JSBSim {:.1} us + {:.1} us socket, parsing and law",
+            "  one host: start {:.3} s, trim {:.3} s, reset {:.4} s; a frame {:.1} us = JSBSim {:.1} us + {:.1} us socket and host Python (no law)",
             p.start_s,
             p.trim_s,
             p.reset_s,
