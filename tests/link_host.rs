@@ -255,6 +255,42 @@ fn a_nan_state_comes_through_as_nan() {
 }
 
 #[test]
+fn a_host_of_another_protocol_version_is_refused_as_a_mismatch() {
+    // A stand-in for a version 3 host: it answers hello as the protocol
+    // says a host of another version does (bad_request naming both), exits 2.
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("host_v3.py");
+    std::fs::write(
+        &script,
+        r#"import json, socket, sys
+path = sys.argv[sys.argv.index("--socket") + 1]
+server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+server.bind(path)
+server.listen(1)
+print("LISTENING unix:" + path, flush=True)
+conn, _ = server.accept()
+hello = json.loads(conn.makefile("rb").readline())
+conn.sendall((json.dumps({"op": "error", "ok": False, "code": "bad_request", "request_op": "hello",
+    "message": "protocol %d is not supported (this host speaks 3)" % hello["protocol"]}) + "\n").encode())
+sys.exit(2)
+"#,
+    )
+    .unwrap();
+    let mut c = config(None);
+    c.script = script;
+    match BlockingSession::connect(&c, Timeouts::default()) {
+        Err(e @ LinkError::Handshake(_)) => {
+            let msg = e.to_string();
+            let ours = format!("protocol {}", heli::link::protocol::PROTOCOL_VERSION);
+            assert!(msg.contains(&ours) && msg.contains("speaks 3"), "{msg}");
+            // A protocol error, not the user's input: the CLI exits 3.
+            assert!(!e.is_bad_input());
+        }
+        other => panic!("expected Handshake, got {other:?}"),
+    }
+}
+
+#[test]
 fn a_host_that_dies_at_start_up_is_reported_with_its_stderr() {
     let mut c = config(None);
     c.aircraft = "no_such_aircraft".into();

@@ -215,7 +215,8 @@ use std::fmt;
 /// The protocol version this client speaks.
 pub const PROTOCOL_VERSION: u32 = 4;
 
-/// Longest line either side may send (the framing limit).
+/// Longest line, and longest frame payload, either side may send (the
+/// framing limit).
 pub const MAX_LINE_BYTES: usize = 1 << 20;
 
 /// The first state fields every host sends, in this order.

@@ -23,8 +23,8 @@ use super::frame::{encode_step, message_end, parse_step_reply};
 use super::host::{Host, HostConfig};
 use super::perturbation::PlantPerturbation;
 use super::protocol::{
-    BenchReply, ByeReply, Commands, ErrorReply, HelloReply, LinearizeReply, Request, ResetReply,
-    State, TrimReply, TrimRequest, WindReply, COMMAND_FIELDS, PROTOCOL_VERSION,
+    BenchReply, ByeReply, Commands, ErrorCode, ErrorReply, HelloReply, LinearizeReply, Request,
+    ResetReply, State, TrimReply, TrimRequest, WindReply, COMMAND_FIELDS, PROTOCOL_VERSION,
     REQUIRED_STATE_FIELDS,
 };
 use serde::de::DeserializeOwned;
@@ -170,7 +170,19 @@ impl Session {
                 },
                 timeouts.control,
             )
-            .await?;
+            .await
+            .map_err(|e| match e {
+                // A host of another version refuses the hello (the
+                // protocol): that is a mismatch, not the user's bad input.
+                LinkError::Remote {
+                    code: ErrorCode::BadRequest,
+                    message,
+                    ..
+                } => LinkError::Handshake(format!(
+                    "the host refused hello with protocol {PROTOCOL_VERSION}: {message}"
+                )),
+                other => other,
+            })?;
         check_hello(&hello, config)?;
         session.state = State::with_fields(hello.state_fields.len());
         session.info = hello;
