@@ -3,9 +3,10 @@
 //! whole or in two halves so that the caller can work while the host steps.
 //!
 //! Every exchange is one request and one reply (a JSON line, or for the
-//! step a binary frame: [`super::frame`]), each under a timeout. After a failure that may leave the byte stream out of step (a
-//! timeout, a dead host, an I/O error) the session refuses further use
-//! rather than misread a late reply as the answer to a new request.
+//! step a binary frame: [`super::frame`]), each under a timeout. After a
+//! failure that may leave the byte stream out of step (a timeout, a dead
+//! host, an I/O error) the session refuses further use rather than misread
+//! a late reply as the answer to a new request.
 //!
 //! A reply's timeout measures the host's silence, not the client's own
 //! suspension: the wait runs in slices of [`SILENCE_SLICE`], and a slice
@@ -65,8 +66,9 @@ const STEP_SPIN_MAX: Duration = Duration::from_millis(2);
 /// timeout, long against a timer's cost.
 pub const SILENCE_SLICE: Duration = Duration::from_millis(100);
 
-/// Room made in the reply buffer before each read: a realistic step reply
-/// (22 + 8 × 31 bytes) or most control replies in one read.
+/// Room made in the reply buffer before each read: a step reply (22 + 8
+/// bytes per state field, 246 on `realistic`) or most control replies in
+/// one read.
 const READ_CHUNK: usize = 64 * 1024;
 
 /// How long each kind of exchange may take.
