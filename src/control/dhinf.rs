@@ -59,13 +59,35 @@ pub struct DiscreteHinfNorm {
     pub peak_rad: f64,
 }
 
+/// How [`DiscreteHinfWorkspace::loaded_norm_until`] ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NormSearch {
+    /// The search completed: the norm.
+    Norm(DiscreteHinfNorm),
+    /// Abandoned: a gain on the circle above the threshold (a lower bound
+    /// on the norm the search would have returned).
+    Above(f64),
+}
+
+/// How [`DiscreteHinfWorkspace::loaded_stability_radius_above`] ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RadiusSearch {
+    /// The search completed: the radius.
+    Radius(f64),
+    /// Abandoned: an upper bound on the radius, below the floor.
+    Below(f64),
+}
+
 /// The bilinear image of `(A, E, H)`, loaded for gains and Hamiltonians.
+#[derive(Debug, Clone)]
 struct Bilinear {
     n: usize,
     ac: DMatrix<f64>,
     b: DMatrix<f64>,
     c: DMatrix<f64>,
     d: DMatrix<f64>,
+    /// `σ_max(D)`, the gain at `z = −1`.
+    d_gain: f64,
     gain: FrequencyGain,
 }
 
@@ -73,7 +95,7 @@ impl Bilinear {
     /// `σ_max(G(e^{jθ}))` at `θ = 2 atan ω`; `ω = ∞` is `z = −1`.
     fn gain(&mut self, w: f64) -> f64 {
         if w.is_infinite() {
-            sigma_max(&self.d)
+            self.d_gain
         } else {
             (1.0 + w * w).sqrt() * self.gain.gain(w)
         }
@@ -89,7 +111,7 @@ impl Bilinear {
             what: "discrete H∞ level set",
             quantity: "level below σ_max(D)",
             value: level,
-            tolerance: sigma_max(&self.d),
+            tolerance: self.d_gain,
         };
         let r_inv = r.try_inverse().ok_or_else(singular)?;
         let s_inv = s.try_inverse().ok_or_else(singular)?;
@@ -137,96 +159,240 @@ fn sigma_max(m: &DMatrix<f64>) -> f64 {
         .map_or(f64::INFINITY, |eig| eig.eigenvalues.max().max(0.0).sqrt())
 }
 
+/// One `(A, E, H)` loaded for the discrete norm and for gains on the unit
+/// circle before it: the design search bounds a trial's norm from below by
+/// the gains at `z = ±1` ([`DiscreteHinfWorkspace::start_gain`]) and skips
+/// the level set when that bound already proves the trial loses.
+#[derive(Debug, Clone)]
+pub struct DiscreteHinfWorkspace {
+    a: DMatrix<f64>,
+    /// The bilinear image, or why it does not exist (`I + A` singular, or
+    /// an image the gain cannot load); reported by the norm after the Schur
+    /// test, as a norm computed in one go would.
+    sys: Result<Bilinear, ControlError>,
+}
+
+impl Default for DiscreteHinfWorkspace {
+    fn default() -> Self {
+        DiscreteHinfWorkspace {
+            a: DMatrix::zeros(0, 0),
+            sys: Err(ControlError::NotSchur {
+                spectral_radius: f64::NAN,
+            }),
+        }
+    }
+}
+
+impl DiscreteHinfWorkspace {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Checks `A` (n×n), `E` (n×p), `H` (q×n), all finite, and loads them.
+    pub fn load(
+        &mut self,
+        a: &DMatrix<f64>,
+        e: &DMatrix<f64>,
+        h: &DMatrix<f64>,
+    ) -> Result<(), ControlError> {
+        let n = a.nrows();
+        check_shape("A", a, n, n)?;
+        check_shape("E", e, n, e.ncols())?;
+        check_shape("H", h, h.nrows(), n)?;
+        check_finite("A", a)?;
+        check_finite("E", e)?;
+        check_finite("H", h)?;
+        self.a.clone_from(a);
+        self.sys = bilinear(a, e, h);
+        Ok(())
+    }
+
+    /// `σ_max(G(e^{jθ}))` of the loaded system at `θ = 2 atan ω` (`ω = ∞`
+    /// is `z = −1`): a lower bound on its norm; 0, the trivial bound, when
+    /// the bilinear image does not exist (then `A` is not Schur).
+    pub fn gain(&mut self, w: f64) -> f64 {
+        match &mut self.sys {
+            Ok(sys) => sys.gain(w),
+            Err(_) => 0.0,
+        }
+    }
+
+    /// The larger of the gains at `z = 1` and `z = −1`: two of the starts
+    /// of [`DiscreteHinfWorkspace::loaded_norm`], computed the same way, so
+    /// its norm is never below this (not even by rounding).
+    pub fn start_gain(&mut self) -> f64 {
+        self.gain(0.0).max(self.gain(f64::INFINITY))
+    }
+
+    /// [`discrete_hinf_norm`] of the loaded system.
+    pub fn loaded_norm(&mut self) -> Result<DiscreteHinfNorm, ControlError> {
+        match self.loaded_norm_until(f64::INFINITY)? {
+            NormSearch::Norm(norm) => Ok(norm),
+            // No gain exceeds +inf: the search always completes.
+            NormSearch::Above(gain) => Err(ControlError::CheckFailed {
+                what: "discrete H∞ norm",
+                quantity: "gain above +inf",
+                value: gain,
+                tolerance: f64::INFINITY,
+            }),
+        }
+    }
+
+    /// [`DiscreteHinfWorkspace::loaded_norm`], abandoned as soon as the
+    /// best gain found exceeds `stop_above`: the design search only needs
+    /// to know that the norm is that large. The search is the same up to
+    /// that point, so a completed one returns the very norm `loaded_norm`
+    /// does, and an abandoned one a gain it would never have returned less
+    /// than.
+    pub fn loaded_norm_until(&mut self, stop_above: f64) -> Result<NormSearch, ControlError> {
+        let n = self.a.nrows();
+        let poles = super::eigenvalues(&self.a)?;
+        let spectral_radius = poles.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        if spectral_radius >= 1.0 {
+            return Err(ControlError::NotSchur { spectral_radius });
+        }
+        let sys = self.sys.as_mut().map_err(|e| e.clone())?;
+        // Start from z = 1, z = −1, the frequency of every pole and 2n + 1
+        // frequencies evenly spaced in θ (so that a peak above the gain at
+        // z = −1 is usually seen before the first level is set).
+        let mut best = (0.0f64, 0.0f64);
+        let even = (1..=2 * n + 1).map(|k| (0.5 * PI * k as f64 / (2 * n + 2) as f64).tan());
+        let starts = [0.0, f64::INFINITY]
+            .into_iter()
+            .chain(poles.iter().map(|z| (0.5 * z.im.atan2(z.re).abs()).tan()))
+            .chain(even);
+        for w in starts {
+            let g = sys.gain(w);
+            if g > best.0 {
+                best = (g, w);
+                if g > stop_above {
+                    return Ok(NormSearch::Above(g));
+                }
+            }
+        }
+        if best.0 == 0.0 {
+            // As in `hinf`: a nonzero G vanishes at fewer than n frequencies.
+            for i in 0..=n {
+                let w = 10f64.powf(2.0 * i as f64 / n.max(1) as f64 - 1.0);
+                let g = sys.gain(w);
+                if g > best.0 {
+                    best = (g, w);
+                }
+            }
+            if best.0 == 0.0 {
+                return Ok(NormSearch::Norm(DiscreteHinfNorm {
+                    norm: 0.0,
+                    peak_rad: 0.0,
+                }));
+            }
+        }
+        let floor = sys.d_gain * (1.0 + D_MARGIN);
+        for _ in 0..HINF_MAX_STEPS {
+            let level = (best.0 * (1.0 + 2.0 * HINF_REL_TOL)).max(floor);
+            let freqs = sys.crossings(level)?;
+            let mut improved = false;
+            for pair in freqs.windows(2) {
+                let w = 0.5 * (pair[0] + pair[1]);
+                let g = sys.gain(w);
+                if g > best.0 {
+                    improved |= g > level;
+                    best = (g, w);
+                }
+            }
+            if best.0 > stop_above {
+                return Ok(NormSearch::Above(best.0));
+            }
+            if !improved {
+                return Ok(NormSearch::Norm(DiscreteHinfNorm {
+                    norm: best.0,
+                    peak_rad: 2.0 * best.1.atan(),
+                }));
+            }
+        }
+        Err(ControlError::NoConvergence {
+            what: "discrete H∞ level-set iteration",
+            iterations: HINF_MAX_STEPS,
+            size: n,
+        })
+    }
+
+    /// [`discrete_stability_radius`] of the loaded system.
+    pub fn loaded_stability_radius(&mut self) -> Result<f64, ControlError> {
+        match self.loaded_stability_radius_above(0.0)? {
+            RadiusSearch::Radius(r) => Ok(r),
+            // Nothing is below 0: the search always completes.
+            RadiusSearch::Below(r) => Err(ControlError::CheckFailed {
+                what: "discrete stability radius",
+                quantity: "radius below 0",
+                value: r,
+                tolerance: 0.0,
+            }),
+        }
+    }
+
+    /// [`DiscreteHinfWorkspace::loaded_stability_radius`], abandoned once
+    /// the radius is proven below `floor` (`floor ≤ 0`: never): the radius
+    /// side of [`DiscreteHinfWorkspace::loaded_norm_until`].
+    pub fn loaded_stability_radius_above(
+        &mut self,
+        floor: f64,
+    ) -> Result<RadiusSearch, ControlError> {
+        let stop_above = if floor > 0.0 {
+            1.0 / floor
+        } else {
+            f64::INFINITY
+        };
+        match self.loaded_norm_until(stop_above) {
+            Ok(NormSearch::Norm(DiscreteHinfNorm { norm: 0.0, .. })) => {
+                Ok(RadiusSearch::Radius(f64::INFINITY))
+            }
+            Ok(NormSearch::Norm(DiscreteHinfNorm { norm, .. })) => {
+                Ok(RadiusSearch::Radius(1.0 / norm))
+            }
+            Ok(NormSearch::Above(gain)) => Ok(RadiusSearch::Below(1.0 / gain)),
+            Err(ControlError::NotSchur { .. }) => Ok(RadiusSearch::Radius(0.0)),
+            Err(other) => Err(other),
+        }
+    }
+}
+
+/// The bilinear image of checked `(A, E, H)` (module doc).
+fn bilinear(
+    a: &DMatrix<f64>,
+    e: &DMatrix<f64>,
+    h: &DMatrix<f64>,
+) -> Result<Bilinear, ControlError> {
+    let n = a.nrows();
+    let eye = DMatrix::<f64>::identity(n, n);
+    // For a Schur A, −1 is no eigenvalue and I + A is invertible.
+    let mm = (&eye + a).try_inverse().ok_or(ControlError::NotSchur {
+        spectral_radius: 1.0,
+    })?;
+    let ac = &mm * (a - &eye);
+    let b = &mm * e;
+    let d = -(h * &b);
+    let mut sys = Bilinear {
+        n,
+        c: h * &mm * 2.0,
+        d_gain: sigma_max(&d),
+        d,
+        gain: FrequencyGain::new(),
+        ac,
+        b,
+    };
+    sys.gain.load(&sys.ac, &sys.b, h)?;
+    Ok(sys)
+}
+
 /// `‖H (zI − A)⁻¹ E‖∞` over the unit circle; `A` n×n Schur, `E` n×p, `H` q×n.
 pub fn discrete_hinf_norm(
     a: &DMatrix<f64>,
     e: &DMatrix<f64>,
     h: &DMatrix<f64>,
 ) -> Result<DiscreteHinfNorm, ControlError> {
-    let n = a.nrows();
-    check_shape("A", a, n, n)?;
-    check_shape("E", e, n, e.ncols())?;
-    check_shape("H", h, h.nrows(), n)?;
-    check_finite("A", a)?;
-    check_finite("E", e)?;
-    check_finite("H", h)?;
-    let poles = super::eigenvalues(a)?;
-    let spectral_radius = poles.iter().map(|z| z.norm()).fold(0.0, f64::max);
-    if spectral_radius >= 1.0 {
-        return Err(ControlError::NotSchur { spectral_radius });
-    }
-    let eye = DMatrix::<f64>::identity(n, n);
-    // Schur, so −1 is no eigenvalue and I + A is invertible.
-    let mm = (&eye + a).try_inverse().ok_or(ControlError::NotSchur {
-        spectral_radius: 1.0,
-    })?;
-    let ac = &mm * (a - &eye);
-    let b = &mm * e;
-    let mut sys = Bilinear {
-        n,
-        c: h * &mm * 2.0,
-        d: -(h * &b),
-        gain: FrequencyGain::new(),
-        ac,
-        b,
-    };
-    sys.gain.load(&sys.ac, &sys.b, h)?;
-    // Start from z = 1, z = −1, the frequency of every pole and 2n + 1
-    // frequencies evenly spaced in θ (so that a peak above the gain at
-    // z = −1 is usually seen before the first level is set).
-    let mut best = (0.0f64, 0.0f64);
-    let even = (1..=2 * n + 1).map(|k| (0.5 * PI * k as f64 / (2 * n + 2) as f64).tan());
-    let starts = [0.0, f64::INFINITY]
-        .into_iter()
-        .chain(poles.iter().map(|z| (0.5 * z.im.atan2(z.re).abs()).tan()))
-        .chain(even);
-    for w in starts {
-        let g = sys.gain(w);
-        if g > best.0 {
-            best = (g, w);
-        }
-    }
-    if best.0 == 0.0 {
-        // As in `hinf`: a nonzero G vanishes at fewer than n frequencies.
-        for i in 0..=n {
-            let w = 10f64.powf(2.0 * i as f64 / n.max(1) as f64 - 1.0);
-            let g = sys.gain(w);
-            if g > best.0 {
-                best = (g, w);
-            }
-        }
-        if best.0 == 0.0 {
-            return Ok(DiscreteHinfNorm {
-                norm: 0.0,
-                peak_rad: 0.0,
-            });
-        }
-    }
-    let floor = sigma_max(&sys.d) * (1.0 + D_MARGIN);
-    for _ in 0..HINF_MAX_STEPS {
-        let level = (best.0 * (1.0 + 2.0 * HINF_REL_TOL)).max(floor);
-        let freqs = sys.crossings(level)?;
-        let mut improved = false;
-        for pair in freqs.windows(2) {
-            let w = 0.5 * (pair[0] + pair[1]);
-            let g = sys.gain(w);
-            if g > best.0 {
-                improved |= g > level;
-                best = (g, w);
-            }
-        }
-        if !improved {
-            return Ok(DiscreteHinfNorm {
-                norm: best.0,
-                peak_rad: 2.0 * best.1.atan(),
-            });
-        }
-    }
-    Err(ControlError::NoConvergence {
-        what: "discrete H∞ level-set iteration",
-        iterations: HINF_MAX_STEPS,
-        size: n,
-    })
+    let mut workspace = DiscreteHinfWorkspace::new();
+    workspace.load(a, e, h)?;
+    workspace.loaded_norm()
 }
 
 /// Discrete complex stability radius `1 / ‖H (zI − A)⁻¹ E‖∞`: 0 when `A`
@@ -236,12 +402,9 @@ pub fn discrete_stability_radius(
     e: &DMatrix<f64>,
     h: &DMatrix<f64>,
 ) -> Result<f64, ControlError> {
-    match discrete_hinf_norm(a, e, h) {
-        Ok(DiscreteHinfNorm { norm: 0.0, .. }) => Ok(f64::INFINITY),
-        Ok(DiscreteHinfNorm { norm, .. }) => Ok(1.0 / norm),
-        Err(ControlError::NotSchur { .. }) => Ok(0.0),
-        Err(other) => Err(other),
-    }
+    let mut workspace = DiscreteHinfWorkspace::new();
+    workspace.load(a, e, h)?;
+    workspace.loaded_stability_radius()
 }
 
 #[cfg(test)]

@@ -80,6 +80,12 @@ impl HinfWorkspace {
         h: &DMatrix<f64>,
     ) -> Result<HinfNorm, ControlError> {
         self.load(a, e, h)?;
+        self.loaded_norm()
+    }
+
+    /// [`HinfWorkspace::hinf_norm`] of the loaded system (its poles
+    /// computed here).
+    pub fn loaded_norm(&mut self) -> Result<HinfNorm, ControlError> {
         let n = self.gain.n();
         self.poles.clear();
         self.poles.resize(n, Complex64::new(0.0, 0.0));
@@ -87,6 +93,11 @@ impl HinfWorkspace {
         self.ham.extend_from_slice(self.gain.a());
         eigenvalues_in_place(&mut self.ham, n, &mut self.poles, Balancing::On)?;
         self.level_set()
+    }
+
+    /// [`HinfWorkspace::stability_radius`] of the loaded system.
+    pub fn loaded_stability_radius(&mut self) -> Result<f64, ControlError> {
+        radius_of(self.loaded_norm())
     }
 
     /// [`HinfWorkspace::hinf_norm`] when the eigenvalues of `A` are already

@@ -41,7 +41,10 @@ pub mod zoh;
 
 pub use care::care;
 pub use dare::dare;
-pub use dhinf::{discrete_hinf_norm, discrete_stability_radius, DiscreteHinfNorm};
+pub use dhinf::{
+    discrete_hinf_norm, discrete_stability_radius, DiscreteHinfNorm, DiscreteHinfWorkspace,
+    NormSearch, RadiusSearch,
+};
 pub use dlyap::dlyap;
 pub use eig::{eigenvalues, eigenvalues_fixed, spectral_abscissa};
 pub use error::ControlError;

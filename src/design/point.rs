@@ -31,7 +31,9 @@
 //! commands); the gain feeds back the design states only, the servo states
 //! being part of the plant. Every other model feeds back all its states.
 
-use crate::control::{self, ControlError, HinfWorkspace, RegionCheck, Wedge};
+use crate::control::{
+    self, ControlError, DiscreteHinfWorkspace, HinfWorkspace, RadiusSearch, RegionCheck, Wedge,
+};
 use crate::control::{zoh, ZohError};
 use crate::model::{LinearModel, Signal};
 use nalgebra::DMatrix;
@@ -126,6 +128,14 @@ pub struct PointAssessment {
     pub region: RegionCheck,
     /// r_c or r_d; 0 when the loop is unstable.
     pub robustness: f64,
+}
+
+/// One closed loop of a point loaded for its robustness measure
+/// ([`DesignPoint::load_robustness`]), buffers kept across loads.
+#[derive(Debug, Clone, Default)]
+pub struct RobustnessWorkspace {
+    continuous: HinfWorkspace,
+    discrete: DiscreteHinfWorkspace,
 }
 
 /// One model's closed-loop map `K ↦ A₀ − G K S` with its `(E, H)`.
@@ -239,6 +249,17 @@ impl DesignPoint {
         })
     }
 
+    /// The loop's open-loop matrix `A₀` (module doc).
+    pub fn open_loop_matrix(&self) -> &DMatrix<f64> {
+        &self.a0
+    }
+
+    /// The perturbation channel `(E, H)` of the robustness measure (module
+    /// doc: `(E_d, H_d)` in discrete time).
+    pub fn perturbation(&self) -> (&DMatrix<f64>, &DMatrix<f64>) {
+        (&self.e, &self.h)
+    }
+
     /// The loop's input matrix `G`: the command's entry into the loop state.
     pub fn input_matrix(&self) -> &DMatrix<f64> {
         &self.g
@@ -329,6 +350,48 @@ impl DesignPoint {
         match self.timing {
             Timing::Continuous => workspace.stability_radius(acl, &self.e, &self.h),
             Timing::Discrete { .. } => control::discrete_stability_radius(acl, &self.e, &self.h),
+        }
+    }
+
+    /// Loads the closed loop `acl` of this point into `workspace` and
+    /// returns a lower bound on the norm behind its robustness (`1/r_c` or
+    /// `1/r_d`): the gain at `ω = 0` (continuous) or the larger of those at
+    /// `z = ±1` (discrete). They are starts of the exact norm's iteration,
+    /// computed the same way, so [`DesignPoint::loaded_robustness_above`] is never
+    /// above `1 / bound`, not even by rounding. The design search uses it to
+    /// reject a trial before its level set (and its noise measure).
+    pub fn load_robustness(
+        &self,
+        acl: &DMatrix<f64>,
+        workspace: &mut RobustnessWorkspace,
+    ) -> Result<f64, ControlError> {
+        match self.timing {
+            Timing::Continuous => {
+                workspace.continuous.load(acl, &self.e, &self.h)?;
+                Ok(workspace.continuous.gain(0.0))
+            }
+            Timing::Discrete { .. } => {
+                workspace.discrete.load(acl, &self.e, &self.h)?;
+                Ok(workspace.discrete.start_gain())
+            }
+        }
+    }
+
+    /// The robustness of the loop loaded by [`DesignPoint::load_robustness`]
+    /// — the same number [`DesignPoint::robustness`] gives for it — or, in
+    /// discrete time, an upper bound on it as soon as one below `floor` is
+    /// found (the design search's early rejection; `floor ≤ 0`: never).
+    pub fn loaded_robustness_above(
+        &self,
+        workspace: &mut RobustnessWorkspace,
+        floor: f64,
+    ) -> Result<RadiusSearch, ControlError> {
+        match self.timing {
+            Timing::Continuous => workspace
+                .continuous
+                .loaded_stability_radius()
+                .map(RadiusSearch::Radius),
+            Timing::Discrete { .. } => workspace.discrete.loaded_stability_radius_above(floor),
         }
     }
 

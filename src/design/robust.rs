@@ -17,16 +17,33 @@
 //! measure (a discrete Lyapunov solve per point) is computed only for
 //! gains inside the region, whose loops are therefore stable.
 //!
-//! Early rejection (`evaluate_against`): each point's robustness bounds the
-//! minimum from above, so once `−robustness_i` of any point exceeds the
-//! incumbent's cost the trial provably loses, and the remaining points are
-//! skipped. The selection is identical to exact evaluation (the contract of
-//! [`crate::optim::Problem`]).
+//! Early rejection (`evaluate_against`), three proven lower bounds tried
+//! from the cheapest, each of which skips everything after it once it
+//! loses to the incumbent:
+//!
+//! 1. **Region.** The violation summed over the points checked so far
+//!    bounds the total (every point's is ≥ 0): against a feasible
+//!    incumbent a violation at the first point skips the poles of the
+//!    others.
+//! 2. **Start gains** (against a feasible incumbent): each point's gain at
+//!    `ω = 0` (continuous) or `z = ±1` (discrete) bounds its norm from
+//!    below, so `−1/gain` bounds the cost
+//!    ([`DesignPoint::load_robustness`]). A trial near a good incumbent
+//!    usually fails here, before its noise measure and its level sets.
+//! 3. **Robustness so far.** Each point's robustness bounds the minimum
+//!    from above, so once `−robustness_i` of any point exceeds the
+//!    incumbent's cost the remaining points are skipped; in discrete time
+//!    a point's level set is itself abandoned as soon as a gain on the
+//!    circle proves its radius below the incumbent's
+//!    ([`DesignPoint::loaded_robustness_above`]).
+//!
+//! The selection is identical to exact evaluation (the contract of
+//! [`crate::optim::Problem`], tested below on the preset's problem).
 
 use super::noise::{noise_rate_rms, NoiseError, SensorNoise};
-use super::point::{DesignPoint, PointError};
+use super::point::{DesignPoint, PointError, RobustnessWorkspace};
 use crate::control::hqr::{eigenvalues_in_place, Balancing};
-use crate::control::{HinfWorkspace, Wedge};
+use crate::control::{RadiusSearch, Wedge};
 use crate::optim::{Evaluation, Problem};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
@@ -35,7 +52,7 @@ use std::cell::RefCell;
 /// With a noise bound, what a region violation adds to rank it behind
 /// every noise excess (module doc): the excess of a gain in the bounds is
 /// a few rad/s at most, since the noise measure is dominated by `KΣ/T`.
-const REGION_RANK: f64 = 1e3;
+pub const REGION_RANK: f64 = 1e3;
 
 /// `max_K min_i robustness_i(K)` s.t. every point's poles in the region.
 #[derive(Debug, Clone)]
@@ -109,6 +126,11 @@ impl RobustProblem {
     fn evaluate_with(&self, x: &[f64], incumbent: Option<&Evaluation>) -> Evaluation {
         SCRATCH.with(|cell| {
             let s = &mut *cell.borrow_mut();
+            let rank = if self.noise.is_some() {
+                REGION_RANK
+            } else {
+                0.0
+            };
             let mut violation = 0.0;
             for point in &self.points {
                 let size = point.size();
@@ -119,14 +141,41 @@ impl RobustProblem {
                     return Evaluation::WORST;
                 }
                 violation += point.check(&self.wedge, &s.poles).violation;
+                // The violation summed so far bounds the total from below
+                // (every point's is ≥ 0, and adding one never rounds down).
+                if let Some(inc) = incumbent.filter(|_| violation > 0.0) {
+                    let bound = Evaluation::lower_bound(f64::NEG_INFINITY, rank + violation);
+                    if bound.proves_loss_to(inc) {
+                        return bound;
+                    }
+                }
             }
             if violation > 0.0 {
-                let rank = if self.noise.is_some() {
-                    REGION_RANK
-                } else {
-                    0.0
-                };
                 return Evaluation::constrained(0.0, rank + violation);
+            }
+            let incumbent = incumbent.filter(|e| e.is_feasible());
+            s.loops
+                .resize_with(self.points.len(), RobustnessWorkspace::default);
+            // Against a feasible incumbent, each point's start gain bounds
+            // the trial's cost from below before its noise and its level
+            // set (`DesignPoint::load_robustness`): −1/gain is below the
+            // exact cost whether the trial turns out feasible (−min r_i ≥
+            // −r_i ≥ −1/gain_i) or noise-infeasible (cost 0).
+            let mut loaded = false;
+            if let Some(inc) = incumbent {
+                loaded = true;
+                for (point, workspace) in self.points.iter().zip(&mut s.loops) {
+                    let size = point.size();
+                    point.closed_loop_rows(x, self.n_k, &mut s.rows);
+                    let acl = DMatrix::from_row_slice(size, size, &s.rows);
+                    match point.load_robustness(&acl, workspace) {
+                        Ok(gain) if gain > 0.0 && -1.0 / gain > inc.cost => {
+                            return Evaluation::lower_bound(-1.0 / gain, 0.0);
+                        }
+                        Ok(_) => {}
+                        Err(_) => loaded = false,
+                    }
+                }
             }
             if let Some((noise, max_rate_radps)) = &self.noise {
                 let k = self.gain(x);
@@ -149,14 +198,23 @@ impl RobustProblem {
                     return Evaluation::constrained(0.0, excess);
                 }
             }
-            let incumbent = incumbent.filter(|e| e.is_feasible());
+            // A point's robustness below this proves the loss (rule 3).
+            let floor = incumbent.map_or(0.0, |inc| -inc.cost);
             let mut worst = f64::INFINITY;
-            for point in &self.points {
-                let size = point.size();
-                point.closed_loop_rows(x, self.n_k, &mut s.rows);
-                let acl = DMatrix::from_row_slice(size, size, &s.rows);
-                match point.robustness(&acl, &mut s.hinf) {
-                    Ok(r) if !r.is_nan() => worst = worst.min(r),
+            for (point, workspace) in self.points.iter().zip(&mut s.loops) {
+                if !loaded {
+                    let size = point.size();
+                    point.closed_loop_rows(x, self.n_k, &mut s.rows);
+                    let acl = DMatrix::from_row_slice(size, size, &s.rows);
+                    if point.load_robustness(&acl, workspace).is_err() {
+                        return Evaluation::WORST;
+                    }
+                }
+                match point.loaded_robustness_above(workspace, floor) {
+                    Ok(RadiusSearch::Radius(r)) if !r.is_nan() => worst = worst.min(r),
+                    Ok(RadiusSearch::Below(r)) if !r.is_nan() => {
+                        return Evaluation::lower_bound(-r, 0.0);
+                    }
                     _ => return Evaluation::WORST,
                 }
                 if let Some(inc) = incumbent {
@@ -179,7 +237,8 @@ impl RobustProblem {
 struct Scratch {
     rows: Vec<f64>,
     poles: Vec<Complex64>,
-    hinf: HinfWorkspace,
+    /// One loaded closed loop per point.
+    loops: Vec<RobustnessWorkspace>,
 }
 
 thread_local! {
@@ -239,22 +298,62 @@ mod tests {
         assert!((a.evaluation.cost - b.evaluation.cost).abs() <= 1e-12);
     }
 
+    /// The problem with early rejection switched off: `evaluate_against`
+    /// falls back to the trait's default, the exact evaluation.
+    struct ExactOnly<'a>(&'a RobustProblem);
+
+    impl Problem for ExactOnly<'_> {
+        fn dim(&self) -> usize {
+            self.0.dim()
+        }
+        fn bounds(&self) -> &[(f64, f64)] {
+            self.0.bounds()
+        }
+        fn evaluate(&self, x: &[f64]) -> Evaluation {
+            self.0.evaluate(x)
+        }
+    }
+
+    /// The early rejections change no selection on the preset's problem
+    /// (the three realistic servo points with `int_u`, the speed-limited
+    /// region and the noise bound), on a run long enough for all three
+    /// rules to fire against feasible incumbents.
+    #[test]
+    fn early_rejection_changes_no_selection_on_the_preset() {
+        use crate::design::{integral::augment, preset};
+        let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+        let points = preset::models(&root)
+            .iter()
+            .map(|f| {
+                let model = crate::model::LinearModel::load(f).unwrap();
+                let model = augment(&model, &preset::integral()).unwrap();
+                DesignPoint::new(&model, preset::timing()).unwrap()
+            })
+            .collect();
+        let settings = preset::settings();
+        let problem = RobustProblem::new(points, settings.wedge, settings.bound)
+            .unwrap()
+            .with_noise_bound(settings.max_noise_rate_radps)
+            .unwrap();
+        let de = DifferentialEvolution {
+            population_size: 40,
+            max_generations: 40,
+            seed: 1,
+            ..DifferentialEvolution::default()
+        };
+        let fast = de.minimize(&problem).unwrap();
+        let exact = de.minimize(&ExactOnly(&problem)).unwrap();
+        assert!(fast.evaluation.is_feasible(), "{fast:?}");
+        assert!(fast.early_rejections > 0, "the bounds were never used");
+        assert_eq!(exact.early_rejections, 0);
+        assert_eq!(fast.x, exact.x);
+        assert_eq!(fast.evaluation, exact.evaluation);
+    }
+
     /// The early rejection changes no selection on a two-point discrete
     /// problem.
     #[test]
     fn early_rejection_changes_no_selection() {
-        struct ExactOnly<'a>(&'a RobustProblem);
-        impl Problem for ExactOnly<'_> {
-            fn dim(&self) -> usize {
-                self.0.dim()
-            }
-            fn bounds(&self) -> &[(f64, f64)] {
-                self.0.bounds()
-            }
-            fn evaluate(&self, x: &[f64]) -> Evaluation {
-                self.0.evaluate(x)
-            }
-        }
         let model = paper_model();
         let mut slower = model.clone();
         slower.name = "paper-perturbed".into();

@@ -3,16 +3,22 @@
 //! `differential_evolution` on the same problem, measured in the same run.
 //! `--robust` times the robust preset instead (`heli design --robust`:
 //! DE-robust over the three realistic servo models in discrete time, with
-//! its integral action, gain bound and noise bound), on
-//! one thread and on all threads; there is no scipy twin of that problem
-//! yet, so it reports none.
+//! its integral action, gain bound and noise bound) on one thread and on
+//! all threads, and its scipy twin (`scripts/bench/scipy_robust_de.py`,
+//! `workers` = the thread count) on the same design points, read from the
+//! problem file heli writes ([`super::robust_problem`]); the script's doc
+//! says what differs (random streams, scipy's serial constraint, no early
+//! rejection).
 
+use super::robust_problem;
 use crate::cli::args::default_model_path;
 use crate::cli::exit::Exit;
 use crate::cli::{CliResult, Failure};
 use crate::control;
 use crate::design::integral::augment;
-use crate::design::{de_design, paper, preset, robust_de_design, DeDesign, DeOutcome, DesignError};
+use crate::design::{
+    de_design, design_points, paper, preset, robust_de_design, DeDesign, DeOutcome, DesignError,
+};
 use crate::model::LinearModel;
 use crate::pyenv;
 use anyhow::Context;
@@ -89,13 +95,14 @@ fn time_rc(model: &LinearModel) -> Result<(f64, f64), Failure> {
     Ok((best, rc))
 }
 
-fn run_scipy(model_path: &std::path::Path) -> Result<serde_json::Value, Failure> {
+/// Runs `scripts/<script>` in the project's venv with `args`, reading the
+/// one JSON object it prints.
+fn run_scipy(script: &str, args: &[&std::ffi::OsStr]) -> Result<serde_json::Value, Failure> {
     let env = pyenv::ensure().map_err(Failure::runtime)?;
-    let script = env.script("bench/scipy_de.py");
+    let script = env.script(script);
     let out = Command::new(env.python())
         .arg(&script)
-        .arg("--model")
-        .arg(model_path)
+        .args(args)
         .output()
         .with_context(|| format!("running {}", script.display()))
         .map_err(Failure::Runtime)?;
@@ -110,6 +117,36 @@ fn run_scipy(model_path: &std::path::Path) -> Result<serde_json::Value, Failure>
     serde_json::from_slice(&out.stdout)
         .context("reading the scipy benchmark's JSON")
         .map_err(Failure::Runtime)
+}
+
+/// The robust preset's scipy twin (`scripts/bench/scipy_robust_de.py`) on
+/// the problem file of `points` ([`robust_problem`]), with `workers`
+/// processes.
+fn run_scipy_robust(
+    points: &[crate::design::point::DesignPoint],
+    settings: &DeDesign,
+    workers: usize,
+) -> Result<serde_json::Value, Failure> {
+    let file = robust_problem::problem_file(points, settings).map_err(Failure::runtime)?;
+    let path =
+        std::env::temp_dir().join(format!("heli-robust-problem-{}.json", std::process::id()));
+    std::fs::write(&path, file.to_string())
+        .with_context(|| format!("writing {}", path.display()))
+        .map_err(Failure::Runtime)?;
+    let workers = workers.to_string();
+    let result = run_scipy(
+        "bench/scipy_robust_de.py",
+        &[
+            "--problem".as_ref(),
+            path.as_os_str(),
+            "--workers".as_ref(),
+            workers.as_ref(),
+        ],
+    );
+    // The file is ours (named by our pid); a failed removal leaves a few
+    // kB in the temp directory and changes no result.
+    let _ = std::fs::remove_file(&path);
+    result
 }
 
 /// The goal of the robust preset's design time on 2 threads (s).
@@ -130,6 +167,14 @@ fn run_robust(args: &Args, threads: usize) -> CliResult {
     let design = || robust_de_design(&models, preset::timing(), &settings, preset::NAME, &mut ());
     let (one_min, one_med, rd, evals) = time_de(&design, 1, args.repeat)?;
     let (all_min, all_med, _, _) = time_de(&design, threads, args.repeat)?;
+    let scipy = if args.no_scipy {
+        None
+    } else {
+        let points = design_points(&models, preset::timing()).map_err(Failure::runtime)?;
+        Some(run_scipy_robust(&points, &settings, threads)?)
+    };
+    let scipy_s = scipy.as_ref().and_then(|v| v["seconds"].as_f64());
+    let ratio_all = scipy_s.map(|s| s / all_min);
     if args.json {
         println!(
             "{}",
@@ -143,7 +188,8 @@ fn run_robust(args: &Args, threads: usize) -> CliResult {
                 "integral": integral.label(),
                 "max_noise_rate_radps": settings.max_noise_rate_radps,
                 "goal_s": ROBUST_GOAL_S,
-                "scipy": null,
+                "scipy": scipy,
+                "speedup_vs_scipy_all_threads": ratio_all,
             })
         );
     } else {
@@ -155,7 +201,22 @@ fn run_robust(args: &Args, threads: usize) -> CliResult {
         );
         println!("  1 thread        min {one_min:>8.4} s   median {one_med:>8.4} s");
         println!("  {threads} threads       min {all_min:>8.4} s   median {all_med:>8.4} s   (goal {ROBUST_GOAL_S} s on 2 threads)");
-        println!("scipy: no twin of the discrete multi-point problem (not measured)");
+        match &scipy {
+            Some(s) => {
+                println!(
+                    "scipy differential_evolution (same points, region, noise bound, Np/F/CR/generations, deferred, workers {threads}, no polish): {:.3} s, {} evaluations ({} objective calls), smallest r_d {}",
+                    s["seconds"].as_f64().unwrap_or(f64::NAN),
+                    s["evaluations"],
+                    s["objective_calls"],
+                    s["rd"].as_f64().map_or("none (infeasible)".into(), |r| format!("{r:.6}"))
+                );
+                println!(
+                    "speed-up: {:.0}x on {threads} threads",
+                    ratio_all.unwrap_or(f64::NAN)
+                );
+            }
+            None => println!("scipy: skipped (--no-scipy)"),
+        }
     }
     Ok(Exit::Success)
 }
@@ -175,7 +236,10 @@ pub fn run(args: Args) -> CliResult {
     let scipy = if args.no_scipy {
         None
     } else {
-        Some(run_scipy(&path)?)
+        Some(run_scipy(
+            "bench/scipy_de.py",
+            &["--model".as_ref(), path.as_os_str()],
+        )?)
     };
     let scipy_s = scipy.as_ref().and_then(|v| v["seconds"].as_f64());
     let ratio_one = scipy_s.map(|s| s / one_min);

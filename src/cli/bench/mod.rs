@@ -1,7 +1,8 @@
 //! `heli bench`: timing benchmarks, one subcommand each (timing goals are
 //! met here, never in timed tests).
 //!
-//! - `bench design`: the paper's DE run, one r_c evaluation, scipy's DE.
+//! - `bench design`: the paper's DE run, one r_c evaluation, scipy's DE;
+//!   `--robust`: the robust preset's DE and its scipy twin.
 //! - `bench link`: lockstep frames/s through the JSBSim host vs. the bare
 //!   JSBSim step rate the host measures itself.
 //! - `bench run`: closed-loop frames/s of a scenario with the MCAP log on
@@ -14,6 +15,7 @@
 mod design;
 mod link;
 mod replay;
+mod robust_problem;
 mod run;
 mod sweep;
 mod validate;
