@@ -17,7 +17,7 @@
 //! measure (a discrete Lyapunov solve per point) is computed only for
 //! gains inside the region, whose loops are therefore stable.
 //!
-//! Early rejection (`evaluate_against`), three proven lower bounds tried
+//! Early rejection (`evaluate_against`), four proven lower bounds tried
 //! from the cheapest, each of which skips everything after it once it
 //! loses to the incumbent:
 //!
@@ -30,7 +30,10 @@
 //!    below, so `−1/gain` bounds the cost
 //!    ([`DesignPoint::load_robustness`]). A trial near a good incumbent
 //!    usually fails here, before its noise measure and its level sets.
-//! 3. **Robustness so far.** Each point's robustness bounds the minimum
+//! 3. **Noise so far.** The noise excess summed over the points solved so
+//!    far bounds the total, as the region's does: against an incumbent
+//!    with a smaller excess the other points' Lyapunov solves are skipped.
+//! 4. **Robustness so far.** Each point's robustness bounds the minimum
 //!    from above, so once `−robustness_i` of any point exceeds the
 //!    incumbent's cost the remaining points are skipped; in discrete time
 //!    a point's level set is itself abandoned as soon as a gain on the
@@ -153,6 +156,7 @@ impl RobustProblem {
             if violation > 0.0 {
                 return Evaluation::constrained(0.0, rank + violation);
             }
+            let all_incumbents = incumbent;
             let incumbent = incumbent.filter(|e| e.is_feasible());
             s.loops
                 .resize_with(self.points.len(), RobustnessWorkspace::default);
@@ -193,12 +197,20 @@ impl RobustProblem {
                         }
                         Err(_) => return Evaluation::WORST,
                     }
+                    // The excess so far bounds the total from below, as the
+                    // region's does (rule 1).
+                    if let Some(inc) = all_incumbents.filter(|_| excess > 0.0) {
+                        let bound = Evaluation::lower_bound(f64::NEG_INFINITY, excess);
+                        if bound.proves_loss_to(inc) {
+                            return bound;
+                        }
+                    }
                 }
                 if excess > 0.0 {
                     return Evaluation::constrained(0.0, excess);
                 }
             }
-            // A point's robustness below this proves the loss (rule 3).
+            // A point's robustness below this proves the loss (rule 4).
             let floor = incumbent.map_or(0.0, |inc| -inc.cost);
             let mut worst = f64::INFINITY;
             for (point, workspace) in self.points.iter().zip(&mut s.loops) {
@@ -316,8 +328,8 @@ mod tests {
 
     /// The early rejections change no selection on the preset's problem
     /// (the three realistic servo points with `int_u`, the speed-limited
-    /// region and the noise bound), on a run long enough for all three
-    /// rules to fire against feasible incumbents.
+    /// region and the noise bound), on a run long enough to end feasible,
+    /// so that the rules fire against infeasible and feasible incumbents.
     #[test]
     fn early_rejection_changes_no_selection_on_the_preset() {
         use crate::design::{integral::augment, preset};
@@ -335,9 +347,9 @@ mod tests {
             .unwrap()
             .with_noise_bound(settings.max_noise_rate_radps)
             .unwrap();
+        // The preset's own run (Table II, seed 1): shorter ones end
+        // infeasible (`heli design --robust --gens 150` does).
         let de = DifferentialEvolution {
-            population_size: 40,
-            max_generations: 40,
             seed: 1,
             ..DifferentialEvolution::default()
         };

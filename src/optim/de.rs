@@ -101,8 +101,12 @@ pub struct Solution {
 
 /// Evaluation chunks per worker thread: enough to balance uneven evaluation
 /// times, few enough that ~100 evaluations of a few µs each are not
-/// dominated by rayon's per-task cost (about a µs).
-const CHUNKS_PER_THREAD: usize = 4;
+/// dominated by rayon's per-task cost (about a µs). The robust preset's
+/// trials range from one eigenvalue problem (a region violation at the
+/// first point) to three noise solves and three level sets, 50 times
+/// more: a chunk of three trials or so keeps one expensive chunk from
+/// leaving the other thread idle at the end of the generation.
+const CHUNKS_PER_THREAD: usize = 16;
 
 impl DifferentialEvolution {
     /// Minimizes `problem` without an observer.
