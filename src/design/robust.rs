@@ -30,8 +30,8 @@
 //!    below, so `−1/gain` bounds the cost
 //!    ([`DesignPoint::load_robustness`]), before its noise measure and
 //!    its level sets. On the preset it spares few noise solves (6,588
-//!    instead of 7,875 over seed 1's run: its loops do not peak at
-//!    `z = ±1`), and the loaded loop is reused by rule 4.
+//!    instead of 7,875 over seed 1's run without rule 3: its loops do not
+//!    peak at `z = ±1`), and the loaded loop is reused by rule 4.
 //! 3. **Noise so far.** The noise excess summed over the points solved so
 //!    far bounds the total, as the region's does: against an incumbent
 //!    with a smaller excess the other points' Lyapunov solves are skipped.
