@@ -15,7 +15,6 @@ use crate::cli::args::default_model_path;
 use crate::cli::exit::Exit;
 use crate::cli::{CliResult, Failure};
 use crate::control;
-use crate::design::integral::augment;
 use crate::design::{
     de_design, design_points, paper, preset, robust_de_design, DeDesign, DeOutcome, DesignError,
 };
@@ -154,15 +153,11 @@ const ROBUST_GOAL_S: f64 = 0.5;
 
 /// `--robust`: the preset's design, timed.
 fn run_robust(args: &Args, threads: usize) -> CliResult {
-    let files = preset::models(&pyenv::project_root());
     let integral = preset::integral();
-    let models = files
-        .iter()
-        .map(|f| {
-            let model = LinearModel::load(f).map_err(Failure::input)?;
-            augment(&model, &integral).map_err(Failure::input)
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let (files, models): (Vec<_>, Vec<_>) = preset::design_models(&pyenv::project_root())
+        .map_err(Failure::input)?
+        .into_iter()
+        .unzip();
     let settings = preset::settings();
     let design = || robust_de_design(&models, preset::timing(), &settings, preset::NAME, &mut ());
     let (one_min, one_med, rd, evals) = time_de(&design, 1, args.repeat)?;
