@@ -11,6 +11,13 @@
 //! correctly rounded parse, integers too: serde_json's `float_roundtrip`
 //! parse is correctly rounded, and it reads an integer exactly as `u64` or
 //! `i64` (`-0` as −0.0), whose conversion to `f64` rounds the same way.
+//! A number of at most 19 digits is read into an integer mantissa as it is
+//! scanned; when that mantissa is at most 2^53 and its decimal exponent
+//! within ±22 (a time `t_s`, a frame number `k`, a value of up to 15
+//! digits) it is converted by Clinger's fast path, one correctly rounded
+//! multiplication or division of two exact doubles, which is the correctly
+//! rounded value `str::parse` gives (W. D. Clinger, "How to read floating
+//! point numbers accurately", PLDI 1990); any other goes to `str::parse`.
 //! UTF-8 is checked where it can occur: outside strings the grammar admits
 //! ASCII alone, and every string's bytes are checked, so a message it
 //! accepts is valid UTF-8 as serde's path requires. `tests` checks the two
@@ -134,13 +141,48 @@ struct Token<'a> {
     bytes: &'a [u8],
     integer: bool,
     magnitude: i64,
+    /// The number is `±mantissa × 10^exponent10` exactly, when it has at
+    /// most [`MANTISSA_DIGITS`] digits.
+    exact: Option<(u64, i64)>,
+    negative: bool,
 }
+
+/// The most digits read into a `u64` mantissa: 19 always fit (10^19 − 1 <
+/// 2^64).
+const MANTISSA_DIGITS: usize = 19;
+
+/// Clinger's fast path applies below this mantissa: every integer up to
+/// 2^53 is an exact `f64`.
+const EXACT_MANTISSA: u64 = 1 << 53;
+
+/// 10^0 ..= 10^22, each an exact `f64` (10^22 = 2^22 × 5^22, and 5^22 <
+/// 2^53): Clinger's fast path.
+const EXACT_POWERS_OF_TEN: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
 
 impl Token<'_> {
     /// The number's text; its every byte is ASCII (so this never fails),
     /// checked only for a number converted.
     fn text(&self) -> Option<&str> {
         std::str::from_utf8(self.bytes).ok()
+    }
+
+    /// The number as the correctly rounded `f64` (module doc), or None
+    /// when out of `f64`'s range.
+    fn to_f64(&self) -> Option<f64> {
+        if let Some((mantissa, e)) = self.exact {
+            let power = EXACT_POWERS_OF_TEN.get(e.unsigned_abs() as usize);
+            if let (true, Some(&power)) = (mantissa <= EXACT_MANTISSA, power) {
+                // An exact double times or over an exact power: one
+                // correctly rounded operation.
+                let m = mantissa as f64;
+                let v = if e >= 0 { m * power } else { m / power };
+                return Some(if self.negative { -v } else { v });
+            }
+        }
+        self.text()?.parse::<f64>().ok().filter(|v| v.is_finite())
     }
 }
 
@@ -246,10 +288,24 @@ impl<'a> Scanner<'a> {
         n
     }
 
+    /// The digits `from..to`, appended to `mantissa`, if it stays within
+    /// [`MANTISSA_DIGITS`] digits in all (`count` so far).
+    fn accumulate(&self, from: usize, to: usize, mantissa: &mut Option<(u64, usize)>) {
+        *mantissa = mantissa.and_then(|(m, count)| {
+            let digits = self.b.get(from..to)?;
+            let count = count + digits.len();
+            (count <= MANTISSA_DIGITS).then(|| {
+                let m = digits.iter().fold(m, |m, d| m * 10 + u64::from(d - b'0'));
+                (m, count)
+            })
+        });
+    }
+
     /// A JSON number token.
     fn number_token(&mut self) -> Option<Token<'a>> {
         let start = self.i;
-        let _ = self.eat(b'-');
+        let negative = self.eat(b'-').is_some();
+        let int_at = self.i;
         match self.peek()? {
             b'0' => self.i += 1,
             b'1'..=b'9' => {
@@ -258,12 +314,18 @@ impl<'a> Scanner<'a> {
             _ => return None,
         }
         let int_digits = (self.i - start) as i64;
+        let mut mantissa = Some((0u64, 0usize));
+        self.accumulate(int_at, self.i, &mut mantissa);
         let mut integer = true;
+        let mut fraction_digits = 0usize;
         if self.eat(b'.').is_some() {
             integer = false;
-            if self.digits() == 0 {
+            let at = self.i;
+            fraction_digits = self.digits();
+            if fraction_digits == 0 {
                 return None;
             }
+            self.accumulate(at, self.i, &mut mantissa);
         }
         let mut exponent = 0i64;
         let mut exponent_negative = false;
@@ -294,6 +356,8 @@ impl<'a> Scanner<'a> {
             bytes: &self.b[start..self.i],
             integer,
             magnitude: int_digits.saturating_add(exponent),
+            exact: mantissa.map(|(m, _)| (m, exponent.saturating_sub(fraction_digits as i64))),
+            negative,
         })
     }
 
@@ -310,16 +374,19 @@ impl<'a> Scanner<'a> {
         if !convert && token.magnitude < 300 {
             return Some(f64::NAN);
         }
-        token.text()?.parse::<f64>().ok().filter(|v| v.is_finite())
+        token.to_f64()
     }
 
     /// A non-negative integer that fits `u64`.
     pub(super) fn unsigned(&mut self) -> Option<u64> {
         let token = self.number_token()?;
-        if !token.integer || token.bytes.starts_with(b"-") {
+        if !token.integer || token.negative {
             return None;
         }
-        token.text()?.parse().ok()
+        match token.exact {
+            Some((m, _)) => Some(m),
+            None => token.text()?.parse().ok(),
+        }
     }
 
     pub(super) fn boolean(&mut self) -> Option<bool> {
@@ -431,7 +498,53 @@ mod tests {
             })
     }
 
+    /// Number texts: shortest round-trip and exponent forms of any `f64`,
+    /// short decimals like a time, integers, and digit strings with a
+    /// point and an exponent anywhere (many past the fast path's limits).
+    fn number_text() -> impl Strategy<Value = String> {
+        prop_oneof![
+            any::<f64>().prop_map(|v| format!("{v:?}")),
+            any::<f64>().prop_map(|v| format!("{v:e}")),
+            (0u32..4_000_000, 0usize..4).prop_map(|(ms, d)| format!(
+                "{:.*}",
+                d,
+                f64::from(ms) * 1e-3
+            )),
+            any::<u64>().prop_map(|v| v.to_string()),
+            any::<i64>().prop_map(|v| v.to_string()),
+            (
+                any::<bool>(),
+                "[1-9][0-9]{0,24}",
+                proptest::option::of("[0-9]{1,24}"),
+                proptest::option::of(-40i32..40),
+            )
+                .prop_map(|(neg, int, frac, exp)| {
+                    let sign = if neg { "-" } else { "" };
+                    let frac = frac.map_or(String::new(), |f| format!(".{f}"));
+                    let exp = exp.map_or(String::new(), |e| format!("e{e}"));
+                    format!("{sign}{int}{frac}{exp}")
+                }),
+            "-?0\\.[0-9]{1,22}(e-?[0-9]{1,3})?",
+            Just("-0".to_string()),
+            Just("-0.0".to_string()),
+            Just("9007199254740993".to_string()),
+            Just("18446744073709551616".to_string()),
+        ]
+    }
+
     proptest! {
+        /// A number converted is `str::parse`'s `f64`, bit for bit, and a
+        /// frame number is its `u64`: the fast path changes nothing.
+        #[test]
+        fn numbers_convert_as_str_parse_does(text in number_text()) {
+            let want = text.parse::<f64>().ok().filter(|v| v.is_finite());
+            let got = Scanner::at(text.as_bytes(), 0).number_or_null(true);
+            prop_assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{}", text);
+            let mut s = Scanner::at(text.as_bytes(), 0);
+            let k = s.unsigned().filter(|_| s.i == text.len());
+            prop_assert_eq!(k, text.parse::<u64>().ok(), "{}", text);
+        }
+
         /// Whatever the scanner accepts, serde accepts with the same
         /// values; a message as the writer makes it is always accepted.
         #[test]
