@@ -11,8 +11,8 @@
 //! correctly rounded parse, integers too: serde_json's `float_roundtrip`
 //! parse is correctly rounded, and it reads an integer exactly as `u64` or
 //! `i64` (`-0` as −0.0), whose conversion to `f64` rounds the same way.
-//! A number of at most 19 digits is read into an integer mantissa as it is
-//! scanned; when that mantissa is at most 2^53 and its decimal exponent
+//! A number's digits are read into an integer mantissa as they are
+//! scanned (exact up to 19 digits); when that mantissa is at most 2^53 and its decimal exponent
 //! within ±22 (a time `t_s`, a frame number `k`, a value of up to 15
 //! digits) it is converted by Clinger's fast path, one correctly rounded
 //! multiplication or division of two exact doubles, which is the correctly
@@ -141,10 +141,10 @@ struct Token<'a> {
     bytes: &'a [u8],
     integer: bool,
     magnitude: i64,
-    /// The number is `±mantissa × 10^exponent10` exactly, when it has at
-    /// most [`MANTISSA_DIGITS`] digits.
-    exact: Option<(u64, i64)>,
     negative: bool,
+    /// `(mantissa, e)` with the number `±mantissa × 10^e` exactly, when it
+    /// has at most [`MANTISSA_DIGITS`] digits.
+    exact: Option<(u64, i64)>,
 }
 
 /// The most digits read into a `u64` mantissa: 19 always fit (10^19 − 1 <
@@ -288,44 +288,44 @@ impl<'a> Scanner<'a> {
         n
     }
 
-    /// The digits `from..to`, appended to `mantissa`, if it stays within
-    /// [`MANTISSA_DIGITS`] digits in all (`count` so far).
-    fn accumulate(&self, from: usize, to: usize, mantissa: &mut Option<(u64, usize)>) {
-        *mantissa = mantissa.and_then(|(m, count)| {
-            let digits = self.b.get(from..to)?;
-            let count = count + digits.len();
-            (count <= MANTISSA_DIGITS).then(|| {
-                let m = digits.iter().fold(m, |m, d| m * 10 + u64::from(d - b'0'));
-                (m, count)
-            })
-        });
+    /// Digits, each appended to `mantissa` (wrapping: exact while it has at
+    /// most [`MANTISSA_DIGITS`] digits); how many.
+    fn mantissa_digits(&mut self, mantissa: &mut u64) -> usize {
+        // The hot loop of a frame's numbers: one pass, the value on the way.
+        let start = self.i;
+        while let Some(&d) = self.b.get(self.i) {
+            if !d.is_ascii_digit() {
+                break;
+            }
+            *mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d - b'0'));
+            self.i += 1;
+        }
+        self.i - start
     }
 
     /// A JSON number token.
     fn number_token(&mut self) -> Option<Token<'a>> {
         let start = self.i;
         let negative = self.eat(b'-').is_some();
-        let int_at = self.i;
-        match self.peek()? {
-            b'0' => self.i += 1,
-            b'1'..=b'9' => {
-                self.digits();
+        let mut mantissa = 0u64;
+        let mut digits = match self.peek()? {
+            b'0' => {
+                self.i += 1;
+                1
             }
+            b'1'..=b'9' => self.mantissa_digits(&mut mantissa),
             _ => return None,
-        }
+        };
         let int_digits = (self.i - start) as i64;
-        let mut mantissa = Some((0u64, 0usize));
-        self.accumulate(int_at, self.i, &mut mantissa);
         let mut integer = true;
         let mut fraction_digits = 0usize;
         if self.eat(b'.').is_some() {
             integer = false;
-            let at = self.i;
-            fraction_digits = self.digits();
+            fraction_digits = self.mantissa_digits(&mut mantissa);
             if fraction_digits == 0 {
                 return None;
             }
-            self.accumulate(at, self.i, &mut mantissa);
+            digits += fraction_digits;
         }
         let mut exponent = 0i64;
         let mut exponent_negative = false;
@@ -356,8 +356,9 @@ impl<'a> Scanner<'a> {
             bytes: &self.b[start..self.i],
             integer,
             magnitude: int_digits.saturating_add(exponent),
-            exact: mantissa.map(|(m, _)| (m, exponent.saturating_sub(fraction_digits as i64))),
             negative,
+            exact: (digits <= MANTISSA_DIGITS)
+                .then(|| (mantissa, exponent.saturating_sub(fraction_digits as i64))),
         })
     }
 
@@ -365,8 +366,8 @@ impl<'a> Scanner<'a> {
     /// without `convert`, a number that is surely finite is only checked,
     /// and read as NaN.
     pub(super) fn number_or_null(&mut self, convert: bool) -> Option<f64> {
-        if self.literal(b"null") {
-            return Some(f64::NAN);
+        if self.peek_is(b'n') {
+            return self.literal(b"null").then_some(f64::NAN);
         }
         let token = self.number_token()?;
         // Below 10^300 a number cannot overflow f64 (its largest is
