@@ -12,11 +12,11 @@
 //! parse is correctly rounded, and it reads an integer exactly as `u64` or
 //! `i64` (`-0` as −0.0), whose conversion to `f64` rounds the same way.
 //! A number's digits are read into an integer mantissa as they are
-//! scanned (exact up to 19 digits); when that mantissa is at most 2^53 and its decimal exponent
-//! within ±22 (a time `t_s`, a frame number `k`, a value of up to 15
-//! digits) it is converted by Clinger's fast path, one correctly rounded
-//! multiplication or division of two exact doubles, which is the correctly
-//! rounded value `str::parse` gives (W. D. Clinger, "How to read floating
+//! scanned (exact up to 19 digits); when that mantissa is at most 2^53 and
+//! its decimal exponent within ±22 (a time `t_s`, a frame number `k`, a
+//! value of up to 15 digits) it is converted by Clinger's fast path, one
+//! correctly rounded multiplication or division of two exact doubles,
+//! which is the correctly rounded value `str::parse` gives (W. D. Clinger, "How to read floating
 //! point numbers accurately", PLDI 1990); any other goes to `str::parse`.
 //! UTF-8 is checked where it can occur: outside strings the grammar admits
 //! ASCII alone, and every string's bytes are checked, so a message it
