@@ -36,11 +36,6 @@ pub(crate) enum ChunkRecord<'a> {
 }
 
 impl PlainChunk {
-    /// Its decompressed size.
-    pub fn size_bytes(&self) -> usize {
-        self.0.len()
-    }
-
     /// Every record of the chunk, or a description of the damage; all or
     /// nothing, so a chunk is used whole or not at all.
     pub fn records(&self) -> Result<Vec<ChunkRecord<'_>>, String> {

@@ -10,7 +10,6 @@
 //!   memory, or [`read_run`] as columns; tolerant of files cut
 //!   short.
 //! - `chunk` — decoding one untrusted MCAP chunk.
-//! - `chunk_pipeline` — the chunks decoded on every core, handed over in order.
 //! - `records` — streaming an MCAP file's top-level records.
 //! - `json` — the hand-written JSON of the writer's hot path.
 //! - `paced` — the writer's file, written a slice per frame.
@@ -21,7 +20,6 @@
 //! - `error` — [`LogError`].
 
 mod chunk;
-mod chunk_pipeline;
 mod error;
 mod frame_decode;
 mod frame_layout;

@@ -17,32 +17,29 @@
 //!
 //! # Memory
 //!
-//! [`stream_run`] reads on every core (module `chunk_pipeline`): a reading
-//! thread reads the file's records and deals the chunks out to one decoding
-//! thread per core (at most four), which decompress them, check their CRC
-//! and decode their frames, while the calling thread hands the frames to
-//! the sink in file order. At most `2 × threads + 1` decompressed chunks
-//! are alive at once, with their frames' values, each chunk at most
-//! `MAX_CHUNK_BYTES` (256 MiB, for other tools' chunks; heli's own are
-//! 256 KiB for linear runs and 64 KiB for JSBSim runs, see the writer):
-//! about 2.5 MiB of chunks on two cores for heli's logs (4.5 MiB on four),
-//! at most 1.25 GiB per thread for another tool's, whose chunks above
-//! `PREDECODE_MAX_CHUNK_BYTES` (4 MiB) are decoded on the calling thread.
-//! Besides that it keeps the metadata and the events (a run logs a
-//! handful), one decoded message, and per frame channel and thread the
-//! layout of its last message (`frame_layout`, at most one message's
-//! bytes). So memory depends on the chunk size, the number of cores and
-//! the number of channels and fields, not on the log's length: `heli bench
-//! replay` measures it on a 3.6 M-frame log (the README has the figure).
-//! [`read_run`] keeps every frame, 8 bytes per field per frame (about
-//! 1.4 GB for that log): it is for short logs and tests.
+//! [`stream_run`] reads on two threads: a reading thread reads the file's
+//! records and decompresses each chunk (checking its CRC) while the calling
+//! thread decodes the frames of the chunk before it; at most
+//! `CHUNKS_AHEAD` (one) decompressed chunk waits between them. So at most
+//! three decompressed chunks are alive at once (one being decoded, one
+//! waiting, one being decompressed) besides the compressed record being
+//! decompressed, each at most `MAX_CHUNK_BYTES` (256 MiB, for other tools'
+//! chunks; heli's own are 256 KiB for linear runs and 64 KiB for JSBSim
+//! runs, see the writer): about 1 MiB for heli's logs, at most 1 GiB for
+//! another tool's. Besides that it keeps the metadata and the events (a run
+//! logs a handful), one decoded message, and per frame channel the layout
+//! of its last message (`frame_layout`, at most one message's bytes). So
+//! memory depends on the chunk size and the number of channels and fields,
+//! not on the log's length: `heli bench replay` measures it on a 3.6 M-frame
+//! log (the README has the figure). [`read_run`] keeps every frame, 8 bytes
+//! per field per frame (about 1.4 GB for that log): it is for short logs
+//! and tests.
 //!
 //! Nothing from the file is trusted: every failure is a [`LogError`] or a
 //! truncation, never a panic (`tests/log_damaged.rs`: cuts, random byte
 //! changes, a writer killed with SIGKILL).
 
-use super::chunk::ChunkRecord;
-use super::chunk_pipeline::{read_in_order, workers, Item, Ordered, Plan, PreDecoded, SharedPlan};
+use super::chunk::{ChunkDecoder, ChunkRecord, PlainChunk};
 use super::error::LogError;
 use super::frame_decode::{Decoded, FrameShape, Key};
 use super::records::Records;
@@ -58,7 +55,7 @@ use std::fs::File;
 use std::io::{BufReader, Cursor, ErrorKind, Read};
 use std::ops::Deref;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+use std::sync::mpsc::{self, Receiver, SyncSender};
 
 /// The frame channels: each message is one frame `k` of the run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -107,13 +104,13 @@ impl FrameChannel {
         Self::ALL.into_iter().find(|c| c.topic() == topic)
     }
 
-    pub(super) fn index(self) -> usize {
+    fn index(self) -> usize {
         self as usize
     }
 }
 
 /// The number of frame channels.
-pub(super) const CHANNELS: usize = 6;
+const CHANNELS: usize = 6;
 
 /// One frame message, decoded.
 #[derive(Debug, Clone, Copy)]
@@ -337,9 +334,23 @@ pub fn stream_run(path: impl AsRef<Path>, sink: &mut impl FrameSink) -> Result<R
     read_from(path, BufReader::new(file), len, sink)
 }
 
-/// Reads a log of `len` bytes from `source`: other threads read,
-/// decompress and decode the chunks while this one hands their frames to
-/// the sink in order.
+/// Chunks the reading thread may decompress ahead of the one whose frames
+/// are being decoded (see the module doc's memory bound).
+const CHUNKS_AHEAD: usize = 1;
+
+/// What the reading thread hands over, in file order.
+enum Item {
+    /// A record outside any chunk.
+    Record(Record<'static>),
+    /// A chunk, decompressed and its CRC checked, or its damage; nothing
+    /// follows a damaged one.
+    Chunk(Result<PlainChunk, String>),
+    /// The record stream failed here; nothing follows.
+    Failed(String),
+}
+
+/// Reads a log of `len` bytes from `source`: a second thread reads and
+/// decompresses the chunks while this one decodes their frames.
 fn read_from(
     path: &Path,
     mut source: impl Read + Send,
@@ -364,21 +375,45 @@ fn read_from(
         Err(source) => return Err(io(source)),
     }
     let records = Records::new(Cursor::new(magic).chain(source), len);
-    let plan = Mutex::new(None);
-    read_in_order(records, workers(), &plan, |items| {
-        decode(path, items, &plan, sink)
+    std::thread::scope(|scope| {
+        let (items, received) = mpsc::sync_channel(CHUNKS_AHEAD);
+        std::thread::Builder::new()
+            .name("log-read".into())
+            .spawn_scoped(scope, move || read_ahead(records, items))
+            .map_err(io)?;
+        // `received` is dropped when decoding returns, early or not, which
+        // ends the reading thread's next send.
+        decode(path, received, sink)
     })
-    .map_err(io)?
 }
 
-/// Hands the records, in file order, to the sink.
+/// The reading thread: records and decompressed chunks to `items` until
+/// the file ends, fails, or the decoder stops listening.
+fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>) {
+    let mut chunks = ChunkDecoder::default();
+    for record in records {
+        let (item, last) = match record {
+            Err(e) => (Item::Failed(e.to_string()), true),
+            Ok(Record::Chunk { header, data }) => {
+                let plain = chunks.decode(&header, &data);
+                let damaged = plain.is_err();
+                (Item::Chunk(plain), damaged)
+            }
+            Ok(other) => (Item::Record(other), false),
+        };
+        if items.send(item).is_err() || last {
+            return;
+        }
+    }
+}
+
+/// Decodes the items of the reading thread into the sink.
 fn decode(
     path: &Path,
-    items: Ordered,
-    plan: &SharedPlan,
+    items: Receiver<Item>,
     sink: &mut impl FrameSink,
 ) -> Result<RunInfo, LogError> {
-    let mut acc = Accumulator::new(path, sink, plan);
+    let mut acc = Accumulator::new(path, sink);
     let mut chunks = 0usize;
     let mut stopped: Option<String> = None;
     let mut saw_data_end = false;
@@ -389,19 +424,17 @@ fn decode(
                 stopped = Some(e);
                 break;
             }
-            Item::Chunk(chunk) => {
-                match chunk
+            Item::Chunk(plain) => {
+                match plain
                     .as_ref()
                     .map_err(String::clone)
-                    .and_then(|c| Ok((c.plain.records()?, &c.frames)))
+                    .and_then(|p| p.records())
                 {
-                    Ok((records, frames)) => {
-                        let mut message = 0;
+                    Ok(records) => {
                         for r in records {
                             match r {
                                 ChunkRecord::Message { channel_id, data } => {
-                                    acc.message(channel_id, data, Some((frames, message)))?;
-                                    message += 1;
+                                    acc.message(channel_id, data)?
                                 }
                                 ChunkRecord::Other(r) => acc.record(r)?,
                             }
@@ -444,10 +477,6 @@ fn decode(
 struct Accumulator<'s, S> {
     path: PathBuf,
     sink: &'s mut S,
-    /// What the decoding threads are told, once the sink has started.
-    plan: &'s SharedPlan,
-    /// The setup as published to them.
-    published: Option<Arc<RunMetadata>>,
     /// Per channel id: its topic and messages read so far (a table, not a
     /// hash map: it is looked up once per message).
     channels: Vec<Option<(String, usize)>>,
@@ -486,33 +515,27 @@ fn keys(group: Option<&'static str>, names: &[String]) -> Vec<Key> {
         .collect()
 }
 
-/// How to decode each frame channel's messages of the run `s` describes,
-/// in [`FrameChannel::ALL`] order.
-pub(super) fn frame_shapes(s: &RunMetadata) -> [FrameShape; CHANNELS] {
-    let mut ctl = keys(None, &["airspeed_mps".to_string()]);
-    ctl.extend(keys(Some("x_err"), &s.model_states));
-    ctl.extend(keys(Some("u_cmd"), &s.model_inputs));
-    ctl.extend(keys(Some("u_trim"), &s.model_inputs));
-    ctl.extend(keys(
-        Some("gains"),
-        &gain_names(&s.model_inputs, &s.model_states),
-    ));
-    [
-        FrameShape::new(keys(None, &s.state_fields), None),
-        FrameShape::new(
-            keys(None, &s.command_fields),
-            Some(("saturated", s.command_fields.clone())),
-        ),
-        FrameShape::new(ctl, None),
-        FrameShape::new(keys(Some("x"), &s.model_states), None),
-        FrameShape::new(keys(None, &s.state_fields), None),
-        FrameShape::new(keys(Some("x"), &s.model_states), None),
-    ]
-}
-
 impl Shapes {
     fn new(s: &RunMetadata) -> Self {
-        let shapes = frame_shapes(s);
+        let mut ctl = keys(None, &["airspeed_mps".to_string()]);
+        ctl.extend(keys(Some("x_err"), &s.model_states));
+        ctl.extend(keys(Some("u_cmd"), &s.model_inputs));
+        ctl.extend(keys(Some("u_trim"), &s.model_inputs));
+        ctl.extend(keys(
+            Some("gains"),
+            &gain_names(&s.model_inputs, &s.model_states),
+        ));
+        let shapes = [
+            FrameShape::new(keys(None, &s.state_fields), None),
+            FrameShape::new(
+                keys(None, &s.command_fields),
+                Some(("saturated", s.command_fields.clone())),
+            ),
+            FrameShape::new(ctl, None),
+            FrameShape::new(keys(Some("x"), &s.model_states), None),
+            FrameShape::new(keys(None, &s.state_fields), None),
+            FrameShape::new(keys(Some("x"), &s.model_states), None),
+        ];
         Shapes {
             wants: shapes
                 .each_ref()
@@ -533,12 +556,10 @@ impl Shapes {
 }
 
 impl<'s, S: FrameSink> Accumulator<'s, S> {
-    fn new(path: &Path, sink: &'s mut S, plan: &'s SharedPlan) -> Self {
+    fn new(path: &Path, sink: &'s mut S) -> Self {
         Accumulator {
             path: path.to_path_buf(),
             sink,
-            plan,
-            published: None,
             channels: Vec::new(),
             versions: None,
             setup: None,
@@ -568,10 +589,9 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                     self.channels.resize(id + 1, None);
                 }
                 self.channels[id] = Some((c.topic, 0));
-                self.publish();
             }
             Record::Metadata(m) => self.metadata(&m.name, m.metadata)?,
-            Record::Message { header, data } => self.message(header.channel_id, &data, None)?,
+            Record::Message { header, data } => self.message(header.channel_id, &data)?,
             // Schemas are regenerated from the setup; indexes and summary
             // records are not needed by a front-to-back read.
             _ => {}
@@ -641,35 +661,6 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                         .collect()
                 });
             }
-            self.publish();
-        }
-    }
-
-    /// Tells the decoding threads how to decode frames, once the sink has
-    /// started (its wants are then fixed, and so is the setup), and again
-    /// whenever a channel is announced.
-    fn publish(&mut self) {
-        let (true, Some(setup), Some(shapes)) = (self.started, &self.setup, &self.shapes) else {
-            return;
-        };
-        let setup = self
-            .published
-            .get_or_insert_with(|| Arc::new(setup.clone()))
-            .clone();
-        let plan = Plan {
-            setup,
-            wants: shapes.wants.clone(),
-            channels: self
-                .channels
-                .iter()
-                .map(|c| {
-                    c.as_ref()
-                        .and_then(|(topic, _)| FrameChannel::of_topic(topic))
-                })
-                .collect(),
-        };
-        if let Ok(mut current) = self.plan.lock() {
-            *current = Some(Arc::new(plan));
         }
     }
 
@@ -689,14 +680,7 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
         }
     }
 
-    /// One message; `decoded` is its chunk's frames as a decoding thread
-    /// decoded them and its place among the chunk's messages.
-    fn message(
-        &mut self,
-        channel_id: u16,
-        data: &[u8],
-        decoded: Option<(&PreDecoded, usize)>,
-    ) -> Result<(), LogError> {
+    fn message(&mut self, channel_id: u16, data: &[u8]) -> Result<(), LogError> {
         let Some(Some((topic, count))) = self.channels.get_mut(usize::from(channel_id)) else {
             return Err(LogError::BadMessage {
                 path: self.path.clone(),
@@ -725,21 +709,10 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             return Err(self.bad_message(channel_id, index, detail));
         };
         let c = channel.index();
-        // A frame decoded on another thread is used if it was decoded as a
-        // frame of the channel this message is on (`chunk_pipeline`).
-        let frame = match decoded.and_then(|(frames, m)| frames.get(m)) {
-            Some((decoded_as, frame)) if decoded_as == channel => frame,
-            _ => match shapes.shapes[c].decode(data, &mut shapes.scratch, &shapes.wants[c]) {
-                Ok((k, t_s)) => Frame {
-                    k,
-                    t_s,
-                    values: &shapes.scratch.values,
-                    flags: &shapes.scratch.flags,
-                },
-                Err(detail) => return Err(self.bad_message(channel_id, index, detail)),
-            },
+        let (k, t_s) = match shapes.shapes[c].decode(data, &mut shapes.scratch, &shapes.wants[c]) {
+            Ok(frame) => frame,
+            Err(detail) => return Err(self.bad_message(channel_id, index, detail)),
         };
-        let (k, t_s) = (frame.k, frame.t_s);
         let expected = shapes.last_k[c].map_or(0, |last| last + 1);
         if k != expected {
             return Err(LogError::Discontinuity {
@@ -759,7 +732,15 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
         if channel == FrameChannel::Plant {
             self.last_plant = Some((k, t_s));
         }
-        self.sink.frame(channel, &frame);
+        self.sink.frame(
+            channel,
+            &Frame {
+                k,
+                t_s,
+                values: &shapes.scratch.values,
+                flags: &shapes.scratch.flags,
+            },
+        );
         Ok(())
     }
 
