@@ -5,7 +5,7 @@
 //! the realistic profile's IMU-class default applies without a `[noise]`.
 
 use heli::log::{read_run, RunData};
-use heli::run::flight::{fly, FlightOptions};
+use heli::run::{fly, FlightOptions};
 use heli::sim::runner::sensor::IMU_LATENCY_S;
 use run_support::{linear_plant, lqr1_10mph, parse, TABLE_IV_OFFSETS};
 

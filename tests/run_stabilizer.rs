@@ -5,7 +5,7 @@
 //! after the shipped gust and the heading ran off by 21° in 10 s.)
 
 use heli::log::read_run;
-use heli::run::flight::{fly, FlightOptions};
+use heli::run::{fly, FlightOptions};
 use run_support::{lqr1_10mph, parse, JSBSIM_PLANT};
 
 mod run_support;

@@ -2,7 +2,8 @@
 //! fixed number of worker threads, with their progress (simulated time
 //! against the total) on stderr ([`super::progress`]).
 
-use super::flight::{fly, FlightError, FlightOptions, FlightReport};
+use super::flight::{FlightError, FlightOptions, FlightReport};
+use super::fly;
 use super::progress::Tracker;
 use crate::sim::scenario::Scenario;
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -1,5 +1,4 @@
-//! One scenario flown end to end ([`fly`]), and one run of a prepared
-//! scenario ([`Prepared::fly`]): open the MCAP log with the header and the
+//! One run of a prepared scenario ([`Prepared::fly`]): open the MCAP log with the header and the
 //! set-up events [`super::prepare`] made, step in lockstep
 //! ([`crate::sim::runner`]) with the limit-cycle watch and the recorder,
 //! and close the log with the reason the run ended.
@@ -16,7 +15,7 @@ use super::interrupt::Interrupted;
 use super::log_name::log_path;
 use super::plant::FlownPlant;
 use super::preflight::{Preflight, PreflightError};
-use super::prepare::{prepare, Prepared};
+use super::prepare::Prepared;
 use super::recorder::LogRecorder;
 use super::resolve::ResolveError;
 use super::stabilizer::StabilizerError;
@@ -30,7 +29,6 @@ use crate::sim::law::LawError;
 use crate::sim::limit_cycle::LimitCycle;
 use crate::sim::metrics::Metrics;
 use crate::sim::runner::{run, PlantError, PredictionError, RunError};
-use crate::sim::scenario::Scenario;
 use crate::units::PhysUnit;
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -212,28 +210,6 @@ impl FlightReport {
             f64::NAN
         }
     }
-}
-
-/// Flies `scenario` (whose file text is `text`) once, as `options` say.
-pub fn fly(
-    scenario: &Scenario,
-    text: &str,
-    options: &FlightOptions,
-) -> Result<FlightReport, FlightError> {
-    let mut prepared = prepare(scenario, text, options)?;
-    let mut report = prepared.fly(options.log_dir.as_deref(), options.log_compression)?;
-    // A host that already failed is killed by the drop instead. One that
-    // fails only on the way out (no exit after `bye`) is killed too, but the
-    // run was flown and its log is complete: its stop and exit code stand,
-    // with a warning (`crate::run`, "Exit codes").
-    if matches!(report.stop, StopKind::Completed | StopKind::Diverged) {
-        if let Err(e) = prepared.close() {
-            report
-                .warnings
-                .push(format!("the host was killed after the run: {e}"));
-        }
-    }
-    Ok(report)
 }
 
 impl Prepared<'_> {

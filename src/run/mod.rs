@@ -12,7 +12,10 @@
 //! - [`prepare`]    — a scenario made ready to fly: plant started, law built, preflight checked;
 //!   with `commands` (the commands the controller does not drive, and the limits) and
 //!   `header` (what a run's log starts with);
-//! - [`flight`]     — one run of a prepared scenario, and one scenario end to end;
+//! - [`flight`]     — one run of a prepared scenario and its report;
+//!
+//! [`fly`] is one scenario end to end: [`prepare`] it, fly it once
+//! ([`flight`]), shut the plant down.
 //! - [`report`]     — the per-run summary (text and the `--json` object);
 //! - [`batch`]      — several scenarios in parallel, one host each;
 //! - [`progress`]   — simulated time against the total, on stderr;
@@ -55,7 +58,32 @@ pub mod stabilizer;
 pub mod watch;
 
 pub use batch::{fly_all, Flown};
-pub use flight::{fly, FlightError, FlightOptions, FlightReport};
+pub use flight::{FlightError, FlightOptions, FlightReport};
+
+use crate::log::schema::StopKind;
+use crate::sim::scenario::Scenario;
+
+/// Flies `scenario` (whose file text is `text`) once, as `options` say.
+pub fn fly(
+    scenario: &Scenario,
+    text: &str,
+    options: &FlightOptions,
+) -> Result<FlightReport, FlightError> {
+    let mut prepared = prepare::prepare(scenario, text, options)?;
+    let mut report = prepared.fly(options.log_dir.as_deref(), options.log_compression)?;
+    // A host that already failed is killed by the drop instead. One that
+    // fails only on the way out (no exit after `bye`) is killed too, but the
+    // run was flown and its log is complete: its stop and exit code stand,
+    // with a warning (module doc, "Exit codes").
+    if matches!(report.stop, StopKind::Completed | StopKind::Diverged) {
+        if let Err(e) = prepared.close() {
+            report
+                .warnings
+                .push(format!("the host was killed after the run: {e}"));
+        }
+    }
+    Ok(report)
+}
 
 /// The environment variable that injects a host fault (tests only).
 pub const HOST_FAULT_ENV: &str = "HELI_HOST_FAULT";

@@ -22,7 +22,7 @@ use crate::cli::exit::Exit;
 use crate::cli::run::load_scenarios;
 use crate::cli::{CliResult, Failure};
 use crate::pyenv::project_root;
-use crate::run::flight::{fly, FlightOptions};
+use crate::run::{fly, FlightOptions};
 use crate::sim::scenario::MAX_PLAIN_FRAMES;
 use anyhow::{anyhow, Context};
 use serde_json::json;
