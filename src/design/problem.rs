@@ -267,22 +267,7 @@ mod tests {
     use super::*;
     use crate::control::paper_data::paper_model;
     use crate::optim::DifferentialEvolution;
-
-    /// The problem with early rejection switched off: `evaluate_against`
-    /// falls back to the trait's default, the exact evaluation.
-    struct ExactOnly<'a>(&'a GainProblem);
-
-    impl Problem for ExactOnly<'_> {
-        fn dim(&self) -> usize {
-            self.0.dim()
-        }
-        fn bounds(&self) -> &[(f64, f64)] {
-            self.0.bounds()
-        }
-        fn evaluate(&self, x: &[f64]) -> Evaluation {
-            self.0.evaluate(x)
-        }
-    }
+    use crate::optim::ExactOnly;
 
     /// The early-rejection contract on the design problem itself: a run
     /// with the gain bounds (taken before the poles) selects exactly what a

@@ -284,6 +284,7 @@ mod tests {
     use crate::design::point::Timing;
     use crate::design::problem::GainProblem;
     use crate::optim::DifferentialEvolution;
+    use crate::optim::ExactOnly;
 
     /// On one continuous point the robust problem is the paper's: the same
     /// evaluation for any gain (and so the same search).
@@ -310,22 +311,6 @@ mod tests {
         let b = de.minimize(&paper).unwrap();
         assert_eq!(a.x, b.x);
         assert!((a.evaluation.cost - b.evaluation.cost).abs() <= 1e-12);
-    }
-
-    /// The problem with early rejection switched off: `evaluate_against`
-    /// falls back to the trait's default, the exact evaluation.
-    struct ExactOnly<'a>(&'a RobustProblem);
-
-    impl Problem for ExactOnly<'_> {
-        fn dim(&self) -> usize {
-            self.0.dim()
-        }
-        fn bounds(&self) -> &[(f64, f64)] {
-            self.0.bounds()
-        }
-        fn evaluate(&self, x: &[f64]) -> Evaluation {
-            self.0.evaluate(x)
-        }
     }
 
     /// The early rejections change no selection on the preset's problem

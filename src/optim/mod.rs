@@ -55,4 +55,6 @@ pub use de::{DifferentialEvolution, Solution, Strategy, Termination};
 pub use error::OptimError;
 pub use evaluation::Evaluation;
 pub use observer::{GenerationReport, History, HistoryEntry, Observer};
+#[cfg(test)]
+pub(crate) use problem::ExactOnly;
 pub use problem::Problem;

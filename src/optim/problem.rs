@@ -50,3 +50,23 @@ pub trait Problem: Sync {
         self.evaluate(x)
     }
 }
+
+/// `P` with early rejection switched off: [`Problem::evaluate_against`]
+/// falls back to the trait's default, the exact evaluation. Tests run a
+/// problem through it to check that its early rejections change no
+/// selection.
+#[cfg(test)]
+pub(crate) struct ExactOnly<'a, P>(pub &'a P);
+
+#[cfg(test)]
+impl<P: Problem> Problem for ExactOnly<'_, P> {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+    fn bounds(&self) -> &[(f64, f64)] {
+        self.0.bounds()
+    }
+    fn evaluate(&self, x: &[f64]) -> Evaluation {
+        self.0.evaluate(x)
+    }
+}
