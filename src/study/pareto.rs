@@ -153,6 +153,44 @@ fn front_of(scores: &[Option<Score>]) -> Vec<bool> {
         .collect()
 }
 
+/// For each of `levels`: the level of its series with a stricter decay
+/// bound and the largest r_d above its own, when there is one. A gain that
+/// meets a stricter bound meets every looser one (module doc), so such a
+/// level marks where the DE fell short, and the front there is at least
+/// that stricter level's r_d.
+pub fn fell_short(levels: &[Level]) -> Vec<Option<&Level>> {
+    let scores: Vec<Option<(f64, f64, f64)>> = levels
+        .iter()
+        .map(|l| {
+            let d = l.design.as_ref().ok()?;
+            Some((l.max_noise_rate_radps, l.decay_radps, d.report.rc))
+        })
+        .collect();
+    stricter_and_more_robust(&scores)
+        .into_iter()
+        .map(|i| i.map(|i| &levels[i]))
+        .collect()
+}
+
+/// For each `(series, decay, robustness)` (`None`: infeasible): the index
+/// of the most robust score of its series with a larger decay and a larger
+/// robustness.
+fn stricter_and_more_robust(scores: &[Option<(f64, f64, f64)>]) -> Vec<Option<usize>> {
+    scores
+        .iter()
+        .map(|s| {
+            let (series, decay, r) = (*s)?;
+            scores
+                .iter()
+                .enumerate()
+                .filter_map(|(i, o)| o.map(|o| (i, o)))
+                .filter(|&(_, (so, dec, ro))| so == series && dec > decay && ro > r)
+                .max_by(|a, b| a.1 .2.total_cmp(&b.1 .2))
+                .map(|(i, _)| i)
+        })
+        .collect()
+}
+
 /// The name of the level at `decay_radps`, with or without the noise bound.
 fn level_name(decay_radps: f64, noise_bounded: bool) -> String {
     if noise_bounded {
@@ -337,5 +375,20 @@ mod tests {
             score(inf, 0.05, 2.0),  // dominated within its series
         ]);
         assert_eq!(front, [true, true, false, false, true, false, true, false]);
+    }
+
+    #[test]
+    fn a_level_below_a_stricter_one_of_its_series_is_where_the_de_fell_short() {
+        let inf = f64::INFINITY;
+        let short = stricter_and_more_robust(&[
+            Some((0.13, 1.0, 0.23)),
+            Some((0.13, 1.5, 0.12)), // below both 1.75 and 2: the best of them
+            Some((0.13, 1.75, 0.16)),
+            Some((0.13, 2.0, 0.14)),
+            None,                   // infeasible
+            Some((inf, 2.5, 0.30)), // another series: no bearing on the others
+            Some((inf, 3.0, 0.09)),
+        ]);
+        assert_eq!(short, [None, Some(2), None, None, None, None, None]);
     }
 }

@@ -295,14 +295,11 @@ pub fn fly_realistic(
             GainsFile::of_report(r, &robust.models[0], &model_files[0]),
         ));
     }
-    let front_names: Vec<String> = front
-        .iter()
-        .filter_map(|l| l.design.as_ref().ok().map(|d| (l, d)))
-        .map(|(l, d)| {
-            files.push((l.name.clone(), d.gains.clone()));
-            l.name.clone()
-        })
-        .collect();
+    for level in &front {
+        if let Ok(d) = &level.design {
+            files.push((level.name.clone(), d.gains.clone()));
+        }
+    }
     let schedule_path = gains_dir.join(format!("{ROBUST_SCHEDULE}.json"));
     std::fs::write(&schedule_path, robust.schedule.to_json_string() + "\n")
         .map_err(io_err(&schedule_path))?;
@@ -325,7 +322,7 @@ pub fn fly_realistic(
     let mut planned = Vec::new();
     let mut cases: Vec<(&str, Case, f64)> = Vec::new();
     for (controller, _) in &files {
-        if front_names.contains(controller) {
+        if front.iter().any(|l| l.name == *controller) {
             for case in [Case::Offsets, Case::OffsetsNoiseFree] {
                 cases.push((controller, case, pareto::FLOWN_SPEED_MPH));
             }

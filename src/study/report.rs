@@ -151,12 +151,7 @@ fn front_section(out: &mut String, r: &Realistic) {
             Some(Ok(f)) => (
                 f.stop.as_str().to_string(),
                 f.metrics.as_ref().map_or("—".into(), settling_cell),
-                f.log.as_ref().map_or("—".into(), |p| {
-                    format!(
-                        "`realistic/logs/{}`",
-                        p.file_name().unwrap_or_default().to_string_lossy()
-                    )
-                }),
+                log_cell(f.log.as_deref(), "realistic/logs"),
             ),
         };
         let noise_free = match level.flown_noise_free.as_ref().map(|f| &f.outcome) {
@@ -220,26 +215,19 @@ fn front_section(out: &mut String, r: &Realistic) {
             if diverged.is_empty() { "none".into() } else { diverged.join(", ") },
         );
     }
-    // A gain that meets a stricter decay bound meets every looser one, so
-    // the true front's r_d does not grow with σ (module doc of `pareto`).
     let short: Vec<String> = r
         .front
         .iter()
-        .filter_map(|l| {
-            let rd = l.design.as_ref().ok()?.report.rc;
-            let stricter = r
-                .front
-                .iter()
-                .filter(|o| {
-                    o.max_noise_rate_radps == l.max_noise_rate_radps
-                        && o.decay_radps > l.decay_radps
-                })
-                .filter_map(|o| o.design.as_ref().ok().map(|d| (o, d.report.rc)))
-                .filter(|(_, ro)| *ro > rd)
-                .max_by(|a, b| a.1.total_cmp(&b.1))?;
+        .zip(pareto::fell_short(&r.front))
+        .filter_map(|(l, stricter)| {
+            let rd = |l: &Level| l.design.as_ref().map_or(f64::NAN, |d| d.report.rc);
+            let o = stricter?;
             Some(format!(
-                "{} (r_d {rd:.4}, below {}'s {:.4})",
-                l.name, stricter.0.name, stricter.1
+                "{} (r_d {:.4}, below {}'s {:.4})",
+                l.name,
+                rd(l),
+                o.name,
+                rd(o)
             ))
         })
         .collect();
@@ -334,6 +322,17 @@ fn design_table(out: &mut String, designs: &[Robustness]) {
 
 /// The runs as a table; `logs` is the runs' log directory relative to the
 /// report.
+/// A run's log as the report names it, under `logs` (the report's
+/// directory of them); `—` for a run without one.
+fn log_cell(log: Option<&Path>, logs: &str) -> String {
+    log.map_or("—".into(), |p| {
+        format!(
+            "`{logs}/{}`",
+            p.file_name().unwrap_or_default().to_string_lossy()
+        )
+    })
+}
+
 /// Each of the paper's states' settling time (s), `never` when it did not.
 fn settling_cell(m: &Metrics) -> String {
     crate::design::paper::PAPER_STATES
@@ -376,12 +375,7 @@ fn runs_table<'a>(out: &mut String, runs: impl IntoIterator<Item = &'a FlownRun>
                     .metrics
                     .as_ref()
                     .map_or(0.0, |m| m.saturation.iter().map(|s| s.saturated_s).sum());
-                let log = f.log.as_ref().map_or("—".into(), |p| {
-                    format!(
-                        "`{logs}/{}`",
-                        p.file_name().unwrap_or_default().to_string_lossy()
-                    )
-                });
+                let log = log_cell(f.log.as_deref(), logs);
                 let preflight = f.preflight.as_ref().map_or("—".into(), |p| {
                     let verdict = if p.stable { "stable" } else { "**unstable**" };
                     format!("{verdict} ({:.4})", p.spectral_radius())
