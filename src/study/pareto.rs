@@ -60,7 +60,7 @@ use crate::design::gains::{DeRecord, GainsFile};
 use crate::design::integral::integrated_state;
 use crate::design::paper::{TABLE_IV_U_MPH, TABLE_IV_W_MPH};
 use crate::design::point::{DesignPoint, PointError};
-use crate::design::{self, preset, ControllerReport, DeDesign, DesignError};
+use crate::design::{self, preset, ControllerReport, DeDesign, DeOutcome, DesignError};
 use crate::model::LinearModel;
 use crate::sim::metrics::{state_floors, StateTracker};
 use crate::units::{si_factor, MPS_PER_MPH};
@@ -202,8 +202,14 @@ fn level_name(decay_radps: f64, noise_bounded: bool) -> String {
 
 /// Designs every level of both series on the preset's `models` (augmented
 /// as the preset designs), the gains bound to `models[0]` read from
-/// `file0`.
-pub fn design_front(models: &[LinearModel], file0: &Path) -> Result<Vec<Level>, DesignError> {
+/// `file0`. `preset_design` is the preset's own design on them: the level
+/// with the preset's settings is that design (the DE is deterministic), so
+/// it is not searched again.
+pub fn design_front(
+    models: &[LinearModel],
+    file0: &Path,
+    preset_design: &DeOutcome,
+) -> Result<Vec<Level>, DesignError> {
     let preset_settings = preset::settings();
     let series = NOISE_BOUNDED_DECAYS_RADPS
         .iter()
@@ -225,21 +231,31 @@ pub fn design_front(models: &[LinearModel], file0: &Path) -> Result<Vec<Level>, 
             ..preset_settings.clone()
         };
         let name = level_name(decay_radps, noise_bounded);
-        let design =
-            match design::robust_de_design(models, preset::timing(), &settings, &name, &mut ()) {
-                Ok(de) => {
-                    let predicted_settling_s = worst_settling(&points, &de.k)?;
-                    let gains = GainsFile::of_report(&de.report, &models[0], file0)
-                        .with_de(DeRecord::of("rand1bin", &settings));
-                    Ok(Designed {
-                        report: de.report,
-                        gains,
-                        predicted_settling_s,
-                    })
-                }
-                Err(DesignError::NoFeasibleGain { violation }) => Err(violation),
-                Err(e) => return Err(e),
-            };
+        let outcome = if settings == preset_settings {
+            Ok(DeOutcome {
+                k: preset_design.k.clone(),
+                report: ControllerReport {
+                    name: name.clone(),
+                    ..preset_design.report.clone()
+                },
+            })
+        } else {
+            design::robust_de_design(models, preset::timing(), &settings, &name, &mut ())
+        };
+        let design = match outcome {
+            Ok(de) => {
+                let predicted_settling_s = worst_settling(&points, &de.k)?;
+                let gains = GainsFile::of_report(&de.report, &models[0], file0)
+                    .with_de(DeRecord::of("rand1bin", &settings));
+                Ok(Designed {
+                    report: de.report,
+                    gains,
+                    predicted_settling_s,
+                })
+            }
+            Err(DesignError::NoFeasibleGain { violation }) => Err(violation),
+            Err(e) => return Err(e),
+        };
         levels.push(Level {
             name,
             decay_radps,

@@ -33,7 +33,7 @@ use super::scenarios::{self, StudyRun};
 use super::{io_err, FlownRun, Progress, Robustness, StudyError};
 use crate::design::gains::{DeRecord, GainsFile};
 use crate::design::schedule::schedule_of_robust_gain;
-use crate::design::{self, preset, ControllerReport, DesignError};
+use crate::design::{self, preset, ControllerReport, DeOutcome, DesignError};
 use crate::model::LinearModel;
 use crate::run::{fly_all, FlightOptions};
 use crate::sim::scenario::Scenario;
@@ -137,6 +137,8 @@ struct RobustDesigns {
     /// DE-robust, LQR1-d, LQR2-d.
     reports: Vec<ControllerReport>,
     de_robust: GainsFile,
+    /// DE-robust's gain and report, as the front's preset level.
+    de_robust_outcome: DeOutcome,
     schedule: GainSchedule,
 }
 
@@ -158,12 +160,13 @@ fn robust_designs(root: &Path) -> Result<RobustDesigns, StudyError> {
     let schedule =
         schedule_of_robust_gain(&with_files, &de, &settings, &|p| p.display().to_string())?
             .schedule;
-    reports.insert(0, de.report);
+    reports.insert(0, de.report.clone());
     Ok(RobustDesigns {
         files,
         models,
         reports,
         de_robust: gains,
+        de_robust_outcome: de,
         schedule,
     })
 }
@@ -285,7 +288,8 @@ pub fn fly_realistic(
         "design the settling-robustness front ({} levels of the decay bound)",
         pareto::NOISE_BOUNDED_DECAYS_RADPS.len() + pareto::UNBOUNDED_DECAYS_RADPS.len()
     ));
-    let mut front = pareto::design_front(&robust.models, &robust.files[0])?;
+    let mut front =
+        pareto::design_front(&robust.models, &robust.files[0], &robust.de_robust_outcome)?;
     let design_s = t.elapsed().as_secs_f64();
     let (model_files, designs) = (robust.files, robust.reports);
     let mut files: Vec<(String, GainsFile)> = vec![(preset::NAME.to_string(), robust.de_robust)];
