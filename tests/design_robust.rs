@@ -204,13 +204,13 @@ fn realistic_servo_baselines_are_design_state_gains() {
 /// module doc gives the measured cost).
 #[test]
 fn the_presets_noise_bound_is_met_at_every_point() {
-    use heli::design::integral::augment;
     use heli::design::preset;
-    let integral = preset::integral();
-    let models: Vec<LinearModel> = preset::models(std::path::Path::new(env!("CARGO_MANIFEST_DIR")))
-        .iter()
-        .map(|p| augment(&LinearModel::load(p).unwrap(), &integral).unwrap())
-        .collect();
+    let models: Vec<LinearModel> =
+        preset::design_models(std::path::Path::new(env!("CARGO_MANIFEST_DIR")))
+            .unwrap()
+            .into_iter()
+            .map(|(_, m)| m)
+            .collect();
     let bounded = preset::settings();
     let bound = bounded.max_noise_rate_radps;
     assert!(bound.is_finite());

@@ -319,15 +319,12 @@ mod tests {
     /// so that the rules fire against infeasible and feasible incumbents.
     #[test]
     fn early_rejection_changes_no_selection_on_the_preset() {
-        use crate::design::{integral::augment, preset};
+        use crate::design::preset;
         let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-        let points = preset::models(&root)
+        let points = preset::design_models(&root)
+            .unwrap()
             .iter()
-            .map(|f| {
-                let model = crate::model::LinearModel::load(f).unwrap();
-                let model = augment(&model, &preset::integral()).unwrap();
-                DesignPoint::new(&model, preset::timing()).unwrap()
-            })
+            .map(|(_, model)| DesignPoint::new(model, preset::timing()).unwrap())
             .collect();
         let settings = preset::settings();
         let problem = RobustProblem::new(points, settings.wedge, settings.bound)
