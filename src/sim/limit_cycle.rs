@@ -30,6 +30,27 @@
 //! sustain ratio over the streak (a mode of damping ratio 0.1 loses 47 % per
 //! cycle), and an initial transient that bangs between the stops once or
 //! twice does not fill [`Criteria::windows`] windows in a row.
+//!
+//! The windows make that count blind below `crossings / (2 · window_s)`
+//! (4 Hz with the defaults), so a slow oscillation is also judged cycle by
+//! cycle, at any frequency:
+//!
+//! - **Growing oscillation** (per state error, through the same Schmitt
+//!   trigger): a *half-cycle* runs from one crossing to the next, and its
+//!   peak is the largest detrended |e| in it. A half-cycle *grows* when its
+//!   peak exceeds that of the half-cycle of the same sign before it (one
+//!   period earlier, so a cycle about an offset mean compares like with
+//!   like). A cycle is reported at the crossing that ends the
+//!   [`Criteria::growing_half_cycles`]-th growing half-cycle in a row when
+//!   the streak's last peak is at least [`Criteria::growth`] times the peak
+//!   it grew from. A negatively damped
+//!   mode is unstable however slowly it grows: the run is not flying a
+//!   stable loop although it may stay inside the divergence limits for its
+//!   whole duration. A damped mode never grows, and a response that passes
+//!   energy from one state to another grows for a half-cycle or two, not for
+//!   a streak. Two lightly damped modes of close frequencies beat, and half
+//!   a beat can fill a streak: a ringing that slow to die has not settled
+//!   either.
 
 use std::fmt;
 
@@ -50,12 +71,20 @@ pub struct Criteria {
     pub crossings: u32,
     /// Smallest ratio of a window's amplitude to the streak's first one.
     pub sustain: f64,
+    /// Growing half-cycles in a row that make a growing oscillation.
+    pub growing_half_cycles: u32,
+    /// Smallest growth of the peak over that streak.
+    pub growth: f64,
 }
 
 impl Default for Criteria {
     /// 0.5 s windows, three in a row (1.5 s sustained): 2 reversals per
     /// window, or 4 crossings per window whose amplitude stays above half
-    /// the first window's.
+    /// the first window's. A growing oscillation: 8 growing half-cycles in
+    /// a row (four periods, each sign's peak growing four times) that at
+    /// least double the peak. Doubling in four periods is a growth of ln 2 / 4 = 0.17 per
+    /// period, a damping ratio of −0.028: slower growth is caught by the
+    /// next streak, or not at all in a short run.
     fn default() -> Self {
         Criteria {
             window_s: 0.5,
@@ -63,6 +92,8 @@ impl Default for Criteria {
             reversals: 2,
             crossings: 4,
             sustain: 0.5,
+            growing_half_cycles: 8,
+            growth: 2.0,
         }
     }
 }
@@ -77,6 +108,16 @@ pub enum Cycle {
         state: String,
         crossings: u64,
         amplitude: f64,
+    },
+    /// A state error oscillating with a growing amplitude; `peak` (the last
+    /// half-cycle's, in the state's unit) is `growth` times the one the
+    /// streak grew from.
+    Growing {
+        state: String,
+        half_cycles: u32,
+        period_s: f64,
+        peak: f64,
+        growth: f64,
     },
 }
 
@@ -105,6 +146,17 @@ impl fmt::Display for LimitCycle {
             } => write!(
                 f,
                 "limit cycle: {state} oscillated ({crossings} crossings in {span:.2} s from t = {:.2} s) with amplitude {amplitude:.3e} not decaying",
+                self.since_s
+            ),
+            Cycle::Growing {
+                state,
+                half_cycles,
+                period_s,
+                peak,
+                growth,
+            } => write!(
+                f,
+                "limit cycle: {state} oscillated with a growing amplitude (period {period_s:.2} s; its peak grew {growth:.2}-fold to {peak:.3e} over {half_cycles} half-cycles in {span:.2} s from t = {:.2} s)",
                 self.since_s
             ),
         }
@@ -145,6 +197,25 @@ struct StateWatch {
     streak: u32,
     streak_crossings: u64,
     first_amplitude: f64,
+    /// The half-cycle under way: its peak detrended |e| and first frame.
+    half_peak: f64,
+    half_start: u64,
+    /// The last finished half-cycle's peak per sign (index [`sign_index`]).
+    last_peak: [Option<f64>; 2],
+    growing: Growing,
+}
+
+/// The streak of growing half-cycles of one state.
+#[derive(Debug, Clone, Copy, Default)]
+struct Growing {
+    half_cycles: u32,
+    /// The peak the streak grew from, and when the streak began (frame).
+    from_peak: f64,
+    since_frame: u64,
+}
+
+fn sign_index(side: i8) -> usize {
+    usize::from(side < 0)
 }
 
 /// Watches one run, frame by frame.
@@ -203,6 +274,10 @@ impl Detector {
                     streak: 0,
                     streak_crossings: 0,
                     first_amplitude: 0.0,
+                    half_peak: 0.0,
+                    half_start: 0,
+                    last_peak: [None; 2],
+                    growing: Growing::default(),
                 })
                 .collect(),
             found: None,
@@ -218,6 +293,7 @@ impl Detector {
     /// [`Detector::new`], in that order including unlimited ones), `errors`
     /// per state. Returns the cycle when this frame completes its detection.
     pub fn push(&mut self, commands: &[f64], errors: &[f64]) -> Option<&LimitCycle> {
+        let was_found = self.found.is_some();
         let mut c = commands.iter();
         for w in &mut self.commands {
             let Some(&v) = c.next() else { break };
@@ -252,14 +328,25 @@ impl Detector {
             } else {
                 0
             };
-            if side != 0 {
-                if w.side != 0 && side != w.side {
+            if side != 0 && side != w.side {
+                if w.side == 0 {
+                    // The first half-cycle starts when the error first leaves the band.
+                    w.half_start = self.frame;
+                    w.half_peak = 0.0;
+                } else {
                     w.in_window += 1;
+                    if let Some(lc) = w.end_half_cycle(self.frame, &self.criteria, self.dt_s) {
+                        self.found.get_or_insert(lc);
+                    }
                 }
                 w.side = side;
             }
+            w.half_peak = w.half_peak.max(d.abs());
         }
         self.frame += 1;
+        if !was_found && self.found.is_some() {
+            return self.found.as_ref();
+        }
         if self.frame.is_multiple_of(self.frames_per_window) {
             self.close_window();
             if self.found.is_some() {
@@ -321,6 +408,45 @@ impl Detector {
             w.in_window = 0;
             w.amplitude = 0.0;
         }
+    }
+}
+
+impl StateWatch {
+    /// Ends the half-cycle under way at `frame` (a crossing of the band)
+    /// and returns the growing oscillation this completes, if any.
+    fn end_half_cycle(&mut self, frame: u64, cr: &Criteria, dt_s: f64) -> Option<LimitCycle> {
+        let peak = std::mem::take(&mut self.half_peak);
+        let frames = frame - self.half_start;
+        self.half_start = frame;
+        let before = self.last_peak[sign_index(self.side)].replace(peak)?;
+        let g = &mut self.growing;
+        if peak <= before {
+            *g = Growing::default();
+            return None;
+        }
+        if g.half_cycles == 0 {
+            *g = Growing {
+                half_cycles: 0,
+                from_peak: before,
+                since_frame: frame - frames,
+            };
+        }
+        g.half_cycles += 1;
+        let growth = peak / g.from_peak;
+        (g.half_cycles >= cr.growing_half_cycles && growth >= cr.growth).then(|| {
+            let span_frames = frame - g.since_frame;
+            LimitCycle {
+                cycle: Cycle::Growing {
+                    state: self.name.clone(),
+                    half_cycles: g.half_cycles,
+                    period_s: 2.0 * span_frames as f64 * dt_s / f64::from(g.half_cycles),
+                    peak,
+                    growth,
+                },
+                since_s: g.since_frame as f64 * dt_s,
+                detected_s: (frame + 1) as f64 * dt_s,
+            }
+        })
     }
 }
 
@@ -418,6 +544,60 @@ mod tests {
             let q = 0.5 * (-zeta * wn * t).exp() * (wd * t).cos();
             (c, 0.2 * (-3.0 * t).exp(), q)
         });
+        assert_eq!(d.found(), None);
+    }
+
+    /// `frames` frames of q = `amplitude(t)` · sin(2π f t), the rest still.
+    fn oscillate_q(d: &mut Detector, frames: u64, f_hz: f64, amplitude: impl Fn(f64) -> f64) {
+        feed(d, frames, |t| {
+            (
+                0.0,
+                0.0,
+                amplitude(t) * (std::f64::consts::TAU * f_hz * t).sin(),
+            )
+        });
+    }
+
+    #[test]
+    fn a_slowly_growing_oscillation_is_found_below_the_windows_reach() {
+        // 0.65 Hz, growing 1.33-fold per period from 0.02 rad/s: the
+        // window count never sees 4 crossings in 0.5 s, the half-cycles do.
+        let mut d = detector();
+        let f_hz = 0.65;
+        let sigma = 1.33f64.ln() * f_hz;
+        oscillate_q(&mut d, 10_000, f_hz, |t| 0.02 * (sigma * t).exp());
+        let lc = d.found().expect("growth found");
+        let Cycle::Growing {
+            state,
+            half_cycles,
+            period_s,
+            growth,
+            ..
+        } = &lc.cycle
+        else {
+            panic!("{lc:?}")
+        };
+        assert_eq!(state, "q");
+        assert!(*half_cycles >= 8, "{half_cycles}");
+        assert!(*growth >= 2.0, "{growth}");
+        // The crossings are those of a sine: the period is the sine's within
+        // a frame per half-cycle.
+        assert!((period_s - 1.0 / f_hz).abs() < 4.0 * DT, "{period_s}");
+        // Doubling at 1.33 per period takes 2.4 periods of growth beyond the
+        // first half-cycle's comparison, and eight half-cycles take four:
+        // found in the sixth period at the latest.
+        assert!(lc.detected_s < 6.0 / f_hz, "{}", lc.detected_s);
+        assert!(lc.to_string().contains("growing amplitude"), "{lc}");
+    }
+
+    #[test]
+    fn a_slowly_decaying_oscillation_is_not_found() {
+        // 0.65 Hz at a damping ratio of 0.02 (12 % lost per period): no
+        // half-cycle outgrows the one a period before.
+        let mut d = detector();
+        let f_hz = 0.65;
+        let sigma = 0.02 * std::f64::consts::TAU * f_hz;
+        oscillate_q(&mut d, 10_000, f_hz, |t| 0.5 * (-sigma * t).exp());
         assert_eq!(d.found(), None);
     }
 

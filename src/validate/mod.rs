@@ -57,11 +57,13 @@
 //!   collective loop at 1000 Hz on `ideal`) has less gain and delay margin
 //!   on the plant than predicted.
 //! - A loss of stability too slow to show in the run: a trial is judged by
-//!   its flight (diverged, or a limit cycle, whose oscillation criterion
-//!   needs 4 crossings per 0.5 s window, [`crate::sim::limit_cycle`]), so a
-//!   slowly growing mode below that frequency that stays inside the
-//!   divergence limits for the run's duration counts as stable, and the
-//!   measured margin can exceed the predicted one.
+//!   its flight (diverged, or a limit cycle, [`crate::sim::limit_cycle`],
+//!   which counts a mode unstable once its oscillation has doubled over
+//!   four periods), so a mode that grows more slowly, or whose four periods
+//!   do not fit in the run, counts as stable and the measured margin can
+//!   exceed the predicted one. (DE-robust at 10 mph on `realistic` at
+//!   100 Hz, scale 0.01: delay margin 18 frames measured, 17 predicted; 26
+//!   measured while only growth faster than 4 Hz was seen.)
 //! - Without a lateral model (the `ideal` profile's five states) the
 //!   lateral stabilizer's part of the loop.
 //!
