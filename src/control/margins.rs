@@ -71,7 +71,7 @@
 
 use super::eig::eigenvalues;
 use super::error::ControlError;
-use super::zoh::{zoh, ZohError};
+use super::zoh::{zoh_lagged, LaggedZoh, ZohError};
 use nalgebra::DMatrix;
 use thiserror::Error;
 
@@ -96,8 +96,6 @@ pub enum MarginError {
     },
     #[error("input loop {input} does not exist ({inputs} inputs)")]
     NoInput { input: usize, inputs: usize },
-    #[error("lag {lag_s} s must be in [0, {dt_s}] s (the frame)")]
-    Lag { lag_s: f64, dt_s: f64 },
     #[error("timing names {given} states, the model has {states}")]
     Immediate { given: usize, states: usize },
 }
@@ -127,50 +125,18 @@ impl Timing {
     }
 }
 
-/// `(Φ, Γ0, Γ1)` of the module doc ("Timing"); `Γ1` is None without a lag.
-type TimedZoh = (DMatrix<f64>, DMatrix<f64>, Option<DMatrix<f64>>);
-
-/// [`TimedZoh`] of `(a, b)` with timing `t`.
-fn timed_zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, t: &Timing) -> Result<TimedZoh, MarginError> {
-    let lagged: Vec<bool> = (0..a.nrows())
-        .map(|r| !t.immediate.get(r).copied().unwrap_or(false))
-        .collect();
+/// `(Φ, Γ0, Γ1)` of the module doc ("Timing") of `(a, b)` with timing `t`.
+fn timed_zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, t: &Timing) -> Result<LaggedZoh, MarginError> {
     if !t.immediate.is_empty() && t.immediate.len() != a.nrows() {
         return Err(MarginError::Immediate {
             given: t.immediate.len(),
             states: a.nrows(),
         });
     }
-    if !(t.lag_s >= 0.0 && t.lag_s <= t.dt_s) {
-        return Err(MarginError::Lag {
-            lag_s: t.lag_s,
-            dt_s: t.dt_s,
-        });
-    }
-    if t.lag_s == 0.0 || !lagged.iter().any(|&l| l) {
-        let (ad, bd) = zoh(a, b, t.dt_s)?;
-        return Ok((ad, bd, None));
-    }
-    let rows = |keep: bool| {
-        let mut m = b.clone();
-        for (r, &l) in lagged.iter().enumerate() {
-            if l != keep {
-                m.row_mut(r).fill(0.0);
-            }
-        }
-        m
-    };
-    let (b_now, b_lag) = (rows(false), rows(true));
-    let (phi, mut g0) = zoh(a, &b_now, t.dt_s)?;
-    let rest_s = t.dt_s - t.lag_s;
-    let mut phi_rest = DMatrix::identity(a.nrows(), a.nrows());
-    if rest_s > 0.0 {
-        let (p, g) = zoh(a, &b_lag, rest_s)?;
-        g0 += g;
-        phi_rest = p;
-    }
-    let (_, g_lag) = zoh(a, &b_lag, t.lag_s)?;
-    Ok((phi, g0, Some(phi_rest * g_lag)))
+    let lagged: Vec<bool> = (0..a.nrows())
+        .map(|r| !t.immediate.get(r).copied().unwrap_or(false))
+        .collect();
+    Ok(zoh_lagged(a, b, t.dt_s, t.lag_s, &lagged)?)
 }
 
 /// The search limits.
@@ -607,7 +573,7 @@ mod tests {
         let one = DMatrix::from_element(1, 1, 1.0);
         assert!(matches!(
             DiscreteLoop::timed(&one, &one, &one, &long),
-            Err(MarginError::Lag { .. })
+            Err(MarginError::Zoh(ZohError::Lag { .. }))
         ));
         let mask = Timing {
             immediate: vec![true, false],

@@ -25,6 +25,8 @@ pub enum ZohError {
     },
     #[error(transparent)]
     Expm(#[from] ExpmError),
+    #[error("lag {lag_s} s must be in [0, {dt_s}] s (the frame)")]
+    Lag { lag_s: f64, dt_s: f64 },
 }
 
 /// The zero-order-hold discretization `(Ad, Bd)` of `x' = A x + B u` with
@@ -63,6 +65,61 @@ pub fn zoh(
         e.view((0, 0), (n, n)).into_owned(),
         e.view((0, n), (n, m)).into_owned(),
     ))
+}
+
+/// `(Φ, Γ0, Γ1)` of [`zoh_lagged`]; `Γ1` is None without a lag.
+pub type LaggedZoh = (DMatrix<f64>, DMatrix<f64>, Option<DMatrix<f64>>);
+
+/// The exact ZOH of `x' = A x + B u` when the states marked in `lagged`
+/// (per state; a missing entry is not lagged) feel a new input `lag_s`
+/// after the others, within the frame `dt_s`: the input enters as
+/// `B_now u(t) + B_lag u(t − lag)` (`B_now`: the rows of `B` of the other
+/// states, `B_lag` the lagged ones'), which discretizes (Åström &
+/// Wittenmark, *Computer-Controlled Systems*, §2.3, systems with time
+/// delay) as
+///
+/// ```text
+/// x_{k+1} = Φ x_k + Γ0 u_k + Γ1 u_{k−1},
+/// Φ = e^{A dt},  Γ(h) = ∫_0^h e^{A s} ds,
+/// Γ0 = Γ(dt) B_now + Γ(dt − lag) B_lag,  Γ1 = e^{A (dt − lag)} Γ(lag) B_lag.
+/// ```
+///
+/// A zero lag, or no lagged state, is [`zoh`] itself.
+pub fn zoh_lagged(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    dt_s: f64,
+    lag_s: f64,
+    lagged: &[bool],
+) -> Result<LaggedZoh, ZohError> {
+    if !(lag_s >= 0.0 && lag_s <= dt_s) {
+        return Err(ZohError::Lag { lag_s, dt_s });
+    }
+    let is_lagged = |r: usize| lagged.get(r).copied().unwrap_or(false);
+    if lag_s == 0.0 || !(0..a.nrows()).any(is_lagged) {
+        let (ad, bd) = zoh(a, b, dt_s)?;
+        return Ok((ad, bd, None));
+    }
+    let rows = |keep: bool| {
+        let mut m = b.clone();
+        for r in 0..b.nrows() {
+            if is_lagged(r) != keep {
+                m.row_mut(r).fill(0.0);
+            }
+        }
+        m
+    };
+    let (b_now, b_lag) = (rows(false), rows(true));
+    let (phi, mut g0) = zoh(a, &b_now, dt_s)?;
+    let rest_s = dt_s - lag_s;
+    let mut phi_rest = DMatrix::identity(a.nrows(), a.nrows());
+    if rest_s > 0.0 {
+        let (p, g) = zoh(a, &b_lag, rest_s)?;
+        g0 += g;
+        phi_rest = p;
+    }
+    let (_, g_lag) = zoh(a, &b_lag, lag_s)?;
+    Ok((phi, g0, Some(phi_rest * g_lag)))
 }
 
 #[cfg(test)]

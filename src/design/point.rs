@@ -90,7 +90,7 @@ impl PointError {
         match self {
             PointError::Control(_) => false,
             PointError::Discretize { source, .. } => match source {
-                ZohError::BadStep { .. } | ZohError::Shape { .. } => true,
+                ZohError::BadStep { .. } | ZohError::Shape { .. } | ZohError::Lag { .. } => true,
                 ZohError::Expm(_) => false,
             },
             PointError::BadRate { .. }

@@ -403,13 +403,9 @@ impl Prepared<'_> {
     }
 
     /// The next runs predict with `model` (open and closed loop), at the
-    /// run's prediction delay.
+    /// run's prediction timing ([`Scenario::prediction`]).
     pub fn set_prediction_model(&mut self, model: LinearModel) {
-        let delay_frames = self.scenario.prediction_delay_frames;
-        self.setup.prediction = Some(crate::sim::runner::Prediction {
-            model,
-            delay_frames,
-        });
+        self.setup.prediction = Some(self.scenario.prediction(model));
         self.header.models = logged_models(&self.setup, self.full_model.as_ref());
     }
 

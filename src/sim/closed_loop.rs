@@ -33,11 +33,11 @@
 //! [`crate::replay::compare`]: `RMS(predicted − plant) / (max − min of the
 //! plant)`, over the frames compared.
 
-use crate::model::{LinearModel, Trim};
+use crate::model::Trim;
 use crate::sim::fields::FieldMap;
 use crate::sim::law::{ControlLaw, HeldCommand, LateralStabilizer, LawError, LawSpec};
 use crate::sim::linear::LinearError;
-use crate::sim::runner::{LinearPlantSim, Plant, PlantError};
+use crate::sim::runner::{LinearPlantSim, Plant, PlantError, Prediction};
 use nalgebra::DMatrix;
 use thiserror::Error;
 
@@ -183,18 +183,16 @@ impl ClosedLoop {
     /// `spec` is the run's law; `plant_state_fields` the plant's; the trim
     /// and the offsets are per plant state field, the trim commands per
     /// plant command field (`plant_command_fields`).
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
-        model: &LinearModel,
+        prediction: &Prediction,
         spec: &LawSpec,
         dt_s: f64,
-        delay_frames: usize,
         plant_fields: (&[String], &[String]),
         trim_state: &[f64],
         trim_commands: &[f64],
         offsets: &[f64],
     ) -> Result<Self, ClosedLoopError> {
-        let (state_fields, command_fields) = plant_fields;
+        let (model, (state_fields, command_fields)) = (&prediction.model, plant_fields);
         let truth = FieldMap::new("state", &model.states, state_fields)?;
         let inputs = FieldMap::new("input", &model.inputs, command_fields)?;
         let mut about = model.clone();
@@ -202,7 +200,8 @@ impl ClosedLoop {
             x: truth.to_model(trim_state),
             u: inputs.to_model(trim_commands),
         });
-        let mut plant = LinearPlantSim::new(&about, dt_s, delay_frames)?;
+        let mut plant =
+            LinearPlantSim::with_lag(&about, dt_s, prediction.delay_frames, &prediction.lag)?;
         let law = ControlLaw::new(
             model_law(
                 spec,
@@ -313,7 +312,7 @@ mod tests {
         delay: usize,
         offsets: &[f64],
     ) -> Fixture {
-        let model = LinearModel::load(concat!(
+        let model = crate::model::LinearModel::load(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/aircraft/xcell60/linear/paper-10mph.json"
         ))
@@ -337,11 +336,15 @@ mod tests {
             limits,
         };
         let law = ControlLaw::new(spec.clone(), &fields.0, &fields.1).unwrap();
+        let prediction = Prediction {
+            model: model.clone(),
+            delay_frames: delay,
+            lag: Default::default(),
+        };
         let cl = ClosedLoop::new(
-            &model,
+            &prediction,
             &spec,
             dt,
-            delay,
             (&fields.0, &fields.1),
             &vec![0.0; model.n()],
             &[0.0, 0.0],

@@ -4,9 +4,12 @@
 //!
 //! The input delay exists because JSBSim applies a new control one frame
 //! after the frame it was sent on: a ZOH prediction of a JSBSim run must see
-//! the same lag to be comparable.
+//! the same lag to be comparable. When the host steps JSBSim several times
+//! per frame, the delay is instead a lag of one integration step on the
+//! rigid body's states ([`SubstepLag`], the exact lagged ZOH of
+//! [`crate::control::zoh::zoh_lagged`]).
 
-use crate::control::zoh::{zoh, ZohError};
+use crate::control::zoh::{zoh, zoh_lagged, ZohError};
 use nalgebra::{DMatrix, DVector};
 use std::collections::VecDeque;
 use thiserror::Error;
@@ -38,18 +41,33 @@ fn shape(what: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Line
     }
 }
 
+/// A lag shorter than the frame on some of the states: `lagged` per state
+/// (a missing entry is not lagged) feel a new input `lag_s` after the
+/// others.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SubstepLag {
+    pub lag_s: f64,
+    pub lagged: Vec<bool>,
+}
+
 /// A discrete linear plant with state `x` and an input delay of
 /// `delay_frames` frames: the input given at step `k` acts on the step
 /// from `k + delay_frames` to `k + delay_frames + 1`; before that, the
 /// delay line holds zeros (the trim input, in deviation coordinates).
 /// Optional disturbance inputs `d` (`x' = A x + B u + E d`, e.g. wind) act
 /// without delay: the atmosphere does not wait for the flight computer.
+/// With a [`SubstepLag`] the input applied in a frame also acts on the
+/// lagged states for the first `lag_s` of the next one.
 #[derive(Debug, Clone)]
 pub struct LinearPlant {
     ad: DMatrix<f64>,
     bd: DMatrix<f64>,
+    /// `Γ1` of [`zoh_lagged`]: the previous frame's input, on the lagged states.
+    bd_lag: Option<DMatrix<f64>>,
     ed: DMatrix<f64>,
     x: DVector<f64>,
+    /// The input applied in the previous frame (for `bd_lag`).
+    previous: DVector<f64>,
     pending: VecDeque<DVector<f64>>,
     delay_frames: usize,
     steps: usize,
@@ -75,6 +93,19 @@ impl LinearPlant {
         dt_s: f64,
         delay_frames: usize,
     ) -> Result<Self, LinearError> {
+        Self::with_lag(a, b, e, dt_s, delay_frames, &SubstepLag::default())
+    }
+
+    /// As [`LinearPlant::with_disturbance`], with the input's `lag` on some
+    /// states besides the whole frames of delay.
+    pub fn with_lag(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        e: &DMatrix<f64>,
+        dt_s: f64,
+        delay_frames: usize,
+        lag: &SubstepLag,
+    ) -> Result<Self, LinearError> {
         if e.nrows() != a.nrows() {
             return Err(shape("E", e, a.nrows(), e.ncols()));
         }
@@ -86,9 +117,15 @@ impl LinearPlant {
         be.columns_mut(0, m).copy_from(b);
         be.columns_mut(m, e.ncols()).copy_from(e);
         let (ad, bed) = zoh(a, &be, dt_s)?;
+        let (bd, bd_lag) = match zoh_lagged(a, b, dt_s, lag.lag_s, &lag.lagged)? {
+            (_, now, Some(lagged)) => (now, Some(lagged)),
+            (_, _, None) => (bed.columns(0, m).into_owned(), None),
+        };
         let mut plant = LinearPlant {
             x: DVector::zeros(ad.nrows()),
-            bd: bed.columns(0, m).into_owned(),
+            bd,
+            bd_lag,
+            previous: DVector::zeros(m),
             ed: bed.columns(m, e.ncols()).into_owned(),
             ad,
             pending: VecDeque::with_capacity(delay_frames),
@@ -131,6 +168,7 @@ impl LinearPlant {
             });
         }
         self.x = x0;
+        self.previous = DVector::zeros(self.m());
         self.pending.clear();
         self.pending.extend(std::iter::repeat_n(
             DVector::zeros(self.m()),
@@ -176,7 +214,11 @@ impl LinearPlant {
             .pending
             .pop_front()
             .expect("the delay line holds delay_frames + 1 entries after the push");
-        self.x = &self.ad * &self.x + &self.bd * applied + &self.ed * d;
+        self.x = &self.ad * &self.x + &self.bd * &applied + &self.ed * d;
+        if let Some(bd_lag) = &self.bd_lag {
+            self.x += bd_lag * &self.previous;
+            self.previous = applied;
+        }
         self.steps += 1;
         if self.x.iter().any(|v| !v.is_finite()) {
             return Err(LinearError::NonFiniteState { step: self.steps });
@@ -231,6 +273,61 @@ mod tests {
         for k in 0..8 {
             assert!((xs_late[k + 2] - xs_now[k]).abs() < TOL);
         }
+    }
+
+    #[test]
+    fn a_substep_lag_is_the_host_stepping_the_lagged_states_one_step_late() {
+        // The host's frame of 10 integration steps: the lagged states see
+        // the new input from the second step on, the first state from the
+        // first. Stepped at the integration step with plain ZOHs, that is
+        // the frame's lagged ZOH (the sums differ in rounding only).
+        let a = DMatrix::from_row_slice(3, 3, &[-2.0, 1.0, 0.0, 0.5, -1.0, 3.0, 0.0, -4.0, -0.3]);
+        let b = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.4, -1.0, 2.0, 0.3]);
+        let (dt_s, substeps) = (0.01, 10);
+        let h = dt_s / f64::from(substeps);
+        let lag = SubstepLag {
+            lag_s: h,
+            lagged: vec![false, true, true],
+        };
+        let e = DMatrix::zeros(3, 0);
+        let mut frame = LinearPlant::with_lag(&a, &b, &e, dt_s, 0, &lag).unwrap();
+        let mut b_now = b.clone();
+        b_now.rows_mut(1, 2).fill(0.0);
+        let b_lag = &b - &b_now;
+        let (phi, g_now) = zoh(&a, &b_now, h).unwrap();
+        let (_, g_lag) = zoh(&a, &b_lag, h).unwrap();
+        let mut x = DVector::zeros(3);
+        let mut previous = DVector::zeros(2);
+        for k in 0..40 {
+            let u = DVector::from_vec(vec![
+                (0.3 * f64::from(k)).sin(),
+                if k < 20 { 1.0 } else { -0.5 },
+            ]);
+            for j in 0..substeps {
+                let lagged_input = if j == 0 { &previous } else { &u };
+                x = &phi * &x + &g_now * &u + &g_lag * lagged_input;
+            }
+            previous = u.clone();
+            let got = frame.step(&u).unwrap();
+            assert!((got - &x).amax() < TOL, "frame {k}: {got} against {x}");
+        }
+        // Not vacuous: without the lag the frame differs by far more.
+        let mut plain = LinearPlant::new(&a, &b, dt_s, 0).unwrap();
+        let u = DVector::from_vec(vec![1.0, 1.0]);
+        let (x_plain, x_lag) = (plain.step(&u).unwrap().clone(), {
+            frame.reset(DVector::zeros(3)).unwrap();
+            frame.step(&u).unwrap().clone()
+        });
+        assert!((x_plain - x_lag).amax() > 1e-5);
+        // A lag longer than the frame is refused.
+        let long = SubstepLag {
+            lag_s: 2.0 * dt_s,
+            ..lag
+        };
+        assert!(matches!(
+            LinearPlant::with_lag(&a, &b, &e, dt_s, 0, &long),
+            Err(LinearError::Zoh(ZohError::Lag { .. }))
+        ));
     }
 
     #[test]

@@ -257,6 +257,7 @@ pub fn write_linear_run(path: &Path, frames: u64) {
         prediction: Some(Prediction {
             model: model.clone(),
             delay_frames: 0,
+            lag: Default::default(),
         }),
     };
     // Row-major K, as the log's `gains` are.

@@ -154,10 +154,9 @@ pub fn run(
         .as_ref()
         .map(|p| {
             ClosedLoop::new(
-                &p.model,
+                p,
                 law.spec(),
                 setup.dt_s,
-                p.delay_frames,
                 (&state_fields, &command_fields),
                 &plant_trim,
                 &law.trim_commands(setup.trim_speed_mps),

@@ -14,7 +14,7 @@
 
 use crate::model::LinearModel;
 use crate::sim::fields::field_name;
-use crate::sim::linear::{LinearError, LinearPlant};
+use crate::sim::linear::{LinearError, LinearPlant, SubstepLag};
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
@@ -80,11 +80,20 @@ impl LinearPlantSim {
         dt_s: f64,
         input_delay_frames: usize,
     ) -> Result<Self, PlantError> {
+        Self::with_lag(model, dt_s, input_delay_frames, &SubstepLag::default())
+    }
+
+    /// As [`LinearPlantSim::new`], with the input's `lag` on some states.
+    pub fn with_lag(
+        model: &LinearModel,
+        dt_s: f64,
+        input_delay_frames: usize,
+        lag: &SubstepLag,
+    ) -> Result<Self, PlantError> {
         let e = model
             .wind_inputs()
             .unwrap_or_else(|| DMatrix::zeros(model.n(), 0));
-        let plant =
-            LinearPlant::with_disturbance(&model.a, &model.b, &e, dt_s, input_delay_frames)?;
+        let plant = LinearPlant::with_lag(&model.a, &model.b, &e, dt_s, input_delay_frames, lag)?;
         let (x_trim, u_trim) = trim_of(model);
         let names = |signals: &[crate::model::Signal]| {
             signals

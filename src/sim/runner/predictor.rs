@@ -6,7 +6,8 @@
 //! trim is not used, so a 10 mph model predicts a 4 mph run about the 4 mph
 //! trim, as the paper's perturbed-plant test does. It starts from the same
 //! offsets, has its own input delay (JSBSim applies a new control one frame
-//! late), and feels the same wind when the model has `u` and `w`. Its error
+//! late, or the rigid body one integration step late when the host steps
+//! JSBSim several times per frame: [`super::Prediction::lag`]), and feels the same wind when the model has `u` and `w`. Its error
 //! is reported per model state as the largest |true − predicted|.
 
 use super::lockstep::RunError;
@@ -54,7 +55,7 @@ impl Predictor {
         let e = m.wind_inputs();
         let has_wind = e.is_some();
         let e = e.unwrap_or_else(|| DMatrix::zeros(m.n(), 0));
-        let mut plant = LinearPlant::with_disturbance(&m.a, &m.b, &e, dt_s, p.delay_frames)
+        let mut plant = LinearPlant::with_lag(&m.a, &m.b, &e, dt_s, p.delay_frames, &p.lag)
             .map_err(RunError::Prediction)?;
         let states = FieldMap::new("state", &m.states, state_fields)?;
         let inputs = FieldMap::new("input", &m.inputs, command_fields)?;

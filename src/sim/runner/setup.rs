@@ -8,6 +8,7 @@ use super::lockstep::RunError;
 use super::sensor::SensorSpec;
 use crate::model::LinearModel;
 use crate::sim::fields::{field_name, parse_field};
+use crate::sim::linear::SubstepLag;
 use crate::units::Quantity;
 
 /// A linear prediction to step alongside the plant.
@@ -15,6 +16,8 @@ use crate::units::Quantity;
 pub struct Prediction {
     pub model: LinearModel,
     pub delay_frames: usize,
+    /// A lag of some model states within the frame, after the delay.
+    pub lag: SubstepLag,
 }
 
 impl Prediction {

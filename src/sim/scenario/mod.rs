@@ -47,8 +47,9 @@
 //! rate_hz = 1000                         # the controller's frame rate, > 0 (an integer on jsbsim)
 //! duration_s = 5                         # > 0
 //! prediction_delay_frames = 1            # optional; default on jsbsim 1 with one JSBSim step per
-//!                                        # frame (a control acts one step late), else 0; the
-//!                                        # plant's delay on linear
+//!                                        # frame (a control acts one step late), else 0 and the
+//!                                        # rigid body's lag of one JSBSim step (Scenario::prediction);
+//!                                        # the plant's delay on linear
 //! prediction_model = "model.json"        # optional: the linear model the logged prediction
 //!                                        # steps (default below, "Prediction")
 //! long_run = true                        # optional: allow more than MAX_PLAIN_FRAMES frames
@@ -152,8 +153,10 @@ mod tests;
 
 pub use design::{DesignMethod, PaperGains, PAPER_INPUTS, PAPER_STATES};
 
+use crate::link::linear::feels_commands_in_step;
 use crate::model::{LinearModel, ModelError, Signal};
 use crate::sim::law::{ActuatorLimit, LawError};
+use crate::sim::linear::SubstepLag;
 use crate::sim::runner::{
     Disturbance, DivergenceLimits, NoiseSpec, Prediction, RunSetup, SensorBase, SensorSpec,
     Transition,
@@ -410,10 +413,31 @@ impl Scenario {
             sensors: SensorSpec::new(self.sensor_base(), self.noise.as_ref()),
             transition: self.transition.clone(),
             limits: self.limits,
-            prediction: self.prediction_model.as_ref().map(|m| Prediction {
-                model: m.clone(),
-                delay_frames: self.prediction_delay_frames,
-            }),
+            prediction: self.prediction_model.clone().map(|m| self.prediction(m)),
+        }
+    }
+
+    /// A prediction of this scenario's runs by `model`: the run's
+    /// prediction delay and, when the host steps JSBSim more than once per
+    /// frame, the rigid body's lag of one integration step (the flapping and
+    /// servo states take a command in the step it is written:
+    /// `src/link/protocol.rs`, "Timing").
+    pub fn prediction(&self, model: LinearModel) -> Prediction {
+        let lag = match &self.plant {
+            PlantSpec::Jsbsim { stepping, .. } if stepping.substeps() > 1 => SubstepLag {
+                lag_s: self.dt_s() / f64::from(stepping.substeps()),
+                lagged: model
+                    .states
+                    .iter()
+                    .map(|s| !feels_commands_in_step(&s.name))
+                    .collect(),
+            },
+            _ => SubstepLag::default(),
+        };
+        Prediction {
+            model,
+            delay_frames: self.prediction_delay_frames,
+            lag,
         }
     }
 }
