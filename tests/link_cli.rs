@@ -166,19 +166,57 @@ fn realistic_trim_reports_the_rotor_and_writes_the_servo_model() {
 }
 
 #[test]
-fn bench_link_reports_positive_rates() {
-    let out = heli(&["bench", "link", "--frames", "300", "--json"]);
+fn bench_link_reports_positive_rates_and_the_median_of_paired_trials() {
+    let out = heli(&[
+        "bench", "link", "--frames", "301", "--trials", "7", "--json",
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["frames"], 300);
+    assert_eq!(
+        (v["frames"].as_u64(), v["trials"].as_u64()),
+        (Some(301), Some(7))
+    );
     for key in [
         "lockstep_frames_per_s",
         "bare_steps_per_s",
         "ratio",
+        "ratio_pooled",
         "codec_us_per_frame",
     ] {
         let x = v[key].as_f64().unwrap_or_else(|| panic!("{key} in {v}"));
         assert!(x.is_finite() && x > 0.0, "{key} = {x}");
+    }
+    let mut pairs: Vec<f64> = v["ratio_pairs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(pairs.len(), 7);
+    pairs.sort_by(f64::total_cmp);
+    // Seven trials: the median is the fourth, and the 95 % interval of the
+    // median is the whole range (the sign test's rank 1 for n = 7).
+    assert_eq!(v["ratio"].as_f64(), Some(pairs[3]), "{v}");
+    assert_eq!(
+        (v["ratio_min"].as_f64(), v["ratio_max"].as_f64()),
+        (Some(pairs[0]), Some(pairs[6]))
+    );
+    let ci = &v["ratio_median_ci95"];
+    assert_eq!(
+        (ci[0].as_f64(), ci[1].as_f64()),
+        (Some(pairs[0]), Some(pairs[6]))
+    );
+}
+
+#[test]
+fn bench_link_refuses_trials_without_frames() {
+    for args in [
+        ["bench", "link", "--trials", "0"],
+        ["bench", "link", "--frames", "3"],
+    ] {
+        let out = heli(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains("--trials"), "{}", stderr(&out));
     }
 }
 
