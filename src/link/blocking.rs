@@ -43,6 +43,10 @@ impl BlockingSession {
         self.session.state_index(name)
     }
 
+    pub fn host_pid(&self) -> Option<u32> {
+        self.session.host_pid()
+    }
+
     pub fn stderr_tail(&self) -> StderrTail {
         self.session.stderr_tail()
     }

@@ -304,6 +304,11 @@ impl Host {
         }
     }
 
+    /// The host's process id (None once it has been waited for).
+    pub fn pid(&self) -> Option<u32> {
+        self.child.id()
+    }
+
     /// The socket the host listens on.
     pub fn socket(&self) -> &Path {
         &self.socket

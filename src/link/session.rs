@@ -201,6 +201,11 @@ impl Session {
         self.info.state_fields.iter().position(|f| f == name)
     }
 
+    /// The host's process id (for benches that read its CPU clock).
+    pub fn host_pid(&self) -> Option<u32> {
+        self.host.pid()
+    }
+
     /// The host's last stderr lines (diagnostics, e.g. trim progress).
     pub fn stderr_tail(&self) -> super::error::StderrTail {
         self.host.stderr_tail()

@@ -12,6 +12,7 @@
 //!   on an hour's linear log.
 //! - `bench validate`: the wall time of `heli validate` on the default grid.
 
+mod cpu;
 mod design;
 mod link;
 mod replay;

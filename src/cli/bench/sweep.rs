@@ -34,8 +34,20 @@
 //! the JSBSim steps (at the bare rate) and the rest of a frame (socket
 //! round trip, the host's Python around the steps: unpacking the request,
 //! reading the state, packing the reply). The profile holds the trim
-//! commands: no law is computed in it.
+//! commands: no law is computed in it. Its frames are split once more by
+//! the CPU clocks ([`super::cpu`]): the host's CPU time, this (client)
+//! thread's, and the rest of the wall time, when neither ran: the hand-offs
+//! (a process woken by the other's message, waiting for a core).
+//!
+//! The sweep's CPU: this process's CPU time (workers, design) and its
+//! exited hosts' (the workers' hosts say goodbye and are waited for) over
+//! the sweep, per run (`cpu_s_per_run`, host starts, trims and the design
+//! included), beside a run's wall time per worker (`wall_s_per_run_flying`,
+//! the workers' flying time per run): a run that costs less CPU than its
+//! wall time per worker waits on something other than the cores' work.
 
+use super::cpu::{children_cpu_s, process_cpu_s, thread_cpu_s};
+use super::load_average;
 use crate::cli::exit::Exit;
 use crate::cli::{CliResult, Failure};
 use crate::design::preset;
@@ -129,6 +141,9 @@ struct HostProfile {
     trim_s: f64,
     reset_s: f64,
     lockstep_us_per_frame: f64,
+    /// The frames' CPU time, µs per frame: the host's, the client thread's.
+    host_cpu_us_per_frame: Option<f64>,
+    client_cpu_us_per_frame: Option<f64>,
     bare_steps_per_s: f64,
 }
 
@@ -150,17 +165,25 @@ fn profile_host(
         .map_err(Failure::link)?;
     let trim_s = t.elapsed().as_secs_f64();
     let c = trim.commands;
+    let host_pid = s.host_pid();
+    let host_cpu = || host_pid.and_then(process_cpu_s);
     let (mut reset_s, mut frames_s) = (0.0, 0.0);
+    let (mut host_cpu_s, mut client_cpu_s) = (Some(0.0), Some(0.0));
     for _ in 0..PROFILE_RUNS {
         let t = Instant::now();
         s.reset(&[], None).map_err(Failure::link)?;
         reset_s += t.elapsed().as_secs_f64();
+        let (host0, client0) = (host_cpu(), thread_cpu_s());
         let t = Instant::now();
         for k in 0..frames_per_run {
             s.step(k, &c).map_err(Failure::link)?;
         }
         frames_s += t.elapsed().as_secs_f64();
+        let add = |sum: Option<f64>, a: Option<f64>, b: Option<f64>| Some(sum? + b? - a?);
+        host_cpu_s = add(host_cpu_s, host0, host_cpu());
+        client_cpu_s = add(client_cpu_s, client0, thread_cpu_s());
     }
+    let frames = (PROFILE_RUNS * frames_per_run) as f64;
     let bare = s
         .bench(frames_per_run * u64::from(stepping.substeps()))
         .map_err(Failure::link)?;
@@ -169,7 +192,9 @@ fn profile_host(
         start_s,
         trim_s,
         reset_s: reset_s / PROFILE_RUNS as f64,
-        lockstep_us_per_frame: 1e6 * frames_s / (PROFILE_RUNS * frames_per_run) as f64,
+        lockstep_us_per_frame: 1e6 * frames_s / frames,
+        host_cpu_us_per_frame: host_cpu_s.map(|t| 1e6 * t / frames),
+        client_cpu_us_per_frame: client_cpu_s.map(|t| 1e6 * t / frames),
         bare_steps_per_s: bare.steps_per_s,
     })
 }
@@ -190,14 +215,19 @@ pub fn run(args: Args) -> CliResult {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     crate::run::interrupt::install();
+    let load_before = load_average();
     let dir = std::env::temp_dir().join(format!("heli-bench-sweep-{}", std::process::id()));
     let sweep_path = dir.join("bench-sweep.toml");
     std::fs::create_dir_all(&dir).map_err(Failure::runtime)?;
     std::fs::write(&sweep_path, sweep_text(args.runs, args.profile, stepping))
         .map_err(Failure::runtime)?;
+    let cpu = || Some(process_cpu_s(std::process::id())? + children_cpu_s()?);
+    let cpu0 = cpu();
     let measured = measure(&sweep_path, &dir, jobs);
+    let cpu1 = cpu();
     let _ = std::fs::remove_dir_all(&dir);
     let (flown, wall_s, flying_s) = measured?;
+    let cpu_s_per_run = cpu0.zip(cpu1).map(|(a, b)| (b - a) / flown as f64);
     let frames_per_run = (RUN_S * f64::from(stepping.rate_hz)).round() as u64;
     let steps_per_run = frames_per_run * u64::from(stepping.substeps());
     let p = profile_host(args.profile, stepping, frames_per_run)?;
@@ -206,6 +236,11 @@ pub fn run(args: Args) -> CliResult {
     let runs_per_s_flying = flown as f64 / (flying_s / workers as f64);
     let limit = p.bare_steps_per_s / steps_per_run as f64 * workers as f64;
     let jsbsim_us_per_frame = 1e6 * f64::from(stepping.substeps()) / p.bare_steps_per_s;
+    let wall_s_per_run_flying = flying_s / flown as f64;
+    let idle_us_per_frame = p
+        .host_cpu_us_per_frame
+        .zip(p.client_cpu_us_per_frame)
+        .map(|(h, c)| p.lockstep_us_per_frame - h - c);
     let figures = json!({
         "scenario": BENCH_SCENARIO, "profile": args.profile, "runs": flown, "jobs": workers,
         "rate_hz": stepping.rate_hz, "integration_hz": stepping.integration_hz,
@@ -214,11 +249,16 @@ pub fn run(args: Args) -> CliResult {
         "bare_jsbsim_steps_per_s": p.bare_steps_per_s, "limit_steps_per_run": steps_per_run,
         "limit_runs_per_s": limit, "goal_runs_per_s": GOAL_RUNS_PER_S,
         "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),
+        "cpu_s_per_run": cpu_s_per_run, "wall_s_per_run_flying": wall_s_per_run_flying,
+        "load_average_before": load_before, "load_average_after": load_average(),
         "host_profile": {
             "start_s": p.start_s, "trim_s": p.trim_s, "reset_s": p.reset_s,
             "lockstep_us_per_frame": p.lockstep_us_per_frame,
             "jsbsim_us_per_frame": jsbsim_us_per_frame,
             "rest_us_per_frame": p.lockstep_us_per_frame - jsbsim_us_per_frame,
+            "host_cpu_us_per_frame": p.host_cpu_us_per_frame,
+            "client_cpu_us_per_frame": p.client_cpu_us_per_frame,
+            "idle_us_per_frame": idle_us_per_frame,
             "frames_per_run": frames_per_run,
             "run_s_one_host": p.reset_s + 1e-6 * p.lockstep_us_per_frame * frames_per_run as f64,
         },
@@ -251,6 +291,25 @@ pub fn run(args: Args) -> CliResult {
             jsbsim_us_per_frame,
             p.lockstep_us_per_frame - jsbsim_us_per_frame
         );
+        if let (Some(h), Some(c), Some(i)) = (
+            p.host_cpu_us_per_frame,
+            p.client_cpu_us_per_frame,
+            idle_us_per_frame,
+        ) {
+            println!(
+                "  a frame by CPU: host {h:.1} us, client {c:.1} us, neither {i:.1} us (hand-offs)"
+            );
+        }
+        if let Some(cpu) = cpu_s_per_run {
+            println!(
+                "  sweep CPU per run {:.1} ms (all processes, start-up included) against {:.1} ms wall per run and worker flying",
+                1e3 * cpu,
+                1e3 * wall_s_per_run_flying
+            );
+        }
+        if let (Some(b), Some(a)) = (load_before, load_average()) {
+            println!("  load average {:.2} before, {:.2} after", b[0], a[0]);
+        }
         println!(
             "  goal {GOAL_RUNS_PER_S} runs/s on 2 cores: {}",
             if runs_per_s_flying >= GOAL_RUNS_PER_S {
