@@ -70,7 +70,12 @@ mod tests {
         // (less the few microseconds between reading the two clocks).
         assert!(p1 - p0 >= t1 - t0 - 1e-5, "{p0} {p1}");
         assert!(children_cpu_s().is_some_and(|c| c >= 0.0));
-        // No process has pid 2^31 - 1 (beyond the kernel's pid_max limit).
-        assert_eq!(process_cpu_s(i32::MAX as u32), None);
+        // Pids are below the kernel's pid_max: no process has that one.
+        let pid_max: u32 = std::fs::read_to_string("/proc/sys/kernel/pid_max")
+            .unwrap()
+            .trim()
+            .parse()
+            .unwrap();
+        assert_eq!(process_cpu_s(pid_max), None);
     }
 }
