@@ -40,7 +40,7 @@ fn clock_s(clock: libc::clockid_t) -> Option<f64> {
     };
     // SAFETY: `t` is a valid out-pointer for the call's duration.
     let got = unsafe { libc::clock_gettime(clock, &mut t) };
-    (got == 0).then(|| t.tv_sec as f64 + 1e-9 * t.tv_nsec as f64)
+    (got == 0).then_some(t.tv_sec as f64 + 1e-9 * t.tv_nsec as f64)
 }
 
 #[cfg(test)]
