@@ -14,12 +14,15 @@
 //! `--states u,q,delta_lon` picks the panels; `--degrees` shows angles in
 //! degrees. Lines are clipped to their panels; logged gusts, doublets and
 //! speed transitions are marked.
+//!
+//! The logs are streamed, not loaded ([`crate::plot::stream`]: memory
+//! bounded by the picture, a long line drawn as its min/max envelope per
+//! pixel column).
 
 use super::exit::Exit;
 use super::{CliResult, Failure};
-use crate::log::read_run;
-use crate::plot::runs::{figure, panel_keys, run_label, Layout, PlotOptions};
-use crate::plot::{render, ImageFormat};
+use crate::plot::runs::{panel_keys, run_label, Layout, PlotOptions};
+use crate::plot::{render, stream, ImageFormat};
 use anyhow::Context;
 use std::path::PathBuf;
 
@@ -110,28 +113,30 @@ pub fn run(args: Args) -> CliResult {
             LayoutArg::Paper => Layout::Paper,
         },
     };
-    let mut runs = Vec::with_capacity(args.logs.len());
+    let mut logs = Vec::with_capacity(args.logs.len());
     for path in &args.logs {
-        let run = read_run(path)
+        let log = stream::survey(path, &options)
             .with_context(|| format!("reading {}", path.display()))
             .map_err(Failure::Input)?;
-        if run.truncated {
+        if log.info.truncated {
             eprintln!(
                 "heli: warning: {} is cut short ({}); plotting what it holds",
                 path.display(),
-                run.truncation.as_deref().unwrap_or("no footer")
+                log.info.truncation.as_deref().unwrap_or("no footer")
             );
         }
-        runs.push(run);
+        logs.push(log);
     }
     let title = args.title.clone().unwrap_or_else(|| {
-        let names: Vec<String> = runs.iter().map(run_label).collect();
+        let names: Vec<String> = logs.iter().map(|l| run_label(&l.info)).collect();
         format!(
             "{} — plant solid, linear prediction dashed",
             names.join(", ")
         )
     });
-    let figure = figure(&title, &runs, &options);
+    let figure = stream::figure(&title, &logs, &options)
+        .context("reading the logs again to draw them")
+        .map_err(Failure::Input)?;
     if figure.time_s.is_none() && args.time.is_some() {
         return Err(Failure::input(anyhow::anyhow!(
             "--time leaves no time axis: the logs' data lies outside it"

@@ -8,7 +8,7 @@
 
 /// Lines with at most this many samples per pixel column are drawn as they
 /// are: thinning would save little.
-const SAMPLES_PER_COLUMN_KEPT: usize = 4;
+pub(crate) const SAMPLES_PER_COLUMN_KEPT: usize = 4;
 
 /// Thins `points` (finite, in time order) to at most 4 per pixel column of
 /// a plot `columns` pixels wide spanning `x_lo..x_hi`. Points out of time
@@ -23,12 +23,7 @@ pub(crate) fn decimate(
     if points.len() <= SAMPLES_PER_COLUMN_KEPT * columns || x_hi <= x_lo {
         return points;
     }
-    let column_of = |x: f64| {
-        (((x - x_lo) / (x_hi - x_lo) * columns as f64)
-            .floor()
-            .max(0.0) as usize)
-            .min(columns - 1)
-    };
+    let column_of = |x: f64| column_of(x, (x_lo, x_hi), columns);
     let mut kept = Vec::with_capacity(SAMPLES_PER_COLUMN_KEPT * columns);
     let mut start = 0;
     while start < points.len() {
@@ -44,6 +39,15 @@ pub(crate) fn decimate(
     kept.sort_unstable_by_key(|&(index, _)| index);
     kept.dedup_by_key(|&mut (index, _)| index);
     kept.into_iter().map(|(_, p)| p).collect()
+}
+
+/// The pixel column (of `columns` spanning `x_lo..x_hi`, `x_lo < x_hi`)
+/// holding `x`; points left or right of the span fall in the end columns.
+pub(crate) fn column_of(x: f64, (x_lo, x_hi): (f64, f64), columns: usize) -> usize {
+    (((x - x_lo) / (x_hi - x_lo) * columns as f64)
+        .floor()
+        .max(0.0) as usize)
+        .min(columns.max(1) - 1)
 }
 
 /// Pushes the first, lowest, highest and last point of one column, tagged

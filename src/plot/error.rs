@@ -1,5 +1,6 @@
 //! The errors of building and rendering a figure.
 
+use crate::log::LogError;
 use std::path::PathBuf;
 
 /// Why a figure could not be rendered. Every variant names the offending
@@ -44,6 +45,25 @@ pub enum PlotError {
     /// plotters reported a failure while drawing into the in-memory canvas.
     #[error("drawing {path:?} failed: {reason}")]
     Draw { path: PathBuf, reason: String },
+
+    /// plotters could not lay out a panel (to find its width in pixels).
+    #[error("laying out the panels failed: {reason}")]
+    Layout { reason: String },
+
+    /// A log could not be read (see [`LogError`] for the damage).
+    #[error(transparent)]
+    Log(#[from] LogError),
+
+    /// A log read twice (once to find the axes, once to draw) changed in
+    /// between.
+    #[error("{path:?} changed while it was being plotted: {what}")]
+    Changed { path: PathBuf, what: String },
+
+    /// A command's per-frame trim pairs `/actuators` frame k with
+    /// `/controller` frame k; one ran too far ahead of the other to pair in
+    /// bounded memory (heli's logs interleave them frame by frame).
+    #[error("{path:?}: /actuators and /controller are more than {lead_frames} frames apart; they cannot be paired in bounded memory")]
+    TooFarApart { path: PathBuf, lead_frames: usize },
 
     /// The PNG encoder rejected the canvas.
     #[error("encoding {path:?} as PNG failed: {source}")]

@@ -9,12 +9,16 @@
 //! ([`PAPER_PANELS`]): the five states and the two rotor commands, JSBSim
 //! solid and the linear prediction dashed, one colour per run.
 //!
+//! [`stream`] builds the same figure as [`runs::figure`] from logs read
+//! from disk in memory bounded by the picture, not by the logs' length.
+//!
 //! [`heatmap`] draws grid figures (a value per cell of two swept
 //! parameters) as SVG.
 
 mod axis;
 mod clip;
 mod decimate;
+mod envelope;
 mod error;
 mod figure;
 mod font;
@@ -22,8 +26,11 @@ pub mod heatmap;
 mod palette;
 mod render;
 mod segments;
+mod settle;
+mod source;
 
 pub mod runs;
+pub mod stream;
 
 pub use error::PlotError;
 pub use figure::{

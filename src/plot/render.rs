@@ -4,6 +4,7 @@
 //! failure never leaves a half-written image behind and every I/O error
 //! carries the path.
 
+use std::ops::Range;
 use std::path::Path;
 
 use image::ImageEncoder;
@@ -176,12 +177,7 @@ fn draw_panel<DB: DrawingBackend>(
         TickFormat::for_range(&x_range),
         TickFormat::for_range(&y_range),
     );
-    let mut chart = ChartBuilder::on(area)
-        .caption(&panel.title, (FAMILY, PANEL_TITLE_PT))
-        .margin(PANEL_MARGIN_PX)
-        .x_label_area_size(X_LABEL_AREA_PX)
-        .y_label_area_size(Y_LABEL_AREA_PX)
-        .build_cartesian_2d(x_range, y_range)?;
+    let mut chart = chart_on(area, &panel.title, x_range, y_range)?;
     chart
         .configure_mesh()
         .x_labels(MAX_TICKS)
@@ -214,6 +210,40 @@ fn draw_panel<DB: DrawingBackend>(
 }
 
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A panel's chart: its caption, margins and label areas around the
+/// plotting area.
+fn chart_on<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    x_range: Range<f64>,
+    y_range: Range<f64>,
+) -> Result<Chart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    ChartBuilder::on(area)
+        .caption(title, (FAMILY, PANEL_TITLE_PT))
+        .margin(PANEL_MARGIN_PX)
+        .x_label_area_size(X_LABEL_AREA_PX)
+        .y_label_area_size(Y_LABEL_AREA_PX)
+        .build_cartesian_2d(x_range, y_range)
+}
+
+/// The width in pixels of a panel's plotting area in a picture of
+/// `panel_count` panels: the pixel columns a line is thinned to
+/// ([`super::decimate`], [`super::envelope`]). Laid out by plotters on an
+/// empty SVG, so it is the width [`render`] draws into.
+pub(crate) fn plot_columns(panel_count: usize) -> Result<usize, PlotError> {
+    font::ensure_registered()?;
+    let mut svg = String::new();
+    let root = SVGBackend::with_string(&mut svg, picture_size(panel_count)).into_drawing_area();
+    let (_, body) = root.split_vertically(TITLE_HEIGHT_PX);
+    let rows = panel_count.max(1).div_ceil(COLUMNS);
+    let areas = body.split_evenly((rows, COLUMNS));
+    let chart = chart_on(&areas[0], "", 0.0..1.0, 0.0..1.0).map_err(|e| PlotError::Layout {
+        reason: e.to_string(),
+    })?;
+    let columns = chart.plotting_area().dim_in_pixel().0 as usize;
+    Ok(columns)
+}
 
 /// Draws one series as its plottable segments; the first (possibly empty)
 /// segment carries the legend entry, so a run that diverged at once is

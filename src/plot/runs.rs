@@ -16,9 +16,12 @@
 //! not squeezed into a 15 s axis. Disturbances the log records (gusts,
 //! doublets, speed transitions) are marks across every panel.
 
+use super::settle::{settling_time, SeriesStats};
+use super::source::{is_angular, signal, LogFields, Signal, Source};
 use super::{Figure, LineStyle, Mark, Panel, PanelSpec, Series, PAPER_PANELS, TIME_LABEL};
-use crate::log::RunData;
-use std::f64::consts::PI;
+use crate::log::{FrameChannel, RunData, RunInfo, RunMetadata};
+
+pub use super::settle::SETTLE_FRACTION;
 
 /// How the panels are laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -44,10 +47,6 @@ pub struct PlotOptions {
     pub layout: Layout,
 }
 
-/// A series has settled once it stays within this fraction of its largest
-/// excursion from its final value (the 2 % band of a settling time).
-pub const SETTLE_FRACTION: f64 = 0.02;
-
 /// The automatic time axis shows this multiple of the latest settling time,
 /// so the reader sees the signals lie flat after it.
 pub const SETTLED_AXIS_FACTOR: f64 = 1.5;
@@ -62,7 +61,7 @@ pub fn panel_keys() -> Vec<&'static str> {
 
 /// The legend label of a run: the `name` inside its scenario text, else the
 /// scenario file's name, else the log's file stem.
-pub fn run_label(run: &RunData) -> String {
+pub fn run_label(run: &RunInfo) -> String {
     let named = run.scenario.as_ref().and_then(|s| {
         let table: toml::Table = toml::from_str(&s.text).ok()?;
         table.get("name")?.as_str().map(String::from)
@@ -82,14 +81,56 @@ pub fn paper_figure(title: &str, runs: &[RunData]) -> Figure {
     figure(title, runs, &PlotOptions::default())
 }
 
-/// The figure for a set of runs. Keys the options name that are not panel
-/// keys are left out (the command line checks them first).
+/// The figure for a set of runs in memory. Keys the options name that are
+/// not panel keys are left out (the command line checks them first).
+/// [`super::stream`] draws the same figure from logs streamed from disk.
 pub fn figure(title: &str, runs: &[RunData], options: &PlotOptions) -> Figure {
+    let specs = panel_specs(options);
+    let signals: Vec<Vec<Signal>> = runs
+        .iter()
+        .map(|run| {
+            let paired =
+                run.frames(FrameChannel::Controller) == run.frames(FrameChannel::Actuators);
+            signals(
+                &LogFields::of_run(run),
+                &run.setup,
+                &specs,
+                options.degrees,
+                paired,
+            )
+        })
+        .collect();
+    let infos: Vec<&RunInfo> = runs.iter().map(|r| &r.info).collect();
+    let plan = plan(&infos, &signals, &specs, options);
+    let panels = fill(plan, |s| s.source.series(&runs[s.run]));
+    let mut figure = Figure::new(title, panels);
+    figure.marks = disturbance_marks(&infos);
+    let samples = || {
+        figure
+            .panels
+            .iter()
+            .flat_map(|p| &p.series)
+            .map(|s| SeriesStats::of(s.t_s.iter().copied().zip(s.y.iter().copied())))
+    };
+    let t_finite = samples().filter_map(|s| s.t_finite).reduce(hull);
+    let settled = || -> Result<_, std::convert::Infallible> { Ok(settled_end(&figure)) };
+    let axis = time_axis(t_finite, &figure.marks, options.time_s, settled);
+    figure.time_s = axis.unwrap_or_else(|never| match never {});
+    figure
+}
+
+/// The smallest interval holding both.
+pub(crate) fn hull(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0.min(b.0), a.1.max(b.1))
+}
+
+/// The panels the options ask for, in order.
+pub(crate) fn panel_specs(options: &PlotOptions) -> Vec<&'static PanelSpec> {
     let default_keys: &[&str] = match options.layout {
         Layout::Grid => &[],
         Layout::Paper => &PAPER_LAYOUT_KEYS,
     };
-    let specs: Vec<&PanelSpec> = match &options.keys {
+    match &options.keys {
         Some(keys) => keys
             .iter()
             .filter_map(|k| PAPER_PANELS.iter().find(|p| p.key == k))
@@ -99,128 +140,169 @@ pub fn figure(title: &str, runs: &[RunData], options: &PlotOptions) -> Figure {
             .iter()
             .filter(|p| default_keys.contains(&p.key))
             .collect(),
-    };
-    let panels = match options.layout {
-        Layout::Grid => grid_panels(runs, &specs, options.degrees),
-        Layout::Paper => paper_panels(runs, &specs, options.degrees),
-    };
-    let mut figure = Figure::new(title, panels);
-    figure.marks = disturbance_marks(runs);
-    figure.time_s = time_axis(&figure, options.time_s);
-    figure
-}
-
-/// One panel per signal, one colour per run.
-fn grid_panels(runs: &[RunData], specs: &[&PanelSpec], degrees: bool) -> Vec<Panel> {
-    let mut panels: Vec<Panel> = specs
-        .iter()
-        .map(|p| {
-            let mut panel = p.empty_panel();
-            if degrees {
-                panel.y_label = in_degrees(p.y_label);
-            }
-            panel
-        })
-        .collect();
-    for (i, run) in runs.iter().enumerate() {
-        let label = run_label(run);
-        for (spec, panel) in specs.iter().zip(panels.iter_mut()) {
-            panel
-                .series
-                .extend(signal_series(run, spec, &label, i, degrees));
-        }
     }
-    panels
 }
 
-/// One panel per run, in the paper's order of controllers, one colour per
-/// signal.
-fn paper_panels(runs: &[RunData], specs: &[&PanelSpec], degrees: bool) -> Vec<Panel> {
-    let mut order: Vec<usize> = (0..runs.len()).collect();
-    order.sort_by_key(|&i| controller_rank(&controller_name(&runs[i])));
-    let units: Vec<String> = specs
+/// The sources of each panel in `specs` for one log.
+pub(crate) fn signals(
+    fields: &LogFields,
+    setup: &RunMetadata,
+    specs: &[&PanelSpec],
+    degrees: bool,
+    frames_paired: bool,
+) -> Vec<Signal> {
+    specs
         .iter()
-        .map(|p| {
-            let label = if degrees {
-                in_degrees(p.y_label)
-            } else {
-                p.y_label.to_string()
-            };
-            label
-                .split_once('[')
-                .map_or(String::new(), |(_, u)| u.trim_end_matches(']').to_string())
-        })
-        .fold(Vec::new(), |mut v, u| {
-            if !v.contains(&u) {
-                v.push(u);
-            }
-            v
-        });
-    order
-        .iter()
-        .enumerate()
-        .map(|(n, &i)| {
-            let run = &runs[i];
-            let letter = char::from(b'a' + (n % 26) as u8);
-            let mut panel = Panel {
-                title: format!("({letter}) {} — {}", controller_name(run), run_label(run)),
-                x_label: TIME_LABEL.to_owned(),
-                y_label: format!("deviation [{}]", units.join(", ")),
-                series: Vec::new(),
-            };
-            for (j, spec) in specs.iter().enumerate() {
-                panel
-                    .series
-                    .extend(signal_series(run, spec, spec.key, j, degrees));
-            }
-            panel
+        .map(|spec| {
+            signal(
+                fields,
+                setup,
+                spec.key,
+                spec.y_label,
+                degrees,
+                frames_paired,
+            )
         })
         .collect()
 }
 
-/// The plant's (solid) and the prediction's (dashed) series of one signal.
-fn signal_series(
-    run: &RunData,
-    spec: &PanelSpec,
-    label: &str,
+/// One series of the figure, before its samples are read.
+#[derive(Debug, Clone)]
+pub(crate) struct PlannedSeries {
+    /// Index of the run (log) it comes from.
+    pub run: usize,
+    pub source: Source,
+    label: String,
     colour: usize,
-    degrees: bool,
-) -> Vec<Series> {
-    let scale = if degrees && is_angular(spec.y_label) {
-        180.0 / PI
-    } else {
-        1.0
-    };
-    let scaled = |y: &[f64]| y.iter().map(|v| v * scale).collect::<Vec<f64>>();
-    let mut out = Vec::new();
-    let plant = match run.controller.column(&format!("x_err.{}", spec.key)) {
-        Some(y) => Some((run.controller.t_s.clone(), y.to_vec())),
-        None => sent_command(run, spec.key),
-    };
-    if let Some((t_s, y)) = plant {
-        out.push(Series {
-            label: label.to_string(),
-            run: colour,
-            style: LineStyle::Solid,
-            t_s,
-            y: scaled(&y),
-        });
-    }
-    if let Some(y) = run.prediction.column(spec.key) {
-        out.push(Series {
-            label: format!("{label} (linear)"),
-            run: colour,
-            style: LineStyle::Dashed,
-            t_s: run.prediction.t_s.clone(),
-            y: scaled(y),
-        });
-    }
-    out
+    style: LineStyle,
 }
 
-/// Whether an axis label's unit is radians or radians per second.
-fn is_angular(y_label: &str) -> bool {
-    y_label.ends_with("[rad]") || y_label.ends_with("[rad/s]")
+/// One panel of the figure, before its samples are read.
+#[derive(Debug, Clone)]
+pub(crate) struct PlannedPanel {
+    title: String,
+    y_label: String,
+    pub series: Vec<PlannedSeries>,
+}
+
+/// The figure's panels and series for runs `infos` whose panel sources are
+/// `signals[run][spec]`.
+pub(crate) fn plan(
+    infos: &[&RunInfo],
+    signals: &[Vec<Signal>],
+    specs: &[&PanelSpec],
+    options: &PlotOptions,
+) -> Vec<PlannedPanel> {
+    let pair = |run: usize, signal: &Signal, label: &str, colour: usize| {
+        let plant = signal.plant.map(|source| PlannedSeries {
+            run,
+            source,
+            label: label.to_string(),
+            colour,
+            style: LineStyle::Solid,
+        });
+        let prediction = signal.prediction.map(|source| PlannedSeries {
+            run,
+            source,
+            label: format!("{label} (linear)"),
+            colour,
+            style: LineStyle::Dashed,
+        });
+        plant.into_iter().chain(prediction)
+    };
+    match options.layout {
+        // One panel per signal, one colour per run.
+        Layout::Grid => specs
+            .iter()
+            .enumerate()
+            .map(|(j, spec)| PlannedPanel {
+                title: spec.title.to_owned(),
+                y_label: if options.degrees {
+                    in_degrees(spec.y_label)
+                } else {
+                    spec.y_label.to_owned()
+                },
+                series: infos
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(i, info)| pair(i, &signals[i][j], &run_label(info), i))
+                    .collect(),
+            })
+            .collect(),
+        // One panel per run, in the paper's order of controllers, one
+        // colour per signal.
+        Layout::Paper => {
+            let mut order: Vec<usize> = (0..infos.len()).collect();
+            order.sort_by_key(|&i| controller_rank(&controller_name(infos[i])));
+            let units: Vec<String> = specs
+                .iter()
+                .map(|p| {
+                    let label = if options.degrees {
+                        in_degrees(p.y_label)
+                    } else {
+                        p.y_label.to_string()
+                    };
+                    label
+                        .split_once('[')
+                        .map_or(String::new(), |(_, u)| u.trim_end_matches(']').to_string())
+                })
+                .fold(Vec::new(), |mut v, u| {
+                    if !v.contains(&u) {
+                        v.push(u);
+                    }
+                    v
+                });
+            order
+                .iter()
+                .enumerate()
+                .map(|(n, &i)| {
+                    let info = infos[i];
+                    let letter = char::from(b'a' + (n % 26) as u8);
+                    PlannedPanel {
+                        title: format!(
+                            "({letter}) {} — {}",
+                            controller_name(info),
+                            run_label(info)
+                        ),
+                        y_label: format!("deviation [{}]", units.join(", ")),
+                        series: specs
+                            .iter()
+                            .enumerate()
+                            .flat_map(|(j, spec)| pair(i, &signals[i][j], spec.key, j))
+                            .collect(),
+                    }
+                })
+                .collect()
+        }
+    }
+}
+
+/// The planned panels with each series' samples `(t_s, y)` from `samples`.
+pub(crate) fn fill(
+    plan: Vec<PlannedPanel>,
+    mut samples: impl FnMut(&PlannedSeries) -> (Vec<f64>, Vec<f64>),
+) -> Vec<Panel> {
+    plan.into_iter()
+        .map(|panel| Panel {
+            x_label: TIME_LABEL.to_owned(),
+            series: panel
+                .series
+                .iter()
+                .map(|s| {
+                    let (t_s, y) = samples(s);
+                    Series {
+                        label: s.label.clone(),
+                        run: s.colour,
+                        style: s.style,
+                        t_s,
+                        y,
+                    }
+                })
+                .collect(),
+            title: panel.title,
+            y_label: panel.y_label,
+        })
+        .collect()
 }
 
 /// An axis label in degrees (`θ [rad]` → `θ [deg]`).
@@ -234,7 +316,7 @@ fn in_degrees(y_label: &str) -> String {
 
 /// The controller's name from the logged gains (`heli.controller` `name`),
 /// else the run's label.
-pub fn controller_name(run: &RunData) -> String {
+pub fn controller_name(run: &RunInfo) -> String {
     run.controller_json
         .as_deref()
         .and_then(|text| serde_json::from_str::<serde_json::Value>(text).ok())
@@ -258,7 +340,7 @@ fn controller_rank(name: &str) -> u8 {
 }
 
 /// The logged disturbances of every run, each moment once.
-fn disturbance_marks(runs: &[RunData]) -> Vec<Mark> {
+pub(crate) fn disturbance_marks(runs: &[&RunInfo]) -> Vec<Mark> {
     let mut marks: Vec<Mark> = Vec::new();
     for run in runs {
         for e in &run.events {
@@ -285,37 +367,31 @@ fn disturbance_marks(runs: &[RunData]) -> Vec<Mark> {
 
 /// The time axis: the one asked for (a missing end from the data), else
 /// from 0 to where the data has settled; None for the whole data.
-fn time_axis(figure: &Figure, asked: Option<(Option<f64>, Option<f64>)>) -> Option<(f64, f64)> {
-    let series = || figure.panels.iter().flat_map(|p| &p.series);
-    let data_end = series()
-        .filter_map(|s| {
-            s.t_s
-                .iter()
-                .copied()
-                .filter(|t| t.is_finite())
-                .reduce(f64::max)
-        })
-        .reduce(f64::max)?;
-    let data_start = series()
-        .filter_map(|s| {
-            s.t_s
-                .iter()
-                .copied()
-                .filter(|t| t.is_finite())
-                .reduce(f64::min)
-        })
-        .reduce(f64::min)?;
+/// `t_finite` is the extent of the data's finite times; `settled` the
+/// latest settling time ([`settled_end`]), asked for only when the axis is
+/// automatic.
+pub(crate) fn time_axis<E>(
+    t_finite: Option<(f64, f64)>,
+    marks: &[Mark],
+    asked: Option<(Option<f64>, Option<f64>)>,
+    settled: impl FnOnce() -> Result<Option<f64>, E>,
+) -> Result<Option<(f64, f64)>, E> {
+    let Some((data_start, data_end)) = t_finite else {
+        return Ok(None);
+    };
     let (lo, hi) = match asked {
         Some((lo, hi)) => (lo.unwrap_or(data_start), hi.unwrap_or(data_end)),
         None => {
-            let settled = settled_end(figure)?;
-            let last_mark = figure.marks.iter().map(|m| m.t_s).reduce(f64::max);
+            let Some(settled) = settled()? else {
+                return Ok(None);
+            };
+            let last_mark = marks.iter().map(|m| m.t_s).reduce(f64::max);
             let want = (settled * SETTLED_AXIS_FACTOR)
                 .max(last_mark.map_or(0.0, |t| t * SETTLED_AXIS_FACTOR));
             (data_start, nice_ceiling(want).min(data_end))
         }
     };
-    (lo < hi).then_some((lo, hi))
+    Ok((lo < hi).then_some((lo, hi)))
 }
 
 /// The latest settling time over every series: the last time a sample is
@@ -326,29 +402,7 @@ pub fn settled_end(figure: &Figure) -> Option<f64> {
         .panels
         .iter()
         .flat_map(|p| &p.series)
-        .filter_map(|s| {
-            let finite: Vec<(f64, f64)> = s
-                .t_s
-                .iter()
-                .zip(&s.y)
-                .filter(|(t, y)| t.is_finite() && y.is_finite())
-                .map(|(t, y)| (*t, *y))
-                .collect();
-            let &(_, last) = finite.last()?;
-            let peak = finite
-                .iter()
-                .map(|(_, y)| (y - last).abs())
-                .fold(0.0, f64::max);
-            let band = SETTLE_FRACTION * peak;
-            let first_t = finite[0].0;
-            Some(
-                finite
-                    .iter()
-                    .rev()
-                    .find(|(_, y)| (y - last).abs() > band)
-                    .map_or(first_t, |(t, _)| *t),
-            )
-        })
+        .filter_map(|s| settling_time(&s.t_s, &s.y))
         .reduce(f64::max)
 }
 
@@ -364,29 +418,6 @@ fn nice_ceiling(x: f64) -> f64 {
         .map(|m| m * decade)
         .find(|&v| v >= x * (1.0 - 1e-12))
         .unwrap_or(10.0 * decade)
-}
-
-/// The command sent for model input `input` (the plant field `<input>_<unit>`),
-/// less its trim value (per frame from `/controller`, else the run's trim).
-fn sent_command(run: &RunData, input: &str) -> Option<(Vec<f64>, Vec<f64>)> {
-    let prefix = format!("{input}_");
-    let field = run
-        .setup
-        .command_fields
-        .iter()
-        .find(|f| f.starts_with(&prefix))?;
-    let sent = run.actuators.column(field)?;
-    let trim_series = run
-        .controller
-        .column(&format!("u_trim.{input}"))
-        .filter(|t| t.len() == sent.len() && run.controller.k == run.actuators.k);
-    let trim_const = run.setup.trim.u.get(input).copied().unwrap_or(0.0);
-    let y = sent
-        .iter()
-        .enumerate()
-        .map(|(j, v)| v - trim_series.map_or(trim_const, |t| t[j]))
-        .collect();
-    Some((run.actuators.t_s.clone(), y))
 }
 
 #[cfg(test)]
@@ -423,9 +454,13 @@ mod tests {
         let fig = Figure::new("f", vec![panel]);
         let settled = settled_end(&fig).unwrap();
         assert!((settled - 0.39).abs() < 0.011, "{settled}");
-        assert_eq!(time_axis(&fig, None), Some((0.0, 1.0)));
-        assert_eq!(time_axis(&fig, Some((Some(2.0), None))), Some((2.0, 15.0)));
-        assert_eq!(time_axis(&fig, Some((Some(3.0), Some(1.0)))), None);
+        let axis = |asked| {
+            let settled = || -> Result<_, ()> { Ok(settled_end(&fig)) };
+            time_axis(Some((0.0, 15.0)), &[], asked, settled).unwrap()
+        };
+        assert_eq!(axis(None), Some((0.0, 1.0)));
+        assert_eq!(axis(Some((Some(2.0), None))), Some((2.0, 15.0)));
+        assert_eq!(axis(Some((Some(3.0), Some(1.0)))), None);
     }
 
     #[test]
