@@ -1,5 +1,5 @@
 //! `heli bench replay [--log PATH] [--duration-s S] [--model PATH]
-//! [--repeats N] [--json]`: the wall time, CPU time and peak memory of
+//! [--repeats N] [--plot-repeats N] [--json]`: the wall time, CPU time and peak memory of
 //! `heli replay` on a long linear log, against the goals for an hour at
 //! 1 kHz (3.6 M frames): at most [`GOAL_WALL_S`] and [`GOAL_RSS_MB`].
 //!
@@ -16,6 +16,12 @@
 //! figures are the median over the repeats, each repeat printed too, with
 //! the 1-minute load average (on a shared machine wall time measures the
 //! other load as well).
+//!
+//! Then `heli plot LOG` (the default figure, into a temporary PNG) is timed
+//! the same way `--plot-repeats` times (default 1, 0 to skip): plotting
+//! streams the log too (`crate::plot::stream`), so its peak memory should
+//! not grow with the log either. Its figures are extra keys (`plot_*`) of
+//! the `--json` object.
 
 use super::median;
 use crate::cli::exit::Exit;
@@ -26,6 +32,7 @@ use crate::run::{fly, FlightOptions};
 use crate::sim::scenario::MAX_PLAIN_FRAMES;
 use anyhow::{anyhow, Context};
 use serde_json::json;
+use std::ffi::OsStr;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -54,6 +61,9 @@ pub struct Args {
     /// Replays timed.
     #[arg(long, default_value_t = 3)]
     repeats: usize,
+    /// Plots timed (`heli plot LOG`), after the replays; 0: none.
+    #[arg(long, default_value_t = 1)]
+    plot_repeats: usize,
     #[arg(long)]
     json: bool,
 }
@@ -85,25 +95,34 @@ pub fn run(args: Args) -> CliResult {
         frames = report["frames"].as_u64();
         samples.push(sample);
     }
-    let med = |f: fn(&Sample) -> f64| median(&samples.iter().map(f).collect::<Vec<_>>());
-    let (wall_s, cpu_s, rss_mb) = (med(|s| s.wall_s), med(|s| s.cpu_s), med(|s| s.max_rss_mb));
+    let mut plots = Vec::with_capacity(args.plot_repeats);
+    for _ in 0..args.plot_repeats {
+        plots.push(plot_once(&log)?);
+    }
+    let (wall_s, cpu_s, rss_mb) = medians(&samples).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+    let plot_medians = medians(&plots);
     // The goals are for an hour's log; a shorter one is timed, not judged.
     let met = frames
         .filter(|&f| f >= GOAL_FRAMES)
         .map(|_| wall_s <= GOAL_WALL_S && rss_mb <= GOAL_RSS_MB);
     let load = super::load_average().map(|l| l[0]);
     if args.json {
-        let each: Vec<_> = samples
-            .iter()
-            .map(|s| json!({"wall_s": s.wall_s, "cpu_s": s.cpu_s, "max_rss_mb": s.max_rss_mb}))
-            .collect();
+        let each = |samples: &[Sample]| -> Vec<_> {
+            samples
+                .iter()
+                .map(|s| json!({"wall_s": s.wall_s, "cpu_s": s.cpu_s, "max_rss_mb": s.max_rss_mb}))
+                .collect()
+        };
+        let plot = |f: fn(&(f64, f64, f64)) -> f64| plot_medians.as_ref().map(f);
         println!(
             "{}",
             json!({
                 "log": log, "log_bytes": bytes, "frames": frames, "model": args.model,
-                "repeats": each, "wall_s": wall_s, "cpu_s": cpu_s, "max_rss_mb": rss_mb,
+                "repeats": each(&samples), "wall_s": wall_s, "cpu_s": cpu_s, "max_rss_mb": rss_mb,
                 "goal_wall_s": GOAL_WALL_S, "goal_rss_mb": GOAL_RSS_MB, "met": met,
                 "load_average_1min": load,
+                "plot_repeats": each(&plots), "plot_wall_s": plot(|m| m.0),
+                "plot_cpu_s": plot(|m| m.1), "plot_max_rss_mb": plot(|m| m.2),
             })
         );
     } else {
@@ -137,8 +156,29 @@ pub fn run(args: Args) -> CliResult {
             },
             load.map_or_else(|| "unknown".into(), |l| format!("{l:.2}"))
         );
+        for (i, s) in plots.iter().enumerate() {
+            println!(
+                "  plot {}: {:.2} s wall, {:.2} s CPU, {:.1} MB max RSS",
+                i + 1,
+                s.wall_s,
+                s.cpu_s,
+                s.max_rss_mb
+            );
+        }
+        if let Some((w, c, r)) = plot_medians {
+            println!("  plot median: {w:.2} s wall, {c:.2} s CPU, {r:.1} MB max RSS");
+        }
     }
     Ok(Exit::Success)
+}
+
+/// The medians of wall time, CPU time and max RSS; None without samples.
+fn medians(samples: &[Sample]) -> Option<(f64, f64, f64)> {
+    if samples.is_empty() {
+        return None;
+    }
+    let med = |f: fn(&Sample) -> f64| median(&samples.iter().map(f).collect::<Vec<_>>());
+    Some((med(|s| s.wall_s), med(|s| s.cpu_s), med(|s| s.max_rss_mb)))
 }
 
 /// The benchmark's own log of `duration_s`, flown unless it exists.
@@ -199,38 +239,62 @@ fn own_log(duration_s: f64) -> Result<PathBuf, Failure> {
 
 /// Runs `heli replay LOG --json` once as a child and measures it.
 fn replay_once(log: &Path, model: Option<&Path>) -> Result<(Sample, serde_json::Value), Failure> {
+    let mut args: Vec<&OsStr> = vec!["replay".as_ref(), log.as_os_str(), "--json".as_ref()];
+    if let Some(m) = model {
+        args.extend(["--model".as_ref(), m.as_os_str()]);
+    }
+    let (sample, stdout) = time_child(&args, log)?;
+    let report: serde_json::Value = serde_json::from_slice(&stdout)
+        .context("heli replay --json printed no JSON object")
+        .map_err(Failure::Runtime)?;
+    Ok((sample, report))
+}
+
+/// Runs `heli plot LOG` once as a child, into a temporary PNG, and
+/// measures it.
+fn plot_once(log: &Path) -> Result<Sample, Failure> {
+    let out = std::env::temp_dir().join(format!("heli-bench-plot-{}.png", std::process::id()));
+    let args: [&OsStr; 4] = [
+        "plot".as_ref(),
+        log.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ];
+    let timed = time_child(&args, log);
+    // The picture is not the benchmark's result: removed either way.
+    let _ = std::fs::remove_file(&out);
+    Ok(timed?.0)
+}
+
+/// Runs `heli ARGS` once as a child on `log` and measures it: its stdout,
+/// wall time and `wait4` resource usage.
+fn time_child(args: &[&OsStr], log: &Path) -> Result<(Sample, Vec<u8>), Failure> {
+    let what = args.first().map_or("heli".into(), |a| a.to_string_lossy());
     let exe = std::env::current_exe()
         .context("finding the heli executable")
         .map_err(Failure::Runtime)?;
-    let mut cmd = Command::new(exe);
-    cmd.arg("replay").arg(log).arg("--json");
-    if let Some(m) = model {
-        cmd.arg("--model").arg(m);
-    }
     let started = Instant::now();
-    let mut child = cmd
+    let mut child = Command::new(exe)
+        .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
-        .context("starting heli replay")
+        .with_context(|| format!("starting heli {what}"))
         .map_err(Failure::Runtime)?;
     let mut stdout = Vec::new();
     if let Some(mut out) = child.stdout.take() {
         out.read_to_end(&mut stdout)
-            .context("reading heli replay's output")
+            .with_context(|| format!("reading heli {what}'s output"))
             .map_err(Failure::Runtime)?;
     }
     let (status, usage) = wait_with_usage(child.id()).map_err(Failure::Runtime)?;
     let wall_s = started.elapsed().as_secs_f64();
     if status != 0 {
         return Err(Failure::Runtime(anyhow!(
-            "heli replay {} exited with status {status}",
+            "heli {what} {} exited with status {status}",
             log.display()
         )));
     }
-    let report: serde_json::Value = serde_json::from_slice(&stdout)
-        .context("heli replay --json printed no JSON object")
-        .map_err(Failure::Runtime)?;
     let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
     Ok((
         Sample {
@@ -239,7 +303,7 @@ fn replay_once(log: &Path, model: Option<&Path>) -> Result<(Sample, serde_json::
             // Linux reports ru_maxrss in KiB.
             max_rss_mb: usage.ru_maxrss as f64 * 1024.0 / 1e6,
         },
-        report,
+        stdout,
     ))
 }
 
@@ -259,7 +323,7 @@ fn wait_with_usage(pid: u32) -> anyhow::Result<(i32, libc::rusage)> {
         }
         let e = std::io::Error::last_os_error();
         if e.kind() != std::io::ErrorKind::Interrupted {
-            return Err(anyhow!("waiting for heli replay: {e}"));
+            return Err(anyhow!("waiting for heli: {e}"));
         }
     }
 }
