@@ -108,6 +108,69 @@ impl Settling {
     }
 }
 
+/// Samples up to this index get a block of their own in [`SettleBlocks`].
+const SINGLE_SAMPLE_BLOCKS: u64 = 100;
+
+/// Past them, each block holds this fraction more samples than the one
+/// before (so, from time 0 at a fixed rate, brackets a time to 1 %).
+const BLOCK_GROWTH: f64 = 0.01;
+
+/// The first pass's bracket of the settling time: per block of samples
+/// (one sample each up to [`SINGLE_SAMPLE_BLOCKS`], then blocks growing by
+/// [`BLOCK_GROWTH`], so about 1,150 blocks for 3.6 M samples and at most
+/// about 4,100 for 2⁶⁴), the extent of the finite samples' values and
+/// times. Once the band is known, the last block with a value outside it
+/// holds the settling time: [`SettleBlocks::bracket`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SettleBlocks {
+    /// Per block: (y_min, y_max, t_min, t_max), None while empty.
+    blocks: Vec<Option<(f64, f64, f64, f64)>>,
+    next_index: u64,
+}
+
+impl SettleBlocks {
+    fn block_of(index: u64) -> usize {
+        if index < SINGLE_SAMPLE_BLOCKS {
+            return index as usize;
+        }
+        let growth = (index as f64 / SINGLE_SAMPLE_BLOCKS as f64).ln() / BLOCK_GROWTH.ln_1p();
+        SINGLE_SAMPLE_BLOCKS as usize + growth.floor() as usize
+    }
+
+    pub fn observe(&mut self, t: f64, y: f64) {
+        let b = Self::block_of(self.next_index);
+        self.next_index += 1;
+        if !(t.is_finite() && y.is_finite()) {
+            return;
+        }
+        if self.blocks.len() <= b {
+            self.blocks.resize(b + 1, None);
+        }
+        let block = &mut self.blocks[b];
+        *block = Some(match *block {
+            None => (y, y, t, t),
+            Some((y0, y1, t0, t1)) => (y0.min(y), y1.max(y), t0.min(t), t1.max(t)),
+        });
+    }
+
+    /// The interval holding the settling time `settling` will find over
+    /// the same samples (exact when no sample leaves the band). A value
+    /// `|y − last|` is monotone in `y` on each side of `last`, so a block
+    /// has a value outside the band exactly when one of its extremes has.
+    pub fn bracket(&self, settling: &Settling) -> (f64, f64) {
+        let outside = |y: f64| (y - settling.last).abs() > settling.band;
+        self.blocks
+            .iter()
+            .rev()
+            .flatten()
+            .find(|(y0, y1, _, _)| outside(*y0) || outside(*y1))
+            .map_or(
+                (settling.settled_t, settling.settled_t),
+                |&(_, _, t0, t1)| (t0, t1),
+            )
+    }
+}
+
 /// The settling time of samples in memory: both passes over them. None when
 /// no sample is finite.
 pub(crate) fn settling_time(t_s: &[f64], y: &[f64]) -> Option<f64> {
@@ -159,6 +222,29 @@ mod tests {
     }
 
     proptest! {
+        /// The first pass's bracket holds the second pass's time.
+        #[test]
+        fn the_bracket_holds_the_settling_time(
+            ys in prop::collection::vec(
+                prop_oneof![8 => -1e3f64..1e3, 1 => Just(f64::NAN)],
+                1..3000,
+            ),
+            decay in 0.0f64..0.05,
+        ) {
+            let t: Vec<f64> = (0..ys.len()).map(|i| i as f64 * 0.1).collect();
+            let y: Vec<f64> = ys.iter().zip(&t).map(|(v, t)| v * (-decay * t).exp()).collect();
+            let stats = SeriesStats::of(t.iter().copied().zip(y.iter().copied()));
+            let mut blocks = SettleBlocks::default();
+            for (&t, &v) in t.iter().zip(&y) {
+                blocks.observe(t, v);
+            }
+            if let Some(settling) = stats.settling() {
+                let (lo, hi) = blocks.bracket(&settling);
+                let exact = settling_time(&t, &y).unwrap();
+                prop_assert!(lo <= exact && exact <= hi, "{lo} {exact} {hi}");
+            }
+        }
+
         /// Two streaming passes give the definition's time exactly.
         #[test]
         fn two_passes_match_the_definition(

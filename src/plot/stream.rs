@@ -15,7 +15,12 @@
 //!    of the reader, so a damaged log fails here with the reader's error),
 //!    and per series its sample count, time extent, final value and value
 //!    extent ([`super::settle::SeriesStats`]);
-//! 2. only for the automatic axis (no `--time`): each series' settling time;
+//! 2. only for the automatic axis (no `--time`), and only when pass 1 did
+//!    not decide it: each series' settling time. Pass 1 brackets each
+//!    settling time (`SettleBlocks`: blocks of samples growing by 1 %, so
+//!    to 1 % from time 0 at a fixed rate) and the axis end is a monotone
+//!    step function of it (a 1, 2, 2.5 or 5 × 10ⁿ, or the data's end), so
+//!    when both ends of the brackets give the same axis that is the axis;
 //! 3. the samples drawn: a series of at most [`SAMPLES_PER_COLUMN_KEPT`] ×
 //!    columns samples (which the renderer draws unthinned) whole, a longer
 //!    one as its envelope per pixel column ([`super::envelope`]: first,
@@ -31,7 +36,8 @@
 //!
 //! Per log: the reader's (about 1 MiB for heli's logs, see
 //! [`crate::log::reader`]), its metadata and events, and per series O(1)
-//! numbers in passes 1 and 2. In pass 3, per series at most
+//! numbers in passes 1 and 2, plus in pass 1 its settling blocks (at most
+//! 40 bytes × about 1,150 blocks for 3.6 M samples, ~4,100 for 2⁶⁴). In pass 3, per series at most
 //! `columns × (RUNS_PER_COLUMN × SAMPLES_PER_RUN + ...)` kept samples:
 //! with the 676-pixel plotting area of a panel (measured by
 //! `plot_columns` in the renderer), at most 676 × 2 runs × 6 samples of
@@ -50,7 +56,7 @@ use super::render::plot_columns;
 use super::runs::{
     disturbance_marks, fill, hull, panel_specs, plan, signals, time_axis, PlannedPanel, PlotOptions,
 };
-use super::settle::{SeriesStats, Settling};
+use super::settle::{SeriesStats, SettleBlocks, Settling};
 use super::source::{LogFields, Signal, Source, Trim};
 use super::{Figure, PlotError};
 use crate::log::{stream_run, Frame, FrameChannel, FrameSink, LogStart, RunInfo};
@@ -69,17 +75,22 @@ pub struct SurveyedLog {
     fields: LogFields,
     /// Per panel of the options: the sources this log has.
     signals: Vec<Signal>,
-    /// The stats of every source the survey read.
-    stats: Vec<(Source, SeriesStats)>,
+    /// The stats of every source the survey read, and the bracket of its
+    /// settling time (None without a finite sample).
+    stats: Vec<(Source, SeriesStats, Option<(f64, f64)>)>,
 }
 
 impl SurveyedLog {
+    fn surveyed(&self, source: &Source) -> Option<&(Source, SeriesStats, Option<(f64, f64)>)> {
+        self.stats.iter().find(|(s, _, _)| s == source)
+    }
+
     fn stats(&self, source: &Source) -> SeriesStats {
-        self.stats
-            .iter()
-            .find(|(s, _)| s == source)
-            .map(|(_, stats)| *stats)
-            .unwrap_or_default()
+        self.surveyed(source).map(|s| s.1).unwrap_or_default()
+    }
+
+    fn settling_bracket(&self, source: &Source) -> Option<(f64, f64)> {
+        self.surveyed(source).and_then(|s| s.2)
     }
 }
 
@@ -109,12 +120,13 @@ pub fn survey(path: &Path, options: &PlotOptions) -> Result<SurveyedLog, PlotErr
             }
             Some(sources)
         },
-        Vec::<SeriesStats>::new(),
-        |stats: &mut Vec<SeriesStats>, i, t, y| {
+        Vec::<(SeriesStats, SettleBlocks)>::new(),
+        |stats: &mut Vec<(SeriesStats, SettleBlocks)>, i, t, y| {
             if stats.len() <= i {
-                stats.resize(i + 1, SeriesStats::default());
+                stats.resize(i + 1, Default::default());
             }
-            stats[i].observe(t, y);
+            stats[i].0.observe(t, y);
+            stats[i].1.observe(t, y);
         },
     );
     let info = stream_run(path, &mut sink)?;
@@ -126,7 +138,11 @@ pub fn survey(path: &Path, options: &PlotOptions) -> Result<SurveyedLog, PlotErr
             what: "it names no fields".into(),
         });
     };
-    stats.resize(sources.len(), SeriesStats::default());
+    stats.resize(sources.len(), Default::default());
+    let stats = stats.into_iter().map(|(stats, blocks)| {
+        let bracket = stats.settling().map(|s| blocks.bracket(&s));
+        (stats, bracket)
+    });
     let paired = info.frames(FrameChannel::Controller) == info.frames(FrameChannel::Actuators);
     let signals = signals(&fields, &setup, &specs, options.degrees, paired);
     let per_frame = signals.iter().any(|s| {
@@ -145,7 +161,11 @@ pub fn survey(path: &Path, options: &PlotOptions) -> Result<SurveyedLog, PlotErr
         info,
         fields,
         signals,
-        stats: sources.into_iter().zip(stats).collect(),
+        stats: sources
+            .into_iter()
+            .zip(stats)
+            .map(|(source, (stats, bracket))| (source, stats, bracket))
+            .collect(),
     })
 }
 
@@ -172,9 +192,26 @@ pub fn figure(
     let t_finite = all()
         .filter_map(|s| stats(s.run, &s.source).t_finite)
         .reduce(hull);
-    let time_s = time_axis(t_finite, &marks, options.time_s, || {
-        settled_end(logs, &planned)
-    })?;
+    // The automatic axis from the survey's brackets of the settling
+    // times when both ends give the same axis (the axis is monotone in the
+    // settling time); else from the exact times of a second pass.
+    let axis = |settled: Option<f64>| {
+        time_axis(t_finite, &marks, options.time_s, || {
+            Ok::<_, PlotError>(settled)
+        })
+    };
+    let brackets: Vec<(f64, f64)> = all()
+        .filter_map(|s| logs[s.run].settling_bracket(&s.source))
+        .collect();
+    let early = axis(brackets.iter().map(|b| b.0).reduce(f64::max))?;
+    let late = axis(brackets.iter().map(|b| b.1).reduce(f64::max))?;
+    let time_s = if early == late {
+        early
+    } else {
+        time_axis(t_finite, &marks, options.time_s, || {
+            settled_end(logs, &planned)
+        })?
+    };
     let columns = plot_columns(planned.len())?;
     // Each series' collector, in the plan's order.
     let mut collectors: Vec<Collector> = Vec::new();
