@@ -1,9 +1,9 @@
 //! Time-history figures of a run: the data model and its PNG/SVG rendering.
 //!
 //! This module owns how a run *looks* on paper: a [`Figure`] of [`Panel`]s
-//! of [`Series`], and [`render`] draws it. Only [`runs`] knows where the
-//! numbers come from (a run log read by [`crate::log`]); the rest knows
-//! nothing of MCAP or the simulation.
+//! of [`Series`], and [`render`] draws it. Only [`runs`], [`stream`] and
+//! `source` know where the numbers come from (a run log read by
+//! [`crate::log`]); the rest knows nothing of MCAP or the simulation.
 //!
 //! The default picture is the paper's Figures 3–5 folded into one grid
 //! ([`PAPER_PANELS`]): the five states and the two rotor commands, JSBSim

@@ -37,12 +37,14 @@
 //! Per log: the reader's (about 1 MiB for heli's logs, see
 //! [`crate::log::reader`]), its metadata and events, and per series O(1)
 //! numbers in passes 1 and 2, plus in pass 1 its settling blocks (at most
-//! 40 bytes × about 1,150 blocks for 3.6 M samples, ~4,100 for 2⁶⁴). In pass 3, per series at most
-//! `columns × (RUNS_PER_COLUMN × SAMPLES_PER_RUN + ...)` kept samples:
-//! with the 676-pixel plotting area of a panel (measured by
-//! `plot_columns` in the renderer), at most 676 × 2 runs × 6 samples of
-//! 16 bytes plus their bookkeeping, under 400 kB per series; a `grid` figure
-//! of 7 panels has 14 series per run. A command's per-frame trim pairs
+//! 40 bytes × about 1,150 blocks for 3.6 M samples, ~4,100 for 2⁶⁴). In
+//! pass 3, per series, either at most 4 samples per pixel column or an
+//! envelope of at most `RUNS_PER_COLUMN` (2) runs of 6 samples per column:
+//! with the 676 pixel columns of a panel's plotting area (`plot_columns`
+//! in the renderer; tested below), 676 × (24 + 2 × 152) bytes of runs
+//! plus at most 676 × 2 × 7 kept samples of 16 bytes when it is drawn,
+//! under 400 kB per series; a `grid` figure of 7 panels has 14 series per
+//! run. A command's per-frame trim pairs
 //! `/actuators` frame k with `/controller` frame k: at most
 //! [`MAX_LEAD_FRAMES`] frames of one wait for the other (heli writes them
 //! side by side). None of it grows with the log's length; `heli bench
@@ -75,13 +77,16 @@ pub struct SurveyedLog {
     fields: LogFields,
     /// Per panel of the options: the sources this log has.
     signals: Vec<Signal>,
-    /// The stats of every source the survey read, and the bracket of its
-    /// settling time (None without a finite sample).
-    stats: Vec<(Source, SeriesStats, Option<(f64, f64)>)>,
+    /// Every source the survey read.
+    stats: Vec<Surveyed>,
 }
 
+/// A source, its stats, and the bracket of its settling time (None
+/// without a finite sample).
+type Surveyed = (Source, SeriesStats, Option<(f64, f64)>);
+
 impl SurveyedLog {
-    fn surveyed(&self, source: &Source) -> Option<&(Source, SeriesStats, Option<(f64, f64)>)> {
+    fn surveyed(&self, source: &Source) -> Option<&Surveyed> {
         self.stats.iter().find(|(s, _, _)| s == source)
     }
 
@@ -479,5 +484,19 @@ where
                 _ => false,
             },
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The module doc's memory bound counts 676 pixel columns per panel:
+    /// 800 px per panel less 2 × 14 px margin and the 96 px y label area.
+    #[test]
+    fn a_panel_plots_into_676_pixel_columns() {
+        for panels in [1, 2, 7, 16] {
+            assert_eq!(plot_columns(panels).unwrap(), 676, "{panels} panels");
+        }
     }
 }
