@@ -249,3 +249,32 @@ fn the_presets_noise_bound_is_met_at_every_point() {
         without.rc
     );
 }
+
+/// The shipped DE-robust gains (`aircraft/xcell60/gains/de-robust-int-u.json`,
+/// the scenarios' controller) are the preset's design, written by `heli
+/// design --robust --out`: the same search (seed 1) gives their gains and
+/// r_d to the last bit, so a change to the search that moves its path
+/// shows here and the file must be regenerated (and flown) with it.
+#[test]
+fn the_shipped_de_robust_gains_are_the_presets_design() {
+    use heli::design::{preset, GainsFile};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let models: Vec<LinearModel> = preset::design_models(root)
+        .unwrap()
+        .into_iter()
+        .map(|(_, m)| m)
+        .collect();
+    let shipped =
+        GainsFile::load(root.join("aircraft/xcell60/gains/de-robust-int-u.json")).unwrap();
+    let settings = preset::settings();
+    assert_eq!(shipped.seed, Some(settings.seed));
+    let out =
+        robust_de_design(&models, preset::timing(), &settings, preset::NAME, &mut ()).unwrap();
+    let k: Vec<Vec<f64>> = out
+        .k
+        .row_iter()
+        .map(|row| row.iter().copied().collect())
+        .collect();
+    assert_eq!(k, shipped.k);
+    assert_eq!(Some(out.report.rc), shipped.rc);
+}

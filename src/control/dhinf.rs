@@ -34,7 +34,6 @@ use super::hinf::{HINF_MAX_STEPS, HINF_REL_TOL};
 use super::hqr::{eigenvalues_in_place, Balancing};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
-use std::f64::consts::PI;
 
 /// `|Re λ| ≤ AXIS_TOL · ρ(Ham)` counts a Hamiltonian eigenvalue as on the
 /// imaginary axis (the reasoning of `hinf`'s tolerance of the same name: a
@@ -170,6 +169,8 @@ pub struct DiscreteHinfWorkspace {
     /// an image the gain cannot load); reported by the norm after the Schur
     /// test, as a norm computed in one go would.
     sys: Result<Bilinear, ControlError>,
+    /// The start frequencies of the level set tried so far (its buffer).
+    starts: Vec<f64>,
 }
 
 impl Default for DiscreteHinfWorkspace {
@@ -179,6 +180,7 @@ impl Default for DiscreteHinfWorkspace {
             sys: Err(ControlError::NotSchur {
                 spectral_radius: f64::NAN,
             }),
+            starts: Vec::new(),
         }
     }
 }
@@ -252,16 +254,26 @@ impl DiscreteHinfWorkspace {
             return Err(ControlError::NotSchur { spectral_radius });
         }
         let sys = self.sys.as_mut().map_err(|e| e.clone())?;
-        // Start from z = 1, z = −1, the frequency of every pole and 2n + 1
-        // frequencies evenly spaced in θ (so that a peak above the gain at
-        // z = −1 is usually seen before the first level is set).
+        // Start from z = 1, z = −1 and the frequency of every pole, each
+        // once (the two poles of a complex pair share theirs): the starts
+        // only set the first level, since the level set converges from any
+        // level (a level above the norm has no crossings, and both ends of
+        // the circle are starts, so a peak at either is never missed).
+        // 2n + 1 more starts evenly spaced in θ, tried before, changed no
+        // design: `heli design --robust --seed S --json`, S = 1…10, gave
+        // the same gains and r_d to the last bit without them, and they
+        // were a fifth of its instructions (callgrind, one thread), as were
+        // the repeated frequencies.
         let mut best = (0.0f64, 0.0f64);
-        let even = (1..=2 * n + 1).map(|k| (0.5 * PI * k as f64 / (2 * n + 2) as f64).tan());
         let starts = [0.0, f64::INFINITY]
             .into_iter()
-            .chain(poles.iter().map(|z| (0.5 * z.im.atan2(z.re).abs()).tan()))
-            .chain(even);
+            .chain(poles.iter().map(|z| (0.5 * z.im.atan2(z.re).abs()).tan()));
+        self.starts.clear();
         for w in starts {
+            if self.starts.contains(&w) {
+                continue;
+            }
+            self.starts.push(w);
             let g = sys.gain(w);
             if g > best.0 {
                 best = (g, w);
