@@ -261,9 +261,9 @@ impl DiscreteHinfWorkspace {
         // the circle are starts, so a peak at either is never missed).
         // 2n + 1 more starts evenly spaced in θ, tried before, changed no
         // design: `heli design --robust --seed S --json`, S = 1…10, gave
-        // the same gains and r_d to the last bit without them, and they
-        // were a fifth of its instructions (callgrind, one thread), as were
-        // the repeated frequencies.
+        // the same gains and r_d to the last bit without them, and dropping
+        // them and the repeated frequencies took its design search from
+        // 12.15 G to 9.24 G instructions (callgrind, `--threads 1`).
         let mut best = (0.0f64, 0.0f64);
         let starts = [0.0, f64::INFINITY]
             .into_iter()
