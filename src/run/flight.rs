@@ -139,8 +139,9 @@ pub enum PreflightPolicy {
     Refuse,
     /// Check and report ([`FlightReport::preflight`]), fly whatever it
     /// says; a law the check cannot bind is a warning, not an error. The
-    /// default: sweeps, validations and the study fly unstable laws on
-    /// purpose (margin trials, the paper's designs on JSBSim).
+    /// default: validations and the study fly unstable laws on purpose
+    /// (margin trials, the paper's designs on JSBSim). Sweeps skip it,
+    /// since their records do not carry it.
     Record,
     /// No check (`heli run --no-preflight`).
     Skip,
