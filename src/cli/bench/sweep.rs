@@ -37,7 +37,9 @@
 //! commands: no law is computed in it. Its frames are split once more by
 //! the CPU clocks ([`super::cpu`]): the host's CPU time, this (client)
 //! thread's, and the rest of the wall time, when neither ran: the hand-offs
-//! (a process woken by the other's message, waiting for a core).
+//! (a process woken by the other's message, waiting for a core). A client
+//! that spins while it waits (an idle machine) overlaps the host's clock;
+//! then there is no rest to report (`idle_us_per_frame` null).
 //!
 //! The sweep's CPU: this process's CPU time (workers, design) and its
 //! exited hosts' (the workers' hosts say goodbye and are waited for) over
@@ -237,10 +239,13 @@ pub fn run(args: Args) -> CliResult {
     let limit = p.bare_steps_per_s / steps_per_run as f64 * workers as f64;
     let jsbsim_us_per_frame = 1e6 * f64::from(stepping.substeps()) / p.bare_steps_per_s;
     let wall_s_per_run_flying = flying_s / flown as f64;
+    // A client that spins while it waits runs during the host's work too:
+    // then the clocks overlap and leave no hand-off time to separate (null).
     let idle_us_per_frame = p
         .host_cpu_us_per_frame
         .zip(p.client_cpu_us_per_frame)
-        .map(|(h, c)| p.lockstep_us_per_frame - h - c);
+        .map(|(h, c)| p.lockstep_us_per_frame - h - c)
+        .filter(|idle| *idle >= 0.0);
     let figures = json!({
         "scenario": BENCH_SCENARIO, "profile": args.profile, "runs": flown, "jobs": workers,
         "rate_hz": stepping.rate_hz, "integration_hz": stepping.integration_hz,
@@ -291,14 +296,15 @@ pub fn run(args: Args) -> CliResult {
             jsbsim_us_per_frame,
             p.lockstep_us_per_frame - jsbsim_us_per_frame
         );
-        if let (Some(h), Some(c), Some(i)) = (
-            p.host_cpu_us_per_frame,
-            p.client_cpu_us_per_frame,
-            idle_us_per_frame,
-        ) {
-            println!(
-                "  a frame by CPU: host {h:.1} us, client {c:.1} us, neither {i:.1} us (hand-offs)"
-            );
+        if let (Some(h), Some(c)) = (p.host_cpu_us_per_frame, p.client_cpu_us_per_frame) {
+            match idle_us_per_frame {
+                Some(i) => println!(
+                    "  a frame by CPU: host {h:.1} us, client {c:.1} us, neither {i:.1} us (hand-offs)"
+                ),
+                None => println!(
+                    "  a frame by CPU: host {h:.1} us, client {c:.1} us: they overlap (the client spins while it waits), so no hand-off time is separated"
+                ),
+            }
         }
         if let Some(cpu) = cpu_s_per_run {
             println!(
