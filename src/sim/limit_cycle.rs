@@ -344,16 +344,14 @@ impl Detector {
             w.half_peak = w.half_peak.max(d.abs());
         }
         self.frame += 1;
-        if !was_found && self.found.is_some() {
-            return self.found.as_ref();
-        }
         if self.frame.is_multiple_of(self.frames_per_window) {
             self.close_window();
-            if self.found.is_some() {
-                return self.found.as_ref();
-            }
         }
-        None
+        if was_found {
+            None
+        } else {
+            self.found.as_ref()
+        }
     }
 
     fn close_window(&mut self) {
@@ -416,8 +414,7 @@ impl StateWatch {
     /// and returns the growing oscillation this completes, if any.
     fn end_half_cycle(&mut self, frame: u64, cr: &Criteria, dt_s: f64) -> Option<LimitCycle> {
         let peak = std::mem::take(&mut self.half_peak);
-        let frames = frame - self.half_start;
-        self.half_start = frame;
+        let started = std::mem::replace(&mut self.half_start, frame);
         let before = self.last_peak[sign_index(self.side)].replace(peak)?;
         let g = &mut self.growing;
         if peak <= before {
@@ -428,7 +425,7 @@ impl StateWatch {
             *g = Growing {
                 half_cycles: 0,
                 from_peak: before,
-                since_frame: frame - frames,
+                since_frame: started,
             };
         }
         g.half_cycles += 1;
