@@ -117,9 +117,16 @@ impl LinearPlant {
         be.columns_mut(0, m).copy_from(b);
         be.columns_mut(m, e.ncols()).copy_from(e);
         let (ad, bed) = zoh(a, &be, dt_s)?;
-        let (bd, bd_lag) = match zoh_lagged(a, b, dt_s, lag.lag_s, &lag.lagged)? {
-            (_, now, Some(lagged)) => (now, Some(lagged)),
-            (_, _, None) => (bed.columns(0, m).into_owned(), None),
+        let plain = || (bed.columns(0, m).into_owned(), None);
+        // No lag (every plant but a sub-stepped JSBSim's prediction): the
+        // joint ZOH above is the whole discretization.
+        let (bd, bd_lag) = if lag.lag_s == 0.0 {
+            plain()
+        } else {
+            match zoh_lagged(a, b, dt_s, lag.lag_s, &lag.lagged)? {
+                (_, now, Some(lagged)) => (now, Some(lagged)),
+                (_, _, None) => plain(),
+            }
         };
         let mut plant = LinearPlant {
             x: DVector::zeros(ad.nrows()),
