@@ -607,18 +607,14 @@ fn predicted_loop(
 /// is applied and the rigid body one integration step later; on a linear
 /// plant its whole frames of input delay (`delay_frames`).
 fn margin_timing(plant: &PlantSpec, model: &LinearModel, dt_s: f64, delay_frames: usize) -> Timing {
-    match plant {
-        PlantSpec::Jsbsim { stepping, .. } => Timing {
+    match plant.command_lag(dt_s, model) {
+        Some(lag) => Timing {
             dt_s,
             delay_frames: 0,
-            lag_s: dt_s / f64::from(stepping.substeps()),
-            immediate: model
-                .states
-                .iter()
-                .map(|s| link_linear::feels_commands_in_step(&s.name))
-                .collect(),
+            lag_s: lag.lag_s,
+            immediate: lag.lagged.iter().map(|lagged| !lagged).collect(),
         },
-        PlantSpec::Linear { .. } => Timing::frames(dt_s, delay_frames),
+        None => Timing::frames(dt_s, delay_frames),
     }
 }
 

@@ -262,6 +262,27 @@ pub enum PlantSpec {
     },
 }
 
+impl PlantSpec {
+    /// When `model`'s states feel a command on this plant, in frames of
+    /// `dt_s`: on JSBSim the flapping and servo states in the integration
+    /// step it is written, the others (the rigid body) one step later
+    /// (`src/link/protocol.rs`, "Timing"); None on a linear plant, whose
+    /// input delay is whole frames.
+    pub fn command_lag(&self, dt_s: f64, model: &LinearModel) -> Option<SubstepLag> {
+        match self {
+            PlantSpec::Jsbsim { stepping, .. } => Some(SubstepLag {
+                lag_s: dt_s / f64::from(stepping.substeps()),
+                lagged: model
+                    .states
+                    .iter()
+                    .map(|s| !feels_commands_in_step(&s.name))
+                    .collect(),
+            }),
+            PlantSpec::Linear { .. } => None,
+        }
+    }
+}
+
 /// The controller, checked (files found, models and schedules read).
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
@@ -419,21 +440,16 @@ impl Scenario {
 
     /// A prediction of this scenario's runs by `model`: the run's
     /// prediction delay and, when the host steps JSBSim more than once per
-    /// frame, the rigid body's lag of one integration step (the flapping and
-    /// servo states take a command in the step it is written:
-    /// `src/link/protocol.rs`, "Timing").
+    /// frame, the rigid body's lag of one integration step
+    /// ([`PlantSpec::command_lag`]). With one step per frame that lag is the
+    /// whole frame, which the default delay of one frame stands for.
     pub fn prediction(&self, model: LinearModel) -> Prediction {
-        let lag = match &self.plant {
-            PlantSpec::Jsbsim { stepping, .. } if stepping.substeps() > 1 => SubstepLag {
-                lag_s: self.dt_s() / f64::from(stepping.substeps()),
-                lagged: model
-                    .states
-                    .iter()
-                    .map(|s| !feels_commands_in_step(&s.name))
-                    .collect(),
-            },
-            _ => SubstepLag::default(),
-        };
+        let dt_s = self.dt_s();
+        let lag = self
+            .plant
+            .command_lag(dt_s, &model)
+            .filter(|lag| lag.lag_s < dt_s)
+            .unwrap_or_default();
         Prediction {
             model,
             delay_frames: self.prediction_delay_frames,
