@@ -49,6 +49,15 @@ const AXIS_TOL: f64 = 1e-8;
 /// (instead of `2·HINF_REL_TOL`) of the norm.
 pub const D_MARGIN: f64 = 1e-7;
 
+/// How far below `1/radius` [`DiscreteHinfWorkspace::loaded_radius_proven_above`]
+/// tests its level: a peak that rises above `1/radius` crosses that level
+/// by at least this relative margin, so its crossings are a split pair of
+/// imaginary eigenvalues ~`√(2·margin)` apart in relative frequency, far
+/// from the `√ε ≈ 1e-8` by which rounding can push a tangent pair off the
+/// axis. The level set's own levels need no such margin: a missed
+/// crossing there only ends it early within its tolerance.
+pub const PROOF_MARGIN: f64 = 1e-6;
+
 /// The discrete H∞ norm and where it is attained.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiscreteHinfNorm {
@@ -205,7 +214,16 @@ impl DiscreteHinfWorkspace {
         check_finite("E", e)?;
         check_finite("H", h)?;
         self.a.clone_from(a);
-        self.sys = bilinear(a, e, h);
+        // The gain's buffers are kept across loads (a design search loads
+        // thousands of loops of one size).
+        let unloaded = Err(ControlError::NotSchur {
+            spectral_radius: f64::NAN,
+        });
+        let gain = match std::mem::replace(&mut self.sys, unloaded) {
+            Ok(old) => old.gain,
+            Err(_) => FrequencyGain::new(),
+        };
+        self.sys = bilinear(a, e, h, gain);
         Ok(())
     }
 
@@ -328,6 +346,30 @@ impl DiscreteHinfWorkspace {
         })
     }
 
+    /// Whether the loaded system's stability radius is proven above
+    /// `radius` (finite and > 0) by one Hamiltonian instead of a level set:
+    /// `A` is Schur (`pole_radius`, its spectral radius, comes from the
+    /// caller's own poles and must be below 1), and at the level
+    /// `γ = (1 − PROOF_MARGIN)/radius` the gains at `z = ±1` are below `γ`
+    /// and `γ` is a singular value of `G` at no frequency, so by
+    /// continuity every gain on the circle is below `γ`. Then
+    /// [`DiscreteHinfWorkspace::loaded_stability_radius`], one over a gain
+    /// evaluated on the circle, is above `radius` by the margin, far more
+    /// than its rounding. `false` proves nothing: a crossing, a level the
+    /// level set would not test (too close to the gain at `z = −1`), a
+    /// non-Schur `A` or a failed Hamiltonian.
+    pub fn loaded_radius_proven_above(&mut self, radius: f64, pole_radius: f64) -> bool {
+        let Ok(sys) = &mut self.sys else {
+            return false;
+        };
+        let level = (1.0 - PROOF_MARGIN) / radius;
+        let testable = level.is_finite() && level > sys.d_gain * (1.0 + D_MARGIN);
+        testable
+            && pole_radius < 1.0
+            && sys.gain(0.0) < level
+            && sys.crossings(level).is_ok_and(|freqs| freqs.is_empty())
+    }
+
     /// [`discrete_stability_radius`] of the loaded system.
     pub fn loaded_stability_radius(&mut self) -> Result<f64, ControlError> {
         match self.loaded_stability_radius_above(0.0)? {
@@ -373,6 +415,7 @@ fn bilinear(
     a: &DMatrix<f64>,
     e: &DMatrix<f64>,
     h: &DMatrix<f64>,
+    gain: FrequencyGain,
 ) -> Result<Bilinear, ControlError> {
     let n = a.nrows();
     let eye = DMatrix::<f64>::identity(n, n);
@@ -388,7 +431,7 @@ fn bilinear(
         c: h * &mm * 2.0,
         d_gain: sigma_max(&d),
         d,
-        gain: FrequencyGain::new(),
+        gain,
         ac,
         b,
     };
@@ -483,6 +526,39 @@ mod tests {
             // The peak frequency really carries the norm.
             let at_peak = grid_gain(&a, &e, &h, norm.peak_rad);
             prop_assert!((at_peak - norm.norm).abs() <= 1e-9 * (1.0 + norm.norm));
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// The one-Hamiltonian proof agrees with the level set: it never
+        /// proves a radius the full search does not exceed, it never
+        /// proves one at or above the radius, and it does prove one a
+        /// tenth below (no vacuous `false`).
+        #[test]
+        fn the_proof_agrees_with_the_full_search(
+            n in 1usize..7, p in 1usize..4, q in 1usize..4,
+            seed in proptest::collection::vec(-1.0f64..1.0, 36 + 36),
+            rho in 0.1f64..0.95,
+            fraction in 0.5f64..1.5,
+        ) {
+            let a = schur(n, &seed, rho);
+            let e = DMatrix::from_fn(n, p, |i, j| seed[36 + i * 3 + j]);
+            let h = DMatrix::from_fn(q, n, |i, j| seed[54 + i * 3 + j]);
+            let mut w = DiscreteHinfWorkspace::new();
+            w.load(&a, &e, &h).unwrap();
+            let radius = w.loaded_stability_radius().unwrap();
+            prop_assume!(radius.is_finite());
+            let claim = radius * fraction;
+            if w.loaded_radius_proven_above(claim, rho) {
+                prop_assert!(radius > claim, "proved {claim} above radius {radius}");
+            }
+            prop_assert!(!w.loaded_radius_proven_above(radius, rho));
+            let tenth_below = 0.9 * radius;
+            // A level within D_MARGIN of the gain at z = −1 is not tested.
+            let testable = (1.0 - PROOF_MARGIN) / tenth_below > w.gain(f64::INFINITY) * (1.0 + D_MARGIN);
+            prop_assert!(!testable || w.loaded_radius_proven_above(tenth_below, rho));
+            prop_assert!(!w.loaded_radius_proven_above(tenth_below, 1.0), "a non-Schur A proves nothing");
         }
     }
 

@@ -133,11 +133,13 @@ fn to_hessenberg(a: &mut [f64], n: usize) {
                 if y != 0.0 {
                     y /= x;
                     a[i * n + m - 1] = 0.0;
-                    for j in m..n {
-                        a[i * n + j] -= y * a[m * n + j];
+                    let (upper, lower) = a.split_at_mut(i * n);
+                    let pivot_row = &upper[m * n + m..(m + 1) * n];
+                    for (aij, amj) in lower[m..n].iter_mut().zip(pivot_row) {
+                        *aij -= y * amj;
                     }
-                    for j in 0..n {
-                        a[j * n + m] += y * a[j * n + i];
+                    for row in a.chunks_exact_mut(n) {
+                        row[m] += y * row[i];
                     }
                 }
             }
@@ -307,18 +309,19 @@ fn hessenberg_qr(a: &mut [f64], n: usize, out: &mut [Complex64]) -> Result<(), C
                     }
                 }
                 let mmin = nn.min(k + 3);
-                for row in a[(l - 1) * n..mmin * n].chunks_exact_mut(n) {
-                    if k != nn - 1 {
-                        if let [a0, a1, a2] = &mut row[k - 1..k + 2] {
-                            let pp = x * *a0 + y * *a1 + z * *a2;
-                            *a2 -= pp * r;
-                            *a1 -= pp * q;
-                            *a0 -= pp;
-                        }
-                    } else if let [a0, a1] = &mut row[k - 1..k + 1] {
-                        let pp = x * *a0 + y * *a1;
-                        *a1 -= pp * q;
-                        *a0 -= pp;
+                let rows = a[(l - 1) * n..mmin * n].chunks_exact_mut(n);
+                if k != nn - 1 {
+                    for c in rows.map(|row| &mut row[k - 1..k + 2]) {
+                        let pp = x * c[0] + y * c[1] + z * c[2];
+                        c[2] -= pp * r;
+                        c[1] -= pp * q;
+                        c[0] -= pp;
+                    }
+                } else {
+                    for c in rows.map(|row| &mut row[k - 1..k + 1]) {
+                        let pp = x * c[0] + y * c[1];
+                        c[1] -= pp * q;
+                        c[0] -= pp;
                     }
                 }
             }

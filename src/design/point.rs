@@ -395,6 +395,26 @@ impl DesignPoint {
         }
     }
 
+    /// Whether the robustness of the loop loaded by
+    /// [`DesignPoint::load_robustness`] is proven above `radius`, so that a
+    /// search for the smallest robustness over several points may skip its
+    /// level set ([`DiscreteHinfWorkspace::loaded_radius_proven_above`];
+    /// `pole_radius` is the loop's spectral radius from the caller's
+    /// poles). Discrete time only: `false` in continuous time.
+    pub fn loaded_robustness_proven_above(
+        &self,
+        workspace: &mut RobustnessWorkspace,
+        radius: f64,
+        pole_radius: f64,
+    ) -> bool {
+        match self.timing {
+            Timing::Continuous => false,
+            Timing::Discrete { .. } => workspace
+                .discrete
+                .loaded_radius_proven_above(radius, pole_radius),
+        }
+    }
+
     /// Poles, region and robustness of gain `k` (exact, for reports).
     pub fn assess(&self, k: &DMatrix<f64>, wedge: &Wedge) -> Result<PointAssessment, PointError> {
         let acl = self.closed_loop(k)?;

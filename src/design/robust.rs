@@ -24,7 +24,10 @@
 //! 1. **Region.** The violation summed over the points checked so far
 //!    bounds the total (every point's is ≥ 0): against a feasible
 //!    incumbent a violation at the first point skips the poles of the
-//!    others.
+//!    others. The point that last proved a loss is checked first (per
+//!    worker thread: the order changes the work, never the result): on
+//!    the preset's seed-1 run the points' poles were computed 41,496
+//!    times in index order, 40,025 times so.
 //! 2. **Start gains** (against a feasible incumbent): each point's gain at
 //!    `ω = 0` (continuous) or `z = ±1` (discrete) bounds its norm from
 //!    below, so `−1/gain` bounds the cost
@@ -41,6 +44,19 @@
 //!    a point's level set is itself abandoned as soon as a gain on the
 //!    circle proves its radius below the incumbent's
 //!    ([`DesignPoint::loaded_robustness_above`]).
+//!
+//! The smallest robustness itself (exact evaluation too) needs only the
+//! point that holds it searched in full: the points are taken by
+//! decreasing start gain, and in discrete time each point after the first
+//! is skipped when one Hamiltonian proves its radius above the smallest so
+//! far ([`DesignPoint::loaded_robustness_proven_above`]). The point that
+//! holds the minimum is never skipped (a radius at or below the smallest so
+//! far is never proven above it), so the minimum is the number the full
+//! searches of all points give, to the last bit; on the preset's seed-1
+//! run this took the design search from 8.90 G to 7.41 G instructions
+//! (callgrind, `heli design --robust --threads 1`), with the same design.
+//! The one difference: a skipped point's level set cannot fail, where a
+//! full one that hit its iteration cap would have made the trial the worst.
 //!
 //! The selection is identical to exact evaluation (the contract of
 //! [`crate::optim::Problem`], tested below on the preset's problem).
@@ -136,8 +152,17 @@ impl RobustProblem {
             } else {
                 0.0
             };
-            let mut violation = 0.0;
-            for point in &self.points {
+            let n_points = self.points.len();
+            if s.region_order.len() != n_points {
+                s.region_order = (0..n_points).collect();
+            }
+            s.violations.clear();
+            s.violations.resize(n_points, 0.0);
+            s.pole_radii.clear();
+            s.pole_radii.resize(n_points, f64::NAN);
+            for step in 0..n_points {
+                let index = s.region_order[step];
+                let point = &self.points[index];
                 let size = point.size();
                 point.closed_loop_rows(x, self.n_k, &mut s.rows);
                 s.poles.clear();
@@ -145,16 +170,24 @@ impl RobustProblem {
                 if eigenvalues_in_place(&mut s.rows, size, &mut s.poles, Balancing::On).is_err() {
                     return Evaluation::WORST;
                 }
-                violation += point.check(&self.wedge, &s.poles).violation;
-                // The violation summed so far bounds the total from below
-                // (every point's is ≥ 0, and adding one never rounds down).
+                let violation = point.check(&self.wedge, &s.poles).violation;
+                s.violations[index] = violation;
+                s.pole_radii[index] = s.poles.iter().map(|z| z.norm()).fold(0.0, f64::max);
+                // The points checked so far, summed in index order with the
+                // others as 0, bound the total (the same sum over all of
+                // them) from below: every violation is ≥ 0 and rounding is
+                // monotone, so no partial sum rounds above the total.
                 if let Some(inc) = incumbent.filter(|_| violation > 0.0) {
-                    let bound = Evaluation::lower_bound(f64::NEG_INFINITY, rank + violation);
+                    let so_far = s.violations.iter().sum::<f64>();
+                    let bound = Evaluation::lower_bound(f64::NEG_INFINITY, rank + so_far);
                     if bound.proves_loss_to(inc) {
+                        // This point is checked first from now on (rule 1).
+                        s.region_order[..=step].rotate_right(1);
                         return bound;
                     }
                 }
             }
+            let violation = s.violations.iter().sum::<f64>();
             if violation > 0.0 {
                 return Evaluation::constrained(0.0, rank + violation);
             }
@@ -167,6 +200,7 @@ impl RobustProblem {
             // set (`DesignPoint::load_robustness`): −1/gain is below the
             // exact cost whether the trial turns out feasible (−min r_i ≥
             // −r_i ≥ −1/gain_i) or noise-infeasible (cost 0).
+            s.start_gains.clear();
             let mut loaded = false;
             if let Some(inc) = incumbent {
                 loaded = true;
@@ -178,7 +212,7 @@ impl RobustProblem {
                         Ok(gain) if gain > 0.0 && -1.0 / gain > inc.cost => {
                             return Evaluation::lower_bound(-1.0 / gain, 0.0);
                         }
-                        Ok(_) => {}
+                        Ok(gain) => s.start_gains.push(gain),
                         Err(_) => loaded = false,
                     }
                 }
@@ -212,17 +246,39 @@ impl RobustProblem {
                     return Evaluation::constrained(0.0, excess);
                 }
             }
-            // A point's robustness below this proves the loss (rule 4).
-            let floor = incumbent.map_or(0.0, |inc| -inc.cost);
-            let mut worst = f64::INFINITY;
-            for (point, workspace) in self.points.iter().zip(&mut s.loops) {
-                if !loaded {
+            if !loaded {
+                s.start_gains.clear();
+                for (point, workspace) in self.points.iter().zip(&mut s.loops) {
                     let size = point.size();
                     point.closed_loop_rows(x, self.n_k, &mut s.rows);
                     let acl = DMatrix::from_row_slice(size, size, &s.rows);
-                    if point.load_robustness(&acl, workspace).is_err() {
-                        return Evaluation::WORST;
+                    match point.load_robustness(&acl, workspace) {
+                        Ok(gain) => s.start_gains.push(gain),
+                        Err(_) => return Evaluation::WORST,
                     }
+                }
+            }
+            // The smallest robustness (rule 4), from the point whose start
+            // gain is largest, the likeliest to hold it: every later point
+            // proven above the smallest so far is skipped, and the point
+            // that holds it is always searched in full, so the minimum is
+            // the very number the full searches of all points give.
+            let gains = &s.start_gains;
+            s.robust_order.clear();
+            s.robust_order.extend(0..n_points);
+            s.robust_order
+                .sort_by(|&i, &j| gains[j].total_cmp(&gains[i]).then(i.cmp(&j)));
+            // A point's robustness below this proves the loss (rule 4).
+            let floor = incumbent.map_or(0.0, |inc| -inc.cost);
+            let mut worst = f64::INFINITY;
+            for &index in &s.robust_order {
+                let (point, workspace) = (&self.points[index], &mut s.loops[index]);
+                let pole_radius = s.pole_radii[index];
+                if worst.is_finite()
+                    && worst > 0.0
+                    && point.loaded_robustness_proven_above(workspace, worst, pole_radius)
+                {
+                    continue;
                 }
                 match point.loaded_robustness_above(workspace, floor) {
                     Ok(RadiusSearch::Radius(r)) if !r.is_nan() => worst = worst.min(r),
@@ -251,6 +307,17 @@ impl RobustProblem {
 struct Scratch {
     rows: Vec<f64>,
     poles: Vec<Complex64>,
+    /// Each point's region violation, by point index.
+    violations: Vec<f64>,
+    /// Each point's closed-loop spectral radius (z-plane), by point index.
+    pole_radii: Vec<f64>,
+    /// Each point's start gain (`DesignPoint::load_robustness`).
+    start_gains: Vec<f64>,
+    /// The order the robustness is searched in (rule 4).
+    robust_order: Vec<usize>,
+    /// The order the region is checked in: the point that last proved a
+    /// loss comes first (rule 1).
+    region_order: Vec<usize>,
     /// One loaded closed loop per point.
     loops: Vec<RobustnessWorkspace>,
 }
@@ -344,6 +411,71 @@ mod tests {
         assert_eq!(exact.early_rejections, 0);
         assert_eq!(fast.x, exact.x);
         assert_eq!(fast.evaluation, exact.evaluation);
+    }
+
+    /// The smallest robustness skips the points proven above it (module
+    /// doc) and is still, to the last bit, the smallest of every point's
+    /// full search, on gains scattered ±2 % around the shipped DE-robust
+    /// design; and points are skipped (the proof is not vacuous).
+    #[test]
+    fn the_smallest_robustness_is_that_of_every_points_full_search() {
+        use crate::control::HinfWorkspace;
+        use crate::design::{preset, GainsFile};
+        use rand::{RngExt, SeedableRng};
+        let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+        let points: Vec<DesignPoint> = preset::design_models(&root)
+            .unwrap()
+            .iter()
+            .map(|(_, model)| DesignPoint::new(model, preset::timing()).unwrap())
+            .collect();
+        let settings = preset::settings();
+        let problem = RobustProblem::new(points.clone(), settings.wedge, settings.bound).unwrap();
+        let shipped = GainsFile::load(root.join("aircraft/xcell60/gains/de-robust-int-u.json"))
+            .unwrap()
+            .gain()
+            .unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (mut feasible, mut provable) = (0, 0);
+        for _ in 0..100 {
+            let x: Vec<f64> = shipped
+                .transpose()
+                .iter()
+                .map(|v| v * (0.98 + 0.04 * rng.random::<f64>()))
+                .collect();
+            let evaluation = problem.evaluate(&x);
+            if !evaluation.is_feasible() {
+                continue;
+            }
+            feasible += 1;
+            let k = problem.gain(&x);
+            let mut radii = Vec::new();
+            for point in &points {
+                let acl = point.closed_loop(&k).unwrap();
+                radii.push(point.robustness(&acl, &mut HinfWorkspace::new()).unwrap());
+            }
+            let smallest = radii.iter().copied().fold(f64::INFINITY, f64::min);
+            assert_eq!(evaluation.cost, -smallest, "{x:?}: {radii:?}");
+            for point in &points {
+                let acl = point.closed_loop(&k).unwrap();
+                let pole_radius = crate::control::eigenvalues(&acl)
+                    .unwrap()
+                    .iter()
+                    .map(|z| z.norm())
+                    .fold(0.0, f64::max);
+                let mut workspace = RobustnessWorkspace::default();
+                point.load_robustness(&acl, &mut workspace).unwrap();
+                provable += usize::from(point.loaded_robustness_proven_above(
+                    &mut workspace,
+                    smallest,
+                    pole_radius,
+                ));
+            }
+        }
+        assert!(feasible >= 20, "only {feasible} of 100 gains feasible");
+        assert!(
+            provable >= feasible,
+            "{provable} points proven above the minimum"
+        );
     }
 
     /// The early rejection changes no selection on a two-point discrete
