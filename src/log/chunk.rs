@@ -60,7 +60,9 @@ impl PlainChunk {
             records.push(if opcode == op::MESSAGE {
                 message(body)?
             } else {
-                ChunkRecord::Other(mcap::parse_record(opcode, body).map_err(|e| e.to_string())?)
+                ChunkRecord::Other(
+                    super::records::parse_record(opcode, body).map_err(|e| e.to_string())?,
+                )
             });
         }
         Ok(records)

@@ -71,11 +71,82 @@ impl<R: Read> Iterator for Records<R> {
                             data: Cow::Borrowed(&[]),
                         }));
                     }
-                    return Some(mcap::parse_record(opcode, data).map(Record::into_owned));
+                    return Some(parse_record(opcode, data).map(Record::into_owned));
                 }
                 Err(e) => return Some(Err(e)),
             }
         }
         None
+    }
+}
+
+/// `mcap::parse_record` with the one framing check it lacks: an attachment
+/// whose body ends before its CRC makes mcap 0.26 slice out of bounds
+/// (`read.rs`: `&body[header_len..body.len() - 4]`), a panic on a damaged
+/// file. Such a body is `UnexpectedEof` here, as a cut record is.
+pub(crate) fn parse_record(opcode: u8, body: &[u8]) -> Result<Record<'_>, McapError> {
+    if opcode == op::ATTACHMENT && !attachment_holds_its_crc(body) {
+        return Err(McapError::UnexpectedEof);
+    }
+    mcap::parse_record(opcode, body)
+}
+
+/// Whether an attachment body is long enough for its header (two u64
+/// times, then a name and a media type, each a u32 length and its bytes),
+/// its u64 data length and its u32 CRC: what mcap slices without checking.
+fn attachment_holds_its_crc(body: &[u8]) -> bool {
+    const TIMES_BYTES: usize = 16;
+    const STRINGS: usize = 2;
+    const DATA_LEN_AND_CRC_BYTES: usize = 8 + 4;
+    let mut at = TIMES_BYTES;
+    for _ in 0..STRINGS {
+        let Some(&len) = body.get(at..).and_then(|rest| rest.first_chunk::<4>()) else {
+            return false;
+        };
+        let Some(next) = usize::try_from(u32::from_le_bytes(len))
+            .ok()
+            .and_then(|len| at.checked_add(4 + len))
+        else {
+            return false;
+        };
+        at = next;
+    }
+    at.checked_add(DATA_LEN_AND_CRC_BYTES)
+        .is_some_and(|end| end <= body.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An attachment body with empty name and media type and no data:
+    /// 16 bytes of times, two zero lengths, a zero data length, and the CRC
+    /// when `with_crc`.
+    fn attachment(with_crc: bool) -> Vec<u8> {
+        let mut body = vec![0u8; 16 + 4 + 4 + 8];
+        if with_crc {
+            body.extend_from_slice(&[0; 4]);
+        }
+        body
+    }
+
+    #[test]
+    fn an_attachment_cut_before_its_crc_is_an_error_not_a_panic() {
+        assert!(matches!(
+            parse_record(op::ATTACHMENT, &attachment(false)),
+            Err(McapError::UnexpectedEof)
+        ));
+        for cut in 0..attachment(false).len() {
+            assert!(parse_record(op::ATTACHMENT, &attachment(true)[..cut]).is_err());
+        }
+        // A name length pointing past the end.
+        let mut long_name = attachment(true);
+        long_name[16..20].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(parse_record(op::ATTACHMENT, &long_name).is_err());
+        // The whole record still parses.
+        assert!(matches!(
+            parse_record(op::ATTACHMENT, &attachment(true)),
+            Ok(Record::Attachment { .. })
+        ));
     }
 }
