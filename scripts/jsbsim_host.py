@@ -133,37 +133,55 @@ class Session:
         limits = jsbsim_plant.COMMAND_LIMITS
         self.lo = tuple(l for l, _ in limits)
         self.hi = tuple(h for _, h in limits)
+        # What step_frame reads on every frame, bound once.
+        self.limits = self.lo + self.hi
+        self.request_size = step_frame.REQUEST.size
+        self.unpack_request = step_frame.REQUEST.unpack
         n = len(jsbsim_plant.STATE_NAMES)
-        self.reply_frame = step_frame.reply_struct(n)
+        self.pack_reply = step_frame.reply_struct(n).pack
         self.reply_head = (step_frame.FRAME_MARK, step_frame.STEP_REPLY, step_frame.reply_payload_bytes(n))
 
     # --- hot path -------------------------------------------------------------
     def step_frame(self, msg):
-        """Serve a binary step request frame (its length already framed)."""
+        """Serve a binary step request frame (its length already framed).
+
+        A well-formed step in its turn with commands in their limits goes
+        straight through (the limits are finite, so a NaN fails them too);
+        anything else goes to `step_refused` for its error. Once per frame,
+        so every lookup here is one a frame pays for."""
+        if len(msg) == self.request_size and msg[1] == step_frame.STEP_REQUEST and self.greeted:
+            _, _, _, k, c0, c1, c2, c3 = self.unpack_request(msg)
+            lo0, lo1, lo2, lo3, hi0, hi1, hi2, hi3 = self.limits
+            if k == self.k and lo0 <= c0 <= hi0 and lo1 <= c1 <= hi1 and lo2 <= c2 <= hi2 and lo3 <= c3 <= hi3:
+                return self.step(k, c0, c1, c2, c3)
+        return self.step_refused(msg)
+
+    def step_refused(self, msg):
+        """The error of a step request `step_frame` did not serve, checked in
+        the protocol's order: hello, framing, finite commands, frame counter,
+        limits; a request it finds nothing wrong with is served."""
         if not self.greeted:
             raise RequestError("bad_state", "the first request must be hello")
         if len(msg) != step_frame.REQUEST.size or msg[1] != step_frame.STEP_REQUEST:
             raise RequestError("bad_request", f"a step request is a frame of kind 0x73 and {step_frame.REQUEST.size} bytes, "
                                f"got kind {msg[1:2].hex() or 'none'} and {len(msg)} bytes")
-        _, _, _, k, c0, c1, c2, c3 = step_frame.REQUEST.unpack(msg)
-        s = c0 + c1 + c2 + c3
-        c = (c0, c1, c2, c3)
-        if s - s != 0.0:
-            i = next(i for i in range(4) if not math.isfinite(c[i]))
-            raise RequestError("out_of_range", f"command `{self.mod.COMMAND_FIELDS[i]}` = {c[i]!r} is not finite")
-        return self.step(k, c)
-
-    def step(self, k, c):
+        _, _, _, k, *c = step_frame.REQUEST.unpack(msg)
+        for i in range(4):
+            if not math.isfinite(c[i]):
+                raise RequestError("out_of_range", f"command `{self.mod.COMMAND_FIELDS[i]}` = {c[i]!r} is not finite")
         if k != self.k:
             if self.k < 0:
                 raise RequestError("bad_state", "step before reset")
             raise RequestError("bad_state", f"step with k = {k} but the host is at frame {self.k}")
-        c0, c1, c2, c3 = c
         lo, hi = self.lo, self.hi
-        if not (lo[0] <= c0 <= hi[0] and lo[1] <= c1 <= hi[1] and lo[2] <= c2 <= hi[2] and lo[3] <= c3 <= hi[3]):
-            i = next(i for i in range(4) if not lo[i] <= c[i] <= hi[i])
-            name = self.mod.COMMAND_FIELDS[i]
-            raise RequestError("out_of_range", f"command `{name}` = {c[i]!r} is outside [{lo[i]!r}, {hi[i]!r}]")
+        for i in range(4):
+            if not lo[i] <= c[i] <= hi[i]:
+                name = self.mod.COMMAND_FIELDS[i]
+                raise RequestError("out_of_range", f"command `{name}` = {c[i]!r} is outside [{lo[i]!r}, {hi[i]!r}]")
+        return self.step(k, *c)
+
+    def step(self, k, c0, c1, c2, c3):
+        """Frame `k` with commands checked: the reply frame of frame k + 1."""
         if k == self.fault_frame:
             fault = self.fault(k)
             if fault is not None:
@@ -179,7 +197,7 @@ class Session:
         if self.inf_out:
             self.inf_out = False
             x[0] = math.inf
-        return self.reply_frame.pack(*self.reply_head, k, k * self.dt_s, *x)
+        return self.pack_reply(*self.reply_head, k, k * self.dt_s, *x)
 
     def fault(self, k):
         mode = self.fault_mode
@@ -414,13 +432,17 @@ class SpinReader:
         if self.spin_s > 0.0:
             deadline = time.perf_counter() + self.spin_s
             while True:
+                # Yield first: the host comes here right after a reply, and
+                # the client takes longer than one poll to answer it, so a
+                # poll first is a refused recv() (a Python exception, 2 us)
+                # on every frame. The yield lets a client on this core run
+                # at once (and returns at once when none waits).
+                os.sched_yield()
                 try:
                     return conn.recv(1 << 16, socket.MSG_DONTWAIT)
                 except BlockingIOError:
                     if time.perf_counter() > deadline:
                         break
-                    # Lets a client on this core run (returns at once when none waits).
-                    os.sched_yield()
         try:
             return conn.recv(1 << 16)
         except BlockingIOError:  # SO_RCVTIMEO ran out: EAGAIN
