@@ -111,10 +111,11 @@ pub struct HostConfig {
     /// How many of the host's last stderr lines to keep for errors.
     pub stderr_lines: usize,
     /// Poll the socket briefly before sleeping, on both sides (client:
-    /// the session's `SPIN`; host: `--spin-us`). Right when the host and its
-    /// client each have a core; wrong when several lockstep runs share the
-    /// cores (the spinners then steal each other's time), so batches turn
-    /// it off.
+    /// the session's `SPIN`; host: `--spin-us`). Both polls yield between
+    /// tries, so a host and its client on one core hand it over at once;
+    /// right while the concurrent lockstep runs are no more than the cores,
+    /// wrong beyond (the spinners then steal each other's time): batches
+    /// ask [`spin_suits`].
     pub spin: bool,
 }
 
@@ -157,6 +158,14 @@ const BLAS_THREAD_VARS: [&str; 3] = ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", 
 /// the host does not pay a wake-up per frame (`heli bench link`; figures
 /// in the README).
 pub const HOST_SPIN_US: u32 = 200;
+
+/// Whether `workers` concurrent lockstep runs should poll
+/// ([`HostConfig::spin`]): while they are no more than the cores. On the
+/// 2-core machine two sweep workers fly faster polling than sleeping, and
+/// three slower (`heli bench sweep`, figures in the README).
+pub fn spin_suits(workers: usize) -> bool {
+    workers <= std::thread::available_parallelism().map_or(1, |n| n.get())
+}
 
 /// A private directory (mode 0700) for the socket, removed on drop.
 #[derive(Debug)]

@@ -26,7 +26,7 @@ pub mod session;
 
 pub use blocking::BlockingSession;
 pub use error::{LinkError, StderrTail};
-pub use host::{Fault, FaultMode, HostConfig};
+pub use host::{spin_suits, Fault, FaultMode, HostConfig};
 pub use operating_point::{trim_and_linearize, OperatingModels, OperatingPointError};
 pub use perturbation::{PerturbationError, PlantPerturbation};
 pub use profile::{Profile, ProfileError, Stepping};

@@ -5,6 +5,7 @@
 use super::flight::{FlightError, FlightOptions, FlightReport};
 use super::fly;
 use super::progress::Tracker;
+use crate::link::spin_suits;
 use crate::sim::scenario::Scenario;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -24,9 +25,9 @@ pub fn fly_all(
     );
     let next = AtomicUsize::new(0);
     let workers = jobs.clamp(1, scenarios.len().max(1));
-    // Concurrent lockstep runs must not spin on the shared cores.
+    // Concurrent lockstep runs spin only while they fit the cores.
     let options = &FlightOptions {
-        spin: options.spin && workers == 1,
+        spin: options.spin && spin_suits(workers),
         ..options.clone()
     };
     let mut flown: Vec<(usize, Flown)> = std::thread::scope(|scope| {

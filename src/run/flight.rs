@@ -123,7 +123,8 @@ pub struct FlightOptions {
     /// Test-only fault injection in the host (see [`crate::run`]).
     pub fault: Option<Fault>,
     /// Poll the link instead of sleeping between frames (see
-    /// [`HostConfig::spin`]); `fly_all` turns it off for concurrent runs.
+    /// [`HostConfig::spin`]); `fly_all` and sweeps turn it off for more
+    /// concurrent runs than cores ([`crate::link::spin_suits`]).
     pub spin: bool,
     /// The logs' chunk compression; None: the plant's default (see
     /// [`crate::log::writer`]).

@@ -18,6 +18,7 @@
 use super::file::SweepError;
 use super::plan::{CaseScenario, Plan, Shard};
 use super::record::{open_for_append, read_records, write_plan, CaseRecord};
+use crate::link::spin_suits;
 use crate::log::schema::StopKind;
 use crate::run::flight::{FlightError, FlightOptions, FlightReport, PreflightPolicy};
 use crate::run::prepare::{prepare_perturbed, Prepared};
@@ -103,12 +104,12 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
     let shard_path = opts.out.join(opts.shard.file_name());
     let writer = Mutex::new(open_for_append(&opts.out, &shard_path)?);
     let workers = opts.jobs.clamp(1, cases.len().max(1));
-    // Concurrent lockstep runs must not spin on the shared cores. A case's
+    // Concurrent lockstep runs spin only while they fit the cores. A case's
     // record and log carry no preflight check: it is not made (on a JSBSim
     // plant without a lateral stabilizer it costs the host a linearization
     // per trim).
     let flight = FlightOptions {
-        spin: opts.flight.spin && workers == 1,
+        spin: opts.flight.spin && spin_suits(workers),
         log_dir: None,
         preflight: PreflightPolicy::Skip,
         ..opts.flight.clone()
