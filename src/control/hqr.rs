@@ -138,7 +138,7 @@ fn to_hessenberg(a: &mut [f64], n: usize) {
                     for (aij, amj) in lower[m..n].iter_mut().zip(pivot_row) {
                         *aij -= y * amj;
                     }
-                    for row in a.chunks_exact_mut(n) {
+                    for row in a[..n * n].chunks_exact_mut(n) {
                         row[m] += y * row[i];
                     }
                 }
@@ -363,6 +363,22 @@ mod tests {
             .map(|k| Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * k as f64 / n as f64))
             .collect();
         assert!(distance(&got, &want) < 1e-12, "{got:?}");
+    }
+
+    /// Callers pass scratch buffers longer than `n*n` (the H∞ workspace's
+    /// Hamiltonian buffer): only the leading `n*n` are the matrix, and the
+    /// rest is neither read nor written.
+    #[test]
+    fn a_longer_buffer_holds_the_matrix_in_its_first_n_squared_entries() {
+        let n = 5;
+        let m = DMatrix::from_fn(n, n, |i, j| ((3 * i + 7 * j) % 11) as f64 - 5.0);
+        let want = fast(&m);
+        let mut buf: Vec<f64> = (0..n * n).map(|k| m[(k / n, k % n)]).collect();
+        buf.extend_from_slice(&[7.0; 3 * 5 + 2]);
+        let mut out = vec![Complex64::new(0.0, 0.0); n];
+        eigenvalues_in_place(&mut buf, n, &mut out, Balancing::On).unwrap();
+        assert_eq!(out, want);
+        assert!(buf[n * n..].iter().all(|&x| x == 7.0));
     }
 
     #[test]
