@@ -365,9 +365,9 @@ mod tests {
         assert!(distance(&got, &want) < 1e-12, "{got:?}");
     }
 
-    /// Callers pass scratch buffers longer than `n*n` (the H∞ workspace's
-    /// Hamiltonian buffer): only the leading `n*n` are the matrix, and the
-    /// rest is neither read nor written.
+    /// The buffer may be longer than `n*n` (the contract says at least):
+    /// only the leading `n*n` are the matrix, and the rest is neither read
+    /// nor written.
     #[test]
     fn a_longer_buffer_holds_the_matrix_in_its_first_n_squared_entries() {
         let n = 5;
