@@ -503,6 +503,21 @@ mod tests {
         }
     }
 
+    /// A random Schur `A` (n×n, spectral radius `rho`) with `E` (n×p) and
+    /// `H` (q×n), from 72 seeds in [−1, 1] (n ≤ 6, p, q ≤ 3).
+    fn random_system(
+        n: usize,
+        p: usize,
+        q: usize,
+        seed: &[f64],
+        rho: f64,
+    ) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let a = schur(n, seed, rho);
+        let e = DMatrix::from_fn(n, p, |i, j| seed[36 + i * 3 + j]);
+        let h = DMatrix::from_fn(q, n, |i, j| seed[54 + i * 3 + j]);
+        (a, e, h)
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(48))]
         /// The level set agrees with a 20,001-point grid on [0, π]: never
@@ -514,9 +529,7 @@ mod tests {
             seed in proptest::collection::vec(-1.0f64..1.0, 36 + 36),
             rho in 0.1f64..0.95,
         ) {
-            let a = schur(n, &seed, rho);
-            let e = DMatrix::from_fn(n, p, |i, j| seed[36 + i * 3 + j]);
-            let h = DMatrix::from_fn(q, n, |i, j| seed[54 + i * 3 + j]);
+            let (a, e, h) = random_system(n, p, q, &seed, rho);
             let norm = discrete_hinf_norm(&a, &e, &h).unwrap();
             let grid = (0..=20_000)
                 .map(|k| grid_gain(&a, &e, &h, std::f64::consts::PI * k as f64 / 20_000.0))
@@ -542,9 +555,7 @@ mod tests {
             rho in 0.1f64..0.95,
             fraction in 0.5f64..1.5,
         ) {
-            let a = schur(n, &seed, rho);
-            let e = DMatrix::from_fn(n, p, |i, j| seed[36 + i * 3 + j]);
-            let h = DMatrix::from_fn(q, n, |i, j| seed[54 + i * 3 + j]);
+            let (a, e, h) = random_system(n, p, q, &seed, rho);
             let mut w = DiscreteHinfWorkspace::new();
             w.load(&a, &e, &h).unwrap();
             let radius = w.loaded_stability_radius().unwrap();

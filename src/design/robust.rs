@@ -144,6 +144,12 @@ impl RobustProblem {
         DMatrix::from_row_slice(self.m, self.n_k, x)
     }
 
+    /// `point`'s closed loop under the gain `x`, through the scratch `rows`.
+    fn closed_loop(&self, point: &DesignPoint, x: &[f64], rows: &mut Vec<f64>) -> DMatrix<f64> {
+        point.closed_loop_rows(x, self.n_k, rows);
+        DMatrix::from_row_slice(point.size(), point.size(), rows)
+    }
+
     fn evaluate_with(&self, x: &[f64], incumbent: Option<&Evaluation>) -> Evaluation {
         SCRATCH.with(|cell| {
             let s = &mut *cell.borrow_mut();
@@ -205,9 +211,7 @@ impl RobustProblem {
             if let Some(inc) = incumbent {
                 loaded = true;
                 for (point, workspace) in self.points.iter().zip(&mut s.loops) {
-                    let size = point.size();
-                    point.closed_loop_rows(x, self.n_k, &mut s.rows);
-                    let acl = DMatrix::from_row_slice(size, size, &s.rows);
+                    let acl = self.closed_loop(point, x, &mut s.rows);
                     match point.load_robustness(&acl, workspace) {
                         Ok(gain) if gain > 0.0 && -1.0 / gain > inc.cost => {
                             return Evaluation::lower_bound(-1.0 / gain, 0.0);
@@ -221,9 +225,7 @@ impl RobustProblem {
                 let k = self.gain(x);
                 let mut excess = 0.0;
                 for (point, noise) in self.points.iter().zip(noise) {
-                    let size = point.size();
-                    point.closed_loop_rows(x, self.n_k, &mut s.rows);
-                    let acl = DMatrix::from_row_slice(size, size, &s.rows);
+                    let acl = self.closed_loop(point, x, &mut s.rows);
                     match noise_rate_rms(point, &acl, &k, noise) {
                         Ok(rates) => {
                             excess += rates
@@ -249,9 +251,7 @@ impl RobustProblem {
             if !loaded {
                 s.start_gains.clear();
                 for (point, workspace) in self.points.iter().zip(&mut s.loops) {
-                    let size = point.size();
-                    point.closed_loop_rows(x, self.n_k, &mut s.rows);
-                    let acl = DMatrix::from_row_slice(size, size, &s.rows);
+                    let acl = self.closed_loop(point, x, &mut s.rows);
                     match point.load_robustness(&acl, workspace) {
                         Ok(gain) => s.start_gains.push(gain),
                         Err(_) => return Evaluation::WORST,
