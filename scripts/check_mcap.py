@@ -4,9 +4,12 @@
 Usage: check_mcap.py LOG.mcap
 
 Reads LOG with `mcap` (the reference implementation, not our Rust reader),
-validates every message against its channel's JSON Schema with `jsonschema`
-(draft 2020-12), checks the channel/schema encodings and the metadata records
-of log schema version 1 (see src/log/schema.rs), and prints one JSON summary:
+validates every JSON message against its channel's JSON Schema with
+`jsonschema` (draft 2020-12), decodes every CDR message (log schema 2's frame
+channels) with `mcap_ros2`, the reference ROS 2 decoder that Foxglove's
+matches, against its channel's `ros2msg` schema, requiring its `k` to count
+the channel's messages from 0, checks the channel/schema encodings and the
+metadata records (see src/log/schema.rs), and prints one JSON summary:
 
   {"messages": {topic: count}, "metadata": [names], "failures": [..],
    "failure_count": n, "stop": {stop event} | null}
@@ -20,9 +23,40 @@ import sys
 
 import jsonschema
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 
 MAX_LISTED = 50
 EXPECTED_METADATA = {"heli.versions", "heli.scenario", "heli.controller", "heli.models", "heli.run"}
+
+
+def validator_for(schema, channel, fail):
+    """("json", JSON Schema validator) or ("cdr", ROS 2 decoder) for a channel, or None."""
+    topic = channel.topic
+    if schema is None:
+        fail({"topic": topic, "error": "channel has no schema"})
+        return None
+    if channel.message_encoding == "json" and schema.encoding == "jsonschema":
+        spec = json.loads(schema.data)
+        jsonschema.Draft202012Validator.check_schema(spec)
+        return ("json", jsonschema.Draft202012Validator(spec))
+    if channel.message_encoding == "cdr" and schema.encoding == "ros2msg":
+        return ("cdr", CDR_DECODERS.decoder_for("cdr", schema))
+    fail({"topic": topic, "error": "channel is neither json with a jsonschema schema nor cdr with a ros2msg one"})
+    return None
+
+
+CDR_DECODERS = DecoderFactory()
+
+
+def check_cdr(decode, topic, message, index, fail):
+    """A CDR frame message decodes, and its `k` is the message's index."""
+    try:
+        decoded = decode(message.data)
+    except Exception as e:
+        fail({"topic": topic, "log_time": message.log_time, "error": f"not CDR of its schema: {e}"})
+        return
+    if getattr(decoded, "k", None) != index:
+        fail({"topic": topic, "log_time": message.log_time, "error": f"k = {getattr(decoded, 'k', None)}, expected {index}"})
 
 
 def main(argv):
@@ -51,16 +85,14 @@ def main(argv):
                 topic = channel.topic
                 counts[topic] = counts.get(topic, 0) + 1
                 if channel.id not in validators:
-                    if channel.message_encoding != "json" or schema is None or schema.encoding != "jsonschema":
-                        fail({"topic": topic, "error": "channel is not json with a jsonschema schema"})
-                        validators[channel.id] = None
-                    else:
-                        spec = json.loads(schema.data)
-                        jsonschema.Draft202012Validator.check_schema(spec)
-                        validators[channel.id] = jsonschema.Draft202012Validator(spec)
+                    validators[channel.id] = validator_for(schema, channel, fail)
                 validator = validators[channel.id]
                 if validator is None:
                     continue
+                if validator[0] == "cdr":
+                    check_cdr(validator[1], topic, message, counts[topic] - 1, fail)
+                    continue
+                validator = validator[1]
                 try:
                     doc = json.loads(message.data)
                 except ValueError as e:

@@ -6,12 +6,12 @@
 //!   cost on the calling thread, and the run's slowdown against the same
 //!   run without logging.
 //! - flat out: frames pushed as fast as the writer takes them, per
-//!   compression, chunk size and pacing: CPU time per frame (robust on a
-//!   busy machine), throughput and bytes per frame.
+//!   compression, chunk size, pacing and encoding: CPU time per frame
+//!   (robust on a busy machine), throughput and bytes per frame.
 
 mod log_support;
 
-use heli::log::{LogCompression, LogOptions, RunLogWriter, StopKind};
+use heli::log::{LogCompression, LogEncoding, LogOptions, RunLogWriter, StopKind};
 use log_support::{header, Frame};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -102,20 +102,24 @@ fn log_cost_per_frame() {
     );
 
     const FLAT: u64 = 100_000;
+    let json = LogEncoding::Json;
     let variants = [
-        (LogCompression::Zstd, 256 * 1024, false),
-        (LogCompression::Zstd, 1024 * 1024, false),
-        (LogCompression::Lz4, 256 * 1024, false),
-        (LogCompression::None, 256 * 1024, false),
-        (LogCompression::Zstd, 16 * 1024, false),
-        (LogCompression::None, 16 * 1024, false),
-        (LogCompression::None, 64 * 1024, true),
+        (LogCompression::Zstd, 256 * 1024, false, json),
+        (LogCompression::Zstd, 1024 * 1024, false, json),
+        (LogCompression::Lz4, 256 * 1024, false, json),
+        (LogCompression::None, 256 * 1024, false, json),
+        (LogCompression::Zstd, 16 * 1024, false, json),
+        (LogCompression::None, 16 * 1024, false, json),
+        (LogCompression::None, 64 * 1024, true, json),
+        (LogCompression::Zstd, 256 * 1024, false, LogEncoding::Cdr),
+        (LogCompression::None, 64 * 1024, true, LogEncoding::Cdr),
     ];
-    for (compression, chunk_size_bytes, paced) in variants {
+    for (compression, chunk_size_bytes, paced, encoding) in variants {
         let options = LogOptions {
             compression,
             chunk_size_bytes,
             paced,
+            encoding,
         };
         let path = dir.path().join("flat.mcap");
         let start = Instant::now();
@@ -131,7 +135,7 @@ fn log_cost_per_frame() {
         let wall = start.elapsed();
         let cpu = process_cpu() - cpu0;
         println!(
-            "flat out {compression:?} {} KiB chunks{}: {:.2} µs CPU/frame, {:.2} µs/frame wall \
+            "flat out {encoding:?} {compression:?} {} KiB chunks{}: {:.2} µs CPU/frame, {:.2} µs/frame wall \
              ({:.0} frames/s), {} chunks, {:.0} B/frame",
             chunk_size_bytes / 1024,
             if paced { ", paced" } else { "" },

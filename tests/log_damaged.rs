@@ -5,7 +5,9 @@
 mod log_support;
 mod tmpfs_support;
 
-use heli::log::{read_run_bytes, Level, LogError, LogOptions, RunData, RunLogWriter, StopKind};
+use heli::log::{
+    read_run_bytes, Level, LogEncoding, LogError, LogOptions, RunData, RunLogWriter, StopKind,
+};
 use log_support::{event, header, Frame};
 use proptest::prelude::*;
 use std::path::Path;
@@ -19,13 +21,22 @@ fn zstd_chunks(chunk_size_bytes: u64) -> LogOptions {
     }
 }
 
-/// What each kind of run writes: linear runs, and JSBSim runs (uncompressed,
-/// on the caller's thread).
-fn run_kinds() -> [(&'static str, LogOptions); 2] {
+/// What each kind of run writes: linear runs, JSBSim runs (uncompressed,
+/// on the caller's thread), and linear runs in the CDR encoding (whose
+/// frames are smaller, so a chunk holds more of them).
+fn run_kinds() -> [(&'static str, LogOptions); 3] {
     [
         ("linear", LogOptions::default()),
         ("lockstep", LogOptions::lockstep()),
+        ("linear-cdr", cdr(LogOptions::default())),
     ]
+}
+
+fn cdr(options: LogOptions) -> LogOptions {
+    LogOptions {
+        encoding: LogEncoding::Cdr,
+        ..options
+    }
 }
 
 /// Writes the synthetic run with `options` and returns the file.
@@ -191,17 +202,22 @@ proptest! {
     })]
 
     /// Random byte changes anywhere (headers, lengths, compressed data,
-    /// JSON in metadata), optionally with a truncation: no panic, no hang.
+    /// JSON in metadata, CDR frames), optionally with a truncation, of a
+    /// JSON or a CDR log: no panic, no hang.
     #[test]
     fn corrupted_logs_never_panic(
         flips in prop::collection::vec((any::<prop::sample::Index>(), 1u8..=255), 1..8),
         cut in prop::option::of(any::<prop::sample::Index>()),
+        in_cdr in any::<bool>(),
     ) {
         thread_local! {
-            static LOG: Vec<u8> = log_bytes(200, zstd_chunks(16 * 1024));
+            static LOGS: [Vec<u8>; 2] = [
+                log_bytes(200, zstd_chunks(16 * 1024)),
+                log_bytes(200, cdr(zstd_chunks(16 * 1024))),
+            ];
         }
-        LOG.with(|log| {
-            let mut bytes = log.clone();
+        LOGS.with(|logs| {
+            let mut bytes = logs[usize::from(in_cdr)].clone();
             for (at, x) in &flips {
                 let i = at.index(bytes.len());
                 bytes[i] ^= x;

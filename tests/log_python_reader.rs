@@ -1,10 +1,12 @@
-//! The official Python `mcap` reader reads our logs, and every message
-//! validates against its channel's JSON Schema (`scripts/check_mcap.py`,
-//! run in the project venv from `heli::pyenv::ensure()`).
+//! The official Python `mcap` reader reads our logs, in both encodings:
+//! every JSON message validates against its channel's JSON Schema, every
+//! CDR message decodes with the reference ROS 2 decoder against its
+//! `ros2msg` schema (`scripts/check_mcap.py`, run in the project venv from
+//! `heli::pyenv::ensure()`).
 
 mod log_support;
 
-use heli::log::{Level, RunLogWriter, StopKind};
+use heli::log::{Level, LogEncoding, LogOptions, RunLogWriter, StopKind};
 use log_support::{event, header, Frame};
 use serde_json::Value;
 use std::process::Command;
@@ -13,9 +15,22 @@ const FRAMES: u64 = 2000;
 
 #[test]
 fn python_mcap_reader_validates_every_message() {
+    python_mcap_reader_validates_every_message_in(LogEncoding::Json);
+}
+
+#[test]
+fn python_mcap_reader_decodes_every_cdr_message() {
+    python_mcap_reader_validates_every_message_in(LogEncoding::Cdr);
+}
+
+fn python_mcap_reader_validates_every_message_in(encoding: LogEncoding) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
-    let mut w = RunLogWriter::create(&path, &header()).unwrap();
+    let options = LogOptions {
+        encoding,
+        ..LogOptions::default()
+    };
+    let mut w = RunLogWriter::create_with(&path, &header(), options).unwrap();
     w.event(event(0, Level::Info, "trim")).unwrap();
     for k in 0..FRAMES {
         w.frame(&Frame::new(k).record()).unwrap();

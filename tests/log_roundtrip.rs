@@ -1,21 +1,23 @@
-//! Run logs written by `RunLogWriter` read back identically with `read_run`:
-//! every number bit for bit (non-finite ↔ NaN), every event, every
-//! metadata record; and the writer and reader refuse what they must.
+//! Run logs written by `RunLogWriter` read back identically with `read_run`,
+//! in either encoding of the frame channels (JSON and CDR): every number
+//! bit for bit (non-finite ↔ NaN), every event, every metadata record; and
+//! the writer and reader refuse what they must.
 
 mod log_support;
 
 use heli::log::{
-    read_run, read_run_bytes, Level, LogError, RunData, RunLogWriter, StopKind, Versions,
-    LOG_SCHEMA_VERSION,
+    read_run, read_run_bytes, Level, LogEncoding, LogError, LogOptions, RunData, RunLogWriter,
+    StopKind, Versions, LOG_SCHEMA_VERSION,
 };
 use log_support::{event, header, same, Frame, MODEL_INPUTS, MODEL_STATES};
 use std::path::Path;
 
 const FRAMES: u64 = 3000;
 
-/// Writes the synthetic run: frames 0..n, events at a few frames.
-fn write_run(path: &Path, n: u64) -> (Vec<Frame>, Vec<heli::log::Event>) {
-    let mut w = RunLogWriter::create(path, &header()).unwrap();
+/// Writes the synthetic run with `options`: frames 0..n, events at a few
+/// frames.
+fn write_run(path: &Path, n: u64, options: LogOptions) -> (Vec<Frame>, Vec<heli::log::Event>) {
+    let mut w = RunLogWriter::create_with(path, &header(), options).unwrap();
     let mut frames = Vec::new();
     let mut events = vec![event(0, Level::Info, "trim")];
     w.event(events[0].clone()).unwrap();
@@ -70,15 +72,74 @@ fn assert_column(
 
 #[test]
 fn round_trip_is_exact() {
+    round_trip_is_exact_in(LogEncoding::Json);
+}
+
+#[test]
+fn cdr_round_trip_is_exact() {
+    round_trip_is_exact_in(LogEncoding::Cdr);
+}
+
+/// The two encodings of one run read back as the same run, but for the
+/// schema version each states.
+#[test]
+fn both_encodings_read_back_the_same_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let [json, cdr] = [LogEncoding::Json, LogEncoding::Cdr].map(|encoding| {
+        let path = dir.path().join(format!("{encoding:?}.mcap"));
+        write_run(&path, FRAMES, options(encoding));
+        read_run(&path).unwrap()
+    });
+    assert_eq!((json.versions.log_schema, cdr.versions.log_schema), (1, 2));
+    let bits = |s: &heli::log::Series| -> Vec<Vec<u64>> {
+        std::iter::once(&s.t_s)
+            .chain(&s.columns)
+            .map(|c| c.iter().map(|x| x.to_bits()).collect())
+            .collect()
+    };
+    for (a, b) in [
+        (&json.plant, &cdr.plant),
+        (&json.actuators, &cdr.actuators),
+        (&json.controller, &cdr.controller),
+        (&json.prediction, &cdr.prediction),
+        (&json.measured, &cdr.measured),
+        (&json.closed_loop, &cdr.closed_loop),
+    ] {
+        assert_eq!((&a.names, &a.k), (&b.names, &b.k));
+        assert_eq!(bits(a), bits(b), "{:?}", a.names);
+    }
+    assert_eq!(json.saturated, cdr.saturated);
+    assert_eq!(json.events, cdr.events);
+    assert_eq!(json.frames, cdr.frames);
+}
+
+fn options(encoding: LogEncoding) -> LogOptions {
+    LogOptions {
+        encoding,
+        ..LogOptions::default()
+    }
+}
+
+fn round_trip_is_exact_in(encoding: LogEncoding) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
-    let (frames, events) = write_run(&path, FRAMES);
+    let (frames, events) = write_run(&path, FRAMES, options(encoding));
     let run = read_run(&path).unwrap();
 
     assert!(!run.truncated, "{:?}", run.truncation);
     let h = header();
     assert_eq!(run.setup, h.setup);
-    assert_eq!(run.versions, h.versions);
+    let expected_schema = match encoding {
+        LogEncoding::Json => h.versions.log_schema,
+        LogEncoding::Cdr => LOG_SCHEMA_VERSION,
+    };
+    assert_eq!(
+        run.versions,
+        Versions {
+            log_schema: expected_schema,
+            ..h.versions.clone()
+        }
+    );
     assert_eq!(run.scenario.as_ref(), Some(&h.scenario));
     assert_eq!(
         run.controller_json.as_deref(),
@@ -202,7 +263,8 @@ fn newer_log_schema_is_a_clear_error() {
     }
     let message = read_run(&path).unwrap_err().to_string();
     assert!(
-        message.contains("version 2") && message.contains("up to version 1"),
+        message.contains(&format!("version {}", LOG_SCHEMA_VERSION + 1))
+            && message.contains(&format!("up to version {LOG_SCHEMA_VERSION}")),
         "{message}"
     );
 }

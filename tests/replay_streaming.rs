@@ -3,12 +3,15 @@
 //! recorded with the fully-loaded replay of commit 45f5cba (every channel
 //! read into columns, then compared) on the same two logs, which are
 //! deterministic: many chunks each, non-trivial errors, a
-//! non-finite frame, and a re-simulation with the wrong delay.
+//! non-finite frame, and a re-simulation with the wrong delay. The same
+//! logs written in the CDR encoding (log schema 2) must give the same
+//! reports to the bit, but for the schema version they state.
 
 mod replay_support;
 
+use heli::log::{LogEncoding, LogOptions};
 use replay_support::{
-    heli, json_of, paper_model_path, small_header, write_frames, write_linear_run,
+    heli, json_of, paper_model_path, small_header, write_frames_with, write_linear_run_with,
 };
 use std::path::{Path, PathBuf};
 
@@ -17,7 +20,7 @@ const WAVE_FRAMES: usize = 20_000;
 
 /// x_err and a prediction off by a slow drift and a ripple, with one
 /// non-finite prediction value in the middle.
-fn wave_log(dir: &Path) -> PathBuf {
+fn wave_log(dir: &Path, encoding: LogEncoding) -> PathBuf {
     let path = dir.join("wave.mcap");
     let wave = |k: usize, i: usize, phase: f64| {
         (k as f64 * 1e-3 * (1.0 + i as f64) + phase).sin() * (0.1 + 0.05 * i as f64)
@@ -38,14 +41,34 @@ fn wave_log(dir: &Path) -> PathBuf {
                 .collect()
         })
         .collect();
-    write_frames(
+    write_frames_with(
         &path,
         &small_header(&STATES, 0.001, 20.0),
         &x_err,
         &prediction,
+        options(encoding),
     );
     path
 }
+
+fn options(encoding: LogEncoding) -> LogOptions {
+    LogOptions {
+        encoding,
+        ..LogOptions::default()
+    }
+}
+
+/// A reference report as a log in `encoding` states it: a CDR log is log
+/// schema 2, the references were recorded from JSON logs (1).
+fn reference_in(text: &str, encoding: LogEncoding) -> serde_json::Value {
+    let mut v = reference(text);
+    if encoding == LogEncoding::Cdr {
+        v["versions"]["log_schema"] = 2.into();
+    }
+    v
+}
+
+const ENCODINGS: [LogEncoding; 2] = [LogEncoding::Json, LogEncoding::Cdr];
 
 /// The `--json` report of a replay that exits 0, without its `log` path.
 fn replay_json(args: &[&str]) -> serde_json::Value {
@@ -86,32 +109,40 @@ fn split_closed_loop(mut report: serde_json::Value) -> (serde_json::Value, serde
 
 #[test]
 fn a_streamed_replay_reports_what_the_fully_loaded_one_did() {
-    let dir = tempfile::tempdir().unwrap();
-    let wave = wave_log(dir.path());
-    let (report, closed_loop) =
-        split_closed_loop(replay_json(&["replay", wave.to_str().unwrap(), "--json"]));
-    // Exact: the same sums in the same order, so the same bits.
-    assert_eq!(report, reference(WAVE_REPORT));
-    // The hand-made log writes one series as both predictions.
-    assert_eq!(closed_loop["states"], report["comparisons"][0]["states"]);
+    for encoding in ENCODINGS {
+        let dir = tempfile::tempdir().unwrap();
+        let wave = wave_log(dir.path(), encoding);
+        let (report, closed_loop) =
+            split_closed_loop(replay_json(&["replay", wave.to_str().unwrap(), "--json"]));
+        // Exact: the same sums in the same order, so the same bits.
+        assert_eq!(report, reference_in(WAVE_REPORT, encoding), "{encoding:?}");
+        // The hand-made log writes one series as both predictions.
+        assert_eq!(closed_loop["states"], report["comparisons"][0]["states"]);
+    }
 }
 
 #[test]
 fn a_streamed_re_simulation_reports_what_the_fully_loaded_one_did() {
-    let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("linear.mcap");
-    write_linear_run(&log, 3000);
-    let model = paper_model_path();
-    let report = replay_json(&[
-        "replay",
-        log.to_str().unwrap(),
-        "--model",
-        model.to_str().unwrap(),
-        "--delay-frames",
-        "5",
-        "--json",
-    ]);
-    let (report, closed_loop) = split_closed_loop(report);
-    assert_eq!(report, reference(LINEAR_REPORT));
-    assert_eq!(closed_loop["frames"], 3001);
+    for encoding in ENCODINGS {
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("linear.mcap");
+        write_linear_run_with(&log, 3000, options(encoding));
+        let model = paper_model_path();
+        let report = replay_json(&[
+            "replay",
+            log.to_str().unwrap(),
+            "--model",
+            model.to_str().unwrap(),
+            "--delay-frames",
+            "5",
+            "--json",
+        ]);
+        let (report, closed_loop) = split_closed_loop(report);
+        assert_eq!(
+            report,
+            reference_in(LINEAR_REPORT, encoding),
+            "{encoding:?}"
+        );
+        assert_eq!(closed_loop["frames"], 3001);
+    }
 }

@@ -162,3 +162,44 @@ fn a_prediction_model_with_more_states_logs_the_controllers_states_by_name() {
         assert!(worst < IDENTITY_TOL, "{s}: {worst}");
     }
 }
+
+/// `--log-encoding cdr` flies the same run and logs the same frames, in
+/// log schema 2; a name it does not know is bad input (exit 2).
+#[test]
+fn a_cdr_log_holds_the_same_run_as_a_json_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let [(json_code, json), (cdr_code, cdr)] = [&[][..], &["--log-encoding", "cdr"][..]]
+        .map(|extra| heli_run(&["paper-defc-linear"], dir.path(), extra));
+    assert_eq!((json_code, cdr_code), (0, 0), "{json}\n{cdr}");
+    let (j, c) = (&json["runs"][0], &cdr["runs"][0]);
+    assert_eq!(j["metrics"], c["metrics"]);
+    let [j, c] = [j, c].map(|r| read_run(r["log"].as_str().unwrap()).unwrap());
+    assert_eq!((j.versions.log_schema, c.versions.log_schema), (1, 2));
+    let bits = |s: &heli::log::Series| -> Vec<u64> {
+        s.columns.iter().flatten().map(|x| x.to_bits()).collect()
+    };
+    for (a, b) in [
+        (&j.plant, &c.plant),
+        (&j.actuators, &c.actuators),
+        (&j.controller, &c.controller),
+        (&j.prediction, &c.prediction),
+        (&j.measured, &c.measured),
+        (&j.closed_loop, &c.closed_loop),
+    ] {
+        assert_eq!((&a.names, &a.k), (&b.names, &b.k));
+        assert_eq!(bits(a), bits(b), "{:?}", a.names);
+    }
+    assert_eq!(j.saturated, c.saturated);
+
+    let out = Command::new(env!("CARGO_BIN_EXE_heli"))
+        .args(["run", "--log-encoding", "protobuf"])
+        .arg(format!("{ROOT}/scripts/scenarios/paper-defc-linear.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("protobuf"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

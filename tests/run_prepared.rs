@@ -34,7 +34,7 @@ fn twice(text: &str, logs: &Path) -> [RunData; 2] {
     let mut prepared = prepare(&s, text, &options).unwrap_or_else(|e| panic!("prepare: {e}"));
     let runs = [(); 2].map(|()| {
         let r = prepared
-            .fly(Some(logs), None)
+            .fly(Some(logs), heli::run::LogFormat::default())
             .unwrap_or_else(|e| panic!("fly: {e}"));
         assert_eq!(r.stop.as_str(), "completed", "{}", r.message);
         read_run(r.log.as_ref().expect("a log")).unwrap()

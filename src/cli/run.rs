@@ -1,4 +1,5 @@
-//! `heli run SCENARIO... [--log-dir DIR] [--json] [--jobs N] [--no-preflight]`:
+//! `heli run SCENARIO... [--log-dir DIR] [--json] [--jobs N] [--no-preflight]
+//! [--log-compression C] [--log-encoding json|cdr]`:
 //! fly scenario files in lockstep (JSBSim host or linear model), one MCAP
 //! log each, a summary per run. Each law is checked first on the plant's
 //! full discrete linearization ([`crate::run::preflight`]); an unstable one
@@ -11,8 +12,8 @@
 use super::exit::Exit;
 use super::{CliResult, Failure};
 use crate::link::Fault;
-use crate::log::LogCompression;
-use crate::run::flight::PreflightPolicy;
+use crate::log::{LogCompression, LogEncoding};
+use crate::run::flight::{LogFormat, PreflightPolicy};
 use crate::run::log_name::{what_of_scenarios, RunDir, LATEST};
 use crate::run::report::{exit_of, to_json, to_text};
 use crate::run::{fly_all, interrupt, FlightOptions, HOST_FAULT_ENV};
@@ -42,6 +43,12 @@ pub struct Args {
     /// linear runs].
     #[arg(long, value_enum)]
     log_compression: Option<Compression>,
+    /// Encoding of the logs' frame messages: `json` (log schema 1.4, what
+    /// every JSON tool and older heli read) or `cdr` (log schema 2.0:
+    /// binary ROS 2 CDR, which Foxglove reads; about half the bytes
+    /// uncompressed, and several times faster to replay or plot).
+    #[arg(long, value_enum, default_value_t = Encoding::Json)]
+    log_encoding: Encoding,
     /// Fly even a law whose small-signal loop is unstable on the plant's
     /// full discrete linearization at the run's rate and delay (the
     /// preflight check, `crate::run::preflight`, otherwise refuses it with
@@ -64,6 +71,22 @@ impl From<Compression> for LogCompression {
             Compression::Zstd => LogCompression::Zstd,
             Compression::Lz4 => LogCompression::Lz4,
             Compression::None => LogCompression::None,
+        }
+    }
+}
+
+/// `--log-encoding` (also of `heli bench run` and `heli bench replay`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum Encoding {
+    Json,
+    Cdr,
+}
+
+impl From<Encoding> for LogEncoding {
+    fn from(e: Encoding) -> Self {
+        match e {
+            Encoding::Json => LogEncoding::Json,
+            Encoding::Cdr => LogEncoding::Cdr,
         }
     }
 }
@@ -104,7 +127,10 @@ pub fn run(args: Args) -> CliResult {
     let options = FlightOptions {
         log_dir: Some(run_dir.path.clone()),
         fault: host_fault_from_env()?,
-        log_compression: args.log_compression.map(LogCompression::from),
+        log_format: LogFormat {
+            compression: args.log_compression.map(LogCompression::from),
+            encoding: args.log_encoding.into(),
+        },
         preflight: if args.no_preflight {
             PreflightPolicy::Skip
         } else {

@@ -9,6 +9,7 @@
 //! - [`reader`] — [`stream_run`]: a log back frame by frame in bounded
 //!   memory, or [`read_run`] as columns; tolerant of files cut
 //!   short.
+//! - `cdr` — the CDR encoding of the frame channels (log schema 2).
 //! - `chunk` — decoding one untrusted MCAP chunk.
 //! - `records` — streaming an MCAP file's top-level records.
 //! - `json` — the hand-written JSON of the writer's hot path.
@@ -19,6 +20,7 @@
 //! - `frame_layout` — the fastest path: a channel's layout, learned by the scanner.
 //! - `error` — [`LogError`].
 
+mod cdr;
 mod chunk;
 mod error;
 mod frame_decode;
@@ -39,7 +41,7 @@ pub use reader::{
     RunInfo, Series,
 };
 pub use schema::{
-    Event, Level, PlantKind, RunHeader, RunMetadata, ScenarioText, StopKind, TrimPoint, Versions,
-    LOG_SCHEMA_VERSION,
+    Event, Level, LogEncoding, PlantKind, RunHeader, RunMetadata, ScenarioText, StopKind,
+    TrimPoint, Versions, JSON_LOG_SCHEMA_VERSION, LOG_SCHEMA_VERSION,
 };
 pub use writer::{LogCompression, LogFrame, LogOptions, LogSummary, RunLogWriter};

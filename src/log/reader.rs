@@ -39,15 +39,16 @@
 //! truncation, never a panic (`tests/log_damaged.rs`: cuts, random byte
 //! changes, a writer killed with SIGKILL).
 
+use super::cdr;
 use super::chunk::{ChunkDecoder, ChunkRecord, PlainChunk};
 use super::error::LogError;
-use super::frame_decode::{Decoded, FrameShape, Key};
+use super::frame_decode::{Decoded, FrameShape};
 use super::records::Records;
 use super::schema::{
-    gain_names, Event, RunMetadata, ScenarioText, Versions, LOG_SCHEMA_VERSION, META_CONTROLLER,
-    META_MODELS, META_RUN, META_SCENARIO, META_VERSIONS, STOP_KIND, TOPIC_ACTUATORS,
-    TOPIC_CLOSED_LOOP, TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_MEASURED, TOPIC_PLANT,
-    TOPIC_PREDICTION,
+    frame_fields, Event, RunMetadata, ScenarioText, Versions, CDR_MESSAGE_ENCODING,
+    LOG_SCHEMA_VERSION, META_CONTROLLER, META_MODELS, META_RUN, META_SCENARIO, META_VERSIONS,
+    STOP_KIND, TOPIC_ACTUATORS, TOPIC_CLOSED_LOOP, TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_MEASURED,
+    TOPIC_PLANT, TOPIC_PREDICTION,
 };
 use mcap::records::Record;
 use std::collections::BTreeMap;
@@ -399,12 +400,28 @@ fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>) {
                 let damaged = plain.is_err();
                 (Item::Chunk(plain), damaged)
             }
+            // Indexes and summaries would cost a hand-over each (a chunk's
+            // message indexes, one per channel, outnumbered its chunk nine
+            // to one) for records the decoder ignores.
+            Ok(other) if !decoder_reads(&other) => continue,
             Ok(other) => (Item::Record(other), false),
         };
         if items.send(item).is_err() || last {
             return;
         }
     }
+}
+
+/// Whether [`decode`] does anything with a record outside a chunk.
+fn decoder_reads(record: &Record) -> bool {
+    matches!(
+        record,
+        Record::Channel(_)
+            | Record::Metadata(_)
+            | Record::Message { .. }
+            | Record::DataEnd(_)
+            | Record::Footer(_)
+    )
 }
 
 /// Decodes the items of the reading thread into the sink.
@@ -477,9 +494,10 @@ fn decode(
 struct Accumulator<'s, S> {
     path: PathBuf,
     sink: &'s mut S,
-    /// Per channel id: its topic and messages read so far (a table, not a
-    /// hash map: it is looked up once per message).
-    channels: Vec<Option<(String, usize)>>,
+    /// Per channel id: its topic, messages read so far, and whether its
+    /// messages are CDR (a table, not a hash map: it is looked up once per
+    /// message).
+    channels: Vec<Option<(String, usize, bool)>>,
     versions: Option<Versions>,
     setup: Option<RunMetadata>,
     scenario: Option<ScenarioText>,
@@ -505,37 +523,13 @@ struct Shapes {
     scratch: Decoded,
 }
 
-fn keys(group: Option<&'static str>, names: &[String]) -> Vec<Key> {
-    names
-        .iter()
-        .map(|n| Key {
-            group,
-            key: n.clone(),
-        })
-        .collect()
-}
-
 impl Shapes {
     fn new(s: &RunMetadata) -> Self {
-        let mut ctl = keys(None, &["airspeed_mps".to_string()]);
-        ctl.extend(keys(Some("x_err"), &s.model_states));
-        ctl.extend(keys(Some("u_cmd"), &s.model_inputs));
-        ctl.extend(keys(Some("u_trim"), &s.model_inputs));
-        ctl.extend(keys(
-            Some("gains"),
-            &gain_names(&s.model_inputs, &s.model_states),
-        ));
-        let shapes = [
-            FrameShape::new(keys(None, &s.state_fields), None),
-            FrameShape::new(
-                keys(None, &s.command_fields),
-                Some(("saturated", s.command_fields.clone())),
-            ),
-            FrameShape::new(ctl, None),
-            FrameShape::new(keys(Some("x"), &s.model_states), None),
-            FrameShape::new(keys(None, &s.state_fields), None),
-            FrameShape::new(keys(Some("x"), &s.model_states), None),
-        ];
+        let shapes = FrameChannel::ALL.map(|c| {
+            let fields =
+                frame_fields(s, c.topic()).expect("every frame channel's topic has its fields");
+            FrameShape::new(fields.numbers, fields.flags)
+        });
         Shapes {
             wants: shapes
                 .each_ref()
@@ -588,7 +582,9 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                 if self.channels.len() <= id {
                     self.channels.resize(id + 1, None);
                 }
-                self.channels[id] = Some((c.topic, 0));
+                // Any other encoding is read as JSON, as before CDR existed.
+                let cdr = c.message_encoding == CDR_MESSAGE_ENCODING;
+                self.channels[id] = Some((c.topic, 0, cdr));
             }
             Record::Metadata(m) => self.metadata(&m.name, m.metadata)?,
             Record::Message { header, data } => self.message(header.channel_id, &data)?,
@@ -668,7 +664,7 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
         self.channels
             .get(usize::from(channel_id))
             .and_then(|c| c.as_ref())
-            .map_or_else(String::new, |(topic, _)| topic.clone())
+            .map_or_else(String::new, |(topic, _, _)| topic.clone())
     }
 
     fn bad_message(&self, channel_id: u16, index: usize, detail: String) -> LogError {
@@ -681,7 +677,7 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
     }
 
     fn message(&mut self, channel_id: u16, data: &[u8]) -> Result<(), LogError> {
-        let Some(Some((topic, count))) = self.channels.get_mut(usize::from(channel_id)) else {
+        let Some(Some((topic, count, cdr))) = self.channels.get_mut(usize::from(channel_id)) else {
             return Err(LogError::BadMessage {
                 path: self.path.clone(),
                 topic: format!("channel {channel_id}"),
@@ -690,6 +686,7 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             });
         };
         let is_event = topic == TOPIC_EVENTS;
+        let cdr = *cdr;
         let channel = FrameChannel::of_topic(topic);
         let index = *count;
         *count += 1;
@@ -709,7 +706,12 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             return Err(self.bad_message(channel_id, index, detail));
         };
         let c = channel.index();
-        let (k, t_s) = match shapes.shapes[c].decode(data, &mut shapes.scratch, &shapes.wants[c]) {
+        let decoded = if cdr {
+            cdr::decode_frame(&shapes.shapes[c], data, &mut shapes.scratch)
+        } else {
+            shapes.shapes[c].decode(data, &mut shapes.scratch, &shapes.wants[c])
+        };
+        let (k, t_s) = match decoded {
             Ok(frame) => frame,
             Err(detail) => return Err(self.bad_message(channel_id, index, detail)),
         };

@@ -1,13 +1,16 @@
-//! The run-log format, version 1.4 ([`LOG_SCHEMA_VERSION`] and
-//! [`LOG_SCHEMA_MINOR`]): the one place it is specified. The writer ([`super::writer`]) produces exactly this, the
-//! reader ([`super::reader`]) and `scripts/check_mcap.py` check it.
+//! The run-log format, versions 1.4 ([`JSON_LOG_SCHEMA_VERSION`] and
+//! [`LOG_SCHEMA_MINOR`]) and 2.0 ([`LOG_SCHEMA_VERSION`] and
+//! [`CDR_LOG_SCHEMA_MINOR`]): the one place it is specified. The writer
+//! ([`super::writer`]) produces exactly this, the reader
+//! ([`super::reader`]) and `scripts/check_mcap.py` check it.
 //!
 //! # File
 //!
 //! One MCAP file per closed-loop run, chunked, the chunks zstd-compressed or
 //! not (see the writer for the chunk size and when it compresses). Messages are JSON (message encoding
 //! `json`) described by JSON Schemas (schema encoding `jsonschema`, draft
-//! 2020-12), following Foxglove conventions so every numeric field plots.
+//! 2020-12), following Foxglove conventions so every numeric field plots;
+//! in a 2.0 log the frame channels are CDR instead ("Encodings" below).
 //! `log_time = publish_time` = simulation time in nanoseconds since the run's
 //! start (`round(t_s · 1e9)`). The message `sequence` is the frame number `k`
 //! (for events, the event's index in the log).
@@ -148,6 +151,46 @@
 //! at the first frame. A plant with neither position nor body velocities
 //! has no `/tf` messages.
 //!
+//! # Encodings (2.0)
+//!
+//! [`LogEncoding`] (`heli run --log-encoding json|cdr`) chooses how the
+//! frame channels (`/plant/state`, `/actuators`, `/controller`,
+//! `/linear/prediction`, `/linear/closed_loop`, `/plant/measured`) are
+//! encoded. `json` is everything above, written as version 1.4. `cdr` is
+//! version 2.0: the same file, channels, fields, times and metadata, but
+//! those six channels have message encoding `cdr` and schema encoding
+//! `ros2msg`, the encoding of ROS 2 bags, which Foxglove and the `mcap`
+//! libraries' ROS 2 decoders read; `/events`, `/log` and `/tf` stay JSON.
+//! A 1.x reader refuses a 2.0 log by its version; a reader knows each
+//! channel's encoding from its channel record. What it is for: a frame of
+//! numbers is fixed-offset binary instead of text to parse, so a long log
+//! replays and plots several times faster (`heli bench replay
+//! --log-encoding`, figures in the README).
+//!
+//! - Schema: named `heli_msgs/msg/<T>` for the JSON Schema title
+//!   `heli.<T>.v1` (`heli_msgs/msg/PlantState`, ...). The text is a
+//!   `ros2msg` definition: a comment line with the channel's description,
+//!   `uint64 k`, `float64 t_s`, then a `float64` per number field in the
+//!   message order below, each with its unit as a comment (`# [m/s]`)
+//!   when the JSON Schema has one; an object (`x_err`, `u_cmd`, `u_trim`,
+//!   `gains`, `x`, `saturated`) is a field of the type
+//!   `heli_msgs/<T><Object>` (`heli_msgs/ControllerXErr x_err`), defined
+//!   after a line of 80 `=` by `MSG: heli_msgs/<T><Object>` and its own
+//!   fields (`bool` for the `saturated` flags).
+//! - Message order: `/plant/state` and `/plant/measured`: the state
+//!   fields in `state_fields` order; `/actuators`: the commands in
+//!   `command_fields` order, then `saturated` with one flag each;
+//!   `/controller`: `airspeed_mps`, `x_err` (`model_states`), `u_cmd`
+//!   and `u_trim` (`model_inputs`), `gains` ([`gain_names`] order);
+//!   the predictions: `x` (`model_states`).
+//! - Message: CDR's encapsulation header `00 01 00 00` (plain CDR, little
+//!   endian), then the fields in that order with no padding (every
+//!   `float64` falls on a multiple of 8 after the header), `k` as a
+//!   `uint64`, each flag one byte 0 or 1. Every message of a channel has
+//!   the same length, `4 + 8·(2 + numbers) + flags` bytes; any other
+//!   length, header or flag byte is damage. A non-finite number is written
+//!   as NaN, so both encodings of a run read back the same values.
+//!
 //! # Metadata records (MCAP metadata, string → string)
 //!
 //! | name | keys |
@@ -159,7 +202,8 @@
 //! | `heli.run` | `json`: [`RunMetadata`] as JSON: `plant_kind`, `dt_s`, `duration_s`, `trim`, `initial_offsets`, `state_fields`, `command_fields`, `model_states`, `model_inputs`, and (1.2) `model_state_units`, `model_input_units` |
 //!
 //! A reader rejects a file whose `heli.versions.log_schema` is newer than
-//! the version it knows; older versions stay readable.
+//! the version it knows; older versions stay readable. This build writes
+//! a JSON log as 1.4 and a CDR log as 2.0 and reads both.
 //!
 //! # Minor versions
 //!
@@ -182,18 +226,57 @@
 //!   model states (`x_err`, gain names, `model_states` in `heli.run`); an
 //!   older log's controller has none.
 
+use super::cdr::{self, FrameFields};
 use super::error::LogError;
+use super::frame_decode::Key;
 use crate::sim::fields::field_unit_symbol;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
 
-/// The log format version this build writes and the newest it reads.
-pub const LOG_SCHEMA_VERSION: u32 = 1;
+/// The newest log format version this build reads, and the one it writes
+/// a CDR log as (module doc, "Encodings").
+pub const LOG_SCHEMA_VERSION: u32 = 2;
 
-/// The additive revision of [`LOG_SCHEMA_VERSION`] this build writes
+/// The version a JSON log is written as: it is exactly that format, so
+/// every reader of 1.x reads it.
+pub const JSON_LOG_SCHEMA_VERSION: u32 = 1;
+
+/// The additive revision this build writes of [`JSON_LOG_SCHEMA_VERSION`]
 /// (module doc, "Minor versions").
 pub const LOG_SCHEMA_MINOR: u32 = 4;
+
+/// The additive revision this build writes of [`LOG_SCHEMA_VERSION`].
+pub const CDR_LOG_SCHEMA_MINOR: u32 = 0;
+
+/// How the frame channels' messages are encoded (module doc,
+/// "Encodings"); `heli run --log-encoding` names them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum LogEncoding {
+    /// JSON with JSON Schemas: log schema 1.4.
+    #[default]
+    Json,
+    /// CDR with `ros2msg` schemas: log schema 2.0.
+    Cdr,
+}
+
+impl LogEncoding {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LogEncoding::Json => "json",
+            LogEncoding::Cdr => "cdr",
+        }
+    }
+
+    /// The lowest log schema version and the minor a log of this encoding
+    /// is written as.
+    pub(crate) fn schema_version(self) -> (u32, u32) {
+        match self {
+            LogEncoding::Json => (JSON_LOG_SCHEMA_VERSION, LOG_SCHEMA_MINOR),
+            LogEncoding::Cdr => (LOG_SCHEMA_VERSION, CDR_LOG_SCHEMA_MINOR),
+        }
+    }
+}
 
 pub const TOPIC_PLANT: &str = "/plant/state";
 pub const TOPIC_ACTUATORS: &str = "/actuators";
@@ -226,6 +309,9 @@ pub const SCHEMA_FOXGLOVE_TF: &str = "foxglove.FrameTransform";
 
 pub const MESSAGE_ENCODING: &str = "json";
 pub const SCHEMA_ENCODING: &str = "jsonschema";
+/// The frame channels' message and schema encodings in a CDR log (2.0).
+pub const CDR_MESSAGE_ENCODING: &str = "cdr";
+pub const CDR_SCHEMA_ENCODING: &str = "ros2msg";
 
 pub const META_VERSIONS: &str = "heli.versions";
 pub const META_SCENARIO: &str = "heli.scenario";
@@ -295,17 +381,21 @@ impl Versions {
     pub fn current(link_protocol: Option<String>, jsbsim: Option<String>) -> Self {
         Versions {
             software: env!("CARGO_PKG_VERSION").to_string(),
-            log_schema: LOG_SCHEMA_VERSION,
+            log_schema: JSON_LOG_SCHEMA_VERSION,
             link_protocol,
             jsbsim,
         }
     }
 
-    pub(crate) fn to_metadata(&self) -> BTreeMap<String, String> {
+    /// The `heli.versions` record of a log in `encoding`: a CDR log is at
+    /// least version 2 whatever `log_schema` says, since no 1.x reader
+    /// reads it.
+    pub(crate) fn to_metadata(&self, encoding: LogEncoding) -> BTreeMap<String, String> {
+        let (lowest, minor) = encoding.schema_version();
         let mut m = BTreeMap::new();
         m.insert("software".into(), self.software.clone());
-        m.insert("log_schema".into(), self.log_schema.to_string());
-        m.insert("log_schema_minor".into(), LOG_SCHEMA_MINOR.to_string());
+        m.insert("log_schema".into(), self.log_schema.max(lowest).to_string());
+        m.insert("log_schema_minor".into(), minor.to_string());
         if let Some(p) = &self.link_protocol {
             m.insert("link_protocol".into(), p.clone());
         }
@@ -813,6 +903,115 @@ pub(crate) fn channel_specs(setup: &RunMetadata) -> Vec<ChannelSpec> {
         foxglove_frame_transform(),
         closed_loop,
     ]
+}
+
+/// One frame channel's fields in message order, which is the order the
+/// JSON writer writes its keys in and the CDR layout: its numbers, then
+/// its flags.
+pub(crate) struct ChannelFields {
+    pub numbers: Vec<Key>,
+    pub flags: Option<(&'static str, Vec<String>)>,
+}
+
+impl ChannelFields {
+    pub fn cdr(&self) -> FrameFields<'_> {
+        FrameFields {
+            numbers: &self.numbers,
+            flags: self.flags.as_ref().map(|(g, f)| (*g, f.as_slice())),
+        }
+    }
+}
+
+fn keys(group: Option<&'static str>, names: &[String]) -> Vec<Key> {
+    names
+        .iter()
+        .map(|n| Key {
+            group,
+            key: n.clone(),
+        })
+        .collect()
+}
+
+/// The fields of the frame channel `topic` (module doc, "Channels"); None
+/// for a topic that is not a frame channel.
+pub(crate) fn frame_fields(setup: &RunMetadata, topic: &str) -> Option<ChannelFields> {
+    let s = setup;
+    let plain = |numbers| ChannelFields {
+        numbers,
+        flags: None,
+    };
+    Some(match topic {
+        TOPIC_PLANT | TOPIC_MEASURED => plain(keys(None, &s.state_fields)),
+        TOPIC_ACTUATORS => ChannelFields {
+            numbers: keys(None, &s.command_fields),
+            flags: Some(("saturated", s.command_fields.clone())),
+        },
+        TOPIC_CONTROLLER => {
+            let mut ctl = keys(None, &["airspeed_mps".to_string()]);
+            ctl.extend(keys(Some("x_err"), &s.model_states));
+            ctl.extend(keys(Some("u_cmd"), &s.model_inputs));
+            ctl.extend(keys(Some("u_trim"), &s.model_inputs));
+            ctl.extend(keys(
+                Some("gains"),
+                &gain_names(&s.model_inputs, &s.model_states),
+            ));
+            plain(ctl)
+        }
+        TOPIC_PREDICTION | TOPIC_CLOSED_LOOP => plain(keys(Some("x"), &s.model_states)),
+        _ => return None,
+    })
+}
+
+/// A channel as the writer registers it: its topic, schema and encodings.
+pub(crate) struct Registration {
+    pub topic: &'static str,
+    pub schema_name: String,
+    pub schema_encoding: &'static str,
+    pub message_encoding: &'static str,
+    pub schema: Vec<u8>,
+}
+
+/// The channels of a run log in `encoding`, in the order of [`TOPICS`]: in
+/// a CDR log the frame channels are CDR with a `ros2msg` schema carrying
+/// the JSON Schema's units and description, the others JSON as always.
+pub(crate) fn registrations(setup: &RunMetadata, encoding: LogEncoding) -> Vec<Registration> {
+    channel_specs(setup)
+        .into_iter()
+        .map(|spec| match (encoding, frame_fields(setup, spec.topic)) {
+            (LogEncoding::Cdr, Some(fields)) => {
+                let props = &spec.schema["properties"];
+                let unit = |key: &Key| {
+                    let p = match key.group {
+                        Some(g) => &props[g]["properties"][&key.key],
+                        None => &props[&key.key],
+                    };
+                    p["unit"].as_str().map(str::to_string)
+                };
+                // `heli.PlantState.v1` → `PlantState`.
+                let type_name = spec
+                    .schema_name
+                    .trim_start_matches("heli.")
+                    .split('.')
+                    .next()
+                    .unwrap_or(spec.schema_name);
+                let description = spec.schema["description"].as_str().unwrap_or_default();
+                Registration {
+                    topic: spec.topic,
+                    schema_name: cdr::schema_name(type_name),
+                    schema_encoding: CDR_SCHEMA_ENCODING,
+                    message_encoding: CDR_MESSAGE_ENCODING,
+                    schema: cdr::ros2msg(type_name, description, &fields.cdr(), unit).into_bytes(),
+                }
+            }
+            _ => Registration {
+                topic: spec.topic,
+                schema_name: spec.schema_name.to_string(),
+                schema_encoding: SCHEMA_ENCODING,
+                message_encoding: MESSAGE_ENCODING,
+                schema: serde_json::to_vec(&spec.schema).expect("a JSON value always serializes"),
+            },
+        })
+        .collect()
 }
 
 /// Foxglove's `time`: `{sec, nsec}` since the run's start.

@@ -4,8 +4,8 @@
 //!
 //! # Where the work runs, and its cost
 //!
-//! Formatting the JSON, compressing and writing cost a few microseconds of
-//! CPU per frame, about twice that with zstd (the README's "The
+//! Formatting the JSON (or appending the CDR bytes), compressing and
+//! writing cost a few microseconds of CPU per frame, about twice that with zstd (the README's "The
 //! measurements behind the constants" has the figures). It all runs on
 //! the caller's thread, inside [`RunLogWriter::frame`]; [`LogOptions`]
 //! chooses how:
@@ -66,6 +66,11 @@
 //!   137 frames of 1.9 kB; fewer fields, more frames), a bound independent
 //!   of the run's length. Nothing is lost of a run that ends, however it
 //!   ends, short of SIGKILL.
+//! - In the CDR encoding ([`LogOptions::encoding`]) a frame takes about
+//!   half the bytes (1.0 kB for the paper's model against 2.0 kB in JSON,
+//!   MCAP records included), so the same chunk holds about twice the
+//!   frames: about 290 for a linear run's, 70 for a JSBSim run's. The
+//!   bound is still one chunk.
 //!
 //! Errors while writing: the first closes the writer and the run stops
 //! with `log failed: ...` (exit 3). A full disk reads "no space left on
@@ -80,16 +85,16 @@
 //! ([`LogError::Vanished`]), and the run fails instead of printing a path
 //! that no longer exists.
 
+use super::cdr;
 use super::error::LogError;
 use super::json::{push_bool, push_f64, push_u64, Template, TemplateBuilder};
 use super::paced::{paced, Mark, PacedFile, Pump};
 use super::pose::{Pose, FRAME_BODY, FRAME_WORLD};
 use super::schema::{
-    channel_specs, foxglove_level, gain_names, time_ns, validate_setup, Event, Level, RunHeader,
-    RunMetadata, StopKind, MESSAGE_ENCODING, META_CONTROLLER, META_MODELS, META_RUN, META_SCENARIO,
-    META_VERSIONS, SCHEMA_ENCODING, STOP_KIND, TOPICS, TOPIC_ACTUATORS, TOPIC_CLOSED_LOOP,
-    TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_LOG, TOPIC_MEASURED, TOPIC_PLANT, TOPIC_PREDICTION,
-    TOPIC_TF,
+    foxglove_level, gain_names, registrations, time_ns, validate_setup, Event, Level, LogEncoding,
+    RunHeader, RunMetadata, StopKind, META_CONTROLLER, META_MODELS, META_RUN, META_SCENARIO,
+    META_VERSIONS, STOP_KIND, TOPICS, TOPIC_ACTUATORS, TOPIC_CLOSED_LOOP, TOPIC_CONTROLLER,
+    TOPIC_EVENTS, TOPIC_LOG, TOPIC_MEASURED, TOPIC_PLANT, TOPIC_PREDICTION, TOPIC_TF,
 };
 use super::tail::sealed_tail;
 use mcap::records::{MessageHeader, Metadata};
@@ -139,6 +144,9 @@ pub struct LogOptions {
     /// A finished chunk reaches the file a slice per frame (module
     /// `paced`) instead of at once.
     pub paced: bool,
+    /// How the frame channels' messages are encoded (log schema module
+    /// doc, "Encodings").
+    pub encoding: LogEncoding,
 }
 
 impl Default for LogOptions {
@@ -147,6 +155,7 @@ impl Default for LogOptions {
             compression: LogCompression::Zstd,
             chunk_size_bytes: CHUNK_SIZE,
             paced: false,
+            encoding: LogEncoding::Json,
         }
     }
 }
@@ -159,6 +168,7 @@ impl LogOptions {
             compression: LogCompression::None,
             chunk_size_bytes: LOCKSTEP_CHUNK_SIZE,
             paced: true,
+            encoding: LogEncoding::Json,
         }
     }
 }
@@ -432,11 +442,14 @@ fn attachments(header: &RunHeader) -> Vec<Attachment<'_>> {
 }
 
 /// The metadata records of [`super::schema`], from the header.
-fn metadata_records(header: &RunHeader) -> Vec<(&'static str, BTreeMap<String, String>)> {
+fn metadata_records(
+    header: &RunHeader,
+    encoding: LogEncoding,
+) -> Vec<(&'static str, BTreeMap<String, String>)> {
     let one = |key: &str, value: String| BTreeMap::from([(key.to_string(), value)]);
     let run_json = serde_json::to_string(&header.setup).expect("a validated setup serializes");
     vec![
-        (META_VERSIONS, header.versions.to_metadata()),
+        (META_VERSIONS, header.versions.to_metadata(encoding)),
         (
             META_SCENARIO,
             BTreeMap::from([
@@ -466,12 +479,12 @@ struct Channels {
 impl Channels {
     /// `ids`: the channel id of each topic, as registered.
     fn new(ids: &[(&'static str, u16)], s: &RunMetadata) -> Self {
-        // Every topic is registered from `channel_specs`.
+        // Every topic is registered from `registrations`.
         let id = |topic: &str| {
             ids.iter()
                 .find(|(t, _)| *t == topic)
                 .map(|(_, id)| *id)
-                .expect("every topic is registered from channel_specs")
+                .expect("every topic is registered from registrations")
         };
         let frame = || TemplateBuilder::new().slot("k").slot("t_s");
         let plant = frame().slots(&s.state_fields).build();
@@ -538,6 +551,7 @@ struct Worker {
     mcap: mcap::Writer<PacedFile>,
     pump: Pump,
     channels: Channels,
+    encoding: LogEncoding,
     buf: Vec<u8>,
     /// The `/controller` numbers of the frame being written.
     controller: Vec<f64>,
@@ -581,7 +595,7 @@ impl Worker {
             .library(format!("heli {}", env!("CARGO_PKG_VERSION")));
         let (sink, pump) = paced(file, options.paced);
         let mut mcap = mcap_options.create(sink).map_err(mcap_err)?;
-        for (name, metadata) in metadata_records(header) {
+        for (name, metadata) in metadata_records(header, options.encoding) {
             mcap.write_metadata(&Metadata {
                 name: name.to_string(),
                 metadata,
@@ -592,15 +606,14 @@ impl Worker {
             mcap.attach(&attachment).map_err(mcap_err)?;
         }
         let mut ids = Vec::with_capacity(TOPICS.len());
-        for spec in channel_specs(&header.setup) {
-            let schema = serde_json::to_vec(&spec.schema).expect("a JSON value always serializes");
+        for r in registrations(&header.setup, options.encoding) {
             let schema_id = mcap
-                .add_schema(spec.schema_name, SCHEMA_ENCODING, &schema)
+                .add_schema(&r.schema_name, r.schema_encoding, &r.schema)
                 .map_err(mcap_err)?;
             let id = mcap
-                .add_channel(schema_id, spec.topic, MESSAGE_ENCODING, &BTreeMap::new())
+                .add_channel(schema_id, r.topic, r.message_encoding, &BTreeMap::new())
                 .map_err(mcap_err)?;
-            ids.push((spec.topic, id));
+            ids.push((r.topic, id));
         }
         // The header, metadata and channels are on disk before any frame
         // (the channels close a chunk of their own): a log sealed after its
@@ -614,6 +627,7 @@ impl Worker {
             mcap,
             pump,
             channels: Channels::new(&ids, &header.setup),
+            encoding: options.encoding,
             buf: Vec::with_capacity(4096),
             controller: Vec::with_capacity(layout.n_ctl()),
             event_seq: 0,
@@ -714,6 +728,7 @@ impl Worker {
             mcap,
             pump,
             channels,
+            encoding,
             buf,
             controller,
             done,
@@ -733,7 +748,10 @@ impl Worker {
             (&channels.closed_loop, f.closed_loop, &[][..]),
         ];
         for ((id, template), nums, bools) in messages {
-            fill_frame(template, buf, f.k, f.t_s, nums, bools);
+            match encoding {
+                LogEncoding::Json => fill_frame(template, buf, f.k, f.t_s, nums, bools),
+                LogEncoding::Cdr => cdr::encode_frame(buf, f.k, f.t_s, nums, bools),
+            }
             put(mcap, path, *id, seq, t_ns, buf)?;
             // A message may have closed a chunk mid-frame: that boundary
             // holds only the frames before this one whole.

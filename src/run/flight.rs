@@ -22,7 +22,7 @@ use super::stabilizer::StabilizerError;
 use super::watch::Watch;
 use crate::link::{Fault, LinkError, PlantPerturbation, Timeouts};
 use crate::log::schema::{Level, StopKind};
-use crate::log::{LogCompression, LogError, LogOptions, RunLogWriter};
+use crate::log::{LogCompression, LogEncoding, LogError, LogOptions, RunLogWriter};
 use crate::sim::closed_loop::StateNrmse;
 use crate::sim::delayed::DelayedPlant;
 use crate::sim::law::LawError;
@@ -126,11 +126,18 @@ pub struct FlightOptions {
     /// [`HostConfig::spin`]); `fly_all` and sweeps turn it off for more
     /// concurrent runs than cores ([`crate::link::spin_suits`]).
     pub spin: bool,
-    /// The logs' chunk compression; None: the plant's default (see
-    /// [`crate::log::writer`]).
-    pub log_compression: Option<LogCompression>,
+    /// How the logs are written.
+    pub log_format: LogFormat,
     /// What the preflight check does before the first frame.
     pub preflight: PreflightPolicy,
+}
+
+/// How a flight's log is written (see [`crate::log::writer`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LogFormat {
+    /// The chunk compression; None: the plant's default.
+    pub compression: Option<LogCompression>,
+    pub encoding: LogEncoding,
 }
 
 /// What a flight does with its preflight check ([`super::preflight`]).
@@ -155,7 +162,7 @@ impl Default for FlightOptions {
             timeouts: Timeouts::default(),
             fault: None,
             spin: true,
-            log_compression: None,
+            log_format: LogFormat::default(),
             preflight: PreflightPolicy::Record,
         }
     }
@@ -215,12 +222,12 @@ impl FlightReport {
 }
 
 impl Prepared<'_> {
-    /// Flies one run: a log in `log_dir` (none when None), compressed as
-    /// `compression` says (None: the plant's default).
+    /// Flies one run: a log in `log_dir` (none when None), written as
+    /// `format` says.
     pub fn fly(
         &mut self,
         log_dir: Option<&Path>,
-        compression: Option<LogCompression>,
+        format: LogFormat,
     ) -> Result<FlightReport, FlightError> {
         if super::interrupt::requested() {
             return Err(Interrupted.into());
@@ -236,9 +243,10 @@ impl Prepared<'_> {
                     FlownPlant::Jsbsim(_) => LogOptions::lockstep(),
                     FlownPlant::Linear(_) => LogOptions::default(),
                 };
-                if let Some(c) = compression {
+                if let Some(c) = format.compression {
                     log_options.compression = c;
                 }
+                log_options.encoding = format.encoding;
                 Some(RunLogWriter::create_with(&path, &self.header, log_options)?)
             }
             None => None,

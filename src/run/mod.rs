@@ -58,7 +58,7 @@ pub mod stabilizer;
 pub mod watch;
 
 pub use batch::{fly_all, Flown};
-pub use flight::{FlightError, FlightOptions, FlightReport};
+pub use flight::{FlightError, FlightOptions, FlightReport, LogFormat};
 
 use crate::log::schema::StopKind;
 use crate::sim::scenario::Scenario;
@@ -70,7 +70,7 @@ pub fn fly(
     options: &FlightOptions,
 ) -> Result<FlightReport, FlightError> {
     let mut prepared = prepare::prepare(scenario, text, options)?;
-    let mut report = prepared.fly(options.log_dir.as_deref(), options.log_compression)?;
+    let mut report = prepared.fly(options.log_dir.as_deref(), options.log_format)?;
     // A host that already failed is killed by the drop instead. One that
     // fails only on the way out (no exit after `bye`) is killed too, but the
     // run was flown and its log is complete: its stop and exit code stand,

@@ -228,7 +228,7 @@ fn fly_case<'a>(
         }
     }
     let h = host.as_mut()?;
-    match h.fly(log_dir, flight.log_compression) {
+    match h.fly(log_dir, flight.log_format) {
         Err(FlightError::Interrupted(_)) => None,
         Ok(r) if r.stop == StopKind::Interrupted => {
             if let Some(log) = &r.log {

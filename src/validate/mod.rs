@@ -87,7 +87,7 @@ use crate::design::paper::{TABLE_IV_U_MPH, TABLE_IV_W_MPH};
 use crate::link::{linear as link_linear, Profile, Stepping};
 use crate::log::schema::StopKind;
 use crate::model::{LinearModel, OperatingPoint};
-use crate::run::flight::{FlightError, FlightOptions, FlightReport};
+use crate::run::flight::{FlightError, FlightOptions, FlightReport, LogFormat};
 use crate::run::prepare::{prepare, Prepared};
 use crate::sim::runner::{NoiseSpec, SensorBase};
 use crate::sim::scenario::{PlantSpec, Scenario};
@@ -460,7 +460,7 @@ fn fly_pair(
     let mut cases = vec![];
     for &scale in &grid.scales {
         prepared.set_offsets(offsets(scale));
-        let r = prepared.fly(None, None).map_err(flight)?;
+        let r = prepared.fly(None, LogFormat::default()).map_err(flight)?;
         let outcome = outcome_of(&r, speed_mph, rate_hz)?;
         let metrics = r.metrics.as_ref();
         let settling_s = metrics.and_then(|m| {
@@ -514,7 +514,7 @@ fn fly_pair(
     let (delay, gains) = {
         let mut stable = |input: usize, g: f64, extra: usize| -> Result<bool, ValidateError> {
             prepared.set_trial(input, g, extra).map_err(flight)?;
-            let r = prepared.fly(None, None).map_err(flight)?;
+            let r = prepared.fly(None, LogFormat::default()).map_err(flight)?;
             Ok(outcome_of(&r, speed_mph, rate_hz)? == Outcome::Stable)
         };
         let delay = delay_margin(search, |e| stable(0, 1.0, e))?;

@@ -6,8 +6,8 @@
 #![allow(dead_code)] // each test binary uses its own part of the support
 
 use heli::log::{
-    LogFrame, LogSummary, PlantKind, RunHeader, RunLogWriter, RunMetadata, ScenarioText, StopKind,
-    TrimPoint, Versions,
+    LogFrame, LogOptions, LogSummary, PlantKind, RunHeader, RunLogWriter, RunMetadata,
+    ScenarioText, StopKind, TrimPoint, Versions,
 };
 use heli::model::LinearModel;
 use heli::sim::law::{ControlLaw, Controller, LawSpec};
@@ -88,7 +88,18 @@ pub fn write_frames(
     x_err: &[Vec<f64>],
     prediction: &[Vec<f64>],
 ) -> LogSummary {
-    let mut w = RunLogWriter::create(path, header).unwrap();
+    write_frames_with(path, header, x_err, prediction, LogOptions::default())
+}
+
+/// [`write_frames`] with the writer's `options` (e.g. another encoding).
+pub fn write_frames_with(
+    path: &Path,
+    header: &RunHeader,
+    x_err: &[Vec<f64>],
+    prediction: &[Vec<f64>],
+    options: LogOptions,
+) -> LogSummary {
+    let mut w = RunLogWriter::create_with(path, header, options).unwrap();
     let n = header.setup.model_states.len();
     let gains = vec![0.0; n];
     for (k, (x, p)) in x_err.iter().zip(prediction).enumerate() {
@@ -122,6 +133,7 @@ struct LogRecorder<'a> {
     dt_s: f64,
     duration_s: f64,
     k_fixed: Vec<f64>,
+    options: LogOptions,
     writer: Option<RunLogWriter>,
     layout: Option<RunLayout>,
 }
@@ -176,7 +188,7 @@ impl Recorder for LogRecorder<'_> {
                 controller_json: "{}".into(),
                 models: BTreeMap::new(),
             };
-            self.writer = Some(RunLogWriter::create(self.path, &header)?);
+            self.writer = Some(RunLogWriter::create_with(self.path, &header, self.options)?);
         }
         let nan = vec![f64::NAN; layout.command_fields.len()];
         let commands = if f.commands.is_empty() {
@@ -222,6 +234,11 @@ impl Recorder for LogRecorder<'_> {
 /// Flies the paper's model with DEFC from Table IV's offsets (u = w =
 /// 5 mph) for `frames` frames at 1 kHz, no delays, and logs it to `path`.
 pub fn write_linear_run(path: &Path, frames: u64) {
+    write_linear_run_with(path, frames, LogOptions::default())
+}
+
+/// [`write_linear_run`] with the writer's `options`.
+pub fn write_linear_run_with(path: &Path, frames: u64, options: LogOptions) {
     let model = LinearModel::load(paper_model_path()).unwrap();
     let dt_s = 0.001;
     let mut plant = LinearPlantSim::new(&model, dt_s, 0).unwrap();
@@ -270,6 +287,7 @@ pub fn write_linear_run(path: &Path, frames: u64) {
         dt_s,
         duration_s: frames as f64 * dt_s,
         k_fixed,
+        options,
         writer: None,
         layout: None,
     };

@@ -1,12 +1,14 @@
-//! `heli bench replay [--log PATH] [--duration-s S] [--model PATH]
-//! [--repeats N] [--plot-repeats N] [--json]`: the wall time, CPU time and peak memory of
+//! `heli bench replay [--log PATH] [--duration-s S] [--log-encoding json|cdr]
+//! [--model PATH] [--repeats N] [--plot-repeats N] [--json]`: the wall time, CPU time and peak memory of
 //! `heli replay` on a long linear log, against the goals for an hour at
 //! 1 kHz (3.6 M frames): at most [`GOAL_WALL_S`] and [`GOAL_RSS_MB`].
 //!
 //! Without `--log` the log is the shipped `paper-defc-linear` scenario
 //! flown for `--duration-s` (default 3,600 s, at its 1 kHz), written once
 //! to `logs/bench/replay-<S>s.mcap` under the project root and reused by
-//! later runs: flying it takes minutes. It is flown under a `-partial` name
+//! later runs: flying it takes minutes. `--log-encoding cdr` flies and
+//! replays `replay-<S>s-cdr.mcap` instead, the same flight in the CDR
+//! encoding (log schema 2), to time the two encodings against each other. It is flown under a `-partial` name
 //! and renamed when complete, so an interrupted flight is never reused.
 //!
 //! Each repeat runs `heli replay LOG --json` (with `--model`, also the
@@ -25,10 +27,11 @@
 
 use super::median;
 use crate::cli::exit::Exit;
-use crate::cli::run::load_scenarios;
+use crate::cli::run::{load_scenarios, Encoding};
 use crate::cli::{CliResult, Failure};
+use crate::log::LogEncoding;
 use crate::pyenv::project_root;
-use crate::run::{fly, FlightOptions};
+use crate::run::{fly, FlightOptions, LogFormat};
 use crate::sim::scenario::MAX_PLAIN_FRAMES;
 use anyhow::{anyhow, Context};
 use serde_json::json;
@@ -55,6 +58,9 @@ pub struct Args {
     /// Length of the benchmark's own log, s (at the scenario's 1 kHz).
     #[arg(long, default_value_t = 3600.0)]
     duration_s: f64,
+    /// Encoding of the benchmark's own log (ignored with `--log`).
+    #[arg(long, value_enum, default_value_t = Encoding::Json)]
+    log_encoding: Encoding,
     /// Also re-simulate this linear model (`heli replay --model`).
     #[arg(long)]
     model: Option<PathBuf>,
@@ -82,7 +88,7 @@ pub fn run(args: Args) -> CliResult {
     crate::run::interrupt::install();
     let log = match &args.log {
         Some(p) => p.clone(),
-        None => own_log(args.duration_s)?,
+        None => own_log(args.duration_s, args.log_encoding.into())?,
     };
     let bytes = std::fs::metadata(&log)
         .with_context(|| format!("reading {}", log.display()))
@@ -182,7 +188,7 @@ fn medians(samples: &[Sample]) -> Option<(f64, f64, f64)> {
 }
 
 /// The benchmark's own log of `duration_s`, flown unless it exists.
-fn own_log(duration_s: f64) -> Result<PathBuf, Failure> {
+fn own_log(duration_s: f64, encoding: LogEncoding) -> Result<PathBuf, Failure> {
     let root = project_root();
     let mut loaded = load_scenarios(&[root.join(SCENARIO)])?;
     let (mut scenario, text) = loaded.remove(0);
@@ -194,7 +200,10 @@ fn own_log(duration_s: f64) -> Result<PathBuf, Failure> {
         )));
     }
     let dir = root.join("logs/bench");
-    let name = format!("replay-{duration_s}s");
+    let name = match encoding {
+        LogEncoding::Json => format!("replay-{duration_s}s"),
+        LogEncoding::Cdr => format!("replay-{duration_s}s-cdr"),
+    };
     let log = dir.join(format!("{name}.mcap"));
     if log.is_file() {
         return Ok(log);
@@ -223,6 +232,10 @@ fn own_log(duration_s: f64) -> Result<PathBuf, Failure> {
     );
     let options = FlightOptions {
         log_dir: Some(dir.clone()),
+        log_format: LogFormat {
+            compression: None,
+            encoding,
+        },
         ..FlightOptions::default()
     };
     let report = fly(&scenario, &text, &options)

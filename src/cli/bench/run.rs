@@ -1,4 +1,5 @@
-//! `heli bench run [--frames N] [--pairs N] [--log-compression C] [--json]`: closed-loop lockstep frames/s
+//! `heli bench run [--frames N] [--pairs N] [--log-compression C]
+//! [--log-encoding json|cdr] [--json]`: closed-loop lockstep frames/s
 //! through the real JSBSim host with the MCAP log on and off (the shipped
 //! `jsbsim-de-10mph` scenario: DE designed at start-up, Table IV's offsets,
 //! lateral stabilizer, limits), and the logging overhead.
@@ -24,11 +25,11 @@
 
 use super::{load_average, median, median_ci95};
 use crate::cli::exit::Exit;
-use crate::cli::run::{load_scenarios, Compression};
+use crate::cli::run::{load_scenarios, Compression, Encoding};
 use crate::cli::{CliResult, Failure};
 use crate::log::{LogCompression, LogOptions};
 use crate::pyenv::project_root;
-use crate::run::flight::{FlightOptions, FlightReport};
+use crate::run::flight::{FlightOptions, FlightReport, LogFormat};
 use crate::run::prepare::prepare;
 use anyhow::anyhow;
 use serde_json::json;
@@ -45,6 +46,9 @@ pub struct Args {
     /// runs use].
     #[arg(long, value_enum)]
     pub log_compression: Option<Compression>,
+    /// Encoding of the logged runs' frame messages.
+    #[arg(long, value_enum, default_value_t = Encoding::Json)]
+    pub log_encoding: Encoding,
     /// Print the figures as JSON.
     #[arg(long)]
     pub json: bool,
@@ -74,7 +78,11 @@ pub fn run(args: Args) -> CliResult {
     let compression = args
         .log_compression
         .map_or(LogOptions::lockstep().compression, LogCompression::from);
-    let measured = measure(&scenario, &text, &log_dir, args.pairs, compression);
+    let format = LogFormat {
+        compression: Some(compression),
+        encoding: args.log_encoding.into(),
+    };
+    let measured = measure(&scenario, &text, &log_dir, args.pairs, format);
     let _ = std::fs::remove_dir_all(&log_dir);
     let Measured {
         best,
@@ -95,7 +103,7 @@ pub fn run(args: Args) -> CliResult {
         "scenario": BENCH_SCENARIO, "frames": on.frames, "repeats": args.pairs, "pairs": args.pairs,
         "off": {"frames_per_s": off.frames as f64 / t_off, "loop_s": off.loop_s},
         "on": {"frames_per_s": on_fps, "loop_s": on.loop_s, "log_open_s": on.log_open_s, "log_close_s": on.log_close_s, "log_bytes": log_bytes,
-                "log_compression": compression.as_str()},
+                "log_compression": compression.as_str(), "log_encoding": format.encoding.as_str()},
         "overhead_percent": 100.0 * (t_on - t_off) / t_off,
         "overhead_percent_pairs": pair_overheads, "overhead_percent_median_pair": median_pair,
         "overhead_percent_median_pair_ci95": median_ci.map(|(lo, hi)| [lo, hi]), "host_starts": 1,
@@ -118,13 +126,14 @@ pub fn run(args: Args) -> CliResult {
             t_off
         );
         println!(
-            "logging on:  {:>8.0} frames/s ({:.4} s opening the log + {:.3} s loop + {:.4} s closing it, {} bytes, compression {})",
+            "logging on:  {:>8.0} frames/s ({:.4} s opening the log + {:.3} s loop + {:.4} s closing it, {} bytes, compression {}, encoding {})",
             on_fps,
             on.log_open_s,
             on.loop_s,
             on.log_close_s,
             log_bytes.map_or("?".into(), |b| b.to_string()),
-            compression.as_str()
+            compression.as_str(),
+            format.encoding.as_str()
         );
         println!(
             "logging overhead, % of the run time without logging: median over pairs {:.1} ({}); \
@@ -182,7 +191,7 @@ fn measure(
     text: &str,
     log_dir: &std::path::Path,
     pairs: usize,
-    compression: LogCompression,
+    format: LogFormat,
 ) -> Result<Measured, Failure> {
     let mut prepared =
         prepare(scenario, text, &FlightOptions::default()).map_err(Failure::runtime)?;
@@ -195,7 +204,7 @@ fn measure(
         let modes = if pair % 2 == 0 { [0, 1] } else { [1, 0] };
         for mode in modes {
             let r = prepared
-                .fly((mode == 1).then_some(log_dir), Some(compression))
+                .fly((mode == 1).then_some(log_dir), format)
                 .map_err(Failure::runtime)?;
             if r.stop != crate::log::schema::StopKind::Completed {
                 return Err(Failure::runtime(anyhow!(
