@@ -15,7 +15,8 @@
 //! - `json` — the hand-written JSON of the writer's hot path.
 //! - `paced` — the writer's file, written a slice per frame.
 //! - [`pose`] — the aircraft's pose on `/tf` and its frame conventions.
-//! - `frame_decode` — the reader's hot path: frame JSON straight into columns.
+//! - `frame_decode` — the reader's hot path: frame JSON straight into columns
+//!   (CDR frames go through `cdr`).
 //! - `frame_scan` — its fast path, a byte scanner for the writer's JSON.
 //! - `frame_layout` — the fastest path: a channel's layout, learned by the scanner.
 //! - `error` — [`LogError`].

@@ -10,6 +10,10 @@
 //! [`RunData::truncated`] says it ended early, with
 //! [`RunData::truncation`] saying where and why.
 //!
+//! A frame channel whose channel record says message encoding `cdr` (log
+//! schema 2) is decoded by module `cdr`, any other as JSON
+//! (`frame_decode`); both give the same values for the same frame.
+//!
 //! Every frame channel's messages are frames `k = 0, 1, 2, ...` in order
 //! (the schema's `k`): a frame missing or repeated is damage, a
 //! [`LogError::Discontinuity`] naming the first bad frame, not a shorter
