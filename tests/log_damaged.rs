@@ -22,13 +22,14 @@ fn zstd_chunks(chunk_size_bytes: u64) -> LogOptions {
 }
 
 /// What each kind of run writes: linear runs, JSBSim runs (uncompressed,
-/// on the caller's thread), and linear runs in the CDR encoding (whose
-/// frames are smaller, so a chunk holds more of them).
-fn run_kinds() -> [(&'static str, LogOptions); 3] {
+/// on the caller's thread), and both in the CDR encoding (whose frames are
+/// smaller, so a chunk holds more of them).
+fn run_kinds() -> [(&'static str, LogOptions); 4] {
     [
         ("linear", LogOptions::default()),
         ("lockstep", LogOptions::lockstep()),
         ("linear-cdr", cdr(LogOptions::default())),
+        ("lockstep-cdr", cdr(LogOptions::lockstep())),
     ]
 }
 

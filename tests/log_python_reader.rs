@@ -15,15 +15,27 @@ const FRAMES: u64 = 2000;
 
 #[test]
 fn python_mcap_reader_validates_every_message() {
-    python_mcap_reader_validates_every_message_in(LogEncoding::Json);
+    let summary = python_mcap_reader_validates_every_message_in(LogEncoding::Json);
+    assert_eq!(
+        summary["first"].as_object().map(|o| o.len()),
+        Some(6),
+        "{summary}"
+    );
 }
 
+/// Every CDR message decodes, and the first frame of each channel decodes
+/// to what the JSON log of the same run holds (Python's reading of both).
 #[test]
 fn python_mcap_reader_decodes_every_cdr_message() {
-    python_mcap_reader_validates_every_message_in(LogEncoding::Cdr);
+    let cdr = python_mcap_reader_validates_every_message_in(LogEncoding::Cdr);
+    let json = python_mcap_reader_validates_every_message_in(LogEncoding::Json);
+    assert_eq!(cdr["first"].as_object().map(|o| o.len()), Some(6), "{cdr}");
+    assert_eq!(cdr["first"], json["first"]);
 }
 
-fn python_mcap_reader_validates_every_message_in(encoding: LogEncoding) {
+/// Writes the synthetic run in `encoding`, checks it with
+/// `check_mcap.py`, and returns its summary.
+fn python_mcap_reader_validates_every_message_in(encoding: LogEncoding) -> Value {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
     let options = LogOptions {
@@ -75,4 +87,5 @@ fn python_mcap_reader_validates_every_message_in(encoding: LogEncoding) {
     assert_eq!(summary["messages"]["/tf"], poses, "{stdout}");
     assert_eq!(summary["stop"]["data"]["reason"], "diverged", "{stdout}");
     assert_eq!(summary["stop"]["level"], "error", "{stdout}");
+    summary
 }

@@ -343,3 +343,108 @@ fn unwritable_paths_are_errors() {
         }
     }
 }
+
+/// A hand-made log (the `mcap` crate's writer, not ours): `heli.versions`
+/// saying `log_schema`, the synthetic setup, and one `/plant/state`
+/// message `data` on a channel of `encoding`.
+fn hand_made_log(path: &Path, log_schema: &str, encoding: &str, data: &[u8]) {
+    use mcap::records::{MessageHeader, Metadata};
+    use std::collections::BTreeMap;
+    let mut w = mcap::Writer::new(std::fs::File::create(path).unwrap()).unwrap();
+    let meta = |name: &str, pairs: &[(&str, String)]| Metadata {
+        name: name.into(),
+        metadata: pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect(),
+    };
+    w.write_metadata(&meta(
+        "heli.versions",
+        &[("software", "0".into()), ("log_schema", log_schema.into())],
+    ))
+    .unwrap();
+    let setup = serde_json::to_string(&header().setup).unwrap();
+    w.write_metadata(&meta("heli.run", &[("json", setup)]))
+        .unwrap();
+    let schema = w
+        .add_schema("heli_msgs/msg/PlantState", "ros2msg", b"")
+        .unwrap();
+    let channel = w
+        .add_channel(schema, "/plant/state", encoding, &BTreeMap::new())
+        .unwrap();
+    let header = MessageHeader {
+        channel_id: channel,
+        sequence: 0,
+        log_time: 0,
+        publish_time: 0,
+    };
+    w.write_to_known_channel(&header, data).unwrap();
+    w.finish().unwrap();
+}
+
+/// One well-formed CDR `/plant/state` frame of the synthetic setup.
+fn cdr_plant_frame() -> Vec<u8> {
+    let mut data = vec![0x00, 0x01, 0x00, 0x00];
+    data.extend(0u64.to_le_bytes());
+    data.extend(0f64.to_le_bytes());
+    for _ in 0..header().setup.state_fields.len() {
+        data.extend(1.5f64.to_le_bytes());
+    }
+    data
+}
+
+/// A frame channel in CDR reads in a log of schema 2; the same bytes in a
+/// log that says schema 1, or a channel in an encoding heli does not read,
+/// are errors that say so; a CDR message of the wrong length names both
+/// lengths.
+#[test]
+fn a_frame_channels_encoding_must_be_one_its_schema_version_has() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hand.mcap");
+    hand_made_log(&path, "2", "cdr", &cdr_plant_frame());
+    let run = read_run(&path).unwrap();
+    assert_eq!(run.plant.column("u_mps").unwrap(), [1.5]);
+
+    let bad = |log_schema: &str, encoding: &str, data: &[u8]| {
+        hand_made_log(&path, log_schema, encoding, data);
+        match read_run(&path) {
+            Err(e @ LogError::BadMessage { .. }) => e.to_string(),
+            other => panic!("expected BadMessage, got {other:?}"),
+        }
+    };
+    let older = bad("1", "cdr", &cdr_plant_frame());
+    assert!(
+        older.contains("log schema 1") && older.contains("CDR"),
+        "{older}"
+    );
+    let foreign = bad("2", "protobuf", &cdr_plant_frame());
+    assert!(foreign.contains("`protobuf`"), "{foreign}");
+    let frame = cdr_plant_frame();
+    let short = bad("2", "cdr", &frame[..frame.len() - 3]);
+    let want = format!("{} bytes", frame.len());
+    assert!(short.contains(&want), "{short}");
+}
+
+/// A CDR log refuses, before writing anything, a field name ROS 2 (and so
+/// Foxglove) would refuse, naming it; a JSON log takes it.
+#[test]
+fn a_cdr_log_refuses_names_ros2_does_not_allow() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = header();
+    h.setup.state_fields[0] = "Vx_mps".into();
+    let path = dir.path().join("upper.mcap");
+    match RunLogWriter::create_with(&path, &h, options(LogEncoding::Cdr)) {
+        Err(e @ LogError::NotCdr { .. }) => {
+            let m = e.to_string();
+            assert!(
+                m.contains("\"Vx_mps\"") && m.contains("/plant/state"),
+                "{m}"
+            );
+        }
+        Err(e) => panic!("expected NotCdr, got {e}"),
+        Ok(_) => panic!("a CDR log took the field name Vx_mps"),
+    }
+    assert!(!path.exists(), "a refused log leaves no file");
+    let w = RunLogWriter::create_with(&path, &h, options(LogEncoding::Json)).unwrap();
+    w.finish(StopKind::Completed, "done").unwrap();
+}

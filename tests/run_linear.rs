@@ -203,3 +203,48 @@ fn a_cdr_log_holds_the_same_run_as_a_json_one() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// A model whose state name ROS 2 does not allow (`A1`) flies with a JSON
+/// log, and a CDR log of it is refused as bad input naming the field.
+#[test]
+fn a_cdr_log_of_a_name_ros2_refuses_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let model_path = format!("{ROOT}/aircraft/xcell60/linear/paper-10mph.json");
+    let mut model: Value =
+        serde_json::from_str(&std::fs::read_to_string(model_path).unwrap()).unwrap();
+    model["states"][4]["name"] = "A1".into();
+    std::fs::write(dir.path().join("model.json"), model.to_string()).unwrap();
+    let scenario = dir.path().join("upper.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"upper\"\n[plant]\nkind = \"linear\"\nmodel = \"model.json\"\n\
+         [trim]\nspeed = \"10 mph\"\n\
+         [controller]\nkind = \"design\"\nmethod = \"LQR1\"\nmodel = \"model.json\"\n\
+         [initial]\nu = \"5 mph\"\n[run]\nrate_hz = 1000\nduration_s = 0.1\n",
+    )
+    .unwrap();
+    let run = |encoding: &str| {
+        Command::new(env!("CARGO_BIN_EXE_heli"))
+            .arg("run")
+            .arg(&scenario)
+            .arg("--log-dir")
+            .arg(dir.path().join("logs"))
+            .args(["--log-encoding", encoding])
+            .output()
+            .unwrap()
+    };
+    let json = run("json");
+    assert_eq!(
+        json.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&json.stderr)
+    );
+    let cdr = run("cdr");
+    let stderr = String::from_utf8_lossy(&cdr.stderr);
+    assert_eq!(cdr.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("\"A1_rad\"") && stderr.contains("CDR"),
+        "{stderr}"
+    );
+}

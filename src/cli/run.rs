@@ -45,7 +45,7 @@ pub struct Args {
     log_compression: Option<Compression>,
     /// Encoding of the logs' frame messages: `json` (log schema 1.4, what
     /// every JSON tool and older heli read) or `cdr` (log schema 2.0:
-    /// binary ROS 2 CDR, which Foxglove reads; about half the bytes
+    /// binary ROS 2 CDR, which Foxglove reads; 0.4-0.6 of the bytes
     /// uncompressed, and several times faster to replay or plot).
     #[arg(long, value_enum, default_value_t = Encoding::Json)]
     log_encoding: Encoding,

@@ -67,7 +67,7 @@ pub(crate) fn decode_frame(
     let expected = PREFIX_BYTES + 8 * n_values + n_flags;
     if bytes.len() != expected {
         return Err(format!(
-            "a CDR message of {} bytes, where this channel's are {expected} \
+            "a CDR message of {} bytes, where this channel's are {expected} bytes \
              ({n_values} numbers and {n_flags} flags)",
             bytes.len()
         ));
@@ -156,7 +156,9 @@ pub(crate) fn ros2msg(
             }
         }
     }
-    if let Some((g, names)) = fields.flags {
+    // An empty group is left out, as a group of numbers without members
+    // is: ROS 2 has no empty message.
+    if let Some((g, names)) = fields.flags.filter(|(_, names)| !names.is_empty()) {
         main += &format!("{PACKAGE}/{type_name}{} {g}\n", camel(g));
         let text = names.iter().map(|n| field_line("bool", n, None)).collect();
         groups.push((g.to_string(), text));
@@ -168,6 +170,27 @@ pub(crate) fn ros2msg(
         );
     }
     main
+}
+
+/// What keeps `name` from being a field of a `ros2msg` schema, or None:
+/// ROS 2's rule for field names, which Foxglove's parser and the `mcap`
+/// libraries' ROS 2 decoders enforce: a lowercase ASCII letter, then
+/// lowercase letters, digits and single `_`s, not ending in `_`.
+pub(crate) fn field_name_problem(name: &str) -> Option<&'static str> {
+    let bytes = name.as_bytes();
+    if !bytes.first().is_some_and(u8::is_ascii_lowercase) {
+        return Some("a ROS 2 field name starts with a lowercase letter");
+    }
+    if !bytes
+        .iter()
+        .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || *b == b'_')
+    {
+        return Some("a ROS 2 field name has only lowercase letters, digits and `_`");
+    }
+    if name.contains("__") || name.ends_with('_') {
+        return Some("a ROS 2 field name has no `__` and does not end in `_`");
+    }
+    None
 }
 
 /// The schema record's name of a channel type: `heli_msgs/msg/<type_name>`.
@@ -260,6 +283,26 @@ mod tests {
         );
         assert_eq!(text, expected);
         assert_eq!(schema_name("Controller"), "heli_msgs/msg/Controller");
+    }
+
+    #[test]
+    fn field_names_follow_ros2s_rule() {
+        for good in ["u_mps", "a1_rad", "k_delta_coll_int_u", "x", "theta"] {
+            assert_eq!(field_name_problem(good), None, "{good}");
+        }
+        for bad in ["Vx_mps", "_u", "u__x", "u_", "1u", "", "u-x"] {
+            assert!(field_name_problem(bad).is_some(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn an_empty_flag_group_is_left_out() {
+        let fields = FrameFields {
+            numbers: &[],
+            flags: Some(("saturated", &[])),
+        };
+        let text = ros2msg("Actuators", "none", &fields, |_| None);
+        assert_eq!(text, "# none\nuint64 k\nfloat64 t_s  # [s]\n");
     }
 
     proptest! {

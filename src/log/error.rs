@@ -59,6 +59,12 @@ pub enum LogError {
         name: String,
         problem: &'static str,
     },
+    #[error("field {name:?} of {topic} cannot be logged as CDR (log schema 2): {problem}; log this run as JSON (`--log-encoding json`)")]
+    NotCdr {
+        topic: &'static str,
+        name: String,
+        problem: &'static str,
+    },
     #[error(
         "run setup field `{field}` = {value} is not allowed (numbers must be finite, dt_s > 0)"
     )]

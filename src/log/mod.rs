@@ -2,8 +2,9 @@
 //! the commands, the controller's view, the linear model's prediction and
 //! the run's events, plus metadata that makes the run reproducible.
 //!
-//! - [`schema`] — the format (version [`LOG_SCHEMA_VERSION`]), specified in
-//!   its module doc, and the header and event types.
+//! - [`schema`] — the format (versions 1.4 and 2.0, [`LOG_SCHEMA_VERSION`]
+//!   the newest), specified in its module doc, and the header and event
+//!   types.
 //! - [`writer`] — [`RunLogWriter`]: per-frame logging, written on the run's
 //!   thread while a hosted plant steps, or on a background thread.
 //! - [`reader`] — [`stream_run`]: a log back frame by frame in bounded

@@ -11,8 +11,9 @@
 //! [`RunData::truncation`] saying where and why.
 //!
 //! A frame channel whose channel record says message encoding `cdr` (log
-//! schema 2) is decoded by module `cdr`, any other as JSON
-//! (`frame_decode`); both give the same values for the same frame.
+//! schema 2, refused in an older log) is decoded by module `cdr`, one that
+//! says `json` by `frame_decode`; both give the same values for the same
+//! frame, and a frame channel in any other encoding is an error naming it.
 //!
 //! Every frame channel's messages are frames `k = 0, 1, 2, ...` in order
 //! (the schema's `k`): a frame missing or repeated is damage, a
@@ -50,9 +51,9 @@ use super::frame_decode::{Decoded, FrameShape};
 use super::records::Records;
 use super::schema::{
     frame_fields, Event, RunMetadata, ScenarioText, Versions, CDR_MESSAGE_ENCODING,
-    LOG_SCHEMA_VERSION, META_CONTROLLER, META_MODELS, META_RUN, META_SCENARIO, META_VERSIONS,
-    STOP_KIND, TOPIC_ACTUATORS, TOPIC_CLOSED_LOOP, TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_MEASURED,
-    TOPIC_PLANT, TOPIC_PREDICTION,
+    LOG_SCHEMA_VERSION, MESSAGE_ENCODING, META_CONTROLLER, META_MODELS, META_RUN, META_SCENARIO,
+    META_VERSIONS, STOP_KIND, TOPIC_ACTUATORS, TOPIC_CLOSED_LOOP, TOPIC_CONTROLLER, TOPIC_EVENTS,
+    TOPIC_MEASURED, TOPIC_PLANT, TOPIC_PREDICTION,
 };
 use mcap::records::Record;
 use std::collections::BTreeMap;
@@ -405,8 +406,8 @@ fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>) {
                 (Item::Chunk(plain), damaged)
             }
             // Indexes and summaries would cost a hand-over each (a chunk's
-            // message indexes, one per channel, outnumbered its chunk nine
-            // to one) for records the decoder ignores.
+            // message indexes, one per channel in it, outnumbered the chunks
+            // seven to one) for records the decoder ignores.
             Ok(other) if !decoder_reads(&other) => continue,
             Ok(other) => (Item::Record(other), false),
         };
@@ -498,10 +499,9 @@ fn decode(
 struct Accumulator<'s, S> {
     path: PathBuf,
     sink: &'s mut S,
-    /// Per channel id: its topic, messages read so far, and whether its
-    /// messages are CDR (a table, not a hash map: it is looked up once per
-    /// message).
-    channels: Vec<Option<(String, usize, bool)>>,
+    /// Per channel id: its topic, messages read so far, and its message
+    /// encoding (a table, not a hash map: it is looked up once per message).
+    channels: Vec<Option<(String, usize, Encoding)>>,
     versions: Option<Versions>,
     setup: Option<RunMetadata>,
     scenario: Option<ScenarioText>,
@@ -512,6 +512,14 @@ struct Accumulator<'s, S> {
     started: bool,
     last_plant: Option<(u64, f64)>,
     events: Vec<Event>,
+}
+
+/// A channel's message encoding, as its channel record names it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Encoding {
+    Json,
+    Cdr,
+    Other(String),
 }
 
 /// How to decode each frame channel's messages, and where each stands.
@@ -586,9 +594,12 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                 if self.channels.len() <= id {
                     self.channels.resize(id + 1, None);
                 }
-                // Any other encoding is read as JSON, as before CDR existed.
-                let cdr = c.message_encoding == CDR_MESSAGE_ENCODING;
-                self.channels[id] = Some((c.topic, 0, cdr));
+                let encoding = match c.message_encoding.as_str() {
+                    MESSAGE_ENCODING => Encoding::Json,
+                    CDR_MESSAGE_ENCODING => Encoding::Cdr,
+                    _ => Encoding::Other(c.message_encoding),
+                };
+                self.channels[id] = Some((c.topic, 0, encoding));
             }
             Record::Metadata(m) => self.metadata(&m.name, m.metadata)?,
             Record::Message { header, data } => self.message(header.channel_id, &data)?,
@@ -681,7 +692,8 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
     }
 
     fn message(&mut self, channel_id: u16, data: &[u8]) -> Result<(), LogError> {
-        let Some(Some((topic, count, cdr))) = self.channels.get_mut(usize::from(channel_id)) else {
+        let Some(Some((topic, count, encoding))) = self.channels.get_mut(usize::from(channel_id))
+        else {
             return Err(LogError::BadMessage {
                 path: self.path.clone(),
                 topic: format!("channel {channel_id}"),
@@ -690,7 +702,7 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             });
         };
         let is_event = topic == TOPIC_EVENTS;
-        let cdr = *cdr;
+        let encoding = encoding.clone();
         let channel = FrameChannel::of_topic(topic);
         let index = *count;
         *count += 1;
@@ -710,10 +722,21 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             return Err(self.bad_message(channel_id, index, detail));
         };
         let c = channel.index();
-        let decoded = if cdr {
-            cdr::decode_frame(&shapes.shapes[c], data, &mut shapes.scratch)
-        } else {
-            shapes.shapes[c].decode(data, &mut shapes.scratch, &shapes.wants[c])
+        let older = self
+            .versions
+            .as_ref()
+            .map(|v| v.log_schema)
+            .filter(|&v| v < 2);
+        let decoded = match (&encoding, older) {
+            (Encoding::Json, _) => shapes.shapes[c].decode(data, &mut shapes.scratch, &shapes.wants[c]),
+            (Encoding::Cdr, None) => cdr::decode_frame(&shapes.shapes[c], data, &mut shapes.scratch),
+            (Encoding::Cdr, Some(v)) => Err(format!(
+                "its channel is CDR, which log schema {v} does not have (CDR frames are log schema 2)"
+            )),
+            (Encoding::Other(e), _) => Err(format!(
+                "its channel's message encoding is `{}`; a frame channel is `{MESSAGE_ENCODING}` or `{CDR_MESSAGE_ENCODING}`",
+                crate::shown::shown(e)
+            )),
         };
         let (k, t_s) = match decoded {
             Ok(frame) => frame,

@@ -387,14 +387,19 @@ impl Versions {
         }
     }
 
-    /// The `heli.versions` record of a log in `encoding`: a CDR log is at
-    /// least version 2 whatever `log_schema` says, since no 1.x reader
-    /// reads it.
+    /// The `heli.versions` record of a log in `encoding`: the version and
+    /// minor that encoding is written as, whatever `log_schema` says, but
+    /// for a `log_schema` newer than this build knows, which is written as
+    /// it is (minor 0): that is how a test makes a log from the future.
     pub(crate) fn to_metadata(&self, encoding: LogEncoding) -> BTreeMap<String, String> {
-        let (lowest, minor) = encoding.schema_version();
+        let (version, minor) = if self.log_schema > LOG_SCHEMA_VERSION {
+            (self.log_schema, 0)
+        } else {
+            encoding.schema_version()
+        };
         let mut m = BTreeMap::new();
         m.insert("software".into(), self.software.clone());
-        m.insert("log_schema".into(), self.log_schema.max(lowest).to_string());
+        m.insert("log_schema".into(), version.to_string());
         m.insert("log_schema_minor".into(), minor.to_string());
         if let Some(p) = &self.link_protocol {
             m.insert("link_protocol".into(), p.clone());
@@ -973,12 +978,28 @@ pub(crate) struct Registration {
 
 /// The channels of a run log in `encoding`, in the order of [`TOPICS`]: in
 /// a CDR log the frame channels are CDR with a `ros2msg` schema carrying
-/// the JSON Schema's units and description, the others JSON as always.
-pub(crate) fn registrations(setup: &RunMetadata, encoding: LogEncoding) -> Vec<Registration> {
+/// the JSON Schema's units and description, the others JSON as always. A
+/// field name that ROS 2 does not allow makes a CDR log an error
+/// ([`LogError::NotCdr`]).
+pub(crate) fn registrations(
+    setup: &RunMetadata,
+    encoding: LogEncoding,
+) -> Result<Vec<Registration>, LogError> {
     channel_specs(setup)
         .into_iter()
         .map(|spec| match (encoding, frame_fields(setup, spec.topic)) {
             (LogEncoding::Cdr, Some(fields)) => {
+                let flags = fields.flags.iter().flat_map(|(_, names)| names);
+                let names = fields.numbers.iter().map(|k| &k.key).chain(flags);
+                for name in names {
+                    if let Some(problem) = cdr::field_name_problem(name) {
+                        return Err(LogError::NotCdr {
+                            topic: spec.topic,
+                            name: name.clone(),
+                            problem,
+                        });
+                    }
+                }
                 let props = &spec.schema["properties"];
                 let unit = |key: &Key| {
                     let p = match key.group {
@@ -995,21 +1016,21 @@ pub(crate) fn registrations(setup: &RunMetadata, encoding: LogEncoding) -> Vec<R
                     .next()
                     .unwrap_or(spec.schema_name);
                 let description = spec.schema["description"].as_str().unwrap_or_default();
-                Registration {
+                Ok(Registration {
                     topic: spec.topic,
                     schema_name: cdr::schema_name(type_name),
                     schema_encoding: CDR_SCHEMA_ENCODING,
                     message_encoding: CDR_MESSAGE_ENCODING,
                     schema: cdr::ros2msg(type_name, description, &fields.cdr(), unit).into_bytes(),
-                }
+                })
             }
-            _ => Registration {
+            _ => Ok(Registration {
                 topic: spec.topic,
                 schema_name: spec.schema_name.to_string(),
                 schema_encoding: SCHEMA_ENCODING,
                 message_encoding: MESSAGE_ENCODING,
                 schema: serde_json::to_vec(&spec.schema).expect("a JSON value always serializes"),
-            },
+            }),
         })
         .collect()
 }

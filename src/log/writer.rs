@@ -1,6 +1,6 @@
 //! The run-log writer: one MCAP file per run in the format of
-//! [`super::schema`] (log schema version
-//! [`LOG_SCHEMA_VERSION`](super::schema::LOG_SCHEMA_VERSION)).
+//! [`super::schema`] (log schema 1.4 with JSON frames, 2.0 with CDR ones,
+//! [`LogOptions::encoding`]).
 //!
 //! # Where the work runs, and its cost
 //!
@@ -66,11 +66,13 @@
 //!   137 frames of 1.9 kB; fewer fields, more frames), a bound independent
 //!   of the run's length. Nothing is lost of a run that ends, however it
 //!   ends, short of SIGKILL.
-//! - In the CDR encoding ([`LogOptions::encoding`]) a frame takes about
-//!   half the bytes (1.0 kB for the paper's model against 2.0 kB in JSON,
-//!   MCAP records included), so the same chunk holds about twice the
-//!   frames: about 290 for a linear run's, 70 for a JSBSim run's. The
-//!   bound is still one chunk.
+//! - In the CDR encoding ([`LogOptions::encoding`]) a frame takes 0.4–0.6
+//!   of the bytes, so the same chunk holds 1.6–2.6 times the frames, and
+//!   the bound, still one chunk, is that many frames. Measured (median
+//!   frames per chunk, from the chunk index): the paper's model flown
+//!   linear, 289–293 against 139–181 in JSON (whose numbers print shorter
+//!   as the state settles); `jsbsim-de-10mph`, with the host's 28 fields,
+//!   49 against 19.
 //!
 //! Errors while writing: the first closes the writer and the run stops
 //! with `log failed: ...` (exit 3). A full disk reads "no space left on
@@ -606,7 +608,7 @@ impl Worker {
             mcap.attach(&attachment).map_err(mcap_err)?;
         }
         let mut ids = Vec::with_capacity(TOPICS.len());
-        for r in registrations(&header.setup, options.encoding) {
+        for r in registrations(&header.setup, options.encoding)? {
             let schema_id = mcap
                 .add_schema(&r.schema_name, r.schema_encoding, &r.schema)
                 .map_err(mcap_err)?;

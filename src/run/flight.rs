@@ -100,6 +100,8 @@ impl FlightError {
             FlightError::Plant(e) => !matches!(e, PlantError::Host(_)),
             FlightError::Resolve(e) => !matches!(e, ResolveError::Design { .. }),
             FlightError::Link(e) => e.is_bad_input(),
+            // A name the encoding cannot carry is the run's, not the disk's.
+            FlightError::Log(e) => matches!(e, LogError::NotCdr { .. }),
             FlightError::Run { source, .. } => matches!(
                 source,
                 RunError::UnknownField { .. }
