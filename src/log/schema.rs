@@ -911,10 +911,13 @@ pub(crate) fn channel_specs(setup: &RunMetadata) -> Vec<ChannelSpec> {
 }
 
 /// One frame channel's fields in message order, which is the order the
-/// JSON writer writes its keys in and the CDR layout: its numbers, then
-/// its flags.
+/// JSON writer writes its keys in and the CDR layout: its numbers (the
+/// top-level ones first, then each group's members), then its flags.
 pub(crate) struct ChannelFields {
     pub numbers: Vec<Key>,
+    /// The groups in message order, an empty one too: the JSON message
+    /// has it as `{}`.
+    pub groups: Vec<&'static str>,
     pub flags: Option<(&'static str, Vec<String>)>,
 }
 
@@ -941,28 +944,33 @@ fn keys(group: Option<&'static str>, names: &[String]) -> Vec<Key> {
 /// for a topic that is not a frame channel.
 pub(crate) fn frame_fields(setup: &RunMetadata, topic: &str) -> Option<ChannelFields> {
     let s = setup;
-    let plain = |numbers| ChannelFields {
+    let plain = |numbers, groups| ChannelFields {
         numbers,
+        groups,
         flags: None,
     };
     Some(match topic {
-        TOPIC_PLANT | TOPIC_MEASURED => plain(keys(None, &s.state_fields)),
+        TOPIC_PLANT | TOPIC_MEASURED => plain(keys(None, &s.state_fields), vec![]),
         TOPIC_ACTUATORS => ChannelFields {
             numbers: keys(None, &s.command_fields),
+            groups: vec![],
             flags: Some(("saturated", s.command_fields.clone())),
         },
         TOPIC_CONTROLLER => {
+            let gains = gain_names(&s.model_inputs, &s.model_states);
+            let groups = [
+                ("x_err", &s.model_states),
+                ("u_cmd", &s.model_inputs),
+                ("u_trim", &s.model_inputs),
+                ("gains", &gains),
+            ];
             let mut ctl = keys(None, &["airspeed_mps".to_string()]);
-            ctl.extend(keys(Some("x_err"), &s.model_states));
-            ctl.extend(keys(Some("u_cmd"), &s.model_inputs));
-            ctl.extend(keys(Some("u_trim"), &s.model_inputs));
-            ctl.extend(keys(
-                Some("gains"),
-                &gain_names(&s.model_inputs, &s.model_states),
-            ));
-            plain(ctl)
+            for (g, names) in groups {
+                ctl.extend(keys(Some(g), names));
+            }
+            plain(ctl, groups.map(|(g, _)| g).to_vec())
         }
-        TOPIC_PREDICTION | TOPIC_CLOSED_LOOP => plain(keys(Some("x"), &s.model_states)),
+        TOPIC_PREDICTION | TOPIC_CLOSED_LOOP => plain(keys(Some("x"), &s.model_states), vec!["x"]),
         _ => return None,
     })
 }

@@ -93,10 +93,11 @@ use super::json::{push_bool, push_f64, push_u64, Template, TemplateBuilder};
 use super::paced::{paced, Mark, PacedFile, Pump};
 use super::pose::{Pose, FRAME_BODY, FRAME_WORLD};
 use super::schema::{
-    foxglove_level, gain_names, registrations, time_ns, validate_setup, Event, Level, LogEncoding,
-    RunHeader, RunMetadata, StopKind, META_CONTROLLER, META_MODELS, META_RUN, META_SCENARIO,
-    META_VERSIONS, STOP_KIND, TOPICS, TOPIC_ACTUATORS, TOPIC_CLOSED_LOOP, TOPIC_CONTROLLER,
-    TOPIC_EVENTS, TOPIC_LOG, TOPIC_MEASURED, TOPIC_PLANT, TOPIC_PREDICTION, TOPIC_TF,
+    foxglove_level, frame_fields, registrations, time_ns, validate_setup, ChannelFields, Event,
+    Level, LogEncoding, RunHeader, RunMetadata, StopKind, META_CONTROLLER, META_MODELS, META_RUN,
+    META_SCENARIO, META_VERSIONS, STOP_KIND, TOPICS, TOPIC_ACTUATORS, TOPIC_CLOSED_LOOP,
+    TOPIC_CONTROLLER, TOPIC_EVENTS, TOPIC_LOG, TOPIC_MEASURED, TOPIC_PLANT, TOPIC_PREDICTION,
+    TOPIC_TF,
 };
 use super::tail::sealed_tail;
 use mcap::records::{MessageHeader, Metadata};
@@ -488,31 +489,10 @@ impl Channels {
                 .map(|(_, id)| *id)
                 .expect("every topic is registered from registrations")
         };
-        let frame = || TemplateBuilder::new().slot("k").slot("t_s");
-        let plant = frame().slots(&s.state_fields).build();
-        let measured = frame().slots(&s.state_fields).build();
-        let actuators = frame()
-            .slots(&s.command_fields)
-            .open("saturated")
-            .slots(&s.command_fields)
-            .close()
-            .build();
-        let controller = frame()
-            .slot("airspeed_mps")
-            .open("x_err")
-            .slots(&s.model_states)
-            .close()
-            .open("u_cmd")
-            .slots(&s.model_inputs)
-            .close()
-            .open("u_trim")
-            .slots(&s.model_inputs)
-            .close()
-            .open("gains")
-            .slots(&gain_names(&s.model_inputs, &s.model_states))
-            .close()
-            .build();
-        let predicted = || frame().open("x").slots(&s.model_states).close().build();
+        let frame = |topic: &'static str| {
+            let fields = frame_fields(s, topic).expect("a frame channel's topic has its fields");
+            (id(topic), frame_template(&fields))
+        };
         let quoted = |frame: &str| format!("\"{frame}\"");
         let tf = TemplateBuilder::new()
             .open("timestamp")
@@ -528,17 +508,38 @@ impl Channels {
             .close()
             .build();
         Channels {
-            plant: (id(TOPIC_PLANT), plant),
-            actuators: (id(TOPIC_ACTUATORS), actuators),
-            controller: (id(TOPIC_CONTROLLER), controller),
-            prediction: (id(TOPIC_PREDICTION), predicted()),
-            closed_loop: (id(TOPIC_CLOSED_LOOP), predicted()),
+            plant: frame(TOPIC_PLANT),
+            actuators: frame(TOPIC_ACTUATORS),
+            controller: frame(TOPIC_CONTROLLER),
+            prediction: frame(TOPIC_PREDICTION),
+            closed_loop: frame(TOPIC_CLOSED_LOOP),
             events: id(TOPIC_EVENTS),
-            measured: (id(TOPIC_MEASURED), measured),
+            measured: frame(TOPIC_MEASURED),
             log: id(TOPIC_LOG),
             tf: (id(TOPIC_TF), tf),
         }
     }
+}
+
+/// The JSON template of a frame channel: `k`, `t_s`, its top-level
+/// numbers, each group as an object of its members, then the flags; the
+/// slots in the order of [`ChannelFields::numbers`] and the flags.
+fn frame_template(fields: &ChannelFields) -> Template {
+    let mut b = TemplateBuilder::new().slot("k").slot("t_s");
+    for key in fields.numbers.iter().filter(|k| k.group.is_none()) {
+        b = b.slot(&key.key);
+    }
+    for group in &fields.groups {
+        b = b.open(group);
+        for key in fields.numbers.iter().filter(|k| k.group == Some(*group)) {
+            b = b.slot(&key.key);
+        }
+        b = b.close();
+    }
+    if let Some((name, flags)) = &fields.flags {
+        b = b.open(name).slots(flags).close();
+    }
+    b.build()
 }
 
 struct WorkerDone {
