@@ -6,7 +6,8 @@ mod log_support;
 mod tmpfs_support;
 
 use heli::log::{
-    read_run_bytes, Level, LogEncoding, LogError, LogOptions, RunData, RunLogWriter, StopKind,
+    read_run_bytes, FrameChannel, Level, LogEncoding, LogError, LogOptions, RunData, RunLogWriter,
+    StopKind,
 };
 use log_support::{event, header, Frame};
 use proptest::prelude::*;
@@ -79,15 +80,7 @@ fn chunk_ends_and_plant_counts(full: &[u8]) -> Vec<(usize, usize)> {
 }
 
 fn assert_prefix(full: &RunData, part: &RunData, cut: usize) {
-    let pairs = [
-        (&full.plant, &part.plant),
-        (&full.actuators, &part.actuators),
-        (&full.controller, &part.controller),
-        (&full.prediction, &part.prediction),
-        (&full.measured, &part.measured),
-        (&full.closed_loop, &part.closed_loop),
-    ];
-    for (f, p) in pairs {
+    for (f, p) in FrameChannel::ALL.map(|c| (full.series(c), part.series(c))) {
         let n = p.len();
         assert!(n <= f.len(), "cut {cut}");
         assert_eq!(p.k[..], f.k[..n], "cut {cut}");

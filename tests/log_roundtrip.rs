@@ -6,8 +6,8 @@
 mod log_support;
 
 use heli::log::{
-    read_run, read_run_bytes, Level, LogEncoding, LogError, LogOptions, RunData, RunLogWriter,
-    StopKind, Versions, LOG_SCHEMA_VERSION,
+    read_run, read_run_bytes, FrameChannel, Level, LogEncoding, LogError, LogOptions, RunData,
+    RunLogWriter, StopKind, Versions, LOG_SCHEMA_VERSION,
 };
 use log_support::{event, header, same, Frame, MODEL_INPUTS, MODEL_STATES};
 use std::path::Path;
@@ -97,14 +97,7 @@ fn both_encodings_read_back_the_same_run() {
             .map(|c| c.iter().map(|x| x.to_bits()).collect())
             .collect()
     };
-    for (a, b) in [
-        (&json.plant, &cdr.plant),
-        (&json.actuators, &cdr.actuators),
-        (&json.controller, &cdr.controller),
-        (&json.prediction, &cdr.prediction),
-        (&json.measured, &cdr.measured),
-        (&json.closed_loop, &cdr.closed_loop),
-    ] {
+    for (a, b) in FrameChannel::ALL.map(|c| (json.series(c), cdr.series(c))) {
         assert_eq!((&a.names, &a.k), (&b.names, &b.k));
         assert_eq!(bits(a), bits(b), "{:?}", a.names);
     }

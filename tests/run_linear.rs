@@ -1,7 +1,7 @@
 //! `heli run` on the linear plant (no Python): the summary, the log's
 //! controller view and prediction against identities, and batches.
 
-use heli::log::read_run;
+use heli::log::{read_run, FrameChannel};
 use serde_json::Value;
 use std::process::Command;
 
@@ -178,14 +178,7 @@ fn a_cdr_log_holds_the_same_run_as_a_json_one() {
     let bits = |s: &heli::log::Series| -> Vec<u64> {
         s.columns.iter().flatten().map(|x| x.to_bits()).collect()
     };
-    for (a, b) in [
-        (&j.plant, &c.plant),
-        (&j.actuators, &c.actuators),
-        (&j.controller, &c.controller),
-        (&j.prediction, &c.prediction),
-        (&j.measured, &c.measured),
-        (&j.closed_loop, &c.closed_loop),
-    ] {
+    for (a, b) in FrameChannel::ALL.map(|ch| (j.series(ch), c.series(ch))) {
         assert_eq!((&a.names, &a.k), (&b.names, &b.k));
         assert_eq!(bits(a), bits(b), "{:?}", a.names);
     }

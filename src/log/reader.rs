@@ -260,6 +260,20 @@ pub struct RunData {
     pub closed_loop: Series,
 }
 
+impl RunData {
+    /// The series of `channel`.
+    pub fn series(&self, channel: FrameChannel) -> &Series {
+        match channel {
+            FrameChannel::Plant => &self.plant,
+            FrameChannel::Actuators => &self.actuators,
+            FrameChannel::Controller => &self.controller,
+            FrameChannel::Prediction => &self.prediction,
+            FrameChannel::Measured => &self.measured,
+            FrameChannel::ClosedLoop => &self.closed_loop,
+        }
+    }
+}
+
 impl Deref for RunData {
     type Target = RunInfo;
     fn deref(&self) -> &RunInfo {

@@ -156,14 +156,7 @@ impl Source {
 
     /// The samples `(t_s, y)` of this source in a whole log.
     pub fn series(&self, run: &RunData) -> (Vec<f64>, Vec<f64>) {
-        let columns: &Columns = match self.channel() {
-            FrameChannel::Plant => &run.plant,
-            FrameChannel::Actuators => &run.actuators,
-            FrameChannel::Controller => &run.controller,
-            FrameChannel::Prediction => &run.prediction,
-            FrameChannel::Measured => &run.measured,
-            FrameChannel::ClosedLoop => &run.closed_loop,
-        };
+        let columns: &Columns = run.series(self.channel());
         let (field, trims) = match *self {
             Source::Field { field, .. } => (field, None),
             Source::Command { field, trim, .. } => (
