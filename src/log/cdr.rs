@@ -2,7 +2,7 @@
 //! [`super::schema`], "Encodings"): the message bytes the writer appends,
 //! their decoding in the reader, and the `ros2msg` text of each channel's
 //! schema, all from one description of a channel's fields
-//! ([`FrameFields`]).
+//! ([`ChannelFields`], `schema::frame_fields`).
 //!
 //! A frame message is positional: a 4-byte encapsulation header, `k`,
 //! `t_s`, every number in the channel's column order, then the flags.
@@ -14,6 +14,7 @@
 //! times more to parse (`heli bench replay`).
 
 use super::frame_decode::{Decoded, FrameShape, Key};
+use super::schema::ChannelFields;
 
 /// The encapsulation header of plain little-endian CDR (`CDR_LE`, options
 /// 0): the first four bytes of every message.
@@ -21,14 +22,6 @@ pub(crate) const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
 /// Bytes before the first value: the header, `k` and `t_s`.
 const PREFIX_BYTES: usize = CDR_LE_HEADER.len() + 16;
-
-/// The fields of one frame channel in message order: the numbers (each a
-/// top-level field or a member of a named group; a group's members are
-/// consecutive) and, for `/actuators`, the flag group and its members.
-pub(crate) struct FrameFields<'a> {
-    pub numbers: &'a [Key],
-    pub flags: Option<(&'a str, &'a [String])>,
-}
 
 /// Appends the message of one frame to `out` (cleared first). A
 /// non-finite number is written as NaN, as the JSON encoding's `null`
@@ -134,42 +127,34 @@ fn field_line(ty: &str, name: &str, unit: Option<&str>) -> String {
 pub(crate) fn ros2msg(
     type_name: &str,
     description: &str,
-    fields: &FrameFields<'_>,
+    fields: &ChannelFields,
     unit: impl Fn(&Key) -> Option<String>,
 ) -> String {
+    let number = |key: &Key| field_line("float64", &key.key, unit(key).as_deref());
     let mut main = format!("# {description}\n");
     main += &field_line("uint64", "k", None);
     main += &field_line("float64", "t_s", Some("s"));
-    let mut groups: Vec<(String, String)> = Vec::new();
-    for key in fields.numbers {
-        let line = field_line("float64", &key.key, unit(key).as_deref());
-        match key.group {
-            None => main += &line,
-            Some(g) => {
-                if groups.last().map(|(name, _)| name.as_str()) != Some(g) {
-                    main += &format!("{PACKAGE}/{type_name}{} {g}\n", camel(g));
-                    groups.push((g.to_string(), String::new()));
-                }
-                if let Some((_, text)) = groups.last_mut() {
-                    *text += &line;
-                }
-            }
-        }
+    for key in fields.numbers.iter().filter(|k| k.group.is_none()) {
+        main += &number(key);
     }
-    // An empty group is left out, as a group of numbers without members
-    // is: ROS 2 has no empty message.
-    if let Some((g, names)) = fields.flags.filter(|(_, names)| !names.is_empty()) {
-        main += &format!("{PACKAGE}/{type_name}{} {g}\n", camel(g));
-        let text = names.iter().map(|n| field_line("bool", n, None)).collect();
-        groups.push((g.to_string(), text));
+    let groups = fields.groups.iter().map(|g| {
+        let members = fields.numbers.iter().filter(|k| k.group == Some(*g));
+        (*g, members.map(number).collect::<String>())
+    });
+    let flags = fields.flags.iter().map(|(g, names)| {
+        (
+            *g,
+            names.iter().map(|n| field_line("bool", n, None)).collect(),
+        )
+    });
+    let mut nested = String::new();
+    // An empty group is left out: ROS 2 has no empty message.
+    for (g, text) in groups.chain(flags).filter(|(_, text)| !text.is_empty()) {
+        let ty = format!("{PACKAGE}/{type_name}{}", camel(g));
+        main += &format!("{ty} {g}\n");
+        nested += &format!("{SEPARATOR}\nMSG: {ty}\n{text}");
     }
-    for (g, text) in groups {
-        main += &format!(
-            "{SEPARATOR}\nMSG: {PACKAGE}/{type_name}{}\n{text}",
-            camel(&g)
-        );
-    }
-    main
+    main + &nested
 }
 
 /// What keeps `name` from being a field of a `ros2msg` schema, or None:
@@ -268,8 +253,9 @@ mod tests {
             key(Some("x_err"), "theta"),
             key(Some("gains"), "k_delta_coll_u"),
         ];
-        let fields = FrameFields {
-            numbers: &numbers,
+        let fields = ChannelFields {
+            numbers,
+            groups: vec!["x_err", "gains"],
             flags: None,
         };
         let text = ros2msg("Controller", "The law's view.", &fields, |k| {
@@ -297,9 +283,10 @@ mod tests {
 
     #[test]
     fn an_empty_flag_group_is_left_out() {
-        let fields = FrameFields {
-            numbers: &[],
-            flags: Some(("saturated", &[])),
+        let fields = ChannelFields {
+            numbers: vec![],
+            groups: vec![],
+            flags: Some(("saturated", vec![])),
         };
         let text = ros2msg("Actuators", "none", &fields, |_| None);
         assert_eq!(text, "# none\nuint64 k\nfloat64 t_s  # [s]\n");

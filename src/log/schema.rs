@@ -226,7 +226,7 @@
 //!   model states (`x_err`, gain names, `model_states` in `heli.run`); an
 //!   older log's controller has none.
 
-use super::cdr::{self, FrameFields};
+use super::cdr;
 use super::error::LogError;
 use super::frame_decode::Key;
 use crate::sim::fields::field_unit_symbol;
@@ -921,15 +921,6 @@ pub(crate) struct ChannelFields {
     pub flags: Option<(&'static str, Vec<String>)>,
 }
 
-impl ChannelFields {
-    pub fn cdr(&self) -> FrameFields<'_> {
-        FrameFields {
-            numbers: &self.numbers,
-            flags: self.flags.as_ref().map(|(g, f)| (*g, f.as_slice())),
-        }
-    }
-}
-
 fn keys(group: Option<&'static str>, names: &[String]) -> Vec<Key> {
     names
         .iter()
@@ -1029,7 +1020,7 @@ pub(crate) fn registrations(
                     schema_name: cdr::schema_name(type_name),
                     schema_encoding: CDR_SCHEMA_ENCODING,
                     message_encoding: CDR_MESSAGE_ENCODING,
-                    schema: cdr::ros2msg(type_name, description, &fields.cdr(), unit).into_bytes(),
+                    schema: cdr::ros2msg(type_name, description, &fields, unit).into_bytes(),
                 })
             }
             _ => Ok(Registration {
