@@ -36,6 +36,17 @@ pub(crate) enum ChunkRecord<'a> {
 }
 
 impl PlainChunk {
+    /// A chunk of these decompressed bytes, for tests of what reads one.
+    #[cfg(test)]
+    pub fn from_bytes(bytes: Vec<u8>) -> Self {
+        PlainChunk(bytes)
+    }
+
+    /// The decompressed bytes: every record's data is a part of them.
+    pub fn bytes(&self) -> &[u8] {
+        &self.0
+    }
+
     /// Every record of the chunk, or a description of the damage; all or
     /// nothing, so a chunk is used whole or not at all.
     pub fn records(&self) -> Result<Vec<ChunkRecord<'_>>, String> {

@@ -162,6 +162,49 @@ const EXACT_POWERS_OF_TEN: [f64; 23] = [
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
+/// 10^0 ..= 10^8 as integers: a mantissa's step per group of digits.
+const POWERS_OF_TEN_U64: [u64; 9] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+];
+
+/// Every byte of a word set to `b`.
+const fn bytes_of(b: u8) -> u64 {
+    u64::from_le_bytes([b; 8])
+}
+
+/// How many of the eight bytes of `word` (first byte lowest) are ASCII
+/// digits before the first that is not, 0 ..= 8. A byte is a digit when
+/// its high nibble is 3 and its low nibble at most 9, that is when adding
+/// 6 to the low nibble does not carry; no byte's test carries into the
+/// next.
+fn leading_digits(word: u64) -> usize {
+    let high_wrong = (word & bytes_of(0xF0)) ^ bytes_of(0x30);
+    let low_over_nine = ((word & bytes_of(0x0F)) + bytes_of(0x06)) & bytes_of(0xF0);
+    ((high_wrong | low_over_nine).trailing_zeros() / 8) as usize
+}
+
+/// The value of the first `n` bytes of `word` (1 ..= 8, all digits, first
+/// byte lowest): the digits are moved to the top bytes, so that the bytes
+/// below are leading zeros, then pairs, quads and octets of digits are
+/// combined by one multiplication each (D. Lemire, "Number parsing at a
+/// gigabyte per second", Software: Practice and Experience 51(8), 2021,
+/// section 3: eight digits at once).
+fn digits_value(word: u64, n: usize) -> u64 {
+    let digits = (word & bytes_of(0x0F)) << (8 * (8 - n));
+    // Each step wraps by design: only the lanes kept by the mask matter.
+    let pairs = (digits.wrapping_mul(10 * 256 + 1) >> 8) & 0x00FF_00FF_00FF_00FF;
+    let quads = (pairs.wrapping_mul(100 * 65_536 + 1) >> 16) & 0x0000_FFFF_0000_FFFF;
+    quads.wrapping_mul(10_000 * (1 << 32) + 1) >> 32
+}
+
 impl Token<'_> {
     /// The number's text; its every byte is ASCII (so this never fails),
     /// checked only for a number converted.
@@ -290,9 +333,31 @@ impl<'a> Scanner<'a> {
 
     /// Digits, each appended to `mantissa` (wrapping: exact while it has at
     /// most [`MANTISSA_DIGITS`] digits); how many.
+    #[inline(always)]
     fn mantissa_digits(&mut self, mantissa: &mut u64) -> usize {
-        // The hot loop of a frame's numbers: one pass, the value on the way.
+        // The hot loop of a frame's numbers (a full-precision value has 17
+        // digits): eight bytes at a time, one byte at a time only within
+        // eight bytes of the message's end. `m·10^n + v` wraps the same as
+        // `n` steps of `m·10 + d`, so the mantissa is the one a digit-wise
+        // loop gives.
         let start = self.i;
+        while let Some(&word) = self
+            .b
+            .get(self.i..)
+            .and_then(|rest| rest.first_chunk::<8>())
+        {
+            let word = u64::from_le_bytes(word);
+            let n = leading_digits(word);
+            if n > 0 {
+                *mantissa = mantissa
+                    .wrapping_mul(POWERS_OF_TEN_U64[n])
+                    .wrapping_add(digits_value(word, n));
+                self.i += n;
+            }
+            if n < 8 {
+                return self.i - start;
+            }
+        }
         while let Some(&d) = self.b.get(self.i) {
             if !d.is_ascii_digit() {
                 break;
@@ -304,6 +369,7 @@ impl<'a> Scanner<'a> {
     }
 
     /// A JSON number token.
+    #[inline(always)]
     fn number_token(&mut self) -> Option<Token<'a>> {
         let start = self.i;
         let negative = self.eat(b'-').is_some();
@@ -544,6 +610,33 @@ mod tests {
             let mut s = Scanner::at(text.as_bytes(), 0);
             let k = s.unsigned().filter(|_| s.i == text.len());
             prop_assert_eq!(k, text.parse::<u64>().ok(), "{}", text);
+            // Inside a message, with eight bytes or more after every digit
+            // (the word-at-a-time path), the number and its end are the same.
+            let inside = format!("{text},\"zz\":12345678}}");
+            let mut s = Scanner::at(inside.as_bytes(), 0);
+            let got = s.number_or_null(true);
+            prop_assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{}", inside);
+            if got.is_some() {
+                prop_assert_eq!(s.i, text.len(), "{}", inside);
+            }
+        }
+
+        /// The word-at-a-time digit count and value are those of a byte loop,
+        /// for words of digits and the bytes next to them (`/`, `:`, `.`,
+        /// `e`, `-`, a non-ASCII byte).
+        #[test]
+        fn eight_digits_at_once_are_read_as_one_at_a_time(
+            word in proptest::array::uniform8(prop_oneof![
+                8 => b'0'..=b'9',
+                1 => prop::sample::select(vec![b'/', b':', b'.', b'e', b'-', b',', 0x30 + 0x80, 0xB9]),
+            ])
+        ) {
+            let n = word.iter().take_while(|c| c.is_ascii_digit()).count();
+            prop_assert_eq!(leading_digits(u64::from_le_bytes(word)), n);
+            if n > 0 {
+                let want = word[..n].iter().fold(0u64, |v, d| v * 10 + u64::from(d - b'0'));
+                prop_assert_eq!(digits_value(u64::from_le_bytes(word), n), want);
+            }
         }
 
         /// Whatever the scanner accepts, serde accepts with the same

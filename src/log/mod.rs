@@ -25,6 +25,7 @@
 mod cdr;
 mod chunk;
 mod error;
+mod frame_batch;
 mod frame_decode;
 mod frame_layout;
 mod frame_scan;

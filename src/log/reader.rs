@@ -22,18 +22,20 @@
 //!
 //! # Memory
 //!
-//! [`stream_run`] reads on two threads: a reading thread reads the file's
-//! records and decompresses each chunk (checking its CRC) while the calling
-//! thread decodes the frames of the chunk before it; at most
-//! `CHUNKS_AHEAD` (one) decompressed chunk waits between them. So at most
-//! three decompressed chunks are alive at once (one being decoded, one
-//! waiting, one being decompressed) besides the compressed record being
-//! decompressed, each at most `MAX_CHUNK_BYTES` (256 MiB, for other tools'
-//! chunks; heli's own are 256 KiB for linear runs and 64 KiB for JSBSim
-//! runs, see the writer): about 1 MiB for heli's logs, at most 1 GiB for
-//! another tool's. Besides that it keeps the metadata and the events (a run
-//! logs a handful), one decoded message, and per frame channel the layout
-//! of its last message (`frame_layout`, at most one message's bytes). So
+//! [`stream_run`] reads on three threads: a reading thread reads the
+//! file's records and decompresses each chunk (checking its CRC) while the
+//! calling thread and a helper decode the frames of the chunk before it,
+//! half each (module `frame_batch`); at most `CHUNKS_AHEAD` (one)
+//! decompressed chunk waits between them. So at most three decompressed
+//! chunks are alive at once (one being decoded, one waiting, one being
+//! decompressed) besides the compressed record being decompressed, each at
+//! most `MAX_CHUNK_BYTES` (256 MiB, for other tools' chunks; heli's own are
+//! 256 KiB for linear runs and 64 KiB for JSBSim runs, see the writer):
+//! about 1 MiB for heli's logs, at most 1 GiB for another tool's. Besides
+//! that it keeps the metadata and the events (a run logs a handful), the
+//! decoded values of one chunk (8 bytes per number), and per frame channel
+//! and decoding thread the layout of its last message (`frame_layout`, at
+//! most one message's bytes). So
 //! memory depends on the chunk size and the number of channels and fields,
 //! not on the log's length: `heli bench replay` measures it on a 3.6 M-frame
 //! log (the README has the figure). [`read_run`] keeps every frame, 8 bytes
@@ -44,10 +46,10 @@
 //! truncation, never a panic (`tests/log_damaged.rs`: cuts, random byte
 //! changes, a writer killed with SIGKILL).
 
-use super::cdr;
 use super::chunk::{ChunkDecoder, ChunkRecord, PlainChunk};
 use super::error::LogError;
-use super::frame_decode::{Decoded, FrameShape};
+use super::frame_batch::{Job, Lanes};
+use super::frame_decode::FrameShape;
 use super::records::Records;
 use super::schema::{
     frame_fields, Event, RunMetadata, ScenarioText, Versions, CDR_MESSAGE_ENCODING,
@@ -62,6 +64,7 @@ use std::io::{BufReader, Cursor, ErrorKind, Read};
 use std::ops::Deref;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver, SyncSender};
+use std::sync::Arc;
 
 /// The frame channels: each message is one frame `k` of the run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -364,7 +367,7 @@ enum Item {
     Record(Record<'static>),
     /// A chunk, decompressed and its CRC checked, or its damage; nothing
     /// follows a damaged one.
-    Chunk(Result<PlainChunk, String>),
+    Chunk(Result<Arc<PlainChunk>, String>),
     /// The record stream failed here; nothing follows.
     Failed(String),
 }
@@ -415,7 +418,7 @@ fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>) {
         let (item, last) = match record {
             Err(e) => (Item::Failed(e.to_string()), true),
             Ok(Record::Chunk { header, data }) => {
-                let plain = chunks.decode(&header, &data);
+                let plain = chunks.decode(&header, &data).map(Arc::new);
                 let damaged = plain.is_err();
                 (Item::Chunk(plain), damaged)
             }
@@ -467,14 +470,7 @@ fn decode(
                     .and_then(|p| p.records())
                 {
                     Ok(records) => {
-                        for r in records {
-                            match r {
-                                ChunkRecord::Message { channel_id, data } => {
-                                    acc.message(channel_id, data)?
-                                }
-                                ChunkRecord::Other(r) => acc.record(r)?,
-                            }
-                        }
+                        acc.chunk(records, plain.as_ref().ok())?;
                         chunks += 1;
                     }
                     Err(e) => {
@@ -513,9 +509,9 @@ fn decode(
 struct Accumulator<'s, S> {
     path: PathBuf,
     sink: &'s mut S,
-    /// Per channel id: its topic, messages read so far, and its message
-    /// encoding (a table, not a hash map: it is looked up once per message).
-    channels: Vec<Option<(String, usize, Encoding)>>,
+    /// Per channel id (a table, not a hash map: it is looked up once per
+    /// message).
+    channels: Vec<Option<Channel>>,
     versions: Option<Versions>,
     setup: Option<RunMetadata>,
     scenario: Option<ScenarioText>,
@@ -528,6 +524,33 @@ struct Accumulator<'s, S> {
     events: Vec<Event>,
 }
 
+/// An announced channel.
+struct Channel {
+    topic: String,
+    /// Its messages read so far.
+    count: usize,
+    encoding: Encoding,
+    /// What its topic is to the reader, found once, not per message.
+    kind: ChannelKind,
+}
+
+/// What a channel's messages are to the reader.
+#[derive(Clone, Copy)]
+enum ChannelKind {
+    Events,
+    Frames(FrameChannel),
+    /// Added by another tool: skipped.
+    Other,
+}
+
+/// A channel's topic, or "" for an unknown one.
+fn topic_of(channels: &[Option<Channel>], channel_id: u16) -> String {
+    channels
+        .get(usize::from(channel_id))
+        .and_then(|c| c.as_ref())
+        .map_or_else(String::new, |c| c.topic.clone())
+}
+
 /// A channel's message encoding, as its channel record names it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 enum Encoding {
@@ -538,39 +561,35 @@ enum Encoding {
 
 /// How to decode each frame channel's messages, and where each stands.
 struct Shapes {
-    shapes: [FrameShape; CHANNELS],
+    /// Every channel's decoders, two of each (module `frame_batch`).
+    lanes: Lanes,
     fields: [Vec<String>; CHANNELS],
     /// The last frame number read per channel.
     last_k: [Option<u64>; CHANNELS],
     /// Per channel, per field: whether the sink wants its values
     /// ([`FrameSink::wants`]).
     wants: [Vec<bool>; CHANNELS],
-    /// The message being decoded, reused.
-    scratch: Decoded,
 }
 
 impl Shapes {
     fn new(s: &RunMetadata) -> Self {
-        let shapes = FrameChannel::ALL.map(|c| {
-            let fields =
-                frame_fields(s, c.topic()).expect("every frame channel's topic has its fields");
+        let lanes = Lanes::new(CHANNELS, |c| {
+            let fields = frame_fields(s, FrameChannel::ALL[c].topic())
+                .expect("every frame channel's topic has its fields");
             FrameShape::new(fields.numbers, fields.flags)
         });
         Shapes {
-            wants: shapes
-                .each_ref()
-                .map(|shape| vec![true; shape.field_count()]),
+            wants: FrameChannel::ALL.map(|c| vec![true; lanes.shape(c.index()).field_count()]),
             fields: [
                 s.state_fields.clone(),
                 s.command_fields.clone(),
-                shapes[2].column_names(),
+                lanes.shape(FrameChannel::Controller.index()).column_names(),
                 s.model_states.clone(),
                 s.state_fields.clone(),
                 s.model_states.clone(),
             ],
-            shapes,
+            lanes,
             last_k: [None; CHANNELS],
-            scratch: Decoded::default(),
         }
     }
 }
@@ -606,14 +625,24 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             Record::Channel(c) => {
                 let id = usize::from(c.id);
                 if self.channels.len() <= id {
-                    self.channels.resize(id + 1, None);
+                    self.channels.resize_with(id + 1, || None);
                 }
                 let encoding = match c.message_encoding.as_str() {
                     MESSAGE_ENCODING => Encoding::Json,
                     CDR_MESSAGE_ENCODING => Encoding::Cdr,
                     _ => Encoding::Other(c.message_encoding),
                 };
-                self.channels[id] = Some((c.topic, 0, encoding));
+                let kind = match FrameChannel::of_topic(&c.topic) {
+                    Some(frames) => ChannelKind::Frames(frames),
+                    None if c.topic == TOPIC_EVENTS => ChannelKind::Events,
+                    None => ChannelKind::Other,
+                };
+                self.channels[id] = Some(Channel {
+                    topic: c.topic,
+                    count: 0,
+                    encoding,
+                    kind,
+                });
             }
             Record::Metadata(m) => self.metadata(&m.name, m.metadata)?,
             Record::Message { header, data } => self.message(header.channel_id, &data)?,
@@ -690,10 +719,7 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
     }
 
     fn topic(&self, channel_id: u16) -> String {
-        self.channels
-            .get(usize::from(channel_id))
-            .and_then(|c| c.as_ref())
-            .map_or_else(String::new, |(topic, _, _)| topic.clone())
+        topic_of(&self.channels, channel_id)
     }
 
     fn bad_message(&self, channel_id: u16, index: usize, detail: String) -> LogError {
@@ -705,9 +731,50 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
         }
     }
 
+    /// A message outside a chunk.
     fn message(&mut self, channel_id: u16, data: &[u8]) -> Result<(), LogError> {
-        let Some(Some((topic, count, encoding))) = self.channels.get_mut(usize::from(channel_id))
-        else {
+        let job = self.classify(channel_id, data)?;
+        self.deliver(job.as_slice(), None)
+    }
+
+    /// A chunk's records, in order: its frame messages are decoded together
+    /// (module `frame_batch`), and every other record waits for those
+    /// before it, so that whatever is reported first is what comes first
+    /// in the file.
+    fn chunk(
+        &mut self,
+        records: Vec<ChunkRecord<'_>>,
+        plain: Option<&Arc<PlainChunk>>,
+    ) -> Result<(), LogError> {
+        let mut jobs = Vec::with_capacity(records.len());
+        for r in records {
+            let step = match r {
+                ChunkRecord::Message { channel_id, data } => {
+                    self.classify(channel_id, data).map(|job| jobs.extend(job))
+                }
+                ChunkRecord::Other(r) => {
+                    self.deliver(&jobs, plain)?;
+                    jobs.clear();
+                    self.record(r)
+                }
+            };
+            if let Err(e) = step {
+                self.deliver(&jobs, plain)?;
+                return Err(e);
+            }
+        }
+        self.deliver(&jobs, plain)
+    }
+
+    /// A message, counted in its channel: events are read here, a frame
+    /// message is checked as far as it can be without decoding it and
+    /// returned to be decoded; other channels' messages are skipped.
+    fn classify<'d>(
+        &mut self,
+        channel_id: u16,
+        data: &'d [u8],
+    ) -> Result<Option<Job<'d>>, LogError> {
+        let Some(Some(announced)) = self.channels.get_mut(usize::from(channel_id)) else {
             return Err(LogError::BadMessage {
                 path: self.path.clone(),
                 topic: format!("channel {channel_id}"),
@@ -715,75 +782,111 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                 detail: "the channel was never announced".into(),
             });
         };
-        let is_event = topic == TOPIC_EVENTS;
-        let encoding = encoding.clone();
-        let channel = FrameChannel::of_topic(topic);
-        let index = *count;
-        *count += 1;
-        if is_event {
-            let event: Event = serde_json::from_slice(data)
-                .map_err(|e| self.bad_message(channel_id, index, e.to_string()))?;
-            self.events.push(event);
-            return Ok(());
-        }
-        // Channels added by other tools are skipped.
-        let Some(channel) = channel else {
-            return Ok(());
+        let index = announced.count;
+        announced.count += 1;
+        let channel = match announced.kind {
+            ChannelKind::Frames(channel) => channel,
+            ChannelKind::Events => {
+                let event: Event = serde_json::from_slice(data)
+                    .map_err(|e| self.bad_message(channel_id, index, e.to_string()))?;
+                self.events.push(event);
+                return Ok(None);
+            }
+            ChannelKind::Other => return Ok(None),
         };
+        let encoding = announced.encoding.clone();
         self.start();
-        let Some(shapes) = self.shapes.as_mut() else {
+        if self.shapes.is_none() {
             let detail = format!("it precedes the `{META_RUN}` metadata that names its fields");
             return Err(self.bad_message(channel_id, index, detail));
-        };
-        let c = channel.index();
+        }
         let older = self
             .versions
             .as_ref()
             .map(|v| v.log_schema)
             .filter(|&v| v < 2);
-        let decoded = match (&encoding, older) {
-            (Encoding::Json, _) => shapes.shapes[c].decode(data, &mut shapes.scratch, &shapes.wants[c]),
-            (Encoding::Cdr, None) => cdr::decode_frame(&shapes.shapes[c], data, &mut shapes.scratch),
-            (Encoding::Cdr, Some(v)) => Err(format!(
-                "its channel is CDR, which log schema {v} does not have (CDR frames are log schema 2)"
-            )),
-            (Encoding::Other(e), _) => Err(format!(
-                "its channel's message encoding is `{}`; a frame channel is `{MESSAGE_ENCODING}` or `{CDR_MESSAGE_ENCODING}`",
-                crate::shown::shown(e)
-            )),
+        let cdr = match (&encoding, older) {
+            (Encoding::Json, _) => false,
+            (Encoding::Cdr, None) => true,
+            (Encoding::Cdr, Some(v)) => {
+                let detail = format!(
+                    "its channel is CDR, which log schema {v} does not have (CDR frames are log schema 2)"
+                );
+                return Err(self.bad_message(channel_id, index, detail));
+            }
+            (Encoding::Other(e), _) => {
+                let detail = format!(
+                    "its channel's message encoding is `{}`; a frame channel is `{MESSAGE_ENCODING}` or `{CDR_MESSAGE_ENCODING}`",
+                    crate::shown::shown(e)
+                );
+                return Err(self.bad_message(channel_id, index, detail));
+            }
         };
-        let (k, t_s) = match decoded {
-            Ok(frame) => frame,
-            Err(detail) => return Err(self.bad_message(channel_id, index, detail)),
+        Ok(Some(Job {
+            channel: channel.index(),
+            channel_id,
+            index,
+            data,
+            cdr,
+        }))
+    }
+
+    /// Decodes frame messages, checks that each channel's frames follow
+    /// on, and hands them to the sink, in order; stops at the first bad one.
+    fn deliver(
+        &mut self,
+        jobs: &[Job<'_>],
+        chunk: Option<&Arc<PlainChunk>>,
+    ) -> Result<(), LogError> {
+        let Some(shapes) = self.shapes.as_mut() else {
+            // A frame message is a job only once the shapes are known.
+            return Ok(());
         };
-        let expected = shapes.last_k[c].map_or(0, |last| last + 1);
-        if k != expected {
-            return Err(LogError::Discontinuity {
-                path: self.path.clone(),
-                topic: self.topic(channel_id),
-                index,
-                expected,
-                found: k,
-                what: if k > expected {
-                    format!("{} frames missing", k - expected)
-                } else {
-                    "a repeat or a frame out of order".into()
+        shapes.lanes.decode(jobs, &shapes.wants, chunk);
+        for (i, job) in jobs.iter().enumerate() {
+            let decoded = shapes.lanes.get(i);
+            let (k, t_s) = match decoded.frame {
+                Ok(frame) => frame,
+                Err(detail) => {
+                    return Err(LogError::BadMessage {
+                        path: self.path.clone(),
+                        topic: topic_of(&self.channels, job.channel_id),
+                        index: job.index,
+                        detail: detail.to_string(),
+                    })
+                }
+            };
+            let c = job.channel;
+            let expected = shapes.last_k[c].map_or(0, |last| last + 1);
+            if k != expected {
+                return Err(LogError::Discontinuity {
+                    path: self.path.clone(),
+                    topic: topic_of(&self.channels, job.channel_id),
+                    index: job.index,
+                    expected,
+                    found: k,
+                    what: if k > expected {
+                        format!("{} frames missing", k - expected)
+                    } else {
+                        "a repeat or a frame out of order".into()
+                    },
+                });
+            }
+            shapes.last_k[c] = Some(k);
+            let channel = FrameChannel::ALL[c];
+            if channel == FrameChannel::Plant {
+                self.last_plant = Some((k, t_s));
+            }
+            self.sink.frame(
+                channel,
+                &Frame {
+                    k,
+                    t_s,
+                    values: decoded.values,
+                    flags: decoded.flags,
                 },
-            });
+            );
         }
-        shapes.last_k[c] = Some(k);
-        if channel == FrameChannel::Plant {
-            self.last_plant = Some((k, t_s));
-        }
-        self.sink.frame(
-            channel,
-            &Frame {
-                k,
-                t_s,
-                values: &shapes.scratch.values,
-                flags: &shapes.scratch.flags,
-            },
-        );
         Ok(())
     }
 
