@@ -76,7 +76,10 @@ impl Layout {
         let mut from = 0;
         for &(to, slot) in &self.steps {
             let piece = &self.text[from..to];
-            if !bytes.get(s.i..)?.starts_with(piece) {
+            if !bytes
+                .get(s.i..)
+                .is_some_and(|rest| starts_with(rest, piece))
+            {
                 return None;
             }
             s.i += piece.len();
@@ -89,9 +92,29 @@ impl Layout {
                 Slot::Skip => s.skip_scalar()?,
             }
         }
-        if bytes.get(s.i..)? != &self.text[from..] {
+        let last = &self.text[from..];
+        if bytes.len() - s.i != last.len()
+            || !bytes.get(s.i..).is_some_and(|rest| starts_with(rest, last))
+        {
             return None;
         }
         Some((k?, t_s?))
     }
+}
+
+/// Whether `bytes` starts with `piece`, eight bytes at a time: the pieces
+/// between a message's values are a few bytes to a few tens, too short for
+/// the library `memcmp` call of a slice comparison to pay (it was 7 % of
+/// a replay's decoding thread).
+fn starts_with(bytes: &[u8], piece: &[u8]) -> bool {
+    let Some(head) = bytes.get(..piece.len()) else {
+        return false;
+    };
+    let (words, tail) = head.as_chunks::<8>();
+    let (piece_words, piece_tail) = piece.as_chunks::<8>();
+    words
+        .iter()
+        .zip(piece_words)
+        .all(|(a, b)| u64::from_ne_bytes(*a) == u64::from_ne_bytes(*b))
+        && tail.iter().zip(piece_tail).all(|(a, b)| a == b)
 }
