@@ -16,9 +16,10 @@
 //! and its channel's shape alone (a learned layout decodes exactly as the
 //! scanner would), so either half gives the same values, and the first
 //! error in file order is the one reported. A batch too small to be worth
-//! the hand-over ([`PARALLEL_MIN_BYTES`]), or one not within a chunk, is
-//! decoded by the calling thread alone, and so is every batch if the helper
-//! cannot be started or has gone.
+//! the hand-over (under [`PARALLEL_MIN_BYTES`] of JSON: CDR frames are too
+//! cheap to split), or one not within a chunk, is decoded by the calling
+//! thread alone, and so is every batch if the helper cannot be started or
+//! has gone.
 //!
 //! Why one long-lived helper fed by a channel: a thread pool's idle workers
 //! spin waiting for the next batch, and on two cores that spinning took
@@ -54,9 +55,22 @@ impl<'a> Job<'a> {
     fn parts(&self) -> (usize, &'a [u8], bool) {
         (self.channel, self.data, self.cdr)
     }
+
+    /// The message's bytes if it is JSON, the measure of a batch's work: a
+    /// CDR message is read by a length check and loads, ten times faster
+    /// than the same frame in JSON, and handing CDR frames to the helper
+    /// made a replay slower (2.7 s against 2.2 s for the 3.6 M-frame log),
+    /// so a batch of CDR frames is decoded by the calling thread alone.
+    fn json_bytes(&self) -> usize {
+        if self.cdr {
+            0
+        } else {
+            self.data.len()
+        }
+    }
 }
 
-/// Below this many bytes of messages a batch is decoded by the calling
+/// Below this many bytes of JSON messages a batch is decoded by the calling
 /// thread alone: a hand-over costs some microseconds, a message's decoding
 /// well under one.
 pub(super) const PARALLEL_MIN_BYTES: usize = 16 * 1024;
@@ -199,7 +213,7 @@ impl Lanes {
         convert: &[Vec<bool>],
         chunk: Option<&Arc<PlainChunk>>,
     ) {
-        let bytes: usize = jobs.iter().map(|j| j.data.len()).sum();
+        let bytes: usize = jobs.iter().map(Job::json_bytes).sum();
         let (split, handed) = match chunk {
             Some(chunk) if bytes >= PARALLEL_MIN_BYTES => {
                 // Halves of about equal bytes: a controller message is four
@@ -208,7 +222,7 @@ impl Lanes {
                 let split = jobs
                     .iter()
                     .position(|j| {
-                        sum += j.data.len();
+                        sum += j.json_bytes();
                         2 * sum >= bytes
                     })
                     .map_or(jobs.len(), |i| i + 1);
