@@ -42,7 +42,7 @@ impl PlainChunk {
         PlainChunk(bytes)
     }
 
-    /// The decompressed bytes: every record's data is a part of them.
+    /// The decompressed bytes: every message's data is a part of them.
     pub fn bytes(&self) -> &[u8] {
         &self.0
     }

@@ -26,9 +26,10 @@
 //! the time of the thread decompressing the chunks (`rayon::join` per
 //! chunk: 3.7 s more CPU on the 3.6 M-frame log, and no faster); a thread
 //! started per chunk cost its start-up and was often not run at once. The
-//! helper holds the chunk it decodes (an [`Arc`]) until it hands back its
-//! half, so memory grows by the decoded values of one chunk, 8 bytes per
-//! number.
+//! helper holds the chunk it decodes (an [`Arc`]) until it has decoded its
+//! half, so memory grows by the decoded values of one chunk: 8 bytes per
+//! number, and about 130 bytes per message of job, result and range, in
+//! buffers that keep the size of the largest chunk read.
 
 use super::cdr;
 use super::chunk::PlainChunk;
@@ -150,14 +151,21 @@ impl Helper {
         let thread = std::thread::Builder::new()
             .name("log-decode".into())
             .spawn(move || {
-                for mut w in inbox {
-                    let bytes = w.chunk.bytes();
-                    let jobs = w
-                        .jobs
-                        .iter()
-                        .map(|(c, r, cdr)| (*c, &bytes[r.clone()], *cdr));
-                    lane.decode(jobs, &w.convert, &mut w.out);
-                    if outbox.send(w.out).is_err() {
+                for w in inbox {
+                    let Work {
+                        chunk,
+                        jobs,
+                        convert,
+                        mut out,
+                    } = w;
+                    let bytes = chunk.bytes();
+                    let parts = jobs.iter().map(|(c, r, cdr)| (*c, &bytes[r.clone()], *cdr));
+                    lane.decode(parts, &convert, &mut out);
+                    // The chunk is let go before its results are handed
+                    // back, so that it is not alive past the reader's
+                    // bound (module `reader`, "Memory").
+                    drop(chunk);
+                    if outbox.send(out).is_err() {
                         return;
                     }
                 }
@@ -226,7 +234,9 @@ impl Lanes {
                         2 * sum >= bytes
                     })
                     .map_or(jobs.len(), |i| i + 1);
-                (split, self.hand_over(chunk, &jobs[split..], convert))
+                // Nothing to hand over when the last message is half the bytes.
+                let handed = split < jobs.len() && self.hand_over(chunk, &jobs[split..], convert);
+                (split, handed)
             }
             _ => (jobs.len(), false),
         };

@@ -93,8 +93,9 @@ impl Layout {
             }
         }
         let last = &self.text[from..];
-        if bytes.len() - s.i != last.len()
-            || !bytes.get(s.i..).is_some_and(|rest| starts_with(rest, last))
+        if !bytes
+            .get(s.i..)
+            .is_some_and(|rest| rest.len() == last.len() && starts_with(rest, last))
         {
             return None;
         }

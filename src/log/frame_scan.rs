@@ -322,8 +322,8 @@ impl<'a> Scanner<'a> {
         }
     }
 
+    /// Digits (an exponent's; a mantissa's are read by `mantissa_digits`).
     fn digits(&mut self) -> usize {
-        // One pass over a slice: the hot loop of a frame's numbers.
         let n = self.b.get(self.i..).map_or(0, |rest| {
             rest.iter().take_while(|c| c.is_ascii_digit()).count()
         });
@@ -619,6 +619,9 @@ mod tests {
             if got.is_some() {
                 prop_assert_eq!(s.i, text.len(), "{}", inside);
             }
+            let mut s = Scanner::at(inside.as_bytes(), 0);
+            let k = s.unsigned().filter(|_| s.i == text.len());
+            prop_assert_eq!(k, text.parse::<u64>().ok(), "{}", inside);
         }
 
         /// The word-at-a-time digit count and value are those of a byte loop,

@@ -22,10 +22,11 @@
 //!
 //! # Memory
 //!
-//! [`stream_run`] reads on three threads: a reading thread reads the
+//! [`stream_run`] reads on up to three threads: a reading thread reads the
 //! file's records and decompresses each chunk (checking its CRC) while the
-//! calling thread and a helper decode the frames of the chunk before it,
-//! half each (module `frame_batch`); at most `CHUNKS_AHEAD` (one)
+//! calling thread decodes the frames of the chunk before it, with a helper
+//! taking half of each chunk of JSON frames (module `frame_batch`; CDR
+//! frames are too cheap to split); at most `CHUNKS_AHEAD` (one)
 //! decompressed chunk waits between them. So at most three decompressed
 //! chunks are alive at once (one being decoded, one waiting, one being
 //! decompressed) besides the compressed record being decompressed, each at
@@ -33,7 +34,9 @@
 //! 256 KiB for linear runs and 64 KiB for JSBSim runs, see the writer):
 //! about 1 MiB for heli's logs, at most 1 GiB for another tool's. Besides
 //! that it keeps the metadata and the events (a run logs a handful), the
-//! decoded values of one chunk (8 bytes per number), and per frame channel
+//! decoded values of one chunk (8 bytes per number and about 130 bytes of
+//! bookkeeping per message, in buffers as large as the largest chunk's),
+//! and per frame channel
 //! and decoding thread the layout of its last message (`frame_layout`, at
 //! most one message's bytes). So
 //! memory depends on the chunk size and the number of channels and fields,
@@ -551,6 +554,22 @@ fn topic_of(channels: &[Option<Channel>], channel_id: u16) -> String {
         .map_or_else(String::new, |c| c.topic.clone())
 }
 
+/// Message `index` of channel `channel_id` is bad: `detail`.
+fn bad_message(
+    path: &Path,
+    channels: &[Option<Channel>],
+    channel_id: u16,
+    index: usize,
+    detail: String,
+) -> LogError {
+    LogError::BadMessage {
+        path: path.to_path_buf(),
+        topic: topic_of(channels, channel_id),
+        index,
+        detail,
+    }
+}
+
 /// A channel's message encoding, as its channel record names it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 enum Encoding {
@@ -718,17 +737,8 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
         }
     }
 
-    fn topic(&self, channel_id: u16) -> String {
-        topic_of(&self.channels, channel_id)
-    }
-
     fn bad_message(&self, channel_id: u16, index: usize, detail: String) -> LogError {
-        LogError::BadMessage {
-            path: self.path.clone(),
-            topic: self.topic(channel_id),
-            index,
-            detail,
-        }
+        bad_message(&self.path, &self.channels, channel_id, index, detail)
     }
 
     /// A message outside a chunk.
@@ -794,34 +804,29 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             }
             ChannelKind::Other => return Ok(None),
         };
-        let encoding = announced.encoding.clone();
-        self.start();
-        if self.shapes.is_none() {
-            let detail = format!("it precedes the `{META_RUN}` metadata that names its fields");
-            return Err(self.bad_message(channel_id, index, detail));
-        }
         let older = self
             .versions
             .as_ref()
             .map(|v| v.log_schema)
             .filter(|&v| v < 2);
-        let cdr = match (&encoding, older) {
-            (Encoding::Json, _) => false,
-            (Encoding::Cdr, None) => true,
-            (Encoding::Cdr, Some(v)) => {
-                let detail = format!(
-                    "its channel is CDR, which log schema {v} does not have (CDR frames are log schema 2)"
-                );
-                return Err(self.bad_message(channel_id, index, detail));
-            }
-            (Encoding::Other(e), _) => {
-                let detail = format!(
-                    "its channel's message encoding is `{}`; a frame channel is `{MESSAGE_ENCODING}` or `{CDR_MESSAGE_ENCODING}`",
-                    crate::shown::shown(e)
-                );
-                return Err(self.bad_message(channel_id, index, detail));
-            }
+        // Decided here, reported after the checks before it.
+        let cdr = match (&announced.encoding, older) {
+            (Encoding::Json, _) => Ok(false),
+            (Encoding::Cdr, None) => Ok(true),
+            (Encoding::Cdr, Some(v)) => Err(format!(
+                "its channel is CDR, which log schema {v} does not have (CDR frames are log schema 2)"
+            )),
+            (Encoding::Other(e), _) => Err(format!(
+                "its channel's message encoding is `{}`; a frame channel is `{MESSAGE_ENCODING}` or `{CDR_MESSAGE_ENCODING}`",
+                crate::shown::shown(e)
+            )),
         };
+        self.start();
+        if self.shapes.is_none() {
+            let detail = format!("it precedes the `{META_RUN}` metadata that names its fields");
+            return Err(self.bad_message(channel_id, index, detail));
+        }
+        let cdr = cdr.map_err(|detail| self.bad_message(channel_id, index, detail))?;
         Ok(Some(Job {
             channel: channel.index(),
             channel_id,
@@ -848,12 +853,14 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             let (k, t_s) = match decoded.frame {
                 Ok(frame) => frame,
                 Err(detail) => {
-                    return Err(LogError::BadMessage {
-                        path: self.path.clone(),
-                        topic: topic_of(&self.channels, job.channel_id),
-                        index: job.index,
-                        detail: detail.to_string(),
-                    })
+                    let detail = detail.to_string();
+                    return Err(bad_message(
+                        &self.path,
+                        &self.channels,
+                        job.channel_id,
+                        job.index,
+                        detail,
+                    ));
                 }
             };
             let c = job.channel;
