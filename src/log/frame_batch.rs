@@ -4,12 +4,12 @@
 //! 3.6 M-frame JSON log the decoding thread worked three times as long as
 //! the thread that reads and decompresses the chunks, so the replay waited
 //! on one core while the other idled. A batch is the frame messages of one
-//! chunk, in file order ([`Job`]s); [`Lanes::decode`] splits it in two
+//! chunk, in file order ([`Job`]s); [`Lanes::decode_each`] splits it in two
 //! halves of about equal bytes, one decoded by the calling thread and one
 //! by a helper thread (`log-decode`, started with the first batch worth
 //! it), each with its own decoders, since a [`FrameShape`] learns the
 //! layout of the messages it decodes (`frame_layout`). The reader then
-//! takes the results in file order ([`Lanes::get`]), checks frame
+//! takes the results in file order ([`Lanes::decode_each`]), checks frame
 //! continuity and feeds the sink as it did message by message.
 //!
 //! Nothing changes but the time: a message's decoding depends on its bytes
@@ -95,8 +95,22 @@ struct Lane {
 }
 
 impl Lane {
-    /// Decodes `(channel, data, cdr)` messages into `out`, cleared first
-    /// (`convert` per channel as for [`FrameShape::decode`]).
+    /// Decodes one message into `scratch` (`convert` per channel as for
+    /// [`FrameShape::decode`]).
+    fn decode_one(
+        &mut self,
+        (channel, data, cdr): (usize, &[u8], bool),
+        convert: &[Vec<bool>],
+    ) -> Result<(u64, f64), String> {
+        let shape = &mut self.shapes[channel];
+        if cdr {
+            cdr::decode_frame(shape, data, &mut self.scratch)
+        } else {
+            shape.decode(data, &mut self.scratch, &convert[channel])
+        }
+    }
+
+    /// Decodes `(channel, data, cdr)` messages into `out`, cleared first.
     fn decode<'d>(
         &mut self,
         jobs: impl Iterator<Item = (usize, &'d [u8], bool)>,
@@ -106,13 +120,8 @@ impl Lane {
         out.entries.clear();
         out.values.clear();
         out.flags.clear();
-        for (channel, data, cdr) in jobs {
-            let shape = &mut self.shapes[channel];
-            let decoded = if cdr {
-                cdr::decode_frame(shape, data, &mut self.scratch)
-            } else {
-                shape.decode(data, &mut self.scratch, &convert[channel])
-            };
+        for job in jobs {
+            let decoded = self.decode_one(job, convert);
             let (values, flags) = if decoded.is_ok() {
                 let v = out.values.len();
                 out.values.extend_from_slice(&self.scratch.values);
@@ -212,17 +221,20 @@ impl Lanes {
         &self.first.shapes[channel]
     }
 
-    /// Decodes `jobs`, whose data are all within `chunk` when it is given:
-    /// half on the helper when they are many bytes. Then [`Lanes::get`]
-    /// gives each job's result.
-    pub fn decode(
+    /// Decodes `jobs`, whose data are all within `chunk` when it is given,
+    /// and hands each result to `take`, in order, until it fails: half on
+    /// the helper when they are many bytes of JSON, else one by one, each
+    /// taken as soon as it is decoded (no copy: that cost a CDR replay a
+    /// quarter of its time).
+    pub fn decode_each<E>(
         &mut self,
         jobs: &[Job<'_>],
         convert: &[Vec<bool>],
         chunk: Option<&Arc<PlainChunk>>,
-    ) {
+        mut take: impl FnMut(&Job<'_>, Outcome<'_>) -> Result<(), E>,
+    ) -> Result<(), E> {
         let bytes: usize = jobs.iter().map(Job::json_bytes).sum();
-        let (split, handed) = match chunk {
+        let split = match chunk {
             Some(chunk) if bytes >= PARALLEL_MIN_BYTES => {
                 // Halves of about equal bytes: a controller message is four
                 // times a state's.
@@ -235,35 +247,40 @@ impl Lanes {
                     })
                     .map_or(jobs.len(), |i| i + 1);
                 // Nothing to hand over when the last message is half the bytes.
-                let handed = split < jobs.len() && self.hand_over(chunk, &jobs[split..], convert);
-                (split, handed)
+                (split < jobs.len() && self.hand_over(chunk, &jobs[split..], convert))
+                    .then_some(split)
             }
-            _ => (jobs.len(), false),
+            _ => None,
         };
-        let (mine, theirs) = if handed {
-            jobs.split_at(split)
-        } else {
-            (jobs, &jobs[jobs.len()..])
+        let Some(split) = split else {
+            self.split = jobs.len();
+            for job in jobs {
+                let frame = self.first.decode_one(job.parts(), convert);
+                let scratch = &self.first.scratch;
+                take(job, Outcome::of(&frame, &scratch.values, &scratch.flags))?;
+            }
+            return Ok(());
         };
-        self.split = mine.len();
+        let (mine, theirs) = jobs.split_at(split);
+        self.split = split;
         self.first
             .decode(mine.iter().map(Job::parts), convert, &mut self.first_out);
-        self.second_out.entries.clear();
-        if handed {
-            let back = self.helper.as_ref().map(|h| h.done.recv());
-            match back {
-                Some(Ok(out)) => self.second_out = out,
-                // The helper has gone (it cannot, but if it did): its half
-                // here, and no helper from now on.
-                _ => {
-                    self.helper = None;
-                    let mut out = Output::default();
-                    self.first
-                        .decode(theirs.iter().map(Job::parts), convert, &mut out);
-                    self.second_out = out;
-                }
+        match self.helper.as_ref().map(|h| h.done.recv()) {
+            Some(Ok(out)) => self.second_out = out,
+            // The helper has gone (it cannot, but if it did): its half
+            // here, and no helper from now on.
+            _ => {
+                self.helper = None;
+                let mut out = Output::default();
+                self.first
+                    .decode(theirs.iter().map(Job::parts), convert, &mut out);
+                self.second_out = out;
             }
         }
+        for (i, job) in jobs.iter().enumerate() {
+            take(job, self.get(i))?;
+        }
+        Ok(())
     }
 
     /// Sends `jobs` to the helper, starting it if need be; false if there
@@ -307,19 +324,19 @@ impl Lanes {
         true
     }
 
-    /// Job `i`'s result of the last [`Lanes::decode`].
-    pub fn get(&self, i: usize) -> Outcome<'_> {
+    /// Job `i`'s result of the last batch split.
+    fn get(&self, i: usize) -> Outcome<'_> {
         let (out, i) = if i < self.split {
             (&self.first_out, i)
         } else {
             (&self.second_out, i - self.split)
         };
         let (frame, values, flags) = &out.entries[i];
-        Outcome {
-            frame: frame.as_ref().copied().map_err(String::as_str),
-            values: &out.values[values.clone()],
-            flags: &out.flags[flags.clone()],
-        }
+        Outcome::of(
+            frame,
+            &out.values[values.clone()],
+            &out.flags[flags.clone()],
+        )
     }
 }
 
@@ -338,6 +355,24 @@ pub(super) struct Outcome<'a> {
     pub frame: Result<(u64, f64), &'a str>,
     pub values: &'a [f64],
     pub flags: &'a [bool],
+}
+
+impl<'a> Outcome<'a> {
+    /// A message's outcome; a bad one has no values or flags.
+    fn of(frame: &'a Result<(u64, f64), String>, values: &'a [f64], flags: &'a [bool]) -> Self {
+        match frame {
+            Ok(frame) => Outcome {
+                frame: Ok(*frame),
+                values,
+                flags,
+            },
+            Err(e) => Outcome {
+                frame: Err(e),
+                values: &[],
+                flags: &[],
+            },
+        }
+    }
 }
 
 #[cfg(test)]
@@ -383,15 +418,22 @@ mod tests {
     /// A job's result: frame or error, value bits, flags.
     type Owned = (Result<(u64, f64), String>, Vec<u64>, Vec<bool>);
 
-    /// Every job's result, as the reader takes them.
-    fn outcomes(lanes: &Lanes, n: usize) -> Vec<Owned> {
-        (0..n)
-            .map(|i| {
-                let o = lanes.get(i);
-                let values = o.values.iter().map(|v| v.to_bits()).collect();
-                (o.frame.map_err(str::to_string), values, o.flags.to_vec())
-            })
-            .collect()
+    /// Every job's result, as the reader takes them, and whether the
+    /// helper decoded part of them.
+    fn outcomes(
+        lanes: &mut Lanes,
+        jobs: &[Job<'_>],
+        convert: &[Vec<bool>],
+        chunk: Option<&Arc<PlainChunk>>,
+    ) -> (Vec<Owned>, bool) {
+        let mut got = Vec::new();
+        let taken: Result<(), ()> = lanes.decode_each(jobs, convert, chunk, |_, o| {
+            let values = o.values.iter().map(|v| v.to_bits()).collect();
+            got.push((o.frame.map_err(str::to_string), values, o.flags.to_vec()));
+            Ok(())
+        });
+        assert!(taken.is_ok());
+        (got, lanes.split < jobs.len())
     }
 
     proptest! {
@@ -423,15 +465,14 @@ mod tests {
                 })
                 .collect();
             let convert = vec![vec![true; 2], vec![true; 3]];
-            let mut alone = Lanes::new(2, shape);
-            alone.decode(&jobs, &convert, None);
-            prop_assert_eq!(alone.split, jobs.len());
+            let (alone, helped) = outcomes(&mut Lanes::new(2, shape), &jobs, &convert, None);
+            prop_assert!(!helped);
             let mut two = Lanes::new(2, shape);
             // Twice, so that the second batch meets layouts learned from the first.
             for _ in 0..2 {
-                two.decode(&jobs, &convert, Some(&chunk));
-                prop_assert!(two.split < jobs.len(), "the helper took no part");
-                prop_assert_eq!(outcomes(&two, jobs.len()), outcomes(&alone, jobs.len()));
+                let (split, helped) = outcomes(&mut two, &jobs, &convert, Some(&chunk));
+                prop_assert!(helped, "the helper took no part");
+                prop_assert_eq!(&split, &alone);
             }
         }
     }
@@ -463,10 +504,11 @@ mod tests {
             cdr: false,
         });
         let mut lanes = Lanes::new(2, shape);
-        lanes.decode(&jobs, &[vec![true; 2], vec![true; 3]], Some(&chunk));
-        assert_eq!(lanes.split, jobs.len());
+        let convert = [vec![true; 2], vec![true; 3]];
+        let (got, helped) = outcomes(&mut lanes, &jobs, &convert, Some(&chunk));
+        assert!(!helped);
         assert!(lanes.helper.is_none());
-        assert_eq!(lanes.get(400).frame, Ok((400, 0.4)));
-        assert_eq!(lanes.get(400).values, &[0.25, -1.5e-7]);
+        let want = [0.25f64, -1.5e-7].map(f64::to_bits).to_vec();
+        assert_eq!(got[400], (Ok((400, 0.4)), want, vec![]));
     }
 }

@@ -747,10 +747,11 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
         self.deliver(job.as_slice(), None)
     }
 
-    /// A chunk's records, in order: its frame messages are decoded together
-    /// (module `frame_batch`), and every other record waits for those
-    /// before it, so that whatever is reported first is what comes first
-    /// in the file.
+    /// A chunk's records, in order: its JSON frame messages are decoded
+    /// together (module `frame_batch`), and every other record waits for
+    /// those before it, so that whatever is reported first is what comes
+    /// first in the file. A CDR frame is decoded at once: queueing it cost
+    /// a CDR replay a fifth of its time, and it is too cheap to split.
     fn chunk(
         &mut self,
         records: Vec<ChunkRecord<'_>>,
@@ -758,22 +759,38 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
     ) -> Result<(), LogError> {
         let mut jobs = Vec::with_capacity(records.len());
         for r in records {
-            let step = match r {
+            match r {
                 ChunkRecord::Message { channel_id, data } => {
-                    self.classify(channel_id, data).map(|job| jobs.extend(job))
+                    match self.classify(channel_id, data) {
+                        Ok(Some(job)) if job.cdr => {
+                            self.flush(&mut jobs, plain)?;
+                            self.deliver(&[job], None)?;
+                        }
+                        Ok(job) => jobs.extend(job),
+                        Err(e) => {
+                            self.flush(&mut jobs, plain)?;
+                            return Err(e);
+                        }
+                    }
                 }
                 ChunkRecord::Other(r) => {
-                    self.deliver(&jobs, plain)?;
-                    jobs.clear();
-                    self.record(r)
+                    self.flush(&mut jobs, plain)?;
+                    self.record(r)?;
                 }
-            };
-            if let Err(e) = step {
-                self.deliver(&jobs, plain)?;
-                return Err(e);
             }
         }
-        self.deliver(&jobs, plain)
+        self.flush(&mut jobs, plain)
+    }
+
+    /// Delivers the queued `jobs` and empties the queue.
+    fn flush(
+        &mut self,
+        jobs: &mut Vec<Job<'_>>,
+        plain: Option<&Arc<PlainChunk>>,
+    ) -> Result<(), LogError> {
+        let delivered = self.deliver(jobs, plain);
+        jobs.clear();
+        delivered
     }
 
     /// A message, counted in its channel: events are read here, a frame
@@ -847,28 +864,30 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             // A frame message is a job only once the shapes are known.
             return Ok(());
         };
-        shapes.lanes.decode(jobs, &shapes.wants, chunk);
-        for (i, job) in jobs.iter().enumerate() {
-            let decoded = shapes.lanes.get(i);
-            let (k, t_s) = match decoded.frame {
-                Ok(frame) => frame,
-                Err(detail) => {
-                    let detail = detail.to_string();
-                    return Err(bad_message(
-                        &self.path,
-                        &self.channels,
-                        job.channel_id,
-                        job.index,
-                        detail,
-                    ));
-                }
-            };
+        let Shapes {
+            lanes,
+            last_k,
+            wants,
+            ..
+        } = shapes;
+        let (path, channels) = (&self.path, &self.channels);
+        let (sink, last_plant) = (&mut *self.sink, &mut self.last_plant);
+        lanes.decode_each(jobs, wants, chunk, |job, decoded| {
+            let (k, t_s) = decoded.frame.map_err(|detail| {
+                bad_message(
+                    path,
+                    channels,
+                    job.channel_id,
+                    job.index,
+                    detail.to_string(),
+                )
+            })?;
             let c = job.channel;
-            let expected = shapes.last_k[c].map_or(0, |last| last + 1);
+            let expected = last_k[c].map_or(0, |last| last + 1);
             if k != expected {
                 return Err(LogError::Discontinuity {
-                    path: self.path.clone(),
-                    topic: topic_of(&self.channels, job.channel_id),
+                    path: path.clone(),
+                    topic: topic_of(channels, job.channel_id),
                     index: job.index,
                     expected,
                     found: k,
@@ -879,12 +898,12 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                     },
                 });
             }
-            shapes.last_k[c] = Some(k);
+            last_k[c] = Some(k);
             let channel = FrameChannel::ALL[c];
             if channel == FrameChannel::Plant {
-                self.last_plant = Some((k, t_s));
+                *last_plant = Some((k, t_s));
             }
-            self.sink.frame(
+            sink.frame(
                 channel,
                 &Frame {
                     k,
@@ -893,8 +912,8 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                     flags: decoded.flags,
                 },
             );
-        }
-        Ok(())
+            Ok(())
+        })
     }
 
     fn finish(mut self, truncation: Option<String>) -> Result<RunInfo, LogError> {
