@@ -16,10 +16,11 @@
 //! and its channel's shape alone (a learned layout decodes exactly as the
 //! scanner would), so either half gives the same values, and the first
 //! error in file order is the one reported. A batch too small to be worth
-//! the hand-over (under [`PARALLEL_MIN_BYTES`] of JSON: CDR frames are too
-//! cheap to split), or one not within a chunk, is decoded by the calling
-//! thread alone, and so is every batch if the helper cannot be started or
-//! has gone.
+//! the hand-over (under [`PARALLEL_MIN_BYTES`]), or one not within a chunk,
+//! is decoded by the calling thread alone, and so is every batch if the
+//! helper cannot be started or has gone. The reader batches JSON frames
+//! only: a CDR frame is read by a length check and loads, too cheap to be
+//! worth a batch (module `reader`), and comes here as a batch of one.
 //!
 //! Why one long-lived helper fed by a channel: a thread pool's idle workers
 //! spin waiting for the next batch, and on two cores that spinning took
@@ -56,22 +57,9 @@ impl<'a> Job<'a> {
     fn parts(&self) -> (usize, &'a [u8], bool) {
         (self.channel, self.data, self.cdr)
     }
-
-    /// The message's bytes if it is JSON, the measure of a batch's work: a
-    /// CDR message is read by a length check and loads, ten times faster
-    /// than the same frame in JSON, and handing CDR frames to the helper
-    /// made a replay slower (2.7 s against 2.2 s for the 3.6 M-frame log),
-    /// so a batch of CDR frames is decoded by the calling thread alone.
-    fn json_bytes(&self) -> usize {
-        if self.cdr {
-            0
-        } else {
-            self.data.len()
-        }
-    }
 }
 
-/// Below this many bytes of JSON messages a batch is decoded by the calling
+/// Below this many bytes of messages a batch is decoded by the calling
 /// thread alone: a hand-over costs some microseconds, a message's decoding
 /// well under one.
 pub(super) const PARALLEL_MIN_BYTES: usize = 16 * 1024;
@@ -223,7 +211,7 @@ impl Lanes {
 
     /// Decodes `jobs`, whose data are all within `chunk` when it is given,
     /// and hands each result to `take`, in order, until it fails: half on
-    /// the helper when they are many bytes of JSON, else one by one, each
+    /// the helper when they are many bytes, else one by one, each
     /// taken as soon as it is decoded (no copy: that cost a CDR replay a
     /// quarter of its time).
     pub fn decode_each<E>(
@@ -233,7 +221,7 @@ impl Lanes {
         chunk: Option<&Arc<PlainChunk>>,
         mut take: impl FnMut(&Job<'_>, Outcome<'_>) -> Result<(), E>,
     ) -> Result<(), E> {
-        let bytes: usize = jobs.iter().map(Job::json_bytes).sum();
+        let bytes: usize = jobs.iter().map(|j| j.data.len()).sum();
         let split = match chunk {
             Some(chunk) if bytes >= PARALLEL_MIN_BYTES => {
                 // Halves of about equal bytes: a controller message is four
@@ -242,7 +230,7 @@ impl Lanes {
                 let split = jobs
                     .iter()
                     .position(|j| {
-                        sum += j.json_bytes();
+                        sum += j.data.len();
                         2 * sum >= bytes
                     })
                     .map_or(jobs.len(), |i| i + 1);

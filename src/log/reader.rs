@@ -36,10 +36,9 @@
 //! that it keeps the metadata and the events (a run logs a handful), the
 //! decoded values of one chunk (8 bytes per number and about 130 bytes of
 //! bookkeeping per message, in buffers as large as the largest chunk's),
-//! and per frame channel
-//! and decoding thread the layout of its last message (`frame_layout`, at
-//! most one message's bytes). So
-//! memory depends on the chunk size and the number of channels and fields,
+//! and per frame channel and decoding thread the layout of its last message
+//! (`frame_layout`, at most one message's bytes). So memory depends on the
+//! chunk size and the number of channels and fields,
 //! not on the log's length: `heli bench replay` measures it on a 3.6 M-frame
 //! log (the README has the figure). [`read_run`] keeps every frame, 8 bytes
 //! per field per frame (about 1.4 GB for that log): it is for short logs
@@ -751,7 +750,9 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
     /// together (module `frame_batch`), and every other record waits for
     /// those before it, so that whatever is reported first is what comes
     /// first in the file. A CDR frame is decoded at once: queueing it cost
-    /// a CDR replay a fifth of its time, and it is too cheap to split.
+    /// a CDR replay a fifth of its time, and handing CDR frames to the
+    /// helper made it slower still (2.7 s against 2.2 s for the 3.6 M-frame
+    /// log).
     fn chunk(
         &mut self,
         records: Vec<ChunkRecord<'_>>,
