@@ -4,23 +4,38 @@
 //! 3.6 M-frame JSON log the decoding thread worked three times as long as
 //! the thread that reads and decompresses the chunks, so the replay waited
 //! on one core while the other idled. A batch is the frame messages of one
-//! chunk, in file order ([`Job`]s); [`Lanes::decode_each`] splits it in two
-//! halves of about equal bytes, one decoded by the calling thread and one
-//! by a helper thread (`log-decode`, started with the first batch worth
-//! it), each with its own decoders, since a [`FrameShape`] learns the
-//! layout of the messages it decodes (`frame_layout`). The reader then
-//! takes the results in file order ([`Lanes::decode_each`]), checks frame
-//! continuity and feeds the sink as it did message by message.
+//! chunk, in file order ([`Job`]s). [`Lanes::decode_each`] hands a batch
+//! to a helper thread (`log-decode`, started with the first batch worth
+//! it), and the two decode it in blocks of [`BLOCK_JOBS`] messages: the
+//! calling thread from the front, each result handed to the reader as soon
+//! as it is decoded, the helper from the back, until they meet. Each has
+//! its own decoders, since a [`FrameShape`] learns the layout of the
+//! messages it decodes (`frame_layout`).
+//!
+//! Why they meet rather than split the batch in fixed halves: the calling
+//! thread also feeds the sink, and on two cores with the reading thread
+//! besides, either thread may be run late. With fixed halves the calling
+//! thread waited on the helper for a quarter of the replay (1.3 s of the
+//! 3.6 M-frame log's 5.7 s); meeting, each takes what it has time for.
+//!
+//! Why the helper's results wait ([`Lanes::catch_up`]): they are taken when
+//! the next batch has been handed over, so that the helper decodes the next
+//! chunk while the calling thread feeds the sink with its results, rather
+//! than idle. The reader calls [`Lanes::catch_up`] before anything it
+//! reports or hands over that is not a batch's result (a record, an error
+//! found before decoding, the end), so that the sink and the errors see
+//! everything in file order.
 //!
 //! Nothing changes but the time: a message's decoding depends on its bytes
 //! and its channel's shape alone (a learned layout decodes exactly as the
-//! scanner would), so either half gives the same values, and the first
+//! scanner would), so either thread gives the same values, and the first
 //! error in file order is the one reported. A batch too small to be worth
-//! the hand-over (under [`PARALLEL_MIN_BYTES`]), or one not within a chunk,
-//! is decoded by the calling thread alone, and so is every batch if the
-//! helper cannot be started or has gone. The reader batches JSON frames
-//! only: a CDR frame is read by a length check and loads, too cheap to be
-//! worth a batch (module `reader`), and comes here as a batch of one.
+//! the hand-over (under [`PARALLEL_MIN_BYTES`], or a single block), or one
+//! not within a chunk, is decoded by the calling thread alone, and so is
+//! every batch if the helper cannot be started or has gone. The reader
+//! batches JSON frames only: a CDR frame is read by a length check and
+//! loads, too cheap to be worth a batch (module `reader`), and comes here
+//! as a batch of one.
 //!
 //! Why one long-lived helper fed by a channel: a thread pool's idle workers
 //! spin waiting for the next batch, and on two cores that spinning took
@@ -28,25 +43,33 @@
 //! chunk: 3.7 s more CPU on the 3.6 M-frame log, and no faster); a thread
 //! started per chunk cost its start-up and was often not run at once. The
 //! helper holds the chunk it decodes (an [`Arc`]) until it has decoded its
-//! half, so memory grows by the decoded values of one chunk: 8 bytes per
-//! number, and about 130 bytes per message of job, result and range, in
+//! blocks, so memory grows by the decoded values of two chunks (the
+//! helper's waiting results and the ones it is decoding): 8 bytes per
+//! number, and about 200 bytes per message of job, result and range, in
 //! buffers that keep the size of the largest chunk read.
 
 use super::cdr;
 use super::chunk::PlainChunk;
 use super::frame_decode::{Decoded, FrameShape};
 use std::ops::Range;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
-/// One frame message waiting to be decoded.
-pub(super) struct Job<'a> {
+/// Which message a result is of, for the reader's checks and errors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct MessageId {
     /// The frame channel's index (`FrameChannel::index`).
     pub channel: usize,
     pub channel_id: u16,
-    /// The message's index in its channel, for errors.
+    /// The message's index in its channel.
     pub index: usize,
+}
+
+/// One frame message waiting to be decoded.
+pub(super) struct Job<'a> {
+    pub id: MessageId,
     pub data: &'a [u8],
     /// Whether the message is CDR (else JSON).
     pub cdr: bool,
@@ -55,7 +78,7 @@ pub(super) struct Job<'a> {
 impl<'a> Job<'a> {
     /// What a lane decodes: channel, data and whether CDR.
     fn parts(&self) -> (usize, &'a [u8], bool) {
-        (self.channel, self.data, self.cdr)
+        (self.id.channel, self.data, self.cdr)
     }
 }
 
@@ -64,16 +87,64 @@ impl<'a> Job<'a> {
 /// well under one.
 pub(super) const PARALLEL_MIN_BYTES: usize = 16 * 1024;
 
-/// One decoded message: its `k` and `t_s` or what is wrong with it, and
-/// where its values and flags are in its [`Output`].
-type Entry = (Result<(u64, f64), String>, Range<usize>, Range<usize>);
+/// Messages per block: the unit the calling thread and the helper claim
+/// of a batch. Small enough that neither waits long for the other's last
+/// block (a message decodes in about a microsecond), large enough that
+/// claiming is rare (one atomic operation per block).
+const BLOCK_JOBS: usize = 64;
 
-/// What one lane decoded, in job order.
+/// The jobs of block `b` of a batch of `n` jobs.
+fn block(b: usize, n: usize) -> Range<usize> {
+    (b * BLOCK_JOBS).min(n)..((b + 1) * BLOCK_JOBS).min(n)
+}
+
+/// One message the helper decoded: which, its `k` and `t_s` or what is
+/// wrong with it, and where its values and flags are in its [`Output`].
+type Entry = (
+    MessageId,
+    Result<(u64, f64), String>,
+    Range<usize>,
+    Range<usize>,
+);
+
+/// What the helper decoded of a batch: its blocks in the order it decoded
+/// them (last first), each block's results in job order.
 #[derive(Default)]
 struct Output {
     entries: Vec<Entry>,
     values: Vec<f64>,
     flags: Vec<bool>,
+    /// Per block decoded: the index of its first entry.
+    blocks: Vec<usize>,
+}
+
+impl Output {
+    fn clear(&mut self) {
+        self.entries.clear();
+        self.values.clear();
+        self.flags.clear();
+        self.blocks.clear();
+    }
+
+    /// Every entry in job order: the blocks were decoded last first.
+    fn in_job_order(&self) -> impl Iterator<Item = &Entry> {
+        (0..self.blocks.len()).rev().flat_map(move |i| {
+            let end = self
+                .blocks
+                .get(i + 1)
+                .copied()
+                .unwrap_or(self.entries.len());
+            &self.entries[self.blocks[i]..end]
+        })
+    }
+
+    fn outcome<'a>(&'a self, (_, frame, values, flags): &'a Entry) -> Outcome<'a> {
+        Outcome::of(
+            frame,
+            &self.values[values.clone()],
+            &self.flags[flags.clone()],
+        )
+    }
 }
 
 /// A decoder per frame channel.
@@ -98,18 +169,13 @@ impl Lane {
         }
     }
 
-    /// Decodes `(channel, data, cdr)` messages into `out`, cleared first.
-    fn decode<'d>(
-        &mut self,
-        jobs: impl Iterator<Item = (usize, &'d [u8], bool)>,
-        convert: &[Vec<bool>],
-        out: &mut Output,
-    ) {
-        out.entries.clear();
-        out.values.clear();
-        out.flags.clear();
-        for job in jobs {
-            let decoded = self.decode_one(job, convert);
+    /// Decodes block `b` of `batch`, adding its results to `out`.
+    fn decode_block(&mut self, batch: &Batch, b: usize, out: &mut Output) {
+        let bytes = batch.chunk.bytes();
+        out.blocks.push(out.entries.len());
+        for (id, range, cdr) in &batch.jobs[block(b, batch.jobs.len())] {
+            let decoded =
+                self.decode_one((id.channel, &bytes[range.clone()], *cdr), &batch.convert);
             let (values, flags) = if decoded.is_ok() {
                 let v = out.values.len();
                 out.values.extend_from_slice(&self.scratch.values);
@@ -119,18 +185,80 @@ impl Lane {
             } else {
                 (0..0, 0..0)
             };
-            out.entries.push((decoded, values, flags));
+            out.entries.push((*id, decoded, values, flags));
         }
+    }
+
+    /// Decodes `job` and hands the result to `take`.
+    fn decode_and_take<E>(
+        &mut self,
+        job: &Job<'_>,
+        convert: &[Vec<bool>],
+        take: &mut impl FnMut(MessageId, Outcome<'_>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let frame = self.decode_one(job.parts(), convert);
+        let scratch = &self.scratch;
+        take(job.id, Outcome::of(&frame, &scratch.values, &scratch.flags))
     }
 }
 
-/// Work for the helper: messages at byte ranges of a chunk, `(channel,
-/// range, cdr)`, and the output to fill (handed back and forth, so that
-/// its buffers are reused).
-struct Work {
+/// A batch being decoded: messages at byte ranges of a chunk, in blocks of
+/// [`BLOCK_JOBS`], and which blocks are still unclaimed.
+struct Batch {
     chunk: Arc<PlainChunk>,
-    jobs: Vec<(usize, Range<usize>, bool)>,
-    convert: Vec<Vec<bool>>,
+    jobs: Vec<(MessageId, Range<usize>, bool)>,
+    convert: Arc<[Vec<bool>]>,
+    /// The block the helper decodes first, claimed for it at the hand-over
+    /// (the last), so that it takes part in every batch however late it
+    /// starts.
+    given: usize,
+    /// Blocks `front..back` are unclaimed, `front` in the high half. The
+    /// calling thread claims from the front, the helper from the back.
+    unclaimed: AtomicU64,
+}
+
+impl Batch {
+    fn blocks(jobs: usize) -> usize {
+        jobs.div_ceil(BLOCK_JOBS)
+    }
+
+    /// Claims the first unclaimed block (`from_front`) or the last.
+    fn claim(&self, from_front: bool) -> Option<usize> {
+        let mut now = self.unclaimed.load(Ordering::Acquire);
+        loop {
+            let (front, back) = (now >> 32, now & u64::from(u32::MAX));
+            if front >= back {
+                return None;
+            }
+            let (claimed, next) = if from_front {
+                (front, ((front + 1) << 32) | back)
+            } else {
+                (back - 1, (front << 32) | (back - 1))
+            };
+            match self.unclaimed.compare_exchange_weak(
+                now,
+                next,
+                Ordering::AcqRel,
+                Ordering::Acquire,
+            ) {
+                // A block number fits in 32 bits: a batch is one chunk's
+                // messages (`hand_over` checks).
+                Ok(_) => return Some(claimed as usize),
+                Err(seen) => now = seen,
+            }
+        }
+    }
+
+    /// Leaves no block to claim: the calling thread has stopped.
+    fn close(&self) {
+        self.unclaimed.store(0, Ordering::Release);
+    }
+}
+
+/// Work for the helper: a batch, and the output to fill (handed back and
+/// forth, so that its buffers are reused).
+struct Work {
+    batch: Arc<Batch>,
     out: Output,
 }
 
@@ -148,20 +276,17 @@ impl Helper {
         let thread = std::thread::Builder::new()
             .name("log-decode".into())
             .spawn(move || {
-                for w in inbox {
-                    let Work {
-                        chunk,
-                        jobs,
-                        convert,
-                        mut out,
-                    } = w;
-                    let bytes = chunk.bytes();
-                    let parts = jobs.iter().map(|(c, r, cdr)| (*c, &bytes[r.clone()], *cdr));
-                    lane.decode(parts, &convert, &mut out);
-                    // The chunk is let go before its results are handed
+                for Work { batch, mut out } in inbox {
+                    out.clear();
+                    let mut next = Some(batch.given);
+                    while let Some(b) = next {
+                        lane.decode_block(&batch, b, &mut out);
+                        next = batch.claim(false);
+                    }
+                    // The chunk is let go before the results are handed
                     // back, so that it is not alive past the reader's
                     // bound (module `reader`, "Memory").
-                    drop(chunk);
+                    drop(batch);
                     if outbox.send(out).is_err() {
                         return;
                     }
@@ -175,14 +300,18 @@ impl Helper {
 /// helper.
 pub(super) struct Lanes {
     first: Lane,
-    first_out: Output,
     /// The helper's lane until the helper starts with it.
     spare: Option<Lane>,
     helper: Option<Helper>,
-    /// The helper's output of the last batch.
-    second_out: Output,
-    /// How many of the last batch's jobs the calling thread decoded.
-    split: usize,
+    /// The helper's results of the last batch it took part in, until they
+    /// are taken.
+    waiting: Option<Output>,
+    /// An output for the helper to fill.
+    spare_out: Output,
+    /// The `convert` of the last batch handed over, shared with the helper.
+    convert: Arc<[Vec<bool>]>,
+    /// How many of the last batch's jobs the helper decoded.
+    helped: usize,
 }
 
 impl Lanes {
@@ -195,11 +324,12 @@ impl Lanes {
         };
         Lanes {
             first: lane(),
-            first_out: Output::default(),
             spare: Some(lane()),
             helper: None,
-            second_out: Output::default(),
-            split: 0,
+            waiting: None,
+            spare_out: Output::default(),
+            convert: Arc::from(Vec::new()),
+            helped: 0,
         }
     }
 
@@ -210,75 +340,110 @@ impl Lanes {
     }
 
     /// Decodes `jobs`, whose data are all within `chunk` when it is given,
-    /// and hands each result to `take`, in order, until it fails: half on
-    /// the helper when they are many bytes, else one by one, each
-    /// taken as soon as it is decoded (no copy: that cost a CDR replay a
-    /// quarter of its time).
+    /// and hands the results to `take`, in order, until it fails: first
+    /// the results still waiting from the batch before, then those of
+    /// `jobs`. When the jobs are many bytes the helper decodes blocks from
+    /// the back while this thread decodes and takes them from the front;
+    /// the helper's results then wait for the next call (or
+    /// [`Lanes::catch_up`]).
     pub fn decode_each<E>(
         &mut self,
         jobs: &[Job<'_>],
         convert: &[Vec<bool>],
         chunk: Option<&Arc<PlainChunk>>,
-        mut take: impl FnMut(&Job<'_>, Outcome<'_>) -> Result<(), E>,
+        mut take: impl FnMut(MessageId, Outcome<'_>) -> Result<(), E>,
     ) -> Result<(), E> {
         let bytes: usize = jobs.iter().map(|j| j.data.len()).sum();
-        let split = match chunk {
-            Some(chunk) if bytes >= PARALLEL_MIN_BYTES => {
-                // Halves of about equal bytes: a controller message is four
-                // times a state's.
-                let mut sum = 0;
-                let split = jobs
-                    .iter()
-                    .position(|j| {
-                        sum += j.data.len();
-                        2 * sum >= bytes
-                    })
-                    .map_or(jobs.len(), |i| i + 1);
-                // Nothing to hand over when the last message is half the bytes.
-                (split < jobs.len() && self.hand_over(chunk, &jobs[split..], convert))
-                    .then_some(split)
+        let batch = match chunk {
+            Some(chunk) if bytes >= PARALLEL_MIN_BYTES && Batch::blocks(jobs.len()) >= 2 => {
+                self.hand_over(chunk, jobs, convert)
             }
             _ => None,
         };
-        let Some(split) = split else {
-            self.split = jobs.len();
+        // Taken after the hand-over: the helper decodes this batch
+        // meanwhile.
+        let caught_up = self.catch_up(&mut take);
+        let Some(batch) = batch else {
+            caught_up?;
+            self.helped = 0;
             for job in jobs {
-                let frame = self.first.decode_one(job.parts(), convert);
-                let scratch = &self.first.scratch;
-                take(job, Outcome::of(&frame, &scratch.values, &scratch.flags))?;
+                self.first.decode_and_take(job, convert, &mut take)?;
             }
             return Ok(());
         };
-        let (mine, theirs) = jobs.split_at(split);
-        self.split = split;
-        self.first
-            .decode(mine.iter().map(Job::parts), convert, &mut self.first_out);
-        match self.helper.as_ref().map(|h| h.done.recv()) {
-            Some(Ok(out)) => self.second_out = out,
-            // The helper has gone (it cannot, but if it did): its half
-            // here, and no helper from now on.
-            _ => {
-                self.helper = None;
-                let mut out = Output::default();
-                self.first
-                    .decode(theirs.iter().map(Job::parts), convert, &mut out);
-                self.second_out = out;
+        let n = jobs.len();
+        // This thread's blocks are the first ones: it took jobs `..here`.
+        let mut here = 0;
+        let mut taken = caught_up;
+        if taken.is_ok() {
+            'claiming: while let Some(b) = batch.claim(true) {
+                for job in &jobs[block(b, n)] {
+                    taken = self.first.decode_and_take(job, convert, &mut take);
+                    if taken.is_err() {
+                        break 'claiming;
+                    }
+                }
+                here = block(b, n).end;
             }
         }
-        for (i, job) in jobs.iter().enumerate() {
-            take(job, self.get(i))?;
+        // After a failure here the helper stops at its block, and it is
+        // waited for even then, so that its next output is the next
+        // batch's.
+        batch.close();
+        drop(batch);
+        match self.helper.as_ref().map(|h| h.done.recv()) {
+            Some(Ok(out)) => {
+                self.helped = out.entries.len();
+                // After a failure nothing more is taken of this batch.
+                match taken {
+                    Ok(()) => self.waiting = Some(out),
+                    Err(_) => self.spare_out = out,
+                }
+                taken
+            }
+            // The helper has gone (it cannot, but if it did): there is no
+            // helper from now on, and what it claimed is decoded here.
+            _ => {
+                self.helper = None;
+                self.helped = 0;
+                taken?;
+                for job in &jobs[here..] {
+                    self.first.decode_and_take(job, convert, &mut take)?;
+                }
+                Ok(())
+            }
         }
-        Ok(())
     }
 
-    /// Sends `jobs` to the helper, starting it if need be; false if there
-    /// is no helper or a job is not within `chunk`.
+    /// Hands the helper's waiting results, if any, to `take`, in order,
+    /// until it fails.
+    pub fn catch_up<E>(
+        &mut self,
+        take: &mut impl FnMut(MessageId, Outcome<'_>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let Some(out) = self.waiting.take() else {
+            return Ok(());
+        };
+        let taken = out
+            .in_job_order()
+            .try_for_each(|entry| take(entry.0, out.outcome(entry)));
+        self.spare_out = out;
+        taken
+    }
+
+    /// Sends `jobs` to the helper as a batch, starting it if need be; None
+    /// if there is no helper, a job is not within `chunk`, or the jobs are
+    /// too many for a batch.
     fn hand_over(
         &mut self,
         chunk: &Arc<PlainChunk>,
         jobs: &[Job<'_>],
         convert: &[Vec<bool>],
-    ) -> bool {
+    ) -> Option<Arc<Batch>> {
+        let given = Batch::blocks(jobs.len()) - 1;
+        if u32::try_from(given).is_err() {
+            return None;
+        }
         let bytes = chunk.bytes();
         let base = bytes.as_ptr() as usize;
         let mut at = Vec::with_capacity(jobs.len());
@@ -286,45 +451,34 @@ impl Lanes {
             let start = (j.data.as_ptr() as usize).wrapping_sub(base);
             let range = start..start.saturating_add(j.data.len());
             if bytes.get(range.clone()).map(<[u8]>::as_ptr) != Some(j.data.as_ptr()) {
-                return false;
+                return None;
             }
-            at.push((j.channel, range, j.cdr));
+            at.push((j.id, range, j.cdr));
         }
         if self.helper.is_none() {
-            let Some(lane) = self.spare.take() else {
-                return false;
-            };
+            let lane = self.spare.take()?;
             self.helper = Helper::start(lane).ok();
         }
-        let Some(helper) = &self.helper else {
-            return false;
-        };
-        let work = Work {
+        let helper = self.helper.as_ref()?;
+        if *self.convert != *convert {
+            self.convert = Arc::from(convert);
+        }
+        let batch = Arc::new(Batch {
             chunk: Arc::clone(chunk),
             jobs: at,
-            convert: convert.to_vec(),
-            out: std::mem::take(&mut self.second_out),
+            convert: Arc::clone(&self.convert),
+            given,
+            unclaimed: AtomicU64::new(given as u64),
+        });
+        let work = Work {
+            batch: Arc::clone(&batch),
+            out: std::mem::take(&mut self.spare_out),
         };
         if helper.work.send(work).is_err() {
             self.helper = None;
-            return false;
+            return None;
         }
-        true
-    }
-
-    /// Job `i`'s result of the last batch split.
-    fn get(&self, i: usize) -> Outcome<'_> {
-        let (out, i) = if i < self.split {
-            (&self.first_out, i)
-        } else {
-            (&self.second_out, i - self.split)
-        };
-        let (frame, values, flags) = &out.entries[i];
-        Outcome::of(
-            frame,
-            &out.values[values.clone()],
-            &out.flags[flags.clone()],
-        )
+        Some(batch)
     }
 }
 
@@ -403,65 +557,156 @@ mod tests {
         }
     }
 
-    /// A job's result: frame or error, value bits, flags.
-    type Owned = (Result<(u64, f64), String>, Vec<u64>, Vec<bool>);
+    /// A job's result: which, frame or error, value bits, flags.
+    type Owned = (MessageId, Result<(u64, f64), String>, Vec<u64>, Vec<bool>);
 
-    /// Every job's result, as the reader takes them, and whether the
-    /// helper decoded part of them.
+    /// A `take` that keeps each result in `got`, and fails instead of
+    /// keeping the one at `fail_at`.
+    fn keeping(
+        got: &mut Vec<Owned>,
+        fail_at: Option<usize>,
+    ) -> impl FnMut(MessageId, Outcome<'_>) -> Result<(), usize> + '_ {
+        move |id, o| {
+            if fail_at == Some(got.len()) {
+                return Err(got.len());
+            }
+            let values = o.values.iter().map(|v| v.to_bits()).collect();
+            got.push((
+                id,
+                o.frame.map_err(str::to_string),
+                values,
+                o.flags.to_vec(),
+            ));
+            Ok(())
+        }
+    }
+
+    /// Every job's result of `batches` batches of `jobs` in a row, as the
+    /// reader takes them (the last batch's waiting results taken at the
+    /// end), and whether the helper took part in every batch.
     fn outcomes(
         lanes: &mut Lanes,
         jobs: &[Job<'_>],
         convert: &[Vec<bool>],
         chunk: Option<&Arc<PlainChunk>>,
+        batches: usize,
     ) -> (Vec<Owned>, bool) {
         let mut got = Vec::new();
-        let taken: Result<(), ()> = lanes.decode_each(jobs, convert, chunk, |_, o| {
-            let values = o.values.iter().map(|v| v.to_bits()).collect();
-            got.push((o.frame.map_err(str::to_string), values, o.flags.to_vec()));
-            Ok(())
-        });
-        assert!(taken.is_ok());
-        (got, lanes.split < jobs.len())
+        let mut helped = true;
+        for _ in 0..batches {
+            let taken = lanes.decode_each(jobs, convert, chunk, keeping(&mut got, None));
+            assert!(taken.is_ok());
+            helped &= lanes.helped > 0;
+        }
+        assert!(lanes.catch_up(&mut keeping(&mut got, None)).is_ok());
+        (got, helped)
+    }
+
+    /// `n` messages of both channels, every `broken`-th one bad, in one
+    /// chunk.
+    fn chunk_of(n: u64, broken: u64) -> Arc<PlainChunk> {
+        let texts: Vec<String> = (0..n)
+            .map(|k| {
+                message(
+                    (k % 2) as usize,
+                    k,
+                    k as f64 * 0.25,
+                    k % broken == broken - 1,
+                )
+            })
+            .collect();
+        Arc::new(PlainChunk::from_bytes(texts.concat().into_bytes()))
+    }
+
+    /// The jobs of a chunk of concatenated messages, each ending with `}`
+    /// followed by `{` or the end.
+    fn jobs_of(chunk: &PlainChunk, channel_of: impl Fn(usize) -> usize) -> Vec<Job<'_>> {
+        let bytes = chunk.bytes();
+        let mut jobs = Vec::new();
+        let mut start = 0;
+        for end in 1..=bytes.len() {
+            if bytes[end - 1] == b'}' && bytes.get(end).is_none_or(|&b| b == b'{') {
+                let index = jobs.len();
+                let channel = channel_of(index);
+                jobs.push(Job {
+                    id: MessageId {
+                        channel,
+                        channel_id: channel as u16,
+                        index,
+                    },
+                    data: &bytes[start..end],
+                    cdr: false,
+                });
+                start = end;
+            }
+        }
+        jobs
     }
 
     proptest! {
-        /// A chunk's messages decoded half by the helper give what one
-        /// thread gives, job by job (values, flags and errors), whatever
-        /// the mix of channels and where the bad messages are.
+        /// A chunk's messages decoded by the two threads give what one
+        /// thread gives, job by job and in order (values, flags and
+        /// errors), batch after batch with the helper's results waiting
+        /// for the next, whatever the mix of channels and where the bad
+        /// messages are.
         #[test]
         fn two_lanes_decode_as_one(
             messages in proptest::collection::vec((0usize..2, any::<f64>(), proptest::bool::weighted(0.02)), 200..600),
         ) {
             let mut bytes = Vec::new();
-            let mut at = Vec::new();
+            let mut channels = Vec::new();
             for (k, (channel, v, broken)) in messages.iter().enumerate() {
-                let text = message(*channel, k as u64, *v, *broken);
-                at.push((*channel, bytes.len()..bytes.len() + text.len()));
-                bytes.extend_from_slice(text.as_bytes());
+                bytes.extend_from_slice(message(*channel, k as u64, *v, *broken).as_bytes());
+                channels.push(*channel);
             }
             prop_assume!(bytes.len() >= PARALLEL_MIN_BYTES);
             let chunk = Arc::new(PlainChunk::from_bytes(bytes));
-            let jobs: Vec<Job<'_>> = at
-                .iter()
-                .enumerate()
-                .map(|(index, (channel, r))| Job {
-                    channel: *channel,
-                    channel_id: *channel as u16,
-                    index,
-                    data: &chunk.bytes()[r.clone()],
-                    cdr: false,
-                })
-                .collect();
+            let jobs = jobs_of(&chunk, |i| channels[i]);
+            prop_assert_eq!(jobs.len(), messages.len());
             let convert = vec![vec![true; 2], vec![true; 3]];
-            let (alone, helped) = outcomes(&mut Lanes::new(2, shape), &jobs, &convert, None);
+            let (alone, helped) = outcomes(&mut Lanes::new(2, shape), &jobs, &convert, None, 3);
             prop_assert!(!helped);
-            let mut two = Lanes::new(2, shape);
-            // Twice, so that the second batch meets layouts learned from the first.
+            // Three batches in a row, so that later ones meet layouts
+            // learned from the first, and results that waited.
+            let (two, helped) = outcomes(&mut Lanes::new(2, shape), &jobs, &convert, Some(&chunk), 3);
+            prop_assert!(helped, "the helper took no part in a batch");
+            prop_assert_eq!(two, alone);
+        }
+    }
+
+    /// A `take` that fails stops the results there, wherever the result is
+    /// (this thread's part, or the helper's, waiting), and the lanes then
+    /// decode the next batch as if nothing had happened.
+    #[test]
+    fn a_failure_stops_at_its_result() {
+        let chunk = chunk_of(500, 7);
+        let jobs = jobs_of(&chunk, |i| i % 2);
+        assert_eq!(jobs.len(), 500);
+        let convert = [vec![true; 2], vec![true; 3]];
+        let (want, _) = outcomes(&mut Lanes::new(2, shape), &jobs, &convert, None, 1);
+        for fail_at in [0, 1, 63, 64, 250, 437, 499] {
+            let mut lanes = Lanes::new(2, shape);
+            let mut got = Vec::new();
+            let mut failed = None;
+            // Two batches at most: the second call takes the first's
+            // waiting results first.
             for _ in 0..2 {
-                let (split, helped) = outcomes(&mut two, &jobs, &convert, Some(&chunk));
-                prop_assert!(helped, "the helper took no part");
-                prop_assert_eq!(&split, &alone);
+                let taken = lanes.decode_each(
+                    &jobs,
+                    &convert,
+                    Some(&chunk),
+                    keeping(&mut got, Some(fail_at)),
+                );
+                if let Err(at) = taken {
+                    failed = Some(at);
+                    break;
+                }
             }
+            assert_eq!(failed, Some(fail_at));
+            assert_eq!(got[..], want[..fail_at], "failing at {fail_at}");
+            let (after, helped) = outcomes(&mut lanes, &jobs, &convert, Some(&chunk), 1);
+            assert!(helped);
+            assert_eq!(after, want, "after failing at {fail_at}");
         }
     }
 
@@ -472,31 +717,22 @@ mod tests {
         let texts: Vec<String> = (0..400).map(|k| message(0, k, 0.5, false)).collect();
         let chunk = Arc::new(PlainChunk::from_bytes(texts.concat().into_bytes()));
         let elsewhere = message(0, 400, 0.25, false);
-        let mut jobs = Vec::new();
-        let mut at = 0;
-        for (index, text) in texts.iter().enumerate() {
-            jobs.push(Job {
+        let mut jobs = jobs_of(&chunk, |_| 0);
+        jobs.push(Job {
+            id: MessageId {
                 channel: 0,
                 channel_id: 0,
-                index,
-                data: &chunk.bytes()[at..at + text.len()],
-                cdr: false,
-            });
-            at += text.len();
-        }
-        jobs.push(Job {
-            channel: 0,
-            channel_id: 0,
-            index: 400,
+                index: 400,
+            },
             data: elsewhere.as_bytes(),
             cdr: false,
         });
         let mut lanes = Lanes::new(2, shape);
         let convert = [vec![true; 2], vec![true; 3]];
-        let (got, helped) = outcomes(&mut lanes, &jobs, &convert, Some(&chunk));
+        let (got, helped) = outcomes(&mut lanes, &jobs, &convert, Some(&chunk), 1);
         assert!(!helped);
         assert!(lanes.helper.is_none());
         let want = [0.25f64, -1.5e-7].map(f64::to_bits).to_vec();
-        assert_eq!(got[400], (Ok((400, 0.4)), want, vec![]));
+        assert_eq!(got[400], (jobs[400].id, Ok((400, 0.4)), want, vec![]));
     }
 }

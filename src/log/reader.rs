@@ -25,7 +25,7 @@
 //! [`stream_run`] reads on up to three threads: a reading thread reads the
 //! file's records and decompresses each chunk (checking its CRC) while the
 //! calling thread decodes the frames of the chunk before it, with a helper
-//! taking half of each chunk of JSON frames (module `frame_batch`; CDR
+//! taking part of each chunk of JSON frames (module `frame_batch`; CDR
 //! frames are too cheap to split); at most `CHUNKS_AHEAD` (one)
 //! decompressed chunk waits between them. So at most three decompressed
 //! chunks are alive at once (one being decoded, one waiting, one being
@@ -34,7 +34,8 @@
 //! 256 KiB for linear runs and 64 KiB for JSBSim runs, see the writer):
 //! about 1 MiB for heli's logs, at most 1 GiB for another tool's. Besides
 //! that it keeps the metadata and the events (a run logs a handful), the
-//! decoded values of one chunk (8 bytes per number and about 130 bytes of
+//! decoded values of at most two chunks (the helper's part of one waits
+//! while it decodes the next: 8 bytes per number and about 200 bytes of
 //! bookkeeping per message, in buffers as large as the largest chunk's),
 //! and per frame channel and decoding thread the layout of its last message
 //! (`frame_layout`, at most one message's bytes). So memory depends on the
@@ -50,7 +51,7 @@
 
 use super::chunk::{ChunkDecoder, ChunkRecord, PlainChunk};
 use super::error::LogError;
-use super::frame_batch::{Job, Lanes};
+use super::frame_batch::{Job, Lanes, MessageId};
 use super::frame_decode::FrameShape;
 use super::records::Records;
 use super::schema::{
@@ -483,9 +484,13 @@ fn decode(
             }
             Item::Record(Record::DataEnd(_)) => saw_data_end = true,
             Item::Record(Record::Footer(_)) => saw_footer = true,
-            Item::Record(other) => acc.record(other)?,
+            Item::Record(other) => {
+                acc.catch_up()?;
+                acc.record(other)?;
+            }
         }
     }
+    acc.catch_up()?;
     // The record stream checks the end magic after the footer.
     let truncation = if saw_footer && stopped.is_none() {
         None
@@ -770,17 +775,27 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                         Ok(job) => jobs.extend(job),
                         Err(e) => {
                             self.flush(&mut jobs, plain)?;
+                            self.catch_up()?;
                             return Err(e);
                         }
                     }
                 }
                 ChunkRecord::Other(r) => {
                     self.flush(&mut jobs, plain)?;
+                    self.catch_up()?;
                     self.record(*r)?;
                 }
             }
         }
+        // Part of the results may wait for the next batch (module
+        // `frame_batch`).
         self.flush(&mut jobs, plain)
+    }
+
+    /// Hands the sink the frames whose results still wait (module
+    /// `frame_batch`): done before anything else is read or reported.
+    fn catch_up(&mut self) -> Result<(), LogError> {
+        self.deliver(&[], None)
     }
 
     /// Delivers the queued `jobs` and empties the queue.
@@ -846,16 +861,19 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
         }
         let cdr = cdr.map_err(|detail| self.bad_message(channel_id, index, detail))?;
         Ok(Some(Job {
-            channel: channel.index(),
-            channel_id,
-            index,
+            id: MessageId {
+                channel: channel.index(),
+                channel_id,
+                index,
+            },
             data,
             cdr,
         }))
     }
 
     /// Decodes frame messages, checks that each channel's frames follow
-    /// on, and hands them to the sink, in order; stops at the first bad one.
+    /// on, and hands them to the sink, in order, after those whose results
+    /// waited; stops at the first bad one.
     fn deliver(
         &mut self,
         jobs: &[Job<'_>],
