@@ -458,3 +458,127 @@ fn a_full_disk_finishes_the_log_at_its_last_chunk() {
         assert!(!second.exists(), "{kind}: an empty log was left behind");
     }
 }
+
+/// What a re-chunked log holds right after its first chunk.
+#[derive(Debug, Clone, Copy)]
+enum AfterFirstChunk {
+    Nothing,
+    /// An `/events` message that is not JSON, last in the first chunk.
+    BadEvent,
+    /// A second `heli.run` metadata record, between the chunks.
+    RunMetadata,
+}
+
+/// The synthetic run of `frames` frames re-written by the `mcap` crate's
+/// writer (not ours) without the messages of frame `gap`, its first chunk
+/// ending after frame `first_chunk - 1` and followed by `after`; the rest
+/// in a second chunk.
+fn rechunked(frames: u64, gap: Option<u64>, first_chunk: u64, after: AfterFirstChunk) -> Vec<u8> {
+    use mcap::records::{MessageHeader, Metadata};
+    use std::collections::{BTreeMap, HashMap};
+    let full = log_bytes(frames, LogOptions::default());
+    let summary = mcap::Summary::read(&full).unwrap().unwrap();
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut w = mcap::WriteOptions::new()
+        .chunk_size(None)
+        .create(&mut out)
+        .unwrap();
+    let mut run_metadata = None;
+    for index in &summary.metadata_indexes {
+        let m = mcap::read::metadata(&full, index).unwrap();
+        if m.name == "heli.run" {
+            run_metadata = Some(m.clone());
+        }
+        w.write_metadata(&m).unwrap();
+    }
+    let mut channels = HashMap::new();
+    let mut events = None;
+    let mut first_chunk_done = false;
+    for m in mcap::MessageStream::new(&full).unwrap() {
+        let m = m.unwrap();
+        let c = &m.channel;
+        let id = *channels.entry(c.id).or_insert_with(|| {
+            let schema = c
+                .schema
+                .as_ref()
+                .map_or(0, |s| w.add_schema(&s.name, &s.encoding, &s.data).unwrap());
+            w.add_channel(schema, &c.topic, &c.message_encoding, &BTreeMap::new())
+                .unwrap()
+        });
+        if c.topic == "/events" {
+            events = Some(id);
+        }
+        let k = serde_json::from_slice::<serde_json::Value>(&m.data)
+            .ok()
+            .and_then(|v| v["k"].as_u64());
+        if !first_chunk_done && k.is_some_and(|k| k >= first_chunk) {
+            first_chunk_done = true;
+            if let AfterFirstChunk::BadEvent = after {
+                let header = MessageHeader {
+                    channel_id: events.unwrap(),
+                    sequence: 0,
+                    log_time: m.log_time,
+                    publish_time: m.publish_time,
+                };
+                w.write_to_known_channel(&header, b"not an event").unwrap();
+            }
+            w.flush().unwrap();
+            if let AfterFirstChunk::RunMetadata = after {
+                let m: &Metadata = run_metadata.as_ref().unwrap();
+                w.write_metadata(m).unwrap();
+            }
+        }
+        if k.is_some() && k == gap {
+            continue;
+        }
+        let header = MessageHeader {
+            channel_id: id,
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        w.write_to_known_channel(&header, &m.data).unwrap();
+    }
+    w.finish().unwrap();
+    drop(w);
+    out.into_inner()
+}
+
+/// A bad frame is reported before whatever follows it in the file, also
+/// when its decoded result still waits to be handed over (the helper's
+/// part of a batch waits for the next one, module `frame_batch`): a gap in
+/// the last frames of the first chunk, followed by a bad event in the same
+/// chunk or by a `heli.run` record out of place after it, is reported as
+/// the gap.
+#[test]
+fn a_bad_frame_is_reported_before_what_follows_it() {
+    // 600 frames: the first chunk's 500 frames are thousands of messages,
+    // enough for the reader's helper, which decodes the last of them.
+    let (frames, first_chunk, gap) = (600, 500, 497);
+    let read_err = |bytes: Vec<u8>| read(&bytes).err().map(|e| e.to_string());
+    for after in [
+        AfterFirstChunk::Nothing,
+        AfterFirstChunk::BadEvent,
+        AfterFirstChunk::RunMetadata,
+    ] {
+        let err = read_err(rechunked(frames, Some(gap), first_chunk, after))
+            .unwrap_or_else(|| panic!("{after:?}: a log with a gap read as whole"));
+        assert!(
+            err.contains(&format!("frame k = {gap} was due")),
+            "{after:?}: {err}"
+        );
+        // Without the gap, what follows is an error of its own.
+        let other = read_err(rechunked(frames, None, first_chunk, after));
+        match after {
+            AfterFirstChunk::Nothing => assert_eq!(other, None),
+            AfterFirstChunk::BadEvent => {
+                let e = other.unwrap();
+                assert!(e.contains("/events"), "{e}");
+            }
+            AfterFirstChunk::RunMetadata => {
+                let e = other.unwrap();
+                assert!(e.contains("follows the first frame"), "{e}");
+            }
+        }
+    }
+}

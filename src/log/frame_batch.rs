@@ -3,8 +3,9 @@
 //! Decoding frames is most of a replay's work: on `heli bench replay`'s
 //! 3.6 M-frame JSON log the decoding thread worked three times as long as
 //! the thread that reads and decompresses the chunks, so the replay waited
-//! on one core while the other idled. A batch is the frame messages of one
-//! chunk, in file order ([`Job`]s). [`Lanes::decode_each`] hands a batch
+//! on one core while the other idled. A batch is a chunk's JSON frame
+//! messages in file order ([`Job`]s), up to whatever the reader handles
+//! itself (a CDR frame, another record). [`Lanes::decode_each`] hands a batch
 //! to a helper thread (`log-decode`, started with the first batch worth
 //! it), and the two decode it in blocks of [`BLOCK_JOBS`] messages: the
 //! calling thread from the front, each result handed to the reader as soon
@@ -16,12 +17,16 @@
 //! thread also feeds the sink, and on two cores with the reading thread
 //! besides, either thread may be run late. With fixed halves the calling
 //! thread waited on the helper for a quarter of the replay (1.3 s of the
-//! 3.6 M-frame log's 5.7 s); meeting, each takes what it has time for.
+//! 3.6 M-frame log's 5.7 s); meeting, each takes what it has time for,
+//! but for the last block, which is the helper's from the hand-over (so
+//! that it takes part in every batch): the calling thread may wait for
+//! that one block, a few tens of microseconds, when the helper starts late
+//! (0.2–0.4 s of the same replay in all).
 //!
 //! Why the helper's results wait ([`Lanes::catch_up`]): they are taken when
-//! the next batch has been handed over, so that the helper decodes the next
-//! chunk while the calling thread feeds the sink with its results, rather
-//! than idle. The reader calls [`Lanes::catch_up`] before anything it
+//! the next batch has been handed over, so that the helper decodes it
+//! while the calling thread feeds the sink with the results, rather than
+//! idle. The reader calls [`Lanes::catch_up`] before anything it
 //! reports or hands over that is not a batch's result (a record, an error
 //! found before decoding, the end), so that the sink and the errors see
 //! everything in file order.
@@ -43,10 +48,11 @@
 //! chunk: 3.7 s more CPU on the 3.6 M-frame log, and no faster); a thread
 //! started per chunk cost its start-up and was often not run at once. The
 //! helper holds the chunk it decodes (an [`Arc`]) until it has decoded its
-//! blocks, so memory grows by the decoded values of two chunks (the
-//! helper's waiting results and the ones it is decoding): 8 bytes per
-//! number, and about 200 bytes per message of job, result and range, in
-//! buffers that keep the size of the largest chunk read.
+//! blocks, and lets it go before handing its results over. Memory grows by
+//! two outputs of the helper (the results that wait and the ones being
+//! decoded), each at most one batch's: 8 bytes per number, and about 200
+//! bytes per message of job, result and range (estimated from the types'
+//! sizes), in buffers that keep the size of the largest batch read.
 
 use super::cdr;
 use super::chunk::PlainChunk;
@@ -89,8 +95,9 @@ pub(super) const PARALLEL_MIN_BYTES: usize = 16 * 1024;
 
 /// Messages per block: the unit the calling thread and the helper claim
 /// of a batch. Small enough that neither waits long for the other's last
-/// block (a message decodes in about a microsecond), large enough that
-/// claiming is rare (one atomic operation per block).
+/// block (a message decodes in well under a microsecond, a block in some
+/// tens), large enough that claiming is rare (one atomic operation per
+/// block).
 const BLOCK_JOBS: usize = 64;
 
 /// The jobs of block `b` of a batch of `n` jobs.
@@ -310,8 +317,6 @@ pub(super) struct Lanes {
     spare_out: Output,
     /// The `convert` of the last batch handed over, shared with the helper.
     convert: Arc<[Vec<bool>]>,
-    /// How many of the last batch's jobs the helper decoded.
-    helped: usize,
 }
 
 impl Lanes {
@@ -329,7 +334,6 @@ impl Lanes {
             waiting: None,
             spare_out: Output::default(),
             convert: Arc::from(Vec::new()),
-            helped: 0,
         }
     }
 
@@ -365,7 +369,6 @@ impl Lanes {
         let caught_up = self.catch_up(&mut take);
         let Some(batch) = batch else {
             caught_up?;
-            self.helped = 0;
             for job in jobs {
                 self.first.decode_and_take(job, convert, &mut take)?;
             }
@@ -393,7 +396,6 @@ impl Lanes {
         drop(batch);
         match self.helper.as_ref().map(|h| h.done.recv()) {
             Some(Ok(out)) => {
-                self.helped = out.entries.len();
                 // After a failure nothing more is taken of this batch.
                 match taken {
                     Ok(()) => self.waiting = Some(out),
@@ -405,7 +407,6 @@ impl Lanes {
             // helper from now on, and what it claimed is decoded here.
             _ => {
                 self.helper = None;
-                self.helped = 0;
                 taken?;
                 for job in &jobs[here..] {
                     self.first.decode_and_take(job, convert, &mut take)?;
@@ -440,7 +441,7 @@ impl Lanes {
         jobs: &[Job<'_>],
         convert: &[Vec<bool>],
     ) -> Option<Arc<Batch>> {
-        let given = Batch::blocks(jobs.len()) - 1;
+        let given = Batch::blocks(jobs.len()).checked_sub(1)?;
         if u32::try_from(given).is_err() {
             return None;
         }
@@ -581,22 +582,23 @@ mod tests {
         }
     }
 
-    /// Every job's result of `batches` batches of `jobs` in a row, as the
-    /// reader takes them (the last batch's waiting results taken at the
-    /// end), and whether the helper took part in every batch.
+    /// Every job's result of batches of `jobs` in a row, one per
+    /// `converts`, as the reader takes them (the last batch's waiting
+    /// results taken at the end), and whether the helper took part in
+    /// every batch.
     fn outcomes(
         lanes: &mut Lanes,
         jobs: &[Job<'_>],
-        convert: &[Vec<bool>],
+        converts: &[Vec<Vec<bool>>],
         chunk: Option<&Arc<PlainChunk>>,
-        batches: usize,
     ) -> (Vec<Owned>, bool) {
         let mut got = Vec::new();
         let mut helped = true;
-        for _ in 0..batches {
+        for convert in converts {
             let taken = lanes.decode_each(jobs, convert, chunk, keeping(&mut got, None));
             assert!(taken.is_ok());
-            helped &= lanes.helped > 0;
+            // The helper's results wait exactly when it took part.
+            helped &= lanes.waiting.is_some();
         }
         assert!(lanes.catch_up(&mut keeping(&mut got, None)).is_ok());
         (got, helped)
@@ -651,24 +653,35 @@ mod tests {
         /// messages are.
         #[test]
         fn two_lanes_decode_as_one(
-            messages in proptest::collection::vec((0usize..2, any::<f64>(), proptest::bool::weighted(0.02)), 200..600),
+            messages in proptest::collection::vec((0usize..2, any::<f64>(), proptest::bool::weighted(0.02)), (BLOCK_JOBS + 1)..600),
+            extra_pad in 0usize..40,
+            convert_0 in proptest::collection::vec(any::<bool>(), 2),
+            convert_1 in proptest::collection::vec(any::<bool>(), 3),
         ) {
-            let mut bytes = Vec::new();
-            let mut channels = Vec::new();
-            for (k, (channel, v, broken)) in messages.iter().enumerate() {
-                bytes.extend_from_slice(message(*channel, k as u64, *v, *broken).as_bytes());
-                channels.push(*channel);
-            }
-            prop_assume!(bytes.len() >= PARALLEL_MIN_BYTES);
-            let chunk = Arc::new(PlainChunk::from_bytes(bytes));
-            let jobs = jobs_of(&chunk, |i| channels[i]);
+            let texts: Vec<String> = messages
+                .iter()
+                .enumerate()
+                .map(|(k, (channel, v, broken))| message(*channel, k as u64, *v, *broken))
+                .collect();
+            // Spaces after each message's `{`, enough for a hand-over
+            // however few the messages (from two blocks on).
+            let bytes: usize = texts.iter().map(String::len).sum();
+            let pad = PARALLEL_MIN_BYTES.saturating_sub(bytes).div_ceil(texts.len()) + extra_pad;
+            let padded: String = texts
+                .iter()
+                .map(|t| format!("{{{}{}", " ".repeat(pad), &t[1..]))
+                .collect();
+            let chunk = Arc::new(PlainChunk::from_bytes(padded.into_bytes()));
+            let jobs = jobs_of(&chunk, |i| messages[i].0);
             prop_assert_eq!(jobs.len(), messages.len());
-            let convert = vec![vec![true; 2], vec![true; 3]];
-            let (alone, helped) = outcomes(&mut Lanes::new(2, shape), &jobs, &convert, None, 3);
-            prop_assert!(!helped);
             // Three batches in a row, so that later ones meet layouts
-            // learned from the first, and results that waited.
-            let (two, helped) = outcomes(&mut Lanes::new(2, shape), &jobs, &convert, Some(&chunk), 3);
+            // learned from the first, and results that waited; the second
+            // converts other fields.
+            let all = vec![vec![true; 2], vec![true; 3]];
+            let converts = [all.clone(), vec![convert_0, convert_1], all];
+            let (alone, helped) = outcomes(&mut Lanes::new(2, shape), &jobs, &converts, None);
+            prop_assert!(!helped);
+            let (two, helped) = outcomes(&mut Lanes::new(2, shape), &jobs, &converts, Some(&chunk));
             prop_assert!(helped, "the helper took no part in a batch");
             prop_assert_eq!(two, alone);
         }
@@ -682,8 +695,9 @@ mod tests {
         let chunk = chunk_of(500, 7);
         let jobs = jobs_of(&chunk, |i| i % 2);
         assert_eq!(jobs.len(), 500);
-        let convert = [vec![true; 2], vec![true; 3]];
-        let (want, _) = outcomes(&mut Lanes::new(2, shape), &jobs, &convert, None, 1);
+        let convert = vec![vec![true; 2], vec![true; 3]];
+        let converts = [convert.clone()];
+        let (want, _) = outcomes(&mut Lanes::new(2, shape), &jobs, &converts, None);
         for fail_at in [0, 1, 63, 64, 250, 437, 499] {
             let mut lanes = Lanes::new(2, shape);
             let mut got = Vec::new();
@@ -704,10 +718,90 @@ mod tests {
             }
             assert_eq!(failed, Some(fail_at));
             assert_eq!(got[..], want[..fail_at], "failing at {fail_at}");
-            let (after, helped) = outcomes(&mut lanes, &jobs, &convert, Some(&chunk), 1);
+            let (after, helped) = outcomes(&mut lanes, &jobs, &converts, Some(&chunk));
             assert!(helped);
             assert_eq!(after, want, "after failing at {fail_at}");
         }
+    }
+
+    /// The helper's blocks, decoded last first as it claims them, come back
+    /// in job order, whatever block they start from.
+    #[test]
+    fn the_helper_s_blocks_come_back_in_job_order() {
+        let chunk = chunk_of(5 * BLOCK_JOBS as u64 - 7, 11);
+        let jobs = jobs_of(&chunk, |i| i % 2);
+        let convert = vec![vec![true; 2], vec![true; 3]];
+        let (want, _) = outcomes(
+            &mut Lanes::new(2, shape),
+            &jobs,
+            std::slice::from_ref(&convert),
+            None,
+        );
+        let batch = Batch {
+            chunk: Arc::clone(&chunk),
+            jobs: jobs
+                .iter()
+                .map(|j| {
+                    (
+                        j.id,
+                        {
+                            let start = j.data.as_ptr() as usize - chunk.bytes().as_ptr() as usize;
+                            start..start + j.data.len()
+                        },
+                        false,
+                    )
+                })
+                .collect(),
+            convert: Arc::from(convert),
+            given: 4,
+            unclaimed: AtomicU64::new(4),
+        };
+        for first in 0..5 {
+            let mut lane = Lane {
+                shapes: (0..2).map(shape).collect(),
+                scratch: Decoded::default(),
+            };
+            let mut out = Output::default();
+            for b in (first..5).rev() {
+                lane.decode_block(&batch, b, &mut out);
+            }
+            let got: Vec<Owned> = out
+                .in_job_order()
+                .map(|e| {
+                    let o = out.outcome(e);
+                    let values = o.values.iter().map(|v| v.to_bits()).collect();
+                    (
+                        e.0,
+                        o.frame.map_err(str::to_string),
+                        values,
+                        o.flags.to_vec(),
+                    )
+                })
+                .collect();
+            assert_eq!(
+                got[..],
+                want[block(first, jobs.len()).start..],
+                "from block {first}"
+            );
+        }
+    }
+
+    /// A batch of two blocks, the fewest handed over: the helper decodes
+    /// the second (given) and the calling thread the first.
+    #[test]
+    fn a_batch_of_two_blocks_is_shared() {
+        let texts: Vec<String> = (0..BLOCK_JOBS as u64 + 1)
+            .map(|k| format!("{{{}{}", " ".repeat(300), &message(0, k, 0.5, false)[1..]))
+            .collect();
+        let chunk = Arc::new(PlainChunk::from_bytes(texts.concat().into_bytes()));
+        let jobs = jobs_of(&chunk, |_| 0);
+        assert_eq!(Batch::blocks(jobs.len()), 2);
+        let converts = [vec![vec![true; 2], vec![true; 3]]];
+        let (want, _) = outcomes(&mut Lanes::new(2, shape), &jobs, &converts, None);
+        let mut lanes = Lanes::new(2, shape);
+        let (got, helped) = outcomes(&mut lanes, &jobs, &converts, Some(&chunk));
+        assert!(helped);
+        assert_eq!(got, want);
     }
 
     /// A batch whose data are not all within the chunk given is decoded by
@@ -728,8 +822,8 @@ mod tests {
             cdr: false,
         });
         let mut lanes = Lanes::new(2, shape);
-        let convert = [vec![true; 2], vec![true; 3]];
-        let (got, helped) = outcomes(&mut lanes, &jobs, &convert, Some(&chunk), 1);
+        let converts = [vec![vec![true; 2], vec![true; 3]]];
+        let (got, helped) = outcomes(&mut lanes, &jobs, &converts, Some(&chunk));
         assert!(!helped);
         assert!(lanes.helper.is_none());
         let want = [0.25f64, -1.5e-7].map(f64::to_bits).to_vec();
