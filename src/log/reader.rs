@@ -27,12 +27,14 @@
 //! calling thread decodes the frames of the chunk before it, with a helper
 //! taking part of each chunk of JSON frames (module `frame_batch`; CDR
 //! frames are too cheap to split); at most `CHUNKS_AHEAD` (one)
-//! decompressed chunk waits between them. So at most three decompressed
-//! chunks are alive at once (one being decoded, one waiting, one being
-//! decompressed) besides the compressed record being decompressed, each at
-//! most `MAX_CHUNK_BYTES` (256 MiB, for other tools' chunks; heli's own are
-//! 256 KiB for linear runs and 64 KiB for JSBSim runs, see the writer):
-//! about 1 MiB for heli's logs, at most 1 GiB for another tool's. Besides
+//! decompressed chunk waits between them, and at most `BUFFERS_BACK` (one)
+//! decoded chunk's buffer goes back to be reused. So at most four chunk
+//! buffers are alive at once (one being decoded, one waiting, one being
+//! decompressed into, one on its way back) besides the compressed record
+//! being decompressed, each at most `MAX_CHUNK_BYTES` (256 MiB, for other
+//! tools' chunks; heli's own are 256 KiB for linear runs and 64 KiB for
+//! JSBSim runs, see the writer): about 1.3 MiB for heli's logs, at most
+//! 1.25 GiB for another tool's. Besides
 //! that it keeps the metadata and the events (a run logs a handful), the
 //! decoded values of at most two chunks (the helper's part of one waits
 //! while it decodes the next: 8 bytes per number and about 200 bytes of
@@ -403,25 +405,31 @@ fn read_from(
     let records = Records::new(Cursor::new(magic).chain(source), len);
     std::thread::scope(|scope| {
         let (items, received) = mpsc::sync_channel(CHUNKS_AHEAD);
+        let (emptied, to_reuse) = mpsc::sync_channel(BUFFERS_BACK);
         std::thread::Builder::new()
             .name("log-read".into())
-            .spawn_scoped(scope, move || read_ahead(records, items))
+            .spawn_scoped(scope, move || read_ahead(records, items, to_reuse))
             .map_err(io)?;
         // `received` is dropped when decoding returns, early or not, which
         // ends the reading thread's next send.
-        decode(path, received, sink)
+        decode(path, received, &emptied, sink)
     })
 }
 
+/// Decoded chunks' buffers on their way back to the reading thread, at
+/// most (see the module doc's memory bound); one more is let go.
+const BUFFERS_BACK: usize = 1;
+
 /// The reading thread: records and decompressed chunks to `items` until
 /// the file ends, fails, or the decoder stops listening.
-fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>) {
+fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>, to_reuse: Receiver<Vec<u8>>) {
     let mut chunks = ChunkDecoder::default();
     for record in records {
         let (item, last) = match record {
             Err(e) => (Item::Failed(e.to_string()), true),
             Ok(Record::Chunk { header, data }) => {
-                let plain = chunks.decode(&header, &data).map(Arc::new);
+                let buffer = to_reuse.try_recv().unwrap_or_default();
+                let plain = chunks.decode(&header, &data, buffer).map(Arc::new);
                 let damaged = plain.is_err();
                 (Item::Chunk(plain), damaged)
             }
@@ -453,6 +461,7 @@ fn decoder_reads(record: &Record) -> bool {
 fn decode(
     path: &Path,
     items: Receiver<Item>,
+    emptied: &SyncSender<Vec<u8>>,
     sink: &mut impl FrameSink,
 ) -> Result<RunInfo, LogError> {
     let mut acc = Accumulator::new(path, sink);
@@ -475,6 +484,12 @@ fn decode(
                     Ok(records) => {
                         acc.chunk(records, plain.as_ref().ok())?;
                         chunks += 1;
+                        // Every value read from it has been copied out (the
+                        // helper let go of it before handing its results
+                        // over): its buffer goes back to be reused.
+                        if let Some(p) = plain.ok().and_then(Arc::into_inner) {
+                            let _ = emptied.try_send(p.into_buffer());
+                        }
                     }
                     Err(e) => {
                         stopped = Some(format!("chunk {} is damaged: {e}", chunks + 1));
