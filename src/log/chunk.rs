@@ -108,10 +108,13 @@ pub(crate) struct ChunkDecoder {
 }
 
 impl ChunkDecoder {
-    /// The chunk decompressed into `buffer` (emptied first: a buffer
-    /// reused keeps its pages, where a new one costs a page fault per 4 KiB,
-    /// 124,000 of them in a replay of the 3.6 M-frame log) and its CRC
-    /// checked, or a description of the damage.
+    /// The chunk decompressed into `buffer` (its old bytes overwritten) and
+    /// its CRC checked, or a description of the damage. A buffer reused
+    /// keeps its pages: freed on the decoding thread, a buffer went back to
+    /// the reading thread's heap, which gave pages back to the kernel for
+    /// the next chunk to fault in again (124,538 page faults in a replay of
+    /// the 3.6 M-frame log, 3,578 with the buffers reused, `perf stat`).
+    /// The outcome does not depend on the buffer given.
     pub fn decode(
         &mut self,
         header: &ChunkHeader,
@@ -146,11 +149,8 @@ impl ChunkDecoder {
         // At most MAX_CHUNK_BYTES, checked above.
         let size = header.uncompressed_size as usize;
         // One byte more than declared tells a too-long output from an
-        // exact one. A buffer reused may hold more (what an earlier chunk
-        // declared, so at most MAX_CHUNK_BYTES + 1 too): a longer output
-        // is still an error below.
-        out.clear();
-        out.reserve(size + 1);
+        // exact one, and bounds the output by what the header declares.
+        let room = size + 1;
         match header.compression.as_str() {
             "zstd" => {
                 let zstd = match &mut self.zstd {
@@ -159,10 +159,20 @@ impl ChunkDecoder {
                         .zstd
                         .insert(zstd::bulk::Decompressor::new().map_err(|e| e.to_string())?),
                 };
-                // Into the buffer's spare capacity, which it cannot exceed:
-                // a longer output is an error here.
-                zstd.decompress_to_buffer(data, &mut out)
+                // Into the buffer's first `room` bytes as a slice, so that
+                // zstd has the room a fresh buffer gives it and a longer
+                // output fails here whatever the buffer (it writes over a
+                // Vec's whole capacity). The old bytes are overwritten; only
+                // bytes the buffer never held are zeroed, and its capacity
+                // stays the largest `room` it met.
+                if out.len() < room {
+                    out.reserve_exact(room - out.len());
+                    out.resize(room, 0);
+                }
+                let n = zstd
+                    .decompress_to_buffer(data, &mut out[..room])
                     .map_err(|e| format!("it does not decompress to at most {size} bytes: {e}"))?;
+                out.truncate(n);
             }
             other => {
                 let decoder: Box<dyn Read + '_> = match other {
@@ -170,12 +180,15 @@ impl ChunkDecoder {
                     "lz4" => Box::new(lz4::Decoder::new(data).map_err(|e| e.to_string())?),
                     other => return Err(format!("its compression {other:?} is not zstd or lz4")),
                 };
+                out.clear();
+                out.reserve_exact(room);
                 decoder
-                    .take(size as u64 + 1)
+                    .take(room as u64)
                     .read_to_end(&mut out)
                     .map_err(|e| format!("it does not decompress: {e}"))?;
             }
         }
+        // Longer is `room` bytes: "or more".
         if out.len() != size {
             return Err(format!(
                 "it decompresses to {}{} bytes, but declares {size}",
@@ -190,36 +203,73 @@ impl ChunkDecoder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::io::Write;
 
-    fn header(uncompressed_size: u64, crc: u32) -> ChunkHeader {
+    fn header(compression: &str, uncompressed_size: u64, crc: u32) -> ChunkHeader {
         ChunkHeader {
             message_start_time: 0,
             message_end_time: 0,
             uncompressed_size,
             uncompressed_crc: crc,
-            compression: "zstd".into(),
+            compression: compression.into(),
             compressed_size: 0,
         }
     }
 
-    /// A buffer reused from a longer chunk, still holding its bytes, gives
-    /// the chunk's bytes alone; and a chunk whose data decompress to more
-    /// than its header declares is refused however much room the buffer
-    /// has (the room a fresh buffer lacked).
+    /// `plain` compressed as `compression` names it.
+    fn compressed(compression: &str, plain: &[u8]) -> Vec<u8> {
+        match compression {
+            "zstd" => zstd::bulk::compress(plain, 3).unwrap(),
+            "lz4" => {
+                let mut e = lz4::EncoderBuilder::new().build(Vec::new()).unwrap();
+                e.write_all(plain).unwrap();
+                let (out, done) = e.finish();
+                done.unwrap();
+                out
+            }
+            _ => plain.to_vec(),
+        }
+    }
+
+    /// Whatever buffer a chunk is decompressed into (fresh, reused from a
+    /// longer chunk and still holding its bytes, reused from a shorter
+    /// one), the outcome is the same: the chunk's bytes alone, or the same
+    /// error for data longer or shorter than the header declares.
     #[test]
-    fn a_reused_buffer_decodes_as_a_fresh_one() {
+    fn the_buffer_given_does_not_change_the_outcome() {
         let plain: Vec<u8> = (0..1000u32).map(|i| (i * 7 % 251) as u8).collect();
-        let data = zstd::bulk::compress(&plain, 3).unwrap();
-        let mut chunks = ChunkDecoder::default();
-        let used = vec![0xAB; 5000];
         let crc = crc32fast::hash(&plain);
-        let decoded = chunks.decode(&header(1000, crc), &data, used).unwrap();
-        assert_eq!(decoded.bytes(), &plain[..]);
-        let roomy = decoded.into_buffer();
-        assert!(roomy.capacity() >= 5000);
-        let too_long = chunks.decode(&header(500, 0), &data, roomy);
-        assert!(too_long.is_err_and(|e| e.contains("declares 500")));
-        let fresh = chunks.decode(&header(500, 0), &data, Vec::new());
-        assert!(fresh.is_err());
+        for compression in ["zstd", "lz4", ""] {
+            let data = compressed(compression, &plain);
+            let mut chunks = ChunkDecoder::default();
+            let mut decode = |declared, crc, buffer| {
+                chunks
+                    .decode(&header(compression, declared, crc), &data, buffer)
+                    .map(PlainChunk::into_buffer)
+            };
+            let fresh = [1000, 500, 1500].map(|declared| decode(declared, 0, Vec::new()));
+            assert_eq!(fresh[0].as_deref(), Ok(&plain[..]), "{compression:?}");
+            assert!(
+                fresh[1].as_ref().is_err_and(|e| e.contains("500")),
+                "{compression:?}: {fresh:?}"
+            );
+            assert!(
+                fresh[2].as_ref().is_err_and(|e| e.contains("1500")),
+                "{compression:?}: {fresh:?}"
+            );
+            for old in [vec![0xAB; 5000], vec![0xCD; 10]] {
+                for (declared, want) in [1000, 500, 1500].into_iter().zip(&fresh) {
+                    let got = decode(declared, 0, old.clone());
+                    assert_eq!(
+                        got.as_ref().map(|b| &b[..]),
+                        want.as_ref().map(|b| &b[..]),
+                        "{compression:?}, {declared} declared, a buffer of {}",
+                        old.len()
+                    );
+                }
+            }
+            // The CRC is of the chunk's bytes alone.
+            assert!(decode(1000, crc, vec![0xAB; 5000]).is_ok());
+        }
     }
 }

@@ -34,7 +34,8 @@
 //! being decompressed, each at most `MAX_CHUNK_BYTES` (256 MiB, for other
 //! tools' chunks; heli's own are 256 KiB for linear runs and 64 KiB for
 //! JSBSim runs, see the writer): about 1.3 MiB for heli's logs, at most
-//! 1.25 GiB for another tool's. Besides
+//! 1.25 GiB for another tool's. A buffer reused keeps the size of the
+//! largest chunk it held until the read ends. Besides
 //! that it keeps the metadata and the events (a run logs a handful), the
 //! decoded values of at most two chunks (the helper's part of one waits
 //! while it decodes the next: 8 bytes per number and about 200 bytes of
