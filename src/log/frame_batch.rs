@@ -229,6 +229,34 @@ impl Batch {
         jobs.div_ceil(BLOCK_JOBS)
     }
 
+    /// `jobs` as a batch of `chunk`, its last block given to the helper;
+    /// None if a job is not within `chunk`, there are no jobs, or their
+    /// blocks are more than 32 bits number.
+    fn new(chunk: &Arc<PlainChunk>, jobs: &[Job<'_>], convert: Arc<[Vec<bool>]>) -> Option<Self> {
+        let given = Batch::blocks(jobs.len()).checked_sub(1)?;
+        if u32::try_from(given).is_err() {
+            return None;
+        }
+        let bytes = chunk.bytes();
+        let base = bytes.as_ptr() as usize;
+        let mut at = Vec::with_capacity(jobs.len());
+        for j in jobs {
+            let start = (j.data.as_ptr() as usize).wrapping_sub(base);
+            let range = start..start.saturating_add(j.data.len());
+            if bytes.get(range.clone()).map(<[u8]>::as_ptr) != Some(j.data.as_ptr()) {
+                return None;
+            }
+            at.push((j.id, range, j.cdr));
+        }
+        Some(Batch {
+            chunk: Arc::clone(chunk),
+            jobs: at,
+            convert,
+            given,
+            unclaimed: AtomicU64::new(given as u64),
+        })
+    }
+
     /// Claims the first unclaimed block (`from_front`) or the last.
     fn claim(&self, from_front: bool) -> Option<usize> {
         let mut now = self.unclaimed.load(Ordering::Acquire);
@@ -441,36 +469,15 @@ impl Lanes {
         jobs: &[Job<'_>],
         convert: &[Vec<bool>],
     ) -> Option<Arc<Batch>> {
-        let given = Batch::blocks(jobs.len()).checked_sub(1)?;
-        if u32::try_from(given).is_err() {
-            return None;
+        if *self.convert != *convert {
+            self.convert = Arc::from(convert);
         }
-        let bytes = chunk.bytes();
-        let base = bytes.as_ptr() as usize;
-        let mut at = Vec::with_capacity(jobs.len());
-        for j in jobs {
-            let start = (j.data.as_ptr() as usize).wrapping_sub(base);
-            let range = start..start.saturating_add(j.data.len());
-            if bytes.get(range.clone()).map(<[u8]>::as_ptr) != Some(j.data.as_ptr()) {
-                return None;
-            }
-            at.push((j.id, range, j.cdr));
-        }
+        let batch = Arc::new(Batch::new(chunk, jobs, Arc::clone(&self.convert))?);
         if self.helper.is_none() {
             let lane = self.spare.take()?;
             self.helper = Helper::start(lane).ok();
         }
         let helper = self.helper.as_ref()?;
-        if *self.convert != *convert {
-            self.convert = Arc::from(convert);
-        }
-        let batch = Arc::new(Batch {
-            chunk: Arc::clone(chunk),
-            jobs: at,
-            convert: Arc::clone(&self.convert),
-            given,
-            unclaimed: AtomicU64::new(given as u64),
-        });
         let work = Work {
             batch: Arc::clone(&batch),
             out: std::mem::take(&mut self.spare_out),
@@ -737,25 +744,8 @@ mod tests {
             std::slice::from_ref(&convert),
             None,
         );
-        let batch = Batch {
-            chunk: Arc::clone(&chunk),
-            jobs: jobs
-                .iter()
-                .map(|j| {
-                    (
-                        j.id,
-                        {
-                            let start = j.data.as_ptr() as usize - chunk.bytes().as_ptr() as usize;
-                            start..start + j.data.len()
-                        },
-                        false,
-                    )
-                })
-                .collect(),
-            convert: Arc::from(convert),
-            given: 4,
-            unclaimed: AtomicU64::new(4),
-        };
+        let batch = Batch::new(&chunk, &jobs, Arc::from(convert)).unwrap();
+        assert_eq!(batch.given, 4);
         for first in 0..5 {
             let mut lane = Lane {
                 shapes: (0..2).map(shape).collect(),
