@@ -470,7 +470,8 @@ enum AfterFirstChunk {
 }
 
 /// The synthetic run of `frames` frames re-written by the `mcap` crate's
-/// writer (not ours) without the messages of frame `gap`, its first chunk
+/// writer (not ours) without the frame messages of frame `gap` (its events
+/// kept), its first chunk
 /// ending after frame `first_chunk - 1` and followed by `after`; the rest
 /// in a second chunk.
 fn rechunked(frames: u64, gap: Option<u64>, first_chunk: u64, after: AfterFirstChunk) -> Vec<u8> {
@@ -528,7 +529,7 @@ fn rechunked(frames: u64, gap: Option<u64>, first_chunk: u64, after: AfterFirstC
                 w.write_metadata(m).unwrap();
             }
         }
-        if k.is_some() && k == gap {
+        if k.is_some() && k == gap && c.topic != "/events" {
             continue;
         }
         let header = MessageHeader {
@@ -581,4 +582,43 @@ fn a_bad_frame_is_reported_before_what_follows_it() {
             }
         }
     }
+}
+
+/// A chunk damaged in place (the file goes on after it) is damage, not the
+/// end of a log cut short; frames missing after the last one read, which
+/// no gap shows, are damage too: the stop event counts the frames flown.
+#[test]
+fn damage_that_no_gap_shows_is_damage() {
+    let full = log_bytes(600, zstd_chunks(16 * 1024));
+    let chunks = mcap::Summary::read(&full).unwrap().unwrap().chunk_indexes;
+    assert!(chunks.len() >= 3, "{} chunks", chunks.len());
+    for (i, chunk) in chunks.iter().enumerate().take(2) {
+        let mut bytes = full.clone();
+        // The middle of the chunk: its compressed records.
+        bytes[(chunk.chunk_start_offset + chunk.chunk_length / 2) as usize] ^= 0x5a;
+        let got = read(&bytes);
+        let e = match got {
+            Err(e) => e.to_string(),
+            Ok(r) => panic!(
+                "a damaged chunk {} read: {:?} {}",
+                i + 1,
+                r.truncation,
+                r.plant.len()
+            ),
+        };
+        assert!(
+            e.contains(&format!("chunk {} is damaged", i + 1)) && e.contains("goes on after it"),
+            "{e}"
+        );
+    }
+    let e = read(&rechunked(600, Some(599), 500, AfterFirstChunk::Nothing))
+        .expect_err("a log without its last frame read as whole")
+        .to_string();
+    assert!(
+        e.contains("/plant/state has 599 frames, but its stop event says 600 were flown"),
+        "{e}"
+    );
+    let whole = read(&rechunked(600, None, 500, AfterFirstChunk::Nothing)).unwrap();
+    assert!(!whole.truncated);
+    assert_eq!(whole.plant.len(), 600);
 }

@@ -46,6 +46,8 @@ pub enum LogError {
         found: u64,
         what: String,
     },
+    #[error("{path} is damaged: {detail}")]
+    Damaged { path: PathBuf, detail: String },
     #[error("{path}: message {index} on {topic} is invalid: {detail}")]
     BadMessage {
         path: PathBuf,

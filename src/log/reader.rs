@@ -6,9 +6,14 @@
 //! record reader (module `records`), which needs no summary or footer, so a
 //! log whose writer was killed reads as far as it goes. Each chunk is
 //! decoded completely and its CRC checked (module `chunk`) before any of its
-//! messages is used: a run is recovered up to its last intact chunk, and
-//! [`RunData::truncated`] says it ended early, with
-//! [`RunData::truncation`] saying where and why.
+//! messages is used: a log cut short (a writer killed: its last record
+//! incomplete or its last chunk bad, with nothing after it) is recovered up
+//! to its last intact chunk, and [`RunData::truncated`] says it ended
+//! early, with [`RunData::truncation`] saying where and why; so does a log
+//! without its final `stop` event. A bad chunk with records after it was
+//! damaged in place: a [`LogError::Damaged`]. So is a log read to its end
+//! whose frame channels hold fewer frames than its `stop` event counts
+//! (frames missing at the end, or a whole channel).
 //!
 //! A frame channel whose channel record says message encoding `cdr` (log
 //! schema 2, refused in an older log) is decoded by module `cdr`, one that
@@ -430,9 +435,10 @@ fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>, to_reuse: Re
             Err(e) => (Item::Failed(e.to_string()), true),
             Ok(Record::Chunk { header, data }) => {
                 let buffer = to_reuse.try_recv().unwrap_or_default();
+                // A damaged chunk is not the end: whether records follow it
+                // tells damage from a log cut short (see `decode`).
                 let plain = chunks.decode(&header, &data, buffer).map(Arc::new);
-                let damaged = plain.is_err();
-                (Item::Chunk(plain), damaged)
+                (Item::Chunk(plain), false)
             }
             // Indexes and summaries would cost a hand-over each (a chunk's
             // message indexes, one per channel in it, outnumbered the chunks
@@ -471,6 +477,17 @@ fn decode(
     let mut saw_data_end = false;
     let mut saw_footer = false;
     for item in items {
+        if let Some(bad) = &stopped {
+            // A writer cut off leaves a chunk damaged at the end of the
+            // file; one with records after it was damaged in place.
+            if matches!(item, Item::Failed(_)) {
+                break;
+            }
+            return Err(LogError::Damaged {
+                path: path.to_path_buf(),
+                detail: format!("{bad}, and the file goes on after it"),
+            });
+        }
         match item {
             Item::Failed(e) => {
                 stopped = Some(e);
@@ -492,10 +509,7 @@ fn decode(
                             let _ = emptied.try_send(p.into_buffer());
                         }
                     }
-                    Err(e) => {
-                        stopped = Some(format!("chunk {} is damaged: {e}", chunks + 1));
-                        break;
-                    }
+                    Err(e) => stopped = Some(format!("chunk {} is damaged: {e}", chunks + 1)),
                 }
             }
             Item::Record(Record::DataEnd(_)) => saw_data_end = true,
@@ -963,6 +977,19 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                 name: META_RUN,
             });
         };
+        let frames = shapes.last_k.map(|k| k.map_or(0, |k| k as usize + 1));
+        let stop = self.events.iter().rev().find(|e| e.kind == STOP_KIND);
+        let truncation = match (truncation, stop) {
+            (Some(t), _) => Some(t),
+            // The writer's last record before the summary is the stop event.
+            (None, None) => {
+                Some("the log has no `stop` event: the run that wrote it did not finish it".into())
+            }
+            (None, Some(stop)) => {
+                check_all_flown(&self.path, stop, &frames)?;
+                None
+            }
+        };
         Ok(RunInfo {
             path: self.path,
             versions,
@@ -971,9 +998,38 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             controller_json: self.controller_json,
             models: self.models,
             events: self.events,
-            frames: shapes.last_k.map(|k| k.map_or(0, |k| k as usize + 1)),
+            frames,
             truncated: truncation.is_some(),
             truncation,
         })
     }
+}
+
+/// A log read to its end holds every frame its `stop` event counts (and at
+/// most one more, see below): the plant's channel all of them, and every
+/// other frame channel that has frames all of them too. Continuity ([`LogError::Discontinuity`]) finds
+/// frames missing between others; this finds them missing at the end, or a
+/// whole channel gone. (A log without its stop event reads as truncated.)
+fn check_all_flown(path: &Path, stop: &Event, frames: &[usize; CHANNELS]) -> Result<(), LogError> {
+    let damaged = |detail: String| LogError::Damaged {
+        path: path.to_path_buf(),
+        detail,
+    };
+    // Logs older than the stop event's count have nothing to check against.
+    let Some(flown) = stop.data.get("frames").and_then(serde_json::Value::as_u64) else {
+        return Ok(());
+    };
+    for channel in FrameChannel::ALL {
+        let read = frames[channel.index()] as u64;
+        // A log sealed after a write error counts the frames it holds on
+        // every channel; some channels may hold the next one too.
+        let fits = (flown..=flown.saturating_add(1)).contains(&read);
+        if !fits && (read > 0 || channel == FrameChannel::Plant) {
+            return Err(damaged(format!(
+                "{} has {read} frames, but its stop event says {flown} were flown",
+                channel.topic()
+            )));
+        }
+    }
+    Ok(())
 }
