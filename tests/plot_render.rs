@@ -155,6 +155,28 @@ fn svg_names_every_title_axis_and_legend_entry() {
     );
 }
 
+/// Names come from files and may hold control characters, which XML does
+/// not allow: they reach an SVG as U+FFFD, markup characters escaped.
+#[test]
+fn svg_text_is_xml_whatever_the_names_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("names.svg");
+    let mut figure = paper_figure();
+    figure.title = "run \u{1b}[31m<red> & \u{7}bell".into();
+    figure.panels[0].series[0].label = "DE\u{0}@10 mph".into();
+    render(&figure, &path).unwrap();
+    let svg = std::fs::read_to_string(&path).unwrap();
+    let bad = svg
+        .chars()
+        .find(|c| c.is_control() && !matches!(c, '\t' | '\n' | '\r'));
+    assert_eq!(bad, None, "a control character in the SVG");
+    assert!(
+        svg.contains("run \u{fffd}[31m&lt;red&gt; &amp; \u{fffd}bell"),
+        "title not escaped"
+    );
+    assert!(svg.contains("DE\u{fffd}@10 mph"));
+}
+
 #[test]
 fn empty_nan_flat_and_huge_series_render() {
     let series = |label: &str, run: usize, t_s: Vec<f64>, y: Vec<f64>| Series {

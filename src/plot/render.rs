@@ -71,6 +71,21 @@ const LONE_SAMPLE_RADIUS_PX: u32 = 3;
 const MARK_DASH_PX: u32 = 4;
 const MARK_LABEL_PT: u32 = 14;
 
+/// `text` with the characters XML 1.0 does not allow (control characters
+/// but tab, line feed and carriage return) replaced by U+FFFD: plotters
+/// escapes markup but not these, and a name from a file may hold them.
+pub(crate) fn xml_chars(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() && !matches!(c, '\t' | '\n' | '\r') {
+                char::REPLACEMENT_CHARACTER
+            } else {
+                c
+            }
+        })
+        .collect()
+}
+
 /// Renders `figure` to `path`, as PNG or SVG according to its extension.
 pub fn render(figure: &Figure, path: &Path) -> Result<(), PlotError> {
     let format = ImageFormat::from_path(path)?;
@@ -81,7 +96,7 @@ pub fn render(figure: &Figure, path: &Path) -> Result<(), PlotError> {
         ImageFormat::Svg => {
             let mut svg = String::new();
             draw_into(SVGBackend::with_string(&mut svg, size), figure, path)?;
-            svg.into_bytes()
+            xml_chars(&svg).into_bytes()
         }
         ImageFormat::Png => {
             let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
