@@ -351,9 +351,19 @@ impl LinearModel {
 
 /// Checks the signal names (module doc, "Names and sizes").
 fn check_signals(field: &str, signals: &[Signal]) -> Result<(), ModelError> {
+    match signals_problem(field, signals) {
+        Some((field, problem)) => Err(field_err(field, problem)),
+        None => Ok(()),
+    }
+}
+
+/// What is wrong with a list of signals, as (field, problem), by the
+/// model's rules (module doc, "Names and sizes"); other files that name
+/// signals (a gain schedule) hold theirs to the same.
+pub(crate) fn signals_problem(field: &str, signals: &[Signal]) -> Option<(String, String)> {
     if signals.len() > MAX_SIGNALS {
-        return Err(field_err(
-            field,
+        return Some((
+            field.to_string(),
             format!(
                 "has {} entries, more than the {MAX_SIGNALS} a model may have",
                 signals.len()
@@ -363,19 +373,16 @@ fn check_signals(field: &str, signals: &[Signal]) -> Result<(), ModelError> {
     for (i, s) in signals.iter().enumerate() {
         let name_field = || format!("{field}[{i}].name");
         if let Some(problem) = field_name_problem(&s.name) {
-            return Err(field_err(
-                name_field(),
-                format!("{:?}: {problem}", shown(&s.name)),
-            ));
+            return Some((name_field(), format!("{:?}: {problem}", shown(&s.name))));
         }
         if let Some(j) = signals[..i].iter().position(|o| o.name == s.name) {
-            return Err(field_err(
+            return Some((
                 name_field(),
                 format!("{:?} repeats {field}[{j}].name", shown(&s.name)),
             ));
         }
     }
-    Ok(())
+    None
 }
 
 fn check_vector(field: &str, v: &[f64], len: usize) -> Result<(), ModelError> {

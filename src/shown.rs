@@ -10,13 +10,37 @@ pub const SHOWN_CHARS: usize = 80;
 /// quotes), cut to [`SHOWN_CHARS`] characters with `...` and the full
 /// length in bytes when longer.
 pub fn shown(text: &str) -> String {
+    escaped_within(text, SHOWN_CHARS, |_| false)
+}
+
+/// `text` with its control characters escaped, whole: for what a command
+/// prints as its result (a path the user copies), where a cut would lie.
+pub fn escaped(text: &str) -> String {
+    escaped_within(text, usize::MAX, |_| false)
+}
+
+/// The most characters of one line of an error message.
+pub const MESSAGE_LINE_CHARS: usize = 2_000;
+
+/// An error message as the terminal gets it: control characters escaped
+/// but for its line breaks, each line cut to [`MESSAGE_LINE_CHARS`]. The
+/// library quotes outside text through [`shown`]; this is the last guard
+/// for text quoted by others (a TOML parser's source line).
+pub fn message(text: &str) -> String {
+    text.split('\n')
+        .map(|line| escaped_within(line, MESSAGE_LINE_CHARS, |c| c == '\t'))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn escaped_within(text: &str, max_chars: usize, kept: impl Fn(char) -> bool) -> String {
     let mut out = String::new();
     for (i, c) in text.chars().enumerate() {
-        if i == SHOWN_CHARS {
+        if i == max_chars {
             out.push_str(&format!("... ({} bytes)", text.len()));
             return out;
         }
-        if c.is_control() {
+        if c.is_control() && !kept(c) {
             out.extend(c.escape_debug());
         } else {
             out.push(c);
@@ -38,5 +62,18 @@ mod tests {
         assert!(s.starts_with(&"x".repeat(SHOWN_CHARS)));
         assert!(s.ends_with("... (10000000 bytes)"), "{s}");
         assert!(s.len() < SHOWN_CHARS + 30);
+        assert_eq!(escaped(&long), long);
+        assert_eq!(escaped("a\u{7}b"), "a\\u{7}b");
+    }
+
+    #[test]
+    fn a_message_keeps_its_lines_and_cuts_each() {
+        let m = message("line one\n\tat \u{1b}[2J\r\n");
+        assert_eq!(m, "line one\n\tat \\u{1b}[2J\\r\n");
+        let long = format!("head\n{}\ntail", "y".repeat(5_000_000));
+        let m = message(&long);
+        assert!(m.starts_with("head\n"), "{}", &m[..20]);
+        assert!(m.ends_with("... (5000000 bytes)\ntail"));
+        assert!(m.len() < MESSAGE_LINE_CHARS + 40);
     }
 }

@@ -107,6 +107,34 @@ fn analyze_reports_the_printed_defc_gain() {
     assert_eq!(v["controllers"][0]["in_region"], true);
 }
 
+/// The shipped robust gain, bound by name to a `-servo` model (a zero
+/// column for each servo state), is assessed in discrete time as it was
+/// designed: on the states before the servos, with the servos in the loop.
+#[test]
+fn analyze_assesses_a_named_gain_on_a_servo_model_in_discrete_time() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let model = format!("{root}/aircraft/xcell60/linear/jsbsim-realistic-10mph-servo.json");
+    let gains = format!("{root}/aircraft/xcell60/gains/de-robust-int-u.json");
+    let out = heli(&[
+        "analyze",
+        "--model",
+        &model,
+        "--gains",
+        &gains,
+        "--rate-hz",
+        "100",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = &v["controllers"][0];
+    assert!(c["rc"].as_f64().is_some_and(|rc| rc > 0.0), "{c}");
+}
+
 #[test]
 fn bad_input_exits_2_with_one_clear_message() {
     let dir = tempfile::tempdir().unwrap();

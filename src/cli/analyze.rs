@@ -55,7 +55,7 @@ pub fn run(args: Args) -> CliResult {
         }
         // Bound by name, as `heli run` binds it (gains module doc).
         let k = file.gain_for(&model).map_err(Failure::input)?;
-        (file.name, k)
+        (crate::shown::shown(&file.name), k)
     } else {
         let text = args.k.as_deref().unwrap_or_default();
         let k = parse_gain_text(text)
@@ -73,7 +73,20 @@ pub fn run(args: Args) -> CliResult {
             },
         )
         .map_err(DesignError::from)
-        .and_then(|point| analyze_points(&[point], &name, &k, wedge)),
+        .and_then(|point| {
+            // A gain bound by name to a servo model has a column for each
+            // servo state, zero unless the file feeds them back; the
+            // discrete loop feeds back only the states before them.
+            let n_k = point.n_k();
+            let servo_columns_zero =
+                k.ncols() > n_k && k.columns(n_k, k.ncols() - n_k).iter().all(|&x| x == 0.0);
+            let k = if servo_columns_zero {
+                k.columns(0, n_k).into_owned()
+            } else {
+                k.clone()
+            };
+            analyze_points(&[point], &name, &k, wedge)
+        }),
     }
     .map_err(Failure::design)?;
     if args.json {

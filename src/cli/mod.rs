@@ -129,7 +129,7 @@ pub fn main() -> ExitCode {
                 Failure::Input(e) => (Exit::BadInput, e),
                 Failure::Runtime(e) => (Exit::RuntimeFailure, e),
             };
-            eprintln!("heli: error: {}", error_text(&e));
+            eprintln!("heli: error: {}", crate::shown::message(&error_text(&e)));
             exit
         }
     };

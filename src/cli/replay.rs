@@ -45,6 +45,7 @@ use crate::log::{FrameChannel, RunInfo};
 use crate::model::LinearModel;
 use crate::number::plain;
 use crate::replay::{exceeding, replay_log, Against, Comparison, Exceedance};
+use crate::sim::scenario::MAX_DELAY_FRAMES;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -76,6 +77,11 @@ fn parse_tol(text: &str) -> Result<f64, String> {
 }
 
 pub fn run(args: Args) -> CliResult {
+    if let Some(d) = args.delay_frames.filter(|&d| d > MAX_DELAY_FRAMES) {
+        return Err(Failure::input(anyhow::anyhow!(
+            "--delay-frames {d} is more than {MAX_DELAY_FRAMES} (a scenario's longest delay)"
+        )));
+    }
     let model = args.model.as_deref().map(load_model).transpose()?;
     if let [log] = args.logs.as_slice() {
         let (exit, json) = replay_one(log, model.as_ref(), &args)?;
@@ -97,7 +103,8 @@ pub fn run(args: Args) -> CliResult {
                     Failure::Input(e) => (Exit::BadInput, e),
                     Failure::Runtime(e) => (Exit::RuntimeFailure, e),
                 };
-                eprintln!("heli: error: {}: {e:#}", log.display());
+                let text = format!("{}: {e:#}", log.display());
+                eprintln!("heli: error: {}", crate::shown::message(&text));
                 let failed =
                     json!({"log": log, "error": format!("{e:#}"), "exit_code": exit.code()});
                 (exit, Some(failed))

@@ -18,12 +18,15 @@ use super::exit::Exit;
 use super::run::host_fault_from_env;
 use super::{CliResult, Failure};
 use crate::run::{interrupt, FlightOptions};
+use crate::shown::escaped;
 use crate::sweep::exec::{run_shard, ExecOptions, KeepLogs};
 use crate::sweep::plan::Shard;
+use crate::sweep::record::PlanRecord;
 use crate::sweep::report::{merge, ranges, write_report};
 use crate::sweep::{Plan, SweepError, SweepFile};
 use anyhow::anyhow;
 use serde_json::json;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
@@ -106,39 +109,62 @@ pub fn load_plan(file: &Path) -> Result<Plan, Failure> {
 
 fn plan(args: PlanArgs) -> CliResult {
     let plan = load_plan(&args.file)?;
-    let mut list = Vec::new();
+    // Every case's scenario is read first, so that a bad draw is found
+    // before anything is printed; the list is then printed as it is drawn
+    // again, never held whole.
     for i in 0..plan.total() {
         let case = plan.case(i).map_err(sweep_failure)?;
-        // Every case's scenario is read, so that a bad draw is found now.
         plan.materialize(&case).map_err(sweep_failure)?;
-        list.push((i, plan.values_json(&case)));
     }
     let record = plan.record();
-    if args.json {
-        let list: Vec<_> = list
-            .iter()
-            .map(|(i, v)| json!({"case": i, "values": v}))
-            .collect();
-        let out = json!({"name": record.name, "sweep_id": record.sweep_id, "cases": record.cases,
-                         "axes": record.axes, "list": list});
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&out).expect("JSON serializes")
-        );
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let written = if args.json {
+        print_plan_json(&plan, &record, &mut out)
     } else {
-        println!(
-            "sweep {} ({}): {} cases of scenario {}",
-            record.name,
-            record.sweep_id,
-            record.cases,
-            plan.file.scenario.display()
-        );
-        for (i, values) in &list {
-            let text: Vec<String> = values.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-            println!("{i:>7}  {}", text.join(", "));
-        }
-    }
+        print_plan_text(&plan, &record, &mut out)
+    };
+    written
+        .and_then(|()| out.flush())
+        .map_err(|e| Failure::runtime(anyhow!("writing the case list: {e}")))?;
     Ok(Exit::Success)
+}
+
+/// `{"name", "sweep_id", "cases", "axes", "list": [{"case", "values"}]}`,
+/// one case per line.
+fn print_plan_json(plan: &Plan, record: &PlanRecord, out: &mut impl Write) -> std::io::Result<()> {
+    let head = json!({"name": record.name, "sweep_id": record.sweep_id, "cases": record.cases,
+                      "axes": record.axes});
+    let head = serde_json::to_string(&head).expect("JSON serializes");
+    // The head object without its closing brace, then the list.
+    write!(out, "{},\"list\":[", &head[..head.len() - 1])?;
+    for i in 0..plan.total() {
+        let case = plan.case(i).expect("drawn above");
+        let item = json!({"case": i, "values": plan.values_json(&case)});
+        let sep = if i == 0 { "" } else { "," };
+        write!(out, "{sep}\n{item}")?;
+    }
+    writeln!(out, "\n]}}")
+}
+
+fn print_plan_text(plan: &Plan, record: &PlanRecord, out: &mut impl Write) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "sweep {} ({}): {} cases of scenario {}",
+        record.name,
+        record.sweep_id,
+        record.cases,
+        escaped(&plan.file.scenario.display().to_string())
+    )?;
+    for i in 0..plan.total() {
+        let case = plan.case(i).expect("drawn above");
+        let text: Vec<String> = plan
+            .values_json(&case)
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect();
+        writeln!(out, "{i:>7}  {}", text.join(", "))?;
+    }
+    Ok(())
 }
 
 fn run_cmd(args: RunArgs) -> CliResult {
@@ -183,7 +209,7 @@ fn run_cmd(args: RunArgs) -> CliResult {
             o.flown,
             o.failed,
             o.wall_s,
-            args.out.join(shard.file_name()).display()
+            escaped(&args.out.join(shard.file_name()).display().to_string())
         );
     }
     if o.interrupted {
@@ -205,7 +231,7 @@ fn report(args: ReportArgs) -> CliResult {
         merged.records.len(),
         merged.records.len() - failed,
         merged.missing.len(),
-        files.markdown.display()
+        escaped(&files.markdown.display().to_string())
     );
     if !merged.missing.is_empty() {
         println!("missing cases: {}", ranges(&merged.missing));

@@ -78,6 +78,13 @@ pub enum PointError {
         n: usize,
         model: String,
     },
+    #[error("a delay of {delay_frames} frames on model {model:?} ({n} states, {m} inputs) makes a loop of more than {MAX_LOOP_STATES} states (each frame of delay adds one per input)")]
+    LoopTooLarge {
+        model: String,
+        n: usize,
+        m: usize,
+        delay_frames: usize,
+    },
     #[error("servo model {model:?}: its servo block (the last rows and columns of A, one per input) is singular, so the servos have no steady state to design the feedback states on")]
     SingularServo { model: String },
 }
@@ -98,6 +105,7 @@ impl PointError {
             | PointError::NoPoints
             | PointError::Mismatch { .. }
             | PointError::GainShape { .. }
+            | PointError::LoopTooLarge { .. }
             | PointError::SingularServo { .. } => true,
         }
     }
@@ -159,6 +167,14 @@ pub struct DesignPoint {
     measured_into_state: DMatrix<f64>,
 }
 
+/// Most states of a discrete loop, the model's and its delay line's. The
+/// loop's poles are a dense eigenvalue problem, cubic in its size, solved
+/// for every gain a design tries: 256 states is a few tens of milliseconds
+/// a solve (a 64-state model with three frames of four inputs' delay fits);
+/// the 2,005 states of a 1,000-frame delay on the paper's model took
+/// minutes in a run's preflight.
+pub const MAX_LOOP_STATES: usize = 256;
+
 /// Number of states a gain feeds back on `model` (module doc).
 pub fn feedback_states(model: &LinearModel) -> Result<usize, PointError> {
     let (n, m) = (model.n(), model.m());
@@ -195,6 +211,16 @@ impl DesignPoint {
                 if !(rate_hz.is_finite() && rate_hz > 0.0) {
                     return Err(PointError::BadRate { rate_hz });
                 }
+                let size = delay_frames
+                    .checked_mul(m)
+                    .and_then(|d| d.checked_add(n))
+                    .filter(|&size| size <= MAX_LOOP_STATES)
+                    .ok_or_else(|| PointError::LoopTooLarge {
+                        model: model.name.clone(),
+                        n,
+                        m,
+                        delay_frames,
+                    })?;
                 let dt_s = 1.0 / rate_hz;
                 let err = |source| PointError::Discretize {
                     model: model.name.clone(),
@@ -203,7 +229,6 @@ impl DesignPoint {
                 };
                 let (ad, bd) = zoh(&model.a, &model.b, dt_s).map_err(err)?;
                 let (_, ed) = zoh(&model.a, &model.e, dt_s).map_err(err)?;
-                let size = n + delay_frames * m;
                 let mut a0 = DMatrix::zeros(size, size);
                 a0.view_mut((0, 0), (n, n)).copy_from(&ad);
                 let mut g = DMatrix::zeros(size, m);
@@ -472,6 +497,23 @@ mod tests {
             err.is_input() && err.to_string().contains("rate 0 Hz"),
             "{err}"
         );
+        // A delay whose loop is too large (or whose size overflows) is
+        // refused before anything is allocated.
+        let (n, m) = (model.n(), model.m());
+        let fits = (MAX_LOOP_STATES - n) / m;
+        for (delay_frames, ok) in [(fits, true), (fits + 1, false), (usize::MAX, false)] {
+            let timing = Timing::Discrete {
+                rate_hz: 100.0,
+                delay_frames,
+            };
+            match DesignPoint::new(&model, timing) {
+                Ok(_) => assert!(ok, "{delay_frames} frames"),
+                Err(e) => assert!(
+                    !ok && e.is_input() && matches!(e, PointError::LoopTooLarge { .. }),
+                    "{delay_frames} frames: {e}"
+                ),
+            }
+        }
     }
 
     /// Rounding of two different products of the same matrices over 50 steps.

@@ -234,7 +234,7 @@ impl Prepared<'_> {
         if super::interrupt::requested() {
             return Err(Interrupted.into());
         }
-        let scenario = self.scenario;
+        let scenario = &self.scenario;
         let opening = Instant::now();
         let log = match log_dir {
             Some(dir) => {

@@ -26,6 +26,7 @@ use super::preflight::{Feedback, Preflight, PreflightError, PreflightLoop};
 use super::resolve::{resolve_controller, FlownTrim, ResolvedController};
 use super::stabilizer::{with_heading_state, StabilizerDesign};
 use crate::design::integral::{append, Integral};
+use crate::design::point::PointError;
 use crate::link::{HostConfig, PlantPerturbation};
 use crate::log::schema::{Level, RunHeader};
 use crate::model::{LinearModel, OperatingPoint};
@@ -34,6 +35,7 @@ use crate::sim::runner::{LinearPlantSim, Plant, RunSetup};
 use crate::sim::scenario::{PlantSpec, Scenario};
 use crate::units::Quantity;
 use serde_json::json;
+use std::borrow::Cow;
 
 /// A scenario made ready to fly: the plant started and trimmed, the
 /// controller resolved against the flown trim, the law built, and the log's
@@ -45,7 +47,9 @@ use serde_json::json;
 /// only in what a run sets up at its reset (offsets, disturbances, noise,
 /// duration, divergence limits, prediction), as a sweep's cases do.
 pub struct Prepared<'a> {
-    pub(super) scenario: &'a Scenario,
+    /// Borrowed by a run of one scenario; owned by a sweep's worker, which
+    /// makes each case's scenario only when it flies it.
+    pub(super) scenario: Cow<'a, Scenario>,
     pub(super) plant: FlownPlant,
     pub(super) resolved: ResolvedController,
     pub(super) law: ControlLaw,
@@ -73,7 +77,13 @@ pub fn prepare<'a>(
     text: &str,
     options: &FlightOptions,
 ) -> Result<Prepared<'a>, FlightError> {
-    prepare_perturbed(scenario, text, options, &PlantPerturbation::NOMINAL, None)
+    prepare_perturbed(
+        Cow::Borrowed(scenario),
+        text,
+        options,
+        &PlantPerturbation::NOMINAL,
+        None,
+    )
 }
 
 /// [`prepare`] on the plant with `perturbation` (the JSBSim host is trimmed
@@ -83,7 +93,7 @@ pub fn prepare<'a>(
 /// speed or the perturbation differ; otherwise it is closed and a new one
 /// started.
 pub fn prepare_perturbed<'a>(
-    scenario: &'a Scenario,
+    owned: Cow<'a, Scenario>,
     text: &str,
     options: &FlightOptions,
     perturbation: &PlantPerturbation,
@@ -92,8 +102,9 @@ pub fn prepare_perturbed<'a>(
     if super::interrupt::requested() {
         return Err(Interrupted.into());
     }
+    let scenario: &Scenario = &owned;
     let kept = match reuse {
-        Some(old) if differing_host(old.scenario, scenario).is_none() => match old.plant {
+        Some(old) if differing_host(&old.scenario, scenario).is_none() => match old.plant {
             FlownPlant::Jsbsim(mut j) => {
                 j.retrim(scenario.trim_speed.mps(), perturbation)?;
                 Some(FlownPlant::Jsbsim(j))
@@ -187,6 +198,11 @@ pub fn prepare_perturbed<'a>(
             });
         }
         (PreflightPolicy::Record, Err(e)) => (None, Some(format!("preflight not checked: {e}"))),
+        // A delay line too long to analyse is no reason not to fly it.
+        (
+            _,
+            Err(FlightError::Preflight(PreflightError::Point(e @ PointError::LoopTooLarge { .. }))),
+        ) => (None, Some(format!("preflight not checked: {e}"))),
         (_, checked) => (checked?, None),
     };
     let setup = scenario.run_setup();
@@ -206,7 +222,7 @@ pub fn prepare_perturbed<'a>(
         json!({"report": resolved.report}),
     ));
     Ok(Prepared {
-        scenario,
+        scenario: owned,
         plant,
         resolved,
         law,
@@ -333,11 +349,11 @@ impl<'a> Prepared<'a> {
     /// perturbation.
     pub fn retarget(
         &mut self,
-        variant: &'a Scenario,
+        variant: Cow<'a, Scenario>,
         text: &str,
         perturbation: &PlantPerturbation,
     ) -> Result<(), FlightError> {
-        let field = differing_field(self.scenario, variant)
+        let field = differing_field(&self.scenario, &variant)
             .or((self.perturbation() != perturbation).then_some("plant perturbation"));
         if let Some(field) = field {
             return Err(FlightError::NotAVariant {
@@ -352,7 +368,7 @@ impl<'a> Prepared<'a> {
             self.plant.command_fields().to_vec(),
         );
         self.header = header(
-            variant,
+            &variant,
             text,
             &self.plant,
             &self.resolved,

@@ -29,6 +29,7 @@ use crate::design::{
     de_design, paper_lqr, robust_de_design, ControllerReport, DeDesign, DesignError, PaperLqr,
 };
 use crate::model::Signal;
+use crate::shown::{escaped, shown};
 use crate::sim::fields::{FieldError, FieldMap};
 use crate::sim::integrator::{IntegratorError, Integrators};
 use crate::sim::law::Controller;
@@ -222,9 +223,9 @@ pub fn resolve_controller(
             json: schedule.to_json_string(),
             label: format!(
                 "gain schedule {} ({} points) from {}",
-                schedule.name(),
+                shown(schedule.name()),
                 schedule.points().len(),
-                file.display()
+                escaped(&file.display().to_string())
             ),
             report: None,
         }),
@@ -272,7 +273,11 @@ pub fn resolve_controller(
                 });
             }
             let json = to_json(&g);
-            let label = format!("gains {} from {}", g.name, file.display());
+            let label = format!(
+                "gains {} from {}",
+                shown(&g.name),
+                escaped(&file.display().to_string())
+            );
             fixed(states, inputs, k, json, label, None)
         }
         ControllerSpec::Design {
@@ -358,7 +363,7 @@ pub fn resolve_controller(
             let json = to_json(&file);
             let label = format!(
                 "{name} designed on {} at start-up (r_c {:.4}{})",
-                model.name,
+                shown(&model.name),
                 report.rc,
                 de.map_or(String::new(), |d| format!(
                     ", seed {}, gains in ±{}",

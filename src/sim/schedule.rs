@@ -240,6 +240,11 @@ impl GainSchedule {
         if m == 0 {
             return Err(field_err("inputs", "is empty"));
         }
+        for (field, signals) in [("states", &self.states), ("inputs", &self.inputs)] {
+            if let Some((field, problem)) = crate::model::signals_problem(field, signals) {
+                return Err(field_err(field, problem));
+            }
+        }
         if self.points.is_empty() {
             return Err(field_err("points", "is empty"));
         }
@@ -470,6 +475,16 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("bogus"));
+        // Signal names follow a model's rules: one name twice is refused.
+        let twice = GainSchedule::new(
+            "t".into(),
+            vec![sig("u", "m/s"), sig("u", "m/s")],
+            vec![sig("d", "rad")],
+            vec![point(4.0, 1.0)],
+            None,
+        )
+        .unwrap_err();
+        assert!(twice.to_string().contains("states[1].name"), "{twice}");
     }
 
     #[test]

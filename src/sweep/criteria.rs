@@ -16,10 +16,12 @@ use crate::units::Quantity;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// The stop reasons a run can end with (the log's).
-const STOPS: [StopKind; 6] = [
+/// The stop reasons a run can end with (the log's); `tests` holds it to
+/// every [`StopKind`].
+const STOPS: [StopKind; 7] = [
     StopKind::Completed,
     StopKind::Diverged,
+    StopKind::LimitCycle,
     StopKind::HostExited,
     StopKind::Timeout,
     StopKind::Error,
@@ -79,8 +81,12 @@ impl Criteria {
             .max_peak
             .into_iter()
             .map(|(state, text)| {
-                let q = Quantity::parse(&text)
-                    .map_err(|e| (format!("max_peak.{state}"), e.to_string()))?;
+                let field = format!("max_peak.{state}");
+                let q = Quantity::parse(&text).map_err(|e| (field.clone(), e.to_string()))?;
+                // A peak |error| is never negative: such a bound fails every run.
+                if !(q.value_si.is_finite() && q.value_si >= 0.0) {
+                    return Err((field, format!("{text:?} is not a peak >= 0")));
+                }
                 Ok((state, (text, q)))
             })
             .collect::<Result<_, (String, String)>>()?;
@@ -168,12 +174,37 @@ impl Criteria {
 mod tests {
     use super::*;
 
+    fn raw(text: &str) -> RawCriteria {
+        toml::from_str(text).unwrap()
+    }
+
+    #[test]
+    fn every_stop_reason_can_be_allowed() {
+        // A new stop reason needs an arm here, with the next number, and
+        // then fails this test until STOPS lists it.
+        let number = |k: StopKind| match k {
+            StopKind::Completed => 0,
+            StopKind::HostExited => 1,
+            StopKind::Timeout => 2,
+            StopKind::Diverged => 3,
+            StopKind::LimitCycle => 4,
+            StopKind::Interrupted => 5,
+            StopKind::Error => 6,
+        };
+        let mut numbers: Vec<usize> = STOPS.iter().map(|&k| number(k)).collect();
+        numbers.sort_unstable();
+        assert_eq!(numbers, (0..=6).collect::<Vec<_>>());
+        let c = Criteria::check(raw("stops = [\"completed\", \"limit_cycle\"]")).unwrap();
+        assert_eq!(c.stops, ["completed", "limit_cycle"]);
+    }
+
     #[test]
     fn refuses_unknown_stops_negative_times_and_peaks_without_units() {
-        let raw = |text: &str| -> RawCriteria { toml::from_str(text).unwrap() };
         assert!(Criteria::check(raw("stops = [\"landed\"]")).is_err());
         assert!(Criteria::check(raw("stops = []")).is_err());
         assert!(Criteria::check(raw("settling_s = { u = -1.0 }")).is_err());
+        let (f, _) = Criteria::check(raw("max_peak = { q = \"-1 deg/s\" }")).unwrap_err();
+        assert_eq!(f, "max_peak.q");
         let (f, _) = Criteria::check(raw("max_peak = { q = \"0.5\" }")).unwrap_err();
         assert_eq!(f, "max_peak.q");
         let c = Criteria::check(raw("max_peak = { q = \"30 deg/s\" }")).unwrap();

@@ -21,10 +21,16 @@ use super::record::{open_for_append, read_records, write_plan, CaseRecord};
 use crate::link::spin_suits;
 use crate::log::schema::StopKind;
 use crate::run::flight::{FlightError, FlightOptions, FlightReport, PreflightPolicy};
+use crate::run::interrupt;
 use crate::run::prepare::{prepare_perturbed, Prepared};
 use crate::run::report::to_json;
+use crate::shown::shown;
 use indicatif::{ProgressBar, ProgressStyle};
-use std::collections::HashSet;
+use std::borrow::Cow;
+use std::collections::hash_map::DefaultHasher;
+use std::collections::{HashMap, HashSet};
+use std::fmt::Write as _;
+use std::hash::Hasher;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -67,33 +73,125 @@ pub struct ShardOutcome {
     pub wall_s: f64,
 }
 
-/// The shard's cases still missing from `opts.out`, made flyable.
-pub fn missing_cases(
-    plan: &Plan,
-    opts: &ExecOptions,
-) -> Result<(Vec<CaseScenario>, usize, usize), SweepError> {
+/// The shard's cases still to fly, in the order the workers take them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pending {
+    /// Case indices, grouped by the plant and law they need (groups in
+    /// order of their first case, each in case order): a worker then mostly
+    /// takes the next case on its own plant.
+    pub order: Vec<u64>,
+    /// Cases of the shard.
+    pub shard_cases: usize,
+    /// Already in the directory.
+    pub skipped: usize,
+    /// Ctrl-C came while the cases were read: nothing is flown.
+    pub interrupted: bool,
+}
+
+/// Cases read between two looks at Ctrl-C.
+const INTERRUPT_EVERY: usize = 256;
+
+/// Shards of more cases than this say so before they read them (a second
+/// or more, at tens of microseconds a case).
+const READ_NOTICE_CASES: u64 = 20_000;
+
+/// The shard's cases missing from `opts.out`. Each one's scenario is made
+/// and read, so that a bad draw stops the shard before anything flies, and
+/// then dropped: a worker makes it again when it flies the case, so memory
+/// holds an index per case, not a scenario.
+pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepError> {
     write_plan(&opts.out, &plan.record())?;
     let done: HashSet<u64> = read_records(&opts.out, &plan.sweep_id)?
         .into_iter()
         .map(|r| r.case)
         .collect();
+    let in_shard = plan
+        .total()
+        .saturating_sub(opts.shard.index)
+        .div_ceil(opts.shard.count);
+    if opts.progress && in_shard > READ_NOTICE_CASES {
+        eprintln!(
+            "heli sweep {} shard {}: reading {in_shard} cases",
+            shown(&plan.file.name),
+            opts.shard
+        );
+    }
+    let mut groups: HashMap<u64, usize> = HashMap::new();
+    let mut todo: Vec<(usize, u64)> = Vec::new();
     let mut shard_cases = 0;
-    let mut todo = Vec::new();
     for i in (opts.shard.index..plan.total()).step_by(opts.shard.count as usize) {
+        if shard_cases % INTERRUPT_EVERY == 0 && interrupt::requested() {
+            return Ok(Pending {
+                order: Vec::new(),
+                shard_cases,
+                skipped: 0,
+                interrupted: true,
+            });
+        }
         shard_cases += 1;
         if !done.contains(&i) {
-            todo.push(plan.materialize(&plan.case(i)?)?);
+            let case = plan.materialize(&plan.case(i)?)?;
+            let next = groups.len();
+            todo.push((*groups.entry(group_key(&case)).or_insert(next), i));
         }
     }
-    let skipped = shard_cases - todo.len();
-    Ok((todo, shard_cases, skipped))
+    todo.sort_unstable();
+    Ok(Pending {
+        skipped: shard_cases - todo.len(),
+        order: todo.into_iter().map(|(_, i)| i).collect(),
+        shard_cases,
+        interrupted: false,
+    })
+}
+
+/// A hash of what a case needs of its plant and law: the fields
+/// [`crate::run::prepare::differing_field`] compares, and the plant
+/// perturbation. Cases that can share a prepared plant print those fields
+/// alike, so they get one key; the key only orders the queue (whether a
+/// plant can be kept is [`Prepared::retarget`]'s to say), so a collision,
+/// or a -0.0 printed apart from 0.0, costs a trim at most.
+fn group_key(case: &CaseScenario) -> u64 {
+    struct Hashing(DefaultHasher);
+    impl std::fmt::Write for Hashing {
+        fn write_str(&mut self, s: &str) -> std::fmt::Result {
+            self.0.write(s.as_bytes());
+            Ok(())
+        }
+    }
+    let s = &case.scenario;
+    let mut h = Hashing(DefaultHasher::new());
+    let _ = write!(
+        h,
+        "{:?}{:?}{:?}{:?}{:?}{:?}",
+        s.plant,
+        s.rate_hz,
+        s.trim_speed.mps(),
+        s.controller,
+        s.actuator_limits,
+        case.perturbation
+    );
+    h.0.finish()
 }
 
 /// Flies the shard's missing cases (module doc).
 pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepError> {
     let started = Instant::now();
-    let (cases, shard_cases, skipped) = missing_cases(plan, opts)?;
-    let order = queue_order(&cases);
+    let Pending {
+        order,
+        shard_cases,
+        skipped,
+        interrupted,
+    } = missing_cases(plan, opts)?;
+    if interrupted {
+        return Ok(ShardOutcome {
+            shard_cases,
+            skipped,
+            flown: 0,
+            failed: 0,
+            interrupted,
+            wall_s: started.elapsed().as_secs_f64(),
+        });
+    }
     let log_dir = opts.out.join("logs");
     if opts.keep_logs != KeepLogs::None {
         std::fs::create_dir_all(&log_dir).map_err(|source| SweepError::ResultsIo {
@@ -103,7 +201,7 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
     }
     let shard_path = opts.out.join(opts.shard.file_name());
     let writer = Mutex::new(open_for_append(&opts.out, &shard_path)?);
-    let workers = opts.jobs.clamp(1, cases.len().max(1));
+    let workers = opts.jobs.clamp(1, order.len().max(1));
     // Concurrent lockstep runs spin only while they fit the cores. A case's
     // record and log carry no preflight check: it is not made (on a JSBSim
     // plant without a lateral stabilizer it costs the host a linearization
@@ -114,22 +212,31 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
         preflight: PreflightPolicy::Skip,
         ..opts.flight.clone()
     };
-    let progress = Progress::new(plan, opts, cases.len());
+    let progress = Progress::new(plan, opts, order.len());
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let interrupted = AtomicBool::new(false);
     let failed = AtomicUsize::new(0);
     let flown = AtomicUsize::new(0);
-    let write_error: Mutex<Option<SweepError>> = Mutex::new(None);
+    let failure: Mutex<Option<SweepError>> = Mutex::new(None);
     let fly_log_dir = (opts.keep_logs != KeepLogs::None).then_some(log_dir.as_path());
     std::thread::scope(|scope| {
         for _ in 0..workers {
             scope.spawn(|| {
-                let mut host: Option<Prepared<'_>> = None;
+                let mut host: Option<Prepared<'static>> = None;
                 while !stop.load(Ordering::Relaxed) {
                     let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&pos) = order.get(k) else { break };
-                    let case = &cases[pos];
+                    let Some(&index) = order.get(k) else { break };
+                    // Read once already (missing_cases), so it reads again.
+                    let case = match plan.case(index).and_then(|c| plan.materialize(&c)) {
+                        Ok(case) => case,
+                        Err(e) => {
+                            *failure.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                            stop.store(true, Ordering::Relaxed);
+                            break;
+                        }
+                    };
+                    let case = &case;
                     let flown_case = fly_case(&mut host, case, &flight, fly_log_dir);
                     let Some((record, keep_host)) = flown_case.map(|f| {
                         // After a host failure the plant is gone.
@@ -153,7 +260,7 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
                         .unwrap_or_else(|p| p.into_inner())
                         .write_all(line.as_bytes());
                     if let Err(source) = written {
-                        *write_error.lock().unwrap_or_else(|p| p.into_inner()) =
+                        *failure.lock().unwrap_or_else(|p| p.into_inner()) =
                             Some(SweepError::ResultsIo {
                                 dir: opts.out.clone(),
                                 source,
@@ -175,7 +282,7 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
         }
     });
     progress.finish();
-    if let Some(e) = write_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+    if let Some(e) = failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
         return Err(e);
     }
     Ok(ShardOutcome {
@@ -188,40 +295,24 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
     })
 }
 
-/// Case positions grouped by the plant and law they need, each group in
-/// case order: a worker then mostly takes the next case on its own plant.
-fn queue_order(cases: &[CaseScenario]) -> Vec<usize> {
-    let mut groups: Vec<Vec<usize>> = Vec::new();
-    for (i, c) in cases.iter().enumerate() {
-        let same = groups.iter_mut().find(|g| {
-            let first = &cases[g[0]];
-            first.perturbation == c.perturbation
-                && crate::run::prepare::differing_field(&first.scenario, &c.scenario).is_none()
-        });
-        match same {
-            Some(g) => g.push(i),
-            None => groups.push(vec![i]),
-        }
-    }
-    groups.concat()
-}
-
 /// Flies `case` on `host` (prepared anew when missing or unfit, on the same
 /// host process when it can be). None when interrupted (the case is not a
 /// result).
-fn fly_case<'a>(
-    host: &mut Option<Prepared<'a>>,
-    case: &'a CaseScenario,
+fn fly_case(
+    host: &mut Option<Prepared<'static>>,
+    case: &CaseScenario,
     flight: &FlightOptions,
     log_dir: Option<&Path>,
 ) -> Option<Result<FlightReport, FlightError>> {
+    // The host keeps its own copy: the case is made anew for each flight.
+    let scenario = || Cow::Owned(case.scenario.clone());
     let reuse = host.as_mut().is_some_and(|h| {
-        h.retarget(&case.scenario, &case.text, &case.perturbation)
+        h.retarget(scenario(), &case.text, &case.perturbation)
             .is_ok()
     });
     if !reuse {
         let old = host.take();
-        match prepare_perturbed(&case.scenario, &case.text, flight, &case.perturbation, old) {
+        match prepare_perturbed(scenario(), &case.text, flight, &case.perturbation, old) {
             Ok(p) => *host = Some(p),
             Err(FlightError::Interrupted(_)) => return None,
             Err(e) => return Some(Err(e)),

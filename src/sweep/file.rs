@@ -3,6 +3,7 @@
 
 use super::criteria::{Criteria, RawCriteria};
 use super::value::{Distribution, Scalar, ValueError};
+use crate::shown::shown;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -10,9 +11,20 @@ use thiserror::Error;
 /// The only format this build reads.
 pub const FORMAT: &str = "heli-sweep/1";
 
-/// Most cases one sweep may have: past this a typo (a grid of 10⁶) would
-/// look like a hang while the case list is built.
-pub const MAX_CASES: u64 = 10_000_000;
+/// Most cases one sweep may have. Every case's scenario is read before the
+/// first is flown (`heli sweep plan` and `run` read each to find a bad draw
+/// early), at about 50 µs a case, and a report holds every case's record:
+/// a million cases is under a minute of reading and about a gigabyte of
+/// report, where ten million (a typo in a grid) would look like a hang.
+pub const MAX_CASES: u64 = 1_000_000;
+
+/// Longest sweep `name`.
+pub const MAX_NAME_BYTES: usize = 128;
+
+/// Most dot-separated segments in an axis path: the deepest scenario field
+/// is three deep (`disturbance.0.u`); a path of thousands would nest the
+/// scenario's tables as deep, past what its reader and writer recurse into.
+pub const MAX_PATH_SEGMENTS: usize = 8;
 
 /// Errors of a sweep: its file, its cases, its results directory.
 #[derive(Debug, Error)]
@@ -163,12 +175,22 @@ impl SweepFile {
                 "format",
                 format!(
                     "{:?} is not {FORMAT:?}, the format this build reads",
-                    raw.format
+                    shown(&raw.format)
                 ),
             ));
         }
         if raw.name.trim().is_empty() {
             return Err(field("name", "is empty".into()));
+        }
+        // The name titles every line, report and figure of the sweep.
+        if raw.name.len() > MAX_NAME_BYTES || raw.name.chars().any(char::is_control) {
+            return Err(field(
+                "name",
+                format!(
+                    "{:?} is not a name of at most {MAX_NAME_BYTES} bytes without control characters",
+                    shown(&raw.name)
+                ),
+            ));
         }
         if raw.scenario.trim().is_empty() {
             return Err(field("scenario", "is empty".into()));
@@ -180,16 +202,30 @@ impl SweepFile {
         }
         let mut axes: Vec<Axis> = Vec::with_capacity(raw.axis.len());
         for (i, a) in raw.axis.into_iter().enumerate() {
-            let axis = check_axis(a, i).map_err(|(axis, problem)| SweepError::Field {
+            let axis_err = |axis: &str, problem: String| SweepError::Axis {
                 path: path.to_path_buf(),
-                field: axis,
-                problem,
-            })?;
-            if axes.iter().any(|b| b.path == axis.path) {
-                return Err(field(
-                    &format!("axis `{}`", axis.path),
-                    "appears twice".into(),
-                ));
+                axis: shown(axis),
+                source: problem.into(),
+            };
+            let axis = match check_axis(&a) {
+                Ok(axis) => axis,
+                Err(problem) if a.path.trim().is_empty() => {
+                    return Err(field(&format!("axis[{i}].path"), problem))
+                }
+                Err(problem) => return Err(axis_err(&a.path, problem)),
+            };
+            if let Some(b) = axes.iter().find(|b| overlaps(&b.path, &axis.path)) {
+                let problem = if b.path == axis.path {
+                    "appears twice".to_string()
+                } else {
+                    // One would overwrite what the other set, while each case
+                    // still records both values.
+                    format!(
+                        "overlaps axis `{}`: one sets a part of the other",
+                        shown(&b.path)
+                    )
+                };
+                return Err(axis_err(&axis.path, problem));
             }
             axes.push(axis);
         }
@@ -251,38 +287,46 @@ impl SweepFile {
 }
 
 /// One axis checked; `Err((field, problem))`.
-fn check_axis(a: RawAxis, i: usize) -> Result<Axis, (String, String)> {
-    let name = if a.path.trim().is_empty() {
-        format!("axis[{i}].path")
-    } else {
-        format!("axis `{}`", a.path)
-    };
-    let err = |problem: String| (name.clone(), problem);
-    if a.path.trim().is_empty() {
-        return Err(err("is empty".into()));
+/// Whether two axis paths set the same field or one a part of the other
+/// (`initial` and `initial.u`), segment by segment.
+fn overlaps(a: &str, b: &str) -> bool {
+    let (mut x, mut y) = (a.split('.'), b.split('.'));
+    loop {
+        match (x.next(), y.next()) {
+            (Some(p), Some(q)) if p == q => {}
+            (Some(_), Some(_)) => return false,
+            _ => return true,
+        }
     }
-    let scalar = |key: &str, v: &Option<toml::Value>| -> Result<Scalar, (String, String)> {
-        let v = v
-            .as_ref()
-            .ok_or_else(|| (name.clone(), format!("`{key}` is required")))?;
-        Scalar::from_toml(v).map_err(|e| (name.clone(), format!("`{key}`: {e}")))
+}
+
+fn check_axis(a: &RawAxis) -> Result<Axis, String> {
+    if a.path.trim().is_empty() {
+        return Err("is empty".into());
+    }
+    let segments = a.path.split('.').count();
+    if segments > MAX_PATH_SEGMENTS {
+        return Err(format!(
+            "has {segments} segments; a scenario field has at most {MAX_PATH_SEGMENTS}"
+        ));
+    }
+    let scalar = |key: &str, v: &Option<toml::Value>| -> Result<Scalar, String> {
+        let v = v.as_ref().ok_or_else(|| format!("`{key}` is required"))?;
+        Scalar::from_toml(v).map_err(|e| format!("`{key}`: {e}"))
     };
-    let unused = |keys: &[(&str, bool)]| -> Result<(), (String, String)> {
+    let unused = |keys: &[(&str, bool)]| -> Result<(), String> {
         match keys.iter().find(|(_, present)| *present) {
-            Some((k, _)) => Err((
-                name.clone(),
-                format!("`{k}` does not belong to this kind of axis"),
-            )),
+            Some((k, _)) => Err(format!("`{k}` does not belong to this kind of axis")),
             None => Ok(()),
         }
     };
-    let bounds_err = |e: ValueError| (name.clone(), e.to_string());
-    let kind = match (a.grid, a.random) {
-        (Some(_), Some(_)) => return Err(err("has both `grid` and `random`".into())),
+    let bounds_err = |e: ValueError| e.to_string();
+    let kind = match (&a.grid, &a.random) {
+        (Some(_), Some(_)) => return Err("has both `grid` and `random`".into()),
         (None, None) => {
-            return Err(err(
+            return Err(
                 "needs `grid = [...]` or `random = \"uniform\" | \"normal\" | \"choice\"`".into(),
-            ))
+            )
         }
         (Some(values), None) => {
             unused(&[
@@ -293,9 +337,9 @@ fn check_axis(a: RawAxis, i: usize) -> Result<Axis, (String, String)> {
                 ("values", a.values.is_some()),
             ])?;
             if values.is_empty() {
-                return Err(err("`grid` is empty".into()));
+                return Err("`grid` is empty".into());
             }
-            AxisKind::Grid(values)
+            AxisKind::Grid(values.clone())
         }
         (None, Some(RandomKind::Uniform)) => {
             unused(&[
@@ -314,7 +358,7 @@ fn check_axis(a: RawAxis, i: usize) -> Result<Axis, (String, String)> {
             let bounds = match (&a.low, &a.high) {
                 (None, None) => None,
                 (Some(_), Some(_)) => Some((scalar("low", &a.low)?, scalar("high", &a.high)?)),
-                _ => return Err(err("give both `low` and `high`, or neither".into())),
+                _ => return Err("give both `low` and `high`, or neither".into()),
             };
             AxisKind::Random(
                 Distribution::normal(mean, &std, bounds.as_ref().map(|(l, h)| (l, h)))
@@ -328,11 +372,11 @@ fn check_axis(a: RawAxis, i: usize) -> Result<Axis, (String, String)> {
                 ("mean", a.mean.is_some()),
                 ("std", a.std.is_some()),
             ])?;
-            let values = a.values.ok_or_else(|| err("`values` is required".into()))?;
+            let values = a.values.as_ref().ok_or("`values` is required")?;
             if values.is_empty() {
-                return Err(err("`values` is empty".into()));
+                return Err("`values` is empty".into());
             }
-            AxisKind::Random(Distribution::Choice(values))
+            AxisKind::Random(Distribution::Choice(values.clone()))
         }
     };
     Ok(Axis {
@@ -364,6 +408,16 @@ mod tests {
     }
 
     #[test]
+    fn axes_overlap_by_whole_segments() {
+        assert!(overlaps("initial", "initial.u"));
+        assert!(overlaps("initial.u", "initial"));
+        assert!(overlaps("trim.speed", "trim.speed"));
+        assert!(!overlaps("initial.u", "initial.w"));
+        assert!(!overlaps("initial.u", "initial.uu"));
+        assert!(!overlaps("disturbance.0.u", "disturbance.1.u"));
+    }
+
+    #[test]
     fn bad_files_name_the_field() {
         let cases = [
             (format!("{HEAD}[[axis]]\npath = \"trim.speed\"\ngrid = []\n"), "`grid` is empty"),
@@ -390,6 +444,30 @@ mod tests {
                 "`format`",
             ),
             (format!("{HEAD}colour = 1\n"), "colour"),
+            (
+                "format = \"heli-sweep/1\"\nname = \"x\\u001b[31m\"\nscenario = \"b.toml\"\n".into(),
+                "`name`: \"x\\\\u{1b}[31m\" is not a name",
+            ),
+            (
+                format!("format = \"heli-sweep/1\"\nname = \"{}\"\nscenario = \"b.toml\"\n", "n".repeat(129)),
+                "at most 128 bytes",
+            ),
+            (
+                format!("{HEAD}[[axis]]\npath = \"initial.u\"\ngrid = [1]\n[[axis]]\npath = \"initial\"\ngrid = [{{w = 1}}]\n"),
+                "axis `initial`: overlaps axis `initial.u`",
+            ),
+            (
+                format!("{HEAD}[[axis]]\npath = \"disturbance\"\ngrid = [[]]\n[[axis]]\npath = \"disturbance.0.u\"\ngrid = [1]\n"),
+                "axis `disturbance.0.u`: overlaps axis `disturbance`",
+            ),
+            (
+                format!("{HEAD}[[axis]]\npath = \"initial.u\"\ngrid = [1]\n[[axis]]\npath = \"initial.u\"\ngrid = [2]\n"),
+                "appears twice",
+            ),
+            (
+                format!("{HEAD}[[axis]]\npath = \"initial{}\"\ngrid = [1]\n", ".a".repeat(20_000)),
+                "has 20001 segments",
+            ),
         ];
         for (text, needle) in cases {
             let e = parse(&text).unwrap_err().to_string();

@@ -16,7 +16,8 @@
 //!
 //! ```toml
 //! format = "heli-sweep/1"                 # required, exactly this
-//! name = "envelope"                       # required: names the results
+//! name = "envelope"                       # required: names the results; at
+//!                                         # most 128 bytes, no control characters
 //! scenario = "../scenarios/jsbsim-de-10mph.toml"  # the base scenario, relative
 //!                                         # to this file's directory
 //! seed = 1                                # required when an axis is random

@@ -22,9 +22,9 @@
 //! newline is a case cut off by a kill: it is not a result, and the shard
 //! that resumes cuts it off before appending.
 
-use super::file::SweepError;
+use super::file::{SweepError, MAX_CASES};
 use serde::{Deserialize, Serialize};
-use std::io::{Read, Seek, SeekFrom};
+use std::io::{BufRead, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 pub const RESULTS_FORMAT: &str = "heli-sweep-results/1";
@@ -108,10 +108,19 @@ pub fn read_plan(dir: &Path) -> Result<PlanRecord, SweepError> {
 
 fn read_plan_if_any(dir: &Path) -> Result<Option<PlanRecord>, SweepError> {
     let path = dir.join(PLAN_FILE);
-    let text = match std::fs::read_to_string(&path) {
+    let text = match crate::input::read_input_file(&path, crate::input::TEXT_CAP_BYTES) {
         Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(io(dir)(e)),
+        Err(crate::input::InputError::Io { source, .. })
+            if source.kind() == std::io::ErrorKind::NotFound =>
+        {
+            return Ok(None)
+        }
+        Err(e) => {
+            return Err(SweepError::Results {
+                dir: dir.to_path_buf(),
+                problem: e.to_string(),
+            })
+        }
     };
     let plan: PlanRecord = serde_json::from_str(&text).map_err(|e| SweepError::Results {
         dir: dir.to_path_buf(),
@@ -122,14 +131,30 @@ fn read_plan_if_any(dir: &Path) -> Result<Option<PlanRecord>, SweepError> {
             dir: dir.to_path_buf(),
             problem: format!(
                 "{PLAN_FILE}: format {:?} is not {RESULTS_FORMAT:?}",
-                plan.format
+                crate::shown::shown(&plan.format)
+            ),
+        });
+    }
+    // A report lists the cases missing out of these: no sweep has more.
+    if plan.cases > MAX_CASES {
+        return Err(SweepError::Results {
+            dir: dir.to_path_buf(),
+            problem: format!(
+                "{PLAN_FILE}: `cases` = {} is more than a sweep can have ({MAX_CASES})",
+                plan.cases
             ),
         });
     }
     Ok(Some(plan))
 }
 
+/// Longest line a shard file may hold: a case's record is a few kilobytes
+/// (its values, metrics and trim); a longer line is not one of ours.
+pub const MAX_RECORD_BYTES: u64 = 1024 * 1024;
+
 /// Every finished case in `dir`'s shard files, of the sweep `sweep_id`.
+/// The files are read line by line (each within [`MAX_RECORD_BYTES`]), and
+/// only regular files are opened.
 pub fn read_records(dir: &Path, sweep_id: &str) -> Result<Vec<CaseRecord>, SweepError> {
     let mut out = Vec::new();
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
@@ -143,27 +168,42 @@ pub fn read_records(dir: &Path, sweep_id: &str) -> Result<Vec<CaseRecord>, Sweep
         .collect();
     files.sort();
     for file in files {
-        let text = std::fs::read_to_string(&file).map_err(io(dir))?;
-        // Only newline-terminated lines are results (module doc).
-        let complete = text.rfind('\n').map_or("", |end| &text[..end]);
-        for (n, line) in complete.lines().enumerate() {
-            if line.trim().is_empty() {
+        let bad = |problem: String| SweepError::Results {
+            dir: dir.to_path_buf(),
+            problem: format!(
+                "{}: {problem}",
+                crate::shown::shown(&file.display().to_string())
+            ),
+        };
+        let mut reader =
+            std::io::BufReader::new(open_regular(&file, false).map_err(|e| bad(e.to_string()))?);
+        let mut line = Vec::new();
+        for n in 1.. {
+            line.clear();
+            let got = (&mut reader)
+                .take(MAX_RECORD_BYTES + 1)
+                .read_until(b'\n', &mut line)
+                .map_err(io(dir))?;
+            if line.last() != Some(&b'\n') {
+                if got as u64 > MAX_RECORD_BYTES {
+                    return Err(bad(format!(
+                        "line {n} is longer than {MAX_RECORD_BYTES} bytes"
+                    )));
+                }
+                // The end, or a last line without its newline: a case cut
+                // off by a kill, not a result (module doc).
+                break;
+            }
+            if line.trim_ascii().is_empty() {
                 continue;
             }
-            let r: CaseRecord = serde_json::from_str(line).map_err(|e| SweepError::Results {
-                dir: dir.to_path_buf(),
-                problem: format!("{} line {}: {e}", file.display(), n + 1),
-            })?;
+            let r: CaseRecord =
+                serde_json::from_slice(&line).map_err(|e| bad(format!("line {n}: {e}")))?;
             if r.sweep_id != sweep_id {
-                return Err(SweepError::Results {
-                    dir: dir.to_path_buf(),
-                    problem: format!(
-                        "{} line {}: a case of sweep {}, not {sweep_id}",
-                        file.display(),
-                        n + 1,
-                        r.sweep_id
-                    ),
-                });
+                return Err(bad(format!(
+                    "line {n}: a case of sweep {}, not {sweep_id}",
+                    crate::shown::shown(&r.sweep_id)
+                )));
             }
             out.push(r);
         }
@@ -171,22 +211,59 @@ pub fn read_records(dir: &Path, sweep_id: &str) -> Result<Vec<CaseRecord>, Sweep
     Ok(out)
 }
 
-/// Opens `path` for appending lines, first cutting off a last line that
-/// lacks its newline (a case cut off by a kill).
-pub fn open_for_append(dir: &Path, path: &Path) -> Result<std::fs::File, SweepError> {
-    let mut f = std::fs::OpenOptions::new()
-        .read(true)
-        .append(true)
-        .create(true)
-        .open(path)
-        .map_err(io(dir))?;
-    let mut text = Vec::new();
-    f.read_to_end(&mut text).map_err(io(dir))?;
-    if text.last().is_some_and(|&b| b != b'\n') {
-        let keep = text.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-        f.set_len(keep as u64).map_err(io(dir))?;
-        f.seek(SeekFrom::End(0)).map_err(io(dir))?;
+/// Opens `path`, a regular file (created when `append`), without blocking
+/// on a FIFO put in its place.
+fn open_regular(path: &Path, append: bool) -> std::io::Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let not_regular = || std::io::Error::other("not a regular file");
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.is_file() {
+            return Err(not_regular());
+        }
     }
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .append(append)
+        .create(append)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)?;
+    if !f.metadata()?.is_file() {
+        return Err(not_regular());
+    }
+    Ok(f)
+}
+
+/// How far back from the end a cut-off last line is looked for at a time.
+const TAIL_BLOCK_BYTES: u64 = 64 * 1024;
+
+/// Opens `path` for appending lines, first cutting off a last line that
+/// lacks its newline (a case cut off by a kill). Only the file's tail is
+/// read.
+pub fn open_for_append(dir: &Path, path: &Path) -> Result<std::fs::File, SweepError> {
+    let mut f = open_regular(path, true).map_err(|e| SweepError::Results {
+        dir: dir.to_path_buf(),
+        problem: format!("{}: {e}", crate::shown::shown(&path.display().to_string())),
+    })?;
+    let len = f.metadata().map_err(io(dir))?.len();
+    // The length to keep: just past the last newline.
+    let mut keep = 0;
+    let mut end = len;
+    let mut block = Vec::new();
+    while end > 0 {
+        let start = end.saturating_sub(TAIL_BLOCK_BYTES);
+        block.resize((end - start) as usize, 0);
+        f.seek(SeekFrom::Start(start)).map_err(io(dir))?;
+        f.read_exact(&mut block).map_err(io(dir))?;
+        if let Some(i) = block.iter().rposition(|&b| b == b'\n') {
+            keep = start + i as u64 + 1;
+            break;
+        }
+        end = start;
+    }
+    if keep != len {
+        f.set_len(keep).map_err(io(dir))?;
+    }
+    f.seek(SeekFrom::End(0)).map_err(io(dir))?;
     Ok(f)
 }
 
@@ -228,6 +305,29 @@ mod tests {
     }
 
     #[test]
+    fn shard_files_are_read_within_bounds() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("shard-0-of-1.jsonl");
+        std::os::unix::fs::symlink("/dev/zero", &path).unwrap();
+        let e = read_records(dir.path(), "abc").unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+        let e = open_for_append(dir.path(), &path).unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+        std::fs::remove_file(&path).unwrap();
+        let line = serde_json::to_string(&record(0)).unwrap();
+        let long = "x".repeat(MAX_RECORD_BYTES as usize + 1);
+        std::fs::write(&path, format!("{line}\n{long}\n")).unwrap();
+        let e = read_records(dir.path(), "abc").unwrap_err().to_string();
+        assert!(e.contains("line 2 is longer than"), "{e}");
+        // A cut-off tail longer than one block back is found and cut.
+        let tail = "y".repeat(3 * TAIL_BLOCK_BYTES as usize);
+        std::fs::write(&path, format!("{line}\n{tail}")).unwrap();
+        assert_eq!(read_records(dir.path(), "abc").unwrap(), vec![record(0)]);
+        drop(open_for_append(dir.path(), &path).unwrap());
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{line}\n"));
+    }
+
+    #[test]
     fn a_directory_of_another_sweep_is_refused() {
         let dir = tempfile::tempdir().unwrap();
         let plan = PlanRecord {
@@ -248,5 +348,27 @@ mod tests {
         };
         let e = write_plan(dir.path(), &other).unwrap_err().to_string();
         assert!(e.contains("not of"), "{e}");
+    }
+
+    #[test]
+    fn a_plan_of_more_cases_than_a_sweep_can_have_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let plan = |cases| {
+            serde_json::json!({"format": RESULTS_FORMAT, "sweep_id": "1", "name": "a",
+                "sweep_file": "a.toml", "cases": cases, "axes": [], "criteria": null})
+            .to_string()
+        };
+        let path = dir.path().join(PLAN_FILE);
+        std::fs::write(&path, plan(MAX_CASES)).unwrap();
+        assert_eq!(read_plan(dir.path()).unwrap().cases, MAX_CASES);
+        for cases in [MAX_CASES + 1, u64::MAX] {
+            std::fs::write(&path, plan(cases)).unwrap();
+            let e = read_plan(dir.path()).unwrap_err().to_string();
+            assert!(e.contains("more than a sweep can have"), "{e}");
+        }
+        std::fs::remove_file(&path).unwrap();
+        std::fs::create_dir(&path).unwrap();
+        let e = read_plan(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{e}");
     }
 }

@@ -526,14 +526,23 @@ fn fly_pair(
     };
     prepared.set_trial(0, 1.0, 0).map_err(flight)?;
     let predicted = predicted_loop(prepared, plant, speed_mph)?;
+    // The predicted loop's inputs are its model's, in the model's order,
+    // which need not be the law's.
+    let model_inputs: Vec<String> = prepared
+        .setup()
+        .prediction
+        .as_ref()
+        .map(|p| p.model.inputs.iter().map(|u| u.name.clone()).collect())
+        .unwrap_or_default();
     let mut margins = vec![];
     for (i, name) in inputs.iter().enumerate() {
-        let (gp, dp) = match &predicted {
-            Some(l) => (
+        let in_model = model_inputs.iter().position(|u| u == name);
+        let (gp, dp) = match (&predicted, in_model) {
+            (Some(l), Some(i)) => (
                 l.gain_margin(search, i)?.value,
                 l.delay_margin(search)?.frames,
             ),
-            None => (None, None),
+            _ => (None, None),
         };
         margins.push(Margins {
             speed_mph,
@@ -774,6 +783,61 @@ mod tests {
             .margins
             .iter()
             .any(|m| m.delay_frames_predicted >= Some(1)));
+    }
+
+    /// The predicted margins are labelled by input name, as the measured
+    /// ones: a gains file whose inputs are in the other order than the
+    /// model's (the paper's DEFC, rows swapped to match) gets, per input,
+    /// the margins of the same gain in the model's order.
+    #[test]
+    fn predicted_margins_bind_inputs_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = env!("CARGO_MANIFEST_DIR");
+        let gains = |name: &str, inputs: [&str; 2], rows: [[f64; 5]; 2]| {
+            let path = dir.path().join(format!("{name}.json"));
+            let json = serde_json::json!({"format": "heli-gains/1", "name": name, "k": rows,
+                "states": ["u", "w", "q", "theta", "a1"], "inputs": inputs});
+            std::fs::write(&path, json.to_string()).unwrap();
+            let text = format!(
+                "name = \"{name}\"\n[plant]\nkind = \"linear\"\nmodel = \"{root}/aircraft/xcell60/linear/paper-10mph.json\"\n\
+                 [trim]\nspeed = \"10 mph\"\n[controller]\nkind = \"gains\"\nfile = \"{}\"\n\
+                 [initial]\nu = \"5 mph\"\n[run]\nrate_hz = 1000\nduration_s = 15\n",
+                path.display()
+            );
+            Scenario::parse(&text, &dir.path().join("s.toml"), dir.path()).unwrap()
+        };
+        // Table III's DEFC, collective row first as in the model.
+        let coll = [-7.25, -0.04, 5.24, -6.22, -0.40];
+        let lon = [-5.45, 0.59, 3.76, 8.16, 5.45];
+        let grid = Grid {
+            speeds_mph: vec![10.0],
+            scales: vec![0.01],
+            rates_hz: vec![1000.0],
+        };
+        let choice = PlantChoice {
+            profile: None,
+            sensor_noise: false,
+        };
+        let margins = |s: &Scenario| {
+            let v = validate(s, &choice, &grid, 0.05, 1, &|_, _, _| {}).unwrap();
+            let mut m: Vec<(String, f64)> = v
+                .margins
+                .iter()
+                .map(|m| {
+                    (
+                        m.input.clone(),
+                        m.gain_predicted.unwrap_or_else(|| panic!("{m:?}")),
+                    )
+                })
+                .collect();
+            m.sort_by(|a, b| a.0.cmp(&b.0));
+            m
+        };
+        let ordered = margins(&gains("ordered", ["delta_coll", "delta_lon"], [coll, lon]));
+        let swapped = margins(&gains("swapped", ["delta_lon", "delta_coll"], [lon, coll]));
+        assert_eq!(ordered, swapped);
+        // Not a vacuous agreement: the two inputs' margins differ.
+        assert_ne!(ordered[0].1, ordered[1].1, "{ordered:?}");
     }
 
     /// A case at another rate than the template's steps the host in its

@@ -371,6 +371,7 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
                     ))
                 }
                 (Some(rate_hz), delay) => {
+                    let delay = delay_frames(cx, "controller.delay_frames", delay)?;
                     if !(rate_hz.is_finite() && rate_hz > 0.0) {
                         return Err(cx.field(
                             "controller.rate_hz",
