@@ -611,6 +611,13 @@ fn damage_that_no_gap_shows_is_damage() {
             "{e}"
         );
     }
+    // A record stream that fails other than by ending: the end magic.
+    let mut bytes = full.clone();
+    *bytes.last_mut().unwrap() ^= 0x01;
+    let e = read(&bytes)
+        .expect_err("a bad end magic read as whole")
+        .to_string();
+    assert!(e.contains("its records are damaged"), "{e}");
     let e = read(&rechunked(600, Some(599), 500, AfterFirstChunk::Nothing))
         .expect_err("a log without its last frame read as whole")
         .to_string();

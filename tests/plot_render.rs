@@ -163,18 +163,18 @@ fn svg_text_is_xml_whatever_the_names_hold() {
     let path = dir.path().join("names.svg");
     let mut figure = paper_figure();
     figure.title = "run \u{1b}[31m<red> & \u{7}bell".into();
-    figure.panels[0].series[0].label = "DE\u{0}@10 mph".into();
+    figure.panels[0].series[0].label = "DE\u{0}@10 mph\u{ffff}".into();
     render(&figure, &path).unwrap();
     let svg = std::fs::read_to_string(&path).unwrap();
-    let bad = svg
-        .chars()
-        .find(|c| c.is_control() && !matches!(c, '\t' | '\n' | '\r'));
+    let bad = svg.chars().find(|&c| {
+        (c.is_control() && !matches!(c, '\t' | '\n' | '\r')) || matches!(c, '\u{fffe}' | '\u{ffff}')
+    });
     assert_eq!(bad, None, "a control character in the SVG");
     assert!(
         svg.contains("run \u{fffd}[31m&lt;red&gt; &amp; \u{fffd}bell"),
         "title not escaped"
     );
-    assert!(svg.contains("DE\u{fffd}@10 mph"));
+    assert!(svg.contains("DE\u{fffd}@10 mph\u{fffd}"));
 }
 
 #[test]

@@ -55,7 +55,7 @@ pub fn run(args: Args) -> CliResult {
         }
         // Bound by name, as `heli run` binds it (gains module doc).
         let k = file.gain_for(&model).map_err(Failure::input)?;
-        (crate::shown::shown(&file.name), k)
+        (crate::shown::escaped(&file.name), k)
     } else {
         let text = args.k.as_deref().unwrap_or_default();
         let k = parse_gain_text(text)

@@ -13,7 +13,8 @@
 //! without its final `stop` event. A bad chunk with records after it was
 //! damaged in place: a [`LogError::Damaged`]. So is a log read to its end
 //! whose frame channels hold fewer frames than its `stop` event counts
-//! (frames missing at the end, or a whole channel).
+//! (frames missing at the end, or the plant's whole channel), and a
+//! record stream that fails other than by ending inside a record.
 //!
 //! A frame channel whose channel record says message encoding `cdr` (log
 //! schema 2, refused in an older log) is decoded by module `cdr`, one that
@@ -195,8 +196,9 @@ pub struct RunInfo {
     pub events: Vec<Event>,
     /// Frames read per channel, in [`FrameChannel::ALL`] order.
     pub frames: [usize; CHANNELS],
-    /// The log ended before its footer: the writer was killed or the file
-    /// was cut. The frames read are the intact prefix.
+    /// The log ended before its footer (the writer was killed or the file
+    /// was cut), or has no `stop` event. The frames read are the intact
+    /// prefix.
     pub truncated: bool,
     /// Where and why reading stopped early, when `truncated`.
     pub truncation: Option<String>,
@@ -376,11 +378,13 @@ const CHUNKS_AHEAD: usize = 1;
 enum Item {
     /// A record outside any chunk.
     Record(Record<'static>),
-    /// A chunk, decompressed and its CRC checked, or its damage; nothing
-    /// follows a damaged one.
+    /// A chunk, decompressed and its CRC checked, or its damage (whether
+    /// records follow tells damage from a log cut short).
     Chunk(Result<Arc<PlainChunk>, String>),
-    /// The record stream failed here; nothing follows.
-    Failed(String),
+    /// The record stream failed here; nothing follows. `cut`: the file
+    /// ends inside a record, as a log whose writer was killed does; else
+    /// the records are damaged in place.
+    Failed { error: String, cut: bool },
 }
 
 /// Reads a log of `len` bytes from `source`: a second thread reads and
@@ -432,7 +436,18 @@ fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>, to_reuse: Re
     let mut chunks = ChunkDecoder::default();
     for record in records {
         let (item, last) = match record {
-            Err(e) => (Item::Failed(e.to_string()), true),
+            Err(e) => {
+                // A record that claims more bytes than the file has left
+                // is a cut one too (its length was written, not its body);
+                // a length damaged to point past the end reads the same.
+                let cut = match &e {
+                    mcap::McapError::UnexpectedEof | mcap::McapError::RecordTooLarge { .. } => true,
+                    mcap::McapError::Io(io) => io.kind() == ErrorKind::UnexpectedEof,
+                    _ => false,
+                };
+                let error = e.to_string();
+                (Item::Failed { error, cut }, true)
+            }
             Ok(Record::Chunk { header, data }) => {
                 let buffer = to_reuse.try_recv().unwrap_or_default();
                 // A damaged chunk is not the end: whether records follow it
@@ -479,19 +494,28 @@ fn decode(
     for item in items {
         if let Some(bad) = &stopped {
             // A writer cut off leaves a chunk damaged at the end of the
-            // file; one with records after it was damaged in place.
-            if matches!(item, Item::Failed(_)) {
+            // file; one with records after it was damaged in place. What
+            // came before it is reported first.
+            if matches!(item, Item::Failed { cut: true, .. }) {
                 break;
             }
+            acc.catch_up()?;
             return Err(LogError::Damaged {
                 path: path.to_path_buf(),
                 detail: format!("{bad}, and the file goes on after it"),
             });
         }
         match item {
-            Item::Failed(e) => {
-                stopped = Some(e);
+            Item::Failed { error, cut: true } => {
+                stopped = Some(error);
                 break;
+            }
+            Item::Failed { error, cut: false } => {
+                acc.catch_up()?;
+                return Err(LogError::Damaged {
+                    path: path.to_path_buf(),
+                    detail: format!("after {chunks} chunks its records are damaged: {error}"),
+                });
             }
             Item::Chunk(plain) => {
                 match plain
@@ -1008,8 +1032,10 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
 /// A log read to its end holds every frame its `stop` event counts (and at
 /// most one more, see below): the plant's channel all of them, and every
 /// other frame channel that has frames all of them too. Continuity ([`LogError::Discontinuity`]) finds
-/// frames missing between others; this finds them missing at the end, or a
-/// whole channel gone. (A log without its stop event reads as truncated.)
+/// frames missing between others; this finds them missing at the end, or
+/// the plant's whole channel gone (another channel without frames may be
+/// one an older schema has not). A log without its stop event reads as
+/// truncated.
 fn check_all_flown(path: &Path, stop: &Event, frames: &[usize; CHANNELS]) -> Result<(), LogError> {
     let damaged = |detail: String| LogError::Damaged {
         path: path.to_path_buf(),

@@ -72,12 +72,15 @@ const MARK_DASH_PX: u32 = 4;
 const MARK_LABEL_PT: u32 = 14;
 
 /// `text` with the characters XML 1.0 does not allow (control characters
-/// but tab, line feed and carriage return) replaced by U+FFFD: plotters
-/// escapes markup but not these, and a name from a file may hold them.
+/// but tab, line feed and carriage return; U+FFFE and U+FFFF) replaced by
+/// U+FFFD: plotters escapes markup but not these, and a name from a file
+/// may hold them.
 pub(crate) fn xml_chars(text: &str) -> String {
     text.chars()
         .map(|c| {
-            if c.is_control() && !matches!(c, '\t' | '\n' | '\r') {
+            let forbidden = (c.is_control() && !matches!(c, '\t' | '\n' | '\r'))
+                || matches!(c, '\u{fffe}' | '\u{ffff}');
+            if forbidden {
                 char::REPLACEMENT_CHARACTER
             } else {
                 c

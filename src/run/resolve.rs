@@ -29,7 +29,7 @@ use crate::design::{
     de_design, paper_lqr, robust_de_design, ControllerReport, DeDesign, DesignError, PaperLqr,
 };
 use crate::model::Signal;
-use crate::shown::{escaped, shown};
+use crate::shown::escaped;
 use crate::sim::fields::{FieldError, FieldMap};
 use crate::sim::integrator::{IntegratorError, Integrators};
 use crate::sim::law::Controller;
@@ -223,7 +223,7 @@ pub fn resolve_controller(
             json: schedule.to_json_string(),
             label: format!(
                 "gain schedule {} ({} points) from {}",
-                shown(schedule.name()),
+                escaped(schedule.name()),
                 schedule.points().len(),
                 escaped(&file.display().to_string())
             ),
@@ -275,7 +275,7 @@ pub fn resolve_controller(
             let json = to_json(&g);
             let label = format!(
                 "gains {} from {}",
-                shown(&g.name),
+                escaped(&g.name),
                 escaped(&file.display().to_string())
             );
             fixed(states, inputs, k, json, label, None)
@@ -363,7 +363,7 @@ pub fn resolve_controller(
             let json = to_json(&file);
             let label = format!(
                 "{name} designed on {} at start-up (r_c {:.4}{})",
-                shown(&model.name),
+                escaped(&model.name),
                 report.rc,
                 de.map_or(String::new(), |d| format!(
                     ", seed {}, gains in ±{}",

@@ -231,7 +231,11 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
                     let case = match plan.case(index).and_then(|c| plan.materialize(&c)) {
                         Ok(case) => case,
                         Err(e) => {
-                            *failure.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                            // The first failure is the one reported.
+                            failure
+                                .lock()
+                                .unwrap_or_else(|p| p.into_inner())
+                                .get_or_insert(e);
                             stop.store(true, Ordering::Relaxed);
                             break;
                         }
@@ -260,8 +264,10 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
                         .unwrap_or_else(|p| p.into_inner())
                         .write_all(line.as_bytes());
                     if let Err(source) = written {
-                        *failure.lock().unwrap_or_else(|p| p.into_inner()) =
-                            Some(SweepError::ResultsIo {
+                        failure
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .get_or_insert(SweepError::ResultsIo {
                                 dir: opts.out.clone(),
                                 source,
                             });

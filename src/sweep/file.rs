@@ -286,7 +286,6 @@ impl SweepFile {
     }
 }
 
-/// One axis checked; `Err((field, problem))`.
 /// Whether two axis paths set the same field or one a part of the other
 /// (`initial` and `initial.u`), segment by segment.
 fn overlaps(a: &str, b: &str) -> bool {
@@ -300,6 +299,7 @@ fn overlaps(a: &str, b: &str) -> bool {
     }
 }
 
+/// One axis checked; `Err(problem)`, which the caller names the axis in.
 fn check_axis(a: &RawAxis) -> Result<Axis, String> {
     if a.path.trim().is_empty() {
         return Err("is empty".into());

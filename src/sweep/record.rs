@@ -115,6 +115,8 @@ fn read_plan_if_any(dir: &Path) -> Result<Option<PlanRecord>, SweepError> {
         {
             return Ok(None)
         }
+        // The machine's failure (exit 3), not the directory's content.
+        Err(crate::input::InputError::Io { source, .. }) => return Err(io(dir)(source)),
         Err(e) => {
             return Err(SweepError::Results {
                 dir: dir.to_path_buf(),
@@ -175,8 +177,7 @@ pub fn read_records(dir: &Path, sweep_id: &str) -> Result<Vec<CaseRecord>, Sweep
                 crate::shown::shown(&file.display().to_string())
             ),
         };
-        let mut reader =
-            std::io::BufReader::new(open_regular(&file, false).map_err(|e| bad(e.to_string()))?);
+        let mut reader = std::io::BufReader::new(open_regular(dir, &file, false)?);
         let mut line = Vec::new();
         for n in 1.. {
             line.clear();
@@ -211,11 +212,19 @@ pub fn read_records(dir: &Path, sweep_id: &str) -> Result<Vec<CaseRecord>, Sweep
     Ok(out)
 }
 
-/// Opens `path`, a regular file (created when `append`), without blocking
-/// on a FIFO put in its place.
-fn open_regular(path: &Path, append: bool) -> std::io::Result<std::fs::File> {
+/// Opens `path` in the results directory `dir`, a regular file (created
+/// when `append`), without blocking on a FIFO put in its place: anything
+/// else there is the directory's fault (exit 2), a failing open the
+/// machine's (exit 3).
+fn open_regular(dir: &Path, path: &Path, append: bool) -> Result<std::fs::File, SweepError> {
     use std::os::unix::fs::OpenOptionsExt;
-    let not_regular = || std::io::Error::other("not a regular file");
+    let not_regular = || SweepError::Results {
+        dir: dir.to_path_buf(),
+        problem: format!(
+            "{}: not a regular file",
+            crate::shown::shown(&path.display().to_string())
+        ),
+    };
     if let Ok(meta) = std::fs::metadata(path) {
         if !meta.is_file() {
             return Err(not_regular());
@@ -226,8 +235,9 @@ fn open_regular(path: &Path, append: bool) -> std::io::Result<std::fs::File> {
         .append(append)
         .create(append)
         .custom_flags(libc::O_NONBLOCK)
-        .open(path)?;
-    if !f.metadata()?.is_file() {
+        .open(path)
+        .map_err(io(dir))?;
+    if !f.metadata().map_err(io(dir))?.is_file() {
         return Err(not_regular());
     }
     Ok(f)
@@ -240,10 +250,7 @@ const TAIL_BLOCK_BYTES: u64 = 64 * 1024;
 /// lacks its newline (a case cut off by a kill). Only the file's tail is
 /// read.
 pub fn open_for_append(dir: &Path, path: &Path) -> Result<std::fs::File, SweepError> {
-    let mut f = open_regular(path, true).map_err(|e| SweepError::Results {
-        dir: dir.to_path_buf(),
-        problem: format!("{}: {e}", crate::shown::shown(&path.display().to_string())),
-    })?;
+    let mut f = open_regular(dir, path, true)?;
     let len = f.metadata().map_err(io(dir))?.len();
     // The length to keep: just past the last newline.
     let mut keep = 0;
