@@ -75,13 +75,17 @@ impl PlainChunk {
                 ));
             };
             rest = &after[body.len()..];
-            records.push(if opcode == op::MESSAGE {
-                message(body)?
-            } else {
-                ChunkRecord::Other(Box::new(
-                    super::records::parse_record(opcode, body).map_err(|e| e.to_string())?,
-                ))
-            });
+            if opcode == op::MESSAGE {
+                records.push(message(body)?);
+                continue;
+            }
+            let record = super::records::parse_record(opcode, body).map_err(|e| e.to_string())?;
+            // Checked, but kept only if the decoder uses it: a chunk of
+            // 256 MiB of empty records (nine bytes each) would otherwise
+            // hold 30 million of them at once.
+            if super::reader::decoder_reads(&record) {
+                records.push(ChunkRecord::Other(Box::new(record)));
+            }
         }
         Ok(records)
     }
@@ -229,6 +233,33 @@ mod tests {
             }
             _ => plain.to_vec(),
         }
+    }
+
+    /// Records the decoder ignores are checked but not kept: a chunk of
+    /// empty records (opcode 0, no body) lists none of them, while a
+    /// message and a channel among them are kept, in order.
+    #[test]
+    fn ignored_records_are_not_kept() {
+        let mut bytes = vec![0u8; 9 * 100_000];
+        let mut message = vec![op::MESSAGE];
+        message.extend(22u64.to_le_bytes());
+        message.extend([7u8, 0]);
+        message.extend([0u8; 20]);
+        bytes.extend(&message);
+        let chunk = PlainChunk::from_bytes(bytes);
+        let records = chunk.records().unwrap();
+        assert_eq!(records.len(), 1);
+        assert!(matches!(
+            records[0],
+            ChunkRecord::Message {
+                channel_id: 7,
+                data: []
+            }
+        ));
+        // A record cut short among them is still an error.
+        let mut cut = vec![0u8; 9 * 10];
+        cut.extend([0u8; 5]);
+        assert!(PlainChunk::from_bytes(cut).records().is_err());
     }
 
     /// Whatever buffer a chunk is decompressed into (fresh, reused from a

@@ -467,8 +467,9 @@ fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>, to_reuse: Re
     }
 }
 
-/// Whether [`decode`] does anything with a record outside a chunk.
-fn decoder_reads(record: &Record) -> bool {
+/// Whether [`decode`] does anything with a record (outside a chunk or,
+/// as `chunk` keeps them, inside one).
+pub(super) fn decoder_reads(record: &Record) -> bool {
     matches!(
         record,
         Record::Channel(_)
