@@ -67,37 +67,59 @@ pub fn check_regular_file(path: &Path) -> Result<std::fs::Metadata, InputError> 
     Ok(meta)
 }
 
-/// Reads a regular file of at most `cap_bytes` whole. The file is opened
-/// without blocking (a FIFO swapped in after the check cannot hang the
-/// open) and read through a `cap_bytes + 1` limit (a file that grows after
-/// the check is still refused).
-pub fn read_input_bytes(path: &Path, cap_bytes: u64) -> Result<Vec<u8>, InputError> {
+/// Opens `path` with `options`, refusing anything but a regular file, as
+/// checked before the open (a device is never opened) and after it (a
+/// FIFO swapped in meanwhile cannot hang the open: it is opened without
+/// blocking). A missing file is left to the open, which creates it when
+/// `options` say so.
+pub fn open_regular_file(
+    path: &Path,
+    options: &mut std::fs::OpenOptions,
+) -> Result<std::fs::File, InputError> {
     use std::os::unix::fs::OpenOptionsExt;
     let io = |source| InputError::Io {
         path: path.to_path_buf(),
         source,
     };
-    let meta = check_regular_file(path)?;
-    let too_large = || InputError::TooLarge {
+    let not_regular = |ft: std::fs::FileType| InputError::NotRegular {
         path: path.to_path_buf(),
-        cap: cap_bytes,
+        kind: kind_of(ft),
     };
-    if meta.len() > cap_bytes {
-        return Err(too_large());
+    match std::fs::metadata(path) {
+        Ok(meta) if !meta.file_type().is_file() => return Err(not_regular(meta.file_type())),
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(io(e)),
     }
-    let file = std::fs::OpenOptions::new()
-        .read(true)
+    let file = options
         .custom_flags(libc::O_NONBLOCK)
         .open(path)
         .map_err(io)?;
     let opened = file.metadata().map_err(io)?;
     if !opened.file_type().is_file() {
-        return Err(InputError::NotRegular {
-            path: path.to_path_buf(),
-            kind: kind_of(opened.file_type()),
-        });
+        return Err(not_regular(opened.file_type()));
     }
-    let mut bytes = Vec::with_capacity(opened.len().min(cap_bytes) as usize);
+    Ok(file)
+}
+
+/// Reads a regular file of at most `cap_bytes` whole ([`open_regular_file`]),
+/// through a `cap_bytes + 1` limit (a file that grows after the check is
+/// still refused).
+pub fn read_input_bytes(path: &Path, cap_bytes: u64) -> Result<Vec<u8>, InputError> {
+    let io = |source| InputError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = open_regular_file(path, std::fs::OpenOptions::new().read(true))?;
+    let too_large = || InputError::TooLarge {
+        path: path.to_path_buf(),
+        cap: cap_bytes,
+    };
+    let len = file.metadata().map_err(io)?.len();
+    if len > cap_bytes {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::with_capacity(len.min(cap_bytes) as usize);
     file.take(cap_bytes + 1)
         .read_to_end(&mut bytes)
         .map_err(io)?;

@@ -57,6 +57,13 @@ pub const MAX_SIGNALS: usize = 64;
 /// The longest model `name`, bytes (module doc, "Names and sizes").
 pub const MAX_NAME_BYTES: usize = 128;
 
+/// Whether `name` keeps the model's rule for a name (module doc, "Names
+/// and sizes"): at most [`MAX_NAME_BYTES`] bytes, no control characters.
+/// Other files whose name titles output (a sweep's) keep it too.
+pub fn is_plain_name(name: &str) -> bool {
+    name.len() <= MAX_NAME_BYTES && !name.chars().any(char::is_control)
+}
+
 /// Columns of `b_wind`: the body-axis wind along x and z (module doc).
 pub const WIND_INPUTS: usize = 2;
 
@@ -222,7 +229,7 @@ impl LinearModel {
                 format!("{} is not finite", f.operating_point.speed),
             ));
         }
-        if f.name.len() > MAX_NAME_BYTES || f.name.chars().any(char::is_control) {
+        if !is_plain_name(&f.name) {
             return Err(field_err(
                 "name",
                 format!(

@@ -10,6 +10,17 @@ fn heli(args: &[&str]) -> std::process::Output {
         .expect("heli runs")
 }
 
+/// `heli args` run to success, its stdout the one JSON object it prints.
+fn heli_json(args: &[&str]) -> serde_json::Value {
+    let out = heli(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("exactly one JSON object")
+}
+
 const PAPER: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/aircraft/xcell60/linear/paper-10mph.json"
@@ -19,7 +30,7 @@ const PAPER: &str = concat!(
 fn design_json_has_the_documented_shape() {
     let dir = tempfile::tempdir().unwrap();
     let out_path = dir.path().join("de.json");
-    let out = heli(&[
+    let v = heli_json(&[
         "design",
         "--json",
         "--gens",
@@ -29,13 +40,6 @@ fn design_json_has_the_documented_shape() {
         "--out",
         out_path.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value =
-        serde_json::from_slice(&out.stdout).expect("exactly one JSON object");
     let names: Vec<&str> = v["controllers"]
         .as_array()
         .unwrap()
@@ -67,7 +71,7 @@ fn design_json_has_the_documented_shape() {
     assert_eq!(gains["k"], de["k"]);
     assert_eq!(gains["rc"], de["rc"]);
     // The file written by design is read back by analyze with the same result.
-    let out = heli(&[
+    let a = heli_json(&[
         "analyze",
         "--model",
         PAPER,
@@ -75,18 +79,12 @@ fn design_json_has_the_documented_shape() {
         out_path.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let a: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(a["controllers"][0]["rc"], de["rc"]);
 }
 
 #[test]
 fn analyze_reports_the_printed_defc_gain() {
-    let out = heli(&[
+    let v = heli_json(&[
         "analyze",
         "--model",
         PAPER,
@@ -94,12 +92,6 @@ fn analyze_reports_the_printed_defc_gain() {
         "-7.25 -0.04 5.24 -6.22 -0.40; -5.45 0.59 3.76 8.16 5.45",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let rc = v["controllers"][0]["rc"].as_f64().unwrap();
     // The printed DEFC gain (Table III) gives r_c = 1.0005 with E = H = I
     // (see tests/design_paper.rs).
@@ -115,7 +107,7 @@ fn analyze_assesses_a_named_gain_on_a_servo_model_in_discrete_time() {
     let root = env!("CARGO_MANIFEST_DIR");
     let model = format!("{root}/aircraft/xcell60/linear/jsbsim-realistic-10mph-servo.json");
     let gains = format!("{root}/aircraft/xcell60/gains/de-robust-int-u.json");
-    let out = heli(&[
+    let v = heli_json(&[
         "analyze",
         "--model",
         &model,
@@ -125,12 +117,6 @@ fn analyze_assesses_a_named_gain_on_a_servo_model_in_discrete_time() {
         "100",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let c = &v["controllers"][0];
     assert!(c["rc"].as_f64().is_some_and(|rc| rc > 0.0), "{c}");
 }

@@ -207,7 +207,7 @@ pub struct RunInfo {
 impl RunInfo {
     /// The final `stop` event, present when the run was finished properly.
     pub fn stop_event(&self) -> Option<&Event> {
-        self.events.iter().rev().find(|e| e.kind == STOP_KIND)
+        stop_event(&self.events)
     }
 
     /// Frames read on `channel`.
@@ -1003,7 +1003,7 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             });
         };
         let frames = shapes.last_k.map(|k| k.map_or(0, |k| k as usize + 1));
-        let stop = self.events.iter().rev().find(|e| e.kind == STOP_KIND);
+        let stop = stop_event(&self.events);
         let truncation = match (truncation, stop) {
             (Some(t), _) => Some(t),
             // The writer's last record before the summary is the stop event.
@@ -1028,6 +1028,11 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
             truncation,
         })
     }
+}
+
+/// The last `stop` event of `events`.
+fn stop_event(events: &[Event]) -> Option<&Event> {
+    events.iter().rev().find(|e| e.kind == STOP_KIND)
 }
 
 /// A log read to its end holds every frame its `stop` event counts (and at

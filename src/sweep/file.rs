@@ -3,6 +3,7 @@
 
 use super::criteria::{Criteria, RawCriteria};
 use super::value::{Distribution, Scalar, ValueError};
+use crate::model::{is_plain_name, MAX_NAME_BYTES};
 use crate::shown::shown;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -17,9 +18,6 @@ pub const FORMAT: &str = "heli-sweep/1";
 /// a million cases is under a minute of reading and about a gigabyte of
 /// report, where ten million (a typo in a grid) would look like a hang.
 pub const MAX_CASES: u64 = 1_000_000;
-
-/// Longest sweep `name`.
-pub const MAX_NAME_BYTES: usize = 128;
 
 /// Most dot-separated segments in an axis path: the deepest scenario field
 /// is three deep (`disturbance.0.u`); a path of thousands would nest the
@@ -183,7 +181,7 @@ impl SweepFile {
             return Err(field("name", "is empty".into()));
         }
         // The name titles every line, report and figure of the sweep.
-        if raw.name.len() > MAX_NAME_BYTES || raw.name.chars().any(char::is_control) {
+        if !is_plain_name(&raw.name) {
             return Err(field(
                 "name",
                 format!(

@@ -115,14 +115,7 @@ fn read_plan_if_any(dir: &Path) -> Result<Option<PlanRecord>, SweepError> {
         {
             return Ok(None)
         }
-        // The machine's failure (exit 3), not the directory's content.
-        Err(crate::input::InputError::Io { source, .. }) => return Err(io(dir)(source)),
-        Err(e) => {
-            return Err(SweepError::Results {
-                dir: dir.to_path_buf(),
-                problem: e.to_string(),
-            })
-        }
+        Err(e) => return Err(results_input(dir)(e)),
     };
     let plan: PlanRecord = serde_json::from_str(&text).map_err(|e| SweepError::Results {
         dir: dir.to_path_buf(),
@@ -212,35 +205,25 @@ pub fn read_records(dir: &Path, sweep_id: &str) -> Result<Vec<CaseRecord>, Sweep
     Ok(out)
 }
 
+/// An input problem of a file in the results directory `dir`: the
+/// machine's failure (exit 3) when reading failed, else the directory's
+/// content (exit 2).
+fn results_input(dir: &Path) -> impl Fn(crate::input::InputError) -> SweepError + '_ {
+    move |e| match e {
+        crate::input::InputError::Io { source, .. } => io(dir)(source),
+        e => SweepError::Results {
+            dir: dir.to_path_buf(),
+            problem: e.to_string(),
+        },
+    }
+}
+
 /// Opens `path` in the results directory `dir`, a regular file (created
-/// when `append`), without blocking on a FIFO put in its place: anything
-/// else there is the directory's fault (exit 2), a failing open the
-/// machine's (exit 3).
+/// when `append`), without blocking on a FIFO put in its place.
 fn open_regular(dir: &Path, path: &Path, append: bool) -> Result<std::fs::File, SweepError> {
-    use std::os::unix::fs::OpenOptionsExt;
-    let not_regular = || SweepError::Results {
-        dir: dir.to_path_buf(),
-        problem: format!(
-            "{}: not a regular file",
-            crate::shown::shown(&path.display().to_string())
-        ),
-    };
-    if let Ok(meta) = std::fs::metadata(path) {
-        if !meta.is_file() {
-            return Err(not_regular());
-        }
-    }
-    let f = std::fs::OpenOptions::new()
-        .read(true)
-        .append(append)
-        .create(append)
-        .custom_flags(libc::O_NONBLOCK)
-        .open(path)
-        .map_err(io(dir))?;
-    if !f.metadata().map_err(io(dir))?.is_file() {
-        return Err(not_regular());
-    }
-    Ok(f)
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true).append(append).create(append);
+    crate::input::open_regular_file(path, &mut options).map_err(results_input(dir))
 }
 
 /// How far back from the end a cut-off last line is looked for at a time.
