@@ -23,17 +23,16 @@ const RECORD_HEADER_BYTES: usize = 9;
 /// sequence (4), log time (8) and publish time (8).
 const MESSAGE_HEADER_BYTES: usize = 22;
 
-/// A chunk's records are parsed out of its decompressed bytes, borrowing
-/// them: a message's data is not copied.
+/// A chunk's decompressed bytes. Its records are found once
+/// ([`PlainChunk::index`]) and read in place ([`PlainChunk::records`]): a
+/// message's data is not copied.
 pub(crate) struct PlainChunk(Vec<u8>);
 
 /// One record of a chunk.
 pub(crate) enum ChunkRecord<'a> {
     /// A message: its channel and its data, borrowed from the chunk.
     Message { channel_id: u16, data: &'a [u8] },
-    /// Any other record (a chunk also holds schemas and channels); boxed,
-    /// since a `Record` is several times a message's size and a chunk is
-    /// nearly all messages, each pushed to the chunk's list.
+    /// Any other record (a chunk also holds schemas and channels).
     Other(Box<Record<'a>>),
 }
 
@@ -54,10 +53,14 @@ impl PlainChunk {
         self.0
     }
 
-    /// Every record of the chunk, or a description of the damage; all or
-    /// nothing, so a chunk is used whole or not at all.
-    pub fn records(&self) -> Result<Vec<ChunkRecord<'_>>, String> {
-        let mut records = Vec::new();
+    /// Every record of the chunk found, or a description of the damage;
+    /// all or nothing, so a chunk is used whole or not at all. Run by the
+    /// thread that decompressed the chunk, whose cache still holds it: on
+    /// the decoding thread this walk from record header to record header
+    /// was its first touch of the chunk's bytes, written on another core,
+    /// and a seventh of a replay's CPU time (`perf record`).
+    pub fn index(&self) -> Result<ChunkIndex, String> {
+        let mut entries = Vec::new();
         let mut rest = &self.0[..];
         while !rest.is_empty() {
             let Some((header, after)) = rest.split_first_chunk::<RECORD_HEADER_BYTES>() else {
@@ -76,7 +79,9 @@ impl PlainChunk {
             };
             rest = &after[body.len()..];
             if opcode == op::MESSAGE {
-                records.push(message(body)?);
+                // Within MAX_CHUNK_BYTES, so within u32.
+                let end = (self.0.len() - rest.len()) as u32;
+                entries.push(message(body, end)?);
                 continue;
             }
             let record = super::records::parse_record(opcode, body).map_err(|e| e.to_string())?;
@@ -84,19 +89,56 @@ impl PlainChunk {
             // 256 MiB of empty records (nine bytes each) would otherwise
             // hold 30 million of them at once.
             if super::reader::decoder_reads(&record) {
-                records.push(ChunkRecord::Other(Box::new(record)));
+                entries.push(Entry::Other(Box::new(record.into_owned())));
             }
         }
-        Ok(records)
+        Ok(ChunkIndex(entries))
+    }
+
+    /// The records `index` found in this chunk, in order.
+    pub fn records(&self, index: ChunkIndex) -> impl ExactSizeIterator<Item = ChunkRecord<'_>> {
+        index.0.into_iter().map(|entry| match entry {
+            Entry::Message {
+                channel_id,
+                start,
+                end,
+            } => ChunkRecord::Message {
+                channel_id,
+                data: &self.0[start as usize..end as usize],
+            },
+            Entry::Other(record) => ChunkRecord::Other(record),
+        })
     }
 }
 
-/// A message record's body read in place.
-fn message(body: &[u8]) -> Result<ChunkRecord<'_>, String> {
+/// Where a chunk's records are in its bytes ([`PlainChunk::index`]).
+pub(crate) struct ChunkIndex(Vec<Entry>);
+
+// The reader's memory figure counts 16 bytes per record of a chunk.
+const _: () = assert!(std::mem::size_of::<Entry>() <= 16);
+
+/// One record of a chunk, as [`ChunkIndex`] keeps it.
+enum Entry {
+    /// A message: its channel and where its data is in the chunk.
+    Message {
+        channel_id: u16,
+        start: u32,
+        end: u32,
+    },
+    /// Any other record, owned: they are few (a chunk also holds schemas
+    /// and channels), and boxed, since a `Record` is several times an
+    /// entry's size.
+    Other(Box<Record<'static>>),
+}
+
+/// A message record's body, which ends at `end` in its chunk: its channel
+/// and where its data is.
+fn message(body: &[u8], end: u32) -> Result<Entry, String> {
     match body.split_first_chunk::<MESSAGE_HEADER_BYTES>() {
-        Some((header, data)) => Ok(ChunkRecord::Message {
+        Some((header, data)) => Ok(Entry::Message {
             channel_id: u16::from_le_bytes([header[0], header[1]]),
-            data,
+            start: end - data.len() as u32,
+            end,
         }),
         None => Err(format!(
             "a message record has {} bytes, less than its {MESSAGE_HEADER_BYTES}-byte header",
@@ -247,7 +289,7 @@ mod tests {
         message.extend([0u8; 20]);
         bytes.extend(&message);
         let chunk = PlainChunk::from_bytes(bytes);
-        let records = chunk.records().unwrap();
+        let records: Vec<_> = chunk.records(chunk.index().unwrap()).collect();
         assert_eq!(records.len(), 1);
         assert!(matches!(
             records[0],
@@ -259,7 +301,7 @@ mod tests {
         // A record cut short among them is still an error.
         let mut cut = vec![0u8; 9 * 10];
         cut.extend([0u8; 5]);
-        assert!(PlainChunk::from_bytes(cut).records().is_err());
+        assert!(PlainChunk::from_bytes(cut).index().is_err());
     }
 
     /// Whatever buffer a chunk is decompressed into (fresh, reused from a

@@ -29,8 +29,9 @@
 //! # Memory
 //!
 //! [`stream_run`] reads on up to three threads: a reading thread reads the
-//! file's records and decompresses each chunk (checking its CRC) while the
-//! calling thread decodes the frames of the chunk before it, with a helper
+//! file's records, decompresses each chunk (checking its CRC) and indexes
+//! its records (16 bytes each, `chunk::ChunkIndex`) while the calling
+//! thread decodes the frames of the chunk before it, with a helper
 //! taking part of each chunk of JSON frames (module `frame_batch`; CDR
 //! frames are too cheap to split); at most `CHUNKS_AHEAD` (one)
 //! decompressed chunk waits between them, and at most `BUFFERS_BACK` (one)
@@ -58,7 +59,7 @@
 //! truncation, never a panic (`tests/log_damaged.rs`: cuts, random byte
 //! changes, a writer killed with SIGKILL).
 
-use super::chunk::{ChunkDecoder, ChunkRecord, PlainChunk};
+use super::chunk::{ChunkDecoder, ChunkIndex, ChunkRecord, PlainChunk};
 use super::error::LogError;
 use super::frame_batch::{Job, Lanes, MessageId};
 use super::frame_decode::FrameShape;
@@ -378,9 +379,10 @@ const CHUNKS_AHEAD: usize = 1;
 enum Item {
     /// A record outside any chunk.
     Record(Record<'static>),
-    /// A chunk, decompressed and its CRC checked, or its damage (whether
-    /// records follow tells damage from a log cut short).
-    Chunk(Result<Arc<PlainChunk>, String>),
+    /// A chunk, decompressed, its CRC checked and its records found, or
+    /// its damage (whether records follow tells damage from a log cut
+    /// short).
+    Chunk(Result<(Arc<PlainChunk>, ChunkIndex), String>),
     /// The record stream failed here; nothing follows. `cut`: the file
     /// ends inside a record, as a log whose writer was killed does; else
     /// the records are damaged in place.
@@ -452,7 +454,9 @@ fn read_ahead(records: Records<impl Read>, items: SyncSender<Item>, to_reuse: Re
                 let buffer = to_reuse.try_recv().unwrap_or_default();
                 // A damaged chunk is not the end: whether records follow it
                 // tells damage from a log cut short (see `decode`).
-                let plain = chunks.decode(&header, &data, buffer).map(Arc::new);
+                let plain = chunks
+                    .decode(&header, &data, buffer)
+                    .and_then(|p| p.index().map(|index| (Arc::new(p), index)));
                 (Item::Chunk(plain), false)
             }
             // Indexes and summaries would cost a hand-over each (a chunk's
@@ -518,25 +522,17 @@ fn decode(
                     detail: format!("after {chunks} chunks its records are damaged: {error}"),
                 });
             }
-            Item::Chunk(plain) => {
-                match plain
-                    .as_ref()
-                    .map_err(String::clone)
-                    .and_then(|p| p.records())
-                {
-                    Ok(records) => {
-                        acc.chunk(records, plain.as_ref().ok())?;
-                        chunks += 1;
-                        // Every value read from it has been copied out (the
-                        // helper let go of it before handing its results
-                        // over): its buffer goes back to be reused.
-                        if let Some(p) = plain.ok().and_then(Arc::into_inner) {
-                            let _ = emptied.try_send(p.into_buffer());
-                        }
-                    }
-                    Err(e) => stopped = Some(format!("chunk {} is damaged: {e}", chunks + 1)),
+            Item::Chunk(Ok((plain, index))) => {
+                acc.chunk(plain.records(index), &plain)?;
+                chunks += 1;
+                // Every value read from it has been copied out (the helper
+                // let go of it before handing its results over): its buffer
+                // goes back to be reused.
+                if let Some(p) = Arc::into_inner(plain) {
+                    let _ = emptied.try_send(p.into_buffer());
                 }
             }
+            Item::Chunk(Err(e)) => stopped = Some(format!("chunk {} is damaged: {e}", chunks + 1)),
             Item::Record(Record::DataEnd(_)) => saw_data_end = true,
             Item::Record(Record::Footer(_)) => saw_footer = true,
             Item::Record(other) => {
@@ -813,10 +809,10 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
     /// a CDR replay a fifth of its time, and handing CDR frames to the
     /// helper made it slower still (2.7 s against 2.2 s for the 3.6 M-frame
     /// log).
-    fn chunk(
+    fn chunk<'c>(
         &mut self,
-        records: Vec<ChunkRecord<'_>>,
-        plain: Option<&Arc<PlainChunk>>,
+        records: impl ExactSizeIterator<Item = ChunkRecord<'c>>,
+        plain: &Arc<PlainChunk>,
     ) -> Result<(), LogError> {
         let mut jobs = Vec::with_capacity(records.len());
         for r in records {
@@ -824,19 +820,19 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                 ChunkRecord::Message { channel_id, data } => {
                     match self.classify(channel_id, data) {
                         Ok(Some(job)) if job.cdr => {
-                            self.flush(&mut jobs, plain)?;
+                            self.flush(&mut jobs, Some(plain))?;
                             self.deliver(&[job], None)?;
                         }
                         Ok(job) => jobs.extend(job),
                         Err(e) => {
-                            self.flush(&mut jobs, plain)?;
+                            self.flush(&mut jobs, Some(plain))?;
                             self.catch_up()?;
                             return Err(e);
                         }
                     }
                 }
                 ChunkRecord::Other(r) => {
-                    self.flush(&mut jobs, plain)?;
+                    self.flush(&mut jobs, Some(plain))?;
                     self.catch_up()?;
                     self.record(*r)?;
                 }
@@ -844,7 +840,7 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
         }
         // Part of the results may wait for the next batch (module
         // `frame_batch`).
-        self.flush(&mut jobs, plain)
+        self.flush(&mut jobs, Some(plain))
     }
 
     /// Hands the sink the frames whose results still wait (module
