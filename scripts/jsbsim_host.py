@@ -34,6 +34,9 @@ TOL_LIMITS = (0.0, 1e-3)
 MAX_ITER_LIMITS = (1, 1000)
 BENCH_LIMITS = (1, 10_000_000)
 HOVER_ALTITUDE_M = 100.0
+# Nominal trims kept as starts for perturbed ones (Session.nominal_trim): a
+# sweep trims at a few flight conditions, each worth one trim's time.
+NOMINAL_TRIMS_KEPT = 16
 EXIT_BAD_HELLO = 2
 EXIT_IDLE = 3
 EXIT_LOST_FRAMING = 4
@@ -123,6 +126,9 @@ class Session:
         self.trim = None          # result of plant.trim.trim()
         self.trim_speed = None
         self.trim_perturbation = None
+        # Nominal trims by (speed, altitude, tol, max_iter), for perturbed
+        # trims to start from (op_trim); at most NOMINAL_TRIMS_KEPT.
+        self.nominal_trims = {}
         self.k = -1               # frame counter; -1 until the first reset
         self.nan_out = False
         self.inf_out = False
@@ -273,11 +279,16 @@ class Session:
         max_iter = number_in(req, "max_iter", MAX_ITER_LIMITS, 100, integer=True)
         perturbation = perturbation_of(req, self.mod)
         self.k = -1  # the trim moves the plant: a step needs a reset first
-        # A fresh JSBSim: the trim depends on its request alone.
-        self.plant.restart()
-        self.plant.set_perturbation(perturbation)
+        condition = (float(speed), float(alt), float(tol), max_iter)
         try:
-            result = trim_mod.trim(self.plant, float(speed), float(alt), float(tol), max_iter)
+            near = None
+            if perturbation != self.mod.NOMINAL_PERTURBATION:
+                near = self.nominal_trim(trim_mod, condition)
+            # A fresh JSBSim, and a start that is a function of the flight
+            # condition: the trim depends on its request alone.
+            self.plant.restart()
+            self.plant.set_perturbation(perturbation)
+            result = trim_mod.trim(self.plant, *condition, near=near)
         except trim_mod.TrimFailed as e:
             raise RequestError("trim_failed", str(e))
         except self.mod.PlantError as e:
@@ -302,6 +313,24 @@ class Session:
             "seconds": result["seconds"],
             "state": finite_or_null(x),
         }
+
+    def nominal_trim(self, trim_mod, condition):
+        """The unperturbed plant's trim at `condition`, found once on a
+        fresh JSBSim, as the start of a perturbed trim (plant.trim's module
+        doc: a Monte Carlo over the plant trims every case); None where the
+        nominal plant does not trim (or JSBSim fails on it), and the
+        perturbed trim starts as any other."""
+        if condition not in self.nominal_trims:
+            if len(self.nominal_trims) >= NOMINAL_TRIMS_KEPT:
+                del self.nominal_trims[next(iter(self.nominal_trims))]
+            self.plant.restart()
+            self.plant.set_perturbation(self.mod.NOMINAL_PERTURBATION)
+            try:
+                found = trim_mod.trim(self.plant, *condition)
+            except (trim_mod.TrimFailed, self.mod.PlantError):
+                found = None
+            self.nominal_trims[condition] = found
+        return self.nominal_trims[condition]
 
     def op_linearize(self, req):
         from plant import linearize as lin_mod

@@ -200,6 +200,43 @@ fn a_perturbation_changes_the_trim_and_the_flight() {
     s.bye().unwrap();
 }
 
+/// A perturbed trim starts from the host's nominal trim at its flight
+/// condition (the protocol's determinism note): what the host trimmed
+/// before must not show in it, since a sweep's cases land on different
+/// hosts in different orders and sharded must equal unsharded bit for bit.
+#[test]
+fn a_perturbed_trim_depends_on_its_request_alone() {
+    let speed_mps = 10.0 * MPS_PER_MPH;
+    let perturbed = |mass_scale: f64, rotor_rpm_scale: f64| TrimRequest {
+        perturbation: Some(PlantPerturbation {
+            mass_scale,
+            rotor_rpm_scale,
+            cg_x_m: 0.01,
+            ..Default::default()
+        }),
+        ..TrimRequest::at(speed_mps)
+    };
+    let wanted = perturbed(1.08, 0.98);
+
+    let mut fresh = connect(Profile::Realistic, 100, 1000);
+    let first = fresh.trim(&wanted).unwrap().reply;
+    fresh.bye().unwrap();
+
+    let mut used = connect(Profile::Realistic, 100, 1000);
+    used.trim(&TrimRequest::at(4.0 * MPS_PER_MPH)).unwrap();
+    used.trim(&TrimRequest::at(speed_mps)).unwrap();
+    used.trim(&perturbed(0.93, 1.02)).unwrap();
+    let later = used.trim(&wanted).unwrap().reply;
+    used.bye().unwrap();
+
+    assert!(first.residual <= 1e-7, "residual {}", first.residual);
+    assert_eq!(first.controls, later.controls);
+    assert_eq!(first.theta_rad.to_bits(), later.theta_rad.to_bits());
+    assert_eq!(first.throttle, later.throttle);
+    assert_eq!(first.residuals, later.residuals);
+    assert_eq!(first.iterations, later.iterations);
+}
+
 #[test]
 fn frames_of_several_jsbsim_steps_advance_by_the_frame() {
     let mut s = connect(Profile::Realistic, 100, 1000);

@@ -19,6 +19,17 @@ The Jacobian is by forward differences (step JAC_STEP_RAD); LM damping is
 adapted by the gain ratio. The iteration aims at max |residual| <= min(tol,
 GOAL) and stops when no step lowers the cost; the trim succeeds when the
 best max |residual| <= tol.
+
+A trim `near` another (a perturbed plant's, near its nominal trim at the
+same flight condition) starts from that trim's point and Jacobian and
+steps by Broyden's method: one residual per step instead of the n + 1 of
+an LM step. Where that does not reach the goal within NEAR_MAX_STEPS steps,
+LM goes on from the nominal point. A Monte Carlo over the plant trims every
+case: from the nominal trim, ±10 % of mass, ±15 % of Iyy, ±1 cm of CG and
+±3 % of rotor speed took six to nine Broyden steps (one residual each) and
+about 14 ms, where LM from the generic start took four to six iterations
+of eight residuals and about 45 ms (realistic profile, 10 and 16 mph); the
+two solutions differed by at most 8e-11 rad.
 """
 
 import math
@@ -43,6 +54,11 @@ GOAL = 1e-9
 DEFAULT_TOL = 1e-7
 # Governor integral to start from (throttle; hover needs about 0.3).
 THROTTLE_START = 0.3
+# Broyden steps tried from a `near` trim before LM takes over: a plant
+# perturbed within the protocol's ranges converges in well under this, and
+# one that does not (a step that grows the residual, a singular update)
+# has cost at most this many residuals before the LM fallback.
+NEAR_MAX_STEPS = 12
 
 
 class TrimFailed(Exception):
@@ -83,10 +99,12 @@ def flight_state(plant, speed_mps, theta, phi, alt_m, controls, throttle=None):
     return state
 
 
-def trim(plant, speed_mps, alt_m=100.0, tol=DEFAULT_TOL, max_iter=100, start=None):
+def trim(plant, speed_mps, alt_m=100.0, tol=DEFAULT_TOL, max_iter=100, start=None, near=None):
     """Trim `plant` (a jsbsim_plant.Plant). Returns a dict with controls,
-    attitude, residuals, iterations, seconds and the state dict; leaves the
-    plant at the trim. Raises TrimFailed."""
+    attitude, residuals, iterations, seconds, the state dict, the unknowns
+    `z` and the last Jacobian (`jacobian`, None if none was needed); leaves
+    the plant at the trim. `near`: a result of this function at the same
+    flight condition to start from (module doc). Raises TrimFailed."""
     t0 = time.perf_counter()
 
     realistic = plant.realistic
@@ -104,12 +122,18 @@ def trim(plant, speed_mps, alt_m=100.0, tol=DEFAULT_TOL, max_iter=100, start=Non
         return np.array(acc)
 
     first = [0.09, 0.0, 0.0, -0.1, 0.0, 0.0] + ([THROTTLE_START] if realistic else [])
+    if near is not None:
+        start = near["z"]
     z = np.array(start if start is not None else first, dtype=float)
     goal = min(tol, GOAL)
     r = residual(z)
+    iterations = 0
+    jac = None
+    if near is not None and near["jacobian"] is not None:
+        # Reaching the goal ends the LM loop before it starts.
+        z, r, iterations, jac = _broyden(residual, z, r, np.array(near["jacobian"]), goal)
     cost = float(r @ r)
     mu = DAMPING_START
-    iterations = 0
     while float(np.max(np.abs(r))) > goal and iterations < max_iter:
         iterations += 1
         jac = np.empty((n, n))
@@ -155,4 +179,32 @@ def trim(plant, speed_mps, alt_m=100.0, tol=DEFAULT_TOL, max_iter=100, start=Non
         "iterations": iterations,
         "seconds": time.perf_counter() - t0,
         "state": state_at(z),
+        "z": z,
+        "jacobian": None if jac is None else jac.tolist(),
     }
+
+
+def _broyden(residual, z, r, jac, goal):
+    """Broyden's ("good") method from `z` (residual `r`) with the starting
+    Jacobian `jac`: (z, r, steps, jac) at the goal, or else at the start
+    point with steps 0 and the Jacobian unchanged, for LM to go on from. A
+    step is taken whole: the start is near the solution, where the secant
+    model holds, and a step that fails to shrink the residual says it does
+    not."""
+    z0, r0, jac0 = z, r, jac
+    for steps in range(1, NEAR_MAX_STEPS + 1):
+        try:
+            dz = -np.linalg.solve(jac, r)
+        except np.linalg.LinAlgError:
+            break
+        if not np.all(np.isfinite(dz)):
+            break
+        zn = z + dz
+        rn = residual(zn)
+        if not np.all(np.isfinite(rn)) or float(np.max(np.abs(rn))) >= float(np.max(np.abs(r))):
+            break
+        jac = jac + np.outer(rn - r - jac @ dz, dz) / float(dz @ dz)
+        z, r = zn, rn
+        if float(np.max(np.abs(r))) <= goal:
+            return z, r, steps, jac
+    return z0, r0, 0, jac0

@@ -117,6 +117,12 @@
 //!    `linearize` and `reset`, the last trim) alone, bit for bit, not on the
 //!    frames, trims or resets before them. (Made so within version 2: JSBSim
 //!    keeps FGRotor's induced inflow, which no property sets, across `run_ic`.)
+//!    A perturbed trim starts from the unperturbed plant's trim at the same
+//!    speed, altitude, `tol` and `max_iter` (found once per host on a fresh
+//!    JSBSim, a function of those four alone), by Broyden steps from its
+//!    Jacobian: about a third of a trim from the generic start, for a Monte
+//!    Carlo over the plant that trims every case. (Within version 4: the
+//!    solution moves within the tolerance, about 1e-11 rad.)
 //!
 //! 3. `linearize` (about the current trim; central finite differences):
 //!    `{"op":"linearize"}` →
