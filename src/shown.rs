@@ -1,7 +1,10 @@
 //! How text from outside (a name in a file, a line from the host) appears
 //! in a message: control characters escaped and cut to a bounded length,
 //! so a 10 MB name or a terminal escape sequence cannot flood or drive the
-//! terminal.
+//! terminal. "Control" is Unicode's control characters and the invisible
+//! ones that move or reorder what follows them ([`INVISIBLE`]): a right-to-
+//! left override in a scenario name would otherwise print the rest of the
+//! line backwards, and a line separator would start a line of its own.
 
 /// The most characters of outside text a message shows.
 pub const SHOWN_CHARS: usize = 80;
@@ -33,6 +36,20 @@ pub fn message(text: &str) -> String {
         .join("\n")
 }
 
+/// The invisible characters escaped besides Unicode's controls (category
+/// Cc): the bidirectional marks, embeddings, overrides and isolates (the
+/// "Trojan Source" characters, CVE-2021-42574), the line and paragraph
+/// separators, the zero-width characters, the byte order mark and the
+/// interlinear annotation marks.
+pub const INVISIBLE: &[std::ops::RangeInclusive<char>] = &[
+    '\u{61c}'..='\u{61c}',
+    '\u{200b}'..='\u{200f}',
+    '\u{2028}'..='\u{202e}',
+    '\u{2060}'..='\u{2069}',
+    '\u{feff}'..='\u{feff}',
+    '\u{fff9}'..='\u{fffb}',
+];
+
 fn escaped_within(text: &str, max_chars: usize, kept: impl Fn(char) -> bool) -> String {
     let mut out = String::new();
     for (i, c) in text.chars().enumerate() {
@@ -40,8 +57,12 @@ fn escaped_within(text: &str, max_chars: usize, kept: impl Fn(char) -> bool) -> 
             out.push_str(&format!("... ({} bytes)", text.len()));
             return out;
         }
-        if c.is_control() && !kept(c) {
+        if kept(c) {
+            out.push(c);
+        } else if c.is_control() {
             out.extend(c.escape_debug());
+        } else if INVISIBLE.iter().any(|r| r.contains(&c)) {
+            out.extend(c.escape_unicode());
         } else {
             out.push(c);
         }
@@ -64,6 +85,26 @@ mod tests {
         assert!(s.len() < SHOWN_CHARS + 30);
         assert_eq!(escaped(&long), long);
         assert_eq!(escaped("a\u{7}b"), "a\\u{7}b");
+    }
+
+    #[test]
+    fn escapes_the_invisible_characters_that_reorder_a_line() {
+        // A right-to-left override, a line separator, a zero-width space,
+        // a byte order mark, a first-strong isolate: each as \u{..}.
+        assert_eq!(shown("a\u{202e}b"), "a\\u{202e}b");
+        assert_eq!(escaped("a\u{2028}b"), "a\\u{2028}b");
+        assert_eq!(
+            shown("\u{200b}\u{feff}\u{2068}"),
+            "\\u{200b}\\u{feff}\\u{2068}"
+        );
+        assert_eq!(message("x\u{202d}y\nz"), "x\\u{202d}y\nz");
+        // Visible non-ASCII text is kept as it is.
+        assert_eq!(shown("Überflug-γ-ヘリ"), "Überflug-γ-ヘリ");
+        for range in INVISIBLE {
+            for c in range.clone() {
+                assert!(shown(&c.to_string()).starts_with("\\u{"), "{:x}", c as u32);
+            }
+        }
     }
 
     #[test]
