@@ -67,6 +67,18 @@ pub fn check_regular_file(path: &Path) -> Result<std::fs::Metadata, InputError> 
     Ok(meta)
 }
 
+/// Like [`check_regular_file`], with a missing file told apart (`None`)
+/// for callers that explain where the path was looked for.
+pub fn find_regular_file(path: &Path) -> Result<Option<std::fs::Metadata>, InputError> {
+    match check_regular_file(path) {
+        Ok(meta) => Ok(Some(meta)),
+        Err(InputError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
+            Ok(None)
+        }
+        Err(e) => Err(e),
+    }
+}
+
 /// Opens `path` with `options`, refusing anything but a regular file, as
 /// checked before the open (a device is never opened) and after it (a
 /// FIFO swapped in meanwhile cannot hang the open: it is opened without

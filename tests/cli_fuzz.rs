@@ -131,7 +131,7 @@ fn every_input_path_refuses_devices_fifos_directories_and_oversized_files() {
     let mut inputs = 0;
     for b in &bad {
         let b = s(b);
-        let text_inputs: Vec<Vec<String>> = vec![
+        let mut text_inputs: Vec<Vec<String>> = vec![
             vec!["run".into(), b.clone(), "--log-dir".into(), out.clone()],
             vec![
                 "analyze".into(),
@@ -160,6 +160,20 @@ fn every_input_path_refuses_devices_fifos_directories_and_oversized_files() {
             vec!["replay".into(), b.clone()],
             vec!["plot".into(), b.clone(), "--out".into(), out.clone()],
         ];
+        // And as a path inside a scenario: said as what it is, not as a
+        // missing file.
+        let inner = dir.path().join("inner.toml");
+        std::fs::write(
+            &inner,
+            linear_scenario(Path::new(&b), "kind = \"paper\"\nname = \"DEFC\"", 0.1),
+        )
+        .unwrap();
+        text_inputs.push(vec![
+            "run".into(),
+            s(&inner),
+            "--log-dir".into(),
+            out.clone(),
+        ]);
         for args in &text_inputs {
             inputs += 1;
             let a = expect_code(args, 2);

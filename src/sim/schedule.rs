@@ -189,8 +189,11 @@ impl GainSchedule {
         let dir = path.parent().unwrap_or(Path::new("."));
         for (index, p) in s.points.iter().enumerate() {
             let model = dir.join(&p.model);
-            if !model.is_file() {
-                return Err(ScheduleError::MissingModel { index, path: model });
+            match crate::input::find_regular_file(&model) {
+                Ok(Some(_)) => {}
+                Ok(None) => return Err(ScheduleError::MissingModel { index, path: model }),
+                // A FIFO, a directory, a file that cannot be read.
+                Err(e) => return Err(field_err(format!("points[{index}].model"), e.to_string())),
             }
         }
         Ok(s)

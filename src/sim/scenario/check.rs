@@ -75,14 +75,16 @@ impl Ctx<'_> {
             return Err(self.field(field, "is empty"));
         }
         let file = self.dir.join(rel);
-        if !file.is_file() {
-            return Err(ScenarioError::MissingFile {
+        match crate::input::find_regular_file(&file) {
+            Ok(Some(_)) => Ok(file),
+            Ok(None) => Err(ScenarioError::MissingFile {
                 path: self.path.to_path_buf(),
                 field: field.into(),
                 file,
-            });
+            }),
+            // A FIFO, a directory, a file that cannot be read: said as it is.
+            Err(e) => Err(self.field(field, e.to_string())),
         }
-        Ok(file)
     }
 
     fn model(&self, field: &str, rel: &str) -> Result<(PathBuf, LinearModel), ScenarioError> {
