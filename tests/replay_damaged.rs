@@ -1,11 +1,12 @@
 //! `heli replay` on damaged and foreign files: a log cut short replays its
-//! prefix and says so; a newer schema, a non-MCAP file and a missing file
-//! are input errors (exit 2) with clear messages.
+//! prefix and says so; a newer schema, a run setup the writer refuses, a
+//! non-MCAP file and a missing file are input errors (exit 2) with clear
+//! messages.
 
 mod replay_support;
 
 use heli::log::{RunLogWriter, StopKind, Versions, LOG_SCHEMA_VERSION};
-use replay_support::{heli, json_of, small_header, write_linear_run};
+use replay_support::{heli, json_of, small_header, write_frames, write_linear_run};
 
 #[test]
 fn truncated_logs_replay_their_prefix_and_say_so() {
@@ -87,6 +88,34 @@ fn newer_schema_is_a_clear_input_error() {
     let found = format!("version {}", LOG_SCHEMA_VERSION + 1);
     let supported = format!("up to version {LOG_SCHEMA_VERSION}");
     assert!(err.contains(&found) && err.contains(&supported), "{err}");
+}
+
+/// A run setup the writer would refuse (here a negative `dt_s`, patched
+/// into a log's metadata in place) is an input error when read, naming the
+/// field, not a replay with every time scaled by it.
+#[test]
+fn a_setup_the_writer_refuses_is_refused_when_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad-dt.mcap");
+    let frames = vec![vec![0.1]; 20];
+    write_frames(
+        &path,
+        &small_header(&["u_mps"], 0.01, 1.0),
+        &frames,
+        &frames,
+    );
+    let mut bytes = std::fs::read(&path).unwrap();
+    let (good, bad) = (&b"\"dt_s\":0.01"[..], &b"\"dt_s\":-0.1"[..]);
+    let at = bytes
+        .windows(good.len())
+        .position(|w| w == good)
+        .expect("the setup's dt_s in the metadata");
+    bytes[at..at + bad.len()].copy_from_slice(bad);
+    std::fs::write(&path, &bytes).unwrap();
+    let out = heli(&["replay", path.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("dt_s") && err.contains("-0.1"), "{err}");
 }
 
 #[test]

@@ -65,7 +65,7 @@ use super::frame_batch::{Job, Lanes, MessageId};
 use super::frame_decode::FrameShape;
 use super::records::Records;
 use super::schema::{
-    frame_fields, Event, RunMetadata, ScenarioText, Versions, CDR_MESSAGE_ENCODING,
+    frame_fields, validate_setup, Event, RunMetadata, ScenarioText, Versions, CDR_MESSAGE_ENCODING,
     LOG_SCHEMA_VERSION, MESSAGE_ENCODING, META_CONTROLLER, META_MODELS, META_RUN, META_SCENARIO,
     META_VERSIONS, STOP_KIND, TOPIC_ACTUATORS, TOPIC_CLOSED_LOOP, TOPIC_CONTROLLER, TOPIC_EVENTS,
     TOPIC_MEASURED, TOPIC_PLANT, TOPIC_PREDICTION,
@@ -746,6 +746,9 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                     .ok_or_else(|| self.bad_meta(META_RUN, "no `json` key"))?;
                 let setup: RunMetadata = serde_json::from_str(&json)
                     .map_err(|e| self.bad_meta(META_RUN, e.to_string()))?;
+                // What the writer refuses to write is damage when read (a
+                // `dt_s` of 0 would put every settling time at 0 s).
+                validate_setup(&setup).map_err(|e| self.bad_meta(META_RUN, e.to_string()))?;
                 if self.started {
                     return Err(self.bad_meta(META_RUN, "it follows the first frame"));
                 }
