@@ -1,7 +1,8 @@
 //! The plant commands the controller does not drive, and the limits on all
 //! of them: on JSBSim with exactly the lateral inputs left, the lateral
 //! LQR ([`super::stabilizer`]) on the host's linearization at the flown
-//! trim; otherwise held at trim. Every command is clipped to the
+//! trim (of the unperturbed plant at the same speed when the plant is
+//! perturbed); otherwise held at trim. Every command is clipped to the
 //! scenario's limits intersected with the host's own `command_limits` (the
 //! host refuses a command outside them rather than clamp, so the law must
 //! clip first and log the saturation).
@@ -22,7 +23,8 @@ use crate::sim::scenario::Scenario;
 pub(super) struct Hold {
     pub held: Vec<HeldCommand>,
     pub stabilizer: Option<LateralStabilizer>,
-    /// The linearization the stabilizer was designed on.
+    /// The linearization the stabilizer was designed on, when it is the
+    /// flown plant's (not on a perturbed plant).
     pub full_model: Option<LinearModel>,
     /// The stabilizer's design, in model units.
     pub lateral: Option<StabilizerDesign>,
@@ -74,7 +76,11 @@ pub(super) fn hold_the_rest(
             lateral: None,
         });
     }
-    let full = j.linearize_full(OperatingPoint {
+    // A perturbed plant flies the stabilizer of the unperturbed one (module
+    // `super::jsbsim`); that model is not the flown plant's, so neither the
+    // preflight nor the log takes it as such (`full_model`).
+    let perturbed = !j.perturbation().is_nominal();
+    let full = j.nominal_linearize_full(OperatingPoint {
         speed: s.trim_speed.value,
         unit: s.trim_speed.unit,
         altitude_m: None,
@@ -87,15 +93,16 @@ pub(super) fn hold_the_rest(
         Level::Info,
         "stabilizer",
         format!(
-            "lateral/directional LQR on [v p r phi b1 psi] -> [delta_lat delta_ped] of the host's linearization at {} (heading held)",
-            s.trim_speed
+            "lateral/directional LQR on [v p r phi b1 psi] -> [delta_lat delta_ped] of the host's linearization at {}{} (heading held)",
+            s.trim_speed,
+            if perturbed { " of the unperturbed plant" } else { "" }
         ),
         design.to_json(),
     ));
     Ok(Hold {
         held,
         stabilizer: Some(stabilizer),
-        full_model: Some(full),
+        full_model: (!perturbed).then_some(full),
         lateral: Some(design),
     })
 }

@@ -8,7 +8,11 @@
 //! Plant perturbations (a sweep's `plant.*`): the host is trimmed with the
 //! perturbation and every reset carries it, so a run starts at the
 //! perturbed plant's own equilibrium ([`JsbsimPlant::retrim`] moves a
-//! running host to another speed or perturbation).
+//! running host to another speed or perturbation). The controller does not
+//! follow the perturbation: the lateral stabilizer of a perturbed plant is
+//! designed on the unperturbed plant's linearization at the same speed
+//! ([`JsbsimPlant::nominal_linearize_full`]), as the longitudinal gains
+//! under study are, so a Monte Carlo over the plant flies one controller.
 //!
 //! Wind: [`Plant::set_wind_body`] is the protocol's `wind` request: the
 //! body-axis gust becomes a constant NED wind in JSBSim's atmosphere, set
@@ -37,6 +41,11 @@ pub enum JsbsimError {
     Model(#[from] ModelError),
 }
 
+/// Nominal linearizations a host keeps ([`JsbsimPlant::nominal_linearize_full`]):
+/// a sweep over the plant at a few trim speeds, in any order, linearizes
+/// each speed once.
+const NOMINAL_MODELS_KEPT: usize = 8;
+
 /// A trimmed JSBSim host.
 #[derive(Debug)]
 pub struct JsbsimPlant {
@@ -46,6 +55,9 @@ pub struct JsbsimPlant {
     command_fields: Vec<String>,
     commands: Commands,
     perturbation: PlantPerturbation,
+    /// The unperturbed plant's full linearizations and the speeds they are
+    /// at (`nominal_linearize_full`), the latest [`NOMINAL_MODELS_KEPT`].
+    nominal_full: Vec<(f64, LinearModel)>,
 }
 
 impl JsbsimPlant {
@@ -68,6 +80,7 @@ impl JsbsimPlant {
             session,
             trim,
             perturbation: *perturbation,
+            nominal_full: Vec::new(),
         })
     }
 
@@ -111,17 +124,62 @@ impl JsbsimPlant {
         &mut self,
         operating_point: OperatingPoint,
     ) -> Result<LinearModel, PlantError> {
+        self.linearize_named(operating_point, "jsbsim-flown-trim-full", "the run's trim")
+    }
+
+    /// The host's linearization about its current trim, named `name` and
+    /// said to be about `about`.
+    fn linearize_named(
+        &mut self,
+        operating_point: OperatingPoint,
+        name: &str,
+        about: &str,
+    ) -> Result<LinearModel, PlantError> {
         let reply = self.session.linearize().map_err(host)?;
         let provenance = Provenance {
-            name: "jsbsim-flown-trim-full".into(),
+            name: name.into(),
             source: format!(
-                "heli run: JSBSim {} host's linearization about the run's trim",
+                "heli run: JSBSim {} host's linearization about {about}",
                 self.info().jsbsim
             ),
             operating_point,
             notes: None,
         };
         full_model(&reply, &provenance).map_err(|e| host(JsbsimError::Model(e)))
+    }
+
+    /// The unperturbed plant's full linearization at the trim's speed: the
+    /// flown trim's own ([`Self::linearize_full`]) on a nominal plant; on a
+    /// perturbed one the host is trimmed nominal, linearized and trimmed
+    /// back (the same trim, bit for bit: a trim depends on its request
+    /// alone), once per speed, and the model kept for the next cases
+    /// ([`NOMINAL_MODELS_KEPT`]).
+    pub fn nominal_linearize_full(
+        &mut self,
+        operating_point: OperatingPoint,
+    ) -> Result<LinearModel, PlantError> {
+        if self.perturbation.is_nominal() {
+            return self.linearize_full(operating_point);
+        }
+        let speed_mps = self.trim.reply.speed_mps;
+        if let Some((_, model)) = self.nominal_full.iter().find(|(at, _)| *at == speed_mps) {
+            return Ok(model.clone());
+        }
+        let flown = self.perturbation;
+        self.retrim(speed_mps, &PlantPerturbation::NOMINAL)
+            .map_err(host)?;
+        let model = self.linearize_named(
+            operating_point,
+            "jsbsim-nominal-trim-full",
+            "the unperturbed plant's trim at the run's speed",
+        );
+        self.retrim(speed_mps, &flown).map_err(host)?;
+        let model = model?;
+        if self.nominal_full.len() == NOMINAL_MODELS_KEPT {
+            self.nominal_full.remove(0);
+        }
+        self.nominal_full.push((speed_mps, model.clone()));
+        Ok(model)
     }
 
     /// Says goodbye and reaps the host.

@@ -1,7 +1,9 @@
 //! The lateral/directional stabilizer that holds the JSBSim helicopter's
 //! lateral motion while the longitudinal controller under study flies:
 //! an LQR (`control::lqr`) on the lateral block of the full JSBSim
-//! linearization at the flown trim.
+//! linearization at the flown trim (on a perturbed plant, a sweep's
+//! `plant.*`, the unperturbed plant's at the same speed: the stabilizer is
+//! part of the controller a Monte Carlo over the plant holds fixed).
 //!
 //! # Design
 //!
