@@ -215,7 +215,8 @@ impl RunDir {
 }
 
 /// Points `<root>/latest` at `dir` (a relative link to its last component),
-/// replacing an older link atomically.
+/// replacing an older link atomically; anything else called `latest` is
+/// left alone, an error.
 pub fn point_latest(root: &Path, dir: &Path) -> Result<(), LogNameError> {
     let link = root.join(LATEST);
     let target = PathBuf::from(dir.file_name().unwrap_or(dir.as_os_str()));
@@ -224,6 +225,14 @@ pub fn point_latest(root: &Path, dir: &Path) -> Result<(), LogNameError> {
         target: target.clone(),
         source,
     };
+    // Only a link is ours to replace: the rename would put it over a file
+    // of the user's called `latest` (over a directory it fails anyway).
+    if std::fs::symlink_metadata(&link).is_ok_and(|m| !m.file_type().is_symlink()) {
+        return Err(err(std::io::Error::new(
+            std::io::ErrorKind::AlreadyExists,
+            "it exists and is not a link, so it is left as it is",
+        )));
+    }
     // A name of our own for the new link: the process id tells concurrent
     // invocations apart.
     let tmp = root.join(format!(".{LATEST}.{}.tmp", std::process::id()));
@@ -386,6 +395,17 @@ mod tests {
         assert!(a.path.is_dir());
         assert!(a.latest_warning.is_some());
         assert!(root.path().join(LATEST).join("keep").exists());
+    }
+
+    #[test]
+    fn a_real_latest_file_is_a_warning_not_a_loss() {
+        let root = tempfile::tempdir().unwrap();
+        std::fs::write(root.path().join(LATEST), b"notes").unwrap();
+        let a = RunDir::create_at(root.path(), "s", 0).unwrap();
+        assert!(a.path.is_dir());
+        let warning = a.latest_warning.as_deref().expect("a warning");
+        assert!(warning.contains("not a link"), "{warning}");
+        assert_eq!(std::fs::read(root.path().join(LATEST)).unwrap(), b"notes");
     }
 
     #[test]
