@@ -25,15 +25,40 @@ pub fn escaped(text: &str) -> String {
 /// The most characters of one line of an error message.
 pub const MESSAGE_LINE_CHARS: usize = 2_000;
 
+/// The longest run of digits an error message shows whole: Rust prints an
+/// `f64` without an exponent, so a file's `1e300` would come back as 301
+/// digits; 17 significant digits tell any two `f64` apart.
+pub const MESSAGE_DIGIT_RUN: usize = 24;
+
 /// An error message as the terminal gets it: control characters escaped
-/// but for its line breaks, each line cut to [`MESSAGE_LINE_CHARS`]. The
-/// library quotes outside text through [`shown`]; this is the last guard
-/// for text quoted by others (a TOML parser's source line).
+/// but for its line breaks, each line cut to [`MESSAGE_LINE_CHARS`], and a
+/// run of more than [`MESSAGE_DIGIT_RUN`] digits shown as its first 17 and
+/// its length. The library quotes outside text through [`shown`]; this is
+/// the last guard for text quoted by others (a TOML parser's source line)
+/// and for numbers from outside formatted whole.
 pub fn message(text: &str) -> String {
     text.split('\n')
-        .map(|line| escaped_within(line, MESSAGE_LINE_CHARS, |c| c == '\t'))
+        .map(|line| short_digit_runs(&escaped_within(line, MESSAGE_LINE_CHARS, |c| c == '\t')))
         .collect::<Vec<_>>()
         .join("\n")
+}
+
+fn short_digit_runs(line: &str) -> String {
+    let mut out = String::with_capacity(line.len());
+    let mut rest = line;
+    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
+        out.push_str(&rest[..start]);
+        let run = &rest[start..];
+        let len = run.find(|c: char| !c.is_ascii_digit()).unwrap_or(run.len());
+        if len > MESSAGE_DIGIT_RUN {
+            out.push_str(&format!("{}...({len} digits)", &run[..17]));
+        } else {
+            out.push_str(&run[..len]);
+        }
+        rest = &run[len..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// The invisible characters escaped besides Unicode's controls (category
@@ -85,6 +110,22 @@ mod tests {
         assert!(s.len() < SHOWN_CHARS + 30);
         assert_eq!(escaped(&long), long);
         assert_eq!(escaped("a\u{7}b"), "a\\u{7}b");
+    }
+
+    #[test]
+    fn a_message_shows_a_long_run_of_digits_by_its_length() {
+        let huge = format!("{}", 1e300_f64);
+        assert_eq!(huge.len(), 301);
+        let m = message(&format!("`run.duration_s`: {huge} s at 1000 Hz"));
+        assert_eq!(
+            m,
+            "`run.duration_s`: 10000000000000000...(301 digits) s at 1000 Hz"
+        );
+        // Ordinary numbers, times and ids are left whole.
+        let plain = "frame 36000000 at 20261224T233959Z, 0.30000000000000004 rad";
+        assert_eq!(message(plain), plain);
+        let edge = "1".repeat(MESSAGE_DIGIT_RUN);
+        assert_eq!(message(&edge), edge);
     }
 
     #[test]
