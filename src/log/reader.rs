@@ -823,19 +823,19 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
                 ChunkRecord::Message { channel_id, data } => {
                     match self.classify(channel_id, data) {
                         Ok(Some(job)) if job.cdr => {
-                            self.flush(&mut jobs, Some(plain))?;
+                            self.flush(&mut jobs, plain)?;
                             self.deliver(&[job], None)?;
                         }
                         Ok(job) => jobs.extend(job),
                         Err(e) => {
-                            self.flush(&mut jobs, Some(plain))?;
+                            self.flush(&mut jobs, plain)?;
                             self.catch_up()?;
                             return Err(e);
                         }
                     }
                 }
                 ChunkRecord::Other(r) => {
-                    self.flush(&mut jobs, Some(plain))?;
+                    self.flush(&mut jobs, plain)?;
                     self.catch_up()?;
                     self.record(*r)?;
                 }
@@ -843,7 +843,7 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
         }
         // Part of the results may wait for the next batch (module
         // `frame_batch`).
-        self.flush(&mut jobs, Some(plain))
+        self.flush(&mut jobs, plain)
     }
 
     /// Hands the sink the frames whose results still wait (module
@@ -852,13 +852,9 @@ impl<'s, S: FrameSink> Accumulator<'s, S> {
         self.deliver(&[], None)
     }
 
-    /// Delivers the queued `jobs` and empties the queue.
-    fn flush(
-        &mut self,
-        jobs: &mut Vec<Job<'_>>,
-        plain: Option<&Arc<PlainChunk>>,
-    ) -> Result<(), LogError> {
-        let delivered = self.deliver(jobs, plain);
+    /// Delivers the queued `jobs` of chunk `plain` and empties the queue.
+    fn flush(&mut self, jobs: &mut Vec<Job<'_>>, plain: &Arc<PlainChunk>) -> Result<(), LogError> {
+        let delivered = self.deliver(jobs, Some(plain));
         jobs.clear();
         delivered
     }
