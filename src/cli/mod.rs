@@ -52,6 +52,13 @@ impl Failure {
             Failure::runtime(e)
         }
     }
+    /// The exit code this failure promises, and its error.
+    pub fn into_exit(self) -> (Exit, anyhow::Error) {
+        match self {
+            Failure::Input(e) => (Exit::BadInput, e),
+            Failure::Runtime(e) => (Exit::RuntimeFailure, e),
+        }
+    }
     /// A link failure: input when the host refused a value we were given.
     pub fn link(e: crate::link::LinkError) -> Self {
         if e.is_bad_input() {
@@ -125,15 +132,17 @@ pub fn main() -> ExitCode {
     let exit = match result {
         Ok(exit) => exit,
         Err(failure) => {
-            let (exit, e) = match failure {
-                Failure::Input(e) => (Exit::BadInput, e),
-                Failure::Runtime(e) => (Exit::RuntimeFailure, e),
-            };
-            eprintln!("heli: error: {}", crate::shown::message(&error_text(&e)));
+            let (exit, e) = failure.into_exit();
+            print_error(&error_text(&e));
             exit
         }
     };
     exit.into()
+}
+
+/// Prints an error as the terminal gets it ([`crate::shown::message`]).
+pub fn print_error(text: &str) {
+    eprintln!("heli: error: {}", crate::shown::message(text));
 }
 
 /// An error and its causes on one line. The library's error messages already

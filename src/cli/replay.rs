@@ -99,12 +99,8 @@ pub fn run(args: Args) -> CliResult {
         let (exit, json) = match replay_one(log, model.as_ref(), &args) {
             Ok(done) => done,
             Err(failure) => {
-                let (exit, e) = match failure {
-                    Failure::Input(e) => (Exit::BadInput, e),
-                    Failure::Runtime(e) => (Exit::RuntimeFailure, e),
-                };
-                let text = format!("{}: {e:#}", log.display());
-                eprintln!("heli: error: {}", crate::shown::message(&text));
+                let (exit, e) = failure.into_exit();
+                super::print_error(&format!("{}: {e:#}", log.display()));
                 let failed =
                     json!({"log": log, "error": format!("{e:#}"), "exit_code": exit.code()});
                 (exit, Some(failed))
