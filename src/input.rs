@@ -35,6 +35,14 @@ pub enum InputError {
     NotUtf8 { path: PathBuf },
 }
 
+impl InputError {
+    /// Whether the file is not there at all (for callers to whom that is
+    /// no error, or who say where it was looked for).
+    pub fn is_not_found(&self) -> bool {
+        matches!(self, InputError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound)
+    }
+}
+
 fn kind_of(ft: std::fs::FileType) -> &'static str {
     use std::os::unix::fs::FileTypeExt;
     if ft.is_dir() {
@@ -72,9 +80,7 @@ pub fn check_regular_file(path: &Path) -> Result<std::fs::Metadata, InputError> 
 pub fn find_regular_file(path: &Path) -> Result<Option<std::fs::Metadata>, InputError> {
     match check_regular_file(path) {
         Ok(meta) => Ok(Some(meta)),
-        Err(InputError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
-            Ok(None)
-        }
+        Err(e) if e.is_not_found() => Ok(None),
         Err(e) => Err(e),
     }
 }

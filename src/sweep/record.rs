@@ -110,11 +110,7 @@ fn read_plan_if_any(dir: &Path) -> Result<Option<PlanRecord>, SweepError> {
     let path = dir.join(PLAN_FILE);
     let text = match crate::input::read_input_file(&path, crate::input::TEXT_CAP_BYTES) {
         Ok(t) => t,
-        Err(crate::input::InputError::Io { source, .. })
-            if source.kind() == std::io::ErrorKind::NotFound =>
-        {
-            return Ok(None)
-        }
+        Err(e) if e.is_not_found() => return Ok(None),
         Err(e) => return Err(results_input(dir)(e)),
     };
     let plan: PlanRecord = serde_json::from_str(&text).map_err(|e| SweepError::Results {
