@@ -102,8 +102,8 @@ def flight_state(plant, speed_mps, theta, phi, alt_m, controls, throttle=None):
 def trim(plant, speed_mps, alt_m=100.0, tol=DEFAULT_TOL, max_iter=100, start=None, near=None):
     """Trim `plant` (a jsbsim_plant.Plant). Returns a dict with controls,
     attitude, residuals, iterations, seconds, the state dict, the unknowns
-    `z` and the last Jacobian (`jacobian`, None if none was needed); leaves
-    the plant at the trim. `near`: a result of this function at the same
+    `z` and the last Jacobian (`jacobian`, an array, None if none was
+    needed); leaves the plant at the trim. `near`: a result of this function at the same
     flight condition to start from (module doc). Raises TrimFailed."""
     t0 = time.perf_counter()
 
@@ -131,7 +131,7 @@ def trim(plant, speed_mps, alt_m=100.0, tol=DEFAULT_TOL, max_iter=100, start=Non
     jac = None
     if near is not None and near["jacobian"] is not None:
         # Reaching the goal ends the LM loop before it starts.
-        z, r, iterations, jac = _broyden(residual, z, r, np.array(near["jacobian"]), goal)
+        z, r, iterations, jac = _broyden(residual, z, r, near["jacobian"], goal)
     cost = float(r @ r)
     mu = DAMPING_START
     while float(np.max(np.abs(r))) > goal and iterations < max_iter:
@@ -180,13 +180,14 @@ def trim(plant, speed_mps, alt_m=100.0, tol=DEFAULT_TOL, max_iter=100, start=Non
         "seconds": time.perf_counter() - t0,
         "state": state_at(z),
         "z": z,
-        "jacobian": None if jac is None else jac.tolist(),
+        "jacobian": jac,
     }
 
 
 def _broyden(residual, z, r, jac, goal):
     """Broyden's ("good") method from `z` (residual `r`) with the starting
-    Jacobian `jac`: (z, r, steps, jac) at the goal, or else at the start
+    Jacobian `jac` (not changed: each update makes a new array): (z, r,
+    steps, jac) at the goal, or else at the start
     point with steps 0 and the Jacobian unchanged, for LM to go on from. A
     step is taken whole: the start is near the solution, where the secant
     model holds, and a step that fails to shrink the residual says it does
