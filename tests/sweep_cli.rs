@@ -132,6 +132,22 @@ fn three_local_shards_equal_the_unsharded_run_bit_for_bit() {
     let other = sweep(dir.path(), "other", &SMALL.replace("seed = 5", "seed = 6"));
     let o = heli(&["sweep", "run", "--out"], &[&whole, &other]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // A report that cannot be written is the machine's failure (exit 3),
+    // named by its file: here each of a figure and sweep.md in turn is a
+    // directory.
+    let figure = std::fs::read_dir(&whole)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .find(|n| n.ends_with(".svg"))
+        .expect("the report drew a figure");
+    for blocked in [figure.as_str(), "sweep.md"] {
+        let out = dir.path().join(format!("blocked-{blocked}"));
+        std::fs::create_dir_all(out.join(blocked)).unwrap();
+        let o = heli(&["sweep", "report", "--out"], &[&out, &whole]);
+        assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+        let want = format!("writing {}", out.join(blocked).display());
+        assert!(stderr(&o).contains(&want), "{}", stderr(&o));
+    }
 }
 
 #[test]

@@ -62,12 +62,20 @@ pub enum SweepError {
         dir: PathBuf,
         source: std::io::Error,
     },
+    #[error("writing {path}: {source}")]
+    ResultsWrite {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
 
 impl SweepError {
     /// Whether the user's input is at fault (exit 2), not the machine (exit 3).
     pub fn is_input(&self) -> bool {
-        !matches!(self, SweepError::ResultsIo { .. })
+        !matches!(
+            self,
+            SweepError::ResultsIo { .. } | SweepError::ResultsWrite { .. }
+        )
     }
 }
 

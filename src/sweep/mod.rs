@@ -66,7 +66,9 @@
 //! own loader, so a case gets exactly the checks and units of a scenario
 //! file. A path that is no scenario field, a value the field refuses (a
 //! unit of the wrong dimension) and an index past the base scenario's array
-//! are errors naming the axis. The paths `plant.<name>` of [`perturb`]
+//! are errors naming the axis, and so are random bounds that are no
+//! longer numbers once in the first bound's unit, or whose span (uniform)
+//! or spread (normal) would draw beyond f64. The paths `plant.<name>` of [`perturb`]
 //! (`mass_scale`, `iyy_scale`, `cg_x_m`, `servo_lag_scale`,
 //! `rotor_rpm_scale`) are not scenario fields: they perturb the plant.
 //!
@@ -114,7 +116,8 @@
 //! identity, case count, axes and criteria; the same from every shard) and
 //! appends one JSON line per finished case to `DIR/shard-I-of-N.jsonl` (see
 //! [`record`]), kept logs in `DIR/logs/`. `heli sweep report DIR...` reads
-//! them back.
+//! them back; a report it cannot write (a figure, `sweep.md`,
+//! `sweep.json`) is an error naming the file, exit 3.
 
 pub mod criteria;
 pub mod exec;

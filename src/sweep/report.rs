@@ -13,7 +13,7 @@
 use super::file::SweepError;
 use super::record::{read_plan, read_records, AxisRecord, CaseRecord, PlanRecord};
 use super::value::{plot_position, Scalar};
-use crate::plot::{render, Figure, LineStyle, Panel, Series, MAX_PANELS};
+use crate::plot::{render, Figure, LineStyle, Panel, PlotError, Series, MAX_PANELS};
 use serde_json::{json, Value};
 use std::collections::btree_map::{BTreeMap, Entry};
 use std::fmt::Write;
@@ -106,9 +106,14 @@ pub fn write_report(m: &Merged, out: &Path) -> Result<ReportFiles, SweepError> {
     let mut figures = Vec::new();
     for (name, figure) in figures_of(m) {
         let path = out.join(&name);
-        render(&figure, &path).map_err(|e| SweepError::Results {
-            dir: out.to_path_buf(),
-            problem: format!("figure {name}: {e}"),
+        // Writing is the machine's failure (exit 3); a figure that cannot
+        // be drawn is the results' (exit 2).
+        render(&figure, &path).map_err(|e| match e {
+            PlotError::Write { path, source } => SweepError::ResultsWrite { path, source },
+            e => SweepError::Results {
+                dir: out.to_path_buf(),
+                problem: format!("figure {name}: {e}"),
+            },
         })?;
         figures.push(path);
     }
@@ -118,9 +123,13 @@ pub fn write_report(m: &Merged, out: &Path) -> Result<ReportFiles, SweepError> {
         .collect();
     let json_path = out.join("sweep.json");
     let text = serde_json::to_string_pretty(&to_json(m, &names)).expect("JSON serializes");
-    std::fs::write(&json_path, text + "\n").map_err(io)?;
+    let written = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| SweepError::ResultsWrite { path, source }
+    };
+    std::fs::write(&json_path, text + "\n").map_err(written(&json_path))?;
     let md_path = out.join("sweep.md");
-    std::fs::write(&md_path, to_markdown(m, &names)).map_err(io)?;
+    std::fs::write(&md_path, to_markdown(m, &names)).map_err(written(&md_path))?;
     Ok(ReportFiles {
         markdown: md_path,
         json: json_path,

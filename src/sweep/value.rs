@@ -18,6 +18,9 @@ use thiserror::Error;
 /// many the bounds leave too little to be a sensible sweep.
 pub const MAX_REDRAWS: usize = 10_000;
 
+/// The largest |z| [`standard_normal`] returns: √(−2 ln 2⁻⁵³) ≈ 8.57.
+const NORMAL_Z_MAX: f64 = 8.6;
+
 /// Problems with one value or pair of bounds (the caller names the field).
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ValueError {
@@ -80,7 +83,15 @@ impl Scalar {
         match (&self.unit, &other.unit) {
             (None, None) => Ok(self.value),
             (Some(a), Some(b)) if a.dimension() == b.dimension() => {
-                Ok(self.value * si_factor(*a).1 / si_factor(*b).1)
+                let v = self.value * si_factor(*a).1 / si_factor(*b).1;
+                // A bound near f64's largest, in a smaller unit, overflows.
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(ValueError::Bounds(format!(
+                        "{self} is beyond any number in {b}"
+                    )))
+                }
             }
             (a, b) => Err(ValueError::Dimensions {
                 a: self.to_string(),
@@ -143,6 +154,12 @@ impl Distribution {
                 "high {high} is below low {low}"
             )));
         }
+        // A draw is low + u (high − low): the span must be a number.
+        if !(high_in_low - low.value).is_finite() {
+            return Err(ValueError::Bounds(format!(
+                "the span from low {low} to high {high} is beyond any number"
+            )));
+        }
         Ok(Distribution::Uniform {
             low: Scalar {
                 integer: low.integer && high.integer,
@@ -160,6 +177,13 @@ impl Distribution {
         let std_in_mean = std.in_unit_of(&mean)?;
         if std_in_mean.is_nan() || std_in_mean <= 0.0 {
             return Err(ValueError::Bounds(format!("std {std} is not positive")));
+        }
+        // A draw is mean + std z with |z| up to about 9 (Box–Muller on
+        // 53-bit uniforms): it must stay a number.
+        if !(mean.value.abs() + NORMAL_Z_MAX * std_in_mean).is_finite() {
+            return Err(ValueError::Bounds(format!(
+                "std {std} about mean {mean} draws beyond any number"
+            )));
         }
         let bounds_in_mean = match bounds {
             Some((lo, hi)) => {
@@ -268,6 +292,15 @@ mod tests {
         let e = Distribution::uniform(s("5 mph"), &s("-5 mph")).unwrap_err();
         assert!(e.to_string().contains("below"), "{e}");
         assert!(Scalar::from_toml(&toml::Value::String("5 furlong".into())).is_err());
+        // Bounds that are numbers as written but not once converted, or
+        // whose span or spread is not: refused, not drawn as inf or NaN.
+        let e = Distribution::uniform(s("0 mph"), &s("1.7e308 m/s")).unwrap_err();
+        assert!(e.to_string().contains("beyond any number in mph"), "{e}");
+        let e = Distribution::uniform(s("-1.7e308 m/s"), &s("1.7e308 m/s")).unwrap_err();
+        assert!(e.to_string().contains("span"), "{e}");
+        let e = Distribution::normal(s("0 m/s"), &s("1e308 m/s"), None).unwrap_err();
+        assert!(e.to_string().contains("draws beyond"), "{e}");
+        assert!(Distribution::normal(s("0 m/s"), &s("1e300 m/s"), None).is_ok());
         assert!(Scalar::from_toml(&toml::Value::Boolean(true)).is_err());
     }
 
