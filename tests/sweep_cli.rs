@@ -166,22 +166,23 @@ fn a_killed_shard_resumes_with_only_its_missing_cases() {
             .map(|t| t.matches('\n').count())
             .unwrap_or(0)
     };
+    // Every log kept: the case in flight when the shard is killed leaves
+    // its log cut short, which the resumed run must delete.
+    let logs = || {
+        std::fs::read_dir(out.join("logs"))
+            .map(|d| d.flatten().map(|e| e.path()).collect::<Vec<_>>())
+            .unwrap_or_default()
+    };
     let mut child = Command::new(HELI)
-        .args([
-            "sweep",
-            "run",
-            "--jobs",
-            "1",
-            "--keep-logs",
-            "none",
-            "--out",
-        ])
+        .args(["sweep", "run", "--jobs", "1", "--keep-logs", "all", "--out"])
         .arg(&out)
         .arg(&file)
         .spawn()
         .unwrap();
     let started = Instant::now();
-    while lines() < 3 {
+    // A case's log is made before its line: more logs than lines is a case
+    // in flight.
+    while lines() < 3 || logs().len() <= lines() {
         assert!(
             child.try_wait().unwrap().is_none(),
             "the shard ended before it could be killed"
@@ -199,6 +200,8 @@ fn a_killed_shard_resumes_with_only_its_missing_cases() {
         done < 30,
         "the shard finished before the kill ({done} lines)"
     );
+    let cut = logs().len() - done;
+    assert!(cut >= 1, "no log of a case in flight");
     let o = heli(
         &[
             "sweep",
@@ -206,7 +209,7 @@ fn a_killed_shard_resumes_with_only_its_missing_cases() {
             "--jobs",
             "1",
             "--keep-logs",
-            "none",
+            "all",
             "--json",
             "--out",
         ],
@@ -216,6 +219,22 @@ fn a_killed_shard_resumes_with_only_its_missing_cases() {
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(summary["skipped"], done);
     assert_eq!(summary["flown"], 30 - done);
+    assert_eq!(summary["removed_logs"], cut);
+    // One whole log per case, each the one its line names.
+    let named: std::collections::BTreeSet<PathBuf> = std::fs::read_to_string(&results_file)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let r: serde_json::Value = serde_json::from_str(l).unwrap();
+            PathBuf::from(r["log"].as_str().expect("a kept log"))
+        })
+        .collect();
+    assert_eq!(
+        named,
+        logs().into_iter().collect(),
+        "the logs are the lines' logs"
+    );
+    assert_eq!(named.len(), 30);
     let resumed = results(&out);
     let cases: Vec<u64> = resumed
         .iter()

@@ -9,10 +9,14 @@
 //!   none|failed|all]` flies the shard's cases not yet in DIR. It exits 0
 //!   when every case of the shard has its line (failing cases included: the
 //!   report judges them), 130 when interrupted, 2 for a bad sweep file or
-//!   shard, 3 when the results cannot be written.
+//!   shard, 3 when the results cannot be written. `--json`: `{"sweep_id",
+//!   "shard", "shard_cases", "skipped", "flown", "failed", "interrupted",
+//!   "removed_logs"` (cut logs of unfinished flights deleted first)`,
+//!   "wall_s", "results"}`.
 //! - `heli sweep report DIR... [--out DIR]` merges the shards into
 //!   `sweep.md`, `sweep.json` and figures (in the first DIR by default);
-//!   it exits 1 when a case fails the criteria or is missing.
+//!   it exits 1 when a case fails the criteria or is missing, 3 when it
+//!   cannot write the report.
 
 use super::exit::Exit;
 use super::run::host_fault_from_env;
@@ -195,7 +199,7 @@ fn run_cmd(args: RunArgs) -> CliResult {
             serde_json::to_string_pretty(&json!({
                 "sweep_id": plan.sweep_id, "shard": shard.to_string(), "shard_cases": o.shard_cases,
                 "skipped": o.skipped, "flown": o.flown, "failed": o.failed,
-                "interrupted": o.interrupted, "wall_s": o.wall_s,
+                "interrupted": o.interrupted, "removed_logs": o.removed_logs, "wall_s": o.wall_s,
                 "results": args.out.join(shard.file_name()),
             }))
             .expect("JSON serializes")

@@ -13,7 +13,11 @@
 //!
 //! Each finished case is one line appended to `DIR/shard-I-of-N.jsonl` and
 //! flushed at once ([`super::record`]); a case cut off by Ctrl-C is not
-//! written, so re-running the shard flies exactly the cases missing.
+//! written, so re-running the shard flies exactly the cases missing. A
+//! shard killed outright (SIGKILL, a Slurm time limit) leaves the log of
+//! each case it was flying cut short in `DIR/logs`; the run that resumes
+//! it deletes those first ([`Pending::cut_logs`]): a log named for a case
+//! with no result line is one whose flight did not finish.
 
 use super::file::SweepError;
 use super::plan::{CaseScenario, Plan, Shard};
@@ -22,6 +26,7 @@ use crate::link::spin_suits;
 use crate::log::schema::StopKind;
 use crate::run::flight::{FlightError, FlightOptions, FlightReport, PreflightPolicy};
 use crate::run::interrupt;
+use crate::run::log_name::safe_file_stem;
 use crate::run::prepare::{prepare_perturbed, Prepared};
 use crate::run::report::to_json;
 use crate::shown::shown;
@@ -70,6 +75,8 @@ pub struct ShardOutcome {
     /// Of those, failing the criteria.
     pub failed: usize,
     pub interrupted: bool,
+    /// Logs of unfinished flights deleted before flying ([`Pending::cut_logs`]).
+    pub removed_logs: usize,
     pub wall_s: f64,
 }
 
@@ -86,6 +93,9 @@ pub struct Pending {
     pub skipped: usize,
     /// Ctrl-C came while the cases were read: nothing is flown.
     pub interrupted: bool,
+    /// Logs in `DIR/logs` named for a missing case: each is what a flight
+    /// killed before its result line was written left behind.
+    pub cut_logs: Vec<PathBuf>,
 }
 
 /// Cases read between two looks at Ctrl-C.
@@ -116,6 +126,8 @@ pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepEr
             opts.shard
         );
     }
+    let mut logs = logs_by_case_stem(&opts.out.join("logs"));
+    let mut cut_logs = Vec::new();
     let mut groups: HashMap<u64, usize> = HashMap::new();
     let mut todo: Vec<(usize, u64)> = Vec::new();
     let mut shard_cases = 0;
@@ -126,11 +138,19 @@ pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepEr
                 shard_cases,
                 skipped: 0,
                 interrupted: true,
+                cut_logs: Vec::new(),
             });
         }
         shard_cases += 1;
         if !done.contains(&i) {
             let case = plan.materialize(&plan.case(i)?)?;
+            if !logs.is_empty() {
+                let stem = safe_file_stem(&case.scenario.name);
+                // A stem cut short of its case number names no one case.
+                if stem.ends_with(&format!("-case{i:06}")) {
+                    cut_logs.extend(logs.remove(&stem).unwrap_or_default());
+                }
+            }
             let next = groups.len();
             todo.push((*groups.entry(group_key(&case)).or_insert(next), i));
         }
@@ -141,7 +161,32 @@ pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepEr
         order: todo.into_iter().map(|(_, i)| i).collect(),
         shard_cases,
         interrupted: false,
+        cut_logs,
     })
+}
+
+/// The `.mcap` files in `dir` by the stem they were numbered from
+/// ([`crate::run::log_name::log_path`]: `STEM.mcap`, `STEM-2.mcap`, ...);
+/// empty when there is no such directory.
+fn logs_by_case_stem(dir: &Path) -> HashMap<String, Vec<PathBuf>> {
+    let mut logs: HashMap<String, Vec<PathBuf>> = HashMap::new();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return logs;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(stem) = name.to_str().and_then(|n| n.strip_suffix(".mcap")) else {
+            continue;
+        };
+        // A case's stem ends in its number, never in `-N`: a numbered name
+        // belongs to the stem before the counter alone.
+        let stem = match stem.rsplit_once('-') {
+            Some((base, n)) if !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()) => base,
+            _ => stem,
+        };
+        logs.entry(stem.to_string()).or_default().push(entry.path());
+    }
+    logs
 }
 
 /// A hash of what a case needs of its plant and law: the fields
@@ -181,6 +226,7 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
         shard_cases,
         skipped,
         interrupted,
+        cut_logs,
     } = missing_cases(plan, opts)?;
     if interrupted {
         return Ok(ShardOutcome {
@@ -189,8 +235,23 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
             flown: 0,
             failed: 0,
             interrupted,
+            removed_logs: 0,
             wall_s: started.elapsed().as_secs_f64(),
         });
+    }
+    for log in &cut_logs {
+        std::fs::remove_file(log).map_err(|source| SweepError::ResultsWrite {
+            path: log.clone(),
+            source,
+        })?;
+    }
+    if opts.progress && !cut_logs.is_empty() {
+        eprintln!(
+            "heli sweep {} shard {}: deleted {} cut log(s) of unfinished flights",
+            shown(&plan.file.name),
+            opts.shard,
+            cut_logs.len()
+        );
     }
     let log_dir = opts.out.join("logs");
     if opts.keep_logs != KeepLogs::None {
@@ -297,6 +358,7 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
         flown: flown.into_inner(),
         failed: failed.into_inner(),
         interrupted: interrupted.into_inner(),
+        removed_logs: cut_logs.len(),
         wall_s: started.elapsed().as_secs_f64(),
     })
 }
