@@ -132,6 +132,63 @@ fn three_local_shards_equal_the_unsharded_run_bit_for_bit() {
     let other = sweep(dir.path(), "other", &SMALL.replace("seed = 5", "seed = 6"));
     let o = heli(&["sweep", "run", "--out"], &[&whole, &other]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // The identity covers the contents of the files the scenario names:
+    // once its model is edited, the sweep is another.
+    let model = dir.path().join("model.json");
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(
+        shipped.join("aircraft/xcell60/linear/paper-10mph.json"),
+        &model,
+    )
+    .unwrap();
+    let scenario = dir.path().join("gust.toml");
+    let text =
+        std::fs::read_to_string(shipped.join("scripts/scenarios/paper-defc-gust-linear.toml"))
+            .unwrap()
+            .replace(
+                "../../aircraft/xcell60/linear/paper-10mph.json",
+                "model.json",
+            );
+    std::fs::write(&scenario, text).unwrap();
+    let shipped_sweep = std::fs::read_to_string(&file).unwrap();
+    let copied = dir.path().join("copied.toml");
+    let scenario_line = shipped_sweep
+        .lines()
+        .find(|l| l.starts_with("scenario = "))
+        .unwrap();
+    std::fs::write(
+        &copied,
+        shipped_sweep.replace(
+            scenario_line,
+            &format!("scenario = {:?}", scenario.display().to_string()),
+        ),
+    )
+    .unwrap();
+    let id = |sweep: &Path| {
+        let o = heli(&["sweep", "plan", "--json"], &[sweep]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["sweep_id"].as_str().unwrap().to_string()
+    };
+    let before = id(&copied);
+    let copied_out = dir.path().join("copied");
+    let o = heli(
+        &["sweep", "run", "--keep-logs", "none", "--out"],
+        &[&copied_out, &copied],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(&model, std::fs::read_to_string(&model).unwrap() + "\n").unwrap();
+    assert_ne!(id(&copied), before, "an edited model is another sweep");
+    let o = heli(
+        &["sweep", "run", "--keep-logs", "none", "--out"],
+        &[&copied_out, &copied],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("holds the results of sweep"),
+        "{}",
+        stderr(&o)
+    );
     // A report that cannot be written is the machine's failure (exit 3),
     // named by its file: here each of a figure and sweep.md in turn is a
     // directory.

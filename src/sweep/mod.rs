@@ -116,7 +116,13 @@
 //! identity, case count, axes and criteria; the same from every shard) and
 //! appends one JSON line per finished case to `DIR/shard-I-of-N.jsonl` (see
 //! [`record`]), kept logs in `DIR/logs/`. `heli sweep report DIR...` reads
-//! them back; a report it cannot write (a figure, `sweep.md`,
+//! them back. The identity (`sweep_id`) hashes the sweep file, the base
+//! scenario and the contents of the files they name (models, gains, a
+//! schedule and its point models, the files grid and choice values name,
+//! the JSBSim aircraft's XML): a run into a directory of results from
+//! before such a file was edited is refused (exit 2), not mixed in. A
+//! schedule named by an axis value is hashed without its point models. A
+//! report it cannot write (a figure, `sweep.md`,
 //! `sweep.json`) is an error naming the file, exit 3.
 
 pub mod criteria;

@@ -6,11 +6,15 @@ use super::file::{AxisKind, SweepError, SweepFile};
 use super::path;
 use super::perturb::{self, PerturbError};
 use super::record::{AxisRecord, PlanRecord, RESULTS_FORMAT};
+use super::value::Distribution;
+use crate::link::host::AIRCRAFT_DIR;
 use crate::link::PlantPerturbation;
+use crate::pyenv::project_root;
 use crate::sim::scenario::{PlantSpec, Scenario};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use std::path::Path;
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
 
 /// One case: its index and one value per axis, in the file's axis order.
 #[derive(Debug, Clone, PartialEq)]
@@ -74,8 +78,9 @@ pub struct Plan {
     pub file: SweepFile,
     pub base: Scenario,
     base_toml: toml::Value,
-    /// FNV-1a of the sweep file's and the base scenario's texts: results
-    /// carry it, so that a directory never mixes two sweeps.
+    /// FNV-1a of the sweep file's and the base scenario's texts and of the
+    /// files they refer to ([`referenced_contents`]): results carry it, so
+    /// that a directory never mixes two sweeps.
     pub sweep_id: String,
 }
 
@@ -91,6 +96,59 @@ fn fnv1a64(parts: &[&str]) -> u64 {
     h
 }
 
+/// The texts of the files a sweep's results depend on besides the sweep
+/// file and the base scenario's text, each once, in a fixed order: the
+/// files the base scenario reads ([`Scenario::files`]), the files a grid
+/// or choice value names (a model or gain file per cell), and on a JSBSim
+/// plant the aircraft's XML files (the model and its engines). Their
+/// contents, not their paths, go into the sweep's identity: a model edited
+/// between two runs into one directory makes another sweep, and one sweep
+/// has one identity wherever it is run from. `Err((field, problem))` when
+/// one cannot be read.
+fn referenced_contents(
+    file: &SweepFile,
+    base: &Scenario,
+) -> Result<Vec<String>, (&'static str, String)> {
+    let dir = file.scenario.parent().unwrap_or(Path::new("."));
+    let mut paths: Vec<PathBuf> = base.files.clone();
+    for axis in file
+        .axes
+        .iter()
+        .filter(|a| !perturb::is_perturbation(&a.path))
+    {
+        let values = match &axis.kind {
+            AxisKind::Grid(values) => values.as_slice(),
+            AxisKind::Random(Distribution::Choice(values)) => values.as_slice(),
+            AxisKind::Random(_) => &[],
+        };
+        for v in values.iter().filter_map(toml::Value::as_str) {
+            let named = dir.join(v);
+            if matches!(crate::input::find_regular_file(&named), Ok(Some(_))) {
+                paths.push(named);
+            }
+        }
+    }
+    if let PlantSpec::Jsbsim { aircraft, .. } = &base.plant {
+        let model_dir = project_root().join(AIRCRAFT_DIR).join(aircraft);
+        for sub in [model_dir.clone(), model_dir.join("Engines")] {
+            let mut xml: Vec<PathBuf> = std::fs::read_dir(&sub)
+                .map_err(|e| ("scenario", format!("aircraft files {}: {e}", sub.display())))?
+                .flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "xml"))
+                .collect();
+            xml.sort();
+            paths.extend(xml);
+        }
+    }
+    let mut seen = HashSet::new();
+    paths
+        .into_iter()
+        .filter(|p| seen.insert(p.clone()))
+        .map(|p| crate::input::read_text_input(&p).map_err(|e| ("scenario", e.to_string())))
+        .collect()
+}
+
 impl Plan {
     /// Reads the base scenario and checks every axis's path on it.
     pub fn new(file: SweepFile) -> Result<Self, SweepError> {
@@ -104,7 +162,11 @@ impl Plan {
             .map_err(|e| field("scenario", e.to_string()))?;
         let base_toml: toml::Value = toml::from_str(&text)
             .map_err(|e| field("scenario", format!("{}: {e}", file.scenario.display())))?;
-        let sweep_id = format!("{:016x}", fnv1a64(&[&file.text, &text]));
+        let contents =
+            referenced_contents(&file, &base).map_err(|(f, problem)| field(f, problem))?;
+        let mut parts: Vec<&str> = vec![&file.text, &text];
+        parts.extend(contents.iter().map(String::as_str));
+        let sweep_id = format!("{:016x}", fnv1a64(&parts));
         let plan = Plan {
             file,
             base,

@@ -17,13 +17,16 @@ use crate::sim::runner::{Disturbance, DivergenceLimits, NoiseSpec, SensorBase, T
 use crate::sim::schedule::GainSchedule;
 use crate::units::Quantity;
 use crate::units::{PhysUnit, QuantityText, Speed};
+use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Error construction bound to one file and its directory.
+/// Error construction bound to one file and its directory, and the files
+/// the scenario refers to as they are found ([`Scenario::files`]).
 pub(super) struct Ctx<'a> {
     pub(super) path: &'a Path,
     pub(super) dir: &'a Path,
+    pub(super) files: RefCell<Vec<PathBuf>>,
 }
 
 impl Ctx<'_> {
@@ -76,7 +79,10 @@ impl Ctx<'_> {
         }
         let file = self.dir.join(rel);
         match crate::input::find_regular_file(&file) {
-            Ok(Some(_)) => Ok(file),
+            Ok(Some(_)) => {
+                self.files.borrow_mut().push(file.clone());
+                Ok(file)
+            }
             Ok(None) => Err(ScenarioError::MissingFile {
                 path: self.path.to_path_buf(),
                 field: field.into(),
@@ -420,6 +426,13 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
                 field: "controller.file".into(),
                 source,
             })?;
+            let schedule_dir = file.parent().unwrap_or(Path::new("."));
+            cx.files.borrow_mut().extend(
+                schedule
+                    .points()
+                    .iter()
+                    .map(|p| schedule_dir.join(&p.model)),
+            );
             ControllerSpec::Schedule { file, schedule }
         }
         ControllerKind::Paper => {
@@ -599,6 +612,7 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
         transition,
         limits,
         actuator_limits,
+        files: cx.files.borrow().clone(),
         warnings: vec![],
     };
     check_consistency(&scenario, cx, &mut warnings)?;

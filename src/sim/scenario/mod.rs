@@ -355,6 +355,9 @@ pub struct Scenario {
     pub transition: Option<Transition>,
     pub limits: DivergenceLimits,
     pub actuator_limits: Vec<ActuatorLimitText>,
+    /// The files it refers to, in the order read (models, gains, a schedule
+    /// and its point models): what its meaning depends on besides its text.
+    pub files: Vec<PathBuf>,
     /// Legal but doubtful combinations, for the CLI to print.
     pub warnings: Vec<String>,
 }
@@ -382,7 +385,12 @@ impl Scenario {
             path: path.to_path_buf(),
             source,
         })?;
-        check::check(raw, &check::Ctx { path, dir })
+        let cx = check::Ctx {
+            path,
+            dir,
+            files: Default::default(),
+        };
+        check::check(raw, &cx)
     }
 
     /// The frame period, s.
