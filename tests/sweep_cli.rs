@@ -250,6 +250,18 @@ fn a_killed_shard_resumes_with_only_its_missing_cases() {
         );
         std::thread::sleep(Duration::from_millis(2));
     }
+    // A second run of the running shard is refused; the first flies on.
+    let o = heli(
+        &["sweep", "run", "--keep-logs", "all", "--out"],
+        &[&out, &file],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("locked by another run of this shard"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(child.try_wait().unwrap().is_none(), "the first run stopped");
     child.kill().unwrap();
     child.wait().unwrap();
     let done = lines();

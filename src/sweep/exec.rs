@@ -17,7 +17,10 @@
 //! shard killed outright (SIGKILL, a Slurm time limit) leaves the log of
 //! each case it was flying cut short in `DIR/logs`; the run that resumes
 //! it deletes those first ([`Pending::cut_logs`]): a log named for a case
-//! with no result line is one whose flight did not finish.
+//! with no result line is one whose flight did not finish. The shard's
+//! results file is locked for the whole run, before the results are read
+//! ([`super::record::open_for_append`]), so no other run of the shard is
+//! flying those cases.
 
 use super::file::SweepError;
 use super::plan::{CaseScenario, Plan, Shard};
@@ -110,7 +113,6 @@ const READ_NOTICE_CASES: u64 = 20_000;
 /// then dropped: a worker makes it again when it flies the case, so memory
 /// holds an index per case, not a scenario.
 pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepError> {
-    write_plan(&opts.out, &plan.record())?;
     let done: HashSet<u64> = read_records(&opts.out, &plan.sweep_id)?
         .into_iter()
         .map(|r| r.case)
@@ -221,6 +223,11 @@ fn group_key(case: &CaseScenario) -> u64 {
 /// Flies the shard's missing cases (module doc).
 pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepError> {
     let started = Instant::now();
+    write_plan(&opts.out, &plan.record())?;
+    // Locked before the results are read: what is missing stays missing
+    // until this run flies it.
+    let shard_path = opts.out.join(opts.shard.file_name());
+    let writer = Mutex::new(open_for_append(&opts.out, &shard_path)?);
     let Pending {
         order,
         shard_cases,
@@ -260,8 +267,6 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
             source,
         })?;
     }
-    let shard_path = opts.out.join(opts.shard.file_name());
-    let writer = Mutex::new(open_for_append(&opts.out, &shard_path)?);
     let workers = opts.jobs.clamp(1, order.len().max(1));
     // Concurrent lockstep runs spin only while they fit the cores. A case's
     // record and log carry no preflight check: it is not made (on a JSBSim

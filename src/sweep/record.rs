@@ -227,9 +227,27 @@ const TAIL_BLOCK_BYTES: u64 = 64 * 1024;
 
 /// Opens `path` for appending lines, first cutting off a last line that
 /// lacks its newline (a case cut off by a kill). Only the file's tail is
-/// read.
+/// read. The file stays locked (`flock`, exclusive) while the returned
+/// handle lives: a second run of the same shard into the same directory
+/// would fly the cases again and could cut the first one's line being
+/// written, so it is refused. A file system without locks runs unlocked.
 pub fn open_for_append(dir: &Path, path: &Path) -> Result<std::fs::File, SweepError> {
     let mut f = open_regular(dir, path, true)?;
+    match f.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            return Err(SweepError::Results {
+                dir: dir.to_path_buf(),
+                problem: format!(
+                "{} is locked by another run of this shard; let it finish, or give another --out",
+                crate::shown::shown(&path.display().to_string())
+            ),
+            })
+        }
+        // No lock to be had here (some network file systems): unlocked, as
+        // before there was one.
+        Err(std::fs::TryLockError::Error(_)) => {}
+    }
     let len = f.metadata().map_err(io(dir))?.len();
     // The length to keep: just past the last newline.
     let mut keep = 0;
@@ -309,6 +327,27 @@ mod tests {
         let tail = "y".repeat(3 * TAIL_BLOCK_BYTES as usize);
         std::fs::write(&path, format!("{line}\n{tail}")).unwrap();
         assert_eq!(read_records(dir.path(), "abc").unwrap(), vec![record(0)]);
+        drop(open_for_append(dir.path(), &path).unwrap());
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{line}\n"));
+    }
+
+    #[test]
+    fn a_shard_file_open_for_appending_is_refused_to_a_second_writer() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("shard-0-of-1.jsonl");
+        let line = serde_json::to_string(&record(0)).unwrap();
+        std::fs::write(&path, format!("{line}\n{}", &line[..20])).unwrap();
+        let first = open_for_append(dir.path(), &path).unwrap();
+        // The second must neither open it nor cut what the first writes.
+        let mut writer = &first;
+        write!(writer, "{}", &line[..10]).unwrap();
+        let e = open_for_append(dir.path(), &path).unwrap_err().to_string();
+        assert!(e.contains("locked by another run of this shard"), "{e}");
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            format!("{line}\n{}", &line[..10])
+        );
+        drop(first);
         drop(open_for_append(dir.path(), &path).unwrap());
         assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{line}\n"));
     }
