@@ -47,8 +47,9 @@ pub struct Scalar {
     /// The number as written.
     pub value: f64,
     pub unit: Option<PhysUnit>,
-    /// Written as a TOML integer.
-    pub integer: bool,
+    /// The TOML integer it was written as, exactly (`value` rounds those
+    /// beyond 2⁵³).
+    pub integer: Option<i64>,
 }
 
 impl Scalar {
@@ -58,19 +59,19 @@ impl Scalar {
             toml::Value::Integer(i) => Ok(Scalar {
                 value: *i as f64,
                 unit: None,
-                integer: true,
+                integer: Some(*i),
             }),
             toml::Value::Float(f) if f.is_finite() => Ok(Scalar {
                 value: *f,
                 unit: None,
-                integer: false,
+                integer: None,
             }),
             toml::Value::String(s) => {
                 let (value, unit) = read_quantity(s)?;
                 Ok(Scalar {
                     value,
                     unit: Some(unit),
-                    integer: false,
+                    integer: None,
                 })
             }
             other => Err(ValueError::NotScalar(other.to_string())),
@@ -106,7 +107,7 @@ impl Scalar {
     pub fn with_value(&self, value: f64) -> toml::Value {
         match &self.unit {
             Some(u) => toml::Value::String(format!("{value} {u}")),
-            None if self.integer => toml::Value::Integer(value as i64),
+            None if self.integer.is_some() => toml::Value::Integer(value as i64),
             None => toml::Value::Float(value),
         }
     }
@@ -114,9 +115,10 @@ impl Scalar {
 
 impl std::fmt::Display for Scalar {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match &self.unit {
-            Some(u) => write!(f, "\"{} {u}\"", self.value),
-            None => write!(f, "{}", self.value),
+        match (&self.unit, self.integer) {
+            (Some(u), _) => write!(f, "\"{} {u}\"", self.value),
+            (None, Some(i)) => write!(f, "{i}"),
+            (None, None) => write!(f, "{}", self.value),
         }
     }
 }
@@ -134,8 +136,13 @@ pub fn plot_position(v: &toml::Value, unit: &Scalar) -> Option<f64> {
 /// How a random axis draws.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Distribution {
-    /// Uniform on `[low, high]` (integers on `low..=high` when both are).
-    Uniform { low: Scalar, high_in_low: f64 },
+    /// Uniform on `[low, high]`; on the integers `low..=high`, exactly,
+    /// when both are integers (`ints`).
+    Uniform {
+        low: Scalar,
+        high_in_low: f64,
+        ints: Option<(i64, i64)>,
+    },
     /// Normal, redrawn outside `[low, high]` when given.
     Normal {
         mean: Scalar,
@@ -149,7 +156,13 @@ pub enum Distribution {
 impl Distribution {
     pub fn uniform(low: Scalar, high: &Scalar) -> Result<Self, ValueError> {
         let high_in_low = high.in_unit_of(&low)?;
-        if high_in_low < low.value {
+        let ints = low.integer.zip(high.integer);
+        // Integers compare exactly: beyond 2⁵³ their f64 values may tie.
+        let below = match ints {
+            Some((lo, hi)) => hi < lo,
+            None => high_in_low < low.value,
+        };
+        if below {
             return Err(ValueError::Bounds(format!(
                 "high {high} is below low {low}"
             )));
@@ -161,11 +174,9 @@ impl Distribution {
             )));
         }
         Ok(Distribution::Uniform {
-            low: Scalar {
-                integer: low.integer && high.integer,
-                ..low
-            },
+            low,
             high_in_low,
+            ints,
         })
     }
 
@@ -199,7 +210,7 @@ impl Distribution {
         };
         Ok(Distribution::Normal {
             mean: Scalar {
-                integer: false,
+                integer: None,
                 ..mean
             },
             std_in_mean,
@@ -210,11 +221,13 @@ impl Distribution {
     /// One draw.
     pub fn draw(&self, rng: &mut ChaCha8Rng) -> Result<toml::Value, ValueError> {
         match self {
-            Distribution::Uniform { low, high_in_low } if low.integer => {
-                let (lo, hi) = (low.value as i64, *high_in_low as i64);
-                Ok(low.with_value(rng.random_range(lo..=hi) as f64))
-            }
-            Distribution::Uniform { low, high_in_low } => {
+            Distribution::Uniform {
+                ints: Some((lo, hi)),
+                ..
+            } => Ok(toml::Value::Integer(rng.random_range(*lo..=*hi))),
+            Distribution::Uniform {
+                low, high_in_low, ..
+            } => {
                 let u: f64 = rng.random();
                 Ok(low.with_value(low.value + u * (high_in_low - low.value)))
             }
@@ -241,7 +254,13 @@ impl Distribution {
     /// value of a choice); None for a normal without bounds.
     pub fn extremes(&self) -> Option<Vec<toml::Value>> {
         match self {
-            Distribution::Uniform { low, high_in_low } => Some(vec![
+            Distribution::Uniform {
+                ints: Some((lo, hi)),
+                ..
+            } => Some(vec![toml::Value::Integer(*lo), toml::Value::Integer(*hi)]),
+            Distribution::Uniform {
+                low, high_in_low, ..
+            } => Some(vec![
                 low.with_value(low.value),
                 low.with_value(*high_in_low),
             ]),
@@ -257,6 +276,10 @@ impl Distribution {
     /// The value a draw is written like (for checking the axis's path).
     pub fn example(&self) -> toml::Value {
         match self {
+            Distribution::Uniform {
+                ints: Some((lo, _)),
+                ..
+            } => toml::Value::Integer(*lo),
             Distribution::Uniform { low, .. } => low.with_value(low.value),
             Distribution::Normal { mean, .. } => mean.with_value(mean.value),
             Distribution::Choice(values) => values[0].clone(),
@@ -329,6 +352,22 @@ mod tests {
             seen[i as usize] = true;
         }
         assert_eq!(seen, [true; 4], "every integer of 0..=3 is drawn");
+        // Integers beyond 2⁵³ are drawn exactly: f64 cannot tell these apart.
+        let int = |i: i64| Scalar::from_toml(&toml::Value::Integer(i)).unwrap();
+        let big = (1i64 << 60) + 1;
+        let wide = Distribution::uniform(int(big), &int(big + 2)).unwrap();
+        for _ in 0..50 {
+            let toml::Value::Integer(i) = wide.draw(&mut rng).unwrap() else {
+                panic!("integer bounds draw integers")
+            };
+            assert!((big..=big + 2).contains(&i), "{i}");
+        }
+        let e = Distribution::uniform(int(big), &int(big - 1)).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("high 1152921504606846976 is below low 1152921504606846977"),
+            "{e}"
+        );
         let draw = |stream| {
             let mut r = ChaCha8Rng::seed_from_u64(9);
             r.set_stream(stream);
