@@ -128,6 +128,26 @@ fn three_local_shards_equal_the_unsharded_run_bit_for_bit() {
     let (a, b) = (results(&whole), results(&sharded));
     assert_eq!(a.len(), 12);
     assert_eq!(a, b);
+    // Logs kept in CDR (log schema 2) hold the same runs.
+    let cdr = dir.path().join("cdr");
+    let o = heli(
+        &[
+            "sweep",
+            "run",
+            "--keep-logs",
+            "all",
+            "--log-encoding",
+            "cdr",
+            "--out",
+        ],
+        &[&cdr, &file],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(results(&cdr), a);
+    for entry in std::fs::read_dir(cdr.join("logs")).unwrap() {
+        let run = heli::log::read_run(entry.unwrap().path()).unwrap();
+        assert_eq!(run.versions.log_schema, 2);
+    }
     // A shard's results in a directory of another sweep are refused.
     let other = sweep(dir.path(), "other", &SMALL.replace("seed = 5", "seed = 6"));
     let o = heli(&["sweep", "run", "--out"], &[&whole, &other]);

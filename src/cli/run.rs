@@ -38,6 +38,19 @@ pub struct Args {
     /// Runs in parallel, one plant each [default: number of cores].
     #[arg(long)]
     jobs: Option<usize>,
+    #[command(flatten)]
+    log: LogFormatArgs,
+    /// Fly even a law whose small-signal loop is unstable on the plant's
+    /// full discrete linearization at the run's rate and delay (the
+    /// preflight check, `crate::run::preflight`, otherwise refuses it with
+    /// exit 2).
+    #[arg(long)]
+    no_preflight: bool,
+}
+
+/// How the logs are written (`heli run`, `heli sweep run`).
+#[derive(Debug, clap::Args)]
+pub(crate) struct LogFormatArgs {
     /// Chunk compression of the logs [default: none for JSBSim runs, which
     /// log while the host steps and have no time to compress; zstd for
     /// linear runs].
@@ -49,12 +62,15 @@ pub struct Args {
     /// uncompressed, and several times faster to replay or plot).
     #[arg(long, value_enum, default_value_t = Encoding::Json)]
     log_encoding: Encoding,
-    /// Fly even a law whose small-signal loop is unstable on the plant's
-    /// full discrete linearization at the run's rate and delay (the
-    /// preflight check, `crate::run::preflight`, otherwise refuses it with
-    /// exit 2).
-    #[arg(long)]
-    no_preflight: bool,
+}
+
+impl LogFormatArgs {
+    pub(crate) fn log_format(&self) -> LogFormat {
+        LogFormat {
+            compression: self.log_compression.map(LogCompression::from),
+            encoding: self.log_encoding.into(),
+        }
+    }
 }
 
 /// `--log-compression` (also of `heli bench run`).
@@ -127,10 +143,7 @@ pub fn run(args: Args) -> CliResult {
     let options = FlightOptions {
         log_dir: Some(run_dir.path.clone()),
         fault: host_fault_from_env()?,
-        log_format: LogFormat {
-            compression: args.log_compression.map(LogCompression::from),
-            encoding: args.log_encoding.into(),
-        },
+        log_format: args.log.log_format(),
         preflight: if args.no_preflight {
             PreflightPolicy::Skip
         } else {

@@ -6,7 +6,9 @@
 //!   read and checked). `--json`: `{"name", "sweep_id", "cases", "axes":
 //!   [{"path", "kind", "unit"}], "list": [{"case", "values": {PATH: VALUE}}]}`.
 //! - `heli sweep run FILE --out DIR [--shard I/N] [--jobs N] [--keep-logs
-//!   none|failed|all]` flies the shard's cases not yet in DIR. It exits 0
+//!   none|failed|all] [--log-compression C] [--log-encoding json|cdr]`
+//!   flies the shard's cases not yet in DIR (its logs written as `heli
+//!   run`'s). It exits 0
 //!   when every case of the shard has its line (failing cases included: the
 //!   report judges them), 130 when interrupted, 2 for a bad sweep file or
 //!   shard, 3 when the results cannot be written. `--json`: `{"sweep_id",
@@ -19,7 +21,7 @@
 //!   cannot write the report.
 
 use super::exit::Exit;
-use super::run::host_fault_from_env;
+use super::run::{host_fault_from_env, LogFormatArgs};
 use super::{CliResult, Failure};
 use crate::run::{interrupt, FlightOptions};
 use crate::shown::escaped;
@@ -74,6 +76,8 @@ struct RunArgs {
     /// Which runs' MCAP logs to keep in DIR/logs.
     #[arg(long, value_enum, default_value = "failed")]
     keep_logs: KeepLogs,
+    #[command(flatten)]
+    log: LogFormatArgs,
     /// Print the shard's summary as JSON.
     #[arg(long)]
     json: bool,
@@ -188,6 +192,7 @@ fn run_cmd(args: RunArgs) -> CliResult {
         keep_logs: args.keep_logs,
         flight: FlightOptions {
             fault: host_fault_from_env()?,
+            log_format: args.log.log_format(),
             ..FlightOptions::default()
         },
         progress: true,
