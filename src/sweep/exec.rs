@@ -24,7 +24,7 @@
 
 use super::file::SweepError;
 use super::plan::{CaseScenario, Plan, Shard};
-use super::record::{open_for_append, read_records, write_plan, CaseRecord};
+use super::record::{for_each_record, open_for_append, write_plan, CaseRecord};
 use crate::link::spin_suits;
 use crate::log::schema::StopKind;
 use crate::run::flight::{FlightError, FlightOptions, FlightReport, PreflightPolicy};
@@ -113,10 +113,10 @@ const READ_NOTICE_CASES: u64 = 20_000;
 /// then dropped: a worker makes it again when it flies the case, so memory
 /// holds an index per case, not a scenario.
 pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepError> {
-    let done: HashSet<u64> = read_records(&opts.out, &plan.sweep_id)?
-        .into_iter()
-        .map(|r| r.case)
-        .collect();
+    let mut done: HashSet<u64> = HashSet::new();
+    for_each_record(&opts.out, &plan.sweep_id, |r| {
+        done.insert(r.case);
+    })?;
     let in_shard = plan
         .total()
         .saturating_sub(opts.shard.index)

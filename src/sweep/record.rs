@@ -143,11 +143,24 @@ fn read_plan_if_any(dir: &Path) -> Result<Option<PlanRecord>, SweepError> {
 /// (its values, metrics and trim); a longer line is not one of ours.
 pub const MAX_RECORD_BYTES: u64 = 1024 * 1024;
 
-/// Every finished case in `dir`'s shard files, of the sweep `sweep_id`.
-/// The files are read line by line (each within [`MAX_RECORD_BYTES`]), and
-/// only regular files are opened.
+/// Every finished case in `dir`'s shard files, of the sweep `sweep_id`
+/// ([`for_each_record`]).
 pub fn read_records(dir: &Path, sweep_id: &str) -> Result<Vec<CaseRecord>, SweepError> {
     let mut out = Vec::new();
+    for_each_record(dir, sweep_id, |r| out.push(r))?;
+    Ok(out)
+}
+
+/// Hands every finished case in `dir`'s shard files, of the sweep
+/// `sweep_id`, to `each`, one at a time: a resumed shard keeps only their
+/// indices, not a million records' metrics. The files are read line by
+/// line (each within [`MAX_RECORD_BYTES`]), and only regular files are
+/// opened.
+pub fn for_each_record(
+    dir: &Path,
+    sweep_id: &str,
+    mut each: impl FnMut(CaseRecord),
+) -> Result<(), SweepError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(io(dir))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -195,10 +208,10 @@ pub fn read_records(dir: &Path, sweep_id: &str) -> Result<Vec<CaseRecord>, Sweep
                     crate::shown::shown(&r.sweep_id)
                 )));
             }
-            out.push(r);
+            each(r);
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 /// An input problem of a file in the results directory `dir`: the
