@@ -175,7 +175,11 @@ fn logs_by_case_stem(dir: &Path) -> HashMap<String, Vec<PathBuf>> {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return logs;
     };
-    for entry in entries.flatten() {
+    // Files only: whatever else carries such a name was not made by a run.
+    let files = entries
+        .flatten()
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()));
+    for entry in files {
         let name = entry.file_name();
         let Some(stem) = name.to_str().and_then(|n| n.strip_suffix(".mcap")) else {
             continue;
@@ -248,6 +252,7 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
     }
     for log in &cut_logs {
         std::fs::remove_file(log).map_err(|source| SweepError::ResultsWrite {
+            action: "deleting",
             path: log.clone(),
             source,
         })?;

@@ -62,8 +62,11 @@ pub enum SweepError {
         dir: PathBuf,
         source: std::io::Error,
     },
-    #[error("writing {path}: {source}")]
+    /// A file of the results that could not be written (`action`:
+    /// "writing") or deleted ("deleting").
+    #[error("{action} {path}: {source}")]
     ResultsWrite {
+        action: &'static str,
         path: PathBuf,
         source: std::io::Error,
     },

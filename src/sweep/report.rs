@@ -109,7 +109,11 @@ pub fn write_report(m: &Merged, out: &Path) -> Result<ReportFiles, SweepError> {
         // Writing is the machine's failure (exit 3); a figure that cannot
         // be drawn is the results' (exit 2).
         render(&figure, &path).map_err(|e| match e {
-            PlotError::Write { path, source } => SweepError::ResultsWrite { path, source },
+            PlotError::Write { path, source } => SweepError::ResultsWrite {
+                action: "writing",
+                path,
+                source,
+            },
             e => SweepError::Results {
                 dir: out.to_path_buf(),
                 problem: format!("figure {name}: {e}"),
@@ -124,7 +128,11 @@ pub fn write_report(m: &Merged, out: &Path) -> Result<ReportFiles, SweepError> {
     let json_path = out.join("sweep.json");
     let written = |path: &Path| {
         let path = path.to_path_buf();
-        move |source| SweepError::ResultsWrite { path, source }
+        move |source| SweepError::ResultsWrite {
+            action: "writing",
+            path,
+            source,
+        }
     };
     write_json(m, &names, &json_path).map_err(written(&json_path))?;
     let md_path = out.join("sweep.md");
