@@ -131,8 +131,16 @@ fn referenced_contents(
     if let PlantSpec::Jsbsim { aircraft, .. } = &base.plant {
         let model_dir = project_root().join(AIRCRAFT_DIR).join(aircraft);
         for sub in [model_dir.clone(), model_dir.join("Engines")] {
-            let mut xml: Vec<PathBuf> = std::fs::read_dir(&sub)
-                .map_err(|e| ("scenario", format!("aircraft files {}: {e}", sub.display())))?
+            // No such directory: nothing to hash (the host names a missing
+            // aircraft when it loads it).
+            let entries = match std::fs::read_dir(&sub) {
+                Ok(entries) => entries,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+                Err(e) => {
+                    return Err(("scenario", format!("aircraft files {}: {e}", sub.display())))
+                }
+            };
+            let mut xml: Vec<PathBuf> = entries
                 .flatten()
                 .map(|e| e.path())
                 .filter(|p| p.extension().is_some_and(|x| x == "xml"))
