@@ -174,7 +174,11 @@ impl Distribution {
             )));
         }
         Ok(Distribution::Uniform {
-            low,
+            // Drawn as a number unless both bounds are integers.
+            low: Scalar {
+                integer: ints.map(|(lo, _)| lo),
+                ..low
+            },
             high_in_low,
             ints,
         })
@@ -352,6 +356,18 @@ mod tests {
             seen[i as usize] = true;
         }
         assert_eq!(seen, [true; 4], "every integer of 0..=3 is drawn");
+        // An integer low and a fractional high draw numbers.
+        let mixed = Distribution::uniform(
+            Scalar::from_toml(&toml::Value::Integer(0)).unwrap(),
+            &Scalar::from_toml(&toml::Value::Float(1.5)).unwrap(),
+        )
+        .unwrap();
+        let fractional = (0..50).any(|_| {
+            let v = mixed.draw(&mut rng).unwrap().as_float().expect("a float");
+            assert!((0.0..=1.5).contains(&v), "{v}");
+            v.fract() != 0.0
+        });
+        assert!(fractional);
         // Integers beyond 2⁵³ are drawn exactly: f64 cannot tell these apart.
         let int = |i: i64| Scalar::from_toml(&toml::Value::Integer(i)).unwrap();
         let big = (1i64 << 60) + 1;
