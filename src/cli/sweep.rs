@@ -13,8 +13,8 @@
 //!   report judges them), 130 when interrupted, 2 for a bad sweep file or
 //!   shard, 3 when the results cannot be written. `--json`: `{"sweep_id",
 //!   "shard", "shard_cases", "skipped", "flown", "failed", "interrupted",
-//!   "removed_logs"` (cut logs of unfinished flights deleted first)`,
-//!   "wall_s", "results"}`.
+//!   "removed_logs", "wall_s", "results"}` (`removed_logs`: the cut logs
+//!   of unfinished flights deleted first).
 //! - `heli sweep report DIR... [--out DIR]` merges the shards into
 //!   `sweep.md`, `sweep.json` and figures (in the first DIR by default);
 //!   it exits 1 when a case fails the criteria or is missing, 3 when it
