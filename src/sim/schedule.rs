@@ -186,9 +186,7 @@ impl GainSchedule {
             },
             other => other,
         })?;
-        let dir = path.parent().unwrap_or(Path::new("."));
-        for (index, p) in s.points.iter().enumerate() {
-            let model = dir.join(&p.model);
+        for (index, model) in s.model_files(path).enumerate() {
             match crate::input::find_regular_file(&model) {
                 Ok(Some(_)) => {}
                 Ok(None) => return Err(ScheduleError::MissingModel { index, path: model }),
@@ -197,6 +195,13 @@ impl GainSchedule {
             }
         }
         Ok(s)
+    }
+
+    /// Each point's model file, for the schedule read from `path` (the
+    /// points' paths are relative to its directory).
+    pub fn model_files<'a>(&'a self, path: &'a Path) -> impl Iterator<Item = PathBuf> + 'a {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        self.points.iter().map(move |p| dir.join(&p.model))
     }
 
     /// Parses and checks schedule JSON (model files are not looked up).

@@ -135,17 +135,17 @@ fn default_prediction_model(
         (_, ControllerSpec::Schedule { file, schedule }) => {
             let distance =
                 |p: &crate::sim::schedule::SchedulePoint| (p.speed_mps() - trim_speed.mps()).abs();
-            let Some((i, nearest)) = schedule
+            let Some((i, (_, nearest))) = schedule
                 .points()
                 .iter()
+                .zip(schedule.model_files(file))
                 .enumerate()
-                .min_by(|a, b| distance(a.1).total_cmp(&distance(b.1)))
+                .min_by(|a, b| distance(a.1 .0).total_cmp(&distance(b.1 .0)))
             else {
                 return Ok(None);
             };
-            let dir = file.parent().unwrap_or(Path::new("."));
             let field = format!("controller.file: points[{i}].model");
-            cx.load_model(&field, &dir.join(&nearest.model)).map(Some)
+            cx.load_model(&field, &nearest).map(Some)
         }
         _ => Ok(None),
     }
@@ -426,13 +426,7 @@ pub(super) fn check(raw: RawScenario, cx: &Ctx) -> Result<Scenario, ScenarioErro
                 field: "controller.file".into(),
                 source,
             })?;
-            let schedule_dir = file.parent().unwrap_or(Path::new("."));
-            cx.files.borrow_mut().extend(
-                schedule
-                    .points()
-                    .iter()
-                    .map(|p| schedule_dir.join(&p.model)),
-            );
+            cx.files.borrow_mut().extend(schedule.model_files(&file));
             ControllerSpec::Schedule { file, schedule }
         }
         ControllerKind::Paper => {
