@@ -122,6 +122,18 @@ fn numbered<'a>(dir: &'a Path, base: &str, ext: &str) -> impl Iterator<Item = Pa
     })
 }
 
+/// The stem a log file name was numbered from ([`numbered`]: `STEM.mcap`,
+/// `STEM-2.mcap`, ...); None for a name that is no `.mcap`. A stem that
+/// itself ends in `-N` reads as numbered: [`log_path`]'s callers whose
+/// stems never do (a sweep's `...-case000012`) can invert it.
+pub fn numbered_stem(file_name: &str) -> Option<&str> {
+    let stem = file_name.strip_suffix(".mcap")?;
+    Some(match stem.rsplit_once('-') {
+        Some((base, n)) if !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()) => base,
+        _ => stem,
+    })
+}
+
 /// A log path for the scenario `name` in `dir` that did not exist, claimed
 /// by creating it empty with `O_EXCL`, so that the concurrent runs of one
 /// invocation (`--jobs`) never take the same name between looking and
@@ -395,6 +407,18 @@ mod tests {
         assert!(a.path.is_dir());
         assert!(a.latest_warning.is_some());
         assert!(root.path().join(LATEST).join("keep").exists());
+    }
+
+    #[test]
+    fn numbered_names_give_back_their_stem() {
+        let dir = Path::new("/d");
+        for stem in ["s-case000012", "run"] {
+            for path in numbered(dir, stem, ".mcap").take(3) {
+                let name = path.file_name().unwrap().to_str().unwrap();
+                assert_eq!(numbered_stem(name), Some(stem), "{name}");
+            }
+        }
+        assert_eq!(numbered_stem("notes.txt"), None);
     }
 
     #[test]

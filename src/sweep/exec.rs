@@ -29,7 +29,7 @@ use crate::link::spin_suits;
 use crate::log::schema::StopKind;
 use crate::run::flight::{FlightError, FlightOptions, FlightReport, PreflightPolicy};
 use crate::run::interrupt;
-use crate::run::log_name::safe_file_stem;
+use crate::run::log_name::{numbered_stem, safe_file_stem};
 use crate::run::prepare::{prepare_perturbed, Prepared};
 use crate::run::report::to_json;
 use crate::shown::shown;
@@ -168,8 +168,7 @@ pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepEr
 }
 
 /// The `.mcap` files in `dir` by the stem they were numbered from
-/// ([`crate::run::log_name::log_path`]: `STEM.mcap`, `STEM-2.mcap`, ...);
-/// empty when there is no such directory.
+/// ([`numbered_stem`]); empty when there is no such directory.
 fn logs_by_case_stem(dir: &Path) -> HashMap<String, Vec<PathBuf>> {
     let mut logs: HashMap<String, Vec<PathBuf>> = HashMap::new();
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -181,16 +180,10 @@ fn logs_by_case_stem(dir: &Path) -> HashMap<String, Vec<PathBuf>> {
         .filter(|e| e.file_type().is_ok_and(|t| t.is_file()));
     for entry in files {
         let name = entry.file_name();
-        let Some(stem) = name.to_str().and_then(|n| n.strip_suffix(".mcap")) else {
-            continue;
-        };
-        // A case's stem ends in its number, never in `-N`: a numbered name
-        // belongs to the stem before the counter alone.
-        let stem = match stem.rsplit_once('-') {
-            Some((base, n)) if !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()) => base,
-            _ => stem,
-        };
-        logs.entry(stem.to_string()).or_default().push(entry.path());
+        // A case's stem ends in its number, never in `-N`.
+        if let Some(stem) = name.to_str().and_then(numbered_stem) {
+            logs.entry(stem.to_string()).or_default().push(entry.path());
+        }
     }
     logs
 }
