@@ -7,7 +7,9 @@ mod sweep_support;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
-use sweep_support::{heli, report as results, run_in_shards, stderr, sweep_on, HELI};
+use sweep_support::{
+    assert_fails_with, heli, report as results, run_in_shards, stderr, sweep_on, HELI,
+};
 
 /// The killed shard's cases take a tenth of a second or more each; it is
 /// killed after its third line, long before this.
@@ -104,12 +106,7 @@ fn bad_sweep_files_exit_2_naming_the_field() {
     let out = dir.path().join("out");
     for shard in ["3/3", "0/0", "1", "a/2"] {
         let o = heli(&["sweep", "run", "--shard", shard, "--out"], &[&out, &file]);
-        assert_eq!(o.status.code(), Some(2), "--shard {shard}: {}", stderr(&o));
-        assert!(
-            stderr(&o).contains(&format!("--shard {shard}")),
-            "{}",
-            stderr(&o)
-        );
+        assert_fails_with(&o, 2, &format!("--shard {shard}"));
     }
 }
 
@@ -203,12 +200,7 @@ fn three_local_shards_equal_the_unsharded_run_bit_for_bit() {
         &["sweep", "run", "--keep-logs", "none", "--out"],
         &[&copied_out, &copied],
     );
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("holds the results of sweep"),
-        "{}",
-        stderr(&o)
-    );
+    assert_fails_with(&o, 2, "holds the results of sweep");
     // A report that cannot be written is the machine's failure (exit 3),
     // named by its file: here each of a figure and sweep.md in turn is a
     // directory.
@@ -221,9 +213,8 @@ fn three_local_shards_equal_the_unsharded_run_bit_for_bit() {
         let out = dir.path().join(format!("blocked-{blocked}"));
         std::fs::create_dir_all(out.join(blocked)).unwrap();
         let o = heli(&["sweep", "report", "--out"], &[&out, &whole]);
-        assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
         let want = format!("writing {}", out.join(blocked).display());
-        assert!(stderr(&o).contains(&want), "{}", stderr(&o));
+        assert_fails_with(&o, 3, &want);
     }
 }
 
@@ -275,12 +266,7 @@ fn a_killed_shard_resumes_with_only_its_missing_cases() {
         &["sweep", "run", "--keep-logs", "all", "--out"],
         &[&out, &file],
     );
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("locked by another run of this shard"),
-        "{}",
-        stderr(&o)
-    );
+    assert_fails_with(&o, 2, "locked by another run of this shard");
     assert!(child.try_wait().unwrap().is_none(), "the first run stopped");
     child.kill().unwrap();
     child.wait().unwrap();

@@ -306,12 +306,19 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_cut_off_line_is_no_result_and_is_cut_before_appending() {
+    /// A shard file of one whole line (returned) and the cut-off start of
+    /// another, as a kill leaves it.
+    fn cut_shard_file() -> (tempfile::TempDir, PathBuf, String) {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("shard-0-of-1.jsonl");
         let line = serde_json::to_string(&record(0)).unwrap();
         std::fs::write(&path, format!("{line}\n{}", &line[..20])).unwrap();
+        (dir, path, line)
+    }
+
+    #[test]
+    fn a_cut_off_line_is_no_result_and_is_cut_before_appending() {
+        let (dir, path, _) = cut_shard_file();
         let got = read_records(dir.path(), "abc").unwrap();
         assert_eq!(got, vec![record(0)]);
         let mut f = open_for_append(dir.path(), &path).unwrap();
@@ -346,10 +353,7 @@ mod tests {
 
     #[test]
     fn a_shard_file_open_for_appending_is_refused_to_a_second_writer() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("shard-0-of-1.jsonl");
-        let line = serde_json::to_string(&record(0)).unwrap();
-        std::fs::write(&path, format!("{line}\n{}", &line[..20])).unwrap();
+        let (dir, path, line) = cut_shard_file();
         let first = open_for_append(dir.path(), &path).unwrap();
         // The second must neither open it nor cut what the first writes.
         let mut writer = &first;

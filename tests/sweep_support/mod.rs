@@ -23,6 +23,16 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Asserts that `o` exited with `code` and said `needle` on stderr.
+pub fn assert_fails_with(o: &Output, code: i32, needle: &str) {
+    assert_eq!(o.status.code(), Some(code), "{}", stderr(o));
+    assert!(
+        stderr(o).contains(needle),
+        "{needle:?} not in {}",
+        stderr(o)
+    );
+}
+
 /// Runs the sweep `file` into `out` as `shards` shards, one after the
 /// other with one job each, as a job array's tasks would; panics naming
 /// the shard that fails.
