@@ -23,7 +23,7 @@
 //! flying those cases.
 
 use super::file::SweepError;
-use super::plan::{CaseScenario, Plan, Shard};
+use super::plan::{case_suffix, CaseScenario, Plan, Shard};
 use super::record::{for_each_record, open_for_append, write_plan, CaseRecord};
 use crate::link::spin_suits;
 use crate::log::schema::StopKind;
@@ -149,7 +149,7 @@ pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepEr
             if !logs.is_empty() {
                 let stem = safe_file_stem(&case.scenario.name);
                 // A stem cut short of its case number names no one case.
-                if stem.ends_with(&format!("-case{i:06}")) {
+                if stem.ends_with(&case_suffix(i)) {
                     cut_logs.extend(logs.remove(&stem).unwrap_or_default());
                 }
             }

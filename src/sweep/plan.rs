@@ -157,6 +157,12 @@ fn referenced_contents(
         .collect()
 }
 
+/// What a case's scenario name (and so its log's name) ends in: `-case`
+/// and its index, six digits at least.
+pub fn case_suffix(index: u64) -> String {
+    format!("-case{index:06}")
+}
+
 impl Plan {
     /// Reads the base scenario and checks every axis's path on it.
     pub fn new(file: SweepFile) -> Result<Self, SweepError> {
@@ -322,7 +328,7 @@ impl Plan {
         path::set(
             &mut doc,
             "name",
-            format!("{}-case{:06}", self.base.name, case.index).into(),
+            format!("{}{}", self.base.name, case_suffix(case.index)).into(),
         )
         .map_err(|e| case_err(e.into()))?;
         let text = toml::to_string(&doc).map_err(|e| case_err(e.into()))?;
