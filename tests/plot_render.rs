@@ -331,3 +331,35 @@ fn a_long_run_is_thinned_to_what_the_pixels_show() {
     // A 7 rad/s sine over 100 s has ~110 periods: its extremes need many points.
     assert!(data_points > 2 * 110, "{data_points} points drawn");
 }
+
+#[test]
+fn markers_on_one_pixel_are_drawn_once_and_all_others_each() {
+    let markers = |label: &str, run: usize, points: Vec<(f64, f64)>| {
+        let (t_s, y) = points.into_iter().unzip();
+        Series {
+            label: label.into(),
+            run,
+            style: LineStyle::Markers,
+            t_s,
+            y,
+        }
+    };
+    // 30,000 cases of a sweep at three places, and 50 cases at 50.
+    let three = [(0.0, 0.0), (0.5, 0.5), (1.0, 1.0)];
+    let repeated = (0..30_000).map(|i| three[i % 3]).collect();
+    let spread = (0..50)
+        .map(|i| (i as f64 / 49.0, (i as f64 / 49.0).powi(2)))
+        .collect();
+    let panel = Panel {
+        title: "pass/fail".into(),
+        x_label: "a [1]".into(),
+        y_label: "b [1]".into(),
+        series: vec![markers("pass", 0, repeated), markers("fail", 1, spread)],
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scatter.svg");
+    render(&Figure::new("sweep", vec![panel]), &path).unwrap();
+    let svg = std::fs::read_to_string(&path).unwrap();
+    // One dot per place, plus each series' legend dot.
+    assert_eq!(svg.matches("<circle").count(), 3 + 50 + 2);
+}

@@ -4,6 +4,7 @@
 //! failure never leaves a half-written image behind and every I/O error
 //! carries the path.
 
+use std::collections::HashSet;
 use std::ops::Range;
 use std::path::Path;
 
@@ -271,7 +272,12 @@ fn draw_series<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, series: &Series) -
     let style = colour.stroke_width(LINE_WIDTH_PX);
     let (x_range, y_range) = (chart.x_range(), chart.y_range());
     if series.style == LineStyle::Markers {
-        let dots = series
+        // A dot is drawn at its whole pixel, so dots of one series on one
+        // pixel are the same dot: each is drawn once. A sweep of 200,000
+        // cases plotted against one axis makes some thousand, where every
+        // case's dot made an SVG of 150 MB.
+        let mut drawn = HashSet::new();
+        let dots: Vec<_> = series
             .t_s
             .iter()
             .zip(&series.y)
@@ -282,7 +288,9 @@ fn draw_series<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, series: &Series) -
                     && (x_range.start..=x_range.end).contains(*x)
                     && (y_range.start..=y_range.end).contains(*y)
             })
-            .map(|(&x, &y)| Circle::new((x, y), LONE_SAMPLE_RADIUS_PX, style.filled()));
+            .filter(|(&x, &y)| drawn.insert(chart.backend_coord(&(x, y))))
+            .map(|(&x, &y)| Circle::new((x, y), LONE_SAMPLE_RADIUS_PX, style.filled()))
+            .collect();
         chart
             .draw_series(dots)?
             .label(series.label.as_str())
