@@ -188,14 +188,15 @@ fn envelope_sweep(
     }
     let merged = crate::sweep::report::merge(std::slice::from_ref(&dir)).map_err(failure)?;
     crate::sweep::report::write_report(&merged, &dir).map_err(failure)?;
-    let section = crate::sweep::report::summary_markdown(&merged, "sweep/sweep.md");
+    let section =
+        crate::sweep::report::summary_markdown(&merged, "sweep/sweep.md").map_err(failure)?;
     let mut text = std::fs::read_to_string(report).map_err(Failure::runtime)?;
     text.push_str(&section);
     std::fs::write(report, text).map_err(Failure::runtime)?;
     println!(
         "envelope sweep: {} cases, {} failing the criteria -> {}",
-        merged.records.len(),
-        merged.failed().count(),
+        merged.ran(),
+        merged.failed.len(),
         dir.join("sweep.md").display()
     );
     Ok(())

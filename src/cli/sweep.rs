@@ -232,13 +232,13 @@ fn report(args: ReportArgs) -> CliResult {
     let merged = merge(&args.dirs).map_err(sweep_failure)?;
     let out = args.out.unwrap_or_else(|| args.dirs[0].clone());
     let files = write_report(&merged, &out).map_err(sweep_failure)?;
-    let failed = merged.failed().count();
+    let failed = merged.failed.len();
     println!(
         "sweep {}: {} cases, {} ran, {} passed, {failed} failed, {} missing -> {}",
         merged.plan.name,
         merged.plan.cases,
-        merged.records.len(),
-        merged.records.len() - failed,
+        merged.ran(),
+        merged.passed(),
         merged.missing.len(),
         escaped(&files.markdown.display().to_string())
     );

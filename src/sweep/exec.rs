@@ -114,7 +114,7 @@ const READ_NOTICE_CASES: u64 = 20_000;
 /// holds an index per case, not a scenario.
 pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepError> {
     let mut done: HashSet<u64> = HashSet::new();
-    for_each_record(&opts.out, &plan.sweep_id, |r| {
+    for_each_record(&opts.out, &plan.sweep_id, |r, _, _| {
         done.insert(r.case);
     })?;
     let in_shard = plan

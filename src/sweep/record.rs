@@ -147,19 +147,21 @@ pub const MAX_RECORD_BYTES: u64 = 1024 * 1024;
 /// ([`for_each_record`]).
 pub fn read_records(dir: &Path, sweep_id: &str) -> Result<Vec<CaseRecord>, SweepError> {
     let mut out = Vec::new();
-    for_each_record(dir, sweep_id, |r| out.push(r))?;
+    for_each_record(dir, sweep_id, |r, _, _| out.push(r))?;
     Ok(out)
 }
 
 /// Hands every finished case in `dir`'s shard files, of the sweep
-/// `sweep_id`, to `each`, one at a time: a resumed shard keeps only their
-/// indices, not a million records' metrics. The files are read line by
+/// `sweep_id`, to `each`, one at a time, with the shard file and the byte
+/// offset of its line ([`ShardFile::record_at`] reads it again): a resumed
+/// shard keeps only their indices, and a report their summaries, not a
+/// million records' metrics. The files are read in name order, line by
 /// line (each within [`MAX_RECORD_BYTES`]), and only regular files are
 /// opened.
 pub fn for_each_record(
     dir: &Path,
     sweep_id: &str,
-    mut each: impl FnMut(CaseRecord),
+    mut each: impl FnMut(CaseRecord, &Path, u64),
 ) -> Result<(), SweepError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(io(dir))?
@@ -172,46 +174,130 @@ pub fn for_each_record(
         .collect();
     files.sort();
     for file in files {
-        let bad = |problem: String| SweepError::Results {
-            dir: dir.to_path_buf(),
-            problem: format!(
-                "{}: {problem}",
-                crate::shown::shown(&file.display().to_string())
-            ),
-        };
         let mut reader = std::io::BufReader::new(open_regular(dir, &file, false)?);
         let mut line = Vec::new();
+        let mut offset = 0;
         for n in 1.. {
-            line.clear();
-            let got = (&mut reader)
-                .take(MAX_RECORD_BYTES + 1)
-                .read_until(b'\n', &mut line)
-                .map_err(io(dir))?;
-            if line.last() != Some(&b'\n') {
-                if got as u64 > MAX_RECORD_BYTES {
-                    return Err(bad(format!(
-                        "line {n} is longer than {MAX_RECORD_BYTES} bytes"
-                    )));
+            let got = match next_line(&mut reader, &mut line).map_err(io(dir))? {
+                Line::Whole(got) => got,
+                Line::End => break,
+                Line::TooLong => {
+                    return Err(line_problem(
+                        dir,
+                        &file,
+                        format!("line {n} is longer than {MAX_RECORD_BYTES} bytes"),
+                    ))
                 }
-                // The end, or a last line without its newline: a case cut
-                // off by a kill, not a result (module doc).
-                break;
+            };
+            if !line.trim_ascii().is_empty() {
+                let r = parse_line(&line, sweep_id)
+                    .map_err(|e| line_problem(dir, &file, format!("line {n}: {e}")))?;
+                each(r, &file, offset);
             }
-            if line.trim_ascii().is_empty() {
-                continue;
-            }
-            let r: CaseRecord =
-                serde_json::from_slice(&line).map_err(|e| bad(format!("line {n}: {e}")))?;
-            if r.sweep_id != sweep_id {
-                return Err(bad(format!(
-                    "line {n}: a case of sweep {}, not {sweep_id}",
-                    crate::shown::shown(&r.sweep_id)
-                )));
-            }
-            each(r);
+            offset += got;
         }
     }
     Ok(())
+}
+
+/// One line of a shard file, as [`next_line`] found it.
+enum Line {
+    /// A whole line of this many bytes, its newline included.
+    Whole(u64),
+    /// The end, or a last line without its newline: a case cut off by a
+    /// kill, not a result (module doc).
+    End,
+    TooLong,
+}
+
+/// Reads the next line into `line` (cleared first).
+fn next_line(reader: &mut impl BufRead, line: &mut Vec<u8>) -> std::io::Result<Line> {
+    line.clear();
+    let got = reader.take(MAX_RECORD_BYTES + 1).read_until(b'\n', line)? as u64;
+    Ok(if line.last() == Some(&b'\n') {
+        Line::Whole(got)
+    } else if got > MAX_RECORD_BYTES {
+        Line::TooLong
+    } else {
+        Line::End
+    })
+}
+
+/// A case's line, which must be of the sweep `sweep_id`.
+fn parse_line(line: &[u8], sweep_id: &str) -> Result<CaseRecord, String> {
+    let r: CaseRecord = serde_json::from_slice(line).map_err(|e| e.to_string())?;
+    if r.sweep_id != sweep_id {
+        return Err(format!(
+            "a case of sweep {}, not {sweep_id}",
+            crate::shown::shown(&r.sweep_id)
+        ));
+    }
+    Ok(r)
+}
+
+fn line_problem(dir: &Path, file: &Path, problem: String) -> SweepError {
+    SweepError::Results {
+        dir: dir.to_path_buf(),
+        problem: format!(
+            "{}: {problem}",
+            crate::shown::shown(&file.display().to_string())
+        ),
+    }
+}
+
+/// A shard file of the results directory `dir`, read again at the offsets
+/// [`for_each_record`] gave, opened at the first read.
+#[derive(Debug)]
+pub struct ShardFile {
+    dir: PathBuf,
+    path: PathBuf,
+    reader: Option<std::io::BufReader<std::fs::File>>,
+    line: Vec<u8>,
+}
+
+impl ShardFile {
+    pub fn new(dir: &Path, path: &Path) -> Self {
+        ShardFile {
+            dir: dir.to_path_buf(),
+            path: path.to_path_buf(),
+            reader: None,
+            line: Vec::new(),
+        }
+    }
+
+    /// The line at byte `offset`, which must still be case `case` of the
+    /// sweep `sweep_id`: shard files only grow while a shard runs, so
+    /// anything else is a file rewritten since it was first read.
+    pub fn record_at(
+        &mut self,
+        offset: u64,
+        case: u64,
+        sweep_id: &str,
+    ) -> Result<CaseRecord, SweepError> {
+        let dir = &self.dir;
+        let reader = match &mut self.reader {
+            Some(r) => r,
+            None => self.reader.insert(std::io::BufReader::new(open_regular(
+                dir, &self.path, false,
+            )?)),
+        };
+        reader.seek(SeekFrom::Start(offset)).map_err(io(dir))?;
+        let whole = matches!(
+            next_line(reader, &mut self.line).map_err(io(dir))?,
+            Line::Whole(_)
+        );
+        match parse_line(&self.line, sweep_id) {
+            Ok(r) if whole && r.case == case => Ok(r),
+            _ => Err(line_problem(
+                dir,
+                &self.path,
+                format!(
+                    "the line at byte {offset} is no longer case {case}: \
+                     the file was rewritten while it was read"
+                ),
+            )),
+        }
+    }
 }
 
 /// An input problem of a file in the results directory `dir`: the

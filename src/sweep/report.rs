@@ -11,39 +11,176 @@
 //! "results": [one case line each, see [`super::record`], by case]}`.
 
 use super::file::SweepError;
-use super::record::{read_plan, read_records, AxisRecord, CaseRecord, PlanRecord};
+use super::record::{for_each_record, read_plan, AxisRecord, CaseRecord, PlanRecord, ShardFile};
 use super::value::{plot_position, Scalar};
 use crate::plot::{render, Figure, LineStyle, Panel, PlotError, Series, MAX_PANELS};
 use serde_json::Value;
-use std::collections::btree_map::{BTreeMap, Entry};
+use std::cell::RefCell;
+use std::collections::HashMap;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 pub const REPORT_FORMAT: &str = "heli-sweep-report/1";
 /// Failing cases listed one by one in `sweep.md` (all are in `sweep.json`).
 const MD_FAILURES: usize = 50;
+/// Failing cases listed in another report's section ([`summary_markdown`]).
+const SUMMARY_FAILURES: usize = 10;
 
 /// The cases of one sweep gathered from its results directories.
+///
+/// Each case is kept as a [`Summary`] of what the tables and figures
+/// need, a few hundred bytes; its whole record (a few kilobytes, some
+/// 13 KB as a JSON tree) stays in its shard file, where `sweep.json` and
+/// the failing-case tables read it again. A report of 200,000 cases peaks
+/// at some 130 MB, where holding the records took 2.6 GB.
 #[derive(Debug, Clone)]
 pub struct Merged {
     pub plan: PlanRecord,
-    /// One per case, by case.
-    pub records: Vec<CaseRecord>,
+    /// One per case that ran, by case.
+    cases: Vec<Summary>,
+    /// The cases failing the criteria, by case.
+    pub failed: Vec<u64>,
     pub missing: Vec<u64>,
     pub duplicates: usize,
+    /// The shard files, as (results directory, file).
+    files: Vec<(PathBuf, PathBuf)>,
+    /// Per axis of the plan: the distinct values of a grid axis, by the
+    /// order they were read in (none for a random axis).
+    grid_values: Vec<Vec<Value>>,
+    /// The (state, unit) pairs the runs' metrics name, as they read.
+    states: Vec<(Option<String>, Option<String>)>,
+}
+
+/// What the report needs of one case.
+#[derive(Debug, Clone)]
+struct Summary {
+    case: u64,
+    pass: bool,
+    /// Where its line is: an index in [`Merged::files`] and a byte offset.
+    file: u32,
+    offset: u64,
+    /// Per axis of the plan: the value's plot position (None: not numeric)
+    /// and, on a grid axis, its index in [`Merged::grid_values`].
+    axes: Box<[(Option<f64>, u32)]>,
+    /// The entries of the metrics' `states` list (None: there is none):
+    /// an index in [`Merged::states`], the settling time and the peak
+    /// (NaN when absent, e.g. not settled).
+    metrics: Option<Box<[(u32, f64, f64)]>>,
 }
 
 impl Merged {
-    pub fn failed(&self) -> impl Iterator<Item = &CaseRecord> {
-        self.records.iter().filter(|r| !r.pass)
+    /// How many cases ran.
+    pub fn ran(&self) -> usize {
+        self.cases.len()
+    }
+
+    /// How many of them pass the criteria.
+    pub fn passed(&self) -> usize {
+        self.cases.len() - self.failed.len()
+    }
+
+    /// The whole records of the first `limit` failing cases, by case.
+    fn failing_records(&self, limit: usize) -> Result<Vec<CaseRecord>, SweepError> {
+        let mut files = self.shard_files();
+        self.cases
+            .iter()
+            .filter(|s| !s.pass)
+            .take(limit)
+            .map(|s| self.record_of(s, &mut files))
+            .collect()
+    }
+
+    fn shard_files(&self) -> Vec<ShardFile> {
+        self.files
+            .iter()
+            .map(|(dir, path)| ShardFile::new(dir, path))
+            .collect()
+    }
+
+    fn record_of(&self, s: &Summary, files: &mut [ShardFile]) -> Result<CaseRecord, SweepError> {
+        files[s.file as usize].record_at(s.offset, s.case, &self.plan.sweep_id)
     }
 }
 
-/// Reads every directory's results; all must belong to one sweep.
+/// Builds [`Merged`] while the shard files are read.
+struct Gather {
+    /// The plot unit of each axis of the plan.
+    units: Vec<Option<Scalar>>,
+    grid_index: Vec<HashMap<String, u32>>,
+    grid_values: Vec<Vec<Value>>,
+    state_index: HashMap<(Option<String>, Option<String>), u32>,
+    states: Vec<(Option<String>, Option<String>)>,
+}
+
+impl Gather {
+    fn new(plan: &PlanRecord) -> Self {
+        Gather {
+            units: plan.axes.iter().map(unit_scalar).collect(),
+            grid_index: vec![HashMap::new(); plan.axes.len()],
+            grid_values: vec![Vec::new(); plan.axes.len()],
+            state_index: HashMap::new(),
+            states: Vec::new(),
+        }
+    }
+
+    fn summary(&mut self, plan: &PlanRecord, r: &CaseRecord, file: u32, offset: u64) -> Summary {
+        let axes = plan
+            .axes
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let v = r.values.get(&a.path).unwrap_or(&Value::Null);
+                let grid = if a.kind == "grid" {
+                    // Keyed by the value's JSON text: Value has no hash.
+                    let values = &mut self.grid_values[i];
+                    *self.grid_index[i].entry(v.to_string()).or_insert_with(|| {
+                        values.push(v.clone());
+                        (values.len() - 1) as u32
+                    })
+                } else {
+                    0
+                };
+                (position(v, self.units[i].as_ref()), grid)
+            })
+            .collect();
+        let metrics = r
+            .metrics
+            .get("states")
+            .and_then(Value::as_array)
+            .map(|list| {
+                list.iter()
+                    .map(|s| {
+                        let text = |key| s.get(key).and_then(Value::as_str).map(str::to_string);
+                        let key = (text("state"), text("unit"));
+                        let states = &mut self.states;
+                        let id = *self.state_index.entry(key.clone()).or_insert_with(|| {
+                            states.push(key);
+                            (states.len() - 1) as u32
+                        });
+                        let number = |key| s.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN);
+                        (id, number("settling_time_s"), number("peak_abs"))
+                    })
+                    .collect()
+            });
+        Summary {
+            case: r.case,
+            pass: r.pass,
+            file,
+            offset,
+            axes,
+            metrics,
+        }
+    }
+}
+
+/// Reads every directory's results; all must belong to one sweep. A case
+/// found more than once is kept as first read (directories in the order
+/// given, shard files by name).
 pub fn merge(dirs: &[PathBuf]) -> Result<Merged, SweepError> {
     let mut plan: Option<PlanRecord> = None;
-    let mut by_case: BTreeMap<u64, CaseRecord> = BTreeMap::new();
-    let mut duplicates = 0;
+    let mut gather: Option<Gather> = None;
+    let mut cases: Vec<Summary> = Vec::new();
+    let mut files: Vec<(PathBuf, PathBuf)> = Vec::new();
     for dir in dirs {
         let p = read_plan(dir)?;
         if let Some(first) = &plan {
@@ -57,34 +194,53 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, SweepError> {
                 });
             }
         }
-        for r in read_records(dir, &p.sweep_id)? {
+        let p = plan.get_or_insert(p);
+        let g = gather.get_or_insert_with(|| Gather::new(p));
+        let mut out_of_range = None;
+        for_each_record(dir, &p.sweep_id, |r, file, offset| {
             if r.case >= p.cases {
-                return Err(SweepError::Results {
-                    dir: dir.clone(),
-                    problem: format!("case {} of a sweep of {} cases", r.case, p.cases),
-                });
+                out_of_range.get_or_insert(r.case);
+                return;
             }
-            match by_case.entry(r.case) {
-                Entry::Occupied(_) => duplicates += 1,
-                Entry::Vacant(v) => {
-                    v.insert(r);
-                }
+            if files.last().is_none_or(|(_, f)| f != file) {
+                files.push((dir.clone(), file.to_path_buf()));
             }
+            let index = (files.len() - 1) as u32;
+            cases.push(g.summary(p, &r, index, offset));
+        })?;
+        if let Some(case) = out_of_range {
+            return Err(SweepError::Results {
+                dir: dir.clone(),
+                problem: format!("case {case} of a sweep of {} cases", p.cases),
+            });
         }
-        plan.get_or_insert(p);
     }
-    let plan = plan.ok_or_else(|| SweepError::Results {
-        dir: PathBuf::from("."),
-        problem: "no results directory given".into(),
-    })?;
-    let missing = (0..plan.cases)
-        .filter(|c| !by_case.contains_key(c))
-        .collect();
+    let (Some(plan), Some(gather)) = (plan, gather) else {
+        return Err(SweepError::Results {
+            dir: PathBuf::from("."),
+            problem: "no results directory given".into(),
+        });
+    };
+    // Stable: of one case's lines, the first read stays first.
+    cases.sort_by_key(|s| s.case);
+    let read = cases.len();
+    cases.dedup_by_key(|s| s.case);
+    let mut missing = Vec::new();
+    let mut next = 0;
+    for s in &cases {
+        missing.extend(next..s.case);
+        next = s.case + 1;
+    }
+    missing.extend(next..plan.cases);
     Ok(Merged {
+        failed: cases.iter().filter(|s| !s.pass).map(|s| s.case).collect(),
+        duplicates: read - cases.len(),
         plan,
-        records: by_case.into_values().collect(),
+        cases,
         missing,
-        duplicates,
+        files,
+        grid_values: gather.grid_values,
+        states: gather.states,
     })
 }
 
@@ -126,17 +282,14 @@ pub fn write_report(m: &Merged, out: &Path) -> Result<ReportFiles, SweepError> {
         .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
         .collect();
     let json_path = out.join("sweep.json");
-    let written = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| SweepError::ResultsWrite {
-            action: "writing",
-            path,
-            source,
-        }
-    };
-    write_json(m, &names, &json_path).map_err(written(&json_path))?;
+    write_json(m, &names, &json_path)?;
     let md_path = out.join("sweep.md");
-    std::fs::write(&md_path, to_markdown(m, &names)).map_err(written(&md_path))?;
+    let md = to_markdown(m, &names)?;
+    std::fs::write(&md_path, md).map_err(|source| SweepError::ResultsWrite {
+        action: "writing",
+        path: md_path.clone(),
+        source,
+    })?;
     Ok(ReportFiles {
         markdown: md_path,
         json: json_path,
@@ -145,8 +298,7 @@ pub fn write_report(m: &Merged, out: &Path) -> Result<ReportFiles, SweepError> {
 }
 
 /// `sweep.json` (module doc).
-fn write_json(m: &Merged, figures: &[String], path: &Path) -> std::io::Result<()> {
-    let failed: Vec<u64> = m.failed().map(|r| r.case).collect();
+fn write_json(m: &Merged, figures: &[String], path: &Path) -> Result<(), SweepError> {
     // The keys in order, as a JSON object prints them (serde_json sorts).
     #[derive(serde::Serialize)]
     struct Report<'a> {
@@ -165,71 +317,96 @@ fn write_json(m: &Merged, figures: &[String], path: &Path) -> std::io::Result<()
         sweep_file: &'a Path,
         sweep_id: &'a str,
     }
-    // The axes and each record go through a JSON object of their own, for
-    // their keys in that order too; the records one at a time, where the
-    // report built as one JSON tree copied them all (200,000 cases: max
-    // RSS 5.4 GB, now 2.6 GB, the records themselves).
-    struct Results<'a>(&'a [CaseRecord]);
+    // Each record is read again from its shard file and goes through a
+    // JSON object of its own, for its keys in that order too, one at a
+    // time: the report never holds them all. A shard file that cannot be
+    // read back is kept here, to be told from a failed write.
+    struct Results<'a> {
+        m: &'a Merged,
+        read_error: RefCell<Option<SweepError>>,
+    }
     impl serde::Serialize for Results<'_> {
         fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
             use serde::ser::{Error, SerializeSeq};
-            let mut seq = s.serialize_seq(Some(self.0.len()))?;
-            for r in self.0 {
+            let mut files = self.m.shard_files();
+            let mut seq = s.serialize_seq(Some(self.m.cases.len()))?;
+            for c in &self.m.cases {
+                let r = match self.m.record_of(c, &mut files) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        let message = e.to_string();
+                        *self.read_error.borrow_mut() = Some(e);
+                        return Err(S::Error::custom(message));
+                    }
+                };
                 seq.serialize_element(&serde_json::to_value(r).map_err(S::Error::custom)?)?;
             }
             seq.end()
         }
     }
+    let written = |source| SweepError::ResultsWrite {
+        action: "writing",
+        path: path.to_path_buf(),
+        source,
+    };
     let report = Report {
-        axes: serde_json::to_value(&m.plan.axes)?,
+        axes: serde_json::to_value(&m.plan.axes).map_err(|e| written(e.into()))?,
         cases: m.plan.cases,
         criteria: &m.plan.criteria,
         duplicates: m.duplicates,
-        failed: &failed,
+        failed: &m.failed,
         figures,
         format: REPORT_FORMAT,
         missing: &m.missing,
         name: &m.plan.name,
-        passed: m.records.len() - failed.len(),
-        ran: m.records.len(),
-        results: Results(&m.records),
+        passed: m.passed(),
+        ran: m.ran(),
+        results: Results {
+            m,
+            read_error: RefCell::new(None),
+        },
         sweep_file: &m.plan.sweep_file,
         sweep_id: &m.plan.sweep_id,
     };
-    let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
-    serde_json::to_writer_pretty(&mut out, &report)?;
-    std::io::Write::write_all(&mut out, b"\n")?;
-    std::io::Write::flush(&mut out)
+    let write = || -> std::io::Result<()> {
+        let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+        serde_json::to_writer_pretty(&mut out, &report)?;
+        std::io::Write::write_all(&mut out, b"\n")?;
+        std::io::Write::flush(&mut out)
+    };
+    write().map_err(|e| match report.results.read_error.take() {
+        Some(read) => read,
+        None => written(e),
+    })
 }
 
 /// A short section for another report (the study's): the counts, the
 /// failing cases' values, and a link to the full report at `link`.
-pub fn summary_markdown(m: &Merged, link: &str) -> String {
-    let failed: Vec<&CaseRecord> = m.failed().collect();
+pub fn summary_markdown(m: &Merged, link: &str) -> Result<String, SweepError> {
     let mut md = format!(
         "\n## Sweep `{}`\n\n{} cases ({} axes): {} ran, {} passed, {} failed, {} missing. Criteria: `{}`. Full report: [{link}]({link}).\n",
         m.plan.name,
         m.plan.cases,
         m.plan.axes.len(),
-        m.records.len(),
-        m.records.len() - failed.len(),
-        failed.len(),
+        m.ran(),
+        m.passed(),
+        m.failed.len(),
         m.missing.len(),
         m.plan.criteria
     );
-    for r in failed.iter().take(10) {
+    for r in m.failing_records(SUMMARY_FAILURES)? {
         let _ = writeln!(
             md,
             "- case {}: {} ({})",
             r.case,
             r.failures.join("; "),
-            values_text(r)
+            values_text(&r)
         );
     }
-    if failed.len() > 10 {
-        let _ = writeln!(md, "- and {} more", failed.len() - 10);
+    if m.failed.len() > SUMMARY_FAILURES {
+        let _ = writeln!(md, "- and {} more", m.failed.len() - SUMMARY_FAILURES);
     }
-    md
+    Ok(md)
 }
 
 /// `0-9, 12, 14-15`.
@@ -259,9 +436,8 @@ fn values_text(r: &CaseRecord) -> String {
         .join(", ")
 }
 
-fn to_markdown(m: &Merged, figures: &[String]) -> String {
+fn to_markdown(m: &Merged, figures: &[String]) -> Result<String, SweepError> {
     let mut md = String::new();
-    let failed: Vec<&CaseRecord> = m.failed().collect();
     let _ = writeln!(md, "# Sweep `{}`\n", m.plan.name);
     let _ = writeln!(
         md,
@@ -269,9 +445,9 @@ fn to_markdown(m: &Merged, figures: &[String]) -> String {
         m.plan.sweep_file.display(),
         m.plan.sweep_id,
         m.plan.cases,
-        m.records.len(),
-        m.records.len() - failed.len(),
-        failed.len(),
+        m.ran(),
+        m.passed(),
+        m.failed.len(),
         m.missing.len()
     );
     let _ = writeln!(md, "Criteria: `{}`.\n", m.plan.criteria);
@@ -290,24 +466,28 @@ fn to_markdown(m: &Merged, figures: &[String]) -> String {
         md,
         "| axis | kind | values flown | passed |\n|---|---|---|---|"
     );
-    for a in &m.plan.axes {
-        let _ = writeln!(md, "{}", axis_row(m, a));
+    for (i, a) in m.plan.axes.iter().enumerate() {
+        let _ = writeln!(md, "{}", axis_row(m, i, a));
     }
-    if !failed.is_empty() {
+    if !m.failed.is_empty() {
         let _ = writeln!(md, "\n## Failing cases\n");
         let _ = writeln!(md, "| case | values | stop | why |\n|---|---|---|---|");
-        for r in failed.iter().take(MD_FAILURES) {
+        for r in m.failing_records(MD_FAILURES)? {
             let _ = writeln!(
                 md,
                 "| {} | {} | {} | {} |",
                 r.case,
-                values_text(r).replace('|', "\\|"),
+                values_text(&r).replace('|', "\\|"),
                 r.stop,
                 r.failures.join("; ").replace('|', "\\|")
             );
         }
-        if failed.len() > MD_FAILURES {
-            let _ = writeln!(md, "\n{} more in `sweep.json`.", failed.len() - MD_FAILURES);
+        if m.failed.len() > MD_FAILURES {
+            let _ = writeln!(
+                md,
+                "\n{} more in `sweep.json`.",
+                m.failed.len() - MD_FAILURES
+            );
         }
     }
     if !figures.is_empty() {
@@ -316,27 +496,28 @@ fn to_markdown(m: &Merged, figures: &[String]) -> String {
             let _ = writeln!(md, "![{f}]({f})\n");
         }
     }
-    md
+    Ok(md)
 }
 
-/// A grid axis: pass counts per value; a random axis: the range flown.
-fn axis_row(m: &Merged, a: &AxisRecord) -> String {
-    let value_of = |r: &CaseRecord| r.values.get(&a.path).cloned().unwrap_or(Value::Null);
+/// Axis `i` (`a`): a grid axis's pass counts per value, in the order the
+/// cases first fly them; a random axis's range flown.
+fn axis_row(m: &Merged, i: usize, a: &AxisRecord) -> String {
     if a.kind == "grid" {
-        let mut per: Vec<(Value, usize, usize)> = Vec::new();
-        for r in &m.records {
-            let v = value_of(r);
-            match per.iter_mut().find(|(w, _, _)| *w == v) {
-                Some(e) => {
-                    e.1 += 1;
-                    e.2 += usize::from(r.pass);
-                }
-                None => per.push((v, 1, usize::from(r.pass))),
-            }
+        // (value index, cases, passed), by first case.
+        let mut per: Vec<(u32, usize, usize)> = Vec::new();
+        let mut slot: Vec<Option<usize>> = vec![None; m.grid_values[i].len()];
+        for s in &m.cases {
+            let v = s.axes[i].1;
+            let k = *slot[v as usize].get_or_insert_with(|| {
+                per.push((v, 0, 0));
+                per.len() - 1
+            });
+            per[k].1 += 1;
+            per[k].2 += usize::from(s.pass);
         }
         let text: Vec<String> = per
             .iter()
-            .map(|(v, n, p)| format!("{v}: {p}/{n}"))
+            .map(|(v, n, p)| format!("{}: {p}/{n}", m.grid_values[i][*v as usize]))
             .collect();
         format!(
             "| `{}` | grid | {} | {} |",
@@ -345,28 +526,20 @@ fn axis_row(m: &Merged, a: &AxisRecord) -> String {
             text.join(", ")
         )
     } else {
-        let unit = unit_scalar(a);
-        let xs: Vec<f64> = m
-            .records
-            .iter()
-            .filter_map(|r| position(&value_of(r), unit.as_ref()))
-            .collect();
-        let range = match (
-            xs.iter().copied().reduce(f64::min),
-            xs.iter().copied().reduce(f64::max),
-        ) {
+        let xs = || m.cases.iter().filter_map(|s| s.axes[i].0);
+        let range = match (xs().reduce(f64::min), xs().reduce(f64::max)) {
             (Some(lo), Some(hi)) => format!(
                 "{lo} to {hi}{}",
                 a.unit.as_ref().map_or(String::new(), |u| format!(" {u}"))
             ),
             _ => "non-numeric".into(),
         };
-        let passed = m.records.iter().filter(|r| r.pass).count();
         format!(
-            "| `{}` | random | {} | {passed}/{} |",
+            "| `{}` | random | {} | {}/{} |",
             a.path,
             range,
-            m.records.len()
+            m.passed(),
+            m.ran()
         )
     }
 }
@@ -419,18 +592,14 @@ fn pass_fail_series(points: Vec<(f64, f64, bool)>) -> Vec<Series> {
         .collect()
 }
 
-/// The numeric axes with their plot units.
-fn numeric_axes(m: &Merged) -> Vec<(&AxisRecord, Scalar)> {
+/// The numeric axes (every case's value has a plot position), by index
+/// in the plan.
+fn numeric_axes(m: &Merged) -> Vec<(usize, &AxisRecord)> {
     m.plan
         .axes
         .iter()
-        .filter_map(|a| {
-            let unit = unit_scalar(a)?;
-            let numeric = m.records.iter().all(|r| {
-                position(r.values.get(&a.path).unwrap_or(&Value::Null), Some(&unit)).is_some()
-            });
-            (numeric && !m.records.is_empty()).then_some((a, unit))
-        })
+        .enumerate()
+        .filter(|(i, _)| !m.cases.is_empty() && m.cases.iter().all(|s| s.axes[*i].0.is_some()))
         .collect()
 }
 
@@ -438,21 +607,19 @@ fn numeric_axes(m: &Merged) -> Vec<(&AxisRecord, Scalar)> {
 /// `metrics-K.svg` per numeric axis K (settling time and peak of each state).
 fn figures_of(m: &Merged) -> Vec<(String, Figure)> {
     let axes = numeric_axes(m);
-    let pos = |r: &CaseRecord, (a, unit): &(&AxisRecord, Scalar)| {
-        position(r.values.get(&a.path).unwrap_or(&Value::Null), Some(unit)).unwrap_or(f64::NAN)
-    };
+    let pos = |s: &Summary, i: usize| s.axes[i].0.unwrap_or(f64::NAN);
     let mut out = Vec::new();
     let mut pairs = Vec::new();
-    for i in 0..axes.len() {
-        for j in i + 1..axes.len() {
+    for (k, &(i, a)) in axes.iter().enumerate() {
+        for &(j, b) in &axes[k + 1..] {
             pairs.push(Panel {
-                title: format!("{} × {}", axes[i].0.path, axes[j].0.path),
-                x_label: axis_label(axes[i].0),
-                y_label: axis_label(axes[j].0),
+                title: format!("{} × {}", a.path, b.path),
+                x_label: axis_label(a),
+                y_label: axis_label(b),
                 series: pass_fail_series(
-                    m.records
+                    m.cases
                         .iter()
-                        .map(|r| (pos(r, &axes[i]), pos(r, &axes[j]), r.pass))
+                        .map(|s| (pos(s, i), pos(s, j), s.pass))
                         .collect(),
                 ),
             });
@@ -469,17 +636,17 @@ fn figures_of(m: &Merged) -> Vec<(String, Figure)> {
         ));
     }
     let metrics = metric_names(m);
-    for (k, axis) in axes.iter().enumerate() {
+    for (k, &(i, a)) in axes.iter().enumerate() {
         let mut panels: Vec<Panel> = metrics
             .iter()
-            .map(|(state, unit, key, label)| Panel {
-                title: format!("{label} of {state}"),
-                x_label: axis_label(axis.0),
-                y_label: format!("{state} {label} [{unit}]"),
+            .map(|metric| Panel {
+                title: format!("{} of {}", metric.label, metric.state),
+                x_label: axis_label(a),
+                y_label: format!("{} {} [{}]", metric.state, metric.label, metric.unit),
                 series: pass_fail_series(
-                    m.records
+                    m.cases
                         .iter()
-                        .map(|r| (pos(r, axis), metric(r, state, key), r.pass))
+                        .map(|s| (pos(s, i), metric.of(m, s), s.pass))
                         .collect(),
                 ),
             })
@@ -489,7 +656,7 @@ fn figures_of(m: &Merged) -> Vec<(String, Figure)> {
             out.push((
                 format!("metrics-{k}.svg"),
                 Figure::new(
-                    format!("{}: metrics against {}", m.plan.name, axis.0.path),
+                    format!("{}: metrics against {}", m.plan.name, a.path),
                     panels,
                 ),
             ));
@@ -498,56 +665,181 @@ fn figures_of(m: &Merged) -> Vec<(String, Figure)> {
     out
 }
 
-/// (state, unit, metrics key, label) of the settling time and peak of
-/// every state the runs report.
-fn metric_names(m: &Merged) -> Vec<(String, String, &'static str, &'static str)> {
-    let Some(states) = m
-        .records
-        .iter()
-        .find_map(|r| r.metrics.get("states").and_then(Value::as_array))
-    else {
+/// A metric plotted: the settling time or the peak of one state.
+struct MetricName {
+    state: String,
+    unit: String,
+    label: &'static str,
+    peak: bool,
+}
+
+impl MetricName {
+    /// Its value in case `s` (NaN when absent): from the first entry of
+    /// the state's name.
+    fn of(&self, m: &Merged, s: &Summary) -> f64 {
+        s.metrics
+            .iter()
+            .flatten()
+            .find(|(id, _, _)| m.states[*id as usize].0.as_deref() == Some(self.state.as_str()))
+            .map_or(
+                f64::NAN,
+                |&(_, settling, peak)| if self.peak { peak } else { settling },
+            )
+    }
+}
+
+/// The settling time and peak of every state that the first case with
+/// metrics reports.
+fn metric_names(m: &Merged) -> Vec<MetricName> {
+    let Some(states) = m.cases.iter().find_map(|s| s.metrics.as_ref()) else {
         return vec![];
     };
     let mut out = Vec::new();
-    for s in states {
-        let name = s
-            .get("state")
-            .and_then(Value::as_str)
-            .unwrap_or("?")
-            .to_string();
-        let unit = s
-            .get("unit")
-            .and_then(Value::as_str)
-            .unwrap_or("")
-            .to_string();
-        out.push((
-            name.clone(),
-            "s".to_string(),
-            "settling_time_s",
-            "settling time",
-        ));
-        out.push((name, unit, "peak_abs", "peak |error|"));
+    for &(id, _, _) in states.iter() {
+        let (name, unit) = &m.states[id as usize];
+        let state = name.clone().unwrap_or_else(|| "?".into());
+        out.push(MetricName {
+            state: state.clone(),
+            unit: "s".into(),
+            label: "settling time",
+            peak: false,
+        });
+        out.push(MetricName {
+            state,
+            unit: unit.clone().unwrap_or_default(),
+            label: "peak |error|",
+            peak: true,
+        });
     }
     out
-}
-
-/// One state's metric of a run (NaN when absent, e.g. not settled).
-fn metric(r: &CaseRecord, state: &str, key: &str) -> f64 {
-    r.metrics
-        .get("states")
-        .and_then(Value::as_array)
-        .and_then(|v| {
-            v.iter()
-                .find(|s| s.get("state").and_then(Value::as_str) == Some(state))
-        })
-        .and_then(|s| s.get(key))
-        .and_then(Value::as_f64)
-        .unwrap_or(f64::NAN)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::sweep::record::{write_plan, RESULTS_FORMAT};
+    use serde_json::json;
+
+    fn record(case: u64, pass: bool, a: f64, wall_s: f64) -> CaseRecord {
+        CaseRecord {
+            sweep_id: "s".into(),
+            case,
+            shard: "0/2".into(),
+            values: json!({"a": a, "b": "1 mph"}).as_object().unwrap().clone(),
+            stop: "completed".into(),
+            message: "completed".into(),
+            pass,
+            failures: if pass {
+                vec![]
+            } else {
+                vec!["u too far".into()]
+            },
+            metrics: json!({"states": [{"state": "u", "unit": "m/s",
+                "settling_time_s": a, "peak_abs": 2.0 * a}]}),
+            trim: Value::Null,
+            log: None,
+            wall_s,
+        }
+    }
+
+    fn write_shard(dir: &Path, name: &str, records: &[CaseRecord]) {
+        let text: String = records
+            .iter()
+            .map(|r| serde_json::to_string(r).unwrap() + "\n")
+            .collect();
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+
+    /// A results directory of 5 cases: 3, 1 and 0 ran, out of order, and
+    /// case 1 twice (wall_s 1 read first, then 9).
+    fn results() -> (tempfile::TempDir, Vec<CaseRecord>) {
+        let dir = tempfile::tempdir().unwrap();
+        let axis = |path: &str, kind: &str, unit: Option<&str>| AxisRecord {
+            path: path.into(),
+            kind: kind.into(),
+            unit: unit.map(str::to_string),
+        };
+        let plan = PlanRecord {
+            format: RESULTS_FORMAT.into(),
+            sweep_id: "s".into(),
+            name: "t".into(),
+            sweep_file: "t.toml".into(),
+            cases: 5,
+            axes: vec![axis("a", "grid", None), axis("b", "random", Some("mph"))],
+            criteria: Value::Null,
+        };
+        write_plan(dir.path(), &plan).unwrap();
+        let kept = vec![
+            record(0, true, 0.5, 1.0),
+            record(1, false, 0.25, 1.0),
+            record(3, true, 0.5, 1.0),
+        ];
+        write_shard(
+            dir.path(),
+            "shard-0-of-2.jsonl",
+            &[kept[2].clone(), kept[1].clone()],
+        );
+        let again = record(1, false, 0.25, 9.0);
+        write_shard(dir.path(), "shard-1-of-2.jsonl", &[kept[0].clone(), again]);
+        (dir, kept)
+    }
+
+    #[test]
+    fn shards_merge_by_case_and_the_records_are_read_back_whole() {
+        let (dir, kept) = results();
+        let m = merge(&[dir.path().to_path_buf()]).unwrap();
+        assert_eq!((m.ran(), m.passed(), m.duplicates), (3, 2, 1));
+        assert_eq!(
+            (m.failed.as_slice(), m.missing.as_slice()),
+            (&[1][..], &[2, 4][..])
+        );
+        let out = dir.path().join("report");
+        write_report(&m, &out).unwrap();
+        let report: Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap())
+                .unwrap();
+        let results: Vec<CaseRecord> = serde_json::from_value(report["results"].clone()).unwrap();
+        assert_eq!(results, kept);
+        let md = std::fs::read_to_string(out.join("sweep.md")).unwrap();
+        assert!(
+            md.contains("| `a` | grid | 2 | 0.5: 2/2, 0.25: 0/1 |"),
+            "{md}"
+        );
+        assert!(md.contains("| `b` | random | 1 to 1 mph | 2/3 |"), "{md}");
+        assert!(
+            md.contains("| 1 | a = 0.25, b = \"1 mph\" | completed | u too far |"),
+            "{md}"
+        );
+        let summary = summary_markdown(&m, "x.md").unwrap();
+        assert!(summary.contains("- case 1: u too far"), "{summary}");
+        // Against the grid axis: the settling time and peak of u.
+        let names: Vec<(String, f64)> = metric_names(&m)
+            .iter()
+            .map(|n| (n.state.clone() + n.label, n.of(&m, &m.cases[1])))
+            .collect();
+        assert_eq!(
+            names,
+            [
+                ("usettling time".to_string(), 0.25),
+                ("upeak |error|".to_string(), 0.5)
+            ]
+        );
+    }
+
+    #[test]
+    fn a_shard_file_rewritten_after_the_merge_is_refused() {
+        let (dir, _) = results();
+        let m = merge(&[dir.path().to_path_buf()]).unwrap();
+        write_shard(
+            dir.path(),
+            "shard-0-of-2.jsonl",
+            &[record(1, false, 0.25, 1.0)],
+        );
+        let e = write_report(&m, &dir.path().join("report")).unwrap_err();
+        assert!(matches!(e, SweepError::Results { .. }), "{e:?}");
+        assert!(e.to_string().contains("is no longer case"), "{e}");
+    }
 
     #[test]
     fn ranges_collapse_runs() {
