@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 use sweep_support::{
-    assert_fails_with, heli, report as results, run_in_shards, stderr, sweep_on, HELI,
+    assert_fails_with, heli, report as results, run_in_shards, stderr, sweep_id, sweep_on, HELI,
 };
 
 /// The killed shard's cases take a tenth of a second or more each; it is
@@ -181,13 +181,7 @@ fn three_local_shards_equal_the_unsharded_run_bit_for_bit() {
         ),
     )
     .unwrap();
-    let id = |sweep: &Path| {
-        let o = heli(&["sweep", "plan", "--json"], &[sweep]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        v["sweep_id"].as_str().unwrap().to_string()
-    };
-    let before = id(&copied);
+    let before = sweep_id(&copied);
     let copied_out = dir.path().join("copied");
     let o = heli(
         &["sweep", "run", "--keep-logs", "none", "--out"],
@@ -195,7 +189,11 @@ fn three_local_shards_equal_the_unsharded_run_bit_for_bit() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     std::fs::write(&model, std::fs::read_to_string(&model).unwrap() + "\n").unwrap();
-    assert_ne!(id(&copied), before, "an edited model is another sweep");
+    assert_ne!(
+        sweep_id(&copied),
+        before,
+        "an edited model is another sweep"
+    );
     let o = heli(
         &["sweep", "run", "--keep-logs", "none", "--out"],
         &[&copied_out, &copied],
@@ -323,4 +321,58 @@ fn a_killed_shard_resumes_with_only_its_missing_cases() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(resumed, results(&fresh));
+}
+
+/// The sweep's id covers what each cell flies, not only the base: here a
+/// grid over gain schedule files, and a point model that only the second
+/// schedule names is edited.
+#[test]
+fn the_sweep_id_covers_the_models_of_a_schedule_an_axis_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(sweep_support::ROOT).join("aircraft/xcell60");
+    for sub in ["linear", "linear-b"] {
+        std::fs::create_dir(dir.path().join(sub)).unwrap();
+        for speed in [4, 10, 16] {
+            let name = format!("jsbsim-{speed}mph.json");
+            std::fs::copy(
+                root.join("linear").join(&name),
+                dir.path().join(sub).join(&name),
+            )
+            .unwrap();
+        }
+    }
+    let schedule = std::fs::read_to_string(root.join("schedule.json")).unwrap();
+    assert!(
+        schedule.contains("\"linear/"),
+        "the shipped schedule's models moved"
+    );
+    std::fs::write(dir.path().join("a.json"), &schedule).unwrap();
+    std::fs::write(
+        dir.path().join("b.json"),
+        schedule.replace("\"linear/", "\"linear-b/"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("base.toml"),
+        "name = \"base\"\n[plant]\nkind = \"linear\"\nmodel = \"linear/jsbsim-10mph.json\"\n\
+         [trim]\nspeed = \"10 mph\"\n[controller]\nkind = \"schedule\"\nfile = \"a.json\"\n\
+         [run]\nrate_hz = 100\nduration_s = 0.5\n",
+    )
+    .unwrap();
+    let file = dir.path().join("s.toml");
+    std::fs::write(
+        &file,
+        "format = \"heli-sweep/1\"\nname = \"s\"\nscenario = \"base.toml\"\n\
+         [[axis]]\npath = \"controller.file\"\ngrid = [\"a.json\", \"b.json\"]\n",
+    )
+    .unwrap();
+    let before = sweep_id(&file);
+    assert_eq!(sweep_id(&file), before, "one sweep, one id");
+    let model = dir.path().join("linear-b/jsbsim-16mph.json");
+    std::fs::write(&model, std::fs::read_to_string(&model).unwrap() + "\n").unwrap();
+    assert_ne!(
+        sweep_id(&file),
+        before,
+        "a point model of the second schedule was edited"
+    );
 }

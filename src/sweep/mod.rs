@@ -118,11 +118,14 @@
 //! [`record`]), kept logs in `DIR/logs/`. `heli sweep report DIR...` reads
 //! them back. The identity (`sweep_id`) hashes the sweep file, the base
 //! scenario and the contents of the files they name (models, gains, a
-//! schedule and its point models, the files grid and choice values name,
-//! the JSBSim aircraft's XML): a run into a directory of results from
-//! before such a file was edited is refused (exit 2), not mixed in. A
-//! schedule named by an axis value is hashed without its point models. A
-//! report it cannot write (a figure, `sweep.md`,
+//! schedule and its point models, the JSBSim aircraft's XML), and of
+//! those that each cell's scenario reads where a grid or choice value
+//! names a file or an aircraft (a schedule per cell with its point
+//! models): a run into a directory of results from before such a file
+//! was edited is refused (exit 2), not mixed in. The report keeps a short
+//! summary per case and reads each case's line back from its shard file
+//! when it writes `sweep.json`, so its memory grows by a few hundred bytes
+//! per case. A report it cannot write (a figure, `sweep.md`,
 //! `sweep.json`) is an error naming the file, exit 3.
 
 pub mod criteria;

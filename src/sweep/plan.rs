@@ -79,7 +79,7 @@ pub struct Plan {
     pub base: Scenario,
     base_toml: toml::Value,
     /// FNV-1a of the sweep file's and the base scenario's texts and of the
-    /// files they refer to ([`referenced_contents`]): results carry it, so
+    /// files they refer to ([`Plan::referenced_contents`]): results carry it, so
     /// that a directory never mixes two sweeps.
     pub sweep_id: String,
 }
@@ -94,67 +94,6 @@ fn fnv1a64(parts: &[&str]) -> u64 {
         }
     }
     h
-}
-
-/// The texts of the files a sweep's results depend on besides the sweep
-/// file and the base scenario's text, each once, in a fixed order: the
-/// files the base scenario reads ([`Scenario::files`]), the files a grid
-/// or choice value names (a model or gain file per cell), and on a JSBSim
-/// plant the aircraft's XML files (the model and its engines). Their
-/// contents, not their paths, go into the sweep's identity: a model edited
-/// between two runs into one directory makes another sweep, and one sweep
-/// has one identity wherever it is run from. `Err((field, problem))` when
-/// one cannot be read.
-fn referenced_contents(
-    file: &SweepFile,
-    base: &Scenario,
-) -> Result<Vec<String>, (&'static str, String)> {
-    let dir = file.scenario.parent().unwrap_or(Path::new("."));
-    let mut paths: Vec<PathBuf> = base.files.clone();
-    for axis in file
-        .axes
-        .iter()
-        .filter(|a| !perturb::is_perturbation(&a.path))
-    {
-        let values = match &axis.kind {
-            AxisKind::Grid(values) => values.as_slice(),
-            AxisKind::Random(Distribution::Choice(values)) => values.as_slice(),
-            AxisKind::Random(_) => &[],
-        };
-        for v in values.iter().filter_map(toml::Value::as_str) {
-            let named = dir.join(v);
-            if matches!(crate::input::find_regular_file(&named), Ok(Some(_))) {
-                paths.push(named);
-            }
-        }
-    }
-    if let PlantSpec::Jsbsim { aircraft, .. } = &base.plant {
-        let model_dir = project_root().join(AIRCRAFT_DIR).join(aircraft);
-        for sub in [model_dir.clone(), model_dir.join("Engines")] {
-            // No such directory: nothing to hash (the host names a missing
-            // aircraft when it loads it).
-            let entries = match std::fs::read_dir(&sub) {
-                Ok(entries) => entries,
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
-                Err(e) => {
-                    return Err(("scenario", format!("aircraft files {}: {e}", sub.display())))
-                }
-            };
-            let mut xml: Vec<PathBuf> = entries
-                .flatten()
-                .map(|e| e.path())
-                .filter(|p| p.extension().is_some_and(|x| x == "xml"))
-                .collect();
-            xml.sort();
-            paths.extend(xml);
-        }
-    }
-    let mut seen = HashSet::new();
-    paths
-        .into_iter()
-        .filter(|p| seen.insert(p.clone()))
-        .map(|p| crate::input::read_text_input(&p).map_err(|e| ("scenario", e.to_string())))
-        .collect()
 }
 
 /// What a case's scenario name (and so its log's name) ends in: `-case`
@@ -176,17 +115,18 @@ impl Plan {
             .map_err(|e| field("scenario", e.to_string()))?;
         let base_toml: toml::Value = toml::from_str(&text)
             .map_err(|e| field("scenario", format!("{}: {e}", file.scenario.display())))?;
-        let contents =
-            referenced_contents(&file, &base).map_err(|(f, problem)| field(f, problem))?;
-        let mut parts: Vec<&str> = vec![&file.text, &text];
-        parts.extend(contents.iter().map(String::as_str));
-        let sweep_id = format!("{:016x}", fnv1a64(&parts));
-        let plan = Plan {
+        let mut plan = Plan {
             file,
             base,
             base_toml,
-            sweep_id,
+            sweep_id: String::new(),
         };
+        let contents = plan
+            .referenced_contents()
+            .map_err(|problem| field("scenario", problem))?;
+        let mut parts: Vec<&str> = vec![&plan.file.text, &text];
+        parts.extend(contents.iter().map(String::as_str));
+        plan.sweep_id = format!("{:016x}", fnv1a64(&parts));
         for axis in &plan.file.axes {
             let axis_err = |source: Box<dyn std::error::Error + Send + Sync>| SweepError::Axis {
                 path: plan.file.path.clone(),
@@ -342,6 +282,86 @@ impl Plan {
             text,
             perturbation,
         })
+    }
+
+    /// The texts of the files the results depend on besides the sweep
+    /// file and the base scenario's text, each once, in a fixed order: the
+    /// files the base scenario reads ([`Scenario::files`]); per grid or
+    /// choice value that names a file (a model, gain or schedule file per
+    /// cell) or an aircraft, that file and the files its cell's scenario
+    /// reads (a schedule's point models); and on a JSBSim plant each
+    /// aircraft's XML files (the model and its engines). Their contents,
+    /// not their paths, go into the sweep's identity: a model edited
+    /// between two runs into one directory makes another sweep, and one
+    /// sweep has one identity wherever it is run from. A cell whose
+    /// scenario does not read is left to its cases to report.
+    fn referenced_contents(&self) -> Result<Vec<String>, String> {
+        let dir = self.file.scenario.parent().unwrap_or(Path::new("."));
+        let aircraft_dir = project_root().join(AIRCRAFT_DIR);
+        let mut paths: Vec<PathBuf> = self.base.files.clone();
+        let mut plants = vec![self.base.plant.clone()];
+        for axis in self
+            .file
+            .axes
+            .iter()
+            .filter(|a| !perturb::is_perturbation(&a.path))
+        {
+            let values = match &axis.kind {
+                AxisKind::Grid(values) => values.as_slice(),
+                AxisKind::Random(Distribution::Choice(values)) => values.as_slice(),
+                AxisKind::Random(_) => &[],
+            };
+            for value in values {
+                let Some(v) = value.as_str() else { continue };
+                let named = dir.join(v);
+                let file = matches!(crate::input::find_regular_file(&named), Ok(Some(_)));
+                if file {
+                    paths.push(named);
+                } else if !aircraft_dir.join(v).is_dir() {
+                    continue;
+                }
+                let mut doc = self.base_toml.clone();
+                let cell = path::set(&mut doc, &axis.path, value.clone())
+                    .ok()
+                    .and_then(|()| self.read_scenario(&doc).ok());
+                if let Some(cell) = cell {
+                    paths.extend(cell.files);
+                    plants.push(cell.plant);
+                }
+            }
+        }
+        let mut aircraft_seen = HashSet::new();
+        for plant in &plants {
+            let PlantSpec::Jsbsim { aircraft, .. } = plant else {
+                continue;
+            };
+            if !aircraft_seen.insert(aircraft.clone()) {
+                continue;
+            }
+            let model_dir = aircraft_dir.join(aircraft);
+            for sub in [model_dir.clone(), model_dir.join("Engines")] {
+                // No such directory: nothing to hash (the host names a
+                // missing aircraft when it loads it).
+                let entries = match std::fs::read_dir(&sub) {
+                    Ok(entries) => entries,
+                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+                    Err(e) => return Err(format!("aircraft files {}: {e}", sub.display())),
+                };
+                let mut xml: Vec<PathBuf> = entries
+                    .flatten()
+                    .map(|e| e.path())
+                    .filter(|p| p.extension().is_some_and(|x| x == "xml"))
+                    .collect();
+                xml.sort();
+                paths.extend(xml);
+            }
+        }
+        let mut seen = HashSet::new();
+        paths
+            .into_iter()
+            .filter(|p| seen.insert(p.clone()))
+            .map(|p| crate::input::read_text_input(&p).map_err(|e| e.to_string()))
+            .collect()
     }
 
     fn read_scenario(

@@ -57,6 +57,14 @@ pub fn run_in_shards(file: &Path, out: &Path, shards: usize) {
     }
 }
 
+/// The id `heli sweep plan --json` gives the sweep `file`.
+pub fn sweep_id(file: &Path) -> String {
+    let o = heli(&["sweep", "plan", "--json"], &[file]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["sweep_id"].as_str().unwrap().to_string()
+}
+
 /// A sweep file `DIR/NAME.toml` on the shipped scenario `scenario`
 /// (`scripts/scenarios/`) with `body` after the header.
 pub fn sweep_on(dir: &Path, name: &str, scenario: &str, body: &str) -> PathBuf {
