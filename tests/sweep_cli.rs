@@ -376,3 +376,58 @@ fn the_sweep_id_covers_the_models_of_a_schedule_an_axis_names() {
         "a point model of the second schedule was edited"
     );
 }
+
+/// Ctrl-C while a shard reads its cases flies nothing and says what the
+/// shard holds: its cases, and how many are already done.
+#[test]
+fn ctrl_c_while_a_shard_reads_its_cases_reports_what_is_done() {
+    let dir = tempfile::tempdir().unwrap();
+    // Enough cases that reading them takes seconds, and says so first.
+    let file = sweep(
+        dir.path(),
+        "interrupted",
+        "seed = 1\ncases = 200000\n[[axis]]\npath = \"initial.u\"\nrandom = \"uniform\"\nlow = \"-1 mph\"\nhigh = \"1 mph\"\n",
+    );
+    let out = dir.path().join("out");
+    let interrupted_run = || {
+        let mut child = Command::new(HELI)
+            .args(["sweep", "run", "--json", "--out"])
+            .arg(&out)
+            .arg(&file)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut notice = String::new();
+        let mut child_stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+        std::io::BufRead::read_line(&mut child_stderr, &mut notice).unwrap();
+        assert!(notice.contains("reading 200000 cases"), "{notice}");
+        // SAFETY: kill(2) on the child's pid, which it still holds: it has
+        // not been waited for.
+        unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(o.status.code(), Some(130));
+        let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(summary["interrupted"], true);
+        assert_eq!(summary["flown"], 0, "the interrupt came after the read");
+        assert_eq!(summary["shard_cases"], 200_000);
+        summary["skipped"].clone()
+    };
+    assert_eq!(interrupted_run(), 0);
+    // Every even case done, as lines of this sweep (its id from the
+    // plan.json the first run wrote).
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    let lines: String = (0..200_000u64)
+        .step_by(2)
+        .map(|case| {
+            serde_json::json!({"sweep_id": plan["sweep_id"], "case": case, "shard": "0/1",
+                "values": {}, "stop": "completed", "message": "", "pass": true,
+                "failures": [], "metrics": null, "trim": null, "log": null, "wall_s": 0.1})
+            .to_string()
+                + "\n"
+        })
+        .collect();
+    std::fs::write(out.join("shard-0-of-1.jsonl"), lines).unwrap();
+    assert_eq!(interrupted_run(), 100_000);
+}

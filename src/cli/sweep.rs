@@ -14,7 +14,9 @@
 //!   shard, 3 when the results cannot be written. `--json`: `{"sweep_id",
 //!   "shard", "shard_cases", "skipped", "flown", "failed", "interrupted",
 //!   "removed_logs", "wall_s", "results"}` (`removed_logs`: the cut logs
-//!   of unfinished flights deleted first).
+//!   of unfinished flights deleted first; `shard_cases` and `skipped`, the
+//!   shard's cases and those already done, are whole even when Ctrl-C
+//!   came while they were read).
 //! - `heli sweep report DIR... [--out DIR]` merges the shards into
 //!   `sweep.md`, `sweep.json` and figures (in the first DIR by default);
 //!   it exits 1 when a case fails the criteria or is missing, 3 when it

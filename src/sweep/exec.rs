@@ -135,10 +135,16 @@ pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepEr
     let mut shard_cases = 0;
     for i in (opts.shard.index..plan.total()).step_by(opts.shard.count as usize) {
         if shard_cases % INTERRUPT_EVERY == 0 && interrupt::requested() {
+            // The shard's figures as a finished read would give them: the
+            // cases done are known from the results alone.
+            let total = plan.total();
             return Ok(Pending {
                 order: Vec::new(),
-                shard_cases,
-                skipped: 0,
+                shard_cases: usize::try_from(in_shard).unwrap_or(usize::MAX),
+                skipped: done
+                    .iter()
+                    .filter(|&&c| c < total && opts.shard.holds(c))
+                    .count(),
                 interrupted: true,
                 cut_logs: Vec::new(),
             });
