@@ -313,6 +313,19 @@ fn preflight(
     Ok(checked)
 }
 
+/// The scenario tables and fields (dotted paths) from which [`differing_host`]
+/// and [`differing_field`] take what they compare: the plant and its
+/// perturbation, the frame rate, the trim, the controller and the actuator
+/// limits. A variant that differs from a scenario only outside them flies
+/// on its prepared plant and law.
+pub const PREPARED_FIELDS: [&str; 5] = [
+    "plant",
+    "run.rate_hz",
+    "trim",
+    "controller",
+    "limits.actuators",
+];
+
 /// The first field in which `variant` asks for another plant process than
 /// `prepared` (None: its host can be trimmed anew for it, see
 /// [`prepare_perturbed`]).

@@ -22,15 +22,16 @@
 //! ([`super::record::open_for_append`]), so no other run of the shard is
 //! flying those cases.
 
+use super::file::overlaps;
 use super::file::SweepError;
-use super::plan::{case_suffix, CaseScenario, Plan, Shard};
+use super::plan::{case_suffix, Case, CaseScenario, Plan, Shard};
 use super::record::{for_each_record, open_for_append, write_plan, CaseRecord};
 use crate::link::spin_suits;
 use crate::log::schema::StopKind;
 use crate::run::flight::{FlightError, FlightOptions, FlightReport, PreflightPolicy};
 use crate::run::interrupt;
 use crate::run::log_name::{numbered_stem, safe_file_stem};
-use crate::run::prepare::{prepare_perturbed, Prepared};
+use crate::run::prepare::{prepare_perturbed, Prepared, PREPARED_FIELDS};
 use crate::run::report::to_json;
 use crate::shown::shown;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -151,7 +152,8 @@ pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepEr
         }
         shard_cases += 1;
         if !done.contains(&i) {
-            let case = plan.materialize(&plan.case(i)?)?;
+            let values = plan.case(i)?;
+            let case = plan.materialize(&values)?;
             if !logs.is_empty() {
                 let stem = safe_file_stem(&case.scenario.name);
                 // A stem cut short of its case number names no one case.
@@ -160,7 +162,7 @@ pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepEr
                 }
             }
             let next = groups.len();
-            todo.push((*groups.entry(group_key(&case)).or_insert(next), i));
+            todo.push((*groups.entry(group_key(plan, &values)).or_insert(next), i));
         }
     }
     todo.sort_unstable();
@@ -194,13 +196,14 @@ fn logs_by_case_stem(dir: &Path) -> HashMap<String, Vec<PathBuf>> {
     logs
 }
 
-/// A hash of what a case needs of its plant and law: the fields
-/// [`crate::run::prepare::differing_field`] compares, and the plant
-/// perturbation. Cases that can share a prepared plant print those fields
-/// alike, so they get one key; the key only orders the queue (whether a
-/// plant can be kept is [`Prepared::retarget`]'s to say), so a collision,
-/// or a -0.0 printed apart from 0.0, costs a trim at most.
-fn group_key(case: &CaseScenario) -> u64 {
+/// A hash of what a case needs of its plant and law: its values on the
+/// axes that set one of [`PREPARED_FIELDS`] (plant perturbations
+/// included), the rest of its scenario being the base's. Cases of one key
+/// can share a prepared plant; the key only orders the queue (whether a
+/// plant can be kept is [`Prepared::retarget`]'s to say), so two spellings
+/// of one value, or a collision, cost a trim at most. It hashes a few
+/// values, never the models: printing a 64-state model took 0.6 ms a case.
+fn group_key(plan: &Plan, case: &Case) -> u64 {
     struct Hashing(DefaultHasher);
     impl std::fmt::Write for Hashing {
         fn write_str(&mut self, s: &str) -> std::fmt::Result {
@@ -208,18 +211,12 @@ fn group_key(case: &CaseScenario) -> u64 {
             Ok(())
         }
     }
-    let s = &case.scenario;
     let mut h = Hashing(DefaultHasher::new());
-    let _ = write!(
-        h,
-        "{:?}{:?}{:?}{:?}{:?}{:?}",
-        s.plant,
-        s.rate_hz,
-        s.trim_speed.mps(),
-        s.controller,
-        s.actuator_limits,
-        case.perturbation
-    );
+    for (i, (axis, value)) in plan.file.axes.iter().zip(&case.values).enumerate() {
+        if PREPARED_FIELDS.iter().any(|f| overlaps(&axis.path, f)) {
+            let _ = write!(h, "{i}={value:?};");
+        }
+    }
     h.0.finish()
 }
 
@@ -524,5 +521,40 @@ impl Progress {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::file::SweepFile;
+
+    /// Cases queue by the plant and law they need: here the frame rate
+    /// (the second grid axis), never the initial offset (the first).
+    #[test]
+    fn cases_queue_by_the_plant_and_law_they_need() {
+        let dir = tempfile::tempdir().unwrap();
+        let scenario =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/scenarios/paper-defc-linear.toml");
+        let text = format!(
+            "format = \"heli-sweep/1\"\nname = \"q\"\nscenario = {:?}\n\
+             [[axis]]\npath = \"initial.u\"\ngrid = [\"1 mph\", \"2 mph\", \"3 mph\"]\n\
+             [[axis]]\npath = \"run.rate_hz\"\ngrid = [100, 200]\n",
+            scenario.display().to_string()
+        );
+        let plan = Plan::new(SweepFile::parse(&text, &dir.path().join("q.toml")).unwrap()).unwrap();
+        let opts = ExecOptions {
+            out: dir.path().join("out"),
+            shard: Shard::parse("0/1").unwrap(),
+            jobs: 1,
+            keep_logs: KeepLogs::None,
+            flight: FlightOptions::default(),
+            progress: false,
+        };
+        std::fs::create_dir(&opts.out).unwrap();
+        let pending = missing_cases(&plan, &opts).unwrap();
+        // Cases 0, 2, 4 fly at 100 Hz, 1, 3, 5 at 200 Hz.
+        assert_eq!(pending.order, [0, 2, 4, 1, 3, 5]);
+        assert_eq!((pending.shard_cases, pending.skipped), (6, 0));
     }
 }

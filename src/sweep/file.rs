@@ -297,7 +297,7 @@ impl SweepFile {
 
 /// Whether two axis paths set the same field or one a part of the other
 /// (`initial` and `initial.u`), segment by segment.
-fn overlaps(a: &str, b: &str) -> bool {
+pub(crate) fn overlaps(a: &str, b: &str) -> bool {
     let (mut x, mut y) = (a.split('.'), b.split('.'));
     loop {
         match (x.next(), y.next()) {
