@@ -10,7 +10,7 @@ use super::value::Distribution;
 use crate::link::host::AIRCRAFT_DIR;
 use crate::link::PlantPerturbation;
 use crate::pyenv::project_root;
-use crate::sim::scenario::{PlantSpec, Scenario};
+use crate::sim::scenario::{ModelCache, PlantSpec, Scenario};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::HashSet;
@@ -82,6 +82,8 @@ pub struct Plan {
     /// files they refer to ([`Plan::referenced_contents`]): results carry it, so
     /// that a directory never mixes two sweeps.
     pub sweep_id: String,
+    /// The models the cases' scenarios name, read once for them all.
+    models: ModelCache,
 }
 
 /// FNV-1a, 64 bit (offset basis and prime of the FNV reference).
@@ -120,6 +122,7 @@ impl Plan {
             base,
             base_toml,
             sweep_id: String::new(),
+            models: ModelCache::default(),
         };
         let contents = plan
             .referenced_contents()
@@ -377,7 +380,12 @@ impl Plan {
         text: &str,
     ) -> Result<Scenario, crate::sim::scenario::ScenarioError> {
         let path = &self.file.scenario;
-        Scenario::parse(text, path, path.parent().unwrap_or(Path::new(".")))
+        Scenario::parse_with_models(
+            text,
+            path,
+            path.parent().unwrap_or(Path::new(".")),
+            &self.models,
+        )
     }
 }
 

@@ -27,6 +27,8 @@ pub(super) struct Ctx<'a> {
     pub(super) path: &'a Path,
     pub(super) dir: &'a Path,
     pub(super) files: RefCell<Vec<PathBuf>>,
+    /// Models already read, by path ([`super::ModelCache`]).
+    pub(super) models: Option<&'a super::ModelCache>,
 }
 
 impl Ctx<'_> {
@@ -94,6 +96,11 @@ impl Ctx<'_> {
     }
 
     fn model(&self, field: &str, rel: &str) -> Result<(PathBuf, LinearModel), ScenarioError> {
+        if let Some(model) = self.models.and_then(|c| c.get(&self.dir.join(rel))) {
+            let file = self.dir.join(rel);
+            self.files.borrow_mut().push(file.clone());
+            return Ok((file, model));
+        }
         let file = self.file(field, rel)?;
         let model = self.load_model(field, &file)?;
         Ok((file, model))
@@ -101,11 +108,18 @@ impl Ctx<'_> {
 
     /// The model in `file`, an error naming `field` when it does not load.
     fn load_model(&self, field: &str, file: &Path) -> Result<LinearModel, ScenarioError> {
-        LinearModel::load(file).map_err(|source| ScenarioError::Model {
+        if let Some(model) = self.models.and_then(|c| c.get(file)) {
+            return Ok(model);
+        }
+        let model = LinearModel::load(file).map_err(|source| ScenarioError::Model {
             path: self.path.to_path_buf(),
             field: field.into(),
             source,
-        })
+        })?;
+        if let Some(cache) = self.models {
+            cache.insert(file, &model);
+        }
+        Ok(model)
     }
 
     /// A time in seconds: finite and ≥ 0 (or > 0 when `positive`).

@@ -362,6 +362,33 @@ pub struct Scenario {
     pub warnings: Vec<String>,
 }
 
+/// Linear models by the path they were read from, each read once: a
+/// sweep reads its scenario once per case, and reading and parsing the
+/// model files was most of that (a statx, an open and a JSON parse per
+/// file and case). A model file edited after its first read is not read
+/// again; the sweep's identity hashes the contents it started with.
+#[derive(Debug, Default)]
+pub struct ModelCache(std::sync::Mutex<std::collections::HashMap<PathBuf, LinearModel>>);
+
+impl Clone for ModelCache {
+    fn clone(&self) -> Self {
+        let models = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        ModelCache(std::sync::Mutex::new(models.clone()))
+    }
+}
+
+impl ModelCache {
+    fn get(&self, path: &Path) -> Option<LinearModel> {
+        let models = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        models.get(path).cloned()
+    }
+
+    fn insert(&self, path: &Path, model: &LinearModel) {
+        let mut models = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        models.insert(path.to_path_buf(), model.clone());
+    }
+}
+
 impl Scenario {
     /// Reads and checks a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
@@ -381,6 +408,26 @@ impl Scenario {
     /// Parses and checks scenario text; `path` only names it in errors,
     /// relative file paths are resolved against `dir`.
     pub fn parse(text: &str, path: &Path, dir: &Path) -> Result<Self, ScenarioError> {
+        Self::parse_inner(text, path, dir, None)
+    }
+
+    /// [`Scenario::parse`], taking the models it names from `models` once
+    /// read: for the many variants of one scenario that a sweep reads.
+    pub fn parse_with_models(
+        text: &str,
+        path: &Path,
+        dir: &Path,
+        models: &ModelCache,
+    ) -> Result<Self, ScenarioError> {
+        Self::parse_inner(text, path, dir, Some(models))
+    }
+
+    fn parse_inner(
+        text: &str,
+        path: &Path,
+        dir: &Path,
+        models: Option<&ModelCache>,
+    ) -> Result<Self, ScenarioError> {
         let raw: raw::RawScenario = toml::from_str(text).map_err(|source| ScenarioError::Toml {
             path: path.to_path_buf(),
             source,
@@ -389,6 +436,7 @@ impl Scenario {
             path,
             dir,
             files: Default::default(),
+            models,
         };
         check::check(raw, &cx)
     }

@@ -85,6 +85,21 @@ fn loads_a_valid_scenario() {
 }
 
 #[test]
+fn a_model_cache_reads_each_model_once() {
+    let dir = model_dir();
+    let cache = ModelCache::default();
+    let parse =
+        || Scenario::parse_with_models(VALID, Path::new("test.toml"), dir.path(), &cache).unwrap();
+    let first = parse();
+    assert_eq!(first, load(VALID, dir.path()).unwrap());
+    // Gone from disk, the model is still the one first read, and still a
+    // file the scenario refers to.
+    std::fs::remove_file(dir.path().join("paper-10mph.json")).unwrap();
+    assert_eq!(parse(), first);
+    assert!(load(VALID, dir.path()).is_err());
+}
+
+#[test]
 #[rustfmt::skip]
 fn every_bad_field_is_named() {
     let dir = model_dir();
