@@ -431,3 +431,57 @@ fn ctrl_c_while_a_shard_reads_its_cases_reports_what_is_done() {
     std::fs::write(out.join("shard-0-of-1.jsonl"), lines).unwrap();
     assert_eq!(interrupted_run(), 100_000);
 }
+
+/// A merge of more shards than the process may open files at once, as
+/// a Slurm array of thousands of tasks makes: the report reads every
+/// record back without holding each shard file open.
+#[test]
+fn a_report_merges_more_shard_files_than_it_may_hold_open() {
+    use std::os::unix::process::CommandExt;
+    const SHARDS: u64 = 150;
+    /// File descriptors the report may hold: fewer than the shards.
+    const NOFILE: libc::rlim_t = 100;
+    let dir = tempfile::tempdir().unwrap();
+    let results = dir.path().join("results");
+    std::fs::create_dir(&results).unwrap();
+    let plan = serde_json::json!({"format": "heli-sweep-results/1", "sweep_id": "s",
+        "name": "many", "sweep_file": "many.toml", "cases": SHARDS, "axes": [],
+        "criteria": null});
+    std::fs::write(results.join("plan.json"), plan.to_string()).unwrap();
+    for case in 0..SHARDS {
+        let line = serde_json::json!({"sweep_id": "s", "case": case,
+            "shard": format!("{case}/{SHARDS}"), "values": {}, "stop": "completed",
+            "message": "", "pass": true, "failures": [], "metrics": null, "trim": null,
+            "log": null, "wall_s": 0.1});
+        std::fs::write(
+            results.join(format!("shard-{case}-of-{SHARDS}.jsonl")),
+            format!("{line}\n"),
+        )
+        .unwrap();
+    }
+    let out = dir.path().join("report");
+    let mut report = Command::new(HELI);
+    report
+        .args(["sweep", "report", "--out"])
+        .arg(&out)
+        .arg(&results);
+    // SAFETY: setrlimit(2) only, in the child between fork and exec.
+    unsafe {
+        report.pre_exec(|| {
+            let limit = libc::rlimit {
+                rlim_cur: NOFILE,
+                rlim_max: NOFILE,
+            };
+            if libc::setrlimit(libc::RLIMIT_NOFILE, &limit) == 0 {
+                Ok(())
+            } else {
+                Err(std::io::Error::last_os_error())
+            }
+        });
+    }
+    let o = report.output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let merged = sweep_support::comparable(&out.join("sweep.json"));
+    let cases: Vec<u64> = merged.iter().map(|r| r["case"].as_u64().unwrap()).collect();
+    assert_eq!(cases, (0..SHARDS).collect::<Vec<_>>());
+}

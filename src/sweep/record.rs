@@ -265,6 +265,15 @@ impl ShardFile {
         }
     }
 
+    pub fn is_open(&self) -> bool {
+        self.reader.is_some()
+    }
+
+    /// Closes the file; the next read opens it again.
+    pub fn close(&mut self) {
+        self.reader = None;
+    }
+
     /// The line at byte `offset`, which must still be case `case` of the
     /// sweep `sweep_id`: shard files only grow while a shard runs, so
     /// anything else is a file rewritten since it was first read.

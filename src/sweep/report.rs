@@ -16,7 +16,7 @@ use super::value::{plot_position, Scalar};
 use crate::plot::{render, Figure, LineStyle, Panel, PlotError, Series, MAX_PANELS};
 use serde_json::Value;
 use std::cell::RefCell;
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
@@ -81,24 +81,56 @@ impl Merged {
 
     /// The whole records of the first `limit` failing cases, by case.
     fn failing_records(&self, limit: usize) -> Result<Vec<CaseRecord>, SweepError> {
-        let mut files = self.shard_files();
+        let mut readers = self.readers();
         self.cases
             .iter()
             .filter(|s| !s.pass)
             .take(limit)
-            .map(|s| self.record_of(s, &mut files))
+            .map(|s| readers.record(s))
             .collect()
     }
 
-    fn shard_files(&self) -> Vec<ShardFile> {
-        self.files
-            .iter()
-            .map(|(dir, path)| ShardFile::new(dir, path))
-            .collect()
+    fn readers(&self) -> Readers<'_> {
+        Readers {
+            files: self
+                .files
+                .iter()
+                .map(|(dir, path)| ShardFile::new(dir, path))
+                .collect(),
+            open: VecDeque::new(),
+            sweep_id: &self.plan.sweep_id,
+        }
     }
+}
 
-    fn record_of(&self, s: &Summary, files: &mut [ShardFile]) -> Result<CaseRecord, SweepError> {
-        files[s.file as usize].record_at(s.offset, s.case, &self.plan.sweep_id)
+/// Shard files held open at once while records are read back. Cases
+/// interleave across shards (case i is in shard i mod N), so reading them
+/// in case order visits every file in turn, and a merge of thousands of
+/// Slurm shards would run out of file descriptors (1,024 is a common
+/// limit) if each stayed open.
+const MAX_OPEN_SHARD_FILES: usize = 64;
+
+/// The shard files a report reads records back from, at most
+/// [`MAX_OPEN_SHARD_FILES`] open: the one opened longest ago closes first.
+struct Readers<'a> {
+    files: Vec<ShardFile>,
+    /// Indices in `files` of the open ones, oldest first.
+    open: VecDeque<usize>,
+    sweep_id: &'a str,
+}
+
+impl Readers<'_> {
+    fn record(&mut self, s: &Summary) -> Result<CaseRecord, SweepError> {
+        let i = s.file as usize;
+        if !self.files[i].is_open() {
+            if self.open.len() >= MAX_OPEN_SHARD_FILES {
+                if let Some(oldest) = self.open.pop_front() {
+                    self.files[oldest].close();
+                }
+            }
+            self.open.push_back(i);
+        }
+        self.files[i].record_at(s.offset, s.case, self.sweep_id)
     }
 }
 
@@ -328,10 +360,10 @@ fn write_json(m: &Merged, figures: &[String], path: &Path) -> Result<(), SweepEr
     impl serde::Serialize for Results<'_> {
         fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
             use serde::ser::{Error, SerializeSeq};
-            let mut files = self.m.shard_files();
+            let mut readers = self.m.readers();
             let mut seq = s.serialize_seq(Some(self.m.cases.len()))?;
             for c in &self.m.cases {
-                let r = match self.m.record_of(c, &mut files) {
+                let r = match readers.record(c) {
                     Ok(r) => r,
                     Err(e) => {
                         let message = e.to_string();
