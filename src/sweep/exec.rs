@@ -22,8 +22,7 @@
 //! ([`super::record::open_for_append`]), so no other run of the shard is
 //! flying those cases.
 
-use super::file::overlaps;
-use super::file::SweepError;
+use super::file::{overlaps, SweepError};
 use super::plan::{case_suffix, Case, CaseScenario, Plan, Shard};
 use super::record::{for_each_record, open_for_append, write_plan, CaseRecord};
 use crate::link::spin_suits;

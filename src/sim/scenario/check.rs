@@ -96,10 +96,10 @@ impl Ctx<'_> {
     }
 
     fn model(&self, field: &str, rel: &str) -> Result<(PathBuf, LinearModel), ScenarioError> {
-        if let Some(model) = self.models.and_then(|c| c.get(&self.dir.join(rel))) {
-            let file = self.dir.join(rel);
-            self.files.borrow_mut().push(file.clone());
-            return Ok((file, model));
+        let cached = self.dir.join(rel);
+        if let Some(model) = self.models.and_then(|c| c.get(&cached)) {
+            self.files.borrow_mut().push(cached.clone());
+            return Ok((cached, model));
         }
         let file = self.file(field, rel)?;
         let model = self.load_model(field, &file)?;
