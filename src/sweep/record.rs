@@ -252,6 +252,8 @@ pub struct ShardFile {
     dir: PathBuf,
     path: PathBuf,
     reader: Option<std::io::BufReader<std::fs::File>>,
+    /// The offset just past the line last read, while the file is open.
+    next: Option<u64>,
     line: Vec<u8>,
 }
 
@@ -261,6 +263,7 @@ impl ShardFile {
             dir: dir.to_path_buf(),
             path: path.to_path_buf(),
             reader: None,
+            next: None,
             line: Vec::new(),
         }
     }
@@ -272,6 +275,7 @@ impl ShardFile {
     /// Closes the file; the next read opens it again.
     pub fn close(&mut self) {
         self.reader = None;
+        self.next = None;
     }
 
     /// The line at byte `offset`, which must still be case `case` of the
@@ -290,11 +294,19 @@ impl ShardFile {
                 dir, &self.path, false,
             )?)),
         };
-        reader.seek(SeekFrom::Start(offset)).map_err(io(dir))?;
-        let whole = matches!(
-            next_line(reader, &mut self.line).map_err(io(dir))?,
-            Line::Whole(_)
-        );
+        // Forward from the last line: within the buffer, no system call (a
+        // shard file is read back close to its own order).
+        match self.next {
+            Some(next) if offset >= next => reader.seek_relative((offset - next) as i64),
+            _ => reader.seek(SeekFrom::Start(offset)).map(drop),
+        }
+        .map_err(io(dir))?;
+        let got = next_line(reader, &mut self.line).map_err(io(dir))?;
+        let whole = matches!(got, Line::Whole(_));
+        self.next = match got {
+            Line::Whole(n) => Some(offset + n),
+            _ => None,
+        };
         match parse_line(&self.line, sweep_id) {
             Ok(r) if whole && r.case == case => Ok(r),
             _ => Err(line_problem(

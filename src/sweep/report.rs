@@ -16,7 +16,7 @@ use super::value::{plot_position, Scalar};
 use crate::plot::{render, Figure, LineStyle, Panel, PlotError, Series, MAX_PANELS};
 use serde_json::Value;
 use std::cell::RefCell;
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
@@ -97,7 +97,7 @@ impl Merged {
                 .iter()
                 .map(|(dir, path)| ShardFile::new(dir, path))
                 .collect(),
-            open: VecDeque::new(),
+            open: Vec::new(),
             sweep_id: &self.plan.sweep_id,
         }
     }
@@ -111,11 +111,14 @@ impl Merged {
 const MAX_OPEN_SHARD_FILES: usize = 64;
 
 /// The shard files a report reads records back from, at most
-/// [`MAX_OPEN_SHARD_FILES`] open: the one opened longest ago closes first.
+/// [`MAX_OPEN_SHARD_FILES`] open: the one opened last closes first. Case
+/// order visits the shards in turn, and closing the one opened longest
+/// ago would close each file just before it is needed again; this way
+/// all but one stay open.
 struct Readers<'a> {
     files: Vec<ShardFile>,
-    /// Indices in `files` of the open ones, oldest first.
-    open: VecDeque<usize>,
+    /// Indices in `files` of the open ones, in the order opened.
+    open: Vec<usize>,
     sweep_id: &'a str,
 }
 
@@ -124,11 +127,11 @@ impl Readers<'_> {
         let i = s.file as usize;
         if !self.files[i].is_open() {
             if self.open.len() >= MAX_OPEN_SHARD_FILES {
-                if let Some(oldest) = self.open.pop_front() {
-                    self.files[oldest].close();
+                if let Some(last) = self.open.pop() {
+                    self.files[last].close();
                 }
             }
-            self.open.push_back(i);
+            self.open.push(i);
         }
         self.files[i].record_at(s.offset, s.case, self.sweep_id)
     }
