@@ -73,7 +73,7 @@ impl std::fmt::Display for Shard {
 }
 
 /// A checked sweep with its base scenario.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Plan {
     pub file: SweepFile,
     pub base: Scenario,

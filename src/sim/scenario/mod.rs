@@ -370,13 +370,6 @@ pub struct Scenario {
 #[derive(Debug, Default)]
 pub struct ModelCache(std::sync::Mutex<std::collections::HashMap<PathBuf, LinearModel>>);
 
-impl Clone for ModelCache {
-    fn clone(&self) -> Self {
-        let models = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        ModelCache(std::sync::Mutex::new(models.clone()))
-    }
-}
-
 impl ModelCache {
     fn get(&self, path: &Path) -> Option<LinearModel> {
         let models = self.0.lock().unwrap_or_else(|e| e.into_inner());
