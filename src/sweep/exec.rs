@@ -130,6 +130,7 @@ pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepEr
     }
     let mut logs = logs_by_case_stem(&opts.out.join("logs"));
     let mut cut_logs = Vec::new();
+    let prepared = prepared_axes(plan);
     let mut groups: HashMap<u64, usize> = HashMap::new();
     let mut todo: Vec<(usize, u64)> = Vec::new();
     let mut shard_cases = 0;
@@ -161,7 +162,10 @@ pub fn missing_cases(plan: &Plan, opts: &ExecOptions) -> Result<Pending, SweepEr
                 }
             }
             let next = groups.len();
-            todo.push((*groups.entry(group_key(plan, &values)).or_insert(next), i));
+            todo.push((
+                *groups.entry(group_key(&prepared, &values)).or_insert(next),
+                i,
+            ));
         }
     }
     todo.sort_unstable();
@@ -195,14 +199,26 @@ fn logs_by_case_stem(dir: &Path) -> HashMap<String, Vec<PathBuf>> {
     logs
 }
 
+/// The indices of the axes that set one of [`PREPARED_FIELDS`] (plant
+/// perturbations included): what [`group_key`] hashes of each case.
+fn prepared_axes(plan: &Plan) -> Vec<usize> {
+    plan.file
+        .axes
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| PREPARED_FIELDS.iter().any(|f| overlaps(&a.path, f)))
+        .map(|(i, _)| i)
+        .collect()
+}
+
 /// A hash of what a case needs of its plant and law: its values on the
-/// axes that set one of [`PREPARED_FIELDS`] (plant perturbations
-/// included), the rest of its scenario being the base's. Cases of one key
+/// axes `prepared` ([`prepared_axes`]), the rest of its scenario being
+/// the base's. Cases of one key
 /// can share a prepared plant; the key only orders the queue (whether a
 /// plant can be kept is [`Prepared::retarget`]'s to say), so two spellings
 /// of one value, or a collision, cost a trim at most. It hashes a few
 /// values, never the models: printing a 64-state model took 0.6 ms a case.
-fn group_key(plan: &Plan, case: &Case) -> u64 {
+fn group_key(prepared: &[usize], case: &Case) -> u64 {
     struct Hashing(DefaultHasher);
     impl std::fmt::Write for Hashing {
         fn write_str(&mut self, s: &str) -> std::fmt::Result {
@@ -211,10 +227,8 @@ fn group_key(plan: &Plan, case: &Case) -> u64 {
         }
     }
     let mut h = Hashing(DefaultHasher::new());
-    for (i, (axis, value)) in plan.file.axes.iter().zip(&case.values).enumerate() {
-        if PREPARED_FIELDS.iter().any(|f| overlaps(&axis.path, f)) {
-            let _ = write!(h, "{i}={value:?};");
-        }
+    for &i in prepared {
+        let _ = write!(h, "{i}={:?};", case.values[i]);
     }
     h.0.finish()
 }
