@@ -377,6 +377,16 @@ fn the_sweep_id_covers_the_models_of_a_schedule_an_axis_names() {
     );
 }
 
+/// A shard file's line (its newline included) for case `case` of the
+/// sweep `sweep_id`, flown to its end and passing, with no values or
+/// metrics: results written without flying, for the tests that need many.
+fn passing_line(sweep_id: &str, case: u64, shard: &str) -> String {
+    let line = serde_json::json!({"sweep_id": sweep_id, "case": case, "shard": shard,
+        "values": {}, "stop": "completed", "message": "", "pass": true, "failures": [],
+        "metrics": null, "trim": null, "log": null, "wall_s": 0.1});
+    format!("{line}\n")
+}
+
 /// Ctrl-C while a shard reads its cases flies nothing and says what the
 /// shard holds: its cases, and how many are already done.
 #[test]
@@ -420,13 +430,7 @@ fn ctrl_c_while_a_shard_reads_its_cases_reports_what_is_done() {
         serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
     let lines: String = (0..200_000u64)
         .step_by(2)
-        .map(|case| {
-            serde_json::json!({"sweep_id": plan["sweep_id"], "case": case, "shard": "0/1",
-                "values": {}, "stop": "completed", "message": "", "pass": true,
-                "failures": [], "metrics": null, "trim": null, "log": null, "wall_s": 0.1})
-            .to_string()
-                + "\n"
-        })
+        .map(|case| passing_line(plan["sweep_id"].as_str().unwrap(), case, "0/1"))
         .collect();
     std::fs::write(out.join("shard-0-of-1.jsonl"), lines).unwrap();
     assert_eq!(interrupted_run(), 100_000);
@@ -449,13 +453,9 @@ fn a_report_merges_more_shard_files_than_it_may_hold_open() {
         "criteria": null});
     std::fs::write(results.join("plan.json"), plan.to_string()).unwrap();
     for case in 0..SHARDS {
-        let line = serde_json::json!({"sweep_id": "s", "case": case,
-            "shard": format!("{case}/{SHARDS}"), "values": {}, "stop": "completed",
-            "message": "", "pass": true, "failures": [], "metrics": null, "trim": null,
-            "log": null, "wall_s": 0.1});
         std::fs::write(
             results.join(format!("shard-{case}-of-{SHARDS}.jsonl")),
-            format!("{line}\n"),
+            passing_line("s", case, &format!("{case}/{SHARDS}")),
         )
         .unwrap();
     }
