@@ -106,3 +106,92 @@ fn three_local_shards_equal_the_unsharded_jsbsim_run_bit_for_bit() {
         assert_eq!(w, s, "case {} differs between the shardings", w["case"]);
     }
 }
+
+/// The shard's lines, by case.
+fn lines_by_case(shard_file: &Path) -> std::collections::BTreeMap<u64, String> {
+    std::fs::read_to_string(shard_file)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            (v["case"].as_u64().unwrap(), l.to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn refly_flies_again_the_cases_a_failed_host_cut_and_only_those() {
+    let dir = tempfile::tempdir().unwrap();
+    // Cases alternate 0.3 s and 1 s; a host that exits at frame 500 (of
+    // 1 kHz) cuts every 1 s case and none of the 0.3 s ones.
+    let file = sweep_on(
+        dir.path(),
+        "refly",
+        "jsbsim-de-10mph.toml",
+        "[[axis]]\npath = \"initial.u\"\ngrid = [\"0 mph\", \"1 mph\"]\n\
+         [[axis]]\npath = \"run.duration_s\"\ngrid = [0.3, 1]\n",
+    );
+    let out = dir.path().join("out");
+    let run = |fault: Option<&str>, refly: &[&str]| {
+        let mut cmd = std::process::Command::new(sweep_support::HELI);
+        cmd.args(["sweep", "run", "--jobs", "1", "--json", "--out"])
+            .arg(&out)
+            .arg(&file)
+            .args(refly);
+        match fault {
+            Some(f) => cmd.env("HELI_HOST_FAULT", f),
+            None => cmd.env_remove("HELI_HOST_FAULT"),
+        };
+        let o = cmd.output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let first = run(Some("exit@500"), &[]);
+    assert_eq!(first["flown"], 4, "{first}");
+    let shard_file = out.join("shard-0-of-1.jsonl");
+    let before = lines_by_case(&shard_file);
+    let stops: Vec<String> = before
+        .values()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["stop"].to_string())
+        .collect();
+    let cut = "\"host_exited\"";
+    assert_eq!(stops.iter().filter(|s| *s == cut).count(), 2, "{stops:?}");
+    let logs = || std::fs::read_dir(out.join("logs")).unwrap().count();
+    assert_eq!(logs(), 2, "a kept log per failing case");
+
+    // Plain resume flies nothing; a stop no line can carry is refused.
+    assert_eq!(run(None, &[])["flown"], 0);
+    let o = heli(
+        &["sweep", "run", "--refly", "host_exited,bogus", "--out"],
+        &[&out, &file],
+    );
+    sweep_support::assert_fails_with(&o, 2, "--refly \"bogus\": not a stop");
+    assert_eq!(lines_by_case(&shard_file), before);
+
+    let again = run(None, &["--refly", "host_exited,timeout"]);
+    assert_eq!(
+        (&again["refly_cases"], &again["flown"], &again["skipped"]),
+        (&2.into(), &2.into(), &2.into()),
+        "{again}"
+    );
+    assert_eq!(again["removed_logs"], 2, "the re-flown cases' old logs");
+    assert_eq!(logs(), 0);
+    let after = lines_by_case(&shard_file);
+    for (case, line) in &before {
+        if line.contains(cut) {
+            assert!(
+                after[case].contains("\"stop\":\"completed\""),
+                "{}",
+                after[case]
+            );
+        } else {
+            assert_eq!(&after[case], line, "case {case} was not to fly again");
+        }
+    }
+    // As if the host had never failed.
+    let fresh = dir.path().join("fresh");
+    assert_eq!(
+        results(&out),
+        run_and_report(&file, &fresh, &["--jobs", "1"])
+    );
+}

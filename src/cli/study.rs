@@ -179,6 +179,7 @@ fn envelope_sweep(
         keep_logs: crate::sweep::exec::KeepLogs::Failed,
         flight: crate::run::FlightOptions::default(),
         progress: true,
+        refly: vec![],
     };
     let outcome = crate::sweep::exec::run_shard(&plan, &opts).map_err(failure)?;
     if outcome.interrupted {

@@ -6,15 +6,19 @@
 //!   read and checked). `--json`: `{"name", "sweep_id", "cases", "axes":
 //!   [{"path", "kind", "unit"}], "list": [{"case", "values": {PATH: VALUE}}]}`.
 //! - `heli sweep run FILE --out DIR [--shard I/N] [--jobs N] [--keep-logs
-//!   none|failed|all] [--log-compression C] [--log-encoding json|cdr]`
-//!   flies the shard's cases not yet in DIR (its logs written as `heli
-//!   run`'s). It exits 0
+//!   none|failed|all] [--refly STOP,...] [--log-compression C]
+//!   [--log-encoding json|cdr]` flies the shard's cases not yet in DIR
+//!   (its logs written as `heli run`'s), and first, with `--refly`, drops
+//!   the lines of the shard's own file whose `stop` is one of those named,
+//!   so that those cases fly again. It exits 0
 //!   when every case of the shard has its line (failing cases included: the
 //!   report judges them), 130 when interrupted, 2 for a bad sweep file or
 //!   shard, 3 when the results cannot be written. `--json`: `{"sweep_id",
 //!   "shard", "shard_cases", "skipped", "flown", "failed", "interrupted",
-//!   "removed_logs", "wall_s", "results"}` (`removed_logs`: the cut logs
-//!   of unfinished flights deleted first; `shard_cases` and `skipped`, the
+//!   "removed_logs", "refly_cases", "wall_s", "results"}` (`removed_logs`:
+//!   the logs of cases with no line deleted first, cut flights' and the
+//!   re-flown cases' old ones; `refly_cases`: the lines `--refly`
+//!   dropped; `shard_cases` and `skipped`, the
 //!   shard's cases and those already done, are whole even when Ctrl-C
 //!   came while they were read).
 //! - `heli sweep report DIR... [--out DIR]` merges the shards into
@@ -78,6 +82,12 @@ struct RunArgs {
     /// Which runs' MCAP logs to keep in DIR/logs.
     #[arg(long, value_enum, default_value = "failed")]
     keep_logs: KeepLogs,
+    /// Fly again the shard's cases recorded with these stops, e.g.
+    /// host_exited,timeout,not_run (a comma-separated list; any stop a
+    /// line can carry: completed, diverged, limit_cycle, host_exited,
+    /// timeout, error, interrupted, not_run).
+    #[arg(long, value_delimiter = ',', value_name = "STOP,...")]
+    refly: Vec<String>,
     #[command(flatten)]
     log: LogFormatArgs,
     /// Print the shard's summary as JSON.
@@ -198,6 +208,7 @@ fn run_cmd(args: RunArgs) -> CliResult {
             ..FlightOptions::default()
         },
         progress: true,
+        refly: args.refly,
     };
     let o = run_shard(&plan, &opts).map_err(sweep_failure)?;
     if args.json {
@@ -206,14 +217,19 @@ fn run_cmd(args: RunArgs) -> CliResult {
             serde_json::to_string_pretty(&json!({
                 "sweep_id": plan.sweep_id, "shard": shard.to_string(), "shard_cases": o.shard_cases,
                 "skipped": o.skipped, "flown": o.flown, "failed": o.failed,
-                "interrupted": o.interrupted, "removed_logs": o.removed_logs, "wall_s": o.wall_s,
+                "interrupted": o.interrupted, "removed_logs": o.removed_logs,
+                "refly_cases": o.refly_cases, "wall_s": o.wall_s,
                 "results": args.out.join(shard.file_name()),
             }))
             .expect("JSON serializes")
         );
     } else {
+        let again = match o.refly_cases {
+            0 => String::new(),
+            n => format!(", {n} of them again"),
+        };
         println!(
-            "sweep {} shard {shard}: {} cases, {} already done, {} flown ({} failing the criteria) in {:.1} s -> {}",
+            "sweep {} shard {shard}: {} cases, {} already done, {} flown ({} failing the criteria{again}) in {:.1} s -> {}",
             plan.file.name,
             o.shard_cases,
             o.skipped,

@@ -9,6 +9,7 @@
 //! - `max_peak`: per state, the peak |error| at most this quantity, in any
 //!   unit of the state's dimension.
 
+use super::record::NOT_RUN;
 use crate::log::schema::StopKind;
 use crate::model::Signal;
 use crate::run::FlightReport;
@@ -27,6 +28,14 @@ const STOPS: [StopKind; 7] = [
     StopKind::Error,
     StopKind::Interrupted,
 ];
+
+/// The `stop` names a case's line can carry: a run's stop reason, or
+/// [`NOT_RUN`] (`heli sweep run --refly` picks from these).
+pub fn recorded_stops() -> Vec<&'static str> {
+    let mut names: Vec<&str> = STOPS.iter().map(|k| k.as_str()).collect();
+    names.push(NOT_RUN);
+    names
+}
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -21,10 +21,24 @@
 //! results file is locked for the whole run, before the results are read
 //! ([`super::record::open_for_append`]), so no other run of the shard is
 //! flying those cases.
+//!
+//! # Re-flying
+//!
+//! A case whose flight failed for a reason outside it (its host killed,
+//! a timeout on a loaded node, a host that would not start) has its line,
+//! and a resumed shard skips it like any other. [`ExecOptions::refly`]
+//! names the `stop`s to fly again: the run first drops those cases'
+//! lines from the shard's own file ([`super::record::drop_records`]), so
+//! they are missing, and their kept logs, now named for a missing case, go
+//! with the cut logs. Lines of the shard's cases in other files (the
+//! directory sharded otherwise before) are not touched.
 
+use super::criteria::recorded_stops;
 use super::file::{overlaps, SweepError};
 use super::plan::{case_suffix, Case, CaseScenario, Plan, Shard};
-use super::record::{for_each_record, open_for_append, write_plan, CaseRecord};
+use super::record::{
+    drop_records, for_each_record, open_for_append, write_plan, CaseRecord, NOT_RUN,
+};
 use crate::link::spin_suits;
 use crate::log::schema::StopKind;
 use crate::run::flight::{FlightError, FlightOptions, FlightReport, PreflightPolicy};
@@ -64,6 +78,9 @@ pub struct ExecOptions {
     pub flight: FlightOptions,
     /// Progress on stderr (a bar on a terminal, a line per 5 % otherwise).
     pub progress: bool,
+    /// Cases of the shard whose line in its own file has one of these
+    /// `stop`s are flown again (module doc, "Re-flying").
+    pub refly: Vec<String>,
 }
 
 /// What a shard did.
@@ -80,6 +97,8 @@ pub struct ShardOutcome {
     pub interrupted: bool,
     /// Logs of unfinished flights deleted before flying ([`Pending::cut_logs`]).
     pub removed_logs: usize,
+    /// Cases whose lines [`ExecOptions::refly`] dropped, to fly again.
+    pub refly_cases: usize,
     pub wall_s: f64,
 }
 
@@ -236,11 +255,34 @@ fn group_key(prepared: &[usize], case: &Case) -> u64 {
 /// Flies the shard's missing cases (module doc).
 pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepError> {
     let started = Instant::now();
+    let known = recorded_stops();
+    if let Some(bad) = opts.refly.iter().find(|s| !known.contains(&s.as_str())) {
+        return Err(SweepError::Refly {
+            name: bad.clone(),
+            known: known.join(", "),
+        });
+    }
     write_plan(&opts.out, &plan.record())?;
     // Locked before the results are read: what is missing stays missing
     // until this run flies it.
     let shard_path = opts.out.join(opts.shard.file_name());
-    let writer = Mutex::new(open_for_append(&opts.out, &shard_path)?);
+    let mut writer = open_for_append(&opts.out, &shard_path)?;
+    let mut refly_cases = 0;
+    if !opts.refly.is_empty() {
+        let (file, dropped) = drop_records(&opts.out, &shard_path, &plan.sweep_id, writer, |r| {
+            opts.shard.holds(r.case) && r.case < plan.total() && opts.refly.contains(&r.stop)
+        })?;
+        (writer, refly_cases) = (file, dropped.len());
+        if opts.progress && refly_cases > 0 {
+            eprintln!(
+                "heli sweep {} shard {}: flying {refly_cases} case(s) again ({})",
+                shown(&plan.file.name),
+                opts.shard,
+                opts.refly.join(", ")
+            );
+        }
+    }
+    let writer = Mutex::new(writer);
     let Pending {
         order,
         shard_cases,
@@ -256,6 +298,7 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
             failed: 0,
             interrupted,
             removed_logs: 0,
+            refly_cases,
             wall_s: started.elapsed().as_secs_f64(),
         });
     }
@@ -378,6 +421,7 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
         failed: failed.into_inner(),
         interrupted: interrupted.into_inner(),
         removed_logs: cut_logs.len(),
+        refly_cases,
         wall_s: started.elapsed().as_secs_f64(),
     })
 }
@@ -455,7 +499,7 @@ fn to_record(
             }
         }
         Err(e) => CaseRecord {
-            stop: "not_run".into(),
+            stop: NOT_RUN.into(),
             message: e.to_string(),
             failures: vec![format!("not run: {e}")],
             ..base
@@ -563,6 +607,7 @@ mod tests {
             keep_logs: KeepLogs::None,
             flight: FlightOptions::default(),
             progress: false,
+            refly: vec![],
         };
         std::fs::create_dir(&opts.out).unwrap();
         let pending = missing_cases(&plan, &opts).unwrap();

@@ -55,6 +55,8 @@ pub enum SweepError {
     },
     #[error("--shard {0}: expected I/N with 0 <= I < N, e.g. 0/4")]
     Shard(String),
+    #[error("--refly {name:?}: not a stop a case is recorded with ({known})")]
+    Refly { name: String, known: String },
     #[error("results directory {dir}: {problem}")]
     Results { dir: PathBuf, problem: String },
     #[error("results directory {dir}: {source}")]

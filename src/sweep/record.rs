@@ -29,6 +29,9 @@ use std::path::{Path, PathBuf};
 
 pub const RESULTS_FORMAT: &str = "heli-sweep-results/1";
 pub const PLAN_FILE: &str = "plan.json";
+/// The `stop` of a case that could not start: its plant or controller
+/// failed before the first frame (the line's `message` says how).
+pub const NOT_RUN: &str = "not_run";
 
 /// One axis as the results describe it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -391,6 +394,89 @@ pub fn open_for_append(dir: &Path, path: &Path) -> Result<std::fs::File, SweepEr
     Ok(f)
 }
 
+/// Drops the lines of the shard file `path` (open and locked as
+/// [`open_for_append`] left it) whose record `drop` picks, so that those
+/// cases are missing again; returns the handle to append to and the
+/// records dropped. The other lines are kept byte for byte. The file is
+/// replaced whole, by rename: a kill part-way leaves the old file or the
+/// new one, never half of each. The new file is locked before it takes
+/// the old one's place, so the shard stays locked throughout.
+pub fn drop_records(
+    dir: &Path,
+    path: &Path,
+    sweep_id: &str,
+    mut file: std::fs::File,
+    mut drop: impl FnMut(&CaseRecord) -> bool,
+) -> Result<(std::fs::File, Vec<CaseRecord>), SweepError> {
+    use std::io::Write;
+    file.seek(SeekFrom::Start(0)).map_err(io(dir))?;
+    let mut kept = Vec::new();
+    let mut dropped = Vec::new();
+    {
+        let mut reader = std::io::BufReader::new(&mut file);
+        let mut line = Vec::new();
+        for n in 1.. {
+            match next_line(&mut reader, &mut line).map_err(io(dir))? {
+                Line::Whole(_) => {}
+                // `open_for_append` cut a last line without its newline.
+                Line::End => break,
+                Line::TooLong => {
+                    return Err(line_problem(
+                        dir,
+                        path,
+                        format!("line {n} is longer than {MAX_RECORD_BYTES} bytes"),
+                    ))
+                }
+            }
+            if line.trim_ascii().is_empty() {
+                kept.extend_from_slice(&line);
+                continue;
+            }
+            let r = parse_line(&line, sweep_id)
+                .map_err(|e| line_problem(dir, path, format!("line {n}: {e}")))?;
+            if drop(&r) {
+                dropped.push(r);
+            } else {
+                kept.extend_from_slice(&line);
+            }
+        }
+    }
+    if dropped.is_empty() {
+        file.seek(SeekFrom::End(0)).map_err(io(dir))?;
+        return Ok((file, dropped));
+    }
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    // A leading dot: never taken for a shard file (`for_each_record`).
+    let tmp = dir.join(format!(".{}.rewrite", name.unwrap_or_default()));
+    let write = |source| SweepError::ResultsWrite {
+        action: "writing",
+        path: tmp.clone(),
+        source,
+    };
+    // One left by a run killed here is stale: this run holds the shard's lock.
+    match std::fs::remove_file(&tmp) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(write(e)),
+        _ => {}
+    }
+    let mut new = std::fs::OpenOptions::new()
+        .read(true)
+        .append(true)
+        .create_new(true)
+        .open(&tmp)
+        .map_err(write)?;
+    // As `open_for_append`: a file system without locks runs unlocked.
+    let _ = new.try_lock();
+    new.write_all(&kept).map_err(write)?;
+    new.sync_all().map_err(write)?;
+    std::fs::rename(&tmp, path).map_err(|source| SweepError::ResultsWrite {
+        action: "writing",
+        path: path.to_path_buf(),
+        source,
+    })?;
+    new.seek(SeekFrom::End(0)).map_err(io(dir))?;
+    Ok((new, dropped))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -474,6 +560,59 @@ mod tests {
         drop(first);
         drop(open_for_append(dir.path(), &path).unwrap());
         assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{line}\n"));
+    }
+
+    #[test]
+    fn dropped_lines_go_and_the_rest_stay_byte_for_byte_under_the_lock() {
+        let (dir, path, line0) = cut_shard_file();
+        let failed = |case| CaseRecord {
+            stop: "host_exited".into(),
+            pass: false,
+            ..record(case)
+        };
+        let f = open_for_append(dir.path(), &path).unwrap();
+        let mut writer = &f;
+        for r in [failed(1), record(2), failed(3)] {
+            writeln!(writer, "{}", serde_json::to_string(&r).unwrap()).unwrap();
+        }
+        let before = std::fs::read_to_string(&path).unwrap();
+        // Picking nothing leaves the file as it is.
+        let (f, none) = drop_records(dir.path(), &path, "abc", f, |_| false).unwrap();
+        assert!(none.is_empty());
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), before);
+        let (f, dropped) =
+            drop_records(dir.path(), &path, "abc", f, |r| r.stop == "host_exited").unwrap();
+        assert_eq!(dropped, vec![failed(1), failed(3)]);
+        let line2 = serde_json::to_string(&record(2)).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            format!("{line0}\n{line2}\n")
+        );
+        assert_eq!(
+            read_records(dir.path(), "abc").unwrap(),
+            vec![record(0), record(2)]
+        );
+        // The handle appends to the new file, which is still locked.
+        let e = open_for_append(dir.path(), &path).unwrap_err().to_string();
+        assert!(e.contains("locked by another run of this shard"), "{e}");
+        let mut writer = &f;
+        writeln!(writer, "{}", serde_json::to_string(&record(1)).unwrap()).unwrap();
+        let got = read_records(dir.path(), "abc").unwrap();
+        assert_eq!(got, vec![record(0), record(2), record(1)]);
+        // Only the shard file is left: no rewrite file beside it.
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![path.file_name().unwrap().to_owned()]);
+        // A line of another sweep is refused, naming the file and line.
+        drop(f);
+        std::fs::write(&path, format!("{line0}\n")).unwrap();
+        let f = open_for_append(dir.path(), &path).unwrap();
+        let e = drop_records(dir.path(), &path, "other", f, |_| true)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 1: a case of sweep"), "{e}");
     }
 
     #[test]

@@ -346,6 +346,7 @@ fn measure(
         keep_logs: KeepLogs::None,
         flight: crate::run::FlightOptions::default(),
         progress: false,
+        refly: vec![],
     };
     let o = run_shard(&plan, &opts).map_err(Failure::runtime)?;
     let records = read_records(&out, &plan.sweep_id).map_err(Failure::runtime)?;
