@@ -4,6 +4,7 @@
 //! `logs/latest` points at.
 
 use super::exit::Exit;
+use super::run::LogFormatArgs;
 use super::{CliResult, Failure};
 use crate::run::log_name::RunDir;
 use crate::study::{self, claims::Verdict, Progress, StudyOptions};
@@ -43,6 +44,8 @@ struct PaperArgs {
     /// OUT/sweep and add its report to the study's.
     #[arg(long)]
     sweep: bool,
+    #[command(flatten)]
+    log: LogFormatArgs,
 }
 
 /// Where the default run directories go.
@@ -97,6 +100,7 @@ pub fn run(args: Args) -> CliResult {
     eprintln!("heli study: writing into {}", out.display());
     let mut options = StudyOptions::paper(out);
     options.seed = args.seed;
+    options.log_format = args.log.log_format();
     if let Some(dir) = args.scenarios_dir {
         options.scenarios_dir = dir;
     }
@@ -153,7 +157,7 @@ pub fn run(args: Args) -> CliResult {
     );
     if args.sweep {
         stages.stage("fly the envelope sweep");
-        envelope_sweep(&options.out_dir, options.jobs, &written.report)?;
+        envelope_sweep(&options, &written.report)?;
     }
     println!("report: {}", written.report.display());
     Ok(Exit::Success)
@@ -164,11 +168,8 @@ pub const ENVELOPE_SWEEP: &str = "scripts/sweeps/envelope.toml";
 
 /// Flies the envelope sweep into `out/sweep`, writes its report there and
 /// appends its summary to the study's `report`.
-fn envelope_sweep(
-    out: &std::path::Path,
-    jobs: usize,
-    report: &std::path::Path,
-) -> Result<(), Failure> {
+fn envelope_sweep(options: &StudyOptions, report: &std::path::Path) -> Result<(), Failure> {
+    let (out, jobs) = (&options.out_dir, options.jobs);
     let plan = super::sweep::load_plan(&crate::pyenv::project_root().join(ENVELOPE_SWEEP))?;
     let dir = out.join("sweep");
     let failure = |e: crate::sweep::SweepError| Failure::runtime(e);
@@ -177,7 +178,10 @@ fn envelope_sweep(
         shard: crate::sweep::plan::Shard::WHOLE,
         jobs,
         keep_logs: crate::sweep::exec::KeepLogs::Failed,
-        flight: crate::run::FlightOptions::default(),
+        flight: crate::run::FlightOptions {
+            log_format: options.log_format,
+            ..crate::run::FlightOptions::default()
+        },
         progress: true,
         refly: vec![],
     };

@@ -39,7 +39,7 @@ use crate::design::{self, ControllerReport, DeDesign, DesignError};
 use crate::link::{self, BlockingSession, HostConfig, Timeouts};
 use crate::model::LinearModel;
 use crate::replay::{replay_log, Comparison};
-use crate::run::{fly_all, FlightOptions, FlightReport};
+use crate::run::{fly_all, FlightOptions, FlightReport, LogFormat};
 use crate::sim::scenario::Scenario;
 use crate::units::{Speed, SpeedUnit};
 use nalgebra::DMatrix;
@@ -107,6 +107,8 @@ pub struct StudyOptions {
     pub scenarios_dir: PathBuf,
     /// Runs flown at once (one JSBSim host each).
     pub jobs: usize,
+    /// How the run logs are written (`heli run`'s `--log-encoding`, `--log-compression`).
+    pub log_format: LogFormat,
 }
 
 impl StudyOptions {
@@ -125,6 +127,7 @@ impl StudyOptions {
             nominal: mph(10.0),
             scenarios_dir: root.join("scripts/scenarios"),
             jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            log_format: LogFormat::default(),
         }
     }
 }
@@ -344,6 +347,7 @@ pub fn paper_study(
         .collect();
     let flight = FlightOptions {
         log_dir: Some(out.join("logs")),
+        log_format: options.log_format,
         ..FlightOptions::default()
     };
     let flown = fly_all(&loaded, &flight, options.jobs);
@@ -380,7 +384,7 @@ pub fn paper_study(
             transition: &transition,
         },
         (&jsbsim_designs, &nominal, &nominal_file),
-        options.jobs,
+        (options.jobs, options.log_format),
         progress,
     )?;
     timings.design_s += realistic.design_s;

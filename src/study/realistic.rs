@@ -35,7 +35,7 @@ use crate::design::gains::{DeRecord, GainsFile};
 use crate::design::schedule::schedule_of_robust_gain;
 use crate::design::{self, preset, ControllerReport, DeOutcome, DesignError};
 use crate::model::LinearModel;
-use crate::run::{fly_all, FlightOptions};
+use crate::run::{fly_all, FlightOptions, LogFormat};
 use crate::sim::scenario::Scenario;
 use crate::sim::schedule::GainSchedule;
 use crate::units::{Speed, SpeedUnit};
@@ -264,13 +264,13 @@ pub struct Templates<'a> {
 /// Designs the preset's controllers, writes every case's gains and
 /// scenario under `out/realistic/`, and flies them `jobs` at a time.
 /// `paper_designs` are the `ideal` section's JSBSim designs with the model
-/// they were made on.
+/// they were made on; the runs' logs are written in `log_format`.
 pub fn fly_realistic(
     out: &Path,
     root: &Path,
     templates: Templates,
     paper_designs: (&[Robustness], &LinearModel, &Path),
-    jobs: usize,
+    (jobs, log_format): (usize, LogFormat),
     progress: &mut dyn Progress,
 ) -> Result<Realistic, StudyError> {
     let dir = out.join("realistic");
@@ -397,6 +397,7 @@ pub fn fly_realistic(
         .collect();
     let flight = FlightOptions {
         log_dir: Some(logs_dir),
+        log_format,
         ..FlightOptions::default()
     };
     let flown = fly_all(&loaded, &flight, jobs);
