@@ -195,3 +195,44 @@ fn refly_flies_again_the_cases_a_failed_host_cut_and_only_those() {
         run_and_report(&file, &fresh, &["--jobs", "1"])
     );
 }
+
+#[test]
+fn the_case_after_a_nan_flies_on_a_fresh_host() {
+    let dir = tempfile::tempdir().unwrap();
+    // Case 0's host goes NaN at its frame 100 and, as a JSBSim may, holds
+    // the NaN through resets; case 1 is over before a fresh host's frame 100.
+    let file = sweep_on(
+        dir.path(),
+        "nan",
+        "jsbsim-de-10mph.toml",
+        "[[axis]]\npath = \"run.duration_s\"\ngrid = [0.5, 0.05]\n",
+    );
+    let out = dir.path().join("out");
+    let o = std::process::Command::new(sweep_support::HELI)
+        .args([
+            "sweep",
+            "run",
+            "--jobs",
+            "1",
+            "--keep-logs",
+            "none",
+            "--out",
+        ])
+        .arg(&out)
+        .arg(&file)
+        .env("HELI_HOST_FAULT", "nan@100")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: Vec<serde_json::Value> = lines_by_case(&out.join("shard-0-of-1.jsonl"))
+        .values()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(r[0]["stop"], "diverged", "{}", r[0]);
+    assert!(
+        r[0]["message"].as_str().unwrap().contains("is not finite"),
+        "{}",
+        r[0]
+    );
+    assert_eq!(r[1]["stop"], "completed", "{}", r[1]);
+}

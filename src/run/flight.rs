@@ -28,7 +28,7 @@ use crate::sim::delayed::DelayedPlant;
 use crate::sim::law::LawError;
 use crate::sim::limit_cycle::LimitCycle;
 use crate::sim::metrics::Metrics;
-use crate::sim::runner::{run, PlantError, PredictionError, RunError};
+use crate::sim::runner::{run, PlantError, PredictionError, RunError, StopReason};
 use crate::units::PhysUnit;
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -211,6 +211,11 @@ pub struct FlightReport {
     /// not bind the law, with a warning).
     pub preflight: Option<Preflight>,
     pub warnings: Vec<String>,
+    /// Whether the plant may fly another run after a reset: not after a
+    /// host failure or an error, and not after a non-finite state (a
+    /// JSBSim that went NaN may hold it in what a reset does not set, and
+    /// would pass it to the next run).
+    pub plant_reusable: bool,
 }
 
 impl FlightReport {
@@ -295,6 +300,8 @@ impl Prepared<'_> {
         let mut warnings = scenario.warnings.clone();
         warnings.extend(self.preflight_warning.clone());
         let frames = recorder.frames();
+        let plant_reusable =
+            matches!(&result, Ok(s) if !matches!(s.stop, StopReason::NonFinite { .. }));
         let (stop, message, metrics, prediction_error, closed_loop) = match result {
             Ok(summary) => {
                 let (stop, message) = match (&summary.stop, &limit_cycle) {
@@ -392,6 +399,7 @@ impl Prepared<'_> {
             perturbation,
             preflight: self.preflight.clone(),
             warnings,
+            plant_reusable,
         })
     }
 

@@ -9,7 +9,8 @@
 //! trim or perturbation on the same plant and frame rate trims the worker's
 //! running host anew ([`prepare_perturbed`]); a worker starts a host only
 //! for another plant or frame rate, or after its host failed (exited, timed
-//! out: the next case starts a new one).
+//! out: the next case starts a new one) or its plant's state went
+//! non-finite ([`FlightReport::plant_reusable`]).
 //!
 //! Each finished case is one line appended to `DIR/shard-I-of-N.jsonl` and
 //! flushed at once ([`super::record`]); a case cut off by Ctrl-C is not
@@ -366,10 +367,9 @@ pub fn run_shard(plan: &Plan, opts: &ExecOptions) -> Result<ShardOutcome, SweepE
                     let case = &case;
                     let flown_case = fly_case(&mut host, case, &flight, fly_log_dir);
                     let Some((record, keep_host)) = flown_case.map(|f| {
-                        // After a host failure the plant is gone.
-                        let keep = f.as_ref().is_ok_and(|r| {
-                            matches!(r.stop, StopKind::Completed | StopKind::Diverged)
-                        });
+                        // After a host failure the plant is gone; after a
+                        // NaN it is started anew, so that no case inherits it.
+                        let keep = f.as_ref().is_ok_and(|r| r.plant_reusable);
                         (to_record(plan, opts, case, f), keep)
                     }) else {
                         interrupted.store(true, Ordering::Relaxed);
