@@ -377,6 +377,56 @@ fn the_sweep_id_covers_the_models_of_a_schedule_an_axis_names() {
     );
 }
 
+#[test]
+fn the_sweep_id_of_a_jsbsim_sweep_covers_the_host_sources() {
+    let dir = tempfile::tempdir().unwrap();
+    // A project root of its own (HELI_ROOT): the host and the aircraft.
+    let (repo, root) = (Path::new(sweep_support::ROOT), dir.path().join("root"));
+    for sub in ["scripts/plant", "aircraft/xcell60/Engines"] {
+        std::fs::create_dir_all(root.join(sub)).unwrap();
+        for entry in std::fs::read_dir(repo.join(sub)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|x| x == "py" || x == "xml") {
+                std::fs::copy(&path, root.join(sub).join(path.file_name().unwrap())).unwrap();
+            }
+        }
+    }
+    for file in ["scripts/jsbsim_host.py", "aircraft/xcell60/xcell60.xml"] {
+        std::fs::copy(repo.join(file), root.join(file)).unwrap();
+    }
+    let id = |scenario: &str| {
+        let file = sweep_on(
+            dir.path(),
+            "s",
+            scenario,
+            "[[axis]]\npath = \"run.duration_s\"\ngrid = [0.5, 1]\n",
+        );
+        let o = Command::new(sweep_support::HELI)
+            .args(["sweep", "plan", "--json"])
+            .arg(&file)
+            .env("HELI_ROOT", &root)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["sweep_id"].as_str().unwrap().to_string()
+    };
+    let (jsbsim, linear) = (id("jsbsim-de-10mph.toml"), id("paper-defc-linear.toml"));
+    assert_eq!(id("jsbsim-de-10mph.toml"), jsbsim, "one sweep, one id");
+    let trim = root.join("scripts/plant/trim.py");
+    std::fs::write(&trim, std::fs::read_to_string(&trim).unwrap() + "\n").unwrap();
+    assert_ne!(
+        id("jsbsim-de-10mph.toml"),
+        jsbsim,
+        "the host's trim was edited"
+    );
+    assert_eq!(
+        id("paper-defc-linear.toml"),
+        linear,
+        "a linear plant runs no host"
+    );
+}
+
 /// A shard file's line (its newline included) for case `case` of the
 /// sweep `sweep_id`, flown to its end and passing, with no values or
 /// metrics: results written without flying, for the tests that need many.

@@ -21,6 +21,9 @@ use tokio::task::JoinHandle;
 
 /// The host script, relative to the project root.
 pub const HOST_SCRIPT: &str = "scripts/jsbsim_host.py";
+/// The host's Python package (the plant, its trim and linearization),
+/// beside [`HOST_SCRIPT`], which imports it from there.
+pub const HOST_PACKAGE: &str = "plant";
 /// The aircraft directory, relative to the project root.
 pub const AIRCRAFT_DIR: &str = "aircraft";
 /// The aircraft the project flies.

@@ -118,7 +118,8 @@
 //! [`record`]), kept logs in `DIR/logs/`. `heli sweep report DIR...` reads
 //! them back. The identity (`sweep_id`) hashes the sweep file, the base
 //! scenario and the contents of the files they name (models, gains, a
-//! schedule and its point models, the JSBSim aircraft's XML), and of
+//! schedule and its point models, the JSBSim aircraft's XML and the
+//! host's Python sources), and of
 //! those that each cell's scenario reads where a grid or choice value
 //! names a file or an aircraft (a schedule per cell with its point
 //! models): a run into a directory of results from before such a file

@@ -7,7 +7,7 @@ use super::path;
 use super::perturb::{self, PerturbError};
 use super::record::{AxisRecord, PlanRecord, RESULTS_FORMAT};
 use super::value::Distribution;
-use crate::link::host::AIRCRAFT_DIR;
+use crate::link::host::{AIRCRAFT_DIR, HOST_PACKAGE, HOST_SCRIPT};
 use crate::link::PlantPerturbation;
 use crate::pyenv::project_root;
 use crate::sim::scenario::{ModelCache, PlantSpec, Scenario};
@@ -96,6 +96,23 @@ fn fnv1a64(parts: &[&str]) -> u64 {
         }
     }
     h
+}
+
+/// The JSBSim host's Python sources: its script and the `plant` package
+/// beside it, in name order. They make the JSBSim plant as much as the
+/// aircraft's XML does (the servos, governor and sensors of a profile).
+fn host_sources() -> Result<Vec<PathBuf>, String> {
+    let script = project_root().join(HOST_SCRIPT);
+    let package = script.with_file_name(HOST_PACKAGE);
+    let mut sources: Vec<PathBuf> = std::fs::read_dir(&package)
+        .map_err(|e| format!("JSBSim host sources {}: {e}", package.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "py"))
+        .collect();
+    sources.sort();
+    sources.insert(0, script);
+    Ok(sources)
 }
 
 /// What a case's scenario name (and so its log's name) ends in: `-case`
@@ -292,8 +309,9 @@ impl Plan {
     /// files the base scenario reads ([`Scenario::files`]); per grid or
     /// choice value that names a file (a model, gain or schedule file per
     /// cell) or an aircraft, that file and the files its cell's scenario
-    /// reads (a schedule's point models); and on a JSBSim plant each
-    /// aircraft's XML files (the model and its engines). Their contents,
+    /// reads (a schedule's point models); and on a JSBSim plant the host's
+    /// Python sources ([`host_sources`]) and each aircraft's XML files (the
+    /// model and its engines). Their contents,
     /// not their paths, go into the sweep's identity: a model edited
     /// between two runs into one directory makes another sweep, and one
     /// sweep has one identity wherever it is run from. A cell whose
@@ -332,6 +350,9 @@ impl Plan {
                     plants.push(cell.plant);
                 }
             }
+        }
+        if plants.iter().any(|p| matches!(p, PlantSpec::Jsbsim { .. })) {
+            paths.extend(host_sources()?);
         }
         let mut aircraft_seen = HashSet::new();
         for plant in &plants {
