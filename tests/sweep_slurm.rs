@@ -289,6 +289,8 @@ fn four_slurm_shards_merge_into_the_local_unsharded_result() {
         .arg(&sweep)
         .arg(&out)
         .arg("4")
+        // Options after `--` reach every task's `heli sweep run`.
+        .args(["--", "--keep-logs", "all"])
         .env("HELI", HELI));
     assert!(o.status.success(), "submit failed: {}", text(&o));
     let ids: Vec<String> = String::from_utf8_lossy(&o.stdout)
@@ -357,5 +359,14 @@ fn four_slurm_shards_merge_into_the_local_unsharded_result() {
             "case {} differs between Slurm shards and the local run",
             u["case"]
         );
+    }
+    // `-- --keep-logs all` reached the tasks: every case kept its log.
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&merged).unwrap()).unwrap();
+    for r in report["results"].as_array().unwrap() {
+        let log = r["log"]
+            .as_str()
+            .unwrap_or_else(|| panic!("no log kept: {r}"));
+        assert!(Path::new(log).is_file(), "case {}: no {log}", r["case"]);
     }
 }
