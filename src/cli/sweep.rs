@@ -269,3 +269,27 @@ fn report(args: ReportArgs) -> CliResult {
         Exit::Success
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Args as _;
+
+    /// `--refly`'s help lists the stops by hand; it must name each one
+    /// `heli sweep run` accepts.
+    #[test]
+    fn the_refly_help_names_every_stop_a_line_can_carry() {
+        let cmd = RunArgs::augment_args(clap::Command::new("run"));
+        let refly = cmd
+            .get_arguments()
+            .find(|a| a.get_id() == "refly")
+            .expect("--refly is an argument");
+        let help = refly.get_help().expect("--refly has help").to_string();
+        for stop in crate::sweep::criteria::recorded_stops() {
+            assert!(
+                help.contains(stop),
+                "--refly's help does not name {stop:?}: {help}"
+            );
+        }
+    }
+}

@@ -96,7 +96,8 @@ pub struct ShardOutcome {
     /// Of those, failing the criteria.
     pub failed: usize,
     pub interrupted: bool,
-    /// Logs of unfinished flights deleted before flying ([`Pending::cut_logs`]).
+    /// Logs of cases with no line deleted before flying ([`Pending::cut_logs`]):
+    /// unfinished flights', and the old logs of the cases flown again.
     pub removed_logs: usize,
     /// Cases whose lines [`ExecOptions::refly`] dropped, to fly again.
     pub refly_cases: usize,
