@@ -178,27 +178,50 @@ pub fn for_each_record(
     files.sort();
     for file in files {
         let mut reader = std::io::BufReader::new(open_regular(dir, &file, false)?);
-        let mut line = Vec::new();
         let mut offset = 0;
-        for n in 1.. {
-            let got = match next_line(&mut reader, &mut line).map_err(io(dir))? {
-                Line::Whole(got) => got,
-                Line::End => break,
-                Line::TooLong => {
-                    return Err(line_problem(
-                        dir,
-                        &file,
-                        format!("line {n} is longer than {MAX_RECORD_BYTES} bytes"),
-                    ))
-                }
-            };
-            if !line.trim_ascii().is_empty() {
-                let r = parse_line(&line, sweep_id)
-                    .map_err(|e| line_problem(dir, &file, format!("line {n}: {e}")))?;
+        read_lines(dir, &file, &mut reader, sweep_id, |line, record| {
+            if let Some(r) = record {
                 each(r, &file, offset);
             }
-            offset += got;
+            offset += line.len() as u64;
+            Ok(())
+        })?;
+    }
+    Ok(())
+}
+
+/// Reads the shard file `file` through `reader`, line by line (each within
+/// [`MAX_RECORD_BYTES`]), and hands `each` every whole line with its
+/// record (None for a blank line); a last line without its newline is no
+/// result and is not handed on (module doc).
+fn read_lines(
+    dir: &Path,
+    file: &Path,
+    reader: &mut impl BufRead,
+    sweep_id: &str,
+    mut each: impl FnMut(&[u8], Option<CaseRecord>) -> Result<(), SweepError>,
+) -> Result<(), SweepError> {
+    let mut line = Vec::new();
+    for n in 1.. {
+        match next_line(reader, &mut line).map_err(io(dir))? {
+            Line::Whole(_) => {}
+            Line::End => break,
+            Line::TooLong => {
+                return Err(line_problem(
+                    dir,
+                    file,
+                    format!("line {n} is longer than {MAX_RECORD_BYTES} bytes"),
+                ))
+            }
         }
+        let record = if line.trim_ascii().is_empty() {
+            None
+        } else {
+            let r = parse_line(&line, sweep_id)
+                .map_err(|e| line_problem(dir, file, format!("line {n}: {e}")))?;
+            Some(r)
+        };
+        each(&line, record)?;
     }
     Ok(())
 }
@@ -409,42 +432,6 @@ pub fn drop_records(
     mut drop: impl FnMut(&CaseRecord) -> bool,
 ) -> Result<(std::fs::File, Vec<CaseRecord>), SweepError> {
     use std::io::Write;
-    file.seek(SeekFrom::Start(0)).map_err(io(dir))?;
-    let mut kept = Vec::new();
-    let mut dropped = Vec::new();
-    {
-        let mut reader = std::io::BufReader::new(&mut file);
-        let mut line = Vec::new();
-        for n in 1.. {
-            match next_line(&mut reader, &mut line).map_err(io(dir))? {
-                Line::Whole(_) => {}
-                // `open_for_append` cut a last line without its newline.
-                Line::End => break,
-                Line::TooLong => {
-                    return Err(line_problem(
-                        dir,
-                        path,
-                        format!("line {n} is longer than {MAX_RECORD_BYTES} bytes"),
-                    ))
-                }
-            }
-            if line.trim_ascii().is_empty() {
-                kept.extend_from_slice(&line);
-                continue;
-            }
-            let r = parse_line(&line, sweep_id)
-                .map_err(|e| line_problem(dir, path, format!("line {n}: {e}")))?;
-            if drop(&r) {
-                dropped.push(r);
-            } else {
-                kept.extend_from_slice(&line);
-            }
-        }
-    }
-    if dropped.is_empty() {
-        file.seek(SeekFrom::End(0)).map_err(io(dir))?;
-        return Ok((file, dropped));
-    }
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
     // A leading dot: never taken for a shard file (`for_each_record`).
     let tmp = dir.join(format!(".{}.rewrite", name.unwrap_or_default()));
@@ -458,7 +445,7 @@ pub fn drop_records(
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(write(e)),
         _ => {}
     }
-    let mut new = std::fs::OpenOptions::new()
+    let new = std::fs::OpenOptions::new()
         .read(true)
         .append(true)
         .create_new(true)
@@ -466,7 +453,39 @@ pub fn drop_records(
         .map_err(write)?;
     // As `open_for_append`: a file system without locks runs unlocked.
     let _ = new.try_lock();
-    new.write_all(&kept).map_err(write)?;
+    // The kept lines stream to the new file: a shard file may hold
+    // hundreds of megabytes of records.
+    let mut kept = std::io::BufWriter::new(new);
+    let mut dropped = Vec::new();
+    let read = file
+        .seek(SeekFrom::Start(0))
+        .map_err(io(dir))
+        .and_then(|_| {
+            read_lines(
+                dir,
+                path,
+                &mut std::io::BufReader::new(&mut file),
+                sweep_id,
+                |line, record| {
+                    match record {
+                        Some(r) if drop(&r) => dropped.push(r),
+                        _ => kept.write_all(line).map_err(write)?,
+                    }
+                    Ok(())
+                },
+            )
+        });
+    let written = read.and_then(|()| kept.into_inner().map_err(|e| write(e.into_error())));
+    let mut new = match written {
+        Ok(new) if !dropped.is_empty() => new,
+        // Nothing to drop, or no new file to be had: the old one stands.
+        other => {
+            let _ = std::fs::remove_file(&tmp);
+            other?;
+            file.seek(SeekFrom::End(0)).map_err(io(dir))?;
+            return Ok((file, dropped));
+        }
+    };
     new.sync_all().map_err(write)?;
     std::fs::rename(&tmp, path).map_err(|source| SweepError::ResultsWrite {
         action: "writing",
@@ -613,6 +632,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("line 1: a case of sweep"), "{e}");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 
     #[test]
