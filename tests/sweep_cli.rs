@@ -401,15 +401,7 @@ fn the_sweep_id_of_a_jsbsim_sweep_covers_the_host_sources() {
             scenario,
             "[[axis]]\npath = \"run.duration_s\"\ngrid = [0.5, 1]\n",
         );
-        let o = Command::new(sweep_support::HELI)
-            .args(["sweep", "plan", "--json"])
-            .arg(&file)
-            .env("HELI_ROOT", &root)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", stderr(&o));
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        v["sweep_id"].as_str().unwrap().to_string()
+        sweep_support::sweep_id_under(&root, &file)
     };
     let (jsbsim, linear) = (id("jsbsim-de-10mph.toml"), id("paper-defc-linear.toml"));
     assert_eq!(id("jsbsim-de-10mph.toml"), jsbsim, "one sweep, one id");

@@ -107,6 +107,29 @@ fn three_local_shards_equal_the_unsharded_jsbsim_run_bit_for_bit() {
     }
 }
 
+/// Runs `heli sweep run --jobs 1 --json --out OUT FILE ARGS`, its hosts
+/// with the fault `fault` (`HELI_HOST_FAULT`; None: none), to its end:
+/// the shard's summary.
+fn run_with_fault(
+    file: &Path,
+    out: &Path,
+    fault: Option<&str>,
+    args: &[&str],
+) -> serde_json::Value {
+    let mut cmd = std::process::Command::new(sweep_support::HELI);
+    cmd.args(["sweep", "run", "--jobs", "1", "--json", "--out"])
+        .arg(out)
+        .arg(file)
+        .args(args);
+    match fault {
+        Some(f) => cmd.env("HELI_HOST_FAULT", f),
+        None => cmd.env_remove("HELI_HOST_FAULT"),
+    };
+    let o = cmd.output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
 /// The shard's lines, by case.
 fn lines_by_case(shard_file: &Path) -> std::collections::BTreeMap<u64, String> {
     std::fs::read_to_string(shard_file)
@@ -132,20 +155,7 @@ fn refly_flies_again_the_cases_a_failed_host_cut_and_only_those() {
          [[axis]]\npath = \"run.duration_s\"\ngrid = [0.3, 1]\n",
     );
     let out = dir.path().join("out");
-    let run = |fault: Option<&str>, refly: &[&str]| {
-        let mut cmd = std::process::Command::new(sweep_support::HELI);
-        cmd.args(["sweep", "run", "--jobs", "1", "--json", "--out"])
-            .arg(&out)
-            .arg(&file)
-            .args(refly);
-        match fault {
-            Some(f) => cmd.env("HELI_HOST_FAULT", f),
-            None => cmd.env_remove("HELI_HOST_FAULT"),
-        };
-        let o = cmd.output().unwrap();
-        assert!(o.status.success(), "{}", stderr(&o));
-        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
-    };
+    let run = |fault, refly: &[&str]| run_with_fault(&file, &out, fault, refly);
     let first = run(Some("exit@500"), &[]);
     assert_eq!(first["flown"], 4, "{first}");
     let shard_file = out.join("shard-0-of-1.jsonl");
@@ -208,22 +218,7 @@ fn the_case_after_a_nan_flies_on_a_fresh_host() {
         "[[axis]]\npath = \"run.duration_s\"\ngrid = [0.5, 0.05]\n",
     );
     let out = dir.path().join("out");
-    let o = std::process::Command::new(sweep_support::HELI)
-        .args([
-            "sweep",
-            "run",
-            "--jobs",
-            "1",
-            "--keep-logs",
-            "none",
-            "--out",
-        ])
-        .arg(&out)
-        .arg(&file)
-        .env("HELI_HOST_FAULT", "nan@100")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    run_with_fault(&file, &out, Some("nan@100"), &["--keep-logs", "none"]);
     let r: Vec<serde_json::Value> = lines_by_case(&out.join("shard-0-of-1.jsonl"))
         .values()
         .map(|l| serde_json::from_str(l).unwrap())

@@ -59,8 +59,23 @@ pub fn run_in_shards(file: &Path, out: &Path, shards: usize) {
 
 /// The id `heli sweep plan --json` gives the sweep `file`.
 pub fn sweep_id(file: &Path) -> String {
-    let o = heli(&["sweep", "plan", "--json"], &[file]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    id_of(&heli(&["sweep", "plan", "--json"], &[file]))
+}
+
+/// [`sweep_id`] with the project root (`HELI_ROOT`) `root`.
+pub fn sweep_id_under(root: &Path, file: &Path) -> String {
+    let o = Command::new(HELI)
+        .args(["sweep", "plan", "--json"])
+        .arg(file)
+        .env("HELI_ROOT", root)
+        .output()
+        .expect("heli runs");
+    id_of(&o)
+}
+
+/// The `sweep_id` of `heli sweep plan --json`'s output `o`.
+fn id_of(o: &Output) -> String {
+    assert!(o.status.success(), "{}", stderr(o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     v["sweep_id"].as_str().unwrap().to_string()
 }
