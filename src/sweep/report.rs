@@ -167,11 +167,12 @@ impl Gather {
                 let v = r.values.get(&a.path).unwrap_or(&Value::Null);
                 let grid = if a.kind == "grid" {
                     // Keyed by the value's JSON text: Value has no hash.
-                    let values = &mut self.grid_values[i];
-                    *self.grid_index[i].entry(v.to_string()).or_insert_with(|| {
-                        values.push(v.clone());
-                        (values.len() - 1) as u32
-                    })
+                    intern(
+                        &mut self.grid_index[i],
+                        &mut self.grid_values[i],
+                        v.to_string(),
+                        || v.clone(),
+                    )
                 } else {
                     0
                 };
@@ -187,11 +188,8 @@ impl Gather {
                     .map(|s| {
                         let text = |key| s.get(key).and_then(Value::as_str).map(str::to_string);
                         let key = (text("state"), text("unit"));
-                        let states = &mut self.states;
-                        let id = *self.state_index.entry(key.clone()).or_insert_with(|| {
-                            states.push(key);
-                            (states.len() - 1) as u32
-                        });
+                        let id =
+                            intern(&mut self.state_index, &mut self.states, key.clone(), || key);
                         let number = |key| s.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN);
                         (id, number("settling_time_s"), number("peak_abs"))
                     })
@@ -206,6 +204,20 @@ impl Gather {
             metrics,
         }
     }
+}
+
+/// The index of `key` in `values`, pushing `value()` the first time the
+/// key is seen (`index` maps the keys seen to their indices).
+fn intern<K: std::hash::Hash + Eq, V>(
+    index: &mut HashMap<K, u32>,
+    values: &mut Vec<V>,
+    key: K,
+    value: impl FnOnce() -> V,
+) -> u32 {
+    *index.entry(key).or_insert_with(|| {
+        values.push(value());
+        (values.len() - 1) as u32
+    })
 }
 
 /// Reads every directory's results; all must belong to one sweep. A case
