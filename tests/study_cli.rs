@@ -6,7 +6,8 @@
 //! a reader of its output: every run it counts has its log, every figure
 //! the report shows exists, the claims table says what the summary line
 //! says, and the sweep section of the report is the sweep's own report,
-//! with every case of the shipped sweep's plan flown once.
+//! with every case of the shipped sweep's plan flown once. A second study,
+//! without the sweep, logs in CDR: every run's log is then in log schema 2.
 
 use serde_json::Value;
 use std::collections::BTreeSet;
@@ -65,6 +66,14 @@ fn image_targets(text: &str) -> Vec<String> {
         .collect()
 }
 
+/// The log schema version of the run log at `path` (1: JSON frames, 2: CDR).
+fn log_schema(path: &Path) -> u32 {
+    heli::log::read_run(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .versions
+        .log_schema
+}
+
 #[test]
 fn the_study_with_its_sweep_writes_what_its_summary_says() {
     let tmp = tempfile::tempdir().unwrap();
@@ -117,6 +126,11 @@ fn the_study_with_its_sweep_writes_what_its_summary_says() {
         ideal_runs + realistic_runs,
         "{summary}: {study_logs:?}"
     );
+    // The default encoding is JSON (log schema 1), the control of the CDR
+    // study below.
+    for log in &study_logs {
+        assert_eq!(log_schema(log), 1, "{}", log.display());
+    }
 
     // The claims table says what the summary line says.
     let verdicts = |verdict: &str| {
@@ -199,4 +213,31 @@ fn the_study_with_its_sweep_writes_what_its_summary_says() {
         }
     }
     assert_eq!(mcap_files(&sweep_dir).len(), failed.len());
+}
+
+#[test]
+fn the_study_logs_every_run_in_the_encoding_asked_for() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("study");
+    let o = Command::new(HELI)
+        .args(["study", "paper", "--log-encoding", "cdr", "--out"])
+        .arg(&out)
+        .output()
+        .expect("heli runs");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let summary = stdout
+        .lines()
+        .find(|l| l.starts_with("study done in"))
+        .unwrap_or_else(|| panic!("no summary line in {stdout}"));
+    let c = counts_after(summary, &["):", "(", "paper's model,"]);
+    let logs = mcap_files(&out);
+    assert_eq!(logs.len(), c[0] + c[2], "{summary}: {logs:?}");
+    for log in &logs {
+        assert_eq!(log_schema(log), 2, "{}", log.display());
+    }
 }
