@@ -74,18 +74,32 @@ fn log_schema(path: &Path) -> u32 {
         .log_schema
 }
 
+/// Runs `heli study paper` with `options` into `out`; its stdout, once it
+/// succeeded, and the summary line in it.
+fn study(options: &[&str], out: &Path) -> (String, String) {
+    let o = Command::new(HELI)
+        .args(["study", "paper"])
+        .args(options)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("heli runs");
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stdout}\n{stderr}");
+    let summary = stdout
+        .lines()
+        .find(|l| l.starts_with("study done in"))
+        .unwrap_or_else(|| panic!("no summary line in {stdout}"))
+        .to_string();
+    (stdout, summary)
+}
+
 #[test]
 fn the_study_with_its_sweep_writes_what_its_summary_says() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("study");
-    let o = Command::new(HELI)
-        .args(["study", "paper", "--sweep", "--out"])
-        .arg(&out)
-        .output()
-        .expect("heli runs");
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{stdout}\n{stderr}");
+    let (stdout, summary) = study(&["--sweep"], &out);
 
     let report_path = out.join("report.md");
     assert!(
@@ -96,12 +110,8 @@ fn the_study_with_its_sweep_writes_what_its_summary_says() {
     assert!(report.starts_with("# The paper's study on the JSBSim plant"));
 
     // Every run counted has a log, and no log is left over.
-    let summary = stdout
-        .lines()
-        .find(|l| l.starts_with("study done in"))
-        .unwrap_or_else(|| panic!("no summary line in {stdout}"));
     let c = counts_after(
-        summary,
+        &summary,
         &[
             "):",
             "(",
@@ -219,22 +229,8 @@ fn the_study_with_its_sweep_writes_what_its_summary_says() {
 fn the_study_logs_every_run_in_the_encoding_asked_for() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("study");
-    let o = Command::new(HELI)
-        .args(["study", "paper", "--log-encoding", "cdr", "--out"])
-        .arg(&out)
-        .output()
-        .expect("heli runs");
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let summary = stdout
-        .lines()
-        .find(|l| l.starts_with("study done in"))
-        .unwrap_or_else(|| panic!("no summary line in {stdout}"));
-    let c = counts_after(summary, &["):", "(", "paper's model,"]);
+    let (_, summary) = study(&["--log-encoding", "cdr"], &out);
+    let c = counts_after(&summary, &["):", "(", "paper's model,"]);
     let logs = mcap_files(&out);
     assert_eq!(logs.len(), c[0] + c[2], "{summary}: {logs:?}");
     for log in &logs {
