@@ -79,7 +79,22 @@ fn bad_sweep_files_exit_2_naming_the_field() {
             "seed = 1\n[[axis]]\npath = \"plant.servo_lag_scale\"\nrandom = \"choice\"\nvalues = [1.0, 0.1]\n",
             "`plant.servo_lag_scale` = 0.1 is outside",
         ),
-        ("unknown-plant", "[[axis]]\npath = \"plant.mass\"\ngrid = [1.0]\n", "plant.mass"),
+        (
+            "unknown-plant",
+            "[[axis]]\npath = \"plant.mass\"\ngrid = [1.0]\n",
+            "(the perturbations: `plant.mass_scale`",
+        ),
+        // This base scenario has no `[[disturbance]]` to index.
+        (
+            "absent-array",
+            "[[axis]]\npath = \"disturbance.0.u\"\ngrid = [\"1 m/s\"]\n",
+            "the base scenario has 0 `disturbance` entries, so index 0 is not one",
+        ),
+        (
+            "integer-field",
+            "[[axis]]\npath = \"noise.seed\"\ngrid = [1.5]\n",
+            "`noise.seed`: scenario",
+        ),
     ];
     let files = cases
         .iter()
@@ -98,6 +113,13 @@ fn bad_sweep_files_exit_2_naming_the_field() {
             assert!(
                 stderr(&o).contains(needle),
                 "{name}: {needle:?} not in {}",
+                stderr(&o)
+            );
+            // A case's scenario is the base re-written: a position in that
+            // text (a TOML error's excerpt) points at no line of any file.
+            assert!(
+                !stderr(&o).contains("TOML parse error"),
+                "{name}: {}",
                 stderr(&o)
             );
         }

@@ -38,7 +38,7 @@ pub fn recorded_stops() -> Vec<&'static str> {
 }
 
 #[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a `[criteria]` table")]
 pub(super) struct RawCriteria {
     stops: Option<Vec<String>>,
     #[serde(default)]

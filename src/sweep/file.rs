@@ -130,7 +130,10 @@ pub struct SweepFile {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a heli-sweep/1 file (a TOML document)"
+)]
 struct RawSweep {
     format: String,
     name: String,
@@ -144,7 +147,7 @@ struct RawSweep {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "an `[[axis]]` table")]
 struct RawAxis {
     path: String,
     grid: Option<Vec<toml::Value>>,

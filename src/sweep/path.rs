@@ -51,6 +51,16 @@ pub fn set(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(),
                     t.insert(seg.to_string(), value);
                     return Ok(());
                 }
+                // An index next: the array is the base scenario's, and
+                // one it lacks has no element to set a field of.
+                if !t.contains_key(*seg) && is_index(segments[k + 1]) {
+                    return Err(PathError::Index {
+                        path: path.to_string(),
+                        array: segments[..=k].join("."),
+                        index: segments[k + 1].parse().unwrap_or(usize::MAX),
+                        len: 0,
+                    });
+                }
                 t.entry(seg.to_string())
                     .or_insert_with(|| toml::Value::Table(toml::map::Map::new()))
             }
@@ -82,6 +92,10 @@ pub fn set(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<(),
         };
     }
     unreachable!("the loop returns at the last segment")
+}
+
+fn is_index(segment: &str) -> bool {
+    segment.bytes().all(|b| b.is_ascii_digit())
 }
 
 #[cfg(test)]
@@ -119,6 +133,11 @@ mod tests {
         let mut d = doc();
         let e = set(&mut d, "disturbance.1.u", "0 m/s".into()).unwrap_err();
         assert!(e.to_string().contains("1 `disturbance`"), "{e}");
+        // An array the base scenario lacks has no element either (made as
+        // a table, it would fail in the scenario's reader as "a map").
+        let e = set(&mut d, "wind.0.u", "0 m/s".into()).unwrap_err();
+        assert!(e.to_string().contains("0 `wind` entries"), "{e}");
+        assert!(d.get("wind").is_none());
         let e = set(&mut d, "trim.speed.value", 1.into()).unwrap_err();
         assert!(e.to_string().contains("`trim.speed` is a string"), "{e}");
         assert!(matches!(

@@ -10,11 +10,13 @@ use super::value::Distribution;
 use crate::link::host::{AIRCRAFT_DIR, HOST_PACKAGE, HOST_SCRIPT};
 use crate::link::PlantPerturbation;
 use crate::pyenv::project_root;
-use crate::sim::scenario::{ModelCache, PlantSpec, Scenario};
+use crate::sim::scenario::{ModelCache, PlantSpec, Scenario, ScenarioError};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
+
+type BoxedError = Box<dyn std::error::Error + Send + Sync>;
 
 /// One case: its index and one value per axis, in the file's axis order.
 #[derive(Debug, Clone, PartialEq)]
@@ -148,7 +150,7 @@ impl Plan {
         parts.extend(contents.iter().map(String::as_str));
         plan.sweep_id = format!("{:016x}", fnv1a64(&parts));
         for axis in &plan.file.axes {
-            let axis_err = |source: Box<dyn std::error::Error + Send + Sync>| SweepError::Axis {
+            let axis_err = |source: BoxedError| SweepError::Axis {
                 path: plan.file.path.clone(),
                 axis: axis.path.clone(),
                 source,
@@ -178,7 +180,16 @@ impl Plan {
             } else {
                 let mut doc = plan.base_toml.clone();
                 path::set(&mut doc, &axis.path, example).map_err(|e| axis_err(e.into()))?;
-                plan.read_scenario(&doc).map_err(axis_err)?;
+                plan.read_scenario(&doc).map_err(|e| {
+                    // `plant.<name>` is a perturbation or the plant's own field.
+                    if axis.path.starts_with("plant.") {
+                        let names: Vec<String> =
+                            perturb::fields().map(|f| format!("`plant.{f}`")).collect();
+                        axis_err(format!("{e} (the perturbations: {})", names.join(", ")).into())
+                    } else {
+                        axis_err(e)
+                    }
+                })?;
             }
         }
         if let Some((states, _)) = plan.base.controller_signals() {
@@ -270,7 +281,7 @@ impl Plan {
 
     /// The case's scenario and plant perturbation.
     pub fn materialize(&self, case: &Case) -> Result<CaseScenario, SweepError> {
-        let case_err = |source: Box<dyn std::error::Error + Send + Sync>| SweepError::Case {
+        let case_err = |source: BoxedError| SweepError::Case {
             path: self.file.path.clone(),
             case: case.index,
             values: serde_json::Value::Object(self.values_json(case)).to_string(),
@@ -292,9 +303,7 @@ impl Plan {
         )
         .map_err(|e| case_err(e.into()))?;
         let text = toml::to_string(&doc).map_err(|e| case_err(e.into()))?;
-        let scenario = self
-            .read_scenario_text(&text)
-            .map_err(|e| case_err(e.into()))?;
+        let scenario = self.read_scenario_text(&text).map_err(case_err)?;
         Ok(CaseScenario {
             index: case.index,
             values: self.values_json(case),
@@ -388,18 +397,15 @@ impl Plan {
             .collect()
     }
 
-    fn read_scenario(
-        &self,
-        doc: &toml::Value,
-    ) -> Result<Scenario, Box<dyn std::error::Error + Send + Sync>> {
+    fn read_scenario(&self, doc: &toml::Value) -> Result<Scenario, BoxedError> {
         let text = toml::to_string(doc)?;
-        Ok(self.read_scenario_text(&text)?)
+        self.read_scenario_text(&text)
     }
 
-    fn read_scenario_text(
-        &self,
-        text: &str,
-    ) -> Result<Scenario, crate::sim::scenario::ScenarioError> {
+    /// The scenario of `text`, the base scenario's TOML with values set. A
+    /// TOML error is told without its excerpt and position: those are of
+    /// the re-written text, whose lines are not the base file's.
+    fn read_scenario_text(&self, text: &str) -> Result<Scenario, BoxedError> {
         let path = &self.file.scenario;
         Scenario::parse_with_models(
             text,
@@ -407,6 +413,15 @@ impl Plan {
             path.parent().unwrap_or(Path::new(".")),
             &self.models,
         )
+        .map_err(|e| match e {
+            ScenarioError::Toml { path, source } => format!(
+                "scenario {}: {}",
+                path.display(),
+                source.message().trim_end()
+            )
+            .into(),
+            other => other.into(),
+        })
     }
 }
 

@@ -1,6 +1,7 @@
 //! The scenario file as serde sees it: every table with unknown keys
 //! refused, quantities still text (checked by `check`; a bare number is
-//! kept as text so that the check says its unit is missing).
+//! kept as text so that the check says its unit is missing). Each table
+//! says what it expects by its TOML name, never by its Rust one.
 
 use super::design::{DesignMethod, PaperGains};
 use crate::units::QuantityText;
@@ -8,7 +9,7 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a scenario (a TOML document)")]
 pub(super) struct RawScenario {
     pub(super) name: String,
     #[serde(default)]
@@ -38,7 +39,7 @@ pub(super) enum PlantKind {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a `[plant]` table")]
 pub(super) struct RawPlant {
     pub(super) kind: PlantKind,
     pub(super) aircraft: Option<String>,
@@ -49,7 +50,7 @@ pub(super) struct RawPlant {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a `[trim]` table")]
 pub(super) struct RawTrim {
     pub(super) speed: QuantityText,
 }
@@ -64,7 +65,7 @@ pub(super) enum ControllerKind {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a `[controller]` table")]
 pub(super) struct RawController {
     pub(super) kind: ControllerKind,
     pub(super) file: Option<String>,
@@ -81,7 +82,7 @@ pub(super) struct RawController {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a `[run]` table")]
 pub(super) struct RawRun {
     pub(super) rate_hz: f64,
     pub(super) duration_s: f64,
@@ -99,7 +100,7 @@ pub(super) enum DisturbanceKind {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a `[[disturbance]]` table")]
 pub(super) struct RawDisturbance {
     pub(super) kind: DisturbanceKind,
     pub(super) at_s: Option<f64>,
@@ -113,7 +114,7 @@ pub(super) struct RawDisturbance {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a `[noise]` table")]
 pub(super) struct RawNoise {
     pub(super) model: Option<String>,
     pub(super) seed: Option<u64>,
@@ -126,7 +127,7 @@ pub(super) struct RawNoise {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a `[transition]` table")]
 pub(super) struct RawTransition {
     pub(super) from: QuantityText,
     pub(super) to: QuantityText,
@@ -136,7 +137,7 @@ pub(super) struct RawTransition {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a `[limits]` table")]
 pub(super) struct RawLimits {
     pub(super) max_attitude: Option<QuantityText>,
     pub(super) max_speed: Option<QuantityText>,
