@@ -124,6 +124,16 @@ fn bad_sweep_files_exit_2_naming_the_field() {
             );
         }
     }
+    // A plant field the base scenario has fails as itself: no list of the
+    // perturbations, as for a plant field it lacks ("unknown-plant").
+    let file = sweep(
+        dir.path(),
+        "plant-model",
+        "[[axis]]\npath = \"plant.model\"\ngrid = [\"nope.json\"]\n",
+    );
+    let o = heli(&["sweep", "plan"], &[&file]);
+    assert_fails_with(&o, 2, "nope.json");
+    assert!(!stderr(&o).contains("the perturbations"), "{}", stderr(&o));
     let file = sweep(dir.path(), "small", SMALL);
     let out = dir.path().join("out");
     for shard in ["3/3", "0/0", "1", "a/2"] {

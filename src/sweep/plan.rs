@@ -181,8 +181,16 @@ impl Plan {
                 let mut doc = plan.base_toml.clone();
                 path::set(&mut doc, &axis.path, example).map_err(|e| axis_err(e.into()))?;
                 plan.read_scenario(&doc).map_err(|e| {
-                    // `plant.<name>` is a perturbation or the plant's own field.
-                    if axis.path.starts_with("plant.") {
+                    // `plant.<name>` is a perturbation or the plant's own
+                    // field: one the base plant lacks may be a misspelt
+                    // perturbation.
+                    let new_plant_field = axis.path.strip_prefix("plant.").is_some_and(|key| {
+                        plan.base_toml
+                            .get("plant")
+                            .and_then(|plant| plant.get(key))
+                            .is_none()
+                    });
+                    if new_plant_field {
                         let names: Vec<String> =
                             perturb::fields().map(|f| format!("`plant.{f}`")).collect();
                         axis_err(format!("{e} (the perturbations: {})", names.join(", ")).into())
