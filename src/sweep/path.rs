@@ -6,8 +6,9 @@
 //! (`disturbance.0`: the first `[[disturbance]]`). A missing key is
 //! created (a table on the way, the value at the end): whether the
 //! scenario has such a field is for its loader to say. An index past the
-//! end of the base scenario's array is refused here, since an element
-//! made of one field would only fail for its missing ones.
+//! end of the base scenario's array, or into an array it does not have, is
+//! refused here, since an element made of one field would only fail for
+//! its missing ones.
 
 use thiserror::Error;
 
