@@ -95,6 +95,7 @@ fn field_err(field: impl Into<String>, problem: impl Into<String>) -> ModelError
 
 /// A named signal with its unit (read by [`crate::units`]'s grammar).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(expecting = "a signal: an object with `name` and `unit`")]
 pub struct Signal {
     pub name: String,
     pub unit: PhysUnit,
@@ -111,6 +112,7 @@ pub(crate) fn sig(name: &str, unit: &str) -> Signal {
 
 /// The flight condition a linear model belongs to.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(expecting = "an operating point: an object with `speed` and `unit`")]
 pub struct OperatingPoint {
     pub speed: f64,
     pub unit: SpeedUnit,
@@ -129,6 +131,7 @@ impl OperatingPoint {
 
 /// The trim state and input a model is linearized about.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(expecting = "a trim: an object with `x` and `u`")]
 pub struct Trim {
     pub x: Vec<f64>,
     pub u: Vec<f64>,
@@ -136,7 +139,7 @@ pub struct Trim {
 
 /// The file's shape, as serde sees it; [`LinearModel`] is the checked form.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a heli linear model (a JSON object)")]
 struct ModelFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     format: Option<String>,
@@ -496,6 +499,10 @@ mod tests {
         assert!(err_of(&with("h", "[[1, 0, 0]]")).contains("`h`"));
         assert!(err_of(&with("states", "[]")).contains("states"));
         assert!(err_of(&with("trim", r#"{"x": [0], "u": [0]}"#)).contains("trim.x"));
+        // What was expected, in the file's words, not the Rust type's.
+        let msg = err_of(&with("operating_point", "3"));
+        assert!(msg.contains("an object with `speed` and `unit`"), "{msg}");
+        assert!(err_of("3").contains("a heli linear model"));
         // JSON has no NaN literal, and serde_json refuses a literal that
         // overflows to infinity; the non-finite check is for other producers.
         assert!(err_of(&GOOD.replace("[[-1, 0]", "[[1e999, 0]")).contains("out of range"));

@@ -87,6 +87,7 @@ pub enum GainsError {
 
 /// Where a gain was designed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(expecting = "a model reference: an object with `name`, `source` and `operating_point`")]
 pub struct ModelRef {
     pub name: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -108,6 +109,7 @@ impl ModelRef {
 
 /// The DE settings a gain was found with.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(expecting = "a DE record: an object with the DE settings")]
 pub struct DeRecord {
     pub strategy: String,
     pub np: usize,
@@ -142,7 +144,7 @@ impl DeRecord {
 
 /// A gains file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a heli gains file (a JSON object)")]
 pub struct GainsFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub format: Option<String>,

@@ -108,7 +108,10 @@ pub struct GainSchedule {
 }
 
 #[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a heli gain schedule (a JSON object)"
+)]
 struct ScheduleFile {
     format: String,
     name: String,
@@ -120,7 +123,7 @@ struct ScheduleFile {
 }
 
 #[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a schedule point object")]
 struct PointFile {
     operating_point: OperatingPoint,
     k: Vec<Vec<f64>>,

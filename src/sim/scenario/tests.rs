@@ -143,6 +143,10 @@ fn every_bad_field_is_named() {
         let msg = err(&VALID.replacen(from, to, 1), d);
         assert!(msg.contains(expect), "{from:?} → {to:?}: {msg}");
     }
+    // A table given as a value: what was expected, in the file's words.
+    let text = format!("trim = 3\n{}", VALID.replacen("[trim]\nspeed = \"10 mph\"", "", 1));
+    let msg = err(&text, d);
+    assert!(msg.contains("expected a `[trim]` table"), "{msg}");
 }
 
 #[test]
