@@ -445,18 +445,29 @@ pub fn drop_records(
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(write(e)),
         _ => {}
     }
-    let new = std::fs::OpenOptions::new()
-        .read(true)
-        .append(true)
-        .create_new(true)
-        .open(&tmp)
-        .map_err(write)?;
-    // As `open_for_append`: a file system without locks runs unlocked.
-    let _ = new.try_lock();
-    // The kept lines stream to the new file: a shard file may hold
-    // hundreds of megabytes of records.
-    let mut kept = std::io::BufWriter::new(new);
+    // The new file is begun at the first line dropped, with the bytes
+    // before it, and the kept lines after it stream on: a shard file may
+    // hold hundreds of megabytes of records, and `--refly` picking nothing
+    // (the usual case on a shard whose hosts held) copies none of them.
+    let begin = |prefix_bytes: u64| -> Result<std::io::BufWriter<std::fs::File>, SweepError> {
+        let mut new = std::fs::OpenOptions::new()
+            .read(true)
+            .append(true)
+            .create_new(true)
+            .open(&tmp)
+            .map_err(write)?;
+        // As `open_for_append`: a file system without locks runs unlocked.
+        let _ = new.try_lock();
+        let mut old = std::fs::File::open(path).map_err(io(dir))?;
+        let copied = std::io::copy(&mut (&mut old).take(prefix_bytes), &mut new).map_err(write)?;
+        if copied != prefix_bytes {
+            return Err(write(std::io::ErrorKind::UnexpectedEof.into()));
+        }
+        Ok(std::io::BufWriter::new(new))
+    };
+    let mut kept = None;
     let mut dropped = Vec::new();
+    let mut offset = 0;
     let read = file
         .seek(SeekFrom::Start(0))
         .map_err(io(dir))
@@ -467,17 +478,27 @@ pub fn drop_records(
                 &mut std::io::BufReader::new(&mut file),
                 sweep_id,
                 |line, record| {
-                    match record {
-                        Some(r) if drop(&r) => dropped.push(r),
-                        _ => kept.write_all(line).map_err(write)?,
+                    match (record, &mut kept) {
+                        (Some(r), k) if drop(&r) => {
+                            if k.is_none() {
+                                *k = Some(begin(offset)?);
+                            }
+                            dropped.push(r);
+                        }
+                        (_, Some(k)) => k.write_all(line).map_err(write)?,
+                        (_, None) => {}
                     }
+                    offset += line.len() as u64;
                     Ok(())
                 },
             )
         });
-    let written = read.and_then(|()| kept.into_inner().map_err(|e| write(e.into_error())));
+    let written = read.and_then(|()| {
+        kept.map(|k| k.into_inner().map_err(|e| write(e.into_error())))
+            .transpose()
+    });
     let mut new = match written {
-        Ok(new) if !dropped.is_empty() => new,
+        Ok(Some(new)) => new,
         // Nothing to drop, or no new file to be had: the old one stands.
         other => {
             let _ = std::fs::remove_file(&tmp);
@@ -632,6 +653,33 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("line 1: a case of sweep"), "{e}");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_drop_at_the_first_line_or_none_copies_nothing_before_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("shard-0-of-1.jsonl");
+        let failed = CaseRecord {
+            stop: "timeout".into(),
+            ..record(0)
+        };
+        let line = |r: &CaseRecord| serde_json::to_string(r).unwrap();
+        std::fs::write(&path, format!("{}\n{}\n", line(&failed), line(&record(1)))).unwrap();
+        let f = open_for_append(dir.path(), &path).unwrap();
+        let (f, dropped) =
+            drop_records(dir.path(), &path, "abc", f, |r| r.stop == "timeout").unwrap();
+        assert_eq!(dropped, vec![failed]);
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            format!("{}\n", line(&record(1)))
+        );
+        let (_, none) = drop_records(dir.path(), &path, "abc", f, |r| r.stop == "timeout").unwrap();
+        assert!(none.is_empty());
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            format!("{}\n", line(&record(1)))
+        );
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 
